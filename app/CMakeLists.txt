@@ -1,0 +1,9 @@
+add_executable(hyperservo
+  main.cpp
+  cli_args.cpp
+  progress.cpp
+  eval_command.cpp
+)
+target_link_libraries(hyperservo PRIVATE hyperservo::core)
+target_compile_options(hyperservo PRIVATE -Wall -Wextra)
+install(TARGETS hyperservo RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})

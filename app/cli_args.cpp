@@ -1,0 +1,96 @@
+#include "cli_args.h"
+
+#include "util/errors.h"
+
+#include <cmath>
+#include <cstdlib>
+
+namespace hyperservo::cli {
+
+CliArgs::CliArgs(int argc, char** argv) {
+  for (int i = 0; i < argc; ++i) {
+    std::string arg = argv[i];
+    if (arg.rfind("--", 0) != 0) throw InputError("unexpected argument \"" + arg + "\"");
+    std::string value;
+    const auto eq = arg.find('=');
+    if (eq != std::string::npos) {
+      value = arg.substr(eq + 1);
+      arg = arg.substr(0, eq);
+    } else if (i + 1 < argc && std::string(argv[i + 1]).rfind("--", 0) != 0) {
+      value = argv[++i];
+    } else {
+      bare_.insert(arg);
+    }
+    if (values_.count(arg)) throw InputError(arg + ": given twice");
+    values_[arg] = value;
+  }
+}
+
+bool CliArgs::flag(const std::string& name) {
+  asked_.insert(name);
+  auto it = values_.find(name);
+  if (it == values_.end()) return false;
+  if (!bare_.count(name)) throw InputError(name + ": takes no value, got \"" + it->second + "\"");
+  return true;
+}
+
+std::string CliArgs::value(const std::string& name, const std::string& fallback) {
+  asked_.insert(name);
+  auto it = values_.find(name);
+  if (it == values_.end()) return fallback;
+  if (bare_.count(name)) throw InputError(name + ": needs a value");
+  return it->second;
+}
+
+std::string CliArgs::required(const std::string& name) {
+  if (!has(name)) {
+    asked_.insert(name);
+    throw InputError(name + ": required");
+  }
+  return value(name, "");
+}
+
+double CliArgs::number(const std::string& name, double fallback, double min, double max) {
+  if (!has(name)) {
+    asked_.insert(name);
+    return fallback;
+  }
+  const std::string text = value(name, "");
+  char* end = nullptr;
+  const double x = std::strtod(text.c_str(), &end);
+  if (text.empty() || *end != '\0' || !std::isfinite(x)) {
+    throw InputError(name + ": expected a number, got \"" + text + "\"");
+  }
+  if (x < min || x > max) {
+    throw InputError(name + ": " + text + " is outside [" + std::to_string(min) + ", " +
+                     std::to_string(max) + "]");
+  }
+  return x;
+}
+
+long long CliArgs::integer(const std::string& name, long long fallback, long long min,
+                           long long max) {
+  if (!has(name)) {
+    asked_.insert(name);
+    return fallback;
+  }
+  const std::string text = value(name, "");
+  char* end = nullptr;
+  const long long x = std::strtoll(text.c_str(), &end, 10);
+  if (text.empty() || *end != '\0') {
+    throw InputError(name + ": expected a whole number, got \"" + text + "\"");
+  }
+  if (x < min || x > max) {
+    throw InputError(name + ": " + text + " is outside [" + std::to_string(min) + ", " +
+                     std::to_string(max) + "]");
+  }
+  return x;
+}
+
+void CliArgs::finish() const {
+  for (const auto& [name, value] : values_) {
+    if (!asked_.count(name)) throw InputError(name + ": unknown option for this command");
+  }
+}
+
+}  // namespace hyperservo::cli

@@ -1,0 +1,55 @@
+// `hyperservo`: the workbench's command line. Every subcommand runs headless.
+
+#include "commands.h"
+
+#include "util/errors.h"
+
+#include <cstring>
+#include <exception>
+#include <iostream>
+#include <string>
+
+namespace hyperservo::cli {
+
+void printUsage() {
+  std::cout <<
+      "usage: hyperservo COMMAND [OPTIONS]\n"
+      "\n"
+      "commands:\n"
+      "  eval     servo a simulated camera on seeded episodes and report SR, TS, RE, TE\n"
+      "           --object NAME|FILE    apriltag, charging_port, toy_horse or a JSON file (apriltag)\n"
+      "           --controller NAME     pbvs, pbvs-centroid, ibvs-current, ibvs-desired,\n"
+      "                                 ibvs-mean, pbvs-pnp (pbvs)\n"
+      "           --trials N (500)  --seed S (1)  --out DIR (required)\n"
+      "           --trajectories        also write DIR/trajectories/NNNN.jsonl\n"
+      "           --noise-px SIGMA      Gaussian pixel noise on observed keypoints (0)\n"
+      "           --lambda L            controller gain (0.4)\n"
+      "           --camera FILE         camera JSON (resources/cameras/default.json)\n"
+      "           --protocol sim|real|FILE  thresholds and ranges (sim)\n"
+      "           --progress bar|jsonl|none\n"
+      "\n"
+      "exit codes: 0 done, 1 failure, 2 bad input, 130 stopped\n";
+}
+
+}  // namespace hyperservo::cli
+
+int main(int argc, char** argv) {
+  using namespace hyperservo;
+  if (argc < 2 || !std::strcmp(argv[1], "--help") || !std::strcmp(argv[1], "-h") ||
+      !std::strcmp(argv[1], "help")) {
+    cli::printUsage();
+    return argc < 2 ? 2 : 0;
+  }
+  const std::string command = argv[1];
+  try {
+    if (command == "eval") return cli::runEval(argc - 2, argv + 2);
+    std::cerr << "hyperservo: unknown command \"" << command << "\"; see hyperservo --help\n";
+    return 2;
+  } catch (const InputError& e) {
+    std::cerr << "hyperservo " << command << ": " << e.what() << "\n";
+    return 2;
+  } catch (const std::exception& e) {
+    std::cerr << "hyperservo " << command << ": error: " << e.what() << "\n";
+    return 1;
+  }
+}

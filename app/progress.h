@@ -1,0 +1,33 @@
+#pragma once
+// Progress of long commands: a bar on a terminal, or JSON lines on stdout
+// (`--progress jsonl`) for the workbench and scripts.
+
+#include <nlohmann/json.hpp>
+
+#include <chrono>
+#include <string>
+
+namespace hyperservo::cli {
+
+enum class ProgressMode { Auto, JsonLines, None };
+// "jsonl", "bar", "none"; throws InputError otherwise.
+ProgressMode parseProgressMode(const std::string& text);
+
+class ProgressReporter {
+ public:
+  ProgressReporter(ProgressMode mode, std::string label);
+  void update(int done, int total);
+  void finish();
+  // One JSON object per line on stdout, in JSON-lines mode only.
+  void event(const nlohmann::json& j) const;
+  bool jsonLines() const { return mode_ == ProgressMode::JsonLines; }
+
+ private:
+  ProgressMode mode_;
+  std::string label_;
+  bool terminal_;
+  std::chrono::steady_clock::time_point start_;
+  std::chrono::steady_clock::time_point lastDraw_;
+};
+
+}  // namespace hyperservo::cli

@@ -1,0 +1,26 @@
+add_library(hyperservo_core
+  geometry/se3.cpp
+  geometry/camera.cpp
+  scene/object_model.cpp
+  scene/collision_scene.cpp
+  control/controller.cpp
+  control/pbvs.cpp
+  control/ibvs.cpp
+  control/pbvs_pnp.cpp
+  eval/protocol.cpp
+  eval/episode_sampler.cpp
+  eval/episode_runner.cpp
+  eval/evaluation.cpp
+  util/json_io.cpp
+  util/resources.cpp
+)
+add_library(hyperservo::core ALIAS hyperservo_core)
+target_include_directories(hyperservo_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+target_compile_features(hyperservo_core PUBLIC cxx_std_17)
+target_compile_options(hyperservo_core PRIVATE -Wall -Wextra)
+# Eigen and nlohmann types appear in core's headers; the rest stays private.
+target_link_libraries(hyperservo_core
+  PUBLIC Eigen3::Eigen nlohmann_json::nlohmann_json
+  PRIVATE PkgConfig::BULLET opencv_core opencv_calib3d)
+set_source_files_properties(util/resources.cpp PROPERTIES COMPILE_DEFINITIONS
+  "HYPERSERVO_RESOURCE_DIR_BUILD=\"${HYPERSERVO_RESOURCE_DIR_BUILD}\";HYPERSERVO_RESOURCE_DIR_INSTALL=\"${HYPERSERVO_RESOURCE_DIR_INSTALL}\"")

@@ -1,0 +1,128 @@
+#include "eval/episode_runner.h"
+
+#include "scene/collision_scene.h"
+
+#include <chrono>
+#include <optional>
+
+namespace hyperservo {
+
+const char* reasonName(EpisodeReason reason) {
+  switch (reason) {
+    case EpisodeReason::Converged: return "converged";
+    case EpisodeReason::PoseTolerance: return "pose_tolerance";
+    case EpisodeReason::MaxSteps: return "max_steps";
+    case EpisodeReason::OutOfFov: return "out_of_fov";
+    case EpisodeReason::OutOfWorkspace: return "out_of_workspace";
+    case EpisodeReason::Collision: return "collision";
+  }
+  return "unknown";
+}
+
+std::vector<EpisodeReason> allReasons() {
+  return {EpisodeReason::Converged,  EpisodeReason::PoseTolerance,  EpisodeReason::MaxSteps,
+          EpisodeReason::OutOfFov,   EpisodeReason::OutOfWorkspace, EpisodeReason::Collision};
+}
+
+EpisodeRunner::EpisodeRunner(ObjectModel object, CameraModel camera, ProtocolConfig protocol)
+    : object_(std::move(object)),
+      camera_(camera),
+      protocol_(protocol),
+      points_(object_.points()) {}
+
+double EpisodeRunner::keypointError(const Eigen::VectorXd& s, const Eigen::VectorXd& sStar) {
+  return (s - sStar).cwiseAbs().sum();
+}
+
+EpisodeResult EpisodeRunner::run(const EpisodeSpec& spec, Controller& controller,
+                                 const EpisodeOptions& options) const {
+  EpisodeResult result;
+  result.index = spec.index;
+  result.oMd = spec.oMd;
+  result.oMc0 = spec.oMc0;
+
+  SeededRandom noise(spec.noiseSeed);
+  auto observe = [&](const Eigen::VectorXd& pixels) {
+    Eigen::VectorXd observed = pixels;
+    if (options.noisePx > 0.0) {
+      for (Eigen::Index i = 0; i < observed.size(); ++i) observed(i) += options.noisePx * noise.gaussian();
+    }
+    return observed;
+  };
+
+  const Projection desired = projectPoints(camera_, spec.oMd, points_);
+  DesiredObservation desiredObservation{observe(desired.pixels), desired.depths, spec.oMd};
+  controller.setDesired(desiredObservation);
+
+  CollisionScene scene(object_, protocol_.cameraRadius);
+  scene.setCameraPose(spec.oMc0);
+  int step = 0;
+  std::optional<EpisodeReason> stopReason;  // set by the physical checks after a move
+  for (;;) {
+    const Pose& oMc = scene.cameraPose();
+    const Projection current = projectPoints(camera_, oMc, points_);
+    if (!stopReason) {
+      if (!current.allInImage) {
+        stopReason = EpisodeReason::OutOfFov;
+      } else if (keypointError(current.pixels, desired.pixels) <= protocol_.keypointTolerancePx) {
+        stopReason = EpisodeReason::Converged;
+      } else if (step >= protocol_.maxSteps) {
+        const Pose dMc = spec.oMd.inverse() * oMc;
+        const bool withinPose = rotationAngle(dMc) < protocol_.rotationToleranceRad &&
+                                dMc.translation().norm() * 100.0 < protocol_.translationToleranceCm;
+        stopReason = withinPose ? EpisodeReason::PoseTolerance : EpisodeReason::MaxSteps;
+      }
+    }
+
+    StepRecord record;
+    if (options.recordTrajectory) {
+      record.step = step;
+      record.oMc = oMc;
+      record.s = current.pixels;
+      record.sStar = desired.pixels;
+      record.sObserved = current.pixels;
+      record.sStarObserved = desiredObservation.sStar;
+      record.Z = current.depths;
+      record.ZStar = desired.depths;
+    }
+    if (stopReason) {
+      if (options.recordTrajectory) result.trajectory.push_back(record);
+      break;
+    }
+
+    const ServoState state{observe(current.pixels), current.depths, oMc};
+    const auto start = std::chrono::steady_clock::now();
+    const Twist raw = controller.velocity(state);
+    result.controllerSeconds +=
+        std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+    ++result.controllerCalls;
+    // A non-finite command (a diverging network) stops the camera.
+    const Twist v = raw.allFinite() ? clipTwist(raw, protocol_.velocityLimit) : Twist::Zero();
+    if (options.recordTrajectory) {
+      record.sObserved = state.s;
+      record.v = v;
+      record.hasCommand = true;
+      result.trajectory.push_back(record);
+    }
+
+    scene.integrate(v, protocol_.stepSeconds);
+    ++step;
+    if (!protocol_.insideWorkspace(scene.cameraPose().translation())) {
+      stopReason = EpisodeReason::OutOfWorkspace;
+    } else if (scene.cameraInCollision()) {
+      stopReason = EpisodeReason::Collision;
+    }
+  }
+
+  result.reason = *stopReason;
+  result.success = result.reason == EpisodeReason::Converged ||
+                   result.reason == EpisodeReason::PoseTolerance;
+  result.steps = step;
+  result.oMcFinal = scene.cameraPose();
+  const Pose dMc = spec.oMd.inverse() * result.oMcFinal;
+  result.reRad = rotationAngle(dMc);
+  result.teCm = dMc.translation().norm() * 100.0;
+  return result;
+}
+
+}  // namespace hyperservo

@@ -1,0 +1,65 @@
+#pragma once
+// Runs one servo episode under the paper's protocol:
+//
+//   EpisodeRunner runner(object, camera, ProtocolConfig::simulation());
+//   EpisodeResult r = runner.run(sampler.episode(3), *controller, {/*noisePx=*/0.0});
+//   if (r.success) ...  // r.reason is Converged or PoseTolerance
+
+#include "control/controller.h"
+#include "eval/episode_sampler.h"
+#include "eval/protocol.h"
+
+#include <string>
+#include <vector>
+
+namespace hyperservo {
+
+enum class EpisodeReason { Converged, PoseTolerance, MaxSteps, OutOfFov, OutOfWorkspace, Collision };
+const char* reasonName(EpisodeReason reason);
+std::vector<EpisodeReason> allReasons();
+
+struct StepRecord {
+  int step = 0;
+  Pose oMc;
+  Eigen::VectorXd s, sStar;                  // true projections, pixels
+  Eigen::VectorXd sObserved, sStarObserved;  // what the controller saw (noise)
+  Eigen::VectorXd Z, ZStar;                  // depths in the current and desired camera
+  Twist v = Twist::Zero();                   // commanded twist after clipping
+  bool hasCommand = false;                   // false on the episode's last state
+};
+
+struct EpisodeResult {
+  int index = 0;
+  bool success = false;
+  EpisodeReason reason = EpisodeReason::MaxSteps;
+  int steps = 0;       // control steps executed
+  double reRad = 0.0;  // θ of dRc at the end
+  double teCm = 0.0;   // |dtc| at the end
+  Pose oMd, oMc0, oMcFinal;
+  double controllerSeconds = 0.0;  // time spent inside Controller::velocity
+  int controllerCalls = 0;
+  std::vector<StepRecord> trajectory;  // filled when recording
+};
+
+struct EpisodeOptions {
+  double noisePx = 0.0;  // σ of Gaussian pixel noise on observed keypoints
+  bool recordTrajectory = false;
+};
+
+class EpisodeRunner {
+ public:
+  EpisodeRunner(ObjectModel object, CameraModel camera, ProtocolConfig protocol);
+  EpisodeResult run(const EpisodeSpec& spec, Controller& controller,
+                    const EpisodeOptions& options) const;
+
+  // Sum over keypoints of |u - u*| + |v - v*| (the paper's δf test).
+  static double keypointError(const Eigen::VectorXd& s, const Eigen::VectorXd& sStar);
+
+ private:
+  ObjectModel object_;
+  CameraModel camera_;
+  ProtocolConfig protocol_;
+  std::vector<Eigen::Vector3d> points_;
+};
+
+}  // namespace hyperservo

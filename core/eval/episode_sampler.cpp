@@ -1,0 +1,72 @@
+#include "eval/episode_sampler.h"
+
+#include <cmath>
+#include <stdexcept>
+
+namespace hyperservo {
+
+namespace {
+constexpr double kPi = 3.14159265358979323846;
+enum Purpose : std::uint64_t { kDesiredPose = 1, kInitialPose = 2, kObservationNoise = 3 };
+}  // namespace
+
+std::uint64_t SeededRandom::next() {
+  std::uint64_t z = (state_ += 0x9e3779b97f4a7c15ULL);
+  z = (z ^ (z >> 30)) * 0xbf58476d1ce4e5b9ULL;
+  z = (z ^ (z >> 27)) * 0x94d049bb133111ebULL;
+  return z ^ (z >> 31);
+}
+
+double SeededRandom::uniform(double lo, double hi) {
+  const double unit = static_cast<double>(next() >> 11) * 0x1.0p-53;  // [0, 1)
+  return lo + (hi - lo) * unit;
+}
+
+double SeededRandom::gaussian() {
+  const double u1 = 1.0 - uniform(0.0, 1.0);  // (0, 1]
+  const double u2 = uniform(0.0, 1.0);
+  return std::sqrt(-2.0 * std::log(u1)) * std::cos(2.0 * kPi * u2);
+}
+
+std::uint64_t streamSeed(std::uint64_t seed, std::uint64_t index, std::uint64_t purpose) {
+  SeededRandom mix(seed * 0x100000001b3ULL ^ (index + 1) * 0x9e3779b97f4a7c15ULL ^ purpose);
+  mix.next();
+  return mix.next();
+}
+
+EpisodeSampler::EpisodeSampler(ObjectModel object, CameraModel camera, ProtocolConfig protocol,
+                               std::uint64_t seed)
+    : object_(std::move(object)),
+      camera_(camera),
+      protocol_(protocol),
+      seed_(seed) {}
+
+Pose EpisodeSampler::samplePose(SeededRandom& random, double xyRange, double zCentre,
+                                double zSpread) const {
+  const Eigen::Vector3d centroid = object_.centroid();
+  const std::vector<Eigen::Vector3d> points = object_.points();
+  for (int attempt = 0; attempt < 10000; ++attempt) {
+    const Eigen::Vector3d offset(random.uniform(-xyRange, xyRange),
+                                 random.uniform(-xyRange, xyRange),
+                                 random.uniform(zCentre - zSpread, zCentre + zSpread));
+    const double roll = random.uniform(-kPi, kPi);
+    const Pose oMc = lookAt(centroid + offset, centroid, roll);
+    if (projectPoints(camera_, oMc, points).allInImage) return oMc;
+  }
+  throw std::runtime_error("object '" + object_.name +
+                           "': no sampled camera pose sees every keypoint; is the object "
+                           "larger than the camera's field of view?");
+}
+
+EpisodeSpec EpisodeSampler::episode(int index) const {
+  EpisodeSpec spec;
+  spec.index = index;
+  SeededRandom desired(streamSeed(seed_, index, kDesiredPose));
+  spec.oMd = samplePose(desired, protocol_.desiredXY, protocol_.desiredZ, protocol_.desiredZSpread);
+  SeededRandom initial(streamSeed(seed_, index, kInitialPose));
+  spec.oMc0 = samplePose(initial, protocol_.initialXY, protocol_.initialZ, protocol_.initialZSpread);
+  spec.noiseSeed = streamSeed(seed_, index, kObservationNoise);
+  return spec;
+}
+
+}  // namespace hyperservo

@@ -1,0 +1,58 @@
+#pragma once
+// Seeded episodes: the same (seed, index) gives the same desired and initial
+// camera poses on every machine and for every controller.
+//
+//   EpisodeSampler sampler(object, camera, ProtocolConfig::simulation(), /*seed=*/1);
+//   EpisodeSpec e = sampler.episode(17);   // e.oMd, e.oMc0
+
+#include "eval/protocol.h"
+#include "geometry/camera.h"
+#include "geometry/se3.h"
+#include "scene/object_model.h"
+
+#include <cstdint>
+
+namespace hyperservo {
+
+// A portable random stream (splitmix64), so episodes do not depend on the
+// standard library's distributions, which differ between implementations.
+class SeededRandom {
+ public:
+  explicit SeededRandom(std::uint64_t seed) : state_(seed) {}
+  std::uint64_t next();
+  double uniform(double lo, double hi);  // [lo, hi)
+  double gaussian();                     // standard normal (Box-Muller)
+
+ private:
+  std::uint64_t state_;
+};
+
+// Seed of an independent stream for one episode and one purpose.
+std::uint64_t streamSeed(std::uint64_t seed, std::uint64_t index, std::uint64_t purpose);
+
+struct EpisodeSpec {
+  int index = 0;
+  Pose oMd;   // desired camera pose
+  Pose oMc0;  // initial camera pose
+  std::uint64_t noiseSeed = 0;  // seeds the observation noise of this episode
+};
+
+class EpisodeSampler {
+ public:
+  EpisodeSampler(ObjectModel object, CameraModel camera, ProtocolConfig protocol,
+                 std::uint64_t seed);
+  EpisodeSpec episode(int index) const;
+
+  // A camera pose at centroid + (x, y, z) looking at the centroid with a
+  // uniform roll, resampled until every keypoint is in view. Throws
+  // std::runtime_error when 10,000 draws never see every keypoint.
+  Pose samplePose(SeededRandom& random, double xyRange, double zCentre, double zSpread) const;
+
+ private:
+  ObjectModel object_;
+  CameraModel camera_;
+  ProtocolConfig protocol_;
+  std::uint64_t seed_;
+};
+
+}  // namespace hyperservo

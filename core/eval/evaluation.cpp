@@ -1,0 +1,200 @@
+#include "eval/evaluation.h"
+
+#include "util/json_io.h"
+
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <sstream>
+
+namespace hyperservo {
+
+namespace {
+
+struct MeanStd {
+  double mean = 0.0, std = 0.0;
+};
+
+MeanStd meanStd(const std::vector<double>& values) {
+  MeanStd m;
+  if (values.empty()) return m;
+  for (double x : values) m.mean += x;
+  m.mean /= static_cast<double>(values.size());
+  for (double x : values) m.std += (x - m.mean) * (x - m.mean);
+  m.std = std::sqrt(m.std / static_cast<double>(values.size()));
+  return m;
+}
+
+nlohmann::json vectorJson(const Eigen::VectorXd& v) {
+  nlohmann::json a = nlohmann::json::array();
+  for (Eigen::Index i = 0; i < v.size(); ++i) {
+    if (std::isfinite(v(i))) a.push_back(v(i));
+    else a.push_back(nullptr);
+  }
+  return a;
+}
+
+nlohmann::json poseJson(const Pose& M) { return poseToRowMajor(M); }
+
+std::string formatPlusMinus(double mean, double std, int decimals) {
+  char buffer[64];
+  std::snprintf(buffer, sizeof buffer, "%.*f ± %.*f", decimals, mean, decimals, std);
+  return buffer;
+}
+
+}  // namespace
+
+nlohmann::json EvalSummary::toJson() const {
+  nlohmann::json j;
+  j["controller"] = controller;
+  j["object"] = object;
+  j["trials"] = trials;
+  j["seed"] = seed;
+  j["success_rate"] = successRate;
+  j["successes"] = successes;
+  j["ts_mean"] = tsMean;
+  j["ts_std"] = tsStd;
+  j["re_mean_rad"] = reMeanRad;
+  j["re_std_rad"] = reStdRad;
+  j["te_mean_cm"] = teMeanCm;
+  j["te_std_cm"] = teStdCm;
+  j["failures"] = failures;
+  j["inference_us_mean"] = inferenceUsMean;
+  j["noise_px"] = noisePx;
+  j["wall_seconds"] = wallSeconds;
+  return j;
+}
+
+std::string EvalSummary::tableHeader() {
+  return "| Controller | SR (%) | TS (0.1 s) | RE (rad) | TE (cm) | Inference (µs) |\n"
+         "| --- | --- | --- | --- | --- | --- |";
+}
+
+std::string EvalSummary::tableRow() const {
+  char sr[32], inference[32];
+  std::snprintf(sr, sizeof sr, "%.1f", 100.0 * successRate);
+  std::snprintf(inference, sizeof inference, "%.2f", inferenceUsMean);
+  std::ostringstream row;
+  row << "| " << controller << " | " << sr << " | " << formatPlusMinus(tsMean, tsStd, 2) << " | "
+      << formatPlusMinus(reMeanRad, reStdRad, 3) << " | " << formatPlusMinus(teMeanCm, teStdCm, 3)
+      << " | " << inference << " |";
+  return row.str();
+}
+
+EvalSummary summarize(const std::vector<EpisodeResult>& episodes, const EvalRequest& request) {
+  EvalSummary s;
+  s.controller = request.controllerName;
+  s.object = request.object.name;
+  s.trials = static_cast<int>(episodes.size());
+  s.seed = request.seed;
+  s.noisePx = request.noisePx;
+  for (EpisodeReason r : allReasons()) {
+    if (r != EpisodeReason::Converged && r != EpisodeReason::PoseTolerance) s.failures[reasonName(r)] = 0;
+  }
+  std::vector<double> ts, re, te;
+  double controllerSeconds = 0.0;
+  long controllerCalls = 0;
+  for (const EpisodeResult& e : episodes) {
+    controllerSeconds += e.controllerSeconds;
+    controllerCalls += e.controllerCalls;
+    if (!e.success) {
+      ++s.failures[reasonName(e.reason)];
+      continue;
+    }
+    ++s.successes;
+    ts.push_back(e.steps);
+    re.push_back(e.reRad);
+    te.push_back(e.teCm);
+  }
+  s.successRate = s.trials > 0 ? static_cast<double>(s.successes) / s.trials : 0.0;
+  const MeanStd tsStats = meanStd(ts), reStats = meanStd(re), teStats = meanStd(te);
+  s.tsMean = tsStats.mean;
+  s.tsStd = tsStats.std;
+  s.reMeanRad = reStats.mean;
+  s.reStdRad = reStats.std;
+  s.teMeanCm = teStats.mean;
+  s.teStdCm = teStats.std;
+  s.inferenceUsMean = controllerCalls > 0 ? 1e6 * controllerSeconds / controllerCalls : 0.0;
+  return s;
+}
+
+EvalOutcome evaluate(const EvalRequest& request, const ControllerFactory& makeController,
+                     const ProgressCallback& progress) {
+  const auto start = std::chrono::steady_clock::now();
+  EpisodeSampler sampler(request.object, request.camera, request.protocol, request.seed);
+  EpisodeRunner runner(request.object, request.camera, request.protocol);
+  std::unique_ptr<Controller> controller = makeController();
+  EpisodeOptions options;
+  options.noisePx = request.noisePx;
+  options.recordTrajectory = request.recordTrajectories;
+
+  EvalOutcome outcome;
+  for (int i = 0; i < request.trials; ++i) {
+    outcome.episodes.push_back(runner.run(sampler.episode(i), *controller, options));
+    if (progress && !progress(i + 1, request.trials)) {
+      outcome.cancelled = true;
+      break;
+    }
+  }
+  outcome.summary = summarize(outcome.episodes, request);
+  outcome.summary.wallSeconds =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  return outcome;
+}
+
+nlohmann::json episodeToJson(const EpisodeResult& e) {
+  return {{"index", e.index},
+          {"success", e.success},
+          {"reason", reasonName(e.reason)},
+          {"steps", e.steps},
+          {"re_rad", e.reRad},
+          {"te_cm", e.teCm},
+          {"oMd", poseJson(e.oMd)},
+          {"oMc0", poseJson(e.oMc0)},
+          {"oMc_final", poseJson(e.oMcFinal)}};
+}
+
+nlohmann::json stepToJson(const StepRecord& r, bool withObserved) {
+  nlohmann::json j = {{"step", r.step},        {"oMc", poseJson(r.oMc)}, {"s", vectorJson(r.s)},
+                      {"s_star", vectorJson(r.sStar)}, {"Z", vectorJson(r.Z)},
+                      {"Z_star", vectorJson(r.ZStar)}};
+  if (r.hasCommand) j["v"] = vectorJson(r.v);
+  else j["v"] = nullptr;
+  if (withObserved) {
+    j["s_observed"] = vectorJson(r.sObserved);
+    j["s_star_observed"] = vectorJson(r.sStarObserved);
+  }
+  return j;
+}
+
+void writeEvalOutputs(const EvalOutcome& outcome, const EvalRequest& request,
+                      const std::string& dir) {
+  namespace fs = std::filesystem;
+  std::error_code error;
+  fs::create_directories(dir, error);
+  if (error) throw std::runtime_error(dir + ": cannot create folder: " + error.message());
+
+  std::string episodes;
+  for (const EpisodeResult& e : outcome.episodes) episodes += episodeToJson(e).dump() + "\n";
+  writeFileAtomically((fs::path(dir) / "episodes.jsonl").string(), episodes);
+
+  if (request.recordTrajectories) {
+    const fs::path trajectories = fs::path(dir) / "trajectories";
+    fs::create_directories(trajectories, error);
+    if (error) throw std::runtime_error(trajectories.string() + ": cannot create folder");
+    const bool withObserved = request.noisePx > 0.0;
+    for (const EpisodeResult& e : outcome.episodes) {
+      std::string lines;
+      for (const StepRecord& r : e.trajectory) lines += stepToJson(r, withObserved).dump() + "\n";
+      char name[32];
+      std::snprintf(name, sizeof name, "%04d.jsonl", e.index);
+      writeFileAtomically((trajectories / name).string(), lines);
+    }
+  }
+  // The summary last: its presence means the run is complete.
+  writeFileAtomically((fs::path(dir) / "summary.json").string(),
+                      outcome.summary.toJson().dump(2) + "\n");
+}
+
+}  // namespace hyperservo

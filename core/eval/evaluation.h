@@ -1,0 +1,79 @@
+#pragma once
+// Evaluation of one controller on N seeded episodes, with the paper's
+// metrics, and the files of `hyperservo eval`.
+//
+//   EvalRequest request{object, camera, ProtocolConfig::simulation(), "pbvs", 500, 1};
+//   EvalOutcome out = evaluate(request, [&] { return makeController("pbvs", context); },
+//                              [](int done, int total) { return true; });
+//   writeEvalOutputs(out, "runs/pbvs", /*trajectories=*/false);
+
+#include "control/controller.h"
+#include "eval/episode_runner.h"
+
+#include <nlohmann/json.hpp>
+
+#include <functional>
+#include <map>
+#include <memory>
+#include <string>
+
+namespace hyperservo {
+
+struct EvalRequest {
+  ObjectModel object;
+  CameraModel camera;
+  ProtocolConfig protocol;
+  std::string controllerName;
+  int trials = 500;
+  std::uint64_t seed = 1;
+  double noisePx = 0.0;
+  bool recordTrajectories = false;
+};
+
+// The paper's metrics: SR over all trials; TS, RE, TE mean and (population)
+// std over the successful trials only.
+struct EvalSummary {
+  std::string controller;
+  std::string object;
+  int trials = 0;
+  std::uint64_t seed = 0;
+  double successRate = 0.0;  // 0-1
+  int successes = 0;
+  double tsMean = 0.0, tsStd = 0.0;
+  double reMeanRad = 0.0, reStdRad = 0.0;
+  double teMeanCm = 0.0, teStdCm = 0.0;
+  std::map<std::string, int> failures;  // count per reason of failed episodes
+  double inferenceUsMean = 0.0;         // controller time per control step
+  double noisePx = 0.0;
+  double wallSeconds = 0.0;
+
+  nlohmann::json toJson() const;
+  // The paper's table row: SR %, TS, RE, TE with ± std.
+  std::string tableRow() const;
+  static std::string tableHeader();
+};
+
+EvalSummary summarize(const std::vector<EpisodeResult>& episodes, const EvalRequest& request);
+
+struct EvalOutcome {
+  EvalSummary summary;
+  std::vector<EpisodeResult> episodes;
+  bool cancelled = false;  // the progress callback asked to stop
+};
+
+using ControllerFactory = std::function<std::unique_ptr<Controller>()>;
+// Returns false to cancel; called after every episode.
+using ProgressCallback = std::function<bool(int done, int total)>;
+
+EvalOutcome evaluate(const EvalRequest& request, const ControllerFactory& makeController,
+                     const ProgressCallback& progress);
+
+nlohmann::json episodeToJson(const EpisodeResult& episode);
+nlohmann::json stepToJson(const StepRecord& step, bool withObserved);
+
+// summary.json, episodes.jsonl and (with trajectories) trajectories/NNNN.jsonl,
+// each written atomically. Creates `dir`.
+void writeEvalOutputs(const EvalOutcome& outcome, const EvalRequest& request,
+                      const std::string& dir);
+
+}  // namespace hyperservo

@@ -1,0 +1,88 @@
+#include "eval/protocol.h"
+
+#include "util/json_io.h"
+
+#include <cmath>
+#include <map>
+
+namespace hyperservo {
+
+namespace {
+
+// One table of (JSON name, field) pairs drives loading and saving alike.
+template <typename Visitor>
+void visitFields(ProtocolConfig& c, Visitor&& visit) {
+  visit("desired_xy_m", c.desiredXY);
+  visit("desired_z_m", c.desiredZ);
+  visit("desired_z_spread_m", c.desiredZSpread);
+  visit("initial_xy_m", c.initialXY);
+  visit("initial_z_m", c.initialZ);
+  visit("initial_z_spread_m", c.initialZSpread);
+  visit("step_s", c.stepSeconds);
+  visit("velocity_limit", c.velocityLimit);
+  visit("keypoint_tolerance_px", c.keypointTolerancePx);
+  visit("max_steps", c.maxSteps);
+  visit("rotation_tolerance_rad", c.rotationToleranceRad);
+  visit("translation_tolerance_cm", c.translationToleranceCm);
+  visit("workspace_xy_m", c.workspaceXY);
+  visit("workspace_z_min_m", c.workspaceZMin);
+  visit("workspace_z_max_m", c.workspaceZMax);
+  visit("camera_radius_m", c.cameraRadius);
+}
+
+}  // namespace
+
+ProtocolConfig ProtocolConfig::realRobot() {
+  ProtocolConfig c;
+  c.maxSteps = 200;
+  c.translationToleranceCm = 1.732;
+  return c;
+}
+
+ProtocolConfig ProtocolConfig::loadByNameOrPath(const std::string& nameOrPath) {
+  if (nameOrPath == "sim") return simulation();
+  if (nameOrPath == "real") return realRobot();
+  return load(nameOrPath);
+}
+
+ProtocolConfig ProtocolConfig::load(const std::string& file) {
+  const JsonDocument doc = JsonDocument::load(file);
+  const JsonField root = doc.root();
+  root.requireObject();
+  ProtocolConfig c = root.has("preset") && root.string("preset") == "real" ? realRobot()
+                                                                           : simulation();
+  std::map<std::string, bool> known{{"preset", true}};
+  visitFields(c, [&](const char* name, auto& field) {
+    known[name] = true;
+    if (!root.has(name)) return;
+    using T = std::decay_t<decltype(field)>;
+    if constexpr (std::is_same_v<T, int>) {
+      field = root.positiveInteger(name);
+    } else {
+      field = root.number(name);
+      if (field < 0.0) root.member(name).fail("must not be negative");
+    }
+  });
+  for (const auto& item : root.raw().items()) {
+    if (!known.count(item.key())) root.member(item.key()).fail("unknown protocol field");
+  }
+  if (c.stepSeconds <= 0.0) root.member("step_s").fail("must be positive");
+  if (c.workspaceZMin >= c.workspaceZMax) {
+    root.member("workspace_z_min_m").fail("must be below workspace_z_max_m");
+  }
+  return c;
+}
+
+std::string ProtocolConfig::toJson() const {
+  nlohmann::json j;
+  ProtocolConfig copy = *this;
+  visitFields(copy, [&](const char* name, auto& field) { j[name] = field; });
+  return j.dump(2) + "\n";
+}
+
+bool ProtocolConfig::insideWorkspace(const Eigen::Vector3d& p) const {
+  return std::abs(p.x()) <= workspaceXY && std::abs(p.y()) <= workspaceXY &&
+         p.z() >= workspaceZMin && p.z() <= workspaceZMax;
+}
+
+}  // namespace hyperservo

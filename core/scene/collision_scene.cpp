@@ -1,0 +1,87 @@
+#include "scene/collision_scene.h"
+
+#include <btBulletCollisionCommon.h>
+
+namespace hyperservo {
+
+namespace {
+
+btTransform toBullet(const Pose& M) {
+  const Eigen::Matrix3d R = M.rotation();
+  btMatrix3x3 basis(R(0, 0), R(0, 1), R(0, 2), R(1, 0), R(1, 1), R(1, 2), R(2, 0), R(2, 1),
+                    R(2, 2));
+  const Eigen::Vector3d t = M.translation();
+  return btTransform(basis, btVector3(t.x(), t.y(), t.z()));
+}
+
+// Reports whether any contact point has reached zero distance.
+struct TouchCallback : btCollisionWorld::ContactResultCallback {
+  bool touching = false;
+  btScalar addSingleResult(btManifoldPoint& point, const btCollisionObjectWrapper*, int, int,
+                           const btCollisionObjectWrapper*, int, int) override {
+    if (point.getDistance() <= 0.0) touching = true;
+    return 0;
+  }
+};
+
+}  // namespace
+
+struct CollisionScene::BulletWorld {
+  btDefaultCollisionConfiguration configuration;
+  btCollisionDispatcher dispatcher{&configuration};
+  btDbvtBroadphase broadphase;
+  btCollisionWorld world{&dispatcher, &broadphase, &configuration};
+
+  btStaticPlaneShape tableShape{btVector3(0, 0, 1), 0};
+  btBoxShape objectShape;
+  btSphereShape cameraShape;
+  btCollisionObject table, object, camera;
+
+  BulletWorld(const ObjectModel& model, double cameraRadius)
+      : objectShape(btVector3(0.5 * (model.collisionMax.x() - model.collisionMin.x()),
+                              0.5 * (model.collisionMax.y() - model.collisionMin.y()),
+                              0.5 * (model.collisionMax.z() - model.collisionMin.z()))),
+        cameraShape(cameraRadius) {
+    // Bullet's default margin (4 cm) would swell a 2 mm tag plate.
+    objectShape.setMargin(0.0);
+    table.setCollisionShape(&tableShape);
+    table.setCollisionFlags(btCollisionObject::CF_STATIC_OBJECT);
+    const Eigen::Vector3d centre = 0.5 * (model.collisionMin + model.collisionMax);
+    object.setCollisionShape(&objectShape);
+    object.setWorldTransform(btTransform(btQuaternion::getIdentity(),
+                                         btVector3(centre.x(), centre.y(), centre.z())));
+    object.setCollisionFlags(btCollisionObject::CF_STATIC_OBJECT);
+    camera.setCollisionShape(&cameraShape);
+    camera.setCollisionFlags(btCollisionObject::CF_KINEMATIC_OBJECT);
+    world.addCollisionObject(&table);
+    world.addCollisionObject(&object);
+    world.addCollisionObject(&camera);
+  }
+  ~BulletWorld() {
+    world.removeCollisionObject(&camera);
+    world.removeCollisionObject(&object);
+    world.removeCollisionObject(&table);
+  }
+};
+
+CollisionScene::CollisionScene(const ObjectModel& object, double cameraRadius)
+    : world_(std::make_unique<BulletWorld>(object, cameraRadius)) {}
+
+CollisionScene::~CollisionScene() = default;
+
+void CollisionScene::setCameraPose(const Pose& oMc) {
+  oMc_ = oMc;
+  world_->camera.setWorldTransform(toBullet(oMc));
+}
+
+void CollisionScene::integrate(const Twist& cameraTwist, double dt) {
+  setCameraPose(oMc_ * se3Exp(cameraTwist, dt));
+}
+
+bool CollisionScene::cameraInCollision() const {
+  TouchCallback callback;
+  world_->world.contactTest(&world_->camera, callback);
+  return callback.touching;
+}
+
+}  // namespace hyperservo

@@ -1,0 +1,45 @@
+#pragma once
+// An object's 3D feature points (the paper's "3D model") and its appearance.
+//
+//   ObjectModel tag = ObjectModel::loadByNameOrPath("apriltag");
+//   Eigen::Vector3d c = tag.centroid();
+
+#include <Eigen/Core>
+#include <nlohmann/json.hpp>
+
+#include <string>
+#include <vector>
+
+namespace hyperservo {
+
+struct Keypoint {
+  std::string name;
+  Eigen::Vector3d position;  // metres, object frame
+  std::string color;         // "#rrggbb"
+};
+
+struct ObjectModel {
+  std::string name;
+  std::vector<Keypoint> keypoints;
+  // Free-form description for renderers (tag family and id, plate, mesh...).
+  nlohmann::json appearance = nlohmann::json::object();
+  // Axis-aligned box (object frame) used as the object's collision body.
+  Eigen::Vector3d collisionMin = Eigen::Vector3d::Zero();
+  Eigen::Vector3d collisionMax = Eigen::Vector3d::Zero();
+  std::string sourceFile;
+
+  // Throws InputError naming the file and field: not JSON, missing or
+  // mistyped fields, non-finite numbers, fewer than 3 keypoints, duplicate
+  // names, keypoints all on one line.
+  static ObjectModel load(const std::string& file);
+  static ObjectModel parse(const nlohmann::json& j, const std::string& file);
+  // A built-in name ("apriltag", "charging_port", "toy_horse") or a file path.
+  static ObjectModel loadByNameOrPath(const std::string& nameOrPath);
+  static std::vector<std::string> builtInNames();
+
+  std::size_t size() const { return keypoints.size(); }
+  std::vector<Eigen::Vector3d> points() const;
+  Eigen::Vector3d centroid() const;
+};
+
+}  // namespace hyperservo

@@ -1,0 +1,139 @@
+#include "util/json_io.h"
+
+#include <cmath>
+#include <cstdio>
+#include <fstream>
+#include <sstream>
+#include <system_error>
+
+#include <fcntl.h>
+#include <unistd.h>
+
+namespace hyperservo {
+
+namespace {
+std::string typeName(const nlohmann::json& j) { return j.type_name(); }
+}  // namespace
+
+JsonField::JsonField(const nlohmann::json& value, std::string file, std::string path)
+    : value_(value), file_(std::move(file)), path_(std::move(path)) {}
+
+void JsonField::fail(const std::string& what) const {
+  std::string where = file_;
+  where += ": ";
+  where += path_.empty() ? std::string("(top level)") : path_;
+  throw InputError(where + ": " + what);
+}
+
+void JsonField::requireObject() const {
+  if (!value_.is_object()) fail("expected an object, got " + typeName(value_));
+}
+
+bool JsonField::has(const std::string& key) const {
+  return value_.is_object() && value_.contains(key);
+}
+
+JsonField JsonField::member(const std::string& key) const {
+  requireObject();
+  const std::string childPath = path_.empty() ? key : path_ + "." + key;
+  auto it = value_.find(key);
+  if (it == value_.end()) JsonField(value_, file_, childPath).fail("missing field");
+  return JsonField(*it, file_, childPath);
+}
+
+std::size_t JsonField::arraySize() const {
+  if (!value_.is_array()) fail("expected an array, got " + typeName(value_));
+  return value_.size();
+}
+
+JsonField JsonField::element(std::size_t index) const {
+  const std::size_t size = arraySize();
+  const std::string childPath = path_ + "[" + std::to_string(index) + "]";
+  if (index >= size) JsonField(value_, file_, childPath).fail("missing array element");
+  return JsonField(value_[index], file_, childPath);
+}
+
+double JsonField::asNumber() const {
+  if (!value_.is_number()) fail("expected a number, got " + typeName(value_));
+  const double x = value_.get<double>();
+  if (!std::isfinite(x)) fail("expected a finite number, got " + value_.dump());
+  return x;
+}
+
+std::string JsonField::asString() const {
+  if (!value_.is_string()) fail("expected a string, got " + typeName(value_));
+  return value_.get<std::string>();
+}
+
+double JsonField::number(const std::string& key) const { return member(key).asNumber(); }
+
+double JsonField::positiveNumber(const std::string& key) const {
+  JsonField f = member(key);
+  const double x = f.asNumber();
+  if (!(x > 0.0)) f.fail("expected a positive number, got " + f.raw().dump());
+  return x;
+}
+
+int JsonField::positiveInteger(const std::string& key) const {
+  JsonField f = member(key);
+  const double x = f.asNumber();
+  if (!f.raw().is_number_integer() && std::floor(x) != x) {
+    f.fail("expected a whole number, got " + f.raw().dump());
+  }
+  if (x < 1 || x > 1e6) f.fail("expected a whole number in [1, 1000000], got " + f.raw().dump());
+  return static_cast<int>(x);
+}
+
+std::string JsonField::string(const std::string& key) const { return member(key).asString(); }
+
+std::vector<double> JsonField::numbers(const std::string& key, std::size_t expectedSize) const {
+  JsonField f = member(key);
+  const std::size_t size = f.arraySize();
+  if (size != expectedSize) {
+    f.fail("expected " + std::to_string(expectedSize) + " numbers, got " + std::to_string(size));
+  }
+  std::vector<double> out;
+  for (std::size_t i = 0; i < size; ++i) out.push_back(f.element(i).asNumber());
+  return out;
+}
+
+JsonDocument JsonDocument::load(const std::string& file) {
+  std::ifstream in(file, std::ios::binary);
+  if (!in) throw InputError(file + ": cannot open file");
+  std::stringstream buffer;
+  buffer << in.rdbuf();
+  JsonDocument doc;
+  doc.file_ = file;
+  try {
+    doc.json_ = nlohmann::json::parse(buffer.str());
+  } catch (const nlohmann::json::parse_error& e) {
+    throw InputError(file + ": not valid JSON (byte " + std::to_string(e.byte) + ")");
+  }
+  return doc;
+}
+
+void writeFileAtomically(const std::string& path, const std::string& contents) {
+  const std::string temporary = path + ".tmp" + std::to_string(::getpid());
+  {
+    std::ofstream out(temporary, std::ios::binary | std::ios::trunc);
+    if (!out) throw std::runtime_error(path + ": cannot write (cannot create " + temporary + ")");
+    out << contents;
+    out.flush();
+    if (!out) {
+      std::remove(temporary.c_str());
+      throw std::runtime_error(path + ": write failed");
+    }
+  }
+  // Flush to disk before the rename so a crash cannot leave an empty file.
+  const int fd = ::open(temporary.c_str(), O_RDONLY);
+  if (fd >= 0) {
+    ::fsync(fd);
+    ::close(fd);
+  }
+  if (std::rename(temporary.c_str(), path.c_str()) != 0) {
+    std::remove(temporary.c_str());
+    throw std::runtime_error(path + ": cannot rename " + temporary + " into place");
+  }
+}
+
+}  // namespace hyperservo

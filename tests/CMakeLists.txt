@@ -1,0 +1,7 @@
+find_package(GTest REQUIRED)
+include(GoogleTest)
+add_subdirectory(core)
+add_subdirectory(app)
+if(HYPERSERVO_BUILD_WIDGETS)
+  add_subdirectory(widgets)
+endif()
