@@ -97,17 +97,112 @@ std::vector<double> JsonField::numbers(const std::string& key, std::size_t expec
   return out;
 }
 
+namespace {
+
+// Builds the DOM like nlohmann's own parser while tracking the path of the
+// value being read, so that a syntax error or an out-of-range number is
+// reported as "keypoints[1].position[2]" rather than as a byte offset.
+class PathTrackingParser : public nlohmann::detail::json_sax_dom_parser<nlohmann::json> {
+  using Base = nlohmann::detail::json_sax_dom_parser<nlohmann::json>;
+
+ public:
+  explicit PathTrackingParser(nlohmann::json& result) : Base(result, true) {}
+
+  bool null() { return value(Base::null()); }
+  bool boolean(bool v) { return value(Base::boolean(v)); }
+  bool number_integer(number_integer_t v) { return value(Base::number_integer(v)); }
+  bool number_unsigned(number_unsigned_t v) { return value(Base::number_unsigned(v)); }
+  bool number_float(number_float_t v, const string_t& s) { return value(Base::number_float(v, s)); }
+  bool string(string_t& v) { return value(Base::string(v)); }
+  bool binary(binary_t& v) { return value(Base::binary(v)); }
+  bool start_object(std::size_t n) {
+    frames_.push_back({false, 0, ""});
+    return Base::start_object(n);
+  }
+  bool key(string_t& k) {
+    frames_.back().key = k;
+    return Base::key(k);
+  }
+  bool end_object() {
+    frames_.pop_back();
+    return value(Base::end_object());
+  }
+  bool start_array(std::size_t n) {
+    frames_.push_back({true, 0, ""});
+    return Base::start_array(n);
+  }
+  bool end_array() {
+    frames_.pop_back();
+    return value(Base::end_array());
+  }
+  bool parse_error(std::size_t position, const std::string& token, const nlohmann::detail::exception& e) {
+    errorPosition_ = position;
+    errorToken_ = token;
+    errorIsRange_ = e.id == 406;
+    return false;
+  }
+
+  std::string path() const {
+    std::string p;
+    for (const Frame& f : frames_) {
+      if (f.isArray) p += "[" + std::to_string(f.index) + "]";
+      else if (!f.key.empty()) p += (p.empty() ? "" : ".") + f.key;
+    }
+    return p;
+  }
+  std::size_t errorPosition() const { return errorPosition_; }
+  const std::string& errorToken() const { return errorToken_; }
+  bool errorIsRange() const { return errorIsRange_; }
+
+ private:
+  struct Frame {
+    bool isArray;
+    std::size_t index;
+    std::string key;
+  };
+  // After a complete value, an enclosing array moves to its next element.
+  bool value(bool ok) {
+    if (!frames_.empty() && frames_.back().isArray) ++frames_.back().index;
+    return ok;
+  }
+  std::vector<Frame> frames_;
+  std::size_t errorPosition_ = 0;
+  std::string errorToken_;
+  bool errorIsRange_ = false;
+};
+
+std::string lineAndColumn(const std::string& text, std::size_t position) {
+  std::size_t line = 1, column = 1;
+  for (std::size_t i = 0; i + 1 < position && i < text.size(); ++i) {
+    if (text[i] == '\n') {
+      ++line;
+      column = 1;
+    } else {
+      ++column;
+    }
+  }
+  return "line " + std::to_string(line) + ", column " + std::to_string(column);
+}
+
+}  // namespace
+
 JsonDocument JsonDocument::load(const std::string& file) {
   std::ifstream in(file, std::ios::binary);
   if (!in) throw InputError(file + ": cannot open file");
   std::stringstream buffer;
   buffer << in.rdbuf();
+  const std::string text = buffer.str();
   JsonDocument doc;
   doc.file_ = file;
-  try {
-    doc.json_ = nlohmann::json::parse(buffer.str());
-  } catch (const nlohmann::json::parse_error& e) {
-    throw InputError(file + ": not valid JSON (byte " + std::to_string(e.byte) + ")");
+  PathTrackingParser parser(doc.json_);
+  if (!nlohmann::json::sax_parse(text, &parser)) {
+    const std::string path = parser.path();
+    const std::string where = file + ": " + (path.empty() ? "" : path + ": ");
+    if (parser.errorIsRange()) {
+      throw InputError(where + "expected a finite number, got " + parser.errorToken());
+    }
+    throw InputError(where + "not valid JSON at " + lineAndColumn(text, parser.errorPosition()) +
+                     " (near '" + parser.errorToken() + "')");
   }
   return doc;
 }

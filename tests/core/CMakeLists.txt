@@ -1,0 +1,26 @@
+# One GoogleTest executable per source file, mirroring core/.
+function(hyperservo_core_test name source)
+  add_executable(${name} ${source} ${ARGN})
+  target_link_libraries(${name} PRIVATE hyperservo::core GTest::gtest GTest::gtest_main)
+  target_compile_definitions(${name} PRIVATE
+    HYPERSERVO_TEST_DATA="${CMAKE_CURRENT_SOURCE_DIR}/data")
+  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 120)
+endfunction()
+
+hyperservo_core_test(se3_test geometry/se3_test.cpp)
+hyperservo_core_test(camera_test geometry/camera_test.cpp)
+hyperservo_core_test(object_model_test scene/object_model_test.cpp)
+hyperservo_core_test(collision_scene_test scene/collision_scene_test.cpp)
+hyperservo_core_test(controller_test control/controller_test.cpp)
+hyperservo_core_test(protocol_test eval/protocol_test.cpp)
+hyperservo_core_test(episode_sampler_test eval/episode_sampler_test.cpp)
+hyperservo_core_test(episode_runner_test eval/episode_runner_test.cpp)
+hyperservo_core_test(evaluation_test eval/evaluation_test.cpp)
+hyperservo_core_test(json_io_test util/json_io_test.cpp)
+
+# ViSP 3.5's vpServo is an independent implementation of IBVS and PBVS: the
+# oracle for our control laws.
+find_package(VISP REQUIRED COMPONENTS visp_core visp_vs visp_visual_features)
+hyperservo_core_test(visp_oracle_test control/visp_oracle_test.cpp)
+target_include_directories(visp_oracle_test SYSTEM PRIVATE ${VISP_INCLUDE_DIRS})
+target_link_libraries(visp_oracle_test PRIVATE ${VISP_LIBRARIES})

@@ -1,0 +1,97 @@
+#include "eval/episode_sampler.h"
+
+#include <gtest/gtest.h>
+
+namespace hyperservo {
+namespace {
+
+class Sampler : public ::testing::TestWithParam<std::string> {
+ protected:
+  ObjectModel object = ObjectModel::loadByNameOrPath(GetParam());
+  CameraModel camera = CameraModel::defaultCamera();
+  ProtocolConfig protocol = ProtocolConfig::simulation();
+};
+
+TEST_P(Sampler, PosesRespectTheRangesLookAtTheCentroidAndSeeEveryKeypoint) {
+  EpisodeSampler sampler(object, camera, protocol, 11);
+  const Eigen::Vector3d c = object.centroid();
+  double minRoll = 10, maxRoll = -10;
+  for (int i = 0; i < 300; ++i) {
+    const EpisodeSpec e = sampler.episode(i);
+    EXPECT_EQ(e.index, i);
+    const Eigen::Vector3d d = e.oMd.translation() - c, s = e.oMc0.translation() - c;
+    EXPECT_LE(std::abs(d.x()), 0.05);
+    EXPECT_LE(std::abs(d.y()), 0.05);
+    EXPECT_GE(d.z(), 0.10);
+    EXPECT_LE(d.z(), 0.20);
+    EXPECT_LE(std::abs(s.x()), 0.10);
+    EXPECT_LE(std::abs(s.y()), 0.10);
+    EXPECT_GE(s.z(), 0.20);
+    EXPECT_LE(s.z(), 0.40);
+    for (const Pose& M : {e.oMd, e.oMc0}) {
+      // The optical axis passes through the centroid.
+      const Eigen::Vector3d cC = M.inverse() * c;
+      EXPECT_NEAR(cC.x(), 0.0, 1e-12);
+      EXPECT_NEAR(cC.y(), 0.0, 1e-12);
+      EXPECT_GT(cC.z(), 0.0);
+      const Projection p = projectPoints(camera, M, object.points());
+      EXPECT_TRUE(p.allInImage);
+      EXPECT_TRUE(protocol.insideWorkspace(M.translation()));
+    }
+    // Roll: angle of the camera x axis about the optical axis, relative to
+    // the roll-free look-at frame.
+    const Pose base = lookAt(e.oMd.translation(), c, 0.0);
+    const Eigen::Matrix3d R = base.rotation().transpose() * e.oMd.rotation();
+    const double roll = std::atan2(R(1, 0), R(0, 0));
+    minRoll = std::min(minRoll, roll);
+    maxRoll = std::max(maxRoll, roll);
+  }
+  // Uniform over [-π, π): 300 draws reach both ends.
+  EXPECT_LT(minRoll, -3.0);
+  EXPECT_GT(maxRoll, 3.0);
+}
+
+TEST_P(Sampler, OneSeedGivesTheSameEpisodes) {
+  EpisodeSampler a(object, camera, protocol, 5), b(object, camera, protocol, 5), other(object, camera, protocol, 6);
+  for (int i : {0, 1, 17, 499}) {
+    const EpisodeSpec x = a.episode(i), y = b.episode(i), z = other.episode(i);
+    EXPECT_EQ(x.oMd.matrix(), y.oMd.matrix());
+    EXPECT_EQ(x.oMc0.matrix(), y.oMc0.matrix());
+    EXPECT_EQ(x.noiseSeed, y.noiseSeed);
+    EXPECT_NE(x.oMd.matrix(), z.oMd.matrix());
+  }
+  // Episodes do not depend on the order they are drawn in.
+  EXPECT_EQ(a.episode(3).oMc0.matrix(), b.episode(3).oMc0.matrix());
+  EXPECT_NE(a.episode(3).oMc0.matrix(), a.episode(4).oMc0.matrix());
+}
+
+INSTANTIATE_TEST_SUITE_P(BuiltIns, Sampler, ::testing::Values("apriltag", "charging_port", "toy_horse"));
+
+TEST(SeededRandom, IsPortableAndUniform) {
+  SeededRandom r(1);
+  // splitmix64's published first output for seed 1.
+  EXPECT_EQ(r.next(), 0x910a2dec89025cc1ULL);
+  SeededRandom u(9);
+  double sum = 0, sumSq = 0;
+  for (int i = 0; i < 100000; ++i) {
+    const double x = u.uniform(-1, 1);
+    ASSERT_GE(x, -1.0);
+    ASSERT_LT(x, 1.0);
+    sum += x;
+    sumSq += x * x;
+  }
+  EXPECT_NEAR(sum / 100000, 0.0, 0.01);
+  EXPECT_NEAR(sumSq / 100000, 1.0 / 3.0, 0.01);
+  SeededRandom g(4);
+  double gs = 0, gs2 = 0;
+  for (int i = 0; i < 100000; ++i) {
+    const double x = g.gaussian();
+    gs += x;
+    gs2 += x * x;
+  }
+  EXPECT_NEAR(gs / 100000, 0.0, 0.02);
+  EXPECT_NEAR(gs2 / 100000, 1.0, 0.02);
+}
+
+}  // namespace
+}  // namespace hyperservo

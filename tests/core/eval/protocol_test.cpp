@@ -1,0 +1,78 @@
+#include "eval/protocol.h"
+
+#include "util/errors.h"
+
+#include <gtest/gtest.h>
+
+#include <filesystem>
+#include <fstream>
+
+namespace hyperservo {
+namespace {
+
+std::string writeTemp(const std::string& text) {
+  const auto path = std::filesystem::temp_directory_path() / "hyperservo_protocol.json";
+  std::ofstream(path) << text;
+  return path.string();
+}
+
+TEST(Protocol, DefaultsAreThePapersSimulationValues) {
+  const ProtocolConfig p = ProtocolConfig::simulation();
+  EXPECT_DOUBLE_EQ(p.velocityLimit, 0.15);
+  EXPECT_DOUBLE_EQ(p.keypointTolerancePx, 10.0);
+  EXPECT_EQ(p.maxSteps, 600);
+  EXPECT_DOUBLE_EQ(p.rotationToleranceRad, M_PI / 36.0);
+  EXPECT_DOUBLE_EQ(p.translationToleranceCm, 0.866);
+  EXPECT_DOUBLE_EQ(p.stepSeconds, 0.1);
+  EXPECT_DOUBLE_EQ(p.desiredZ, 0.15);
+  EXPECT_DOUBLE_EQ(p.initialXY, 0.10);
+}
+
+TEST(Protocol, RealRobotThresholds) {
+  const ProtocolConfig p = ProtocolConfig::loadByNameOrPath("real");
+  EXPECT_EQ(p.maxSteps, 200);
+  EXPECT_DOUBLE_EQ(p.translationToleranceCm, 1.732);
+  EXPECT_DOUBLE_EQ(p.rotationToleranceRad, M_PI / 36.0);
+  EXPECT_DOUBLE_EQ(p.keypointTolerancePx, 10.0);
+}
+
+TEST(Protocol, FileOverridesFieldsAndRoundTrips) {
+  const ProtocolConfig p = ProtocolConfig::load(writeTemp(R"({"max_steps": 300, "velocity_limit": 0.1})"));
+  EXPECT_EQ(p.maxSteps, 300);
+  EXPECT_DOUBLE_EQ(p.velocityLimit, 0.1);
+  EXPECT_DOUBLE_EQ(p.keypointTolerancePx, 10.0);
+  const ProtocolConfig back = ProtocolConfig::load(writeTemp(p.toJson()));
+  EXPECT_EQ(back.maxSteps, 300);
+  EXPECT_DOUBLE_EQ(back.workspaceZMax, 0.60);
+  const ProtocolConfig realBased = ProtocolConfig::load(writeTemp(R"({"preset": "real", "max_steps": 250})"));
+  EXPECT_EQ(realBased.maxSteps, 250);
+  EXPECT_DOUBLE_EQ(realBased.translationToleranceCm, 1.732);
+}
+
+TEST(Protocol, BadFieldsAreNamed) {
+  auto message = [](const std::string& text) {
+    try {
+      ProtocolConfig::load(writeTemp(text));
+    } catch (const InputError& e) {
+      return std::string(e.what());
+    }
+    return std::string();
+  };
+  EXPECT_NE(message(R"({"max_step": 3})").find("max_step: unknown protocol field"), std::string::npos);
+  EXPECT_NE(message(R"({"max_steps": 2.5})").find("max_steps: expected a whole number"), std::string::npos);
+  EXPECT_NE(message(R"({"velocity_limit": "fast"})").find("velocity_limit: expected a number"), std::string::npos);
+  EXPECT_NE(message(R"({"step_s": 0})").find("step_s: must be positive"), std::string::npos);
+  EXPECT_NE(message(R"({"workspace_z_min_m": 0.7})").find("workspace_z_min_m"), std::string::npos);
+}
+
+TEST(Protocol, Workspace) {
+  const ProtocolConfig p = ProtocolConfig::simulation();
+  EXPECT_TRUE(p.insideWorkspace({0.0, 0.0, 0.3}));
+  EXPECT_TRUE(p.insideWorkspace({0.35, -0.35, 0.03}));
+  EXPECT_FALSE(p.insideWorkspace({0.36, 0.0, 0.3}));
+  EXPECT_FALSE(p.insideWorkspace({0.0, 0.0, 0.02}));
+  EXPECT_FALSE(p.insideWorkspace({0.0, 0.0, 0.61}));
+}
+
+}  // namespace
+}  // namespace hyperservo
