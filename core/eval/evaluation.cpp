@@ -192,6 +192,8 @@ void writeEvalOutputs(const EvalOutcome& outcome, const EvalRequest& request,
       writeFileAtomically((trajectories / name).string(), lines);
     }
   }
+  // The protocol the episodes ran under, so a run can be repeated exactly.
+  writeFileAtomically((fs::path(dir) / "protocol.json").string(), request.protocol.toJson());
   // The summary last: its presence means the run is complete.
   writeFileAtomically((fs::path(dir) / "summary.json").string(),
                       outcome.summary.toJson().dump(2) + "\n");

@@ -1,0 +1,5 @@
+add_executable(eval_command_test eval_command_test.cpp)
+target_link_libraries(eval_command_test PRIVATE hyperservo::core GTest::gtest GTest::gtest_main)
+target_compile_definitions(eval_command_test PRIVATE HYPERSERVO_BINARY="$<TARGET_FILE:hyperservo>")
+add_dependencies(eval_command_test hyperservo)
+gtest_discover_tests(eval_command_test DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 120)

@@ -1,0 +1,6 @@
+find_package(Qt6 REQUIRED COMPONENTS Test)
+set(CMAKE_AUTOMOC ON)
+add_executable(keypoint_image_view_test keypoint_image_view_test.cpp)
+target_link_libraries(keypoint_image_view_test PRIVATE hyperservo::widgets Qt6::Test)
+add_test(NAME KeypointImageView COMMAND keypoint_image_view_test)
+set_tests_properties(KeypointImageView PROPERTIES ENVIRONMENT "QT_QPA_PLATFORM=offscreen" TIMEOUT 60)

@@ -101,6 +101,8 @@ TEST(Evaluation, WritesSummaryEpisodesAndTrajectories) {
   }
   EXPECT_EQ(summary["trials"], 3);
   EXPECT_EQ(summary["seed"], 3);
+  // The protocol is frozen beside the results.
+  EXPECT_EQ(ProtocolConfig::load((dir / "protocol.json").string()).maxSteps, 600);
 
   std::ifstream episodes(dir / "episodes.jsonl");
   std::string line;
