@@ -23,6 +23,8 @@ find_package(nlohmann_json 3 REQUIRED)
 find_package(OpenCV 4 REQUIRED COMPONENTS core calib3d)
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(BULLET REQUIRED IMPORTED_TARGET bullet)
+# LibTorch (Debian's libtorch-dev) is used only inside core's nn/ and train/ sources.
+find_package(Torch REQUIRED)
 
 # Where the built-in object models, cameras and protocol presets live: the
 # source tree for a build-tree binary, the install prefix for an installed one.

@@ -3,6 +3,9 @@ add_executable(hyperservo
   cli_args.cpp
   progress.cpp
   eval_command.cpp
+  train_command.cpp
+  info_command.cpp
+  bench_command.cpp
 )
 target_link_libraries(hyperservo PRIVATE hyperservo::core)
 target_compile_options(hyperservo PRIVATE -Wall -Wextra)

@@ -5,6 +5,9 @@
 namespace hyperservo::cli {
 
 int runEval(int argc, char** argv);
+int runTrain(int argc, char** argv);
+int runInfo(int argc, char** argv);
+int runBench(int argc, char** argv);
 void printUsage();
 
 }  // namespace hyperservo::cli

@@ -4,6 +4,7 @@
 
 #include "control/controller.h"
 #include "eval/evaluation.h"
+#include "nn/neural_controller.h"
 #include "util/errors.h"
 #include "util/resources.h"
 
@@ -31,19 +32,20 @@ int runEval(int argc, char** argv) {
   request.noisePx = args.number("--noise-px", 0.0, 0.0, 1000.0);
   request.recordTrajectories = args.flag("--trajectories");
   const double lambda = args.number("--lambda", 0.4, 1e-6, 100.0);
+  const std::string modelPath = args.value("--model", "");
   const std::string out = args.required("--out");
   const ProgressMode mode = parseProgressMode(args.value("--progress", "bar"));
   args.finish();
 
   const ControllerContext context{request.camera, request.object, lambda};
-  // Fail on an unknown controller before any episode runs.
-  makeController(request.controllerName, context);
+  // Fail on an unknown controller or a bad model before any episode runs.
+  makeAnyController(request.controllerName, context, modelPath);
 
   ProgressReporter reporter(mode, request.controllerName);
   std::signal(SIGINT, onInterrupt);
   std::signal(SIGTERM, onInterrupt);
   const EvalOutcome outcome = evaluate(
-      request, [&] { return makeController(request.controllerName, context); },
+      request, [&] { return makeAnyController(request.controllerName, context, modelPath); },
       [&](int done, int total) {
         reporter.update(done, total);
         return !stopRequested.load();

@@ -43,6 +43,9 @@ int main(int argc, char** argv) {
   const std::string command = argv[1];
   try {
     if (command == "eval") return cli::runEval(argc - 2, argv + 2);
+    if (command == "train") return cli::runTrain(argc - 2, argv + 2);
+    if (command == "info") return cli::runInfo(argc - 2, argv + 2);
+    if (command == "bench") return cli::runBench(argc - 2, argv + 2);
     std::cerr << "hyperservo: unknown command \"" << command << "\"; see hyperservo --help\n";
     return 2;
   } catch (const InputError& e) {

@@ -11,6 +11,11 @@ add_library(hyperservo_core
   eval/episode_sampler.cpp
   eval/episode_runner.cpp
   eval/evaluation.cpp
+  nn/architecture.cpp
+  nn/model_file.cpp
+  nn/neural_controller.cpp
+  nn/torch_networks.cpp
+  train/controller_trainer.cpp
   util/json_io.cpp
   util/resources.cpp
 )
@@ -21,6 +26,6 @@ target_compile_options(hyperservo_core PRIVATE -Wall -Wextra)
 # Eigen and nlohmann types appear in core's headers; the rest stays private.
 target_link_libraries(hyperservo_core
   PUBLIC Eigen3::Eigen nlohmann_json::nlohmann_json
-  PRIVATE PkgConfig::BULLET opencv_core opencv_calib3d)
+  PRIVATE PkgConfig::BULLET opencv_core opencv_calib3d ${TORCH_LIBRARIES})
 set_source_files_properties(util/resources.cpp PROPERTIES COMPILE_DEFINITIONS
   "HYPERSERVO_RESOURCE_DIR_BUILD=\"${HYPERSERVO_RESOURCE_DIR_BUILD}\";HYPERSERVO_RESOURCE_DIR_INSTALL=\"${HYPERSERVO_RESOURCE_DIR_INSTALL}\"")

@@ -61,8 +61,12 @@ Pose EpisodeSampler::samplePose(SeededRandom& random, double xyRange, double zCe
 EpisodeSpec EpisodeSampler::episode(int index) const {
   EpisodeSpec spec;
   spec.index = index;
-  SeededRandom desired(streamSeed(seed_, index, kDesiredPose));
-  spec.oMd = samplePose(desired, protocol_.desiredXY, protocol_.desiredZ, protocol_.desiredZSpread);
+  if (heldDesired_.empty()) {
+    SeededRandom desired(streamSeed(seed_, index, kDesiredPose));
+    spec.oMd = samplePose(desired, protocol_.desiredXY, protocol_.desiredZ, protocol_.desiredZSpread);
+  } else {
+    spec.oMd = heldDesired_[static_cast<std::size_t>(index) % heldDesired_.size()];
+  }
   SeededRandom initial(streamSeed(seed_, index, kInitialPose));
   spec.oMc0 = samplePose(initial, protocol_.initialXY, protocol_.initialZ, protocol_.initialZSpread);
   spec.noiseSeed = streamSeed(seed_, index, kObservationNoise);

@@ -11,6 +11,7 @@
 #include "scene/object_model.h"
 
 #include <cstdint>
+#include <vector>
 
 namespace hyperservo {
 
@@ -42,6 +43,9 @@ class EpisodeSampler {
   EpisodeSampler(ObjectModel object, CameraModel camera, ProtocolConfig protocol,
                  std::uint64_t seed);
   EpisodeSpec episode(int index) const;
+  // Holds the desired pose: episode i uses fixed[i % size] (fine-tuning for
+  // fixed desired poses, paper Fig. 7). Initial poses stay random.
+  void holdDesiredPoses(std::vector<Pose> fixed) { heldDesired_ = std::move(fixed); }
 
   // A camera pose at centroid + (x, y, z) looking at the centroid with a
   // uniform roll, resampled until every keypoint is in view. Throws
@@ -53,6 +57,7 @@ class EpisodeSampler {
   CameraModel camera_;
   ProtocolConfig protocol_;
   std::uint64_t seed_;
+  std::vector<Pose> heldDesired_;
 };
 
 }  // namespace hyperservo

@@ -123,6 +123,7 @@ EvalOutcome evaluate(const EvalRequest& request, const ControllerFactory& makeCo
                      const ProgressCallback& progress) {
   const auto start = std::chrono::steady_clock::now();
   EpisodeSampler sampler(request.object, request.camera, request.protocol, request.seed);
+  sampler.holdDesiredPoses(request.heldDesiredPoses);
   EpisodeRunner runner(request.object, request.camera, request.protocol);
   std::unique_ptr<Controller> controller = makeController();
   EpisodeOptions options;

@@ -28,6 +28,8 @@ struct EvalRequest {
   std::uint64_t seed = 1;
   double noisePx = 0.0;
   bool recordTrajectories = false;
+  // When set, every episode's desired pose is one of these (see EpisodeSampler).
+  std::vector<Pose> heldDesiredPoses;
 };
 
 // The paper's metrics: SR over all trials; TS, RE, TE mean and (population)

@@ -107,6 +107,21 @@ ObjectModel ObjectModel::loadByNameOrPath(const std::string& nameOrPath) {
   return load(nameOrPath);
 }
 
+nlohmann::json ObjectModel::toJson() const {
+  nlohmann::json j;
+  j["name"] = name;
+  j["keypoints"] = nlohmann::json::array();
+  for (const Keypoint& k : keypoints) {
+    j["keypoints"].push_back({{"name", k.name},
+                              {"position", {k.position.x(), k.position.y(), k.position.z()}},
+                              {"color", k.color}});
+  }
+  j["appearance"] = appearance;
+  j["collision_box"] = {{"min", {collisionMin.x(), collisionMin.y(), collisionMin.z()}},
+                        {"max", {collisionMax.x(), collisionMax.y(), collisionMax.z()}}};
+  return j;
+}
+
 std::vector<Eigen::Vector3d> ObjectModel::points() const {
   std::vector<Eigen::Vector3d> out;
   out.reserve(keypoints.size());

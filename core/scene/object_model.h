@@ -37,6 +37,9 @@ struct ObjectModel {
   static ObjectModel loadByNameOrPath(const std::string& nameOrPath);
   static std::vector<std::string> builtInNames();
 
+  // The object file's JSON (loadable again by parse()).
+  nlohmann::json toJson() const;
+
   std::size_t size() const { return keypoints.size(); }
   std::vector<Eigen::Vector3d> points() const;
   Eigen::Vector3d centroid() const;

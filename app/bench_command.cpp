@@ -1,0 +1,118 @@
+#include "cli_args.h"
+#include "commands.h"
+#include "progress.h"
+
+#include "eval/evaluation.h"
+#include "nn/neural_controller.h"
+#include "util/errors.h"
+#include "util/json_io.h"
+#include "util/resources.h"
+
+#include <algorithm>
+#include <filesystem>
+#include <iostream>
+#include <sstream>
+
+namespace hyperservo::cli {
+
+namespace {
+namespace fs = std::filesystem;
+
+struct BenchEntry {
+  std::string label;       // row name
+  std::string controller;  // controller name
+  std::string model;       // model path for neural controllers
+  std::string parameters;  // "#Parameters" cell
+};
+
+// Neural models in `dir` for `object`, ordered FCN, DenseNet, AE, HPN as in the paper.
+std::vector<BenchEntry> neuralEntries(const std::string& dir, const ObjectModel& object) {
+  std::vector<BenchEntry> entries;
+  if (dir.empty()) return entries;
+  if (!fs::is_directory(dir)) throw InputError("--models: " + dir + " is not a folder");
+  std::vector<fs::path> files;
+  for (const auto& e : fs::directory_iterator(dir))
+    if (e.path().extension() == ".hsm") files.push_back(e.path());
+  std::sort(files.begin(), files.end());
+  const std::vector<Architecture> order{Architecture::Fcn, Architecture::DenseNet, Architecture::Ae, Architecture::Hpn};
+  for (Architecture a : order) {
+    for (const fs::path& p : files) {
+      const ModelFile file = ModelFile::load(p.string());
+      const ArchitectureSpec spec = NeuralNetwork::specFromMetadata(file.metadata, p.string());
+      if (spec.architecture != a) continue;
+      const auto objectName = file.metadata.contains("object") ? file.metadata["object"].value("name", "") : "";
+      if (objectName != object.name) continue;  // models of other objects
+      NeuralNetwork::fromModel(file, &object);
+      const ParameterCounts c = countParameters(spec);
+      std::string params = std::to_string(c.inLoop);
+      if (c.trainable != c.inLoop) params += " (" + std::to_string(c.trainable) + ")";
+      entries.push_back({architectureLongName(a) + " (" + p.filename().string() + ")", architectureName(a), p.string(), params});
+    }
+  }
+  return entries;
+}
+}  // namespace
+
+int runBench(int argc, char** argv) {
+  CliArgs args(argc, argv);
+  EvalRequest base;
+  base.object = ObjectModel::loadByNameOrPath(args.value("--object", "apriltag"));
+  base.camera = CameraModel::load(args.value("--camera", resourcePath("cameras/default.json")));
+  base.protocol = ProtocolConfig::loadByNameOrPath(args.value("--protocol", "sim"));
+  base.trials = static_cast<int>(args.integer("--trials", 500, 1, 1000000));
+  base.seed = static_cast<std::uint64_t>(args.integer("--seed", 1, 0, 1LL << 62));
+  base.noisePx = args.number("--noise-px", 0.0, 0.0, 1000.0);
+  const double lambda = args.number("--lambda", 0.4, 1e-6, 100.0);
+  const std::string modelsDir = args.value("--models", "");
+  const std::string out = args.required("--out");
+  const ProgressMode mode = parseProgressMode(args.value("--progress", "bar"));
+  args.finish();
+
+  std::vector<BenchEntry> entries;
+  for (const std::string& name : classicalControllerNames()) entries.push_back({name, name, "", "\\"});
+  for (BenchEntry& e : neuralEntries(modelsDir, base.object)) entries.push_back(e);
+
+  const ControllerContext context{base.camera, base.object, lambda};
+  nlohmann::json rows = nlohmann::json::array();
+  std::ostringstream table;
+  table << "# " << base.object.name << ": " << base.trials << " episodes, seed " << base.seed;
+  if (base.noisePx > 0) table << ", pixel noise σ = " << base.noisePx << " px";
+  table << "\n\n| Controller | SR (%) | TS (0.1 s) | RE (rad) | TE (cm) | #Parameters | Inference (µs) |\n"
+        << "| --- | --- | --- | --- | --- | --- | --- |\n";
+  for (const BenchEntry& entry : entries) {
+    EvalRequest request = base;
+    request.controllerName = entry.controller;
+    ProgressReporter reporter(mode, entry.label);
+    const EvalOutcome outcome = evaluate(
+        request, [&] { return makeAnyController(entry.controller, context, entry.model); },
+        [&](int done, int total) {
+          reporter.update(done, total);
+          return true;
+        });
+    reporter.finish();
+    writeEvalOutputs(outcome, request, (fs::path(out) / "runs" / entry.controller).string() +
+                                           (entry.model.empty() ? "" : "-" + fs::path(entry.model).stem().string()));
+    nlohmann::json row = outcome.summary.toJson();
+    row["label"] = entry.label;
+    row["model"] = entry.model;
+    row["parameters"] = entry.parameters;
+    rows.push_back(row);
+    // The summary's row, with the parameter column inserted before the time.
+    std::string line = outcome.summary.tableRow();
+    line.replace(2, entry.controller.size(), entry.label);
+    const auto lastBar = line.rfind('|', line.size() - 2);
+    line.insert(lastBar, "| " + entry.parameters + " ");
+    table << line << "\n";
+    if (reporter.jsonLines()) reporter.event({{"event", "row"}, {"row", row}});
+    else if (mode != ProgressMode::None) std::cerr << line << "\n";
+  }
+  table << "\nTS, RE and TE: mean ± std over successful episodes. #Parameters: in the servo loop "
+           "(trainable in brackets). Inference: mean time of one controller call.\n";
+  fs::create_directories(out);
+  writeFileAtomically((fs::path(out) / "table.json").string(), rows.dump(2) + "\n");
+  writeFileAtomically((fs::path(out) / "table.md").string(), table.str());
+  std::cout << table.str();
+  return 0;
+}
+
+}  // namespace hyperservo::cli

@@ -1,0 +1,59 @@
+#include "cli_args.h"
+#include "commands.h"
+
+#include "nn/neural_controller.h"
+#include "util/errors.h"
+
+#include <iostream>
+
+namespace hyperservo::cli {
+
+int runInfo(int argc, char** argv) {
+  if (argc < 1) throw InputError("info: expected a model file");
+  const std::string path = argv[0];
+  CliArgs args(argc - 1, argv + 1);
+  const bool json = args.flag("--json");
+  args.finish();
+  const ModelFile file = ModelFile::load(path);
+  const NeuralNetwork network = NeuralNetwork::fromModel(file);
+  const ArchitectureSpec& spec = network.spec();
+  const ParameterCounts counts = countParameters(spec);
+  const nlohmann::json& m = file.metadata;
+  if (json) {
+    std::cout << m.dump(2) << "\n";
+    return 0;
+  }
+  std::cout << "model          " << path << "\n"
+            << "architecture   " << architectureLongName(spec.architecture) << " (" << architectureName(spec.architecture)
+            << "), " << spec.keypoints << " keypoints, hidden " << spec.hidden << "\n"
+            << "parameters     " << counts.trainable << " trainable, " << counts.inLoop << " in the servo loop";
+  if (counts.frozen) std::cout << ", " << counts.frozen << " frozen (auto-encoder)";
+  std::cout << "\nlayers        ";
+  for (const auto& [name, shape] : parameterLayout(spec)) {
+    if (name.size() < 7 || name.compare(name.size() - 7, 7, ".weight") != 0) continue;
+    std::cout << " " << name.substr(0, name.size() - 7) << " " << shape[1] << "->" << shape[0];
+  }
+  std::cout << "\n";
+  if (m.contains("object")) std::cout << "object         " << m["object"].value("name", "?") << "\n";
+  if (m.contains("keypoint_names")) {
+    std::cout << "keypoint order";
+    for (const auto& k : m["keypoint_names"]) std::cout << " " << k.get<std::string>();
+    std::cout << "\n";
+  }
+  if (m.contains("camera")) std::cout << "camera         " << m["camera"].dump() << "\n";
+  if (m.contains("normalization")) std::cout << "normalization  " << m["normalization"].get<std::string>() << "\n";
+  if (m.contains("output")) std::cout << "output         " << m["output"].get<std::string>() << "\n";
+  if (m.contains("training")) {
+    std::cout << "training       " << m["training"].value("command", "") << "\n"
+              << "teacher        " << m["training"].value("teacher", "") << "\n";
+  }
+  if (m.contains("metrics") && m["metrics"].contains("validation")) {
+    const auto& v = m["metrics"]["validation"];
+    std::cout << "validation     SR " << 100.0 * v.value("success_rate", 0.0) << "% TS " << v.value("ts_mean", 0.0)
+              << " on " << v.value("trials", 0) << " episodes (seed " << v.value("seed", 0) << "), epoch "
+              << m["metrics"].value("epoch", 0) << ", " << m["metrics"].value("wall_seconds", 0.0) << " s\n";
+  }
+  return 0;
+}
+
+}  // namespace hyperservo::cli

@@ -1,0 +1,137 @@
+#include "cli_args.h"
+#include "commands.h"
+#include "progress.h"
+
+#include "train/controller_trainer.h"
+#include "util/errors.h"
+#include "util/json_io.h"
+#include "util/resources.h"
+
+#include <atomic>
+#include <csignal>
+#include <cstdio>
+#include <fstream>
+#include <iostream>
+
+namespace hyperservo::cli {
+
+namespace {
+std::atomic<bool> stopRequested{false};
+void onInterrupt(int) { stopRequested = true; }
+
+// Desired poses for fine-tuning: {"poses": [[16 numbers], ...]} or an
+// episodes.jsonl whose lines carry "oMd".
+std::vector<Pose> loadDesiredPoses(const std::string& file) {
+  std::vector<Pose> poses;
+  auto parsePose = [&](const JsonField& f) {
+    std::array<double, 16> values{};
+    if (f.arraySize() != 16) f.fail("expected 16 numbers (a row-major 4x4 pose)");
+    for (std::size_t i = 0; i < 16; ++i) values[i] = f.element(i).asNumber();
+    try {
+      poses.push_back(poseFromRowMajor(values));
+    } catch (const std::invalid_argument& e) {
+      f.fail(e.what());
+    }
+  };
+  if (file.size() > 6 && file.compare(file.size() - 6, 6, ".jsonl") == 0) {
+    std::ifstream in(file);
+    if (!in) throw InputError(file + ": cannot open file");
+    std::string line;
+    int number = 0;
+    while (std::getline(in, line)) {
+      ++number;
+      if (line.empty()) continue;
+      nlohmann::json j;
+      try {
+        j = nlohmann::json::parse(line);
+      } catch (const nlohmann::json::exception&) {
+        throw InputError(file + ": line " + std::to_string(number) + ": not valid JSON");
+      }
+      parsePose(JsonField(j, file, "line " + std::to_string(number)).member("oMd"));
+    }
+  } else {
+    const JsonDocument doc = JsonDocument::load(file);
+    const JsonField list = doc.root().member("poses");
+    for (std::size_t i = 0; i < list.arraySize(); ++i) parsePose(list.element(i));
+  }
+  if (poses.empty()) throw InputError(file + ": no desired poses");
+  return poses;
+}
+}  // namespace
+
+int runTrain(int argc, char** argv) {
+  if (argc < 1 || std::string(argv[0]) != "controller") {
+    throw InputError("train: expected \"train controller\" (observer and e2e come with later stages)");
+  }
+  std::string command = "hyperservo train";
+  for (int i = 0; i < argc; ++i) command += std::string(" ") + argv[i];
+  CliArgs args(argc - 1, argv + 1);
+  ControllerTrainConfig config;
+  config.command = command;
+  config.object = ObjectModel::loadByNameOrPath(args.value("--object", "apriltag"));
+  config.camera = CameraModel::load(args.value("--camera", resourcePath("cameras/default.json")));
+  config.protocol = ProtocolConfig::loadByNameOrPath(args.value("--protocol", "sim"));
+  config.initModel = args.value("--init", "");
+  const std::string arch = args.value("--arch", "hpn");
+  config.architecture = parseArchitecture(arch);
+  config.teacher = args.value("--teacher", "pbvs");
+  config.epochs = static_cast<int>(args.integer("--epochs", config.epochs, 1, 100000));
+  config.stepsPerEpoch = static_cast<int>(args.integer("--steps-per-epoch", config.stepsPerEpoch, 1, 100000000));
+  config.batchesPerEpoch = static_cast<int>(args.integer("--batches", config.batchesPerEpoch, 0, 100000000));
+  config.batchSize = static_cast<int>(args.integer("--batch-size", config.batchSize, 1, 1 << 20));
+  config.learningRate = args.number("--lr", config.learningRate, 1e-9, 10.0);
+  config.beta0 = args.number("--beta0", config.beta0, 0.0, 1.0);
+  config.betaDecay = args.number("--beta-decay", config.betaDecay, 0.0, 1.0);
+  config.evalEvery = static_cast<int>(args.integer("--eval-every", config.evalEvery, 1, 100000));
+  config.evalTrials = static_cast<int>(args.integer("--eval-trials", config.evalTrials, 1, 1000000));
+  config.seed = static_cast<std::uint64_t>(args.integer("--seed", static_cast<long long>(config.seed), 0, 1LL << 62));
+  config.validationSeed = static_cast<std::uint64_t>(
+      args.integer("--validation-seed", static_cast<long long>(config.validationSeed), 0, 1LL << 62));
+  config.maxDatasetSize = static_cast<int>(args.integer("--max-dataset", config.maxDatasetSize, 1000, 100000000));
+  config.threads = static_cast<int>(args.integer("--threads", 0, 0, 1024));
+  config.resume = args.flag("--resume");
+  if (args.has("--desired-poses")) config.heldDesiredPoses = loadDesiredPoses(args.value("--desired-poses", ""));
+  config.outDir = args.required("--out");
+  const ProgressMode mode = parseProgressMode(args.value("--progress", "bar"));
+  args.finish();
+
+  ProgressReporter reporter(mode, "train " + arch);
+  std::signal(SIGINT, onInterrupt);
+  std::signal(SIGTERM, onInterrupt);
+  const ControllerTrainResult result = trainController(
+      config,
+      [&](const EpochLog& e) {
+        nlohmann::json j = {{"event", "epoch"}, {"epoch", e.epoch}, {"epochs", e.epochs}, {"loss", e.loss},
+                            {"dataset_size", e.datasetSize}, {"wall_s", e.wallSeconds}};
+        if (e.successRate) {
+          j["success_rate"] = *e.successRate;
+          j["ts_mean"] = *e.tsMean;
+        }
+        if (reporter.jsonLines()) {
+          reporter.event(j);
+        } else {
+          reporter.update(e.epoch, e.epochs);
+          if (e.successRate && mode != ProgressMode::None) {
+            std::fprintf(stderr, "\nepoch %d/%d  loss %.3g  validation SR %.1f%%  TS %.1f  (%.0f s)%s\n", e.epoch,
+                         e.epochs, e.loss, 100.0 * *e.successRate, *e.tsMean, e.wallSeconds,
+                         e.best ? "  best" : "");
+          }
+        }
+        return !stopRequested.load();
+      },
+      &stopRequested);
+  reporter.finish();
+  std::signal(SIGINT, SIG_DFL);
+  std::signal(SIGTERM, SIG_DFL);
+  const nlohmann::json done = {{"event", result.stopped ? "stopped" : "done"},
+                               {"epochs_done", result.epochsDone},
+                               {"best_success_rate", result.bestSuccessRate},
+                               {"best_ts_mean", result.bestTsMean},
+                               {"best_model", result.bestModelPath},
+                               {"out", config.outDir}};
+  if (reporter.jsonLines()) reporter.event(done);
+  else std::cout << done.dump(2) << "\n";
+  return result.stopped ? 130 : 0;
+}
+
+}  // namespace hyperservo::cli

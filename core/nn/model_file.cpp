@@ -1,0 +1,166 @@
+#include "nn/model_file.h"
+
+#include "util/errors.h"
+#include "util/json_io.h"
+
+#include <cstring>
+#include <fstream>
+#include <sstream>
+
+namespace hyperservo {
+
+namespace {
+
+constexpr char kMagic[] = "HYPERSERVO-MODEL";  // 16 bytes, then the version
+constexpr std::uint32_t kVersion = 1;
+constexpr std::uint64_t kMaxTensorValues = 1ULL << 28;
+
+std::uint64_t fnv1a(const char* data, std::size_t size) {
+  std::uint64_t h = 0xcbf29ce484222325ULL;
+  for (std::size_t i = 0; i < size; ++i) {
+    h ^= static_cast<unsigned char>(data[i]);
+    h *= 0x100000001b3ULL;
+  }
+  return h;
+}
+
+template <typename T>
+void put(std::string& out, T value) {
+  out.append(reinterpret_cast<const char*>(&value), sizeof value);
+}
+
+// Reads from the file's bytes with bounds checks; every overrun is "truncated".
+class Reader {
+ public:
+  Reader(const std::string& bytes, std::size_t end, std::string file)
+      : bytes_(bytes), end_(end), file_(std::move(file)) {}
+  template <typename T>
+  T get() {
+    T value;
+    need(sizeof value);
+    std::memcpy(&value, bytes_.data() + pos_, sizeof value);
+    pos_ += sizeof value;
+    return value;
+  }
+  std::string take(std::size_t n) {
+    need(n);
+    std::string s = bytes_.substr(pos_, n);
+    pos_ += n;
+    return s;
+  }
+  void copyFloats(float* out, std::size_t n) {
+    need(n * sizeof(float));
+    std::memcpy(out, bytes_.data() + pos_, n * sizeof(float));
+    pos_ += n * sizeof(float);
+  }
+  bool atEnd() const { return pos_ == end_; }
+
+ private:
+  void need(std::size_t n) const {
+    if (n > end_ - pos_) throw InputError(file_ + ": model file is truncated");
+  }
+  const std::string& bytes_;
+  std::size_t end_;
+  std::size_t pos_ = 0;
+  std::string file_;
+};
+
+}  // namespace
+
+std::int64_t NamedTensor::numel() const {
+  std::int64_t n = 1;
+  for (std::int64_t d : shape) n *= d;
+  return n;
+}
+
+void ModelFile::save(const std::string& path) const {
+  std::string out(kMagic, 16);
+  put(out, kVersion);
+  const std::string meta = metadata.dump();
+  put(out, static_cast<std::uint64_t>(meta.size()));
+  out += meta;
+  put(out, static_cast<std::uint32_t>(tensors.size()));
+  for (const NamedTensor& t : tensors) {
+    if (t.numel() != static_cast<std::int64_t>(t.values.size())) {
+      throw std::logic_error("tensor " + t.name + ": shape and value count disagree");
+    }
+    put(out, static_cast<std::uint32_t>(t.name.size()));
+    out += t.name;
+    put(out, static_cast<std::uint32_t>(t.shape.size()));
+    for (std::int64_t d : t.shape) put(out, d);
+    out.append(reinterpret_cast<const char*>(t.values.data()), t.values.size() * sizeof(float));
+  }
+  put(out, fnv1a(out.data(), out.size()));
+  writeFileAtomically(path, out);
+}
+
+ModelFile ModelFile::load(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) throw InputError(path + ": cannot open model file");
+  std::stringstream buffer;
+  buffer << in.rdbuf();
+  const std::string bytes = buffer.str();
+  if (bytes.size() < 16 || bytes.compare(0, 16, kMagic) != 0) {
+    throw InputError(path + ": not a HyperServo model file");
+  }
+  if (bytes.size() < 16 + 4 + 8) throw InputError(path + ": model file is truncated");
+  std::uint64_t stored;
+  std::memcpy(&stored, bytes.data() + bytes.size() - 8, 8);
+  Reader reader(bytes, bytes.size() - 8, path);
+  reader.take(16);
+  const auto version = reader.get<std::uint32_t>();
+  if (version != kVersion) {
+    throw InputError(path + ": model file version " + std::to_string(version) +
+                     " is not supported (expected " + std::to_string(kVersion) + ")");
+  }
+  ModelFile m;
+  m.sourceFile = path;
+  const auto metaSize = reader.get<std::uint64_t>();
+  if (metaSize > bytes.size()) throw InputError(path + ": model file is truncated");
+  try {
+    m.metadata = nlohmann::json::parse(reader.take(metaSize));
+  } catch (const nlohmann::json::exception&) {
+    throw InputError(path + ": model metadata is corrupted");
+  }
+  const auto count = reader.get<std::uint32_t>();
+  for (std::uint32_t i = 0; i < count; ++i) {
+    NamedTensor t;
+    const auto nameSize = reader.get<std::uint32_t>();
+    if (nameSize > 4096) throw InputError(path + ": model file is corrupted (tensor name)");
+    t.name = reader.take(nameSize);
+    const auto dims = reader.get<std::uint32_t>();
+    if (dims > 8) throw InputError(path + ": model file is corrupted (tensor " + t.name + ")");
+    std::uint64_t n = 1;
+    for (std::uint32_t d = 0; d < dims; ++d) {
+      const auto size = reader.get<std::int64_t>();
+      if (size < 0 || static_cast<std::uint64_t>(size) > kMaxTensorValues) {
+        throw InputError(path + ": model file is corrupted (tensor " + t.name + " shape)");
+      }
+      t.shape.push_back(size);
+      n *= static_cast<std::uint64_t>(size);
+      if (n > kMaxTensorValues) throw InputError(path + ": model file is corrupted (tensor " + t.name + " size)");
+    }
+    t.values.resize(n);
+    reader.copyFloats(t.values.data(), n);
+    m.tensors.push_back(std::move(t));
+  }
+  if (!reader.atEnd()) throw InputError(path + ": model file is corrupted (trailing bytes)");
+  if (fnv1a(bytes.data(), bytes.size() - 8) != stored) {
+    throw InputError(path + ": model file is corrupted (checksum mismatch)");
+  }
+  return m;
+}
+
+bool ModelFile::hasTensor(const std::string& name) const {
+  for (const NamedTensor& t : tensors)
+    if (t.name == name) return true;
+  return false;
+}
+
+const NamedTensor& ModelFile::tensor(const std::string& name) const {
+  for (const NamedTensor& t : tensors)
+    if (t.name == name) return t;
+  throw InputError(sourceFile + ": model has no tensor \"" + name + "\"");
+}
+
+}  // namespace hyperservo

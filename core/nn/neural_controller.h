@@ -1,0 +1,75 @@
+#pragma once
+// Neural controllers in the servo loop, in plain Eigen (no LibTorch call per
+// step). For HPN-NC the hyper net runs once per desired pose and the loop
+// runs only the generated low-level NC; AE-NC encodes s* once.
+//
+//   ModelFile file = ModelFile::load("resources/models/apriltag_hpn.hsm");
+//   NeuralController nc(NeuralNetwork::fromModel(file, object), camera);
+//   nc.setDesired(desired);              // HPN: generates the last layer
+//   Twist v = nc.velocity(state);        // ~µs
+
+#include "control/controller.h"
+#include "nn/architecture.h"
+#include "nn/model_file.h"
+
+#include <Eigen/Core>
+
+namespace hyperservo {
+
+// Weights of one architecture, float32 as trained.
+class NeuralNetwork {
+ public:
+  // Throws InputError when the file is not a controller model, its tensors do
+  // not match its architecture, or (with `object`) its keypoints differ from
+  // the object's.
+  static NeuralNetwork fromModel(const ModelFile& file, const ObjectModel* object = nullptr);
+  static ArchitectureSpec specFromMetadata(const nlohmann::json& metadata, const std::string& file);
+
+  struct Layer {
+    Eigen::MatrixXf weight;  // [out, in]
+    Eigen::VectorXf bias;
+  };
+  // What one desired pose fixes: HPN's generated last layer, AE's latent code.
+  struct Prepared {
+    Eigen::VectorXf sStar;  // normalized desired keypoints
+    Layer generated;        // HPN only
+    Eigen::VectorXf latent;  // AE only
+  };
+
+  const ArchitectureSpec& spec() const { return spec_; }
+  Prepared prepare(const Eigen::VectorXf& sStarNormalized) const;
+  // Camera twist (0.15 tanh output) for normalized current keypoints.
+  Eigen::Matrix<float, 6, 1> forward(const Prepared& prepared, const Eigen::VectorXf& sNormalized) const;
+  // AE-NC's reconstruction of s* (for tests and `info`).
+  Eigen::VectorXf reconstruct(const Eigen::VectorXf& sStarNormalized) const;
+
+ private:
+  const Layer& layer(const std::string& name) const;
+  ArchitectureSpec spec_;
+  std::vector<std::pair<std::string, Layer>> layers_;
+};
+
+// Normalized image coordinates (x = (u - cx)/fx, y = (v - cy)/fy) of pixels
+// (u1, v1, ...): the networks' input normalization.
+Eigen::VectorXf normalizeKeypoints(const CameraModel& camera, const Eigen::VectorXd& pixels);
+
+class NeuralController : public Controller {
+ public:
+  NeuralController(NeuralNetwork network, const CameraModel& camera);
+  std::string name() const override { return architectureName(network_.spec().architecture); }
+  void setDesired(const DesiredObservation& desired) override;
+  Twist velocity(const ServoState& state) override;
+
+ private:
+  NeuralNetwork network_;
+  CameraModel camera_;
+  NeuralNetwork::Prepared prepared_;
+};
+
+// A classical controller by name, or a neural one (hpn, fcn, densenet, ae)
+// loaded from `modelPath`, whose architecture must match the name.
+std::unique_ptr<Controller> makeAnyController(const std::string& name, const ControllerContext& context,
+                                              const std::string& modelPath);
+bool isNeuralControllerName(const std::string& name);
+
+}  // namespace hyperservo

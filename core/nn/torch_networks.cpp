@@ -1,0 +1,113 @@
+#include "nn/torch_networks.h"
+
+#include "util/errors.h"
+
+namespace hyperservo {
+
+namespace {
+torch::Tensor squash(const torch::Tensor& z) { return 0.15 * torch::tanh(z); }
+}  // namespace
+
+ControllerNetImpl::ControllerNetImpl(const ArchitectureSpec& spec) : spec_(spec) {
+  const auto layout = parameterLayout(spec);
+  for (std::size_t i = 0; i < layout.size(); i += 2) {
+    const auto& [weightName, shape] = layout[i];
+    const std::string name = weightName.substr(0, weightName.size() - std::string(".weight").size());
+    std::string registered = name;
+    std::replace(registered.begin(), registered.end(), '.', '_');
+    layers_.emplace(name, register_module(registered, torch::nn::Linear(shape[1], shape[0])));
+  }
+  if (spec.architecture == Architecture::Hpn) {
+    // Small generated weights at the start keep the low-level NC out of tanh
+    // saturation (the usual hyper-network initialization).
+    torch::NoGradGuard noGrad;
+    layers_.at("hyper.2")->weight.mul_(0.1);
+    layers_.at("hyper.2")->bias.zero_();
+  }
+}
+
+torch::Tensor ControllerNetImpl::encode(const torch::Tensor& sStar) {
+  return layers_.at("encoder.1")(torch::relu(layers_.at("encoder.0")(sStar)));
+}
+
+torch::Tensor ControllerNetImpl::reconstruct(const torch::Tensor& sStar) {
+  return layers_.at("decoder.1")(torch::relu(layers_.at("decoder.0")(encode(sStar))));
+}
+
+torch::Tensor ControllerNetImpl::forward(const torch::Tensor& sStar, const torch::Tensor& s) {
+  auto L = [&](const char* name) -> torch::nn::Linear& { return layers_.at(name); };
+  const torch::Tensor e = sStar - s;
+  switch (spec_.architecture) {
+    case Architecture::Fcn:
+      return squash(L("nc.2")(torch::relu(L("nc.1")(torch::relu(L("nc.0")(e))))));
+    case Architecture::Hpn: {
+      const torch::Tensor h = torch::relu(L("nc.1")(torch::relu(L("nc.0")(e))));
+      const torch::Tensor g = L("hyper.2")(torch::relu(L("hyper.1")(torch::relu(L("hyper.0")(sStar)))));
+      const int64_t H = spec_.hidden;
+      const torch::Tensor W = g.narrow(1, 0, 6 * H).view({-1, 6, H});
+      const torch::Tensor b = g.narrow(1, 6 * H, 6);
+      return squash(torch::bmm(W, h.unsqueeze(2)).squeeze(2) + b);
+    }
+    case Architecture::Ae: {
+      // The auto-encoder is frozen in stage 1: no gradient flows into it.
+      const torch::Tensor latent = encode(sStar).detach();
+      const torch::Tensor h = torch::relu(L("nc.1")(torch::relu(L("nc.0")(torch::cat({latent, e}, 1)))));
+      return squash(L("nc.2")(h));
+    }
+    case Architecture::DenseNet: {
+      std::vector<torch::Tensor> features{sStar, s};
+      for (int i = 0; i < spec_.denseLayers; ++i) {
+        features.push_back(torch::relu(layers_.at("dense." + std::to_string(i))(torch::cat(features, 1))));
+      }
+      return squash(L("out")(torch::cat(features, 1)));
+    }
+  }
+  throw std::logic_error("unknown architecture");
+}
+
+std::vector<torch::Tensor> ControllerNetImpl::controllerParameters() {
+  std::vector<torch::Tensor> out;
+  for (auto& [name, layer] : layers_) {
+    if (name.rfind("encoder.", 0) == 0 || name.rfind("decoder.", 0) == 0) continue;
+    for (auto& p : layer->parameters()) out.push_back(p);
+  }
+  return out;
+}
+
+std::vector<torch::Tensor> ControllerNetImpl::autoEncoderParameters() {
+  std::vector<torch::Tensor> out;
+  for (auto& [name, layer] : layers_) {
+    if (name.rfind("encoder.", 0) != 0 && name.rfind("decoder.", 0) != 0) continue;
+    for (auto& p : layer->parameters()) out.push_back(p);
+  }
+  return out;
+}
+
+void ControllerNetImpl::exportTo(ModelFile& file) const {
+  file.tensors.clear();
+  for (const auto& [name, shape] : parameterLayout(spec_)) {
+    const bool isWeight = name.size() > 7 && name.compare(name.size() - 7, 7, ".weight") == 0;
+    const std::string layerName = name.substr(0, name.rfind('.'));
+    const torch::nn::Linear& layer = layers_.at(layerName);
+    const torch::Tensor t = (isWeight ? layer->weight : layer->bias).detach().to(torch::kCPU).contiguous();
+    NamedTensor out;
+    out.name = name;
+    out.shape = shape;
+    out.values.assign(t.data_ptr<float>(), t.data_ptr<float>() + t.numel());
+    file.tensors.push_back(std::move(out));
+  }
+}
+
+void ControllerNetImpl::importFrom(const ModelFile& file) {
+  torch::NoGradGuard noGrad;
+  for (const auto& [name, shape] : parameterLayout(spec_)) {
+    const NamedTensor& t = file.tensor(name);
+    if (t.shape != shape) throw InputError(file.sourceFile + ": tensor " + name + " has the wrong shape");
+    const bool isWeight = name.size() > 7 && name.compare(name.size() - 7, 7, ".weight") == 0;
+    torch::nn::Linear& layer = layers_.at(name.substr(0, name.rfind('.')));
+    torch::Tensor& target = isWeight ? layer->weight : layer->bias;
+    target.copy_(torch::from_blob(const_cast<float*>(t.values.data()), shape, torch::kFloat32));
+  }
+}
+
+}  // namespace hyperservo

@@ -1,0 +1,86 @@
+#pragma once
+// Stage 1: a neural controller imitates a PBVS teacher in simulation with
+// DAgger (paper Sec. III-A, DESIGN §5). LibTorch stays inside the .cpp.
+//
+//   ControllerTrainConfig config;            // the paper's schedule by default
+//   config.architecture = Architecture::Hpn;
+//   config.object = ObjectModel::loadByNameOrPath("apriltag");
+//   config.outDir = "runs/controller/hpn";
+//   ControllerTrainResult r = trainController(config, [](const EpochLog& e) { return true; }, nullptr);
+
+#include "eval/protocol.h"
+#include "geometry/camera.h"
+#include "nn/architecture.h"
+#include "scene/object_model.h"
+
+#include <atomic>
+#include <functional>
+#include <optional>
+#include <string>
+#include <vector>
+
+namespace hyperservo {
+
+struct ControllerTrainConfig {
+  Architecture architecture = Architecture::Hpn;
+  ArchitectureSpec spec;  // keypoints filled from the object
+  ObjectModel object;
+  CameraModel camera;
+  ProtocolConfig protocol;
+  std::string teacher = "pbvs";  // or "pbvs-centroid"
+  double teacherLambda = 0.4;
+
+  int epochs = 100;
+  int stepsPerEpoch = 10000;
+  int batchesPerEpoch = 500;
+  int batchSize = 512;
+  double learningRate = 1e-3;
+  // DAgger mixture: the teacher acts with probability beta0 * betaDecay^epoch.
+  double beta0 = 1.0;
+  double betaDecay = 0.5;
+  int maxDatasetSize = 1000000;  // oldest samples are dropped beyond this
+  int autoEncoderBatches = 2000;  // AE-NC: pre-training of the frozen auto-encoder
+
+  int evalEvery = 5;
+  int evalTrials = 100;
+  std::uint64_t seed = 12345;           // training episodes
+  std::uint64_t validationSeed = 777;   // held-out validation episodes
+  int threads = 0;                      // 0: all cores
+
+  std::string initModel;                // fine-tune from this model
+  std::vector<Pose> heldDesiredPoses;   // fine-tune for these desired poses
+  std::string outDir;
+  std::string command;                  // recorded in the model's metadata
+  bool resume = false;
+};
+
+struct EpochLog {
+  int epoch = 0;  // 1-based
+  int epochs = 0;
+  double loss = 0.0;  // mean training MSE of the epoch's batches
+  double beta = 0.0;
+  long datasetSize = 0;
+  double collectSeconds = 0.0, trainSeconds = 0.0, wallSeconds = 0.0;  // wall since the run began
+  std::optional<double> successRate, tsMean;  // on validation epochs
+  bool best = false;
+};
+
+struct ControllerTrainResult {
+  bool stopped = false;
+  int epochsDone = 0;
+  double bestSuccessRate = -1.0;
+  double bestTsMean = 0.0;
+  std::string bestModelPath;
+};
+
+// Returns false to stop after the current epoch.
+using EpochCallback = std::function<bool(const EpochLog&)>;
+
+// Runs (or, with config.resume, continues) a run in config.outDir: config.json,
+// log.jsonl, metrics.json, best.hsm (the best validated model), last.hsm and
+// the checkpoint (optimizer.pt, dataset.bin, state.json). `stop`, when set,
+// is polled between batches.
+ControllerTrainResult trainController(ControllerTrainConfig config, const EpochCallback& onEpoch,
+                                      const std::atomic<bool>* stop);
+
+}  // namespace hyperservo
