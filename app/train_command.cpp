@@ -80,6 +80,10 @@ int runTrain(int argc, char** argv) {
   config.batchesPerEpoch = static_cast<int>(args.integer("--batches", config.batchesPerEpoch, 0, 100000000));
   config.batchSize = static_cast<int>(args.integer("--batch-size", config.batchSize, 1, 1 << 20));
   config.learningRate = args.number("--lr", config.learningRate, 1e-9, 10.0);
+  config.loss = args.value("--loss", config.loss);
+  config.relativeFloor = args.number("--relative-floor", config.relativeFloor, 1e-9, 10.0);
+  config.collectTolerancePx = args.number("--collect-tolerance-px", config.collectTolerancePx, 0.0, 1e6);
+  config.finalLearningRateRatio = args.number("--final-lr-ratio", config.finalLearningRateRatio, 0.0, 1.0);
   config.beta0 = args.number("--beta0", config.beta0, 0.0, 1.0);
   config.betaDecay = args.number("--beta-decay", config.betaDecay, 0.0, 1.0);
   config.evalEvery = static_cast<int>(args.integer("--eval-every", config.evalEvery, 1, 100000));

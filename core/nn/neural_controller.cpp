@@ -3,6 +3,7 @@
 #include "util/errors.h"
 #include "util/json_io.h"
 
+#include <algorithm>
 #include <cmath>
 
 namespace hyperservo {
@@ -10,6 +11,7 @@ namespace hyperservo {
 namespace {
 
 constexpr float kOutputScale = 0.15f;
+constexpr int kMaxLayerWidth = 4096;
 
 Eigen::VectorXf relu(const Eigen::VectorXf& x) { return x.cwiseMax(0.0f); }
 
@@ -17,7 +19,7 @@ Eigen::VectorXf apply(const NeuralNetwork::Layer& l, const Eigen::VectorXf& x) {
   return l.weight * x + l.bias;
 }
 
-Eigen::Matrix<float, 6, 1> squash(const Eigen::VectorXf& z) {
+Eigen::Matrix<float, 6, 1> squash(const Eigen::Matrix<float, 6, 1>& z) {
   return (kOutputScale * z.array().tanh()).matrix();
 }
 
@@ -40,6 +42,12 @@ ArchitectureSpec NeuralNetwork::specFromMetadata(const nlohmann::json& m, const 
   if (root.has("dense_layers")) spec.denseLayers = root.positiveInteger("dense_layers");
   if (root.has("latent")) spec.latent = root.positiveInteger("latent");
   if (root.has("ae_hidden")) spec.aeHidden = root.positiveInteger("ae_hidden");
+  // The servo loop's scratch buffers hold at most kMaxLayerWidth activations.
+  const int widest = std::max({spec.hidden, spec.inputSize() + spec.latent,
+                               2 * spec.inputSize() + spec.denseLayers * spec.denseGrowth});
+  if (widest > kMaxLayerWidth) {
+    root.fail("layers wider than " + std::to_string(kMaxLayerWidth) + " units are not supported");
+  }
   return spec;
 }
 
@@ -83,12 +91,13 @@ NeuralNetwork NeuralNetwork::fromModel(const ModelFile& file, const ObjectModel*
     const std::string layerName = weightName.substr(0, weightName.size() - std::string(".weight").size());
     net.layers_.emplace_back(layerName, std::move(l));
   }
+  net.resolveLoopLayers();
   return net;
 }
 
-const NeuralNetwork::Layer& NeuralNetwork::layer(const std::string& name) const {
-  for (const auto& [n, l] : layers_)
-    if (n == name) return l;
+int NeuralNetwork::layerIndex(const std::string& name) const {
+  for (std::size_t i = 0; i < layers_.size(); ++i)
+    if (layers_[i].first == name) return static_cast<int>(i);
   throw std::logic_error("no layer " + name);
 }
 
@@ -113,38 +122,86 @@ Eigen::VectorXf NeuralNetwork::reconstruct(const Eigen::VectorXf& sStar) const {
   return apply(layer("decoder.1"), relu(apply(layer("decoder.0"), latent)));
 }
 
-Eigen::Matrix<float, 6, 1> NeuralNetwork::forward(const Prepared& p, const Eigen::VectorXf& s) const {
-  const Eigen::VectorXf e = p.sStar - s;
+namespace {
+
+// y = W x + b for a column-major W [out x in], skipping the zero inputs that a
+// ReLU leaves (about half of them). Accumulating column by column vectorizes
+// without reordering any sum; the AVX2/FMA clone runs where the CPU has it.
+__attribute__((target_clones("avx2,fma", "default")))
+void denseLayer(const float* W, const float* b, const float* x, float* y, int out, int in) {
+  for (int i = 0; i < out; ++i) y[i] = b[i];
+  for (int j = 0; j < in; ++j) {
+    const float xj = x[j];
+    if (xj == 0.0f) continue;
+    const float* column = W + static_cast<std::ptrdiff_t>(j) * out;
+    for (int i = 0; i < out; ++i) y[i] += column[i] * xj;
+  }
+}
+
+void reluInPlace(float* x, int n) {
+  for (int i = 0; i < n; ++i) x[i] = x[i] > 0.0f ? x[i] : 0.0f;
+}
+
+}  // namespace
+
+void NeuralNetwork::resolveLoopLayers() {
+  loop_.clear();
   switch (spec_.architecture) {
-    case Architecture::Fcn: {
-      const Eigen::VectorXf h = relu(apply(layer("nc.1"), relu(apply(layer("nc.0"), e))));
-      return squash(apply(layer("nc.2"), h));
-    }
-    case Architecture::Hpn: {
-      const Eigen::VectorXf h = relu(apply(layer("nc.1"), relu(apply(layer("nc.0"), e))));
-      return squash(apply(p.generated, h));
-    }
+    case Architecture::Fcn:
+    case Architecture::Ae: loop_ = {layerIndex("nc.0"), layerIndex("nc.1"), layerIndex("nc.2")}; break;
+    case Architecture::Hpn: loop_ = {layerIndex("nc.0"), layerIndex("nc.1")}; break;
+    case Architecture::DenseNet:
+      for (int i = 0; i < spec_.denseLayers; ++i) loop_.push_back(layerIndex("dense." + std::to_string(i)));
+      loop_.push_back(layerIndex("out"));
+      break;
+  }
+}
+
+Eigen::Matrix<float, 6, 1> NeuralNetwork::forward(const Prepared& p, const Eigen::VectorXf& s) const {
+  auto run = [](const Layer& l, const float* x, float* y) {
+    denseLayer(l.weight.data(), l.bias.data(), x, y, static_cast<int>(l.weight.rows()),
+               static_cast<int>(l.weight.cols()));
+  };
+  auto loopLayer = [&](int k) -> const Layer& { return layers_[loop_[k]].second; };
+  const int H = spec_.hidden;
+  const int d = spec_.inputSize();
+  Eigen::Matrix<float, 6, 1> z;
+  // Scratch on the stack keeps the loop free of heap allocations.
+  float a[kMaxLayerWidth], h[kMaxLayerWidth];
+  switch (spec_.architecture) {
+    case Architecture::Fcn:
+    case Architecture::Hpn:
     case Architecture::Ae: {
-      Eigen::VectorXf input(e.size() + p.latent.size());
-      input << p.latent, e;
-      const Eigen::VectorXf h = relu(apply(layer("nc.1"), relu(apply(layer("nc.0"), input))));
-      return squash(apply(layer("nc.2"), h));
+      int in = 0;
+      if (spec_.architecture == Architecture::Ae) {
+        for (Eigen::Index i = 0; i < p.latent.size(); ++i) a[in++] = p.latent(i);
+      }
+      for (int i = 0; i < d; ++i) a[in++] = p.sStar(i) - s(i);
+      run(loopLayer(0), a, h);
+      reluInPlace(h, H);
+      run(loopLayer(1), h, a);
+      reluInPlace(a, H);
+      run(spec_.architecture == Architecture::Hpn ? p.generated : loopLayer(2), a, z.data());
+      break;
     }
     case Architecture::DenseNet: {
       // Each dense layer sees the input and every earlier layer's output.
-      const int in = 2 * spec_.inputSize();
-      Eigen::VectorXf features(in + spec_.denseLayers * spec_.denseGrowth);
-      features.head(in) << p.sStar, s;
-      int width = in;
-      for (int i = 0; i < spec_.denseLayers; ++i) {
-        features.segment(width, spec_.denseGrowth) =
-            relu(apply(layer("dense." + std::to_string(i)), features.head(width)));
-        width += spec_.denseGrowth;
+      const int in = 2 * d;
+      for (int i = 0; i < d; ++i) {
+        a[i] = p.sStar(i);
+        a[d + i] = s(i);
       }
-      return squash(apply(layer("out"), features));
+      int used = in;
+      for (int i = 0; i < spec_.denseLayers; ++i) {
+        run(loopLayer(i), a, a + used);
+        reluInPlace(a + used, spec_.denseGrowth);
+        used += spec_.denseGrowth;
+      }
+      run(loopLayer(spec_.denseLayers), a, z.data());
+      break;
     }
   }
-  return Eigen::Matrix<float, 6, 1>::Zero();
+  return squash(z);
 }
 
 Eigen::VectorXf normalizeKeypoints(const CameraModel& camera, const Eigen::VectorXd& pixels) {

@@ -26,7 +26,7 @@ class NeuralNetwork {
   static ArchitectureSpec specFromMetadata(const nlohmann::json& metadata, const std::string& file);
 
   struct Layer {
-    Eigen::MatrixXf weight;  // [out, in]
+    Eigen::MatrixXf weight;  // [out, in], column-major
     Eigen::VectorXf bias;
   };
   // What one desired pose fixes: HPN's generated last layer, AE's latent code.
@@ -44,9 +44,12 @@ class NeuralNetwork {
   Eigen::VectorXf reconstruct(const Eigen::VectorXf& sStarNormalized) const;
 
  private:
-  const Layer& layer(const std::string& name) const;
+  int layerIndex(const std::string& name) const;
+  const Layer& layer(const std::string& name) const { return layers_[layerIndex(name)].second; }
+  void resolveLoopLayers();
   ArchitectureSpec spec_;
   std::vector<std::pair<std::string, Layer>> layers_;
+  std::vector<int> loop_;  // indices in layers_ of the layers run at every step, in order
 };
 
 // Normalized image coordinates (x = (u - cx)/fx, y = (v - cy)/fy) of pixels

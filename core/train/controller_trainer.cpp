@@ -8,6 +8,7 @@
 #include "util/json_io.h"
 
 #include <chrono>
+#include <cmath>
 #include <filesystem>
 #include <fstream>
 #include <thread>
@@ -99,6 +100,10 @@ nlohmann::json configJson(const ControllerTrainConfig& c) {
           {"batches_per_epoch", c.batchesPerEpoch},
           {"batch_size", c.batchSize},
           {"learning_rate", c.learningRate},
+          {"final_learning_rate_ratio", c.finalLearningRateRatio},
+          {"collect_tolerance_px", c.collectTolerancePx},
+          {"loss", c.loss},
+          {"relative_floor", c.relativeFloor},
           {"beta0", c.beta0},
           {"beta_decay", c.betaDecay},
           {"max_dataset_size", c.maxDatasetSize},
@@ -184,6 +189,9 @@ ControllerTrainResult trainController(ControllerTrainConfig config, const EpochC
   torch::set_num_threads(config.threads > 0 ? config.threads
                                             : static_cast<int>(std::max(1u, std::thread::hardware_concurrency())));
   torch::manual_seed(config.seed);
+  if (config.loss != "mse" && config.loss != "relative") {
+    throw InputError("--loss: expected mse or relative, got \"" + config.loss + "\"");
+  }
   if (config.teacher != "pbvs" && config.teacher != "pbvs-centroid") {
     throw InputError("--teacher: expected pbvs or pbvs-centroid, got \"" + config.teacher + "\"");
   }
@@ -248,7 +256,9 @@ ControllerTrainResult trainController(ControllerTrainConfig config, const EpochC
   const ControllerContext teacherContext{config.camera, config.object, config.teacherLambda};
   EpisodeSampler sampler(config.object, config.camera, config.protocol, config.seed);
   sampler.holdDesiredPoses(config.heldDesiredPoses);
-  EpisodeRunner runner(config.object, config.camera, config.protocol);
+  ProtocolConfig collectProtocol = config.protocol;
+  collectProtocol.keypointTolerancePx = config.collectTolerancePx;
+  EpisodeRunner runner(config.object, config.camera, collectProtocol);
 
   auto saveCheckpoint = [&](int epochsDone) {
     toModelFile(net, config, bestMetrics).save((dir / "last.hsm").string());
@@ -303,6 +313,10 @@ ControllerTrainResult trainController(ControllerTrainConfig config, const EpochC
 
     // Train: batches drawn uniformly from the aggregate.
     const auto trainStart = Clock::now();
+    const double progress = config.epochs > 1 ? static_cast<double>(epoch) / (config.epochs - 1) : 1.0;
+    const double lr = config.learningRate * (config.finalLearningRateRatio +
+                                             (1.0 - config.finalLearningRateRatio) * 0.5 * (1.0 + std::cos(M_PI * progress)));
+    for (auto& group : optimizer.param_groups()) static_cast<torch::optim::AdamOptions&>(group.options()).lr(lr);
     const long n = dataset.size();
     const torch::Tensor sStarAll = torch::from_blob(dataset.sStar.data(), {n, dataset.inputSize}, torch::kFloat32);
     const torch::Tensor sAll = torch::from_blob(dataset.s.data(), {n, dataset.inputSize}, torch::kFloat32);
@@ -313,7 +327,14 @@ ControllerTrainResult trainController(ControllerTrainConfig config, const EpochC
       if (stop && stop->load()) break;
       const torch::Tensor index = torch::randint(n, {config.batchSize}, torch::kLong);
       const torch::Tensor prediction = net->forward(sStarAll.index_select(0, index), sAll.index_select(0, index));
-      const torch::Tensor loss = torch::mse_loss(prediction, vAll.index_select(0, index));
+      const torch::Tensor target = vAll.index_select(0, index);
+      torch::Tensor loss;
+      if (config.loss == "relative") {
+        const torch::Tensor weight = 1.0 / (target.pow(2).sum(1, true) + config.relativeFloor * config.relativeFloor);
+        loss = ((prediction - target).pow(2) * weight).mean();
+      } else {
+        loss = torch::mse_loss(prediction, target);
+      }
       optimizer.zero_grad();
       loss.backward();
       optimizer.step();
@@ -355,16 +376,19 @@ ControllerTrainResult trainController(ControllerTrainConfig config, const EpochC
     nlohmann::json line = {{"epoch", entry.epoch},         {"loss", entry.loss},
                            {"beta", entry.beta},           {"dataset_size", entry.datasetSize},
                            {"collect_s", entry.collectSeconds}, {"train_s", entry.trainSeconds},
-                           {"wall_s", entry.wallSeconds},  {"batches", batches}};
+                           {"wall_s", entry.wallSeconds},  {"batches", batches},
+                           {"learning_rate", lr}};
     if (entry.successRate) {
       line["success_rate"] = *entry.successRate;
       line["ts_mean"] = *entry.tsMean;
       line["best"] = entry.best;
     }
-    log += line.dump() + "\n";
-    writeFileAtomically((dir / "log.jsonl").string(), log);
+    // An epoch cut short by a stop is not logged or counted: resuming runs it again.
+    if (!stopping) {
+      log += line.dump() + "\n";
+      writeFileAtomically((dir / "log.jsonl").string(), log);
+    }
     result.epochsDone = epoch + 1;
-    // An epoch cut short by a stop is not counted: resuming runs it again.
     saveCheckpoint(stopping ? epoch : epoch + 1);
     if (stopping) {
       result.epochsDone = epoch;

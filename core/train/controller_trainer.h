@@ -35,9 +35,20 @@ struct ControllerTrainConfig {
   int batchesPerEpoch = 500;
   int batchSize = 512;
   double learningRate = 1e-3;
+  // "mse": the paper's loss. "relative": squared error divided by
+  // (|V|^2 + relativeFloor^2), which weighs the small commands near the goal
+  // as much as the large ones far away.
+  std::string loss = "mse";
+  double relativeFloor = 0.01;
   // DAgger mixture: the teacher acts with probability beta0 * betaDecay^epoch.
   double beta0 = 1.0;
   double betaDecay = 0.5;
+  // Collection episodes run until this keypoint error (px) rather than the
+  // protocol's δf, so that D_NC holds states close to the goal, where the
+  // learner must be most precise.
+  double collectTolerancePx = 1.0;
+  // Learning rate decays by cosine annealing to learningRate * finalLearningRateRatio.
+  double finalLearningRateRatio = 0.01;
   int maxDatasetSize = 1000000;  // oldest samples are dropped beyond this
   int autoEncoderBatches = 2000;  // AE-NC: pre-training of the frozen auto-encoder
 

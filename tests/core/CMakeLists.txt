@@ -24,3 +24,10 @@ find_package(VISP REQUIRED COMPONENTS visp_core visp_vs visp_visual_features)
 hyperservo_core_test(visp_oracle_test control/visp_oracle_test.cpp)
 target_include_directories(visp_oracle_test SYSTEM PRIVATE ${VISP_INCLUDE_DIRS})
 target_link_libraries(visp_oracle_test PRIVATE ${VISP_LIBRARIES})
+
+hyperservo_core_test(architecture_test nn/architecture_test.cpp)
+hyperservo_core_test(model_file_test nn/model_file_test.cpp)
+# These two include LibTorch headers.
+hyperservo_core_test(torch_networks_test nn/torch_networks_test.cpp)
+target_link_libraries(torch_networks_test PRIVATE ${TORCH_LIBRARIES})
+hyperservo_core_test(controller_trainer_test train/controller_trainer_test.cpp)

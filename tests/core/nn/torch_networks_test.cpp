@@ -1,0 +1,82 @@
+// The Eigen servo-loop forward against the LibTorch forward, for every architecture.
+#include "nn/torch_networks.h"
+
+#include "nn/neural_controller.h"
+
+#include <gtest/gtest.h>
+
+#include <filesystem>
+
+namespace hyperservo {
+namespace {
+
+class EigenEqualsTorch : public ::testing::TestWithParam<std::tuple<Architecture, int>> {};
+
+TEST_P(EigenEqualsTorch, ForwardWithin1e5) {
+  const auto [architecture, keypoints] = GetParam();
+  torch::manual_seed(3);
+  ArchitectureSpec spec;
+  spec.architecture = architecture;
+  spec.keypoints = keypoints;
+  ControllerNet net(spec);
+  // Moderate weights so that the tanh is not saturated and differences show.
+  {
+    torch::NoGradGuard guard;
+    for (auto& p : net->parameters()) p.mul_(2.0);
+  }
+  ModelFile file;
+  net->exportTo(file);
+  file.metadata = {{"format", "hyperservo-controller"}, {"architecture", architectureName(architecture)},
+                   {"keypoints", keypoints}, {"hidden", spec.hidden}};
+  const std::string path = (std::filesystem::temp_directory_path() / "hyperservo_eigen_torch.hsm").string();
+  file.save(path);
+  const NeuralNetwork eigen = NeuralNetwork::fromModel(ModelFile::load(path));
+
+  const int batch = 64, d = spec.inputSize();
+  const torch::Tensor sStar = 0.5 * torch::randn({batch, d});
+  const torch::Tensor s = sStar + 0.3 * torch::randn({batch, d});
+  const torch::Tensor reference = net->forward(sStar, s).detach();
+  double largest = 0.0, spread = 0.0;
+  for (int b = 0; b < batch; ++b) {
+    const Eigen::VectorXf desired = Eigen::Map<const Eigen::VectorXf>(sStar[b].contiguous().data_ptr<float>(), d);
+    const Eigen::VectorXf current = Eigen::Map<const Eigen::VectorXf>(s[b].contiguous().data_ptr<float>(), d);
+    const Eigen::Matrix<float, 6, 1> v = eigen.forward(eigen.prepare(desired), current);
+    for (int k = 0; k < 6; ++k) {
+      largest = std::max(largest, std::abs(double(v(k)) - reference[b][k].item<double>()));
+      spread = std::max(spread, std::abs(double(v(k))));
+    }
+  }
+  EXPECT_LT(largest, 1e-5) << architectureName(architecture);
+  EXPECT_GT(spread, 1e-3) << "outputs must not be trivially zero";
+
+  // Save then load into a fresh LibTorch network: the same outputs.
+  ControllerNet reloaded(spec);
+  reloaded->importFrom(ModelFile::load(path));
+  EXPECT_TRUE(torch::equal(reloaded->forward(sStar, s), net->forward(sStar, s)));
+}
+
+INSTANTIATE_TEST_SUITE_P(
+    AllArchitectures, EigenEqualsTorch,
+    ::testing::Combine(::testing::Values(Architecture::Fcn, Architecture::Hpn, Architecture::DenseNet, Architecture::Ae),
+                       ::testing::Values(4, 5)));
+
+TEST(TorchNetworks, AutoEncoderIsFrozenInTheControllerLoss) {
+  ControllerNet net(ArchitectureSpec{Architecture::Ae, 4});
+  const torch::Tensor sStar = torch::randn({8, 8}), s = torch::randn({8, 8});
+  net->forward(sStar, s).sum().backward();
+  for (auto& p : net->autoEncoderParameters()) EXPECT_FALSE(p.grad().defined() && p.grad().abs().sum().item<double>() > 0);
+  for (auto& p : net->controllerParameters()) EXPECT_TRUE(p.grad().defined());
+}
+
+TEST(TorchNetworks, HyperNetGetsGradients) {
+  ControllerNet net(ArchitectureSpec{Architecture::Hpn, 4});
+  const torch::Tensor sStar = torch::randn({8, 8}), s = torch::randn({8, 8});
+  net->forward(sStar, s).pow(2).sum().backward();
+  for (auto& p : net->controllerParameters()) {
+    ASSERT_TRUE(p.grad().defined());
+    EXPECT_GT(p.grad().abs().sum().item<double>(), 0.0);
+  }
+}
+
+}  // namespace
+}  // namespace hyperservo

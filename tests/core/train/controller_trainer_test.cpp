@@ -1,0 +1,158 @@
+#include "train/controller_trainer.h"
+
+#include "control/controller.h"
+#include "eval/episode_runner.h"
+#include "nn/neural_controller.h"
+#include "util/json_io.h"
+
+#include <gtest/gtest.h>
+
+#include <filesystem>
+#include <fstream>
+
+namespace hyperservo {
+namespace {
+
+namespace fs = std::filesystem;
+
+ControllerTrainConfig tinySchedule(const std::string& name, Architecture a) {
+  ControllerTrainConfig c;
+  c.architecture = a;
+  c.object = ObjectModel::loadByNameOrPath("apriltag");
+  c.epochs = 4;
+  c.stepsPerEpoch = 600;
+  c.batchesPerEpoch = 30;
+  c.batchSize = 128;
+  c.evalEvery = 2;
+  c.evalTrials = 5;
+  c.autoEncoderBatches = 50;
+  c.threads = 1;
+  c.outDir = (fs::temp_directory_path() / ("hyperservo_train_" + name)).string();
+  c.command = "test";
+  fs::remove_all(c.outDir);
+  return c;
+}
+
+std::vector<nlohmann::json> readLog(const std::string& dir) {
+  std::vector<nlohmann::json> lines;
+  std::ifstream in(fs::path(dir) / "log.jsonl");
+  std::string line;
+  while (std::getline(in, line)) lines.push_back(nlohmann::json::parse(line));
+  return lines;
+}
+
+// Mean squared error of a model against the PBVS teacher on states of a few
+// teacher episodes (a fixed set, unlike the growing DAgger aggregate).
+double teacherError(const std::string& modelPath) {
+  const ObjectModel tag = ObjectModel::loadByNameOrPath("apriltag");
+  const CameraModel camera = CameraModel::defaultCamera();
+  NeuralController learner(NeuralNetwork::fromModel(ModelFile::load(modelPath), &tag), camera);
+  auto teacher = makeController("pbvs", {camera, tag, 0.4});
+  EpisodeSampler sampler(tag, camera, ProtocolConfig::simulation(), 4242);
+  EpisodeRunner runner(tag, camera, ProtocolConfig::simulation());
+  double sum = 0.0;
+  int count = 0;
+  for (int i = 0; i < 5; ++i) {
+    const EpisodeSpec spec = sampler.episode(i);
+    EpisodeOptions options;
+    options.recordTrajectory = true;
+    const EpisodeResult episode = runner.run(spec, *teacher, options);
+    const Projection d = projectPoints(camera, spec.oMd, tag.points());
+    learner.setDesired({d.pixels, d.depths, spec.oMd});
+    teacher->setDesired({d.pixels, d.depths, spec.oMd});
+    for (const StepRecord& r : episode.trajectory) {
+      const ServoState state{r.s, r.Z, r.oMc};
+      sum += (learner.velocity(state) - clipTwist(teacher->velocity(state), 0.15)).squaredNorm() / 6.0;
+      ++count;
+    }
+  }
+  return sum / count;
+}
+
+TEST(ControllerTrainer, TinyDaggerScheduleRunsAndLowersTheLoss) {
+  // The same seed without training batches gives the initial network.
+  ControllerTrainConfig untrained = tinySchedule("untrained", Architecture::Hpn);
+  untrained.epochs = 1;
+  untrained.batchesPerEpoch = 0;
+  trainController(untrained, {}, nullptr);
+
+  const ControllerTrainConfig c = tinySchedule("tiny", Architecture::Hpn);
+  std::vector<double> losses;
+  const ControllerTrainResult r = trainController(c, [&](const EpochLog& e) {
+    losses.push_back(e.loss);
+    return true;
+  }, nullptr);
+  EXPECT_FALSE(r.stopped);
+  EXPECT_EQ(r.epochsDone, 4);
+  ASSERT_EQ(losses.size(), 4u);
+  const double before = teacherError((fs::path(untrained.outDir) / "last.hsm").string());
+  const double after = teacherError((fs::path(c.outDir) / "last.hsm").string());
+  EXPECT_LT(after, 0.5 * before) << before << " -> " << after;
+  const auto log = readLog(c.outDir);
+  ASSERT_EQ(log.size(), 4u);
+  EXPECT_TRUE(log[1].contains("success_rate"));
+  EXPECT_EQ(log[3]["dataset_size"], 4 * 600);
+  // The best model loads as an Eigen controller with its provenance.
+  const ModelFile best = ModelFile::load((fs::path(c.outDir) / "best.hsm").string());
+  EXPECT_EQ(best.metadata["training"]["command"], "test");
+  EXPECT_EQ(best.metadata["architecture"], "hpn");
+  EXPECT_TRUE(best.metadata["metrics"].contains("validation"));
+  const ObjectModel tag = ObjectModel::loadByNameOrPath("apriltag");
+  EXPECT_NO_THROW(NeuralNetwork::fromModel(best, &tag));
+  for (const char* f : {"config.json", "metrics.json", "last.hsm", "optimizer.pt", "dataset.bin", "state.json"}) {
+    EXPECT_TRUE(fs::exists(fs::path(c.outDir) / f)) << f;
+  }
+}
+
+TEST(ControllerTrainer, EveryArchitectureTrains) {
+  for (Architecture a : {Architecture::Fcn, Architecture::DenseNet, Architecture::Ae}) {
+    ControllerTrainConfig c = tinySchedule("arch_" + architectureName(a), a);
+    c.epochs = 2;
+    const ControllerTrainResult r = trainController(c, {}, nullptr);
+    EXPECT_EQ(r.epochsDone, 2) << architectureName(a);
+    EXPECT_FALSE(r.bestModelPath.empty()) << architectureName(a);
+  }
+}
+
+TEST(ControllerTrainer, StoppedRunResumesFromItsCheckpoint) {
+  ControllerTrainConfig c = tinySchedule("resume", Architecture::Fcn);
+  c.epochs = 4;
+  int calls = 0;
+  const ControllerTrainResult first = trainController(c, [&](const EpochLog&) { return ++calls < 2; }, nullptr);
+  EXPECT_TRUE(first.stopped);
+  EXPECT_EQ(first.epochsDone, 2);
+  EXPECT_EQ(readLog(c.outDir).size(), 2u);
+  const ModelFile last = ModelFile::load((fs::path(c.outDir) / "last.hsm").string());
+
+  c.resume = true;
+  std::vector<int> epochs;
+  const ControllerTrainResult second = trainController(c, [&](const EpochLog& e) {
+    epochs.push_back(e.epoch);
+    return true;
+  }, nullptr);
+  EXPECT_FALSE(second.stopped);
+  EXPECT_EQ(second.epochsDone, 4);
+  EXPECT_EQ(epochs, (std::vector<int>{3, 4}));
+  const auto log = readLog(c.outDir);
+  ASSERT_EQ(log.size(), 4u);
+  // The aggregate carried over: two more epochs of data on top of the first two.
+  EXPECT_EQ(log[3]["dataset_size"], 4 * 600);
+  EXPECT_NE(ModelFile::load((fs::path(c.outDir) / "last.hsm").string()).tensors[0].values, last.tensors[0].values);
+}
+
+TEST(ControllerTrainer, StopFlagEndsTheEpochAndKeepsTheBestModel) {
+  ControllerTrainConfig c = tinySchedule("stopflag", Architecture::Fcn);
+  std::atomic<bool> stop{false};
+  const ControllerTrainResult r = trainController(c, [&](const EpochLog& e) {
+    if (e.epoch == 2) stop = true;  // polled between the next epoch's batches
+    return true;
+  }, &stop);
+  EXPECT_TRUE(r.stopped);
+  EXPECT_EQ(r.epochsDone, 2);
+  EXPECT_TRUE(fs::exists(fs::path(c.outDir) / "best.hsm"));
+  const auto state = JsonDocument::load((fs::path(c.outDir) / "state.json").string()).root().raw();
+  EXPECT_EQ(state["epochs_done"], 2);
+}
+
+}  // namespace
+}  // namespace hyperservo
