@@ -148,15 +148,11 @@ ModelFile toModelFile(const ControllerNet& net, const ControllerTrainConfig& c, 
   return file;
 }
 
+// The current weights as the Eigen controller that the servo loop runs.
 std::unique_ptr<Controller> eigenController(const ControllerNet& net, const ControllerTrainConfig& c) {
-  ModelFile file;
-  net->exportTo(file);
-  file.metadata = {{"format", "hyperservo-controller"}, {"architecture", architectureName(net->spec().architecture)},
-                   {"keypoints", net->spec().keypoints}, {"hidden", net->spec().hidden},
-                   {"dense_growth", net->spec().denseGrowth}, {"dense_layers", net->spec().denseLayers},
-                   {"latent", net->spec().latent}, {"ae_hidden", net->spec().aeHidden}};
+  ModelFile file = toModelFile(net, c, nlohmann::json::object());
   file.sourceFile = "(training weights)";
-  return std::make_unique<NeuralController>(NeuralNetwork::fromModel(file), c.camera);
+  return std::make_unique<NeuralController>(NeuralNetwork::fromModel(file, &c.object), c.camera);
 }
 
 // AE-NC: the auto-encoder learns to reconstruct desired keypoints, then stays frozen.

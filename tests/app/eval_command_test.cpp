@@ -1,4 +1,5 @@
 // `hyperservo eval` as a user runs it: exit codes, messages, files.
+#include "cli_runner.h"
 #include "util/json_io.h"
 
 #include <gtest/gtest.h>
@@ -21,33 +22,14 @@ namespace hyperservo {
 namespace {
 
 namespace fs = std::filesystem;
-
-struct CommandResult {
-  int exitCode = -1;
-  std::string out, err;
-};
+using hyperservo::cli_test::CommandResult;
+using hyperservo::cli_test::hyperservo;
+using hyperservo::cli_test::readFile;
 
 fs::path scratch(const std::string& name) {
   const fs::path p = fs::temp_directory_path() / ("hyperservo_cli_" + name);
   fs::remove_all(p);
   return p;
-}
-
-std::string readFile(const fs::path& p) {
-  std::ifstream in(p);
-  return {std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>()};
-}
-
-CommandResult hyperservo(const std::string& args) {
-  static int counter = 0;
-  const fs::path out = scratch("stdout" + std::to_string(counter)), err = scratch("stderr" + std::to_string(counter++));
-  const std::string command = std::string(HYPERSERVO_BINARY) + " " + args + " >" + out.string() + " 2>" + err.string();
-  const int status = std::system(command.c_str());
-  CommandResult r;
-  r.exitCode = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-  r.out = readFile(out);
-  r.err = readFile(err);
-  return r;
 }
 
 fs::path writeObject(const std::string& name, const std::string& text) {

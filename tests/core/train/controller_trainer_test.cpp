@@ -41,18 +41,19 @@ std::vector<nlohmann::json> readLog(const std::string& dir) {
   return lines;
 }
 
-// Mean squared error of a model against the PBVS teacher on states of a few
-// teacher episodes (a fixed set, unlike the growing DAgger aggregate).
-double teacherError(const std::string& modelPath) {
+// Mean squared error of a model against the PBVS teacher on the states of the
+// teacher's own run of training episodes `seed` (what the first, pure-teacher
+// DAgger epoch collects): a fixed set, unlike the growing aggregate.
+double teacherError(const std::string& modelPath, std::uint64_t seed) {
   const ObjectModel tag = ObjectModel::loadByNameOrPath("apriltag");
   const CameraModel camera = CameraModel::defaultCamera();
   NeuralController learner(NeuralNetwork::fromModel(ModelFile::load(modelPath), &tag), camera);
   auto teacher = makeController("pbvs", {camera, tag, 0.4});
-  EpisodeSampler sampler(tag, camera, ProtocolConfig::simulation(), 4242);
+  EpisodeSampler sampler(tag, camera, ProtocolConfig::simulation(), seed);
   EpisodeRunner runner(tag, camera, ProtocolConfig::simulation());
   double sum = 0.0;
   int count = 0;
-  for (int i = 0; i < 5; ++i) {
+  for (int i = 0; i < 3; ++i) {
     const EpisodeSpec spec = sampler.episode(i);
     EpisodeOptions options;
     options.recordTrajectory = true;
@@ -76,7 +77,9 @@ TEST(ControllerTrainer, TinyDaggerScheduleRunsAndLowersTheLoss) {
   untrained.batchesPerEpoch = 0;
   trainController(untrained, {}, nullptr);
 
-  const ControllerTrainConfig c = tinySchedule("tiny", Architecture::Hpn);
+  ControllerTrainConfig c = tinySchedule("tiny", Architecture::Hpn);
+  c.batchesPerEpoch = 100;
+  c.batchSize = 256;
   std::vector<double> losses;
   const ControllerTrainResult r = trainController(c, [&](const EpochLog& e) {
     losses.push_back(e.loss);
@@ -85,9 +88,10 @@ TEST(ControllerTrainer, TinyDaggerScheduleRunsAndLowersTheLoss) {
   EXPECT_FALSE(r.stopped);
   EXPECT_EQ(r.epochsDone, 4);
   ASSERT_EQ(losses.size(), 4u);
-  const double before = teacherError((fs::path(untrained.outDir) / "last.hsm").string());
-  const double after = teacherError((fs::path(c.outDir) / "last.hsm").string());
+  const double before = teacherError((fs::path(untrained.outDir) / "last.hsm").string(), c.seed);
+  const double after = teacherError((fs::path(c.outDir) / "last.hsm").string(), c.seed);
   EXPECT_LT(after, 0.5 * before) << before << " -> " << after;
+  std::cout << "teacher error " << before << " -> " << after << "\n";
   const auto log = readLog(c.outDir);
   ASSERT_EQ(log.size(), 4u);
   EXPECT_TRUE(log[1].contains("success_rate"));

@@ -1,0 +1,131 @@
+// `hyperservo train controller`, `info`, `eval --model` and `bench` as a user runs them.
+#include "cli_runner.h"
+#include "util/json_io.h"
+
+#include <gtest/gtest.h>
+
+#include <filesystem>
+#include <fstream>
+
+#include <sys/wait.h>
+
+namespace hyperservo {
+namespace {
+
+namespace fs = std::filesystem;
+using hyperservo::cli_test::CommandResult;
+using hyperservo::cli_test::hyperservo;
+using hyperservo::cli_test::readFile;
+
+const char* kTiny = " --epochs 2 --steps-per-epoch 400 --batches 10 --batch-size 64 --eval-every 1 --eval-trials 3 --threads 1";
+
+class TrainedModel : public ::testing::Test {
+ protected:
+  static void SetUpTestSuite() {
+    run_ = fs::temp_directory_path() / "hyperservo_cli_train_hpn";
+    fs::remove_all(run_);
+    const CommandResult r = hyperservo("train controller --arch hpn --object apriltag" + std::string(kTiny) +
+                                       " --progress jsonl --out " + run_.string());
+    ASSERT_EQ(r.exitCode, 0) << r.err;
+    lastLine_ = r.out.substr(r.out.rfind('\n', r.out.size() - 2) + 1);
+  }
+  static fs::path run_;
+  static std::string lastLine_;
+};
+fs::path TrainedModel::run_;
+std::string TrainedModel::lastLine_;
+
+TEST_F(TrainedModel, TrainingStreamsJsonLinesAndWritesTheRunFolder) {
+  const auto done = nlohmann::json::parse(lastLine_);
+  EXPECT_EQ(done["event"], "done");
+  EXPECT_EQ(done["epochs_done"], 2);
+  for (const char* f : {"config.json", "log.jsonl", "metrics.json", "best.hsm"}) EXPECT_TRUE(fs::exists(run_ / f)) << f;
+  const auto config = JsonDocument::load((run_ / "config.json").string()).root().raw();
+  EXPECT_EQ(config["epochs"], 2);
+  EXPECT_EQ(config["teacher"], "pbvs");
+}
+
+TEST_F(TrainedModel, InfoPrintsArchitectureCountsAndProvenance) {
+  const CommandResult r = hyperservo("info " + (run_ / "best.hsm").string());
+  ASSERT_EQ(r.exitCode, 0) << r.err;
+  EXPECT_NE(r.out.find("HPN-NC"), std::string::npos);
+  EXPECT_NE(r.out.find("532486 trainable, 69638 in the servo loop"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("corner_1 corner_2 corner_3 corner_4"), std::string::npos);
+  EXPECT_NE(r.out.find("hyperservo train controller --arch hpn"), std::string::npos);
+  EXPECT_NE(r.out.find("normalized image coordinates"), std::string::npos);
+}
+
+TEST_F(TrainedModel, EvalRunsTheModelOnTheFoundationsEpisodes) {
+  const fs::path dir = fs::temp_directory_path() / "hyperservo_cli_eval_hpn";
+  const CommandResult r = hyperservo("eval --controller hpn --model " + (run_ / "best.hsm").string() +
+                                     " --trials 3 --out " + dir.string());
+  ASSERT_EQ(r.exitCode, 0) << r.err;
+  const auto summary = JsonDocument::load((dir / "summary.json").string()).root().raw();
+  EXPECT_EQ(summary["controller"], "hpn");
+  EXPECT_GT(summary["inference_us_mean"].get<double>(), 0.0);
+}
+
+TEST_F(TrainedModel, ModelsAreCheckedAgainstControllerAndObject) {
+  const std::string model = (run_ / "best.hsm").string();
+  const std::pair<std::string, std::string> cases[] = {
+      {"eval --controller fcn --model " + model + " --trials 1 --out /tmp/x", "is a hpn controller, not fcn"},
+      {"eval --controller hpn --object charging_port --model " + model + " --trials 1 --out /tmp/x",
+       "model has 4 keypoints but object \"charging_port\" has 5"},
+      {"eval --controller hpn --trials 1 --out /tmp/x", "needs a model file"},
+      {"eval --controller pbvs --model " + model + " --trials 1 --out /tmp/x", "takes no model"},
+  };
+  for (const auto& [args, expected] : cases) {
+    const CommandResult r = hyperservo(args);
+    EXPECT_EQ(r.exitCode, 2) << args;
+    EXPECT_NE(r.err.find(expected), std::string::npos) << r.err;
+  }
+  // A truncated copy of the model is refused, not crashed on.
+  const fs::path cut = fs::temp_directory_path() / "hyperservo_cut.hsm";
+  const std::string bytes = readFile(model);
+  std::ofstream(cut, std::ios::binary) << bytes.substr(0, bytes.size() / 3);
+  const CommandResult r = hyperservo("eval --controller hpn --model " + cut.string() + " --trials 1 --out /tmp/x");
+  EXPECT_EQ(r.exitCode, 2);
+  EXPECT_NE(r.err.find(cut.string()), std::string::npos) << r.err;
+}
+
+TEST_F(TrainedModel, BenchWritesTheTableForClassicalAndNeuralControllers) {
+  const fs::path models = fs::temp_directory_path() / "hyperservo_cli_bench_models";
+  fs::remove_all(models);
+  fs::create_directories(models);
+  fs::copy_file(run_ / "best.hsm", models / "apriltag_hpn.hsm");
+  const fs::path out = fs::temp_directory_path() / "hyperservo_cli_bench";
+  const CommandResult r = hyperservo("bench --object apriltag --trials 4 --seed 2 --models " + models.string() +
+                                     " --progress none --out " + out.string());
+  ASSERT_EQ(r.exitCode, 0) << r.err;
+  const std::string table = readFile(out / "table.md");
+  for (const char* row : {"| pbvs |", "| pbvs-centroid |", "| ibvs-current |", "| ibvs-desired |", "| ibvs-mean |",
+                          "| pbvs-pnp |", "| HPN-NC (apriltag_hpn.hsm) |"}) {
+    EXPECT_NE(table.find(row), std::string::npos) << row << "\n" << table;
+  }
+  EXPECT_NE(table.find("69638 (532486)"), std::string::npos) << table;
+  const auto rows = JsonDocument::load((out / "table.json").string()).root().raw();
+  ASSERT_EQ(rows.size(), 7u);
+  for (const auto& row : rows) {
+    EXPECT_EQ(row["trials"], 4);
+    EXPECT_EQ(row["seed"], 2);
+    EXPECT_TRUE(row.contains("success_rate"));
+  }
+}
+
+TEST(TrainCommand, BadFlagsAreRefused) {
+  const std::pair<std::string, std::string> cases[] = {
+      {"train controller --arch resnet --out /tmp/x", "unknown architecture \"resnet\""},
+      {"train controller --teacher ibvs --epochs 1 --out /tmp/hyperservo_bad_teacher", "--teacher"},
+      {"train controller --loss huber --epochs 1 --out /tmp/hyperservo_bad_loss", "--loss"},
+      {"train observer --out /tmp/x", "expected \"train controller\""},
+      {"train controller --resume --out /tmp/hyperservo_nothing_to_resume", "nothing to resume"},
+  };
+  for (const auto& [args, expected] : cases) {
+    const CommandResult r = hyperservo(args);
+    EXPECT_EQ(r.exitCode, 2) << args;
+    EXPECT_NE(r.err.find(expected), std::string::npos) << args << " -> " << r.err;
+  }
+}
+
+}  // namespace
+}  // namespace hyperservo
