@@ -34,21 +34,30 @@ std::vector<BenchEntry> neuralEntries(const std::string& dir, const ObjectModel&
   for (const auto& e : fs::directory_iterator(dir))
     if (e.path().extension() == ".hsm") files.push_back(e.path());
   std::sort(files.begin(), files.end());
-  const std::vector<Architecture> order{Architecture::Fcn, Architecture::DenseNet, Architecture::Ae, Architecture::Hpn};
-  for (Architecture a : order) {
-    for (const fs::path& p : files) {
-      const ModelFile file = ModelFile::load(p.string());
-      const ArchitectureSpec spec = NeuralNetwork::specFromMetadata(file.metadata, p.string());
-      if (spec.architecture != a) continue;
-      const auto objectName = file.metadata.contains("object") ? file.metadata["object"].value("name", "") : "";
-      if (objectName != object.name) continue;  // models of other objects
-      NeuralNetwork::fromModel(file, &object);
-      const ParameterCounts c = countParameters(spec);
-      std::string params = std::to_string(c.inLoop);
-      if (c.trainable != c.inLoop) params += " (" + std::to_string(c.trainable) + ")";
-      entries.push_back({architectureLongName(a) + " (" + p.filename().string() + ")", architectureName(a), p.string(), params});
+  // The paper's row order: FCN, DenseNet, AE, HPN.
+  auto rank = [](Architecture a) {
+    switch (a) {
+      case Architecture::Fcn: return 0;
+      case Architecture::DenseNet: return 1;
+      case Architecture::Ae: return 2;
+      case Architecture::Hpn: return 3;
     }
+    return 4;
+  };
+  std::vector<std::pair<int, BenchEntry>> ranked;
+  for (const fs::path& p : files) {
+    const ModelFile file = ModelFile::load(p.string());
+    const auto objectName = file.metadata.contains("object") ? file.metadata["object"].value("name", "") : "";
+    if (objectName != object.name) continue;  // models of other objects
+    const Architecture a = NeuralNetwork::fromModel(file, &object).spec().architecture;
+    const ParameterCounts c = countParameters(NeuralNetwork::specFromMetadata(file.metadata, p.string()));
+    std::string params = std::to_string(c.inLoop);
+    if (c.trainable != c.inLoop) params += " (" + std::to_string(c.trainable) + ")";
+    ranked.push_back({rank(a), {architectureLongName(a) + " (" + p.filename().string() + ")", architectureName(a),
+                                p.string(), params}});
   }
+  std::stable_sort(ranked.begin(), ranked.end(), [](const auto& x, const auto& y) { return x.first < y.first; });
+  for (auto& [r, entry] : ranked) entries.push_back(entry);
   return entries;
 }
 }  // namespace
