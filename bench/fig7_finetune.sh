@@ -2,7 +2,7 @@
 # Paper Fig. 7: fine-tune every neural controller for 10 desired poses that all
 # of them fail, and report SR and TS after 1 and 3 fine-tuning steps.
 #   bench/fig7_finetune.sh MODELS_DIR OUT_DIR [HYPERSERVO]
-# MODELS_DIR holds apriltag_{fcn,densenet,ae,hpn}.hsm. Each fine-tuning step is
+# Candidate desired poses come from 2,000 seeded episodes. MODELS_DIR holds apriltag_{fcn,densenet,ae,hpn}.hsm. Each fine-tuning step is
 # one DAgger epoch (10,000 collected steps, 500 batches of 512) with the desired
 # pose held; SR and TS come from 500 episodes (50 random initial poses for each
 # of the 10 desired poses).
@@ -13,7 +13,7 @@ hs=${3:-./build/app/hyperservo}
 mkdir -p "$out"
 archs="fcn densenet ae hpn"
 for a in $archs; do
-  "$hs" eval --controller "$a" --model "$models/apriltag_$a.hsm" --trials 500 --seed 2024 \
+  "$hs" eval --controller "$a" --model "$models/apriltag_$a.hsm" --trials 2000 --seed 2024 \
     --progress none --out "$out/before_$a" > /dev/null
 done
 python3 - "$out" $archs <<'PY'
