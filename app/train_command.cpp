@@ -2,6 +2,7 @@
 #include "commands.h"
 #include "progress.h"
 
+#include "nn/neural_controller.h"
 #include "train/controller_trainer.h"
 #include "util/errors.h"
 #include "util/json_io.h"
@@ -95,6 +96,14 @@ int runTrain(int argc, char** argv) {
   config.threads = static_cast<int>(args.integer("--threads", 0, 0, 1024));
   config.resume = args.flag("--resume");
   if (args.has("--desired-poses")) config.heldDesiredPoses = loadDesiredPoses(args.value("--desired-poses", ""));
+  if (!config.initModel.empty() && args.has("--arch")) {
+    const ModelFile init = ModelFile::load(config.initModel);
+    const Architecture initArchitecture = NeuralNetwork::specFromMetadata(init.metadata, config.initModel).architecture;
+    if (initArchitecture != config.architecture) {
+      throw InputError("--arch: " + arch + " does not match --init " + config.initModel + ", a " +
+                       architectureName(initArchitecture) + " model");
+    }
+  }
   config.outDir = args.required("--out");
   const ProgressMode mode = parseProgressMode(args.value("--progress", "bar"));
   args.finish();

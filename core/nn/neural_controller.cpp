@@ -125,16 +125,28 @@ Eigen::VectorXf NeuralNetwork::reconstruct(const Eigen::VectorXf& sStar) const {
 namespace {
 
 // y = W x + b for a column-major W [out x in], skipping the zero inputs that a
-// ReLU leaves (about half of them). Accumulating column by column vectorizes
-// without reordering any sum; the AVX2/FMA clone runs where the CPU has it.
-__attribute__((target_clones("avx2,fma", "default")))
+// ReLU leaves (about half of them) and adding four columns per pass over y, so
+// y stays in registers longer. The AVX2 clone runs where the CPU has it.
+__attribute__((target_clones("avx2", "default")))
 void denseLayer(const float* W, const float* b, const float* x, float* y, int out, int in) {
+  int active[kMaxLayerWidth];
+  int count = 0;
+  for (int j = 0; j < in; ++j)
+    if (x[j] != 0.0f) active[count++] = j;
   for (int i = 0; i < out; ++i) y[i] = b[i];
-  for (int j = 0; j < in; ++j) {
-    const float xj = x[j];
-    if (xj == 0.0f) continue;
-    const float* column = W + static_cast<std::ptrdiff_t>(j) * out;
-    for (int i = 0; i < out; ++i) y[i] += column[i] * xj;
+  int k = 0;
+  for (; k + 4 <= count; k += 4) {
+    const float* c0 = W + static_cast<std::ptrdiff_t>(active[k]) * out;
+    const float* c1 = W + static_cast<std::ptrdiff_t>(active[k + 1]) * out;
+    const float* c2 = W + static_cast<std::ptrdiff_t>(active[k + 2]) * out;
+    const float* c3 = W + static_cast<std::ptrdiff_t>(active[k + 3]) * out;
+    const float x0 = x[active[k]], x1 = x[active[k + 1]], x2 = x[active[k + 2]], x3 = x[active[k + 3]];
+    for (int i = 0; i < out; ++i) y[i] += (c0[i] * x0 + c1[i] * x1) + (c2[i] * x2 + c3[i] * x3);
+  }
+  for (; k < count; ++k) {
+    const float* c = W + static_cast<std::ptrdiff_t>(active[k]) * out;
+    const float xk = x[active[k]];
+    for (int i = 0; i < out; ++i) y[i] += c[i] * xk;
   }
 }
 
