@@ -33,6 +33,7 @@ int runEval(int argc, char** argv) {
   request.recordTrajectories = args.flag("--trajectories");
   const double lambda = args.number("--lambda", 0.4, 1e-6, 100.0);
   const std::string modelPath = args.value("--model", "");
+  if (args.has("--desired-poses")) request.heldDesiredPoses = loadDesiredPoses(args.value("--desired-poses", ""));
   const std::string out = args.required("--out");
   const ProgressMode mode = parseProgressMode(args.value("--progress", "bar"));
   args.finish();

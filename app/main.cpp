@@ -27,6 +27,15 @@ void printUsage() {
       "           --camera FILE         camera JSON (resources/cameras/default.json)\n"
       "           --protocol sim|real|FILE  thresholds and ranges (sim)\n"
       "           --progress bar|jsonl|none\n"
+      "           --model FILE          for the neural controllers hpn, fcn, densenet, ae\n"
+      "  train controller   stage 1: DAgger imitation of a PBVS teacher (see the README)\n"
+      "           --arch hpn|fcn|densenet|ae  --object NAME|FILE  --out RUN_DIR\n"
+      "           [--teacher pbvs|pbvs-centroid] [--epochs 100] [--steps-per-epoch 10000]\n"
+      "           [--batches 500] [--batch-size 512] [--lr 1e-3] [--loss mse|relative]\n"
+      "           [--eval-every 5] [--eval-trials 100] [--resume] [--init MODEL --desired-poses FILE]\n"
+      "  info MODEL [--json]    architecture, parameter counts, object, camera, training command\n"
+      "  bench    every controller on the same episodes: table.md and table.json\n"
+      "           --object NAME|FILE --trials 500 --seed S [--models DIR] --out DIR\n"
       "\n"
       "exit codes: 0 done, 1 failure, 2 bad input, 130 stopped\n";
 }

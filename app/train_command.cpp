@@ -3,6 +3,7 @@
 #include "progress.h"
 
 #include "nn/neural_controller.h"
+#include "eval/evaluation.h"
 #include "train/controller_trainer.h"
 #include "util/errors.h"
 #include "util/json_io.h"
@@ -19,45 +20,6 @@ namespace hyperservo::cli {
 namespace {
 std::atomic<bool> stopRequested{false};
 void onInterrupt(int) { stopRequested = true; }
-
-// Desired poses for fine-tuning: {"poses": [[16 numbers], ...]} or an
-// episodes.jsonl whose lines carry "oMd".
-std::vector<Pose> loadDesiredPoses(const std::string& file) {
-  std::vector<Pose> poses;
-  auto parsePose = [&](const JsonField& f) {
-    std::array<double, 16> values{};
-    if (f.arraySize() != 16) f.fail("expected 16 numbers (a row-major 4x4 pose)");
-    for (std::size_t i = 0; i < 16; ++i) values[i] = f.element(i).asNumber();
-    try {
-      poses.push_back(poseFromRowMajor(values));
-    } catch (const std::invalid_argument& e) {
-      f.fail(e.what());
-    }
-  };
-  if (file.size() > 6 && file.compare(file.size() - 6, 6, ".jsonl") == 0) {
-    std::ifstream in(file);
-    if (!in) throw InputError(file + ": cannot open file");
-    std::string line;
-    int number = 0;
-    while (std::getline(in, line)) {
-      ++number;
-      if (line.empty()) continue;
-      nlohmann::json j;
-      try {
-        j = nlohmann::json::parse(line);
-      } catch (const nlohmann::json::exception&) {
-        throw InputError(file + ": line " + std::to_string(number) + ": not valid JSON");
-      }
-      parsePose(JsonField(j, file, "line " + std::to_string(number)).member("oMd"));
-    }
-  } else {
-    const JsonDocument doc = JsonDocument::load(file);
-    const JsonField list = doc.root().member("poses");
-    for (std::size_t i = 0; i < list.arraySize(); ++i) parsePose(list.element(i));
-  }
-  if (poses.empty()) throw InputError(file + ": no desired poses");
-  return poses;
-}
 }  // namespace
 
 int runTrain(int argc, char** argv) {

@@ -6,6 +6,7 @@
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
+#include <fstream>
 #include <sstream>
 
 namespace hyperservo {
@@ -142,6 +143,43 @@ EvalOutcome evaluate(const EvalRequest& request, const ControllerFactory& makeCo
   outcome.summary.wallSeconds =
       std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   return outcome;
+}
+
+std::vector<Pose> loadDesiredPoses(const std::string& file) {
+  std::vector<Pose> poses;
+  auto parsePose = [&](const JsonField& f) {
+    std::array<double, 16> values{};
+    if (f.arraySize() != 16) f.fail("expected 16 numbers (a row-major 4x4 pose)");
+    for (std::size_t i = 0; i < 16; ++i) values[i] = f.element(i).asNumber();
+    try {
+      poses.push_back(poseFromRowMajor(values));
+    } catch (const std::invalid_argument& e) {
+      f.fail(e.what());
+    }
+  };
+  if (file.size() > 6 && file.compare(file.size() - 6, 6, ".jsonl") == 0) {
+    std::ifstream in(file);
+    if (!in) throw InputError(file + ": cannot open file");
+    std::string line;
+    int number = 0;
+    while (std::getline(in, line)) {
+      ++number;
+      if (line.empty()) continue;
+      nlohmann::json j;
+      try {
+        j = nlohmann::json::parse(line);
+      } catch (const nlohmann::json::exception&) {
+        throw InputError(file + ": line " + std::to_string(number) + ": not valid JSON");
+      }
+      parsePose(JsonField(j, file, "line " + std::to_string(number)).member("oMd"));
+    }
+  } else {
+    const JsonDocument doc = JsonDocument::load(file);
+    const JsonField list = doc.root().member("poses");
+    for (std::size_t i = 0; i < list.arraySize(); ++i) parsePose(list.element(i));
+  }
+  if (poses.empty()) throw InputError(file + ": no desired poses");
+  return poses;
 }
 
 nlohmann::json episodeToJson(const EpisodeResult& e) {

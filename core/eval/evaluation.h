@@ -70,6 +70,10 @@ using ProgressCallback = std::function<bool(int done, int total)>;
 EvalOutcome evaluate(const EvalRequest& request, const ControllerFactory& makeController,
                      const ProgressCallback& progress);
 
+// Desired poses to hold: {"poses": [[16 numbers], ...]} or an episodes.jsonl
+// whose lines carry "oMd". Throws InputError naming the file and entry.
+std::vector<Pose> loadDesiredPoses(const std::string& file);
+
 nlohmann::json episodeToJson(const EpisodeResult& episode);
 nlohmann::json stepToJson(const StepRecord& step, bool withObserved);
 
