@@ -2,10 +2,12 @@
 # Paper Fig. 7: fine-tune every neural controller for 10 desired poses that all
 # of them fail, and report SR and TS after 1 and 3 fine-tuning steps.
 #   [FINETUNE_LR=1e-4] bench/fig7_finetune.sh MODELS_DIR OUT_DIR [HYPERSERVO]
-# Candidate desired poses come from 2,000 seeded episodes. MODELS_DIR holds apriltag_{fcn,densenet,ae,hpn}.hsm. Each fine-tuning step is
-# one DAgger epoch (10,000 collected steps, 500 batches of 512) with the desired
-# pose held; SR and TS come from the same 500 episodes (seed 99: random initial
-# poses spread over the chosen desired poses) before and after fine-tuning.
+# Candidate desired poses come from 2,000 seeded episodes; MODELS_DIR holds
+# apriltag_{fcn,densenet,ae,hpn}.hsm. Each fine-tuning step is one DAgger epoch
+# with the desired pose held: 10,000 steps collected by the learner alone and
+# labelled by the teacher, then 500 batches of 512 with the relative loss the
+# models were trained with. SR and TS come from the same 500 episodes (seed 99:
+# random initial poses spread over the chosen desired poses) before and after.
 set -euo pipefail
 models=$1
 out=$2
@@ -34,7 +36,7 @@ for a in $archs; do
     --trials 500 --seed 99 --progress none --out "$out/held_before_$a" > /dev/null
   "$hs" train controller --init "$models/apriltag_$a.hsm" --arch "$a" --desired-poses "$out/desired_poses.json" \
     --epochs 3 --eval-every 1 --eval-trials 500 --validation-seed 99 --final-lr-ratio 1 \
-    --lr "${FINETUNE_LR:-1e-4}" --beta0 0.5 --progress none --out "$out/finetune_$a" > /dev/null
+    --lr "${FINETUNE_LR:-1e-4}" --beta0 0 --loss relative --progress none --out "$out/finetune_$a" > /dev/null
 done
 python3 - "$out" $archs <<'PY'
 import json, sys
