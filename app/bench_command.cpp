@@ -64,13 +64,7 @@ std::vector<BenchEntry> neuralEntries(const std::string& dir, const ObjectModel&
 
 int runBench(int argc, char** argv) {
   CliArgs args(argc, argv);
-  EvalRequest base;
-  base.object = ObjectModel::loadByNameOrPath(args.value("--object", "apriltag"));
-  base.camera = CameraModel::load(args.value("--camera", resourcePath("cameras/default.json")));
-  base.protocol = ProtocolConfig::loadByNameOrPath(args.value("--protocol", "sim"));
-  base.trials = static_cast<int>(args.integer("--trials", 500, 1, 1000000));
-  base.seed = static_cast<std::uint64_t>(args.integer("--seed", 1, 0, 1LL << 62));
-  base.noisePx = args.number("--noise-px", 0.0, 0.0, 1000.0);
+  const EvalRequest base = readEpisodeFlags(args);
   const double lambda = args.number("--lambda", 0.4, 1e-6, 100.0);
   const std::string modelsDir = args.value("--models", "");
   const std::string out = args.required("--out");

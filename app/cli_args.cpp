@@ -1,6 +1,11 @@
 #include "cli_args.h"
 
+#include "commands.h"
+
 #include "util/errors.h"
+#include "util/resources.h"
+
+#include <csignal>
 
 #include <cmath>
 #include <cstdlib>
@@ -92,5 +97,39 @@ void CliArgs::finish() const {
     if (!asked_.count(name)) throw InputError(name + ": unknown option for this command");
   }
 }
+
+}  // namespace hyperservo::cli
+
+namespace hyperservo::cli {
+
+EvalRequest readEpisodeFlags(CliArgs& args) {
+  EvalRequest request;
+  request.object = ObjectModel::loadByNameOrPath(args.value("--object", "apriltag"));
+  request.camera = CameraModel::load(args.value("--camera", resourcePath("cameras/default.json")));
+  request.protocol = ProtocolConfig::loadByNameOrPath(args.value("--protocol", "sim"));
+  request.trials = static_cast<int>(args.integer("--trials", 500, 1, 1000000));
+  request.seed = static_cast<std::uint64_t>(args.integer("--seed", 1, 0, 1LL << 62));
+  request.noisePx = args.number("--noise-px", 0.0, 0.0, 1000.0);
+  if (args.has("--desired-poses")) request.heldDesiredPoses = loadDesiredPoses(args.value("--desired-poses", ""));
+  return request;
+}
+
+namespace {
+std::atomic<bool> interruptRequested{false};
+void onInterrupt(int) { interruptRequested = true; }
+}  // namespace
+
+InterruptGuard::InterruptGuard() {
+  interruptRequested = false;
+  std::signal(SIGINT, onInterrupt);
+  std::signal(SIGTERM, onInterrupt);
+}
+
+InterruptGuard::~InterruptGuard() {
+  std::signal(SIGINT, SIG_DFL);
+  std::signal(SIGTERM, SIG_DFL);
+}
+
+const std::atomic<bool>& InterruptGuard::flag() { return interruptRequested; }
 
 }  // namespace hyperservo::cli

@@ -2,7 +2,29 @@
 // The headless subcommands of `hyperservo`. Each returns the process exit
 // code: 0 done, 1 runtime failure, 2 bad input, 130 stopped by Ctrl-C.
 
+#include "eval/evaluation.h"
+
+#include <atomic>
+
 namespace hyperservo::cli {
+
+class CliArgs;
+
+// The flags that pick the episodes, shared by eval and bench: --object,
+// --camera, --protocol, --trials, --seed, --noise-px, --desired-poses.
+EvalRequest readEpisodeFlags(CliArgs& args);
+
+// While alive, Ctrl-C and SIGTERM set requested() instead of killing the
+// process, so long commands can stop cleanly and keep their results.
+class InterruptGuard {
+ public:
+  InterruptGuard();
+  ~InterruptGuard();
+  InterruptGuard(const InterruptGuard&) = delete;
+  InterruptGuard& operator=(const InterruptGuard&) = delete;
+  static const std::atomic<bool>& flag();
+  static bool requested() { return flag().load(); }
+};
 
 int runEval(int argc, char** argv);
 int runTrain(int argc, char** argv);

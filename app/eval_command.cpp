@@ -15,25 +15,13 @@
 
 namespace hyperservo::cli {
 
-namespace {
-std::atomic<bool> stopRequested{false};
-void onInterrupt(int) { stopRequested = true; }
-}  // namespace
-
 int runEval(int argc, char** argv) {
   CliArgs args(argc, argv);
-  EvalRequest request;
-  request.object = ObjectModel::loadByNameOrPath(args.value("--object", "apriltag"));
-  request.camera = CameraModel::load(args.value("--camera", resourcePath("cameras/default.json")));
-  request.protocol = ProtocolConfig::loadByNameOrPath(args.value("--protocol", "sim"));
+  EvalRequest request = readEpisodeFlags(args);
   request.controllerName = args.value("--controller", "pbvs");
-  request.trials = static_cast<int>(args.integer("--trials", 500, 1, 1000000));
-  request.seed = static_cast<std::uint64_t>(args.integer("--seed", 1, 0, 1LL << 62));
-  request.noisePx = args.number("--noise-px", 0.0, 0.0, 1000.0);
   request.recordTrajectories = args.flag("--trajectories");
   const double lambda = args.number("--lambda", 0.4, 1e-6, 100.0);
   const std::string modelPath = args.value("--model", "");
-  if (args.has("--desired-poses")) request.heldDesiredPoses = loadDesiredPoses(args.value("--desired-poses", ""));
   const std::string out = args.required("--out");
   const ProgressMode mode = parseProgressMode(args.value("--progress", "bar"));
   args.finish();
@@ -43,17 +31,17 @@ int runEval(int argc, char** argv) {
   makeAnyController(request.controllerName, context, modelPath);
 
   ProgressReporter reporter(mode, request.controllerName);
-  std::signal(SIGINT, onInterrupt);
-  std::signal(SIGTERM, onInterrupt);
-  const EvalOutcome outcome = evaluate(
+  EvalOutcome outcome;
+  {
+    InterruptGuard interrupts;
+    outcome = evaluate(
       request, [&] { return makeAnyController(request.controllerName, context, modelPath); },
       [&](int done, int total) {
         reporter.update(done, total);
-        return !stopRequested.load();
+        return !InterruptGuard::requested();
       });
+  }
   reporter.finish();
-  std::signal(SIGINT, SIG_DFL);
-  std::signal(SIGTERM, SIG_DFL);
 
   writeEvalOutputs(outcome, request, out);
   if (reporter.jsonLines()) {

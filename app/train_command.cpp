@@ -17,11 +17,6 @@
 
 namespace hyperservo::cli {
 
-namespace {
-std::atomic<bool> stopRequested{false};
-void onInterrupt(int) { stopRequested = true; }
-}  // namespace
-
 int runTrain(int argc, char** argv) {
   if (argc < 1 || std::string(argv[0]) != "controller") {
     throw InputError("train: expected \"train controller\" (observer and e2e come with later stages)");
@@ -71,8 +66,7 @@ int runTrain(int argc, char** argv) {
   args.finish();
 
   ProgressReporter reporter(mode, "train " + arch);
-  std::signal(SIGINT, onInterrupt);
-  std::signal(SIGTERM, onInterrupt);
+  InterruptGuard interrupts;
   const ControllerTrainResult result = trainController(
       config,
       [&](const EpochLog& e) {
@@ -92,12 +86,10 @@ int runTrain(int argc, char** argv) {
                          e.best ? "  best" : "");
           }
         }
-        return !stopRequested.load();
+        return !InterruptGuard::requested();
       },
-      &stopRequested);
+      &InterruptGuard::flag());
   reporter.finish();
-  std::signal(SIGINT, SIG_DFL);
-  std::signal(SIGTERM, SIG_DFL);
   const nlohmann::json done = {{"event", result.stopped ? "stopped" : "done"},
                                {"epochs_done", result.epochsDone},
                                {"best_success_rate", result.bestSuccessRate},

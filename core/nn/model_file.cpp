@@ -95,11 +95,7 @@ void ModelFile::save(const std::string& path) const {
 }
 
 ModelFile ModelFile::load(const std::string& path) {
-  std::ifstream in(path, std::ios::binary);
-  if (!in) throw InputError(path + ": cannot open model file");
-  std::stringstream buffer;
-  buffer << in.rdbuf();
-  const std::string bytes = buffer.str();
+  const std::string bytes = readFileBytes(path, "model file");
   if (bytes.size() < 16 || bytes.compare(0, 16, kMagic) != 0) {
     throw InputError(path + ": not a HyperServo model file");
   }

@@ -186,12 +186,16 @@ std::string lineAndColumn(const std::string& text, std::size_t position) {
 
 }  // namespace
 
-JsonDocument JsonDocument::load(const std::string& file) {
-  std::ifstream in(file, std::ios::binary);
-  if (!in) throw InputError(file + ": cannot open file");
+std::string readFileBytes(const std::string& path, const std::string& what) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) throw InputError(path + ": cannot open " + what);
   std::stringstream buffer;
   buffer << in.rdbuf();
-  const std::string text = buffer.str();
+  return buffer.str();
+}
+
+JsonDocument JsonDocument::load(const std::string& file) {
+  const std::string text = readFileBytes(file);
   JsonDocument doc;
   doc.file_ = file;
   PathTrackingParser parser(doc.json_);

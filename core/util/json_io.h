@@ -56,6 +56,9 @@ class JsonDocument {
   std::string file_;
 };
 
+// The whole file as bytes; throws InputError("<path>: cannot open <what>").
+std::string readFileBytes(const std::string& path, const std::string& what = "file");
+
 // Writes `contents` to `path` through a temporary file in the same folder and
 // a rename, so a reader never sees a half-written file.
 void writeFileAtomically(const std::string& path, const std::string& contents);

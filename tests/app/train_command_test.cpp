@@ -7,6 +7,8 @@
 #include <filesystem>
 #include <fstream>
 
+#include <unistd.h>
+
 #include <sys/wait.h>
 
 namespace hyperservo {
@@ -22,7 +24,8 @@ const char* kTiny = " --epochs 2 --steps-per-epoch 400 --batches 10 --batch-size
 class TrainedModel : public ::testing::Test {
  protected:
   static void SetUpTestSuite() {
-    run_ = fs::temp_directory_path() / "hyperservo_cli_train_hpn";
+    // ctest runs each test in its own process, possibly in parallel: one folder each.
+    run_ = fs::temp_directory_path() / ("hyperservo_cli_train_hpn_" + std::to_string(::getpid()));
     fs::remove_all(run_);
     const CommandResult r = hyperservo("train controller --arch hpn --object apriltag" + std::string(kTiny) +
                                        " --progress jsonl --out " + run_.string());
@@ -89,7 +92,7 @@ TEST_F(TrainedModel, ModelsAreCheckedAgainstControllerAndObject) {
 }
 
 TEST_F(TrainedModel, BenchWritesTheTableForClassicalAndNeuralControllers) {
-  const fs::path models = fs::temp_directory_path() / "hyperservo_cli_bench_models";
+  const fs::path models = fs::temp_directory_path() / ("hyperservo_cli_bench_models_" + std::to_string(::getpid()));
   fs::remove_all(models);
   fs::create_directories(models);
   fs::copy_file(run_ / "best.hsm", models / "apriltag_hpn.hsm");
