@@ -49,8 +49,9 @@ std::vector<BenchEntry> neuralEntries(const std::string& dir, const ObjectModel&
     const ModelFile file = ModelFile::load(p.string());
     const auto objectName = file.metadata.contains("object") ? file.metadata["object"].value("name", "") : "";
     if (objectName != object.name) continue;  // models of other objects
-    const Architecture a = NeuralNetwork::fromModel(file, &object).spec().architecture;
-    const ParameterCounts c = countParameters(NeuralNetwork::specFromMetadata(file.metadata, p.string()));
+    const ArchitectureSpec spec = NeuralNetwork::fromModel(file, &object).spec();
+    const Architecture a = spec.architecture;
+    const ParameterCounts c = countParameters(spec);
     std::string params = std::to_string(c.inLoop);
     if (c.trainable != c.inLoop) params += " (" + std::to_string(c.trainable) + ")";
     ranked.push_back({rank(a), {architectureLongName(a) + " (" + p.filename().string() + ")", architectureName(a),

@@ -73,11 +73,11 @@ ProtocolConfig ProtocolConfig::load(const std::string& file) {
   return c;
 }
 
-std::string ProtocolConfig::toJson() const {
+nlohmann::json ProtocolConfig::toJsonObject() const {
   nlohmann::json j;
   ProtocolConfig copy = *this;
   visitFields(copy, [&](const char* name, auto& field) { j[name] = field; });
-  return j.dump(2) + "\n";
+  return j;
 }
 
 bool ProtocolConfig::insideWorkspace(const Eigen::Vector3d& p) const {

@@ -7,6 +7,7 @@
 //   ProtocolConfig mine = ProtocolConfig::load("my_protocol.json");
 
 #include <Eigen/Core>
+#include <nlohmann/json.hpp>
 
 #include <string>
 
@@ -41,7 +42,8 @@ struct ProtocolConfig {
   // simulation defaults. Throws InputError naming the file and field.
   static ProtocolConfig loadByNameOrPath(const std::string& nameOrPath);
   static ProtocolConfig load(const std::string& file);
-  std::string toJson() const;
+  nlohmann::json toJsonObject() const;
+  std::string toJson() const { return toJsonObject().dump(2) + "\n"; }
 
   bool insideWorkspace(const Eigen::Vector3d& oPosition) const;
 };

@@ -24,11 +24,11 @@ CameraModel CameraModel::load(const std::string& file) {
   return camera;
 }
 
-std::string CameraModel::toJson() const {
+nlohmann::json CameraModel::toJsonObject() const {
   nlohmann::json j = {{"width", width}, {"height", height}, {"fx", fx},
                       {"fy", fy},       {"cx", cx},         {"cy", cy}};
   if (hasDistortion()) j["distortion"] = distortion;
-  return j.dump(2) + "\n";
+  return j;
 }
 
 bool CameraModel::hasDistortion() const {

@@ -7,6 +7,7 @@
 #include "geometry/se3.h"
 
 #include <Eigen/Core>
+#include <nlohmann/json.hpp>
 
 #include <optional>
 #include <string>
@@ -28,7 +29,8 @@ struct CameraModel {
   static CameraModel defaultCamera() { return CameraModel{}; }
   // Throws InputError naming the file and field.
   static CameraModel load(const std::string& file);
-  std::string toJson() const;
+  nlohmann::json toJsonObject() const;
+  std::string toJson() const { return toJsonObject().dump(2) + "\n"; }
 
   bool hasDistortion() const;
   Eigen::Matrix3d intrinsicMatrix() const;

@@ -115,8 +115,8 @@ nlohmann::json configJson(const ControllerTrainConfig& c) {
           {"init_model", c.initModel},
           {"held_desired_poses", c.heldDesiredPoses.size()},
           {"command", c.command},
-          {"camera", nlohmann::json::parse(c.camera.toJson())},
-          {"protocol", nlohmann::json::parse(c.protocol.toJson())}};
+          {"camera", c.camera.toJsonObject()},
+          {"protocol", c.protocol.toJsonObject()}};
 }
 
 ModelFile toModelFile(const ControllerNet& net, const ControllerTrainConfig& c, const nlohmann::json& metrics) {
@@ -136,7 +136,7 @@ ModelFile toModelFile(const ControllerNet& net, const ControllerTrainConfig& c, 
       {"ae_hidden", spec.aeHidden},
       {"object", c.object.toJson()},
       {"keypoint_names", names},
-      {"camera", nlohmann::json::parse(c.camera.toJson())},
+      {"camera", c.camera.toJsonObject()},
       {"normalization", "inputs are normalized image coordinates x = (u - cx) / fx, y = (v - cy) / fy of "
                         "each keypoint; HPN and FCN read e = s* - s, DenseNet concat(s*, s), AE "
                         "concat(encoder(s*), s* - s)"},

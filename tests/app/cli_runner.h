@@ -4,6 +4,10 @@
 #include <filesystem>
 #include <fstream>
 #include <string>
+#include <utility>
+#include <vector>
+
+#include <gtest/gtest.h>
 
 #include <sys/wait.h>
 
@@ -31,6 +35,15 @@ inline CommandResult hyperservo(const std::string& args) {
   std::filesystem::remove(out);
   std::filesystem::remove(err);
   return r;
+}
+
+// Each (arguments, message) case exits with code 2 and prints the message on stderr.
+inline void expectRefused(const std::vector<std::pair<std::string, std::string>>& cases) {
+  for (const auto& [args, expected] : cases) {
+    const CommandResult r = hyperservo(args);
+    EXPECT_EQ(r.exitCode, 2) << args;
+    EXPECT_NE(r.err.find(expected), std::string::npos) << args << " -> " << r.err;
+  }
 }
 
 }  // namespace hyperservo::cli_test

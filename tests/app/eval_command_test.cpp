@@ -23,6 +23,7 @@ namespace {
 
 namespace fs = std::filesystem;
 using hyperservo::cli_test::CommandResult;
+using hyperservo::cli_test::expectRefused;
 using hyperservo::cli_test::hyperservo;
 using hyperservo::cli_test::readFile;
 
@@ -114,7 +115,7 @@ TEST(EvalCommand, BadObjectFilesExitWithCode2AndNameFileAndField) {
 }
 
 TEST(EvalCommand, BadFlagsExitWithCode2) {
-  const std::pair<std::string, std::string> cases[] = {
+  expectRefused({
       {"eval --trials 2 --out /tmp/x --controller teapot", "unknown controller \"teapot\""},
       {"eval --trials zero --out /tmp/x", "--trials: expected a whole number"},
       {"eval --trials 2 --out /tmp/x --noise-px -1", "--noise-px"},
@@ -123,12 +124,7 @@ TEST(EvalCommand, BadFlagsExitWithCode2) {
       {"eval --trials 2 --out /tmp/x --object teapot", "not a built-in object"},
       {"eval --trials 2 --out /tmp/x --camera /nonexistent.json", "/nonexistent.json: cannot open"},
       {"frobnicate", "unknown command"},
-  };
-  for (const auto& [args, expected] : cases) {
-    const CommandResult r = hyperservo(args);
-    EXPECT_EQ(r.exitCode, 2) << args;
-    EXPECT_NE(r.err.find(expected), std::string::npos) << args << " -> " << r.err;
-  }
+  });
 }
 
 TEST(EvalCommand, CtrlCStopsCleanlyAndKeepsTheFinishedEpisodes) {

@@ -16,6 +16,7 @@ namespace {
 
 namespace fs = std::filesystem;
 using hyperservo::cli_test::CommandResult;
+using hyperservo::cli_test::expectRefused;
 using hyperservo::cli_test::hyperservo;
 using hyperservo::cli_test::readFile;
 
@@ -70,18 +71,13 @@ TEST_F(TrainedModel, EvalRunsTheModelOnTheFoundationsEpisodes) {
 
 TEST_F(TrainedModel, ModelsAreCheckedAgainstControllerAndObject) {
   const std::string model = (run_ / "best.hsm").string();
-  const std::pair<std::string, std::string> cases[] = {
+  expectRefused({
       {"eval --controller fcn --model " + model + " --trials 1 --out /tmp/x", "is a hpn controller, not fcn"},
       {"eval --controller hpn --object charging_port --model " + model + " --trials 1 --out /tmp/x",
        "model has 4 keypoints but object \"charging_port\" has 5"},
       {"eval --controller hpn --trials 1 --out /tmp/x", "needs a model file"},
       {"eval --controller pbvs --model " + model + " --trials 1 --out /tmp/x", "takes no model"},
-  };
-  for (const auto& [args, expected] : cases) {
-    const CommandResult r = hyperservo(args);
-    EXPECT_EQ(r.exitCode, 2) << args;
-    EXPECT_NE(r.err.find(expected), std::string::npos) << r.err;
-  }
+  });
   // A truncated copy of the model is refused, not crashed on.
   const fs::path cut = fs::temp_directory_path() / "hyperservo_cut.hsm";
   const std::string bytes = readFile(model);
@@ -116,18 +112,13 @@ TEST_F(TrainedModel, BenchWritesTheTableForClassicalAndNeuralControllers) {
 }
 
 TEST(TrainCommand, BadFlagsAreRefused) {
-  const std::pair<std::string, std::string> cases[] = {
+  expectRefused({
       {"train controller --arch resnet --out /tmp/x", "unknown architecture \"resnet\""},
       {"train controller --teacher ibvs --epochs 1 --out /tmp/hyperservo_bad_teacher", "--teacher"},
       {"train controller --loss huber --epochs 1 --out /tmp/hyperservo_bad_loss", "--loss"},
       {"train observer --out /tmp/x", "expected \"train controller\""},
       {"train controller --resume --out /tmp/hyperservo_nothing_to_resume", "nothing to resume"},
-  };
-  for (const auto& [args, expected] : cases) {
-    const CommandResult r = hyperservo(args);
-    EXPECT_EQ(r.exitCode, 2) << args;
-    EXPECT_NE(r.err.find(expected), std::string::npos) << args << " -> " << r.err;
-  }
+  });
 }
 
 }  // namespace
