@@ -7,6 +7,8 @@ add_library(hyperservo_core
   control/pbvs.cpp
   control/ibvs.cpp
   control/pbvs_pnp.cpp
+  data/annotations.cpp
+  data/project.cpp
   eval/protocol.cpp
   eval/episode_sampler.cpp
   eval/episode_runner.cpp

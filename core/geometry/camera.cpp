@@ -8,7 +8,10 @@ namespace hyperservo {
 
 CameraModel CameraModel::load(const std::string& file) {
   const JsonDocument doc = JsonDocument::load(file);
-  const JsonField root = doc.root();
+  return parse(doc.root());
+}
+
+CameraModel CameraModel::parse(const JsonField& root) {
   root.requireObject();
   CameraModel camera;
   camera.width = root.positiveInteger("width");

@@ -5,6 +5,7 @@
 //   std::optional<Eigen::Vector2d> uv = camera.project(cP);  // nullopt behind the camera
 
 #include "geometry/se3.h"
+#include "util/json_io.h"
 
 #include <Eigen/Core>
 #include <nlohmann/json.hpp>
@@ -29,6 +30,8 @@ struct CameraModel {
   static CameraModel defaultCamera() { return CameraModel{}; }
   // Throws InputError naming the file and field.
   static CameraModel load(const std::string& file);
+  // The same fields inside a larger document (a project file).
+  static CameraModel parse(const JsonField& field);
   nlohmann::json toJsonObject() const;
   std::string toJson() const { return toJsonObject().dump(2) + "\n"; }
 

@@ -1,6 +1,7 @@
 #include "nn/model_file.h"
 
 #include "util/errors.h"
+#include "util/hash.h"
 #include "util/json_io.h"
 
 #include <cstring>
@@ -15,14 +16,6 @@ constexpr char kMagic[] = "HYPERSERVO-MODEL";  // 16 bytes, then the version
 constexpr std::uint32_t kVersion = 1;
 constexpr std::uint64_t kMaxTensorValues = 1ULL << 28;
 
-std::uint64_t fnv1a(const char* data, std::size_t size) {
-  std::uint64_t h = 0xcbf29ce484222325ULL;
-  for (std::size_t i = 0; i < size; ++i) {
-    h ^= static_cast<unsigned char>(data[i]);
-    h *= 0x100000001b3ULL;
-  }
-  return h;
-}
 
 template <typename T>
 void put(std::string& out, T value) {
