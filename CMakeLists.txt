@@ -11,7 +11,6 @@ set(CMAKE_CXX_EXTENSIONS OFF)
 set(CMAKE_POSITION_INDEPENDENT_CODE ON)
 
 option(HYPERSERVO_BUILD_TESTS "Build the test suite" ON)
-option(HYPERSERVO_BUILD_WIDGETS "Build the Qt widgets library" ON)
 
 find_program(CCACHE_PROGRAM ccache)
 if(CCACHE_PROGRAM)
@@ -33,10 +32,8 @@ include(GNUInstallDirs)
 set(HYPERSERVO_RESOURCE_DIR_INSTALL "${CMAKE_INSTALL_FULL_DATADIR}/hyperservo")
 
 add_subdirectory(core)
-if(HYPERSERVO_BUILD_WIDGETS)
-  find_package(Qt6 6.2 REQUIRED COMPONENTS Core Gui Widgets)
-  add_subdirectory(widgets)
-endif()
+find_package(Qt6 6.2 REQUIRED COMPONENTS Core Gui Widgets OpenGLWidgets Charts Concurrent)
+add_subdirectory(widgets)
 add_subdirectory(app)
 
 install(DIRECTORY resources/ DESTINATION ${CMAKE_INSTALL_DATADIR}/hyperservo)

@@ -6,7 +6,8 @@ add_executable(hyperservo
   train_command.cpp
   info_command.cpp
   bench_command.cpp
+  gui_command.cpp
 )
-target_link_libraries(hyperservo PRIVATE hyperservo::core)
+target_link_libraries(hyperservo PRIVATE hyperservo::core hyperservo::widgets)
 target_compile_options(hyperservo PRIVATE -Wall -Wextra)
 install(TARGETS hyperservo RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})

@@ -30,6 +30,7 @@ int runEval(int argc, char** argv);
 int runTrain(int argc, char** argv);
 int runInfo(int argc, char** argv);
 int runBench(int argc, char** argv);
+int runGui(int argc, char** argv);
 void printUsage();
 
 }  // namespace hyperservo::cli

@@ -36,6 +36,8 @@ void printUsage() {
       "  info MODEL [--json]    architecture, parameter counts, object, camera, training command\n"
       "  bench    every controller on the same episodes: table.md and table.json\n"
       "           --object NAME|FILE --trials 500 --seed S [--models DIR] --out DIR\n"
+      "  gui      the workbench (also: hyperservo with no arguments)\n"
+      "           [--project DIR] [--headless --screenshot DIR]  one PNG per page, no display needed\n"
       "\n"
       "exit codes: 0 done, 1 failure, 2 bad input, 130 stopped\n";
 }
@@ -44,10 +46,19 @@ void printUsage() {
 
 int main(int argc, char** argv) {
   using namespace hyperservo;
-  if (argc < 2 || !std::strcmp(argv[1], "--help") || !std::strcmp(argv[1], "-h") ||
+  if (argc < 2) {
+    // No arguments: the workbench (or, without a display, a hint and exit 2).
+    try {
+      return cli::runGui(0, argv + 1);
+    } catch (const std::exception& e) {
+      std::cerr << "hyperservo: " << e.what() << "\n";
+      return 1;
+    }
+  }
+  if (!std::strcmp(argv[1], "--help") || !std::strcmp(argv[1], "-h") ||
       !std::strcmp(argv[1], "help")) {
     cli::printUsage();
-    return argc < 2 ? 2 : 0;
+    return 0;
   }
   const std::string command = argv[1];
   try {
@@ -55,6 +66,7 @@ int main(int argc, char** argv) {
     if (command == "train") return cli::runTrain(argc - 2, argv + 2);
     if (command == "info") return cli::runInfo(argc - 2, argv + 2);
     if (command == "bench") return cli::runBench(argc - 2, argv + 2);
+    if (command == "gui") return cli::runGui(argc - 2, argv + 2);
     std::cerr << "hyperservo: unknown command \"" << command << "\"; see hyperservo --help\n";
     return 2;
   } catch (const InputError& e) {

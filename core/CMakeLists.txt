@@ -13,11 +13,13 @@ add_library(hyperservo_core
   eval/episode_sampler.cpp
   eval/episode_runner.cpp
   eval/evaluation.cpp
+  eval/episode_comparison.cpp
   nn/architecture.cpp
   nn/model_file.cpp
   nn/neural_controller.cpp
   nn/torch_networks.cpp
   train/controller_trainer.cpp
+  train/run_index.cpp
   util/json_io.cpp
   util/resources.cpp
 )

@@ -30,6 +30,11 @@ EpisodeRunner::EpisodeRunner(ObjectModel object, CameraModel camera, ProtocolCon
       protocol_(protocol),
       points_(object_.points()) {}
 
+PoseError poseError(const Pose& oMd, const Pose& oMc) {
+  const Pose dMc = oMd.inverse() * oMc;
+  return {rotationAngle(dMc), dMc.translation().norm() * 100.0};
+}
+
 double EpisodeRunner::keypointError(const Eigen::VectorXd& s, const Eigen::VectorXd& sStar) {
   return (s - sStar).cwiseAbs().sum();
 }
@@ -119,9 +124,9 @@ EpisodeResult EpisodeRunner::run(const EpisodeSpec& spec, Controller& controller
                    result.reason == EpisodeReason::PoseTolerance;
   result.steps = step;
   result.oMcFinal = scene.cameraPose();
-  const Pose dMc = spec.oMd.inverse() * result.oMcFinal;
-  result.reRad = rotationAngle(dMc);
-  result.teCm = dMc.translation().norm() * 100.0;
+  const PoseError error = poseError(spec.oMd, result.oMcFinal);
+  result.reRad = error.reRad;
+  result.teCm = error.teCm;
   return result;
 }
 

@@ -46,6 +46,14 @@ struct EpisodeOptions {
   bool recordTrajectory = false;
 };
 
+// Rotation (θ of dRc, rad) and translation (|dtc|, cm) error of a camera pose
+// to the desired one: the protocol's RE and TE.
+struct PoseError {
+  double reRad = 0.0;
+  double teCm = 0.0;
+};
+PoseError poseError(const Pose& oMd, const Pose& oMc);
+
 class EpisodeRunner {
  public:
   EpisodeRunner(ObjectModel object, CameraModel camera, ProtocolConfig protocol);

@@ -9,3 +9,11 @@ target_link_libraries(train_command_test PRIVATE hyperservo::core GTest::gtest G
 target_compile_definitions(train_command_test PRIVATE HYPERSERVO_BINARY="$<TARGET_FILE:hyperservo>")
 add_dependencies(train_command_test hyperservo)
 gtest_discover_tests(train_command_test DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 300)
+
+add_executable(gui_command_test gui_command_test.cpp)
+target_link_libraries(gui_command_test PRIVATE hyperservo::core GTest::gtest GTest::gtest_main)
+target_compile_definitions(gui_command_test PRIVATE HYPERSERVO_BINARY="$<TARGET_FILE:hyperservo>")
+add_dependencies(gui_command_test hyperservo)
+# DISPLAY and QT_QPA_PLATFORM unset: the headless path must not need them.
+gtest_discover_tests(gui_command_test DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 120
+  ENVIRONMENT "DISPLAY=;QT_QPA_PLATFORM=;XDG_RUNTIME_DIR=/tmp")

@@ -1,0 +1,77 @@
+// `hyperservo` with no arguments, and `hyperservo gui`: the Qt workbench.
+// `gui --headless --screenshot DIR [--project DIR]` needs no display.
+
+#include "commands.h"
+
+#include "cli_args.h"
+#include "main_window.h"
+#include "sample_project.h"
+#include "servo_page.h"
+#include "util/errors.h"
+
+#include <QApplication>
+#include <QDir>
+#include <QTabWidget>
+#include <QTemporaryDir>
+#include <QTimer>
+
+#include <cstdlib>
+#include <iostream>
+
+namespace hyperservo::cli {
+
+int runGui(int argc, char** argv) {
+  CliArgs args(argc, argv);
+  const std::string projectDir = args.value("--project", "");
+  const bool headless = args.flag("--headless");
+  const std::string screenshots = args.value("--screenshot", "");
+  args.finish();
+  if (!screenshots.empty() && !headless) throw InputError("--screenshot: needs --headless");
+  if (headless && screenshots.empty()) throw InputError("--headless: needs --screenshot DIR");
+  if (!projectDir.empty()) Project::open(projectDir);  // a bad project is refused before any window
+
+  auto isSet = [](const char* name) {
+    const char* value = std::getenv(name);
+    return value && *value;
+  };
+  const bool hasDisplay = isSet("DISPLAY") || isSet("WAYLAND_DISPLAY");
+  if (headless || !hasDisplay) {
+    if (!headless && !isSet("QT_QPA_PLATFORM")) {
+      std::cerr << "hyperservo: no display (DISPLAY is not set). Run a subcommand, e.g.\n"
+                   "  hyperservo eval --object apriltag --controller pbvs --out runs/pbvs\n"
+                   "or `hyperservo gui --headless --screenshot DIR`; see hyperservo --help\n";
+      return 2;
+    }
+    if (headless) qputenv("QT_QPA_PLATFORM", "offscreen");
+  }
+  int qtArgc = 1;
+  char* qtArgv[] = {const_cast<char*>("hyperservo"), nullptr};
+  QApplication app(qtArgc, qtArgv);
+  QApplication::setApplicationName("HyperServo");
+  QApplication::setOrganizationName("HyperServo");
+
+  MainWindow window;
+  QTemporaryDir sampleRoot;
+  QString folder = QString::fromStdString(projectDir);
+  if (folder.isEmpty() && headless) {
+    folder = QDir(sampleRoot.path()).filePath("sample_apriltag");
+    createSampleProject(folder);
+  }
+  if (!folder.isEmpty() && !window.openProject(folder, headless) && headless) {
+    throw InputError("--project: cannot open " + folder.toStdString());
+  }
+  if (headless) {
+    window.resize(1440, 900);
+    window.show();
+    // Let the Servo page's first episode finish before the pictures.
+    for (int i = 0; i < 50 && window.servoPage()->isRunning(); ++i) QApplication::processEvents(QEventLoop::AllEvents, 100);
+    QApplication::processEvents();
+    const QStringList files = window.saveScreenshots(QString::fromStdString(screenshots));
+    for (const QString& f : files) std::cout << f.toStdString() << "\n";
+    return files.size() == window.pages()->count() ? 0 : 1;
+  }
+  window.show();
+  return app.exec();
+}
+
+}  // namespace hyperservo::cli

@@ -1,0 +1,49 @@
+#include "eval/episode_comparison.h"
+
+#include "nn/neural_controller.h"
+
+#include <exception>
+
+namespace hyperservo {
+
+std::vector<ComparedRun> runSideBySide(const ObjectModel& object, const CameraModel& camera,
+                                       const ProtocolConfig& protocol, const EpisodeSpec& spec,
+                                       const std::vector<ControllerChoice>& controllers, double noisePx,
+                                       double lambda) {
+  const EpisodeRunner runner(object, camera, protocol);
+  const ControllerContext context{camera, object, lambda};
+  EpisodeOptions options;
+  options.noisePx = noisePx;
+  options.recordTrajectory = true;
+  std::vector<ComparedRun> runs;
+  for (const ControllerChoice& choice : controllers) {
+    ComparedRun run;
+    run.controller = choice;
+    try {
+      const std::unique_ptr<Controller> controller = makeAnyController(choice.name, context, choice.modelFile);
+      run.result = runner.run(spec, *controller, options);
+    } catch (const std::exception& e) {
+      run.error = e.what();
+    }
+    runs.push_back(std::move(run));
+  }
+  return runs;
+}
+
+StepCurves stepCurves(const EpisodeResult& run) {
+  StepCurves curves;
+  for (const StepRecord& r : run.trajectory) {
+    curves.keypointErrorPx.push_back(EpisodeRunner::keypointError(r.s, r.sStar));
+    const PoseError e = poseError(run.oMd, r.oMc);
+    curves.teCm.push_back(e.teCm);
+    curves.reRad.push_back(e.reRad);
+  }
+  return curves;
+}
+
+bool seesAllKeypoints(const ObjectModel& object, const CameraModel& camera, const Pose& oMc) {
+  const Projection p = projectPoints(camera, oMc, object.points());
+  return p.allInFront && p.allInImage;
+}
+
+}  // namespace hyperservo

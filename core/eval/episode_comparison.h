@@ -1,0 +1,44 @@
+#pragma once
+// Several controllers on one episode (the paper's Fig. 16): the same initial
+// and desired poses, each run recorded step by step. The Servo page and its
+// playback use this; so can any front end.
+//
+//   std::vector<ComparedRun> runs = runSideBySide(object, camera, protocol, spec,
+//                                                 {{"pbvs", ""}, {"hpn", "apriltag_hpn.hsm"}});
+//   runs[1].result.trajectory[k].s   // HPN's keypoints at step k
+
+#include "eval/episode_runner.h"
+
+#include <string>
+#include <utility>
+#include <vector>
+
+namespace hyperservo {
+
+struct ControllerChoice {
+  std::string name;       // pbvs, ..., hpn, fcn, densenet, ae
+  std::string modelFile;  // for the neural controllers
+};
+
+struct ComparedRun {
+  ControllerChoice controller;
+  EpisodeResult result;  // with the trajectory recorded
+  std::string error;     // non-empty when the controller could not be made (bad model file...)
+};
+
+std::vector<ComparedRun> runSideBySide(const ObjectModel& object, const CameraModel& camera,
+                                       const ProtocolConfig& protocol, const EpisodeSpec& spec,
+                                       const std::vector<ControllerChoice>& controllers, double noisePx = 0.0,
+                                       double lambda = 0.4);
+
+// Per-step curves of a recorded run: keypoint error (px), TE (cm), RE (rad).
+struct StepCurves {
+  std::vector<double> keypointErrorPx, teCm, reRad;
+};
+StepCurves stepCurves(const EpisodeResult& run);
+
+// Whether every keypoint projects inside the image, in front of the camera,
+// from a camera pose (a valid desired pose under the protocol).
+bool seesAllKeypoints(const ObjectModel& object, const CameraModel& camera, const Pose& oMc);
+
+}  // namespace hyperservo

@@ -1,0 +1,30 @@
+#pragma once
+// The training runs in a folder (a project's runs/<stage>/), summarised from
+// each run's config.json, metrics.json and state.json, for run lists.
+//
+//   for (const RunInfo& r : listRuns("proj/runs/controller")) std::cout << r.name << r.bestSuccessRate;
+
+#include <optional>
+#include <string>
+#include <vector>
+
+namespace hyperservo {
+
+struct RunInfo {
+  std::string name;     // folder name (a timestamp for workbench runs)
+  std::string folder;   // full path
+  std::string architecture;
+  std::string teacher;
+  int epochsPlanned = 0;
+  int epochsDone = 0;
+  std::optional<double> bestSuccessRate, bestTsMean, wallSeconds;
+  std::optional<int> bestEpoch;
+  std::string bestModel;  // path of best.hsm, empty when none yet
+  std::string problem;    // why the run could not be read, if it could not
+};
+
+// Newest first (by folder name). Folders that are not runs are skipped;
+// runs with unreadable files are listed with `problem` set.
+std::vector<RunInfo> listRuns(const std::string& folder);
+
+}  // namespace hyperservo

@@ -1,0 +1,121 @@
+// The Servo page runs real episodes through core and replays them.
+
+#include "sample_project.h"
+#include "scene_view_3d.h"
+#include "servo_page.h"
+#include "time_series_chart.h"
+#include "util/resources.h"
+
+#include <QTemporaryDir>
+#include <QtTest>
+
+#include <fstream>
+
+using namespace hyperservo;
+
+class ServoPageTest : public QObject {
+  Q_OBJECT
+ private Q_SLOTS:
+  void runsOneEpisodeAndPlaysItBack();
+  void runsSeveralControllersOnTheSameEpisode();
+  void movingTheDesiredCameraRerunsTheEpisode();
+  void badModelFileIsReportedNotFatal();
+};
+
+// Every action that changes the episode clears the runs first, so runs that
+// are there again come from the new episode.
+#define WAIT_FOR_RUN(page) QTRY_VERIFY_WITH_TIMEOUT(!(page).runs().empty(), 30000)
+
+void ServoPageTest::runsOneEpisodeAndPlaysItBack() {
+  QTemporaryDir dir;
+  ServoPage page;
+  page.resize(1400, 900);
+  page.show();
+  page.setProject(createSampleProject(dir.filePath("p")));
+  WAIT_FOR_RUN(page);
+  QCOMPARE(page.runs().size(), std::size_t(1));
+  const ComparedRun& run = page.runs()[0];
+  QCOMPARE(QString::fromStdString(run.controller.name), QString("hpn"));
+  QVERIFY2(run.error.empty(), run.error.c_str());
+  QVERIFY(run.result.success);
+  QCOMPARE(page.frameCount(), run.result.steps + 1);  // every state, the last one included
+  QCOMPARE(page.errorChart()->pointCount("hpn"), page.frameCount());
+  QCOMPARE(page.frame(), 0);
+  page.stepOnce();
+  page.stepOnce();
+  QCOMPARE(page.frame(), 2);
+  page.setSpeed(32.0);
+  page.play();
+  QTRY_COMPARE_WITH_TIMEOUT(page.frame(), page.frameCount() - 1, 20000);
+  page.reset();
+  QCOMPARE(page.frame(), 0);
+
+  const QString file = dir.filePath("trajectory.jsonl");
+  QVERIFY(page.exportTrajectory(file));
+  std::ifstream in(file.toStdString());
+  int lines = 0;
+  for (std::string line; std::getline(in, line);) {
+    const auto j = nlohmann::json::parse(line);
+    QVERIFY(j.contains("s") && j.contains("oMc"));
+    ++lines;
+  }
+  QCOMPARE(lines, page.frameCount());
+  QVERIFY(page.exportPng(dir.filePath("view.png")));
+  QVERIFY(QImage(dir.filePath("view.png")).width() > 100);
+}
+
+void ServoPageTest::runsSeveralControllersOnTheSameEpisode() {
+  QTemporaryDir dir;
+  ServoPage page;
+  page.setProject(createSampleProject(dir.filePath("p")));
+  WAIT_FOR_RUN(page);
+  page.setComparedControllers({"pbvs", "ibvs-mean"});
+  WAIT_FOR_RUN(page);
+  QCOMPARE(page.runs().size(), std::size_t(3));
+  for (const ComparedRun& r : page.runs()) {
+    QVERIFY(r.error.empty());
+    QVERIFY(r.result.oMd.isApprox(page.runs()[0].result.oMd));
+    QVERIFY(r.result.oMc0.isApprox(page.runs()[0].result.oMc0));
+  }
+  QCOMPARE(QString::fromStdString(page.runs()[1].controller.name), QString("pbvs"));
+  QVERIFY(page.errorChart()->pointCount("ibvs-mean") > 0);
+}
+
+void ServoPageTest::movingTheDesiredCameraRerunsTheEpisode() {
+  QTemporaryDir dir;
+  ServoPage page;
+  page.resize(1400, 900);
+  page.show();
+  page.setProject(createSampleProject(dir.filePath("p")));
+  WAIT_FOR_RUN(page);
+  const Pose before = page.runs()[0].result.oMd;
+  SceneView3D* view = page.sceneView();
+  // Shift + wheel: 2 cm along the desired camera's optical axis.
+  QWheelEvent wheel(QPointF(50, 50), view->mapToGlobal(QPointF(50, 50)), QPoint(), QPoint(0, 240), Qt::NoButton,
+                    Qt::ShiftModifier, Qt::NoScrollPhase, false);
+  QApplication::sendEvent(view, &wheel);
+  WAIT_FOR_RUN(page);
+  const Pose after = page.runs()[0].result.oMd;
+  QVERIFY(std::abs((after.translation() - before.translation()).norm() - 0.02) < 1e-9);
+  QVERIFY((after.translation() - before.translation()).normalized().isApprox(before.linear().col(2), 1e-9));
+}
+
+void ServoPageTest::badModelFileIsReportedNotFatal() {
+  QTemporaryDir dir;
+  const QString bad = dir.filePath("bad.hsm");
+  std::ofstream(bad.toStdString()) << "not a model";
+  ServoPage page;
+  page.setProject(createSampleProject(dir.filePath("p")));
+  WAIT_FOR_RUN(page);
+  QSignalSpy errors(&page, &ServoPage::errorOccurred);
+  page.setController("hpn", bad);
+  WAIT_FOR_RUN(page);
+  QCOMPARE(page.runs().size(), std::size_t(1));
+  QVERIFY(!page.runs()[0].error.empty());
+  QVERIFY(errors.count() >= 1);
+  QVERIFY(errors.last().first().toString().contains("bad.hsm"));
+  QVERIFY(!page.exportTrajectory(dir.filePath("t.jsonl")));
+}
+
+QTEST_MAIN(ServoPageTest)
+#include "servo_page_test.moc"

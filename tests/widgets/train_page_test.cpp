@@ -1,0 +1,115 @@
+// The Train page runs our real `hyperservo train controller` as a child
+// process with a tiny schedule and follows its JSON lines.
+
+#include "sample_project.h"
+#include "time_series_chart.h"
+#include "train_page.h"
+
+#include <QFile>
+#include <QProgressBar>
+#include <QTemporaryDir>
+#include <QtTest>
+
+using namespace hyperservo;
+
+class TrainPageTest : public QObject {
+  Q_OBJECT
+ private Q_SLOTS:
+  void tinyTrainingUpdatesCurvesAndBecomesTheProjectModel();
+  void stopEndsTheChildCleanly();
+  void crashingTrainerLeavesTheGuiRunning();
+  void missingTrainerIsReported();
+};
+
+namespace {
+void tinySchedule(TrainPage& page) {
+  page.setEpochs(3);
+  page.setStepsPerEpoch(300);
+  page.setBatches(5);
+  page.setEvalEvery(1);
+  page.setEvalTrials(5);
+}
+}  // namespace
+
+void TrainPageTest::tinyTrainingUpdatesCurvesAndBecomesTheProjectModel() {
+  QTemporaryDir dir;
+  const Project project = createSampleProject(dir.filePath("p"));
+  TrainPage page;
+  page.setTrainerExecutable(HYPERSERVO_BINARY);
+  page.setProject(project);
+  tinySchedule(page);
+  QSignalSpy finished(&page, &TrainPage::trainingFinished);
+  page.start();
+  QVERIFY(page.isTraining());
+  QVERIFY(finished.wait(120000));
+  QCOMPARE(finished.first().at(0).toInt(), 0);
+  QCOMPARE(finished.first().at(1).toBool(), false);
+  QCOMPARE(page.lossChart()->pointCount("loss"), 3);
+  QCOMPARE(page.validationChart()->pointCount("SR %"), 3);
+  QCOMPARE(page.progressBar()->value(), 100);
+  QVERIFY2(page.log().contains("done: 3 epochs"), qPrintable(page.log()));
+  QVERIFY(QFile::exists(page.runDir() + "/best.hsm"));
+  QVERIFY(QFile::exists(page.runDir() + "/log.jsonl"));
+
+  QCOMPARE(page.runCount(), 1);
+  QSignalSpy changed(&page, &TrainPage::projectChanged);
+  page.useRun(0);
+  QCOMPARE(changed.count(), 1);
+  const Project reopened = Project::open(project.folder);
+  QCOMPARE(QString::fromStdString(reopened.controller), QString("hpn"));
+  QVERIFY(QFile::exists(QString::fromStdString(reopened.controllerModelPath())));
+  QVERIFY(QString::fromStdString(reopened.controllerModel).startsWith("runs/controller/"));
+}
+
+void TrainPageTest::stopEndsTheChildCleanly() {
+  QTemporaryDir dir;
+  TrainPage page;
+  page.setTrainerExecutable(HYPERSERVO_BINARY);
+  page.setProject(createSampleProject(dir.filePath("p")));
+  tinySchedule(page);
+  page.setEpochs(1000);
+  QSignalSpy finished(&page, &TrainPage::trainingFinished);
+  page.start();
+  QTRY_VERIFY_WITH_TIMEOUT(page.lossChart()->pointCount("loss") >= 1, 60000);
+  page.stop();
+  QVERIFY(finished.wait(60000));
+  QCOMPARE(finished.first().at(0).toInt(), 130);  // stopped, not killed
+  QVERIFY(page.log().contains("--resume"));
+  QVERIFY(QFile::exists(page.runDir() + "/state.json"));
+}
+
+void TrainPageTest::crashingTrainerLeavesTheGuiRunning() {
+  QTemporaryDir dir;
+  const QString script = dir.filePath("crash.sh");
+  QFile f(script);
+  QVERIFY(f.open(QIODevice::WriteOnly));
+  f.write("#!/bin/sh\necho '{\"event\":\"epoch\",\"epoch\":1,\"epochs\":4,\"loss\":0.5,\"wall_s\":1}'\n"
+          "echo 'about to fail' >&2\nkill -SEGV $$\n");
+  f.close();
+  f.setPermissions(QFile::ReadOwner | QFile::WriteOwner | QFile::ExeOwner);
+  TrainPage page;
+  page.setTrainerExecutable(script);
+  page.setProject(createSampleProject(dir.filePath("p")));
+  QSignalSpy finished(&page, &TrainPage::trainingFinished);
+  page.start();
+  QVERIFY(finished.wait(30000));
+  QCOMPARE(finished.first().at(1).toBool(), true);
+  QVERIFY2(page.log().contains("crashed"), qPrintable(page.log()));
+  QVERIFY(page.log().contains("about to fail"));
+  QCOMPARE(page.lossChart()->pointCount("loss"), 1);
+  QVERIFY(!page.isTraining());
+}
+
+void TrainPageTest::missingTrainerIsReported() {
+  QTemporaryDir dir;
+  TrainPage page;
+  page.setTrainerExecutable(dir.filePath("no-such-binary"));
+  page.setProject(createSampleProject(dir.filePath("p")));
+  QSignalSpy finished(&page, &TrainPage::trainingFinished);
+  page.start();
+  QVERIFY(finished.count() > 0 || finished.wait(10000));
+  QVERIFY2(page.log().contains("could not start"), qPrintable(page.log()));
+}
+
+QTEST_MAIN(TrainPageTest)
+#include "train_page_test.moc"

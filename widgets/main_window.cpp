@@ -1,0 +1,184 @@
+#include "main_window.h"
+
+#include "annotate_page.h"
+#include "new_project_dialog.h"
+#include "scene_view_3d.h"
+#include "servo_page.h"
+#include "train_page.h"
+
+#include <QAction>
+#include <QApplication>
+#include <QCloseEvent>
+#include <QDir>
+#include <QFileDialog>
+#include <QLabel>
+#include <QMenuBar>
+#include <QMessageBox>
+#include <QPainter>
+#include <QSettings>
+#include <QStatusBar>
+#include <QTabWidget>
+#include <QToolBar>
+#include <QUndoStack>
+
+namespace hyperservo {
+
+namespace {
+constexpr int kMaxRecent = 8;
+constexpr char kOrganization[] = "HyperServo";
+constexpr char kApplication[] = "HyperServo";
+}  // namespace
+
+MainWindow::MainWindow(QWidget* parent) : QMainWindow(parent) {
+  setWindowTitle("HyperServo");
+  pages_ = new QTabWidget(this);
+  annotate_ = new AnnotatePage(this);
+  servo_ = new ServoPage(this);
+  train_ = new TrainPage(this);
+  pages_->addTab(annotate_, tr("Annotate"));
+  pages_->addTab(servo_, tr("Servo"));
+  pages_->addTab(train_, tr("Train"));
+  setCentralWidget(pages_);
+
+  QMenu* file = menuBar()->addMenu(tr("&File"));
+  file->addAction(tr("&New project…"), QKeySequence::New, this, &MainWindow::newProjectDialog);
+  file->addAction(tr("&Open project…"), QKeySequence::Open, this, &MainWindow::openProjectDialog);
+  recentMenu_ = file->addMenu(tr("Open &recent"));
+  file->addSeparator();
+  file->addAction(tr("&Quit"), QKeySequence::Quit, this, &QWidget::close);
+  QMenu* edit = menuBar()->addMenu(tr("&Edit"));
+  QAction* undo = annotate_->undoStack()->createUndoAction(this, tr("&Undo"));
+  QAction* redo = annotate_->undoStack()->createRedoAction(this, tr("&Redo"));
+  edit->addAction(undo);
+  edit->addAction(redo);
+
+  // STOP halts everything that moves, from any page.
+  auto* stop = new QAction(tr("STOP (Esc)"), this);
+  stop->setShortcut(Qt::Key_Escape);
+  stop->setShortcutContext(Qt::ApplicationShortcut);
+  connect(stop, &QAction::triggered, this, &MainWindow::emergencyStop);
+  QToolBar* toolbar = addToolBar(tr("Safety"));
+  toolbar->setObjectName("safety");
+  toolbar->addAction(stop);
+  if (QWidget* button = toolbar->widgetForAction(stop)) {
+    button->setStyleSheet("QToolButton { background: #c62828; color: white; font-weight: bold; padding: 6px 18px; }");
+  }
+
+  projectLabel_ = new QLabel(tr("no project: File → New or Open"), this);
+  progressLabel_ = new QLabel(this);
+  statusBar()->addWidget(projectLabel_, 1);
+  statusBar()->addPermanentWidget(progressLabel_);
+
+  connect(annotate_, &AnnotatePage::progressChanged, progressLabel_, &QLabel::setText);
+  connect(annotate_, &AnnotatePage::errorOccurred, this, [this](const QString& m) { statusBar()->showMessage(m, 8000); });
+  connect(servo_, &ServoPage::statusChanged, this, [this](const QString& m) { statusBar()->showMessage(m, 5000); });
+  connect(servo_, &ServoPage::errorOccurred, this, [this](const QString& m) { statusBar()->showMessage(m, 8000); });
+  connect(train_, &TrainPage::statusChanged, this, [this](const QString& m) { statusBar()->showMessage(m, 8000); });
+  connect(train_, &TrainPage::projectChanged, this, [this](const Project& p) {
+    project_ = p;
+    servo_->setProject(p);
+  });
+  connect(pages_, &QTabWidget::currentChanged, this, [](int index) { QSettings(kOrganization, kApplication).setValue("page", index); });
+
+  const QSettings s(kOrganization, kApplication);
+  restoreGeometry(s.value("geometry").toByteArray());
+  pages_->setCurrentIndex(s.value("page", 0).toInt());
+  rebuildRecentMenu();
+  resize(size().expandedTo(QSize(1280, 800)));
+}
+
+MainWindow::~MainWindow() = default;
+
+QStringList MainWindow::pageNames() const { return {"annotate", "servo", "train"}; }
+
+bool MainWindow::openProject(const QString& folder, bool quiet) {
+  try {
+    Project project = Project::open(folder.toStdString());
+    annotate_->setProject(project);
+    servo_->setProject(project);
+    train_->setProject(project);
+    project_ = project;
+    hasProject_ = true;
+  } catch (const std::exception& e) {
+    if (quiet) statusBar()->showMessage(QString::fromUtf8(e.what()));
+    else showError(QString::fromUtf8(e.what()));
+    return false;
+  }
+  setWindowTitle(QString("HyperServo — %1").arg(QDir(folder).dirName()));
+  projectLabel_->setText(tr("%1 · object %2 (%3 keypoints)")
+                             .arg(QDir(folder).absolutePath(), QString::fromStdString(project_.object.name))
+                             .arg(project_.object.size()));
+  rememberProject(QDir(folder).absolutePath());
+  return true;
+}
+
+void MainWindow::newProjectDialog() {
+  NewProjectDialog dialog(this);
+  if (dialog.exec() != QDialog::Accepted) return;
+  try {
+    Project::create(dialog.folder().toStdString(), dialog.object(), CameraModel::defaultCamera());
+  } catch (const std::exception& e) {
+    showError(QString::fromUtf8(e.what()));
+    return;
+  }
+  openProject(dialog.folder());
+}
+
+void MainWindow::openProjectDialog() {
+  const QString folder = QFileDialog::getExistingDirectory(this, tr("Open project folder"));
+  if (!folder.isEmpty()) openProject(folder);
+}
+
+void MainWindow::emergencyStop() {
+  servo_->stop();
+  statusBar()->showMessage(tr("STOP: playback halted"), 5000);
+}
+
+QStringList MainWindow::recentProjects() { return QSettings(kOrganization, kApplication).value("recentProjects").toStringList(); }
+
+void MainWindow::rememberProject(const QString& folder) {
+  QStringList recent = recentProjects();
+  recent.removeAll(folder);
+  recent.prepend(folder);
+  while (recent.size() > kMaxRecent) recent.removeLast();
+  QSettings(kOrganization, kApplication).setValue("recentProjects", recent);
+  rebuildRecentMenu();
+}
+
+void MainWindow::rebuildRecentMenu() {
+  recentMenu_->clear();
+  for (const QString& folder : recentProjects()) {
+    recentMenu_->addAction(folder, this, [this, folder] { openProject(folder); });
+  }
+  recentMenu_->setEnabled(!recentMenu_->isEmpty());
+}
+
+void MainWindow::showError(const QString& message) { QMessageBox::warning(this, tr("HyperServo"), message); }
+
+QStringList MainWindow::saveScreenshots(const QString& dir) {
+  QDir().mkpath(dir);
+  QStringList written;
+  const QStringList names = pageNames();
+  for (int i = 0; i < pages_->count(); ++i) {
+    pages_->setCurrentIndex(i);
+    QApplication::processEvents();
+    QPixmap pixmap = grab();
+    // OpenGL surfaces are painted again through the software path, which grab() always sees.
+    for (SceneView3D* view : pages_->widget(i)->findChildren<SceneView3D*>()) {
+      if (!view->isVisible() || !view->usesOpenGl()) continue;
+      QPainter painter(&pixmap);
+      painter.drawImage(QRect(view->mapTo(this, QPoint(0, 0)), view->size()), view->renderImage(view->size()));
+    }
+    const QString file = QDir(dir).filePath(names.value(i, QString::number(i)) + ".png");
+    if (pixmap.save(file, "PNG")) written << file;
+  }
+  return written;
+}
+
+void MainWindow::closeEvent(QCloseEvent* event) {
+  QSettings s(kOrganization, kApplication);
+  s.setValue("geometry", saveGeometry());
+  QMainWindow::closeEvent(event);
+}
+
+}  // namespace hyperservo

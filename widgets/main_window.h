@@ -1,0 +1,68 @@
+#pragma once
+// The workbench: a project's Annotate, Servo and Train pages, a status bar,
+// recent projects and window state kept with QSettings, and a STOP action
+// (Esc) that halts all motion from every page.
+//
+//   MainWindow window;
+//   window.openProject("my_project");
+//   window.show();
+
+#include "data/project.h"
+
+#include <QMainWindow>
+
+class QAction;
+class QLabel;
+class QMenu;
+class QTabWidget;
+
+namespace hyperservo {
+
+class AnnotatePage;
+class ServoPage;
+class TrainPage;
+
+class MainWindow : public QMainWindow {
+  Q_OBJECT
+ public:
+  explicit MainWindow(QWidget* parent = nullptr);
+  ~MainWindow() override;
+
+  // Returns false (and says why in a message box unless quiet) on bad input.
+  bool openProject(const QString& folder, bool quiet = false);
+  void newProjectDialog();
+  void openProjectDialog();
+  bool hasProject() const { return hasProject_; }
+  const Project& project() const { return project_; }
+
+  AnnotatePage* annotatePage() const { return annotate_; }
+  ServoPage* servoPage() const { return servo_; }
+  TrainPage* trainPage() const { return train_; }
+  QTabWidget* pages() const { return pages_; }
+  QStringList pageNames() const;
+  // One PNG per page into `dir` (annotate.png, servo.png, train.png).
+  QStringList saveScreenshots(const QString& dir);
+
+  static QStringList recentProjects();
+
+ protected:
+  void closeEvent(QCloseEvent* event) override;
+
+ private:
+  void emergencyStop();
+  void rememberProject(const QString& folder);
+  void rebuildRecentMenu();
+  void showError(const QString& message);
+
+  Project project_;
+  bool hasProject_ = false;
+  QTabWidget* pages_ = nullptr;
+  AnnotatePage* annotate_ = nullptr;
+  ServoPage* servo_ = nullptr;
+  TrainPage* train_ = nullptr;
+  QMenu* recentMenu_ = nullptr;
+  QLabel* projectLabel_ = nullptr;
+  QLabel* progressLabel_ = nullptr;
+};
+
+}  // namespace hyperservo

@@ -1,0 +1,423 @@
+#include "servo_page.h"
+
+#include "control/controller.h"
+#include "eval/evaluation.h"
+#include "eval/episode_sampler.h"
+#include "keypoint_image_view.h"
+#include "nn/neural_controller.h"
+#include "scene_view_3d.h"
+#include "time_series_chart.h"
+
+#include <QComboBox>
+#include <QFile>
+#include <QFileDialog>
+#include <QFormLayout>
+#include <QGridLayout>
+#include <QGroupBox>
+#include <QHBoxLayout>
+#include <QLabel>
+#include <QLineEdit>
+#include <QListWidget>
+#include <QPainter>
+#include <QPushButton>
+#include <QSaveFile>
+#include <QSpinBox>
+#include <QSplitter>
+#include <QTimer>
+#include <QVBoxLayout>
+#include <QtConcurrent/QtConcurrentRun>
+
+#include <fstream>
+
+namespace hyperservo {
+
+namespace {
+const QColor kPalette[] = {QColor(255, 170, 60), QColor(80, 170, 255), QColor(230, 90, 200), QColor(120, 220, 120),
+                           QColor(240, 230, 90), QColor(200, 120, 80), QColor(160, 160, 255)};
+QColor colorFor(int i) { return kPalette[i % (sizeof kPalette / sizeof kPalette[0])]; }
+}  // namespace
+
+ServoPage::ServoPage(QWidget* parent) : QWidget(parent) {
+  scene_ = new SceneView3D(this);
+  image_ = new KeypointImageView(this);
+  errorChart_ = new TimeSeriesChart(tr("keypoint error (px)"), tr("step"), this);
+  teChart_ = new TimeSeriesChart(tr("TE (cm)"), tr("step"), this);
+  reChart_ = new TimeSeriesChart(tr("RE (rad)"), tr("step"), this);
+
+  controller_ = new QComboBox(this);
+  model_ = new QLineEdit(this);
+  model_->setPlaceholderText(tr("model file for hpn, fcn, densenet, ae"));
+  auto* browse = new QPushButton(tr("…"), this);
+  observer_ = new QComboBox(this);
+  observer_->addItem(tr("ground truth (projection)"), "gt");
+  seed_ = new QSpinBox(this);
+  seed_->setRange(0, 1000000);
+  seed_->setValue(1);
+  index_ = new QSpinBox(this);
+  index_->setRange(0, 1000000);
+  auto* sample = new QPushButton(tr("Sample desired pose"), this);
+  compare_ = new QListWidget(this);
+  compare_->setMaximumHeight(130);
+  speedBox_ = new QComboBox(this);
+  for (double s : {0.25, 0.5, 1.0, 2.0, 4.0, 8.0, 32.0}) speedBox_->addItem(QString("%1×").arg(s), s);
+  speedBox_->setCurrentIndex(2);
+  auto* run = new QPushButton(tr("Run"), this);
+  auto* pauseButton = new QPushButton(tr("Pause"), this);
+  auto* step = new QPushButton(tr("Step"), this);
+  auto* resetButton = new QPushButton(tr("Reset"), this);
+  auto* exportJson = new QPushButton(tr("Export trajectory…"), this);
+  auto* exportImage = new QPushButton(tr("Export PNG…"), this);
+  result_ = new QLabel(this);
+  result_->setWordWrap(true);
+  frameLabel_ = new QLabel(this);
+
+  auto* modelRow = new QHBoxLayout;
+  modelRow->addWidget(model_);
+  modelRow->addWidget(browse);
+  auto* form = new QFormLayout;
+  form->addRow(tr("Controller"), controller_);
+  form->addRow(tr("Model"), modelRow);
+  form->addRow(tr("Observer"), observer_);
+  form->addRow(tr("Episode seed"), seed_);
+  form->addRow(tr("Episode"), index_);
+  auto* controls = new QGridLayout;
+  controls->addWidget(run, 0, 0);
+  controls->addWidget(pauseButton, 0, 1);
+  controls->addWidget(step, 1, 0);
+  controls->addWidget(resetButton, 1, 1);
+  auto* panel = new QWidget(this);
+  auto* panelLayout = new QVBoxLayout(panel);
+  panelLayout->addLayout(form);
+  panelLayout->addWidget(sample);
+  panelLayout->addWidget(new QLabel(tr("Also run on the same episode:"), panel));
+  panelLayout->addWidget(compare_);
+  panelLayout->addLayout(controls);
+  auto* speedRow = new QHBoxLayout;
+  speedRow->addWidget(new QLabel(tr("Speed"), panel));
+  speedRow->addWidget(speedBox_);
+  panelLayout->addLayout(speedRow);
+  panelLayout->addWidget(frameLabel_);
+  panelLayout->addWidget(result_, 1);
+  panelLayout->addWidget(exportJson);
+  panelLayout->addWidget(exportImage);
+  panel->setMaximumWidth(330);
+
+  auto* views = new QSplitter(Qt::Horizontal, this);
+  views->addWidget(scene_);
+  views->addWidget(image_);
+  auto* charts = new QWidget(this);
+  auto* chartLayout = new QHBoxLayout(charts);
+  chartLayout->setContentsMargins(0, 0, 0, 0);
+  chartLayout->addWidget(errorChart_);
+  chartLayout->addWidget(teChart_);
+  chartLayout->addWidget(reChart_);
+  auto* right = new QSplitter(Qt::Vertical, this);
+  right->addWidget(views);
+  right->addWidget(charts);
+  right->setStretchFactor(0, 3);
+  right->setStretchFactor(1, 2);
+  auto* layout = new QHBoxLayout(this);
+  layout->addWidget(panel);
+  layout->addWidget(right, 1);
+
+  timer_ = new QTimer(this);
+  timer_->setInterval(100);
+  connect(timer_, &QTimer::timeout, this, [this] {
+    if (frame_ + 1 >= frameCount()) {
+      timer_->stop();
+      return;
+    }
+    showFrame(frame_ + 1);
+  });
+  watcher_ = new QFutureWatcher<std::vector<ComparedRun>>(this);
+  connect(watcher_, &QFutureWatcher<std::vector<ComparedRun>>::finished, this, &ServoPage::episodeDone);
+
+  connect(run, &QPushButton::clicked, this, [this] {
+    if (runs_.empty()) runEpisode();
+    else play();
+  });
+  connect(pauseButton, &QPushButton::clicked, this, &ServoPage::pause);
+  connect(step, &QPushButton::clicked, this, &ServoPage::stepOnce);
+  connect(resetButton, &QPushButton::clicked, this, &ServoPage::reset);
+  connect(sample, &QPushButton::clicked, this, [this] {
+    customDesired_.reset();
+    index_->setValue(index_->value() + 1);
+  });
+  // A changed choice invalidates the recorded runs.
+  auto rerun = [this] {
+    runs_.clear();
+    runEpisode();
+  };
+  connect(seed_, &QSpinBox::valueChanged, this, [this, rerun] {
+    customDesired_.reset();
+    rerun();
+  });
+  connect(index_, &QSpinBox::valueChanged, this, [this, rerun] {
+    customDesired_.reset();
+    rerun();
+  });
+  connect(controller_, &QComboBox::currentTextChanged, this, rerun);
+  connect(model_, &QLineEdit::editingFinished, this, [this, rerun] {
+    refreshControllerBox();
+    rerun();
+  });
+  connect(compare_, &QListWidget::itemChanged, this, rerun);
+  connect(speedBox_, &QComboBox::currentIndexChanged, this,
+          [this] { setSpeed(speedBox_->currentData().toDouble()); });
+  connect(browse, &QPushButton::clicked, this, [this, rerun] {
+    const QString file = QFileDialog::getOpenFileName(this, tr("Controller model"), model_->text(), tr("Models (*.hsm)"));
+    if (file.isEmpty()) return;
+    model_->setText(file);
+    refreshControllerBox();
+    rerun();
+  });
+  connect(scene_, &SceneView3D::desiredPoseEdited, this, [this, rerun] {
+    const Pose edited = scene_->desiredPose();
+    if (!seesAllKeypoints(project_.object, project_.camera, edited)) {
+      Q_EMIT statusChanged(tr("desired camera not moved: some keypoints would leave its image"));
+      scene_->setDesiredPose(currentSpec().oMd);
+      return;
+    }
+    customDesired_ = edited;
+    rerun();
+  });
+  connect(exportJson, &QPushButton::clicked, this, [this] {
+    const QString file = QFileDialog::getSaveFileName(this, tr("Export trajectory"), "trajectory.jsonl",
+                                                      tr("JSON lines (*.jsonl)"));
+    if (!file.isEmpty()) exportTrajectory(file);
+  });
+  connect(exportImage, &QPushButton::clicked, this, [this] {
+    const QString file = QFileDialog::getSaveFileName(this, tr("Export PNG"), "servo.png", tr("PNG (*.png)"));
+    if (!file.isEmpty()) exportPng(file);
+  });
+
+  for (const std::string& name : classicalControllerNames()) {
+    auto* item = new QListWidgetItem(QString::fromStdString(name), compare_);
+    item->setFlags(item->flags() | Qt::ItemIsUserCheckable);
+    item->setCheckState(Qt::Unchecked);
+  }
+}
+
+ServoPage::~ServoPage() { watcher_->waitForFinished(); }
+
+void ServoPage::refreshControllerBox() {
+  const QString current = controller_->currentText();
+  const QSignalBlocker block(controller_);
+  controller_->clear();
+  for (const std::string& name : classicalControllerNames()) controller_->addItem(QString::fromStdString(name));
+  for (const char* name : {"hpn", "fcn", "densenet", "ae"}) controller_->addItem(name);
+  controller_->setCurrentText(current.isEmpty() ? "pbvs" : current);
+}
+
+void ServoPage::setProject(const Project& project) {
+  project_ = project;
+  hasProject_ = true;
+  customDesired_.reset();
+  scene_->setScene(project.object, project.camera);
+  image_->setCamera(project.camera);
+  image_->setObject(project.object);
+  refreshControllerBox();
+  setController(QString::fromStdString(project.controller), QString::fromStdString(project.controllerModelPath()));
+}
+
+void ServoPage::setController(const QString& name, const QString& modelFile) {
+  {
+    const QSignalBlocker a(controller_), b(model_);
+    model_->setText(modelFile);
+    controller_->setCurrentText(name);
+  }
+  runs_.clear();
+  runEpisode();
+}
+
+void ServoPage::setComparedControllers(const QStringList& names) {
+  const QSignalBlocker block(compare_);
+  for (int i = 0; i < compare_->count(); ++i) {
+    compare_->item(i)->setCheckState(names.contains(compare_->item(i)->text()) ? Qt::Checked : Qt::Unchecked);
+  }
+  runs_.clear();
+  runEpisode();
+}
+
+void ServoPage::setEpisode(int seed, int index) {
+  {
+    const QSignalBlocker a(seed_), b(index_);
+    seed_->setValue(seed);
+    index_->setValue(index);
+  }
+  customDesired_.reset();
+  runs_.clear();
+  runEpisode();
+}
+
+EpisodeSpec ServoPage::currentSpec() const {
+  const EpisodeSampler sampler(project_.object, project_.camera, ProtocolConfig::simulation(),
+                               static_cast<std::uint64_t>(seed_->value()));
+  EpisodeSpec spec = sampler.episode(index_->value());
+  if (customDesired_) spec.oMd = *customDesired_;
+  return spec;
+}
+
+std::vector<ControllerChoice> ServoPage::choices() const {
+  std::vector<ControllerChoice> list;
+  const std::string model = model_->text().toStdString();
+  const std::string main = controller_->currentText().toStdString();
+  list.push_back({main, isNeuralControllerName(main) ? model : ""});
+  for (int i = 0; i < compare_->count(); ++i) {
+    const std::string name = compare_->item(i)->text().toStdString();
+    if (compare_->item(i)->checkState() == Qt::Checked && name != main) list.push_back({name, ""});
+  }
+  return list;
+}
+
+bool ServoPage::isRunning() const { return watcher_->isRunning(); }
+
+void ServoPage::runEpisode() {
+  if (!hasProject_) return;
+  if (watcher_->isRunning()) watcher_->waitForFinished();
+  timer_->stop();
+  EpisodeSpec spec;
+  try {
+    spec = currentSpec();
+  } catch (const std::exception& e) {
+    Q_EMIT errorOccurred(QString::fromUtf8(e.what()));
+    return;
+  }
+  scene_->setDesiredPose(spec.oMd);
+  result_->setText(tr("running…"));
+  watcher_->setFuture(QtConcurrent::run([object = project_.object, camera = project_.camera, spec,
+                                         controllers = choices()] {
+    return runSideBySide(object, camera, ProtocolConfig::simulation(), spec, controllers);
+  }));
+}
+
+void ServoPage::episodeDone() {
+  runs_ = watcher_->result();
+  QStringList lines;
+  for (std::size_t i = 0; i < runs_.size(); ++i) {
+    const ComparedRun& r = runs_[i];
+    const QString name = QString::fromStdString(r.controller.name);
+    if (!r.error.empty()) {
+      lines << QString("<span style='color:#e55'>%1: %2</span>").arg(name, QString::fromStdString(r.error).toHtmlEscaped());
+      Q_EMIT errorOccurred(QString::fromStdString(r.error));
+      continue;
+    }
+    lines << QString("<span style='color:%1'>■</span> %2: %3 in %4 steps, RE %5 rad, TE %6 cm")
+                 .arg(colorFor(static_cast<int>(i)).name(), name,
+                      QString::fromUtf8(r.result.success ? "success" : reasonName(r.result.reason)))
+                 .arg(r.result.steps)
+                 .arg(r.result.reRad, 0, 'f', 4)
+                 .arg(r.result.teCm, 0, 'f', 3);
+  }
+  result_->setText(lines.join("<br>"));
+  // Full curves at once; the playback cursor moves over them.
+  errorChart_->clearCurves();
+  teChart_->clearCurves();
+  reChart_->clearCurves();
+  for (std::size_t i = 0; i < runs_.size(); ++i) {
+    if (!runs_[i].error.empty()) continue;
+    const StepCurves c = stepCurves(runs_[i].result);
+    QList<QPointF> e, t, r;
+    for (std::size_t k = 0; k < c.teCm.size(); ++k) {
+      e.append({double(k), c.keypointErrorPx[k]});
+      t.append({double(k), c.teCm[k]});
+      r.append({double(k), c.reRad[k]});
+    }
+    const QString name = QString::fromStdString(runs_[i].controller.name);
+    errorChart_->setPoints(name, e, colorFor(static_cast<int>(i)));
+    teChart_->setPoints(name, t, colorFor(static_cast<int>(i)));
+    reChart_->setPoints(name, r, colorFor(static_cast<int>(i)));
+  }
+  showFrame(0);
+  Q_EMIT finished();
+}
+
+int ServoPage::frameCount() const {
+  int n = 0;
+  for (const ComparedRun& r : runs_) n = std::max(n, static_cast<int>(r.result.trajectory.size()));
+  return n;
+}
+
+void ServoPage::showFrame(int frame) {
+  frame_ = std::clamp(frame, 0, std::max(0, frameCount() - 1));
+  std::vector<SceneTrajectory> trajectories;
+  for (std::size_t i = 0; i < runs_.size(); ++i) {
+    const auto& steps = runs_[i].result.trajectory;
+    SceneTrajectory t;
+    t.color = colorFor(static_cast<int>(i));
+    t.label = QString::fromStdString(runs_[i].controller.name);
+    for (int k = 0; k <= frame_ && k < static_cast<int>(steps.size()); ++k) t.positions.push_back(steps[k].oMc.translation());
+    trajectories.push_back(std::move(t));
+  }
+  scene_->setTrajectories(trajectories);
+  image_->clearTrajectories();
+  if (!runs_.empty() && !runs_[0].result.trajectory.empty()) {
+    const auto& steps = runs_[0].result.trajectory;
+    const int last = std::min<int>(frame_, static_cast<int>(steps.size()) - 1);
+    for (int k = 0; k <= last; ++k) image_->showStep(steps[k]);
+    scene_->setCurrentPose(steps[last].oMc);
+  } else {
+    scene_->setCurrentPose(std::nullopt);
+  }
+  frameLabel_->setText(tr("step %1 of %2").arg(frame_).arg(std::max(0, frameCount() - 1)));
+}
+
+void ServoPage::play() {
+  if (runs_.empty()) return;
+  if (frame_ + 1 >= frameCount()) showFrame(0);
+  timer_->start();
+}
+
+void ServoPage::pause() { timer_->stop(); }
+
+void ServoPage::stepOnce() {
+  timer_->stop();
+  showFrame(frame_ + 1);
+}
+
+void ServoPage::reset() {
+  timer_->stop();
+  showFrame(0);
+}
+
+void ServoPage::stop() { timer_->stop(); }
+
+void ServoPage::setSpeed(double factor) {
+  speed_ = factor;
+  timer_->setInterval(std::max(1, static_cast<int>(100.0 / factor)));
+}
+
+bool ServoPage::exportTrajectory(const QString& file) {
+  if (runs_.empty() || !runs_[0].error.empty()) {
+    Q_EMIT errorOccurred(tr("no trajectory to export: run an episode first"));
+    return false;
+  }
+  try {
+    std::string lines;
+    for (const StepRecord& r : runs_[0].result.trajectory) lines += stepToJson(r, false).dump() + "\n";
+    writeFileAtomically(file.toStdString(), lines);
+  } catch (const std::exception& e) {
+    Q_EMIT errorOccurred(QString::fromUtf8(e.what()));
+    return false;
+  }
+  Q_EMIT statusChanged(tr("trajectory written to %1").arg(file));
+  return true;
+}
+
+bool ServoPage::exportPng(const QString& file) {
+  QPixmap pixmap = grab();
+  // The 3D view may draw through OpenGL, which grab() does not see everywhere.
+  const QRect sceneRect(scene_->mapTo(this, QPoint(0, 0)), scene_->size());
+  QPainter painter(&pixmap);
+  painter.drawImage(sceneRect, scene_->renderImage(scene_->size()));
+  painter.end();
+  QSaveFile out(file);  // temporary file, then rename
+  if (!out.open(QIODevice::WriteOnly) || !pixmap.save(&out, "PNG") || !out.commit()) {
+    Q_EMIT errorOccurred(tr("%1: cannot write PNG").arg(file));
+    return false;
+  }
+  Q_EMIT statusChanged(tr("view written to %1").arg(file));
+  return true;
+}
+
+}  // namespace hyperservo

@@ -1,0 +1,102 @@
+#pragma once
+// The Servo page: one episode in the 3D scene and in the camera image, with
+// playback (run, pause, step, reset, speed), the keypoint error, TE and RE
+// curves, several controllers side by side on the same episode (the paper's
+// Fig. 16), the desired camera set by sampling or by dragging it, and export
+// of the trajectory (the JSONL of `eval --trajectories`) and of a PNG.
+//
+// Episodes run in core (runSideBySide) on a worker thread; the page replays
+// the recorded steps at 10 Hz times the chosen speed.
+
+#include "data/project.h"
+#include "eval/episode_comparison.h"
+
+#include <QFutureWatcher>
+#include <QWidget>
+
+class QCheckBox;
+class QComboBox;
+class QLabel;
+class QLineEdit;
+class QListWidget;
+class QPushButton;
+class QSpinBox;
+class QTimer;
+
+namespace hyperservo {
+
+class KeypointImageView;
+class SceneView3D;
+class TimeSeriesChart;
+
+class ServoPage : public QWidget {
+  Q_OBJECT
+ public:
+  explicit ServoPage(QWidget* parent = nullptr);
+  ~ServoPage() override;
+
+  void setProject(const Project& project);
+  void setController(const QString& name, const QString& modelFile);
+  // Controllers run beside the main one on the same episode.
+  void setComparedControllers(const QStringList& names);
+  void setEpisode(int seed, int index);
+
+  // Runs the episode for every chosen controller (asynchronous; finished() tells).
+  void runEpisode();
+  bool isRunning() const;
+  void play();
+  void pause();
+  void stepOnce();
+  void reset();
+  void setSpeed(double factor);
+  void stop();  // the global STOP: halts playback
+
+  // Writes the main controller's trajectory as JSON lines; returns false and
+  // reports through errorOccurred on failure.
+  bool exportTrajectory(const QString& file);
+  bool exportPng(const QString& file);
+
+  int frame() const { return frame_; }
+  int frameCount() const;
+  const std::vector<ComparedRun>& runs() const { return runs_; }
+  TimeSeriesChart* errorChart() const { return errorChart_; }
+  SceneView3D* sceneView() const { return scene_; }
+
+ Q_SIGNALS:
+  void finished();
+  void statusChanged(const QString& text);
+  void errorOccurred(const QString& message);
+
+ private:
+  EpisodeSpec currentSpec() const;
+  std::vector<ControllerChoice> choices() const;
+  void showFrame(int frame);
+  void episodeDone();
+  void refreshControllerBox();
+
+  Project project_;
+  bool hasProject_ = false;
+  std::optional<Pose> customDesired_;
+  std::vector<ComparedRun> runs_;
+  int frame_ = 0;
+  double speed_ = 1.0;
+  QFutureWatcher<std::vector<ComparedRun>>* watcher_ = nullptr;
+  QTimer* timer_ = nullptr;
+
+  SceneView3D* scene_ = nullptr;
+  KeypointImageView* image_ = nullptr;
+  TimeSeriesChart* errorChart_ = nullptr;
+  TimeSeriesChart* teChart_ = nullptr;
+  TimeSeriesChart* reChart_ = nullptr;
+  QComboBox* controller_ = nullptr;
+  QLineEdit* model_ = nullptr;
+  QComboBox* observer_ = nullptr;
+  QSpinBox* seed_ = nullptr;
+  QSpinBox* index_ = nullptr;
+  QListWidget* compare_ = nullptr;
+  QComboBox* speedBox_ = nullptr;
+  QLabel* result_ = nullptr;
+  QLabel* frameLabel_ = nullptr;
+};
+
+}  // namespace hyperservo

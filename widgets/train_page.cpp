@@ -1,0 +1,322 @@
+#include "train_page.h"
+
+#include "time_series_chart.h"
+#include "train/run_index.h"
+#include "util/json_io.h"
+
+#include <QComboBox>
+#include <QCoreApplication>
+#include <QDateTime>
+#include <QDir>
+#include <QDoubleSpinBox>
+#include <QFormLayout>
+#include <QGroupBox>
+#include <QHBoxLayout>
+#include <QHeaderView>
+#include <QJsonDocument>
+#include <QJsonObject>
+#include <QLabel>
+#include <QPlainTextEdit>
+#include <QProgressBar>
+#include <QPushButton>
+#include <QSpinBox>
+#include <QSplitter>
+#include <QTableWidget>
+#include <QVBoxLayout>
+
+#include <filesystem>
+
+namespace hyperservo {
+
+namespace {
+QSpinBox* spin(QWidget* parent, int lo, int hi, int value) {
+  auto* s = new QSpinBox(parent);
+  s->setRange(lo, hi);
+  s->setValue(value);
+  return s;
+}
+}  // namespace
+
+TrainPage::TrainPage(QWidget* parent) : QWidget(parent), trainer_(QCoreApplication::applicationFilePath()) {
+  arch_ = new QComboBox(this);
+  arch_->addItems({"hpn", "fcn", "densenet", "ae"});
+  teacher_ = new QComboBox(this);
+  teacher_->addItems({"pbvs", "pbvs-centroid"});
+  loss_ = new QComboBox(this);
+  loss_->addItems({"mse", "relative"});
+  // The paper's schedule (DESIGN §5).
+  epochs_ = spin(this, 1, 100000, 100);
+  steps_ = spin(this, 1, 10000000, 10000);
+  batches_ = spin(this, 1, 1000000, 500);
+  batchSize_ = spin(this, 1, 65536, 512);
+  lr_ = new QDoubleSpinBox(this);
+  lr_->setDecimals(6);
+  lr_->setRange(1e-6, 1.0);
+  lr_->setSingleStep(1e-4);
+  lr_->setValue(1e-3);
+  evalEvery_ = spin(this, 1, 100000, 5);
+  evalTrials_ = spin(this, 1, 100000, 100);
+  startButton_ = new QPushButton(tr("Start"), this);
+  stopButton_ = new QPushButton(tr("Stop"), this);
+  stopButton_->setEnabled(false);
+  progress_ = new QProgressBar(this);
+  progress_->setRange(0, 100);
+  progress_->setValue(0);
+  eta_ = new QLabel(this);
+  lossChart_ = new TimeSeriesChart(tr("training loss"), tr("epoch"), this);
+  validationChart_ = new TimeSeriesChart(tr("validation SR (%) and TS (steps / 10)"), tr("epoch"), this);
+  log_ = new QPlainTextEdit(this);
+  log_->setReadOnly(true);
+  log_->setMaximumBlockCount(5000);
+  runs_ = new QTableWidget(0, 6, this);
+  runs_->setHorizontalHeaderLabels({tr("run"), tr("arch"), tr("epochs"), tr("best SR"), tr("TS"), tr("wall")});
+  runs_->horizontalHeader()->setStretchLastSection(true);
+  runs_->setSelectionBehavior(QAbstractItemView::SelectRows);
+  runs_->setEditTriggers(QAbstractItemView::NoEditTriggers);
+  auto* useButton = new QPushButton(tr("Use as project model"), this);
+  auto* refreshButton = new QPushButton(tr("Refresh"), this);
+
+  auto* stage1 = new QGroupBox(tr("Stage 1 — controller (DAgger with a PBVS teacher)"), this);
+  auto* form = new QFormLayout(stage1);
+  form->addRow(tr("Architecture"), arch_);
+  form->addRow(tr("Teacher"), teacher_);
+  form->addRow(tr("Loss"), loss_);
+  form->addRow(tr("Epochs"), epochs_);
+  form->addRow(tr("Steps per epoch"), steps_);
+  form->addRow(tr("Batches per epoch"), batches_);
+  form->addRow(tr("Batch size"), batchSize_);
+  form->addRow(tr("Learning rate"), lr_);
+  form->addRow(tr("Validate every"), evalEvery_);
+  form->addRow(tr("Validation episodes"), evalTrials_);
+  auto* buttons = new QHBoxLayout;
+  buttons->addWidget(startButton_);
+  buttons->addWidget(stopButton_);
+  form->addRow(buttons);
+  form->addRow(progress_);
+  form->addRow(eta_);
+
+  auto* runsBox = new QGroupBox(tr("Runs"), this);
+  auto* runsLayout = new QVBoxLayout(runsBox);
+  runsLayout->addWidget(runs_);
+  auto* runButtons = new QHBoxLayout;
+  runButtons->addWidget(refreshButton);
+  runButtons->addWidget(useButton);
+  runsLayout->addLayout(runButtons);
+
+  auto* left = new QWidget(this);
+  auto* leftLayout = new QVBoxLayout(left);
+  leftLayout->setContentsMargins(0, 0, 0, 0);
+  leftLayout->addWidget(stage1);
+  leftLayout->addWidget(runsBox, 1);
+  left->setMaximumWidth(460);
+  auto* charts = new QSplitter(Qt::Vertical, this);
+  charts->addWidget(lossChart_);
+  charts->addWidget(validationChart_);
+  charts->addWidget(log_);
+  auto* layout = new QHBoxLayout(this);
+  layout->addWidget(left);
+  layout->addWidget(charts, 1);
+
+  connect(startButton_, &QPushButton::clicked, this, &TrainPage::start);
+  connect(stopButton_, &QPushButton::clicked, this, &TrainPage::stop);
+  connect(refreshButton, &QPushButton::clicked, this, &TrainPage::refreshRuns);
+  connect(useButton, &QPushButton::clicked, this, [this] { useRun(runs_->currentRow()); });
+}
+
+TrainPage::~TrainPage() {
+  if (process_ && process_->state() != QProcess::NotRunning) {
+    process_->terminate();  // the trainer stops cleanly on SIGTERM and keeps its best model
+    if (!process_->waitForFinished(5000)) process_->kill();
+  }
+}
+
+void TrainPage::setProject(const Project& project) {
+  project_ = project;
+  hasProject_ = true;
+  refreshRuns();
+}
+
+void TrainPage::setEpochs(int epochs) { epochs_->setValue(epochs); }
+void TrainPage::setStepsPerEpoch(int steps) { steps_->setValue(steps); }
+void TrainPage::setBatches(int batches) { batches_->setValue(batches); }
+void TrainPage::setEvalEvery(int epochs) { evalEvery_->setValue(epochs); }
+void TrainPage::setEvalTrials(int trials) { evalTrials_->setValue(trials); }
+
+QStringList TrainPage::controllerArguments(const QString& runDir) const {
+  const QDir dir(runDir);
+  return {"train", "controller",
+          "--arch", arch_->currentText(),
+          "--object", dir.filePath("object.json"),
+          "--camera", dir.filePath("camera.json"),
+          "--teacher", teacher_->currentText(),
+          "--loss", loss_->currentText(),
+          "--epochs", QString::number(epochs_->value()),
+          "--steps-per-epoch", QString::number(steps_->value()),
+          "--batches", QString::number(batches_->value()),
+          "--batch-size", QString::number(batchSize_->value()),
+          "--lr", QString::number(lr_->value(), 'g', 8),
+          "--eval-every", QString::number(evalEvery_->value()),
+          "--eval-trials", QString::number(evalTrials_->value()),
+          "--out", runDir,
+          "--progress", "jsonl"};
+}
+
+bool TrainPage::isTraining() const { return process_ && process_->state() != QProcess::NotRunning; }
+
+QString TrainPage::log() const { return log_->toPlainText(); }
+
+void TrainPage::appendLog(const QString& text) { log_->appendPlainText(text.trimmed()); }
+
+void TrainPage::start() {
+  if (!hasProject_ || isTraining()) return;
+  // A run folder per start, holding the object and camera the child trains on.
+  const QString stamp = QDateTime::currentDateTime().toString("yyyyMMdd-HHmmss");
+  runDir_ = QDir(QString::fromStdString(project_.runsDir("controller"))).filePath(stamp);
+  try {
+    std::filesystem::create_directories(runDir_.toStdString());
+    writeFileAtomically(QDir(runDir_).filePath("object.json").toStdString(), project_.object.toJson().dump(2) + "\n");
+    writeFileAtomically(QDir(runDir_).filePath("camera.json").toStdString(), project_.camera.toJson());
+  } catch (const std::exception& e) {
+    appendLog(tr("cannot prepare the run folder: %1").arg(QString::fromUtf8(e.what())));
+    return;
+  }
+  lossChart_->clearCurves();
+  validationChart_->clearCurves();
+  log_->clear();
+  progress_->setValue(0);
+  eta_->clear();
+  pending_.clear();
+
+  delete process_;
+  process_ = new QProcess(this);
+  connect(process_, &QProcess::readyReadStandardOutput, this, &TrainPage::readOutput);
+  connect(process_, &QProcess::readyReadStandardError, this,
+          [this] { appendLog(QString::fromUtf8(process_->readAllStandardError())); });
+  connect(process_, &QProcess::finished, this, &TrainPage::finished);
+  connect(process_, &QProcess::errorOccurred, this, [this](QProcess::ProcessError error) {
+    if (error == QProcess::FailedToStart) {
+      appendLog(tr("could not start the trainer %1: %2").arg(trainer_, process_->errorString()));
+      startButton_->setEnabled(true);
+      stopButton_->setEnabled(false);
+      Q_EMIT trainingFinished(-1, true);
+    }
+  });
+  const QStringList args = controllerArguments(runDir_);
+  appendLog("$ " + trainer_ + " " + args.join(' '));
+  startedMs_ = QDateTime::currentMSecsSinceEpoch();
+  startButton_->setEnabled(false);
+  stopButton_->setEnabled(true);
+  process_->start(trainer_, args);
+  Q_EMIT statusChanged(tr("training %1 in %2").arg(arch_->currentText(), runDir_));
+}
+
+void TrainPage::stop() {
+  if (!isTraining()) return;
+  appendLog(tr("stopping: the trainer finishes its step and keeps its best model"));
+  process_->terminate();
+}
+
+void TrainPage::readOutput() {
+  pending_ += process_->readAllStandardOutput();
+  int newline;
+  while ((newline = pending_.indexOf('\n')) >= 0) {
+    handleLine(pending_.left(newline));
+    pending_.remove(0, newline + 1);
+  }
+}
+
+void TrainPage::handleLine(const QByteArray& line) {
+  if (line.trimmed().isEmpty()) return;
+  QJsonParseError error;
+  const QJsonObject j = QJsonDocument::fromJson(line, &error).object();
+  if (error.error != QJsonParseError::NoError) {
+    appendLog(QString::fromUtf8(line));
+    return;
+  }
+  const QString event = j.value("event").toString();
+  if (event == "epoch") {
+    const int epoch = j.value("epoch").toInt(), epochs = std::max(1, j.value("epochs").toInt());
+    progress_->setValue(100 * epoch / epochs);
+    const double wall = j.value("wall_s").toDouble();
+    const double eta = epoch > 0 ? wall / epoch * (epochs - epoch) : 0.0;
+    eta_->setText(tr("epoch %1 of %2 · %3 s elapsed · about %4 s left").arg(epoch).arg(epochs).arg(wall, 0, 'f', 0).arg(eta, 0, 'f', 0));
+    lossChart_->append("loss", {double(epoch), j.value("loss").toDouble()}, QColor(220, 120, 40));
+    if (j.contains("success_rate")) {
+      validationChart_->append("SR %", {double(epoch), 100.0 * j.value("success_rate").toDouble()}, QColor(60, 160, 60));
+      validationChart_->append("TS / 10", {double(epoch), j.value("ts_mean").toDouble() / 10.0}, QColor(60, 110, 200));
+    }
+  } else if (event == "done" || event == "stopped") {
+    appendLog(tr("%1: %2 epochs, best validation SR %3 %, model %4")
+                  .arg(event)
+                  .arg(j.value("epochs_done").toInt())
+                  .arg(100.0 * j.value("best_success_rate").toDouble(), 0, 'f', 1)
+                  .arg(j.value("best_model").toString()));
+  } else {
+    appendLog(QString::fromUtf8(line));
+  }
+}
+
+void TrainPage::finished(int exitCode, QProcess::ExitStatus status) {
+  readOutput();
+  appendLog(QString::fromUtf8(process_->readAllStandardError()));
+  const bool crashed = status == QProcess::CrashExit;
+  if (crashed) {
+    appendLog(tr("the trainer crashed (%1); the GUI is fine, and the run folder keeps the last finished epoch: %2")
+                  .arg(process_->errorString(), runDir_));
+  } else if (exitCode == 130) {
+    appendLog(tr("stopped; resume with: hyperservo %1 --resume").arg(controllerArguments(runDir_).join(' ')));
+  } else if (exitCode != 0) {
+    appendLog(tr("the trainer failed with exit code %1 (see above)").arg(exitCode));
+  }
+  startButton_->setEnabled(true);
+  stopButton_->setEnabled(false);
+  refreshRuns();
+  Q_EMIT statusChanged(crashed ? tr("training crashed") : exitCode == 0 ? tr("training done") : tr("training ended (exit %1)").arg(exitCode));
+  Q_EMIT trainingFinished(exitCode, crashed);
+}
+
+void TrainPage::refreshRuns() {
+  if (!hasProject_) return;
+  const std::vector<RunInfo> runs = listRuns(project_.runsDir("controller"));
+  runs_->setRowCount(static_cast<int>(runs.size()));
+  for (int row = 0; row < static_cast<int>(runs.size()); ++row) {
+    const RunInfo& r = runs[row];
+    auto cell = [&](int column, const QString& text) {
+      auto* item = new QTableWidgetItem(text);
+      if (column == 0) item->setData(Qt::UserRole, QString::fromStdString(r.bestModel));
+      if (column == 0) item->setData(Qt::UserRole + 1, QString::fromStdString(r.architecture));
+      if (!r.problem.empty()) item->setToolTip(QString::fromStdString(r.problem));
+      runs_->setItem(row, column, item);
+    };
+    cell(0, QString::fromStdString(r.name));
+    cell(1, QString::fromStdString(r.architecture));
+    cell(2, QString("%1/%2").arg(r.epochsDone).arg(r.epochsPlanned));
+    cell(3, r.bestSuccessRate ? QString("%1 %").arg(100.0 * *r.bestSuccessRate, 0, 'f', 1) : QString("–"));
+    cell(4, r.bestTsMean ? QString::number(*r.bestTsMean, 'f', 1) : QString("–"));
+    cell(5, r.wallSeconds ? QString("%1 s").arg(*r.wallSeconds, 0, 'f', 0) : QString("–"));
+  }
+}
+
+int TrainPage::runCount() const { return runs_->rowCount(); }
+
+void TrainPage::useRun(int row) {
+  if (!hasProject_ || row < 0 || row >= runs_->rowCount()) return;
+  const QString model = runs_->item(row, 0)->data(Qt::UserRole).toString();
+  if (model.isEmpty()) {
+    Q_EMIT statusChanged(tr("run %1 has no best model yet").arg(runs_->item(row, 0)->text()));
+    return;
+  }
+  project_.controller = runs_->item(row, 0)->data(Qt::UserRole + 1).toString().toStdString();
+  project_.controllerModel =
+      std::filesystem::relative(model.toStdString(), project_.folder).generic_string();
+  try {
+    project_.save();
+  } catch (const std::exception& e) {
+    Q_EMIT statusChanged(QString::fromUtf8(e.what()));
+    return;
+  }
+  Q_EMIT statusChanged(tr("project controller: %1 (%2)").arg(QString::fromStdString(project_.controller), model));
+  Q_EMIT projectChanged(project_);
+}
+
+}  // namespace hyperservo
