@@ -1,5 +1,6 @@
 // `hyperservo` with no arguments, and `hyperservo gui`: the Qt workbench.
-// `gui --headless --screenshot DIR [--project DIR]` needs no display.
+// `gui --headless --screenshot DIR [--project DIR]` needs no display;
+// `gui --sample` opens (and first creates) ~/HyperServo/sample_apriltag.
 
 #include "commands.h"
 
@@ -11,6 +12,7 @@
 
 #include <QApplication>
 #include <QDir>
+#include <QFile>
 #include <QTabWidget>
 #include <QTemporaryDir>
 #include <QTimer>
@@ -24,10 +26,12 @@ int runGui(int argc, char** argv) {
   CliArgs args(argc, argv);
   const std::string projectDir = args.value("--project", "");
   const bool headless = args.flag("--headless");
+  const bool sample = args.flag("--sample");
   const std::string screenshots = args.value("--screenshot", "");
   args.finish();
   if (!screenshots.empty() && !headless) throw InputError("--screenshot: needs --headless");
   if (headless && screenshots.empty()) throw InputError("--headless: needs --screenshot DIR");
+  if (sample && !projectDir.empty()) throw InputError("--sample: give either --sample or --project");
   if (!projectDir.empty()) Project::open(projectDir);  // a bad project is refused before any window
 
   auto isSet = [](const char* name) {
@@ -53,7 +57,11 @@ int runGui(int argc, char** argv) {
   MainWindow window;
   QTemporaryDir sampleRoot;
   QString folder = QString::fromStdString(projectDir);
-  if (folder.isEmpty() && headless) {
+  if (sample) {
+    // The sample project lives in ~/HyperServo and is made once.
+    folder = QDir::home().filePath("HyperServo/sample_apriltag");
+    if (!QFile::exists(QDir(folder).filePath("project.json"))) createSampleProject(folder);
+  } else if (folder.isEmpty() && headless) {
     folder = QDir(sampleRoot.path()).filePath("sample_apriltag");
     createSampleProject(folder);
   }
@@ -66,6 +74,7 @@ int runGui(int argc, char** argv) {
     // Let the Servo page's first episode finish before the pictures.
     for (int i = 0; i < 50 && window.servoPage()->isRunning(); ++i) QApplication::processEvents(QEventLoop::AllEvents, 100);
     QApplication::processEvents();
+    window.servoPage()->seek(window.servoPage()->frameCount() / 2);  // mid-episode: both cameras and the path so far
     const QStringList files = window.saveScreenshots(QString::fromStdString(screenshots));
     for (const QString& f : files) std::cout << f.toStdString() << "\n";
     return files.size() == window.pages()->count() ? 0 : 1;

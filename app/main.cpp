@@ -37,7 +37,8 @@ void printUsage() {
       "  bench    every controller on the same episodes: table.md and table.json\n"
       "           --object NAME|FILE --trials 500 --seed S [--models DIR] --out DIR\n"
       "  gui      the workbench (also: hyperservo with no arguments)\n"
-      "           [--project DIR] [--headless --screenshot DIR]  one PNG per page, no display needed\n"
+      "           [--project DIR | --sample]  a project folder, or the sample in ~/HyperServo\n"
+      "           [--headless --screenshot DIR]  one PNG per page, no display needed\n"
       "\n"
       "exit codes: 0 done, 1 failure, 2 bad input, 130 stopped\n";
 }

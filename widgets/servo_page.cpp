@@ -382,6 +382,11 @@ void ServoPage::reset() {
 
 void ServoPage::stop() { timer_->stop(); }
 
+void ServoPage::seek(int frame) {
+  timer_->stop();
+  showFrame(frame);
+}
+
 void ServoPage::setSpeed(double factor) {
   speed_ = factor;
   timer_->setInterval(std::max(1, static_cast<int>(100.0 / factor)));

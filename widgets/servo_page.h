@@ -49,6 +49,7 @@ class ServoPage : public QWidget {
   void stepOnce();
   void reset();
   void setSpeed(double factor);
+  void seek(int frame);  // shows step `frame` (clamped), paused
   void stop();  // the global STOP: halts playback
 
   // Writes the main controller's trajectory as JSON lines; returns false and

@@ -89,6 +89,8 @@ void TimeSeriesChart::rescale() {
   if (yMax <= yMin) yMax = yMin + (yMin == 0 ? 1 : std::abs(yMin) * 0.1);
   x_->setRange(xMin, xMax);
   y_->setRange(std::min(0.0, yMin), yMax * 1.05);
+  x_->applyNiceNumbers();
+  y_->applyNiceNumbers();
 }
 
 }  // namespace hyperservo

@@ -9,6 +9,7 @@
 #include <QDateTime>
 #include <QDir>
 #include <QDoubleSpinBox>
+#include <QFile>
 #include <QFormLayout>
 #include <QGroupBox>
 #include <QHBoxLayout>
@@ -70,7 +71,9 @@ TrainPage::TrainPage(QWidget* parent) : QWidget(parent), trainer_(QCoreApplicati
   log_->setMaximumBlockCount(5000);
   runs_ = new QTableWidget(0, 6, this);
   runs_->setHorizontalHeaderLabels({tr("run"), tr("arch"), tr("epochs"), tr("best SR"), tr("TS"), tr("wall")});
+  runs_->horizontalHeader()->setSectionResizeMode(QHeaderView::ResizeToContents);
   runs_->horizontalHeader()->setStretchLastSection(true);
+  runs_->verticalHeader()->hide();
   runs_->setSelectionBehavior(QAbstractItemView::SelectRows);
   runs_->setEditTriggers(QAbstractItemView::NoEditTriggers);
   auto* useButton = new QPushButton(tr("Use as project model"), this);
@@ -108,7 +111,7 @@ TrainPage::TrainPage(QWidget* parent) : QWidget(parent), trainer_(QCoreApplicati
   leftLayout->setContentsMargins(0, 0, 0, 0);
   leftLayout->addWidget(stage1);
   leftLayout->addWidget(runsBox, 1);
-  left->setMaximumWidth(460);
+  left->setMaximumWidth(520);
   auto* charts = new QSplitter(Qt::Vertical, this);
   charts->addWidget(lossChart_);
   charts->addWidget(validationChart_);
@@ -121,6 +124,7 @@ TrainPage::TrainPage(QWidget* parent) : QWidget(parent), trainer_(QCoreApplicati
   connect(stopButton_, &QPushButton::clicked, this, &TrainPage::stop);
   connect(refreshButton, &QPushButton::clicked, this, &TrainPage::refreshRuns);
   connect(useButton, &QPushButton::clicked, this, [this] { useRun(runs_->currentRow()); });
+  connect(runs_, &QTableWidget::currentCellChanged, this, [this](int row) { showRunCurves(row); });
 }
 
 TrainPage::~TrainPage() {
@@ -134,6 +138,7 @@ void TrainPage::setProject(const Project& project) {
   project_ = project;
   hasProject_ = true;
   refreshRuns();
+  if (runs_->rowCount() > 0) runs_->setCurrentCell(0, 0);  // the newest run's curves
 }
 
 void TrainPage::setEpochs(int epochs) { epochs_->setValue(epochs); }
@@ -240,11 +245,7 @@ void TrainPage::handleLine(const QByteArray& line) {
     const double wall = j.value("wall_s").toDouble();
     const double eta = epoch > 0 ? wall / epoch * (epochs - epoch) : 0.0;
     eta_->setText(tr("epoch %1 of %2 · %3 s elapsed · about %4 s left").arg(epoch).arg(epochs).arg(wall, 0, 'f', 0).arg(eta, 0, 'f', 0));
-    lossChart_->append("loss", {double(epoch), j.value("loss").toDouble()}, QColor(220, 120, 40));
-    if (j.contains("success_rate")) {
-      validationChart_->append("SR %", {double(epoch), 100.0 * j.value("success_rate").toDouble()}, QColor(60, 160, 60));
-      validationChart_->append("TS / 10", {double(epoch), j.value("ts_mean").toDouble() / 10.0}, QColor(60, 110, 200));
-    }
+    plotEpoch(epoch, j.value("loss").toDouble(), j);
   } else if (event == "done" || event == "stopped") {
     appendLog(tr("%1: %2 epochs, best validation SR %3 %, model %4")
                   .arg(event)
@@ -253,6 +254,27 @@ void TrainPage::handleLine(const QByteArray& line) {
                   .arg(j.value("best_model").toString()));
   } else {
     appendLog(QString::fromUtf8(line));
+  }
+}
+
+void TrainPage::plotEpoch(int epoch, double loss, const QJsonObject& line) {
+  lossChart_->append("loss", {double(epoch), loss}, QColor(220, 120, 40));
+  if (line.contains("success_rate")) {
+    validationChart_->append("SR %", {double(epoch), 100.0 * line.value("success_rate").toDouble()}, QColor(60, 160, 60));
+    validationChart_->append("TS / 10", {double(epoch), line.value("ts_mean").toDouble() / 10.0}, QColor(60, 110, 200));
+  }
+}
+
+void TrainPage::showRunCurves(int row) {
+  if (isTraining() || row < 0 || row >= runs_->rowCount()) return;
+  const QString folder = runs_->item(row, 0)->data(Qt::UserRole + 2).toString();
+  QFile file(QDir(folder).filePath("log.jsonl"));
+  if (!file.open(QIODevice::ReadOnly)) return;
+  lossChart_->clearCurves();
+  validationChart_->clearCurves();
+  while (!file.atEnd()) {
+    const QJsonObject j = QJsonDocument::fromJson(file.readLine()).object();
+    if (j.contains("epoch")) plotEpoch(j.value("epoch").toInt(), j.value("loss").toDouble(), j);
   }
 }
 
@@ -285,6 +307,7 @@ void TrainPage::refreshRuns() {
       auto* item = new QTableWidgetItem(text);
       if (column == 0) item->setData(Qt::UserRole, QString::fromStdString(r.bestModel));
       if (column == 0) item->setData(Qt::UserRole + 1, QString::fromStdString(r.architecture));
+      if (column == 0) item->setData(Qt::UserRole + 2, QString::fromStdString(r.folder));
       if (!r.problem.empty()) item->setToolTip(QString::fromStdString(r.problem));
       runs_->setItem(row, column, item);
     };

@@ -9,6 +9,7 @@
 
 #include "data/project.h"
 
+#include <QJsonObject>
 #include <QProcess>
 #include <QWidget>
 
@@ -54,6 +55,8 @@ class TrainPage : public QWidget {
   int runCount() const;
   // Makes the best model of run `row` the project's controller.
   void useRun(int row);
+  // Shows a finished run's curves from its log.jsonl (while not training).
+  void showRunCurves(int row);
 
  Q_SIGNALS:
   void trainingFinished(int exitCode, bool crashed);
@@ -63,6 +66,7 @@ class TrainPage : public QWidget {
  private:
   void readOutput();
   void handleLine(const QByteArray& line);
+  void plotEpoch(int epoch, double loss, const QJsonObject& line);
   void finished(int exitCode, QProcess::ExitStatus status);
   void appendLog(const QString& text);
 

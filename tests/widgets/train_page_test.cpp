@@ -52,6 +52,10 @@ void TrainPageTest::tinyTrainingUpdatesCurvesAndBecomesTheProjectModel() {
   QVERIFY(QFile::exists(page.runDir() + "/log.jsonl"));
 
   QCOMPARE(page.runCount(), 1);
+  // A later session shows the finished run's curves from its log.
+  TrainPage later;
+  later.setProject(Project::open(project.folder));
+  QCOMPARE(later.lossChart()->pointCount("loss"), 3);
   QSignalSpy changed(&page, &TrainPage::projectChanged);
   page.useRun(0);
   QCOMPARE(changed.count(), 1);
