@@ -12,6 +12,7 @@
 
 #include <QApplication>
 #include <QDir>
+#include <QElapsedTimer>
 #include <QFile>
 #include <QTabWidget>
 #include <QTemporaryDir>
@@ -71,8 +72,12 @@ int runGui(int argc, char** argv) {
   if (headless) {
     window.resize(1440, 900);
     window.show();
-    // Let the Servo page's first episode finish before the pictures.
-    for (int i = 0; i < 50 && window.servoPage()->isRunning(); ++i) QApplication::processEvents(QEventLoop::AllEvents, 100);
+    // Let the Servo page's first episode arrive before the pictures.
+    QElapsedTimer waited;
+    waited.start();
+    while (window.hasProject() && window.servoPage()->runs().empty() && waited.elapsed() < 30000) {
+      QApplication::processEvents(QEventLoop::AllEvents, 50);
+    }
     QApplication::processEvents();
     window.servoPage()->seek(window.servoPage()->frameCount() / 2);  // mid-episode: both cameras and the path so far
     const QStringList files = window.saveScreenshots(QString::fromStdString(screenshots));
