@@ -19,9 +19,12 @@ endif()
 
 find_package(Eigen3 3.3 REQUIRED NO_MODULE)
 find_package(nlohmann_json 3 REQUIRED)
-find_package(OpenCV 4 REQUIRED COMPONENTS core calib3d)
+find_package(OpenCV 4 REQUIRED COMPONENTS core calib3d imgproc imgcodecs)
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(BULLET REQUIRED IMPORTED_TARGET bullet)
+# Offscreen rendering (Mesa llvmpipe) and AprilTag detection.
+pkg_check_modules(OSMESA REQUIRED IMPORTED_TARGET osmesa)
+pkg_check_modules(APRILTAG REQUIRED IMPORTED_TARGET apriltag)
 # LibTorch (Debian's libtorch-dev) is used only inside core's nn/ and train/ sources.
 find_package(Torch REQUIRED)
 

@@ -9,6 +9,11 @@ add_library(hyperservo_core
   control/pbvs_pnp.cpp
   data/annotations.cpp
   data/project.cpp
+  observe/observer.cpp
+  observe/apriltag_observer.cpp
+  render/image.cpp
+  render/scene.cpp
+  render/renderer.cpp
   eval/protocol.cpp
   eval/episode_sampler.cpp
   eval/episode_runner.cpp
@@ -30,6 +35,6 @@ target_compile_options(hyperservo_core PRIVATE -Wall -Wextra)
 # Eigen and nlohmann types appear in core's headers; the rest stays private.
 target_link_libraries(hyperservo_core
   PUBLIC Eigen3::Eigen nlohmann_json::nlohmann_json
-  PRIVATE PkgConfig::BULLET opencv_core opencv_calib3d ${TORCH_LIBRARIES})
+  PRIVATE PkgConfig::BULLET PkgConfig::OSMESA PkgConfig::APRILTAG opencv_core opencv_calib3d opencv_imgproc opencv_imgcodecs ${TORCH_LIBRARIES})
 set_source_files_properties(util/resources.cpp PROPERTIES COMPILE_DEFINITIONS
   "HYPERSERVO_RESOURCE_DIR_BUILD=\"${HYPERSERVO_RESOURCE_DIR_BUILD}\";HYPERSERVO_RESOURCE_DIR_INSTALL=\"${HYPERSERVO_RESOURCE_DIR_INSTALL}\"")

@@ -1,0 +1,93 @@
+#include "observe/apriltag_observer.h"
+
+#include "util/errors.h"
+
+#include <apriltag/apriltag.h>
+#include <apriltag/tag16h5.h>
+#include <apriltag/tag25h9.h>
+#include <apriltag/tag36h11.h>
+
+#include <opencv2/core.hpp>
+#include <opencv2/imgproc.hpp>
+
+namespace hyperservo {
+
+namespace {
+// libapriltag's corner i is keypoint kCornerToKeypoint[i] of an apriltag
+// object model (corner_1..4 = (-,-), (+,-), (+,+), (-,+) in the object frame,
+// the tag image's top row towards +y). Checked on renders by the tests.
+constexpr int kCornerToKeypoint[4] = {0, 1, 2, 3};
+}  // namespace
+
+struct AprilTagObserver::Detector {
+  apriltag_family_t* family = nullptr;
+  void (*destroyFamily)(apriltag_family_t*) = nullptr;
+  apriltag_detector_t* detector = nullptr;
+  ~Detector() {
+    if (detector) apriltag_detector_destroy(detector);
+    if (family) destroyFamily(family);
+  }
+};
+
+AprilTagObserver::AprilTagObserver(const ObjectModel& object, const CameraModel& camera)
+    : detector_(std::make_unique<Detector>()), object_(object), camera_(camera) {
+  const nlohmann::json& a = object.appearance;
+  if (a.value("type", "") != "apriltag" || object.size() != 4) {
+    throw InputError("--observer apriltag: object " + object.name + " is not an AprilTag (its appearance.type is \"" +
+                     a.value("type", "") + "\")");
+  }
+  const std::string family = a.value("family", "tag36h11");
+  if (family == "tag36h11") detector_->family = tag36h11_create(), detector_->destroyFamily = tag36h11_destroy;
+  else if (family == "tag25h9") detector_->family = tag25h9_create(), detector_->destroyFamily = tag25h9_destroy;
+  else if (family == "tag16h5") detector_->family = tag16h5_create(), detector_->destroyFamily = tag16h5_destroy;
+  else throw InputError(object.sourceFile + ": appearance.family: unknown AprilTag family \"" + family + "\"");
+  id_ = a.value("id", 0);
+  detector_->detector = apriltag_detector_create();
+  apriltag_detector_add_family(detector_->detector, detector_->family);
+  detector_->detector->quad_decimate = 1.0f;  // full resolution: corners to a fraction of a pixel
+  detector_->detector->quad_sigma = 0.0f;
+  detector_->detector->refine_edges = 1;
+  detector_->detector->nthreads = 1;
+}
+
+AprilTagObserver::~AprilTagObserver() = default;
+
+Observation AprilTagObserver::observe(const ObserverInput& input) {
+  Observation o;
+  o.states.assign(4, Visibility::Unlabeled);
+  o.pixels = Eigen::VectorXd::Constant(8, std::numeric_limits<double>::quiet_NaN());
+  if (!input.image || input.image->empty()) {
+    o.message = "the AprilTag observer needs an image";
+    return o;
+  }
+  const RgbImage& image = *input.image;
+  const cv::Mat rgb(image.height, image.width, CV_8UC3, const_cast<std::uint8_t*>(image.data.data()));
+  cv::Mat gray;
+  cv::cvtColor(rgb, gray, cv::COLOR_RGB2GRAY);
+  image_u8_t im{gray.cols, gray.rows, static_cast<int32_t>(gray.step), gray.data};
+  zarray_t* detections = apriltag_detector_detect(detector_->detector, &im);
+  const apriltag_detection_t* best = nullptr;
+  for (int i = 0; i < zarray_size(detections); ++i) {
+    apriltag_detection_t* d = nullptr;
+    zarray_get(detections, i, &d);
+    if (d->id == id_ && (!best || d->decision_margin > best->decision_margin)) best = d;
+  }
+  if (best) {
+    for (int i = 0; i < 4; ++i) {
+      const int k = kCornerToKeypoint[i];
+      // libapriltag puts pixel centres at +0.5 (pixel (0, 0) spans [0, 1)); ours,
+      // like OpenCV's, are at integers.
+      o.pixels(2 * k) = best->p[i][0] - 0.5;
+      o.pixels(2 * k + 1) = best->p[i][1] - 0.5;
+      o.states[k] = Visibility::Visible;
+    }
+    o.found = true;
+  } else {
+    o.message = "no " + object_.appearance.value("family", std::string("tag36h11")) + " tag with id " +
+                std::to_string(id_) + " in the image";
+  }
+  apriltag_detections_destroy(detections);
+  return o;
+}
+
+}  // namespace hyperservo

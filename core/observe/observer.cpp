@@ -1,0 +1,48 @@
+#include "observe/observer.h"
+
+#include "observe/apriltag_observer.h"
+#include "util/errors.h"
+
+namespace hyperservo {
+
+namespace {
+
+class GroundTruthObserver : public Observer {
+ public:
+  GroundTruthObserver(ObjectModel object, CameraModel camera) : object_(std::move(object)), camera_(camera) {}
+  std::string name() const override { return "gt"; }
+  Observation observe(const ObserverInput& input) override {
+    Observation o;
+    if (!input.oMc) {
+      o.message = "the ground-truth observer needs the camera pose (simulation only)";
+      return o;
+    }
+    const Projection p = projectPoints(camera_, *input.oMc, object_.points());
+    o.pixels = p.pixels;
+    o.states.assign(object_.size(), Visibility::Unlabeled);
+    for (std::size_t k = 0; k < object_.size(); ++k) {
+      const bool inFront = p.depths(static_cast<Eigen::Index>(k)) > 0;
+      const Eigen::Vector2d uv(p.pixels(2 * k), p.pixels(2 * k + 1));
+      if (inFront && camera_.inImage(uv)) o.states[k] = Visibility::Visible;
+    }
+    o.found = p.allInFront;
+    if (!o.found) o.message = "a keypoint is behind the camera";
+    return o;
+  }
+
+ private:
+  ObjectModel object_;
+  CameraModel camera_;
+};
+
+}  // namespace
+
+std::vector<std::string> observerNames() { return {"gt", "apriltag"}; }
+
+std::unique_ptr<Observer> makeObserver(const std::string& name, const ObjectModel& object, const CameraModel& camera) {
+  if (name == "gt") return std::make_unique<GroundTruthObserver>(object, camera);
+  if (name == "apriltag") return std::make_unique<AprilTagObserver>(object, camera);
+  throw InputError("--observer: unknown observer \"" + name + "\" (gt, apriltag)");
+}
+
+}  // namespace hyperservo

@@ -1,0 +1,49 @@
+#pragma once
+// Observers turn what the camera sees into keypoints (the paper's NO):
+//
+//   std::unique_ptr<Observer> o = makeObserver("apriltag", object, camera);
+//   Observation seen = o->observe({&image, std::nullopt});
+//   if (seen.found) controller.velocity({seen.pixels, ...});
+//
+// "gt" projects the object at the true camera pose (no image needed),
+// "apriltag" detects the tag with libapriltag, "neural" (stage 2) reads a
+// trained heatmap network.
+
+#include "data/annotations.h"
+#include "geometry/camera.h"
+#include "geometry/se3.h"
+#include "render/image.h"
+#include "scene/object_model.h"
+
+#include <memory>
+#include <optional>
+#include <string>
+#include <vector>
+
+namespace hyperservo {
+
+struct ObserverInput {
+  const RgbImage* image = nullptr;  // the camera image, when there is one
+  std::optional<Pose> oMc;          // the true camera pose, in simulation
+};
+
+struct Observation {
+  bool found = false;
+  Eigen::VectorXd pixels;               // 2n, model keypoint order
+  std::vector<Visibility> states;       // n
+  std::string message;                  // why nothing was found
+};
+
+class Observer {
+ public:
+  virtual ~Observer() = default;
+  virtual std::string name() const = 0;
+  virtual Observation observe(const ObserverInput& input) = 0;
+};
+
+// name: gt | apriltag. Throws InputError for an unknown name, or an object
+// the observer cannot see (apriltag needs an apriltag appearance).
+std::unique_ptr<Observer> makeObserver(const std::string& name, const ObjectModel& object, const CameraModel& camera);
+std::vector<std::string> observerNames();
+
+}  // namespace hyperservo

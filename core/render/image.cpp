@@ -1,0 +1,42 @@
+#include "render/image.h"
+
+#include "util/errors.h"
+#include "util/json_io.h"
+
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
+
+#include <filesystem>
+
+namespace hyperservo {
+
+RgbImage loadImage(const std::string& file) {
+  if (!std::filesystem::exists(file)) throw InputError(file + ": no such image file");
+  if (std::filesystem::is_directory(file)) throw InputError(file + ": is a folder, not an image");
+  const std::string bytes = readFileBytes(file, "image");
+  const cv::Mat encoded(1, static_cast<int>(bytes.size()), CV_8U, const_cast<char*>(bytes.data()));
+  cv::Mat bgr;
+  try {
+    bgr = cv::imdecode(encoded, cv::IMREAD_COLOR);
+  } catch (const cv::Exception&) {
+    bgr.release();
+  }
+  if (bgr.empty()) throw InputError(file + ": not a readable image (PNG, JPEG, BMP, TIFF...)");
+  cv::Mat rgb;
+  cv::cvtColor(bgr, rgb, cv::COLOR_BGR2RGB);
+  RgbImage image(rgb.cols, rgb.rows);
+  for (int y = 0; y < rgb.rows; ++y) std::copy_n(rgb.ptr<std::uint8_t>(y), rgb.cols * 3, image.pixel(0, y));
+  return image;
+}
+
+void saveImage(const RgbImage& image, const std::string& file) {
+  const cv::Mat rgb(image.height, image.width, CV_8UC3, const_cast<std::uint8_t*>(image.data.data()));
+  cv::Mat bgr;
+  cv::cvtColor(rgb, bgr, cv::COLOR_RGB2BGR);
+  std::vector<std::uint8_t> encoded;
+  const std::string ext = std::filesystem::path(file).extension().string();
+  if (!cv::imencode(ext.empty() ? ".png" : ext, bgr, encoded)) throw InputError(file + ": cannot encode image");
+  writeFileAtomically(file, std::string(encoded.begin(), encoded.end()));
+}
+
+}  // namespace hyperservo

@@ -1,0 +1,28 @@
+#pragma once
+// An 8-bit RGB image, rows top to bottom (what the renderer draws, what
+// observers read, what OpenCV's imread gives after BGR -> RGB).
+
+#include <cstdint>
+#include <string>
+#include <vector>
+
+namespace hyperservo {
+
+struct RgbImage {
+  int width = 0, height = 0;
+  std::vector<std::uint8_t> data;  // width * height * 3
+
+  RgbImage() = default;
+  RgbImage(int w, int h) : width(w), height(h), data(static_cast<std::size_t>(w) * h * 3, 0) {}
+  bool empty() const { return width == 0 || height == 0; }
+  std::uint8_t* pixel(int x, int y) { return data.data() + (static_cast<std::size_t>(y) * width + x) * 3; }
+  const std::uint8_t* pixel(int x, int y) const { return data.data() + (static_cast<std::size_t>(y) * width + x) * 3; }
+};
+
+// PNG, JPEG, BMP... through OpenCV. Throws InputError naming the file: missing,
+// unreadable or not an image.
+RgbImage loadImage(const std::string& file);
+// Writes through a temporary file and a rename; the format follows the extension.
+void saveImage(const RgbImage& image, const std::string& file);
+
+}  // namespace hyperservo

@@ -1,0 +1,210 @@
+#include "render/renderer.h"
+
+#include "eval/episode_sampler.h"
+#include "util/errors.h"
+
+#define GL_GLEXT_PROTOTYPES
+#include <GL/osmesa.h>
+#include <GL/gl.h>
+
+#include <opencv2/core.hpp>
+#include <opencv2/imgproc.hpp>
+
+#include <algorithm>
+#include <stdexcept>
+#include <vector>
+
+namespace hyperservo {
+
+namespace {
+constexpr int kNoiseMargin = 64;
+}  // namespace
+
+struct Renderer::Context {
+  OSMesaContext osmesa = nullptr;
+  std::vector<std::uint8_t> buffer;  // RGBA, rows bottom to top
+  int width = 0, height = 0;
+  std::vector<GLuint> textures;
+  std::vector<GLuint> lists;  // one display list per mesh
+  std::vector<int> decalLayers;
+  // Sensor noise of the scene as its positive and negative parts (8-bit, so
+  // adding them saturates in one SIMD pass), kNoiseMargin larger than the image.
+  cv::Mat noiseUp, noiseDown;
+  std::uint64_t frame = 0;
+
+  ~Context() {
+    if (!osmesa) return;
+    OSMesaMakeCurrent(osmesa, buffer.data(), GL_UNSIGNED_BYTE, width, height);
+    if (!textures.empty()) glDeleteTextures(static_cast<GLsizei>(textures.size()), textures.data());
+    for (GLuint l : lists) glDeleteLists(l, 1);
+    OSMesaDestroyContext(osmesa);
+  }
+  void makeCurrent() {
+    if (!OSMesaMakeCurrent(osmesa, buffer.data(), GL_UNSIGNED_BYTE, width, height)) {
+      throw std::runtime_error("OSMesa: cannot make the rendering context current");
+    }
+  }
+};
+
+Renderer::Renderer(const CameraModel& camera, int supersampling)
+    : context_(std::make_unique<Context>()), camera_(camera), supersampling_(std::clamp(supersampling, 1, 4)) {
+  context_->width = camera.width * supersampling_;
+  context_->height = camera.height * supersampling_;
+  context_->buffer.resize(static_cast<std::size_t>(context_->width) * context_->height * 4);
+  context_->osmesa = OSMesaCreateContextExt(OSMESA_RGBA, 24, 0, 0, nullptr);
+  if (!context_->osmesa) throw std::runtime_error("OSMesa: cannot create a rendering context");
+  context_->makeCurrent();
+}
+
+Renderer::~Renderer() = default;
+
+void Renderer::setScene(const RenderScene& scene) {
+  Context& c = *context_;
+  c.makeCurrent();
+  if (!c.textures.empty()) glDeleteTextures(static_cast<GLsizei>(c.textures.size()), c.textures.data());
+  for (GLuint l : c.lists) glDeleteLists(l, 1);
+  c.textures.assign(scene.textures.size(), 0);
+  c.lists.clear();
+  c.decalLayers.clear();
+  if (!c.textures.empty()) glGenTextures(static_cast<GLsizei>(c.textures.size()), c.textures.data());
+  for (std::size_t i = 0; i < scene.textures.size(); ++i) {
+    const RgbImage& t = scene.textures[i];
+    glBindTexture(GL_TEXTURE_2D, c.textures[i]);
+    glPixelStorei(GL_UNPACK_ALIGNMENT, 1);
+    glTexImage2D(GL_TEXTURE_2D, 0, GL_RGB8, t.width, t.height, 0, GL_RGB, GL_UNSIGNED_BYTE, t.data.data());
+    // Small images are cell patterns (the AprilTag): keep their edges sharp.
+    const bool cells = t.width <= 16 && t.height <= 16;
+    // Bilinear without mipmaps: tables are seen at about a texel per pixel, and
+    // trilinear filtering halves llvmpipe's frame rate.
+    glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_MIN_FILTER, cells ? GL_NEAREST : GL_LINEAR);
+    glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_MAG_FILTER, cells ? GL_NEAREST : GL_LINEAR);
+    glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_WRAP_S, cells ? GL_CLAMP_TO_EDGE : GL_REPEAT);
+    glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_WRAP_T, cells ? GL_CLAMP_TO_EDGE : GL_REPEAT);
+  }
+  for (const Mesh& m : scene.meshes) {
+    const GLuint list = glGenLists(1);
+    glNewList(list, GL_COMPILE);
+    const bool textured = m.texture >= 0 && m.texture < static_cast<int>(c.textures.size());
+    if (textured) {
+      glEnable(GL_TEXTURE_2D);
+      glBindTexture(GL_TEXTURE_2D, c.textures[m.texture]);
+    } else {
+      glDisable(GL_TEXTURE_2D);
+    }
+    if (m.lit) glEnable(GL_LIGHTING);
+    else glDisable(GL_LIGHTING);
+    glBegin(GL_TRIANGLES);
+    for (std::uint32_t index : m.triangles) {
+      glNormal3fv(m.normals[index].data());
+      glColor3fv(m.colors[index].data());
+      if (textured) glTexCoord2fv(m.uvs[index].data());
+      glVertex3fv(m.positions[index].data());
+    }
+    glEnd();
+    glEndList();
+    c.lists.push_back(list);
+    c.decalLayers.push_back(m.decalLayer);
+  }
+  scene_ = scene;
+  scene_.meshes.clear();  // uploaded; keep the light and effects
+  scene_.textures.clear();
+  // Sensor noise: one Gaussian field per scene, a different window of it per frame
+  // (drawing 900k normals per frame would cost more than the rendering).
+  c.noiseUp.release();
+  c.noiseDown.release();
+  if (scene.noiseSigma > 0.05f) {
+    cv::Mat noise(camera_.height + kNoiseMargin, camera_.width + kNoiseMargin, CV_32FC3);
+    cv::RNG rng(scene.noiseSeed);
+    rng.fill(noise, cv::RNG::NORMAL, 0, scene.noiseSigma);
+    noise.convertTo(c.noiseUp, CV_8UC3);           // negative values saturate to 0
+    cv::Mat negated = -noise;
+    negated.convertTo(c.noiseDown, CV_8UC3);
+  }
+  c.frame = 0;
+}
+
+RgbImage Renderer::render(const Pose& oMc) {
+  Context& c = *context_;
+  c.makeCurrent();
+  const int s = supersampling_;
+  const double W = c.width, H = c.height;
+  // Intrinsics of the supersampled image: pixel centre i of the final image
+  // is the centre of samples s*i .. s*i + s - 1.
+  const double fx = camera_.fx * s, fy = camera_.fy * s;
+  const double cx = camera_.cx * s + 0.5 * (s - 1), cy = camera_.cy * s + 0.5 * (s - 1);
+  const double n = 0.005, f = 5.0;
+  // Camera frame (x right, y down, z forward) to OpenGL clip space, window
+  // x = u + 0.5 and window y = H - (v + 0.5) with OpenCV pixel centres.
+  const GLdouble projection[16] = {2 * fx / W, 0, 0, 0,
+                                   0, 2 * fy / H, 0, 0,
+                                   -(2 * (cx + 0.5) / W - 1), -(1 - 2 * (cy + 0.5) / H), -(f + n) / (f - n), -1,
+                                   0, 0, -2 * f * n / (f - n), 0};
+  glViewport(0, 0, c.width, c.height);
+  glMatrixMode(GL_PROJECTION);
+  glLoadMatrixd(projection);
+  // Modelview: object -> camera, then camera (y down, z forward) -> GL eye (y up, z back).
+  Eigen::Matrix4d cMo = oMc.inverse().matrix();
+  cMo.row(1) *= -1.0;
+  cMo.row(2) *= -1.0;
+  glMatrixMode(GL_MODELVIEW);
+  glLoadMatrixd(cMo.data());
+
+  const RenderScene& sc = scene_;
+  glClearColor(sc.clearColor.x(), sc.clearColor.y(), sc.clearColor.z(), 1.0f);
+  glClear(GL_COLOR_BUFFER_BIT | GL_DEPTH_BUFFER_BIT);
+  glEnable(GL_DEPTH_TEST);
+  glEnable(GL_NORMALIZE);
+  glShadeModel(GL_SMOOTH);
+  glEnable(GL_COLOR_MATERIAL);
+  glColorMaterial(GL_FRONT_AND_BACK, GL_AMBIENT_AND_DIFFUSE);
+  glTexEnvi(GL_TEXTURE_ENV, GL_TEXTURE_ENV_MODE, GL_MODULATE);
+  glEnable(GL_LIGHT0);
+  // The light direction is given in the object frame: set it under the modelview.
+  const GLfloat direction[4] = {sc.light.direction.x(), sc.light.direction.y(), sc.light.direction.z(), 0.0f};
+  const Eigen::Vector3f t = sc.light.tint;
+  const GLfloat diffuse[4] = {sc.light.diffuse * t.x(), sc.light.diffuse * t.y(), sc.light.diffuse * t.z(), 1};
+  const GLfloat ambient[4] = {sc.light.ambient * t.x(), sc.light.ambient * t.y(), sc.light.ambient * t.z(), 1};
+  const GLfloat none[4] = {0, 0, 0, 1};
+  glLightfv(GL_LIGHT0, GL_POSITION, direction);
+  glLightfv(GL_LIGHT0, GL_DIFFUSE, diffuse);
+  glLightfv(GL_LIGHT0, GL_AMBIENT, none);
+  glLightModelfv(GL_LIGHT_MODEL_AMBIENT, ambient);
+  // Decals (the tag on its plate, holes in the port) win the depth test.
+  for (std::size_t i = 0; i < c.lists.size(); ++i) {
+    const int layer = c.decalLayers[i];
+    if (layer > 0) {
+      glEnable(GL_POLYGON_OFFSET_FILL);
+      glPolygonOffset(-1.0f * layer, -4.0f * layer);
+    } else {
+      glDisable(GL_POLYGON_OFFSET_FILL);
+    }
+    glCallList(c.lists[i]);
+  }
+  glFinish();
+
+  // Downsample (box filter), flip rows (GL's are bottom-up), drop alpha, apply exposure.
+  RgbImage image(camera_.width, camera_.height);
+  const cv::Mat rgba(c.height, c.width, CV_8UC4, c.buffer.data());
+  cv::Mat small = rgba;
+  if (s > 1) cv::resize(rgba, small, cv::Size(camera_.width, camera_.height), 0, 0, cv::INTER_AREA);
+  cv::Mat flipped;
+  cv::flip(small, flipped, 0);
+  cv::Mat out(camera_.height, camera_.width, CV_8UC3, image.data.data());
+  cv::cvtColor(flipped, out, cv::COLOR_RGBA2RGB);
+  if (std::abs(sc.exposure - 1.0f) > 1e-3f) out.convertTo(out, CV_8UC3, sc.exposure);
+  if (sc.blurSigmaPx > 0.25f || !c.noiseUp.empty()) {
+    cv::Mat m(image.height, image.width, CV_8UC3, image.data.data());
+    // Below a quarter pixel a blur changes nothing visible.
+    if (sc.blurSigmaPx > 0.25f) cv::GaussianBlur(m, m, cv::Size(0, 0), sc.blurSigmaPx);
+    if (!c.noiseUp.empty()) {
+      SeededRandom pick(streamSeed(sc.noiseSeed, c.frame++, 3));
+      const cv::Rect window(static_cast<int>(pick.uniform(0, kNoiseMargin)), static_cast<int>(pick.uniform(0, kNoiseMargin)),
+                            m.cols, m.rows);
+      cv::add(m, c.noiseUp(window), m);  // saturating
+      cv::subtract(m, c.noiseDown(window), m);
+    }
+  }
+  return image;
+}
+
+}  // namespace hyperservo

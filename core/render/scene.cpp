@@ -1,0 +1,379 @@
+#include "render/scene.h"
+
+#include "eval/episode_sampler.h"
+#include "util/errors.h"
+
+#include <apriltag/apriltag.h>
+#include <apriltag/tag16h5.h>
+#include <apriltag/tag25h9.h>
+#include <apriltag/tag36h11.h>
+
+#include <algorithm>
+#include <cstdlib>
+#include <cmath>
+#include <functional>
+
+namespace hyperservo {
+
+namespace {
+
+using V3 = Eigen::Vector3f;
+using V2 = Eigen::Vector2f;
+
+V3 hexColor(const std::string& hex) {
+  const unsigned value = static_cast<unsigned>(std::stoul(hex.substr(1), nullptr, 16));
+  return V3(((value >> 16) & 255) / 255.0f, ((value >> 8) & 255) / 255.0f, (value & 255) / 255.0f);
+}
+
+std::uint8_t toByte(float v) { return static_cast<std::uint8_t>(std::clamp(v, 0.0f, 1.0f) * 255.0f + 0.5f); }
+
+// A smooth value noise in [0, 1], periodic over `period` cells.
+float valueNoise(float x, float y, int period, std::uint64_t seed) {
+  auto lattice = [&](int i, int j) {
+    i = ((i % period) + period) % period;
+    j = ((j % period) + period) % period;
+    SeededRandom r(streamSeed(seed, static_cast<std::uint64_t>(i * 7919 + j), 17));
+    return static_cast<float>(r.uniform(0, 1));
+  };
+  const int i = static_cast<int>(std::floor(x)), j = static_cast<int>(std::floor(y));
+  const float fx = x - i, fy = y - j;
+  const float sx = fx * fx * (3 - 2 * fx), sy = fy * fy * (3 - 2 * fy);
+  const float a = lattice(i, j), b = lattice(i + 1, j), c = lattice(i, j + 1), d = lattice(i + 1, j + 1);
+  return (a * (1 - sx) + b * sx) * (1 - sy) + (c * (1 - sx) + d * sx) * sy;
+}
+
+float fractalNoise(float x, float y, int period, std::uint64_t seed) {
+  float sum = 0, amplitude = 0.5f;
+  for (int octave = 0; octave < 4; ++octave) {
+    sum += amplitude * valueNoise(x, y, period << octave, seed + octave);
+    x *= 2, y *= 2, amplitude *= 0.5f;
+  }
+  return sum / 0.9375f;
+}
+
+using Shader = std::function<V3(float u, float v)>;  // u, v in [0, 1), tileable
+
+RgbImage shade(int size, const Shader& shader) {
+  RgbImage image(size, size);
+  for (int y = 0; y < size; ++y) {
+    for (int x = 0; x < size; ++x) {
+      const V3 c = shader((x + 0.5f) / size, (y + 0.5f) / size);
+      std::uint8_t* p = image.pixel(x, y);
+      p[0] = toByte(c.x()), p[1] = toByte(c.y()), p[2] = toByte(c.z());
+    }
+  }
+  return image;
+}
+
+struct NamedTexture {
+  const char* name;
+  std::function<RgbImage(std::uint64_t seed)> make;
+};
+
+// Table textures the "lab" scene uses...
+const std::vector<NamedTexture>& labTables() {
+  static const std::vector<NamedTexture> list = {
+      {"wood", [](std::uint64_t s) {
+         return shade(256, [s](float u, float v) {
+           const float grain = fractalNoise(u * 4, v * 32, 4, s);
+           const float rings = 0.5f + 0.5f * std::sin(12.0f * static_cast<float>(M_PI) * v + 6.0f * grain);  // tileable
+           return V3(0.55f + 0.15f * rings, 0.38f + 0.1f * rings, 0.22f + 0.06f * rings);
+         });
+       }},
+      {"grey_laminate", [](std::uint64_t s) {
+         return shade(256, [s](float u, float v) {
+           const float n = fractalNoise(u * 16, v * 16, 16, s);
+           return V3(0.62f, 0.63f, 0.64f) + V3::Constant(0.12f * (n - 0.5f));
+         });
+       }},
+      {"cutting_mat", [](std::uint64_t s) {
+         return shade(256, [s](float u, float v) {
+           const float n = fractalNoise(u * 8, v * 8, 8, s);
+           const bool line = std::fmod(u * 10, 1.0f) < 0.03f || std::fmod(v * 10, 1.0f) < 0.03f;
+           const V3 base(0.18f, 0.42f + 0.05f * n, 0.3f);
+           return line ? V3(0.75f, 0.8f, 0.75f) : base;
+         });
+       }},
+  };
+  return list;
+}
+
+// ...and the disjoint set the "unseen" scene uses.
+const std::vector<NamedTexture>& unseenTables() {
+  static const std::vector<NamedTexture> list = {
+      {"dark_marble", [](std::uint64_t s) {
+         return shade(256, [s](float u, float v) {
+           const float n = fractalNoise(u * 6, v * 6, 6, s);
+           const float vein = std::pow(std::abs(std::sin(4.0f * static_cast<float>(M_PI) * (u + v) + 8.0f * n)), 12.0f);
+           return V3(0.12f, 0.12f, 0.14f) + V3::Constant(0.08f * n) + V3::Constant(0.6f * vein);
+         });
+       }},
+      {"carpet", [](std::uint64_t s) {
+         return shade(256, [s](float u, float v) {
+           const float r = fractalNoise(u * 32, v * 32, 32, s), g = fractalNoise(u * 32, v * 32, 32, s + 9),
+                       b = fractalNoise(u * 32, v * 32, 32, s + 23);
+           return V3(0.5f * r + 0.3f, 0.25f * g + 0.1f, 0.35f * b + 0.2f);
+         });
+       }},
+      {"blue_checker", [](std::uint64_t) {
+         return shade(256, [](float u, float v) {
+           const bool odd = (static_cast<int>(u * 4) + static_cast<int>(v * 4)) % 2;
+           return odd ? V3(0.15f, 0.25f, 0.6f) : V3(0.85f, 0.85f, 0.9f);
+         });
+       }},
+      {"newspaper", [](std::uint64_t s) {
+         return shade(256, [s](float u, float v) {
+           // Rows of "text": short dark dashes on off-white paper.
+           const float row = std::fmod(v * 40, 1.0f);
+           const float word = valueNoise(u * 60, std::floor(v * 40), 64, s);
+           const bool ink = row > 0.3f && row < 0.7f && word > 0.45f;
+           return ink ? V3(0.2f, 0.2f, 0.2f) : V3(0.88f, 0.86f, 0.8f);
+         });
+       }},
+  };
+  return list;
+}
+
+void addVertex(Mesh& m, const V3& p, const V3& n, const V3& c, const V2& uv) {
+  m.positions.push_back(p);
+  m.normals.push_back(n);
+  m.colors.push_back(c);
+  m.uvs.push_back(uv);
+}
+
+}  // namespace
+
+void Mesh::addQuad(const V3& a, const V3& b, const V3& c, const V3& d, const V3& color, const V2& uvA, const V2& uvC) {
+  const auto base = static_cast<std::uint32_t>(positions.size());
+  const V3 n = (b - a).cross(d - a).normalized();
+  addVertex(*this, a, n, color, uvA);
+  addVertex(*this, b, n, color, {uvC.x(), uvA.y()});
+  addVertex(*this, c, n, color, uvC);
+  addVertex(*this, d, n, color, {uvA.x(), uvC.y()});
+  for (std::uint32_t i : {0u, 1u, 2u, 0u, 2u, 3u}) triangles.push_back(base + i);
+}
+
+void Mesh::addBox(const V3& lo, const V3& hi, const V3& color) {
+  const V3 p[8] = {{lo.x(), lo.y(), lo.z()}, {hi.x(), lo.y(), lo.z()}, {hi.x(), hi.y(), lo.z()}, {lo.x(), hi.y(), lo.z()},
+                   {lo.x(), lo.y(), hi.z()}, {hi.x(), lo.y(), hi.z()}, {hi.x(), hi.y(), hi.z()}, {lo.x(), hi.y(), hi.z()}};
+  addQuad(p[4], p[5], p[6], p[7], color);  // top
+  addQuad(p[3], p[2], p[1], p[0], color);  // bottom
+  addQuad(p[0], p[1], p[5], p[4], color);
+  addQuad(p[1], p[2], p[6], p[5], color);
+  addQuad(p[2], p[3], p[7], p[6], color);
+  addQuad(p[3], p[0], p[4], p[7], color);
+}
+
+void Mesh::addDisc(const V3& centre, float radius, const V3& color, int segments) {
+  const auto base = static_cast<std::uint32_t>(positions.size());
+  addVertex(*this, centre, V3::UnitZ(), color, {0.5f, 0.5f});
+  for (int i = 0; i < segments; ++i) {
+    const float a = 2.0f * static_cast<float>(M_PI) * i / segments;
+    addVertex(*this, centre + radius * V3(std::cos(a), std::sin(a), 0), V3::UnitZ(), color, {0.5f, 0.5f});
+  }
+  for (int i = 0; i < segments; ++i) {
+    triangles.push_back(base);
+    triangles.push_back(base + 1 + i);
+    triangles.push_back(base + 1 + (i + 1) % segments);
+  }
+}
+
+void Mesh::addEllipsoid(const V3& centre, const V3& radii, const V3& color, int slices, int stacks) {
+  const auto base = static_cast<std::uint32_t>(positions.size());
+  for (int i = 0; i <= stacks; ++i) {
+    const float phi = static_cast<float>(M_PI) * i / stacks;
+    for (int j = 0; j <= slices; ++j) {
+      const float theta = 2.0f * static_cast<float>(M_PI) * j / slices;
+      const V3 unit(std::sin(phi) * std::cos(theta), std::sin(phi) * std::sin(theta), std::cos(phi));
+      addVertex(*this, centre + unit.cwiseProduct(radii), unit.cwiseQuotient(radii).normalized(), color, {0, 0});
+    }
+  }
+  for (int i = 0; i < stacks; ++i) {
+    for (int j = 0; j < slices; ++j) {
+      const std::uint32_t a = base + i * (slices + 1) + j, b = a + slices + 1;
+      for (std::uint32_t k : {a, b, a + 1, a + 1, b, b + 1}) triangles.push_back(k);
+    }
+  }
+}
+
+std::vector<std::uint8_t> aprilTagCells(const std::string& family, int id, int& totalWidth, int& borderWidth) {
+  apriltag_family_t* f = nullptr;
+  void (*destroy)(apriltag_family_t*) = nullptr;
+  if (family == "tag36h11") f = tag36h11_create(), destroy = tag36h11_destroy;
+  else if (family == "tag25h9") f = tag25h9_create(), destroy = tag25h9_destroy;
+  else if (family == "tag16h5") f = tag16h5_create(), destroy = tag16h5_destroy;
+  else throw InputError("appearance.family: unknown AprilTag family \"" + family + "\" (tag36h11, tag25h9, tag16h5)");
+  if (id < 0 || id >= static_cast<int>(f->ncodes)) {
+    const int n = static_cast<int>(f->ncodes);
+    destroy(f);
+    throw InputError("appearance.id: " + std::to_string(id) + " is not a " + family + " id (0.." + std::to_string(n - 1) + ")");
+  }
+  image_u8_t* im = apriltag_to_image(f, id);
+  totalWidth = f->total_width;
+  borderWidth = f->width_at_border;
+  std::vector<std::uint8_t> cells(static_cast<std::size_t>(totalWidth) * totalWidth);
+  for (int y = 0; y < totalWidth; ++y)
+    for (int x = 0; x < totalWidth; ++x) cells[y * totalWidth + x] = im->buf[y * im->stride + x] > 127;
+  // libapriltag allocates both with calloc and does not export image_u8_destroy.
+  std::free(im->buf);
+  std::free(im);
+  destroy(f);
+  return cells;
+}
+
+std::vector<Mesh> objectMeshes(const ObjectModel& object, std::vector<RgbImage>& textures) {
+  std::vector<Mesh> meshes;
+  const nlohmann::json& a = object.appearance;
+  const std::string type = a.value("type", "");
+  auto vec3 = [&](const char* key, V3 fallback) {
+    if (!a.contains(key)) return fallback;
+    const auto& j = a.at(key);
+    return V3(j.at(0).get<float>(), j.at(1).get<float>(), j.at(2).get<float>());
+  };
+  if (type == "apriltag") {
+    int total = 0, border = 0;
+    const std::vector<std::uint8_t> cells =
+        aprilTagCells(a.value("family", "tag36h11"), a.value("id", 0), total, border);
+    // The black square's outer corners are the keypoints: it spans the model's
+    // black_border_size, centred on the keypoint centroid; image row 0 is +y.
+    const float blackSize = a.value("black_border_size", 0.06f);
+    const float cell = blackSize / border;
+    const V3 c = object.centroid().cast<float>();
+    const float half = 0.5f * cell * total;
+    RgbImage tag(total, total);
+    for (int y = 0; y < total; ++y)
+      for (int x = 0; x < total; ++x) {
+        std::uint8_t* p = tag.pixel(x, y);
+        p[0] = p[1] = p[2] = cells[y * total + x] ? 245 : 12;
+      }
+    textures.push_back(std::move(tag));
+    const V3 plate = vec3("plate_size", V3(blackSize * 1.4f, blackSize * 1.4f, 0.002f));
+    Mesh base;
+    base.addBox(V3(c.x() - plate.x() / 2, c.y() - plate.y() / 2, c.z() - plate.z()),
+                V3(c.x() + plate.x() / 2, c.y() + plate.y() / 2, c.z()), V3(0.96f, 0.96f, 0.96f));
+    meshes.push_back(std::move(base));
+    Mesh face;
+    face.texture = static_cast<int>(textures.size()) - 1;
+    // uv (0, 0) is the tag image's top-left cell: object (-x, +y).
+    face.addQuad(V3(c.x() - half, c.y() + half, c.z()), V3(c.x() - half, c.y() - half, c.z()),
+                 V3(c.x() + half, c.y() - half, c.z()), V3(c.x() + half, c.y() + half, c.z()), V3(1, 1, 1), V2(0, 0),
+                 V2(1, 1));
+    // addQuad maps a->uvA, c->uvC with b = (uvC.x, uvA.y): re-map for this winding.
+    const std::size_t n = face.uvs.size();
+    face.uvs[n - 4] = V2(0, 0);  // (-x, +y)
+    face.uvs[n - 3] = V2(0, 1);  // (-x, -y)
+    face.uvs[n - 2] = V2(1, 1);  // (+x, -y)
+    face.uvs[n - 1] = V2(1, 0);  // (+x, +y)
+    face.decalLayer = 1;
+    meshes.push_back(std::move(face));
+  } else if (type == "charging_port") {
+    const V3 lo = vec3("plate_min", V3(-0.015f, -0.03f, -0.01f)), hi = vec3("plate_max", V3(0.09f, 0.015f, 0.0f));
+    Mesh plate;
+    plate.addBox(lo, hi, V3(0.22f, 0.23f, 0.25f));
+    meshes.push_back(std::move(plate));
+    Mesh holes, pins;
+    const float radius = a.value("hole_radius", 0.004f);
+    for (const Keypoint& k : object.keypoints) {
+      holes.addDisc(k.position.cast<float>(), radius, V3(0.02f, 0.02f, 0.02f));
+      pins.addDisc(k.position.cast<float>(), radius * 0.45f, V3(0.35f, 0.3f, 0.15f));  // a brass pin in each hole
+    }
+    holes.lit = false;
+    holes.decalLayer = 1;
+    pins.decalLayer = 2;
+    meshes.push_back(std::move(holes));
+    meshes.push_back(std::move(pins));  // drawn over the holes (a later mesh wins the depth offset)
+  } else if (type == "toy_horse") {
+    // A horse lying on its side: its profile in the x-y plane, 4 cm thick.
+    Mesh horse;
+    const V3 brown(0.55f, 0.33f, 0.16f);
+    horse.addEllipsoid(V3(0.062f, 0.047f, 0.016f), V3(0.036f, 0.021f, 0.012f), brown);   // body
+    horse.addEllipsoid(V3(0.095f, 0.07f, 0.016f), V3(0.014f, 0.009f, 0.011f), brown);    // neck
+    horse.addEllipsoid(V3(0.111f, 0.083f, 0.02f), V3(0.015f, 0.01f, 0.014f), brown);     // head
+    horse.addEllipsoid(V3(0.034f, 0.018f, 0.014f), V3(0.006f, 0.017f, 0.01f), brown);    // front leg
+    horse.addEllipsoid(V3(0.088f, 0.018f, 0.014f), V3(0.006f, 0.017f, 0.01f), brown);    // back leg
+    horse.addEllipsoid(V3(0.02f, 0.056f, 0.012f), V3(0.012f, 0.004f, 0.006f), V3(0.3f, 0.2f, 0.1f));  // tail
+    meshes.push_back(std::move(horse));
+    // Dark round marks (hooves, eye, saddle) whose centres are the keypoints,
+    // each on a short stud of the body's colour so it faces the camera unhidden.
+    Mesh studs, marks;
+    for (const Keypoint& k : object.keypoints) {
+      const V3 p = k.position.cast<float>();
+      const float r = 0.0035f;
+      studs.addBox(V3(p.x() - 0.6f * r, p.y() - 0.6f * r, 0.004f), V3(p.x() + 0.6f * r, p.y() + 0.6f * r, p.z() - 0.0005f), brown);
+      marks.addDisc(p, r, V3(0.02f, 0.02f, 0.02f));
+    }
+    meshes.push_back(std::move(studs));
+    marks.lit = false;
+    marks.decalLayer = 1;
+    meshes.push_back(std::move(marks));
+  } else {
+    // Any other object: a small coloured marker at each keypoint.
+    Mesh marks;
+    for (const Keypoint& k : object.keypoints) {
+      marks.addEllipsoid(k.position.cast<float>(), V3::Constant(0.004f), hexColor(k.color), 12, 8);
+    }
+    meshes.push_back(std::move(marks));
+  }
+  return meshes;
+}
+
+RenderScene buildScene(const ObjectModel& object, const SceneStyle& style) {
+  if (style.kind != "lab" && style.kind != "unseen" && style.kind != "plain") {
+    throw InputError("--scene: expected lab, unseen or plain, got \"" + style.kind + "\"");
+  }
+  RenderScene scene;
+  scene.meshes = objectMeshes(object, scene.textures);
+  SeededRandom random(streamSeed(style.seed, 0, 31));
+
+  // The table under the object: its lowest point rests on it.
+  float bottom = 0.0f;
+  for (const Mesh& m : scene.meshes)
+    for (const V3& p : m.positions) bottom = std::min(bottom, p.z());
+  const bool unseen = style.kind == "unseen";
+  std::string tableName = "plain";
+  RgbImage table;
+  if (style.kind == "plain") {
+    table = shade(4, [](float, float) { return V3(0.55f, 0.55f, 0.55f); });
+  } else if (unseen && !style.backgroundImages.empty() && random.uniform(0, 1) < 0.5) {
+    const auto& file = style.backgroundImages[static_cast<std::size_t>(random.uniform(0, 1) * style.backgroundImages.size())];
+    table = loadImage(file);
+    tableName = file;
+  } else {
+    const auto& set = unseen ? unseenTables() : labTables();
+    const auto& pick = set[static_cast<std::size_t>(random.uniform(0, 1) * set.size()) % set.size()];
+    table = pick.make(random.next());
+    tableName = pick.name;
+  }
+  scene.textures.push_back(std::move(table));
+  Mesh tableMesh;
+  tableMesh.texture = static_cast<int>(scene.textures.size()) - 1;
+  const V3 c = object.centroid().cast<float>();
+  const float half = 0.6f, tile = 0.2f;  // a 1.2 m table, texture tiles of 20 cm
+  tableMesh.addQuad(V3(c.x() - half, c.y() - half, bottom), V3(c.x() + half, c.y() - half, bottom),
+                    V3(c.x() + half, c.y() + half, bottom), V3(c.x() - half, c.y() + half, bottom), V3(1, 1, 1),
+                    V2(0, 0), V2(2 * half / tile, 2 * half / tile));
+  scene.meshes.insert(scene.meshes.begin(), std::move(tableMesh));
+
+  // Light and camera effects: moderate in the lab, wider and tinted when unseen.
+  if (style.kind != "plain") {
+    const double tilt = unseen ? random.uniform(0.3, 1.2) : random.uniform(0.0, 0.5);
+    const double azimuth = random.uniform(-M_PI, M_PI);
+    scene.light.direction = V3(static_cast<float>(std::sin(tilt) * std::cos(azimuth)),
+                               static_cast<float>(std::sin(tilt) * std::sin(azimuth)), static_cast<float>(std::cos(tilt)));
+    scene.light.diffuse = static_cast<float>(unseen ? random.uniform(0.4, 0.9) : random.uniform(0.6, 0.8));
+    scene.light.ambient = static_cast<float>(unseen ? random.uniform(0.15, 0.45) : random.uniform(0.3, 0.4));
+    if (unseen) {
+      scene.light.tint = V3(static_cast<float>(random.uniform(0.8, 1.1)), static_cast<float>(random.uniform(0.85, 1.05)),
+                            static_cast<float>(random.uniform(0.7, 1.1)));
+    }
+    scene.exposure = static_cast<float>(unseen ? random.uniform(0.7, 1.35) : random.uniform(0.9, 1.1));
+    scene.blurSigmaPx = static_cast<float>(unseen ? random.uniform(0.0, 1.2) : random.uniform(0.0, 0.5));
+    scene.noiseSigma = static_cast<float>(unseen ? random.uniform(1.0, 6.0) : random.uniform(0.0, 2.0));
+    scene.noiseSeed = random.next();
+  }
+  scene.clearColor = V3(0.08f, 0.08f, 0.09f);
+  scene.description = tableName;
+  return scene;
+}
+
+}  // namespace hyperservo

@@ -1,0 +1,114 @@
+#include "render/renderer.h"
+
+#include "eval/episode_sampler.h"
+#include "observe/observer.h"
+
+#include <gtest/gtest.h>
+
+#include <chrono>
+#include <cmath>
+#include <iostream>
+
+namespace hyperservo {
+namespace {
+
+// Centroid of dark pixels (gray < threshold) in a window around a pixel.
+Eigen::Vector2d darkCentroid(const RgbImage& image, const Eigen::Vector2d& around, int radius, int threshold) {
+  double sx = 0, sy = 0, sw = 0;
+  for (int y = static_cast<int>(around.y()) - radius; y <= static_cast<int>(around.y()) + radius; ++y) {
+    for (int x = static_cast<int>(around.x()) - radius; x <= static_cast<int>(around.x()) + radius; ++x) {
+      if (x < 0 || y < 0 || x >= image.width || y >= image.height) continue;
+      const std::uint8_t* p = image.pixel(x, y);
+      const double gray = (p[0] + p[1] + p[2]) / 3.0;
+      const double w = std::max(0.0, threshold - gray);
+      sx += w * x, sy += w * y, sw += w;
+    }
+  }
+  return {sx / sw, sy / sw};
+}
+
+class RendererSupersampling : public ::testing::TestWithParam<int> {};
+
+TEST_P(RendererSupersampling, AprilTagCornersFoundWhereTheyProject) {
+  const ObjectModel tag = ObjectModel::loadByNameOrPath("apriltag");
+  const CameraModel camera;
+  Renderer renderer(camera, GetParam());
+  renderer.setScene(buildScene(tag, {"plain", 0, {}}));
+  auto observer = makeObserver("apriltag", tag, camera);
+  const EpisodeSampler sampler(tag, camera, ProtocolConfig::simulation(), 5);
+  double sum = 0, worst = 0, sumDx = 0, sumDy = 0;
+  int found = 0, corners = 0;
+  for (int i = 0; i < 40; ++i) {
+    const Pose oMc = sampler.episode(i).oMd;  // 10-20 cm from the tag
+    const RgbImage image = renderer.render(oMc);
+    const Observation seen = observer->observe({&image, std::nullopt});
+    ASSERT_TRUE(seen.found) << i << ": " << seen.message;
+    ++found;
+    const Projection truth = projectPoints(camera, oMc, tag.points());
+    for (int k = 0; k < 4; ++k) {
+      const double dx = seen.pixels(2 * k) - truth.pixels(2 * k), dy = seen.pixels(2 * k + 1) - truth.pixels(2 * k + 1);
+      sumDx += dx, sumDy += dy;
+      const double e = std::hypot(dx, dy);
+      sum += e, worst = std::max(worst, e);
+      ++corners;
+    }
+  }
+  std::cout << "supersampling " << GetParam() << ": AprilTag corners on plain renders: mean " << sum / corners << " px, worst " << worst << " px, bias ("
+            << sumDx / corners << ", " << sumDy / corners << ") over " << corners << " corners\n";
+  EXPECT_EQ(found, 40);
+  EXPECT_LT(sum / corners, 0.5);
+}
+
+INSTANTIATE_TEST_SUITE_P(Renderer, RendererSupersampling, ::testing::Values(1, 2));
+
+TEST(Renderer, ChargingPortHolesAndHorseMarksAreCentredOnTheKeypoints) {
+  const CameraModel camera;
+  for (const char* name : {"charging_port", "toy_horse"}) {
+    const ObjectModel object = ObjectModel::loadByNameOrPath(name);
+    Renderer renderer(camera);
+    renderer.setScene(buildScene(object, {"plain", 0, {}}));
+    // Straight above the keypoints' centroid, 15 cm: every mark faces the camera.
+    const Eigen::Vector3d c = object.centroid();
+    const Pose oMc = lookAt(c + Eigen::Vector3d(0.0, 0.0, 0.15), c, 0.0);
+    const RgbImage image = renderer.render(oMc);
+    const Projection truth = projectPoints(camera, oMc, object.points());
+    double worst = 0;
+    for (std::size_t k = 0; k < object.size(); ++k) {
+      const Eigen::Vector2d uv(truth.pixels(2 * k), truth.pixels(2 * k + 1));
+      const Eigen::Vector2d seen = darkCentroid(image, uv, 12, 20);  // marks are ~10 px in radius here
+      worst = std::max(worst, (seen - uv).norm());
+      std::cout << "  " << object.keypoints[k].name << ": (" << (seen - uv).transpose() << ")\n";
+    }
+    std::printf("%s: worst mark centroid offset %.3f px\n", name, worst);
+    EXPECT_LT(worst, 0.5) << name;
+  }
+}
+
+TEST(Renderer, LabAndUnseenScenesDiffer) {
+  const ObjectModel tag = ObjectModel::loadByNameOrPath("apriltag");
+  for (int seed = 0; seed < 6; ++seed) {
+    const RenderScene lab = buildScene(tag, {"lab", static_cast<std::uint64_t>(seed), {}});
+    const RenderScene unseen = buildScene(tag, {"unseen", static_cast<std::uint64_t>(seed), {}});
+    for (const char* labName : {"wood", "grey_laminate", "cutting_mat"}) EXPECT_NE(unseen.description, labName);
+    EXPECT_TRUE(lab.description == "wood" || lab.description == "grey_laminate" || lab.description == "cutting_mat");
+  }
+}
+
+TEST(Renderer, FrameRateIsReported) {
+  const ObjectModel tag = ObjectModel::loadByNameOrPath("apriltag");
+  const CameraModel camera;
+  const EpisodeSampler sampler(tag, camera, ProtocolConfig::simulation(), 5);
+  for (int s : {1, 2}) {
+    for (const char* kind : {"plain", "lab"}) {
+      Renderer renderer(camera, s);
+      renderer.setScene(buildScene(tag, {kind, 3, {}}));
+      const auto start = std::chrono::steady_clock::now();
+      for (int i = 0; i < 20; ++i) renderer.render(sampler.episode(i).oMc0);
+      const double t = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+      std::cout << "renderer: " << 20 / t << " frames per second at 640x480 (" << kind << ", supersampling " << s << ")\n";
+    }
+  }
+}
+
+}  // namespace
+}  // namespace hyperservo
