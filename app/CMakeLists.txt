@@ -7,6 +7,8 @@ add_executable(hyperservo
   info_command.cpp
   bench_command.cpp
   gui_command.cpp
+  render_command.cpp
+  detect_command.cpp
 )
 target_link_libraries(hyperservo PRIVATE hyperservo::core hyperservo::widgets)
 target_compile_options(hyperservo PRIVATE -Wall -Wextra)

@@ -1,5 +1,8 @@
 #include "cli_args.h"
 
+#include "observe/observer.h"
+#include "render/image.h"
+
 #include "commands.h"
 
 #include "util/errors.h"
@@ -111,6 +114,18 @@ EvalRequest readEpisodeFlags(CliArgs& args) {
   request.seed = static_cast<std::uint64_t>(args.integer("--seed", 1, 0, 1LL << 62));
   request.noisePx = args.number("--noise-px", 0.0, 0.0, 1000.0);
   if (args.has("--desired-poses")) request.heldDesiredPoses = loadDesiredPoses(args.value("--desired-poses", ""));
+  request.observer = args.value("--observer", "gt");
+  request.observerModel = args.value("--observer-model", "");
+  request.scene = args.value("--scene", "lab");
+  if (args.has("--backgrounds")) request.backgroundImages = listBackgroundImages(args.value("--backgrounds", ""));
+  // Refuse a bad observer or scene before any episode runs.
+  makeObserver(request.observer, request.object, request.camera);
+  if (request.scene != "lab" && request.scene != "unseen" && request.scene != "plain") {
+    throw InputError("--scene: expected lab, unseen or plain, got \"" + request.scene + "\"");
+  }
+  if ((args.has("--scene") || args.has("--backgrounds")) && request.observer == "gt") {
+    throw InputError("--scene: only with an image observer (--observer apriltag); gt uses no images");
+  }
   return request;
 }
 

@@ -31,6 +31,8 @@ int runTrain(int argc, char** argv);
 int runInfo(int argc, char** argv);
 int runBench(int argc, char** argv);
 int runGui(int argc, char** argv);
+int runRender(int argc, char** argv);
+int runDetect(int argc, char** argv);
 void printUsage();
 
 }  // namespace hyperservo::cli

@@ -28,6 +28,9 @@ void printUsage() {
       "           --protocol sim|real|FILE  thresholds and ranges (sim)\n"
       "           --progress bar|jsonl|none\n"
       "           --model FILE          for the neural controllers hpn, fcn, densenet, ae\n"
+      "           --observer gt|apriltag  images in the loop: render, observe, servo (gt)\n"
+      "           --scene lab|unseen    scene style of the rendered images (lab)\n"
+      "           --backgrounds DIR     your own table images for unseen scenes\n"
       "  train controller   stage 1: DAgger imitation of a PBVS teacher (see the README)\n"
       "           --arch hpn|fcn|densenet|ae  --object NAME|FILE  --out RUN_DIR\n"
       "           [--teacher pbvs|pbvs-centroid] [--epochs 100] [--steps-per-epoch 10000]\n"
@@ -36,6 +39,12 @@ void printUsage() {
       "  info MODEL [--json]    architecture, parameter counts, object, camera, training command\n"
       "  bench    every controller on the same episodes: table.md and table.json\n"
       "           --object NAME|FILE --trials 500 --seed S [--models DIR] --out DIR\n"
+      "  render   synthetic labelled images: DIR/images/, annotations.json (COCO), poses.jsonl\n"
+      "           --object NAME|FILE --count N --scene lab|unseen|plain --seed S --out DIR\n"
+      "           [--camera FILE] [--backgrounds DIR] [--supersampling 1]\n"
+      "  detect   keypoints and PnP pose cMo of the object in one image\n"
+      "           --observer gt|apriltag --object NAME|FILE --image FILE [--camera FILE]\n"
+      "           [--camera-pose FILE (gt)] [--json]; exit 1 when the object is not found\n"
       "  gui      the workbench (also: hyperservo with no arguments)\n"
       "           [--project DIR | --sample]  a project folder, or the sample in ~/HyperServo\n"
       "           [--headless --screenshot DIR]  one PNG per page, no display needed\n"
@@ -68,6 +77,8 @@ int main(int argc, char** argv) {
     if (command == "info") return cli::runInfo(argc - 2, argv + 2);
     if (command == "bench") return cli::runBench(argc - 2, argv + 2);
     if (command == "gui") return cli::runGui(argc - 2, argv + 2);
+    if (command == "render") return cli::runRender(argc - 2, argv + 2);
+    if (command == "detect") return cli::runDetect(argc - 2, argv + 2);
     std::cerr << "hyperservo: unknown command \"" << command << "\"; see hyperservo --help\n";
     return 2;
   } catch (const InputError& e) {

@@ -9,6 +9,7 @@ add_library(hyperservo_core
   control/pbvs_pnp.cpp
   data/annotations.cpp
   data/project.cpp
+  data/synthetic_dataset.cpp
   observe/observer.cpp
   observe/apriltag_observer.cpp
   render/image.cpp

@@ -15,13 +15,15 @@ const char* reasonName(EpisodeReason reason) {
     case EpisodeReason::OutOfFov: return "out_of_fov";
     case EpisodeReason::OutOfWorkspace: return "out_of_workspace";
     case EpisodeReason::Collision: return "collision";
+    case EpisodeReason::ObservationLost: return "observation_lost";
   }
   return "unknown";
 }
 
 std::vector<EpisodeReason> allReasons() {
   return {EpisodeReason::Converged,  EpisodeReason::PoseTolerance,  EpisodeReason::MaxSteps,
-          EpisodeReason::OutOfFov,   EpisodeReason::OutOfWorkspace, EpisodeReason::Collision};
+          EpisodeReason::OutOfFov,   EpisodeReason::OutOfWorkspace, EpisodeReason::Collision,
+          EpisodeReason::ObservationLost};
 }
 
 EpisodeRunner::EpisodeRunner(ObjectModel object, CameraModel camera, ProtocolConfig protocol)
@@ -56,7 +58,21 @@ EpisodeResult EpisodeRunner::run(const EpisodeSpec& spec, Controller& controller
   };
 
   const Projection desired = projectPoints(camera_, spec.oMd, points_);
-  DesiredObservation desiredObservation{observe(desired.pixels), desired.depths, spec.oMd};
+  DesiredObservation desiredObservation{desired.pixels, desired.depths, spec.oMd};
+  if (options.observe) {
+    const std::optional<Eigen::VectorXd> seen = options.observe(spec.oMd);
+    if (!seen) {
+      // The desired image shows no object: nothing to servo to.
+      result.reason = EpisodeReason::ObservationLost;
+      result.oMcFinal = spec.oMc0;
+      const PoseError error = poseError(spec.oMd, spec.oMc0);
+      result.reRad = error.reRad, result.teCm = error.teCm;
+      return result;
+    }
+    desiredObservation.sStar = *seen;
+  } else {
+    desiredObservation.sStar = observe(desired.pixels);
+  }
   controller.setDesired(desiredObservation);
 
   CollisionScene scene(object_, protocol_.cameraRadius);
@@ -95,7 +111,13 @@ EpisodeResult EpisodeRunner::run(const EpisodeSpec& spec, Controller& controller
       break;
     }
 
-    const ServoState state{observe(current.pixels), current.depths, oMc};
+    std::optional<Eigen::VectorXd> seen = options.observe ? options.observe(oMc) : observe(current.pixels);
+    if (!seen) {
+      stopReason = EpisodeReason::ObservationLost;
+      if (options.recordTrajectory) result.trajectory.push_back(record);
+      break;
+    }
+    const ServoState state{*seen, current.depths, oMc};
     const auto start = std::chrono::steady_clock::now();
     const Twist raw = controller.velocity(state);
     result.controllerSeconds +=

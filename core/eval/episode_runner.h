@@ -9,12 +9,15 @@
 #include "eval/episode_sampler.h"
 #include "eval/protocol.h"
 
+#include <functional>
+#include <optional>
 #include <string>
 #include <vector>
 
 namespace hyperservo {
 
-enum class EpisodeReason { Converged, PoseTolerance, MaxSteps, OutOfFov, OutOfWorkspace, Collision };
+// ObservationLost: an image observer found no object (images in the loop).
+enum class EpisodeReason { Converged, PoseTolerance, MaxSteps, OutOfFov, OutOfWorkspace, Collision, ObservationLost };
 const char* reasonName(EpisodeReason reason);
 std::vector<EpisodeReason> allReasons();
 
@@ -41,9 +44,15 @@ struct EpisodeResult {
   std::vector<StepRecord> trajectory;  // filled when recording
 };
 
+// What the controller sees at a camera pose: observed pixels (2n), or
+// nullopt when the observer finds nothing. Replaces the projection (and
+// noisePx) when set, e.g. render -> observer.
+using KeypointSource = std::function<std::optional<Eigen::VectorXd>(const Pose& oMc)>;
+
 struct EpisodeOptions {
   double noisePx = 0.0;  // σ of Gaussian pixel noise on observed keypoints
   bool recordTrajectory = false;
+  KeypointSource observe;
 };
 
 // Rotation (θ of dRc, rad) and translation (|dtc|, cm) error of a camera pose

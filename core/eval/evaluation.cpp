@@ -1,5 +1,8 @@
 #include "eval/evaluation.h"
 
+#include "observe/observer.h"
+#include "render/renderer.h"
+
 #include "util/json_io.h"
 
 #include <chrono>
@@ -63,6 +66,8 @@ nlohmann::json EvalSummary::toJson() const {
   j["failures"] = failures;
   j["inference_us_mean"] = inferenceUsMean;
   j["noise_px"] = noisePx;
+  j["observer"] = observer;
+  if (!scene.empty()) j["scene"] = scene;
   j["wall_seconds"] = wallSeconds;
   return j;
 }
@@ -90,6 +95,8 @@ EvalSummary summarize(const std::vector<EpisodeResult>& episodes, const EvalRequ
   s.trials = static_cast<int>(episodes.size());
   s.seed = request.seed;
   s.noisePx = request.noisePx;
+  s.observer = request.observer;
+  if (request.observer != "gt") s.scene = request.scene;
   for (EpisodeReason r : allReasons()) {
     if (r != EpisodeReason::Converged && r != EpisodeReason::PoseTolerance) s.failures[reasonName(r)] = 0;
   }
@@ -131,8 +138,26 @@ EvalOutcome evaluate(const EvalRequest& request, const ControllerFactory& makeCo
   options.noisePx = request.noisePx;
   options.recordTrajectory = request.recordTrajectories;
 
+  // Images in the loop: render, observe, feed the observed keypoints.
+  std::unique_ptr<Renderer> renderer;
+  std::unique_ptr<Observer> observer;
+  if (request.observer != "gt") {
+    observer = makeObserver(request.observer, request.object, request.camera);
+    renderer = std::make_unique<Renderer>(request.camera);
+    options.observe = [&](const Pose& oMc) -> std::optional<Eigen::VectorXd> {
+      const RgbImage image = renderer->render(oMc);
+      const Observation seen = observer->observe({&image, oMc});
+      if (!seen.found) return std::nullopt;
+      return seen.pixels;
+    };
+  }
+
   EvalOutcome outcome;
   for (int i = 0; i < request.trials; ++i) {
+    if (renderer) {
+      // Each episode its own table, light and camera effects, the same for every controller.
+      renderer->setScene(buildScene(request.object, {request.scene, streamSeed(request.seed, i, 41), request.backgroundImages}));
+    }
     outcome.episodes.push_back(runner.run(sampler.episode(i), *controller, options));
     if (progress && !progress(i + 1, request.trials)) {
       outcome.cancelled = true;

@@ -30,6 +30,13 @@ struct EvalRequest {
   bool recordTrajectories = false;
   // When set, every episode's desired pose is one of these (see EpisodeSampler).
   std::vector<Pose> heldDesiredPoses;
+  // Images in the loop: "gt" feeds the projections (no images); "apriltag"
+  // (or a neural observer) renders each step in a scene of `scene` style
+  // (lab | unseen), one scene per episode, and feeds what the observer finds.
+  std::string observer = "gt";
+  std::string observerModel;
+  std::string scene = "lab";
+  std::vector<std::string> backgroundImages;
 };
 
 // The paper's metrics: SR over all trials; TS, RE, TE mean and (population)
@@ -47,6 +54,8 @@ struct EvalSummary {
   std::map<std::string, int> failures;  // count per reason of failed episodes
   double inferenceUsMean = 0.0;         // controller time per control step
   double noisePx = 0.0;
+  std::string observer = "gt";
+  std::string scene;  // empty without images
   double wallSeconds = 0.0;
 
   nlohmann::json toJson() const;

@@ -44,7 +44,9 @@ AprilTagObserver::AprilTagObserver(const ObjectModel& object, const CameraModel&
   id_ = a.value("id", 0);
   detector_->detector = apriltag_detector_create();
   apriltag_detector_add_family(detector_->detector, detector_->family);
-  detector_->detector->quad_decimate = 1.0f;  // full resolution: corners to a fraction of a pixel
+  // Quads are found at half resolution, then edges are refined on the full image
+  // (measured on renders: the same sub-pixel corners, several times faster).
+  detector_->detector->quad_decimate = 2.0f;
   detector_->detector->quad_sigma = 0.0f;
   detector_->detector->refine_edges = 1;
   detector_->detector->nthreads = 1;

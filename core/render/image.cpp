@@ -6,6 +6,8 @@
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
+#include <algorithm>
+#include <cctype>
 #include <filesystem>
 
 namespace hyperservo {
@@ -37,6 +39,21 @@ void saveImage(const RgbImage& image, const std::string& file) {
   const std::string ext = std::filesystem::path(file).extension().string();
   if (!cv::imencode(ext.empty() ? ".png" : ext, bgr, encoded)) throw InputError(file + ": cannot encode image");
   writeFileAtomically(file, std::string(encoded.begin(), encoded.end()));
+}
+
+std::vector<std::string> listBackgroundImages(const std::string& folder) {
+  if (!std::filesystem::is_directory(folder)) throw InputError("--backgrounds: " + folder + ": no such folder");
+  std::vector<std::string> files;
+  for (const auto& entry : std::filesystem::directory_iterator(folder)) {
+    std::string ext = entry.path().extension().string();
+    std::transform(ext.begin(), ext.end(), ext.begin(), [](unsigned char c) { return std::tolower(c); });
+    if (entry.is_regular_file() && (ext == ".png" || ext == ".jpg" || ext == ".jpeg" || ext == ".bmp")) {
+      files.push_back(entry.path().string());
+    }
+  }
+  if (files.empty()) throw InputError("--backgrounds: " + folder + ": holds no png, jpg or bmp images");
+  std::sort(files.begin(), files.end());
+  return files;
 }
 
 }  // namespace hyperservo

@@ -24,5 +24,8 @@ struct RgbImage {
 RgbImage loadImage(const std::string& file);
 // Writes through a temporary file and a rename; the format follows the extension.
 void saveImage(const RgbImage& image, const std::string& file);
+// The image files (png, jpg, jpeg, bmp) in a folder, sorted; throws InputError
+// when the folder is missing or holds none.
+std::vector<std::string> listBackgroundImages(const std::string& folder);
 
 }  // namespace hyperservo

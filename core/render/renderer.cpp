@@ -11,6 +11,8 @@
 #include <opencv2/imgproc.hpp>
 
 #include <algorithm>
+#include <cmath>
+#include <limits>
 #include <stdexcept>
 #include <vector>
 
@@ -18,6 +20,7 @@ namespace hyperservo {
 
 namespace {
 constexpr int kNoiseMargin = 64;
+constexpr double kNear = 0.005, kFar = 5.0;  // clipping planes, metres
 }  // namespace
 
 struct Renderer::Context {
@@ -31,6 +34,7 @@ struct Renderer::Context {
   // adding them saturates in one SIMD pass), kNoiseMargin larger than the image.
   cv::Mat noiseUp, noiseDown;
   std::uint64_t frame = 0;
+  GLint depthBits = 24;
 
   ~Context() {
     if (!osmesa) return;
@@ -54,6 +58,7 @@ Renderer::Renderer(const CameraModel& camera, int supersampling)
   context_->osmesa = OSMesaCreateContextExt(OSMESA_RGBA, 24, 0, 0, nullptr);
   if (!context_->osmesa) throw std::runtime_error("OSMesa: cannot create a rendering context");
   context_->makeCurrent();
+  glGetIntegerv(GL_DEPTH_BITS, &context_->depthBits);
 }
 
 Renderer::~Renderer() = default;
@@ -132,7 +137,7 @@ RgbImage Renderer::render(const Pose& oMc) {
   // is the centre of samples s*i .. s*i + s - 1.
   const double fx = camera_.fx * s, fy = camera_.fy * s;
   const double cx = camera_.cx * s + 0.5 * (s - 1), cy = camera_.cy * s + 0.5 * (s - 1);
-  const double n = 0.005, f = 5.0;
+  const double n = kNear, f = kFar;
   // Camera frame (x right, y down, z forward) to OpenGL clip space, window
   // x = u + 0.5 and window y = H - (v + 0.5) with OpenCV pixel centres.
   const GLdouble projection[16] = {2 * fx / W, 0, 0, 0,
@@ -205,6 +210,25 @@ RgbImage Renderer::render(const Pose& oMc) {
     }
   }
   return image;
+}
+
+double Renderer::surfaceDepth(double u, double v) const {
+  Context& c = *context_;
+  GLint width = 0, height = 0, bytes = 0;
+  void* buffer = nullptr;
+  if (!OSMesaGetDepthBuffer(c.osmesa, &width, &height, &bytes, &buffer) || !buffer) return 0.0;
+  const int s = supersampling_;
+  const int x = static_cast<int>(std::lround(u * s + 0.5 * (s - 1)));
+  const int y = static_cast<int>(std::lround(v * s + 0.5 * (s - 1)));
+  if (x < 0 || y < 0 || x >= width || y >= height) return std::numeric_limits<double>::infinity();
+  const std::size_t index = static_cast<std::size_t>(height - 1 - y) * width + x;  // GL rows bottom-up
+  // Mesa keeps a 24-bit depth in each 32-bit value (measured: 0.976 * 2^24 at 20 cm).
+  const double maxValue = static_cast<double>((1ULL << c.depthBits) - 1);
+  const double d = bytes == 2 ? static_cast<const std::uint16_t*>(buffer)[index] : static_cast<const std::uint32_t*>(buffer)[index];
+  const double window = d / maxValue;
+  if (window >= 1.0) return std::numeric_limits<double>::infinity();
+  const double ndc = 2.0 * window - 1.0;
+  return 2.0 * kFar * kNear / ((kFar + kNear) - ndc * (kFar - kNear));
 }
 
 }  // namespace hyperservo

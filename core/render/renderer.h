@@ -28,6 +28,9 @@ class Renderer {
   // Uploads meshes and textures; later frames reuse them.
   void setScene(const RenderScene& scene);
   RgbImage render(const Pose& oMc);
+  // Depth (metres along the optical axis) of the nearest surface drawn at
+  // pixel (u, v) by the last render; +infinity where only background shows.
+  double surfaceDepth(double u, double v) const;
   const CameraModel& camera() const { return camera_; }
 
  private:

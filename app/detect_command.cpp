@@ -1,0 +1,80 @@
+// `hyperservo detect`: keypoints and the PnP pose of the object in one image.
+
+#include "cli_args.h"
+#include "commands.h"
+
+#include "control/pbvs_pnp.h"
+#include "eval/evaluation.h"
+#include "observe/observer.h"
+#include "render/image.h"
+#include "util/errors.h"
+#include "util/json_io.h"
+#include "util/resources.h"
+
+#include <iostream>
+
+namespace hyperservo::cli {
+
+int runDetect(int argc, char** argv) {
+  CliArgs args(argc, argv);
+  const std::string observerName = args.value("--observer", "apriltag");
+  const ObjectModel object = ObjectModel::loadByNameOrPath(args.value("--object", "apriltag"));
+  const CameraModel camera = CameraModel::load(args.value("--camera", resourcePath("cameras/default.json")));
+  const std::string imageFile = args.required("--image");
+  const std::string poseFile = args.value("--camera-pose", "");
+  const bool json = args.flag("--json");
+  args.finish();
+
+  const RgbImage image = loadImage(imageFile);
+  if (image.width != camera.width || image.height != camera.height) {
+    throw InputError(imageFile + ": image is " + std::to_string(image.width) + "x" + std::to_string(image.height) +
+                     ", the camera is " + std::to_string(camera.width) + "x" + std::to_string(camera.height) +
+                     " (give its --camera FILE)");
+  }
+  std::optional<Pose> oMc;
+  if (!poseFile.empty()) {
+    // The ground-truth observer projects at a known pose: {"oMc": [16 numbers]}.
+    const JsonDocument doc = JsonDocument::load(poseFile);
+    const std::vector<double> v = doc.root().numbers("oMc", 16);
+    std::array<double, 16> values{};
+    std::copy(v.begin(), v.end(), values.begin());
+    oMc = poseFromRowMajor(values);
+  } else if (observerName == "gt") {
+    throw InputError("--observer gt: needs --camera-pose FILE ({\"oMc\": [16 numbers]})");
+  }
+  const std::unique_ptr<Observer> observer = makeObserver(observerName, object, camera);
+  const Observation seen = observer->observe({&image, oMc});
+
+  nlohmann::json keypoints = nlohmann::json::array();
+  for (std::size_t k = 0; k < object.size(); ++k) {
+    nlohmann::json entry = {{"name", object.keypoints[k].name}, {"state", visibilityName(seen.states[k])}};
+    if (seen.states[k] != Visibility::Unlabeled) {
+      entry["u"] = seen.pixels(2 * k);
+      entry["v"] = seen.pixels(2 * k + 1);
+    }
+    keypoints.push_back(entry);
+  }
+  nlohmann::json out = {{"image", imageFile}, {"observer", observerName}, {"object", object.name},
+                        {"found", seen.found}, {"keypoints", keypoints}};
+  std::optional<Pose> cMo;
+  if (seen.found) cMo = estimateObjectPose(camera, object, seen.pixels);
+  out["cMo"] = cMo ? nlohmann::json(poseToRowMajor(*cMo)) : nlohmann::json(nullptr);
+  if (!seen.found) out["message"] = seen.message;
+
+  if (json) {
+    std::cout << out.dump(2) << "\n";
+  } else if (seen.found) {
+    for (const auto& k : keypoints) {
+      std::cout << k["name"].get<std::string>() << "  " << k.value("u", 0.0) << "  " << k.value("v", 0.0) << "  "
+                << k["state"].get<std::string>() << "\n";
+    }
+    if (cMo) std::cout << "cMo translation (m): " << cMo->translation().transpose() << "\n";
+  }
+  if (!seen.found) {
+    std::cerr << "hyperservo detect: " << imageFile << ": object " << object.name << " not found: " << seen.message << "\n";
+    return 1;
+  }
+  return 0;
+}
+
+}  // namespace hyperservo::cli

@@ -1,0 +1,47 @@
+#pragma once
+// Synthetic labelled images (`hyperservo render`): camera poses drawn like the
+// protocol's desired and initial poses, each image in its own scene of the
+// chosen style, labelled with the exact projections, so a data set stands in
+// for the paper's manual annotations.
+//
+//   DatasetConfig c{object, camera};
+//   c.count = 600; c.scene = "lab"; c.outDir = "data/lab";
+//   DatasetSummary s = renderDataset(c, {});
+//
+// The folder gets images/NNNNN.png, annotations.json (COCO keypoints, with
+// v = 2 visible, 1 hidden behind a surface, 0 outside the image), poses.jsonl
+// (one line per image: file, oMc, scene) and camera.json.
+
+#include "geometry/camera.h"
+#include "scene/object_model.h"
+
+#include <cstdint>
+#include <functional>
+#include <string>
+#include <vector>
+
+namespace hyperservo {
+
+struct DatasetConfig {
+  ObjectModel object;
+  CameraModel camera;
+  int count = 100;
+  std::string scene = "lab";  // lab | unseen | plain
+  std::uint64_t seed = 0;
+  std::vector<std::string> backgroundImages;
+  int supersampling = 1;
+  std::string outDir;
+};
+
+struct DatasetSummary {
+  int images = 0;
+  int keypointsVisible = 0, keypointsOccluded = 0, keypointsOutside = 0;
+  double renderSeconds = 0.0;  // rendering alone
+  double wallSeconds = 0.0;    // with labelling and PNG writing
+  bool cancelled = false;
+};
+
+// progress(done, total) returns false to stop; what is written so far stays valid.
+DatasetSummary renderDataset(const DatasetConfig& config, const std::function<bool(int, int)>& progress);
+
+}  // namespace hyperservo
