@@ -247,7 +247,7 @@ void writeEvalOutputs(const EvalOutcome& outcome, const EvalRequest& request,
     const fs::path trajectories = fs::path(dir) / "trajectories";
     fs::create_directories(trajectories, error);
     if (error) throw std::runtime_error(trajectories.string() + ": cannot create folder");
-    const bool withObserved = request.noisePx > 0.0;
+    const bool withObserved = request.noisePx > 0.0 || request.observer != "gt";
     for (const EpisodeResult& e : outcome.episodes) {
       std::string lines;
       for (const StepRecord& r : e.trajectory) lines += stepToJson(r, withObserved).dump() + "\n";

@@ -17,3 +17,10 @@ add_dependencies(gui_command_test hyperservo)
 # DISPLAY and QT_QPA_PLATFORM unset: the headless path must not need them.
 gtest_discover_tests(gui_command_test DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 120
   ENVIRONMENT "DISPLAY=;QT_QPA_PLATFORM=;XDG_RUNTIME_DIR=/tmp")
+
+add_executable(render_detect_test render_detect_test.cpp)
+target_link_libraries(render_detect_test PRIVATE hyperservo::core GTest::gtest GTest::gtest_main)
+target_compile_definitions(render_detect_test PRIVATE HYPERSERVO_BINARY="$<TARGET_FILE:hyperservo>"
+  HYPERSERVO_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+add_dependencies(render_detect_test hyperservo)
+gtest_discover_tests(render_detect_test DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 180)

@@ -1,0 +1,112 @@
+// `hyperservo render`, `detect` and `eval --observer` as a user runs them.
+
+#include "cli_runner.h"
+
+#include "data/annotations.h"
+#include "scene/object_model.h"
+
+#include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
+
+namespace hyperservo::cli_test {
+namespace {
+
+namespace fs = std::filesystem;
+
+fs::path scratch(const std::string& name) {
+  const fs::path dir = fs::temp_directory_path() / (name + "_" + std::to_string(::getpid()));
+  fs::remove_all(dir);
+  return dir;
+}
+
+TEST(RenderCommand, WritesImagesCocoAndPoses) {
+  const fs::path out = scratch("hyperservo_render");
+  const CommandResult r = hyperservo("render --object apriltag --count 6 --scene unseen --seed 4 --progress none --out " + out.string());
+  ASSERT_EQ(r.exitCode, 0) << r.err;
+  const AnnotationSet set = AnnotationSet::loadCoco((out / "annotations.json").string(), ObjectModel::loadByNameOrPath("apriltag"));
+  EXPECT_EQ(set.size(), 6);
+  EXPECT_EQ(set.labeledImages(), 6);
+  for (int i = 0; i < set.size(); ++i) EXPECT_TRUE(fs::exists(out / "images" / set.image(i).file));
+  std::ifstream poses(out / "poses.jsonl");
+  int lines = 0;
+  for (std::string line; std::getline(poses, line); ++lines) EXPECT_EQ(nlohmann::json::parse(line)["oMc"].size(), 16u);
+  EXPECT_EQ(lines, 6);
+  EXPECT_TRUE(fs::exists(out / "camera.json"));
+}
+
+TEST(DetectCommand, FindsTheRenderedTagAndItsPose) {
+  const fs::path out = scratch("hyperservo_detect");
+  ASSERT_EQ(hyperservo("render --object apriltag --count 2 --scene lab --seed 9 --progress none --out " + out.string()).exitCode, 0);
+  const CommandResult r = hyperservo("detect --observer apriltag --object apriltag --json --image " + (out / "images/00000.png").string());
+  ASSERT_EQ(r.exitCode, 0) << r.err;
+  const auto j = nlohmann::json::parse(r.out);
+  EXPECT_TRUE(j["found"].get<bool>());
+  ASSERT_EQ(j["keypoints"].size(), 4u);
+  // The detection agrees with the label written by render.
+  const AnnotationSet set = AnnotationSet::loadCoco((out / "annotations.json").string(), ObjectModel::loadByNameOrPath("apriltag"));
+  for (int k = 0; k < 4; ++k) {
+    EXPECT_NEAR(j["keypoints"][k]["u"].get<double>(), set.image(0).keypoints[k].u, 0.75);
+    EXPECT_NEAR(j["keypoints"][k]["v"].get<double>(), set.image(0).keypoints[k].v, 0.75);
+    EXPECT_EQ(j["keypoints"][k]["state"], "visible");
+  }
+  ASSERT_EQ(j["cMo"].size(), 16u);
+  // The ground-truth observer at the pose from poses.jsonl gives the same keypoints.
+  std::ifstream poses(out / "poses.jsonl");
+  std::string line;
+  std::getline(poses, line);
+  std::ofstream(out / "pose.json") << line;
+  const CommandResult gt = hyperservo("detect --observer gt --object apriltag --json --image " + (out / "images/00000.png").string() +
+                                      " --camera-pose " + (out / "pose.json").string());
+  ASSERT_EQ(gt.exitCode, 0) << gt.err;
+  EXPECT_NEAR(nlohmann::json::parse(gt.out)["keypoints"][2]["u"].get<double>(), set.image(0).keypoints[2].u, 1e-9);
+}
+
+TEST(DetectCommand, NoObjectExitsNonZeroAndBadInputIsNamed) {
+  const fs::path dir = scratch("hyperservo_detect_bad");
+  ASSERT_EQ(hyperservo("render --object charging_port --count 1 --scene lab --progress none --out " + dir.string()).exitCode, 0);
+  const CommandResult none = hyperservo("detect --observer apriltag --object apriltag --image " + (dir / "images/00000.png").string());
+  EXPECT_EQ(none.exitCode, 1);
+  EXPECT_NE(none.err.find("not found"), std::string::npos) << none.err;
+  std::ofstream(dir / "text.png") << "not an image";
+  fs::create_directories(dir / "small");
+  ASSERT_EQ(hyperservo("render --object apriltag --count 1 --progress none --camera " +
+                       std::string(HYPERSERVO_SOURCE_DIR) + "/tests/app/data/camera_320x240.json --out " + (dir / "small").string())
+                .exitCode,
+            0);
+  expectRefused({
+      {"detect --object apriltag --image " + (dir / "missing.png").string(), "missing.png: no such image file"},
+      {"detect --object apriltag --image " + (dir / "text.png").string(), "text.png: not a readable image"},
+      {"detect --object apriltag --image " + dir.string(), "is a folder"},
+      {"detect --object apriltag --image " + (dir / "small/images/00000.png").string(), "image is 320x240, the camera is 640x480"},
+      {"detect --observer apriltag --object charging_port --image " + (dir / "images/00000.png").string(), "is not an AprilTag"},
+      {"detect --observer gt --object apriltag --image " + (dir / "images/00000.png").string(), "needs --camera-pose"},
+      {"detect --observer sift --object apriltag --image " + (dir / "images/00000.png").string(), "unknown observer \"sift\""},
+      {"render --object apriltag --count 1 --scene mars --out " + (dir / "x").string(), "--scene: expected lab, unseen or plain"},
+      {"eval --controller pbvs --scene unseen --trials 1 --out " + (dir / "e").string(), "only with an image observer"},
+  });
+}
+
+TEST(EvalCommand, ImagesInTheLoopServoOnDetectedCorners) {
+  const fs::path out = scratch("hyperservo_eval_images");
+  const CommandResult r = hyperservo("eval --object apriltag --controller pbvs --observer apriltag --scene lab --trials 2 "
+                                     "--seed 3 --trajectories --progress none --out " + out.string());
+  ASSERT_EQ(r.exitCode, 0) << r.err;
+  const auto summary = nlohmann::json::parse(readFile(out / "summary.json"));
+  EXPECT_EQ(summary["observer"], "apriltag");
+  EXPECT_EQ(summary["scene"], "lab");
+  EXPECT_EQ(summary["successes"], 2);
+  // The controller saw the detections, not the exact projections.
+  std::ifstream trajectory(out / "trajectories/0000.jsonl");
+  std::string line;
+  std::getline(trajectory, line);
+  const auto step = nlohmann::json::parse(line);
+  double difference = 0;
+  for (std::size_t i = 0; i < step["s"].size(); ++i) {
+    difference += std::abs(step["s"][i].get<double>() - step["s_observed"][i].get<double>());
+  }
+  EXPECT_GT(difference, 0.0);
+  EXPECT_LT(difference, 8 * 1.0);
+}
+
+}  // namespace
+}  // namespace hyperservo::cli_test
