@@ -119,7 +119,7 @@ EvalRequest readEpisodeFlags(CliArgs& args) {
   request.scene = args.value("--scene", "lab");
   if (args.has("--backgrounds")) request.backgroundImages = listBackgroundImages(args.value("--backgrounds", ""));
   // Refuse a bad observer or scene before any episode runs.
-  makeObserver(request.observer, request.object, request.camera);
+  makeObserver(request.observer, request.object, request.camera, request.observerModel);
   if (request.scene != "lab" && request.scene != "unseen" && request.scene != "plain") {
     throw InputError("--scene: expected lab, unseen or plain, got \"" + request.scene + "\"");
   }

@@ -6,11 +6,13 @@
 #include "control/pbvs_pnp.h"
 #include "eval/evaluation.h"
 #include "observe/observer.h"
+#include "observe/observer_evaluation.h"
 #include "render/image.h"
 #include "util/errors.h"
 #include "util/json_io.h"
 #include "util/resources.h"
 
+#include <filesystem>
 #include <iostream>
 
 namespace hyperservo::cli {
@@ -20,10 +22,36 @@ int runDetect(int argc, char** argv) {
   const std::string observerName = args.value("--observer", "apriltag");
   const ObjectModel object = ObjectModel::loadByNameOrPath(args.value("--object", "apriltag"));
   const CameraModel camera = CameraModel::load(args.value("--camera", resourcePath("cameras/default.json")));
-  const std::string imageFile = args.required("--image");
+  const std::string datasetFile = args.value("--dataset", "");
+  const std::string imageFile = datasetFile.empty() ? args.required("--image") : args.value("--image", "");
   const std::string poseFile = args.value("--camera-pose", "");
+  const std::string modelFile = args.value("--model", "");
   const bool json = args.flag("--json");
+  const std::string imagesDir =
+      args.value("--images", (std::filesystem::path(datasetFile).parent_path() / "images").string());
   args.finish();
+
+  if (!datasetFile.empty()) {
+    // Score the observer on a labelled set: per-keypoint pixel error.
+    if (!imageFile.empty()) throw InputError("--dataset: give either --image or --dataset");
+    const AnnotationSet set = AnnotationSet::loadCoco(datasetFile, object);
+    const std::unique_ptr<Observer> observer = makeObserver(observerName, object, camera, modelFile);
+    const ObserverScore score = scoreObserver(*observer, set, imagesDir, camera);
+    nlohmann::json out = score.toJson();
+    out["observer"] = observerName;
+    out["dataset"] = datasetFile;
+    if (json) {
+      std::cout << out.dump(2) << "\n";
+    } else {
+      std::cout << "| keypoint | mean error (px) | median (px) |\n| --- | --- | --- |\n";
+      for (std::size_t k = 0; k < score.keypointNames.size(); ++k) {
+        std::cout << "| " << score.keypointNames[k] << " | " << score.meanErrorPx[k] << " | " << score.medianErrorPx[k] << " |\n";
+      }
+      std::cout << score.found << " of " << score.images << " images found, mean error " << score.meanErrorAllPx
+                << " px, " << score.msPerFrame << " ms per frame\n";
+    }
+    return 0;
+  }
 
   const RgbImage image = loadImage(imageFile);
   if (image.width != camera.width || image.height != camera.height) {
@@ -42,7 +70,7 @@ int runDetect(int argc, char** argv) {
   } else if (observerName == "gt") {
     throw InputError("--observer gt: needs --camera-pose FILE ({\"oMc\": [16 numbers]})");
   }
-  const std::unique_ptr<Observer> observer = makeObserver(observerName, object, camera);
+  const std::unique_ptr<Observer> observer = makeObserver(observerName, object, camera, modelFile);
   const Observation seen = observer->observe({&image, oMc});
 
   nlohmann::json keypoints = nlohmann::json::array();

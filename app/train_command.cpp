@@ -5,6 +5,7 @@
 #include "nn/neural_controller.h"
 #include "eval/evaluation.h"
 #include "train/controller_trainer.h"
+#include "train/observer_trainer.h"
 #include "util/errors.h"
 #include "util/json_io.h"
 #include "util/resources.h"
@@ -12,14 +13,80 @@
 #include <atomic>
 #include <csignal>
 #include <cstdio>
+#include <filesystem>
 #include <fstream>
 #include <iostream>
 
 namespace hyperservo::cli {
 
+namespace {
+
+// `train observer`: stage 2 on labelled images.
+int runTrainObserver(int argc, char** argv, const std::string& command) {
+  CliArgs args(argc, argv);
+  ObserverTrainConfig config;
+  config.command = command;
+  config.annotationsFile = args.required("--dataset");
+  config.imagesDir = args.value("--images", (std::filesystem::path(config.annotationsFile).parent_path() / "images").string());
+  config.object = ObjectModel::loadByNameOrPath(args.value("--object", "apriltag"));
+  config.camera = CameraModel::load(args.value("--camera", resourcePath("cameras/default.json")));
+  config.count = static_cast<int>(args.integer("--count", 0, 0, 100000000));
+  config.backbone = args.value("--backbone", "light");
+  config.epochs = static_cast<int>(args.integer("--epochs", config.epochs, 1, 1000000));
+  config.batchSize = static_cast<int>(args.integer("--batch-size", config.batchSize, 1, 4096));
+  config.learningRate = args.number("--lr", config.learningRate, 1e-8, 1.0);
+  config.augment = !args.flag("--no-augment");
+  config.pretrained = args.value("--pretrained", "");
+  config.seed = static_cast<std::uint64_t>(args.integer("--seed", 12345, 0, 1LL << 62));
+  config.threads = static_cast<int>(args.integer("--threads", 0, 0, 1024));
+  config.resume = args.flag("--resume");
+  config.outDir = args.required("--out");
+  const ProgressMode mode = parseProgressMode(args.value("--progress", "bar"));
+  args.finish();
+  if (config.backbone != "light" && config.backbone != "resnet18") {
+    throw InputError("--backbone: expected light or resnet18, got \"" + config.backbone + "\"");
+  }
+  ProgressReporter reporter(mode, "train observer");
+  InterruptGuard interrupts;
+  const ObserverTrainResult result = trainObserver(
+      config,
+      [&](const ObserverEpochLog& e) {
+        if (reporter.jsonLines()) {
+          reporter.event({{"event", "epoch"}, {"epoch", e.epoch}, {"epochs", e.epochs}, {"loss", e.loss},
+                          {"validation_loss", e.validationLoss}, {"validation_error_px", e.validationErrorPx},
+                          {"wall_s", e.wallSeconds}});
+        } else {
+          reporter.update(e.epoch, e.epochs);
+          if (mode != ProgressMode::None) {
+            std::fprintf(stderr, "\nepoch %d/%d  loss %.4g  validation loss %.4g  error %.2f px  (%.0f s)%s\n", e.epoch,
+                         e.epochs, e.loss, e.validationLoss, e.validationErrorPx, e.wallSeconds, e.best ? "  best" : "");
+          }
+        }
+        return !InterruptGuard::requested();
+      },
+      &InterruptGuard::flag());
+  reporter.finish();
+  const nlohmann::json done = {{"event", result.stopped ? "stopped" : "done"}, {"epochs_done", result.epochsDone},
+                               {"train_images", result.trainImages}, {"validation_images", result.validationImages},
+                               {"best_validation_loss", result.bestValidationLoss},
+                               {"best_validation_error_px", result.bestValidationErrorPx},
+                               {"best_model", result.bestModelPath}, {"out", config.outDir}};
+  if (reporter.jsonLines()) reporter.event(done);
+  else std::cout << done.dump(2) << "\n";
+  return result.stopped ? 130 : 0;
+}
+
+}  // namespace
+
 int runTrain(int argc, char** argv) {
-  if (argc < 1 || std::string(argv[0]) != "controller") {
-    throw InputError("train: expected \"train controller\" (observer and e2e come with later stages)");
+  const std::string what = argc >= 1 ? argv[0] : "";
+  if (what != "controller" && what != "observer") {
+    throw InputError("train: expected \"train controller\" or \"train observer\" (e2e comes with stage 3)");
+  }
+  if (what == "observer") {
+    std::string command = "hyperservo train";
+    for (int i = 0; i < argc; ++i) command += std::string(" ") + argv[i];
+    return runTrainObserver(argc - 1, argv + 1, command);
   }
   std::string command = "hyperservo train";
   for (int i = 0; i < argc; ++i) command += std::string(" ") + argv[i];

@@ -12,6 +12,8 @@ add_library(hyperservo_core
   data/synthetic_dataset.cpp
   observe/observer.cpp
   observe/apriltag_observer.cpp
+  observe/neural_observer.cpp
+  observe/observer_evaluation.cpp
   render/image.cpp
   render/scene.cpp
   render/renderer.cpp
@@ -24,8 +26,10 @@ add_library(hyperservo_core
   nn/model_file.cpp
   nn/neural_controller.cpp
   nn/torch_networks.cpp
+  nn/observer_network.cpp
   train/controller_trainer.cpp
   train/run_index.cpp
+  train/observer_trainer.cpp
   util/json_io.cpp
   util/resources.cpp
 )

@@ -38,8 +38,8 @@ DatasetSummary renderDataset(const DatasetConfig& config, const std::function<bo
     const RenderScene scene =
         buildScene(config.object, {config.scene, streamSeed(config.seed, static_cast<std::uint64_t>(i), 59),
                                    config.backgroundImages});
-    const auto renderStart = std::chrono::steady_clock::now();
     renderer.setScene(scene);
+    const auto renderStart = std::chrono::steady_clock::now();
     const RgbImage image = renderer.render(oMc);
     summary.renderSeconds += std::chrono::duration<double>(std::chrono::steady_clock::now() - renderStart).count();
 

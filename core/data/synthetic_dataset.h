@@ -36,7 +36,7 @@ struct DatasetConfig {
 struct DatasetSummary {
   int images = 0;
   int keypointsVisible = 0, keypointsOccluded = 0, keypointsOutside = 0;
-  double renderSeconds = 0.0;  // rendering alone
+  double renderSeconds = 0.0;  // drawing the frames alone (scene set-up excluded)
   double wallSeconds = 0.0;    // with labelling and PNG writing
   bool cancelled = false;
 };

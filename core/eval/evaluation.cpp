@@ -142,7 +142,7 @@ EvalOutcome evaluate(const EvalRequest& request, const ControllerFactory& makeCo
   std::unique_ptr<Renderer> renderer;
   std::unique_ptr<Observer> observer;
   if (request.observer != "gt") {
-    observer = makeObserver(request.observer, request.object, request.camera);
+    observer = makeObserver(request.observer, request.object, request.camera, request.observerModel);
     renderer = std::make_unique<Renderer>(request.camera);
     options.observe = [&](const Pose& oMc) -> std::optional<Eigen::VectorXd> {
       const RgbImage image = renderer->render(oMc);

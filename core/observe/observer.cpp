@@ -1,6 +1,7 @@
 #include "observe/observer.h"
 
 #include "observe/apriltag_observer.h"
+#include "observe/neural_observer.h"
 #include "util/errors.h"
 
 namespace hyperservo {
@@ -37,12 +38,15 @@ class GroundTruthObserver : public Observer {
 
 }  // namespace
 
-std::vector<std::string> observerNames() { return {"gt", "apriltag"}; }
+std::vector<std::string> observerNames() { return {"gt", "apriltag", "neural"}; }
 
-std::unique_ptr<Observer> makeObserver(const std::string& name, const ObjectModel& object, const CameraModel& camera) {
+std::unique_ptr<Observer> makeObserver(const std::string& name, const ObjectModel& object, const CameraModel& camera,
+                                       const std::string& modelFile) {
+  if (name != "neural" && !modelFile.empty()) throw InputError("--observer-model: observer \"" + name + "\" takes no model");
   if (name == "gt") return std::make_unique<GroundTruthObserver>(object, camera);
   if (name == "apriltag") return std::make_unique<AprilTagObserver>(object, camera);
-  throw InputError("--observer: unknown observer \"" + name + "\" (gt, apriltag)");
+  if (name == "neural") return std::make_unique<NeuralObserver>(modelFile, object, camera);
+  throw InputError("--observer: unknown observer \"" + name + "\" (gt, apriltag, neural)");
 }
 
 }  // namespace hyperservo

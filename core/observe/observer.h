@@ -41,9 +41,11 @@ class Observer {
   virtual Observation observe(const ObserverInput& input) = 0;
 };
 
-// name: gt | apriltag. Throws InputError for an unknown name, or an object
-// the observer cannot see (apriltag needs an apriltag appearance).
-std::unique_ptr<Observer> makeObserver(const std::string& name, const ObjectModel& object, const CameraModel& camera);
+// name: gt | apriltag | neural (with modelFile). Throws InputError for an
+// unknown name, or an object the observer cannot see (apriltag needs an
+// apriltag appearance, neural a model for the object).
+std::unique_ptr<Observer> makeObserver(const std::string& name, const ObjectModel& object, const CameraModel& camera,
+                                       const std::string& modelFile = "");
 std::vector<std::string> observerNames();
 
 }  // namespace hyperservo

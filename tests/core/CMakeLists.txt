@@ -30,7 +30,10 @@ target_link_libraries(visp_oracle_test PRIVATE ${VISP_LIBRARIES})
 
 hyperservo_core_test(architecture_test nn/architecture_test.cpp)
 hyperservo_core_test(model_file_test nn/model_file_test.cpp)
-# These two include LibTorch headers.
+# These include LibTorch headers.
 hyperservo_core_test(torch_networks_test nn/torch_networks_test.cpp)
 target_link_libraries(torch_networks_test PRIVATE ${TORCH_LIBRARIES})
 hyperservo_core_test(controller_trainer_test train/controller_trainer_test.cpp)
+hyperservo_core_test(observer_network_test nn/observer_network_test.cpp)
+target_link_libraries(observer_network_test PRIVATE ${TORCH_LIBRARIES})
+target_compile_definitions(observer_network_test PRIVATE HYPERSERVO_RESOURCES="${PROJECT_SOURCE_DIR}/resources")

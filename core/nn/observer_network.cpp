@@ -1,0 +1,143 @@
+#include "nn/observer_network.h"
+
+#include "util/errors.h"
+
+namespace hyperservo {
+
+namespace nn = torch::nn;
+
+namespace {
+
+// Convolution, batch norm, ReLU (a module, since Sequentials do not nest).
+struct ConvBnReluImpl : nn::Module {
+  ConvBnReluImpl(int in, int out, int kernel, int stride, int dilation = 1) {
+    conv = register_module("conv", nn::Conv2d(nn::Conv2dOptions(in, out, kernel).stride(stride)
+                                                  .padding(dilation * (kernel / 2)).dilation(dilation).bias(false)));
+    bn = register_module("bn", nn::BatchNorm2d(out));
+  }
+  torch::Tensor forward(const torch::Tensor& x) { return torch::relu(bn(conv(x))); }
+  nn::Conv2d conv{nullptr};
+  nn::BatchNorm2d bn{nullptr};
+};
+TORCH_MODULE(ConvBnRelu);
+ConvBnRelu convBnRelu(int in, int out, int kernel, int stride, int dilation = 1) {
+  return ConvBnRelu(in, out, kernel, stride, dilation);
+}
+
+// ResNet's basic block: two 3x3 convolutions and a shortcut.
+struct BasicBlockImpl : nn::Module {
+  BasicBlockImpl(int in, int out, int stride) {
+    conv1 = register_module("conv1", nn::Conv2d(nn::Conv2dOptions(in, out, 3).stride(stride).padding(1).bias(false)));
+    bn1 = register_module("bn1", nn::BatchNorm2d(out));
+    conv2 = register_module("conv2", nn::Conv2d(nn::Conv2dOptions(out, out, 3).padding(1).bias(false)));
+    bn2 = register_module("bn2", nn::BatchNorm2d(out));
+    if (stride != 1 || in != out) {
+      downsample = register_module(
+          "downsample", nn::Sequential(nn::Conv2d(nn::Conv2dOptions(in, out, 1).stride(stride).bias(false)), nn::BatchNorm2d(out)));
+    }
+  }
+  torch::Tensor forward(const torch::Tensor& x) {
+    torch::Tensor y = torch::relu(bn1(conv1(x)));
+    y = bn2(conv2(y));
+    return torch::relu(y + (downsample ? downsample->forward(x) : x));
+  }
+  nn::Conv2d conv1{nullptr}, conv2{nullptr};
+  nn::BatchNorm2d bn1{nullptr}, bn2{nullptr};
+  nn::Sequential downsample{nullptr};
+};
+TORCH_MODULE(BasicBlock);
+
+}  // namespace
+
+torch::Tensor spatialSoftmax(const torch::Tensor& logits) {
+  const auto sizes = logits.sizes();
+  return torch::softmax(logits.flatten(2), 2).view(sizes);
+}
+
+torch::Tensor expectedPositions(const torch::Tensor& probabilities, int stride) {
+  const int64_t h = probabilities.size(2), w = probabilities.size(3);
+  const auto options = probabilities.options();
+  // Cell j covers input pixels [j*stride, (j+1)*stride): its centre is at j*stride + (stride-1)/2.
+  const torch::Tensor xs = torch::arange(w, options) * stride + 0.5 * (stride - 1);
+  const torch::Tensor ys = torch::arange(h, options) * stride + 0.5 * (stride - 1);
+  const torch::Tensor x = (probabilities.sum(2) * xs).sum(2);  // [B, n]
+  const torch::Tensor y = (probabilities.sum(3) * ys).sum(2);
+  return torch::stack({x, y}, 2);
+}
+
+ObserverNetImpl::ObserverNetImpl(const ObserverSpec& spec) : spec_(spec) {
+  int channels = 0;
+  if (spec.backbone == "light") {
+    // Stride 8, wide receptive field through dilation; about 0.3 GFLOP at 320x240.
+    backbone_ = nn::Sequential(convBnRelu(3, 24, 3, 2), convBnRelu(24, 32, 3, 2), convBnRelu(32, 64, 3, 2),
+                               convBnRelu(64, 64, 3, 1), convBnRelu(64, 96, 3, 1, 2), convBnRelu(96, 96, 3, 1, 4));
+    channels = 96;
+  } else if (spec.backbone == "resnet18") {
+    // ResNet-18 (He et al. 2016) to layer3 (stride 16), then 2x upsampling to stride 8.
+    backbone_ = nn::Sequential(
+        nn::Conv2d(nn::Conv2dOptions(3, 64, 7).stride(2).padding(3).bias(false)), nn::BatchNorm2d(64), nn::ReLU(true),
+        nn::MaxPool2d(nn::MaxPool2dOptions(3).stride(2).padding(1)), BasicBlock(64, 64, 1), BasicBlock(64, 64, 1),
+        BasicBlock(64, 128, 2), BasicBlock(128, 128, 1), BasicBlock(128, 256, 2), BasicBlock(256, 256, 1),
+        BasicBlock(256, 512, 1), BasicBlock(512, 512, 1),
+        nn::Upsample(nn::UpsampleOptions().scale_factor(std::vector<double>{2, 2}).mode(torch::kBilinear).align_corners(false)),
+        convBnRelu(512, 128, 3, 1));
+    channels = 128;
+  } else {
+    throw InputError("--backbone: expected light or resnet18, got \"" + spec.backbone + "\"");
+  }
+  head_ = nn::Sequential(convBnRelu(channels, 64, 3, 1), nn::Conv2d(nn::Conv2dOptions(64, spec.keypoints, 1)));
+  register_module("backbone", backbone_);
+  register_module("head", head_);
+}
+
+torch::Tensor ObserverNetImpl::forward(const torch::Tensor& images) {
+  // Per-channel standardisation of 0..1 input (ImageNet statistics, so a user's
+  // pretrained weights see what they expect).
+  const auto options = images.options();
+  const torch::Tensor mean = torch::tensor({0.485, 0.456, 0.406}, options).view({1, 3, 1, 1});
+  const torch::Tensor std = torch::tensor({0.229, 0.224, 0.225}, options).view({1, 3, 1, 1});
+  return head_->forward(backbone_->forward((images - mean) / std));
+}
+
+void ObserverNetImpl::exportTo(ModelFile& file) {
+  file.tensors.clear();
+  auto add = [&](const std::string& name, const torch::Tensor& value) {
+    const torch::Tensor t = value.detach().to(torch::kCPU).to(torch::kFloat32).contiguous();
+    NamedTensor out;
+    out.name = name;
+    out.shape.assign(t.sizes().begin(), t.sizes().end());
+    out.values.assign(t.data_ptr<float>(), t.data_ptr<float>() + t.numel());
+    file.tensors.push_back(std::move(out));
+  };
+  for (const auto& p : named_parameters()) add(p.key(), p.value());
+  for (const auto& b : named_buffers()) add(b.key(), b.value());
+}
+
+void ObserverNetImpl::importFrom(const ModelFile& file) {
+  torch::NoGradGuard noGrad;
+  auto load = [&](const std::string& name, torch::Tensor& target) {
+    const NamedTensor& t = file.tensor(name);
+    if (std::vector<int64_t>(target.sizes().begin(), target.sizes().end()) != t.shape) {
+      throw InputError(file.sourceFile + ": tensor " + name + " has the wrong shape for this observer");
+    }
+    target.copy_(torch::from_blob(const_cast<float*>(t.values.data()), target.sizes(), torch::kFloat32).to(target.dtype()));
+  };
+  for (auto& p : named_parameters()) load(p.key(), p.value());
+  for (auto& b : named_buffers()) load(b.key(), b.value());
+}
+
+ObserverSpec observerSpecFromMetadata(const nlohmann::json& m, const std::string& file) {
+  if (m.value("format", "") != "hyperservo-observer") {
+    throw InputError(file + ": not an observer model (format \"" + m.value("format", "") + "\")");
+  }
+  ObserverSpec spec;
+  spec.backbone = m.value("backbone", "light");
+  spec.keypoints = m.value("keypoints", 0);
+  spec.inputWidth = m.value("input_width", 320);
+  spec.inputHeight = m.value("input_height", 240);
+  spec.stride = m.value("stride", 8);
+  if (spec.keypoints < 1) throw InputError(file + ": metadata.keypoints: expected a positive count");
+  return spec;
+}
+
+}  // namespace hyperservo

@@ -1,0 +1,48 @@
+#pragma once
+// The neural observer (paper's NO, DESIGN §5) in LibTorch: RGB image ->
+// n heatmaps -> spatial softmax -> n keypoints. Include only from core's
+// sources and tests; widgets see NeuralObserver (observe/neural_observer.h).
+//
+//   ObserverNet net(ObserverSpec{"light", 4});
+//   torch::Tensor logits = net->forward(images);          // [B, n, h, w]
+//   torch::Tensor pixels = net->keypoints(logits);        // [B, n, 2], input pixels
+
+#include "nn/model_file.h"
+
+#include <torch/torch.h>
+
+#include <string>
+
+namespace hyperservo {
+
+struct ObserverSpec {
+  std::string backbone = "light";  // light | resnet18
+  int keypoints = 4;
+  int inputWidth = 320, inputHeight = 240;  // the camera image is resized to this
+  int stride = 8;                           // heatmap cell in input pixels
+};
+
+// Probabilities over each heatmap (softmax over its h*w cells).
+torch::Tensor spatialSoftmax(const torch::Tensor& logits);
+// Expected position of each heatmap under its probabilities, in input pixels
+// (pixel centres at integers): [B, n, 2] as (x, y).
+torch::Tensor expectedPositions(const torch::Tensor& probabilities, int stride);
+
+class ObserverNetImpl : public torch::nn::Module {
+ public:
+  explicit ObserverNetImpl(const ObserverSpec& spec);
+  torch::Tensor forward(const torch::Tensor& images);  // [B, 3, H, W] in 0..1 -> logits
+  const ObserverSpec& spec() const { return spec_; }
+  void exportTo(ModelFile& file);
+  void importFrom(const ModelFile& file);  // throws InputError on missing or mis-shaped tensors
+
+ private:
+  ObserverSpec spec_;
+  torch::nn::Sequential backbone_{nullptr};
+  torch::nn::Sequential head_{nullptr};
+};
+TORCH_MODULE(ObserverNet);
+
+ObserverSpec observerSpecFromMetadata(const nlohmann::json& metadata, const std::string& file);
+
+}  // namespace hyperservo

@@ -1,0 +1,29 @@
+#pragma once
+// The trained heatmap observer (stage 2) behind the Observer interface; the
+// LibTorch network stays inside the .cpp.
+//
+//   NeuralObserver o("runs/observer/best.hsm", object, camera);
+//   Observation seen = o.observe({&image, std::nullopt});
+
+#include "observe/observer.h"
+
+namespace hyperservo {
+
+class NeuralObserver : public Observer {
+ public:
+  // Throws InputError: not an observer model, or one for another object or camera size.
+  NeuralObserver(const std::string& modelFile, const ObjectModel& object, const CameraModel& camera);
+  ~NeuralObserver() override;
+  std::string name() const override { return "neural"; }
+  Observation observe(const ObserverInput& input) override;
+  // Peak probability under which a keypoint counts as not seen.
+  static constexpr double kMinimumPeak = 0.02;
+
+ private:
+  struct Network;
+  std::unique_ptr<Network> network_;
+  ObjectModel object_;
+  CameraModel camera_;
+};
+
+}  // namespace hyperservo

@@ -1,0 +1,65 @@
+#include "observe/observer_evaluation.h"
+
+#include "render/image.h"
+#include "util/errors.h"
+
+#include <algorithm>
+#include <chrono>
+#include <filesystem>
+
+namespace hyperservo {
+
+nlohmann::json ObserverScore::toJson() const {
+  nlohmann::json perKeypoint = nlohmann::json::array();
+  for (std::size_t k = 0; k < keypointNames.size(); ++k) {
+    perKeypoint.push_back({{"name", keypointNames[k]}, {"mean_error_px", meanErrorPx[k]}, {"median_error_px", medianErrorPx[k]}});
+  }
+  return {{"images", images}, {"found", found}, {"found_rate", images ? double(found) / images : 0.0},
+          {"mean_error_px", meanErrorAllPx}, {"keypoints", perKeypoint}, {"ms_per_frame", msPerFrame}};
+}
+
+ObserverScore scoreObserver(Observer& observer, const AnnotationSet& set, const std::string& imagesDir,
+                            const CameraModel& camera) {
+  ObserverScore score;
+  score.keypointNames = set.keypointNames();
+  const std::size_t n = score.keypointNames.size();
+  std::vector<std::vector<double>> errors(n);
+  double seconds = 0.0;
+  for (int i = 0; i < set.size(); ++i) {
+    const AnnotatedImage& a = set.image(i);
+    if (a.labeledCount() == 0) continue;
+    const std::string file = (std::filesystem::path(imagesDir) / a.file).string();
+    const RgbImage image = loadImage(file);
+    if (image.width != camera.width || image.height != camera.height) {
+      throw InputError(file + ": image is " + std::to_string(image.width) + "x" + std::to_string(image.height) +
+                       ", the camera is " + std::to_string(camera.width) + "x" + std::to_string(camera.height));
+    }
+    const auto start = std::chrono::steady_clock::now();
+    const Observation seen = observer.observe({&image, std::nullopt});
+    seconds += std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+    ++score.images;
+    if (!seen.found) continue;
+    ++score.found;
+    for (std::size_t k = 0; k < n; ++k) {
+      if (a.keypoints[k].visibility != Visibility::Visible) continue;
+      errors[k].push_back(std::hypot(seen.pixels(2 * k) - a.keypoints[k].u, seen.pixels(2 * k + 1) - a.keypoints[k].v));
+    }
+  }
+  double total = 0.0;
+  std::size_t count = 0;
+  for (std::size_t k = 0; k < n; ++k) {
+    std::vector<double>& e = errors[k];
+    double sum = 0.0;
+    for (double v : e) sum += v;
+    total += sum;
+    count += e.size();
+    score.meanErrorPx.push_back(e.empty() ? 0.0 : sum / e.size());
+    std::sort(e.begin(), e.end());
+    score.medianErrorPx.push_back(e.empty() ? 0.0 : e[e.size() / 2]);
+  }
+  score.meanErrorAllPx = count ? total / count : 0.0;
+  score.msPerFrame = score.images ? 1000.0 * seconds / score.images : 0.0;
+  return score;
+}
+
+}  // namespace hyperservo

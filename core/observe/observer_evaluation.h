@@ -1,0 +1,28 @@
+#pragma once
+// An observer against labelled images: per-keypoint pixel error (mean and
+// median over the visible labels), how often it found the object, and its
+// time per frame. `hyperservo detect --dataset` prints this.
+//
+//   ObserverScore s = scoreObserver(*observer, set, "data/images", camera);
+
+#include "data/annotations.h"
+#include "observe/observer.h"
+
+#include <string>
+#include <vector>
+
+namespace hyperservo {
+
+struct ObserverScore {
+  int images = 0, found = 0;
+  std::vector<std::string> keypointNames;
+  std::vector<double> meanErrorPx, medianErrorPx;  // per keypoint
+  double meanErrorAllPx = 0.0;
+  double msPerFrame = 0.0;
+  nlohmann::json toJson() const;
+};
+
+ObserverScore scoreObserver(Observer& observer, const AnnotationSet& set, const std::string& imagesDir,
+                            const CameraModel& camera);
+
+}  // namespace hyperservo

@@ -1,0 +1,326 @@
+#include "train/observer_trainer.h"
+
+#include "data/annotations.h"
+#include "eval/episode_sampler.h"
+#include "nn/observer_network.h"
+#include "render/image.h"
+#include "util/errors.h"
+#include "util/json_io.h"
+
+#include <opencv2/imgproc.hpp>
+
+#include <chrono>
+#include <filesystem>
+#include <fstream>
+#include <thread>
+
+namespace hyperservo {
+
+namespace {
+
+namespace fs = std::filesystem;
+using Clock = std::chrono::steady_clock;
+
+struct Sample {
+  cv::Mat image;                           // input size, RGB
+  std::vector<cv::Point2f> keypoints;      // input pixels
+  std::vector<bool> labeled;
+};
+
+struct Batch {
+  torch::Tensor images, targets, mask;  // [B,3,H,W], [B,n,2] input pixels, [B,n]
+};
+
+cv::Mat toMat(const RgbImage& image) {
+  return cv::Mat(image.height, image.width, CV_8UC3, const_cast<std::uint8_t*>(image.data.data())).clone();
+}
+
+// A random homography about the image centre: rotation, scale, shift and a
+// little perspective.
+cv::Mat randomHomography(SeededRandom& r, int w, int h) {
+  const double angle = r.uniform(-0.35, 0.35), scale = r.uniform(0.8, 1.2);
+  const double tx = r.uniform(-0.12, 0.12) * w, ty = r.uniform(-0.12, 0.12) * h;
+  const double c = std::cos(angle) * scale, s = std::sin(angle) * scale;
+  const cv::Matx33d toCentre(1, 0, -w / 2.0, 0, 1, -h / 2.0, 0, 0, 1);
+  const cv::Matx33d similarity(c, -s, tx, s, c, ty, 0, 0, 1);
+  const cv::Matx33d perspective(1, 0, 0, 0, 1, 0, r.uniform(-3e-4, 3e-4), r.uniform(-3e-4, 3e-4), 1);
+  const cv::Matx33d back(1, 0, w / 2.0, 0, 1, h / 2.0, 0, 0, 1);
+  return cv::Mat(back * perspective * similarity * toCentre);
+}
+
+// A procedural background for replacement: a colour gradient with blobs.
+cv::Mat randomBackground(SeededRandom& r, int w, int h) {
+  cv::Mat small(6, 8, CV_8UC3);
+  for (int y = 0; y < small.rows; ++y)
+    for (int x = 0; x < small.cols; ++x)
+      small.at<cv::Vec3b>(y, x) = cv::Vec3b(static_cast<uchar>(r.uniform(0, 255)), static_cast<uchar>(r.uniform(0, 255)),
+                                            static_cast<uchar>(r.uniform(0, 255)));
+  cv::Mat big;
+  cv::resize(small, big, cv::Size(w, h), 0, 0, cv::INTER_CUBIC);
+  cv::Mat noise(h, w, CV_8UC3);
+  cv::randn(noise, cv::Scalar::all(0), cv::Scalar::all(r.uniform(2, 20)));
+  return big + noise;
+}
+
+Sample augment(const Sample& in, SeededRandom& r) {
+  Sample out = in;
+  const int w = in.image.cols, h = in.image.rows;
+  cv::Mat image = in.image;
+  // Background replacement: keep the object (the keypoints' hull, widened), repaint the rest.
+  std::vector<cv::Point2f> labeled;
+  for (std::size_t k = 0; k < in.keypoints.size(); ++k)
+    if (in.labeled[k]) labeled.push_back(in.keypoints[k]);
+  if (labeled.size() >= 3 && r.uniform(0, 1) < 0.5) {
+    cv::Point2f centre(0, 0);
+    for (const auto& p : labeled) centre += p;
+    centre *= 1.0f / labeled.size();
+    std::vector<cv::Point2f> hull;
+    cv::convexHull(labeled, hull);
+    std::vector<cv::Point> widened;
+    for (const auto& p : hull) widened.emplace_back(centre + 1.6f * (p - centre));
+    cv::Mat mask = cv::Mat::zeros(h, w, CV_8U);
+    cv::fillConvexPoly(mask, widened, 255);
+    image = randomBackground(r, w, h);
+    in.image.copyTo(image, mask);
+  }
+  const cv::Mat H = randomHomography(r, w, h);
+  cv::warpPerspective(image, out.image, H, cv::Size(w, h), cv::INTER_LINEAR, cv::BORDER_REFLECT);
+  std::vector<cv::Point2f> moved;
+  cv::perspectiveTransform(in.keypoints, moved, H);
+  for (std::size_t k = 0; k < moved.size(); ++k) {
+    out.keypoints[k] = moved[k];
+    if (moved[k].x < 0 || moved[k].y < 0 || moved[k].x > w - 1 || moved[k].y > h - 1) out.labeled[k] = false;
+  }
+  // Light: gain and offset.
+  out.image.convertTo(out.image, -1, r.uniform(0.7, 1.3), r.uniform(-25, 25));
+  return out;
+}
+
+Batch makeBatch(const std::vector<Sample>& samples) {
+  const int64_t b = static_cast<int64_t>(samples.size());
+  const int h = samples[0].image.rows, w = samples[0].image.cols;
+  const int64_t n = static_cast<int64_t>(samples[0].keypoints.size());
+  Batch batch;
+  batch.images = torch::empty({b, h, w, 3}, torch::kUInt8);
+  batch.targets = torch::zeros({b, n, 2});
+  batch.mask = torch::zeros({b, n});
+  for (int64_t i = 0; i < b; ++i) {
+    std::memcpy(batch.images[i].data_ptr(), samples[i].image.data, static_cast<std::size_t>(h) * w * 3);
+    for (int64_t k = 0; k < n; ++k) {
+      batch.targets[i][k][0] = samples[i].keypoints[k].x;
+      batch.targets[i][k][1] = samples[i].keypoints[k].y;
+      batch.mask[i][k] = samples[i].labeled[k] ? 1.0f : 0.0f;
+    }
+  }
+  batch.images = batch.images.permute({0, 3, 1, 2}).to(torch::kFloat32).div_(255.0);
+  return batch;
+}
+
+struct LossTerms {
+  torch::Tensor total;
+  double errorPx = 0.0;  // mean over labelled keypoints, camera pixels
+  double count = 0.0;
+};
+
+// The paper's loss per keypoint: gamma_h * sum (g - h)^2 + gamma_k * |s - E[x]|^2,
+// s and E[x] in camera pixels; g a Gaussian on the heatmap grid summing to 1.
+LossTerms observerLoss(const torch::Tensor& logits, const Batch& batch, const ObserverSpec& spec,
+                       const ObserverTrainConfig& c, double toCamera) {
+  const torch::Tensor h = spatialSoftmax(logits);
+  const int64_t rows = h.size(2), cols = h.size(3);
+  const torch::Tensor xs = torch::arange(cols).to(torch::kFloat32) * spec.stride + 0.5 * (spec.stride - 1);
+  const torch::Tensor ys = torch::arange(rows).to(torch::kFloat32) * spec.stride + 0.5 * (spec.stride - 1);
+  const torch::Tensor tx = batch.targets.select(2, 0).unsqueeze(2).unsqueeze(3);  // [B,n,1,1]
+  const torch::Tensor ty = batch.targets.select(2, 1).unsqueeze(2).unsqueeze(3);
+  const double sigma = c.heatmapSigmaCells * spec.stride;
+  torch::Tensor g = torch::exp(-((xs.view({1, 1, 1, cols}) - tx).pow(2) + (ys.view({1, 1, rows, 1}) - ty).pow(2)) /
+                               (2 * sigma * sigma));
+  g = g / g.flatten(2).sum(2).clamp_min(1e-12).unsqueeze(2).unsqueeze(3);
+  const torch::Tensor heatmapTerm = (g - h).pow(2).flatten(2).sum(2);                       // [B,n]
+  const torch::Tensor positions = expectedPositions(h, spec.stride);                        // input pixels
+  const torch::Tensor offset = (positions - batch.targets) * toCamera;                      // camera pixels
+  const torch::Tensor keypointTerm = offset.pow(2).sum(2);
+  const torch::Tensor perKeypoint = c.gammaHeatmap * heatmapTerm + c.gammaKeypoint * keypointTerm;
+  const torch::Tensor valid = batch.mask.sum().clamp_min(1.0);
+  LossTerms terms;
+  terms.total = (perKeypoint * batch.mask).sum() / valid;
+  terms.errorPx = (offset.pow(2).sum(2).sqrt() * batch.mask).sum().item<double>();
+  terms.count = batch.mask.sum().item<double>();
+  return terms;
+}
+
+}  // namespace
+
+ObserverTrainResult trainObserver(const ObserverTrainConfig& config, const ObserverEpochCallback& onEpoch,
+                                  const std::atomic<bool>* stop) {
+  const auto start = Clock::now();
+  torch::set_num_threads(config.threads > 0 ? config.threads : static_cast<int>(std::max(1u, std::thread::hardware_concurrency())));
+  torch::manual_seed(config.seed);
+  ObserverSpec spec;
+  spec.backbone = config.backbone;
+  spec.keypoints = static_cast<int>(config.object.size());
+  spec.inputWidth = config.camera.width / 2;
+  spec.inputHeight = config.camera.height / 2;
+  const double toCamera = static_cast<double>(config.camera.width) / spec.inputWidth;
+
+  // Data: the labelled images of the file, by its split.
+  const AnnotationSet annotations = AnnotationSet::loadCoco(config.annotationsFile, config.object);
+  std::vector<Sample> train, validation;
+  for (int i = 0; i < annotations.size(); ++i) {
+    const AnnotatedImage& a = annotations.image(i);
+    if (a.labeledCount() == 0) continue;
+    const bool isValidation = a.split == Split::Validation;
+    if (!isValidation && config.count > 0 && static_cast<int>(train.size()) >= config.count) continue;
+    const std::string file = (fs::path(config.imagesDir) / a.file).string();
+    const RgbImage image = loadImage(file);
+    if (image.width != config.camera.width || image.height != config.camera.height) {
+      throw InputError(file + ": image is " + std::to_string(image.width) + "x" + std::to_string(image.height) +
+                       ", the camera is " + std::to_string(config.camera.width) + "x" + std::to_string(config.camera.height));
+    }
+    Sample s;
+    cv::resize(toMat(image), s.image, cv::Size(spec.inputWidth, spec.inputHeight), 0, 0, cv::INTER_AREA);
+    for (const KeypointLabel& k : a.keypoints) {
+      // Camera pixel centres at integers -> input pixel centres at integers.
+      s.keypoints.emplace_back(static_cast<float>((k.u + 0.5) / toCamera - 0.5), static_cast<float>((k.v + 0.5) / toCamera - 0.5));
+      s.labeled.push_back(k.labeled());
+    }
+    (isValidation ? validation : train).push_back(std::move(s));
+  }
+  if (train.empty()) throw InputError(config.annotationsFile + ": no labelled training images");
+  if (validation.empty()) {
+    // A tiny set may have no validation image: hold out the last training one.
+    validation.push_back(train.back());
+    if (train.size() > 1) train.pop_back();
+  }
+
+  const fs::path dir(config.outDir);
+  fs::create_directories(dir);
+  ObserverNet net(spec);
+  if (!config.pretrained.empty()) net->importFrom(ModelFile::load(config.pretrained));
+  torch::optim::Adam optimizer(net->parameters(), torch::optim::AdamOptions(config.learningRate));
+  ObserverTrainResult result;
+  result.trainImages = static_cast<int>(train.size());
+  result.validationImages = static_cast<int>(validation.size());
+  result.bestValidationLoss = std::numeric_limits<double>::infinity();
+  int firstEpoch = 0;
+  std::string log;
+  const nlohmann::json configJson = {{"object", config.object.name}, {"backbone", spec.backbone},
+                                     {"annotations", config.annotationsFile}, {"images", config.imagesDir},
+                                     {"count", config.count}, {"train_images", train.size()},
+                                     {"validation_images", validation.size()}, {"epochs", config.epochs},
+                                     {"batch_size", config.batchSize}, {"learning_rate", config.learningRate},
+                                     {"gamma_h", config.gammaHeatmap}, {"gamma_k", config.gammaKeypoint},
+                                     {"augment", config.augment}, {"seed", config.seed}, {"command", config.command}};
+  auto modelFile = [&](const nlohmann::json& metrics) {
+    ModelFile file;
+    nlohmann::json names = nlohmann::json::array();
+    for (const Keypoint& k : config.object.keypoints) names.push_back(k.name);
+    file.metadata = {{"format", "hyperservo-observer"}, {"backbone", spec.backbone}, {"keypoints", spec.keypoints},
+                     {"input_width", spec.inputWidth}, {"input_height", spec.inputHeight}, {"stride", spec.stride},
+                     {"object", config.object.toJson()}, {"keypoint_names", names},
+                     {"camera", config.camera.toJsonObject()}, {"training", configJson}, {"metrics", metrics}};
+    net->exportTo(file);
+    return file;
+  };
+  if (config.resume) {
+    if (!fs::exists(dir / "state.json")) throw InputError(config.outDir + ": nothing to resume (no state.json)");
+    const auto state = JsonDocument::load((dir / "state.json").string()).root().raw();
+    firstEpoch = state.at("epochs_done").get<int>();
+    result.bestValidationLoss = state.at("best_validation_loss").get<double>();
+    result.bestValidationErrorPx = state.value("best_validation_error_px", 0.0);
+    net->importFrom(ModelFile::load((dir / "last.hsm").string()));
+    torch::serialize::InputArchive archive;
+    archive.load_from((dir / "optimizer.pt").string());
+    optimizer.load(archive);
+    std::ifstream oldLog(dir / "log.jsonl");
+    log.assign(std::istreambuf_iterator<char>(oldLog), std::istreambuf_iterator<char>());
+  } else {
+    writeFileAtomically((dir / "config.json").string(), configJson.dump(2) + "\n");
+  }
+
+  for (int epoch = firstEpoch; epoch < config.epochs; ++epoch) {
+    ObserverEpochLog entry;
+    entry.epoch = epoch + 1;
+    entry.epochs = config.epochs;
+    SeededRandom random(streamSeed(config.seed, static_cast<std::uint64_t>(epoch), 61));
+    std::vector<std::size_t> order(train.size());
+    for (std::size_t i = 0; i < order.size(); ++i) order[i] = i;
+    for (std::size_t i = order.size(); i > 1; --i) std::swap(order[i - 1], order[static_cast<std::size_t>(random.uniform(0, 1) * i) % i]);
+    net->train();
+    double lossSum = 0;
+    int batches = 0;
+    bool stopping = false;
+    for (std::size_t first = 0; first < order.size(); first += config.batchSize) {
+      if (stop && stop->load()) {
+        stopping = true;
+        break;
+      }
+      std::vector<Sample> samples;
+      for (std::size_t j = first; j < std::min(order.size(), first + config.batchSize); ++j) {
+        samples.push_back(config.augment ? augment(train[order[j]], random) : train[order[j]]);
+      }
+      const Batch batch = makeBatch(samples);
+      const LossTerms terms = observerLoss(net->forward(batch.images), batch, spec, config, toCamera);
+      optimizer.zero_grad();
+      terms.total.backward();
+      optimizer.step();
+      lossSum += terms.total.item<double>();
+      ++batches;
+    }
+    if (stopping) {
+      result.stopped = true;
+      break;
+    }
+    entry.loss = batches ? lossSum / batches : 0.0;
+
+    // Validation without augmentation; the smallest validation loss wins.
+    net->eval();
+    {
+      torch::NoGradGuard noGrad;
+      double lossTotal = 0, errorTotal = 0, count = 0;
+      int validationBatches = 0;
+      for (std::size_t first = 0; first < validation.size(); first += 16) {
+        std::vector<Sample> samples(validation.begin() + first, validation.begin() + std::min(validation.size(), first + 16));
+        const Batch batch = makeBatch(samples);
+        const LossTerms terms = observerLoss(net->forward(batch.images), batch, spec, config, toCamera);
+        lossTotal += terms.total.item<double>();
+        errorTotal += terms.errorPx;
+        count += terms.count;
+        ++validationBatches;
+      }
+      entry.validationLoss = lossTotal / std::max(1, validationBatches);
+      entry.validationErrorPx = count > 0 ? errorTotal / count : 0.0;
+    }
+    entry.wallSeconds = std::chrono::duration<double>(Clock::now() - start).count();
+    if (entry.validationLoss < result.bestValidationLoss) {
+      entry.best = true;
+      result.bestValidationLoss = entry.validationLoss;
+      result.bestValidationErrorPx = entry.validationErrorPx;
+      const nlohmann::json metrics = {{"epoch", entry.epoch}, {"validation_loss", entry.validationLoss},
+                                      {"validation_error_px", entry.validationErrorPx}, {"wall_seconds", entry.wallSeconds}};
+      modelFile(metrics).save((dir / "best.hsm").string());
+      writeFileAtomically((dir / "metrics.json").string(), metrics.dump(2) + "\n");
+    }
+    log += nlohmann::json{{"epoch", entry.epoch}, {"loss", entry.loss}, {"validation_loss", entry.validationLoss},
+                          {"validation_error_px", entry.validationErrorPx}, {"wall_s", entry.wallSeconds},
+                          {"best", entry.best}}.dump() + "\n";
+    writeFileAtomically((dir / "log.jsonl").string(), log);
+    modelFile({}).save((dir / "last.hsm").string());
+    torch::serialize::OutputArchive archive;
+    optimizer.save(archive);
+    archive.save_to((dir / "optimizer.pt.tmp").string());
+    fs::rename(dir / "optimizer.pt.tmp", dir / "optimizer.pt");
+    writeFileAtomically((dir / "state.json").string(),
+                        nlohmann::json{{"epochs_done", entry.epoch}, {"best_validation_loss", result.bestValidationLoss},
+                                       {"best_validation_error_px", result.bestValidationErrorPx}}.dump(2));
+    result.epochsDone = entry.epoch;
+    if (onEpoch && !onEpoch(entry)) {
+      result.stopped = entry.epoch < config.epochs;
+      break;
+    }
+  }
+  if (fs::exists(dir / "best.hsm")) result.bestModelPath = (dir / "best.hsm").string();
+  return result;
+}
+
+}  // namespace hyperservo

@@ -1,0 +1,60 @@
+#pragma once
+// Stage 2: the neural observer trained on labelled images (COCO keypoints),
+// with the paper's heatmap loss (gamma_h = 10, gamma_k = 1e-5, pixel units),
+// augmentation (background replacement, translation, scaling, rotation,
+// homography, light), batches of 8, the file's 80/20 train/validation split,
+// and the smallest validation loss kept. A run folder like stage 1's:
+// config.json, log.jsonl, metrics.json, best.hsm, last.hsm, state.json.
+//
+//   ObserverTrainConfig c;
+//   c.annotationsFile = "data/annotations.json"; c.imagesDir = "data/images";
+//   c.object = ObjectModel::loadByNameOrPath("apriltag"); c.outDir = "runs/obs";
+//   ObserverTrainResult r = trainObserver(c, onEpoch, &stopFlag);
+
+#include "geometry/camera.h"
+#include "scene/object_model.h"
+
+#include <atomic>
+#include <functional>
+#include <string>
+
+namespace hyperservo {
+
+struct ObserverTrainConfig {
+  ObjectModel object;
+  CameraModel camera;
+  std::string annotationsFile, imagesDir, outDir;
+  int count = 0;  // use the first N labelled training images (0: all)
+  std::string backbone = "light";
+  int epochs = 30;
+  int batchSize = 8;
+  double learningRate = 1e-3;
+  double gammaHeatmap = 10.0, gammaKeypoint = 1e-5;
+  double heatmapSigmaCells = 1.0;
+  bool augment = true;
+  std::string pretrained;  // weights file (.hsm) to start from
+  std::uint64_t seed = 12345;
+  int threads = 0;
+  bool resume = false;
+  std::string command;
+};
+
+struct ObserverEpochLog {
+  int epoch = 0, epochs = 0;
+  double loss = 0.0, validationLoss = 0.0, validationErrorPx = 0.0, wallSeconds = 0.0;
+  bool best = false;
+};
+
+struct ObserverTrainResult {
+  int epochsDone = 0;
+  bool stopped = false;
+  double bestValidationLoss = 0.0, bestValidationErrorPx = 0.0;
+  int trainImages = 0, validationImages = 0;
+  std::string bestModelPath;
+};
+
+using ObserverEpochCallback = std::function<bool(const ObserverEpochLog&)>;
+ObserverTrainResult trainObserver(const ObserverTrainConfig& config, const ObserverEpochCallback& onEpoch,
+                                  const std::atomic<bool>* stop = nullptr);
+
+}  // namespace hyperservo

@@ -1,0 +1,128 @@
+#include "nn/observer_network.h"
+
+#include "data/synthetic_dataset.h"
+#include "observe/neural_observer.h"
+#include "train/observer_trainer.h"
+#include "util/errors.h"
+
+#include <gtest/gtest.h>
+
+#include <filesystem>
+#include <fstream>
+
+namespace hyperservo {
+namespace {
+
+namespace fs = std::filesystem;
+
+fs::path scratch(const std::string& name) {
+  const fs::path dir = fs::temp_directory_path() / (name + "_" + std::to_string(::getpid()));
+  fs::remove_all(dir);
+  return dir;
+}
+
+TEST(SpatialSoftmax, DeltaHeatmapGivesItsCellCentre) {
+  // A very peaked logit at row 3, column 7 of a 6x10 map, stride 8.
+  torch::Tensor logits = torch::full({1, 2, 6, 10}, -50.0);
+  logits[0][0][3][7] = 50.0;
+  logits[0][1][0][0] = 50.0;
+  const torch::Tensor p = expectedPositions(spatialSoftmax(logits), 8);
+  EXPECT_NEAR(p[0][0][0].item<double>(), 7 * 8 + 3.5, 1e-4);
+  EXPECT_NEAR(p[0][0][1].item<double>(), 3 * 8 + 3.5, 1e-4);
+  EXPECT_NEAR(p[0][1][0].item<double>(), 3.5, 1e-4);
+  EXPECT_NEAR(p[0][1][1].item<double>(), 3.5, 1e-4);
+  // Probabilities of each map sum to one.
+  EXPECT_NEAR(spatialSoftmax(torch::randn({1, 3, 5, 5}))[0][1].sum().item<double>(), 1.0, 1e-5);
+}
+
+TEST(ObserverNet, BothBackbonesGiveHeatmapsAtStride8AndSaveLoadKeepsOutputs) {
+  for (const char* backbone : {"light", "resnet18"}) {
+    ObserverNet net(ObserverSpec{backbone, 5});
+    net->eval();
+    const torch::Tensor x = torch::rand({1, 3, 240, 320});
+    const torch::Tensor y = net->forward(x);
+    EXPECT_EQ(y.size(1), 5);
+    EXPECT_EQ(y.size(2), 30) << backbone;
+    EXPECT_EQ(y.size(3), 40) << backbone;
+    ModelFile file;
+    file.metadata = {{"format", "hyperservo-observer"}};
+    net->exportTo(file);
+    ObserverNet copy(ObserverSpec{backbone, 5});
+    copy->importFrom(file);
+    copy->eval();
+    EXPECT_TRUE(torch::allclose(copy->forward(x), y, 1e-5, 1e-5)) << backbone;
+  }
+  EXPECT_THROW(ObserverNet(ObserverSpec{"vgg", 4}), InputError);
+}
+
+TEST(ObserverTrainer, TinyRunLowersTheLossAndServesAsAnObserver) {
+  const fs::path dir = scratch("hyperservo_observer_tiny");
+  DatasetConfig data;
+  data.object = ObjectModel::loadByNameOrPath("apriltag");
+  data.count = 12;
+  data.scene = "plain";
+  data.seed = 3;
+  data.outDir = (dir / "data").string();
+  renderDataset(data, {});
+
+  ObserverTrainConfig c;
+  c.object = data.object;
+  c.annotationsFile = (dir / "data/annotations.json").string();
+  c.imagesDir = (dir / "data/images").string();
+  c.outDir = (dir / "run").string();
+  c.epochs = 4;
+  c.augment = false;
+  c.learningRate = 3e-3;
+  std::vector<double> losses;
+  const ObserverTrainResult r = trainObserver(c, [&](const ObserverEpochLog& e) {
+    losses.push_back(e.loss);
+    return true;
+  });
+  ASSERT_EQ(losses.size(), 4u);
+  EXPECT_LT(losses.back(), losses.front());
+  ASSERT_TRUE(fs::exists(r.bestModelPath));
+  EXPECT_TRUE(fs::exists(dir / "run/log.jsonl"));
+
+  // The best model loads as the neural observer and answers for an image.
+  NeuralObserver observer(r.bestModelPath, data.object, data.camera);
+  const RgbImage image = loadImage((dir / "data/images/00000.png").string());
+  const Observation seen = observer.observe({&image, std::nullopt});
+  EXPECT_EQ(seen.pixels.size(), 8);
+  EXPECT_TRUE(seen.pixels.allFinite());
+
+  // Resume continues from the saved epoch.
+  c.epochs = 5;
+  c.resume = true;
+  int epochs = 0;
+  const ObserverTrainResult resumed = trainObserver(c, [&](const ObserverEpochLog& e) {
+    EXPECT_EQ(e.epoch, 5);
+    ++epochs;
+    return true;
+  });
+  EXPECT_EQ(epochs, 1);
+  EXPECT_EQ(resumed.epochsDone, 5);
+}
+
+TEST(NeuralObserver, WrongModelsAreRefused) {
+  const ObjectModel tag = ObjectModel::loadByNameOrPath("apriltag");
+  const CameraModel camera;
+  // A controller model is not an observer.
+  EXPECT_THROW(NeuralObserver(std::string(HYPERSERVO_RESOURCES) + "/models/apriltag_hpn.hsm", tag, camera), InputError);
+  EXPECT_THROW(NeuralObserver("", tag, camera), InputError);
+  // An observer for 5 keypoints is not one for the 4-corner tag.
+  const fs::path file = scratch("hyperservo_observer_5") += ".hsm";
+  ObserverNet net(ObserverSpec{"light", 5});
+  ModelFile m;
+  m.metadata = {{"format", "hyperservo-observer"}, {"backbone", "light"}, {"keypoints", 5}};
+  net->exportTo(m);
+  m.save(file.string());
+  try {
+    NeuralObserver(file.string(), tag, camera);
+    FAIL();
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("finds 5 keypoints"), std::string::npos) << e.what();
+  }
+}
+
+}  // namespace
+}  // namespace hyperservo
