@@ -41,6 +41,11 @@ void KeypointImageView::showStep(const StepRecord& step) {
   update();
 }
 
+void KeypointImageView::setBackground(const QImage& image) {
+  background_ = image;
+  update();
+}
+
 void KeypointImageView::clearTrajectories() {
   paths_.clear();
   current_.clear();
@@ -64,7 +69,8 @@ void KeypointImageView::paintEvent(QPaintEvent*) {
   painter.setRenderHint(QPainter::Antialiasing);
   painter.fillRect(rect(), QColor(40, 40, 40));
   const QRectF image = imageRect();
-  painter.fillRect(image, Qt::white);
+  if (background_.isNull()) painter.fillRect(image, Qt::white);
+  else painter.drawImage(image, background_);
   painter.setClipRect(image);
   auto colorOf = [&](int i) { return i < colors_.size() ? colors_[i] : QColor(Qt::black); };
 

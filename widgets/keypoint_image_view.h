@@ -11,6 +11,7 @@
 #include "eval/episode_runner.h"
 
 #include <QColor>
+#include <QImage>
 #include <QPointF>
 #include <QVector>
 #include <QWidget>
@@ -27,6 +28,8 @@ class KeypointImageView : public QWidget {
   // Shows one recorded step; consecutive calls draw the keypoints' paths.
   void showStep(const StepRecord& step);
   void clearTrajectories();
+  // The camera's image under the keypoints (none: a white image plane).
+  void setBackground(const QImage& image);
 
   // Widget coordinates of an image pixel (the image is fitted, aspect kept).
   QPointF imageToWidget(const QPointF& pixel) const;
@@ -44,6 +47,7 @@ class KeypointImageView : public QWidget {
   QVector<QPointF> current_;
   QVector<QPointF> desired_;
   QVector<QVector<QPointF>> paths_;  // one per keypoint
+  QImage background_;
 };
 
 }  // namespace hyperservo

@@ -50,6 +50,11 @@ ServoPage::ServoPage(QWidget* parent) : QWidget(parent) {
   auto* browse = new QPushButton(tr("…"), this);
   observer_ = new QComboBox(this);
   observer_->addItem(tr("ground truth (projection)"), "gt");
+  sceneStyle_ = new QComboBox(this);
+  sceneStyle_->addItem(tr("keypoints only"), "none");
+  sceneStyle_->addItem(tr("rendered, lab scene"), "lab");
+  sceneStyle_->addItem(tr("rendered, unseen scene"), "unseen");
+  sceneStyle_->setCurrentIndex(1);
   seed_ = new QSpinBox(this);
   seed_->setRange(0, 1000000);
   seed_->setValue(1);
@@ -77,6 +82,7 @@ ServoPage::ServoPage(QWidget* parent) : QWidget(parent) {
   auto* form = new QFormLayout;
   form->addRow(tr("Controller"), controller_);
   form->addRow(tr("Model"), modelRow);
+  form->addRow(tr("Camera image"), sceneStyle_);
   form->addRow(tr("Observer"), observer_);
   form->addRow(tr("Episode seed"), seed_);
   form->addRow(tr("Episode"), index_);
@@ -162,6 +168,15 @@ ServoPage::ServoPage(QWidget* parent) : QWidget(parent) {
     rerun();
   });
   connect(compare_, &QListWidget::itemChanged, this, rerun);
+  connect(observer_, &QComboBox::currentIndexChanged, this, rerun);
+  connect(sceneStyle_, &QComboBox::currentIndexChanged, this, [this, rerun] {
+    // An image observer needs rendered images.
+    if (sceneStyle_->currentData().toString() == "none" && observer_->currentData().toString() != "gt") {
+      const QSignalBlocker block(observer_);
+      observer_->setCurrentIndex(0);
+    }
+    rerun();
+  });
   connect(speedBox_, &QComboBox::currentIndexChanged, this,
           [this] { setSpeed(speedBox_->currentData().toDouble()); });
   connect(browse, &QPushButton::clicked, this, [this, rerun] {
@@ -216,6 +231,14 @@ void ServoPage::setProject(const Project& project) {
   scene_->setScene(project.object, project.camera);
   image_->setCamera(project.camera);
   image_->setObject(project.object);
+  {
+    // The AprilTag detector is offered for AprilTag objects.
+    const QSignalBlocker block(observer_);
+    observer_->clear();
+    observer_->addItem(tr("ground truth (projection)"), "gt");
+    if (project.object.appearance.value("type", "") == "apriltag") observer_->addItem(tr("AprilTag detector"), "apriltag");
+  }
+  renderer_ = std::make_unique<Renderer>(project.camera);
   refreshControllerBox();
   setController(QString::fromStdString(project.controller), QString::fromStdString(project.controllerModelPath()));
 }
@@ -248,6 +271,21 @@ void ServoPage::setEpisode(int seed, int index) {
   customDesired_.reset();
   runs_.clear();
   runEpisode();
+}
+
+std::uint64_t ServoPage::sceneSeed() const {
+  // The same scene as `eval --scene` gives this episode.
+  return streamSeed(static_cast<std::uint64_t>(seed_->value()), static_cast<std::uint64_t>(index_->value()), 41);
+}
+
+void ServoPage::setCameraImage(const QString& style) {
+  const int index = sceneStyle_->findData(style);
+  if (index >= 0) sceneStyle_->setCurrentIndex(index);  // reruns through the combo's signal
+}
+
+void ServoPage::setObserver(const QString& name) {
+  const int index = observer_->findData(name);
+  if (index >= 0) observer_->setCurrentIndex(index);
 }
 
 EpisodeSpec ServoPage::currentSpec() const {
@@ -285,9 +323,15 @@ void ServoPage::runEpisode() {
   }
   scene_->setDesiredPose(spec.oMd);
   result_->setText(tr("running…"));
+  SideBySideOptions options;
+  const QString style = sceneStyle_->currentData().toString();
+  options.observer = style == "none" ? "gt" : observer_->currentData().toString().toStdString();
+  options.sceneStyle = style == "none" ? "lab" : style.toStdString();
+  options.sceneSeed = sceneSeed();
+  if (renderer_ && style != "none") renderer_->setScene(buildScene(project_.object, {options.sceneStyle, options.sceneSeed, {}}));
   watcher_->setFuture(QtConcurrent::run([object = project_.object, camera = project_.camera, spec,
-                                         controllers = choices()] {
-    return runSideBySide(object, camera, ProtocolConfig::simulation(), spec, controllers);
+                                         controllers = choices(), options] {
+    return runSideBySide(object, camera, ProtocolConfig::simulation(), spec, controllers, options);
   }));
 }
 
@@ -356,6 +400,13 @@ void ServoPage::showFrame(int frame) {
     const int last = std::min<int>(frame_, static_cast<int>(steps.size()) - 1);
     for (int k = 0; k <= last; ++k) image_->showStep(steps[k]);
     scene_->setCurrentPose(steps[last].oMc);
+    // The camera's rendered image at this step (the renderer is our camera).
+    if (renderer_ && sceneStyle_->currentData().toString() != "none") {
+      const RgbImage frame = renderer_->render(steps[last].oMc);
+      image_->setBackground(QImage(frame.data.data(), frame.width, frame.height, frame.width * 3, QImage::Format_RGB888).copy());
+    } else {
+      image_->setBackground(QImage());
+    }
   } else {
     scene_->setCurrentPose(std::nullopt);
   }

@@ -10,6 +10,7 @@
 
 #include "data/project.h"
 #include "eval/episode_comparison.h"
+#include "render/renderer.h"
 
 #include <QFutureWatcher>
 #include <QWidget>
@@ -40,6 +41,10 @@ class ServoPage : public QWidget {
   // Controllers run beside the main one on the same episode.
   void setComparedControllers(const QStringList& names);
   void setEpisode(int seed, int index);
+  // "none" (keypoints only), "lab" or "unseen" rendered images.
+  void setCameraImage(const QString& style);
+  // "gt" or, on rendered images, "apriltag".
+  void setObserver(const QString& name);
 
   // Runs the episode for every chosen controller (asynchronous; finished() tells).
   void runEpisode();
@@ -80,6 +85,7 @@ class ServoPage : public QWidget {
   std::optional<Pose> customDesired_;
   std::vector<ComparedRun> runs_;
   int frame_ = 0;
+  std::uint64_t sceneSeed() const;
   double speed_ = 1.0;
   QFutureWatcher<std::vector<ComparedRun>>* watcher_ = nullptr;
   QTimer* timer_ = nullptr;
@@ -92,6 +98,8 @@ class ServoPage : public QWidget {
   QComboBox* controller_ = nullptr;
   QLineEdit* model_ = nullptr;
   QComboBox* observer_ = nullptr;
+  QComboBox* sceneStyle_ = nullptr;
+  std::unique_ptr<Renderer> renderer_;  // the camera image of the shown step
   QSpinBox* seed_ = nullptr;
   QSpinBox* index_ = nullptr;
   QListWidget* compare_ = nullptr;

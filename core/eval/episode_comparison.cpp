@@ -1,6 +1,8 @@
 #include "eval/episode_comparison.h"
 
 #include "nn/neural_controller.h"
+#include "observe/observer.h"
+#include "render/renderer.h"
 
 #include <exception>
 
@@ -8,13 +10,26 @@ namespace hyperservo {
 
 std::vector<ComparedRun> runSideBySide(const ObjectModel& object, const CameraModel& camera,
                                        const ProtocolConfig& protocol, const EpisodeSpec& spec,
-                                       const std::vector<ControllerChoice>& controllers, double noisePx,
-                                       double lambda) {
+                                       const std::vector<ControllerChoice>& controllers,
+                                       const SideBySideOptions& side) {
   const EpisodeRunner runner(object, camera, protocol);
-  const ControllerContext context{camera, object, lambda};
+  const ControllerContext context{camera, object, side.lambda};
   EpisodeOptions options;
-  options.noisePx = noisePx;
+  options.noisePx = side.noisePx;
   options.recordTrajectory = true;
+  std::unique_ptr<Renderer> renderer;
+  std::unique_ptr<Observer> observer;
+  if (side.observer != "gt") {
+    observer = makeObserver(side.observer, object, camera, side.observerModel);
+    renderer = std::make_unique<Renderer>(camera);
+    renderer->setScene(buildScene(object, {side.sceneStyle, side.sceneSeed, {}}));
+    options.observe = [&](const Pose& oMc) -> std::optional<Eigen::VectorXd> {
+      const RgbImage image = renderer->render(oMc);
+      const Observation seen = observer->observe({&image, oMc});
+      if (!seen.found) return std::nullopt;
+      return seen.pixels;
+    };
+  }
   std::vector<ComparedRun> runs;
   for (const ControllerChoice& choice : controllers) {
     ComparedRun run;

@@ -26,10 +26,22 @@ struct ComparedRun {
   std::string error;     // non-empty when the controller could not be made (bad model file...)
 };
 
+// Images in the loop when `observer` is not "gt": each step is rendered in a
+// scene of `sceneStyle` (lab | unseen) seeded by `sceneSeed`, and the
+// controllers see what the observer finds.
+struct SideBySideOptions {
+  double noisePx = 0.0;
+  double lambda = 0.4;
+  std::string observer = "gt";
+  std::string observerModel;
+  std::string sceneStyle = "lab";
+  std::uint64_t sceneSeed = 0;
+};
+
 std::vector<ComparedRun> runSideBySide(const ObjectModel& object, const CameraModel& camera,
                                        const ProtocolConfig& protocol, const EpisodeSpec& spec,
-                                       const std::vector<ControllerChoice>& controllers, double noisePx = 0.0,
-                                       double lambda = 0.4);
+                                       const std::vector<ControllerChoice>& controllers,
+                                       const SideBySideOptions& options = {});
 
 // Per-step curves of a recorded run: keypoint error (px), TE (cm), RE (rad).
 struct StepCurves {

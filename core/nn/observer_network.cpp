@@ -65,6 +65,10 @@ torch::Tensor expectedPositions(const torch::Tensor& probabilities, int stride) 
   return torch::stack({x, y}, 2);
 }
 
+torch::Tensor heatmapPositions(const torch::Tensor& heatmaps, int stride) {
+  return expectedPositions(spatialSoftmax(kSoftmaxTemperature * heatmaps), stride);
+}
+
 ObserverNetImpl::ObserverNetImpl(const ObserverSpec& spec) : spec_(spec) {
   int channels = 0;
   if (spec.backbone == "light") {

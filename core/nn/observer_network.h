@@ -4,8 +4,8 @@
 // sources and tests; widgets see NeuralObserver (observe/neural_observer.h).
 //
 //   ObserverNet net(ObserverSpec{"light", 4});
-//   torch::Tensor logits = net->forward(images);          // [B, n, h, w]
-//   torch::Tensor pixels = net->keypoints(logits);        // [B, n, 2], input pixels
+//   torch::Tensor heatmaps = net->forward(images);               // [B, n, h, w]
+//   torch::Tensor pixels = heatmapPositions(heatmaps, 8);        // [B, n, 2], input pixels
 
 #include "nn/model_file.h"
 
@@ -22,8 +22,15 @@ struct ObserverSpec {
   int stride = 8;                           // heatmap cell in input pixels
 };
 
-// Probabilities over each heatmap (softmax over its h*w cells).
+// The network regresses heatmaps that peak at 1 on each keypoint (the
+// paper's h, trained against a Gaussian g); keypoint positions come from a
+// spatial softmax of the heatmap sharpened by this temperature.
+constexpr double kSoftmaxTemperature = 25.0;
+
+// Probabilities over each map (softmax over its h*w cells).
 torch::Tensor spatialSoftmax(const torch::Tensor& logits);
+// The keypoint positions of heatmaps, [B, n, 2] in input pixels.
+torch::Tensor heatmapPositions(const torch::Tensor& heatmaps, int stride);
 // Expected position of each heatmap under its probabilities, in input pixels
 // (pixel centres at integers): [B, n, 2] as (x, y).
 torch::Tensor expectedPositions(const torch::Tensor& probabilities, int stride);
@@ -31,7 +38,7 @@ torch::Tensor expectedPositions(const torch::Tensor& probabilities, int stride);
 class ObserverNetImpl : public torch::nn::Module {
  public:
   explicit ObserverNetImpl(const ObserverSpec& spec);
-  torch::Tensor forward(const torch::Tensor& images);  // [B, 3, H, W] in 0..1 -> logits
+  torch::Tensor forward(const torch::Tensor& images);  // [B, 3, H, W] in 0..1 -> heatmaps [B, n, h, w]
   const ObserverSpec& spec() const { return spec_; }
   void exportTo(ModelFile& file);
   void importFrom(const ModelFile& file);  // throws InputError on missing or mis-shaped tensors

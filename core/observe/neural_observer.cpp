@@ -45,9 +45,9 @@ Observation NeuralObserver::observe(const ObserverInput& input) {
   torch::NoGradGuard noGrad;
   const torch::Tensor x = torch::from_blob(small.data, {1, small.rows, small.cols, 3}, torch::kUInt8)
                               .permute({0, 3, 1, 2}).to(torch::kFloat32).div(255.0);
-  const torch::Tensor h = spatialSoftmax(network_->net->forward(x));
-  const torch::Tensor positions = expectedPositions(h, spec.stride)[0];  // [n, 2] input pixels
-  const torch::Tensor peaks = std::get<0>(h[0].flatten(1).max(1));
+  const torch::Tensor h = network_->net->forward(x);
+  const torch::Tensor positions = heatmapPositions(h, spec.stride)[0];  // [n, 2] input pixels
+  const torch::Tensor peaks = std::get<0>(h[0].flatten(1).max(1));   // trained to peak at 1
   const double toCamera = static_cast<double>(image.width) / spec.inputWidth;
   int seen = 0;
   for (std::size_t k = 0; k < n; ++k) {

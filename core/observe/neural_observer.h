@@ -16,8 +16,8 @@ class NeuralObserver : public Observer {
   ~NeuralObserver() override;
   std::string name() const override { return "neural"; }
   Observation observe(const ObserverInput& input) override;
-  // Peak probability under which a keypoint counts as not seen.
-  static constexpr double kMinimumPeak = 0.02;
+  // Heatmap peak (trained towards 1) under which a keypoint counts as not seen.
+  static constexpr double kMinimumPeak = 0.3;
 
  private:
   struct Network;

@@ -123,10 +123,10 @@ struct LossTerms {
 };
 
 // The paper's loss per keypoint: gamma_h * sum (g - h)^2 + gamma_k * |s - E[x]|^2,
-// s and E[x] in camera pixels; g a Gaussian on the heatmap grid summing to 1.
-LossTerms observerLoss(const torch::Tensor& logits, const Batch& batch, const ObserverSpec& spec,
+// s and E[x] in camera pixels; g a Gaussian peaking at 1 on the keypoint, h the
+// regressed heatmap, E[x] its spatial-softmax position.
+LossTerms observerLoss(const torch::Tensor& h, const Batch& batch, const ObserverSpec& spec,
                        const ObserverTrainConfig& c, double toCamera) {
-  const torch::Tensor h = spatialSoftmax(logits);
   const int64_t rows = h.size(2), cols = h.size(3);
   const torch::Tensor xs = torch::arange(cols).to(torch::kFloat32) * spec.stride + 0.5 * (spec.stride - 1);
   const torch::Tensor ys = torch::arange(rows).to(torch::kFloat32) * spec.stride + 0.5 * (spec.stride - 1);
@@ -135,9 +135,8 @@ LossTerms observerLoss(const torch::Tensor& logits, const Batch& batch, const Ob
   const double sigma = c.heatmapSigmaCells * spec.stride;
   torch::Tensor g = torch::exp(-((xs.view({1, 1, 1, cols}) - tx).pow(2) + (ys.view({1, 1, rows, 1}) - ty).pow(2)) /
                                (2 * sigma * sigma));
-  g = g / g.flatten(2).sum(2).clamp_min(1e-12).unsqueeze(2).unsqueeze(3);
   const torch::Tensor heatmapTerm = (g - h).pow(2).flatten(2).sum(2);                       // [B,n]
-  const torch::Tensor positions = expectedPositions(h, spec.stride);                        // input pixels
+  const torch::Tensor positions = heatmapPositions(h, spec.stride);                         // input pixels
   const torch::Tensor offset = (positions - batch.targets) * toCamera;                      // camera pixels
   const torch::Tensor keypointTerm = offset.pow(2).sum(2);
   const torch::Tensor perKeypoint = c.gammaHeatmap * heatmapTerm + c.gammaKeypoint * keypointTerm;

@@ -20,6 +20,7 @@ class ServoPageTest : public QObject {
   void runsSeveralControllersOnTheSameEpisode();
   void movingTheDesiredCameraRerunsTheEpisode();
   void badModelFileIsReportedNotFatal();
+  void detectedCornersOnRenderedImagesDriveTheController();
 };
 
 // Every action that changes the episode clears the runs first, so runs that
@@ -115,6 +116,25 @@ void ServoPageTest::badModelFileIsReportedNotFatal() {
   QVERIFY(errors.count() >= 1);
   QVERIFY(errors.last().first().toString().contains("bad.hsm"));
   QVERIFY(!page.exportTrajectory(dir.filePath("t.jsonl")));
+}
+
+void ServoPageTest::detectedCornersOnRenderedImagesDriveTheController() {
+  QTemporaryDir dir;
+  ServoPage page;
+  page.setProject(createSampleProject(dir.filePath("p")));
+  WAIT_FOR_RUN(page);
+  page.setCameraImage("lab");
+  page.setObserver("apriltag");
+  WAIT_FOR_RUN(page);
+  QCOMPARE(page.runs().size(), std::size_t(1));
+  const EpisodeResult& r = page.runs()[0].result;
+  QVERIFY2(page.runs()[0].error.empty(), page.runs()[0].error.c_str());
+  QVERIFY(r.success);
+  // The controller saw detections: close to, but not exactly, the projections.
+  const StepRecord& first = r.trajectory.front();
+  const double difference = (first.s - first.sObserved).cwiseAbs().maxCoeff();
+  QVERIFY(difference > 0.0);
+  QVERIFY(difference < 2.0);
 }
 
 QTEST_MAIN(ServoPageTest)
