@@ -116,7 +116,10 @@ TEST(TrainCommand, BadFlagsAreRefused) {
       {"train controller --arch resnet --out /tmp/x", "unknown architecture \"resnet\""},
       {"train controller --teacher ibvs --epochs 1 --out /tmp/hyperservo_bad_teacher", "--teacher"},
       {"train controller --loss huber --epochs 1 --out /tmp/hyperservo_bad_loss", "--loss"},
-      {"train observer --out /tmp/x", "expected \"train controller\""},
+      {"train e2e --out /tmp/x", "expected \"train controller\" or \"train observer\""},
+      {"train observer --out /tmp/x", "--dataset: required"},
+      {"train observer --dataset /nonexistent/annotations.json --out /tmp/x", "/nonexistent/annotations.json"},
+      {"train observer --dataset a.json --backbone vgg --out /tmp/x", "--backbone: expected light or resnet18"},
       {"train controller --resume --out /tmp/hyperservo_nothing_to_resume", "nothing to resume"},
   });
 }
