@@ -81,6 +81,11 @@ int runBench(int argc, char** argv) {
   std::ostringstream table;
   table << "# " << base.object.name << ": " << base.trials << " episodes, seed " << base.seed;
   if (base.noisePx > 0) table << ", pixel noise σ = " << base.noisePx << " px";
+  if (base.observer != "gt") {
+    // PBVS and PBVS-centroid keep the true pose (the paper's "PBVS with ground truth").
+    table << ", keypoints from the " << base.observer << " observer on rendered " << base.scene
+          << " scenes (pbvs and pbvs-centroid use the true pose)";
+  }
   table << "\n\n| Controller | SR (%) | TS (0.1 s) | RE (rad) | TE (cm) | #Parameters | Inference (µs) |\n"
         << "| --- | --- | --- | --- | --- | --- | --- |\n";
   for (const BenchEntry& entry : entries) {

@@ -170,7 +170,10 @@ bool TrainPage::isTraining() const { return process_ && process_->state() != QPr
 
 QString TrainPage::log() const { return log_->toPlainText(); }
 
-void TrainPage::appendLog(const QString& text) { log_->appendPlainText(text.trimmed()); }
+void TrainPage::appendLog(const QString& text) {
+  const QString trimmed = text.trimmed();
+  if (!trimmed.isEmpty()) log_->appendPlainText(trimmed);
+}
 
 void TrainPage::start() {
   if (!hasProject_ || isTraining()) return;
