@@ -47,6 +47,29 @@ struct BasicBlockImpl : nn::Module {
 };
 TORCH_MODULE(BasicBlock);
 
+// The light backbone: stride-8 features joined with stride-32 context, so
+// each heatmap cell sees the whole object (which corner is which depends on
+// the tag's code, not on the corner's own neighbourhood).
+struct LightBackboneImpl : nn::Module {
+  LightBackboneImpl() {
+    fine = register_module("fine", nn::Sequential(ConvBnRelu(3, 24, 3, 2), ConvBnRelu(24, 32, 3, 2), ConvBnRelu(32, 64, 3, 2)));
+    coarse = register_module("coarse", nn::Sequential(ConvBnRelu(64, 96, 3, 2), ConvBnRelu(96, 128, 3, 2),
+                                                      ConvBnRelu(128, 128, 3, 1, 2)));
+    fuse = register_module("fuse", ConvBnRelu(64 + 128, 96, 3, 1));
+  }
+  torch::Tensor forward(const torch::Tensor& x) {
+    const torch::Tensor f = fine->forward(x);
+    torch::Tensor c = coarse->forward(f);
+    c = torch::nn::functional::interpolate(
+        c, torch::nn::functional::InterpolateFuncOptions().size(std::vector<int64_t>{f.size(2), f.size(3)})
+               .mode(torch::kBilinear).align_corners(false));
+    return fuse->forward(torch::cat({f, c}, 1));
+  }
+  nn::Sequential fine{nullptr}, coarse{nullptr};
+  ConvBnRelu fuse{nullptr};
+};
+TORCH_MODULE(LightBackbone);
+
 }  // namespace
 
 torch::Tensor spatialSoftmax(const torch::Tensor& logits) {
@@ -72,9 +95,7 @@ torch::Tensor heatmapPositions(const torch::Tensor& heatmaps, int stride) {
 ObserverNetImpl::ObserverNetImpl(const ObserverSpec& spec) : spec_(spec) {
   int channels = 0;
   if (spec.backbone == "light") {
-    // Stride 8, wide receptive field through dilation; about 0.3 GFLOP at 320x240.
-    backbone_ = nn::Sequential(convBnRelu(3, 24, 3, 2), convBnRelu(24, 32, 3, 2), convBnRelu(32, 64, 3, 2),
-                               convBnRelu(64, 64, 3, 1), convBnRelu(64, 96, 3, 1, 2), convBnRelu(96, 96, 3, 1, 4));
+    backbone_ = nn::Sequential(LightBackbone());
     channels = 96;
   } else if (spec.backbone == "resnet18") {
     // ResNet-18 (He et al. 2016) to layer3 (stride 16), then 2x upsampling to stride 8.
