@@ -10,6 +10,7 @@
 #include <QApplication>
 #include <QCloseEvent>
 #include <QDir>
+#include <QFile>
 #include <QFileDialog>
 #include <QLabel>
 #include <QMenuBar>
@@ -148,6 +149,8 @@ void MainWindow::rememberProject(const QString& folder) {
 void MainWindow::rebuildRecentMenu() {
   recentMenu_->clear();
   for (const QString& folder : recentProjects()) {
+    // Headless runs open temporary sample projects; gone ones are not offered.
+    if (!QFile::exists(QDir(folder).filePath("project.json"))) continue;
     recentMenu_->addAction(folder, this, [this, folder] { openProject(folder); });
   }
   recentMenu_->setEnabled(!recentMenu_->isEmpty());
