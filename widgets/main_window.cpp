@@ -16,6 +16,7 @@
 #include <QMenuBar>
 #include <QMessageBox>
 #include <QPainter>
+#include <QSaveFile>
 #include <QSettings>
 #include <QStatusBar>
 #include <QTabWidget>
@@ -173,7 +174,8 @@ QStringList MainWindow::saveScreenshots(const QString& dir) {
       painter.drawImage(QRect(view->mapTo(this, QPoint(0, 0)), view->size()), view->renderImage(view->size()));
     }
     const QString file = QDir(dir).filePath(names.value(i, QString::number(i)) + ".png");
-    if (pixmap.save(file, "PNG")) written << file;
+    QSaveFile out(file);  // temporary file, then rename
+    if (out.open(QIODevice::WriteOnly) && pixmap.save(&out, "PNG") && out.commit()) written << file;
   }
   return written;
 }
