@@ -53,12 +53,7 @@ int runDetect(int argc, char** argv) {
     return 0;
   }
 
-  const RgbImage image = loadImage(imageFile);
-  if (image.width != camera.width || image.height != camera.height) {
-    throw InputError(imageFile + ": image is " + std::to_string(image.width) + "x" + std::to_string(image.height) +
-                     ", the camera is " + std::to_string(camera.width) + "x" + std::to_string(camera.height) +
-                     " (give its --camera FILE)");
-  }
+  const RgbImage image = loadCameraImage(imageFile, camera);
   std::optional<Pose> oMc;
   if (!poseFile.empty()) {
     // The ground-truth observer projects at a known pose: {"oMc": [16 numbers]}.

@@ -53,4 +53,11 @@ void ProgressReporter::finish() {
   if (mode_ == ProgressMode::Auto && terminal_) std::fprintf(stderr, "\n");
 }
 
+int ProgressReporter::conclude(nlohmann::json result, bool stopped) const {
+  result["event"] = stopped ? "stopped" : "done";
+  if (jsonLines()) event(result);
+  else std::cout << result.dump(2) << "\n";
+  return stopped ? 130 : 0;
+}
+
 }  // namespace hyperservo::cli

@@ -21,6 +21,10 @@ class ProgressReporter {
   // One JSON object per line on stdout, in JSON-lines mode only.
   void event(const nlohmann::json& j) const;
   bool jsonLines() const { return mode_ == ProgressMode::JsonLines; }
+  // The command's last word: `result` with "event" set to "done" or
+  // "stopped", as a JSON line or printed for people; returns the exit code
+  // (0, or 130 when stopped).
+  int conclude(nlohmann::json result, bool stopped) const;
 
  private:
   ProgressMode mode_;

@@ -37,17 +37,14 @@ int runRender(int argc, char** argv) {
     return !InterruptGuard::requested();
   });
   reporter.finish();
-  const nlohmann::json done = {{"event", s.cancelled ? "stopped" : "done"},
-                               {"images", s.images},
+  return reporter.conclude({{"images", s.images},
                                {"keypoints_visible", s.keypointsVisible},
                                {"keypoints_occluded", s.keypointsOccluded},
                                {"keypoints_outside", s.keypointsOutside},
                                {"render_fps", s.renderSeconds > 0 ? s.images / s.renderSeconds : 0.0},
                                {"wall_seconds", s.wallSeconds},
-                               {"out", config.outDir}};
-  if (reporter.jsonLines()) reporter.event(done);
-  else std::cout << done.dump(2) << "\n";
-  return s.cancelled ? 130 : 0;
+                           {"out", config.outDir}},
+                          s.cancelled);
 }
 
 }  // namespace hyperservo::cli

@@ -66,14 +66,12 @@ int runTrainObserver(int argc, char** argv, const std::string& command) {
       },
       &InterruptGuard::flag());
   reporter.finish();
-  const nlohmann::json done = {{"event", result.stopped ? "stopped" : "done"}, {"epochs_done", result.epochsDone},
+  return reporter.conclude({{"epochs_done", result.epochsDone},
                                {"train_images", result.trainImages}, {"validation_images", result.validationImages},
                                {"best_validation_loss", result.bestValidationLoss},
                                {"best_validation_error_px", result.bestValidationErrorPx},
-                               {"best_model", result.bestModelPath}, {"out", config.outDir}};
-  if (reporter.jsonLines()) reporter.event(done);
-  else std::cout << done.dump(2) << "\n";
-  return result.stopped ? 130 : 0;
+                               {"best_model", result.bestModelPath}, {"out", config.outDir}},
+                          result.stopped);
 }
 
 }  // namespace
@@ -83,13 +81,10 @@ int runTrain(int argc, char** argv) {
   if (what != "controller" && what != "observer") {
     throw InputError("train: expected \"train controller\" or \"train observer\" (e2e comes with stage 3)");
   }
-  if (what == "observer") {
-    std::string command = "hyperservo train";
-    for (int i = 0; i < argc; ++i) command += std::string(" ") + argv[i];
-    return runTrainObserver(argc - 1, argv + 1, command);
-  }
+  // The command line, frozen into the run's config and its model files.
   std::string command = "hyperservo train";
   for (int i = 0; i < argc; ++i) command += std::string(" ") + argv[i];
+  if (what == "observer") return runTrainObserver(argc - 1, argv + 1, command);
   CliArgs args(argc - 1, argv + 1);
   ControllerTrainConfig config;
   config.command = command;
@@ -157,15 +152,12 @@ int runTrain(int argc, char** argv) {
       },
       &InterruptGuard::flag());
   reporter.finish();
-  const nlohmann::json done = {{"event", result.stopped ? "stopped" : "done"},
-                               {"epochs_done", result.epochsDone},
+  return reporter.conclude({{"epochs_done", result.epochsDone},
                                {"best_success_rate", result.bestSuccessRate},
                                {"best_ts_mean", result.bestTsMean},
                                {"best_model", result.bestModelPath},
-                               {"out", config.outDir}};
-  if (reporter.jsonLines()) reporter.event(done);
-  else std::cout << done.dump(2) << "\n";
-  return result.stopped ? 130 : 0;
+                               {"out", config.outDir}},
+                          result.stopped);
 }
 
 }  // namespace hyperservo::cli

@@ -14,6 +14,7 @@ add_library(hyperservo_core
   observe/apriltag_observer.cpp
   observe/neural_observer.cpp
   observe/observer_evaluation.cpp
+  render/apriltag_family.cpp
   render/image.cpp
   render/scene.cpp
   render/renderer.cpp

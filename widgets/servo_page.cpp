@@ -220,7 +220,7 @@ void ServoPage::refreshControllerBox() {
   const QSignalBlocker block(controller_);
   controller_->clear();
   for (const std::string& name : classicalControllerNames()) controller_->addItem(QString::fromStdString(name));
-  for (const char* name : {"hpn", "fcn", "densenet", "ae"}) controller_->addItem(name);
+  for (const std::string& name : neuralControllerNames()) controller_->addItem(QString::fromStdString(name));
   controller_->setCurrentText(current.isEmpty() ? "pbvs" : current);
 }
 

@@ -1,5 +1,6 @@
 #include "train_page.h"
 
+#include "nn/neural_controller.h"
 #include "time_series_chart.h"
 #include "train/run_index.h"
 #include "util/json_io.h"
@@ -40,7 +41,7 @@ QSpinBox* spin(QWidget* parent, int lo, int hi, int value) {
 
 TrainPage::TrainPage(QWidget* parent) : QWidget(parent), trainer_(QCoreApplication::applicationFilePath()) {
   arch_ = new QComboBox(this);
-  arch_->addItems({"hpn", "fcn", "densenet", "ae"});
+  for (const std::string& name : neuralControllerNames()) arch_->addItem(QString::fromStdString(name));
   teacher_ = new QComboBox(this);
   teacher_->addItems({"pbvs", "pbvs-centroid"});
   loss_ = new QComboBox(this);

@@ -1,10 +1,10 @@
 #include "data/project.h"
 
+#include "render/image.h"
 #include "util/errors.h"
 #include "util/json_io.h"
 
 #include <algorithm>
-#include <cctype>
 #include <filesystem>
 
 namespace hyperservo {
@@ -13,12 +13,6 @@ namespace fs = std::filesystem;
 
 namespace {
 constexpr char kFormat[] = "hyperservo-project";
-
-bool isImageFile(const fs::path& p) {
-  std::string ext = p.extension().string();
-  std::transform(ext.begin(), ext.end(), ext.begin(), [](unsigned char c) { return std::tolower(c); });
-  return ext == ".png" || ext == ".jpg" || ext == ".jpeg" || ext == ".bmp";
-}
 }  // namespace
 
 std::string Project::projectFile() const { return (fs::path(folder) / "project.json").string(); }
@@ -81,7 +75,7 @@ std::vector<std::string> Project::listImages() const {
   std::vector<std::string> files;
   std::error_code error;
   for (fs::recursive_directory_iterator it(imagesDir(), error), end; !error && it != end; it.increment(error)) {
-    if (it->is_regular_file() && isImageFile(it->path())) {
+    if (it->is_regular_file() && isImageFileName(it->path().string())) {
       files.push_back(fs::relative(it->path(), imagesDir()).generic_string());
     }
   }

@@ -23,12 +23,7 @@ std::vector<ComparedRun> runSideBySide(const ObjectModel& object, const CameraMo
     observer = makeObserver(side.observer, object, camera, side.observerModel);
     renderer = std::make_unique<Renderer>(camera);
     renderer->setScene(buildScene(object, {side.sceneStyle, side.sceneSeed, {}}));
-    options.observe = [&](const Pose& oMc) -> std::optional<Eigen::VectorXd> {
-      const RgbImage image = renderer->render(oMc);
-      const Observation seen = observer->observe({&image, oMc});
-      if (!seen.found) return std::nullopt;
-      return seen.pixels;
-    };
+    options.observe = renderAndObserve(*renderer, *observer);
   }
   std::vector<ComparedRun> runs;
   for (const ControllerChoice& choice : controllers) {

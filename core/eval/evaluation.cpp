@@ -144,12 +144,7 @@ EvalOutcome evaluate(const EvalRequest& request, const ControllerFactory& makeCo
   if (request.observer != "gt") {
     observer = makeObserver(request.observer, request.object, request.camera, request.observerModel);
     renderer = std::make_unique<Renderer>(request.camera);
-    options.observe = [&](const Pose& oMc) -> std::optional<Eigen::VectorXd> {
-      const RgbImage image = renderer->render(oMc);
-      const Observation seen = observer->observe({&image, oMc});
-      if (!seen.found) return std::nullopt;
-      return seen.pixels;
-    };
+    options.observe = renderAndObserve(*renderer, *observer);
   }
 
   EvalOutcome outcome;

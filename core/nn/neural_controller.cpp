@@ -240,8 +240,14 @@ Twist NeuralController::velocity(const ServoState& state) {
 
 namespace hyperservo {
 
+std::vector<std::string> neuralControllerNames() {
+  return {architectureName(Architecture::Hpn), architectureName(Architecture::Fcn),
+          architectureName(Architecture::DenseNet), architectureName(Architecture::Ae)};
+}
+
 bool isNeuralControllerName(const std::string& name) {
-  return name == "hpn" || name == "fcn" || name == "densenet" || name == "ae";
+  const std::vector<std::string> names = neuralControllerNames();
+  return std::find(names.begin(), names.end(), name) != names.end();
 }
 
 std::unique_ptr<Controller> makeAnyController(const std::string& name, const ControllerContext& context,

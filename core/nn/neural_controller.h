@@ -73,6 +73,8 @@ class NeuralController : public Controller {
 // loaded from `modelPath`, whose architecture must match the name.
 std::unique_ptr<Controller> makeAnyController(const std::string& name, const ControllerContext& context,
                                               const std::string& modelPath);
+// hpn, fcn, densenet, ae: the controllers that need a model file.
+std::vector<std::string> neuralControllerNames();
 bool isNeuralControllerName(const std::string& name);
 
 }  // namespace hyperservo

@@ -2,10 +2,9 @@
 
 #include "util/errors.h"
 
+#include "render/apriltag_family.h"
+
 #include <apriltag/apriltag.h>
-#include <apriltag/tag16h5.h>
-#include <apriltag/tag25h9.h>
-#include <apriltag/tag36h11.h>
 
 #include <opencv2/core.hpp>
 #include <opencv2/imgproc.hpp>
@@ -20,30 +19,26 @@ constexpr int kCornerToKeypoint[4] = {0, 1, 2, 3};
 }  // namespace
 
 struct AprilTagObserver::Detector {
-  apriltag_family_t* family = nullptr;
-  void (*destroyFamily)(apriltag_family_t*) = nullptr;
-  apriltag_detector_t* detector = nullptr;
+  explicit Detector(const ObjectModel& object)
+      : family(object.appearance.value("family", std::string("tag36h11")), object.sourceFile) {}
   ~Detector() {
     if (detector) apriltag_detector_destroy(detector);
-    if (family) destroyFamily(family);
   }
+  AprilTagFamily family;
+  apriltag_detector_t* detector = nullptr;
 };
 
 AprilTagObserver::AprilTagObserver(const ObjectModel& object, const CameraModel& camera)
-    : detector_(std::make_unique<Detector>()), object_(object), camera_(camera) {
+    : object_(object), camera_(camera) {
   const nlohmann::json& a = object.appearance;
   if (a.value("type", "") != "apriltag" || object.size() != 4) {
     throw InputError("--observer apriltag: object " + object.name + " is not an AprilTag (its appearance.type is \"" +
                      a.value("type", "") + "\")");
   }
-  const std::string family = a.value("family", "tag36h11");
-  if (family == "tag36h11") detector_->family = tag36h11_create(), detector_->destroyFamily = tag36h11_destroy;
-  else if (family == "tag25h9") detector_->family = tag25h9_create(), detector_->destroyFamily = tag25h9_destroy;
-  else if (family == "tag16h5") detector_->family = tag16h5_create(), detector_->destroyFamily = tag16h5_destroy;
-  else throw InputError(object.sourceFile + ": appearance.family: unknown AprilTag family \"" + family + "\"");
+  detector_ = std::make_unique<Detector>(object);
   id_ = a.value("id", 0);
   detector_->detector = apriltag_detector_create();
-  apriltag_detector_add_family(detector_->detector, detector_->family);
+  apriltag_detector_add_family(detector_->detector, detector_->family.get());
   // Quads are found at half resolution, then edges are refined on the full image
   // (measured on renders: the same sub-pixel corners, several times faster).
   detector_->detector->quad_decimate = 2.0f;

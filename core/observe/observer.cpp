@@ -2,6 +2,7 @@
 
 #include "observe/apriltag_observer.h"
 #include "observe/neural_observer.h"
+#include "render/renderer.h"
 #include "util/errors.h"
 
 namespace hyperservo {
@@ -37,6 +38,15 @@ class GroundTruthObserver : public Observer {
 };
 
 }  // namespace
+
+std::function<std::optional<Eigen::VectorXd>(const Pose& oMc)> renderAndObserve(Renderer& renderer, Observer& observer) {
+  return [&renderer, &observer](const Pose& oMc) -> std::optional<Eigen::VectorXd> {
+    const RgbImage image = renderer.render(oMc);
+    const Observation seen = observer.observe({&image, oMc});
+    if (!seen.found) return std::nullopt;
+    return seen.pixels;
+  };
+}
 
 std::vector<std::string> observerNames() { return {"gt", "apriltag", "neural"}; }
 

@@ -15,6 +15,7 @@
 #include "render/image.h"
 #include "scene/object_model.h"
 
+#include <functional>
 #include <memory>
 #include <optional>
 #include <string>
@@ -47,5 +48,11 @@ class Observer {
 std::unique_ptr<Observer> makeObserver(const std::string& name, const ObjectModel& object, const CameraModel& camera,
                                        const std::string& modelFile = "");
 std::vector<std::string> observerNames();
+
+class Renderer;
+// Keypoints as an image observer sees them (images in the servo loop): render
+// the camera pose, observe, and give the pixels when the object is found.
+// Both references must outlive the returned function.
+std::function<std::optional<Eigen::VectorXd>(const Pose& oMc)> renderAndObserve(Renderer& renderer, Observer& observer);
 
 }  // namespace hyperservo

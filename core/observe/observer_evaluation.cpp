@@ -29,11 +29,7 @@ ObserverScore scoreObserver(Observer& observer, const AnnotationSet& set, const 
     const AnnotatedImage& a = set.image(i);
     if (a.labeledCount() == 0) continue;
     const std::string file = (std::filesystem::path(imagesDir) / a.file).string();
-    const RgbImage image = loadImage(file);
-    if (image.width != camera.width || image.height != camera.height) {
-      throw InputError(file + ": image is " + std::to_string(image.width) + "x" + std::to_string(image.height) +
-                       ", the camera is " + std::to_string(camera.width) + "x" + std::to_string(camera.height));
-    }
+    const RgbImage image = loadCameraImage(file, camera);
     const auto start = std::chrono::steady_clock::now();
     const Observation seen = observer.observe({&image, std::nullopt});
     seconds += std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();

@@ -31,6 +31,16 @@ RgbImage loadImage(const std::string& file) {
   return image;
 }
 
+RgbImage loadCameraImage(const std::string& file, const CameraModel& camera) {
+  RgbImage image = loadImage(file);
+  if (image.width != camera.width || image.height != camera.height) {
+    throw InputError(file + ": image is " + std::to_string(image.width) + "x" + std::to_string(image.height) +
+                     ", the camera is " + std::to_string(camera.width) + "x" + std::to_string(camera.height) +
+                     " (give the camera it was taken with: --camera FILE)");
+  }
+  return image;
+}
+
 void saveImage(const RgbImage& image, const std::string& file) {
   const cv::Mat rgb(image.height, image.width, CV_8UC3, const_cast<std::uint8_t*>(image.data.data()));
   cv::Mat bgr;
@@ -41,15 +51,17 @@ void saveImage(const RgbImage& image, const std::string& file) {
   writeFileAtomically(file, std::string(encoded.begin(), encoded.end()));
 }
 
+bool isImageFileName(const std::string& path) {
+  std::string ext = std::filesystem::path(path).extension().string();
+  std::transform(ext.begin(), ext.end(), ext.begin(), [](unsigned char c) { return std::tolower(c); });
+  return ext == ".png" || ext == ".jpg" || ext == ".jpeg" || ext == ".bmp";
+}
+
 std::vector<std::string> listBackgroundImages(const std::string& folder) {
   if (!std::filesystem::is_directory(folder)) throw InputError("--backgrounds: " + folder + ": no such folder");
   std::vector<std::string> files;
   for (const auto& entry : std::filesystem::directory_iterator(folder)) {
-    std::string ext = entry.path().extension().string();
-    std::transform(ext.begin(), ext.end(), ext.begin(), [](unsigned char c) { return std::tolower(c); });
-    if (entry.is_regular_file() && (ext == ".png" || ext == ".jpg" || ext == ".jpeg" || ext == ".bmp")) {
-      files.push_back(entry.path().string());
-    }
+    if (entry.is_regular_file() && isImageFileName(entry.path().string())) files.push_back(entry.path().string());
   }
   if (files.empty()) throw InputError("--backgrounds: " + folder + ": holds no png, jpg or bmp images");
   std::sort(files.begin(), files.end());

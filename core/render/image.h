@@ -2,6 +2,8 @@
 // An 8-bit RGB image, rows top to bottom (what the renderer draws, what
 // observers read, what OpenCV's imread gives after BGR -> RGB).
 
+#include "geometry/camera.h"
+
 #include <cstdint>
 #include <string>
 #include <vector>
@@ -22,8 +24,13 @@ struct RgbImage {
 // PNG, JPEG, BMP... through OpenCV. Throws InputError naming the file: missing,
 // unreadable or not an image.
 RgbImage loadImage(const std::string& file);
+// loadImage for a camera: also refuses an image whose size is not the
+// camera's, naming both sizes.
+RgbImage loadCameraImage(const std::string& file, const CameraModel& camera);
 // Writes through a temporary file and a rename; the format follows the extension.
 void saveImage(const RgbImage& image, const std::string& file);
+// Whether a file name ends in .png, .jpg, .jpeg or .bmp (any case).
+bool isImageFileName(const std::string& path);
 // The image files (png, jpg, jpeg, bmp) in a folder, sorted; throws InputError
 // when the folder is missing or holds none.
 std::vector<std::string> listBackgroundImages(const std::string& folder);

@@ -3,10 +3,7 @@
 #include "eval/episode_sampler.h"
 #include "util/errors.h"
 
-#include <apriltag/apriltag.h>
-#include <apriltag/tag16h5.h>
-#include <apriltag/tag25h9.h>
-#include <apriltag/tag36h11.h>
+#include "render/apriltag_family.h"
 
 #include <algorithm>
 #include <cstdlib>
@@ -196,17 +193,13 @@ void Mesh::addEllipsoid(const V3& centre, const V3& radii, const V3& color, int 
   }
 }
 
-std::vector<std::uint8_t> aprilTagCells(const std::string& family, int id, int& totalWidth, int& borderWidth) {
-  apriltag_family_t* f = nullptr;
-  void (*destroy)(apriltag_family_t*) = nullptr;
-  if (family == "tag36h11") f = tag36h11_create(), destroy = tag36h11_destroy;
-  else if (family == "tag25h9") f = tag25h9_create(), destroy = tag25h9_destroy;
-  else if (family == "tag16h5") f = tag16h5_create(), destroy = tag16h5_destroy;
-  else throw InputError("appearance.family: unknown AprilTag family \"" + family + "\" (tag36h11, tag25h9, tag16h5)");
+std::vector<std::uint8_t> aprilTagCells(const std::string& family, int id, const std::string& where, int& totalWidth,
+                                        int& borderWidth) {
+  const AprilTagFamily tags(family, where);
+  apriltag_family_t* f = tags.get();
   if (id < 0 || id >= static_cast<int>(f->ncodes)) {
-    const int n = static_cast<int>(f->ncodes);
-    destroy(f);
-    throw InputError("appearance.id: " + std::to_string(id) + " is not a " + family + " id (0.." + std::to_string(n - 1) + ")");
+    throw InputError(where + ": appearance.id: " + std::to_string(id) + " is not a " + family + " id (0.." +
+                     std::to_string(f->ncodes - 1) + ")");
   }
   image_u8_t* im = apriltag_to_image(f, id);
   totalWidth = f->total_width;
@@ -217,7 +210,6 @@ std::vector<std::uint8_t> aprilTagCells(const std::string& family, int id, int& 
   // libapriltag allocates both with calloc and does not export image_u8_destroy.
   std::free(im->buf);
   std::free(im);
-  destroy(f);
   return cells;
 }
 
@@ -233,7 +225,7 @@ std::vector<Mesh> objectMeshes(const ObjectModel& object, std::vector<RgbImage>&
   if (type == "apriltag") {
     int total = 0, border = 0;
     const std::vector<std::uint8_t> cells =
-        aprilTagCells(a.value("family", "tag36h11"), a.value("id", 0), total, border);
+        aprilTagCells(a.value("family", "tag36h11"), a.value("id", 0), object.sourceFile, total, border);
     // The black square's outer corners are the keypoints: it spans the model's
     // black_border_size, centred on the keypoint centroid; image row 0 is +y.
     const float blackSize = a.value("black_border_size", 0.06f);

@@ -77,7 +77,9 @@ RenderScene buildScene(const ObjectModel& object, const SceneStyle& style);
 std::vector<Mesh> objectMeshes(const ObjectModel& object, std::vector<RgbImage>& textures);
 
 // The AprilTag's cells (1 = white), total_width squared, from libapriltag;
-// throws InputError for an unknown family or id.
-std::vector<std::uint8_t> aprilTagCells(const std::string& family, int id, int& totalWidth, int& borderWidth);
+// throws InputError, prefixed with `where` (the object file), for an unknown
+// family or id.
+std::vector<std::uint8_t> aprilTagCells(const std::string& family, int id, const std::string& where, int& totalWidth,
+                                        int& borderWidth);
 
 }  // namespace hyperservo

@@ -4,6 +4,7 @@
 #include "eval/evaluation.h"
 #include "nn/neural_controller.h"
 #include "nn/torch_networks.h"
+#include "train/optimizer_checkpoint.h"
 #include "util/errors.h"
 #include "util/json_io.h"
 
@@ -227,9 +228,7 @@ ControllerTrainResult trainController(ControllerTrainConfig config, const EpochC
                        " on " + config.object.name);
     }
     net->importFrom(ModelFile::load((dir / "last.hsm").string()));
-    torch::serialize::InputArchive archive;
-    archive.load_from((dir / "optimizer.pt").string());
-    optimizer.load(archive);
+    loadOptimizer(optimizer, dir / "optimizer.pt");
     dataset.load((dir / "dataset.bin").string(), dataset.inputSize);
     firstEpoch = state.at("epochs_done").get<int>();
     episodeCursor = state.at("episode_cursor").get<long>();
@@ -258,10 +257,7 @@ ControllerTrainResult trainController(ControllerTrainConfig config, const EpochC
 
   auto saveCheckpoint = [&](int epochsDone) {
     toModelFile(net, config, bestMetrics).save((dir / "last.hsm").string());
-    torch::serialize::OutputArchive archive;
-    optimizer.save(archive);
-    archive.save_to((dir / "optimizer.pt.tmp").string());
-    fs::rename(dir / "optimizer.pt.tmp", dir / "optimizer.pt");
+    saveOptimizer(optimizer, dir / "optimizer.pt");
     dataset.save((dir / "dataset.bin").string());
     writeFileAtomically(statePath.string(),
                         nlohmann::json{{"architecture", architectureName(config.architecture)},

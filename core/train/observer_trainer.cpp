@@ -4,6 +4,7 @@
 #include "eval/episode_sampler.h"
 #include "nn/observer_network.h"
 #include "render/image.h"
+#include "train/optimizer_checkpoint.h"
 #include "util/errors.h"
 #include "util/json_io.h"
 
@@ -171,11 +172,7 @@ ObserverTrainResult trainObserver(const ObserverTrainConfig& config, const Obser
     const bool isValidation = a.split == Split::Validation;
     if (!isValidation && config.count > 0 && static_cast<int>(train.size()) >= config.count) continue;
     const std::string file = (fs::path(config.imagesDir) / a.file).string();
-    const RgbImage image = loadImage(file);
-    if (image.width != config.camera.width || image.height != config.camera.height) {
-      throw InputError(file + ": image is " + std::to_string(image.width) + "x" + std::to_string(image.height) +
-                       ", the camera is " + std::to_string(config.camera.width) + "x" + std::to_string(config.camera.height));
-    }
+    const RgbImage image = loadCameraImage(file, config.camera);
     Sample s;
     cv::resize(toMat(image), s.image, cv::Size(spec.inputWidth, spec.inputHeight), 0, 0, cv::INTER_AREA);
     for (const KeypointLabel& k : a.keypoints) {
@@ -228,9 +225,7 @@ ObserverTrainResult trainObserver(const ObserverTrainConfig& config, const Obser
     result.bestValidationLoss = state.at("best_validation_loss").get<double>();
     result.bestValidationErrorPx = state.value("best_validation_error_px", 0.0);
     net->importFrom(ModelFile::load((dir / "last.hsm").string()));
-    torch::serialize::InputArchive archive;
-    archive.load_from((dir / "optimizer.pt").string());
-    optimizer.load(archive);
+    loadOptimizer(optimizer, dir / "optimizer.pt");
     std::ifstream oldLog(dir / "log.jsonl");
     log.assign(std::istreambuf_iterator<char>(oldLog), std::istreambuf_iterator<char>());
   } else {
@@ -305,10 +300,7 @@ ObserverTrainResult trainObserver(const ObserverTrainConfig& config, const Obser
                           {"best", entry.best}}.dump() + "\n";
     writeFileAtomically((dir / "log.jsonl").string(), log);
     modelFile({}).save((dir / "last.hsm").string());
-    torch::serialize::OutputArchive archive;
-    optimizer.save(archive);
-    archive.save_to((dir / "optimizer.pt.tmp").string());
-    fs::rename(dir / "optimizer.pt.tmp", dir / "optimizer.pt");
+    saveOptimizer(optimizer, dir / "optimizer.pt");
     writeFileAtomically((dir / "state.json").string(),
                         nlohmann::json{{"epochs_done", entry.epoch}, {"best_validation_loss", result.bestValidationLoss},
                                        {"best_validation_error_px", result.bestValidationErrorPx}}.dump(2));

@@ -1,6 +1,7 @@
 // `hyperservo gui --headless --screenshot DIR` works with no display at all.
 
 #include "cli_runner.h"
+#include "scratch_folder.h"
 
 #include <gtest/gtest.h>
 
@@ -15,16 +16,14 @@ bool isPng(const fs::path& p) {
 }
 
 TEST(GuiCommand, HeadlessScreenshotsOfEveryPageOnTheSampleProject) {
-  const fs::path dir = fs::temp_directory_path() / ("hyperservo_shots_" + std::to_string(::getpid()));
-  fs::remove_all(dir);
+  const fs::path dir = test_support::scratchFolder("hyperservo_shots");
   const CommandResult r = hyperservo("gui --headless --screenshot " + dir.string());
   ASSERT_EQ(r.exitCode, 0) << r.err;
   for (const char* page : {"annotate", "servo", "train"}) EXPECT_TRUE(isPng(dir / (std::string(page) + ".png"))) << page;
 }
 
 TEST(GuiCommand, HeadlessScreenshotsOfAGivenProject) {
-  const fs::path root = fs::temp_directory_path() / ("hyperservo_shots_project_" + std::to_string(::getpid()));
-  fs::remove_all(root);
+  const fs::path root = test_support::scratchFolder("hyperservo_shots_project");
   fs::create_directories(root / "p" / "images");
   // A project of the user's own points, written by hand.
   std::ofstream(root / "p" / "project.json") << R"({"format": "hyperservo-project", "version": 1,

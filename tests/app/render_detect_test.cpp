@@ -1,6 +1,7 @@
 // `hyperservo render`, `detect` and `eval --observer` as a user runs them.
 
 #include "cli_runner.h"
+#include "scratch_folder.h"
 
 #include "data/annotations.h"
 #include "scene/object_model.h"
@@ -13,14 +14,10 @@ namespace {
 
 namespace fs = std::filesystem;
 
-fs::path scratch(const std::string& name) {
-  const fs::path dir = fs::temp_directory_path() / (name + "_" + std::to_string(::getpid()));
-  fs::remove_all(dir);
-  return dir;
-}
+using test_support::scratchFolder;
 
 TEST(RenderCommand, WritesImagesCocoAndPoses) {
-  const fs::path out = scratch("hyperservo_render");
+  const fs::path out = scratchFolder("hyperservo_render");
   const CommandResult r = hyperservo("render --object apriltag --count 6 --scene unseen --seed 4 --progress none --out " + out.string());
   ASSERT_EQ(r.exitCode, 0) << r.err;
   const AnnotationSet set = AnnotationSet::loadCoco((out / "annotations.json").string(), ObjectModel::loadByNameOrPath("apriltag"));
@@ -35,7 +32,7 @@ TEST(RenderCommand, WritesImagesCocoAndPoses) {
 }
 
 TEST(DetectCommand, FindsTheRenderedTagAndItsPose) {
-  const fs::path out = scratch("hyperservo_detect");
+  const fs::path out = scratchFolder("hyperservo_detect");
   ASSERT_EQ(hyperservo("render --object apriltag --count 2 --scene lab --seed 9 --progress none --out " + out.string()).exitCode, 0);
   const CommandResult r = hyperservo("detect --observer apriltag --object apriltag --json --image " + (out / "images/00000.png").string());
   ASSERT_EQ(r.exitCode, 0) << r.err;
@@ -62,7 +59,7 @@ TEST(DetectCommand, FindsTheRenderedTagAndItsPose) {
 }
 
 TEST(DetectCommand, NoObjectExitsNonZeroAndBadInputIsNamed) {
-  const fs::path dir = scratch("hyperservo_detect_bad");
+  const fs::path dir = scratchFolder("hyperservo_detect_bad");
   ASSERT_EQ(hyperservo("render --object charging_port --count 1 --scene lab --progress none --out " + dir.string()).exitCode, 0);
   const CommandResult none = hyperservo("detect --observer apriltag --object apriltag --image " + (dir / "images/00000.png").string());
   EXPECT_EQ(none.exitCode, 1);
@@ -87,7 +84,7 @@ TEST(DetectCommand, NoObjectExitsNonZeroAndBadInputIsNamed) {
 }
 
 TEST(EvalCommand, ImagesInTheLoopServoOnDetectedCorners) {
-  const fs::path out = scratch("hyperservo_eval_images");
+  const fs::path out = scratchFolder("hyperservo_eval_images");
   const CommandResult r = hyperservo("eval --object apriltag --controller pbvs --observer apriltag --scene lab --trials 2 "
                                      "--seed 3 --trajectories --progress none --out " + out.string());
   ASSERT_EQ(r.exitCode, 0) << r.err;

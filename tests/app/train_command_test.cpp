@@ -1,5 +1,6 @@
 // `hyperservo train controller`, `info`, `eval --model` and `bench` as a user runs them.
 #include "cli_runner.h"
+#include "scratch_folder.h"
 #include "util/json_io.h"
 
 #include <gtest/gtest.h>
@@ -26,8 +27,7 @@ class TrainedModel : public ::testing::Test {
  protected:
   static void SetUpTestSuite() {
     // ctest runs each test in its own process, possibly in parallel: one folder each.
-    run_ = fs::temp_directory_path() / ("hyperservo_cli_train_hpn_" + std::to_string(::getpid()));
-    fs::remove_all(run_);
+    run_ = test_support::scratchFolder("hyperservo_cli_train_hpn");
     const CommandResult r = hyperservo("train controller --arch hpn --object apriltag" + std::string(kTiny) +
                                        " --progress jsonl --out " + run_.string());
     ASSERT_EQ(r.exitCode, 0) << r.err;
@@ -88,8 +88,7 @@ TEST_F(TrainedModel, ModelsAreCheckedAgainstControllerAndObject) {
 }
 
 TEST_F(TrainedModel, BenchWritesTheTableForClassicalAndNeuralControllers) {
-  const fs::path models = fs::temp_directory_path() / ("hyperservo_cli_bench_models_" + std::to_string(::getpid()));
-  fs::remove_all(models);
+  const fs::path models = test_support::scratchFolder("hyperservo_cli_bench_models");
   fs::create_directories(models);
   fs::copy_file(run_ / "best.hsm", models / "apriltag_hpn.hsm");
   const fs::path out = fs::temp_directory_path() / "hyperservo_cli_bench";

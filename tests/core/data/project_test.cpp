@@ -1,6 +1,7 @@
 #include "data/project.h"
 
 #include "util/errors.h"
+#include "scratch_folder.h"
 
 #include <gtest/gtest.h>
 
@@ -12,14 +13,10 @@ namespace {
 
 namespace fs = std::filesystem;
 
-fs::path freshFolder(const std::string& name) {
-  const fs::path dir = fs::temp_directory_path() / (name + "_" + std::to_string(::getpid()));
-  fs::remove_all(dir);
-  return dir;
-}
+using test_support::scratchFolder;
 
 TEST(Project, CreateThenOpenKeepsObjectCameraAndController) {
-  const fs::path dir = freshFolder("hyperservo_project");
+  const fs::path dir = scratchFolder("hyperservo_project");
   CameraModel camera;
   camera.fx = 500;
   Project created = Project::create(dir.string(), ObjectModel::loadByNameOrPath("toy_horse"), camera);
@@ -38,7 +35,7 @@ TEST(Project, CreateThenOpenKeepsObjectCameraAndController) {
 }
 
 TEST(Project, ListsImagesSorted) {
-  const fs::path dir = freshFolder("hyperservo_project_images");
+  const fs::path dir = scratchFolder("hyperservo_project_images");
   Project p = Project::create(dir.string(), ObjectModel::loadByNameOrPath("apriltag"), CameraModel{});
   for (const char* name : {"b.png", "a.JPG", "notes.txt"}) std::ofstream(dir / "images" / name) << "x";
   const auto images = p.listImages();
@@ -48,7 +45,7 @@ TEST(Project, ListsImagesSorted) {
 }
 
 TEST(Project, BadProjectFileNamesTheField) {
-  const fs::path dir = freshFolder("hyperservo_project_bad");
+  const fs::path dir = scratchFolder("hyperservo_project_bad");
   fs::create_directories(dir);
   EXPECT_THROW(Project::open(dir.string()), InputError);
   std::ofstream(dir / "project.json") << R"({"format": "hyperservo-project", "object": {"name": "x"}, "camera": {}})";

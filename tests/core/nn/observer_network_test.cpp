@@ -4,6 +4,7 @@
 #include "observe/neural_observer.h"
 #include "train/observer_trainer.h"
 #include "util/errors.h"
+#include "scratch_folder.h"
 
 #include <gtest/gtest.h>
 
@@ -15,11 +16,7 @@ namespace {
 
 namespace fs = std::filesystem;
 
-fs::path scratch(const std::string& name) {
-  const fs::path dir = fs::temp_directory_path() / (name + "_" + std::to_string(::getpid()));
-  fs::remove_all(dir);
-  return dir;
-}
+using test_support::scratchFolder;
 
 TEST(SpatialSoftmax, DeltaHeatmapGivesItsCellCentre) {
   // A very peaked logit at row 3, column 7 of a 6x10 map, stride 8.
@@ -56,7 +53,7 @@ TEST(ObserverNet, BothBackbonesGiveHeatmapsAtStride8AndSaveLoadKeepsOutputs) {
 }
 
 TEST(ObserverTrainer, TinyRunLowersTheLossAndServesAsAnObserver) {
-  const fs::path dir = scratch("hyperservo_observer_tiny");
+  const fs::path dir = scratchFolder("hyperservo_observer_tiny");
   DatasetConfig data;
   data.object = ObjectModel::loadByNameOrPath("apriltag");
   data.count = 12;
@@ -110,7 +107,7 @@ TEST(NeuralObserver, WrongModelsAreRefused) {
   EXPECT_THROW(NeuralObserver(std::string(HYPERSERVO_RESOURCES) + "/models/apriltag_hpn.hsm", tag, camera), InputError);
   EXPECT_THROW(NeuralObserver("", tag, camera), InputError);
   // An observer for 5 keypoints is not one for the 4-corner tag.
-  const fs::path file = scratch("hyperservo_observer_5") += ".hsm";
+  const fs::path file = scratchFolder("hyperservo_observer_5") += ".hsm";
   ObserverNet net(ObserverSpec{"light", 5});
   ModelFile m;
   m.metadata = {{"format", "hyperservo-observer"}, {"backbone", "light"}, {"keypoints", 5}};
