@@ -39,7 +39,7 @@ void printUsage() {
       "  train observer     stage 2: heatmap keypoint detector on labelled images\n"
       "           --dataset annotations.json [--images DIR] --object NAME|FILE --out RUN_DIR\n"
       "           [--count N] [--backbone light|resnet18] [--epochs 30] [--batch-size 8]\n"
-      "           [--pretrained FILE] [--no-augment] [--resume]\n"
+      "           [--pretrained FILE] [--no-augment] [--augment-after-px 20] [--augment-warmup 10] [--lr-schedule cosine|constant] [--resume]\n"
       "  info MODEL [--json]    architecture, parameter counts, object, camera, training command\n"
       "  bench    every controller on the same episodes: table.md and table.json\n"
       "           --object NAME|FILE --trials 500 --seed S [--models DIR] --out DIR\n"

@@ -36,6 +36,13 @@ int runTrainObserver(int argc, char** argv, const std::string& command) {
   config.batchSize = static_cast<int>(args.integer("--batch-size", config.batchSize, 1, 4096));
   config.learningRate = args.number("--lr", config.learningRate, 1e-8, 1.0);
   config.augment = !args.flag("--no-augment");
+  config.augmentAfterErrorPx = args.number("--augment-after-px", config.augmentAfterErrorPx, 0.0, 1e6);
+  config.augmentWarmupEpochs = static_cast<int>(args.integer("--augment-warmup", config.augmentWarmupEpochs, 0, 1000000));
+  const std::string schedule = args.value("--lr-schedule", "cosine");
+  if (schedule != "cosine" && schedule != "constant") {
+    throw InputError("--lr-schedule: expected cosine or constant, got \"" + schedule + "\"");
+  }
+  config.cosineLearningRate = schedule == "cosine";
   config.pretrained = args.value("--pretrained", "");
   config.seed = static_cast<std::uint64_t>(args.integer("--seed", 12345, 0, 1LL << 62));
   config.threads = static_cast<int>(args.integer("--threads", 0, 0, 1024));

@@ -31,6 +31,17 @@ add_library(hyperservo_core
   train/controller_trainer.cpp
   train/run_index.cpp
   train/observer_trainer.cpp
+  robot/robot.cpp
+  robot/ur5_kinematics.cpp
+  robot/simulated_ur5.cpp
+  robot/sim_robot.cpp
+  robot/rtde_protocol.cpp
+  robot/tcp_socket.cpp
+  robot/ur_script.cpp
+  robot/ur_emulator.cpp
+  robot/ur_driver.cpp
+  robot/camera_source.cpp
+  robot/servo_loop.cpp
   util/json_io.cpp
   util/resources.cpp
 )
@@ -41,6 +52,6 @@ target_compile_options(hyperservo_core PRIVATE -Wall -Wextra)
 # Eigen and nlohmann types appear in core's headers; the rest stays private.
 target_link_libraries(hyperservo_core
   PUBLIC Eigen3::Eigen nlohmann_json::nlohmann_json
-  PRIVATE PkgConfig::BULLET PkgConfig::OSMESA PkgConfig::APRILTAG opencv_core opencv_calib3d opencv_imgproc opencv_imgcodecs ${TORCH_LIBRARIES})
+  PRIVATE PkgConfig::BULLET PkgConfig::OSMESA PkgConfig::APRILTAG opencv_core opencv_calib3d opencv_imgproc opencv_imgcodecs opencv_videoio Threads::Threads ${TORCH_LIBRARIES})
 set_source_files_properties(util/resources.cpp PROPERTIES COMPILE_DEFINITIONS
   "HYPERSERVO_RESOURCE_DIR_BUILD=\"${HYPERSERVO_RESOURCE_DIR_BUILD}\";HYPERSERVO_RESOURCE_DIR_INSTALL=\"${HYPERSERVO_RESOURCE_DIR_INSTALL}\"")

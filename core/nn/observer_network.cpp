@@ -92,6 +92,26 @@ torch::Tensor heatmapPositions(const torch::Tensor& heatmaps, int stride) {
   return expectedPositions(spatialSoftmax(kSoftmaxTemperature * heatmaps), stride);
 }
 
+torch::Tensor heatmapPeakPositions(const torch::Tensor& heatmaps, int stride) {
+  const int64_t w = heatmaps.size(3);
+  const torch::Tensor peak = heatmaps.flatten(2).argmax(2);  // [B, n]
+  const torch::Tensor py = torch::div(peak, w, "floor"), px = peak - py * w;
+  // Neighbours through a replicated border, so a peak on the edge has them too.
+  const torch::Tensor padded = torch::nn::functional::pad(
+      heatmaps, torch::nn::functional::PadFuncOptions({1, 1, 1, 1}).mode(torch::kReplicate));
+  const torch::Tensor flat = padded.flatten(2).clamp_min(1e-6).log();
+  auto at = [&](int dy, int dx) { return flat.gather(2, ((py + 1 + dy) * (w + 2) + px + 1 + dx).unsqueeze(2)).squeeze(2); };
+  const torch::Tensor centre = at(0, 0);
+  auto offset = [&](const torch::Tensor& before, const torch::Tensor& after) {
+    const torch::Tensor curvature = 2 * centre - before - after;
+    return torch::where(curvature > 1e-6, (after - before) / (2 * curvature.clamp_min(1e-6)), torch::zeros_like(centre))
+        .clamp(-0.5, 0.5);
+  };
+  const torch::Tensor x = (px.to(heatmaps.dtype()) + offset(at(0, -1), at(0, 1))) * stride + 0.5 * (stride - 1);
+  const torch::Tensor y = (py.to(heatmaps.dtype()) + offset(at(-1, 0), at(1, 0))) * stride + 0.5 * (stride - 1);
+  return torch::stack({x, y}, 2);
+}
+
 ObserverNetImpl::ObserverNetImpl(const ObserverSpec& spec) : spec_(spec) {
   int channels = 0;
   if (spec.backbone == "light") {

@@ -29,8 +29,14 @@ constexpr double kSoftmaxTemperature = 25.0;
 
 // Probabilities over each map (softmax over its h*w cells).
 torch::Tensor spatialSoftmax(const torch::Tensor& logits);
-// The keypoint positions of heatmaps, [B, n, 2] in input pixels.
+// The keypoint positions of heatmaps by spatial softmax, [B, n, 2] in input
+// pixels: the paper's differentiable estimate, used by the training loss.
 torch::Tensor heatmapPositions(const torch::Tensor& heatmaps, int stride);
+// The keypoint positions at each map's peak refined below one cell by a
+// parabola through the log of the peak and its neighbours along each axis
+// (exact for the Gaussian the network is trained to output). A sharpened
+// softmax snaps to cell centres (+-stride/2 pixels of error); this does not.
+torch::Tensor heatmapPeakPositions(const torch::Tensor& heatmaps, int stride);
 // Expected position of each heatmap under its probabilities, in input pixels
 // (pixel centres at integers): [B, n, 2] as (x, y).
 torch::Tensor expectedPositions(const torch::Tensor& probabilities, int stride);

@@ -46,7 +46,7 @@ Observation NeuralObserver::observe(const ObserverInput& input) {
   const torch::Tensor x = torch::from_blob(small.data, {1, small.rows, small.cols, 3}, torch::kUInt8)
                               .permute({0, 3, 1, 2}).to(torch::kFloat32).div(255.0);
   const torch::Tensor h = network_->net->forward(x);
-  const torch::Tensor positions = heatmapPositions(h, spec.stride)[0];  // [n, 2] input pixels
+  const torch::Tensor positions = heatmapPeakPositions(h, spec.stride)[0];  // [n, 2] input pixels
   const torch::Tensor peaks = std::get<0>(h[0].flatten(1).max(1));   // trained to peak at 1
   const double toCamera = static_cast<double>(image.width) / spec.inputWidth;
   int seen = 0;

@@ -11,6 +11,7 @@
 #include <opencv2/imgproc.hpp>
 
 #include <chrono>
+#include <cmath>
 #include <filesystem>
 #include <fstream>
 #include <thread>
@@ -125,7 +126,8 @@ struct LossTerms {
 
 // The paper's loss per keypoint: gamma_h * sum (g - h)^2 + gamma_k * |s - E[x]|^2,
 // s and E[x] in camera pixels; g a Gaussian peaking at 1 on the keypoint, h the
-// regressed heatmap, E[x] its spatial-softmax position.
+// regressed heatmap, E[x] its spatial-softmax position. The error reported is
+// the observer's: at the heatmap's refined peak.
 LossTerms observerLoss(const torch::Tensor& h, const Batch& batch, const ObserverSpec& spec,
                        const ObserverTrainConfig& c, double toCamera) {
   const int64_t rows = h.size(2), cols = h.size(3);
@@ -144,7 +146,9 @@ LossTerms observerLoss(const torch::Tensor& h, const Batch& batch, const Observe
   const torch::Tensor valid = batch.mask.sum().clamp_min(1.0);
   LossTerms terms;
   terms.total = (perKeypoint * batch.mask).sum() / valid;
-  terms.errorPx = (offset.pow(2).sum(2).sqrt() * batch.mask).sum().item<double>();
+  // The reported error is the one the observer makes: at the refined peak.
+  const torch::Tensor peakOffset = (heatmapPeakPositions(h.detach(), spec.stride) - batch.targets) * toCamera;
+  terms.errorPx = (peakOffset.pow(2).sum(2).sqrt() * batch.mask).sum().item<double>();
   terms.count = batch.mask.sum().item<double>();
   return terms;
 }
@@ -199,6 +203,8 @@ ObserverTrainResult trainObserver(const ObserverTrainConfig& config, const Obser
   result.validationImages = static_cast<int>(validation.size());
   result.bestValidationLoss = std::numeric_limits<double>::infinity();
   int firstEpoch = 0;
+  // The first epoch with augmentation (-1: not yet), from the validation error.
+  int augmentFrom = config.augmentAfterErrorPx <= 0 ? 0 : -1;
   std::string log;
   const nlohmann::json configJson = {{"object", config.object.name}, {"backbone", spec.backbone},
                                      {"annotations", config.annotationsFile}, {"images", config.imagesDir},
@@ -206,7 +212,10 @@ ObserverTrainResult trainObserver(const ObserverTrainConfig& config, const Obser
                                      {"validation_images", validation.size()}, {"epochs", config.epochs},
                                      {"batch_size", config.batchSize}, {"learning_rate", config.learningRate},
                                      {"gamma_h", config.gammaHeatmap}, {"gamma_k", config.gammaKeypoint},
-                                     {"augment", config.augment}, {"seed", config.seed}, {"command", config.command}};
+                                     {"augment", config.augment}, {"augment_after_error_px", config.augmentAfterErrorPx},
+                                     {"augment_warmup_epochs", config.augmentWarmupEpochs},
+                                     {"learning_rate_schedule", config.cosineLearningRate ? "cosine" : "constant"},
+                                     {"seed", config.seed}, {"command", config.command}};
   auto modelFile = [&](const nlohmann::json& metrics) {
     ModelFile file;
     nlohmann::json names = nlohmann::json::array();
@@ -222,6 +231,7 @@ ObserverTrainResult trainObserver(const ObserverTrainConfig& config, const Obser
     if (!fs::exists(dir / "state.json")) throw InputError(config.outDir + ": nothing to resume (no state.json)");
     const auto state = JsonDocument::load((dir / "state.json").string()).root().raw();
     firstEpoch = state.at("epochs_done").get<int>();
+    augmentFrom = state.value("augment_from_epoch", augmentFrom);
     result.bestValidationLoss = state.at("best_validation_loss").get<double>();
     result.bestValidationErrorPx = state.value("best_validation_error_px", 0.0);
     net->importFrom(ModelFile::load((dir / "last.hsm").string()));
@@ -240,6 +250,14 @@ ObserverTrainResult trainObserver(const ObserverTrainConfig& config, const Obser
     std::vector<std::size_t> order(train.size());
     for (std::size_t i = 0; i < order.size(); ++i) order[i] = i;
     for (std::size_t i = order.size(); i > 1; --i) std::swap(order[i - 1], order[static_cast<std::size_t>(random.uniform(0, 1) * i) % i]);
+    double augmentShare = 0.0;
+    if (config.augment && augmentFrom >= 0) {
+      augmentShare = config.augmentWarmupEpochs <= 0 ? 1.0 : std::min(1.0, double(epoch - augmentFrom + 1) / config.augmentWarmupEpochs);
+    }
+    const double learningRate = config.cosineLearningRate
+        ? config.learningRate * (0.05 + 0.95 * 0.5 * (1.0 + std::cos(M_PI * epoch / std::max(1, config.epochs))))
+        : config.learningRate;
+    for (auto& group : optimizer.param_groups()) static_cast<torch::optim::AdamOptions&>(group.options()).lr(learningRate);
     net->train();
     double lossSum = 0;
     int batches = 0;
@@ -251,7 +269,8 @@ ObserverTrainResult trainObserver(const ObserverTrainConfig& config, const Obser
       }
       std::vector<Sample> samples;
       for (std::size_t j = first; j < std::min(order.size(), first + config.batchSize); ++j) {
-        samples.push_back(config.augment ? augment(train[order[j]], random) : train[order[j]]);
+        const bool augmented = random.uniform(0, 1) < augmentShare;
+        samples.push_back(augmented ? augment(train[order[j]], random) : train[order[j]]);
       }
       const Batch batch = makeBatch(samples);
       const LossTerms terms = observerLoss(net->forward(batch.images), batch, spec, config, toCamera);
@@ -286,6 +305,8 @@ ObserverTrainResult trainObserver(const ObserverTrainConfig& config, const Obser
       entry.validationErrorPx = count > 0 ? errorTotal / count : 0.0;
     }
     entry.wallSeconds = std::chrono::duration<double>(Clock::now() - start).count();
+    if (augmentFrom < 0 && entry.validationErrorPx < config.augmentAfterErrorPx) augmentFrom = epoch + 1;
+    entry.augmentShare = augmentShare;
     if (entry.validationLoss < result.bestValidationLoss) {
       entry.best = true;
       result.bestValidationLoss = entry.validationLoss;
@@ -296,14 +317,16 @@ ObserverTrainResult trainObserver(const ObserverTrainConfig& config, const Obser
       writeFileAtomically((dir / "metrics.json").string(), metrics.dump(2) + "\n");
     }
     log += nlohmann::json{{"epoch", entry.epoch}, {"loss", entry.loss}, {"validation_loss", entry.validationLoss},
-                          {"validation_error_px", entry.validationErrorPx}, {"wall_s", entry.wallSeconds},
+                          {"validation_error_px", entry.validationErrorPx}, {"augmented", entry.augmentShare},
+                          {"wall_s", entry.wallSeconds},
                           {"best", entry.best}}.dump() + "\n";
     writeFileAtomically((dir / "log.jsonl").string(), log);
     modelFile({}).save((dir / "last.hsm").string());
     saveOptimizer(optimizer, dir / "optimizer.pt");
     writeFileAtomically((dir / "state.json").string(),
                         nlohmann::json{{"epochs_done", entry.epoch}, {"best_validation_loss", result.bestValidationLoss},
-                                       {"best_validation_error_px", result.bestValidationErrorPx}}.dump(2));
+                                       {"best_validation_error_px", result.bestValidationErrorPx},
+                                       {"augment_from_epoch", augmentFrom}}.dump(2));
     result.epochsDone = entry.epoch;
     if (onEpoch && !onEpoch(entry)) {
       result.stopped = entry.epoch < config.epochs;

@@ -32,6 +32,14 @@ struct ObserverTrainConfig {
   double gammaHeatmap = 10.0, gammaKeypoint = 1e-5;
   double heatmapSigmaCells = 1.0;
   bool augment = true;
+  // Augmentation starts once the network has found the keypoints (validation
+  // error below augmentAfterErrorPx) and then covers a growing share of the
+  // images over augmentWarmupEpochs. From the start, the task is hard enough
+  // that the network stays on its all-zero-heatmap plateau (seen on 604
+  // renders: 3,270 batches without leaving it).
+  double augmentAfterErrorPx = 20.0;
+  int augmentWarmupEpochs = 10;
+  bool cosineLearningRate = true;  // decay to 5 % of learningRate by the last epoch
   std::string pretrained;  // weights file (.hsm) to start from
   std::uint64_t seed = 12345;
   int threads = 0;
@@ -42,6 +50,7 @@ struct ObserverTrainConfig {
 struct ObserverEpochLog {
   int epoch = 0, epochs = 0;
   double loss = 0.0, validationLoss = 0.0, validationErrorPx = 0.0, wallSeconds = 0.0;
+  double augmentShare = 0.0;  // share of the epoch's images augmented
   bool best = false;
 };
 

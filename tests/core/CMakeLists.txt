@@ -37,3 +37,10 @@ hyperservo_core_test(controller_trainer_test train/controller_trainer_test.cpp)
 hyperservo_core_test(observer_network_test nn/observer_network_test.cpp)
 target_link_libraries(observer_network_test PRIVATE ${TORCH_LIBRARIES})
 target_compile_definitions(observer_network_test PRIVATE HYPERSERVO_RESOURCES="${PROJECT_SOURCE_DIR}/resources")
+
+# Robots: kinematics, the safety layer, RTDE, the driver against the emulator.
+hyperservo_core_test(ur5_kinematics_test robot/ur5_kinematics_test.cpp)
+hyperservo_core_test(robot_test robot/robot_test.cpp)
+hyperservo_core_test(rtde_protocol_test robot/rtde_protocol_test.cpp ${PROJECT_SOURCE_DIR}/tests/fuzz/rtde_fuzz_target.cpp)
+hyperservo_core_test(ur_driver_test robot/ur_driver_test.cpp)
+hyperservo_core_test(servo_loop_test robot/servo_loop_test.cpp)

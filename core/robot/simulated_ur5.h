@@ -1,0 +1,90 @@
+#pragma once
+// A simulated UR5 controller: joints integrated from speedl/stopl commands
+// through the damped Jacobian inverse, with the UR5's joint speed and
+// position limits, tool acceleration ramps, a command duration after which
+// the arm stops itself (URScript speedl's t), protective stops on joint
+// limits and on collisions of the camera with the table or object (Bullet),
+// and the robot/safety/runtime modes RTDE reports. Thread-safe.
+//
+//   SimulatedUr5 arm(options);
+//   arm.speedl(flangeTwist, 0.5, 1.0, 0.2);   // base frame, acc, rot acc, t
+//   arm.step(0.002);
+//   RobotState s = arm.state();
+//
+// RealTimeStepper steps it against the wall clock (the emulator and the
+// in-process "sim" robot both run one).
+
+#include "robot/robot.h"
+#include "robot/ur5_kinematics.h"
+#include "scene/object_model.h"
+
+#include <atomic>
+#include <memory>
+#include <mutex>
+#include <optional>
+#include <string>
+#include <thread>
+
+namespace hyperservo {
+
+class CollisionScene;
+
+struct SimulatedUr5Options {
+  Joints q0 = Ur5Kinematics::lookingDown();
+  double jointSpeedLimit = M_PI;         // rad/s, the UR5's 180 deg/s
+  double jointPositionLimit = 2 * M_PI;  // rad, +-360 deg
+  // Collisions: the object (and its table, z = 0 of the object frame) at bMo,
+  // the camera at eMc on the flange. Without an object, only the base table
+  // (z = 0 of the base frame) is checked.
+  std::optional<ObjectModel> object;
+  Pose bMo = Pose::Identity();
+  Pose eMc = Pose::Identity();
+};
+
+class SimulatedUr5 {
+ public:
+  explicit SimulatedUr5(const SimulatedUr5Options& options = {});
+  ~SimulatedUr5();
+
+  void speedl(const Twist& flangeTwist, double acceleration, double angularAcceleration, double duration);
+  void stopl(double deceleration);
+  void step(double dt);
+  RobotState state() const;
+
+  // Teleport (set-up only): the joints that put the flange at bMe.
+  bool moveFlangeTo(const Pose& bMe);
+  void setJoints(const Joints& q);
+  void protectiveStop(const std::string& why);
+  void emergencyStop();
+  void unlockProtectiveStop();
+  std::string lastSafetyEvent() const;
+  const SimulatedUr5Options& options() const { return options_; }
+
+ private:
+  void protectiveStopLocked(const std::string& why);
+
+  SimulatedUr5Options options_;
+  Ur5Kinematics kinematics_;
+  std::unique_ptr<CollisionScene> collisions_;
+  mutable std::mutex mutex_;
+  double time_ = 0.0;
+  Joints q_;
+  Joints qd_ = Joints::Zero();
+  Twist current_ = Twist::Zero(), target_ = Twist::Zero();
+  double acceleration_ = 0.5, angularAcceleration_ = 1.0, remaining_ = 0.0;
+  int safetyMode_ = static_cast<int>(SafetyMode::Normal);
+  std::string lastEvent_;
+};
+
+class RealTimeStepper {
+ public:
+  RealTimeStepper(SimulatedUr5& arm, double periodSeconds = 0.002);
+  ~RealTimeStepper();
+
+ private:
+  SimulatedUr5& arm_;
+  std::atomic<bool> running_{true};
+  std::thread thread_;
+};
+
+}  // namespace hyperservo

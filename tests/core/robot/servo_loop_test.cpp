@@ -1,0 +1,84 @@
+// A whole servo episode: simulated camera image -> observer -> controller ->
+// UR driver -> emulator, at 10 Hz.
+#include "robot/servo_loop.h"
+
+#include "control/controller.h"
+#include "observe/observer.h"
+#include "robot/camera_source.h"
+#include "robot/ur_driver.h"
+#include "robot/ur_emulator.h"
+#include "robot/workcell.h"
+
+#include <gtest/gtest.h>
+
+namespace hyperservo {
+namespace {
+
+struct Rig {
+  ObjectModel object = ObjectModel::loadByNameOrPath("apriltag");
+  CameraModel camera = CameraModel::defaultCamera();
+  Workcell cell = Workcell::standard();
+  Pose oMd = lookAt(Eigen::Vector3d(0.01, -0.005, 0.16), Eigen::Vector3d::Zero(), 0.2);
+  Pose oMc0 = lookAt(Eigen::Vector3d(0.03, 0.01, 0.19), Eigen::Vector3d::Zero(), 0.35);
+
+  UrEmulatorOptions emulatorOptions() const {
+    UrEmulatorOptions o;
+    o.rtdePort = o.scriptPort = 0;
+    o.arm.object = object;
+    o.arm.bMo = cell.bMo;
+    o.arm.eMc = cell.eMc;
+    return o;
+  }
+};
+
+TEST(ServoLoop, AnEpisodeThroughTheEmulatorConverges) {
+  Rig rig;
+  UrEmulator emulator(rig.emulatorOptions());
+  ASSERT_TRUE(emulator.arm().moveFlangeTo(rig.cell.flangeFor(rig.oMc0)));
+  UrDriverOptions d;
+  d.rtdePort = emulator.rtdePort();
+  d.scriptPort = emulator.scriptPort();
+  d.eMc = rig.cell.eMc;
+  UrDriver robot(d);
+  robot.connect();
+  auto camera = makeCameraSource("sim", rig.camera, SimulatedCameraSetup{&robot, rig.object, rig.cell, SceneStyle{"lab", 1, {}}});
+  auto observer = makeObserver("apriltag", rig.object, rig.camera);
+  auto controller = makeController("pbvs", {rig.camera, rig.object, 1.0});
+  ServoLoop loop(robot, *camera, *observer, *controller, rig.object, rig.camera);
+  const ServoLoopResult r = loop.run(desiredFromPose(rig.object, rig.camera, rig.oMd), ServoLoopOptions{});
+  EXPECT_TRUE(r.converged) << r.endReason << ": " << r.message;
+  EXPECT_GT(r.steps, 5);
+  const Pose oMcFinal = rig.cell.cameraInObject(emulator.arm().state().bMe);
+  const PoseError error = poseError(rig.oMd, oMcFinal);
+  EXPECT_LT(error.teCm, 1.0);
+  EXPECT_LT(error.reRad, 0.05);
+  EXPECT_LT(r.latencyMeanMs, 100.0);
+}
+
+TEST(ServoLoop, ADroppedConnectionEndsTheLoopWithAClearError) {
+  Rig rig;
+  UrEmulatorOptions e = rig.emulatorOptions();
+  e.dropAfterSeconds = 0.8;
+  UrEmulator emulator(e);
+  ASSERT_TRUE(emulator.arm().moveFlangeTo(rig.cell.flangeFor(rig.oMc0)));
+  UrDriverOptions d;
+  d.rtdePort = emulator.rtdePort();
+  d.scriptPort = emulator.scriptPort();
+  d.eMc = rig.cell.eMc;
+  d.reconnectInterval = 5.0;  // stays down for the rest of the test
+  UrDriver robot(d);
+  robot.connect();
+  auto camera = makeCameraSource("sim", rig.camera, SimulatedCameraSetup{&robot, rig.object, rig.cell, SceneStyle{"plain", 0, {}}});
+  auto observer = makeObserver("gt", rig.object, rig.camera);
+  auto controller = makeController("pbvs", {rig.camera, rig.object, 0.2});
+  ServoLoop loop(robot, *camera, *observer, *controller, rig.object, rig.camera);
+  const ServoLoopResult r = loop.run(desiredFromPose(rig.object, rig.camera, rig.oMd), ServoLoopOptions{});
+  EXPECT_FALSE(r.converged);
+  EXPECT_EQ(r.endReason, "robot");
+  EXPECT_NE(r.message.find("connection lost"), std::string::npos) << r.message;
+  std::this_thread::sleep_for(std::chrono::milliseconds(300));
+  EXPECT_LT(emulator.arm().state().tcpSpeed.norm(), 1e-9);
+}
+
+}  // namespace
+}  // namespace hyperservo
