@@ -9,6 +9,7 @@ add_executable(hyperservo
   gui_command.cpp
   render_command.cpp
   detect_command.cpp
+  robot_commands.cpp
 )
 target_link_libraries(hyperservo PRIVATE hyperservo::core hyperservo::widgets)
 target_compile_options(hyperservo PRIVATE -Wall -Wextra)

@@ -33,6 +33,8 @@ int runBench(int argc, char** argv);
 int runGui(int argc, char** argv);
 int runRender(int argc, char** argv);
 int runDetect(int argc, char** argv);
+int runEmulateUr(int argc, char** argv);
+int runServo(int argc, char** argv);
 void printUsage();
 
 }  // namespace hyperservo::cli

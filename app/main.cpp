@@ -2,6 +2,7 @@
 
 #include "commands.h"
 
+#include "robot/robot.h"
 #include "util/errors.h"
 
 #include <cstring>
@@ -49,6 +50,16 @@ void printUsage() {
       "  detect   keypoints and PnP pose cMo of the object in one image\n"
       "           --observer gt|apriltag --object NAME|FILE --image FILE [--camera FILE]\n"
       "           [--camera-pose FILE (gt)] [--json]; exit 1 when the object is not found\n"
+      "  servo    the live loop at 10 Hz: image -> observer -> controller -> robot\n"
+      "           --robot sim|ur://HOST[:RTDE_PORT] [--script-port 30002] --camera sim|v4l2:N|file:PATH|folder:PATH\n"
+      "           --object NAME|FILE --controller NAME [--model FILE] [--observer gt|apriltag|neural]\n"
+      "           [--observer-model FILE] [--desired-pose FILE | --desired-image FILE] [--seed S --episode I]\n"
+      "           [--steps 600] [--rate 10] [--lambda 0.4] [--intrinsics FILE] [--hand-eye FILE]\n"
+      "           [--scene lab|unseen] [--out DIR]; exit 0 converged, 1 not, 130 Ctrl-C (robot stopped)\n"
+      "  emulate-ur   a UR controller on loopback: RTDE and URScript, backed by the simulated UR5\n"
+      "           [--host 127.0.0.1] [--rtde-port 30004] [--script-port 30002] [--object NAME] [--seed S --episode I]\n"
+      "           faults: [--drop-after S] [--protective-stop-after S] [--delay-ms D] [--stale-after S]\n"
+      "           [--inputs-in-use NAME,...] [--duration S] [--quiet]\n"
       "  gui      the workbench (also: hyperservo with no arguments)\n"
       "           [--project DIR | --sample]  a project folder, or the sample in ~/HyperServo\n"
       "           [--headless --screenshot DIR]  one PNG per page, no display needed\n"
@@ -83,11 +94,16 @@ int main(int argc, char** argv) {
     if (command == "gui") return cli::runGui(argc - 2, argv + 2);
     if (command == "render") return cli::runRender(argc - 2, argv + 2);
     if (command == "detect") return cli::runDetect(argc - 2, argv + 2);
+    if (command == "emulate-ur") return cli::runEmulateUr(argc - 2, argv + 2);
+    if (command == "servo") return cli::runServo(argc - 2, argv + 2);
     std::cerr << "hyperservo: unknown command \"" << command << "\"; see hyperservo --help\n";
     return 2;
   } catch (const InputError& e) {
     std::cerr << "hyperservo " << command << ": " << e.what() << "\n";
     return 2;
+  } catch (const RobotError& e) {
+    std::cerr << "hyperservo " << command << ": robot: " << e.what() << "\n";
+    return 1;
   } catch (const std::exception& e) {
     std::cerr << "hyperservo " << command << ": error: " << e.what() << "\n";
     return 1;

@@ -24,3 +24,9 @@ target_compile_definitions(render_detect_test PRIVATE HYPERSERVO_BINARY="$<TARGE
   HYPERSERVO_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 add_dependencies(render_detect_test hyperservo)
 gtest_discover_tests(render_detect_test DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 180)
+
+add_executable(servo_command_test servo_command_test.cpp)
+target_link_libraries(servo_command_test PRIVATE hyperservo::core GTest::gtest GTest::gtest_main)
+target_compile_definitions(servo_command_test PRIVATE HYPERSERVO_BINARY="$<TARGET_FILE:hyperservo>")
+add_dependencies(servo_command_test hyperservo)
+gtest_discover_tests(servo_command_test DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 180)
