@@ -39,6 +39,7 @@ add_subdirectory(core)
 find_package(Qt6 6.2 REQUIRED COMPONENTS Core Gui Widgets OpenGLWidgets Charts Concurrent)
 add_subdirectory(widgets)
 add_subdirectory(app)
+add_subdirectory(bench)
 
 install(DIRECTORY resources/ DESTINATION ${CMAKE_INSTALL_DATADIR}/hyperservo)
 

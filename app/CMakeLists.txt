@@ -10,6 +10,7 @@ add_executable(hyperservo
   render_command.cpp
   detect_command.cpp
   robot_commands.cpp
+  calibrate_command.cpp
 )
 target_link_libraries(hyperservo PRIVATE hyperservo::core hyperservo::widgets)
 target_compile_options(hyperservo PRIVATE -Wall -Wextra)

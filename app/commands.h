@@ -35,6 +35,7 @@ int runRender(int argc, char** argv);
 int runDetect(int argc, char** argv);
 int runEmulateUr(int argc, char** argv);
 int runServo(int argc, char** argv);
+int runCalibrate(int argc, char** argv);
 void printUsage();
 
 }  // namespace hyperservo::cli

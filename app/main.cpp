@@ -60,6 +60,12 @@ void printUsage() {
       "           [--host 127.0.0.1] [--rtde-port 30004] [--script-port 30002] [--object NAME] [--seed S --episode I]\n"
       "           faults: [--drop-after S] [--protective-stop-after S] [--delay-ms D] [--stale-after S]\n"
       "           [--inputs-in-use NAME,...] [--duration S] [--quiet]\n"
+      "  calibrate camera    intrinsics from chessboard images -> camera JSON\n"
+      "           --images DIR --board 9x6 (inner corners) --square 0.025 (m) --out camera.json\n"
+      "  calibrate hand-eye  eMc from flange poses and views of a fixed chessboard\n"
+      "           --images DIR --poses FILE.jsonl ({\"image\", \"bMe\" | \"tcp_pose\"} per line)\n"
+      "           --intrinsics camera.json --board 9x6 --square 0.025\n"
+      "           [--method tsai|park|horaud|andreff|daniilidis] --out hand_eye.json (for servo --hand-eye)\n"
       "  gui      the workbench (also: hyperservo with no arguments)\n"
       "           [--project DIR | --sample]  a project folder, or the sample in ~/HyperServo\n"
       "           [--headless --screenshot DIR]  one PNG per page, no display needed\n"
@@ -96,6 +102,7 @@ int main(int argc, char** argv) {
     if (command == "detect") return cli::runDetect(argc - 2, argv + 2);
     if (command == "emulate-ur") return cli::runEmulateUr(argc - 2, argv + 2);
     if (command == "servo") return cli::runServo(argc - 2, argv + 2);
+    if (command == "calibrate") return cli::runCalibrate(argc - 2, argv + 2);
     std::cerr << "hyperservo: unknown command \"" << command << "\"; see hyperservo --help\n";
     return 2;
   } catch (const InputError& e) {

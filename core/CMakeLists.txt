@@ -42,6 +42,7 @@ add_library(hyperservo_core
   robot/ur_driver.cpp
   robot/camera_source.cpp
   robot/servo_loop.cpp
+  robot/calibration.cpp
   util/json_io.cpp
   util/resources.cpp
 )

@@ -1,0 +1,3 @@
+# Benchmarks: figures for the README, never timed tests.
+add_executable(robot_bench robot_bench.cpp)
+target_link_libraries(robot_bench PRIVATE hyperservo::core)

@@ -1,0 +1,193 @@
+#include "robot/calibration.h"
+
+#include "util/errors.h"
+
+#include <opencv2/calib3d.hpp>
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
+
+#include <cmath>
+
+namespace hyperservo {
+
+ChessboardSpec ChessboardSpec::parse(const std::string& size, double squareMeters, const std::string& flag) {
+  ChessboardSpec b;
+  const std::size_t x = size.find('x');
+  try {
+    std::size_t used = 0;
+    if (x == std::string::npos) throw std::invalid_argument(size);
+    b.columns = std::stoi(size.substr(0, x), &used);
+    if (used != x) throw std::invalid_argument(size);
+    b.rows = std::stoi(size.substr(x + 1), &used);
+    if (used != size.size() - x - 1) throw std::invalid_argument(size);
+  } catch (const std::exception&) {
+    throw InputError(flag + ": expected COLUMNSxROWS of inner corners (e.g. 9x6), got \"" + size + "\"");
+  }
+  if (b.columns < 3 || b.rows < 3) throw InputError(flag + ": at least 3x3 inner corners, got \"" + size + "\"");
+  if (!(squareMeters > 0)) throw InputError("--square: expected a positive size in metres");
+  b.squareMeters = squareMeters;
+  return b;
+}
+
+namespace {
+
+std::vector<cv::Point3f> boardPoints(const ChessboardSpec& board) {
+  std::vector<cv::Point3f> points;
+  for (int r = 0; r < board.rows; ++r)
+    for (int c = 0; c < board.columns; ++c)
+      points.emplace_back(static_cast<float>(c * board.squareMeters), static_cast<float>(r * board.squareMeters), 0.0f);
+  return points;
+}
+
+std::optional<std::vector<cv::Point2f>> detect(const std::string& file, const ChessboardSpec& board, cv::Size& size) {
+  const cv::Mat gray = cv::imread(file, cv::IMREAD_GRAYSCALE);
+  if (gray.empty()) throw InputError(file + ": cannot read the image");
+  size = gray.size();
+  std::vector<cv::Point2f> corners;
+  const cv::Size pattern(board.columns, board.rows);
+  if (!cv::findChessboardCorners(gray, pattern, corners, cv::CALIB_CB_ADAPTIVE_THRESH | cv::CALIB_CB_NORMALIZE_IMAGE)) {
+    return std::nullopt;
+  }
+  cv::cornerSubPix(gray, corners, cv::Size(5, 5), cv::Size(-1, -1),
+                   cv::TermCriteria(cv::TermCriteria::EPS + cv::TermCriteria::COUNT, 50, 1e-3));
+  return corners;
+}
+
+cv::Mat toCv(const Eigen::Matrix3d& R) {
+  cv::Mat m(3, 3, CV_64F);
+  for (int i = 0; i < 3; ++i)
+    for (int j = 0; j < 3; ++j) m.at<double>(i, j) = R(i, j);
+  return m;
+}
+
+cv::Mat toCv(const Eigen::Vector3d& t) { return (cv::Mat_<double>(3, 1) << t.x(), t.y(), t.z()); }
+
+}  // namespace
+
+std::optional<std::vector<Eigen::Vector2d>> findChessboard(const std::string& imageFile, const ChessboardSpec& board,
+                                                           int* width, int* height) {
+  cv::Size size;
+  const auto corners = detect(imageFile, board, size);
+  if (width) *width = size.width;
+  if (height) *height = size.height;
+  if (!corners) return std::nullopt;
+  std::vector<Eigen::Vector2d> out;
+  for (const auto& p : *corners) out.emplace_back(p.x, p.y);
+  return out;
+}
+
+IntrinsicsResult calibrateIntrinsics(const std::vector<std::string>& imageFiles, const ChessboardSpec& board) {
+  IntrinsicsResult result;
+  std::vector<std::vector<cv::Point3f>> objectPoints;
+  std::vector<std::vector<cv::Point2f>> imagePoints;
+  cv::Size size;
+  for (const std::string& file : imageFiles) {
+    cv::Size s;
+    const auto corners = detect(file, board, s);
+    if (size.area() == 0) size = s;
+    if (s != size) {
+      throw InputError(file + ": is " + std::to_string(s.width) + "x" + std::to_string(s.height) + ", the first image " +
+                       std::to_string(size.width) + "x" + std::to_string(size.height));
+    }
+    if (!corners) {
+      result.rejected.push_back(file);
+      continue;
+    }
+    imagePoints.push_back(*corners);
+    objectPoints.push_back(boardPoints(board));
+  }
+  if (imagePoints.size() < 3) {
+    throw InputError("calibration: the " + std::to_string(board.columns) + "x" + std::to_string(board.rows) +
+                     " board was found in " + std::to_string(imagePoints.size()) + " of " + std::to_string(imageFiles.size()) +
+                     " images; at least 3 are needed");
+  }
+  cv::Mat K, distortion;
+  std::vector<cv::Mat> rvecs, tvecs;
+  result.rmsPx = cv::calibrateCamera(objectPoints, imagePoints, size, K, distortion, rvecs, tvecs);
+  result.imagesUsed = static_cast<int>(imagePoints.size());
+  CameraModel& c = result.camera;
+  c.width = size.width;
+  c.height = size.height;
+  c.fx = K.at<double>(0, 0);
+  c.fy = K.at<double>(1, 1);
+  c.cx = K.at<double>(0, 2);
+  c.cy = K.at<double>(1, 2);
+  for (int i = 0; i < 5 && i < static_cast<int>(distortion.total()); ++i) c.distortion[static_cast<std::size_t>(i)] = distortion.at<double>(i);
+  return result;
+}
+
+std::vector<std::string> handEyeMethods() { return {"tsai", "park", "horaud", "andreff", "daniilidis"}; }
+
+HandEyeResult solveHandEye(const std::vector<Pose>& bMe, const std::vector<Pose>& cMt, const std::string& method) {
+  static const std::pair<const char*, cv::HandEyeCalibrationMethod> methods[] = {
+      {"tsai", cv::CALIB_HAND_EYE_TSAI},       {"park", cv::CALIB_HAND_EYE_PARK},
+      {"horaud", cv::CALIB_HAND_EYE_HORAUD},   {"andreff", cv::CALIB_HAND_EYE_ANDREFF},
+      {"daniilidis", cv::CALIB_HAND_EYE_DANIILIDIS}};
+  std::optional<cv::HandEyeCalibrationMethod> chosen;
+  for (const auto& [name, m] : methods)
+    if (method == name) chosen = m;
+  if (!chosen) throw InputError("--method: expected tsai, park, horaud, andreff or daniilidis, got \"" + method + "\"");
+  if (bMe.size() != cMt.size()) throw InputError("hand-eye: " + std::to_string(bMe.size()) + " robot poses for " + std::to_string(cMt.size()) + " views");
+  if (bMe.size() < 3) throw InputError("hand-eye: at least 3 views are needed, got " + std::to_string(bMe.size()));
+  std::vector<cv::Mat> Rg, tg, Rt, tt;
+  for (std::size_t i = 0; i < bMe.size(); ++i) {
+    Rg.push_back(toCv(Eigen::Matrix3d(bMe[i].linear())));
+    tg.push_back(toCv(Eigen::Vector3d(bMe[i].translation())));
+    Rt.push_back(toCv(Eigen::Matrix3d(cMt[i].linear())));
+    tt.push_back(toCv(Eigen::Vector3d(cMt[i].translation())));
+  }
+  cv::Mat R, t;
+  cv::calibrateHandEye(Rg, tg, Rt, tt, R, t, *chosen);
+  HandEyeResult result;
+  result.method = method;
+  result.views = static_cast<int>(bMe.size());
+  for (int i = 0; i < 3; ++i) {
+    for (int j = 0; j < 3; ++j) result.eMc.linear()(i, j) = R.at<double>(i, j);
+    result.eMc.translation()(i) = t.at<double>(i);
+  }
+  // Re-orthonormalise (the solvers return a rotation up to numerics).
+  const Eigen::JacobiSVD<Eigen::Matrix3d> svd(result.eMc.linear(), Eigen::ComputeFullU | Eigen::ComputeFullV);
+  result.eMc.linear() = svd.matrixU() * svd.matrixV().transpose();
+  // Spread of bMt over the views.
+  std::vector<Pose> targets;
+  Eigen::Vector3d mean = Eigen::Vector3d::Zero();
+  for (std::size_t i = 0; i < bMe.size(); ++i) {
+    targets.push_back(bMe[i] * result.eMc * cMt[i]);
+    mean += targets.back().translation();
+  }
+  mean /= static_cast<double>(targets.size());
+  for (const Pose& T : targets) {
+    result.translationSpreadMm = std::max(result.translationSpreadMm, 1000.0 * (T.translation() - mean).norm());
+    result.rotationSpreadDeg = std::max(result.rotationSpreadDeg, rotationAngle(targets[0].inverse() * T) * 180.0 / M_PI);
+  }
+  return result;
+}
+
+HandEyeResult calibrateHandEyeFromImages(const std::vector<Pose>& bMe, const std::vector<std::string>& imageFiles,
+                                         const CameraModel& camera, const ChessboardSpec& board, const std::string& method) {
+  if (bMe.size() != imageFiles.size()) {
+    throw InputError("hand-eye: " + std::to_string(bMe.size()) + " robot poses for " + std::to_string(imageFiles.size()) + " images");
+  }
+  cv::Mat K = toCv(camera.intrinsicMatrix());
+  cv::Mat distortion(1, 5, CV_64F);
+  for (int i = 0; i < 5; ++i) distortion.at<double>(i) = camera.distortion[static_cast<std::size_t>(i)];
+  std::vector<Pose> cMt;
+  for (const std::string& file : imageFiles) {
+    cv::Size size;
+    const auto corners = detect(file, board, size);
+    if (!corners) throw InputError(file + ": the chessboard is not found");
+    cv::Mat rvec, tvec;
+    cv::solvePnP(boardPoints(board), *corners, K, distortion, rvec, tvec);
+    cv::Mat R;
+    cv::Rodrigues(rvec, R);
+    Pose T = Pose::Identity();
+    for (int i = 0; i < 3; ++i) {
+      for (int j = 0; j < 3; ++j) T.linear()(i, j) = R.at<double>(i, j);
+      T.translation()(i) = tvec.at<double>(i);
+    }
+    cMt.push_back(T);
+  }
+  return solveHandEye(bMe, cMt, method);
+}
+
+}  // namespace hyperservo
