@@ -9,6 +9,7 @@ add_library(hyperservo_widgets
   new_project_dialog.cpp
   sample_project.cpp
   scene_view_3d.cpp
+  robot_page.cpp
   servo_page.cpp
   time_series_chart.cpp
   train_page.cpp

@@ -3,6 +3,7 @@
 #include "annotate_page.h"
 #include "new_project_dialog.h"
 #include "scene_view_3d.h"
+#include "robot_page.h"
 #include "servo_page.h"
 #include "train_page.h"
 
@@ -40,6 +41,8 @@ MainWindow::MainWindow(QWidget* parent) : QMainWindow(parent) {
   pages_->addTab(annotate_, tr("Annotate"));
   pages_->addTab(servo_, tr("Servo"));
   pages_->addTab(train_, tr("Train"));
+  robot_ = new RobotPage(this);
+  pages_->addTab(robot_, tr("Robot"));
   setCentralWidget(pages_);
 
   QMenu* file = menuBar()->addMenu(tr("&File"));
@@ -75,6 +78,7 @@ MainWindow::MainWindow(QWidget* parent) : QMainWindow(parent) {
   connect(annotate_, &AnnotatePage::errorOccurred, this, [this](const QString& m) { statusBar()->showMessage(m, 8000); });
   connect(servo_, &ServoPage::statusChanged, this, [this](const QString& m) { statusBar()->showMessage(m, 5000); });
   connect(servo_, &ServoPage::errorOccurred, this, [this](const QString& m) { statusBar()->showMessage(m, 8000); });
+  connect(robot_, &RobotPage::statusChanged, this, [this](const QString& m) { statusBar()->showMessage(m, 8000); });
   connect(train_, &TrainPage::statusChanged, this, [this](const QString& m) { statusBar()->showMessage(m, 8000); });
   connect(train_, &TrainPage::projectChanged, this, [this](const Project& p) {
     project_ = p;
@@ -91,7 +95,7 @@ MainWindow::MainWindow(QWidget* parent) : QMainWindow(parent) {
 
 MainWindow::~MainWindow() = default;
 
-QStringList MainWindow::pageNames() const { return {"annotate", "servo", "train"}; }
+QStringList MainWindow::pageNames() const { return {"annotate", "servo", "train", "robot"}; }
 
 bool MainWindow::openProject(const QString& folder, bool quiet) {
   try {
@@ -133,7 +137,8 @@ void MainWindow::openProjectDialog() {
 
 void MainWindow::emergencyStop() {
   servo_->stop();
-  statusBar()->showMessage(tr("STOP: playback halted"), 5000);
+  robot_->stop();
+  statusBar()->showMessage(tr("STOP: playback halted, robot stopped"), 5000);
 }
 
 QStringList MainWindow::recentProjects() { return QSettings(kOrganization, kApplication).value("recentProjects").toStringList(); }
@@ -163,6 +168,8 @@ QStringList MainWindow::saveScreenshots(const QString& dir) {
   QDir().mkpath(dir);
   QStringList written;
   const QStringList names = pageNames();
+  // The Robot page shows the simulated UR5 connected, with its camera's view.
+  if (!robot_->isConnected()) robot_->connectRobot();
   for (int i = 0; i < pages_->count(); ++i) {
     pages_->setCurrentIndex(i);
     QApplication::processEvents();

@@ -1,5 +1,5 @@
 #pragma once
-// The workbench: a project's Annotate, Servo and Train pages, a status bar,
+// The workbench: a project's Annotate, Servo, Train and Robot pages, a status bar,
 // recent projects and window state kept with QSettings, and a STOP action
 // (Esc) that halts all motion from every page.
 //
@@ -19,6 +19,7 @@ class QTabWidget;
 namespace hyperservo {
 
 class AnnotatePage;
+class RobotPage;
 class ServoPage;
 class TrainPage;
 
@@ -38,9 +39,10 @@ class MainWindow : public QMainWindow {
   AnnotatePage* annotatePage() const { return annotate_; }
   ServoPage* servoPage() const { return servo_; }
   TrainPage* trainPage() const { return train_; }
+  RobotPage* robotPage() const { return robot_; }
   QTabWidget* pages() const { return pages_; }
   QStringList pageNames() const;
-  // One PNG per page into `dir` (annotate.png, servo.png, train.png).
+  // One PNG per page into `dir` (annotate.png, servo.png, train.png, robot.png).
   QStringList saveScreenshots(const QString& dir);
 
   static QStringList recentProjects();
@@ -60,6 +62,7 @@ class MainWindow : public QMainWindow {
   AnnotatePage* annotate_ = nullptr;
   ServoPage* servo_ = nullptr;
   TrainPage* train_ = nullptr;
+  RobotPage* robot_ = nullptr;
   QMenu* recentMenu_ = nullptr;
   QLabel* projectLabel_ = nullptr;
   QLabel* progressLabel_ = nullptr;

@@ -73,6 +73,7 @@ ServoLoopResult ServoLoop::run(const DesiredObservation& desired, const ServoLoo
       finish("camera_ended", camera_.name() + ": no more frames");
       break;
     }
+    if (onFrame_) onFrame_(*image);
     const std::optional<Pose> truth = camera_.lastTruePose();
     const Observation seen = observer_.observe({&*image, truth});
     StepRecord record;

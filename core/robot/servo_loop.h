@@ -13,6 +13,7 @@
 #include "control/controller.h"
 #include "eval/episode_runner.h"
 #include "geometry/camera.h"
+#include "render/image.h"
 #include "scene/object_model.h"
 
 #include <atomic>
@@ -56,6 +57,8 @@ class ServoLoop {
             CameraModel cameraModel);
   // onStep returns false to stop. The robot is halted when the loop ends
   // (stop() latched when interrupted).
+  // Called with every camera frame, before it is observed (a live view).
+  void setFrameCallback(std::function<void(const RgbImage&)> onFrame) { onFrame_ = std::move(onFrame); }
   ServoLoopResult run(const DesiredObservation& desired, const ServoLoopOptions& options,
                       const std::function<bool(const StepRecord&)>& onStep = {},
                       const std::atomic<bool>* interrupt = nullptr);
@@ -67,6 +70,7 @@ class ServoLoop {
   Controller& controller_;
   ObjectModel object_;
   CameraModel cameraModel_;
+  std::function<void(const RgbImage&)> onFrame_;
 };
 
 }  // namespace hyperservo

@@ -19,7 +19,7 @@ TEST(GuiCommand, HeadlessScreenshotsOfEveryPageOnTheSampleProject) {
   const fs::path dir = test_support::scratchFolder("hyperservo_shots");
   const CommandResult r = hyperservo("gui --headless --screenshot " + dir.string());
   ASSERT_EQ(r.exitCode, 0) << r.err;
-  for (const char* page : {"annotate", "servo", "train"}) EXPECT_TRUE(isPng(dir / (std::string(page) + ".png"))) << page;
+  for (const char* page : {"annotate", "servo", "train", "robot"}) EXPECT_TRUE(isPng(dir / (std::string(page) + ".png"))) << page;
 }
 
 TEST(GuiCommand, HeadlessScreenshotsOfAGivenProject) {

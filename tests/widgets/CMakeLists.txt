@@ -13,6 +13,7 @@ hyperservo_widget_test(keypoint_image_view_test)
 hyperservo_widget_test(annotate_page_test)
 hyperservo_widget_test(servo_page_test)
 hyperservo_widget_test(train_page_test)
+hyperservo_widget_test(robot_page_test)
 target_compile_definitions(train_page_test PRIVATE HYPERSERVO_BINARY="$<TARGET_FILE:hyperservo>")
 add_dependencies(train_page_test hyperservo)
 
