@@ -31,6 +31,7 @@ add_library(hyperservo_core
   train/controller_trainer.cpp
   train/run_index.cpp
   train/observer_trainer.cpp
+  train/observer_augmentation.cpp
   robot/robot.cpp
   robot/ur5_kinematics.cpp
   robot/simulated_ur5.cpp

@@ -4,6 +4,7 @@
 #include "eval/episode_sampler.h"
 #include "nn/observer_network.h"
 #include "render/image.h"
+#include "train/observer_augmentation.h"
 #include "train/optimizer_checkpoint.h"
 #include "util/errors.h"
 #include "util/json_io.h"
@@ -23,11 +24,6 @@ namespace {
 namespace fs = std::filesystem;
 using Clock = std::chrono::steady_clock;
 
-struct Sample {
-  cv::Mat image;                           // input size, RGB
-  std::vector<cv::Point2f> keypoints;      // input pixels
-  std::vector<bool> labeled;
-};
 
 struct Batch {
   torch::Tensor images, targets, mask;  // [B,3,H,W], [B,n,2] input pixels, [B,n]
@@ -37,68 +33,7 @@ cv::Mat toMat(const RgbImage& image) {
   return cv::Mat(image.height, image.width, CV_8UC3, const_cast<std::uint8_t*>(image.data.data())).clone();
 }
 
-// A random homography about the image centre: rotation, scale, shift and a
-// little perspective.
-cv::Mat randomHomography(SeededRandom& r, int w, int h) {
-  const double angle = r.uniform(-0.35, 0.35), scale = r.uniform(0.8, 1.2);
-  const double tx = r.uniform(-0.12, 0.12) * w, ty = r.uniform(-0.12, 0.12) * h;
-  const double c = std::cos(angle) * scale, s = std::sin(angle) * scale;
-  const cv::Matx33d toCentre(1, 0, -w / 2.0, 0, 1, -h / 2.0, 0, 0, 1);
-  const cv::Matx33d similarity(c, -s, tx, s, c, ty, 0, 0, 1);
-  const cv::Matx33d perspective(1, 0, 0, 0, 1, 0, r.uniform(-3e-4, 3e-4), r.uniform(-3e-4, 3e-4), 1);
-  const cv::Matx33d back(1, 0, w / 2.0, 0, 1, h / 2.0, 0, 0, 1);
-  return cv::Mat(back * perspective * similarity * toCentre);
-}
-
-// A procedural background for replacement: a colour gradient with blobs.
-cv::Mat randomBackground(SeededRandom& r, int w, int h) {
-  cv::Mat small(6, 8, CV_8UC3);
-  for (int y = 0; y < small.rows; ++y)
-    for (int x = 0; x < small.cols; ++x)
-      small.at<cv::Vec3b>(y, x) = cv::Vec3b(static_cast<uchar>(r.uniform(0, 255)), static_cast<uchar>(r.uniform(0, 255)),
-                                            static_cast<uchar>(r.uniform(0, 255)));
-  cv::Mat big;
-  cv::resize(small, big, cv::Size(w, h), 0, 0, cv::INTER_CUBIC);
-  cv::Mat noise(h, w, CV_8UC3);
-  cv::randn(noise, cv::Scalar::all(0), cv::Scalar::all(r.uniform(2, 20)));
-  return big + noise;
-}
-
-Sample augment(const Sample& in, SeededRandom& r) {
-  Sample out = in;
-  const int w = in.image.cols, h = in.image.rows;
-  cv::Mat image = in.image;
-  // Background replacement: keep the object (the keypoints' hull, widened), repaint the rest.
-  std::vector<cv::Point2f> labeled;
-  for (std::size_t k = 0; k < in.keypoints.size(); ++k)
-    if (in.labeled[k]) labeled.push_back(in.keypoints[k]);
-  if (labeled.size() >= 3 && r.uniform(0, 1) < 0.5) {
-    cv::Point2f centre(0, 0);
-    for (const auto& p : labeled) centre += p;
-    centre *= 1.0f / labeled.size();
-    std::vector<cv::Point2f> hull;
-    cv::convexHull(labeled, hull);
-    std::vector<cv::Point> widened;
-    for (const auto& p : hull) widened.emplace_back(centre + 1.6f * (p - centre));
-    cv::Mat mask = cv::Mat::zeros(h, w, CV_8U);
-    cv::fillConvexPoly(mask, widened, 255);
-    image = randomBackground(r, w, h);
-    in.image.copyTo(image, mask);
-  }
-  const cv::Mat H = randomHomography(r, w, h);
-  cv::warpPerspective(image, out.image, H, cv::Size(w, h), cv::INTER_LINEAR, cv::BORDER_REFLECT);
-  std::vector<cv::Point2f> moved;
-  cv::perspectiveTransform(in.keypoints, moved, H);
-  for (std::size_t k = 0; k < moved.size(); ++k) {
-    out.keypoints[k] = moved[k];
-    if (moved[k].x < 0 || moved[k].y < 0 || moved[k].x > w - 1 || moved[k].y > h - 1) out.labeled[k] = false;
-  }
-  // Light: gain and offset.
-  out.image.convertTo(out.image, -1, r.uniform(0.7, 1.3), r.uniform(-25, 25));
-  return out;
-}
-
-Batch makeBatch(const std::vector<Sample>& samples) {
+Batch makeBatch(const std::vector<ObserverSample>& samples) {
   const int64_t b = static_cast<int64_t>(samples.size());
   const int h = samples[0].image.rows, w = samples[0].image.cols;
   const int64_t n = static_cast<int64_t>(samples[0].keypoints.size());
@@ -169,7 +104,7 @@ ObserverTrainResult trainObserver(const ObserverTrainConfig& config, const Obser
 
   // Data: the labelled images of the file, by its split.
   const AnnotationSet annotations = AnnotationSet::loadCoco(config.annotationsFile, config.object);
-  std::vector<Sample> train, validation;
+  std::vector<ObserverSample> train, validation;
   for (int i = 0; i < annotations.size(); ++i) {
     const AnnotatedImage& a = annotations.image(i);
     if (a.labeledCount() == 0) continue;
@@ -177,7 +112,7 @@ ObserverTrainResult trainObserver(const ObserverTrainConfig& config, const Obser
     if (!isValidation && config.count > 0 && static_cast<int>(train.size()) >= config.count) continue;
     const std::string file = (fs::path(config.imagesDir) / a.file).string();
     const RgbImage image = loadCameraImage(file, config.camera);
-    Sample s;
+    ObserverSample s;
     cv::resize(toMat(image), s.image, cv::Size(spec.inputWidth, spec.inputHeight), 0, 0, cv::INTER_AREA);
     for (const KeypointLabel& k : a.keypoints) {
       // Camera pixel centres at integers -> input pixel centres at integers.
@@ -267,10 +202,10 @@ ObserverTrainResult trainObserver(const ObserverTrainConfig& config, const Obser
         stopping = true;
         break;
       }
-      std::vector<Sample> samples;
+      std::vector<ObserverSample> samples;
       for (std::size_t j = first; j < std::min(order.size(), first + config.batchSize); ++j) {
         const bool augmented = random.uniform(0, 1) < augmentShare;
-        samples.push_back(augmented ? augment(train[order[j]], random) : train[order[j]]);
+        samples.push_back(augmented ? augmentSample(train[order[j]], random) : train[order[j]]);
       }
       const Batch batch = makeBatch(samples);
       const LossTerms terms = observerLoss(net->forward(batch.images), batch, spec, config, toCamera);
@@ -293,7 +228,7 @@ ObserverTrainResult trainObserver(const ObserverTrainConfig& config, const Obser
       double lossTotal = 0, errorTotal = 0, count = 0;
       int validationBatches = 0;
       for (std::size_t first = 0; first < validation.size(); first += 16) {
-        std::vector<Sample> samples(validation.begin() + first, validation.begin() + std::min(validation.size(), first + 16));
+        std::vector<ObserverSample> samples(validation.begin() + first, validation.begin() + std::min(validation.size(), first + 16));
         const Batch batch = makeBatch(samples);
         const LossTerms terms = observerLoss(net->forward(batch.images), batch, spec, config, toCamera);
         lossTotal += terms.total.item<double>();
