@@ -3,8 +3,10 @@
 #include "progress.h"
 
 #include "nn/neural_controller.h"
+#include "render/image.h"
 #include "eval/evaluation.h"
 #include "train/controller_trainer.h"
+#include "train/e2e_trainer.h"
 #include "train/observer_trainer.h"
 #include "util/errors.h"
 #include "util/json_io.h"
@@ -36,6 +38,7 @@ int runTrainObserver(int argc, char** argv, const std::string& command) {
   config.batchSize = static_cast<int>(args.integer("--batch-size", config.batchSize, 1, 4096));
   config.learningRate = args.number("--lr", config.learningRate, 1e-8, 1.0);
   config.augment = !args.flag("--no-augment");
+  config.validateEvery = static_cast<int>(args.integer("--validate-every", 1, 1, 1000000));
   config.augmentAfterErrorPx = args.number("--augment-after-px", config.augmentAfterErrorPx, 0.0, 1e6);
   config.augmentWarmupEpochs = static_cast<int>(args.integer("--augment-warmup", config.augmentWarmupEpochs, 0, 1000000));
   const std::string schedule = args.value("--lr-schedule", "cosine");
@@ -61,7 +64,7 @@ int runTrainObserver(int argc, char** argv, const std::string& command) {
         if (reporter.jsonLines()) {
           reporter.event({{"event", "epoch"}, {"epoch", e.epoch}, {"epochs", e.epochs}, {"loss", e.loss},
                           {"validation_loss", e.validationLoss}, {"validation_error_px", e.validationErrorPx},
-                          {"wall_s", e.wallSeconds}});
+                          {"validated", e.validated}, {"wall_s", e.wallSeconds}});
         } else {
           reporter.update(e.epoch, e.epochs);
           if (mode != ProgressMode::None) {
@@ -81,17 +84,83 @@ int runTrainObserver(int argc, char** argv, const std::string& command) {
                           result.stopped);
 }
 
+// `train e2e`: stage 3, observer and controller fine-tuned together.
+int runTrainE2e(int argc, char** argv, const std::string& command) {
+  CliArgs args(argc, argv);
+  E2eTrainConfig config;
+  config.command = command;
+  config.controllerModel = args.required("--controller-model");
+  config.observerModel = args.required("--observer-model");
+  config.annotationsFile = args.required("--dataset");
+  config.imagesDir = args.value("--images", (std::filesystem::path(config.annotationsFile).parent_path() / "images").string());
+  config.object = ObjectModel::loadByNameOrPath(args.value("--object", "apriltag"));
+  config.camera = CameraModel::load(args.value("--camera", resourcePath("cameras/default.json")));
+  const std::string robot = args.value("--robot", "sim");
+  config.scene = args.value("--scene", "unseen");
+  const std::string backgrounds = args.value("--backgrounds", "");
+  config.epochs = static_cast<int>(args.integer("--epochs", config.epochs, 1, 100000));
+  config.stepsPerEpoch = static_cast<int>(args.integer("--steps-per-epoch", config.stepsPerEpoch, 1, 10000000));
+  config.iterationsPerEpoch = static_cast<int>(args.integer("--iterations", config.iterationsPerEpoch, 1, 10000000));
+  config.ncBatch = static_cast<int>(args.integer("--nc-batch", config.ncBatch, 1, 65536));
+  config.noBatch = static_cast<int>(args.integer("--no-batch", config.noBatch, 1, 256));
+  config.e2eBatch = static_cast<int>(args.integer("--e2e-batch", config.e2eBatch, 1, 256));
+  config.weightE2e = args.number("--e2e-weight", config.weightE2e, 0.0, 1e9);
+  config.weightNo = args.number("--no-weight", config.weightNo, 0.0, 1e9);
+  config.weightNc = args.number("--nc-weight", config.weightNc, 0.0, 1e9);
+  config.learningRate = args.number("--lr", config.learningRate, 1e-9, 1.0);
+  config.beta0 = args.number("--beta", config.beta0, 0.0, 1.0);
+  config.seed = static_cast<std::uint64_t>(args.integer("--seed", static_cast<long long>(config.seed), 0, 1LL << 62));
+  config.threads = static_cast<int>(args.integer("--threads", 0, 0, 1024));
+  config.resume = args.flag("--resume");
+  config.outDir = args.required("--out");
+  const ProgressMode mode = parseProgressMode(args.value("--progress", "bar"));
+  args.finish();
+  if (robot != "sim") {
+    throw InputError("--robot " + robot + ": stage 3 collects in simulation here (sim); a real robot's collection through "
+                     "`hyperservo servo` is not wired to the trainer yet");
+  }
+  if (!backgrounds.empty()) config.backgroundImages = listBackgroundImages(backgrounds);
+  ProgressReporter reporter(mode, "train e2e");
+  InterruptGuard interrupts;
+  const E2eTrainResult result = trainEndToEnd(
+      config,
+      [&](const E2eEpochLog& e) {
+        const nlohmann::json j = {{"event", "epoch"}, {"epoch", e.epoch}, {"epochs", e.epochs}, {"loss", e.lossNc + e.lossNo + e.lossE2e},
+                                  {"loss_nc", e.lossNc}, {"loss_no", e.lossNo}, {"loss_e2e", e.lossE2e},
+                                  {"validation_e2e", e.validationE2e}, {"collect_success_rate", e.collectSuccessRate},
+                                  {"pairs", e.pairs}, {"wall_s", e.wallSeconds}};
+        if (reporter.jsonLines()) {
+          reporter.event(j);
+        } else {
+          reporter.update(e.epoch, e.epochs);
+          if (mode != ProgressMode::None) {
+            std::fprintf(stderr, "\nepoch %d/%d  L_NC %.3g  L_NO %.3g  L_E2E %.3g  validation E2E %.3g  collection SR %.0f %%  (%.0f s)%s\n",
+                         e.epoch, e.epochs, e.lossNc, e.lossNo, e.lossE2e, e.validationE2e, 100.0 * e.collectSuccessRate,
+                         e.wallSeconds, e.best ? "  best" : "");
+          }
+        }
+        return !InterruptGuard::requested();
+      },
+      &InterruptGuard::flag());
+  reporter.finish();
+  return reporter.conclude({{"epochs_done", result.epochsDone}, {"best_validation_e2e", result.bestValidationE2e},
+                            {"best_controller", result.bestControllerPath}, {"best_observer", result.bestObserverPath},
+                            {"out", config.outDir}},
+                           result.stopped);
+}
+
 }  // namespace
 
 int runTrain(int argc, char** argv) {
   const std::string what = argc >= 1 ? argv[0] : "";
-  if (what != "controller" && what != "observer") {
-    throw InputError("train: expected \"train controller\" or \"train observer\" (e2e comes with stage 3)");
+  if (what != "controller" && what != "observer" && what != "e2e") {
+    throw InputError("train: expected \"train controller\", \"train observer\" or \"train e2e\"");
   }
   // The command line, frozen into the run's config and its model files.
   std::string command = "hyperservo train";
   for (int i = 0; i < argc; ++i) command += std::string(" ") + argv[i];
   if (what == "observer") return runTrainObserver(argc - 1, argv + 1, command);
+  if (what == "e2e") return runTrainE2e(argc - 1, argv + 1, command);
   CliArgs args(argc - 1, argv + 1);
   ControllerTrainConfig config;
   config.command = command;

@@ -32,6 +32,8 @@ add_library(hyperservo_core
   train/run_index.cpp
   train/observer_trainer.cpp
   train/observer_augmentation.cpp
+  train/observer_loss.cpp
+  train/e2e_trainer.cpp
   robot/robot.cpp
   robot/ur5_kinematics.cpp
   robot/simulated_ur5.cpp

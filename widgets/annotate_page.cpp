@@ -1,7 +1,11 @@
 #include "annotate_page.h"
 
 #include "annotation_canvas.h"
+#include "observe/observer.h"
+#include "render/image.h"
 #include "util/errors.h"
+
+#include <filesystem>
 
 #include <QAbstractListModel>
 #include <QAction>
@@ -102,6 +106,7 @@ const char* kHelp =
     "U                next unlabelled image\n"
     "wheel, + / -     zoom;  middle drag or Space+drag: pan\n"
     "F                fit to window\n"
+    "P                predict the unlabelled keypoints with the project's observer\n"
     "Ctrl+Z / Ctrl+Shift+Z   undo / redo\n"
     "H or F1          show / hide this help";
 
@@ -126,6 +131,9 @@ AnnotatePage::AnnotatePage(QWidget* parent) : QWidget(parent) {
   auto* exportButton = new QPushButton(tr("Export COCO…"), this);
   auto* helpButton = new QPushButton(tr("Keys (H)"), this);
   auto* fitButton = new QPushButton(tr("Fit (F)"), this);
+  predictButton_ = new QPushButton(tr("Predict (P)"), this);
+  predictButton_->setToolTip(tr("The project's trained observer places the keypoints still unlabelled; correct them by dragging"));
+  predictButton_->setEnabled(false);
 
   auto* side = new QWidget(this);
   auto* sideLayout = new QVBoxLayout(side);
@@ -134,6 +142,7 @@ AnnotatePage::AnnotatePage(QWidget* parent) : QWidget(parent) {
   sideLayout->addWidget(imageInfo_);
   sideLayout->addWidget(progress_);
   sideLayout->addWidget(fitButton);
+  sideLayout->addWidget(predictButton_);
   sideLayout->addWidget(helpButton);
   sideLayout->addWidget(importButton);
   sideLayout->addWidget(exportButton);
@@ -164,6 +173,7 @@ AnnotatePage::AnnotatePage(QWidget* parent) : QWidget(parent) {
   connect(canvas_, &AnnotationCanvas::cycleRequested, this, &AnnotatePage::cycle);
   connect(canvas_, &AnnotationCanvas::keypointPicked, this, &AnnotatePage::selectKeypoint);
   connect(helpButton, &QPushButton::clicked, this, &AnnotatePage::toggleHelp);
+  connect(predictButton_, &QPushButton::clicked, this, [this] { predictCurrent(); });
   connect(fitButton, &QPushButton::clicked, canvas_, &AnnotationCanvas::fitToWindow);
   connect(importButton, &QPushButton::clicked, this, [this] {
     const QString file = QFileDialog::getOpenFileName(this, tr("Import COCO keypoints"), QString(), tr("COCO JSON (*.json)"));
@@ -195,6 +205,7 @@ AnnotatePage::AnnotatePage(QWidget* parent) : QWidget(parent) {
   addKey({Qt::Key_Delete, Qt::Key_Backspace}, [this] { removeCurrent(); });
   addKey({Qt::Key_F}, [this] { canvas_->fitToWindow(); });
   addKey({Qt::Key_H, Qt::Key_F1}, [this] { toggleHelp(); });
+  addKey({Qt::Key_P}, [this] { predictCurrent(); });
   addKey({Qt::Key_Plus, Qt::Key_Equal}, [this] { canvas_->zoomBy(1.25, QPointF(canvas_->width() / 2.0, canvas_->height() / 2.0)); });
   addKey({Qt::Key_Minus}, [this] { canvas_->zoomBy(0.8, QPointF(canvas_->width() / 2.0, canvas_->height() / 2.0)); });
   QAction* undoAction = undo_->createUndoAction(this, tr("Undo"));
@@ -218,6 +229,7 @@ void AnnotatePage::setProject(const Project& project) {
   const int before = set.size();
   for (const std::string& file : project.listImages()) set.addImage(file, project.camera.width, project.camera.height);
   project_ = project;
+  predictButton_->setEnabled(!project.observerModel.empty());
   hasProject_ = true;
   annotations_ = std::move(set);
   undo_->clear();
@@ -290,6 +302,44 @@ void AnnotatePage::selectKeypoint(int index) {
 void AnnotatePage::toggleHelp() {
   helpShown_ = !helpShown_;
   canvas_->setOverlayText(helpShown_ ? QString::fromUtf8(kHelp) : QString());
+}
+
+void AnnotatePage::setObserverModel(const std::string& model) {
+  project_.observerModel = model;
+  predictButton_->setEnabled(!model.empty());
+}
+
+int AnnotatePage::predictCurrent() {
+  if (image_ < 0) return 0;
+  const std::string model = project_.observerModelPath();
+  if (model.empty()) {
+    Q_EMIT errorOccurred(tr("predict: the project has no observer yet (train one on the Train page, stage 2)"));
+    return 0;
+  }
+  try {
+    if (!predictor_ || predictorModel_ != model) {
+      predictor_ = makeObserver("neural", project_.object, project_.camera, model);
+      predictorModel_ = model;
+    }
+    const std::string file = (std::filesystem::path(project_.imagesDir()) / annotations_.image(image_).file).string();
+    const RgbImage image = loadCameraImage(file, project_.camera);
+    const Observation seen = predictor_->observe({&image, std::nullopt});
+    const AnnotatedImage& labels = annotations_.image(image_);
+    int placed = 0;
+    undo_->beginMacro(tr("predict %1").arg(QString::fromStdString(labels.file)));
+    for (int k = 0; k < annotations_.keypointCount(); ++k) {
+      if (labels.keypoints[k].labeled() || seen.states[k] == Visibility::Unlabeled) continue;
+      edit(image_, k, {seen.pixels(2 * k), seen.pixels(2 * k + 1), Visibility::Visible},
+           tr("predict %1").arg(QString::fromStdString(project_.object.keypoints[k].name)));
+      ++placed;
+    }
+    undo_->endMacro();
+    if (placed == 0) Q_EMIT errorOccurred(tr("predict: nothing new (%1)").arg(QString::fromStdString(seen.message.empty() ? "every keypoint is labelled" : seen.message)));
+    return placed;
+  } catch (const std::exception& e) {
+    Q_EMIT errorOccurred(tr("predict: %1").arg(QString::fromUtf8(e.what())));
+    return 0;
+  }
 }
 
 void AnnotatePage::edit(int image, int keypoint, const KeypointLabel& label, const QString& text) {

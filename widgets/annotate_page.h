@@ -14,6 +14,7 @@
 #include <memory>
 
 class QLabel;
+class QPushButton;
 class QListView;
 class QListWidget;
 class QUndoStack;
@@ -21,6 +22,7 @@ class QUndoStack;
 namespace hyperservo {
 
 class AnnotationCanvas;
+class Observer;
 class ImageListModel;
 
 class AnnotatePage : public QWidget {
@@ -47,6 +49,14 @@ class AnnotatePage : public QWidget {
   // is not kept: import clears the undo history); export writes a copy.
   void importCoco(const QString& file);
   void exportCoco(const QString& file) const;
+
+  // Predict-then-correct: the project's observer (stage 2) on the current
+  // image places its predictions for the keypoints still unlabelled, as one
+  // undo step; they are then edited like clicks. Returns how many it placed
+  // (0 with a message when there is no observer or it finds nothing).
+  int predictCurrent();
+  // The project's observer changed (a stage-2 run chosen on the Train page).
+  void setObserverModel(const std::string& model);
 
   // Applies a label as an undoable command; the command's redo saves.
   void edit(int image, int keypoint, const KeypointLabel& label, const QString& text);
@@ -79,6 +89,9 @@ class AnnotatePage : public QWidget {
   QLabel* imageInfo_ = nullptr;
   QUndoStack* undo_ = nullptr;
   bool helpShown_ = false;
+  std::unique_ptr<Observer> predictor_;
+  std::string predictorModel_;
+  QPushButton* predictButton_ = nullptr;
 };
 
 }  // namespace hyperservo

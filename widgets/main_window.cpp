@@ -83,6 +83,7 @@ MainWindow::MainWindow(QWidget* parent) : QMainWindow(parent) {
   connect(train_, &TrainPage::projectChanged, this, [this](const Project& p) {
     project_ = p;
     servo_->setProject(p);
+    annotate_->setObserverModel(p.observerModel);
   });
   connect(pages_, &QTabWidget::currentChanged, this, [](int index) { QSettings(kOrganization, kApplication).setValue("page", index); });
 

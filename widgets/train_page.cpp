@@ -5,6 +5,7 @@
 #include "train/run_index.h"
 #include "util/json_io.h"
 
+#include <QCheckBox>
 #include <QComboBox>
 #include <QCoreApplication>
 #include <QDateTime>
@@ -23,6 +24,7 @@
 #include <QPushButton>
 #include <QSpinBox>
 #include <QSplitter>
+#include <QStackedWidget>
 #include <QTableWidget>
 #include <QVBoxLayout>
 
@@ -66,7 +68,7 @@ TrainPage::TrainPage(QWidget* parent) : QWidget(parent), trainer_(QCoreApplicati
   progress_->setValue(0);
   eta_ = new QLabel(this);
   lossChart_ = new TimeSeriesChart(tr("training loss"), tr("epoch"), this);
-  validationChart_ = new TimeSeriesChart(tr("validation SR (%) and TS (steps / 10)"), tr("epoch"), this);
+  validationChart_ = new TimeSeriesChart(tr("validation: SR (%) and TS (steps / 10); keypoint error (px)"), tr("epoch"), this);
   log_ = new QPlainTextEdit(this);
   log_->setReadOnly(true);
   log_->setMaximumBlockCount(5000);
@@ -82,6 +84,33 @@ TrainPage::TrainPage(QWidget* parent) : QWidget(parent), trainer_(QCoreApplicati
 
   auto* stage1 = new QGroupBox(tr("Stage 1 — controller (DAgger with a PBVS teacher)"), this);
   auto* form = new QFormLayout(stage1);
+  // Stage 2: the paper's batches of 8 and Adam 1e-3; epochs over the labelled images.
+  backbone_ = new QComboBox(this);
+  backbone_->addItems({"light", "resnet18"});
+  observerEpochs_ = spin(this, 1, 100000, 60);
+  observerBatchSize_ = spin(this, 1, 4096, 8);
+  observerCount_ = spin(this, 0, 100000000, 0);
+  observerCount_->setSpecialValueText(tr("all"));
+  observerLr_ = new QDoubleSpinBox(this);
+  observerLr_->setDecimals(6);
+  observerLr_->setRange(1e-6, 1.0);
+  observerLr_->setSingleStep(1e-4);
+  observerLr_->setValue(1e-3);
+  augment_ = new QCheckBox(tr("background, rotation, scale, shift, homography, light"), this);
+  augment_->setChecked(true);
+  auto* stage2 = new QGroupBox(tr("Stage 2 — observer (heatmaps on the labelled images)"), this);
+  auto* form2 = new QFormLayout(stage2);
+  form2->addRow(tr("Backbone"), backbone_);
+  form2->addRow(tr("Epochs"), observerEpochs_);
+  form2->addRow(tr("Batch size"), observerBatchSize_);
+  form2->addRow(tr("Training images"), observerCount_);
+  form2->addRow(tr("Learning rate"), observerLr_);
+  form2->addRow(tr("Augmentation"), augment_);
+  stage_ = new QComboBox(this);
+  stage_->addItems({tr("Stage 1 — controller"), tr("Stage 2 — observer")});
+  auto* stages = new QStackedWidget(this);
+  stages->addWidget(stage1);
+  stages->addWidget(stage2);
   form->addRow(tr("Architecture"), arch_);
   form->addRow(tr("Teacher"), teacher_);
   form->addRow(tr("Loss"), loss_);
@@ -92,12 +121,15 @@ TrainPage::TrainPage(QWidget* parent) : QWidget(parent), trainer_(QCoreApplicati
   form->addRow(tr("Learning rate"), lr_);
   form->addRow(tr("Validate every"), evalEvery_);
   form->addRow(tr("Validation episodes"), evalTrials_);
+  auto* controls = new QWidget(this);
+  auto* controlsLayout = new QVBoxLayout(controls);
+  controlsLayout->setContentsMargins(0, 0, 0, 0);
   auto* buttons = new QHBoxLayout;
   buttons->addWidget(startButton_);
   buttons->addWidget(stopButton_);
-  form->addRow(buttons);
-  form->addRow(progress_);
-  form->addRow(eta_);
+  controlsLayout->addLayout(buttons);
+  controlsLayout->addWidget(progress_);
+  controlsLayout->addWidget(eta_);
 
   auto* runsBox = new QGroupBox(tr("Runs"), this);
   auto* runsLayout = new QVBoxLayout(runsBox);
@@ -110,7 +142,9 @@ TrainPage::TrainPage(QWidget* parent) : QWidget(parent), trainer_(QCoreApplicati
   auto* left = new QWidget(this);
   auto* leftLayout = new QVBoxLayout(left);
   leftLayout->setContentsMargins(0, 0, 0, 0);
-  leftLayout->addWidget(stage1);
+  leftLayout->addWidget(stage_);
+  leftLayout->addWidget(stages);
+  leftLayout->addWidget(controls);
   leftLayout->addWidget(runsBox, 1);
   left->setMaximumWidth(520);
   auto* charts = new QSplitter(Qt::Vertical, this);
@@ -121,6 +155,15 @@ TrainPage::TrainPage(QWidget* parent) : QWidget(parent), trainer_(QCoreApplicati
   layout->addWidget(left);
   layout->addWidget(charts, 1);
 
+  connect(stage_, &QComboBox::currentIndexChanged, this, [this, stages](int index) {
+    stages->setCurrentIndex(index);
+    if (!isTraining()) {
+      refreshRuns();
+      lossChart_->clearCurves();
+      validationChart_->clearCurves();
+      if (runs_->rowCount() > 0) runs_->setCurrentCell(0, 0);
+    }
+  });
   connect(startButton_, &QPushButton::clicked, this, &TrainPage::start);
   connect(stopButton_, &QPushButton::clicked, this, &TrainPage::stop);
   connect(refreshButton, &QPushButton::clicked, this, &TrainPage::refreshRuns);
@@ -143,6 +186,31 @@ void TrainPage::setProject(const Project& project) {
 }
 
 void TrainPage::setEpochs(int epochs) { epochs_->setValue(epochs); }
+void TrainPage::setObserverEpochs(int epochs) { observerEpochs_->setValue(epochs); }
+void TrainPage::setStage(Stage stage) { stage_->setCurrentIndex(stage); }
+TrainPage::Stage TrainPage::stage() const { return stage_->currentIndex() == 1 ? ObserverStage : ControllerStage; }
+std::string TrainPage::stageFolder() const { return stage() == ObserverStage ? "observer" : "controller"; }
+QStringList TrainPage::stageArguments(const QString& runDir) const {
+  return stage() == ObserverStage ? observerArguments(runDir) : controllerArguments(runDir);
+}
+
+QStringList TrainPage::observerArguments(const QString& runDir) const {
+  const QDir dir(runDir);
+  QStringList args = {"train", "observer",
+                      "--dataset", QString::fromStdString(project_.annotationsFile()),
+                      "--images", QString::fromStdString(project_.imagesDir()),
+                      "--object", dir.filePath("object.json"),
+                      "--camera", dir.filePath("camera.json"),
+                      "--backbone", backbone_->currentText(),
+                      "--epochs", QString::number(observerEpochs_->value()),
+                      "--batch-size", QString::number(observerBatchSize_->value()),
+                      "--lr", QString::number(observerLr_->value(), 'g', 8),
+                      "--out", runDir,
+                      "--progress", "jsonl"};
+  if (observerCount_->value() > 0) args << "--count" << QString::number(observerCount_->value());
+  if (!augment_->isChecked()) args << "--no-augment";
+  return args;
+}
 void TrainPage::setStepsPerEpoch(int steps) { steps_->setValue(steps); }
 void TrainPage::setBatches(int batches) { batches_->setValue(batches); }
 void TrainPage::setEvalEvery(int epochs) { evalEvery_->setValue(epochs); }
@@ -180,7 +248,7 @@ void TrainPage::start() {
   if (!hasProject_ || isTraining()) return;
   // A run folder per start, holding the object and camera the child trains on.
   const QString stamp = QDateTime::currentDateTime().toString("yyyyMMdd-HHmmss");
-  runDir_ = QDir(QString::fromStdString(project_.runsDir("controller"))).filePath(stamp);
+  runDir_ = QDir(QString::fromStdString(project_.runsDir(stageFolder()))).filePath(stamp);
   try {
     std::filesystem::create_directories(runDir_.toStdString());
     writeFileAtomically(QDir(runDir_).filePath("object.json").toStdString(), project_.object.toJson().dump(2) + "\n");
@@ -210,13 +278,13 @@ void TrainPage::start() {
       Q_EMIT trainingFinished(-1, true);
     }
   });
-  const QStringList args = controllerArguments(runDir_);
+  const QStringList args = stageArguments(runDir_);
   appendLog("$ " + trainer_ + " " + args.join(' '));
   startedMs_ = QDateTime::currentMSecsSinceEpoch();
   startButton_->setEnabled(false);
   stopButton_->setEnabled(true);
   process_->start(trainer_, args);
-  Q_EMIT statusChanged(tr("training %1 in %2").arg(arch_->currentText(), runDir_));
+  Q_EMIT statusChanged(tr("training %1 in %2").arg(stage() == ObserverStage ? tr("the observer") : arch_->currentText(), runDir_));
 }
 
 void TrainPage::stop() {
@@ -250,6 +318,12 @@ void TrainPage::handleLine(const QByteArray& line) {
     const double eta = epoch > 0 ? wall / epoch * (epochs - epoch) : 0.0;
     eta_->setText(tr("epoch %1 of %2 · %3 s elapsed · about %4 s left").arg(epoch).arg(epochs).arg(wall, 0, 'f', 0).arg(eta, 0, 'f', 0));
     plotEpoch(epoch, j.value("loss").toDouble(), j);
+  } else if ((event == "done" || event == "stopped") && j.contains("best_validation_error_px")) {
+    appendLog(tr("%1: %2 epochs, best validation error %3 px, model %4")
+                  .arg(event)
+                  .arg(j.value("epochs_done").toInt())
+                  .arg(j.value("best_validation_error_px").toDouble(), 0, 'f', 2)
+                  .arg(j.value("best_model").toString()));
   } else if (event == "done" || event == "stopped") {
     appendLog(tr("%1: %2 epochs, best validation SR %3 %, model %4")
                   .arg(event)
@@ -263,6 +337,9 @@ void TrainPage::handleLine(const QByteArray& line) {
 
 void TrainPage::plotEpoch(int epoch, double loss, const QJsonObject& line) {
   lossChart_->append("loss", {double(epoch), loss}, QColor(220, 120, 40));
+  if (line.contains("validation_error_px")) {
+    validationChart_->append("keypoint error px", {double(epoch), line.value("validation_error_px").toDouble()}, QColor(160, 60, 160));
+  }
   if (line.contains("success_rate")) {
     validationChart_->append("SR %", {double(epoch), 100.0 * line.value("success_rate").toDouble()}, QColor(60, 160, 60));
     validationChart_->append("TS / 10", {double(epoch), line.value("ts_mean").toDouble() / 10.0}, QColor(60, 110, 200));
@@ -290,7 +367,7 @@ void TrainPage::finished(int exitCode, QProcess::ExitStatus status) {
     appendLog(tr("the trainer crashed (%1); the GUI is fine, and the run folder keeps the last finished epoch: %2")
                   .arg(process_->errorString(), runDir_));
   } else if (exitCode == 130) {
-    appendLog(tr("stopped; resume with: hyperservo %1 --resume").arg(controllerArguments(runDir_).join(' ')));
+    appendLog(tr("stopped; resume with: hyperservo %1 --resume").arg(stageArguments(runDir_).join(' ')));
   } else if (exitCode != 0) {
     appendLog(tr("the trainer failed with exit code %1 (see above)").arg(exitCode));
   }
@@ -303,7 +380,10 @@ void TrainPage::finished(int exitCode, QProcess::ExitStatus status) {
 
 void TrainPage::refreshRuns() {
   if (!hasProject_) return;
-  const std::vector<RunInfo> runs = listRuns(project_.runsDir("controller"));
+  const std::vector<RunInfo> runs = listRuns(project_.runsDir(stageFolder()));
+  const bool observer = stage() == ObserverStage;
+  runs_->setHorizontalHeaderLabels({tr("run"), observer ? tr("backbone") : tr("arch"), tr("epochs"),
+                                    observer ? tr("best error") : tr("best SR"), tr("TS"), tr("wall")});
   runs_->setRowCount(static_cast<int>(runs.size()));
   for (int row = 0; row < static_cast<int>(runs.size()); ++row) {
     const RunInfo& r = runs[row];
@@ -318,7 +398,8 @@ void TrainPage::refreshRuns() {
     cell(0, QString::fromStdString(r.name));
     cell(1, QString::fromStdString(r.architecture));
     cell(2, QString("%1/%2").arg(r.epochsDone).arg(r.epochsPlanned));
-    cell(3, r.bestSuccessRate ? QString("%1 %").arg(100.0 * *r.bestSuccessRate, 0, 'f', 1) : QString("–"));
+    if (observer) cell(3, r.bestValidationErrorPx ? QString("%1 px").arg(*r.bestValidationErrorPx, 0, 'f', 2) : QString("–"));
+    else cell(3, r.bestSuccessRate ? QString("%1 %").arg(100.0 * *r.bestSuccessRate, 0, 'f', 1) : QString("–"));
     cell(4, r.bestTsMean ? QString::number(*r.bestTsMean, 'f', 1) : QString("–"));
     cell(5, r.wallSeconds ? QString("%1 s").arg(*r.wallSeconds, 0, 'f', 0) : QString("–"));
   }
@@ -333,16 +414,21 @@ void TrainPage::useRun(int row) {
     Q_EMIT statusChanged(tr("run %1 has no best model yet").arg(runs_->item(row, 0)->text()));
     return;
   }
-  project_.controller = runs_->item(row, 0)->data(Qt::UserRole + 1).toString().toStdString();
-  project_.controllerModel =
-      std::filesystem::relative(model.toStdString(), project_.folder).generic_string();
+  const std::string relative = std::filesystem::relative(model.toStdString(), project_.folder).generic_string();
+  if (stage() == ObserverStage) {
+    project_.observerModel = relative;
+  } else {
+    project_.controller = runs_->item(row, 0)->data(Qt::UserRole + 1).toString().toStdString();
+    project_.controllerModel = relative;
+  }
   try {
     project_.save();
   } catch (const std::exception& e) {
     Q_EMIT statusChanged(QString::fromUtf8(e.what()));
     return;
   }
-  Q_EMIT statusChanged(tr("project controller: %1 (%2)").arg(QString::fromStdString(project_.controller), model));
+  Q_EMIT statusChanged(stage() == ObserverStage ? tr("project observer: %1").arg(model)
+                                               : tr("project controller: %1 (%2)").arg(QString::fromStdString(project_.controller), model));
   Q_EMIT projectChanged(project_);
 }
 

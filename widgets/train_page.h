@@ -1,11 +1,13 @@
 #pragma once
-// The Train page: stage 1 (DAgger controller training) with the paper's
-// hyperparameters, Start and Stop. Start runs `hyperservo train controller
-// ... --progress jsonl` as a child process and reads its JSON lines: a
-// progress bar with ETA, live loss and validation SR / TS curves, the child's
-// stderr in the panel. A crash of the child leaves the GUI running and says
-// what happened. The run list shows every run of the project with its
-// metrics; a chosen run's best model becomes the project's controller.
+// The Train page: a panel per stage with the paper's hyperparameters, Start
+// and Stop. Stage 1 runs `hyperservo train controller ... --progress jsonl`,
+// stage 2 `hyperservo train observer ...` on the project's labelled images,
+// as a child process whose JSON lines give a progress bar with ETA and live
+// curves (loss; validation SR and TS for stage 1, validation keypoint error
+// for stage 2), the child's stderr in the panel. A crash of the child leaves
+// the GUI running and says what happened. The run list shows the stage's
+// runs with their metrics; a chosen run's best model becomes the project's
+// controller (stage 1) or observer (stage 2).
 
 #include "data/project.h"
 
@@ -13,6 +15,7 @@
 #include <QProcess>
 #include <QWidget>
 
+class QCheckBox;
 class QComboBox;
 class QDoubleSpinBox;
 class QLabel;
@@ -37,6 +40,12 @@ class TrainPage : public QWidget {
   void setTrainerExecutable(const QString& path) { trainer_ = path; }
   // The hyperparameters as command-line flags (after `train controller`).
   QStringList controllerArguments(const QString& runDir) const;
+  // The stage-2 hyperparameters as flags (after `train observer`).
+  QStringList observerArguments(const QString& runDir) const;
+  enum Stage { ControllerStage = 0, ObserverStage = 1 };
+  void setStage(Stage stage);
+  Stage stage() const;
+  void setObserverEpochs(int epochs);
   void setEpochs(int epochs);
   void setStepsPerEpoch(int steps);
   void setBatches(int batches);
@@ -69,6 +78,8 @@ class TrainPage : public QWidget {
   void plotEpoch(int epoch, double loss, const QJsonObject& line);
   void finished(int exitCode, QProcess::ExitStatus status);
   void appendLog(const QString& text);
+  QStringList stageArguments(const QString& runDir) const;
+  std::string stageFolder() const;
 
   Project project_;
   bool hasProject_ = false;
@@ -78,6 +89,13 @@ class TrainPage : public QWidget {
   QByteArray pending_;
   qint64 startedMs_ = 0;
 
+  QComboBox* stage_ = nullptr;
+  QComboBox* backbone_ = nullptr;
+  QSpinBox* observerEpochs_ = nullptr;
+  QSpinBox* observerBatchSize_ = nullptr;
+  QSpinBox* observerCount_ = nullptr;
+  QDoubleSpinBox* observerLr_ = nullptr;
+  QCheckBox* augment_ = nullptr;
   QComboBox* arch_ = nullptr;
   QComboBox* teacher_ = nullptr;
   QComboBox* loss_ = nullptr;

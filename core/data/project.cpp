@@ -26,6 +26,12 @@ std::string Project::controllerModelPath() const {
   return p.is_absolute() ? p.string() : (fs::path(folder) / p).string();
 }
 
+std::string Project::observerModelPath() const {
+  if (observerModel.empty()) return "";
+  const fs::path p(observerModel);
+  return p.is_absolute() ? p.string() : (fs::path(folder) / p).string();
+}
+
 Project Project::create(const std::string& folder, const ObjectModel& object, const CameraModel& camera) {
   Project project;
   project.folder = folder;
@@ -44,11 +50,12 @@ Project Project::create(const std::string& folder, const ObjectModel& object, co
 }
 
 void Project::save() const {
-  const nlohmann::json j = {{"format", kFormat},
+  nlohmann::json j = {{"format", kFormat},
                             {"version", 1},
                             {"object", object.toJson()},
                             {"camera", camera.toJsonObject()},
                             {"controller", {{"name", controller}, {"model", controllerModel}}}};
+  if (!observerModel.empty()) j["observer"] = {{"model", observerModel}};
   writeFileAtomically(projectFile(), j.dump(2) + "\n");
 }
 
@@ -68,6 +75,7 @@ Project Project::open(const std::string& folder) {
     project.controller = controller.string("name");
     if (controller.has("model")) project.controllerModel = controller.string("model");
   }
+  if (root.has("observer")) project.observerModel = root.member("observer").string("model");
   return project;
 }
 

@@ -26,6 +26,9 @@ struct Project {
   // neural one with a model file (relative paths are relative to the folder).
   std::string controller = "pbvs";
   std::string controllerModel;
+  // The project's trained observer (stage 2), for predict-then-correct
+  // labelling and `servo --observer neural`; empty when none.
+  std::string observerModel;
 
   // Creates the folder layout and writes project.json; refuses a folder that
   // already holds a project.json.
@@ -41,6 +44,7 @@ struct Project {
   std::string runsDir(const std::string& stage) const;
   // controllerModel as a path usable from the current directory ("" if none).
   std::string controllerModelPath() const;
+  std::string observerModelPath() const;
   // Image files in images/ (png, jpg, jpeg, bmp), sorted by name, relative to images/.
   std::vector<std::string> listImages() const;
 };

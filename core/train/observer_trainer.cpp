@@ -5,6 +5,7 @@
 #include "nn/observer_network.h"
 #include "render/image.h"
 #include "train/observer_augmentation.h"
+#include "train/observer_loss.h"
 #include "train/optimizer_checkpoint.h"
 #include "util/errors.h"
 #include "util/json_io.h"
@@ -25,69 +26,6 @@ namespace fs = std::filesystem;
 using Clock = std::chrono::steady_clock;
 
 
-struct Batch {
-  torch::Tensor images, targets, mask;  // [B,3,H,W], [B,n,2] input pixels, [B,n]
-};
-
-cv::Mat toMat(const RgbImage& image) {
-  return cv::Mat(image.height, image.width, CV_8UC3, const_cast<std::uint8_t*>(image.data.data())).clone();
-}
-
-Batch makeBatch(const std::vector<ObserverSample>& samples) {
-  const int64_t b = static_cast<int64_t>(samples.size());
-  const int h = samples[0].image.rows, w = samples[0].image.cols;
-  const int64_t n = static_cast<int64_t>(samples[0].keypoints.size());
-  Batch batch;
-  batch.images = torch::empty({b, h, w, 3}, torch::kUInt8);
-  batch.targets = torch::zeros({b, n, 2});
-  batch.mask = torch::zeros({b, n});
-  for (int64_t i = 0; i < b; ++i) {
-    std::memcpy(batch.images[i].data_ptr(), samples[i].image.data, static_cast<std::size_t>(h) * w * 3);
-    for (int64_t k = 0; k < n; ++k) {
-      batch.targets[i][k][0] = samples[i].keypoints[k].x;
-      batch.targets[i][k][1] = samples[i].keypoints[k].y;
-      batch.mask[i][k] = samples[i].labeled[k] ? 1.0f : 0.0f;
-    }
-  }
-  batch.images = batch.images.permute({0, 3, 1, 2}).to(torch::kFloat32).div_(255.0);
-  return batch;
-}
-
-struct LossTerms {
-  torch::Tensor total;
-  double errorPx = 0.0;  // mean over labelled keypoints, camera pixels
-  double count = 0.0;
-};
-
-// The paper's loss per keypoint: gamma_h * sum (g - h)^2 + gamma_k * |s - E[x]|^2,
-// s and E[x] in camera pixels; g a Gaussian peaking at 1 on the keypoint, h the
-// regressed heatmap, E[x] its spatial-softmax position. The error reported is
-// the observer's: at the heatmap's refined peak.
-LossTerms observerLoss(const torch::Tensor& h, const Batch& batch, const ObserverSpec& spec,
-                       const ObserverTrainConfig& c, double toCamera) {
-  const int64_t rows = h.size(2), cols = h.size(3);
-  const torch::Tensor xs = torch::arange(cols).to(torch::kFloat32) * spec.stride + 0.5 * (spec.stride - 1);
-  const torch::Tensor ys = torch::arange(rows).to(torch::kFloat32) * spec.stride + 0.5 * (spec.stride - 1);
-  const torch::Tensor tx = batch.targets.select(2, 0).unsqueeze(2).unsqueeze(3);  // [B,n,1,1]
-  const torch::Tensor ty = batch.targets.select(2, 1).unsqueeze(2).unsqueeze(3);
-  const double sigma = c.heatmapSigmaCells * spec.stride;
-  torch::Tensor g = torch::exp(-((xs.view({1, 1, 1, cols}) - tx).pow(2) + (ys.view({1, 1, rows, 1}) - ty).pow(2)) /
-                               (2 * sigma * sigma));
-  const torch::Tensor heatmapTerm = (g - h).pow(2).flatten(2).sum(2);                       // [B,n]
-  const torch::Tensor positions = heatmapPositions(h, spec.stride);                         // input pixels
-  const torch::Tensor offset = (positions - batch.targets) * toCamera;                      // camera pixels
-  const torch::Tensor keypointTerm = offset.pow(2).sum(2);
-  const torch::Tensor perKeypoint = c.gammaHeatmap * heatmapTerm + c.gammaKeypoint * keypointTerm;
-  const torch::Tensor valid = batch.mask.sum().clamp_min(1.0);
-  LossTerms terms;
-  terms.total = (perKeypoint * batch.mask).sum() / valid;
-  // The reported error is the one the observer makes: at the refined peak.
-  const torch::Tensor peakOffset = (heatmapPeakPositions(h.detach(), spec.stride) - batch.targets) * toCamera;
-  terms.errorPx = (peakOffset.pow(2).sum(2).sqrt() * batch.mask).sum().item<double>();
-  terms.count = batch.mask.sum().item<double>();
-  return terms;
-}
-
 }  // namespace
 
 ObserverTrainResult trainObserver(const ObserverTrainConfig& config, const ObserverEpochCallback& onEpoch,
@@ -102,31 +40,9 @@ ObserverTrainResult trainObserver(const ObserverTrainConfig& config, const Obser
   spec.inputHeight = config.camera.height / 2;
   const double toCamera = static_cast<double>(config.camera.width) / spec.inputWidth;
 
-  // Data: the labelled images of the file, by its split.
-  const AnnotationSet annotations = AnnotationSet::loadCoco(config.annotationsFile, config.object);
   std::vector<ObserverSample> train, validation;
-  for (int i = 0; i < annotations.size(); ++i) {
-    const AnnotatedImage& a = annotations.image(i);
-    if (a.labeledCount() == 0) continue;
-    const bool isValidation = a.split == Split::Validation;
-    if (!isValidation && config.count > 0 && static_cast<int>(train.size()) >= config.count) continue;
-    const std::string file = (fs::path(config.imagesDir) / a.file).string();
-    const RgbImage image = loadCameraImage(file, config.camera);
-    ObserverSample s;
-    cv::resize(toMat(image), s.image, cv::Size(spec.inputWidth, spec.inputHeight), 0, 0, cv::INTER_AREA);
-    for (const KeypointLabel& k : a.keypoints) {
-      // Camera pixel centres at integers -> input pixel centres at integers.
-      s.keypoints.emplace_back(static_cast<float>((k.u + 0.5) / toCamera - 0.5), static_cast<float>((k.v + 0.5) / toCamera - 0.5));
-      s.labeled.push_back(k.labeled());
-    }
-    (isValidation ? validation : train).push_back(std::move(s));
-  }
-  if (train.empty()) throw InputError(config.annotationsFile + ": no labelled training images");
-  if (validation.empty()) {
-    // A tiny set may have no validation image: hold out the last training one.
-    validation.push_back(train.back());
-    if (train.size() > 1) train.pop_back();
-  }
+  loadObserverSamples(config.annotationsFile, config.imagesDir, config.object, config.camera, spec, config.count, train,
+                      validation);
 
   const fs::path dir(config.outDir);
   fs::create_directories(dir);
@@ -138,6 +54,7 @@ ObserverTrainResult trainObserver(const ObserverTrainConfig& config, const Obser
   result.validationImages = static_cast<int>(validation.size());
   result.bestValidationLoss = std::numeric_limits<double>::infinity();
   int firstEpoch = 0;
+  double lastValidationLoss = 0.0, lastValidationErrorPx = 0.0;
   // The first epoch with augmentation (-1: not yet), from the validation error.
   int augmentFrom = config.augmentAfterErrorPx <= 0 ? 0 : -1;
   std::string log;
@@ -207,8 +124,8 @@ ObserverTrainResult trainObserver(const ObserverTrainConfig& config, const Obser
         const bool augmented = random.uniform(0, 1) < augmentShare;
         samples.push_back(augmented ? augmentSample(train[order[j]], random) : train[order[j]]);
       }
-      const Batch batch = makeBatch(samples);
-      const LossTerms terms = observerLoss(net->forward(batch.images), batch, spec, config, toCamera);
+      const ObserverBatch batch = makeObserverBatch(samples);
+      const ObserverLossTerms terms = observerLoss(net->forward(batch.images), batch, spec, config.gammaHeatmap, config.gammaKeypoint, config.heatmapSigmaCells, toCamera);
       optimizer.zero_grad();
       terms.total.backward();
       optimizer.step();
@@ -222,27 +139,31 @@ ObserverTrainResult trainObserver(const ObserverTrainConfig& config, const Obser
     entry.loss = batches ? lossSum / batches : 0.0;
 
     // Validation without augmentation; the smallest validation loss wins.
+    const bool validating = (epoch + 1) % std::max(1, config.validateEvery) == 0 || epoch + 1 == config.epochs;
     net->eval();
-    {
+    entry.validated = validating;
+    if (validating) {
       torch::NoGradGuard noGrad;
       double lossTotal = 0, errorTotal = 0, count = 0;
       int validationBatches = 0;
       for (std::size_t first = 0; first < validation.size(); first += 16) {
         std::vector<ObserverSample> samples(validation.begin() + first, validation.begin() + std::min(validation.size(), first + 16));
-        const Batch batch = makeBatch(samples);
-        const LossTerms terms = observerLoss(net->forward(batch.images), batch, spec, config, toCamera);
+        const ObserverBatch batch = makeObserverBatch(samples);
+        const ObserverLossTerms terms = observerLoss(net->forward(batch.images), batch, spec, config.gammaHeatmap, config.gammaKeypoint, config.heatmapSigmaCells, toCamera);
         lossTotal += terms.total.item<double>();
         errorTotal += terms.errorPx;
         count += terms.count;
         ++validationBatches;
       }
-      entry.validationLoss = lossTotal / std::max(1, validationBatches);
-      entry.validationErrorPx = count > 0 ? errorTotal / count : 0.0;
+      lastValidationLoss = lossTotal / std::max(1, validationBatches);
+      lastValidationErrorPx = count > 0 ? errorTotal / count : 0.0;
     }
+    entry.validationLoss = lastValidationLoss;
+    entry.validationErrorPx = lastValidationErrorPx;
     entry.wallSeconds = std::chrono::duration<double>(Clock::now() - start).count();
-    if (augmentFrom < 0 && entry.validationErrorPx < config.augmentAfterErrorPx) augmentFrom = epoch + 1;
+    if (validating && augmentFrom < 0 && entry.validationErrorPx < config.augmentAfterErrorPx) augmentFrom = epoch + 1;
     entry.augmentShare = augmentShare;
-    if (entry.validationLoss < result.bestValidationLoss) {
+    if (validating && entry.validationLoss < result.bestValidationLoss) {
       entry.best = true;
       result.bestValidationLoss = entry.validationLoss;
       result.bestValidationErrorPx = entry.validationErrorPx;
@@ -255,13 +176,16 @@ ObserverTrainResult trainObserver(const ObserverTrainConfig& config, const Obser
                           {"validation_error_px", entry.validationErrorPx}, {"augmented", entry.augmentShare},
                           {"wall_s", entry.wallSeconds},
                           {"best", entry.best}}.dump() + "\n";
-    writeFileAtomically((dir / "log.jsonl").string(), log);
-    modelFile({}).save((dir / "last.hsm").string());
-    saveOptimizer(optimizer, dir / "optimizer.pt");
-    writeFileAtomically((dir / "state.json").string(),
-                        nlohmann::json{{"epochs_done", entry.epoch}, {"best_validation_loss", result.bestValidationLoss},
-                                       {"best_validation_error_px", result.bestValidationErrorPx},
-                                       {"augment_from_epoch", augmentFrom}}.dump(2));
+    // Checkpoints at validations (a resume redoes at most validateEvery - 1 epochs).
+    if (validating) {
+      writeFileAtomically((dir / "log.jsonl").string(), log);
+      modelFile({}).save((dir / "last.hsm").string());
+      saveOptimizer(optimizer, dir / "optimizer.pt");
+      writeFileAtomically((dir / "state.json").string(),
+                          nlohmann::json{{"epochs_done", entry.epoch}, {"best_validation_loss", result.bestValidationLoss},
+                                         {"best_validation_error_px", result.bestValidationErrorPx},
+                                         {"augment_from_epoch", augmentFrom}}.dump(2));
+    }
     result.epochsDone = entry.epoch;
     if (onEpoch && !onEpoch(entry)) {
       result.stopped = entry.epoch < config.epochs;

@@ -24,7 +24,8 @@ struct ObserverTrainConfig {
   ObjectModel object;
   CameraModel camera;
   std::string annotationsFile, imagesDir, outDir;
-  int count = 0;  // use the first N labelled training images (0: all)
+  int count = 0;  // use the first N labelled images, split 80/20 by the file (0: all)
+  int validateEvery = 1;  // epochs between validations (small sets run many short epochs)
   std::string backbone = "light";
   int epochs = 30;
   int batchSize = 8;
@@ -51,6 +52,7 @@ struct ObserverEpochLog {
   int epoch = 0, epochs = 0;
   double loss = 0.0, validationLoss = 0.0, validationErrorPx = 0.0, wallSeconds = 0.0;
   double augmentShare = 0.0;  // share of the epoch's images augmented
+  bool validated = true;      // false: validation skipped this epoch (values repeat the last)
   bool best = false;
 };
 

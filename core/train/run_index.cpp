@@ -19,7 +19,7 @@ std::vector<RunInfo> listRuns(const std::string& folder) {
     run.folder = it->path().string();
     try {
       const nlohmann::json config = JsonDocument::load((it->path() / "config.json").string()).root().raw();
-      run.architecture = config.value("architecture", "");
+      run.architecture = config.value("architecture", config.value("backbone", ""));
       run.teacher = config.value("teacher", "");
       run.epochsPlanned = config.value("epochs", 0);
       if (fs::exists(it->path() / "state.json")) {
@@ -31,6 +31,7 @@ std::vector<RunInfo> listRuns(const std::string& folder) {
           run.bestSuccessRate = metrics["validation"].value("success_rate", 0.0);
           run.bestTsMean = metrics["validation"].value("ts_mean", 0.0);
         }
+        if (metrics.contains("validation_error_px")) run.bestValidationErrorPx = metrics["validation_error_px"].get<double>();
         if (metrics.contains("epoch")) run.bestEpoch = metrics["epoch"].get<int>();
         if (metrics.contains("wall_seconds")) run.wallSeconds = metrics["wall_seconds"].get<double>();
       }

@@ -13,11 +13,12 @@ namespace hyperservo {
 struct RunInfo {
   std::string name;     // folder name (a timestamp for workbench runs)
   std::string folder;   // full path
-  std::string architecture;
+  std::string architecture;  // controller architecture, or observer backbone
   std::string teacher;
   int epochsPlanned = 0;
   int epochsDone = 0;
   std::optional<double> bestSuccessRate, bestTsMean, wallSeconds;
+  std::optional<double> bestValidationErrorPx;  // observer runs
   std::optional<int> bestEpoch;
   std::string bestModel;  // path of best.hsm, empty when none yet
   std::string problem;    // why the run could not be read, if it could not

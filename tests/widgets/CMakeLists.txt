@@ -11,6 +11,7 @@ endfunction()
 
 hyperservo_widget_test(keypoint_image_view_test)
 hyperservo_widget_test(annotate_page_test)
+target_compile_definitions(annotate_page_test PRIVATE HYPERSERVO_RESOURCES="${PROJECT_SOURCE_DIR}/resources")
 hyperservo_widget_test(servo_page_test)
 hyperservo_widget_test(train_page_test)
 hyperservo_widget_test(robot_page_test)

@@ -5,10 +5,15 @@
 #include "annotation_canvas.h"
 #include "sample_project.h"
 
+#include "data/synthetic_dataset.h"
+
 #include <QTemporaryDir>
 
 #include <filesystem>
+#include <QSignalSpy>
 #include <QUndoStack>
+
+#include <cmath>
 #include <QtTest>
 
 using namespace hyperservo;
@@ -23,6 +28,7 @@ class AnnotatePageTest : public QObject {
   void dragMovesAPoint();
   void exportAndImportCoco();
   void tenThousandImagesStayFast();
+  void predictThenCorrectWithTheShippedObserver();
 
  private:
   QPoint widgetPoint(double u, double v) const {
@@ -179,6 +185,49 @@ void AnnotatePageTest::tenThousandImagesStayFast() {
   QCOMPARE(onDisk().labeledImages(), labelledBefore + 20);
   // Not a timing test: only a sanity bound far above the figures printed above.
   QVERIFY2(editMs < 120000, qPrintable(QString::number(editMs)));
+}
+
+void AnnotatePageTest::predictThenCorrectWithTheShippedObserver() {
+  // An unlabelled render of the tag; the shipped stage-2 observer predicts, one undo step.
+  const QString renders = dir_->filePath("renders");
+  DatasetConfig d;
+  d.object = project_.object;
+  d.camera = project_.camera;
+  d.count = 1;
+  d.seed = 77;
+  d.outDir = renders.toStdString();
+  renderDataset(d, {});
+  const AnnotationSet truth = AnnotationSet::loadCoco((renders + "/annotations.json").toStdString(), project_.object);
+  const std::filesystem::path image = std::filesystem::path(project_.imagesDir()) / "render.png";
+  std::filesystem::copy_file(std::filesystem::path(renders.toStdString()) / "images" / truth.image(0).file, image);
+  Project withObserver = project_;
+  withObserver.observerModel = std::string(HYPERSERVO_RESOURCES) + "/models/apriltag_observer.hsm";
+  page_->setProject(withObserver);
+  int row = -1;
+  for (int i = 0; i < page_->annotations().size(); ++i)
+    if (page_->annotations().image(i).file == "render.png") row = i;
+  QVERIFY(row >= 0);
+  page_->showImage(row);
+  page_->canvas()->setFocus();
+  const int undoBefore = page_->undoStack()->count();
+  QTest::keyClick(page_->canvas(), Qt::Key_P);
+  const AnnotatedImage& predicted = page_->annotations().image(row);
+  QCOMPARE(predicted.labeledCount(), 4);
+  for (int k = 0; k < 4; ++k) {
+    const double error = std::hypot(predicted.keypoints[k].u - truth.image(0).keypoints[k].u,
+                                    predicted.keypoints[k].v - truth.image(0).keypoints[k].v);
+    QVERIFY2(error < 6.0, qPrintable(QString("keypoint %1 off by %2 px").arg(k).arg(error)));
+  }
+  QCOMPARE(page_->undoStack()->count(), undoBefore + 1);  // one step for the whole prediction
+  QCOMPARE(onDisk().image(row).labeledCount(), 4);         // autosaved
+  page_->undoStack()->undo();
+  QCOMPARE(page_->annotations().image(row).labeledCount(), 0);
+  // Without an observer the key says so and changes nothing.
+  QSignalSpy errors(page_.get(), &AnnotatePage::errorOccurred);
+  page_->setProject(project_);
+  page_->showImage(row);
+  QCOMPARE(page_->predictCurrent(), 0);
+  QVERIFY(errors.count() >= 1);
 }
 
 QTEST_MAIN(AnnotatePageTest)

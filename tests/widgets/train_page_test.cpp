@@ -16,6 +16,7 @@ class TrainPageTest : public QObject {
   Q_OBJECT
  private Q_SLOTS:
   void tinyTrainingUpdatesCurvesAndBecomesTheProjectModel();
+  void observerStageTrainsOnTheLabelledImages();
   void stopEndsTheChildCleanly();
   void crashingTrainerLeavesTheGuiRunning();
   void missingTrainerIsReported();
@@ -63,6 +64,31 @@ void TrainPageTest::tinyTrainingUpdatesCurvesAndBecomesTheProjectModel() {
   QCOMPARE(QString::fromStdString(reopened.controller), QString("hpn"));
   QVERIFY(QFile::exists(QString::fromStdString(reopened.controllerModelPath())));
   QVERIFY(QString::fromStdString(reopened.controllerModel).startsWith("runs/controller/"));
+}
+
+void TrainPageTest::observerStageTrainsOnTheLabelledImages() {
+  QTemporaryDir dir;
+  const Project project = createSampleProject(dir.filePath("p"));  // 3 labelled views
+  TrainPage page;
+  page.setTrainerExecutable(HYPERSERVO_BINARY);
+  page.setProject(project);
+  page.setStage(TrainPage::ObserverStage);
+  page.setObserverEpochs(2);
+  QVERIFY(page.observerArguments("r").contains("observer"));
+  QSignalSpy finished(&page, &TrainPage::trainingFinished);
+  page.start();
+  QVERIFY(finished.wait(120000));
+  QCOMPARE(finished.first().at(0).toInt(), 0);
+  QCOMPARE(page.lossChart()->pointCount("loss"), 2);
+  QCOMPARE(page.validationChart()->pointCount("keypoint error px"), 2);
+  QVERIFY2(page.log().contains("best validation error"), qPrintable(page.log()));
+  QVERIFY(page.runDir().contains("runs/observer/"));
+  QCOMPARE(page.runCount(), 1);
+  page.useRun(0);
+  const Project reopened = Project::open(project.folder);
+  QVERIFY(QString::fromStdString(reopened.observerModel).startsWith("runs/observer/"));
+  QVERIFY(QFile::exists(QString::fromStdString(reopened.observerModelPath())));
+  QCOMPARE(QString::fromStdString(reopened.controller), QString::fromStdString(project.controller));  // untouched
 }
 
 void TrainPageTest::stopEndsTheChildCleanly() {

@@ -1,0 +1,378 @@
+#include "train/e2e_trainer.h"
+
+#include "control/controller.h"
+#include "eval/episode_runner.h"
+#include "eval/episode_sampler.h"
+#include "nn/model_file.h"
+#include "nn/neural_controller.h"
+#include "nn/observer_network.h"
+#include "nn/torch_networks.h"
+#include "render/renderer.h"
+#include "render/scene.h"
+#include "train/observer_loss.h"
+#include "train/optimizer_checkpoint.h"
+#include "util/errors.h"
+#include "util/hash.h"
+#include "util/json_io.h"
+
+#include <opencv2/imgproc.hpp>
+
+#include <chrono>
+#include <cmath>
+#include <deque>
+#include <filesystem>
+#include <fstream>
+#include <thread>
+
+namespace hyperservo {
+
+namespace {
+
+namespace fs = std::filesystem;
+using Clock = std::chrono::steady_clock;
+
+double secondsSince(Clock::time_point t) { return std::chrono::duration<double>(Clock::now() - t).count(); }
+
+// The two networks of the integrated model and what links them.
+struct IntegratedModel {
+  ObserverNet observer{nullptr};
+  ControllerNet controller{nullptr};
+  ModelFile observerFile, controllerFile;  // metadata kept for the exported models
+  ObserverSpec spec;
+  CameraModel camera;
+  double toCamera = 2.0;
+
+  IntegratedModel(const std::string& controllerModel, const std::string& observerModel, const ObjectModel& object,
+                  const CameraModel& cam)
+      : camera(cam) {
+    controllerFile = ModelFile::load(controllerModel);
+    NeuralNetwork::fromModel(controllerFile, &object);  // same object and keypoint order, valid tensors
+    controller = ControllerNet(NeuralNetwork::specFromMetadata(controllerFile.metadata, controllerModel));
+    controller->importFrom(controllerFile);
+    observerFile = ModelFile::load(observerModel);
+    spec = observerSpecFromMetadata(observerFile.metadata, observerModel);
+    if (spec.keypoints != static_cast<int>(object.size())) {
+      throw InputError(observerModel + ": the observer finds " + std::to_string(spec.keypoints) + " keypoints, the object has " +
+                       std::to_string(object.size()));
+    }
+    observer = ObserverNet(spec);
+    observer->importFrom(observerFile);
+    toCamera = static_cast<double>(camera.width) / spec.inputWidth;
+  }
+
+  std::vector<torch::Tensor> parameters() {
+    std::vector<torch::Tensor> p = observer->parameters();
+    for (const torch::Tensor& t : controller->controllerParameters()) p.push_back(t);
+    return p;
+  }
+
+  // [B,3,H,W] images -> [B, 2n] normalized keypoints (x = (u - cx) / fx, ...),
+  // through the refined heatmap peaks, differentiable in the heatmap values.
+  torch::Tensor keypoints(const torch::Tensor& images) {
+    const torch::Tensor p = heatmapPeakPositions(observer->forward(images), spec.stride);  // input pixels
+    const torch::Tensor u = (p.select(2, 0) + 0.5) * toCamera - 0.5, v = (p.select(2, 1) + 0.5) * toCamera - 0.5;
+    return torch::stack({(u - camera.cx) / camera.fx, (v - camera.cy) / camera.fy}, 2).flatten(1);
+  }
+
+  // V for (current, desired) image pairs: [B,3,H,W] each -> [B, 6].
+  torch::Tensor velocity(const torch::Tensor& current, const torch::Tensor& desired) {
+    const torch::Tensor both = keypoints(torch::cat({current, desired}, 0));
+    const int64_t b = current.size(0);
+    return controller->forward(both.slice(0, b, 2 * b), both.slice(0, 0, b));
+  }
+
+  void save(const std::string& controllerPath, const std::string& observerPath, const nlohmann::json& e2e) {
+    ModelFile c = controllerFile;
+    controller->exportTo(c);
+    c.metadata["e2e_training"] = e2e;
+    c.save(controllerPath);
+    ModelFile o = observerFile;
+    observer->exportTo(o);
+    o.metadata["e2e_training"] = e2e;
+    o.save(observerPath);
+  }
+  void load(const std::string& controllerPath, const std::string& observerPath) {
+    controller->importFrom(ModelFile::load(controllerPath));
+    observer->importFrom(ModelFile::load(observerPath));
+  }
+};
+
+// An image as network input: resized, [1,3,H,W] in 0..1 (stored as uint8 HWC).
+cv::Mat inputImage(const RgbImage& image, const ObserverSpec& spec) {
+  cv::Mat small;
+  cv::resize(toMat(image), small, cv::Size(spec.inputWidth, spec.inputHeight), 0, 0, cv::INTER_AREA);
+  return small;
+}
+torch::Tensor toTensor(const std::vector<const cv::Mat*>& images) {
+  const int64_t b = static_cast<int64_t>(images.size()), h = images[0]->rows, w = images[0]->cols;
+  torch::Tensor t = torch::empty({b, h, w, 3}, torch::kUInt8);
+  for (int64_t i = 0; i < b; ++i) std::memcpy(t[i].data_ptr(), images[i]->data, static_cast<std::size_t>(h * w * 3));
+  return t.permute({0, 3, 1, 2}).to(torch::kFloat32).div_(255.0);
+}
+
+torch::Tensor twistTensor(const Twist& v) {
+  return torch::tensor({float(v(0)), float(v(1)), float(v(2)), float(v(3)), float(v(4)), float(v(5))}).view({1, 6});
+}
+
+struct E2ePair {
+  std::size_t desired = 0;  // index into the desired images
+  cv::Mat image;
+  Twist label;
+  bool validation = false;
+};
+
+double gradientNorm(const std::vector<torch::Tensor>& parameters) {
+  double sum = 0.0;
+  for (const torch::Tensor& p : parameters)
+    if (p.grad().defined()) sum += p.grad().pow(2).sum().item<double>();
+  return std::sqrt(sum);
+}
+
+}  // namespace
+
+E2eGradients e2eGradients(const std::string& controllerModel, const std::string& observerModel, const ObjectModel& object,
+                          const CameraModel& camera, const RgbImage& current, const RgbImage& desired, const Twist& target) {
+  IntegratedModel model(controllerModel, observerModel, object, camera);
+  model.observer->eval();
+  const cv::Mat I = inputImage(current, model.spec), Istar = inputImage(desired, model.spec);
+  const torch::Tensor loss = torch::mse_loss(model.velocity(toTensor({&I}), toTensor({&Istar})), twistTensor(target));
+  loss.backward();
+  E2eGradients g;
+  g.loss = loss.item<double>();
+  g.observerGradientNorm = gradientNorm(model.observer->parameters());
+  g.controllerGradientNorm = gradientNorm(model.controller->controllerParameters());
+  return g;
+}
+
+E2eTrainResult trainEndToEnd(const E2eTrainConfig& config, const std::function<bool(const E2eEpochLog&)>& onEpoch,
+                             const std::atomic<bool>* stop) {
+  const auto start = Clock::now();
+  torch::set_num_threads(config.threads > 0 ? config.threads : static_cast<int>(std::max(1u, std::thread::hardware_concurrency())));
+  torch::manual_seed(config.seed);
+  if (config.scene != "lab" && config.scene != "unseen" && config.scene != "plain") {
+    throw InputError("--scene: expected lab, unseen or plain, got \"" + config.scene + "\"");
+  }
+  IntegratedModel model(config.controllerModel, config.observerModel, config.object, config.camera);
+  std::vector<ObserverSample> labelled, labelledValidation;
+  loadObserverSamples(config.annotationsFile, config.imagesDir, config.object, config.camera, model.spec, 0, labelled,
+                      labelledValidation);
+  labelled.insert(labelled.end(), labelledValidation.begin(), labelledValidation.end());  // D_NO trains on all labels
+
+  const fs::path dir(config.outDir);
+  fs::create_directories(dir);
+  const std::string bestController = (dir / "best_controller.hsm").string(), bestObserver = (dir / "best_observer.hsm").string();
+  const std::string lastController = (dir / "last_controller.hsm").string(), lastObserver = (dir / "last_observer.hsm").string();
+  torch::optim::Adam optimizer(model.parameters(), torch::optim::AdamOptions(config.learningRate));
+  const nlohmann::json configJson = {
+      {"controller_model", config.controllerModel}, {"observer_model", config.observerModel},
+      {"annotations", config.annotationsFile},     {"images", config.imagesDir},
+      {"object", config.object.name},              {"scene", config.scene},
+      {"epochs", config.epochs},                   {"steps_per_epoch", config.stepsPerEpoch},
+      {"iterations_per_epoch", config.iterationsPerEpoch},
+      {"batches", {{"nc", config.ncBatch}, {"no", config.noBatch}, {"e2e", config.e2eBatch}}},
+      {"weights", {{"nc", config.weightNc}, {"no", config.weightNo}, {"e2e", config.weightE2e}}},
+      {"learning_rate", config.learningRate},      {"beta0", config.beta0}, {"beta_decay", config.betaDecay},
+      {"seed", config.seed},                       {"command", config.command}};
+
+  E2eTrainResult result;
+  result.bestValidationE2e = std::numeric_limits<double>::infinity();
+  int firstEpoch = 0;
+  long episodeCursor = 0;
+  std::string log;
+  if (config.resume) {
+    if (!fs::exists(dir / "state.json")) throw InputError(config.outDir + ": nothing to resume (no state.json)");
+    const auto state = JsonDocument::load((dir / "state.json").string()).root().raw();
+    firstEpoch = state.at("epochs_done").get<int>();
+    episodeCursor = state.at("episode_cursor").get<long>();
+    result.bestValidationE2e = state.at("best_validation_e2e").get<double>();
+    model.load(bestController, bestObserver);  // the best model goes on
+    loadOptimizer(optimizer, dir / "optimizer.pt");
+    std::ifstream oldLog(dir / "log.jsonl");
+    log.assign(std::istreambuf_iterator<char>(oldLog), std::istreambuf_iterator<char>());
+  } else {
+    writeFileAtomically((dir / "config.json").string(), configJson.dump(2) + "\n");
+  }
+
+  // The aggregates.
+  std::vector<float> ncStar, ncCurrent, ncLabel;
+  std::vector<cv::Mat> desiredImages;
+  std::deque<E2ePair> pairs;
+  const int inputs = 2 * static_cast<int>(config.object.size());
+  EpisodeSampler sampler(config.object, config.camera, config.protocol, config.seed);
+  const ControllerContext teacherContext{config.camera, config.object, config.teacherLambda};
+  Renderer renderer(config.camera);
+  SeededRandom random(streamSeed(config.seed, 0, 97));
+
+  for (int epoch = firstEpoch; epoch < config.epochs; ++epoch) {
+    E2eEpochLog entry;
+    entry.epoch = epoch + 1;
+    entry.epochs = config.epochs;
+    entry.beta = config.beta0 * std::pow(config.betaDecay, epoch);
+
+    // Collect: the mixture acts; PBVS labels every visited state from the true poses.
+    const auto collectStart = Clock::now();
+    model.observer->eval();
+    int episodes = 0, successes = 0;
+    long collected = 0;
+    while (collected < config.stepsPerEpoch) {
+      if (stop && stop->load()) break;
+      const EpisodeSpec episode = sampler.episode(static_cast<int>(episodeCursor++));
+      renderer.setScene(buildScene(config.object, SceneStyle{config.scene, streamSeed(config.seed, episode.index, 41), config.backgroundImages}));
+      const Projection desired = projectPoints(config.camera, episode.oMd, config.object.points());
+      std::unique_ptr<Controller> teacher = makeController("pbvs", teacherContext);
+      teacher->setDesired({desired.pixels, desired.depths, episode.oMd});
+      desiredImages.push_back(inputImage(renderer.render(episode.oMd), model.spec));
+      const std::size_t desiredIndex = desiredImages.size() - 1;
+      const std::string key = std::to_string(episode.index);
+      const bool validationEpisode = fnv1a(key.data(), key.size()) % 5 == 0;
+      const Eigen::VectorXf sStar = normalizeKeypoints(config.camera, desired.pixels);
+      Pose oMc = episode.oMc0;
+      ++episodes;
+      for (int step = 0; step < config.maxEpisodeSteps && collected < config.stepsPerEpoch; ++step) {
+        const Projection now = projectPoints(config.camera, oMc, config.object.points());
+        if (!now.allInImage || !config.protocol.insideWorkspace(oMc.translation())) break;
+        if (EpisodeRunner::keypointError(now.pixels, desired.pixels) <= config.protocol.keypointTolerancePx) {
+          ++successes;
+          break;
+        }
+        const Twist label = clipTwist(teacher->velocity({now.pixels, now.depths, oMc}), config.protocol.velocityLimit);
+        const Eigen::VectorXf s = normalizeKeypoints(config.camera, now.pixels);
+        ncStar.insert(ncStar.end(), sStar.data(), sStar.data() + inputs);
+        ncCurrent.insert(ncCurrent.end(), s.data(), s.data() + inputs);
+        for (int i = 0; i < 6; ++i) ncLabel.push_back(static_cast<float>(label(i)));
+        E2ePair pair;
+        pair.desired = desiredIndex;
+        pair.image = inputImage(renderer.render(oMc), model.spec);
+        pair.label = label;
+        pair.validation = validationEpisode;
+        Twist act = label;
+        if (random.uniform(0, 1) >= entry.beta) {
+          torch::NoGradGuard noGrad;
+          const torch::Tensor v = model.velocity(toTensor({&pair.image}), toTensor({&desiredImages[desiredIndex]}));
+          for (int i = 0; i < 6; ++i) act(i) = v[0][i].item<double>();
+          act = clipTwist(act, config.protocol.velocityLimit);
+        }
+        pairs.push_back(std::move(pair));
+        ++collected;
+        oMc = oMc * se3Exp(act, config.protocol.stepSeconds);
+      }
+    }
+    while (static_cast<int>(pairs.size()) > config.maxPairs) pairs.pop_front();
+    entry.collectSeconds = secondsSince(collectStart);
+    entry.collectSuccessRate = episodes ? double(successes) / episodes : 0.0;
+    std::vector<std::size_t> trainPairs, validationPairs;
+    for (std::size_t i = 0; i < pairs.size(); ++i) (pairs[i].validation ? validationPairs : trainPairs).push_back(i);
+    if (trainPairs.empty() || validationPairs.empty()) {
+      // Too few episodes for a split: the last pair validates.
+      trainPairs.clear();
+      validationPairs.clear();
+      for (std::size_t i = 0; i + 1 < pairs.size(); ++i) trainPairs.push_back(i);
+      if (!pairs.empty()) validationPairs.push_back(pairs.size() - 1);
+      if (trainPairs.empty() && !pairs.empty()) trainPairs.push_back(0);
+    }
+    entry.pairs = static_cast<long>(pairs.size());
+    entry.validationPairs = static_cast<long>(validationPairs.size());
+    const long ncCount = static_cast<long>(ncLabel.size() / 6);
+    entry.ncSamples = ncCount;
+    if (stop && stop->load()) {
+      result.stopped = true;
+      break;
+    }
+
+    // Train: L = L_NC + L_NO + L_E2E on batches of 512, 2 and 1. Batch norm
+    // keeps its running statistics (batches of 1 and 2 would not estimate them).
+    const auto trainStart = Clock::now();
+    model.observer->eval();
+    const torch::Tensor starAll = torch::from_blob(ncStar.data(), {ncCount, inputs}, torch::kFloat32);
+    const torch::Tensor currentAll = torch::from_blob(ncCurrent.data(), {ncCount, inputs}, torch::kFloat32);
+    const torch::Tensor labelAll = torch::from_blob(ncLabel.data(), {ncCount, 6}, torch::kFloat32);
+    double sumNc = 0, sumNo = 0, sumE2e = 0;
+    int iterations = 0;
+    for (; iterations < config.iterationsPerEpoch; ++iterations) {
+      if (stop && stop->load()) break;
+      const torch::Tensor index = torch::randint(ncCount, {config.ncBatch}, torch::kLong);
+      const torch::Tensor lossNc = torch::mse_loss(model.controller->forward(starAll.index_select(0, index), currentAll.index_select(0, index)),
+                                                   labelAll.index_select(0, index));
+      std::vector<ObserverSample> noSamples;
+      for (int i = 0; i < config.noBatch; ++i) {
+        noSamples.push_back(augmentSample(labelled[static_cast<std::size_t>(random.uniform(0, 1) * labelled.size()) % labelled.size()], random));
+      }
+      const ObserverBatch noBatch = makeObserverBatch(noSamples);
+      const torch::Tensor lossNo = observerLoss(model.observer->forward(noBatch.images), noBatch, model.spec, 10.0, 1e-5, 1.0, model.toCamera).total;
+      std::vector<const cv::Mat*> current, desiredBatch;
+      std::vector<torch::Tensor> labels;
+      for (int i = 0; i < config.e2eBatch; ++i) {
+        const E2ePair& p = pairs[trainPairs[static_cast<std::size_t>(random.uniform(0, 1) * trainPairs.size()) % trainPairs.size()]];
+        current.push_back(&p.image);
+        desiredBatch.push_back(&desiredImages[p.desired]);
+        labels.push_back(twistTensor(p.label));
+      }
+      const torch::Tensor lossE2e = torch::mse_loss(model.velocity(toTensor(current), toTensor(desiredBatch)), torch::cat(labels, 0));
+      const torch::Tensor loss = config.weightNc * lossNc + config.weightNo * lossNo + config.weightE2e * lossE2e;
+      optimizer.zero_grad();
+      loss.backward();
+      optimizer.step();
+      sumNc += lossNc.item<double>();
+      sumNo += lossNo.item<double>();
+      sumE2e += lossE2e.item<double>();
+    }
+    const bool interrupted = iterations < config.iterationsPerEpoch;
+    entry.lossNc = iterations ? sumNc / iterations : 0.0;
+    entry.lossNo = iterations ? sumNo / iterations : 0.0;
+    entry.lossE2e = iterations ? sumE2e / iterations : 0.0;
+    entry.trainSeconds = secondsSince(trainStart);
+
+    // Validate on the held-out episodes' pairs; the best model goes on.
+    {
+      torch::NoGradGuard noGrad;
+      double sum = 0;
+      for (std::size_t i : validationPairs) {
+        const E2ePair& p = pairs[i];
+        sum += torch::mse_loss(model.velocity(toTensor({&p.image}), toTensor({&desiredImages[p.desired]})), twistTensor(p.label)).item<double>();
+      }
+      entry.validationE2e = validationPairs.empty() ? 0.0 : sum / validationPairs.size();
+    }
+    entry.wallSeconds = secondsSince(start);
+    const nlohmann::json e2eMetadata = {{"command", config.command}, {"epoch", entry.epoch}, {"validation_e2e", entry.validationE2e},
+                                        {"scene", config.scene}};
+    if (entry.validationE2e < result.bestValidationE2e) {
+      entry.best = true;
+      result.bestValidationE2e = entry.validationE2e;
+      model.save(bestController, bestObserver, e2eMetadata);
+      writeFileAtomically((dir / "metrics.json").string(),
+                          nlohmann::json{{"epoch", entry.epoch}, {"validation_e2e", entry.validationE2e},
+                                         {"wall_seconds", entry.wallSeconds}}.dump(2) + "\n");
+    }
+    model.save(lastController, lastObserver, e2eMetadata);
+    log += nlohmann::json{{"epoch", entry.epoch},           {"loss_nc", entry.lossNc},
+                          {"loss_no", entry.lossNo},         {"loss_e2e", entry.lossE2e},
+                          {"validation_e2e", entry.validationE2e}, {"collect_success_rate", entry.collectSuccessRate},
+                          {"beta", entry.beta},              {"pairs", entry.pairs},
+                          {"validation_pairs", entry.validationPairs}, {"collect_s", entry.collectSeconds},
+                          {"train_s", entry.trainSeconds},   {"wall_s", entry.wallSeconds},
+                          {"best", entry.best}}.dump() + "\n";
+    writeFileAtomically((dir / "log.jsonl").string(), log);
+    saveOptimizer(optimizer, dir / "optimizer.pt");
+    writeFileAtomically((dir / "state.json").string(),
+                        nlohmann::json{{"epochs_done", entry.epoch}, {"episode_cursor", episodeCursor},
+                                       {"best_validation_e2e", result.bestValidationE2e}}.dump(2));
+    result.epochsDone = entry.epoch;
+    // The paper's rule: the model with the smallest E2E validation loss starts the next epoch.
+    if (!entry.best) model.load(bestController, bestObserver);
+    if (interrupted) {
+      result.stopped = true;
+      break;
+    }
+    if (onEpoch && !onEpoch(entry)) {
+      result.stopped = entry.epoch < config.epochs;
+      break;
+    }
+  }
+  if (fs::exists(bestController)) {
+    result.bestControllerPath = bestController;
+    result.bestObserverPath = bestObserver;
+  }
+  return result;
+}
+
+}  // namespace hyperservo

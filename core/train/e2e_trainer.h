@@ -1,0 +1,90 @@
+#pragma once
+// Stage 3: end-to-end self-supervised fine-tuning of the observer and the
+// controller together (paper Sec. III-C, DESIGN §5). The integrated model is
+// one LibTorch graph: NO(I*) -> s*, NO(I) -> s, HPN(s*) -> NC, NC(s* - s) -> V.
+// DAgger in simulation with rendered images: each epoch rolls out a mixture of
+// the PBVS teacher and the integrated model, labels every visited state with
+// PBVS from the true poses, and aggregates D_NC (keypoints, V), D_E2E (image,
+// desired image, V); training minimises L = L_NC + L_NO + L_E2E on batches of
+// 512, 2 (the labelled images of stage 2, augmented) and 1. The model with the
+// smallest E2E validation loss (20 % of the episodes) is kept and starts the
+// next epoch. LibTorch stays inside the .cpp.
+//
+//   E2eTrainConfig c;
+//   c.controllerModel = "hpn.hsm"; c.observerModel = "observer.hsm";
+//   c.annotationsFile = "data/annotations.json"; c.imagesDir = "data/images";
+//   c.object = ObjectModel::loadByNameOrPath("apriltag"); c.outDir = "runs/e2e/1";
+//   E2eTrainResult r = trainEndToEnd(c, onEpoch, &stopFlag);
+//   // r.bestControllerPath, r.bestObserverPath: eval --model ... --observer-model ...
+
+#include "eval/protocol.h"
+#include "geometry/camera.h"
+#include "geometry/se3.h"
+#include "render/image.h"
+#include "scene/object_model.h"
+
+#include <atomic>
+#include <functional>
+#include <string>
+#include <vector>
+
+namespace hyperservo {
+
+struct E2eTrainConfig {
+  std::string controllerModel, observerModel;  // stage 1 and stage 2 models (.hsm)
+  std::string annotationsFile, imagesDir;      // D_NO: the observer's labelled images
+  ObjectModel object;
+  CameraModel camera;
+  ProtocolConfig protocol;
+  std::string scene = "unseen";                // where the robot collects its images
+  std::vector<std::string> backgroundImages;
+  int epochs = 5;                // the paper's 5 DAgger epochs
+  int stepsPerEpoch = 2000;      // of 2,000 steps
+  int iterationsPerEpoch = 500;  // optimisation steps per epoch (the paper does not say)
+  int ncBatch = 512, noBatch = 2, e2eBatch = 1;
+  double weightNc = 1.0, weightNo = 1.0, weightE2e = 1.0;
+  double learningRate = 1e-4;
+  double beta0 = 0.5, betaDecay = 0.5;  // the teacher acts with probability beta0 * betaDecay^epoch
+  double teacherLambda = 0.4;
+  int maxEpisodeSteps = 300;
+  int maxPairs = 8000;           // D_E2E keeps the newest pairs (each is a 320x240 image)
+  std::uint64_t seed = 2024;
+  int threads = 0;
+  bool resume = false;
+  std::string outDir, command;
+};
+
+struct E2eEpochLog {
+  int epoch = 0, epochs = 0;
+  double lossNc = 0.0, lossNo = 0.0, lossE2e = 0.0;  // mean training terms (unweighted)
+  double validationE2e = 0.0;                        // mean E2E MSE on the validation pairs
+  double collectSuccessRate = 0.0;                   // episodes of the mixture policy that converged
+  double beta = 0.0;
+  long pairs = 0, validationPairs = 0, ncSamples = 0;
+  double collectSeconds = 0.0, trainSeconds = 0.0, wallSeconds = 0.0;
+  bool best = false;
+};
+
+struct E2eTrainResult {
+  int epochsDone = 0;
+  bool stopped = false;
+  double bestValidationE2e = 0.0;
+  std::string bestControllerPath, bestObserverPath;
+};
+
+// Returns false to stop after the epoch. A run folder: config.json,
+// log.jsonl, metrics.json, best_controller.hsm, best_observer.hsm,
+// last_*.hsm, optimizer.pt, state.json. A resumed run starts from its best
+// models and collects fresh data (the aggregate is not kept on disk).
+E2eTrainResult trainEndToEnd(const E2eTrainConfig& config, const std::function<bool(const E2eEpochLog&)>& onEpoch,
+                             const std::atomic<bool>* stop = nullptr);
+
+// One L_E2E evaluation and backward pass on an image pair, for tests: the
+// gradient norms reaching the observer and the controller (hyper-net).
+struct E2eGradients {
+  double loss = 0.0, observerGradientNorm = 0.0, controllerGradientNorm = 0.0;
+};
+E2eGradients e2eGradients(const std::string& controllerModel, const std::string& observerModel, const ObjectModel& object,
+                          const CameraModel& camera, const RgbImage& current, const RgbImage& desired, const Twist& target);
+
+}  // namespace hyperservo

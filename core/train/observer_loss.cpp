@@ -1,0 +1,105 @@
+#include "train/observer_loss.h"
+
+#include "data/annotations.h"
+#include "render/image.h"
+#include "util/errors.h"
+
+#include <opencv2/imgproc.hpp>
+
+#include <cstring>
+#include <filesystem>
+
+namespace hyperservo {
+
+namespace fs = std::filesystem;
+
+
+cv::Mat toMat(const RgbImage& image) {
+  return cv::Mat(image.height, image.width, CV_8UC3, const_cast<std::uint8_t*>(image.data.data())).clone();
+}
+
+ObserverBatch makeObserverBatch(const std::vector<ObserverSample>& samples) {
+  const int64_t b = static_cast<int64_t>(samples.size());
+  const int h = samples[0].image.rows, w = samples[0].image.cols;
+  const int64_t n = static_cast<int64_t>(samples[0].keypoints.size());
+  ObserverBatch batch;
+  batch.images = torch::empty({b, h, w, 3}, torch::kUInt8);
+  batch.targets = torch::zeros({b, n, 2});
+  batch.mask = torch::zeros({b, n});
+  for (int64_t i = 0; i < b; ++i) {
+    std::memcpy(batch.images[i].data_ptr(), samples[i].image.data, static_cast<std::size_t>(h) * w * 3);
+    for (int64_t k = 0; k < n; ++k) {
+      batch.targets[i][k][0] = samples[i].keypoints[k].x;
+      batch.targets[i][k][1] = samples[i].keypoints[k].y;
+      batch.mask[i][k] = samples[i].labeled[k] ? 1.0f : 0.0f;
+    }
+  }
+  batch.images = batch.images.permute({0, 3, 1, 2}).to(torch::kFloat32).div_(255.0);
+  return batch;
+}
+
+
+// The paper's loss per keypoint: gamma_h * sum (g - h)^2 + gamma_k * |s - E[x]|^2,
+// s and E[x] in camera pixels; g a Gaussian peaking at 1 on the keypoint, h the
+// regressed heatmap, E[x] its spatial-softmax position. The error reported is
+// the observer's: at the heatmap's refined peak.
+ObserverLossTerms observerLoss(const torch::Tensor& h, const ObserverBatch& batch, const ObserverSpec& spec, double gammaHeatmap,
+                               double gammaKeypoint, double sigmaCells, double toCamera) {
+  const int64_t rows = h.size(2), cols = h.size(3);
+  const torch::Tensor xs = torch::arange(cols).to(torch::kFloat32) * spec.stride + 0.5 * (spec.stride - 1);
+  const torch::Tensor ys = torch::arange(rows).to(torch::kFloat32) * spec.stride + 0.5 * (spec.stride - 1);
+  const torch::Tensor tx = batch.targets.select(2, 0).unsqueeze(2).unsqueeze(3);  // [B,n,1,1]
+  const torch::Tensor ty = batch.targets.select(2, 1).unsqueeze(2).unsqueeze(3);
+  const double sigma = sigmaCells * spec.stride;
+  torch::Tensor g = torch::exp(-((xs.view({1, 1, 1, cols}) - tx).pow(2) + (ys.view({1, 1, rows, 1}) - ty).pow(2)) /
+                               (2 * sigma * sigma));
+  const torch::Tensor heatmapTerm = (g - h).pow(2).flatten(2).sum(2);                       // [B,n]
+  const torch::Tensor positions = heatmapPositions(h, spec.stride);                         // input pixels
+  const torch::Tensor offset = (positions - batch.targets) * toCamera;                      // camera pixels
+  const torch::Tensor keypointTerm = offset.pow(2).sum(2);
+  const torch::Tensor perKeypoint = gammaHeatmap * heatmapTerm + gammaKeypoint * keypointTerm;
+  const torch::Tensor valid = batch.mask.sum().clamp_min(1.0);
+  ObserverLossTerms terms;
+  terms.total = (perKeypoint * batch.mask).sum() / valid;
+  // The reported error is the one the observer makes: at the refined peak.
+  const torch::Tensor peakOffset = (heatmapPeakPositions(h.detach(), spec.stride) - batch.targets) * toCamera;
+  terms.errorPx = (peakOffset.pow(2).sum(2).sqrt() * batch.mask).sum().item<double>();
+  terms.count = batch.mask.sum().item<double>();
+  return terms;
+}
+
+
+void loadObserverSamples(const std::string& annotationsFile, const std::string& imagesDir, const ObjectModel& object,
+                         const CameraModel& camera, const ObserverSpec& spec, int count, std::vector<ObserverSample>& train,
+                         std::vector<ObserverSample>& validation) {
+  const double toCamera = static_cast<double>(camera.width) / spec.inputWidth;
+  // Data: the labelled images of the file (the first `count` of them, as the
+  // paper's n annotations), by the file's 80/20 split.
+  const AnnotationSet annotations = AnnotationSet::loadCoco(annotationsFile, object);
+  int used = 0;
+  for (int i = 0; i < annotations.size(); ++i) {
+    const AnnotatedImage& a = annotations.image(i);
+    if (a.labeledCount() == 0) continue;
+    if (count > 0 && used >= count) break;
+    ++used;
+    const bool isValidation = a.split == Split::Validation;
+    const std::string file = (fs::path(imagesDir) / a.file).string();
+    const RgbImage image = loadCameraImage(file, camera);
+    ObserverSample s;
+    cv::resize(toMat(image), s.image, cv::Size(spec.inputWidth, spec.inputHeight), 0, 0, cv::INTER_AREA);
+    for (const KeypointLabel& k : a.keypoints) {
+      // Camera pixel centres at integers -> input pixel centres at integers.
+      s.keypoints.emplace_back(static_cast<float>((k.u + 0.5) / toCamera - 0.5), static_cast<float>((k.v + 0.5) / toCamera - 0.5));
+      s.labeled.push_back(k.labeled());
+    }
+    (isValidation ? validation : train).push_back(std::move(s));
+  }
+  if (train.empty()) throw InputError(annotationsFile + ": no labelled training images");
+  if (validation.empty()) {
+    // A tiny set may have no validation image: hold out the last training one.
+    validation.push_back(train.back());
+    if (train.size() > 1) train.pop_back();
+  }
+}
+
+}  // namespace hyperservo

@@ -1,0 +1,48 @@
+#pragma once
+// Stage 2's data and loss, shared by the observer trainer and the end-to-end
+// trainer (LibTorch: include only from core's training sources).
+//
+//   loadObserverSamples(annotations, images, object, camera, spec, 0, train, validation);
+//   ObserverBatch b = makeObserverBatch(samples);
+//   ObserverLossTerms t = observerLoss(net->forward(b.images), b, spec, 10.0, 1e-5, 1.0, 2.0);
+
+#include "geometry/camera.h"
+#include "nn/observer_network.h"
+#include "render/image.h"
+#include "scene/object_model.h"
+#include "train/observer_augmentation.h"
+
+#include <torch/torch.h>
+
+#include <string>
+#include <vector>
+
+namespace hyperservo {
+
+struct ObserverBatch {
+  torch::Tensor images, targets, mask;  // [B,3,H,W] in 0..1, [B,n,2] input pixels, [B,n]
+};
+ObserverBatch makeObserverBatch(const std::vector<ObserverSample>& samples);
+
+struct ObserverLossTerms {
+  torch::Tensor total;
+  double errorPx = 0.0;  // summed over labelled keypoints, camera pixels
+  double count = 0.0;    // labelled keypoints
+};
+
+// The paper's loss per keypoint: gamma_h * sum (g - h)^2 + gamma_k * |s - E[x]|^2,
+// s and E[x] in camera pixels (input pixels times toCamera); g a Gaussian of
+// sigmaCells heatmap cells peaking at 1 on the keypoint.
+ObserverLossTerms observerLoss(const torch::Tensor& heatmaps, const ObserverBatch& batch, const ObserverSpec& spec,
+                               double gammaHeatmap, double gammaKeypoint, double sigmaCells, double toCamera);
+
+// The labelled images of a COCO file at the network's input size (the first
+// `count` labelled ones when count > 0), split by the file's train/validation
+// split; a set without validation images holds out its last training image.
+void loadObserverSamples(const std::string& annotationsFile, const std::string& imagesDir, const ObjectModel& object,
+                         const CameraModel& camera, const ObserverSpec& spec, int count, std::vector<ObserverSample>& train,
+                         std::vector<ObserverSample>& validation);
+
+cv::Mat toMat(const RgbImage& image);
+
+}  // namespace hyperservo

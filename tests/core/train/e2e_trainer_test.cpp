@@ -1,0 +1,141 @@
+// Stage 3 on a tiny schedule: the integrated graph's gradients, a run that
+// logs its three loss terms, and stop / resume.
+#include "train/e2e_trainer.h"
+
+#include "data/synthetic_dataset.h"
+#include "nn/model_file.h"
+#include "nn/neural_controller.h"
+#include "observe/observer.h"
+#include "render/renderer.h"
+#include "scratch_folder.h"
+#include "train/observer_trainer.h"
+#include "util/errors.h"
+
+#include <nlohmann/json.hpp>
+
+#include <gtest/gtest.h>
+
+#include <fstream>
+
+namespace hyperservo {
+namespace {
+
+namespace fs = std::filesystem;
+
+const std::string kController = std::string(HYPERSERVO_RESOURCES) + "/models/apriltag_hpn.hsm";
+
+// A small rendered data set and an observer trained on it for one epoch.
+struct Fixture {
+  fs::path dir;
+  ObjectModel object = ObjectModel::loadByNameOrPath("apriltag");
+  CameraModel camera = CameraModel::defaultCamera();
+  std::string observer;
+  explicit Fixture(const std::string& name) : dir(test_support::scratchFolder(name)) {
+    DatasetConfig d;
+    d.object = object;
+    d.camera = camera;
+    d.count = 8;
+    d.seed = 5;
+    d.outDir = (dir / "data").string();
+    renderDataset(d, {});
+    ObserverTrainConfig o;
+    o.object = object;
+    o.camera = camera;
+    o.annotationsFile = (dir / "data" / "annotations.json").string();
+    o.imagesDir = (dir / "data" / "images").string();
+    o.outDir = (dir / "observer").string();
+    o.epochs = 1;
+    o.threads = 2;
+    observer = trainObserver(o, {}).bestModelPath;
+  }
+  E2eTrainConfig tiny(const std::string& run) const {
+    E2eTrainConfig c;
+    c.controllerModel = kController;
+    c.observerModel = observer;
+    c.annotationsFile = (dir / "data" / "annotations.json").string();
+    c.imagesDir = (dir / "data" / "images").string();
+    c.object = object;
+    c.camera = camera;
+    c.epochs = 1;
+    c.stepsPerEpoch = 24;
+    c.maxEpisodeSteps = 8;
+    c.iterationsPerEpoch = 4;
+    c.ncBatch = 16;
+    c.threads = 2;
+    c.outDir = (dir / run).string();
+    return c;
+  }
+};
+
+std::vector<nlohmann::json> logLines(const fs::path& file) {
+  std::ifstream in(file);
+  std::vector<nlohmann::json> lines;
+  for (std::string line; std::getline(in, line);) lines.push_back(nlohmann::json::parse(line));
+  return lines;
+}
+
+TEST(EndToEnd, GradientsOfTheE2eLossReachTheObserverAndTheHyperNetwork) {
+  const Fixture f("e2e_gradients");
+  Renderer renderer(f.camera);
+  renderer.setScene(buildScene(f.object, SceneStyle{"lab", 3, {}}));
+  const Pose oMd = lookAt(Eigen::Vector3d(0.01, 0.0, 0.15), Eigen::Vector3d::Zero(), 0.1);
+  const Pose oMc = lookAt(Eigen::Vector3d(0.05, 0.03, 0.3), Eigen::Vector3d::Zero(), 0.8);
+  Twist target;
+  target << 0.05, -0.02, 0.1, 0.0, 0.01, -0.1;
+  const E2eGradients g = e2eGradients(kController, f.observer, f.object, f.camera, renderer.render(oMc), renderer.render(oMd), target);
+  EXPECT_GT(g.loss, 0.0);
+  EXPECT_GT(g.observerGradientNorm, 0.0);
+  EXPECT_GT(g.controllerGradientNorm, 0.0);
+}
+
+TEST(EndToEnd, ATinyRunLogsAllThreeLossTermsAndWritesUsableModels) {
+  const Fixture f("e2e_tiny");
+  const E2eTrainConfig c = f.tiny("run");
+  int epochs = 0;
+  const E2eTrainResult r = trainEndToEnd(c, [&](const E2eEpochLog& e) {
+    ++epochs;
+    EXPECT_GT(e.pairs, 0);
+    return true;
+  });
+  EXPECT_EQ(r.epochsDone, 1);
+  EXPECT_EQ(epochs, 1);
+  const auto lines = logLines(fs::path(c.outDir) / "log.jsonl");
+  ASSERT_EQ(lines.size(), 1u);
+  for (const char* term : {"loss_nc", "loss_no", "loss_e2e", "validation_e2e"}) {
+    ASSERT_TRUE(lines[0].contains(term)) << term;
+    EXPECT_TRUE(std::isfinite(lines[0][term].get<double>())) << term;
+    EXPECT_GT(lines[0][term].get<double>(), 0.0) << term;
+  }
+  // The fine-tuned models serve as before: the Eigen controller and the neural observer.
+  const ModelFile controller = ModelFile::load(r.bestControllerPath);
+  EXPECT_NO_THROW(NeuralNetwork::fromModel(controller, &f.object));
+  EXPECT_TRUE(controller.metadata.contains("e2e_training"));
+  EXPECT_NO_THROW(makeObserver("neural", f.object, f.camera, r.bestObserverPath));
+}
+
+TEST(EndToEnd, AStoppedRunResumesFromItsBestModel) {
+  const Fixture f("e2e_resume");
+  E2eTrainConfig c = f.tiny("run");
+  c.epochs = 2;
+  const E2eTrainResult first = trainEndToEnd(c, [](const E2eEpochLog&) { return false; });  // stop after epoch 1
+  EXPECT_TRUE(first.stopped);
+  EXPECT_EQ(first.epochsDone, 1);
+  const std::string bestAfterFirst = ModelFile::load(first.bestControllerPath).metadata["e2e_training"].dump();
+  c.resume = true;
+  const E2eTrainResult second = trainEndToEnd(c, {});
+  EXPECT_FALSE(second.stopped);
+  EXPECT_EQ(second.epochsDone, 2);
+  const auto lines = logLines(fs::path(c.outDir) / "log.jsonl");
+  ASSERT_EQ(lines.size(), 2u);
+  EXPECT_EQ(lines[1]["epoch"], 2);
+  // The best model is epoch 1's unless epoch 2 beat it on validation.
+  const std::string best = ModelFile::load(second.bestControllerPath).metadata["e2e_training"].dump();
+  if (!lines[1]["best"].get<bool>()) EXPECT_EQ(best, bestAfterFirst);
+
+  E2eTrainConfig nothing = f.tiny("empty");
+  nothing.resume = true;
+  EXPECT_THROW(trainEndToEnd(nothing, {}), InputError);
+}
+
+}  // namespace
+}  // namespace hyperservo
