@@ -106,6 +106,8 @@ int runEmulateUr(int argc, char** argv) {
 }
 
 int runServo(int argc, char** argv) {
+  // From the start: a Ctrl-C during set-up must not kill the process mid-connection.
+  InterruptGuard interrupts;
   CliArgs args(argc, argv);
   const std::string robotSpec = args.required("--robot");
   const std::string cameraSpec = args.value("--camera", "sim");
@@ -190,8 +192,11 @@ int runServo(int argc, char** argv) {
 
   std::string lines;
   ServoLoopResult result;
-  {
-    InterruptGuard interrupts;
+  if (InterruptGuard::requested()) {
+    robot->stop();
+    result.endReason = "interrupted";
+    result.message = "stopped by the user before the first step";
+  } else {
     result = loop.run(desired, loopOptions, [&](const StepRecord& r) {
       lines += stepToJson(r, true).dump() + "\n";
       return true;

@@ -106,11 +106,32 @@ TrainPage::TrainPage(QWidget* parent) : QWidget(parent), trainer_(QCoreApplicati
   form2->addRow(tr("Training images"), observerCount_);
   form2->addRow(tr("Learning rate"), observerLr_);
   form2->addRow(tr("Augmentation"), augment_);
+  // Stage 3: the paper's 5 DAgger epochs of 2,000 steps.
+  e2eEpochs_ = spin(this, 1, 100000, 5);
+  e2eSteps_ = spin(this, 1, 10000000, 2000);
+  e2eIterations_ = spin(this, 1, 10000000, 500);
+  e2eScene_ = new QComboBox(this);
+  e2eScene_->addItems({"unseen", "lab"});
+  e2eLr_ = new QDoubleSpinBox(this);
+  e2eLr_->setDecimals(6);
+  e2eLr_->setRange(1e-7, 1.0);
+  e2eLr_->setSingleStep(1e-5);
+  e2eLr_->setValue(1e-4);
+  auto* stage3 = new QGroupBox(tr("Stage 3 — end to end (observer and controller together)"), this);
+  auto* form3 = new QFormLayout(stage3);
+  form3->addRow(new QLabel(tr("Fine-tunes the project's controller and observer on its labelled images\n"
+                              "and on robot data collected in simulation (L_NC + L_NO + L_E2E)."), this));
+  form3->addRow(tr("DAgger epochs"), e2eEpochs_);
+  form3->addRow(tr("Steps per epoch"), e2eSteps_);
+  form3->addRow(tr("Iterations per epoch"), e2eIterations_);
+  form3->addRow(tr("Scene"), e2eScene_);
+  form3->addRow(tr("Learning rate"), e2eLr_);
   stage_ = new QComboBox(this);
-  stage_->addItems({tr("Stage 1 — controller"), tr("Stage 2 — observer")});
+  stage_->addItems({tr("Stage 1 — controller"), tr("Stage 2 — observer"), tr("Stage 3 — end to end")});
   auto* stages = new QStackedWidget(this);
   stages->addWidget(stage1);
   stages->addWidget(stage2);
+  stages->addWidget(stage3);
   form->addRow(tr("Architecture"), arch_);
   form->addRow(tr("Teacher"), teacher_);
   form->addRow(tr("Loss"), loss_);
@@ -188,10 +209,37 @@ void TrainPage::setProject(const Project& project) {
 void TrainPage::setEpochs(int epochs) { epochs_->setValue(epochs); }
 void TrainPage::setObserverEpochs(int epochs) { observerEpochs_->setValue(epochs); }
 void TrainPage::setStage(Stage stage) { stage_->setCurrentIndex(stage); }
-TrainPage::Stage TrainPage::stage() const { return stage_->currentIndex() == 1 ? ObserverStage : ControllerStage; }
-std::string TrainPage::stageFolder() const { return stage() == ObserverStage ? "observer" : "controller"; }
+TrainPage::Stage TrainPage::stage() const { return static_cast<Stage>(stage_->currentIndex()); }
+std::string TrainPage::stageFolder() const {
+  return stage() == ObserverStage ? "observer" : stage() == EndToEndStage ? "e2e" : "controller";
+}
 QStringList TrainPage::stageArguments(const QString& runDir) const {
-  return stage() == ObserverStage ? observerArguments(runDir) : controllerArguments(runDir);
+  if (stage() == ObserverStage) return observerArguments(runDir);
+  if (stage() == EndToEndStage) return e2eArguments(runDir);
+  return controllerArguments(runDir);
+}
+void TrainPage::setEndToEndSchedule(int epochs, int stepsPerEpoch, int iterations) {
+  e2eEpochs_->setValue(epochs);
+  e2eSteps_->setValue(stepsPerEpoch);
+  e2eIterations_->setValue(iterations);
+}
+
+QStringList TrainPage::e2eArguments(const QString& runDir) const {
+  const QDir dir(runDir);
+  return {"train", "e2e",
+          "--controller-model", QString::fromStdString(project_.controllerModelPath()),
+          "--observer-model", QString::fromStdString(project_.observerModelPath()),
+          "--dataset", QString::fromStdString(project_.annotationsFile()),
+          "--images", QString::fromStdString(project_.imagesDir()),
+          "--object", dir.filePath("object.json"),
+          "--camera", dir.filePath("camera.json"),
+          "--scene", e2eScene_->currentText(),
+          "--epochs", QString::number(e2eEpochs_->value()),
+          "--steps-per-epoch", QString::number(e2eSteps_->value()),
+          "--iterations", QString::number(e2eIterations_->value()),
+          "--lr", QString::number(e2eLr_->value(), 'g', 8),
+          "--out", runDir,
+          "--progress", "jsonl"};
 }
 
 QStringList TrainPage::observerArguments(const QString& runDir) const {
@@ -246,6 +294,11 @@ void TrainPage::appendLog(const QString& text) {
 
 void TrainPage::start() {
   if (!hasProject_ || isTraining()) return;
+  if (stage() == EndToEndStage && (project_.controllerModel.empty() || project_.observerModel.empty())) {
+    appendLog(tr("stage 3 needs the project's neural controller (stage 1) and observer (stage 2): choose a run of each "
+                 "with \"Use as project model\""));
+    return;
+  }
   // A run folder per start, holding the object and camera the child trains on.
   const QString stamp = QDateTime::currentDateTime().toString("yyyyMMdd-HHmmss");
   runDir_ = QDir(QString::fromStdString(project_.runsDir(stageFolder()))).filePath(stamp);
@@ -318,6 +371,12 @@ void TrainPage::handleLine(const QByteArray& line) {
     const double eta = epoch > 0 ? wall / epoch * (epochs - epoch) : 0.0;
     eta_->setText(tr("epoch %1 of %2 · %3 s elapsed · about %4 s left").arg(epoch).arg(epochs).arg(wall, 0, 'f', 0).arg(eta, 0, 'f', 0));
     plotEpoch(epoch, j.value("loss").toDouble(), j);
+  } else if ((event == "done" || event == "stopped") && j.contains("best_validation_e2e")) {
+    appendLog(tr("%1: %2 epochs, best E2E validation loss %3, models %4 and %5")
+                  .arg(event)
+                  .arg(j.value("epochs_done").toInt())
+                  .arg(j.value("best_validation_e2e").toDouble(), 0, 'g', 4)
+                  .arg(j.value("best_controller").toString(), j.value("best_observer").toString()));
   } else if ((event == "done" || event == "stopped") && j.contains("best_validation_error_px")) {
     appendLog(tr("%1: %2 epochs, best validation error %3 px, model %4")
                   .arg(event)
@@ -336,6 +395,14 @@ void TrainPage::handleLine(const QByteArray& line) {
 }
 
 void TrainPage::plotEpoch(int epoch, double loss, const QJsonObject& line) {
+  if (line.contains("loss_e2e")) {
+    // Stage 3: the three terms apart (their scales differ by orders of magnitude).
+    lossChart_->append("L_NC", {double(epoch), line.value("loss_nc").toDouble()}, QColor(220, 120, 40));
+    lossChart_->append("L_NO", {double(epoch), line.value("loss_no").toDouble()}, QColor(60, 110, 200));
+    lossChart_->append("L_E2E", {double(epoch), line.value("loss_e2e").toDouble()}, QColor(60, 160, 60));
+    validationChart_->append("E2E validation", {double(epoch), line.value("validation_e2e").toDouble()}, QColor(160, 60, 160));
+    return;
+  }
   lossChart_->append("loss", {double(epoch), loss}, QColor(220, 120, 40));
   if (line.contains("validation_error_px")) {
     validationChart_->append("keypoint error px", {double(epoch), line.value("validation_error_px").toDouble()}, QColor(160, 60, 160));
@@ -381,9 +448,9 @@ void TrainPage::finished(int exitCode, QProcess::ExitStatus status) {
 void TrainPage::refreshRuns() {
   if (!hasProject_) return;
   const std::vector<RunInfo> runs = listRuns(project_.runsDir(stageFolder()));
-  const bool observer = stage() == ObserverStage;
+  const bool observer = stage() == ObserverStage, e2e = stage() == EndToEndStage;
   runs_->setHorizontalHeaderLabels({tr("run"), observer ? tr("backbone") : tr("arch"), tr("epochs"),
-                                    observer ? tr("best error") : tr("best SR"), tr("TS"), tr("wall")});
+                                    observer ? tr("best error") : e2e ? tr("best E2E val") : tr("best SR"), tr("TS"), tr("wall")});
   runs_->setRowCount(static_cast<int>(runs.size()));
   for (int row = 0; row < static_cast<int>(runs.size()); ++row) {
     const RunInfo& r = runs[row];
@@ -398,7 +465,8 @@ void TrainPage::refreshRuns() {
     cell(0, QString::fromStdString(r.name));
     cell(1, QString::fromStdString(r.architecture));
     cell(2, QString("%1/%2").arg(r.epochsDone).arg(r.epochsPlanned));
-    if (observer) cell(3, r.bestValidationErrorPx ? QString("%1 px").arg(*r.bestValidationErrorPx, 0, 'f', 2) : QString("–"));
+    if (e2e) cell(3, r.bestValidationE2e ? QString::number(*r.bestValidationE2e, 'g', 3) : QString("–"));
+    else if (observer) cell(3, r.bestValidationErrorPx ? QString("%1 px").arg(*r.bestValidationErrorPx, 0, 'f', 2) : QString("–"));
     else cell(3, r.bestSuccessRate ? QString("%1 %").arg(100.0 * *r.bestSuccessRate, 0, 'f', 1) : QString("–"));
     cell(4, r.bestTsMean ? QString::number(*r.bestTsMean, 'f', 1) : QString("–"));
     cell(5, r.wallSeconds ? QString("%1 s").arg(*r.wallSeconds, 0, 'f', 0) : QString("–"));
@@ -415,7 +483,12 @@ void TrainPage::useRun(int row) {
     return;
   }
   const std::string relative = std::filesystem::relative(model.toStdString(), project_.folder).generic_string();
-  if (stage() == ObserverStage) {
+  if (stage() == EndToEndStage) {
+    // Both fine-tuned models become the project's.
+    const QString folder = runs_->item(row, 0)->data(Qt::UserRole + 2).toString();
+    project_.controllerModel = std::filesystem::relative(QDir(folder).filePath("best_controller.hsm").toStdString(), project_.folder).generic_string();
+    project_.observerModel = std::filesystem::relative(QDir(folder).filePath("best_observer.hsm").toStdString(), project_.folder).generic_string();
+  } else if (stage() == ObserverStage) {
     project_.observerModel = relative;
   } else {
     project_.controller = runs_->item(row, 0)->data(Qt::UserRole + 1).toString().toStdString();

@@ -2,9 +2,11 @@
 // The Train page: a panel per stage with the paper's hyperparameters, Start
 // and Stop. Stage 1 runs `hyperservo train controller ... --progress jsonl`,
 // stage 2 `hyperservo train observer ...` on the project's labelled images,
+// stage 3 `hyperservo train e2e ...` on the project's controller and observer,
 // as a child process whose JSON lines give a progress bar with ETA and live
 // curves (loss; validation SR and TS for stage 1, validation keypoint error
-// for stage 2), the child's stderr in the panel. A crash of the child leaves
+// for stage 2, the three loss terms and the E2E validation loss for stage 3),
+// the child's stderr in the panel. A crash of the child leaves
 // the GUI running and says what happened. The run list shows the stage's
 // runs with their metrics; a chosen run's best model becomes the project's
 // controller (stage 1) or observer (stage 2).
@@ -42,10 +44,14 @@ class TrainPage : public QWidget {
   QStringList controllerArguments(const QString& runDir) const;
   // The stage-2 hyperparameters as flags (after `train observer`).
   QStringList observerArguments(const QString& runDir) const;
-  enum Stage { ControllerStage = 0, ObserverStage = 1 };
+  // The stage-3 hyperparameters as flags (after `train e2e`): the project's
+  // controller and observer fine-tuned together.
+  QStringList e2eArguments(const QString& runDir) const;
+  enum Stage { ControllerStage = 0, ObserverStage = 1, EndToEndStage = 2 };
   void setStage(Stage stage);
   Stage stage() const;
   void setObserverEpochs(int epochs);
+  void setEndToEndSchedule(int epochs, int stepsPerEpoch, int iterations);
   void setEpochs(int epochs);
   void setStepsPerEpoch(int steps);
   void setBatches(int batches);
@@ -96,6 +102,11 @@ class TrainPage : public QWidget {
   QSpinBox* observerCount_ = nullptr;
   QDoubleSpinBox* observerLr_ = nullptr;
   QCheckBox* augment_ = nullptr;
+  QSpinBox* e2eEpochs_ = nullptr;
+  QSpinBox* e2eSteps_ = nullptr;
+  QSpinBox* e2eIterations_ = nullptr;
+  QComboBox* e2eScene_ = nullptr;
+  QDoubleSpinBox* e2eLr_ = nullptr;
   QComboBox* arch_ = nullptr;
   QComboBox* teacher_ = nullptr;
   QComboBox* loss_ = nullptr;

@@ -27,7 +27,7 @@ struct ObserverTrainConfig {
   int count = 0;  // use the first N labelled images, split 80/20 by the file (0: all)
   int validateEvery = 1;  // epochs between validations (small sets run many short epochs)
   std::string backbone = "light";
-  int epochs = 30;
+  int epochs = 60;
   int batchSize = 8;
   double learningRate = 1e-3;
   double gammaHeatmap = 10.0, gammaKeypoint = 1e-5;

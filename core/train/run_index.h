@@ -19,8 +19,9 @@ struct RunInfo {
   int epochsDone = 0;
   std::optional<double> bestSuccessRate, bestTsMean, wallSeconds;
   std::optional<double> bestValidationErrorPx;  // observer runs
+  std::optional<double> bestValidationE2e;      // end-to-end runs
   std::optional<int> bestEpoch;
-  std::string bestModel;  // path of best.hsm, empty when none yet
+  std::string bestModel;  // path of best.hsm (best_controller.hsm for e2e runs), empty when none yet
   std::string problem;    // why the run could not be read, if it could not
 };
 

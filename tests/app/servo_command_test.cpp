@@ -64,7 +64,7 @@ TEST(ServoCommand, CtrlCStopsTheRobotAndExits130) {
   Emulator emulator("--seed 1 --episode 3");
   ASSERT_GT(emulator.rtdePort, 0);
   std::thread interrupter([] {
-    std::this_thread::sleep_for(std::chrono::milliseconds(1500));
+    std::this_thread::sleep_for(std::chrono::milliseconds(3000));  // past start-up, even on a loaded machine
     // Anchored at the start, so the shell that runs the command is not hit.
     std::system("pkill -INT -f '^[^ ]*hyperservo servo --robot ur://127.0.0.1' >/dev/null 2>&1");
   });

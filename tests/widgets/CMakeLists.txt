@@ -15,7 +15,8 @@ target_compile_definitions(annotate_page_test PRIVATE HYPERSERVO_RESOURCES="${PR
 hyperservo_widget_test(servo_page_test)
 hyperservo_widget_test(train_page_test)
 hyperservo_widget_test(robot_page_test)
-target_compile_definitions(train_page_test PRIVATE HYPERSERVO_BINARY="$<TARGET_FILE:hyperservo>")
+target_compile_definitions(train_page_test PRIVATE HYPERSERVO_BINARY="$<TARGET_FILE:hyperservo>"
+  HYPERSERVO_RESOURCES="${PROJECT_SOURCE_DIR}/resources")
 add_dependencies(train_page_test hyperservo)
 
 add_executable(autosave_writer autosave_writer.cpp)

@@ -17,6 +17,7 @@ class TrainPageTest : public QObject {
  private Q_SLOTS:
   void tinyTrainingUpdatesCurvesAndBecomesTheProjectModel();
   void observerStageTrainsOnTheLabelledImages();
+  void endToEndStageFineTunesBothModels();
   void stopEndsTheChildCleanly();
   void crashingTrainerLeavesTheGuiRunning();
   void missingTrainerIsReported();
@@ -89,6 +90,40 @@ void TrainPageTest::observerStageTrainsOnTheLabelledImages() {
   QVERIFY(QString::fromStdString(reopened.observerModel).startsWith("runs/observer/"));
   QVERIFY(QFile::exists(QString::fromStdString(reopened.observerModelPath())));
   QCOMPARE(QString::fromStdString(reopened.controller), QString::fromStdString(project.controller));  // untouched
+}
+
+void TrainPageTest::endToEndStageFineTunesBothModels() {
+  QTemporaryDir dir;
+  Project project = createSampleProject(dir.filePath("p"));
+  TrainPage page;
+  page.setTrainerExecutable(HYPERSERVO_BINARY);
+  page.setProject(project);
+  page.setStage(TrainPage::EndToEndStage);
+  QSignalSpy finished(&page, &TrainPage::trainingFinished);
+  project.observerModel.clear();
+  page.setProject(project);
+  page.start();  // no observer yet: refused with a reason, nothing started
+  QVERIFY(!page.isTraining());
+  QVERIFY2(page.log().contains("stage 2"), qPrintable(page.log()));
+  project.observerModel = std::string(HYPERSERVO_RESOURCES) + "/models/apriltag_observer.hsm";
+  project.controllerModel = std::string(HYPERSERVO_RESOURCES) + "/models/apriltag_hpn.hsm";
+  project.controller = "hpn";
+  project.save();
+  page.setProject(project);
+  page.setEndToEndSchedule(1, 20, 3);
+  page.start();
+  QVERIFY(finished.wait(120000));
+  QCOMPARE(finished.first().at(0).toInt(), 0);
+  QCOMPARE(page.lossChart()->pointCount("L_E2E"), 1);
+  QCOMPARE(page.lossChart()->pointCount("L_NO"), 1);
+  QCOMPARE(page.validationChart()->pointCount("E2E validation"), 1);
+  QVERIFY(page.runDir().contains("runs/e2e/"));
+  QCOMPARE(page.runCount(), 1);
+  page.useRun(0);
+  const Project reopened = Project::open(project.folder);
+  QVERIFY(QString::fromStdString(reopened.controllerModel).endsWith("best_controller.hsm"));
+  QVERIFY(QString::fromStdString(reopened.observerModel).endsWith("best_observer.hsm"));
+  QVERIFY(QFile::exists(QString::fromStdString(reopened.observerModelPath())));
 }
 
 void TrainPageTest::stopEndsTheChildCleanly() {

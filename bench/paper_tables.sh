@@ -1,0 +1,73 @@
+#!/usr/bin/env bash
+# The paper's real-world tables, regenerated in simulation (unseen scene), one
+# command each; Markdown and JSON like `bench`.
+#   bench/paper_tables.sh table4 MODELS_DIR OBSERVER E2E_RUN OUT [TRIALS=50] [SEED=1]
+#     every controller with the same neural observer, plus HPN-NC & E2E (E2E_RUN's
+#     best_controller.hsm and best_observer.hsm)
+#   bench/paper_tables.sh table5 CURVE_DIR E2E_RUN_300 E2E_RUN_30 OUT [TRIALS=50] [SEED=1]
+#     PBVS-PnP with the observers of bench/observer_curve.sh (CURVE_DIR/nN/best.hsm),
+#     and HPN-NC & E2E from 300 and 30 annotations
+#   bench/paper_tables.sh before-after CONTROLLER OBSERVER E2E_RUN OUT [TRIALS=50] [SEED=1]
+#     one object's HPN-NC before and after E2E (Table VI with the toy horse)
+set -euo pipefail
+bin=${HYPERSERVO:-build/app/hyperservo}
+what=$1
+shift
+row() {  # name out_dir -> one Markdown row and one JSON object from summary.json
+  python3 - "$1" "$2" <<'PY'
+import json, sys
+name, out = sys.argv[1], sys.argv[2]
+s = json.load(open(out + "/summary.json"))
+s["row"] = name
+print(json.dumps(s))
+PY
+}
+table() {  # out rows.jsonl -> table.md, table.json
+  python3 - "$1" <<'PY'
+import json, sys
+out = sys.argv[1]
+rows = [json.loads(l) for l in open(out + "/rows.jsonl")]
+with open(out + "/table.json", "w") as f: json.dump(rows, f, indent=2)
+with open(out + "/table.md", "w") as f:
+    f.write("| method | SR (%) | TS | RE (rad) | TE (cm) | observer | scene |\n| --- | --- | --- | --- | --- | --- | --- |\n")
+    for r in rows:
+        f.write(f"| {r['row']} | {100*r['success_rate']:.1f} | {r['ts_mean']:.1f} ± {r['ts_std']:.1f} | "
+                f"{r['re_mean_rad']:.4f} ± {r['re_std_rad']:.4f} | {r['te_mean_cm']:.3f} ± {r['te_std_cm']:.3f} | "
+                f"{r.get('observer','')} | {r.get('scene','')} |\n")
+print(open(out + "/table.md").read())
+PY
+}
+eval_row() {  # name out controller model observer observer_model trials seed
+  "$bin" eval --object "${OBJECT:-apriltag}" --controller "$3" ${4:+--model "$4"} --observer "$5" --observer-model "$6" \
+      --scene unseen --trials "$7" --seed "$8" --progress none --out "$2" > /dev/null
+  row "$1" "$2" >> "$OUT/rows.jsonl"
+}
+case "$what" in
+  table4)
+    models=$1 observer=$2 e2e=$3 OUT=$4 trials=${5:-50} seed=${6:-1}
+    mkdir -p "$OUT"; : > "$OUT/rows.jsonl"
+    eval_row "PBVS (true pose)" "$OUT/pbvs" pbvs "" neural "$observer" "$trials" "$seed"
+    eval_row "IBVS (mean depth)" "$OUT/ibvs" ibvs-mean "" neural "$observer" "$trials" "$seed"
+    for arch in fcn densenet ae hpn; do
+      eval_row "$arch-NC" "$OUT/$arch" "$arch" "$models/apriltag_$arch.hsm" neural "$observer" "$trials" "$seed"
+    done
+    eval_row "PBVS-PnP" "$OUT/pbvs-pnp" pbvs-pnp "" neural "$observer" "$trials" "$seed"
+    eval_row "HPN-NC & E2E" "$OUT/hpn-e2e" hpn "$e2e/best_controller.hsm" neural "$e2e/best_observer.hsm" "$trials" "$seed"
+    table "$OUT" ;;
+  table5)
+    curve=$1 e2e300=$2 e2e30=$3 OUT=$4 trials=${5:-50} seed=${6:-1}
+    mkdir -p "$OUT"; : > "$OUT/rows.jsonl"
+    for n in 600 300 100 60 30; do
+      eval_row "PBVS-PnP, observer from $n" "$OUT/pnp$n" pbvs-pnp "" neural "$curve/n$n/best.hsm" "$trials" "$seed"
+    done
+    eval_row "HPN-NC & E2E, observer from 300" "$OUT/e2e300" hpn "$e2e300/best_controller.hsm" neural "$e2e300/best_observer.hsm" "$trials" "$seed"
+    eval_row "HPN-NC & E2E, observer from 30" "$OUT/e2e30" hpn "$e2e30/best_controller.hsm" neural "$e2e30/best_observer.hsm" "$trials" "$seed"
+    table "$OUT" ;;
+  before-after)
+    controller=$1 observer=$2 e2e=$3 OUT=$4 trials=${5:-50} seed=${6:-1}
+    mkdir -p "$OUT"; : > "$OUT/rows.jsonl"
+    eval_row "HPN-NC before E2E" "$OUT/before" hpn "$controller" neural "$observer" "$trials" "$seed"
+    eval_row "HPN-NC & E2E" "$OUT/after" hpn "$e2e/best_controller.hsm" neural "$e2e/best_observer.hsm" "$trials" "$seed"
+    table "$OUT" ;;
+  *) echo "usage: $0 table4|table5|before-after ..." >&2; exit 2 ;;
+esac
