@@ -77,6 +77,8 @@ EpisodeResult EpisodeRunner::run(const EpisodeSpec& spec, Controller& controller
 
   CollisionScene scene(object_, protocol_.cameraRadius);
   scene.setCameraPose(spec.oMc0);
+  std::optional<Eigen::VectorXd> lastSeen;
+  int lost = 0;
   int step = 0;
   std::optional<EpisodeReason> stopReason;  // set by the physical checks after a move
   for (;;) {
@@ -112,7 +114,12 @@ EpisodeResult EpisodeRunner::run(const EpisodeSpec& spec, Controller& controller
     }
 
     std::optional<Eigen::VectorXd> seen = options.observe ? options.observe(oMc) : observe(current.pixels);
-    if (!seen) {
+    if (seen) {
+      lastSeen = seen;
+      lost = 0;
+    } else if (lastSeen && ++lost <= options.lostFramesAllowed) {
+      seen = lastSeen;  // a missed frame: act on the last observation, as a tracker would
+    } else {
       stopReason = EpisodeReason::ObservationLost;
       if (options.recordTrajectory) result.trajectory.push_back(record);
       break;

@@ -53,6 +53,9 @@ struct EpisodeOptions {
   double noisePx = 0.0;  // σ of Gaussian pixel noise on observed keypoints
   bool recordTrajectory = false;
   KeypointSource observe;
+  // Consecutive frames without the object on which the controller acts on the
+  // last observation before the episode fails as observation_lost.
+  int lostFramesAllowed = 5;
 };
 
 // Rotation (θ of dRc, rad) and translation (|dtc|, cm) error of a camera pose

@@ -155,3 +155,32 @@ TEST_F(Runner, NoiseIsSeededPerEpisode) {
 
 }  // namespace
 }  // namespace hyperservo
+
+namespace hyperservo {
+namespace {
+
+TEST_F(Runner, AFewMissedFramesActOnTheLastObservationMoreFail) {
+  EpisodeRunner runner(object, camera, protocol);
+  PbvsController pbvs(0.4);
+  // An observer that misses every frame from step 5 on, or only frames 5-7.
+  auto observerMissing = [&](int from, int to) {
+    auto step = std::make_shared<int>(-1);  // the first call observes the desired pose
+    return [this, step, from, to](const Pose& oMc) -> std::optional<Eigen::VectorXd> {
+      const int k = (*step)++;
+      if (k >= from && k <= to) return std::nullopt;
+      return projectPoints(camera, oMc, object.points()).pixels;
+    };
+  };
+  EpisodeOptions brief;
+  brief.observe = observerMissing(5, 7);
+  EXPECT_TRUE(runner.run(easyEpisode(), pbvs, brief).success);
+  EpisodeOptions gone;
+  gone.observe = observerMissing(5, 100000);
+  const EpisodeResult r = runner.run(easyEpisode(), pbvs, gone);
+  EXPECT_FALSE(r.success);
+  EXPECT_EQ(r.reason, EpisodeReason::ObservationLost);
+  EXPECT_EQ(r.steps, 5 + gone.lostFramesAllowed);
+}
+
+}  // namespace
+}  // namespace hyperservo
