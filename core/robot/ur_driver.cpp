@@ -130,18 +130,20 @@ std::unique_ptr<UrDriver::Session> UrDriver::handshake() {
   return s;
 }
 
-void UrDriver::connect() {
-  disconnect();
+void UrDriver::openConnections() {
   std::unique_ptr<Session> s = handshake();
   auto script = std::make_unique<TcpSocket>(TcpSocket::connectTo(options_.host, options_.scriptPort, options_.connectTimeout));
   {
     std::lock_guard<std::mutex> lock(scriptMutex_);
     script_ = std::move(script);
   }
-  {
-    std::lock_guard<std::mutex> lock(sessionMutex_);
-    session_ = std::move(s);
-  }
+  std::lock_guard<std::mutex> lock(sessionMutex_);
+  session_ = std::move(s);
+}
+
+void UrDriver::connect() {
+  disconnect();
+  openConnections();
   {
     std::lock_guard<std::mutex> lock(stateMutex_);
     error_.clear();
@@ -236,14 +238,7 @@ void UrDriver::readLoop() {
       while (running_) {
         std::this_thread::sleep_for(std::chrono::duration<double>(options_.reconnectInterval));
         try {
-          std::unique_ptr<Session> fresh = handshake();
-          auto script = std::make_unique<TcpSocket>(TcpSocket::connectTo(options_.host, options_.scriptPort, options_.connectTimeout));
-          {
-            std::lock_guard<std::mutex> lock(scriptMutex_);
-            script_ = std::move(script);
-          }
-          std::lock_guard<std::mutex> lock(sessionMutex_);
-          session_ = std::move(fresh);
+          openConnections();
           lastData = Clock::now();
           ++reconnections_;
           break;

@@ -76,6 +76,7 @@ class UrDriver : public Robot {
  private:
   struct Session;
   std::unique_ptr<Session> handshake();  // throws RobotError
+  void openConnections();                // RTDE session and script socket, both or neither
   void readLoop();
   void sendScript(const std::string& line);
 

@@ -29,17 +29,20 @@ struct Rig {
     o.arm.eMc = cell.eMc;
     return o;
   }
+  UrDriverOptions driverFor(const UrEmulator& emulator) const {
+    UrDriverOptions d;
+    d.rtdePort = emulator.rtdePort();
+    d.scriptPort = emulator.scriptPort();
+    d.eMc = cell.eMc;
+    return d;
+  }
 };
 
 TEST(ServoLoop, AnEpisodeThroughTheEmulatorConverges) {
   Rig rig;
   UrEmulator emulator(rig.emulatorOptions());
   ASSERT_TRUE(emulator.arm().moveFlangeTo(rig.cell.flangeFor(rig.oMc0)));
-  UrDriverOptions d;
-  d.rtdePort = emulator.rtdePort();
-  d.scriptPort = emulator.scriptPort();
-  d.eMc = rig.cell.eMc;
-  UrDriver robot(d);
+  UrDriver robot(rig.driverFor(emulator));
   robot.connect();
   auto camera = makeCameraSource("sim", rig.camera, SimulatedCameraSetup{&robot, rig.object, rig.cell, SceneStyle{"lab", 1, {}}});
   auto observer = makeObserver("apriltag", rig.object, rig.camera);
@@ -61,10 +64,7 @@ TEST(ServoLoop, ADroppedConnectionEndsTheLoopWithAClearError) {
   e.dropAfterSeconds = 0.8;
   UrEmulator emulator(e);
   ASSERT_TRUE(emulator.arm().moveFlangeTo(rig.cell.flangeFor(rig.oMc0)));
-  UrDriverOptions d;
-  d.rtdePort = emulator.rtdePort();
-  d.scriptPort = emulator.scriptPort();
-  d.eMc = rig.cell.eMc;
+  UrDriverOptions d = rig.driverFor(emulator);
   d.reconnectInterval = 5.0;  // stays down for the rest of the test
   UrDriver robot(d);
   robot.connect();
