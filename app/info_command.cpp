@@ -15,6 +15,31 @@ int runInfo(int argc, char** argv) {
   const bool json = args.flag("--json");
   args.finish();
   const ModelFile file = ModelFile::load(path);
+  if (file.metadata.value("format", "") == "hyperservo-observer") {
+    // A stage-2 observer: its backbone, input, keypoints, training and metrics.
+    const nlohmann::json& m = file.metadata;
+    if (json) {
+      std::cout << m.dump(2) << "\n";
+      return 0;
+    }
+    std::size_t parameters = 0;
+    for (const NamedTensor& t : file.tensors) parameters += t.values.size();
+    std::cout << "model          " << path << "\n"
+              << "observer       " << m.value("backbone", "?") << " backbone, heatmaps at stride " << m.value("stride", 0)
+              << " of a " << m.value("input_width", 0) << "x" << m.value("input_height", 0) << " input, "
+              << m.value("keypoints", 0) << " keypoints, " << parameters << " numbers (weights and batch-norm statistics)\n";
+    if (m.contains("object")) std::cout << "object         " << m["object"].value("name", "?") << "\n";
+    if (m.contains("keypoint_names")) {
+      std::cout << "keypoint order";
+      for (const auto& k : m["keypoint_names"]) std::cout << " " << k.get<std::string>();
+      std::cout << "\n";
+    }
+    if (m.contains("camera")) std::cout << "camera         " << m["camera"].dump() << "\n";
+    if (m.contains("training")) std::cout << "training       " << m["training"].value("command", "") << "\n";
+    if (m.contains("metrics")) std::cout << "metrics        " << m["metrics"].dump() << "\n";
+    if (m.contains("e2e_training")) std::cout << "end to end     " << m["e2e_training"].dump() << "\n";
+    return 0;
+  }
   const NeuralNetwork network = NeuralNetwork::fromModel(file);
   const ArchitectureSpec& spec = network.spec();
   const ParameterCounts counts = countParameters(spec);
@@ -47,6 +72,7 @@ int runInfo(int argc, char** argv) {
     std::cout << "training       " << m["training"].value("command", "") << "\n"
               << "teacher        " << m["training"].value("teacher", "") << "\n";
   }
+  if (m.contains("e2e_training")) std::cout << "end to end     " << m["e2e_training"].dump() << "\n";
   if (m.contains("metrics") && m["metrics"].contains("validation")) {
     const auto& v = m["metrics"]["validation"];
     std::cout << "validation     SR " << 100.0 * v.value("success_rate", 0.0) << "% TS " << v.value("ts_mean", 0.0)

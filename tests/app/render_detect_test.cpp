@@ -105,5 +105,13 @@ TEST(EvalCommand, ImagesInTheLoopServoOnDetectedCorners) {
   EXPECT_LT(difference, 8 * 1.0);
 }
 
+TEST(InfoCommand, DescribesTheShippedObserver) {
+  const CommandResult r = hyperservo(std::string("info ") + HYPERSERVO_SOURCE_DIR + "/resources/models/apriltag_observer.hsm");
+  EXPECT_EQ(r.exitCode, 0) << r.err;
+  EXPECT_NE(r.out.find("light backbone"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("hyperservo train observer"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("corner_1 corner_2 corner_3 corner_4"), std::string::npos) << r.out;
+}
+
 }  // namespace
 }  // namespace hyperservo::cli_test
