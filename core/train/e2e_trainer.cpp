@@ -322,31 +322,44 @@ E2eTrainResult trainEndToEnd(const E2eTrainConfig& config, const std::function<b
     entry.lossE2e = iterations ? sumE2e / iterations : 0.0;
     entry.trainSeconds = secondsSince(trainStart);
 
-    // Validate on the held-out episodes' pairs; the best model goes on.
-    {
+    // Validate on the held-out episodes' pairs. The set grows with every epoch
+    // (and holds harder states once the learner acts), so the best model so
+    // far is scored again on this epoch's set before the two are compared.
+    auto validationLoss = [&] {
       torch::NoGradGuard noGrad;
       double sum = 0;
       for (std::size_t i : validationPairs) {
         const E2ePair& p = pairs[i];
         sum += torch::mse_loss(model.velocity(toTensor({&p.image}), toTensor({&desiredImages[p.desired]})), twistTensor(p.label)).item<double>();
       }
-      entry.validationE2e = validationPairs.empty() ? 0.0 : sum / validationPairs.size();
-    }
+      return validationPairs.empty() ? 0.0 : sum / validationPairs.size();
+    };
+    entry.validationE2e = validationLoss();
     entry.wallSeconds = secondsSince(start);
     const nlohmann::json e2eMetadata = {{"command", config.command}, {"epoch", entry.epoch}, {"validation_e2e", entry.validationE2e},
                                         {"scene", config.scene}};
-    if (entry.validationE2e < result.bestValidationE2e) {
+    model.save(lastController, lastObserver, e2eMetadata);
+    double bestOnThisSet = std::numeric_limits<double>::infinity();
+    if (fs::exists(bestController)) {
+      model.load(bestController, bestObserver);
+      bestOnThisSet = validationLoss();
+      model.load(lastController, lastObserver);
+    }
+    entry.bestValidationE2e = std::min(bestOnThisSet, entry.validationE2e);
+    if (entry.validationE2e < bestOnThisSet) {
       entry.best = true;
       result.bestValidationE2e = entry.validationE2e;
       model.save(bestController, bestObserver, e2eMetadata);
       writeFileAtomically((dir / "metrics.json").string(),
                           nlohmann::json{{"epoch", entry.epoch}, {"validation_e2e", entry.validationE2e},
                                          {"wall_seconds", entry.wallSeconds}}.dump(2) + "\n");
+    } else {
+      result.bestValidationE2e = bestOnThisSet;
     }
-    model.save(lastController, lastObserver, e2eMetadata);
     log += nlohmann::json{{"epoch", entry.epoch},           {"loss_nc", entry.lossNc},
                           {"loss_no", entry.lossNo},         {"loss_e2e", entry.lossE2e},
-                          {"validation_e2e", entry.validationE2e}, {"collect_success_rate", entry.collectSuccessRate},
+                          {"validation_e2e", entry.validationE2e}, {"best_on_this_set", entry.bestValidationE2e},
+                          {"collect_success_rate", entry.collectSuccessRate},
                           {"beta", entry.beta},              {"pairs", entry.pairs},
                           {"validation_pairs", entry.validationPairs}, {"collect_s", entry.collectSeconds},
                           {"train_s", entry.trainSeconds},   {"wall_s", entry.wallSeconds},

@@ -7,8 +7,8 @@
 // PBVS from the true poses, and aggregates D_NC (keypoints, V), D_E2E (image,
 // desired image, V); training minimises L = L_NC + L_NO + L_E2E on batches of
 // 512, 2 (the labelled images of stage 2, augmented) and 1. The model with the
-// smallest E2E validation loss (20 % of the episodes) is kept and starts the
-// next epoch. LibTorch stays inside the .cpp.
+// smallest E2E validation loss (20 % of the episodes; the best so far is
+// scored again on each epoch's grown set) is kept and starts the next epoch. LibTorch stays inside the .cpp.
 //
 //   E2eTrainConfig c;
 //   c.controllerModel = "hpn.hsm"; c.observerModel = "observer.hsm";
@@ -58,6 +58,7 @@ struct E2eEpochLog {
   int epoch = 0, epochs = 0;
   double lossNc = 0.0, lossNo = 0.0, lossE2e = 0.0;  // mean training terms (unweighted)
   double validationE2e = 0.0;                        // mean E2E MSE on the validation pairs
+  double bestValidationE2e = 0.0;                    // the best model's, on the same pairs
   double collectSuccessRate = 0.0;                   // episodes of the mixture policy that converged
   double beta = 0.0;
   long pairs = 0, validationPairs = 0, ncSamples = 0;
