@@ -106,8 +106,13 @@ TEST(SafetyLayer, SilenceStopsTheRobot) {
     ASSERT_TRUE(robot.sendCameraTwist(v).sent);
     std::this_thread::sleep_for(std::chrono::milliseconds(50));
   }
-  EXPECT_GT(robot.state().tcpSpeed.head<3>().norm(), 0.01);
-  std::this_thread::sleep_for(std::chrono::milliseconds(300));  // no command: 0.3 s of silence
+  const double moving = robot.state().tcpSpeed.head<3>().norm();
+  EXPECT_GT(moving, 0.01);
+  // No command: after 0.3 s of silence the arm is stopping (the command ran
+  // out at 0.2 s; the ramp down at 0.5 m/s^2 takes 0.1 s more), then still.
+  std::this_thread::sleep_for(std::chrono::milliseconds(300));
+  EXPECT_LT(robot.state().tcpSpeed.head<3>().norm(), 0.25 * moving);
+  std::this_thread::sleep_for(std::chrono::milliseconds(200));
   EXPECT_LT(robot.state().tcpSpeed.norm(), 1e-9);
   const Pose still = robot.state().bMe;
   std::this_thread::sleep_for(std::chrono::milliseconds(50));

@@ -76,7 +76,9 @@ TEST(ServoLoop, ADroppedConnectionEndsTheLoopWithAClearError) {
   EXPECT_FALSE(r.converged);
   EXPECT_EQ(r.endReason, "robot");
   EXPECT_NE(r.message.find("connection lost"), std::string::npos) << r.message;
-  std::this_thread::sleep_for(std::chrono::milliseconds(300));
+  // The controller side is gone: the last speedl runs out (0.2 s) and the arm
+  // ramps down from at most 0.15 m/s at 0.5 m/s^2 (0.3 s).
+  std::this_thread::sleep_for(std::chrono::milliseconds(600));
   EXPECT_LT(emulator.arm().state().tcpSpeed.norm(), 1e-9);
 }
 

@@ -126,8 +126,12 @@ TEST(UrDriver, SilenceStopsTheEmulatedRobot) {
     ASSERT_TRUE(robot.sendFlangeTwist(v).sent);
     std::this_thread::sleep_for(50ms);
   }
-  EXPECT_GT(emulator.arm().state().tcpSpeed.head<3>().norm(), 0.02);
+  const double moving = emulator.arm().state().tcpSpeed.head<3>().norm();
+  EXPECT_GT(moving, 0.02);
+  // 0.3 s of silence: stopping (speedl's t ran out at 0.2 s), then still.
   std::this_thread::sleep_for(300ms);
+  EXPECT_LT(emulator.arm().state().tcpSpeed.head<3>().norm(), 0.25 * moving);
+  std::this_thread::sleep_for(200ms);
   EXPECT_LT(emulator.arm().state().tcpSpeed.norm(), 1e-9);
 }
 
