@@ -109,16 +109,17 @@ int runTrainE2e(int argc, char** argv, const std::string& command) {
   config.weightNc = args.number("--nc-weight", config.weightNc, 0.0, 1e9);
   config.learningRate = args.number("--lr", config.learningRate, 1e-9, 1.0);
   config.beta0 = args.number("--beta", config.beta0, 0.0, 1.0);
+  config.scriptPort = static_cast<int>(args.integer("--script-port", 30002, 1, 65535));
   config.seed = static_cast<std::uint64_t>(args.integer("--seed", static_cast<long long>(config.seed), 0, 1LL << 62));
   config.threads = static_cast<int>(args.integer("--threads", 0, 0, 1024));
   config.resume = args.flag("--resume");
   config.outDir = args.required("--out");
   const ProgressMode mode = parseProgressMode(args.value("--progress", "bar"));
   args.finish();
-  if (robot != "sim") {
-    throw InputError("--robot " + robot + ": stage 3 collects in simulation here (sim); a real robot's collection through "
-                     "`hyperservo servo` is not wired to the trainer yet");
+  if (robot != "sim" && robot != "ur5-sim" && robot.rfind("ur://", 0) != 0) {
+    throw InputError("--robot: expected sim, ur5-sim or ur://HOST[:PORT], got \"" + robot + "\"");
   }
+  config.robot = robot;
   if (!backgrounds.empty()) config.backgroundImages = listBackgroundImages(backgrounds);
   ProgressReporter reporter(mode, "train e2e");
   InterruptGuard interrupts;

@@ -9,6 +9,12 @@
 #include "nn/torch_networks.h"
 #include "render/renderer.h"
 #include "render/scene.h"
+#include "observe/observer.h"
+#include "robot/camera_source.h"
+#include "robot/servo_loop.h"
+#include "robot/sim_robot.h"
+#include "robot/ur_driver.h"
+#include "robot/workcell.h"
 #include "train/observer_loss.h"
 #include "train/optimizer_checkpoint.h"
 #include "util/errors.h"
@@ -121,6 +127,45 @@ struct E2ePair {
   bool validation = false;
 };
 
+// The DAgger policy on the robot: the teacher with probability beta per
+// step, else the learner (the integrated model as the Eigen NC on the
+// observer's keypoints).
+class RobotMixture : public Controller {
+ public:
+  RobotMixture(Controller& teacher, Controller& learner, double beta, SeededRandom& random)
+      : teacher_(teacher), learner_(learner), beta_(beta), random_(random) {}
+  std::string name() const override { return "dagger-mixture"; }
+  void setDesired(const DesiredObservation&) override {}  // both were prepared by the trainer
+  Twist velocity(const ServoState& state) override {
+    return random_.uniform(0, 1) < beta_ ? teacher_.velocity(state) : learner_.velocity(state);
+  }
+
+ private:
+  Controller& teacher_;
+  Controller& learner_;
+  double beta_;
+  SeededRandom& random_;
+};
+
+// The observer of the collection loop: the neural observer, and where it
+// finds nothing the keypoints projected at the robot's true camera pose (the
+// labels come from the robot's poses anyway), so that the teacher can act and
+// the states the learner cannot see yet are still collected.
+class CollectionObserver : public Observer {
+ public:
+  CollectionObserver(std::unique_ptr<Observer> neural, std::unique_ptr<Observer> truth)
+      : neural_(std::move(neural)), truth_(std::move(truth)) {}
+  std::string name() const override { return "neural (truth where it finds nothing)"; }
+  Observation observe(const ObserverInput& input) override {
+    Observation seen = neural_->observe(input);
+    if (!seen.found && input.oMc) seen = truth_->observe(input);
+    return seen;
+  }
+
+ private:
+  std::unique_ptr<Observer> neural_, truth_;
+};
+
 double gradientNorm(const std::vector<torch::Tensor>& parameters) {
   double sum = 0.0;
   for (const torch::Tensor& p : parameters)
@@ -202,6 +247,30 @@ E2eTrainResult trainEndToEnd(const E2eTrainConfig& config, const std::function<b
   const ControllerContext teacherContext{config.camera, config.object, config.teacherLambda};
   Renderer renderer(config.camera);
   SeededRandom random(streamSeed(config.seed, 0, 97));
+  // Collection on a robot (the simulated UR5 or a UR) goes through the servo loop.
+  const Workcell cell = Workcell::standard();
+  std::unique_ptr<Robot> robot;
+  if (config.robot == "ur5-sim") {
+    SimRobotOptions o;
+    o.arm.object = config.object;
+    o.arm.bMo = cell.bMo;
+    o.arm.eMc = cell.eMc;
+    robot = std::make_unique<SimRobot>(o);
+  } else if (config.robot.rfind("ur://", 0) == 0) {
+    UrDriverOptions o;
+    std::string host = config.robot.substr(5);
+    if (const std::size_t colon = host.find(':'); colon != std::string::npos) {
+      o.rtdePort = std::stoi(host.substr(colon + 1));
+      host = host.substr(0, colon);
+    }
+    o.host = host;
+    o.scriptPort = config.scriptPort;
+    o.eMc = cell.eMc;
+    robot = std::make_unique<UrDriver>(o);
+  } else if (config.robot != "sim") {
+    throw InputError("--robot: expected sim, ur5-sim or ur://HOST[:PORT], got \"" + config.robot + "\"");
+  }
+  if (robot) robot->connect();
 
   for (int epoch = firstEpoch; epoch < config.epochs; ++epoch) {
     E2eEpochLog entry;
@@ -212,7 +281,7 @@ E2eTrainResult trainEndToEnd(const E2eTrainConfig& config, const std::function<b
     // Collect: the mixture acts; PBVS labels every visited state from the true poses.
     const auto collectStart = Clock::now();
     model.observer->eval();
-    int episodes = 0, successes = 0;
+    int episodes = 0, successes = 0, emptyEpisodes = 0;
     long collected = 0;
     while (collected < config.stepsPerEpoch) {
       if (stop && stop->load()) break;
@@ -226,8 +295,70 @@ E2eTrainResult trainEndToEnd(const E2eTrainConfig& config, const std::function<b
       const std::string key = std::to_string(episode.index);
       const bool validationEpisode = fnv1a(key.data(), key.size()) % 5 == 0;
       const Eigen::VectorXf sStar = normalizeKeypoints(config.camera, desired.pixels);
-      Pose oMc = episode.oMc0;
       ++episodes;
+      auto record = [&](const Eigen::VectorXd& pixels, const cv::Mat& image, const Twist& label) {
+        const Eigen::VectorXf s = normalizeKeypoints(config.camera, pixels);
+        ncStar.insert(ncStar.end(), sStar.data(), sStar.data() + inputs);
+        ncCurrent.insert(ncCurrent.end(), s.data(), s.data() + inputs);
+        for (int i = 0; i < 6; ++i) ncLabel.push_back(static_cast<float>(label(i)));
+        E2ePair pair;
+        pair.desired = desiredIndex;
+        pair.image = image;
+        pair.label = label;
+        pair.validation = validationEpisode;
+        pairs.push_back(std::move(pair));
+        ++collected;
+      };
+      if (robot) {
+        // Through the robot's own servo loop at its rate: the simulated UR5 or
+        // a UR (the emulator), the camera rendered at the robot's pose.
+        if (auto* sim = dynamic_cast<SimRobot*>(robot.get())) {
+          sim->arm().unlockProtectiveStop();
+          sim->arm().moveFlangeTo(cell.flangeFor(episode.oMc0));
+        }
+        robot->resume();
+        model.save(lastController, lastObserver, nlohmann::json::object());
+        CollectionObserver observer(makeObserver("neural", config.object, config.camera, lastObserver),
+                                    makeObserver("gt", config.object, config.camera));
+        NeuralController learner(NeuralNetwork::fromModel(ModelFile::load(lastController), &config.object), config.camera);
+        const cv::Mat& Istar = desiredImages[desiredIndex];
+        Eigen::VectorXd sStarSeen;
+        {
+          torch::NoGradGuard noGrad;
+          const torch::Tensor k = model.keypoints(toTensor({&Istar}));
+          sStarSeen.resize(inputs);
+          for (int i = 0; i < inputs; ++i) {
+            const double normalized = k[0][i].item<double>();
+            sStarSeen(i) = i % 2 == 0 ? normalized * config.camera.fx + config.camera.cx : normalized * config.camera.fy + config.camera.cy;
+          }
+        }
+        DesiredObservation learnerDesired{sStarSeen, desired.depths, episode.oMd};
+        learner.setDesired(learnerDesired);
+        RobotMixture policy(*teacher, learner, entry.beta, random);
+        auto source = makeCameraSource("sim", config.camera, SimulatedCameraSetup{robot.get(), config.object, cell,
+                                                                                 SceneStyle{config.scene, streamSeed(config.seed, episode.index, 41), config.backgroundImages}});
+        ServoLoop loop(*robot, *source, observer, policy, config.object, config.camera);
+        cv::Mat lastFrame;
+        loop.setFrameCallback([&](const RgbImage& frame) { lastFrame = inputImage(frame, model.spec); });
+        ServoLoopOptions options;
+        options.maxSteps = config.maxEpisodeSteps;
+        options.keypointTolerancePx = config.protocol.keypointTolerancePx;
+        const ServoLoopResult r = loop.run(learnerDesired, options, [&](const StepRecord& step) {
+          const Twist label = clipTwist(teacher->velocity({step.s, step.Z, step.oMc}), config.protocol.velocityLimit);
+          record(step.s, lastFrame.clone(), label);
+          return collected < config.stepsPerEpoch && !(stop && stop->load());
+        }, stop);
+        if (r.converged) ++successes;
+        if (r.endReason == "robot" && !dynamic_cast<SimRobot*>(robot.get())) {
+          throw RobotError("stage 3 collection: " + r.message);
+        }
+        emptyEpisodes = r.trajectory.empty() ? emptyEpisodes + 1 : 0;
+        if (emptyEpisodes >= 20) {
+          throw RobotError("stage 3 collection: 20 episodes in a row gave no step (last: " + r.endReason + ": " + r.message + ")");
+        }
+        continue;
+      }
+      Pose oMc = episode.oMc0;
       for (int step = 0; step < config.maxEpisodeSteps && collected < config.stepsPerEpoch; ++step) {
         const Projection now = projectPoints(config.camera, oMc, config.object.points());
         if (!now.allInImage || !config.protocol.insideWorkspace(oMc.translation())) break;
@@ -236,24 +367,15 @@ E2eTrainResult trainEndToEnd(const E2eTrainConfig& config, const std::function<b
           break;
         }
         const Twist label = clipTwist(teacher->velocity({now.pixels, now.depths, oMc}), config.protocol.velocityLimit);
-        const Eigen::VectorXf s = normalizeKeypoints(config.camera, now.pixels);
-        ncStar.insert(ncStar.end(), sStar.data(), sStar.data() + inputs);
-        ncCurrent.insert(ncCurrent.end(), s.data(), s.data() + inputs);
-        for (int i = 0; i < 6; ++i) ncLabel.push_back(static_cast<float>(label(i)));
-        E2ePair pair;
-        pair.desired = desiredIndex;
-        pair.image = inputImage(renderer.render(oMc), model.spec);
-        pair.label = label;
-        pair.validation = validationEpisode;
+        const cv::Mat image = inputImage(renderer.render(oMc), model.spec);
         Twist act = label;
         if (random.uniform(0, 1) >= entry.beta) {
           torch::NoGradGuard noGrad;
-          const torch::Tensor v = model.velocity(toTensor({&pair.image}), toTensor({&desiredImages[desiredIndex]}));
+          const torch::Tensor v = model.velocity(toTensor({&image}), toTensor({&desiredImages[desiredIndex]}));
           for (int i = 0; i < 6; ++i) act(i) = v[0][i].item<double>();
           act = clipTwist(act, config.protocol.velocityLimit);
         }
-        pairs.push_back(std::move(pair));
-        ++collected;
+        record(now.pixels, image, label);
         oMc = oMc * se3Exp(act, config.protocol.stepSeconds);
       }
     }

@@ -37,6 +37,12 @@ struct E2eTrainConfig {
   CameraModel camera;
   ProtocolConfig protocol;
   std::string scene = "unseen";                // where the robot collects its images
+  // sim: the protocol's simulated camera (fast). ur5-sim: the simulated UR5
+  // through the safety layer and the servo loop at 10 Hz (real time).
+  // ur://HOST[:PORT]: a UR or `hyperservo emulate-ur`, the same loop; its
+  // labels come from the robot's poses with the standard work cell's bMo.
+  std::string robot = "sim";
+  int scriptPort = 30002;
   std::vector<std::string> backgroundImages;
   int epochs = 5;                // the paper's 5 DAgger epochs
   int stepsPerEpoch = 2000;      // of 2,000 steps

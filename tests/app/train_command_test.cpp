@@ -119,7 +119,7 @@ TEST(TrainCommand, BadFlagsAreRefused) {
       {"train walk --out /tmp/x", "expected \"train controller\", \"train observer\" or \"train e2e\""},
       {"train e2e --controller-model /nonexistent.hsm --observer-model /nonexistent2.hsm --dataset /nonexistent.json --out /tmp/x",
        "/nonexistent.hsm"},
-      {"train e2e --controller-model a --observer-model b --dataset c --robot ur://10.0.0.2 --out /tmp/x", "--robot ur://10.0.0.2"},
+      {"train e2e --controller-model a --observer-model b --dataset c --robot kuka --out /tmp/x", "--robot: expected sim, ur5-sim or ur://"},
       {"train observer --out /tmp/x", "--dataset: required"},
       {"train observer --dataset /nonexistent/annotations.json --out /tmp/x", "/nonexistent/annotations.json"},
       {"train observer --dataset a.json --backbone vgg --out /tmp/x", "--backbone: expected light or resnet18"},

@@ -8,6 +8,8 @@
 #include "observe/observer.h"
 #include "render/renderer.h"
 #include "scratch_folder.h"
+#include "robot/ur_emulator.h"
+#include "robot/workcell.h"
 #include "train/observer_trainer.h"
 #include "util/errors.h"
 
@@ -135,6 +137,33 @@ TEST(EndToEnd, AStoppedRunResumesFromItsBestModel) {
   E2eTrainConfig nothing = f.tiny("empty");
   nothing.resume = true;
   EXPECT_THROW(trainEndToEnd(nothing, {}), InputError);
+}
+
+TEST(EndToEnd, CollectsThroughTheServoLoopOnTheEmulatedUr) {
+  // Stage 3 on a robot: the same loop as `hyperservo servo`, here against the
+  // UR emulator over TCP (10 Hz, real time), the camera rendered at its pose.
+  const Fixture f("e2e_robot");
+  UrEmulatorOptions e;
+  e.rtdePort = e.scriptPort = 0;
+  const Workcell cell = Workcell::standard();
+  e.arm.object = f.object;
+  e.arm.bMo = cell.bMo;
+  e.arm.eMc = cell.eMc;
+  UrEmulator emulator(e);
+  ASSERT_TRUE(emulator.arm().moveFlangeTo(cell.flangeFor(lookAt(Eigen::Vector3d(0.02, 0.01, 0.25), Eigen::Vector3d::Zero(), 0.3))));
+  E2eTrainConfig c = f.tiny("run");
+  c.robot = "ur://127.0.0.1:" + std::to_string(emulator.rtdePort());
+  c.scriptPort = emulator.scriptPort();
+  c.stepsPerEpoch = 12;
+  c.maxEpisodeSteps = 6;
+  const E2eTrainResult r = trainEndToEnd(c, {});
+  EXPECT_EQ(r.epochsDone, 1);
+  const auto lines = logLines(fs::path(c.outDir) / "log.jsonl");
+  ASSERT_EQ(lines.size(), 1u);
+  EXPECT_EQ(lines[0]["pairs"], 12);
+  EXPECT_GT(lines[0]["loss_e2e"].get<double>(), 0.0);
+  // The arm moved: the robot really executed the mixture's commands.
+  EXPECT_GT(emulator.stats().scriptCommands, 5);
 }
 
 }  // namespace
