@@ -8,6 +8,21 @@
 
 namespace hyperservo::cli {
 
+namespace {
+
+// What every model file says about the object, its keypoint order and the camera.
+void printObjectAndCamera(const nlohmann::json& m) {
+  if (m.contains("object")) std::cout << "object         " << m["object"].value("name", "?") << "\n";
+  if (m.contains("keypoint_names")) {
+    std::cout << "keypoint order";
+    for (const auto& k : m["keypoint_names"]) std::cout << " " << k.get<std::string>();
+    std::cout << "\n";
+  }
+  if (m.contains("camera")) std::cout << "camera         " << m["camera"].dump() << "\n";
+}
+
+}  // namespace
+
 int runInfo(int argc, char** argv) {
   if (argc < 1) throw InputError("info: expected a model file");
   const std::string path = argv[0];
@@ -28,13 +43,7 @@ int runInfo(int argc, char** argv) {
               << "observer       " << m.value("backbone", "?") << " backbone, heatmaps at stride " << m.value("stride", 0)
               << " of a " << m.value("input_width", 0) << "x" << m.value("input_height", 0) << " input, "
               << m.value("keypoints", 0) << " keypoints, " << parameters << " numbers (weights and batch-norm statistics)\n";
-    if (m.contains("object")) std::cout << "object         " << m["object"].value("name", "?") << "\n";
-    if (m.contains("keypoint_names")) {
-      std::cout << "keypoint order";
-      for (const auto& k : m["keypoint_names"]) std::cout << " " << k.get<std::string>();
-      std::cout << "\n";
-    }
-    if (m.contains("camera")) std::cout << "camera         " << m["camera"].dump() << "\n";
+    printObjectAndCamera(m);
     if (m.contains("training")) std::cout << "training       " << m["training"].value("command", "") << "\n";
     if (m.contains("metrics")) std::cout << "metrics        " << m["metrics"].dump() << "\n";
     if (m.contains("e2e_training")) std::cout << "end to end     " << m["e2e_training"].dump() << "\n";
@@ -59,13 +68,7 @@ int runInfo(int argc, char** argv) {
     std::cout << " " << name.substr(0, name.size() - 7) << " " << shape[1] << "->" << shape[0];
   }
   std::cout << "\n";
-  if (m.contains("object")) std::cout << "object         " << m["object"].value("name", "?") << "\n";
-  if (m.contains("keypoint_names")) {
-    std::cout << "keypoint order";
-    for (const auto& k : m["keypoint_names"]) std::cout << " " << k.get<std::string>();
-    std::cout << "\n";
-  }
-  if (m.contains("camera")) std::cout << "camera         " << m["camera"].dump() << "\n";
+  printObjectAndCamera(m);
   if (m.contains("normalization")) std::cout << "normalization  " << m["normalization"].get<std::string>() << "\n";
   if (m.contains("output")) std::cout << "output         " << m["output"].get<std::string>() << "\n";
   if (m.contains("training")) {
