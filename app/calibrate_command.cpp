@@ -22,16 +22,6 @@ namespace {
 
 namespace fs = std::filesystem;
 
-std::vector<std::string> imagesIn(const std::string& folder) {
-  if (!fs::is_directory(folder)) throw InputError("--images " + folder + ": not a folder");
-  std::vector<std::string> files;
-  for (const auto& entry : fs::directory_iterator(folder))
-    if (entry.is_regular_file() && isImageFileName(entry.path().string())) files.push_back(entry.path().string());
-  std::sort(files.begin(), files.end());
-  if (files.empty()) throw InputError("--images " + folder + ": no images in the folder");
-  return files;
-}
-
 // One JSON object per line: {"image": "view0.png", "bMe": [16 numbers]} or,
 // as the UR pendant and RTDE give it, {"image": ..., "tcp_pose": [x, y, z, rx, ry, rz]}.
 void loadPoses(const std::string& file, const std::string& imagesDir, std::vector<Pose>& poses, std::vector<std::string>& images) {
@@ -93,7 +83,7 @@ int runCalibrate(int argc, char** argv) {
   const std::string out = args.required("--out");
   if (what == "camera") {
     args.finish();
-    const IntrinsicsResult r = calibrateIntrinsics(imagesIn(imagesDir), board);
+    const IntrinsicsResult r = calibrateIntrinsics(listImageFiles(imagesDir, "--images " + imagesDir), board);
     nlohmann::json camera = r.camera.toJsonObject();
     camera["calibration"] = {{"rms_px", r.rmsPx}, {"images_used", r.imagesUsed}, {"rejected", r.rejected},
                              {"board", std::to_string(board.columns) + "x" + std::to_string(board.rows)}, {"square_m", square}};

@@ -147,18 +147,7 @@ int runServo(int argc, char** argv) {
     robot = std::move(sim);
   } else if (robotSpec.rfind("ur://", 0) == 0) {
     UrDriverOptions o;
-    std::string host = robotSpec.substr(5);
-    const std::size_t colon = host.find(':');
-    if (colon != std::string::npos) {
-      try {
-        o.rtdePort = std::stoi(host.substr(colon + 1));
-      } catch (const std::exception&) {
-        throw InputError("--robot " + robotSpec + ": expected ur://HOST or ur://HOST:RTDE_PORT");
-      }
-      host = host.substr(0, colon);
-    }
-    if (host.empty()) throw InputError("--robot " + robotSpec + ": no host");
-    o.host = host;
+    parseUrAddress(robotSpec, o);
     o.scriptPort = scriptPort;
     o.eMc = cell.eMc;
     robot = std::make_unique<UrDriver>(o);

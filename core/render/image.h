@@ -34,5 +34,8 @@ bool isImageFileName(const std::string& path);
 // The image files (png, jpg, jpeg, bmp) in a folder, sorted; throws InputError
 // when the folder is missing or holds none.
 std::vector<std::string> listBackgroundImages(const std::string& folder);
+// The image files (png, jpg, bmp) of a folder in name order; InputError
+// prefixed with `where` (the flag and value) for a missing or empty folder.
+std::vector<std::string> listImageFiles(const std::string& folder, const std::string& where);
 
 }  // namespace hyperservo

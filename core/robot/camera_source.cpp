@@ -86,13 +86,7 @@ class VideoCaptureSource : public CameraSource {
 class ImageFolderSource : public CameraSource {
  public:
   ImageFolderSource(const std::string& spec, const CameraModel& camera, const std::string& folder)
-      : spec_(spec), camera_(camera) {
-    if (!std::filesystem::is_directory(folder)) throw InputError("--camera " + spec + ": not a folder");
-    for (const auto& entry : std::filesystem::directory_iterator(folder))
-      if (entry.is_regular_file() && isImageFileName(entry.path().string())) files_.push_back(entry.path().string());
-    std::sort(files_.begin(), files_.end());
-    if (files_.empty()) throw InputError("--camera " + spec + ": the folder holds no images (.png, .jpg, ...)");
-  }
+      : spec_(spec), camera_(camera), files_(listImageFiles(folder, "--camera " + spec)) {}
   std::string name() const override { return spec_; }
   std::optional<RgbImage> grab() override {
     if (next_ >= files_.size()) return std::nullopt;

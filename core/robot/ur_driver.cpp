@@ -3,6 +3,7 @@
 #include "robot/rtde_protocol.h"
 #include "robot/tcp_socket.h"
 #include "robot/ur_script.h"
+#include "util/errors.h"
 
 #include <chrono>
 
@@ -43,6 +44,23 @@ struct UrDriver::Session {
     }
   }
 };
+
+void parseUrAddress(const std::string& address, UrDriverOptions& options) {
+  if (address.rfind("ur://", 0) != 0) throw InputError("--robot " + address + ": expected ur://HOST or ur://HOST:RTDE_PORT");
+  std::string host = address.substr(5);
+  if (const std::size_t colon = host.find(':'); colon != std::string::npos) {
+    try {
+      std::size_t used = 0;
+      options.rtdePort = std::stoi(host.substr(colon + 1), &used);
+      if (used != host.size() - colon - 1 || options.rtdePort < 1 || options.rtdePort > 65535) throw std::invalid_argument(host);
+    } catch (const std::exception&) {
+      throw InputError("--robot " + address + ": expected ur://HOST or ur://HOST:RTDE_PORT");
+    }
+    host = host.substr(0, colon);
+  }
+  if (host.empty()) throw InputError("--robot " + address + ": no host");
+  options.host = host;
+}
 
 UrDriver::UrDriver(const UrDriverOptions& options) : Robot(options.limits, options.eMc), options_(options) {}
 

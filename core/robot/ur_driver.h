@@ -45,6 +45,10 @@ struct UrDriverOptions {
   Pose eMc = Pose::Identity();
 };
 
+// Host and RTDE port from "ur://HOST" or "ur://HOST:PORT" into `options`;
+// InputError naming the address otherwise.
+void parseUrAddress(const std::string& address, UrDriverOptions& options);
+
 class UrDriver : public Robot {
  public:
   explicit UrDriver(const UrDriverOptions& options);

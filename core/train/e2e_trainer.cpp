@@ -258,12 +258,7 @@ E2eTrainResult trainEndToEnd(const E2eTrainConfig& config, const std::function<b
     robot = std::make_unique<SimRobot>(o);
   } else if (config.robot.rfind("ur://", 0) == 0) {
     UrDriverOptions o;
-    std::string host = config.robot.substr(5);
-    if (const std::size_t colon = host.find(':'); colon != std::string::npos) {
-      o.rtdePort = std::stoi(host.substr(colon + 1));
-      host = host.substr(0, colon);
-    }
-    o.host = host;
+    parseUrAddress(config.robot, o);
     o.scriptPort = config.scriptPort;
     o.eMc = cell.eMc;
     robot = std::make_unique<UrDriver>(o);
