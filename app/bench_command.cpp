@@ -76,7 +76,7 @@ int runBench(int argc, char** argv) {
   for (const std::string& name : classicalControllerNames()) entries.push_back({name, name, "", "\\"});
   for (BenchEntry& e : neuralEntries(modelsDir, base.object)) entries.push_back(e);
 
-  const ControllerContext context{base.camera, base.object, lambda};
+  const ControllerContext context{base.camera, base.object, lambda, base.protocol.velocityLimit};
   nlohmann::json rows = nlohmann::json::array();
   std::ostringstream table;
   table << "# " << base.object.name << ": " << base.trials << " episodes, seed " << base.seed;

@@ -26,7 +26,7 @@ int runEval(int argc, char** argv) {
   const ProgressMode mode = parseProgressMode(args.value("--progress", "bar"));
   args.finish();
 
-  const ControllerContext context{request.camera, request.object, lambda};
+  const ControllerContext context{request.camera, request.object, lambda, request.protocol.velocityLimit};
   // Fail on an unknown controller or a bad model before any episode runs.
   makeAnyController(request.controllerName, context, modelPath);
 

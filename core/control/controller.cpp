@@ -11,8 +11,28 @@ std::vector<std::string> classicalControllerNames() {
   return {"pbvs", "pbvs-centroid", "ibvs-current", "ibvs-desired", "ibvs-mean", "pbvs-pnp"};
 }
 
+namespace {
+class ScaledController : public Controller {
+ public:
+  ScaledController(std::unique_ptr<Controller> law, double limit) : law_(std::move(law)), limit_(limit) {}
+  std::string name() const override { return law_->name() + kScaledSuffix; }
+  void setDesired(const DesiredObservation& desired) override { law_->setDesired(desired); }
+  Twist velocity(const ServoState& state) override { return scaleTwist(law_->velocity(state), limit_); }
+
+ private:
+  std::unique_ptr<Controller> law_;
+  double limit_;
+};
+}  // namespace
+
 std::unique_ptr<Controller> makeController(const std::string& name,
                                            const ControllerContext& context) {
+  const std::string suffix = kScaledSuffix;
+  if (name.size() > suffix.size() && name.compare(name.size() - suffix.size(), suffix.size(), suffix) == 0) {
+    if (!(context.velocityLimit > 0.0)) throw InputError("velocity limit: must be positive for " + name);
+    return std::make_unique<ScaledController>(makeController(name.substr(0, name.size() - suffix.size()), context),
+                                              context.velocityLimit);
+  }
   const double lambda = context.lambda;
   if (name == "pbvs") return std::make_unique<PbvsController>(lambda);
   if (name == "pbvs-centroid") return std::make_unique<PbvsCentroidController>(context.object, lambda);
@@ -26,9 +46,15 @@ std::unique_ptr<Controller> makeController(const std::string& name,
     return std::make_unique<PbvsPnpController>(context.camera, context.object, lambda);
   std::string known;
   for (const auto& n : classicalControllerNames()) known += (known.empty() ? "" : ", ") + n;
-  throw InputError("--controller: unknown controller \"" + name + "\" (known: " + known + ")");
+  throw InputError("--controller: unknown controller \"" + name + "\" (known: " + known + ", each also with the suffix " +
+                   suffix + ")");
 }
 
 Twist clipTwist(const Twist& v, double limit) { return v.cwiseMax(-limit).cwiseMin(limit); }
+
+Twist scaleTwist(const Twist& v, double limit) {
+  const double largest = v.cwiseAbs().maxCoeff();
+  return largest > limit ? Twist(v * (limit / largest)) : v;
+}
 
 }  // namespace hyperservo

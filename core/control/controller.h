@@ -36,6 +36,7 @@ struct ControllerContext {
   CameraModel camera;
   ObjectModel object;
   double lambda = 0.4;
+  double velocityLimit = 0.15;  // used by the "-scaled" variants
 };
 
 class Controller {
@@ -49,13 +50,21 @@ class Controller {
 };
 
 // Names understood by makeController (the classical ones of this file).
+// Each also exists with the suffix "-scaled" (kScaledSuffix): the same law
+// with its whole twist scaled into the velocity limit (scaleTwist).
 std::vector<std::string> classicalControllerNames();
+inline constexpr const char* kScaledSuffix = "-scaled";
 // Throws InputError for an unknown name.
 std::unique_ptr<Controller> makeController(const std::string& name,
                                            const ControllerContext& context);
 
 // Each component clipped to [-limit, limit] (the paper's velocity limit).
 Twist clipTwist(const Twist& v, double limit);
+// The whole twist multiplied by min(1, limit / max |component|). Unlike
+// per-component clipping this keeps the direction of the motion: when a
+// large roll saturates w, the translation slows with it, so a law that
+// compensates the rotation in v (pbvs-centroid) keeps the object in view.
+Twist scaleTwist(const Twist& v, double limit);
 
 // The PBVS law on dMc (current camera in the desired camera frame):
 // v = -λ dRc^T dtc, w = -λ θu(dRc). The paper's teacher.

@@ -13,7 +13,7 @@ std::vector<ComparedRun> runSideBySide(const ObjectModel& object, const CameraMo
                                        const std::vector<ControllerChoice>& controllers,
                                        const SideBySideOptions& side) {
   const EpisodeRunner runner(object, camera, protocol);
-  const ControllerContext context{camera, object, side.lambda};
+  const ControllerContext context{camera, object, side.lambda, protocol.velocityLimit};
   EpisodeOptions options;
   options.noisePx = side.noisePx;
   options.recordTrajectory = true;

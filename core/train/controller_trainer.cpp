@@ -189,8 +189,10 @@ ControllerTrainResult trainController(ControllerTrainConfig config, const EpochC
   if (config.loss != "mse" && config.loss != "relative") {
     throw InputError("--loss: expected mse or relative, got \"" + config.loss + "\"");
   }
-  if (config.teacher != "pbvs" && config.teacher != "pbvs-centroid") {
-    throw InputError("--teacher: expected pbvs or pbvs-centroid, got \"" + config.teacher + "\"");
+  if (config.teacher != "pbvs" && config.teacher != "pbvs-centroid" && config.teacher != "pbvs-scaled" &&
+      config.teacher != "pbvs-centroid-scaled") {
+    throw InputError("--teacher: expected pbvs, pbvs-centroid, pbvs-scaled or pbvs-centroid-scaled, got \"" +
+                     config.teacher + "\"");
   }
   const fs::path dir(config.outDir);
   std::error_code error;
@@ -248,7 +250,8 @@ ControllerTrainResult trainController(ControllerTrainConfig config, const EpochC
     writeFileAtomically((dir / "config.json").string(), configJson(config).dump(2) + "\n");
   }
 
-  const ControllerContext teacherContext{config.camera, config.object, config.teacherLambda};
+  const ControllerContext teacherContext{config.camera, config.object, config.teacherLambda,
+                                         config.protocol.velocityLimit};
   EpisodeSampler sampler(config.object, config.camera, config.protocol, config.seed);
   sampler.holdDesiredPoses(config.heldDesiredPoses);
   ProtocolConfig collectProtocol = config.protocol;

@@ -244,7 +244,8 @@ E2eTrainResult trainEndToEnd(const E2eTrainConfig& config, const std::function<b
   std::deque<E2ePair> pairs;
   const int inputs = 2 * static_cast<int>(config.object.size());
   EpisodeSampler sampler(config.object, config.camera, config.protocol, config.seed);
-  const ControllerContext teacherContext{config.camera, config.object, config.teacherLambda};
+  const ControllerContext teacherContext{config.camera, config.object, config.teacherLambda,
+                                         config.protocol.velocityLimit};
   Renderer renderer(config.camera);
   SeededRandom random(streamSeed(config.seed, 0, 97));
   // Collection on a robot (the simulated UR5 or a UR) goes through the servo loop.
