@@ -25,6 +25,15 @@ class ScaledController : public Controller {
 };
 }  // namespace
 
+bool isClassicalControllerName(const std::string& name) {
+  const std::string suffix = kScaledSuffix;
+  const bool scaled = name.size() > suffix.size() && name.compare(name.size() - suffix.size(), suffix.size(), suffix) == 0;
+  const std::string law = scaled ? name.substr(0, name.size() - suffix.size()) : name;
+  for (const std::string& known : classicalControllerNames())
+    if (known == law) return true;
+  return false;
+}
+
 std::unique_ptr<Controller> makeController(const std::string& name,
                                            const ControllerContext& context) {
   const std::string suffix = kScaledSuffix;

@@ -54,6 +54,8 @@ class Controller {
 // with its whole twist scaled into the velocity limit (scaleTwist).
 std::vector<std::string> classicalControllerNames();
 inline constexpr const char* kScaledSuffix = "-scaled";
+// True for a classical name, with or without the suffix.
+bool isClassicalControllerName(const std::string& name);
 // Throws InputError for an unknown name.
 std::unique_ptr<Controller> makeController(const std::string& name,
                                            const ControllerContext& context);

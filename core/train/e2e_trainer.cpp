@@ -127,9 +127,9 @@ struct E2ePair {
   bool validation = false;
 };
 
-// The DAgger policy on the robot: the teacher with probability beta per
-// step, else the learner (the integrated model as the Eigen NC on the
-// observer's keypoints).
+// The DAgger policy: the teacher with probability beta per step, else the
+// learner (the integrated model as the Eigen NC, on the observer's keypoints
+// on the robot, on true keypoints in the rehearsal).
 class RobotMixture : public Controller {
  public:
   RobotMixture(Controller& teacher, Controller& learner, double beta, SeededRandom& random)
@@ -197,6 +197,10 @@ E2eTrainResult trainEndToEnd(const E2eTrainConfig& config, const std::function<b
   if (config.scene != "lab" && config.scene != "unseen" && config.scene != "plain") {
     throw InputError("--scene: expected lab, unseen or plain, got \"" + config.scene + "\"");
   }
+  if (!isClassicalControllerName(config.teacher)) {
+    throw InputError("--teacher: expected a classical controller (pbvs, pbvs-centroid, ..., optionally -scaled), got \"" +
+                     config.teacher + "\"");
+  }
   IntegratedModel model(config.controllerModel, config.observerModel, config.object, config.camera);
   std::vector<ObserverSample> labelled, labelledValidation;
   loadObserverSamples(config.annotationsFile, config.imagesDir, config.object, config.camera, model.spec, 0, labelled,
@@ -217,6 +221,7 @@ E2eTrainResult trainEndToEnd(const E2eTrainConfig& config, const std::function<b
       {"batches", {{"nc", config.ncBatch}, {"no", config.noBatch}, {"e2e", config.e2eBatch}}},
       {"weights", {{"nc", config.weightNc}, {"no", config.weightNo}, {"e2e", config.weightE2e}}},
       {"learning_rate", config.learningRate},      {"beta0", config.beta0}, {"beta_decay", config.betaDecay},
+      {"teacher", config.teacher},                 {"nc_rehearsal_steps", config.ncRehearsalSteps},
       {"seed", config.seed},                       {"command", config.command}};
 
   E2eTrainResult result;
@@ -284,7 +289,7 @@ E2eTrainResult trainEndToEnd(const E2eTrainConfig& config, const std::function<b
       const EpisodeSpec episode = sampler.episode(static_cast<int>(episodeCursor++));
       renderer.setScene(buildScene(config.object, SceneStyle{config.scene, streamSeed(config.seed, episode.index, 41), config.backgroundImages}));
       const Projection desired = projectPoints(config.camera, episode.oMd, config.object.points());
-      std::unique_ptr<Controller> teacher = makeController("pbvs", teacherContext);
+      std::unique_ptr<Controller> teacher = makeController(config.teacher, teacherContext);
       teacher->setDesired({desired.pixels, desired.depths, episode.oMd});
       desiredImages.push_back(inputImage(renderer.render(episode.oMd), model.spec));
       const std::size_t desiredIndex = desiredImages.size() - 1;
@@ -376,6 +381,39 @@ E2eTrainResult trainEndToEnd(const E2eTrainConfig& config, const std::function<b
       }
     }
     while (static_cast<int>(pairs.size()) > config.maxPairs) pairs.pop_front();
+    if (config.ncRehearsalSteps > 0 && !(stop && stop->load())) {
+      // Rehearsal for D_NC (see the config): stage 1's DAgger step, on true keypoints.
+      ModelFile current = model.controllerFile;
+      model.controller->exportTo(current);
+      NeuralController learner(NeuralNetwork::fromModel(current, &config.object), config.camera);
+      std::unique_ptr<Controller> teacher = makeController(config.teacher, teacherContext);
+      ProtocolConfig rehearsalProtocol = config.protocol;
+      rehearsalProtocol.keypointTolerancePx = 1.0;  // as stage 1: near-goal states too
+      const EpisodeRunner runner(config.object, config.camera, rehearsalProtocol);
+      EpisodeSampler rehearsalSampler(config.object, config.camera, config.protocol, streamSeed(config.seed, epoch, 53));
+      long rehearsed = 0;
+      for (int index = 0; rehearsed < config.ncRehearsalSteps; ++index) {
+        const EpisodeSpec episode = rehearsalSampler.episode(index);
+        const Projection desired = projectPoints(config.camera, episode.oMd, config.object.points());
+        const DesiredObservation observed{desired.pixels, desired.depths, episode.oMd};
+        teacher->setDesired(observed);
+        learner.setDesired(observed);
+        RobotMixture policy(*teacher, learner, entry.beta, random);
+        EpisodeOptions options;
+        options.recordTrajectory = true;
+        const EpisodeResult r = runner.run(episode, policy, options);
+        const Eigen::VectorXf sStar = normalizeKeypoints(config.camera, desired.pixels);
+        for (const StepRecord& step : r.trajectory) {
+          if (!step.s.allFinite()) continue;
+          const Twist label = clipTwist(teacher->velocity({step.s, step.Z, step.oMc}), config.protocol.velocityLimit);
+          const Eigen::VectorXf s = normalizeKeypoints(config.camera, step.s);
+          ncStar.insert(ncStar.end(), sStar.data(), sStar.data() + inputs);
+          ncCurrent.insert(ncCurrent.end(), s.data(), s.data() + inputs);
+          for (int i = 0; i < 6; ++i) ncLabel.push_back(static_cast<float>(label(i)));
+          if (++rehearsed >= config.ncRehearsalSteps) break;
+        }
+      }
+    }
     entry.collectSeconds = secondsSince(collectStart);
     entry.collectSuccessRate = episodes ? double(successes) / episodes : 0.0;
     std::vector<std::size_t> trainPairs, validationPairs;

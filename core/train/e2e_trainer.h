@@ -51,7 +51,14 @@ struct E2eTrainConfig {
   double weightNc = 1.0, weightNo = 1.0, weightE2e = 1.0;
   double learningRate = 1e-4;
   double beta0 = 0.5, betaDecay = 0.5;  // the teacher acts with probability beta0 * betaDecay^epoch
+  std::string teacher = "pbvs";  // the labels: pbvs (the paper's) or any classical law (pbvs-centroid-scaled, ...)
   double teacherLambda = 0.4;
+  // Rehearsal: each epoch also rolls out the current controller (the mixture
+  // with the teacher) on true keypoints in the kinematic simulation, with no
+  // image, and adds these teacher-labelled steps to D_NC, so that L_NC keeps
+  // the controller's stage-1 competence while L_E2E adapts it to the observer.
+  // 0 turns it off (D_NC then holds only the robot's steps).
+  int ncRehearsalSteps = 10000;
   int maxEpisodeSteps = 300;
   int maxPairs = 8000;           // D_E2E keeps the newest pairs (each is a 320x240 image)
   std::uint64_t seed = 2024;

@@ -21,18 +21,87 @@ cv::Mat randomHomography(SeededRandom& r, int w, int h) {
   return cv::Mat(back * perspective * similarity * toCentre);
 }
 
-// A procedural background for replacement: a colour gradient with blobs.
-cv::Mat randomBackground(SeededRandom& r, int w, int h) {
+cv::Scalar randomColour(SeededRandom& r) { return cv::Scalar(r.uniform(0, 255), r.uniform(0, 255), r.uniform(0, 255)); }
+
+// Procedural backgrounds for replacement (domain randomisation, as in Tobin
+// et al. 2017): none of them is a texture of the rendered scenes; together
+// they cover smooth shading, periodic patterns, high-contrast clutter with
+// corners and edges, and fine grain, so that the detector learns the object
+// and not its table.
+cv::Mat smoothBackground(SeededRandom& r, int w, int h) {
   cv::Mat small(6, 8, CV_8UC3);
   for (int y = 0; y < small.rows; ++y)
-    for (int x = 0; x < small.cols; ++x)
-      small.at<cv::Vec3b>(y, x) = cv::Vec3b(static_cast<uchar>(r.uniform(0, 255)), static_cast<uchar>(r.uniform(0, 255)),
-                                            static_cast<uchar>(r.uniform(0, 255)));
+    for (int x = 0; x < small.cols; ++x) {
+      const cv::Scalar c = randomColour(r);
+      small.at<cv::Vec3b>(y, x) = cv::Vec3b(cv::saturate_cast<uchar>(c[0]), cv::saturate_cast<uchar>(c[1]),
+                                            cv::saturate_cast<uchar>(c[2]));
+    }
   cv::Mat big;
   cv::resize(small, big, cv::Size(w, h), 0, 0, cv::INTER_CUBIC);
+  return big;
+}
+
+cv::Mat stripeBackground(SeededRandom& r, int w, int h) {
+  const cv::Scalar a = randomColour(r), b = randomColour(r);
+  const double angle = r.uniform(0, M_PI), period = r.uniform(4, 60), duty = r.uniform(0.2, 0.8);
+  const double cx = std::cos(angle), cy = std::sin(angle);
+  const bool crossed = r.uniform(0, 1) < 0.4;  // a grid or plaid
+  cv::Mat out(h, w, CV_8UC3);
+  for (int y = 0; y < h; ++y)
+    for (int x = 0; x < w; ++x) {
+      const double t = (x * cx + y * cy) / period, u = (-x * cy + y * cx) / period;
+      bool on = t - std::floor(t) < duty;
+      if (crossed) on = on != (u - std::floor(u) < duty);
+      const cv::Scalar& c = on ? a : b;
+      out.at<cv::Vec3b>(y, x) = cv::Vec3b(cv::saturate_cast<uchar>(c[0]), cv::saturate_cast<uchar>(c[1]),
+                                          cv::saturate_cast<uchar>(c[2]));
+    }
+  return out;
+}
+
+cv::Mat clutterBackground(SeededRandom& r, int w, int h) {
+  cv::Mat out(h, w, CV_8UC3, randomColour(r));
+  const int shapes = static_cast<int>(r.uniform(15, 80));
+  for (int i = 0; i < shapes; ++i) {
+    const cv::Point centre(static_cast<int>(r.uniform(0, w)), static_cast<int>(r.uniform(0, h)));
+    const int size = static_cast<int>(r.uniform(4, 0.25 * w));
+    const double kind = r.uniform(0, 1);
+    if (kind < 0.4) {
+      const cv::RotatedRect box(centre, cv::Size2f(size, static_cast<float>(r.uniform(4, 0.25 * w))),
+                                static_cast<float>(r.uniform(0, 180)));
+      cv::Point2f corners[4];
+      box.points(corners);
+      std::vector<cv::Point> polygon(corners, corners + 4);
+      cv::fillConvexPoly(out, polygon, randomColour(r), cv::LINE_AA);
+    } else if (kind < 0.7) {
+      cv::ellipse(out, centre, cv::Size(size / 2 + 1, static_cast<int>(r.uniform(2, 0.15 * w))), r.uniform(0, 180), 0, 360,
+                  randomColour(r), -1, cv::LINE_AA);
+    } else {
+      const cv::Point end(static_cast<int>(r.uniform(0, w)), static_cast<int>(r.uniform(0, h)));
+      cv::line(out, centre, end, randomColour(r), static_cast<int>(r.uniform(1, 6)), cv::LINE_AA);
+    }
+  }
+  return out;
+}
+
+cv::Mat grainBackground(SeededRandom& r, int w, int h) {
+  const int cell = static_cast<int>(r.uniform(1, 6));
+  cv::Mat small(h / cell + 1, w / cell + 1, CV_8UC3);
+  cv::randu(small, cv::Scalar::all(0), cv::Scalar::all(255));
+  cv::Mat big;
+  cv::resize(small, big, cv::Size(w, h), 0, 0, cv::INTER_NEAREST);
+  return 0.5 * big + 0.5 * smoothBackground(r, w, h);
+}
+
+cv::Mat randomBackground(SeededRandom& r, int w, int h) {
+  const double pick = r.uniform(0, 1);
+  cv::Mat background = pick < 0.25   ? smoothBackground(r, w, h)
+                       : pick < 0.5  ? stripeBackground(r, w, h)
+                       : pick < 0.8  ? clutterBackground(r, w, h)
+                                     : grainBackground(r, w, h);
   cv::Mat noise(h, w, CV_8UC3);
   cv::randn(noise, cv::Scalar::all(0), cv::Scalar::all(r.uniform(2, 20)));
-  return big + noise;
+  return background + noise;
 }
 
 }  // namespace
@@ -70,8 +139,22 @@ ObserverSample augmentSample(const ObserverSample& in, SeededRandom& r) {
     out.keypoints[k] = moved[k];
     if (moved[k].x < 0 || moved[k].y < 0 || moved[k].x > w - 1 || moved[k].y > h - 1) out.labeled[k] = false;
   }
-  // Light: gain and offset.
+  // Light: gain and offset, a colour tint; then the camera: blur and noise
+  // (as wide as a poorly lit scene, wider than the lab renders).
   out.image.convertTo(out.image, -1, r.uniform(0.7, 1.3), r.uniform(-25, 25));
+  if (r.uniform(0, 1) < 0.5) {
+    const cv::Scalar tint(r.uniform(0.8, 1.2), r.uniform(0.8, 1.2), r.uniform(0.8, 1.2));
+    cv::multiply(out.image, tint, out.image);
+  }
+  if (r.uniform(0, 1) < 0.4) cv::GaussianBlur(out.image, out.image, cv::Size(0, 0), r.uniform(0.4, 1.5));
+  if (r.uniform(0, 1) < 0.5) {
+    cv::Mat noise(h, w, CV_16SC3);
+    cv::randn(noise, cv::Scalar::all(0), cv::Scalar::all(r.uniform(1, 8)));
+    cv::Mat sum;
+    out.image.convertTo(sum, CV_16SC3);
+    sum += noise;
+    sum.convertTo(out.image, CV_8UC3);
+  }
   return out;
 }
 

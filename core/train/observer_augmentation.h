@@ -1,8 +1,9 @@
 #pragma once
 // Stage 2's augmentation (paper Sec. V): background replacement outside the
-// object, a random rotation, scale, shift and slight perspective (one
-// homography), and light gain/offset; keypoints move with the image and
-// those pushed out of it become unlabelled.
+// object (procedural smooth, striped, cluttered or grainy backgrounds: domain
+// randomisation), a random rotation, scale, shift and slight perspective (one
+// homography), light gain/offset and tint, blur and sensor noise; keypoints
+// move with the image and those pushed out of it become unlabelled.
 //
 //   ObserverSample s{image, keypoints, labeled};
 //   ObserverSample a = augmentSample(s, random);   // s is left untouched

@@ -120,6 +120,8 @@ TEST(TrainCommand, BadFlagsAreRefused) {
       {"train e2e --controller-model /nonexistent.hsm --observer-model /nonexistent2.hsm --dataset /nonexistent.json --out /tmp/x",
        "/nonexistent.hsm"},
       {"train e2e --controller-model a --observer-model b --dataset c --robot kuka --out /tmp/x", "--robot: expected sim, ur5-sim or ur://"},
+      {"train e2e --controller-model a --observer-model b --dataset c --teacher ibvs --out /tmp/x",
+       "--teacher: expected a classical controller"},
       {"train observer --out /tmp/x", "--dataset: required"},
       {"train observer --dataset /nonexistent/annotations.json --out /tmp/x", "/nonexistent/annotations.json"},
       {"train observer --dataset a.json --backbone vgg --out /tmp/x", "--backbone: expected light or resnet18"},

@@ -5,7 +5,6 @@
 
 #include <gtest/gtest.h>
 
-#include <chrono>
 #include <cmath>
 #include <iostream>
 
@@ -91,22 +90,6 @@ TEST(Renderer, LabAndUnseenScenesDiffer) {
     const RenderScene unseen = buildScene(tag, {"unseen", static_cast<std::uint64_t>(seed), {}});
     for (const char* labName : {"wood", "grey_laminate", "cutting_mat"}) EXPECT_NE(unseen.description, labName);
     EXPECT_TRUE(lab.description == "wood" || lab.description == "grey_laminate" || lab.description == "cutting_mat");
-  }
-}
-
-TEST(Renderer, FrameRateIsReported) {
-  const ObjectModel tag = ObjectModel::loadByNameOrPath("apriltag");
-  const CameraModel camera;
-  const EpisodeSampler sampler(tag, camera, ProtocolConfig::simulation(), 5);
-  for (int s : {1, 2}) {
-    for (const char* kind : {"plain", "lab"}) {
-      Renderer renderer(camera, s);
-      renderer.setScene(buildScene(tag, {kind, 3, {}}));
-      const auto start = std::chrono::steady_clock::now();
-      for (int i = 0; i < 20; ++i) renderer.render(sampler.episode(i).oMc0);
-      const double t = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
-      std::cout << "renderer: " << 20 / t << " frames per second at 640x480 (" << kind << ", supersampling " << s << ")\n";
-    }
   }
 }
 

@@ -63,6 +63,7 @@ struct Fixture {
     c.maxEpisodeSteps = 8;
     c.iterationsPerEpoch = 4;
     c.ncBatch = 16;
+    c.ncRehearsalSteps = 200;
     c.threads = 2;
     c.outDir = (dir / run).string();
     return c;
@@ -97,6 +98,8 @@ TEST(EndToEnd, ATinyRunLogsAllThreeLossTermsAndWritesUsableModels) {
   const E2eTrainResult r = trainEndToEnd(c, [&](const E2eEpochLog& e) {
     ++epochs;
     EXPECT_GT(e.pairs, 0);
+    // D_NC: the robot's steps plus the rehearsal's on true keypoints.
+    EXPECT_EQ(e.ncSamples, e.pairs + c.ncRehearsalSteps);
     return true;
   });
   EXPECT_EQ(r.epochsDone, 1);
