@@ -74,6 +74,11 @@ int runBench(int argc, char** argv) {
 
   std::vector<BenchEntry> entries;
   for (const std::string& name : classicalControllerNames()) entries.push_back({name, name, "", "\\"});
+  // The stage-1 teachers with the whole twist scaled into the limit (the shipped models' teacher).
+  for (const char* law : {"pbvs", "pbvs-centroid"}) {
+    const std::string name = std::string(law) + kScaledSuffix;
+    entries.push_back({name, name, "", "\\"});
+  }
   for (BenchEntry& e : neuralEntries(modelsDir, base.object)) entries.push_back(e);
 
   const ControllerContext context{base.camera, base.object, lambda, base.protocol.velocityLimit};
@@ -84,7 +89,7 @@ int runBench(int argc, char** argv) {
   if (base.observer != "gt") {
     // PBVS and PBVS-centroid keep the true pose (the paper's "PBVS with ground truth").
     table << ", keypoints from the " << base.observer << " observer on rendered " << base.scene
-          << " scenes (pbvs and pbvs-centroid use the true pose)";
+          << " scenes (pbvs and pbvs-centroid, scaled or not, use the true pose)";
   }
   table << "\n\n| Controller | SR (%) | TS (0.1 s) | RE (rad) | TE (cm) | #Parameters | Inference (µs) |\n"
         << "| --- | --- | --- | --- | --- | --- | --- |\n";

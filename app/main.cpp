@@ -46,7 +46,7 @@ void printUsage() {
       "           --object NAME|FILE [--robot sim|ur5-sim|ur://HOST[:PORT] [--script-port 30002]] [--scene unseen]\n"
       "           [--epochs 5] [--steps-per-epoch 2000]\n"
       "           [--iterations 500] [--nc-batch 512] [--no-batch 2] [--e2e-batch 1] [--lr 1e-4] [--beta 0.5]\n"
-      "           [--e2e-weight 1] [--no-weight 1] [--nc-weight 1] [--teacher pbvs] [--nc-rehearsal-steps 10000]\n"
+      "           [--e2e-weight 1] [--no-weight 1] [--nc-weight 1] [--teacher pbvs] [--nc-rehearsal-steps 10000] [--count N]\n"
       "           --out RUN_DIR [--resume] [--progress jsonl]\n"
       "  info MODEL [--json]    architecture, parameter counts, object, camera, training command\n"
       "  bench    every controller on the same episodes: table.md and table.json\n"

@@ -110,6 +110,7 @@ int runTrainE2e(int argc, char** argv, const std::string& command) {
   config.learningRate = args.number("--lr", config.learningRate, 1e-9, 1.0);
   config.beta0 = args.number("--beta", config.beta0, 0.0, 1.0);
   config.teacher = args.value("--teacher", config.teacher);
+  config.annotationCount = static_cast<int>(args.integer("--count", 0, 0, 100000000));
   config.ncRehearsalSteps = static_cast<int>(args.integer("--nc-rehearsal-steps", config.ncRehearsalSteps, 0, 100000000));
   config.scriptPort = static_cast<int>(args.integer("--script-port", 30002, 1, 65535));
   config.seed = static_cast<std::uint64_t>(args.integer("--seed", static_cast<long long>(config.seed), 0, 1LL << 62));

@@ -27,7 +27,7 @@ struct ControllerTrainConfig {
   ObjectModel object;
   CameraModel camera;
   ProtocolConfig protocol;
-  std::string teacher = "pbvs";  // or "pbvs-centroid"
+  std::string teacher = "pbvs";  // or pbvs-centroid, pbvs-scaled, pbvs-centroid-scaled
   double teacherLambda = 0.4;
 
   int epochs = 100;

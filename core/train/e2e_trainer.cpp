@@ -203,8 +203,8 @@ E2eTrainResult trainEndToEnd(const E2eTrainConfig& config, const std::function<b
   }
   IntegratedModel model(config.controllerModel, config.observerModel, config.object, config.camera);
   std::vector<ObserverSample> labelled, labelledValidation;
-  loadObserverSamples(config.annotationsFile, config.imagesDir, config.object, config.camera, model.spec, 0, labelled,
-                      labelledValidation);
+  loadObserverSamples(config.annotationsFile, config.imagesDir, config.object, config.camera, model.spec,
+                      config.annotationCount, labelled, labelledValidation);
   labelled.insert(labelled.end(), labelledValidation.begin(), labelledValidation.end());  // D_NO trains on all labels
 
   const fs::path dir(config.outDir);
@@ -215,6 +215,7 @@ E2eTrainResult trainEndToEnd(const E2eTrainConfig& config, const std::function<b
   const nlohmann::json configJson = {
       {"controller_model", config.controllerModel}, {"observer_model", config.observerModel},
       {"annotations", config.annotationsFile},     {"images", config.imagesDir},
+      {"annotation_count", config.annotationCount},
       {"object", config.object.name},              {"scene", config.scene},
       {"epochs", config.epochs},                   {"steps_per_epoch", config.stepsPerEpoch},
       {"iterations_per_epoch", config.iterationsPerEpoch},

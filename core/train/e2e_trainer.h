@@ -33,6 +33,7 @@ namespace hyperservo {
 struct E2eTrainConfig {
   std::string controllerModel, observerModel;  // stage 1 and stage 2 models (.hsm)
   std::string annotationsFile, imagesDir;      // D_NO: the observer's labelled images
+  int annotationCount = 0;                     // D_NO: the first N labelled images of the file (0: all), as stage 2's --count
   ObjectModel object;
   CameraModel camera;
   ProtocolConfig protocol;
