@@ -108,8 +108,11 @@ int runTrainE2e(int argc, char** argv, const std::string& command) {
   config.weightNo = args.number("--no-weight", config.weightNo, 0.0, 1e9);
   config.weightNc = args.number("--nc-weight", config.weightNc, 0.0, 1e9);
   config.learningRate = args.number("--lr", config.learningRate, 1e-9, 1.0);
+  config.controllerLearningRate = args.number("--controller-lr", config.controllerLearningRate, 0.0, 1.0);
   config.beta0 = args.number("--beta", config.beta0, 0.0, 1.0);
   config.teacher = args.value("--teacher", config.teacher);
+  config.ncLoss = args.value("--nc-loss", config.ncLoss);
+  config.e2eControllerShare = args.number("--e2e-controller-share", config.e2eControllerShare, 0.0, 1.0);
   config.annotationCount = static_cast<int>(args.integer("--count", 0, 0, 100000000));
   config.ncRehearsalSteps = static_cast<int>(args.integer("--nc-rehearsal-steps", config.ncRehearsalSteps, 0, 100000000));
   config.scriptPort = static_cast<int>(args.integer("--script-port", 30002, 1, 65535));

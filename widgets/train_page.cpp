@@ -45,7 +45,7 @@ TrainPage::TrainPage(QWidget* parent) : QWidget(parent), trainer_(QCoreApplicati
   arch_ = new QComboBox(this);
   for (const std::string& name : neuralControllerNames()) arch_->addItem(QString::fromStdString(name));
   teacher_ = new QComboBox(this);
-  teacher_->addItems({"pbvs", "pbvs-centroid"});
+  teacher_->addItems({"pbvs", "pbvs-centroid", "pbvs-scaled", "pbvs-centroid-scaled"});
   loss_ = new QComboBox(this);
   loss_->addItems({"mse", "relative"});
   // The paper's schedule (DESIGN §5).

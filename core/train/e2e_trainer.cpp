@@ -66,12 +66,6 @@ struct IntegratedModel {
     toCamera = static_cast<double>(camera.width) / spec.inputWidth;
   }
 
-  std::vector<torch::Tensor> parameters() {
-    std::vector<torch::Tensor> p = observer->parameters();
-    for (const torch::Tensor& t : controller->controllerParameters()) p.push_back(t);
-    return p;
-  }
-
   // [B,3,H,W] images -> [B, 2n] normalized keypoints (x = (u - cx) / fx, ...),
   // through the refined heatmap peaks, differentiable in the heatmap values.
   torch::Tensor keypoints(const torch::Tensor& images) {
@@ -197,11 +191,20 @@ E2eTrainResult trainEndToEnd(const E2eTrainConfig& config, const std::function<b
   if (config.scene != "lab" && config.scene != "unseen" && config.scene != "plain") {
     throw InputError("--scene: expected lab, unseen or plain, got \"" + config.scene + "\"");
   }
-  if (!isClassicalControllerName(config.teacher)) {
-    throw InputError("--teacher: expected a classical controller (pbvs, pbvs-centroid, ..., optionally -scaled), got \"" +
-                     config.teacher + "\"");
-  }
   IntegratedModel model(config.controllerModel, config.observerModel, config.object, config.camera);
+  // Unset choices follow the controller's stage 1 (its metadata).
+  const nlohmann::json stage1 = model.controllerFile.metadata.value("training", nlohmann::json::object());
+  const std::string teacherName = !config.teacher.empty() ? config.teacher : stage1.value("teacher", "pbvs");
+  const std::string ncLoss = !config.ncLoss.empty() ? config.ncLoss : stage1.value("loss", "mse");
+  const double relativeFloor = stage1.value("relative_floor", 0.01);
+  if (ncLoss != "mse" && ncLoss != "relative") {
+    throw InputError((config.ncLoss.empty() ? config.controllerModel + ": training.loss" : std::string("--nc-loss")) +
+                     ": expected mse or relative, got \"" + ncLoss + "\"");
+  }
+  if (!isClassicalControllerName(teacherName)) {
+    throw InputError((config.teacher.empty() ? config.controllerModel + ": training.teacher" : std::string("--teacher")) +
+                     ": expected a classical controller (pbvs, pbvs-centroid, ..., optionally -scaled), got \"" + teacherName + "\"");
+  }
   std::vector<ObserverSample> labelled, labelledValidation;
   loadObserverSamples(config.annotationsFile, config.imagesDir, config.object, config.camera, model.spec,
                       config.annotationCount, labelled, labelledValidation);
@@ -211,7 +214,11 @@ E2eTrainResult trainEndToEnd(const E2eTrainConfig& config, const std::function<b
   fs::create_directories(dir);
   const std::string bestController = (dir / "best_controller.hsm").string(), bestObserver = (dir / "best_observer.hsm").string();
   const std::string lastController = (dir / "last_controller.hsm").string(), lastObserver = (dir / "last_observer.hsm").string();
-  torch::optim::Adam optimizer(model.parameters(), torch::optim::AdamOptions(config.learningRate));
+  std::vector<torch::Tensor> controllerParameters = model.controller->controllerParameters();
+  std::vector<torch::optim::OptimizerParamGroup> groups;
+  groups.emplace_back(model.observer->parameters(), std::make_unique<torch::optim::AdamOptions>(config.learningRate));
+  groups.emplace_back(controllerParameters, std::make_unique<torch::optim::AdamOptions>(config.controllerLearningRate));
+  torch::optim::Adam optimizer(std::move(groups), torch::optim::AdamOptions(config.learningRate));
   const nlohmann::json configJson = {
       {"controller_model", config.controllerModel}, {"observer_model", config.observerModel},
       {"annotations", config.annotationsFile},     {"images", config.imagesDir},
@@ -221,8 +228,11 @@ E2eTrainResult trainEndToEnd(const E2eTrainConfig& config, const std::function<b
       {"iterations_per_epoch", config.iterationsPerEpoch},
       {"batches", {{"nc", config.ncBatch}, {"no", config.noBatch}, {"e2e", config.e2eBatch}}},
       {"weights", {{"nc", config.weightNc}, {"no", config.weightNo}, {"e2e", config.weightE2e}}},
-      {"learning_rate", config.learningRate},      {"beta0", config.beta0}, {"beta_decay", config.betaDecay},
-      {"teacher", config.teacher},                 {"nc_rehearsal_steps", config.ncRehearsalSteps},
+      {"e2e_controller_share", config.e2eControllerShare},
+      {"learning_rate", config.learningRate},      {"controller_learning_rate", config.controllerLearningRate},
+      {"beta0", config.beta0},                     {"beta_decay", config.betaDecay},
+      {"teacher", teacherName},                     {"nc_rehearsal_steps", config.ncRehearsalSteps},
+      {"nc_loss", ncLoss},
       {"seed", config.seed},                       {"command", config.command}};
 
   E2eTrainResult result;
@@ -290,7 +300,7 @@ E2eTrainResult trainEndToEnd(const E2eTrainConfig& config, const std::function<b
       const EpisodeSpec episode = sampler.episode(static_cast<int>(episodeCursor++));
       renderer.setScene(buildScene(config.object, SceneStyle{config.scene, streamSeed(config.seed, episode.index, 41), config.backgroundImages}));
       const Projection desired = projectPoints(config.camera, episode.oMd, config.object.points());
-      std::unique_ptr<Controller> teacher = makeController(config.teacher, teacherContext);
+      std::unique_ptr<Controller> teacher = makeController(teacherName, teacherContext);
       teacher->setDesired({desired.pixels, desired.depths, episode.oMd});
       desiredImages.push_back(inputImage(renderer.render(episode.oMd), model.spec));
       const std::size_t desiredIndex = desiredImages.size() - 1;
@@ -387,7 +397,7 @@ E2eTrainResult trainEndToEnd(const E2eTrainConfig& config, const std::function<b
       ModelFile current = model.controllerFile;
       model.controller->exportTo(current);
       NeuralController learner(NeuralNetwork::fromModel(current, &config.object), config.camera);
-      std::unique_ptr<Controller> teacher = makeController(config.teacher, teacherContext);
+      std::unique_ptr<Controller> teacher = makeController(teacherName, teacherContext);
       ProtocolConfig rehearsalProtocol = config.protocol;
       rehearsalProtocol.keypointTolerancePx = 1.0;  // as stage 1: near-goal states too
       const EpisodeRunner runner(config.object, config.camera, rehearsalProtocol);
@@ -448,8 +458,12 @@ E2eTrainResult trainEndToEnd(const E2eTrainConfig& config, const std::function<b
     for (; iterations < config.iterationsPerEpoch; ++iterations) {
       if (stop && stop->load()) break;
       const torch::Tensor index = torch::randint(ncCount, {config.ncBatch}, torch::kLong);
-      const torch::Tensor lossNc = torch::mse_loss(model.controller->forward(starAll.index_select(0, index), currentAll.index_select(0, index)),
-                                                   labelAll.index_select(0, index));
+      const torch::Tensor ncTarget = labelAll.index_select(0, index);
+      const torch::Tensor ncPrediction = model.controller->forward(starAll.index_select(0, index), currentAll.index_select(0, index));
+      const torch::Tensor lossNc =
+          ncLoss == "relative"
+              ? ((ncPrediction - ncTarget).pow(2) / (ncTarget.pow(2).sum(1, true) + relativeFloor * relativeFloor)).mean()
+              : torch::mse_loss(ncPrediction, ncTarget);
       std::vector<ObserverSample> noSamples;
       for (int i = 0; i < config.noBatch; ++i) {
         noSamples.push_back(augmentSample(labelled[static_cast<std::size_t>(random.uniform(0, 1) * labelled.size()) % labelled.size()], random));
@@ -465,9 +479,15 @@ E2eTrainResult trainEndToEnd(const E2eTrainConfig& config, const std::function<b
         labels.push_back(twistTensor(p.label));
       }
       const torch::Tensor lossE2e = torch::mse_loss(model.velocity(toTensor(current), toTensor(desiredBatch)), torch::cat(labels, 0));
-      const torch::Tensor loss = config.weightNc * lossNc + config.weightNo * lossNo + config.weightE2e * lossE2e;
       optimizer.zero_grad();
-      loss.backward();
+      // L_E2E first, so that the controller's share of its gradient can be
+      // scaled before L_NC and L_NO add theirs.
+      (config.weightE2e * lossE2e).backward();
+      if (config.e2eControllerShare != 1.0) {
+        for (torch::Tensor& p : controllerParameters)
+          if (p.grad().defined()) p.grad().mul_(config.e2eControllerShare);
+      }
+      (config.weightNc * lossNc + config.weightNo * lossNo).backward();
       optimizer.step();
       sumNc += lossNc.item<double>();
       sumNo += lossNo.item<double>();

@@ -50,9 +50,26 @@ struct E2eTrainConfig {
   int iterationsPerEpoch = 500;  // optimisation steps per epoch (the paper does not say)
   int ncBatch = 512, noBatch = 2, e2eBatch = 1;
   double weightNc = 1.0, weightNo = 1.0, weightE2e = 1.0;
-  double learningRate = 1e-4;
+  // How much of L_E2E's gradient the controller (hyper-net and NC) takes;
+  // the observer always takes all of it. 1 is the paper's joint update; 0
+  // lets L_E2E teach the observer through a controller that only L_NC
+  // trains (L_E2E's labels on noisy observed keypoints otherwise shrink the
+  // controller's commands).
+  double e2eControllerShare = 1.0;
+  double learningRate = 1e-4;            // the observer's (Adam)
+  // The controller's: stage 1 ends at 1e-5 (its cosine's floor). A fresh
+  // Adam at 1e-4 moves every weight by up to ~1e-4 per step whatever its
+  // gradient, which wrecked the controller within one epoch (95.6 % -> 61 %
+  // SR on true keypoints, measured); 0 freezes it.
+  double controllerLearningRate = 1e-5;
   double beta0 = 0.5, betaDecay = 0.5;  // the teacher acts with probability beta0 * betaDecay^epoch
-  std::string teacher = "pbvs";  // the labels: pbvs (the paper's) or any classical law (pbvs-centroid-scaled, ...)
+  // The labels' law: empty takes the controller model's stage-1 teacher (its
+  // metadata), else pbvs (the paper's); or any classical law by name.
+  std::string teacher;
+  // L_NC's form: empty takes the controller model's stage-1 loss (mse or
+  // relative, with its floor); stage 1's relative loss is what keeps the
+  // small commands near the goal, and MSE here loses them.
+  std::string ncLoss;
   double teacherLambda = 0.4;
   // Rehearsal: each epoch also rolls out the current controller (the mixture
   // with the teacher) on true keypoints in the kinematic simulation, with no

@@ -6,7 +6,8 @@ gtest_discover_tests(eval_command_test DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 1
 
 add_executable(train_command_test train_command_test.cpp)
 target_link_libraries(train_command_test PRIVATE hyperservo::core GTest::gtest GTest::gtest_main)
-target_compile_definitions(train_command_test PRIVATE HYPERSERVO_BINARY="$<TARGET_FILE:hyperservo>")
+target_compile_definitions(train_command_test PRIVATE HYPERSERVO_BINARY="$<TARGET_FILE:hyperservo>"
+  HYPERSERVO_RESOURCES="${PROJECT_SOURCE_DIR}/resources")
 add_dependencies(train_command_test hyperservo)
 gtest_discover_tests(train_command_test DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 300)
 

@@ -97,18 +97,20 @@ TEST_F(TrainedModel, BenchWritesTheTableForClassicalAndNeuralControllers) {
   ASSERT_EQ(r.exitCode, 0) << r.err;
   const std::string table = readFile(out / "table.md");
   for (const char* row : {"| pbvs |", "| pbvs-centroid |", "| ibvs-current |", "| ibvs-desired |", "| ibvs-mean |",
-                          "| pbvs-pnp |", "| HPN-NC (apriltag_hpn.hsm) |"}) {
+                          "| pbvs-pnp |", "| pbvs-scaled |", "| pbvs-centroid-scaled |", "| HPN-NC (apriltag_hpn.hsm) |"}) {
     EXPECT_NE(table.find(row), std::string::npos) << row << "\n" << table;
   }
   EXPECT_NE(table.find("69638 (532486)"), std::string::npos) << table;
   const auto rows = JsonDocument::load((out / "table.json").string()).root().raw();
-  ASSERT_EQ(rows.size(), 7u);
+  ASSERT_EQ(rows.size(), 9u);
   for (const auto& row : rows) {
     EXPECT_EQ(row["trials"], 4);
     EXPECT_EQ(row["seed"], 2);
     EXPECT_TRUE(row.contains("success_rate"));
   }
 }
+
+const std::string kModels = std::string(HYPERSERVO_RESOURCES) + "/models";
 
 TEST(TrainCommand, BadFlagsAreRefused) {
   expectRefused({
@@ -120,7 +122,8 @@ TEST(TrainCommand, BadFlagsAreRefused) {
       {"train e2e --controller-model /nonexistent.hsm --observer-model /nonexistent2.hsm --dataset /nonexistent.json --out /tmp/x",
        "/nonexistent.hsm"},
       {"train e2e --controller-model a --observer-model b --dataset c --robot kuka --out /tmp/x", "--robot: expected sim, ur5-sim or ur://"},
-      {"train e2e --controller-model a --observer-model b --dataset c --teacher ibvs --out /tmp/x",
+      {"train e2e --controller-model " + kModels + "/apriltag_hpn.hsm --observer-model " + kModels +
+           "/apriltag_observer.hsm --dataset c --teacher ibvs --out /tmp/x",
        "--teacher: expected a classical controller"},
       {"train observer --out /tmp/x", "--dataset: required"},
       {"train observer --dataset /nonexistent/annotations.json --out /tmp/x", "/nonexistent/annotations.json"},

@@ -106,6 +106,11 @@ TEST(EndToEnd, ATinyRunLogsAllThreeLossTermsAndWritesUsableModels) {
   EXPECT_EQ(epochs, 1);
   const auto lines = logLines(fs::path(c.outDir) / "log.jsonl");
   ASSERT_EQ(lines.size(), 1u);
+  // With no --teacher the labels come from the law that trained the controller.
+  std::ifstream frozenConfig(fs::path(c.outDir) / "config.json");
+  const nlohmann::json frozen = nlohmann::json::parse(frozenConfig);
+  const std::string stage1Teacher = ModelFile::load(kController).metadata["training"]["teacher"];
+  EXPECT_EQ(frozen["teacher"], stage1Teacher);
   for (const char* term : {"loss_nc", "loss_no", "loss_e2e", "validation_e2e"}) {
     ASSERT_TRUE(lines[0].contains(term)) << term;
     EXPECT_TRUE(std::isfinite(lines[0][term].get<double>())) << term;
@@ -140,6 +145,35 @@ TEST(EndToEnd, AStoppedRunResumesFromItsBestModel) {
   E2eTrainConfig nothing = f.tiny("empty");
   nothing.resume = true;
   EXPECT_THROW(trainEndToEnd(nothing, {}), InputError);
+}
+
+// The largest difference between two models' tensors.
+double largestChange(const ModelFile& a, const ModelFile& b) {
+  double change = 0.0;
+  for (const NamedTensor& t : a.tensors) {
+    const NamedTensor& u = b.tensor(t.name);
+    for (std::size_t i = 0; i < t.values.size(); ++i) change = std::max(change, double(std::abs(t.values[i] - u.values[i])));
+  }
+  return change;
+}
+
+TEST(EndToEnd, WithNoControllerShareOnlyLNcMovesTheController) {
+  const Fixture f("e2e_share");
+  E2eTrainConfig c = f.tiny("run");
+  c.e2eControllerShare = 0.0;
+  c.weightNc = 0.0;  // and no L_NC: the controller must not move at all
+  const E2eTrainResult r = trainEndToEnd(c, {});
+  ASSERT_EQ(r.epochsDone, 1);
+  const fs::path dir(c.outDir);
+  EXPECT_EQ(largestChange(ModelFile::load(kController), ModelFile::load((dir / "last_controller.hsm").string())), 0.0);
+  // The observer still learns from L_E2E (and L_NO).
+  EXPECT_GT(largestChange(ModelFile::load(f.observer), ModelFile::load((dir / "last_observer.hsm").string())), 0.0);
+  // With the default share the controller moves under the same losses.
+  E2eTrainConfig joint = f.tiny("joint");
+  joint.weightNc = 0.0;
+  ASSERT_EQ(trainEndToEnd(joint, {}).epochsDone, 1);
+  EXPECT_GT(largestChange(ModelFile::load(kController), ModelFile::load((fs::path(joint.outDir) / "last_controller.hsm").string())),
+            0.0);
 }
 
 TEST(EndToEnd, CollectsThroughTheServoLoopOnTheEmulatedUr) {
