@@ -23,12 +23,17 @@ class ScaledController : public Controller {
   std::unique_ptr<Controller> law_;
   double limit_;
 };
+// The law's name without the "-scaled" suffix; empty when there is none.
+std::string scaledLaw(const std::string& name) {
+  const std::string suffix = kScaledSuffix;
+  const bool scaled = name.size() > suffix.size() && name.compare(name.size() - suffix.size(), suffix.size(), suffix) == 0;
+  return scaled ? name.substr(0, name.size() - suffix.size()) : std::string();
+}
 }  // namespace
 
 bool isClassicalControllerName(const std::string& name) {
-  const std::string suffix = kScaledSuffix;
-  const bool scaled = name.size() > suffix.size() && name.compare(name.size() - suffix.size(), suffix.size(), suffix) == 0;
-  const std::string law = scaled ? name.substr(0, name.size() - suffix.size()) : name;
+  const std::string scaled = scaledLaw(name);
+  const std::string& law = scaled.empty() ? name : scaled;
   for (const std::string& known : classicalControllerNames())
     if (known == law) return true;
   return false;
@@ -36,11 +41,9 @@ bool isClassicalControllerName(const std::string& name) {
 
 std::unique_ptr<Controller> makeController(const std::string& name,
                                            const ControllerContext& context) {
-  const std::string suffix = kScaledSuffix;
-  if (name.size() > suffix.size() && name.compare(name.size() - suffix.size(), suffix.size(), suffix) == 0) {
+  if (const std::string law = scaledLaw(name); !law.empty()) {
     if (!(context.velocityLimit > 0.0)) throw InputError("velocity limit: must be positive for " + name);
-    return std::make_unique<ScaledController>(makeController(name.substr(0, name.size() - suffix.size()), context),
-                                              context.velocityLimit);
+    return std::make_unique<ScaledController>(makeController(law, context), context.velocityLimit);
   }
   const double lambda = context.lambda;
   if (name == "pbvs") return std::make_unique<PbvsController>(lambda);
@@ -56,7 +59,7 @@ std::unique_ptr<Controller> makeController(const std::string& name,
   std::string known;
   for (const auto& n : classicalControllerNames()) known += (known.empty() ? "" : ", ") + n;
   throw InputError("--controller: unknown controller \"" + name + "\" (known: " + known + ", each also with the suffix " +
-                   suffix + ")");
+                   kScaledSuffix + ")");
 }
 
 Twist clipTwist(const Twist& v, double limit) { return v.cwiseMax(-limit).cwiseMin(limit); }
