@@ -22,6 +22,8 @@
 #include <iostream>
 #include <thread>
 
+#include <unistd.h>
+
 namespace hyperservo::cli {
 
 namespace {
@@ -87,7 +89,7 @@ int runEmulateUr(int argc, char** argv) {
     throw InputError("--episode: the UR5 cannot reach the episode's initial camera pose");
   }
   std::cout << nlohmann::json{{"event", "listening"}, {"host", options.host}, {"rtde_port", emulator.rtdePort()},
-                              {"script_port", emulator.scriptPort()}}.dump()
+                              {"script_port", emulator.scriptPort()}, {"pid", static_cast<long>(::getpid())}}.dump()
             << std::endl;
   InterruptGuard interrupts;
   const auto start = std::chrono::steady_clock::now();

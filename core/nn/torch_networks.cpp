@@ -110,4 +110,12 @@ void ControllerNetImpl::importFrom(const ModelFile& file) {
   }
 }
 
+torch::Tensor controllerImitationLoss(const torch::Tensor& prediction, const torch::Tensor& target,
+                                      const std::string& loss, double relativeFloor) {
+  if (loss == "relative") {
+    return ((prediction - target).pow(2) / (target.pow(2).sum(1, true) + relativeFloor * relativeFloor)).mean();
+  }
+  return torch::mse_loss(prediction, target);
+}
+
 }  // namespace hyperservo

@@ -36,4 +36,10 @@ class ControllerNetImpl : public torch::nn::Module {
 };
 TORCH_MODULE(ControllerNet);
 
+// Stage 1's imitation loss, shared by stage 3's L_NC: "mse", or "relative",
+// the squared error over (|V|^2 + floor^2), which weighs the small commands
+// near the goal as much as the large ones far from it.
+torch::Tensor controllerImitationLoss(const torch::Tensor& prediction, const torch::Tensor& target,
+                                      const std::string& loss, double relativeFloor);
+
 }  // namespace hyperservo

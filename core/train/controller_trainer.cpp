@@ -323,13 +323,7 @@ ControllerTrainResult trainController(ControllerTrainConfig config, const EpochC
       const torch::Tensor index = torch::randint(n, {config.batchSize}, torch::kLong);
       const torch::Tensor prediction = net->forward(sStarAll.index_select(0, index), sAll.index_select(0, index));
       const torch::Tensor target = vAll.index_select(0, index);
-      torch::Tensor loss;
-      if (config.loss == "relative") {
-        const torch::Tensor weight = 1.0 / (target.pow(2).sum(1, true) + config.relativeFloor * config.relativeFloor);
-        loss = ((prediction - target).pow(2) * weight).mean();
-      } else {
-        loss = torch::mse_loss(prediction, target);
-      }
+      const torch::Tensor loss = controllerImitationLoss(prediction, target, config.loss, config.relativeFloor);
       optimizer.zero_grad();
       loss.backward();
       optimizer.step();

@@ -460,10 +460,7 @@ E2eTrainResult trainEndToEnd(const E2eTrainConfig& config, const std::function<b
       const torch::Tensor index = torch::randint(ncCount, {config.ncBatch}, torch::kLong);
       const torch::Tensor ncTarget = labelAll.index_select(0, index);
       const torch::Tensor ncPrediction = model.controller->forward(starAll.index_select(0, index), currentAll.index_select(0, index));
-      const torch::Tensor lossNc =
-          ncLoss == "relative"
-              ? ((ncPrediction - ncTarget).pow(2) / (ncTarget.pow(2).sum(1, true) + relativeFloor * relativeFloor)).mean()
-              : torch::mse_loss(ncPrediction, ncTarget);
+      const torch::Tensor lossNc = controllerImitationLoss(ncPrediction, ncTarget, ncLoss, relativeFloor);
       std::vector<ObserverSample> noSamples;
       for (int i = 0; i < config.noBatch; ++i) {
         noSamples.push_back(augmentSample(labelled[static_cast<std::size_t>(random.uniform(0, 1) * labelled.size()) % labelled.size()], random));

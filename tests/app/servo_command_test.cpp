@@ -18,6 +18,7 @@ namespace {
 struct Emulator {
   FILE* pipe = nullptr;
   int rtdePort = 0, scriptPort = 0;
+  pid_t pid = 0;
   explicit Emulator(const std::string& flags) {
     const std::string command = std::string(HYPERSERVO_BINARY) +
                                 " emulate-ur --rtde-port 0 --script-port 0 --quiet --duration 60 " + flags;
@@ -27,11 +28,13 @@ struct Emulator {
       const auto j = nlohmann::json::parse(line);
       rtdePort = j.at("rtde_port");
       scriptPort = j.at("script_port");
+      pid = j.at("pid").get<pid_t>();
     }
   }
   ~Emulator() {
     if (pipe) {
-      std::system("pkill -INT -f '^[^ ]*hyperservo emulate-ur --rtde-port 0' >/dev/null 2>&1");
+      // Only this emulator: ctest runs other tests' emulators beside it.
+      if (pid > 0) ::kill(pid, SIGINT);
       pclose(pipe);
     }
   }
@@ -63,10 +66,13 @@ TEST(ServoCommand, LogsEveryStepAsEvalTrajectoriesThroughTheEmulator) {
 TEST(ServoCommand, CtrlCStopsTheRobotAndExits130) {
   Emulator emulator("--seed 1 --episode 3");
   ASSERT_GT(emulator.rtdePort, 0);
-  std::thread interrupter([] {
+  // Matched by this emulator's port, so a servo run by a test beside this one is
+  // not hit; anchored at the start, so the shell that runs the command is not hit.
+  const std::string interrupt = "pkill -INT -f '^[^ ]*hyperservo servo --robot ur://127.0.0.1:" +
+                                std::to_string(emulator.rtdePort) + " ' >/dev/null 2>&1";
+  std::thread interrupter([interrupt] {
     std::this_thread::sleep_for(std::chrono::milliseconds(3000));  // past start-up, even on a loaded machine
-    // Anchored at the start, so the shell that runs the command is not hit.
-    std::system("pkill -INT -f '^[^ ]*hyperservo servo --robot ur://127.0.0.1' >/dev/null 2>&1");
+    std::system(interrupt.c_str());
   });
   const CommandResult r = hyperservo("servo " + emulator.robotFlags() + " --camera sim --controller pbvs --seed 1 --episode 3");
   interrupter.join();
