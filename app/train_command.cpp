@@ -40,6 +40,7 @@ int runTrainObserver(int argc, char** argv, const std::string& command) {
   config.augment = !args.flag("--no-augment");
   config.validateEvery = static_cast<int>(args.integer("--validate-every", 1, 1, 1000000));
   config.augmentAfterErrorPx = args.number("--augment-after-px", config.augmentAfterErrorPx, 0.0, 1e6);
+  config.augmentByShare = args.number("--augment-by", config.augmentByShare, 0.0, 1.0);
   config.augmentWarmupEpochs = static_cast<int>(args.integer("--augment-warmup", config.augmentWarmupEpochs, 0, 1000000));
   const std::string schedule = args.value("--lr-schedule", "cosine");
   if (schedule != "cosine" && schedule != "constant") {

@@ -9,6 +9,9 @@
 #     and HPN-NC & E2E from 300 and 30 annotations
 #   bench/paper_tables.sh before-after CONTROLLER OBSERVER E2E_RUN OUT [TRIALS=50] [SEED=1]
 #     one object's HPN-NC before and after E2E (Table VI with the toy horse)
+# HELD=DIR (a labelled set in the unseen scene, from `render --scene unseen`)
+# adds observer.md/.json to table4 and before-after: the per-keypoint error of
+# the observer before and after E2E on it.
 set -euo pipefail
 bin=${HYPERSERVO:-build/app/hyperservo}
 what=$1
@@ -37,6 +40,28 @@ with open(out + "/table.md", "w") as f:
 print(open(out + "/table.md").read())
 PY
 }
+observer_table() {  # out before_model after_model -> observer.md, observer.json (when HELD is set)
+  [ -n "${HELD:-}" ] || return 0
+  for which in before after; do
+    local model=$2; [ "$which" = after ] && model=$3
+    "$bin" detect --observer neural --model "$model" --object "${OBJECT:-apriltag}" --dataset "$HELD/annotations.json" \
+        --json > "$1/observer_$which.json"
+  done
+  python3 - "$1" <<'PY'
+import json, sys
+out = sys.argv[1]
+rows = {w: json.load(open(f"{out}/observer_{w}.json")) for w in ("before", "after")}
+with open(out + "/observer.json", "w") as f: json.dump(rows, f, indent=2)
+names = rows["before"]["keypoints"]
+with open(out + "/observer.md", "w") as f:
+    f.write("| observer | found | mean error (px) | " + " | ".join(k["name"] for k in names) + " |\n")
+    f.write("| --- | --- | --- | " + " | ".join("---" for _ in names) + " |\n")
+    for w, r in rows.items():
+        f.write(f"| {w} E2E | {r['found']}/{r['images']} | {r['mean_error_px']:.2f} | "
+                + " | ".join(f"{k['mean_error_px']:.2f}" for k in r["keypoints"]) + " |\n")
+print(open(out + "/observer.md").read())
+PY
+}
 eval_row() {  # name out controller model observer observer_model trials seed
   "$bin" eval --object "${OBJECT:-apriltag}" --controller "$3" ${4:+--model "$4"} --observer "$5" --observer-model "$6" \
       --scene unseen --trials "$7" --seed "$8" --progress none --out "$2" > /dev/null
@@ -53,7 +78,7 @@ case "$what" in
     done
     eval_row "PBVS-PnP" "$OUT/pbvs-pnp" pbvs-pnp "" neural "$observer" "$trials" "$seed"
     eval_row "HPN-NC & E2E" "$OUT/hpn-e2e" hpn "$e2e/best_controller.hsm" neural "$e2e/best_observer.hsm" "$trials" "$seed"
-    table "$OUT" ;;
+    table "$OUT"; observer_table "$OUT" "$observer" "$e2e/best_observer.hsm" ;;
   table5)
     curve=$1 e2e300=$2 e2e30=$3 OUT=$4 trials=${5:-50} seed=${6:-1}
     mkdir -p "$OUT"; : > "$OUT/rows.jsonl"
@@ -68,6 +93,6 @@ case "$what" in
     mkdir -p "$OUT"; : > "$OUT/rows.jsonl"
     eval_row "HPN-NC before E2E" "$OUT/before" hpn "$controller" neural "$observer" "$trials" "$seed"
     eval_row "HPN-NC & E2E" "$OUT/after" hpn "$e2e/best_controller.hsm" neural "$e2e/best_observer.hsm" "$trials" "$seed"
-    table "$OUT" ;;
+    table "$OUT"; observer_table "$OUT" "$observer" "$e2e/best_observer.hsm" ;;
   *) echo "usage: $0 table4|table5|before-after ..." >&2; exit 2 ;;
 esac

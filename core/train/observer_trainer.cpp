@@ -65,6 +65,7 @@ ObserverTrainResult trainObserver(const ObserverTrainConfig& config, const Obser
                                      {"batch_size", config.batchSize}, {"learning_rate", config.learningRate},
                                      {"gamma_h", config.gammaHeatmap}, {"gamma_k", config.gammaKeypoint},
                                      {"augment", config.augment}, {"augment_after_error_px", config.augmentAfterErrorPx},
+                                     {"augment_by_share", config.augmentByShare},
                                      {"augment_warmup_epochs", config.augmentWarmupEpochs},
                                      {"learning_rate_schedule", config.cosineLearningRate ? "cosine" : "constant"},
                                      {"seed", config.seed}, {"command", config.command}};
@@ -161,7 +162,10 @@ ObserverTrainResult trainObserver(const ObserverTrainConfig& config, const Obser
     entry.validationLoss = lastValidationLoss;
     entry.validationErrorPx = lastValidationErrorPx;
     entry.wallSeconds = std::chrono::duration<double>(Clock::now() - start).count();
-    if (validating && augmentFrom < 0 && entry.validationErrorPx < config.augmentAfterErrorPx) augmentFrom = epoch + 1;
+    if (augmentFrom < 0 && ((validating && entry.validationErrorPx < config.augmentAfterErrorPx) ||
+                            epoch + 1 >= config.augmentByShare * config.epochs)) {
+      augmentFrom = epoch + 1;
+    }
     entry.augmentShare = augmentShare;
     if (validating && entry.validationLoss < result.bestValidationLoss) {
       entry.best = true;

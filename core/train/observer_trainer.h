@@ -38,7 +38,12 @@ struct ObserverTrainConfig {
   // images over augmentWarmupEpochs. From the start, the task is hard enough
   // that the network stays on its all-zero-heatmap plateau (seen on 604
   // renders: 3,270 batches without leaving it).
+  // On a few annotations the unaugmented network memorises its training
+  // images and the validation error never gets there (30 annotations: 119 px
+  // after 256 of 1,000 epochs), so augmentation starts at the latest after
+  // augmentByShare of the epochs (the 600-annotation run crossed 20 px at 30 %).
   double augmentAfterErrorPx = 20.0;
+  double augmentByShare = 0.3;
   int augmentWarmupEpochs = 10;
   bool cosineLearningRate = true;  // decay to 5 % of learningRate by the last epoch
   std::string pretrained;  // weights file (.hsm) to start from

@@ -100,6 +100,33 @@ TEST(ObserverTrainer, TinyRunLowersTheLossAndServesAsAnObserver) {
   EXPECT_EQ(resumed.epochsDone, 5);
 }
 
+TEST(ObserverTrainer, AugmentationStartsByItsShareOfEpochsWhenValidationNeverGetsThere) {
+  const fs::path dir = scratchFolder("hyperservo_observer_augment_by");
+  DatasetConfig data;
+  data.object = ObjectModel::loadByNameOrPath("apriltag");
+  data.count = 5;
+  data.scene = "plain";
+  data.seed = 4;
+  data.outDir = (dir / "data").string();
+  renderDataset(data, {});
+
+  ObserverTrainConfig c;
+  c.object = data.object;
+  c.annotationsFile = (dir / "data/annotations.json").string();
+  c.imagesDir = (dir / "data/images").string();
+  c.outDir = (dir / "run").string();
+  c.epochs = 4;
+  c.augmentAfterErrorPx = 1e-6;  // never reached in four epochs
+  c.augmentByShare = 0.5;
+  c.augmentWarmupEpochs = 0;
+  std::vector<double> shares;
+  trainObserver(c, [&](const ObserverEpochLog& e) {
+    shares.push_back(e.augmentShare);
+    return true;
+  });
+  EXPECT_EQ(shares, (std::vector<double>{0.0, 0.0, 1.0, 1.0}));
+}
+
 TEST(NeuralObserver, WrongModelsAreRefused) {
   const ObjectModel tag = ObjectModel::loadByNameOrPath("apriltag");
   const CameraModel camera;
