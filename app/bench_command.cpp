@@ -49,6 +49,8 @@ std::vector<BenchEntry> neuralEntries(const std::string& dir, const ObjectModel&
     const ModelFile file = ModelFile::load(p.string());
     const auto objectName = file.metadata.contains("object") ? file.metadata["object"].value("name", "") : "";
     if (objectName != object.name) continue;  // models of other objects
+    // Observers share the folder (resources/models holds both kinds).
+    if (file.metadata.is_object() && file.metadata.value("format", "") == "hyperservo-observer") continue;
     const ArchitectureSpec spec = NeuralNetwork::fromModel(file, &object).spec();
     const Architecture a = spec.architecture;
     const ParameterCounts c = countParameters(spec);

@@ -91,6 +91,8 @@ TEST_F(TrainedModel, BenchWritesTheTableForClassicalAndNeuralControllers) {
   const fs::path models = test_support::scratchFolder("hyperservo_cli_bench_models");
   fs::create_directories(models);
   fs::copy_file(run_ / "best.hsm", models / "apriltag_hpn.hsm");
+  // The shipped folder holds the observer too; bench leaves it out.
+  fs::copy_file(std::string(HYPERSERVO_RESOURCES) + "/models/apriltag_observer.hsm", models / "apriltag_observer.hsm");
   const fs::path out = fs::temp_directory_path() / "hyperservo_cli_bench";
   const CommandResult r = hyperservo("bench --object apriltag --trials 4 --seed 2 --models " + models.string() +
                                      " --progress none --out " + out.string());
