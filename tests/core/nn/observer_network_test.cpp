@@ -18,6 +18,28 @@ namespace fs = std::filesystem;
 
 using test_support::scratchFolder;
 
+// `count` plain-scene AprilTag renders in dir/data.
+DatasetConfig renderPlainTags(const fs::path& dir, int count, std::uint64_t seed) {
+  DatasetConfig data;
+  data.object = ObjectModel::loadByNameOrPath("apriltag");
+  data.count = count;
+  data.scene = "plain";
+  data.seed = seed;
+  data.outDir = (dir / "data").string();
+  renderDataset(data, {});
+  return data;
+}
+
+// A training run on those renders, into dir/run.
+ObserverTrainConfig trainingOn(const DatasetConfig& data, const fs::path& dir) {
+  ObserverTrainConfig c;
+  c.object = data.object;
+  c.annotationsFile = (dir / "data/annotations.json").string();
+  c.imagesDir = (dir / "data/images").string();
+  c.outDir = (dir / "run").string();
+  return c;
+}
+
 TEST(SpatialSoftmax, DeltaHeatmapGivesItsCellCentre) {
   // A very peaked logit at row 3, column 7 of a 6x10 map, stride 8.
   torch::Tensor logits = torch::full({1, 2, 6, 10}, -50.0);
@@ -54,19 +76,8 @@ TEST(ObserverNet, BothBackbonesGiveHeatmapsAtStride8AndSaveLoadKeepsOutputs) {
 
 TEST(ObserverTrainer, TinyRunLowersTheLossAndServesAsAnObserver) {
   const fs::path dir = scratchFolder("hyperservo_observer_tiny");
-  DatasetConfig data;
-  data.object = ObjectModel::loadByNameOrPath("apriltag");
-  data.count = 12;
-  data.scene = "plain";
-  data.seed = 3;
-  data.outDir = (dir / "data").string();
-  renderDataset(data, {});
-
-  ObserverTrainConfig c;
-  c.object = data.object;
-  c.annotationsFile = (dir / "data/annotations.json").string();
-  c.imagesDir = (dir / "data/images").string();
-  c.outDir = (dir / "run").string();
+  const DatasetConfig data = renderPlainTags(dir, 12, 3);
+  ObserverTrainConfig c = trainingOn(data, dir);
   c.epochs = 4;
   c.augment = false;
   c.learningRate = 3e-3;
@@ -102,19 +113,7 @@ TEST(ObserverTrainer, TinyRunLowersTheLossAndServesAsAnObserver) {
 
 TEST(ObserverTrainer, AugmentationStartsByItsShareOfEpochsWhenValidationNeverGetsThere) {
   const fs::path dir = scratchFolder("hyperservo_observer_augment_by");
-  DatasetConfig data;
-  data.object = ObjectModel::loadByNameOrPath("apriltag");
-  data.count = 5;
-  data.scene = "plain";
-  data.seed = 4;
-  data.outDir = (dir / "data").string();
-  renderDataset(data, {});
-
-  ObserverTrainConfig c;
-  c.object = data.object;
-  c.annotationsFile = (dir / "data/annotations.json").string();
-  c.imagesDir = (dir / "data/images").string();
-  c.outDir = (dir / "run").string();
+  ObserverTrainConfig c = trainingOn(renderPlainTags(dir, 5, 4), dir);
   c.epochs = 4;
   c.augmentAfterErrorPx = 1e-6;  // never reached in four epochs
   c.augmentByShare = 0.5;
