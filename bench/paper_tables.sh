@@ -6,7 +6,8 @@
 #     best_controller.hsm and best_observer.hsm)
 #   bench/paper_tables.sh table5 CURVE_DIR E2E_RUN_300 E2E_RUN_30 OUT [TRIALS=50] [SEED=1]
 #     PBVS-PnP with the observers of bench/observer_curve.sh (CURVE_DIR/nN/best.hsm),
-#     and HPN-NC & E2E from 300 and 30 annotations
+#     and HPN-NC & E2E from 300 and 30 annotations; missing curve points are left
+#     out, and "-" for an E2E run leaves its row out
 #   bench/paper_tables.sh before-after CONTROLLER OBSERVER E2E_RUN OUT [TRIALS=50] [SEED=1]
 #     one object's HPN-NC before and after E2E (Table VI with the toy horse)
 # HELD=DIR (a labelled set in the unseen scene, from `render --scene unseen`)
@@ -82,11 +83,15 @@ case "$what" in
   table5)
     curve=$1 e2e300=$2 e2e30=$3 OUT=$4 trials=${5:-50} seed=${6:-1}
     mkdir -p "$OUT"; : > "$OUT/rows.jsonl"
-    for n in 600 300 100 60 30; do
+    for n in 600 300 100 60 30; do  # the curve's points that were trained
+      [ -f "$curve/n$n/best.hsm" ] || { echo "table5: no $curve/n$n/best.hsm, row left out" >&2; continue; }
       eval_row "PBVS-PnP, observer from $n" "$OUT/pnp$n" pbvs-pnp "" neural "$curve/n$n/best.hsm" "$trials" "$seed"
     done
-    eval_row "HPN-NC & E2E, observer from 300" "$OUT/e2e300" hpn "$e2e300/best_controller.hsm" neural "$e2e300/best_observer.hsm" "$trials" "$seed"
-    eval_row "HPN-NC & E2E, observer from 30" "$OUT/e2e30" hpn "$e2e30/best_controller.hsm" neural "$e2e30/best_observer.hsm" "$trials" "$seed"
+    for pair in "300 $e2e300" "30 $e2e30"; do  # "-" for a run not made
+      set -- $pair
+      [ "$2" = - ] && { echo "table5: no E2E run from $1 annotations, row left out" >&2; continue; }
+      eval_row "HPN-NC & E2E, observer from $1" "$OUT/e2e$1" hpn "$2/best_controller.hsm" neural "$2/best_observer.hsm" "$trials" "$seed"
+    done
     table "$OUT" ;;
   before-after)
     controller=$1 observer=$2 e2e=$3 OUT=$4 trials=${5:-50} seed=${6:-1}
