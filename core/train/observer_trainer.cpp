@@ -67,6 +67,7 @@ ObserverTrainResult trainObserver(const ObserverTrainConfig& config, const Obser
                                      {"augment", config.augment}, {"augment_after_error_px", config.augmentAfterErrorPx},
                                      {"augment_by_share", config.augmentByShare},
                                      {"augment_warmup_epochs", config.augmentWarmupEpochs},
+                                     {"augment_warmup_batches", config.augmentWarmupBatches},
                                      {"learning_rate_schedule", config.cosineLearningRate ? "cosine" : "constant"},
                                      {"seed", config.seed}, {"command", config.command}};
   auto modelFile = [&](const nlohmann::json& metrics) {
@@ -105,7 +106,10 @@ ObserverTrainResult trainObserver(const ObserverTrainConfig& config, const Obser
     for (std::size_t i = order.size(); i > 1; --i) std::swap(order[i - 1], order[static_cast<std::size_t>(random.uniform(0, 1) * i) % i]);
     double augmentShare = 0.0;
     if (config.augment && augmentFrom >= 0) {
-      augmentShare = config.augmentWarmupEpochs <= 0 ? 1.0 : std::min(1.0, double(epoch - augmentFrom + 1) / config.augmentWarmupEpochs);
+      const int batchesPerEpoch = static_cast<int>((train.size() + config.batchSize - 1) / config.batchSize);
+      const int warmupEpochs = config.augmentWarmupEpochs <= 0 ? 0
+          : std::max(config.augmentWarmupEpochs, (config.augmentWarmupBatches + batchesPerEpoch - 1) / std::max(1, batchesPerEpoch));
+      augmentShare = warmupEpochs <= 0 ? 1.0 : std::min(1.0, double(epoch - augmentFrom + 1) / warmupEpochs);
     }
     const double learningRate = config.cosineLearningRate
         ? config.learningRate * (0.05 + 0.95 * 0.5 * (1.0 + std::cos(M_PI * epoch / std::max(1, config.epochs))))

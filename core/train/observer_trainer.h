@@ -44,7 +44,11 @@ struct ObserverTrainConfig {
   // augmentByShare of the epochs (the 600-annotation run crossed 20 px at 30 %).
   double augmentAfterErrorPx = 20.0;
   double augmentByShare = 0.3;
+  // The ramp lasts augmentWarmupEpochs, and at least augmentWarmupBatches:
+  // on 10 annotations 10 epochs are 20 batches, and the sudden augmentation
+  // threw the loss from 0.6 back to 25 (600 annotations: 10 epochs, 610 batches).
   int augmentWarmupEpochs = 10;
+  int augmentWarmupBatches = 600;
   bool cosineLearningRate = true;  // decay to 5 % of learningRate by the last epoch
   std::string pretrained;  // weights file (.hsm) to start from
   std::uint64_t seed = 12345;

@@ -111,19 +111,22 @@ TEST(ObserverTrainer, TinyRunLowersTheLossAndServesAsAnObserver) {
   EXPECT_EQ(resumed.epochsDone, 5);
 }
 
-TEST(ObserverTrainer, AugmentationStartsByItsShareOfEpochsWhenValidationNeverGetsThere) {
+TEST(ObserverTrainer, AugmentationStartsByItsShareOfEpochsAndRampsOverItsBatches) {
   const fs::path dir = scratchFolder("hyperservo_observer_augment_by");
   ObserverTrainConfig c = trainingOn(renderPlainTags(dir, 5, 4), dir);
   c.epochs = 4;
   c.augmentAfterErrorPx = 1e-6;  // never reached in four epochs
   c.augmentByShare = 0.5;
-  c.augmentWarmupEpochs = 0;
+  // One batch per epoch (at most 5 images, batches of 8): the ramp of one
+  // epoch is stretched to the two batches asked for.
+  c.augmentWarmupEpochs = 1;
+  c.augmentWarmupBatches = 2;
   std::vector<double> shares;
   trainObserver(c, [&](const ObserverEpochLog& e) {
     shares.push_back(e.augmentShare);
     return true;
   });
-  EXPECT_EQ(shares, (std::vector<double>{0.0, 0.0, 1.0, 1.0}));
+  EXPECT_EQ(shares, (std::vector<double>{0.0, 0.0, 0.5, 1.0}));
 }
 
 TEST(NeuralObserver, WrongModelsAreRefused) {
