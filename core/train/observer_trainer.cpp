@@ -96,6 +96,10 @@ ObserverTrainResult trainObserver(const ObserverTrainConfig& config, const Obser
     writeFileAtomically((dir / "config.json").string(), configJson.dump(2) + "\n");
   }
 
+  // The augmentation ramp in epochs: augmentWarmupEpochs, and at least augmentWarmupBatches.
+  const int batchesPerEpoch = std::max(1, static_cast<int>((train.size() + config.batchSize - 1) / config.batchSize));
+  const int warmupEpochs = config.augmentWarmupEpochs <= 0 ? 0
+      : std::max(config.augmentWarmupEpochs, (config.augmentWarmupBatches + batchesPerEpoch - 1) / batchesPerEpoch);
   for (int epoch = firstEpoch; epoch < config.epochs; ++epoch) {
     ObserverEpochLog entry;
     entry.epoch = epoch + 1;
@@ -106,9 +110,6 @@ ObserverTrainResult trainObserver(const ObserverTrainConfig& config, const Obser
     for (std::size_t i = order.size(); i > 1; --i) std::swap(order[i - 1], order[static_cast<std::size_t>(random.uniform(0, 1) * i) % i]);
     double augmentShare = 0.0;
     if (config.augment && augmentFrom >= 0) {
-      const int batchesPerEpoch = static_cast<int>((train.size() + config.batchSize - 1) / config.batchSize);
-      const int warmupEpochs = config.augmentWarmupEpochs <= 0 ? 0
-          : std::max(config.augmentWarmupEpochs, (config.augmentWarmupBatches + batchesPerEpoch - 1) / std::max(1, batchesPerEpoch));
       augmentShare = warmupEpochs <= 0 ? 1.0 : std::min(1.0, double(epoch - augmentFrom + 1) / warmupEpochs);
     }
     const double learningRate = config.cosineLearningRate
