@@ -197,6 +197,10 @@ int runTrain(int argc, char** argv) {
   config.validationSeed = static_cast<std::uint64_t>(
       args.integer("--validation-seed", static_cast<long long>(config.validationSeed), 0, 1LL << 62));
   config.maxDatasetSize = static_cast<int>(args.integer("--max-dataset", config.maxDatasetSize, 1000, 100000000));
+  config.failureStepsPerEpoch =
+      static_cast<int>(args.integer("--failure-steps", config.failureStepsPerEpoch, 0, 100000000));
+  config.failureEpisodesMax =
+      static_cast<int>(args.integer("--failure-episodes-max", config.failureEpisodesMax, 1, 100000000));
   config.threads = static_cast<int>(args.integer("--threads", 0, 0, 1024));
   config.resume = args.flag("--resume");
   if (args.has("--desired-poses")) config.heldDesiredPoses = loadDesiredPoses(args.value("--desired-poses", ""));

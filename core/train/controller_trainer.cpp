@@ -108,6 +108,8 @@ nlohmann::json configJson(const ControllerTrainConfig& c) {
           {"beta0", c.beta0},
           {"beta_decay", c.betaDecay},
           {"max_dataset_size", c.maxDatasetSize},
+          {"failure_steps_per_epoch", c.failureStepsPerEpoch},
+          {"failure_episodes_max", c.failureEpisodesMax},
           {"autoencoder_batches", c.autoEncoderBatches},
           {"eval_every", c.evalEvery},
           {"eval_trials", c.evalTrials},
@@ -257,6 +259,7 @@ ControllerTrainResult trainController(ControllerTrainConfig config, const EpochC
   ProtocolConfig collectProtocol = config.protocol;
   collectProtocol.keypointTolerancePx = config.collectTolerancePx;
   EpisodeRunner runner(config.object, config.camera, collectProtocol);
+  EpisodeRunner judge(config.object, config.camera, config.protocol);  // failure mining: the protocol's rules
 
   auto saveCheckpoint = [&](int epochsDone) {
     toModelFile(net, config, bestMetrics).save((dir / "last.hsm").string());
@@ -284,22 +287,35 @@ ControllerTrainResult trainController(ControllerTrainConfig config, const EpochC
       std::unique_ptr<Controller> learner = eigenController(net, config);
       std::unique_ptr<Controller> policyTeacher = makeController(config.teacher, teacherContext);
       std::unique_ptr<Controller> labeler = makeController(config.teacher, teacherContext);
+      // Labels every visited state of an episode with the teacher, up to `limit` states.
+      auto aggregate = [&](const EpisodeSpec& spec, const EpisodeResult& episode, long limit) {
+        const Projection desired = projectPoints(config.camera, spec.oMd, config.object.points());
+        labeler->setDesired({desired.pixels, desired.depths, spec.oMd});
+        const Eigen::VectorXf sStar = normalizeKeypoints(config.camera, desired.pixels);
+        long added = 0;
+        for (const StepRecord& r : episode.trajectory) {
+          if (added >= limit) break;
+          if (!r.s.allFinite()) continue;  // a keypoint behind the camera has no pixel
+          const Twist label = clipTwist(labeler->velocity({r.s, r.Z, r.oMc}), config.protocol.velocityLimit);
+          dataset.add(sStar, normalizeKeypoints(config.camera, r.s), label);
+          ++added;
+        }
+        return added;
+      };
+      EpisodeOptions options;
+      options.recordTrajectory = true;
       long collected = 0;
       while (collected < config.stepsPerEpoch) {
         const EpisodeSpec spec = sampler.episode(static_cast<int>(episodeCursor++));
         MixtureController policy(*learner, *policyTeacher, entry.beta, spec.noiseSeed);
-        EpisodeOptions options;
-        options.recordTrajectory = true;
-        const EpisodeResult episode = runner.run(spec, policy, options);
-        const Projection desired = projectPoints(config.camera, spec.oMd, config.object.points());
-        labeler->setDesired({desired.pixels, desired.depths, spec.oMd});
-        const Eigen::VectorXf sStar = normalizeKeypoints(config.camera, desired.pixels);
-        for (const StepRecord& r : episode.trajectory) {
-          if (!r.s.allFinite()) continue;  // a keypoint behind the camera has no pixel
-          const Twist label = clipTwist(labeler->velocity({r.s, r.Z, r.oMc}), config.protocol.velocityLimit);
-          dataset.add(sStar, normalizeKeypoints(config.camera, r.s), label);
-          if (++collected >= config.stepsPerEpoch) break;
-        }
+        collected += aggregate(spec, runner.run(spec, policy, options), config.stepsPerEpoch - collected);
+      }
+      for (int tried = 0; entry.failureSteps < config.failureStepsPerEpoch && tried < config.failureEpisodesMax; ++tried) {
+        const EpisodeSpec spec = sampler.episode(static_cast<int>(episodeCursor++));
+        const EpisodeResult episode = judge.run(spec, *learner, options);
+        if (episode.success) continue;
+        ++entry.failureEpisodes;
+        entry.failureSteps += static_cast<int>(aggregate(spec, episode, config.failureStepsPerEpoch - entry.failureSteps));
       }
       dataset.keepNewest(config.maxDatasetSize);
     }
@@ -367,6 +383,10 @@ ControllerTrainResult trainController(ControllerTrainConfig config, const EpochC
                            {"collect_s", entry.collectSeconds}, {"train_s", entry.trainSeconds},
                            {"wall_s", entry.wallSeconds},  {"batches", batches},
                            {"learning_rate", lr}};
+    if (config.failureStepsPerEpoch > 0) {
+      line["failure_episodes"] = entry.failureEpisodes;
+      line["failure_steps"] = entry.failureSteps;
+    }
     if (entry.successRate) {
       line["success_rate"] = *entry.successRate;
       line["ts_mean"] = *entry.tsMean;

@@ -47,6 +47,13 @@ struct ControllerTrainConfig {
   // protocol's δf, so that D_NC holds states close to the goal, where the
   // learner must be most precise.
   double collectTolerancePx = 1.0;
+  // Failure mining: each epoch also rolls out the learner alone on up to
+  // failureEpisodesMax fresh episodes and keeps only the states of those it
+  // fails (by the protocol's rules), until failureStepsPerEpoch are added. A
+  // learner at 99 % visits its failure states in 1 % of the aggregate; these
+  // are where it must change. 0 turns it off (the paper's DAgger).
+  int failureStepsPerEpoch = 0;
+  int failureEpisodesMax = 5000;
   // Learning rate decays by cosine annealing to learningRate * finalLearningRateRatio.
   double finalLearningRateRatio = 0.01;
   int maxDatasetSize = 1000000;  // oldest samples are dropped beyond this
@@ -71,6 +78,7 @@ struct EpochLog {
   double loss = 0.0;  // mean training MSE of the epoch's batches
   double beta = 0.0;
   long datasetSize = 0;
+  int failureEpisodes = 0, failureSteps = 0;  // failure mining: failed episodes found, states added
   double collectSeconds = 0.0, trainSeconds = 0.0, wallSeconds = 0.0;  // wall since the run began
   std::optional<double> successRate, tsMean;  // on validation epochs
   bool best = false;

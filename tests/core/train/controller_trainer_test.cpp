@@ -118,6 +118,33 @@ TEST(ControllerTrainer, EveryArchitectureTrains) {
   }
 }
 
+TEST(ControllerTrainer, FailureMiningAddsTheFailedEpisodesStates) {
+  // An untrained FCN-NC fails every episode: the mined states fill the quota on top of the regular steps.
+  ControllerTrainConfig c = tinySchedule("failure_mining", Architecture::Fcn);
+  c.epochs = 2;
+  c.failureStepsPerEpoch = 250;
+  trainController(c, {}, nullptr);
+  auto log = readLog(c.outDir);
+  ASSERT_EQ(log.size(), 2u);
+  for (int e = 0; e < 2; ++e) {
+    EXPECT_EQ(log[e]["failure_steps"], 250) << e;
+    EXPECT_GE(log[e]["failure_episodes"].get<int>(), 1) << e;
+    EXPECT_EQ(log[e]["dataset_size"], (e + 1) * (600 + 250)) << e;
+  }
+  // The episode budget bounds the search: one failed episode yields at most its own states.
+  ControllerTrainConfig capped = tinySchedule("failure_mining_capped", Architecture::Fcn);
+  capped.epochs = 1;
+  capped.failureStepsPerEpoch = 100000;
+  capped.failureEpisodesMax = 1;
+  trainController(capped, {}, nullptr);
+  log = readLog(capped.outDir);
+  ASSERT_EQ(log.size(), 1u);
+  EXPECT_EQ(log[0]["failure_episodes"], 1);
+  EXPECT_GT(log[0]["failure_steps"].get<int>(), 0);
+  EXPECT_LE(log[0]["failure_steps"].get<int>(), 600);  // the protocol's step limit
+  EXPECT_EQ(log[0]["dataset_size"], 600 + log[0]["failure_steps"].get<int>());
+}
+
 TEST(ControllerTrainer, StoppedRunResumesFromItsCheckpoint) {
   ControllerTrainConfig c = tinySchedule("resume", Architecture::Fcn);
   c.epochs = 4;
