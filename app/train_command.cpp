@@ -204,13 +204,18 @@ int runTrain(int argc, char** argv) {
   config.threads = static_cast<int>(args.integer("--threads", 0, 0, 1024));
   config.resume = args.flag("--resume");
   if (args.has("--desired-poses")) config.heldDesiredPoses = loadDesiredPoses(args.value("--desired-poses", ""));
-  if (!config.initModel.empty() && args.has("--arch")) {
+  if (!config.initModel.empty()) {
     const ModelFile init = ModelFile::load(config.initModel);
     const Architecture initArchitecture = NeuralNetwork::specFromMetadata(init.metadata, config.initModel).architecture;
-    if (initArchitecture != config.architecture) {
+    if (args.has("--arch") && initArchitecture != config.architecture) {
       throw InputError("--arch: " + arch + " does not match --init " + config.initModel + ", a " +
                        architectureName(initArchitecture) + " model");
     }
+    // Fine-tuning keeps the teacher and loss the model learnt from, unless told otherwise.
+    const nlohmann::json training = init.metadata.value("training", nlohmann::json::object());
+    if (!args.has("--teacher")) config.teacher = training.value("teacher", config.teacher);
+    if (!args.has("--loss")) config.loss = training.value("loss", config.loss);
+    if (!args.has("--relative-floor")) config.relativeFloor = training.value("relative_floor", config.relativeFloor);
   }
   config.outDir = args.required("--out");
   const ProgressMode mode = parseProgressMode(args.value("--progress", "bar"));

@@ -39,6 +39,14 @@ bool isClassicalControllerName(const std::string& name) {
   return false;
 }
 
+void checkTeacherName(const std::string& name, const std::string& where) {
+  if (isClassicalControllerName(name)) return;
+  std::string known;
+  for (const std::string& law : classicalControllerNames()) known += (known.empty() ? "" : ", ") + law;
+  throw InputError(where + ": expected a classical controller (" + known + ", each also with " + kScaledSuffix +
+                   "), got \"" + name + "\"");
+}
+
 std::unique_ptr<Controller> makeController(const std::string& name,
                                            const ControllerContext& context) {
   if (const std::string law = scaledLaw(name); !law.empty()) {

@@ -56,6 +56,9 @@ std::vector<std::string> classicalControllerNames();
 inline constexpr const char* kScaledSuffix = "-scaled";
 // True for a classical name, with or without the suffix.
 bool isClassicalControllerName(const std::string& name);
+// Throws InputError naming `where` unless `name` is a classical controller,
+// the only kind that can label states as a teacher.
+void checkTeacherName(const std::string& name, const std::string& where);
 // Throws InputError for an unknown name.
 std::unique_ptr<Controller> makeController(const std::string& name,
                                            const ControllerContext& context);

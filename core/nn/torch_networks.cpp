@@ -118,4 +118,10 @@ torch::Tensor controllerImitationLoss(const torch::Tensor& prediction, const tor
   return torch::mse_loss(prediction, target);
 }
 
+void checkImitationLossName(const std::string& loss, const std::string& where) {
+  if (loss != "mse" && loss != "relative") {
+    throw InputError(where + ": expected mse or relative, got \"" + loss + "\"");
+  }
+}
+
 }  // namespace hyperservo

@@ -188,14 +188,8 @@ ControllerTrainResult trainController(ControllerTrainConfig config, const EpochC
   torch::set_num_threads(config.threads > 0 ? config.threads
                                             : static_cast<int>(std::max(1u, std::thread::hardware_concurrency())));
   torch::manual_seed(config.seed);
-  if (config.loss != "mse" && config.loss != "relative") {
-    throw InputError("--loss: expected mse or relative, got \"" + config.loss + "\"");
-  }
-  if (config.teacher != "pbvs" && config.teacher != "pbvs-centroid" && config.teacher != "pbvs-scaled" &&
-      config.teacher != "pbvs-centroid-scaled") {
-    throw InputError("--teacher: expected pbvs, pbvs-centroid, pbvs-scaled or pbvs-centroid-scaled, got \"" +
-                     config.teacher + "\"");
-  }
+  checkImitationLossName(config.loss, "--loss");
+  checkTeacherName(config.teacher, "--teacher");
   const fs::path dir(config.outDir);
   std::error_code error;
   fs::create_directories(dir, error);

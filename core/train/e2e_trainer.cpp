@@ -197,14 +197,8 @@ E2eTrainResult trainEndToEnd(const E2eTrainConfig& config, const std::function<b
   const std::string teacherName = !config.teacher.empty() ? config.teacher : stage1.value("teacher", "pbvs");
   const std::string ncLoss = !config.ncLoss.empty() ? config.ncLoss : stage1.value("loss", "mse");
   const double relativeFloor = stage1.value("relative_floor", 0.01);
-  if (ncLoss != "mse" && ncLoss != "relative") {
-    throw InputError((config.ncLoss.empty() ? config.controllerModel + ": training.loss" : std::string("--nc-loss")) +
-                     ": expected mse or relative, got \"" + ncLoss + "\"");
-  }
-  if (!isClassicalControllerName(teacherName)) {
-    throw InputError((config.teacher.empty() ? config.controllerModel + ": training.teacher" : std::string("--teacher")) +
-                     ": expected a classical controller (pbvs, pbvs-centroid, ..., optionally -scaled), got \"" + teacherName + "\"");
-  }
+  checkImitationLossName(ncLoss, config.ncLoss.empty() ? config.controllerModel + ": training.loss" : "--nc-loss");
+  checkTeacherName(teacherName, config.teacher.empty() ? config.controllerModel + ": training.teacher" : "--teacher");
   std::vector<ObserverSample> labelled, labelledValidation;
   loadObserverSamples(config.annotationsFile, config.imagesDir, config.object, config.camera, model.spec,
                       config.annotationCount, labelled, labelledValidation);

@@ -114,11 +114,30 @@ TEST_F(TrainedModel, BenchWritesTheTableForClassicalAndNeuralControllers) {
 
 const std::string kModels = std::string(HYPERSERVO_RESOURCES) + "/models";
 
+TEST(TrainCommand, FineTuningKeepsTheTeacherAndLossTheModelLearntFrom) {
+  // The shipped HPN-NC learnt from pbvs-centroid-scaled with the relative loss.
+  const std::string init = " --init " + kModels + "/apriltag_hpn.hsm --object apriltag --epochs 1 --steps-per-epoch 200"
+                           " --batches 2 --batch-size 32 --eval-trials 2 --threads 1 --progress none --out ";
+  const fs::path kept = test_support::scratchFolder("hyperservo_cli_finetune_kept");
+  CommandResult r = hyperservo("train controller" + init + kept.string());
+  ASSERT_EQ(r.exitCode, 0) << r.err;
+  auto config = JsonDocument::load((kept / "config.json").string()).root().raw();
+  EXPECT_EQ(config["teacher"], "pbvs-centroid-scaled");
+  EXPECT_EQ(config["loss"], "relative");
+  const fs::path told = test_support::scratchFolder("hyperservo_cli_finetune_told");
+  r = hyperservo("train controller" + init + told.string() + " --teacher pbvs --loss mse");
+  ASSERT_EQ(r.exitCode, 0) << r.err;
+  config = JsonDocument::load((told / "config.json").string()).root().raw();
+  EXPECT_EQ(config["teacher"], "pbvs");
+  EXPECT_EQ(config["loss"], "mse");
+}
+
 TEST(TrainCommand, BadFlagsAreRefused) {
   expectRefused({
       {"train controller --arch resnet --out /tmp/x", "unknown architecture \"resnet\""},
-      {"train controller --teacher ibvs --epochs 1 --out /tmp/hyperservo_bad_teacher", "--teacher"},
-      {"train controller --loss huber --epochs 1 --out /tmp/hyperservo_bad_loss", "--loss"},
+      {"train controller --teacher ibvs --epochs 1 --out /tmp/hyperservo_bad_teacher",
+       "--teacher: expected a classical controller"},
+      {"train controller --loss huber --epochs 1 --out /tmp/hyperservo_bad_loss", "--loss: expected mse or relative"},
       {"train e2e --out /tmp/x", "--controller-model: required"},
       {"train walk --out /tmp/x", "expected \"train controller\", \"train observer\" or \"train e2e\""},
       {"train e2e --controller-model /nonexistent.hsm --observer-model /nonexistent2.hsm --dataset /nonexistent.json --out /tmp/x",
