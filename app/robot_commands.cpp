@@ -48,14 +48,6 @@ EpisodeSpec episodeFlags(CliArgs& args, const ObjectModel& object, const CameraM
   return EpisodeSampler(object, camera, ProtocolConfig::simulation(), seed).episode(index);
 }
 
-SimulatedUr5Options armAt(const ObjectModel& object, const Workcell& cell) {
-  SimulatedUr5Options o;
-  o.object = object;
-  o.bMo = cell.bMo;
-  o.eMc = cell.eMc;
-  return o;
-}
-
 }  // namespace
 
 int runEmulateUr(int argc, char** argv) {
@@ -81,7 +73,7 @@ int runEmulateUr(int argc, char** argv) {
     start = comma + 1;
   }
   const Workcell cell = Workcell::standard();
-  options.arm = armAt(object, cell);
+  options.arm = SimulatedUr5Options::inWorkcell(cell, object);
   if (!quiet) options.log = [](const std::string& line) { std::cerr << "emulate-ur: " << line << "\n"; };
 
   UrEmulator emulator(options);
@@ -141,7 +133,7 @@ int runServo(int argc, char** argv) {
   std::unique_ptr<Robot> robot;
   if (robotSpec == "sim") {
     SimRobotOptions o;
-    o.arm = armAt(object, cell);
+    o.arm = SimulatedUr5Options::inWorkcell(cell, object);
     auto sim = std::make_unique<SimRobot>(o);
     if (!sim->arm().moveFlangeTo(cell.flangeFor(episode.oMc0))) {
       throw InputError("--episode: the UR5 cannot reach the episode's initial camera pose");

@@ -98,9 +98,7 @@ nlohmann::json loopLatency(int steps) {
   const EpisodeSpec episode = EpisodeSampler(object, camera, ProtocolConfig::simulation(), 1).episode(3);
   UrEmulatorOptions e;
   e.rtdePort = e.scriptPort = 0;
-  e.arm.object = object;
-  e.arm.bMo = cell.bMo;
-  e.arm.eMc = cell.eMc;
+  e.arm = SimulatedUr5Options::inWorkcell(cell, object);
   UrEmulator emulator(e);
   emulator.arm().moveFlangeTo(cell.flangeFor(episode.oMc0));
   UrDriver robot(driverFor(emulator, 125));

@@ -228,9 +228,7 @@ bool RobotPage::connectRobot() {
     if (robotKind_->currentData().toString() == "sim") {
       SimRobotOptions o;
       o.limits = limits;
-      o.arm.object = object;
-      o.arm.bMo = cell.bMo;
-      o.arm.eMc = cell.eMc;
+      o.arm = SimulatedUr5Options::inWorkcell(cell, object);
       auto sim = std::make_shared<SimRobot>(o);
       const EpisodeSpec e = EpisodeSampler(object, CameraModel::defaultCamera(), ProtocolConfig::simulation(), 1).episode(episode_->value());
       sim->arm().moveFlangeTo(cell.flangeFor(e.oMc0));

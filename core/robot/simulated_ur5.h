@@ -16,6 +16,7 @@
 
 #include "robot/robot.h"
 #include "robot/ur5_kinematics.h"
+#include "robot/workcell.h"
 #include "scene/object_model.h"
 
 #include <atomic>
@@ -39,6 +40,15 @@ struct SimulatedUr5Options {
   std::optional<ObjectModel> object;
   Pose bMo = Pose::Identity();
   Pose eMc = Pose::Identity();
+
+  // The arm of a work cell with `object` on its table.
+  static SimulatedUr5Options inWorkcell(const Workcell& cell, const ObjectModel& object) {
+    SimulatedUr5Options o;
+    o.object = object;
+    o.bMo = cell.bMo;
+    o.eMc = cell.eMc;
+    return o;
+  }
 };
 
 class SimulatedUr5 {

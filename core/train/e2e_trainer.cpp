@@ -263,9 +263,7 @@ E2eTrainResult trainEndToEnd(const E2eTrainConfig& config, const std::function<b
   std::unique_ptr<Robot> robot;
   if (config.robot == "ur5-sim") {
     SimRobotOptions o;
-    o.arm.object = config.object;
-    o.arm.bMo = cell.bMo;
-    o.arm.eMc = cell.eMc;
+    o.arm = SimulatedUr5Options::inWorkcell(cell, config.object);
     robot = std::make_unique<SimRobot>(o);
   } else if (config.robot.rfind("ur://", 0) == 0) {
     UrDriverOptions o;

@@ -24,9 +24,7 @@ struct Rig {
   UrEmulatorOptions emulatorOptions() const {
     UrEmulatorOptions o;
     o.rtdePort = o.scriptPort = 0;
-    o.arm.object = object;
-    o.arm.bMo = cell.bMo;
-    o.arm.eMc = cell.eMc;
+    o.arm = SimulatedUr5Options::inWorkcell(cell, object);
     return o;
   }
   UrDriverOptions driverFor(const UrEmulator& emulator) const {

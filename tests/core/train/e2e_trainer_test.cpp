@@ -183,9 +183,7 @@ TEST(EndToEnd, CollectsThroughTheServoLoopOnTheEmulatedUr) {
   UrEmulatorOptions e;
   e.rtdePort = e.scriptPort = 0;
   const Workcell cell = Workcell::standard();
-  e.arm.object = f.object;
-  e.arm.bMo = cell.bMo;
-  e.arm.eMc = cell.eMc;
+  e.arm = SimulatedUr5Options::inWorkcell(cell, f.object);
   UrEmulator emulator(e);
   ASSERT_TRUE(emulator.arm().moveFlangeTo(cell.flangeFor(lookAt(Eigen::Vector3d(0.02, 0.01, 0.25), Eigen::Vector3d::Zero(), 0.3))));
   E2eTrainConfig c = f.tiny("run");
