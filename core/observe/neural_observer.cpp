@@ -59,7 +59,15 @@ Observation NeuralObserver::observe(const ObserverInput& input) {
     }
   }
   o.found = seen == static_cast<int>(n);
-  if (!o.found) o.message = std::to_string(n - seen) + " keypoint(s) below the confidence threshold";
+  if (!o.found) {
+    o.message = std::to_string(n - seen) + " keypoint(s) below the confidence threshold";
+    return o;
+  }
+  const double reprojectionPx = rigidReprojectionRmsPx(camera_, object_, o.pixels);
+  if (reprojectionPx > kMaximumReprojectionPx) {
+    o.found = false;
+    o.message = "the keypoints fit no rigid view of the object (reprojection " + std::to_string(reprojectionPx) + " px)";
+  }
   return o;
 }
 

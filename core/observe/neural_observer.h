@@ -17,7 +17,11 @@ class NeuralObserver : public Observer {
   std::string name() const override { return "neural"; }
   Observation observe(const ObserverInput& input) override;
   // Heatmap peak (trained towards 1) under which a keypoint counts as not seen.
-  static constexpr double kMinimumPeak = 0.3;
+  static constexpr double kMinimumPeak = 0.15;
+  // With 4 or more keypoints, a detection farther than this (RMS, px) from
+  // every rigid view of the object (rigidReprojectionRmsPx) is not found:
+  // one keypoint on the wrong feature cannot pass as the object.
+  static constexpr double kMaximumReprojectionPx = 4.0;
 
  private:
   struct Network;

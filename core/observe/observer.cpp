@@ -1,9 +1,13 @@
 #include "observe/observer.h"
 
+#include "control/pbvs_pnp.h"
 #include "observe/apriltag_observer.h"
 #include "observe/neural_observer.h"
 #include "render/renderer.h"
 #include "util/errors.h"
+
+#include <cmath>
+#include <limits>
 
 namespace hyperservo {
 
@@ -57,6 +61,16 @@ std::unique_ptr<Observer> makeObserver(const std::string& name, const ObjectMode
   if (name == "apriltag") return std::make_unique<AprilTagObserver>(object, camera);
   if (name == "neural") return std::make_unique<NeuralObserver>(modelFile, object, camera);
   throw InputError("--observer: unknown observer \"" + name + "\" (gt, apriltag, neural)");
+}
+
+double rigidReprojectionRmsPx(const CameraModel& camera, const ObjectModel& object, const Eigen::VectorXd& pixels) {
+  const auto n = static_cast<double>(object.size());
+  if (object.size() < 4) return 0.0;
+  const std::optional<Pose> cMo = estimateObjectPose(camera, object, pixels);
+  if (!cMo) return std::numeric_limits<double>::infinity();
+  const Projection back = projectPoints(camera, cMo->inverse(), object.points());
+  if (!back.allInFront) return std::numeric_limits<double>::infinity();
+  return std::sqrt((back.pixels - pixels).squaredNorm() / n);
 }
 
 }  // namespace hyperservo

@@ -49,6 +49,12 @@ std::unique_ptr<Observer> makeObserver(const std::string& name, const ObjectMode
                                        const std::string& modelFile = "");
 std::vector<std::string> observerNames();
 
+// Root-mean-square distance (px) between `pixels` and the object's keypoints
+// reprojected at the pose PnP estimates from them: how far the detection is
+// from any rigid view of the object. 0 for fewer than 4 keypoints (PnP has
+// no redundancy to check), infinity where PnP fails.
+double rigidReprojectionRmsPx(const CameraModel& camera, const ObjectModel& object, const Eigen::VectorXd& pixels);
+
 class Renderer;
 // Keypoints as an image observer sees them (images in the servo loop): render
 // the camera pose, observe, and give the pixels when the object is found.

@@ -129,6 +129,24 @@ TEST(ObserverTrainer, AugmentationStartsByItsShareOfEpochsAndRampsOverItsBatches
   EXPECT_EQ(shares, (std::vector<double>{0.0, 0.0, 0.5, 1.0}));
 }
 
+TEST(NeuralObserver, KeypointsThatFitNoRigidViewOfTheObjectAreCaught) {
+  const CameraModel camera = CameraModel::defaultCamera();
+  for (const char* name : {"apriltag", "charging_port", "toy_horse"}) {
+    const ObjectModel object = ObjectModel::loadByNameOrPath(name);
+    const Pose oMc = lookAt(Eigen::Vector3d(0.03, -0.02, 0.25), Eigen::Vector3d(0.02, 0.01, 0.0), 0.7);
+    Eigen::VectorXd pixels = projectPoints(camera, oMc, object.points()).pixels;
+    EXPECT_LT(rigidReprojectionRmsPx(camera, object, pixels), 0.01) << name;
+    pixels(2) += 20.0;  // the second keypoint on another feature
+    EXPECT_GT(rigidReprojectionRmsPx(camera, object, pixels), NeuralObserver::kMaximumReprojectionPx) << name;
+  }
+  // Three keypoints leave PnP nothing to check.
+  ObjectModel triangle = ObjectModel::loadByNameOrPath("apriltag");
+  triangle.keypoints.pop_back();
+  Eigen::VectorXd three(6);
+  three << 100, 100, 300, 120, 90, 400;
+  EXPECT_EQ(rigidReprojectionRmsPx(camera, triangle, three), 0.0);
+}
+
 TEST(NeuralObserver, WrongModelsAreRefused) {
   const ObjectModel tag = ObjectModel::loadByNameOrPath("apriltag");
   const CameraModel camera;
