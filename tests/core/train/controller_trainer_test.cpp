@@ -141,7 +141,7 @@ TEST(ControllerTrainer, FailureMiningAddsTheFailedEpisodesStates) {
   ASSERT_EQ(log.size(), 1u);
   EXPECT_EQ(log[0]["failure_episodes"], 1);
   EXPECT_GT(log[0]["failure_steps"].get<int>(), 0);
-  EXPECT_LE(log[0]["failure_steps"].get<int>(), 600);  // the protocol's step limit
+  EXPECT_LE(log[0]["failure_steps"].get<int>(), 601);  // steps 0 to the protocol's limit of 600
   EXPECT_EQ(log[0]["dataset_size"], 600 + log[0]["failure_steps"].get<int>());
 }
 
