@@ -10,6 +10,7 @@
 
 #include <chrono>
 #include <cmath>
+#include <optional>
 #include <filesystem>
 #include <fstream>
 #include <thread>
@@ -196,10 +197,11 @@ ControllerTrainResult trainController(ControllerTrainConfig config, const EpochC
   if (error) throw std::runtime_error(config.outDir + ": cannot create folder: " + error.message());
 
   // The network: fresh, from --init, or from the run being resumed.
+  std::optional<ModelFile> init;
   if (!config.initModel.empty()) {
-    const ModelFile init = ModelFile::load(config.initModel);
-    NeuralNetwork::fromModel(init, &config.object);  // validates keypoints and tensors
-    config.spec = NeuralNetwork::specFromMetadata(init.metadata, config.initModel);
+    init = ModelFile::load(config.initModel);
+    NeuralNetwork::fromModel(*init, &config.object);  // validates keypoints and tensors
+    config.spec = NeuralNetwork::specFromMetadata(init->metadata, config.initModel);
     config.architecture = config.spec.architecture;
   } else {
     config.spec.architecture = config.architecture;
@@ -238,8 +240,8 @@ ControllerTrainResult trainController(ControllerTrainConfig config, const EpochC
     std::ifstream oldLog(dir / "log.jsonl");
     log.assign(std::istreambuf_iterator<char>(oldLog), std::istreambuf_iterator<char>());
   } else {
-    if (!config.initModel.empty()) {
-      net->importFrom(ModelFile::load(config.initModel));
+    if (init) {
+      net->importFrom(*init);
     } else if (config.architecture == Architecture::Ae) {
       pretrainAutoEncoder(net, config);
     }
