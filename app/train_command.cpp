@@ -34,6 +34,7 @@ int runTrainObserver(int argc, char** argv, const std::string& command) {
   config.camera = CameraModel::load(args.value("--camera", resourcePath("cameras/default.json")));
   config.count = static_cast<int>(args.integer("--count", 0, 0, 100000000));
   config.backbone = args.value("--backbone", "light");
+  config.stride = static_cast<int>(args.integer("--stride", 8, 1, 64));
   config.epochs = static_cast<int>(args.integer("--epochs", config.epochs, 1, 1000000));
   config.batchSize = static_cast<int>(args.integer("--batch-size", config.batchSize, 1, 4096));
   config.learningRate = args.number("--lr", config.learningRate, 1e-8, 1.0);
@@ -57,6 +58,10 @@ int runTrainObserver(int argc, char** argv, const std::string& command) {
   args.finish();
   if (config.backbone != "light" && config.backbone != "resnet18") {
     throw InputError("--backbone: expected light or resnet18, got \"" + config.backbone + "\"");
+  }
+  if (config.stride != 8 && !(config.stride == 4 && config.backbone == "light")) {
+    throw InputError("--stride: expected 8, or 4 with the light backbone, got " + std::to_string(config.stride) +
+                     " with " + config.backbone);
   }
   ProgressReporter reporter(mode, "train observer");
   InterruptGuard interrupts;

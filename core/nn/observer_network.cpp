@@ -49,23 +49,34 @@ TORCH_MODULE(BasicBlock);
 
 // The light backbone: stride-8 features joined with stride-32 context, so
 // each heatmap cell sees the whole object (which corner is which depends on
-// the tag's code, not on the corner's own neighbourhood).
+// the tag's code, not on the corner's own neighbourhood). At stride 4 the
+// joined features are upsampled once more and joined with the stride-4
+// features, for a heatmap twice as fine (16 camera pixels per cell at stride
+// 8 bounded the 600-annotation model at 2.5 px).
 struct LightBackboneImpl : nn::Module {
-  LightBackboneImpl() {
+  explicit LightBackboneImpl(int stride) : stride_(stride) {
     fine = register_module("fine", nn::Sequential(ConvBnRelu(3, 24, 3, 2), ConvBnRelu(24, 32, 3, 2), ConvBnRelu(32, 64, 3, 2)));
     coarse = register_module("coarse", nn::Sequential(ConvBnRelu(64, 96, 3, 2), ConvBnRelu(96, 128, 3, 2),
                                                       ConvBnRelu(128, 128, 3, 1, 2)));
     fuse = register_module("fuse", ConvBnRelu(64 + 128, 96, 3, 1));
+    if (stride == 4) refine = register_module("refine", nn::Sequential(ConvBnRelu(96 + 32, 48, 1, 1), ConvBnRelu(48, 48, 3, 1)));
   }
+  static int outputChannels(int stride) { return stride == 4 ? 48 : 96; }
   torch::Tensor forward(const torch::Tensor& x) {
-    const torch::Tensor f = fine->forward(x);
-    torch::Tensor c = coarse->forward(f);
-    c = torch::nn::functional::interpolate(
-        c, torch::nn::functional::InterpolateFuncOptions().size(std::vector<int64_t>{f.size(2), f.size(3)})
-               .mode(torch::kBilinear).align_corners(false));
-    return fuse->forward(torch::cat({f, c}, 1));
+    const torch::Tensor f4 = fine[1]->as<ConvBnRelu>()->forward(fine[0]->as<ConvBnRelu>()->forward(x));
+    const torch::Tensor f8 = fine[2]->as<ConvBnRelu>()->forward(f4);
+    const torch::Tensor c = coarse->forward(f8);
+    const torch::Tensor joined = fuse->forward(torch::cat({f8, resizedTo(c, f8)}, 1));
+    if (stride_ != 4) return joined;
+    return refine->forward(torch::cat({f4, resizedTo(joined, f4)}, 1));
   }
-  nn::Sequential fine{nullptr}, coarse{nullptr};
+  static torch::Tensor resizedTo(const torch::Tensor& x, const torch::Tensor& like) {
+    return torch::nn::functional::interpolate(
+        x, torch::nn::functional::InterpolateFuncOptions().size(std::vector<int64_t>{like.size(2), like.size(3)})
+               .mode(torch::kBilinear).align_corners(false));
+  }
+  int stride_;
+  nn::Sequential fine{nullptr}, coarse{nullptr}, refine{nullptr};
   ConvBnRelu fuse{nullptr};
 };
 TORCH_MODULE(LightBackbone);
@@ -115,9 +126,13 @@ torch::Tensor heatmapPeakPositions(const torch::Tensor& heatmaps, int stride) {
 ObserverNetImpl::ObserverNetImpl(const ObserverSpec& spec) : spec_(spec) {
   int channels = 0;
   if (spec.backbone == "light") {
-    backbone_ = nn::Sequential(LightBackbone());
-    channels = 96;
+    if (spec.stride != 8 && spec.stride != 4) {
+      throw InputError("--stride: the light backbone has heatmaps at stride 4 or 8, not " + std::to_string(spec.stride));
+    }
+    backbone_ = nn::Sequential(LightBackbone(spec.stride));
+    channels = LightBackboneImpl::outputChannels(spec.stride);
   } else if (spec.backbone == "resnet18") {
+    if (spec.stride != 8) throw InputError("--stride: the resnet18 backbone has heatmaps at stride 8, not " + std::to_string(spec.stride));
     // ResNet-18 (He et al. 2016) to layer3 (stride 16), then 2x upsampling to stride 8.
     backbone_ = nn::Sequential(
         nn::Conv2d(nn::Conv2dOptions(3, 64, 7).stride(2).padding(3).bias(false)), nn::BatchNorm2d(64), nn::ReLU(true),
@@ -130,7 +145,8 @@ ObserverNetImpl::ObserverNetImpl(const ObserverSpec& spec) : spec_(spec) {
   } else {
     throw InputError("--backbone: expected light or resnet18, got \"" + spec.backbone + "\"");
   }
-  head_ = nn::Sequential(convBnRelu(channels, 64, 3, 1), nn::Conv2d(nn::Conv2dOptions(64, spec.keypoints, 1)));
+  const int hidden = spec.stride == 4 ? 48 : 64;  // the stride-4 head has 4x the cells
+  head_ = nn::Sequential(convBnRelu(channels, hidden, 3, 1), nn::Conv2d(nn::Conv2dOptions(hidden, spec.keypoints, 1)));
   register_module("backbone", backbone_);
   register_module("head", head_);
 }

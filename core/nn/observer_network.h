@@ -26,6 +26,8 @@ struct ObserverSpec {
 // paper's h, trained against a Gaussian g); keypoint positions come from a
 // spatial softmax of the heatmap sharpened by this temperature.
 constexpr double kSoftmaxTemperature = 25.0;
+// The training target's Gaussian width in input pixels (one stride-8 cell).
+constexpr double kHeatmapSigmaPx = 8.0;
 
 // Probabilities over each map (softmax over its h*w cells).
 torch::Tensor spatialSoftmax(const torch::Tensor& logits);

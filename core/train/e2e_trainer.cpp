@@ -458,7 +458,7 @@ E2eTrainResult trainEndToEnd(const E2eTrainConfig& config, const std::function<b
         noSamples.push_back(augmentSample(labelled[static_cast<std::size_t>(random.uniform(0, 1) * labelled.size()) % labelled.size()], random));
       }
       const ObserverBatch noBatch = makeObserverBatch(noSamples);
-      const torch::Tensor lossNo = observerLoss(model.observer->forward(noBatch.images), noBatch, model.spec, 10.0, 1e-5, 1.0, model.toCamera).total;
+      const torch::Tensor lossNo = observerLoss(model.observer->forward(noBatch.images), noBatch, model.spec, 10.0, 1e-5, kHeatmapSigmaPx, model.toCamera).total;
       std::vector<const cv::Mat*> current, desiredBatch;
       std::vector<torch::Tensor> labels;
       for (int i = 0; i < config.e2eBatch; ++i) {

@@ -44,13 +44,13 @@ ObserverBatch makeObserverBatch(const std::vector<ObserverSample>& samples) {
 // regressed heatmap, E[x] its spatial-softmax position. The error reported is
 // the observer's: at the heatmap's refined peak.
 ObserverLossTerms observerLoss(const torch::Tensor& h, const ObserverBatch& batch, const ObserverSpec& spec, double gammaHeatmap,
-                               double gammaKeypoint, double sigmaCells, double toCamera) {
+                               double gammaKeypoint, double sigmaPx, double toCamera) {
   const int64_t rows = h.size(2), cols = h.size(3);
   const torch::Tensor xs = torch::arange(cols).to(torch::kFloat32) * spec.stride + 0.5 * (spec.stride - 1);
   const torch::Tensor ys = torch::arange(rows).to(torch::kFloat32) * spec.stride + 0.5 * (spec.stride - 1);
   const torch::Tensor tx = batch.targets.select(2, 0).unsqueeze(2).unsqueeze(3);  // [B,n,1,1]
   const torch::Tensor ty = batch.targets.select(2, 1).unsqueeze(2).unsqueeze(3);
-  const double sigma = sigmaCells * spec.stride;
+  const double sigma = sigmaPx;
   torch::Tensor g = torch::exp(-((xs.view({1, 1, 1, cols}) - tx).pow(2) + (ys.view({1, 1, rows, 1}) - ty).pow(2)) /
                                (2 * sigma * sigma));
   const torch::Tensor heatmapTerm = (g - h).pow(2).flatten(2).sum(2);                       // [B,n]

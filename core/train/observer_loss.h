@@ -4,7 +4,7 @@
 //
 //   loadObserverSamples(annotations, images, object, camera, spec, 0, train, validation);
 //   ObserverBatch b = makeObserverBatch(samples);
-//   ObserverLossTerms t = observerLoss(net->forward(b.images), b, spec, 10.0, 1e-5, 1.0, 2.0);
+//   ObserverLossTerms t = observerLoss(net->forward(b.images), b, spec, 10.0, 1e-5, 8.0, 2.0);
 
 #include "geometry/camera.h"
 #include "nn/observer_network.h"
@@ -32,9 +32,9 @@ struct ObserverLossTerms {
 
 // The paper's loss per keypoint: gamma_h * sum (g - h)^2 + gamma_k * |s - E[x]|^2,
 // s and E[x] in camera pixels (input pixels times toCamera); g a Gaussian of
-// sigmaCells heatmap cells peaking at 1 on the keypoint.
+// sigmaPx input pixels peaking at 1 on the keypoint.
 ObserverLossTerms observerLoss(const torch::Tensor& heatmaps, const ObserverBatch& batch, const ObserverSpec& spec,
-                               double gammaHeatmap, double gammaKeypoint, double sigmaCells, double toCamera);
+                               double gammaHeatmap, double gammaKeypoint, double sigmaPx, double toCamera);
 
 // The labelled images of a COCO file at the network's input size (the first
 // `count` labelled ones when count > 0), split by the file's train/validation

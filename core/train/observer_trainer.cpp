@@ -36,6 +36,7 @@ ObserverTrainResult trainObserver(const ObserverTrainConfig& config, const Obser
   ObserverSpec spec;
   spec.backbone = config.backbone;
   spec.keypoints = static_cast<int>(config.object.size());
+  spec.stride = config.stride;
   spec.inputWidth = config.camera.width / 2;
   spec.inputHeight = config.camera.height / 2;
   const double toCamera = static_cast<double>(config.camera.width) / spec.inputWidth;
@@ -59,7 +60,7 @@ ObserverTrainResult trainObserver(const ObserverTrainConfig& config, const Obser
   int augmentFrom = config.augmentAfterErrorPx <= 0 ? 0 : -1;
   std::string log;
   const nlohmann::json configJson = {{"object", config.object.name}, {"backbone", spec.backbone},
-                                     {"annotations", config.annotationsFile}, {"images", config.imagesDir},
+                                     {"stride", spec.stride}, {"annotations", config.annotationsFile}, {"images", config.imagesDir},
                                      {"count", config.count}, {"train_images", train.size()},
                                      {"validation_images", validation.size()}, {"epochs", config.epochs},
                                      {"batch_size", config.batchSize}, {"learning_rate", config.learningRate},
@@ -131,7 +132,7 @@ ObserverTrainResult trainObserver(const ObserverTrainConfig& config, const Obser
         samples.push_back(augmented ? augmentSample(train[order[j]], random) : train[order[j]]);
       }
       const ObserverBatch batch = makeObserverBatch(samples);
-      const ObserverLossTerms terms = observerLoss(net->forward(batch.images), batch, spec, config.gammaHeatmap, config.gammaKeypoint, config.heatmapSigmaCells, toCamera);
+      const ObserverLossTerms terms = observerLoss(net->forward(batch.images), batch, spec, config.gammaHeatmap, config.gammaKeypoint, config.heatmapSigmaPx, toCamera);
       optimizer.zero_grad();
       terms.total.backward();
       optimizer.step();
@@ -155,7 +156,7 @@ ObserverTrainResult trainObserver(const ObserverTrainConfig& config, const Obser
       for (std::size_t first = 0; first < validation.size(); first += 16) {
         std::vector<ObserverSample> samples(validation.begin() + first, validation.begin() + std::min(validation.size(), first + 16));
         const ObserverBatch batch = makeObserverBatch(samples);
-        const ObserverLossTerms terms = observerLoss(net->forward(batch.images), batch, spec, config.gammaHeatmap, config.gammaKeypoint, config.heatmapSigmaCells, toCamera);
+        const ObserverLossTerms terms = observerLoss(net->forward(batch.images), batch, spec, config.gammaHeatmap, config.gammaKeypoint, config.heatmapSigmaPx, toCamera);
         lossTotal += terms.total.item<double>();
         errorTotal += terms.errorPx;
         count += terms.count;

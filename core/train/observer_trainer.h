@@ -31,7 +31,8 @@ struct ObserverTrainConfig {
   int batchSize = 8;
   double learningRate = 1e-3;
   double gammaHeatmap = 10.0, gammaKeypoint = 1e-5;
-  double heatmapSigmaCells = 1.0;
+  int stride = 8;  // heatmap cell in input pixels: 8, or 4 (light backbone) for finer keypoints
+  double heatmapSigmaPx = 8.0;  // the target Gaussian's width in input pixels (kHeatmapSigmaPx)
   bool augment = true;
   // Augmentation starts once the network has found the keypoints (validation
   // error below augmentAfterErrorPx) and then covers a growing share of the

@@ -74,6 +74,45 @@ TEST(ObserverNet, BothBackbonesGiveHeatmapsAtStride8AndSaveLoadKeepsOutputs) {
   EXPECT_THROW(ObserverNet(ObserverSpec{"vgg", 4}), InputError);
 }
 
+TEST(ObserverNet, LightBackboneAtStride4GivesHeatmapsTwiceAsFine) {
+  ObserverSpec spec{"light", 5};
+  spec.stride = 4;
+  ObserverNet net(spec);
+  net->eval();
+  const torch::Tensor x = torch::rand({2, 3, 240, 320});
+  const torch::Tensor y = net->forward(x);
+  EXPECT_EQ(y.sizes(), (std::vector<int64_t>{2, 5, 60, 80}));
+  ModelFile file;
+  net->exportTo(file);
+  ObserverNet copy(spec);
+  copy->importFrom(file);
+  copy->eval();
+  EXPECT_TRUE(torch::allclose(copy->forward(x), y, 1e-5, 1e-5));
+  // A stride-8 model's weights are not a stride-4 model's.
+  EXPECT_THROW(ObserverNet(ObserverSpec{"light", 5})->importFrom(file), std::exception);
+  spec.backbone = "resnet18";
+  EXPECT_THROW(ObserverNet{spec}, InputError);
+  spec.backbone = "light";
+  spec.stride = 16;
+  EXPECT_THROW(ObserverNet{spec}, InputError);
+}
+
+TEST(HeatmapPeak, TheTrainingTargetDecodesToItsKeypointAtEitherStride) {
+  // The loss's Gaussian (kHeatmapSigmaPx wide, cell centres at j*stride +
+  // (stride-1)/2) decodes back to the keypoint below one cell.
+  for (int stride : {8, 4}) {
+    const int rows = 240 / stride, cols = 320 / stride;
+    const double kx = 123.37, ky = 77.81;
+    const torch::Tensor xs = torch::arange(cols).to(torch::kFloat64) * stride + 0.5 * (stride - 1);
+    const torch::Tensor ys = torch::arange(rows).to(torch::kFloat64) * stride + 0.5 * (stride - 1);
+    const torch::Tensor g = torch::exp(-((xs.view({1, cols}) - kx).pow(2) + (ys.view({rows, 1}) - ky).pow(2)) /
+                                       (2 * kHeatmapSigmaPx * kHeatmapSigmaPx));
+    const torch::Tensor p = heatmapPeakPositions(g.view({1, 1, rows, cols}), stride);
+    EXPECT_NEAR(p[0][0][0].item<double>(), kx, 1e-6) << stride;
+    EXPECT_NEAR(p[0][0][1].item<double>(), ky, 1e-6) << stride;
+  }
+}
+
 TEST(ObserverTrainer, TinyRunLowersTheLossAndServesAsAnObserver) {
   const fs::path dir = scratchFolder("hyperservo_observer_tiny");
   const DatasetConfig data = renderPlainTags(dir, 12, 3);
