@@ -50,6 +50,7 @@ int runTrainObserver(int argc, char** argv, const std::string& command) {
   }
   config.cosineLearningRate = schedule == "cosine";
   config.pretrained = args.value("--pretrained", "");
+  const std::string photos = args.value("--background-photos", "");
   config.seed = static_cast<std::uint64_t>(args.integer("--seed", 12345, 0, 1LL << 62));
   config.threads = static_cast<int>(args.integer("--threads", 0, 0, 1024));
   config.resume = args.flag("--resume");
@@ -63,6 +64,7 @@ int runTrainObserver(int argc, char** argv, const std::string& command) {
     throw InputError("--stride: expected 8, or 4 with the light backbone, got " + std::to_string(config.stride) +
                      " with " + config.backbone);
   }
+  if (!photos.empty()) config.backgroundPhotos = listImageFilesRecursively(photos, "--background-photos " + photos);
   ProgressReporter reporter(mode, "train observer");
   InterruptGuard interrupts;
   const ObserverTrainResult result = trainObserver(
@@ -105,6 +107,7 @@ int runTrainE2e(int argc, char** argv, const std::string& command) {
   const std::string robot = args.value("--robot", "sim");
   config.scene = args.value("--scene", "unseen");
   const std::string backgrounds = args.value("--backgrounds", "");
+  const std::string photos = args.value("--background-photos", "");
   config.epochs = static_cast<int>(args.integer("--epochs", config.epochs, 1, 100000));
   config.stepsPerEpoch = static_cast<int>(args.integer("--steps-per-epoch", config.stepsPerEpoch, 1, 10000000));
   config.iterationsPerEpoch = static_cast<int>(args.integer("--iterations", config.iterationsPerEpoch, 1, 10000000));
@@ -134,6 +137,7 @@ int runTrainE2e(int argc, char** argv, const std::string& command) {
   }
   config.robot = robot;
   if (!backgrounds.empty()) config.backgroundImages = listBackgroundImages(backgrounds);
+  if (!photos.empty()) config.backgroundPhotos = listImageFilesRecursively(photos, "--background-photos " + photos);
   ProgressReporter reporter(mode, "train e2e");
   InterruptGuard interrupts;
   const E2eTrainResult result = trainEndToEnd(

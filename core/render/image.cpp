@@ -68,6 +68,17 @@ std::vector<std::string> listImageFiles(const std::string& folder, const std::st
   return files;
 }
 
+std::vector<std::string> listImageFilesRecursively(const std::string& folder, const std::string& where) {
+  if (!std::filesystem::is_directory(folder)) throw InputError(where + ": not a folder");
+  std::vector<std::string> files;
+  for (const auto& entry : std::filesystem::recursive_directory_iterator(folder)) {
+    if (entry.is_regular_file() && isImageFileName(entry.path().string())) files.push_back(entry.path().string());
+  }
+  if (files.empty()) throw InputError(where + ": holds no png, jpg or bmp images");
+  std::sort(files.begin(), files.end());
+  return files;
+}
+
 std::vector<std::string> listBackgroundImages(const std::string& folder) { return listImageFiles(folder, "--backgrounds " + folder); }
 
 }  // namespace hyperservo

@@ -37,5 +37,8 @@ std::vector<std::string> listBackgroundImages(const std::string& folder);
 // The image files (png, jpg, bmp) of a folder in name order; InputError
 // prefixed with `where` (the flag and value) for a missing or empty folder.
 std::vector<std::string> listImageFiles(const std::string& folder, const std::string& where);
+// The image files under a folder and its subfolders (wallpaper packages keep
+// each picture in NAME/contents/images/), sorted; InputError as above.
+std::vector<std::string> listImageFilesRecursively(const std::string& folder, const std::string& where);
 
 }  // namespace hyperservo

@@ -213,6 +213,7 @@ E2eTrainResult trainEndToEnd(const E2eTrainConfig& config, const std::function<b
   groups.emplace_back(model.observer->parameters(), std::make_unique<torch::optim::AdamOptions>(config.learningRate));
   groups.emplace_back(controllerParameters, std::make_unique<torch::optim::AdamOptions>(config.controllerLearningRate));
   torch::optim::Adam optimizer(std::move(groups), torch::optim::AdamOptions(config.learningRate));
+  const BackgroundPhotos photos(config.backgroundPhotos);
   const nlohmann::json configJson = {
       {"controller_model", config.controllerModel}, {"observer_model", config.observerModel},
       {"annotations", config.annotationsFile},     {"images", config.imagesDir},
@@ -226,7 +227,7 @@ E2eTrainResult trainEndToEnd(const E2eTrainConfig& config, const std::function<b
       {"learning_rate", config.learningRate},      {"controller_learning_rate", config.controllerLearningRate},
       {"beta0", config.beta0},                     {"beta_decay", config.betaDecay},
       {"teacher", teacherName},                     {"nc_rehearsal_steps", config.ncRehearsalSteps},
-      {"nc_loss", ncLoss},
+      {"nc_loss", ncLoss},                         {"background_photos", config.backgroundPhotos.size()},
       {"seed", config.seed},                       {"command", config.command}};
 
   E2eTrainResult result;
@@ -455,7 +456,7 @@ E2eTrainResult trainEndToEnd(const E2eTrainConfig& config, const std::function<b
       const torch::Tensor lossNc = controllerImitationLoss(ncPrediction, ncTarget, ncLoss, relativeFloor);
       std::vector<ObserverSample> noSamples;
       for (int i = 0; i < config.noBatch; ++i) {
-        noSamples.push_back(augmentSample(labelled[static_cast<std::size_t>(random.uniform(0, 1) * labelled.size()) % labelled.size()], random));
+        noSamples.push_back(augmentSample(labelled[static_cast<std::size_t>(random.uniform(0, 1) * labelled.size()) % labelled.size()], random, &photos));
       }
       const ObserverBatch noBatch = makeObserverBatch(noSamples);
       const torch::Tensor lossNo = observerLoss(model.observer->forward(noBatch.images), noBatch, model.spec, 10.0, 1e-5, kHeatmapSigmaPx, model.toCamera).total;

@@ -45,6 +45,8 @@ struct E2eTrainConfig {
   std::string robot = "sim";
   int scriptPort = 30002;
   std::vector<std::string> backgroundImages;
+  // Photographs for the D_NO batches' background replacement (as stage 2's --background-photos).
+  std::vector<std::string> backgroundPhotos;
   int epochs = 5;                // the paper's 5 DAgger epochs
   int stepsPerEpoch = 2000;      // of 2,000 steps
   int iterationsPerEpoch = 500;  // optimisation steps per epoch (the paper does not say)

@@ -1,5 +1,7 @@
 #include "train/observer_augmentation.h"
 
+#include "render/image.h"
+
 #include <opencv2/imgproc.hpp>
 
 #include <cmath>
@@ -106,7 +108,32 @@ cv::Mat randomBackground(SeededRandom& r, int w, int h) {
 
 }  // namespace
 
-ObserverSample augmentSample(const ObserverSample& in, SeededRandom& r) {
+BackgroundPhotos::BackgroundPhotos(const std::vector<std::string>& files) {
+  for (const std::string& file : files) {
+    const RgbImage image = loadImage(file);  // InputError names the file
+    cv::Mat photo(image.height, image.width, CV_8UC3, const_cast<std::uint8_t*>(image.data.data()));
+    const double scale = std::min(1.0, static_cast<double>(kMaximumWidth) / photo.cols);
+    cv::Mat kept;
+    cv::resize(photo, kept, cv::Size(), scale, scale, cv::INTER_AREA);
+    photos_.push_back(kept);  // resize allocates: no view of `image` survives it
+  }
+}
+
+cv::Mat BackgroundPhotos::randomRegion(SeededRandom& r, int w, int h) const {
+  const cv::Mat& photo = photos_[static_cast<std::size_t>(r.uniform(0, 1) * photos_.size()) % photos_.size()];
+  // A region of the output's aspect ratio, a third to all of what fits.
+  const double fit = std::min(static_cast<double>(photo.cols) / w, static_cast<double>(photo.rows) / h);
+  const double scale = fit * r.uniform(1.0 / 3.0, 1.0);
+  const int rw = std::max(1, static_cast<int>(w * scale)), rh = std::max(1, static_cast<int>(h * scale));
+  const int x = static_cast<int>(r.uniform(0, 1) * (photo.cols - rw + 1)) % (photo.cols - rw + 1);
+  const int y = static_cast<int>(r.uniform(0, 1) * (photo.rows - rh + 1)) % (photo.rows - rh + 1);
+  cv::Mat region;
+  cv::resize(photo(cv::Rect(x, y, rw, rh)), region, cv::Size(w, h), 0, 0, cv::INTER_AREA);
+  if (r.uniform(0, 1) < 0.5) cv::flip(region, region, 1);
+  return region;
+}
+
+ObserverSample augmentSample(const ObserverSample& in, SeededRandom& r, const BackgroundPhotos* photos) {
   // A fresh image: a copied cv::Mat shares its pixels, and the warp below
   // would then write into the training set itself.
   ObserverSample out;
@@ -128,7 +155,7 @@ ObserverSample augmentSample(const ObserverSample& in, SeededRandom& r) {
     for (const auto& p : hull) widened.emplace_back(centre + 1.6f * (p - centre));
     cv::Mat mask = cv::Mat::zeros(h, w, CV_8U);
     cv::fillConvexPoly(mask, widened, 255);
-    image = randomBackground(r, w, h);
+    image = photos && !photos->empty() && r.uniform(0, 1) < 0.5 ? photos->randomRegion(r, w, h) : randomBackground(r, w, h);
     in.image.copyTo(image, mask);
   }
   const cv::Mat H = randomHomography(r, w, h);

@@ -22,6 +22,26 @@ struct ObserverSample {
   std::vector<bool> labeled;
 };
 
-ObserverSample augmentSample(const ObserverSample& in, SeededRandom& random);
+// Photographs for background replacement (DESIGN §5: real pictures, such as
+// Debian's plasma-workspace-wallpapers), decoded once and kept at most
+// kMaximumWidth wide; each replacement takes a random region of one.
+class BackgroundPhotos {
+ public:
+  static constexpr int kMaximumWidth = 960;
+  BackgroundPhotos() = default;
+  explicit BackgroundPhotos(const std::vector<std::string>& files);  // InputError naming an unreadable file
+  bool empty() const { return photos_.empty(); }
+  std::size_t size() const { return photos_.size(); }
+  // A random region of a random photo (a third to all of its height, maybe
+  // mirrored), resized to w x h, RGB.
+  cv::Mat randomRegion(SeededRandom& random, int w, int h) const;
+
+ private:
+  std::vector<cv::Mat> photos_;
+};
+
+// With photos, half of the background replacements use one of them, the
+// other half a procedural background.
+ObserverSample augmentSample(const ObserverSample& in, SeededRandom& random, const BackgroundPhotos* photos = nullptr);
 
 }  // namespace hyperservo

@@ -45,6 +45,7 @@ ObserverTrainResult trainObserver(const ObserverTrainConfig& config, const Obser
   loadObserverSamples(config.annotationsFile, config.imagesDir, config.object, config.camera, spec, config.count, train,
                       validation);
 
+  const BackgroundPhotos photos(config.backgroundPhotos);
   const fs::path dir(config.outDir);
   fs::create_directories(dir);
   ObserverNet net(spec);
@@ -69,6 +70,7 @@ ObserverTrainResult trainObserver(const ObserverTrainConfig& config, const Obser
                                      {"augment_by_share", config.augmentByShare},
                                      {"augment_warmup_epochs", config.augmentWarmupEpochs},
                                      {"augment_warmup_batches", config.augmentWarmupBatches},
+                                     {"background_photos", config.backgroundPhotos.size()},
                                      {"learning_rate_schedule", config.cosineLearningRate ? "cosine" : "constant"},
                                      {"seed", config.seed}, {"command", config.command}};
   auto modelFile = [&](const nlohmann::json& metrics) {
@@ -129,7 +131,7 @@ ObserverTrainResult trainObserver(const ObserverTrainConfig& config, const Obser
       std::vector<ObserverSample> samples;
       for (std::size_t j = first; j < std::min(order.size(), first + config.batchSize); ++j) {
         const bool augmented = random.uniform(0, 1) < augmentShare;
-        samples.push_back(augmented ? augmentSample(train[order[j]], random) : train[order[j]]);
+        samples.push_back(augmented ? augmentSample(train[order[j]], random, &photos) : train[order[j]]);
       }
       const ObserverBatch batch = makeObserverBatch(samples);
       const ObserverLossTerms terms = observerLoss(net->forward(batch.images), batch, spec, config.gammaHeatmap, config.gammaKeypoint, config.heatmapSigmaPx, toCamera);

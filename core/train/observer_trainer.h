@@ -52,6 +52,8 @@ struct ObserverTrainConfig {
   int augmentWarmupBatches = 600;
   bool cosineLearningRate = true;  // decay to 5 % of learningRate by the last epoch
   std::string pretrained;  // weights file (.hsm) to start from
+  // Photographs for background replacement (half of the replacements; none: procedural only).
+  std::vector<std::string> backgroundPhotos;
   std::uint64_t seed = 12345;
   int threads = 0;
   bool resume = false;

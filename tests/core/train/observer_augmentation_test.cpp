@@ -1,8 +1,15 @@
 #include "train/observer_augmentation.h"
 
+#include "render/image.h"
+#include "scratch_folder.h"
+#include "util/errors.h"
+
 #include <opencv2/imgproc.hpp>
 
 #include <gtest/gtest.h>
+
+#include <filesystem>
+#include <fstream>
 
 namespace hyperservo {
 namespace {
@@ -44,6 +51,50 @@ TEST(ObserverAugmentation, KeypointsMoveWithTheImage) {
       EXPECT_GT(hi - lo, 60) << "sample " << i << " keypoint " << k;
     }
   }
+}
+
+TEST(ObserverAugmentation, PhotographsFromNestedFoldersReplaceHalfTheBackgrounds) {
+  // A "wallpaper package": one pure red photo in NAME/contents/images/.
+  const std::filesystem::path dir = test_support::scratchFolder("hyperservo_background_photos");
+  std::filesystem::create_directories(dir / "Red/contents/images");
+  RgbImage red;
+  red.width = 1200, red.height = 700;
+  red.data.resize(static_cast<std::size_t>(red.width) * red.height * 3);
+  for (std::size_t i = 0; i < red.data.size(); i += 3) red.data[i] = 230, red.data[i + 1] = 20, red.data[i + 2] = 20;
+  saveImage(red, (dir / "Red/contents/images/1200x700.png").string());
+  const std::vector<std::string> files = listImageFilesRecursively(dir.string(), "--background-photos");
+  ASSERT_EQ(files.size(), 1u);
+  const BackgroundPhotos photos(files);
+  EXPECT_EQ(photos.size(), 1u);
+
+  // The image's corner (outside the object's widened hull) is red where a
+  // photo replaced the background: in about a quarter of the samples (half
+  // are replaced, half of those by a photo), and never without photos.
+  auto redCorners = [](const BackgroundPhotos* with) {
+    SeededRandom random(11);
+    const ObserverSample original = squareSample();
+    int red = 0;
+    for (int i = 0; i < 200; ++i) {
+      const ObserverSample a = augmentSample(original, random, with);
+      const cv::Scalar corner = cv::mean(a.image(cv::Rect(0, 0, 30, 30)));
+      if (corner[0] > 120 && corner[1] < 70 && corner[2] < 70) ++red;
+    }
+    return red;
+  };
+  const int withPhotos = redCorners(&photos);
+  EXPECT_GT(withPhotos, 25);
+  EXPECT_LT(withPhotos, 80);
+  EXPECT_LT(redCorners(nullptr), 10);
+
+  // A photo that cannot be read is named.
+  std::ofstream(dir / "broken.jpg") << "not a jpeg";
+  try {
+    BackgroundPhotos broken(std::vector<std::string>{(dir / "broken.jpg").string()});
+    FAIL() << "a broken photo was accepted";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("broken.jpg"), std::string::npos) << e.what();
+  }
+  EXPECT_THROW(listImageFilesRecursively((dir / "Red/metadata").string(), "--background-photos"), InputError);
 }
 
 }  // namespace
