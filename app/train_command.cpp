@@ -34,7 +34,7 @@ int runTrainObserver(int argc, char** argv, const std::string& command) {
   config.camera = CameraModel::load(args.value("--camera", resourcePath("cameras/default.json")));
   config.count = static_cast<int>(args.integer("--count", 0, 0, 100000000));
   config.backbone = args.value("--backbone", "light");
-  config.stride = static_cast<int>(args.integer("--stride", 8, 1, 64));
+  config.stride = static_cast<int>(args.integer("--stride", config.backbone == "light" ? 4 : 8, 1, 64));
   config.epochs = static_cast<int>(args.integer("--epochs", config.epochs, 1, 1000000));
   config.batchSize = static_cast<int>(args.integer("--batch-size", config.batchSize, 1, 4096));
   config.learningRate = args.number("--lr", config.learningRate, 1e-8, 1.0);

@@ -2,7 +2,9 @@
 # The paper's annotation curve (Table V's observers): one neural observer per
 # number of annotations n (80 % train, 20 % validation, by the file's split),
 # each trained for about the same number of batches (BATCHES, 4500), then
-# scored on held-out lab and unseen renders. THREADS sets torch's threads.
+# scored on held-out lab and unseen renders. THREADS sets torch's threads,
+# STRIDE the heatmap stride (4, the default, or 8), PHOTOS a folder of photographs for
+# background replacement (for example /usr/share/wallpapers).
 #   bench/observer_curve.sh DATASET_DIR HELD_LAB_DIR HELD_UNSEEN_DIR OUT_DIR [N...] [HYPERSERVO]
 # DATASET_DIR from `hyperservo render --object apriltag --count 750 --scene lab --seed 11 --out DIR`,
 # the held-out sets from `render --count 300 --scene lab --seed 99` and `--scene unseen --seed 98`.
@@ -13,6 +15,8 @@ counts=(${COUNTS:-600 300 100 60 30})
 bin=${HYPERSERVO:-build/app/hyperservo}
 batches=${BATCHES:-4500}   # 60 epochs of the 600-annotation set
 threads=${THREADS:-0}      # 0: every core
+extra=(--stride "${STRIDE:-4}")
+[ -n "${PHOTOS:-}" ] && extra+=(--background-photos "$PHOTOS")
 mkdir -p "$out"
 echo "| annotations | train images | epochs | wall (s) | validation error (px) | held-out lab: found, mean px | held-out unseen: found, mean px |" > "$out/curve.md"
 echo "| --- | --- | --- | --- | --- | --- | --- |" >> "$out/curve.md"
@@ -23,7 +27,7 @@ for n in "${counts[@]}"; do
   every=$(( epochs / 60 > 1 ? epochs / 60 : 1 ))
   run="$out/n$n"
   "$bin" train observer --dataset "$data/annotations.json" --object apriltag --count "$n" --epochs "$epochs" \
-      --validate-every "$every" --threads "$threads" --out "$run" --progress none > "$run.train.json"
+      --validate-every "$every" --threads "$threads" "${extra[@]}" --out "$run" --progress none > "$run.train.json"
   "$bin" detect --observer neural --model "$run/best.hsm" --object apriltag --dataset "$held/annotations.json" --json > "$run.lab.json"
   "$bin" detect --observer neural --model "$run/best.hsm" --object apriltag --dataset "$unseen/annotations.json" --json > "$run.unseen.json"
   python3 - "$n" "$run" "$epochs" >> "$out/curve.md" <<'PY'
