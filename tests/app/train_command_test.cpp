@@ -149,6 +149,10 @@ TEST(TrainCommand, BadFlagsAreRefused) {
       {"train observer --out /tmp/x", "--dataset: required"},
       {"train observer --dataset /nonexistent/annotations.json --out /tmp/x", "/nonexistent/annotations.json"},
       {"train observer --dataset a.json --backbone vgg --out /tmp/x", "--backbone: expected light or resnet18"},
+      {"train observer --dataset a.json --stride 16 --out /tmp/x", "--stride: expected 8, or 4 with the light backbone, got 16"},
+      {"train observer --dataset a.json --backbone resnet18 --stride 4 --out /tmp/x", "got 4 with resnet18"},
+      {"train observer --dataset a.json --background-photos /nonexistent --out /tmp/x",
+       "--background-photos /nonexistent: not a folder"},
       {"train controller --resume --out /tmp/hyperservo_nothing_to_resume", "nothing to resume"},
   });
 }
