@@ -57,10 +57,13 @@ bool isImageFileName(const std::string& path) {
   return ext == ".png" || ext == ".jpg" || ext == ".jpeg" || ext == ".bmp";
 }
 
-std::vector<std::string> listImageFiles(const std::string& folder, const std::string& where) {
+namespace {
+
+template <typename DirectoryIterator>
+std::vector<std::string> imageFilesUnder(const std::string& folder, const std::string& where) {
   if (!std::filesystem::is_directory(folder)) throw InputError(where + ": not a folder");
   std::vector<std::string> files;
-  for (const auto& entry : std::filesystem::directory_iterator(folder)) {
+  for (const auto& entry : DirectoryIterator(folder)) {
     if (entry.is_regular_file() && isImageFileName(entry.path().string())) files.push_back(entry.path().string());
   }
   if (files.empty()) throw InputError(where + ": holds no png, jpg or bmp images");
@@ -68,15 +71,14 @@ std::vector<std::string> listImageFiles(const std::string& folder, const std::st
   return files;
 }
 
+}  // namespace
+
+std::vector<std::string> listImageFiles(const std::string& folder, const std::string& where) {
+  return imageFilesUnder<std::filesystem::directory_iterator>(folder, where);
+}
+
 std::vector<std::string> listImageFilesRecursively(const std::string& folder, const std::string& where) {
-  if (!std::filesystem::is_directory(folder)) throw InputError(where + ": not a folder");
-  std::vector<std::string> files;
-  for (const auto& entry : std::filesystem::recursive_directory_iterator(folder)) {
-    if (entry.is_regular_file() && isImageFileName(entry.path().string())) files.push_back(entry.path().string());
-  }
-  if (files.empty()) throw InputError(where + ": holds no png, jpg or bmp images");
-  std::sort(files.begin(), files.end());
-  return files;
+  return imageFilesUnder<std::filesystem::recursive_directory_iterator>(folder, where);
 }
 
 std::vector<std::string> listBackgroundImages(const std::string& folder) { return listImageFiles(folder, "--backgrounds " + folder); }
