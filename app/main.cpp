@@ -3,6 +3,7 @@
 #include "commands.h"
 
 #include "robot/robot.h"
+#include "util/allocator.h"
 #include "util/errors.h"
 
 #include <cstring>
@@ -87,6 +88,7 @@ void printUsage() {
 
 int main(int argc, char** argv) {
   using namespace hyperservo;
+  keepFreedMemoryInTheHeap();
   if (argc < 2) {
     // No arguments: the workbench (or, without a display, a hint and exit 2).
     try {

@@ -46,6 +46,7 @@ add_library(hyperservo_core
   robot/camera_source.cpp
   robot/servo_loop.cpp
   robot/calibration.cpp
+  util/allocator.cpp
   util/json_io.cpp
   util/resources.cpp
 )

@@ -14,8 +14,16 @@ nlohmann::json ObserverScore::toJson() const {
   for (std::size_t k = 0; k < keypointNames.size(); ++k) {
     perKeypoint.push_back({{"name", keypointNames[k]}, {"mean_error_px", meanErrorPx[k]}, {"median_error_px", medianErrorPx[k]}});
   }
+  nlohmann::json imageResults = nlohmann::json::array();
+  for (const ImageResult& r : perImage) {
+    nlohmann::json entry = {{"file", r.file}, {"found", r.found}};
+    if (r.found) entry["mean_error_px"] = r.meanErrorPx;
+    else entry["message"] = r.message;
+    imageResults.push_back(std::move(entry));
+  }
   return {{"images", images}, {"found", found}, {"found_rate", images ? double(found) / images : 0.0},
-          {"mean_error_px", meanErrorAllPx}, {"keypoints", perKeypoint}, {"ms_per_frame", msPerFrame}};
+          {"mean_error_px", meanErrorAllPx}, {"keypoints", perKeypoint}, {"ms_per_frame", msPerFrame},
+          {"per_image", imageResults}};
 }
 
 ObserverScore scoreObserver(Observer& observer, const AnnotationSet& set, const std::string& imagesDir,
@@ -34,12 +42,20 @@ ObserverScore scoreObserver(Observer& observer, const AnnotationSet& set, const 
     const Observation seen = observer.observe({&image, std::nullopt});
     seconds += std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
     ++score.images;
-    if (!seen.found) continue;
-    ++score.found;
-    for (std::size_t k = 0; k < n; ++k) {
-      if (a.keypoints[k].visibility != Visibility::Visible) continue;
-      errors[k].push_back(std::hypot(seen.pixels(2 * k) - a.keypoints[k].u, seen.pixels(2 * k + 1) - a.keypoints[k].v));
+    ObserverScore::ImageResult result{a.file, seen.found, 0.0, seen.message};
+    if (seen.found) {
+      ++score.found;
+      int visible = 0;
+      for (std::size_t k = 0; k < n; ++k) {
+        if (a.keypoints[k].visibility != Visibility::Visible) continue;
+        const double error = std::hypot(seen.pixels(2 * k) - a.keypoints[k].u, seen.pixels(2 * k + 1) - a.keypoints[k].v);
+        errors[k].push_back(error);
+        result.meanErrorPx += error;
+        ++visible;
+      }
+      if (visible) result.meanErrorPx /= visible;
     }
+    score.perImage.push_back(std::move(result));
   }
   double total = 0.0;
   std::size_t count = 0;

@@ -19,6 +19,14 @@ struct ObserverScore {
   std::vector<double> meanErrorPx, medianErrorPx;  // per keypoint
   double meanErrorAllPx = 0.0;
   double msPerFrame = 0.0;
+  // Each scored image: found or why not, and its mean keypoint error.
+  struct ImageResult {
+    std::string file;
+    bool found = false;
+    double meanErrorPx = 0.0;  // over its visible keypoints, when found
+    std::string message;       // the observer's reason, when not found
+  };
+  std::vector<ImageResult> perImage;
   nlohmann::json toJson() const;
 };
 

@@ -58,6 +58,27 @@ TEST(DetectCommand, FindsTheRenderedTagAndItsPose) {
   EXPECT_NEAR(nlohmann::json::parse(gt.out)["keypoints"][2]["u"].get<double>(), set.image(0).keypoints[2].u, 1e-9);
 }
 
+TEST(DetectCommand, ScoresALabelledSetImageByImage) {
+  const fs::path dir = scratchFolder("hyperservo_detect_set");
+  ASSERT_EQ(hyperservo("render --object apriltag --count 2 --scene lab --seed 9 --progress none --out " + (dir / "tags").string()).exitCode, 0);
+  ASSERT_EQ(hyperservo("render --object charging_port --count 1 --scene lab --progress none --out " + (dir / "port").string()).exitCode, 0);
+  // The second labelled image now shows no tag.
+  fs::copy_file(dir / "port/images/00000.png", dir / "tags/images/00001.png", fs::copy_options::overwrite_existing);
+  const CommandResult r = hyperservo("detect --observer apriltag --object apriltag --json --dataset " + (dir / "tags/annotations.json").string());
+  ASSERT_EQ(r.exitCode, 0) << r.err;
+  const auto j = nlohmann::json::parse(r.out);
+  EXPECT_EQ(j["images"], 2);
+  EXPECT_EQ(j["found"], 1);
+  ASSERT_EQ(j["per_image"].size(), 2u);
+  EXPECT_EQ(j["per_image"][0]["file"], "00000.png");
+  EXPECT_TRUE(j["per_image"][0]["found"].get<bool>());
+  EXPECT_LT(j["per_image"][0]["mean_error_px"].get<double>(), 0.75);
+  EXPECT_NEAR(j["per_image"][0]["mean_error_px"].get<double>(), j["mean_error_px"].get<double>(), 1e-9);
+  EXPECT_EQ(j["per_image"][1]["file"], "00001.png");
+  EXPECT_FALSE(j["per_image"][1]["found"].get<bool>());
+  EXPECT_FALSE(j["per_image"][1]["message"].get<std::string>().empty());
+}
+
 TEST(DetectCommand, NoObjectExitsNonZeroAndBadInputIsNamed) {
   const fs::path dir = scratchFolder("hyperservo_detect_bad");
   ASSERT_EQ(hyperservo("render --object charging_port --count 1 --scene lab --progress none --out " + dir.string()).exitCode, 0);
