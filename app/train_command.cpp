@@ -3,6 +3,7 @@
 #include "progress.h"
 
 #include "nn/neural_controller.h"
+#include "nn/observer_spec.h"
 #include "render/image.h"
 #include "eval/evaluation.h"
 #include "train/controller_trainer.h"
@@ -60,10 +61,7 @@ int runTrainObserver(int argc, char** argv, const std::string& command) {
   if (config.backbone != "light" && config.backbone != "resnet18") {
     throw InputError("--backbone: expected light or resnet18, got \"" + config.backbone + "\"");
   }
-  if (config.stride != 8 && !(config.stride == 4 && config.backbone == "light")) {
-    throw InputError("--stride: expected 8, or 4 with the light backbone, got " + std::to_string(config.stride) +
-                     " with " + config.backbone);
-  }
+  checkObserverStride(config.backbone, config.stride);  // before the data set is read
   if (!photos.empty()) config.backgroundPhotos = listImageFilesRecursively(photos, "--background-photos " + photos);
   ProgressReporter reporter(mode, "train observer");
   InterruptGuard interrupts;

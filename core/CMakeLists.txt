@@ -28,6 +28,7 @@ add_library(hyperservo_core
   nn/neural_controller.cpp
   nn/torch_networks.cpp
   nn/observer_network.cpp
+  nn/observer_spec.cpp
   train/controller_trainer.cpp
   train/run_index.cpp
   train/observer_trainer.cpp

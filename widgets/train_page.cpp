@@ -12,6 +12,7 @@
 #include <QDir>
 #include <QDoubleSpinBox>
 #include <QFile>
+#include <QFileDialog>
 #include <QFormLayout>
 #include <QGroupBox>
 #include <QHBoxLayout>
@@ -19,6 +20,7 @@
 #include <QJsonDocument>
 #include <QJsonObject>
 #include <QLabel>
+#include <QLineEdit>
 #include <QPlainTextEdit>
 #include <QProgressBar>
 #include <QPushButton>
@@ -98,6 +100,30 @@ TrainPage::TrainPage(QWidget* parent) : QWidget(parent), trainer_(QCoreApplicati
   observerLr_->setValue(1e-3);
   augment_ = new QCheckBox(tr("background, rotation, scale, shift, homography, light"), this);
   augment_->setChecked(true);
+  // Heatmap cell in input pixels: 4 is the light backbone's default, resnet18 has 8 only.
+  observerStride_ = new QComboBox(this);
+  observerStride_->addItems({"4", "8"});
+  QObject::connect(backbone_, &QComboBox::currentTextChanged, this, [this](const QString& backbone) {
+    const bool light = backbone == "light";
+    observerStride_->setCurrentText(light ? "4" : "8");
+    observerStride_->setEnabled(light);
+  });
+  // Photographs replace half of the augmented backgrounds (DESIGN §5).
+  auto photosRow = [this](QLineEdit*& field) {
+    field = new QLineEdit(this);
+    field->setPlaceholderText(tr("none: procedural backgrounds only"));
+    auto* browse = new QPushButton(tr("Browse…"), this);
+    QObject::connect(browse, &QPushButton::clicked, this, [this, field] {
+      const QString folder = QFileDialog::getExistingDirectory(this, tr("Folder of background photographs"), field->text());
+      if (!folder.isEmpty()) setBackgroundPhotos(folder);
+    });
+    auto* row = new QWidget(this);
+    auto* layout = new QHBoxLayout(row);
+    layout->setContentsMargins(0, 0, 0, 0);
+    layout->addWidget(field, 1);
+    layout->addWidget(browse);
+    return row;
+  };
   auto* stage2 = new QGroupBox(tr("Stage 2 — observer (heatmaps on the labelled images)"), this);
   auto* form2 = new QFormLayout(stage2);
   form2->addRow(tr("Backbone"), backbone_);
@@ -105,7 +131,9 @@ TrainPage::TrainPage(QWidget* parent) : QWidget(parent), trainer_(QCoreApplicati
   form2->addRow(tr("Batch size"), observerBatchSize_);
   form2->addRow(tr("Training images"), observerCount_);
   form2->addRow(tr("Learning rate"), observerLr_);
+  form2->addRow(tr("Heatmap stride"), observerStride_);
   form2->addRow(tr("Augmentation"), augment_);
+  form2->addRow(tr("Background photos"), photosRow(observerPhotos_));
   // Stage 3: the paper's 5 DAgger epochs of 2,000 steps.
   e2eEpochs_ = spin(this, 1, 100000, 5);
   e2eSteps_ = spin(this, 1, 10000000, 2000);
@@ -126,6 +154,7 @@ TrainPage::TrainPage(QWidget* parent) : QWidget(parent), trainer_(QCoreApplicati
   form3->addRow(tr("Iterations per epoch"), e2eIterations_);
   form3->addRow(tr("Scene"), e2eScene_);
   form3->addRow(tr("Learning rate"), e2eLr_);
+  form3->addRow(tr("Background photos"), photosRow(e2ePhotos_));
   stage_ = new QComboBox(this);
   stage_->addItems({tr("Stage 1 — controller"), tr("Stage 2 — observer"), tr("Stage 3 — end to end")});
   auto* stages = new QStackedWidget(this);
@@ -224,9 +253,16 @@ void TrainPage::setEndToEndSchedule(int epochs, int stepsPerEpoch, int iteration
   e2eIterations_->setValue(iterations);
 }
 
+void TrainPage::setObserverBackbone(const QString& backbone) { backbone_->setCurrentText(backbone); }
+void TrainPage::setObserverStride(int stride) { observerStride_->setCurrentText(QString::number(stride)); }
+void TrainPage::setBackgroundPhotos(const QString& folder) {
+  observerPhotos_->setText(folder);
+  e2ePhotos_->setText(folder);
+}
+
 QStringList TrainPage::e2eArguments(const QString& runDir) const {
   const QDir dir(runDir);
-  return {"train", "e2e",
+  QStringList args = {"train", "e2e",
           "--controller-model", QString::fromStdString(project_.controllerModelPath()),
           "--observer-model", QString::fromStdString(project_.observerModelPath()),
           "--dataset", QString::fromStdString(project_.annotationsFile()),
@@ -240,6 +276,8 @@ QStringList TrainPage::e2eArguments(const QString& runDir) const {
           "--lr", QString::number(e2eLr_->value(), 'g', 8),
           "--out", runDir,
           "--progress", "jsonl"};
+  if (!e2ePhotos_->text().trimmed().isEmpty()) args << "--background-photos" << e2ePhotos_->text().trimmed();
+  return args;
 }
 
 QStringList TrainPage::observerArguments(const QString& runDir) const {
@@ -257,6 +295,8 @@ QStringList TrainPage::observerArguments(const QString& runDir) const {
                       "--progress", "jsonl"};
   if (observerCount_->value() > 0) args << "--count" << QString::number(observerCount_->value());
   if (!augment_->isChecked()) args << "--no-augment";
+  args << "--stride" << observerStride_->currentText();
+  if (!observerPhotos_->text().trimmed().isEmpty()) args << "--background-photos" << observerPhotos_->text().trimmed();
   return args;
 }
 void TrainPage::setStepsPerEpoch(int steps) { steps_->setValue(steps); }

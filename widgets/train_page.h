@@ -21,6 +21,7 @@ class QCheckBox;
 class QComboBox;
 class QDoubleSpinBox;
 class QLabel;
+class QLineEdit;
 class QPlainTextEdit;
 class QProgressBar;
 class QPushButton;
@@ -51,6 +52,11 @@ class TrainPage : public QWidget {
   void setStage(Stage stage);
   Stage stage() const;
   void setObserverEpochs(int epochs);
+  // light or resnet18; resnet18 has heatmaps at stride 8 only.
+  void setObserverBackbone(const QString& backbone);
+  void setObserverStride(int stride);
+  // A folder of photographs for background replacement in stages 2 and 3 (empty: none).
+  void setBackgroundPhotos(const QString& folder);
   void setEndToEndSchedule(int epochs, int stepsPerEpoch, int iterations);
   void setEpochs(int epochs);
   void setStepsPerEpoch(int steps);
@@ -102,6 +108,9 @@ class TrainPage : public QWidget {
   QSpinBox* observerCount_ = nullptr;
   QDoubleSpinBox* observerLr_ = nullptr;
   QCheckBox* augment_ = nullptr;
+  QComboBox* observerStride_ = nullptr;
+  QLineEdit* observerPhotos_ = nullptr;
+  QLineEdit* e2ePhotos_ = nullptr;
   QSpinBox* e2eEpochs_ = nullptr;
   QSpinBox* e2eSteps_ = nullptr;
   QSpinBox* e2eIterations_ = nullptr;

@@ -125,14 +125,11 @@ torch::Tensor heatmapPeakPositions(const torch::Tensor& heatmaps, int stride) {
 
 ObserverNetImpl::ObserverNetImpl(const ObserverSpec& spec) : spec_(spec) {
   int channels = 0;
+  checkObserverStride(spec.backbone, spec.stride);
   if (spec.backbone == "light") {
-    if (spec.stride != 8 && spec.stride != 4) {
-      throw InputError("--stride: the light backbone has heatmaps at stride 4 or 8, not " + std::to_string(spec.stride));
-    }
     backbone_ = nn::Sequential(LightBackbone(spec.stride));
     channels = LightBackboneImpl::outputChannels(spec.stride);
   } else if (spec.backbone == "resnet18") {
-    if (spec.stride != 8) throw InputError("--stride: the resnet18 backbone has heatmaps at stride 8, not " + std::to_string(spec.stride));
     // ResNet-18 (He et al. 2016) to layer3 (stride 16), then 2x upsampling to stride 8.
     backbone_ = nn::Sequential(
         nn::Conv2d(nn::Conv2dOptions(3, 64, 7).stride(2).padding(3).bias(false)), nn::BatchNorm2d(64), nn::ReLU(true),

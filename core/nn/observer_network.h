@@ -8,6 +8,7 @@
 //   torch::Tensor pixels = heatmapPositions(heatmaps, 8);        // [B, n, 2], input pixels
 
 #include "nn/model_file.h"
+#include "nn/observer_spec.h"
 
 #include <torch/torch.h>
 
@@ -15,19 +16,10 @@
 
 namespace hyperservo {
 
-struct ObserverSpec {
-  std::string backbone = "light";  // light | resnet18
-  int keypoints = 4;
-  int inputWidth = 320, inputHeight = 240;  // the camera image is resized to this
-  int stride = 8;                           // heatmap cell in input pixels
-};
-
 // The network regresses heatmaps that peak at 1 on each keypoint (the
 // paper's h, trained against a Gaussian g); keypoint positions come from a
 // spatial softmax of the heatmap sharpened by this temperature.
 constexpr double kSoftmaxTemperature = 25.0;
-// The training target's Gaussian width in input pixels (one stride-8 cell).
-constexpr double kHeatmapSigmaPx = 8.0;
 
 // Probabilities over each map (softmax over its h*w cells).
 torch::Tensor spatialSoftmax(const torch::Tensor& logits);

@@ -50,9 +50,8 @@ ObserverLossTerms observerLoss(const torch::Tensor& h, const ObserverBatch& batc
   const torch::Tensor ys = torch::arange(rows).to(torch::kFloat32) * spec.stride + 0.5 * (spec.stride - 1);
   const torch::Tensor tx = batch.targets.select(2, 0).unsqueeze(2).unsqueeze(3);  // [B,n,1,1]
   const torch::Tensor ty = batch.targets.select(2, 1).unsqueeze(2).unsqueeze(3);
-  const double sigma = sigmaPx;
   torch::Tensor g = torch::exp(-((xs.view({1, 1, 1, cols}) - tx).pow(2) + (ys.view({1, 1, rows, 1}) - ty).pow(2)) /
-                               (2 * sigma * sigma));
+                               (2 * sigmaPx * sigmaPx));
   const torch::Tensor heatmapTerm = (g - h).pow(2).flatten(2).sum(2);                       // [B,n]
   const torch::Tensor positions = heatmapPositions(h, spec.stride);                         // input pixels
   const torch::Tensor offset = (positions - batch.targets) * toCamera;                      // camera pixels

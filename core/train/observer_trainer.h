@@ -12,6 +12,7 @@
 //   ObserverTrainResult r = trainObserver(c, onEpoch, &stopFlag);
 
 #include "geometry/camera.h"
+#include "nn/observer_spec.h"
 #include "scene/object_model.h"
 
 #include <atomic>
@@ -34,7 +35,7 @@ struct ObserverTrainConfig {
   // Heatmap cell in input pixels: 4 (light backbone only) or 8. The 600-annotation
   // model reached 1.6 px on held-out lab renders at stride 4, 2.5 px at 8.
   int stride = 4;
-  double heatmapSigmaPx = 8.0;  // the target Gaussian's width in input pixels (kHeatmapSigmaPx)
+  double heatmapSigmaPx = kHeatmapSigmaPx;  // the target Gaussian's width in input pixels
   bool augment = true;
   // Augmentation starts once the network has found the keypoints (validation
   // error below augmentAfterErrorPx) and then covers a growing share of the

@@ -76,6 +76,21 @@ void TrainPageTest::observerStageTrainsOnTheLabelledImages() {
   page.setStage(TrainPage::ObserverStage);
   page.setObserverEpochs(2);
   QVERIFY(page.observerArguments("r").contains("observer"));
+  // The light backbone's stride 4 by default; resnet18 has stride 8 only.
+  const QStringList light = page.observerArguments("r");
+  QCOMPARE(light.at(light.indexOf("--stride") + 1), QString("4"));
+  page.setObserverBackbone("resnet18");
+  const QStringList resnet = page.observerArguments("r");
+  QCOMPARE(resnet.at(resnet.indexOf("--stride") + 1), QString("8"));
+  page.setObserverBackbone("light");
+  QVERIFY(!page.observerArguments("r").contains("--background-photos"));
+  // The project's own images serve as background photographs, for both stages.
+  const QString photos = QString::fromStdString(project.imagesDir());
+  page.setBackgroundPhotos(photos);
+  const QStringList withPhotos = page.observerArguments("r");
+  QCOMPARE(withPhotos.at(withPhotos.indexOf("--background-photos") + 1), photos);
+  const QStringList e2e = page.e2eArguments("r");
+  QCOMPARE(e2e.at(e2e.indexOf("--background-photos") + 1), photos);
   QSignalSpy finished(&page, &TrainPage::trainingFinished);
   page.start();
   QVERIFY(finished.wait(120000));

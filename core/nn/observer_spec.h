@@ -1,0 +1,24 @@
+#pragma once
+// What an observer network is, without LibTorch: its shape, the width of its
+// training target, and the strides each backbone supports. The trainer's
+// config and the command line use this; the network is in observer_network.h.
+
+#include <string>
+
+namespace hyperservo {
+
+struct ObserverSpec {
+  std::string backbone = "light";  // light | resnet18
+  int keypoints = 4;
+  int inputWidth = 320, inputHeight = 240;  // the camera image is resized to this
+  int stride = 8;                           // heatmap cell in input pixels
+};
+
+// The training target's Gaussian width in input pixels (one stride-8 cell).
+constexpr double kHeatmapSigmaPx = 8.0;
+
+// Throws InputError unless the backbone has heatmaps at this stride
+// (light: 4 or 8, resnet18: 8).
+void checkObserverStride(const std::string& backbone, int stride);
+
+}  // namespace hyperservo
