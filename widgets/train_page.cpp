@@ -254,7 +254,6 @@ void TrainPage::setEndToEndSchedule(int epochs, int stepsPerEpoch, int iteration
 }
 
 void TrainPage::setObserverBackbone(const QString& backbone) { backbone_->setCurrentText(backbone); }
-void TrainPage::setObserverStride(int stride) { observerStride_->setCurrentText(QString::number(stride)); }
 void TrainPage::setBackgroundPhotos(const QString& folder) {
   observerPhotos_->setText(folder);
   e2ePhotos_->setText(folder);

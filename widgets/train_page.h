@@ -54,8 +54,8 @@ class TrainPage : public QWidget {
   void setObserverEpochs(int epochs);
   // light or resnet18; resnet18 has heatmaps at stride 8 only.
   void setObserverBackbone(const QString& backbone);
-  void setObserverStride(int stride);
-  // A folder of photographs for background replacement in stages 2 and 3 (empty: none).
+  // A folder of photographs for background replacement in stages 2 and 3 (empty:
+  // none); a folder picked with either stage's Browse button goes to both.
   void setBackgroundPhotos(const QString& folder);
   void setEndToEndSchedule(int epochs, int stepsPerEpoch, int iterations);
   void setEpochs(int epochs);
