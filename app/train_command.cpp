@@ -58,10 +58,7 @@ int runTrainObserver(int argc, char** argv, const std::string& command) {
   config.outDir = args.required("--out");
   const ProgressMode mode = parseProgressMode(args.value("--progress", "bar"));
   args.finish();
-  if (config.backbone != "light" && config.backbone != "resnet18") {
-    throw InputError("--backbone: expected light or resnet18, got \"" + config.backbone + "\"");
-  }
-  checkObserverStride(config.backbone, config.stride);  // before the data set is read
+  checkObserverArchitecture(config.backbone, config.stride);  // before the data set is read
   if (!photos.empty()) config.backgroundPhotos = listImageFilesRecursively(photos, "--background-photos " + photos);
   ProgressReporter reporter(mode, "train observer");
   InterruptGuard interrupts;

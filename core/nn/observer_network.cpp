@@ -125,11 +125,11 @@ torch::Tensor heatmapPeakPositions(const torch::Tensor& heatmaps, int stride) {
 
 ObserverNetImpl::ObserverNetImpl(const ObserverSpec& spec) : spec_(spec) {
   int channels = 0;
-  checkObserverStride(spec.backbone, spec.stride);
+  checkObserverArchitecture(spec.backbone, spec.stride);
   if (spec.backbone == "light") {
     backbone_ = nn::Sequential(LightBackbone(spec.stride));
     channels = LightBackboneImpl::outputChannels(spec.stride);
-  } else if (spec.backbone == "resnet18") {
+  } else {  // resnet18
     // ResNet-18 (He et al. 2016) to layer3 (stride 16), then 2x upsampling to stride 8.
     backbone_ = nn::Sequential(
         nn::Conv2d(nn::Conv2dOptions(3, 64, 7).stride(2).padding(3).bias(false)), nn::BatchNorm2d(64), nn::ReLU(true),
@@ -139,8 +139,6 @@ ObserverNetImpl::ObserverNetImpl(const ObserverSpec& spec) : spec_(spec) {
         nn::Upsample(nn::UpsampleOptions().scale_factor(std::vector<double>{2, 2}).mode(torch::kBilinear).align_corners(false)),
         convBnRelu(512, 128, 3, 1));
     channels = 128;
-  } else {
-    throw InputError("--backbone: expected light or resnet18, got \"" + spec.backbone + "\"");
   }
   const int hidden = spec.stride == 4 ? 48 : 64;  // the stride-4 head has 4x the cells
   head_ = nn::Sequential(convBnRelu(channels, hidden, 3, 1), nn::Conv2d(nn::Conv2dOptions(hidden, spec.keypoints, 1)));

@@ -4,7 +4,10 @@
 
 namespace hyperservo {
 
-void checkObserverStride(const std::string& backbone, int stride) {
+void checkObserverArchitecture(const std::string& backbone, int stride) {
+  if (backbone != "light" && backbone != "resnet18") {
+    throw InputError("--backbone: expected light or resnet18, got \"" + backbone + "\"");
+  }
   if (backbone == "light" && stride != 4 && stride != 8) {
     throw InputError("--stride: the light backbone has heatmaps at stride 4 or 8, not " + std::to_string(stride));
   }

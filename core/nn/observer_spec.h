@@ -1,6 +1,6 @@
 #pragma once
 // What an observer network is, without LibTorch: its shape, the width of its
-// training target, and the strides each backbone supports. The trainer's
+// training target, and the backbones and strides there are. The trainer's
 // config and the command line use this; the network is in observer_network.h.
 
 #include <string>
@@ -17,8 +17,8 @@ struct ObserverSpec {
 // The training target's Gaussian width in input pixels (one stride-8 cell).
 constexpr double kHeatmapSigmaPx = 8.0;
 
-// Throws InputError unless the backbone has heatmaps at this stride
-// (light: 4 or 8, resnet18: 8).
-void checkObserverStride(const std::string& backbone, int stride);
+// Throws InputError for an unknown backbone, or one without heatmaps at this
+// stride (light: 4 or 8, resnet18: 8).
+void checkObserverArchitecture(const std::string& backbone, int stride);
 
 }  // namespace hyperservo
