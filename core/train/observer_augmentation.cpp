@@ -1,5 +1,7 @@
 #include "train/observer_augmentation.h"
 
+#include "control/pbvs_pnp.h"
+#include "observe/observer.h"
 #include "render/image.h"
 
 #include <opencv2/imgproc.hpp>
@@ -108,6 +110,26 @@ cv::Mat randomBackground(SeededRandom& r, int w, int h) {
 
 }  // namespace
 
+std::vector<cv::Point2f> projectedObjectOutline(const CameraModel& camera, const ObjectModel& object,
+                                                const Eigen::VectorXd& pixels, double maxRigidPx) {
+  if (!(object.collisionMax.array() > object.collisionMin.array()).any() || object.size() < 4) return {};
+  if (!pixels.allFinite() || rigidReprojectionRmsPx(camera, object, pixels) > maxRigidPx) return {};
+  const std::optional<Pose> cMo = estimateObjectPose(camera, object, pixels);
+  if (!cMo) return {};
+  std::vector<cv::Point2f> corners;
+  for (int i = 0; i < 8; ++i) {
+    const Eigen::Vector3d oP((i & 1 ? object.collisionMax : object.collisionMin).x(),
+                             (i & 2 ? object.collisionMax : object.collisionMin).y(),
+                             (i & 4 ? object.collisionMax : object.collisionMin).z());
+    const std::optional<Eigen::Vector2d> uv = camera.project(*cMo * oP);
+    if (!uv) return {};
+    corners.emplace_back(static_cast<float>(uv->x()), static_cast<float>(uv->y()));
+  }
+  std::vector<cv::Point2f> hull;
+  cv::convexHull(corners, hull);
+  return hull;
+}
+
 BackgroundPhotos::BackgroundPhotos(const std::vector<std::string>& files) {
   for (const std::string& file : files) {
     const RgbImage image = loadImage(file);  // InputError names the file
@@ -141,18 +163,29 @@ ObserverSample augmentSample(const ObserverSample& in, SeededRandom& r, const Ba
   out.labeled = in.labeled;
   const int w = in.image.cols, h = in.image.rows;
   cv::Mat image = in.image;
-  // Background replacement: keep the object (the keypoints' hull, widened), repaint the rest.
+  // Background replacement: keep the object (its outline, or else the
+  // keypoints' hull widened), repaint the rest.
   std::vector<cv::Point2f> labeled;
   for (std::size_t k = 0; k < in.keypoints.size(); ++k)
     if (in.labeled[k]) labeled.push_back(in.keypoints[k]);
   if (labeled.size() >= 3 && r.uniform(0, 1) < 0.5) {
+    const std::vector<cv::Point2f>& around = in.outline.empty() ? labeled : in.outline;
     cv::Point2f centre(0, 0);
-    for (const auto& p : labeled) centre += p;
-    centre *= 1.0f / labeled.size();
+    for (const auto& p : around) centre += p;
+    centre *= 1.0f / around.size();
     std::vector<cv::Point2f> hull;
-    cv::convexHull(labeled, hull);
+    cv::convexHull(around, hull);
     std::vector<cv::Point> widened;
-    for (const auto& p : hull) widened.emplace_back(centre + 1.6f * (p - centre));
+    for (const auto& p : hull) {
+      if (in.outline.empty()) {
+        widened.emplace_back(centre + 1.6f * (p - centre));
+      } else {
+        // The box's edges, plus 1.5 px for the antialiased rim.
+        const cv::Point2f out = p - centre;
+        const float length = std::max(1e-3f, std::sqrt(out.dot(out)));
+        widened.emplace_back(p + (1.5f / length) * out);
+      }
+    }
     cv::Mat mask = cv::Mat::zeros(h, w, CV_8U);
     cv::fillConvexPoly(mask, widened, 255);
     image = photos && !photos->empty() && r.uniform(0, 1) < 0.5 ? photos->randomRegion(r, w, h) : randomBackground(r, w, h);

@@ -1,7 +1,8 @@
 #pragma once
 // Stage 2's augmentation (paper Sec. V): background replacement outside the
-// object (procedural smooth, striped, cluttered or grainy backgrounds: domain
-// randomisation), a random rotation, scale, shift and slight perspective (one
+// object (its projected collision box where the labels give its pose; else
+// the keypoints' hull, widened), with procedural smooth, striped, cluttered or
+// grainy backgrounds (domain randomisation) or photographs, a random rotation, scale, shift and slight perspective (one
 // homography), light gain/offset and tint, blur and sensor noise; keypoints
 // move with the image and those pushed out of it become unlabelled.
 //
@@ -9,6 +10,8 @@
 //   ObserverSample a = augmentSample(s, random);   // s is left untouched
 
 #include "eval/episode_sampler.h"
+#include "geometry/camera.h"
+#include "scene/object_model.h"
 
 #include <opencv2/core.hpp>
 
@@ -20,7 +23,17 @@ struct ObserverSample {
   cv::Mat image;                           // network input size, RGB
   std::vector<cv::Point2f> keypoints;      // input pixels
   std::vector<bool> labeled;
+  // The object's silhouette bound (input pixels, convex): what background
+  // replacement keeps. Empty: unknown, keep the keypoints' hull, widened.
+  std::vector<cv::Point2f> outline;
 };
+
+// The object's collision box projected at the pose PnP estimates from its
+// keypoints (camera pixels, every one labelled), as a convex hull in camera
+// pixels. Empty when the object has no box, PnP finds no pose, the keypoints
+// fit no rigid view (over maxRigidPx), or the box reaches behind the camera.
+std::vector<cv::Point2f> projectedObjectOutline(const CameraModel& camera, const ObjectModel& object,
+                                                const Eigen::VectorXd& pixels, double maxRigidPx = 3.0);
 
 // Photographs for background replacement (DESIGN §5: real pictures, such as
 // Debian's plasma-workspace-wallpapers), decoded once and kept at most

@@ -86,6 +86,15 @@ void loadObserverSamples(const std::string& annotationsFile, const std::string& 
     const RgbImage image = loadCameraImage(file, camera);
     ObserverSample s;
     cv::resize(toMat(image), s.image, cv::Size(spec.inputWidth, spec.inputHeight), 0, 0, cv::INTER_AREA);
+    Eigen::VectorXd labelledPixels(2 * a.keypoints.size());
+    for (std::size_t k = 0; k < a.keypoints.size(); ++k) {
+      const bool known = a.keypoints[k].labeled();
+      labelledPixels(2 * k) = known ? a.keypoints[k].u : std::nan("");
+      labelledPixels(2 * k + 1) = known ? a.keypoints[k].v : std::nan("");
+    }
+    for (const cv::Point2f& p : projectedObjectOutline(camera, object, labelledPixels)) {
+      s.outline.emplace_back(static_cast<float>((p.x + 0.5) / toCamera - 0.5), static_cast<float>((p.y + 0.5) / toCamera - 0.5));
+    }
     for (const KeypointLabel& k : a.keypoints) {
       // Camera pixel centres at integers -> input pixel centres at integers.
       s.keypoints.emplace_back(static_cast<float>((k.u + 0.5) / toCamera - 0.5), static_cast<float>((k.v + 0.5) / toCamera - 0.5));

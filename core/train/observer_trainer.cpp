@@ -12,6 +12,7 @@
 
 #include <opencv2/imgproc.hpp>
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <filesystem>
@@ -60,6 +61,7 @@ ObserverTrainResult trainObserver(const ObserverTrainConfig& config, const Obser
   // The first epoch with augmentation (-1: not yet), from the validation error.
   int augmentFrom = config.augmentAfterErrorPx <= 0 ? 0 : -1;
   std::string log;
+  const auto outlined = std::count_if(train.begin(), train.end(), [](const ObserverSample& s) { return !s.outline.empty(); });
   const nlohmann::json configJson = {{"object", config.object.name}, {"backbone", spec.backbone},
                                      {"stride", spec.stride}, {"annotations", config.annotationsFile}, {"images", config.imagesDir},
                                      {"count", config.count}, {"train_images", train.size()},
@@ -71,6 +73,7 @@ ObserverTrainResult trainObserver(const ObserverTrainConfig& config, const Obser
                                      {"augment_warmup_epochs", config.augmentWarmupEpochs},
                                      {"augment_warmup_batches", config.augmentWarmupBatches},
                                      {"background_photos", config.backgroundPhotos.size()},
+                                     {"train_images_with_outline", outlined},
                                      {"learning_rate_schedule", config.cosineLearningRate ? "cosine" : "constant"},
                                      {"seed", config.seed}, {"command", config.command}};
   auto modelFile = [&](const nlohmann::json& metrics) {

@@ -1,5 +1,6 @@
 #include "train/observer_augmentation.h"
 
+#include "geometry/se3.h"
 #include "render/image.h"
 #include "scratch_folder.h"
 #include "util/errors.h"
@@ -51,6 +52,64 @@ TEST(ObserverAugmentation, KeypointsMoveWithTheImage) {
       EXPECT_GT(hi - lo, 60) << "sample " << i << " keypoint " << k;
     }
   }
+}
+
+TEST(ObserverAugmentation, TheOutlineIsTheCollisionBoxSeenFromTheLabelledPose) {
+  const ObjectModel tag = ObjectModel::loadByNameOrPath("apriltag");
+  const CameraModel camera = CameraModel::defaultCamera();
+  Pose oMc = Pose::Identity();
+  oMc.linear() = Eigen::AngleAxisd(M_PI, Eigen::Vector3d::UnitX()).toRotationMatrix() *
+                 Eigen::AngleAxisd(-0.25, Eigen::Vector3d::UnitY()).toRotationMatrix();
+  oMc.translation() = Eigen::Vector3d(0.02, -0.01, 0.3);
+  const Eigen::VectorXd labels = projectPoints(camera, oMc, tag.points()).pixels;
+  const std::vector<cv::Point2f> outline = projectedObjectOutline(camera, tag, labels);
+  ASSERT_GE(outline.size(), 4u);
+  // Every corner of the box (the tag's plate) lies on the outline or inside it;
+  // the keypoints (the black square's corners) lie strictly inside.
+  for (int i = 0; i < 8; ++i) {
+    const Eigen::Vector3d oP(i & 1 ? tag.collisionMax.x() : tag.collisionMin.x(), i & 2 ? tag.collisionMax.y() : tag.collisionMin.y(),
+                             i & 4 ? tag.collisionMax.z() : tag.collisionMin.z());
+    const Eigen::Vector2d uv = *camera.project(oMc.inverse() * oP);
+    EXPECT_GE(cv::pointPolygonTest(outline, cv::Point2f(uv.x(), uv.y()), true), -0.01) << "box corner " << i;
+  }
+  for (int k = 0; k < 4; ++k) {
+    EXPECT_GT(cv::pointPolygonTest(outline, cv::Point2f(labels(2 * k), labels(2 * k + 1)), true), 3.0) << "keypoint " << k;
+  }
+  // Labels that fit no rigid view, or an unlabelled keypoint, give no outline.
+  Eigen::VectorXd wrong = labels;
+  wrong(0) += 30;
+  EXPECT_TRUE(projectedObjectOutline(camera, tag, wrong).empty());
+  Eigen::VectorXd partial = labels;
+  partial(2) = std::nan("");
+  EXPECT_TRUE(projectedObjectOutline(camera, tag, partial).empty());
+}
+
+TEST(ObserverAugmentation, BackgroundReplacementReachesTheOutline) {
+  // A white square (the object) in a 6 px green ring (its table): without an
+  // outline the ring lies inside the keypoints' widened hull and is always
+  // kept; with the square as outline it is repainted in about half the samples.
+  ObserverSample original = squareSample();
+  cv::rectangle(original.image, cv::Rect(134, 94, 52, 52), cv::Scalar(0, 255, 0), cv::FILLED);
+  cv::rectangle(original.image, cv::Rect(140, 100, 40, 40), cv::Scalar(255, 255, 255), cv::FILLED);
+  auto ringKept = [](const ObserverSample& s) {
+    SeededRandom random(17);
+    int kept = 0;
+    for (int i = 0; i < 100; ++i) {
+      const ObserverSample a = augmentSample(s, random);
+      // Green next to the square: the ring (1,100 px before the warp's
+      // scaling by 0.8 to 1.2), not the 1.5 px rim the outline keeps.
+      const cv::Rect near = cv::boundingRect(a.keypoints) + cv::Size(20, 20) - cv::Point(10, 10);
+      cv::Mat green;
+      cv::inRange(a.image(near & cv::Rect(0, 0, a.image.cols, a.image.rows)), cv::Scalar(0, 110, 0), cv::Scalar(60, 255, 60), green);
+      if (cv::countNonZero(green) > 500) ++kept;
+    }
+    return kept;
+  };
+  EXPECT_GT(ringKept(original), 95);
+  original.outline = original.keypoints;
+  const int withOutline = ringKept(original);
+  EXPECT_GT(withOutline, 30);
+  EXPECT_LT(withOutline, 70);
 }
 
 TEST(ObserverAugmentation, PhotographsFromNestedFoldersReplaceHalfTheBackgrounds) {
