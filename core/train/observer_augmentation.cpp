@@ -112,6 +112,7 @@ cv::Mat randomBackground(SeededRandom& r, int w, int h) {
 
 std::vector<cv::Point2f> projectedObjectOutline(const CameraModel& camera, const ObjectModel& object,
                                                 const Eigen::VectorXd& pixels, double maxRigidPx) {
+  // 4 keypoints at least: with 3, PnP has no redundancy to reject a bad label.
   if (!(object.collisionMax.array() > object.collisionMin.array()).any() || object.size() < 4) return {};
   if (!pixels.allFinite() || rigidReprojectionRmsPx(camera, object, pixels) > maxRigidPx) return {};
   const std::optional<Pose> cMo = estimateObjectPose(camera, object, pixels);
@@ -181,9 +182,9 @@ ObserverSample augmentSample(const ObserverSample& in, SeededRandom& r, const Ba
         widened.emplace_back(centre + 1.6f * (p - centre));
       } else {
         // The box's edges, plus 1.5 px for the antialiased rim.
-        const cv::Point2f out = p - centre;
-        const float length = std::max(1e-3f, std::sqrt(out.dot(out)));
-        widened.emplace_back(p + (1.5f / length) * out);
+        const cv::Point2f outward = p - centre;
+        const float length = std::max(1e-3f, std::sqrt(outward.dot(outward)));
+        widened.emplace_back(p + (1.5f / length) * outward);
       }
     }
     cv::Mat mask = cv::Mat::zeros(h, w, CV_8U);

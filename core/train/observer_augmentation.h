@@ -1,9 +1,10 @@
 #pragma once
 // Stage 2's augmentation (paper Sec. V): background replacement outside the
 // object (its projected collision box where the labels give its pose; else
-// the keypoints' hull, widened), with procedural smooth, striped, cluttered or
-// grainy backgrounds (domain randomisation) or photographs, a random rotation, scale, shift and slight perspective (one
-// homography), light gain/offset and tint, blur and sensor noise; keypoints
+// the keypoints' hull, widened) by procedural smooth, striped, cluttered or
+// grainy backgrounds (domain randomisation) or photographs; a random
+// rotation, scale, shift and slight perspective (one homography); light
+// gain/offset and tint, blur and sensor noise. Keypoints
 // move with the image and those pushed out of it become unlabelled.
 //
 //   ObserverSample s{image, keypoints, labeled};

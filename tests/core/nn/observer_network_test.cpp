@@ -129,6 +129,10 @@ TEST(ObserverTrainer, TinyRunLowersTheLossAndServesAsAnObserver) {
   EXPECT_LT(losses.back(), losses.front());
   ASSERT_TRUE(fs::exists(r.bestModelPath));
   EXPECT_TRUE(fs::exists(dir / "run/log.jsonl"));
+  // Every render is fully labelled, so background replacement knows each one's outline.
+  const nlohmann::json config = nlohmann::json::parse(std::ifstream(dir / "run/config.json"));
+  EXPECT_GT(config.at("train_images").get<int>(), 0);
+  EXPECT_EQ(config.at("train_images_with_outline"), config.at("train_images"));
 
   // The best model loads as the neural observer and answers for an image.
   NeuralObserver observer(r.bestModelPath, data.object, data.camera);
