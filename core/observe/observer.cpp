@@ -64,13 +64,17 @@ std::unique_ptr<Observer> makeObserver(const std::string& name, const ObjectMode
 }
 
 double rigidReprojectionRmsPx(const CameraModel& camera, const ObjectModel& object, const Eigen::VectorXd& pixels) {
-  const auto n = static_cast<double>(object.size());
   if (object.size() < 4) return 0.0;
   const std::optional<Pose> cMo = estimateObjectPose(camera, object, pixels);
   if (!cMo) return std::numeric_limits<double>::infinity();
-  const Projection back = projectPoints(camera, cMo->inverse(), object.points());
+  return rigidReprojectionRmsPx(camera, object, pixels, *cMo);
+}
+
+double rigidReprojectionRmsPx(const CameraModel& camera, const ObjectModel& object, const Eigen::VectorXd& pixels,
+                              const Pose& cMo) {
+  const Projection back = projectPoints(camera, cMo.inverse(), object.points());
   if (!back.allInFront) return std::numeric_limits<double>::infinity();
-  return std::sqrt((back.pixels - pixels).squaredNorm() / n);
+  return std::sqrt((back.pixels - pixels).squaredNorm() / static_cast<double>(object.size()));
 }
 
 }  // namespace hyperservo

@@ -54,6 +54,10 @@ std::vector<std::string> observerNames();
 // from any rigid view of the object. 0 for fewer than 4 keypoints (PnP has
 // no redundancy to check), infinity where PnP fails.
 double rigidReprojectionRmsPx(const CameraModel& camera, const ObjectModel& object, const Eigen::VectorXd& pixels);
+// The same at a pose already estimated from `pixels` (object in camera),
+// for callers that need the pose too; infinity where a keypoint is behind it.
+double rigidReprojectionRmsPx(const CameraModel& camera, const ObjectModel& object, const Eigen::VectorXd& pixels,
+                              const Pose& cMo);
 
 class Renderer;
 // Keypoints as an image observer sees them (images in the servo loop): render

@@ -4,6 +4,7 @@
 #include "observe/observer.h"
 #include "render/image.h"
 
+#include <Eigen/Geometry>
 #include <opencv2/imgproc.hpp>
 
 #include <cmath>
@@ -114,15 +115,13 @@ std::vector<cv::Point2f> projectedObjectOutline(const CameraModel& camera, const
                                                 const Eigen::VectorXd& pixels, double maxRigidPx) {
   // 4 keypoints at least: with 3, PnP has no redundancy to reject a bad label.
   if (!(object.collisionMax.array() > object.collisionMin.array()).any() || object.size() < 4) return {};
-  if (!pixels.allFinite() || rigidReprojectionRmsPx(camera, object, pixels) > maxRigidPx) return {};
+  if (!pixels.allFinite()) return {};
   const std::optional<Pose> cMo = estimateObjectPose(camera, object, pixels);
-  if (!cMo) return {};
+  if (!cMo || rigidReprojectionRmsPx(camera, object, pixels, *cMo) > maxRigidPx) return {};
+  const Eigen::AlignedBox3d box(object.collisionMin, object.collisionMax);
   std::vector<cv::Point2f> corners;
   for (int i = 0; i < 8; ++i) {
-    const Eigen::Vector3d oP((i & 1 ? object.collisionMax : object.collisionMin).x(),
-                             (i & 2 ? object.collisionMax : object.collisionMin).y(),
-                             (i & 4 ? object.collisionMax : object.collisionMin).z());
-    const std::optional<Eigen::Vector2d> uv = camera.project(*cMo * oP);
+    const std::optional<Eigen::Vector2d> uv = camera.project(*cMo * box.corner(static_cast<Eigen::AlignedBox3d::CornerType>(i)));
     if (!uv) return {};
     corners.emplace_back(static_cast<float>(uv->x()), static_cast<float>(uv->y()));
   }

@@ -72,6 +72,10 @@ void loadObserverSamples(const std::string& annotationsFile, const std::string& 
                          const CameraModel& camera, const ObserverSpec& spec, int count, std::vector<ObserverSample>& train,
                          std::vector<ObserverSample>& validation) {
   const double toCamera = static_cast<double>(camera.width) / spec.inputWidth;
+  // Camera pixel centres at integers -> input pixel centres at integers.
+  auto toInput = [toCamera](double u, double v) {
+    return cv::Point2f(static_cast<float>((u + 0.5) / toCamera - 0.5), static_cast<float>((v + 0.5) / toCamera - 0.5));
+  };
   // Data: the labelled images of the file (the first `count` of them, as the
   // paper's n annotations), by the file's 80/20 split.
   const AnnotationSet annotations = AnnotationSet::loadCoco(annotationsFile, object);
@@ -88,18 +92,13 @@ void loadObserverSamples(const std::string& annotationsFile, const std::string& 
     cv::resize(toMat(image), s.image, cv::Size(spec.inputWidth, spec.inputHeight), 0, 0, cv::INTER_AREA);
     Eigen::VectorXd labelledPixels(2 * a.keypoints.size());
     for (std::size_t k = 0; k < a.keypoints.size(); ++k) {
-      const bool known = a.keypoints[k].labeled();
-      labelledPixels(2 * k) = known ? a.keypoints[k].u : std::nan("");
-      labelledPixels(2 * k + 1) = known ? a.keypoints[k].v : std::nan("");
+      const KeypointLabel& label = a.keypoints[k];
+      s.keypoints.push_back(toInput(label.u, label.v));
+      s.labeled.push_back(label.labeled());
+      labelledPixels(2 * k) = label.labeled() ? label.u : std::nan("");
+      labelledPixels(2 * k + 1) = label.labeled() ? label.v : std::nan("");
     }
-    for (const cv::Point2f& p : projectedObjectOutline(camera, object, labelledPixels)) {
-      s.outline.emplace_back(static_cast<float>((p.x + 0.5) / toCamera - 0.5), static_cast<float>((p.y + 0.5) / toCamera - 0.5));
-    }
-    for (const KeypointLabel& k : a.keypoints) {
-      // Camera pixel centres at integers -> input pixel centres at integers.
-      s.keypoints.emplace_back(static_cast<float>((k.u + 0.5) / toCamera - 0.5), static_cast<float>((k.v + 0.5) / toCamera - 0.5));
-      s.labeled.push_back(k.labeled());
-    }
+    for (const cv::Point2f& p : projectedObjectOutline(camera, object, labelledPixels)) s.outline.push_back(toInput(p.x, p.y));
     (isValidation ? validation : train).push_back(std::move(s));
   }
   if (train.empty()) throw InputError(annotationsFile + ": no labelled training images");

@@ -66,10 +66,9 @@ TEST(ObserverAugmentation, TheOutlineIsTheCollisionBoxSeenFromTheLabelledPose) {
   ASSERT_GE(outline.size(), 4u);
   // Every corner of the box (the tag's plate) lies on the outline or inside it;
   // the keypoints (the black square's corners) lie strictly inside.
+  const Eigen::AlignedBox3d box(tag.collisionMin, tag.collisionMax);
   for (int i = 0; i < 8; ++i) {
-    const Eigen::Vector3d oP(i & 1 ? tag.collisionMax.x() : tag.collisionMin.x(), i & 2 ? tag.collisionMax.y() : tag.collisionMin.y(),
-                             i & 4 ? tag.collisionMax.z() : tag.collisionMin.z());
-    const Eigen::Vector2d uv = *camera.project(oMc.inverse() * oP);
+    const Eigen::Vector2d uv = *camera.project(oMc.inverse() * box.corner(static_cast<Eigen::AlignedBox3d::CornerType>(i)));
     EXPECT_GE(cv::pointPolygonTest(outline, cv::Point2f(uv.x(), uv.y()), true), -0.01) << "box corner " << i;
   }
   for (int k = 0; k < 4; ++k) {
