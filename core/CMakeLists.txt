@@ -13,6 +13,7 @@ add_library(hyperservo_core
   observe/observer.cpp
   observe/apriltag_observer.cpp
   observe/neural_observer.cpp
+  observe/heatmap_decoding.cpp
   observe/observer_evaluation.cpp
   render/apriltag_family.cpp
   render/image.cpp

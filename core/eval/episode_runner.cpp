@@ -60,7 +60,7 @@ EpisodeResult EpisodeRunner::run(const EpisodeSpec& spec, Controller& controller
   const Projection desired = projectPoints(camera_, spec.oMd, points_);
   DesiredObservation desiredObservation{desired.pixels, desired.depths, spec.oMd};
   if (options.observe) {
-    const std::optional<Eigen::VectorXd> seen = options.observe(spec.oMd);
+    const std::optional<Eigen::VectorXd> seen = options.observe(spec.oMd, std::nullopt);
     if (!seen) {
       // The desired image shows no object: nothing to servo to.
       result.reason = EpisodeReason::ObservationLost;
@@ -113,7 +113,7 @@ EpisodeResult EpisodeRunner::run(const EpisodeSpec& spec, Controller& controller
       break;
     }
 
-    std::optional<Eigen::VectorXd> seen = options.observe ? options.observe(oMc) : observe(current.pixels);
+    std::optional<Eigen::VectorXd> seen = options.observe ? options.observe(oMc, lastSeen) : observe(current.pixels);
     if (seen) {
       lastSeen = seen;
       lost = 0;

@@ -46,8 +46,11 @@ struct EpisodeResult {
 
 // What the controller sees at a camera pose: observed pixels (2n), or
 // nullopt when the observer finds nothing. Replaces the projection (and
-// noisePx) when set, e.g. render -> observer.
-using KeypointSource = std::function<std::optional<Eigen::VectorXd>(const Pose& oMc)>;
+// noisePx) when set, e.g. render -> observer. `previous`: the last pixels
+// found in this episode's current images (none for the desired image and
+// the first frame), for an observer that tracks.
+using KeypointSource =
+    std::function<std::optional<Eigen::VectorXd>(const Pose& oMc, const std::optional<Eigen::VectorXd>& previous)>;
 
 struct EpisodeOptions {
   double noisePx = 0.0;  // σ of Gaussian pixel noise on observed keypoints

@@ -2,6 +2,9 @@
 
 #include "util/errors.h"
 
+#include <algorithm>
+#include <cmath>
+
 namespace hyperservo {
 
 namespace nn = torch::nn;
@@ -121,6 +124,44 @@ torch::Tensor heatmapPeakPositions(const torch::Tensor& heatmaps, int stride) {
   const torch::Tensor x = (px.to(heatmaps.dtype()) + offset(at(0, -1), at(0, 1))) * stride + 0.5 * (stride - 1);
   const torch::Tensor y = (py.to(heatmaps.dtype()) + offset(at(-1, 0), at(1, 0))) * stride + 0.5 * (stride - 1);
   return torch::stack({x, y}, 2);
+}
+
+std::vector<std::vector<HeatmapPeak>> heatmapLocalPeaks(const torch::Tensor& heatmaps, int stride, double minimumValue,
+                                                        int perKeypoint) {
+  const torch::Tensor maps = heatmaps.detach().to(torch::kCPU, torch::kFloat64).contiguous();
+  const int64_t n = maps.size(0), h = maps.size(1), w = maps.size(2);
+  const auto a = maps.accessor<double, 3>();
+  std::vector<std::vector<HeatmapPeak>> all(static_cast<std::size_t>(n));
+  for (int64_t k = 0; k < n; ++k) {
+    // The map through a replicated border, as heatmapPeakPositions reads it.
+    auto logAt = [&](int64_t y, int64_t x) {
+      return std::log(std::max(a[k][std::clamp<int64_t>(y, 0, h - 1)][std::clamp<int64_t>(x, 0, w - 1)], 1e-6));
+    };
+    auto offset = [](double before, double centre, double after) {
+      const double curvature = 2 * centre - before - after;
+      return curvature > 1e-6 ? std::clamp((after - before) / (2 * curvature), -0.5, 0.5) : 0.0;
+    };
+    std::vector<HeatmapPeak>& peaks = all[static_cast<std::size_t>(k)];
+    for (int64_t y = 0; y < h; ++y)
+      for (int64_t x = 0; x < w; ++x) {
+        const double v = a[k][y][x];
+        if (v < minimumValue) continue;
+        bool isMaximum = true;
+        for (int64_t yy = std::max<int64_t>(0, y - 1); yy <= std::min(h - 1, y + 1) && isMaximum; ++yy)
+          for (int64_t xx = std::max<int64_t>(0, x - 1); xx <= std::min(w - 1, x + 1) && isMaximum; ++xx) {
+            // A plateau's first cell in scan order wins, as argmax's does.
+            const bool before = yy < y || (yy == y && xx < x);
+            isMaximum = (yy == y && xx == x) || a[k][yy][xx] < v || (a[k][yy][xx] == v && !before);
+          }
+        if (!isMaximum) continue;
+        const double centre = logAt(y, x);
+        peaks.push_back({(x + offset(logAt(y, x - 1), centre, logAt(y, x + 1))) * stride + 0.5 * (stride - 1),
+                         (y + offset(logAt(y - 1, x), centre, logAt(y + 1, x))) * stride + 0.5 * (stride - 1), v});
+      }
+    std::stable_sort(peaks.begin(), peaks.end(), [](const HeatmapPeak& l, const HeatmapPeak& r) { return l.value > r.value; });
+    if (static_cast<int>(peaks.size()) > perKeypoint) peaks.resize(static_cast<std::size_t>(std::max(0, perKeypoint)));
+  }
+  return all;
 }
 
 ObserverNetImpl::ObserverNetImpl(const ObserverSpec& spec) : spec_(spec) {

@@ -13,6 +13,7 @@
 #include <torch/torch.h>
 
 #include <string>
+#include <vector>
 
 namespace hyperservo {
 
@@ -31,6 +32,17 @@ torch::Tensor heatmapPositions(const torch::Tensor& heatmaps, int stride);
 // (exact for the Gaussian the network is trained to output). A sharpened
 // softmax snaps to cell centres (+-stride/2 pixels of error); this does not.
 torch::Tensor heatmapPeakPositions(const torch::Tensor& heatmaps, int stride);
+
+// A local maximum of one keypoint's heatmap, refined as heatmapPeakPositions
+// refines the global one; x, y in input pixels.
+struct HeatmapPeak {
+  double x = 0, y = 0, value = 0;
+};
+// For each map of `heatmaps` ([n, h, w], one image), its local maxima (over
+// the 8 neighbours) of at least `minimumValue`, strongest first, at most
+// `perKeypoint` of them.
+std::vector<std::vector<HeatmapPeak>> heatmapLocalPeaks(const torch::Tensor& heatmaps, int stride, double minimumValue,
+                                                        int perKeypoint);
 // Expected position of each heatmap under its probabilities, in input pixels
 // (pixel centres at integers): [B, n, 2] as (x, y).
 torch::Tensor expectedPositions(const torch::Tensor& probabilities, int stride);

@@ -1,6 +1,7 @@
 #include "observe/neural_observer.h"
 
 #include "nn/observer_network.h"
+#include "observe/heatmap_decoding.h"
 #include "util/errors.h"
 
 #include <opencv2/imgproc.hpp>
@@ -29,11 +30,10 @@ NeuralObserver::NeuralObserver(const std::string& modelFile, const ObjectModel& 
 NeuralObserver::~NeuralObserver() = default;
 
 Observation NeuralObserver::observe(const ObserverInput& input) {
-  Observation o;
-  const std::size_t n = object_.size();
-  o.states.assign(n, Visibility::Unlabeled);
-  o.pixels = Eigen::VectorXd::Constant(2 * n, std::numeric_limits<double>::quiet_NaN());
   if (!input.image || input.image->empty()) {
+    Observation o;
+    o.states.assign(object_.size(), Visibility::Unlabeled);
+    o.pixels = Eigen::VectorXd::Constant(2 * object_.size(), std::numeric_limits<double>::quiet_NaN());
     o.message = "the neural observer needs an image";
     return o;
   }
@@ -46,29 +46,8 @@ Observation NeuralObserver::observe(const ObserverInput& input) {
   const torch::Tensor x = torch::from_blob(small.data, {1, small.rows, small.cols, 3}, torch::kUInt8)
                               .permute({0, 3, 1, 2}).to(torch::kFloat32).div(255.0);
   const torch::Tensor h = network_->net->forward(x);
-  const torch::Tensor positions = heatmapPeakPositions(h, spec.stride)[0];  // [n, 2] input pixels
-  const torch::Tensor peaks = std::get<0>(h[0].flatten(1).max(1));   // trained to peak at 1
-  const double toCamera = static_cast<double>(image.width) / spec.inputWidth;
-  int seen = 0;
-  for (std::size_t k = 0; k < n; ++k) {
-    o.pixels(2 * k) = (positions[k][0].item<double>() + 0.5) * toCamera - 0.5;
-    o.pixels(2 * k + 1) = (positions[k][1].item<double>() + 0.5) * toCamera - 0.5;
-    if (peaks[k].item<double>() >= kMinimumPeak) {
-      o.states[k] = Visibility::Visible;
-      ++seen;
-    }
-  }
-  o.found = seen == static_cast<int>(n);
-  if (!o.found) {
-    o.message = std::to_string(n - seen) + " keypoint(s) below the confidence threshold";
-    return o;
-  }
-  const double reprojectionPx = rigidReprojectionRmsPx(camera_, object_, o.pixels);
-  if (reprojectionPx > kMaximumReprojectionPx) {
-    o.found = false;
-    o.message = "the keypoints fit no rigid view of the object (reprojection " + std::to_string(reprojectionPx) + " px)";
-  }
-  return o;
+  return decodeHeatmaps(h[0], spec.stride, static_cast<double>(image.width) / spec.inputWidth, camera_, object_,
+                        input.previousPixels);
 }
 
 }  // namespace hyperservo

@@ -22,6 +22,15 @@ class NeuralObserver : public Observer {
   // every rigid view of the object (rigidReprojectionRmsPx) is not found:
   // one keypoint on the wrong feature cannot pass as the object.
   static constexpr double kMaximumReprojectionPx = 4.0;
+  // Tracking (ObserverInput::previousPixels, 4 keypoints or more): where the
+  // strongest peaks fail, each keypoint's strongest local maxima down to
+  // kTrackingPeak within kTrackingRadiusPx (camera pixels) of its last
+  // position; the strongest set that fits a rigid view is the detection.
+  // The radius covers a step at the protocol's velocity limit (1.5 cm at
+  // 30 cm, about 30 px at f = 600) with room to spare; the rigid check and
+  // the radius together keep a distractor from passing as the object.
+  static constexpr double kTrackingPeak = 0.05;
+  static constexpr double kTrackingRadiusPx = 40.0;
 
  private:
   struct Network;

@@ -43,10 +43,12 @@ class GroundTruthObserver : public Observer {
 
 }  // namespace
 
-std::function<std::optional<Eigen::VectorXd>(const Pose& oMc)> renderAndObserve(Renderer& renderer, Observer& observer) {
-  return [&renderer, &observer](const Pose& oMc) -> std::optional<Eigen::VectorXd> {
+std::function<std::optional<Eigen::VectorXd>(const Pose& oMc, const std::optional<Eigen::VectorXd>& previous)>
+renderAndObserve(Renderer& renderer, Observer& observer) {
+  return [&renderer, &observer](const Pose& oMc,
+                                const std::optional<Eigen::VectorXd>& previous) -> std::optional<Eigen::VectorXd> {
     const RgbImage image = renderer.render(oMc);
-    const Observation seen = observer.observe({&image, oMc});
+    const Observation seen = observer.observe({&image, oMc, previous});
     if (!seen.found) return std::nullopt;
     return seen.pixels;
   };

@@ -26,6 +26,9 @@ namespace hyperservo {
 struct ObserverInput {
   const RgbImage* image = nullptr;  // the camera image, when there is one
   std::optional<Pose> oMc;          // the true camera pose, in simulation
+  // The last keypoints found of this object in this camera's stream (a servo
+  // loop's previous frames), a prior an observer may track from.
+  std::optional<Eigen::VectorXd> previousPixels;
 };
 
 struct Observation {
@@ -61,8 +64,10 @@ double rigidReprojectionRmsPx(const CameraModel& camera, const ObjectModel& obje
 
 class Renderer;
 // Keypoints as an image observer sees them (images in the servo loop): render
-// the camera pose, observe, and give the pixels when the object is found.
+// the camera pose, observe (tracking from `previous` where the observer can),
+// and give the pixels when the object is found.
 // Both references must outlive the returned function.
-std::function<std::optional<Eigen::VectorXd>(const Pose& oMc)> renderAndObserve(Renderer& renderer, Observer& observer);
+std::function<std::optional<Eigen::VectorXd>(const Pose& oMc, const std::optional<Eigen::VectorXd>& previous)>
+renderAndObserve(Renderer& renderer, Observer& observer);
 
 }  // namespace hyperservo

@@ -53,6 +53,7 @@ ServoLoopResult ServoLoop::run(const DesiredObservation& desired, const ServoLoo
   auto next = start;
   double latencySum = 0.0;
   int lost = 0;
+  std::optional<Eigen::VectorXd> lastFound;  // a tracking observer's prior
   auto finish = [&](const std::string& reason, const std::string& message) {
     result.endReason = reason;
     result.message = message;
@@ -75,7 +76,7 @@ ServoLoopResult ServoLoop::run(const DesiredObservation& desired, const ServoLoo
     }
     if (onFrame_) onFrame_(*image);
     const std::optional<Pose> truth = camera_.lastTruePose();
-    const Observation seen = observer_.observe({&*image, truth});
+    const Observation seen = observer_.observe({&*image, truth, lastFound});
     StepRecord record;
     record.step = step;
     record.sStar = desired.sStar;
@@ -91,6 +92,7 @@ ServoLoopResult ServoLoop::run(const DesiredObservation& desired, const ServoLoo
       continue;
     }
     lost = 0;
+    lastFound = seen.pixels;
     ServoState state;
     state.s = seen.pixels;
     std::optional<Pose> oMc = truth;

@@ -165,7 +165,7 @@ TEST_F(Runner, AFewMissedFramesActOnTheLastObservationMoreFail) {
   // An observer that misses every frame from step 5 on, or only frames 5-7.
   auto observerMissing = [&](int from, int to) {
     auto step = std::make_shared<int>(-1);  // the first call observes the desired pose
-    return [this, step, from, to](const Pose& oMc) -> std::optional<Eigen::VectorXd> {
+    return [this, step, from, to](const Pose& oMc, const std::optional<Eigen::VectorXd>&) -> std::optional<Eigen::VectorXd> {
       const int k = (*step)++;
       if (k >= from && k <= to) return std::nullopt;
       return projectPoints(camera, oMc, object.points()).pixels;

@@ -1,6 +1,7 @@
 #include "nn/observer_network.h"
 
 #include "data/synthetic_dataset.h"
+#include "observe/heatmap_decoding.h"
 #include "observe/neural_observer.h"
 #include "train/observer_trainer.h"
 #include "util/errors.h"
@@ -8,6 +9,7 @@
 
 #include <gtest/gtest.h>
 
+#include <array>
 #include <filesystem>
 #include <fstream>
 
@@ -111,6 +113,82 @@ TEST(HeatmapPeak, TheTrainingTargetDecodesToItsKeypointAtEitherStride) {
     EXPECT_NEAR(p[0][0][0].item<double>(), kx, 1e-6) << stride;
     EXPECT_NEAR(p[0][0][1].item<double>(), ky, 1e-6) << stride;
   }
+}
+
+// A map of Gaussian blobs (the training target's shape) at input pixels.
+torch::Tensor blobs(int rows, int cols, int stride, const std::vector<std::array<double, 3>>& xyPeak) {
+  const torch::Tensor xs = torch::arange(cols).to(torch::kFloat64) * stride + 0.5 * (stride - 1);
+  const torch::Tensor ys = torch::arange(rows).to(torch::kFloat64) * stride + 0.5 * (stride - 1);
+  torch::Tensor map = torch::zeros({rows, cols}, torch::kFloat64);
+  for (const auto& [x, y, peak] : xyPeak) {
+    map = torch::maximum(map, peak * torch::exp(-((xs.view({1, cols}) - x).pow(2) + (ys.view({rows, 1}) - y).pow(2)) /
+                                                (2 * kHeatmapSigmaPx * kHeatmapSigmaPx)));
+  }
+  return map;
+}
+
+TEST(HeatmapPeak, LocalPeaksComeStrongestFirstAndTheFirstIsTheGlobalPeak) {
+  const int stride = 4, rows = 60, cols = 80;
+  const torch::Tensor map = blobs(rows, cols, stride, {{40.3, 50.6, 0.4}, {200.7, 120.2, 0.9}, {280.0, 30.0, 0.03}});
+  const auto peaks = heatmapLocalPeaks(map.unsqueeze(0), stride, 0.05, 8);
+  ASSERT_EQ(peaks.size(), 1u);
+  ASSERT_EQ(peaks[0].size(), 2u);  // the 0.03 blob is below the minimum
+  EXPECT_NEAR(peaks[0][0].x, 200.7, 1e-6);
+  EXPECT_NEAR(peaks[0][0].y, 120.2, 1e-6);
+  EXPECT_NEAR(peaks[0][0].value, 0.9, 0.05);
+  EXPECT_NEAR(peaks[0][1].x, 40.3, 1e-6);
+  EXPECT_NEAR(peaks[0][1].y, 50.6, 1e-6);
+  const torch::Tensor global = heatmapPeakPositions(map.view({1, 1, rows, cols}), stride);
+  EXPECT_NEAR(global[0][0][0].item<double>(), peaks[0][0].x, 1e-9);
+  EXPECT_NEAR(global[0][0][1].item<double>(), peaks[0][0].y, 1e-9);
+  EXPECT_EQ(heatmapLocalPeaks(map.unsqueeze(0), stride, 0.05, 1)[0].size(), 1u);
+}
+
+TEST(HeatmapDecoding, TrackingFromTheLastKeypointsRecoversAWeakKeypointBesideAStrongerDistractor) {
+  const ObjectModel tag = ObjectModel::loadByNameOrPath("apriltag");
+  const CameraModel camera = CameraModel::defaultCamera();
+  Pose oMc = Pose::Identity();
+  oMc.linear() = Eigen::AngleAxisd(M_PI, Eigen::Vector3d::UnitX()).toRotationMatrix() *
+                 Eigen::AngleAxisd(-0.25, Eigen::Vector3d::UnitY()).toRotationMatrix();
+  oMc.translation() = Eigen::Vector3d(0.02, -0.01, 0.3);
+  const Eigen::VectorXd truth = projectPoints(camera, oMc, tag.points()).pixels;
+  const int stride = 4, rows = camera.height / 2 / stride, cols = camera.width / 2 / stride;
+  const double toCamera = 2.0;
+  auto toInput = [&](double c) { return (c + 0.5) / toCamera - 0.5; };
+  // Keypoint 0 is weak (0.1, under kMinimumPeak) and has a stronger blob 18
+  // input pixels (36 camera pixels, inside the tracking radius) away; the
+  // other three are clear.
+  std::vector<torch::Tensor> maps;
+  for (std::size_t k = 0; k < tag.size(); ++k) {
+    const double x = toInput(truth(2 * k)), y = toInput(truth(2 * k + 1));
+    maps.push_back(k == 0 ? blobs(rows, cols, stride, {{x, y, 0.1}, {x + 18, y - 2, 0.3}}) : blobs(rows, cols, stride, {{x, y, 1.0}}));
+  }
+  const torch::Tensor heatmaps = torch::stack(maps).to(torch::kFloat32);
+
+  const Observation alone = decodeHeatmaps(heatmaps, stride, toCamera, camera, tag, std::nullopt);
+  EXPECT_FALSE(alone.found);  // the distractor is the peak, and fits no rigid view
+  EXPECT_NE(alone.message.find("rigid"), std::string::npos) << alone.message;
+
+  Eigen::VectorXd previous = truth;
+  previous.array() += 6.0;  // the last frame, a few pixels off
+  const Observation tracked = decodeHeatmaps(heatmaps, stride, toCamera, camera, tag, previous);
+  ASSERT_TRUE(tracked.found) << tracked.message;
+  EXPECT_LT((tracked.pixels - truth).cwiseAbs().maxCoeff(), 0.5);
+  for (Visibility v : tracked.states) EXPECT_EQ(v, Visibility::Visible);
+
+  // A prior farther than the tracking radius is no prior.
+  previous = truth;
+  previous.array() += NeuralObserver::kTrackingRadiusPx + 10.0;
+  EXPECT_FALSE(decodeHeatmaps(heatmaps, stride, toCamera, camera, tag, previous).found);
+  // Nor is one of the wrong size.
+  EXPECT_FALSE(decodeHeatmaps(heatmaps, stride, toCamera, camera, tag, Eigen::VectorXd(truth.head(6))).found);
+
+  // A clear detection needs no prior and ignores it.
+  std::vector<torch::Tensor> clear;
+  for (std::size_t k = 0; k < tag.size(); ++k) clear.push_back(blobs(rows, cols, stride, {{toInput(truth(2 * k)), toInput(truth(2 * k + 1)), 1.0}}));
+  const Observation plain = decodeHeatmaps(torch::stack(clear).to(torch::kFloat32), stride, toCamera, camera, tag, std::nullopt);
+  ASSERT_TRUE(plain.found) << plain.message;
+  EXPECT_LT((plain.pixels - truth).cwiseAbs().maxCoeff(), 0.5);
 }
 
 TEST(ObserverTrainer, TinyRunLowersTheLossAndServesAsAnObserver) {

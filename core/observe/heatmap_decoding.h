@@ -1,0 +1,23 @@
+#pragma once
+// From a heatmap network's output to an Observation: NeuralObserver's
+// decoding, apart so that tests can drive it with heatmaps they draw.
+// Includes torch: only core's sources and tests include it.
+
+#include "observe/observer.h"
+
+#include <torch/torch.h>
+
+#include <optional>
+
+namespace hyperservo {
+
+// `heatmaps`: one image's [n, h, w] maps at `stride` input pixels per cell;
+// `toCamera`: camera pixels per input pixel. Each keypoint at its map's
+// peak, found when every peak reaches NeuralObserver::kMinimumPeak and (4
+// keypoints or more) they fit a rigid view; where they do not and
+// `previous` (the last keypoints found, camera pixels) is given, the
+// tracking step of NeuralObserver::kTrackingPeak.
+Observation decodeHeatmaps(const torch::Tensor& heatmaps, int stride, double toCamera, const CameraModel& camera,
+                           const ObjectModel& object, const std::optional<Eigen::VectorXd>& previous);
+
+}  // namespace hyperservo
