@@ -1,36 +1,40 @@
 #include "observe/heatmap_decoding.h"
 
+#include "control/pbvs_pnp.h"
 #include "nn/observer_network.h"
 #include "observe/neural_observer.h"
 
 #include <algorithm>
+#include <cmath>
 #include <limits>
 
 namespace hyperservo {
 
 namespace {
 
-// The tracking step (NeuralObserver::kTrackingPeak): sets `o` found where it succeeds.
-void trackFromPrevious(const torch::Tensor& heatmaps, int stride, const Eigen::VectorXd& previous, double toCamera,
-                       const CameraModel& camera, const ObjectModel& object, Observation& o) {
-  constexpr double kTrackingPeak = NeuralObserver::kTrackingPeak, kTrackingRadiusPx = NeuralObserver::kTrackingRadiusPx;
+// The search of NeuralObserver::kSearchPeak: each keypoint's strongest local
+// maxima (near its last position, with `previous`), the strongest set that
+// fits a plausible rigid view. Sets `o` found where it succeeds.
+void searchHypotheses(const torch::Tensor& heatmaps, int stride, const Eigen::VectorXd* previous, double toCamera,
+                      const CameraModel& camera, const ObjectModel& object, Observation& o) {
   const std::size_t n = object.size();
-  const std::vector<std::vector<HeatmapPeak>> peaks = heatmapLocalPeaks(heatmaps, stride, kTrackingPeak, 64);
-  // Each keypoint's hypotheses near its last position, in camera pixels.
-  std::vector<std::vector<std::pair<Eigen::Vector2d, double>>> near(n);
+  const std::vector<std::vector<HeatmapPeak>> peaks = heatmapLocalPeaks(heatmaps, stride, NeuralObserver::kSearchPeak, 64);
+  // Each keypoint's hypotheses, in camera pixels.
+  std::vector<std::vector<std::pair<Eigen::Vector2d, double>>> hypotheses(n);
   for (std::size_t k = 0; k < n; ++k) {
     for (const HeatmapPeak& p : peaks[k]) {
       const Eigen::Vector2d uv((p.x + 0.5) * toCamera - 0.5, (p.y + 0.5) * toCamera - 0.5);
-      if ((uv - previous.segment<2>(2 * k)).norm() <= kTrackingRadiusPx && near[k].size() < 3) near[k].emplace_back(uv, p.value);
+      const bool near = !previous || (uv - previous->segment<2>(2 * k)).norm() <= NeuralObserver::kTrackingRadiusPx;
+      if (near && hypotheses[k].size() < 3) hypotheses[k].emplace_back(uv, p.value);
     }
-    if (near[k].empty()) return;  // keep the untracked message
+    if (hypotheses[k].empty()) return;  // keep the message of the strongest peaks
   }
   // Every set of one hypothesis per keypoint (at most 3^n), the strongest first.
   std::vector<std::vector<std::size_t>> sets(1, std::vector<std::size_t>(n, 0));
   for (std::size_t k = 0; k < n; ++k) {
     std::vector<std::vector<std::size_t>> more;
     for (const auto& set : sets)
-      for (std::size_t i = 0; i < near[k].size(); ++i) {
+      for (std::size_t i = 0; i < hypotheses[k].size(); ++i) {
         more.push_back(set);
         more.back()[k] = i;
       }
@@ -38,20 +42,26 @@ void trackFromPrevious(const torch::Tensor& heatmaps, int stride, const Eigen::V
   }
   auto strength = [&](const std::vector<std::size_t>& set) {
     double sum = 0;
-    for (std::size_t k = 0; k < n; ++k) sum += near[k][set[k]].second;
+    for (std::size_t k = 0; k < n; ++k) sum += hypotheses[k][set[k]].second;
     return sum;
   };
   std::stable_sort(sets.begin(), sets.end(), [&](const auto& l, const auto& r) { return strength(l) > strength(r); });
+  const double minimumViewCosine = std::cos(NeuralObserver::kMaximumSearchViewAngleRad);
   for (const auto& set : sets) {
     Eigen::VectorXd pixels(2 * n);
-    for (std::size_t k = 0; k < n; ++k) pixels.segment<2>(2 * k) = near[k][set[k]].first;
-    if (rigidReprojectionRmsPx(camera, object, pixels) <= NeuralObserver::kMaximumReprojectionPx) {
-      o.found = true;
-      o.pixels = pixels;
-      o.states.assign(n, Visibility::Visible);
-      o.message.clear();
-      return;
+    for (std::size_t k = 0; k < n; ++k) pixels.segment<2>(2 * k) = hypotheses[k][set[k]].first;
+    const std::optional<Pose> cMo = estimateObjectPose(camera, object, pixels);
+    if (!cMo || rigidReprojectionRmsPx(camera, object, pixels, *cMo) > NeuralObserver::kMaximumReprojectionPx) continue;
+    if (!previous) {
+      // The angle between the line of sight and the object's z axis (up from its table).
+      const Eigen::Vector3d up = cMo->linear().col(2), towards = cMo->translation().normalized();
+      if (std::abs(up.dot(towards)) < minimumViewCosine) continue;
     }
+    o.found = true;
+    o.pixels = pixels;
+    o.states.assign(n, Visibility::Visible);
+    o.message.clear();
+    return;
   }
 }
 
@@ -84,8 +94,9 @@ Observation decodeHeatmaps(const torch::Tensor& heatmaps, int stride, double toC
       o.message = "the keypoints fit no rigid view of the object (reprojection " + std::to_string(reprojectionPx) + " px)";
     }
   }
-  if (!o.found && previous && n >= 4 && previous->size() == static_cast<Eigen::Index>(2 * n) && previous->allFinite()) {
-    trackFromPrevious(heatmaps, stride, *previous, toCamera, camera, object, o);
+  if (!o.found && n >= 4) {
+    const bool usable = previous && previous->size() == static_cast<Eigen::Index>(2 * n) && previous->allFinite();
+    searchHypotheses(heatmaps, stride, usable ? &*previous : nullptr, toCamera, camera, object, o);
   }
   return o;
 }

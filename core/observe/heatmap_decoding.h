@@ -16,7 +16,7 @@ namespace hyperservo {
 // peak, found when every peak reaches NeuralObserver::kMinimumPeak and (4
 // keypoints or more) they fit a rigid view; where they do not and
 // `previous` (the last keypoints found, camera pixels) is given, the
-// tracking step of NeuralObserver::kTrackingPeak.
+// search of NeuralObserver::kSearchPeak (a tracking step near `previous`).
 Observation decodeHeatmaps(const torch::Tensor& heatmaps, int stride, double toCamera, const CameraModel& camera,
                            const ObjectModel& object, const std::optional<Eigen::VectorXd>& previous);
 

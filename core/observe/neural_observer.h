@@ -22,15 +22,20 @@ class NeuralObserver : public Observer {
   // every rigid view of the object (rigidReprojectionRmsPx) is not found:
   // one keypoint on the wrong feature cannot pass as the object.
   static constexpr double kMaximumReprojectionPx = 4.0;
-  // Tracking (ObserverInput::previousPixels, 4 keypoints or more): where the
-  // strongest peaks fail, each keypoint's strongest local maxima down to
-  // kTrackingPeak within kTrackingRadiusPx (camera pixels) of its last
-  // position; the strongest set that fits a rigid view is the detection.
+  // With 4 or more keypoints, where the strongest peaks fail: a search among
+  // each keypoint's strongest local maxima down to kSearchPeak; the strongest
+  // set that fits a rigid view is the detection. With a prior
+  // (ObserverInput::previousPixels: tracking) only maxima within
+  // kTrackingRadiusPx (camera pixels) of each keypoint's last position count;
+  // without one, only views within kMaximumSearchViewAngleRad of the
+  // object's z axis (the camera above its table), where every false set on
+  // held-out unseen renders was a grazing view (over 58 degrees) and every
+  // true one within 31 degrees.
   // The radius covers a step at the protocol's velocity limit (1.5 cm at
-  // 30 cm, about 30 px at f = 600) with room to spare; the rigid check and
-  // the radius together keep a distractor from passing as the object.
-  static constexpr double kTrackingPeak = 0.05;
+  // 30 cm, about 30 px at f = 600) with room to spare.
+  static constexpr double kSearchPeak = 0.05;
   static constexpr double kTrackingRadiusPx = 40.0;
+  static constexpr double kMaximumSearchViewAngleRad = 50.0 * 3.14159265358979323846 / 180.0;
 
  private:
   struct Network;

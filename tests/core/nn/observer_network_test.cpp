@@ -144,51 +144,83 @@ TEST(HeatmapPeak, LocalPeaksComeStrongestFirstAndTheFirstIsTheGlobalPeak) {
   EXPECT_EQ(heatmapLocalPeaks(map.unsqueeze(0), stride, 0.05, 1)[0].size(), 1u);
 }
 
-TEST(HeatmapDecoding, TrackingFromTheLastKeypointsRecoversAWeakKeypointBesideAStrongerDistractor) {
-  const ObjectModel tag = ObjectModel::loadByNameOrPath("apriltag");
-  const CameraModel camera = CameraModel::defaultCamera();
+// The tag seen from `tiltRad` off its z axis, 30 cm away.
+Eigen::VectorXd tagPixels(const ObjectModel& tag, const CameraModel& camera, double tiltRad) {
   Pose oMc = Pose::Identity();
-  oMc.linear() = Eigen::AngleAxisd(M_PI, Eigen::Vector3d::UnitX()).toRotationMatrix() *
-                 Eigen::AngleAxisd(-0.25, Eigen::Vector3d::UnitY()).toRotationMatrix();
-  oMc.translation() = Eigen::Vector3d(0.02, -0.01, 0.3);
-  const Eigen::VectorXd truth = projectPoints(camera, oMc, tag.points()).pixels;
-  const int stride = 4, rows = camera.height / 2 / stride, cols = camera.width / 2 / stride;
-  const double toCamera = 2.0;
-  auto toInput = [&](double c) { return (c + 0.5) / toCamera - 0.5; };
-  // Keypoint 0 is weak (0.1, under kMinimumPeak) and has a stronger blob 18
-  // input pixels (36 camera pixels, inside the tracking radius) away; the
-  // other three are clear.
-  std::vector<torch::Tensor> maps;
-  for (std::size_t k = 0; k < tag.size(); ++k) {
-    const double x = toInput(truth(2 * k)), y = toInput(truth(2 * k + 1));
-    maps.push_back(k == 0 ? blobs(rows, cols, stride, {{x, y, 0.1}, {x + 18, y - 2, 0.3}}) : blobs(rows, cols, stride, {{x, y, 1.0}}));
-  }
-  const torch::Tensor heatmaps = torch::stack(maps).to(torch::kFloat32);
+  oMc.linear() = Eigen::AngleAxisd(tiltRad, Eigen::Vector3d::UnitX()).toRotationMatrix() *
+                 Eigen::AngleAxisd(M_PI, Eigen::Vector3d::UnitX()).toRotationMatrix();
+  oMc.translation() = tag.centroid() - 0.3 * oMc.linear().col(2);  // looking at the centroid
+  return projectPoints(camera, oMc, tag.points()).pixels;
+}
 
-  const Observation alone = decodeHeatmaps(heatmaps, stride, toCamera, camera, tag, std::nullopt);
-  EXPECT_FALSE(alone.found);  // the distractor is the peak, and fits no rigid view
-  EXPECT_NE(alone.message.find("rigid"), std::string::npos) << alone.message;
+struct TagHeatmaps {
+  static constexpr int stride = 4;
+  static constexpr double toCamera = 2.0;
+  CameraModel camera = CameraModel::defaultCamera();
+  int rows = camera.height / 2 / stride, cols = camera.width / 2 / stride;
+  double toInput(double c) const { return (c + 0.5) / toCamera - 0.5; }
+  // One Gaussian per keypoint at `pixels` (camera), of height `peak`, plus
+  // `extra` blobs (input pixels, relative to keypoint 0) on keypoint 0's map.
+  torch::Tensor draw(const Eigen::VectorXd& pixels, double peak, const std::vector<std::array<double, 3>>& extra = {}) const {
+    std::vector<torch::Tensor> maps;
+    for (Eigen::Index k = 0; k < pixels.size() / 2; ++k) {
+      const double x = toInput(pixels(2 * k)), y = toInput(pixels(2 * k + 1));
+      std::vector<std::array<double, 3>> here{{x, y, k == 0 ? peak : 1.0}};
+      if (k == 0)
+        for (const auto& [dx, dy, h] : extra) here.push_back({x + dx, y + dy, h});
+      maps.push_back(blobs(rows, cols, stride, here));
+    }
+    return torch::stack(maps).to(torch::kFloat32);
+  }
+};
+
+TEST(HeatmapDecoding, AWeakKeypointBesideAStrongerDistractorIsFoundByTheRigidSearch) {
+  const ObjectModel tag = ObjectModel::loadByNameOrPath("apriltag");
+  const TagHeatmaps maps;
+  const Eigen::VectorXd truth = tagPixels(tag, maps.camera, 0.25);
+  // Keypoint 0 is weak (0.1, under kMinimumPeak) and has a stronger blob 18
+  // input pixels (36 camera pixels, inside the tracking radius) away, which
+  // is its map's peak; the other three are clear.
+  const torch::Tensor heatmaps = maps.draw(truth, 0.1, {{18, -2, 0.3}});
+  auto decode = [&](const std::optional<Eigen::VectorXd>& previous) {
+    return decodeHeatmaps(heatmaps, TagHeatmaps::stride, TagHeatmaps::toCamera, maps.camera, tag, previous);
+  };
+  const Observation alone = decode(std::nullopt);
+  ASSERT_TRUE(alone.found) << alone.message;
+  EXPECT_LT((alone.pixels - truth).cwiseAbs().maxCoeff(), 0.5);
+  for (Visibility v : alone.states) EXPECT_EQ(v, Visibility::Visible);
 
   Eigen::VectorXd previous = truth;
-  previous.array() += 6.0;  // the last frame, a few pixels off
-  const Observation tracked = decodeHeatmaps(heatmaps, stride, toCamera, camera, tag, previous);
+  previous.array() += 6.0;  // the last frame, a few pixels off: tracking
+  const Observation tracked = decode(previous);
   ASSERT_TRUE(tracked.found) << tracked.message;
   EXPECT_LT((tracked.pixels - truth).cwiseAbs().maxCoeff(), 0.5);
-  for (Visibility v : tracked.states) EXPECT_EQ(v, Visibility::Visible);
-
-  // A prior farther than the tracking radius is no prior.
+  // A prior farther than the tracking radius: the object moved away from it.
   previous = truth;
   previous.array() += NeuralObserver::kTrackingRadiusPx + 10.0;
-  EXPECT_FALSE(decodeHeatmaps(heatmaps, stride, toCamera, camera, tag, previous).found);
-  // Nor is one of the wrong size.
-  EXPECT_FALSE(decodeHeatmaps(heatmaps, stride, toCamera, camera, tag, Eigen::VectorXd(truth.head(6))).found);
+  EXPECT_FALSE(decode(previous).found);
+  // A prior of the wrong size is no prior.
+  EXPECT_TRUE(decode(Eigen::VectorXd(truth.head(6))).found);
+  // Without the weak peak there is nothing to find.
+  const Observation none = decodeHeatmaps(maps.draw(truth, 0.0, {{18, -2, 0.3}}), TagHeatmaps::stride, TagHeatmaps::toCamera,
+                                          maps.camera, tag, std::nullopt);
+  EXPECT_FALSE(none.found);
+  EXPECT_NE(none.message.find("rigid"), std::string::npos) << none.message;
+}
 
-  // A clear detection needs no prior and ignores it.
-  std::vector<torch::Tensor> clear;
-  for (std::size_t k = 0; k < tag.size(); ++k) clear.push_back(blobs(rows, cols, stride, {{toInput(truth(2 * k)), toInput(truth(2 * k + 1)), 1.0}}));
-  const Observation plain = decodeHeatmaps(torch::stack(clear).to(torch::kFloat32), stride, toCamera, camera, tag, std::nullopt);
-  ASSERT_TRUE(plain.found) << plain.message;
-  EXPECT_LT((plain.pixels - truth).cwiseAbs().maxCoeff(), 0.5);
+TEST(HeatmapDecoding, TheSearchBelievesNoGrazingViewTheStrongestPeaksAreBelieved) {
+  const ObjectModel tag = ObjectModel::loadByNameOrPath("apriltag");
+  const TagHeatmaps maps;
+  const double grazing = NeuralObserver::kMaximumSearchViewAngleRad + 0.15;
+  const Eigen::VectorXd steep = tagPixels(tag, maps.camera, grazing);
+  auto decode = [&](const torch::Tensor& h, const std::optional<Eigen::VectorXd>& previous = std::nullopt) {
+    return decodeHeatmaps(h, TagHeatmaps::stride, TagHeatmaps::toCamera, maps.camera, tag, previous);
+  };
+  EXPECT_TRUE(decode(maps.draw(steep, 1.0)).found);          // clear peaks
+  EXPECT_FALSE(decode(maps.draw(steep, 0.1)).found);         // a weak one, searched
+  EXPECT_TRUE(decode(maps.draw(steep, 0.1), steep).found);   // ... or tracked
+  const Eigen::VectorXd moderate = tagPixels(tag, maps.camera, NeuralObserver::kMaximumSearchViewAngleRad - 0.15);
+  EXPECT_TRUE(decode(maps.draw(moderate, 0.1)).found);
 }
 
 TEST(ObserverTrainer, TinyRunLowersTheLossAndServesAsAnObserver) {
