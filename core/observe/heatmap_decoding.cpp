@@ -19,17 +19,19 @@ void searchHypotheses(const torch::Tensor& heatmaps, int stride, const Eigen::Ve
                       const CameraModel& camera, const ObjectModel& object, Observation& o) {
   const std::size_t n = object.size();
   const std::vector<std::vector<HeatmapPeak>> peaks = heatmapLocalPeaks(heatmaps, stride, NeuralObserver::kSearchPeak, 64);
-  // Each keypoint's hypotheses, in camera pixels.
+  // Each keypoint's hypotheses, in camera pixels: few enough that the sets
+  // to check stay at most 3^5 = 243 PnP solutions (2^8 for 6 to 8 keypoints).
+  const std::size_t perKeypoint = n <= 5 ? 3 : n <= 8 ? 2 : 1;
   std::vector<std::vector<std::pair<Eigen::Vector2d, double>>> hypotheses(n);
   for (std::size_t k = 0; k < n; ++k) {
     for (const HeatmapPeak& p : peaks[k]) {
       const Eigen::Vector2d uv((p.x + 0.5) * toCamera - 0.5, (p.y + 0.5) * toCamera - 0.5);
       const bool near = !previous || (uv - previous->segment<2>(2 * k)).norm() <= NeuralObserver::kTrackingRadiusPx;
-      if (near && hypotheses[k].size() < 3) hypotheses[k].emplace_back(uv, p.value);
+      if (near && hypotheses[k].size() < perKeypoint) hypotheses[k].emplace_back(uv, p.value);
     }
     if (hypotheses[k].empty()) return;  // keep the message of the strongest peaks
   }
-  // Every set of one hypothesis per keypoint (at most 3^n), the strongest first.
+  // Every set of one hypothesis per keypoint, the strongest first.
   std::vector<std::vector<std::size_t>> sets(1, std::vector<std::size_t>(n, 0));
   for (std::size_t k = 0; k < n; ++k) {
     std::vector<std::vector<std::size_t>> more;

@@ -23,14 +23,15 @@ class NeuralObserver : public Observer {
   // one keypoint on the wrong feature cannot pass as the object.
   static constexpr double kMaximumReprojectionPx = 4.0;
   // With 4 or more keypoints, where the strongest peaks fail: a search among
-  // each keypoint's strongest local maxima down to kSearchPeak; the strongest
+  // each keypoint's strongest local maxima (3, or fewer for objects of more
+  // than 5 keypoints) down to kSearchPeak; the strongest
   // set that fits a rigid view is the detection. With a prior
   // (ObserverInput::previousPixels: tracking) only maxima within
   // kTrackingRadiusPx (camera pixels) of each keypoint's last position count;
   // without one, only views within kMaximumSearchViewAngleRad of the
-  // object's z axis (the camera above its table), where every false set on
-  // held-out unseen renders was a grazing view (over 58 degrees) and every
-  // true one within 31 degrees.
+  // object's z axis (the camera above its table): on 300 unseen renders kept
+  // for this choice, every false set was a grazing view (58 degrees or more)
+  // and every true one within 31 degrees.
   // The radius covers a step at the protocol's velocity limit (1.5 cm at
   // 30 cm, about 30 px at f = 600) with room to spare.
   static constexpr double kSearchPeak = 0.05;
