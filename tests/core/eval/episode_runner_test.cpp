@@ -153,6 +153,28 @@ TEST_F(Runner, NoiseIsSeededPerEpisode) {
   EXPECT_LT(noise, 10.0);
 }
 
+TEST_F(Runner, TheObserverIsGivenTheLastKeypointsFoundOfTheCurrentImages) {
+  EpisodeRunner runner(object, camera, protocol);
+  PbvsController pbvs(0.4);
+  // Records each call's prior; misses the frame of step 3.
+  std::vector<std::optional<Eigen::VectorXd>> priors, answers;
+  EpisodeOptions options;
+  options.observe = [&](const Pose& oMc, const std::optional<Eigen::VectorXd>& previous) -> std::optional<Eigen::VectorXd> {
+    priors.push_back(previous);
+    std::optional<Eigen::VectorXd> seen = projectPoints(camera, oMc, object.points()).pixels;
+    if (answers.size() == 4) seen.reset();  // call 0 is the desired image, call k + 1 step k
+    answers.push_back(seen);
+    return seen;
+  };
+  ASSERT_TRUE(runner.run(easyEpisode(), pbvs, options).success);
+  ASSERT_GT(priors.size(), 6u);
+  EXPECT_FALSE(priors[0]);  // the desired image
+  EXPECT_FALSE(priors[1]);  // the first frame: the desired keypoints are no prior for it
+  EXPECT_TRUE(priors[2] && answers[1] && priors[2]->isApprox(*answers[1]));
+  EXPECT_TRUE(priors[4] && priors[4]->isApprox(*answers[3]));
+  EXPECT_TRUE(priors[5] && priors[5]->isApprox(*answers[3]));  // over the missed frame, the last one found
+}
+
 }  // namespace
 }  // namespace hyperservo
 
