@@ -11,6 +11,10 @@
 
 #include <gtest/gtest.h>
 
+#include <memory>
+#include <optional>
+#include <vector>
+
 namespace hyperservo {
 namespace {
 
@@ -36,6 +40,23 @@ struct Rig {
   }
 };
 
+// An observer that records what each frame was given and what it found.
+class RecordingObserver : public Observer {
+ public:
+  explicit RecordingObserver(std::unique_ptr<Observer> inner) : inner_(std::move(inner)) {}
+  std::string name() const override { return inner_->name(); }
+  Observation observe(const ObserverInput& input) override {
+    priors.push_back(input.previousPixels);
+    Observation seen = inner_->observe(input);
+    found.push_back(seen.found ? std::optional<Eigen::VectorXd>(seen.pixels) : std::nullopt);
+    return seen;
+  }
+  std::vector<std::optional<Eigen::VectorXd>> priors, found;
+
+ private:
+  std::unique_ptr<Observer> inner_;
+};
+
 TEST(ServoLoop, AnEpisodeThroughTheEmulatorConverges) {
   Rig rig;
   UrEmulator emulator(rig.emulatorOptions());
@@ -43,12 +64,21 @@ TEST(ServoLoop, AnEpisodeThroughTheEmulatorConverges) {
   UrDriver robot(rig.driverFor(emulator));
   robot.connect();
   auto camera = makeCameraSource("sim", rig.camera, SimulatedCameraSetup{&robot, rig.object, rig.cell, SceneStyle{"lab", 1, {}}});
-  auto observer = makeObserver("apriltag", rig.object, rig.camera);
+  RecordingObserver observer(makeObserver("apriltag", rig.object, rig.camera));
   auto controller = makeController("pbvs", {rig.camera, rig.object, 1.0});
-  ServoLoop loop(robot, *camera, *observer, *controller, rig.object, rig.camera);
+  ServoLoop loop(robot, *camera, observer, *controller, rig.object, rig.camera);
   const ServoLoopResult r = loop.run(desiredFromPose(rig.object, rig.camera, rig.oMd), ServoLoopOptions{});
   EXPECT_TRUE(r.converged) << r.endReason << ": " << r.message;
   EXPECT_GT(r.steps, 5);
+  // Each frame is given the keypoints last found, a tracking observer's prior.
+  ASSERT_GT(observer.priors.size(), 5u);
+  EXPECT_FALSE(observer.priors[0]);
+  std::optional<Eigen::VectorXd> last;
+  for (std::size_t i = 0; i < observer.priors.size(); ++i) {
+    EXPECT_EQ(observer.priors[i].has_value(), last.has_value()) << i;
+    if (observer.priors[i] && last) EXPECT_TRUE(observer.priors[i]->isApprox(*last)) << i;
+    if (observer.found[i]) last = observer.found[i];
+  }
   const Pose oMcFinal = rig.cell.cameraInObject(emulator.arm().state().bMe);
   const PoseError error = poseError(rig.oMd, oMcFinal);
   EXPECT_LT(error.teCm, 1.0);
