@@ -12,6 +12,9 @@ namespace hyperservo {
 
 namespace {
 
+// An input pixel (the network's resized image) in camera pixels.
+double toCameraPixel(double input, double toCamera) { return (input + 0.5) * toCamera - 0.5; }
+
 // The search of NeuralObserver::kSearchPeak: each keypoint's strongest local
 // maxima (near its last position, with `previous`), the strongest set that
 // fits a plausible rigid view. Sets `o` found where it succeeds.
@@ -25,7 +28,7 @@ void searchHypotheses(const torch::Tensor& heatmaps, int stride, const Eigen::Ve
   std::vector<std::vector<std::pair<Eigen::Vector2d, double>>> hypotheses(n);
   for (std::size_t k = 0; k < n; ++k) {
     for (const HeatmapPeak& p : peaks[k]) {
-      const Eigen::Vector2d uv((p.x + 0.5) * toCamera - 0.5, (p.y + 0.5) * toCamera - 0.5);
+      const Eigen::Vector2d uv(toCameraPixel(p.x, toCamera), toCameraPixel(p.y, toCamera));
       const bool near = !previous || (uv - previous->segment<2>(2 * k)).norm() <= NeuralObserver::kTrackingRadiusPx;
       if (near && hypotheses[k].size() < perKeypoint) hypotheses[k].emplace_back(uv, p.value);
     }
@@ -79,8 +82,8 @@ Observation decodeHeatmaps(const torch::Tensor& heatmaps, int stride, double toC
   const torch::Tensor peaks = std::get<0>(heatmaps.flatten(1).max(1));   // trained to peak at 1
   int seen = 0;
   for (std::size_t k = 0; k < n; ++k) {
-    o.pixels(2 * k) = (positions[k][0].item<double>() + 0.5) * toCamera - 0.5;
-    o.pixels(2 * k + 1) = (positions[k][1].item<double>() + 0.5) * toCamera - 0.5;
+    o.pixels(2 * k) = toCameraPixel(positions[k][0].item<double>(), toCamera);
+    o.pixels(2 * k + 1) = toCameraPixel(positions[k][1].item<double>(), toCamera);
     if (peaks[k].item<double>() >= NeuralObserver::kMinimumPeak) {
       o.states[k] = Visibility::Visible;
       ++seen;
