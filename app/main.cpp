@@ -49,6 +49,7 @@ void printUsage() {
       "           [--iterations 500] [--nc-batch 512] [--no-batch 2] [--e2e-batch 1] [--lr 1e-4] [--beta 0.5]\n"
       "           [--e2e-weight 1] [--no-weight 1] [--nc-weight 1] [--teacher NAME] [--nc-loss mse|relative]\n"
       "           [--controller-lr 1e-5] [--nc-rehearsal-steps 10000] [--e2e-controller-share 1] [--count N]\n"
+      "           [--motion-label-batch 0 (labels from the robot's motion per L_NO batch)]\n"
       "           [--backgrounds DIR] [--background-photos DIR]\n"
       "           --out RUN_DIR [--resume] [--progress jsonl]\n"
       "  info MODEL [--json]    architecture, parameter counts, object, camera, training command\n"

@@ -120,6 +120,7 @@ int runTrainE2e(int argc, char** argv, const std::string& command) {
   config.e2eControllerShare = args.number("--e2e-controller-share", config.e2eControllerShare, 0.0, 1.0);
   config.annotationCount = static_cast<int>(args.integer("--count", 0, 0, 100000000));
   config.ncRehearsalSteps = static_cast<int>(args.integer("--nc-rehearsal-steps", config.ncRehearsalSteps, 0, 100000000));
+  config.motionLabelBatch = static_cast<int>(args.integer("--motion-label-batch", config.motionLabelBatch, 0, 64));
   config.scriptPort = static_cast<int>(args.integer("--script-port", 30002, 1, 65535));
   config.seed = static_cast<std::uint64_t>(args.integer("--seed", static_cast<long long>(config.seed), 0, 1LL << 62));
   config.threads = static_cast<int>(args.integer("--threads", 0, 0, 1024));
@@ -138,10 +139,15 @@ int runTrainE2e(int argc, char** argv, const std::string& command) {
   const E2eTrainResult result = trainEndToEnd(
       config,
       [&](const E2eEpochLog& e) {
-        const nlohmann::json j = {{"event", "epoch"}, {"epoch", e.epoch}, {"epochs", e.epochs}, {"loss", e.lossNc + e.lossNo + e.lossE2e},
+        nlohmann::json j = {{"event", "epoch"}, {"epoch", e.epoch}, {"epochs", e.epochs}, {"loss", e.lossNc + e.lossNo + e.lossE2e},
                                   {"loss_nc", e.lossNc}, {"loss_no", e.lossNo}, {"loss_e2e", e.lossE2e},
                                   {"validation_e2e", e.validationE2e}, {"collect_success_rate", e.collectSuccessRate},
                                   {"pairs", e.pairs}, {"wall_s", e.wallSeconds}};
+        if (config.motionLabelBatch > 0) {
+          j["motion_labels"] = {{"episodes", e.motionLabelledEpisodes}, {"tried", e.motionLabelTries},
+                                {"frames", e.motionLabelledFrames}, {"error_px", e.motionLabelErrorPx},
+                                {"observer_error_px", e.motionLabelObserverErrorPx}};
+        }
         if (reporter.jsonLines()) {
           reporter.event(j);
         } else {
@@ -150,6 +156,11 @@ int runTrainE2e(int argc, char** argv, const std::string& command) {
             std::fprintf(stderr, "\nepoch %d/%d  L_NC %.3g  L_NO %.3g  L_E2E %.3g  validation E2E %.3g  collection SR %.0f %%  (%.0f s)%s\n",
                          e.epoch, e.epochs, e.lossNc, e.lossNo, e.lossE2e, e.validationE2e, 100.0 * e.collectSuccessRate,
                          e.wallSeconds, e.best ? "  best" : "");
+            if (config.motionLabelBatch > 0) {
+              std::fprintf(stderr, "  labels from motion: %d of %d episodes, %ld frames, %.2f px from the truth (detections %.2f px)\n",
+                           e.motionLabelledEpisodes, e.motionLabelTries, e.motionLabelledFrames, e.motionLabelErrorPx,
+                           e.motionLabelObserverErrorPx);
+            }
           }
         }
         return !InterruptGuard::requested();

@@ -36,6 +36,7 @@ add_library(hyperservo_core
   train/observer_augmentation.cpp
   train/observer_loss.cpp
   train/e2e_trainer.cpp
+  train/motion_labels.cpp
   robot/robot.cpp
   robot/ur5_kinematics.cpp
   robot/simulated_ur5.cpp

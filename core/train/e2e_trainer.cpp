@@ -9,12 +9,14 @@
 #include "nn/torch_networks.h"
 #include "render/renderer.h"
 #include "render/scene.h"
+#include "observe/heatmap_decoding.h"
 #include "observe/observer.h"
 #include "robot/camera_source.h"
 #include "robot/servo_loop.h"
 #include "robot/sim_robot.h"
 #include "robot/ur_driver.h"
 #include "robot/workcell.h"
+#include "train/motion_labels.h"
 #include "train/observer_loss.h"
 #include "train/optimizer_checkpoint.h"
 #include "util/errors.h"
@@ -74,6 +76,10 @@ struct IntegratedModel {
     return torch::stack({(u - camera.cx) / camera.fx, (v - camera.cy) / camera.fy}, 2).flatten(1);
   }
 
+  // What the neural observer finds in one input-size image (its decoding and
+  // rigid check), tracking from `previous` where given.
+  Observation observe(const cv::Mat& inputImage, const ObjectModel& object, const std::optional<Eigen::VectorXd>& previous);
+
   // V for (current, desired) image pairs: [B,3,H,W] each -> [B, 6].
   torch::Tensor velocity(const torch::Tensor& current, const torch::Tensor& desired) {
     const torch::Tensor both = keypoints(torch::cat({current, desired}, 0));
@@ -121,6 +127,12 @@ struct E2ePair {
   bool validation = false;
 };
 
+Observation IntegratedModel::observe(const cv::Mat& inputImage, const ObjectModel& object,
+                                     const std::optional<Eigen::VectorXd>& previous) {
+  torch::NoGradGuard noGrad;
+  return decodeHeatmaps(observer->forward(toTensor({&inputImage}))[0], spec.stride, toCamera, camera, object, previous);
+}
+
 // The DAgger policy: the teacher with probability beta per step, else the
 // learner (the integrated model as the Eigen NC, on the observer's keypoints
 // on the robot, on true keypoints in the rehearsal).
@@ -151,13 +163,15 @@ class CollectionObserver : public Observer {
       : neural_(std::move(neural)), truth_(std::move(truth)) {}
   std::string name() const override { return "neural (truth where it finds nothing)"; }
   Observation observe(const ObserverInput& input) override {
-    Observation seen = neural_->observe(input);
-    if (!seen.found && input.oMc) seen = truth_->observe(input);
-    return seen;
+    lastNeural_ = neural_->observe(input);
+    if (!lastNeural_.found && input.oMc) return truth_->observe(input);
+    return lastNeural_;
   }
+  const Observation& lastNeural() const { return lastNeural_; }
 
  private:
   std::unique_ptr<Observer> neural_, truth_;
+  Observation lastNeural_;
 };
 
 double gradientNorm(const std::vector<torch::Tensor>& parameters) {
@@ -227,7 +241,7 @@ E2eTrainResult trainEndToEnd(const E2eTrainConfig& config, const std::function<b
       {"learning_rate", config.learningRate},      {"controller_learning_rate", config.controllerLearningRate},
       {"beta0", config.beta0},                     {"beta_decay", config.betaDecay},
       {"teacher", teacherName},                     {"nc_rehearsal_steps", config.ncRehearsalSteps},
-      {"nc_loss", ncLoss},                         {"background_photos", config.backgroundPhotos.size()},
+      {"nc_loss", ncLoss},                         {"motion_label_batch", config.motionLabelBatch},                         {"background_photos", config.backgroundPhotos.size()},
       {"seed", config.seed},                       {"command", config.command}};
 
   E2eTrainResult result;
@@ -253,6 +267,7 @@ E2eTrainResult trainEndToEnd(const E2eTrainConfig& config, const std::function<b
   std::vector<float> ncStar, ncCurrent, ncLabel;
   std::vector<cv::Mat> desiredImages;
   std::deque<E2ePair> pairs;
+  std::deque<ObserverSample> motionLabelled;  // frames labelled from the robot's motion (training episodes only)
   const int inputs = 2 * static_cast<int>(config.object.size());
   EpisodeSampler sampler(config.object, config.camera, config.protocol, config.seed);
   const ControllerContext teacherContext{config.camera, config.object, config.teacherLambda,
@@ -288,6 +303,34 @@ E2eTrainResult trainEndToEnd(const E2eTrainConfig& config, const std::function<b
     model.observer->eval();
     int episodes = 0, successes = 0, emptyEpisodes = 0;
     long collected = 0;
+    double motionLabelErrorSum = 0.0, motionObserverErrorSum = 0.0;
+    long motionLabelErrorCount = 0, motionObserverErrorCount = 0;
+    // Labels from motion for one episode's frames (truth: the keypoints at
+    // the true poses, only to report how good the labels are).
+    auto labelEpisode = [&](const std::vector<MotionLabelFrame>& frames, const std::vector<cv::Mat>& images,
+                            const std::vector<Eigen::VectorXd>& truth) {
+      ++entry.motionLabelTries;
+      const MotionLabels labels = labelFromMotion(config.camera, config.object, frames);
+      if (!labels.found) return;
+      ++entry.motionLabelledEpisodes;
+      for (std::size_t i = 0; i < frames.size(); ++i) {
+        const Eigen::VectorXd& p = labels.pixels[i];
+        const bool truthKnown = truth[i].size() == p.size() && truth[i].allFinite();
+        for (Eigen::Index k = 0; truthKnown && 2 * k + 1 < p.size(); ++k) {
+          if (std::isfinite(p(2 * k))) {
+            motionLabelErrorSum += (p.segment<2>(2 * k) - truth[i].segment<2>(2 * k)).norm();
+            ++motionLabelErrorCount;
+          }
+          if (frames[i].observed) {
+            motionObserverErrorSum += (frames[i].observed->segment<2>(2 * k) - truth[i].segment<2>(2 * k)).norm();
+            ++motionObserverErrorCount;
+          }
+        }
+        if (!p.array().isFinite().any()) continue;
+        motionLabelled.push_back(labelledSample(images[i], p, config.camera, config.object));
+      }
+      while (static_cast<int>(motionLabelled.size()) > config.maxPairs) motionLabelled.pop_front();
+    };
     while (collected < config.stepsPerEpoch) {
       if (stop && stop->load()) break;
       const EpisodeSpec episode = sampler.episode(static_cast<int>(episodeCursor++));
@@ -301,6 +344,18 @@ E2eTrainResult trainEndToEnd(const E2eTrainConfig& config, const std::function<b
       const bool validationEpisode = fnv1a(key.data(), key.size()) % 5 == 0;
       const Eigen::VectorXf sStar = normalizeKeypoints(config.camera, desired.pixels);
       ++episodes;
+      // The episode's frames for labels from motion: the desired view first.
+      const bool labelFromThisEpisode = config.motionLabelBatch > 0 && !validationEpisode;
+      std::vector<MotionLabelFrame> motionFrames;
+      std::vector<cv::Mat> motionImages;
+      std::vector<Eigen::VectorXd> truePixels;
+      auto addMotionFrame = [&](const Pose& oMc, const Observation& seen, const cv::Mat& image, const Eigen::VectorXd& truth) {
+        motionFrames.push_back({oMc, seen.found ? std::optional<Eigen::VectorXd>(seen.pixels) : std::nullopt});
+        motionImages.push_back(image);
+        truePixels.push_back(truth);
+      };
+      if (labelFromThisEpisode) addMotionFrame(episode.oMd, model.observe(desiredImages[desiredIndex], config.object, std::nullopt),
+                                               desiredImages[desiredIndex], desired.pixels);
       auto record = [&](const Eigen::VectorXd& pixels, const cv::Mat& image, const Twist& label) {
         const Eigen::VectorXf s = normalizeKeypoints(config.camera, pixels);
         ncStar.insert(ncStar.end(), sStar.data(), sStar.data() + inputs);
@@ -350,10 +405,14 @@ E2eTrainResult trainEndToEnd(const E2eTrainConfig& config, const std::function<b
         options.keypointTolerancePx = config.protocol.keypointTolerancePx;
         const ServoLoopResult r = loop.run(learnerDesired, options, [&](const StepRecord& step) {
           const Twist label = clipTwist(teacher->velocity({step.s, step.Z, step.oMc}), config.protocol.velocityLimit);
-          record(step.s, lastFrame.clone(), label);
+          const cv::Mat frame = lastFrame.clone();
+          record(step.s, frame, label);
+          // The robot's pose of its camera (its kinematics; here in the object's frame).
+          if (labelFromThisEpisode) addMotionFrame(step.oMc, observer.lastNeural(), frame, step.s);
           return collected < config.stepsPerEpoch && !(stop && stop->load());
         }, stop);
         if (r.converged) ++successes;
+        if (labelFromThisEpisode) labelEpisode(motionFrames, motionImages, truePixels);
         if (r.endReason == "robot" && !dynamic_cast<SimRobot*>(robot.get())) {
           throw RobotError("stage 3 collection: " + r.message);
         }
@@ -364,6 +423,7 @@ E2eTrainResult trainEndToEnd(const E2eTrainConfig& config, const std::function<b
         continue;
       }
       Pose oMc = episode.oMc0;
+      std::optional<Eigen::VectorXd> lastSeen;
       for (int step = 0; step < config.maxEpisodeSteps && collected < config.stepsPerEpoch; ++step) {
         const Projection now = projectPoints(config.camera, oMc, config.object.points());
         if (!now.allInImage || !config.protocol.insideWorkspace(oMc.translation())) break;
@@ -381,8 +441,14 @@ E2eTrainResult trainEndToEnd(const E2eTrainConfig& config, const std::function<b
           act = clipTwist(act, config.protocol.velocityLimit);
         }
         record(now.pixels, image, label);
+        if (labelFromThisEpisode) {
+          const Observation seen = model.observe(image, config.object, lastSeen);
+          if (seen.found) lastSeen = seen.pixels;
+          addMotionFrame(oMc, seen, image, now.pixels);
+        }
         oMc = oMc * se3Exp(act, config.protocol.stepSeconds);
       }
+      if (labelFromThisEpisode) labelEpisode(motionFrames, motionImages, truePixels);
     }
     while (static_cast<int>(pairs.size()) > config.maxPairs) pairs.pop_front();
     if (config.ncRehearsalSteps > 0 && !(stop && stop->load())) {
@@ -419,6 +485,9 @@ E2eTrainResult trainEndToEnd(const E2eTrainConfig& config, const std::function<b
       }
     }
     entry.collectSeconds = secondsSince(collectStart);
+    entry.motionLabelledFrames = static_cast<long>(motionLabelled.size());
+    entry.motionLabelErrorPx = motionLabelErrorCount ? motionLabelErrorSum / motionLabelErrorCount : 0.0;
+    entry.motionLabelObserverErrorPx = motionObserverErrorCount ? motionObserverErrorSum / motionObserverErrorCount : 0.0;
     entry.collectSuccessRate = episodes ? double(successes) / episodes : 0.0;
     std::vector<std::size_t> trainPairs, validationPairs;
     for (std::size_t i = 0; i < pairs.size(); ++i) (pairs[i].validation ? validationPairs : trainPairs).push_back(i);
@@ -457,6 +526,9 @@ E2eTrainResult trainEndToEnd(const E2eTrainConfig& config, const std::function<b
       std::vector<ObserverSample> noSamples;
       for (int i = 0; i < config.noBatch; ++i) {
         noSamples.push_back(augmentSample(labelled[static_cast<std::size_t>(random.uniform(0, 1) * labelled.size()) % labelled.size()], random, &photos));
+      }
+      for (int i = 0; i < config.motionLabelBatch && !motionLabelled.empty(); ++i) {
+        noSamples.push_back(motionLabelled[static_cast<std::size_t>(random.uniform(0, 1) * motionLabelled.size()) % motionLabelled.size()]);
       }
       const ObserverBatch noBatch = makeObserverBatch(noSamples);
       const torch::Tensor lossNo = observerLoss(model.observer->forward(noBatch.images), noBatch, model.spec, 10.0, 1e-5, kHeatmapSigmaPx, model.toCamera).total;
@@ -527,6 +599,9 @@ E2eTrainResult trainEndToEnd(const E2eTrainConfig& config, const std::function<b
                           {"loss_no", entry.lossNo},         {"loss_e2e", entry.lossE2e},
                           {"validation_e2e", entry.validationE2e}, {"best_on_this_set", entry.bestValidationE2e},
                           {"collect_success_rate", entry.collectSuccessRate},
+                          {"motion_labels", {{"episodes", entry.motionLabelledEpisodes}, {"tried", entry.motionLabelTries},
+                                             {"frames", entry.motionLabelledFrames}, {"error_px", entry.motionLabelErrorPx},
+                                             {"observer_error_px", entry.motionLabelObserverErrorPx}}},
                           {"beta", entry.beta},              {"pairs", entry.pairs},
                           {"validation_pairs", entry.validationPairs}, {"collect_s", entry.collectSeconds},
                           {"train_s", entry.trainSeconds},   {"wall_s", entry.wallSeconds},

@@ -79,6 +79,12 @@ struct E2eTrainConfig {
   // the controller's stage-1 competence while L_E2E adapts it to the observer.
   // 0 turns it off (D_NC then holds only the robot's steps).
   int ncRehearsalSteps = 10000;
+  // Labels from the robot's motion (train/motion_labels.h), beside L_E2E:
+  // the frames of each training episode, labelled where the observer's own
+  // detections agree on one object pose, join L_NO's batches, this many per
+  // step (not augmented: their backgrounds are the scene's). 0: the paper's
+  // stage 3, whose only signal from the robot's scene is L_E2E.
+  int motionLabelBatch = 0;
   int maxEpisodeSteps = 300;
   int maxPairs = 8000;           // D_E2E keeps the newest pairs (each is a 320x240 image)
   std::uint64_t seed = 2024;
@@ -93,6 +99,12 @@ struct E2eEpochLog {
   double validationE2e = 0.0;                        // mean E2E MSE on the validation pairs
   double bestValidationE2e = 0.0;                    // the best model's, on the same pairs
   double collectSuccessRate = 0.0;                   // episodes of the mixture policy that converged
+  // Labels from motion: episodes labelled of those tried, frames kept, and
+  // (in simulation) the mean distance from the true keypoints of the labels
+  // and of the detections they came from, over this epoch's labelled episodes.
+  int motionLabelledEpisodes = 0, motionLabelTries = 0;
+  long motionLabelledFrames = 0;
+  double motionLabelErrorPx = 0.0, motionLabelObserverErrorPx = 0.0;
   double beta = 0.0;
   long pairs = 0, validationPairs = 0, ncSamples = 0;
   double collectSeconds = 0.0, trainSeconds = 0.0, wallSeconds = 0.0;

@@ -6,6 +6,7 @@
 
 #include <opencv2/imgproc.hpp>
 
+#include <cmath>
 #include <cstring>
 #include <filesystem>
 
@@ -68,14 +69,28 @@ ObserverLossTerms observerLoss(const torch::Tensor& h, const ObserverBatch& batc
 }
 
 
-void loadObserverSamples(const std::string& annotationsFile, const std::string& imagesDir, const ObjectModel& object,
-                         const CameraModel& camera, const ObserverSpec& spec, int count, std::vector<ObserverSample>& train,
-                         std::vector<ObserverSample>& validation) {
-  const double toCamera = static_cast<double>(camera.width) / spec.inputWidth;
+ObserverSample labelledSample(const cv::Mat& inputImage, const Eigen::VectorXd& cameraPixels, const CameraModel& camera,
+                              const ObjectModel& object) {
+  const double toCamera = static_cast<double>(camera.width) / inputImage.cols;
   // Camera pixel centres at integers -> input pixel centres at integers.
   auto toInput = [toCamera](double u, double v) {
     return cv::Point2f(static_cast<float>((u + 0.5) / toCamera - 0.5), static_cast<float>((v + 0.5) / toCamera - 0.5));
   };
+  ObserverSample s;
+  s.image = inputImage;
+  for (Eigen::Index k = 0; 2 * k + 1 < cameraPixels.size(); ++k) {
+    const double u = cameraPixels(2 * k), v = cameraPixels(2 * k + 1);
+    const bool labelled = std::isfinite(u) && std::isfinite(v);
+    s.keypoints.push_back(labelled ? toInput(u, v) : cv::Point2f(0, 0));
+    s.labeled.push_back(labelled);
+  }
+  for (const cv::Point2f& p : projectedObjectOutline(camera, object, cameraPixels)) s.outline.push_back(toInput(p.x, p.y));
+  return s;
+}
+
+void loadObserverSamples(const std::string& annotationsFile, const std::string& imagesDir, const ObjectModel& object,
+                         const CameraModel& camera, const ObserverSpec& spec, int count, std::vector<ObserverSample>& train,
+                         std::vector<ObserverSample>& validation) {
   // Data: the labelled images of the file (the first `count` of them, as the
   // paper's n annotations), by the file's 80/20 split.
   const AnnotationSet annotations = AnnotationSet::loadCoco(annotationsFile, object);
@@ -88,18 +103,15 @@ void loadObserverSamples(const std::string& annotationsFile, const std::string& 
     const bool isValidation = a.split == Split::Validation;
     const std::string file = (fs::path(imagesDir) / a.file).string();
     const RgbImage image = loadCameraImage(file, camera);
-    ObserverSample s;
-    cv::resize(toMat(image), s.image, cv::Size(spec.inputWidth, spec.inputHeight), 0, 0, cv::INTER_AREA);
+    cv::Mat small;
+    cv::resize(toMat(image), small, cv::Size(spec.inputWidth, spec.inputHeight), 0, 0, cv::INTER_AREA);
     Eigen::VectorXd labelledPixels(2 * a.keypoints.size());
     for (std::size_t k = 0; k < a.keypoints.size(); ++k) {
       const KeypointLabel& label = a.keypoints[k];
-      s.keypoints.push_back(toInput(label.u, label.v));
-      s.labeled.push_back(label.labeled());
       labelledPixels(2 * k) = label.labeled() ? label.u : std::nan("");
       labelledPixels(2 * k + 1) = label.labeled() ? label.v : std::nan("");
     }
-    for (const cv::Point2f& p : projectedObjectOutline(camera, object, labelledPixels)) s.outline.push_back(toInput(p.x, p.y));
-    (isValidation ? validation : train).push_back(std::move(s));
+    (isValidation ? validation : train).push_back(labelledSample(small, labelledPixels, camera, object));
   }
   if (train.empty()) throw InputError(annotationsFile + ": no labelled training images");
   if (validation.empty()) {

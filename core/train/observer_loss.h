@@ -43,6 +43,12 @@ void loadObserverSamples(const std::string& annotationsFile, const std::string& 
                          const CameraModel& camera, const ObserverSpec& spec, int count, std::vector<ObserverSample>& train,
                          std::vector<ObserverSample>& validation);
 
+// A sample of an image already at the network's input size, labelled by
+// keypoints in camera pixels (NaN: not labelled): the keypoints in input
+// pixels, and the object's outline where they fit a rigid view.
+ObserverSample labelledSample(const cv::Mat& inputImage, const Eigen::VectorXd& cameraPixels, const CameraModel& camera,
+                              const ObjectModel& object);
+
 cv::Mat toMat(const RgbImage& image);
 
 }  // namespace hyperservo

@@ -123,6 +123,43 @@ TEST(EndToEnd, ATinyRunLogsAllThreeLossTermsAndWritesUsableModels) {
   EXPECT_NO_THROW(makeObserver("neural", f.object, f.camera, r.bestObserverPath));
 }
 
+TEST(EndToEnd, LabelsFromTheRobotsMotionTrainTheObserverAndLieNearTheTruth) {
+  // The shipped observer finds the tag in the lab scene, so the episodes'
+  // frames can be labelled from the camera poses; the fixture's one-epoch
+  // observer finds nothing and labels nothing.
+  const Fixture f("e2e_motion_labels");
+  E2eTrainConfig c = f.tiny("labelled");
+  c.observerModel = std::string(HYPERSERVO_RESOURCES) + "/models/apriltag_observer.hsm";
+  c.scene = "lab";
+  c.stepsPerEpoch = 120;
+  c.maxEpisodeSteps = 40;
+  c.motionLabelBatch = 2;
+  E2eEpochLog seen;
+  trainEndToEnd(c, [&](const E2eEpochLog& e) {
+    seen = e;
+    return true;
+  });
+  EXPECT_GE(seen.motionLabelTries, 1);  // the validation episodes are not labelled
+  ASSERT_GE(seen.motionLabelledEpisodes, 1);
+  EXPECT_GT(seen.motionLabelledFrames, 10);
+  // Fitted to all the episode's views, the labels are nearer the truth than
+  // the detections they come from.
+  EXPECT_GT(seen.motionLabelObserverErrorPx, 0.0);
+  EXPECT_LT(seen.motionLabelErrorPx, seen.motionLabelObserverErrorPx);
+  const auto lines = logLines(fs::path(c.outDir) / "log.jsonl");
+  ASSERT_EQ(lines.size(), 1u);
+  EXPECT_EQ(lines[0]["motion_labels"]["frames"].get<long>(), seen.motionLabelledFrames);
+
+  E2eTrainConfig paper = f.tiny("paper");
+  paper.observerModel = c.observerModel;
+  paper.scene = "lab";
+  trainEndToEnd(paper, [&](const E2eEpochLog& e) {
+    EXPECT_EQ(e.motionLabelTries, 0);
+    EXPECT_EQ(e.motionLabelledFrames, 0);
+    return true;
+  });
+}
+
 TEST(EndToEnd, AStoppedRunResumesFromItsBestModel) {
   const Fixture f("e2e_resume");
   E2eTrainConfig c = f.tiny("run");
