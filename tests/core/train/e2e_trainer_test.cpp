@@ -226,16 +226,28 @@ TEST(EndToEnd, CollectsThroughTheServoLoopOnTheEmulatedUr) {
   E2eTrainConfig c = f.tiny("run");
   c.robot = "ur://127.0.0.1:" + std::to_string(emulator.rtdePort());
   c.scriptPort = emulator.scriptPort();
-  c.stepsPerEpoch = 12;
-  c.maxEpisodeSteps = 6;
-  const E2eTrainResult r = trainEndToEnd(c, {});
+  c.stepsPerEpoch = 40;
+  c.maxEpisodeSteps = 20;
+  // The shipped observer sees the lab scene, so the robot's frames can be
+  // labelled from its poses too.
+  c.observerModel = std::string(HYPERSERVO_RESOURCES) + "/models/apriltag_observer.hsm";
+  c.scene = "lab";
+  c.motionLabelBatch = 2;
+  E2eEpochLog seen;
+  const E2eTrainResult r = trainEndToEnd(c, [&](const E2eEpochLog& log) {
+    seen = log;
+    return true;
+  });
   EXPECT_EQ(r.epochsDone, 1);
   const auto lines = logLines(fs::path(c.outDir) / "log.jsonl");
   ASSERT_EQ(lines.size(), 1u);
-  EXPECT_EQ(lines[0]["pairs"], 12);
+  EXPECT_EQ(lines[0]["pairs"], 40);
   EXPECT_GT(lines[0]["loss_e2e"].get<double>(), 0.0);
   // The arm moved: the robot really executed the mixture's commands.
   EXPECT_GT(emulator.stats().scriptCommands, 5);
+  ASSERT_GE(seen.motionLabelledEpisodes, 1) << seen.motionLabelTries << " tried";
+  EXPECT_GT(seen.motionLabelledFrames, 5);
+  EXPECT_LT(seen.motionLabelErrorPx, seen.motionLabelObserverErrorPx);
 }
 
 }  // namespace
