@@ -140,9 +140,9 @@ int runTrainE2e(int argc, char** argv, const std::string& command) {
       config,
       [&](const E2eEpochLog& e) {
         nlohmann::json j = {{"event", "epoch"}, {"epoch", e.epoch}, {"epochs", e.epochs}, {"loss", e.lossNc + e.lossNo + e.lossE2e},
-                                  {"loss_nc", e.lossNc}, {"loss_no", e.lossNo}, {"loss_e2e", e.lossE2e},
-                                  {"validation_e2e", e.validationE2e}, {"collect_success_rate", e.collectSuccessRate},
-                                  {"pairs", e.pairs}, {"wall_s", e.wallSeconds}};
+                            {"loss_nc", e.lossNc}, {"loss_no", e.lossNo}, {"loss_e2e", e.lossE2e},
+                            {"validation_e2e", e.validationE2e}, {"collect_success_rate", e.collectSuccessRate},
+                            {"pairs", e.pairs}, {"wall_s", e.wallSeconds}};
         if (config.motionLabelBatch > 0) {
           j["motion_labels"] = {{"episodes", e.motionLabelledEpisodes}, {"tried", e.motionLabelTries},
                                 {"frames", e.motionLabelledFrames}, {"error_px", e.motionLabelErrorPx},

@@ -241,7 +241,8 @@ E2eTrainResult trainEndToEnd(const E2eTrainConfig& config, const std::function<b
       {"learning_rate", config.learningRate},      {"controller_learning_rate", config.controllerLearningRate},
       {"beta0", config.beta0},                     {"beta_decay", config.betaDecay},
       {"teacher", teacherName},                     {"nc_rehearsal_steps", config.ncRehearsalSteps},
-      {"nc_loss", ncLoss},                         {"motion_label_batch", config.motionLabelBatch},                         {"background_photos", config.backgroundPhotos.size()},
+      {"nc_loss", ncLoss},                         {"background_photos", config.backgroundPhotos.size()},
+      {"motion_label_batch", config.motionLabelBatch},
       {"seed", config.seed},                       {"command", config.command}};
 
   E2eTrainResult result;

@@ -80,7 +80,6 @@ MotionLabels labelFromMotion(const CameraModel& camera, const ObjectModel& objec
                              const MotionLabelOptions& options) {
   MotionLabels labels;
   std::vector<std::size_t> observed;
-  std::vector<Pose> guesses;
   for (std::size_t i = 0; i < frames.size(); ++i) {
     const auto& seen = frames[i].observed;
     if (!seen || seen->size() != 2 * static_cast<Eigen::Index>(object.size()) || !seen->allFinite()) continue;
