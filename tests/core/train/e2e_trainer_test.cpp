@@ -123,7 +123,7 @@ TEST(EndToEnd, ATinyRunLogsAllThreeLossTermsAndWritesUsableModels) {
   EXPECT_NO_THROW(makeObserver("neural", f.object, f.camera, r.bestObserverPath));
 }
 
-TEST(EndToEnd, LabelsFromTheRobotsMotionTrainTheObserverAndLieNearTheTruth) {
+TEST(EndToEnd, LabelsFromTheRobotsMotionLieNearerTheTruthThanTheDetections) {
   // The shipped observer finds the tag in the lab scene, so the episodes'
   // frames can be labelled from the camera poses; the fixture's one-epoch
   // observer finds nothing and labels nothing.
@@ -234,8 +234,8 @@ TEST(EndToEnd, CollectsThroughTheServoLoopOnTheEmulatedUr) {
   c.scene = "lab";
   c.motionLabelBatch = 2;
   E2eEpochLog seen;
-  const E2eTrainResult r = trainEndToEnd(c, [&](const E2eEpochLog& log) {
-    seen = log;
+  const E2eTrainResult r = trainEndToEnd(c, [&](const E2eEpochLog& e) {
+    seen = e;
     return true;
   });
   EXPECT_EQ(r.epochsDone, 1);
