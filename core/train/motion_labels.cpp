@@ -1,6 +1,7 @@
 #include "train/motion_labels.h"
 
 #include "control/pbvs_pnp.h"
+#include "observe/observer.h"
 
 #include <Eigen/Cholesky>
 
@@ -20,10 +21,17 @@ Eigen::VectorXd projected(const CameraModel& camera, const ObjectModel& object, 
   return p.allInFront ? p.pixels : Eigen::VectorXd();
 }
 
+// How far a frame's detection lies from the object at bMo (infinity behind the camera).
 double reprojectionRms(const CameraModel& camera, const ObjectModel& object, const Pose& bMo, const MotionLabelFrame& frame) {
-  const Eigen::VectorXd p = projected(camera, object, bMo, frame.bMc);
-  if (p.size() == 0) return std::numeric_limits<double>::infinity();
-  return std::sqrt((p - *frame.observed).squaredNorm() / static_cast<double>(object.size()));
+  return rigidReprojectionRmsPx(camera, object, *frame.observed, frame.bMc.inverse() * bMo);
+}
+
+double meanReprojectionRms(const CameraModel& camera, const ObjectModel& object, const Pose& bMo,
+                           const std::vector<MotionLabelFrame>& frames, const std::vector<std::size_t>& which) {
+  if (which.empty()) return std::numeric_limits<double>::infinity();
+  double sum = 0.0;
+  for (std::size_t i : which) sum += reprojectionRms(camera, object, bMo, frames[i]);
+  return sum / static_cast<double>(which.size());
 }
 
 std::vector<std::size_t> agreeing(const CameraModel& camera, const ObjectModel& object, const Pose& bMo,
@@ -107,9 +115,7 @@ MotionLabels labelFromMotion(const CameraModel& camera, const ObjectModel& objec
     if (!cMo) continue;
     const Pose guess = frame.bMc * *cMo;
     const std::vector<std::size_t> inliers = agreeing(camera, object, guess, frames, observed, options.inlierPx);
-    double rms = 0.0;
-    for (std::size_t i : inliers) rms += reprojectionRms(camera, object, guess, frames[i]);
-    rms = inliers.empty() ? std::numeric_limits<double>::infinity() : rms / static_cast<double>(inliers.size());
+    const double rms = meanReprojectionRms(camera, object, guess, frames, inliers);
     if (inliers.size() > best.size() || (inliers.size() == best.size() && rms < bestRms)) {
       best = inliers;
       bestRms = rms;
@@ -127,9 +133,7 @@ MotionLabels labelFromMotion(const CameraModel& camera, const ObjectModel& objec
                      " frames agree on one object pose, fewer than " + std::to_string(needed);
     return labels;
   }
-  double rms = 0.0;
-  for (std::size_t i : best) rms += reprojectionRms(camera, object, labels.bMo, frames[i]);
-  labels.inlierRmsPx = rms / static_cast<double>(best.size());
+  labels.inlierRmsPx = meanReprojectionRms(camera, object, labels.bMo, frames, best);
   const double nan = std::numeric_limits<double>::quiet_NaN();
   for (const MotionLabelFrame& frame : frames) {
     const Projection p = projectPoints(camera, labels.bMo.inverse() * frame.bMc, object.points());
