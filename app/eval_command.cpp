@@ -23,6 +23,12 @@ int runEval(int argc, char** argv) {
   const double lambda = args.number("--lambda", 0.4, 1e-6, 100.0);
   const std::string modelPath = args.value("--model", "");
   const std::string out = args.required("--out");
+  if (args.has("--failure-frames")) {
+    request.failureFramesDir = args.value("--failure-frames", "");
+    if (request.observer == "gt") {
+      throw InputError("--failure-frames: the frames come from images in the loop; give --observer apriltag|neural");
+    }
+  }
   const ProgressMode mode = parseProgressMode(args.value("--progress", "bar"));
   args.finish();
 

@@ -33,6 +33,7 @@ void printUsage() {
       "           --observer gt|apriltag|neural [--observer-model FILE]  images in the loop (gt)\n"
       "           --scene lab|unseen    scene style of the rendered images (lab)\n"
       "           --backgrounds DIR     your own table images for unseen scenes\n"
+      "           --failure-frames DIR  each failed episode's desired, first and last frames\n"
       "  train controller   stage 1: DAgger imitation of a PBVS teacher (see the README)\n"
       "           --arch hpn|fcn|densenet|ae  --object NAME|FILE  --out RUN_DIR\n"
       "           [--teacher pbvs|pbvs-centroid[-scaled]|pbvs-scaled] [--epochs 100] [--steps-per-epoch 10000]\n"

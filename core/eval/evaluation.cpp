@@ -2,8 +2,9 @@
 
 #include "observe/observer.h"
 #include "render/renderer.h"
-
 #include "util/json_io.h"
+
+#include <opencv2/imgproc.hpp>
 
 #include <chrono>
 #include <cmath>
@@ -40,6 +41,30 @@ nlohmann::json vectorJson(const Eigen::VectorXd& v) {
 }
 
 nlohmann::json poseJson(const Pose& M) { return poseToRowMajor(M); }
+
+// One frame of a failed episode, as the observer saw it afresh (no tracking
+// prior): the image with the true keypoints (green rings) and the observed
+// ones (red crosses) drawn, and the observer's verdict.
+nlohmann::json writeFailureFrame(Renderer& renderer, Observer& observer, const ObjectModel& object,
+                                 const Pose& oMc, const std::string& file) {
+  RgbImage image = renderer.render(oMc);
+  const Observation seen = observer.observe({&image, oMc, std::nullopt});
+  const Projection truth = projectPoints(renderer.camera(), oMc, object.points());
+  cv::Mat canvas(image.height, image.width, CV_8UC3, image.data.data());
+  for (std::size_t k = 0; k < object.size(); ++k) {
+    const cv::Point2d t(truth.pixels(2 * k), truth.pixels(2 * k + 1));
+    cv::circle(canvas, t, 6, cv::Scalar(0, 255, 0), 1, cv::LINE_AA);
+    if (seen.pixels.size() == static_cast<Eigen::Index>(2 * object.size()) && std::isfinite(seen.pixels(2 * k))) {
+      const cv::Point2d o(seen.pixels(2 * k), seen.pixels(2 * k + 1));
+      cv::drawMarker(canvas, o, cv::Scalar(255, 0, 0), cv::MARKER_CROSS, 9, 1, cv::LINE_AA);
+    }
+  }
+  saveImage(image, file);
+  nlohmann::json j = {{"image", std::filesystem::path(file).filename().string()}, {"found", seen.found}};
+  if (!seen.message.empty()) j["message"] = seen.message;
+  if (seen.found) j["error_px"] = (seen.pixels - truth.pixels).reshaped(2, object.size()).colwise().norm().mean();
+  return j;
+}
 
 std::string formatPlusMinus(double mean, double std, int decimals) {
   char buffer[64];
@@ -147,6 +172,14 @@ EvalOutcome evaluate(const EvalRequest& request, const ControllerFactory& makeCo
     options.observe = renderAndObserve(*renderer, *observer);
   }
 
+  const bool writeFailures = renderer && !request.failureFramesDir.empty();
+  std::string failureLines;
+  if (writeFailures) {
+    std::error_code error;
+    std::filesystem::create_directories(request.failureFramesDir, error);
+    if (error) throw InputError(request.failureFramesDir + ": cannot create folder: " + error.message());
+  }
+
   EvalOutcome outcome;
   for (int i = 0; i < request.trials; ++i) {
     if (renderer) {
@@ -154,6 +187,18 @@ EvalOutcome evaluate(const EvalRequest& request, const ControllerFactory& makeCo
       renderer->setScene(buildScene(request.object, {request.scene, streamSeed(request.seed, i, 41), request.backgroundImages}));
     }
     outcome.episodes.push_back(runner.run(sampler.episode(i), *controller, options));
+    const EpisodeResult& episode = outcome.episodes.back();
+    if (writeFailures && !episode.success) {
+      char stem[32];
+      std::snprintf(stem, sizeof stem, "%04d_", episode.index);
+      const std::filesystem::path base = std::filesystem::path(request.failureFramesDir) / stem;
+      nlohmann::json line = {{"index", episode.index}, {"reason", reasonName(episode.reason)}, {"steps", episode.steps}};
+      line["desired"] = writeFailureFrame(*renderer, *observer, request.object, episode.oMd, base.string() + "desired.png");
+      line["first"] = writeFailureFrame(*renderer, *observer, request.object, episode.oMc0, base.string() + "first.png");
+      line["last"] = writeFailureFrame(*renderer, *observer, request.object, episode.oMcFinal, base.string() + "last.png");
+      failureLines += line.dump() + "\n";
+      writeFileAtomically((std::filesystem::path(request.failureFramesDir) / "failures.jsonl").string(), failureLines);
+    }
     if (progress && !progress(i + 1, request.trials)) {
       outcome.cancelled = true;
       break;

@@ -37,6 +37,10 @@ struct EvalRequest {
   std::string observerModel;
   std::string scene = "lab";
   std::vector<std::string> backgroundImages;
+  // With images in the loop: where each failed episode's desired, first and
+  // last frames go, drawn with the true and the observed keypoints, and
+  // failures.jsonl says what the observer made of each (empty: none).
+  std::string failureFramesDir;
 };
 
 // The paper's metrics: SR over all trials; TS, RE, TE mean and (population)

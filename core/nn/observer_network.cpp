@@ -187,13 +187,23 @@ ObserverNetImpl::ObserverNetImpl(const ObserverSpec& spec) : spec_(spec) {
   register_module("head", head_);
 }
 
+torch::Tensor autoExposed(const torch::Tensor& images) {
+  // The brightness of each image's brightest surfaces (its 99.5th percentile
+  // of luminance, no gradient: a camera's exposure setting, not a feature).
+  const torch::Tensor luminance = images.detach().mean(1).flatten(1);
+  const int64_t rank = std::max<int64_t>(1, static_cast<int64_t>(std::ceil(kAutoExposurePercentile * luminance.size(1))));
+  const torch::Tensor bright = std::get<0>(luminance.kthvalue(rank, 1));
+  const torch::Tensor gain = (kAutoExposureTarget / bright.clamp_min(1e-3)).clamp(1.0, kAutoExposureMaxGain);
+  return (images * gain.view({-1, 1, 1, 1})).clamp(0.0, 1.0);
+}
+
 torch::Tensor ObserverNetImpl::forward(const torch::Tensor& images) {
   // Per-channel standardisation of 0..1 input (ImageNet statistics, so a user's
   // pretrained weights see what they expect).
   const auto options = images.options();
   const torch::Tensor mean = torch::tensor({0.485, 0.456, 0.406}, options).view({1, 3, 1, 1});
   const torch::Tensor std = torch::tensor({0.229, 0.224, 0.225}, options).view({1, 3, 1, 1});
-  return head_->forward(backbone_->forward((images - mean) / std));
+  return head_->forward(backbone_->forward((autoExposed(images) - mean) / std));
 }
 
 void ObserverNetImpl::exportTo(ModelFile& file) {

@@ -22,6 +22,16 @@ namespace hyperservo {
 // spatial softmax of the heatmap sharpened by this temperature.
 constexpr double kSoftmaxTemperature = 25.0;
 
+// The observer's input stage, as a camera's auto exposure: an image ([B, 3,
+// h, w], 0..1) whose brightest surfaces (the 99.5th percentile of luminance)
+// lie below kAutoExposureTarget is brightened until they reach it, by at most
+// kAutoExposureMaxGain; a well-lit image passes unchanged. A dim scene (the
+// unseen scene's weak, low light) then looks like the lab's to the detector.
+constexpr double kAutoExposurePercentile = 0.995;
+constexpr double kAutoExposureTarget = 240.0 / 255.0;
+constexpr double kAutoExposureMaxGain = 4.0;
+torch::Tensor autoExposed(const torch::Tensor& images);
+
 // Probabilities over each map (softmax over its h*w cells).
 torch::Tensor spatialSoftmax(const torch::Tensor& logits);
 // The keypoint positions of heatmaps by spatial softmax, [B, n, 2] in input

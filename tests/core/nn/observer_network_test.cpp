@@ -56,6 +56,22 @@ TEST(SpatialSoftmax, DeltaHeatmapGivesItsCellCentre) {
   EXPECT_NEAR(spatialSoftmax(torch::randn({1, 3, 5, 5}))[0][1].sum().item<double>(), 1.0, 1e-5);
 }
 
+TEST(AutoExposure, ADimImageIsBrightenedUntilItsBrightestSurfacesReachTheTarget) {
+  // Two images of one scene, a mid-grey table with a white tag border on 2 %
+  // of it: one well lit, one at a quarter of the light.
+  torch::Tensor lit = torch::full({1, 3, 40, 50}, 0.5);
+  lit.index_put_({0, torch::indexing::Slice(), torch::indexing::Slice(0, 4), torch::indexing::Slice(0, 10)}, 1.0);
+  const torch::Tensor both = torch::cat({lit, 0.25 * lit});
+  const torch::Tensor exposed = autoExposed(both);
+  // The well-lit image passes unchanged; the dim one comes back as the lit
+  // one under a gain that puts white at the target.
+  EXPECT_TRUE(torch::allclose(exposed[0], lit[0]));
+  EXPECT_TRUE(torch::allclose(exposed[1], kAutoExposureTarget * lit[0], 1e-5, 1e-6));
+  // A black frame (no light at all) is not amplified past the gain limit.
+  const torch::Tensor dark = autoExposed(torch::full({1, 3, 8, 8}, 0.01));
+  EXPECT_NEAR(dark.max().item<double>(), 0.01 * kAutoExposureMaxGain, 1e-6);
+}
+
 TEST(ObserverNet, BothBackbonesGiveHeatmapsAtStride8AndSaveLoadKeepsOutputs) {
   for (const char* backbone : {"light", "resnet18"}) {
     ObserverNet net(ObserverSpec{backbone, 5});
