@@ -42,25 +42,31 @@ nlohmann::json vectorJson(const Eigen::VectorXd& v) {
 
 nlohmann::json poseJson(const Pose& M) { return poseToRowMajor(M); }
 
-// One frame of a failed episode, as the observer saw it afresh (no tracking
-// prior): the image with the true keypoints (green rings) and the observed
-// ones (red crosses) drawn, and the observer's verdict.
+// One frame of a failed episode, as the observer sees it afresh (no tracking
+// prior): the rendered image (stem.png, for `detect`), the same with the true
+// keypoints (green rings) and the observed ones (red crosses) drawn
+// (stem_marked.png), and the observer's verdict.
 nlohmann::json writeFailureFrame(Renderer& renderer, Observer& observer, const ObjectModel& object,
-                                 const Pose& oMc, const std::string& file) {
-  RgbImage image = renderer.render(oMc);
+                                 const Pose& oMc, const std::string& stem) {
+  const RgbImage image = renderer.render(oMc);
   const Observation seen = observer.observe({&image, oMc, std::nullopt});
   const Projection truth = projectPoints(renderer.camera(), oMc, object.points());
-  cv::Mat canvas(image.height, image.width, CV_8UC3, image.data.data());
+  saveImage(image, stem + ".png");
+  RgbImage marked = image;
+  cv::Mat canvas(marked.height, marked.width, CV_8UC3, marked.data.data());
+  const bool hasPixels = seen.pixels.size() == static_cast<Eigen::Index>(2 * object.size());
   for (std::size_t k = 0; k < object.size(); ++k) {
-    const cv::Point2d t(truth.pixels(2 * k), truth.pixels(2 * k + 1));
-    cv::circle(canvas, t, 6, cv::Scalar(0, 255, 0), 1, cv::LINE_AA);
-    if (seen.pixels.size() == static_cast<Eigen::Index>(2 * object.size()) && std::isfinite(seen.pixels(2 * k))) {
-      const cv::Point2d o(seen.pixels(2 * k), seen.pixels(2 * k + 1));
-      cv::drawMarker(canvas, o, cv::Scalar(255, 0, 0), cv::MARKER_CROSS, 9, 1, cv::LINE_AA);
+    cv::circle(canvas, cv::Point2d(truth.pixels(2 * k), truth.pixels(2 * k + 1)), 6, cv::Scalar(0, 255, 0), 1, cv::LINE_AA);
+    if (hasPixels && std::isfinite(seen.pixels(2 * k))) {
+      cv::drawMarker(canvas, cv::Point2d(seen.pixels(2 * k), seen.pixels(2 * k + 1)), cv::Scalar(255, 0, 0),
+                     cv::MARKER_CROSS, 9, 1, cv::LINE_AA);
     }
   }
-  saveImage(image, file);
-  nlohmann::json j = {{"image", std::filesystem::path(file).filename().string()}, {"found", seen.found}};
+  saveImage(marked, stem + "_marked.png");
+  nlohmann::json j = {{"image", std::filesystem::path(stem).filename().string() + ".png"},
+                      {"found", seen.found},
+                      {"true_px", vectorJson(truth.pixels)}};
+  if (hasPixels) j["observed_px"] = vectorJson(seen.pixels);
   if (!seen.message.empty()) j["message"] = seen.message;
   if (seen.found) j["error_px"] = (seen.pixels - truth.pixels).reshaped(2, object.size()).colwise().norm().mean();
   return j;
@@ -193,9 +199,9 @@ EvalOutcome evaluate(const EvalRequest& request, const ControllerFactory& makeCo
       std::snprintf(stem, sizeof stem, "%04d_", episode.index);
       const std::filesystem::path base = std::filesystem::path(request.failureFramesDir) / stem;
       nlohmann::json line = {{"index", episode.index}, {"reason", reasonName(episode.reason)}, {"steps", episode.steps}};
-      line["desired"] = writeFailureFrame(*renderer, *observer, request.object, episode.oMd, base.string() + "desired.png");
-      line["first"] = writeFailureFrame(*renderer, *observer, request.object, episode.oMc0, base.string() + "first.png");
-      line["last"] = writeFailureFrame(*renderer, *observer, request.object, episode.oMcFinal, base.string() + "last.png");
+      line["desired"] = writeFailureFrame(*renderer, *observer, request.object, episode.oMd, base.string() + "desired");
+      line["first"] = writeFailureFrame(*renderer, *observer, request.object, episode.oMc0, base.string() + "first");
+      line["last"] = writeFailureFrame(*renderer, *observer, request.object, episode.oMcFinal, base.string() + "last");
       failureLines += line.dump() + "\n";
       writeFileAtomically((std::filesystem::path(request.failureFramesDir) / "failures.jsonl").string(), failureLines);
     }

@@ -126,6 +126,39 @@ TEST(EvalCommand, ImagesInTheLoopServoOnDetectedCorners) {
   EXPECT_LT(difference, 8 * 1.0);
 }
 
+TEST(EvalCommand, FailureFramesShowWhatTheObserverMadeOfEachFailedEpisode) {
+  const fs::path out = scratchFolder("hyperservo_eval_failures");
+  // Three steps are too few to converge: every episode fails with max_steps.
+  ASSERT_EQ(hyperservo("eval --trials 1 --progress none --out " + (out / "gt").string()).exitCode, 0);
+  auto protocol = nlohmann::json::parse(readFile(out / "gt/protocol.json"));
+  protocol["max_steps"] = 3;
+  std::ofstream(out / "short.json") << protocol.dump();
+  const CommandResult r = hyperservo("eval --object apriltag --controller pbvs --observer apriltag --scene lab --trials 2 --seed 3 "
+                                     "--protocol " + (out / "short.json").string() + " --progress none --out " +
+                                     (out / "run").string() + " --failure-frames " + (out / "frames").string());
+  ASSERT_EQ(r.exitCode, 0) << r.err;
+  std::ifstream failures(out / "frames/failures.jsonl");
+  int lines = 0;
+  for (std::string line; std::getline(failures, line); ++lines) {
+    const auto episode = nlohmann::json::parse(line);
+    EXPECT_EQ(episode["index"], lines);
+    EXPECT_EQ(episode["reason"], "max_steps");
+    for (const char* frame : {"desired", "first", "last"}) {
+      const auto& f = episode[frame];
+      EXPECT_TRUE(f["found"].get<bool>()) << frame;
+      EXPECT_LT(f["error_px"].get<double>(), 0.5) << frame;  // the AprilTag observer on a lab render
+      const std::string stem = (out / "frames" / f["image"].get<std::string>()).replace_extension().string();
+      EXPECT_TRUE(fs::exists(stem + ".png")) << stem;
+      EXPECT_NE(readFile(stem + ".png"), readFile(stem + "_marked.png")) << "the marked frame shows the keypoints";
+    }
+  }
+  EXPECT_EQ(lines, 2);
+  const CommandResult noImages = hyperservo("eval --trials 1 --progress none --out " + (out / "x").string() +
+                                            " --failure-frames " + (out / "y").string());
+  EXPECT_EQ(noImages.exitCode, 2);
+  EXPECT_NE(noImages.err.find("--failure-frames: the frames come from images in the loop"), std::string::npos) << noImages.err;
+}
+
 TEST(InfoCommand, DescribesTheShippedObserver) {
   const CommandResult r = hyperservo(std::string("info ") + HYPERSERVO_SOURCE_DIR + "/resources/models/apriltag_observer.hsm");
   EXPECT_EQ(r.exitCode, 0) << r.err;
