@@ -4,6 +4,9 @@
 #include "nn/observer_network.h"
 #include "observe/neural_observer.h"
 
+#include <opencv2/calib3d.hpp>
+#include <opencv2/core/eigen.hpp>
+
 #include <algorithm>
 #include <cmath>
 #include <limits>
@@ -15,59 +18,163 @@ namespace {
 // An input pixel (the network's resized image) in camera pixels.
 double toCameraPixel(double input, double toCamera) { return (input + 0.5) * toCamera - 0.5; }
 
+// The poses of `object` that put every keypoint but `left` at `pixels`: PnP
+// with 4 or more of them, P3P's (up to 4) solutions with 3.
+std::vector<Pose> posesWithout(const CameraModel& camera, const ObjectModel& object, const Eigen::VectorXd& pixels,
+                               std::size_t left) {
+  ObjectModel others = object;
+  others.keypoints.erase(others.keypoints.begin() + static_cast<std::ptrdiff_t>(left));
+  Eigen::VectorXd seen(2 * others.size());
+  for (std::size_t k = 0, j = 0; k < object.size(); ++k) {
+    if (k != left) seen.segment<2>(2 * j++) = pixels.segment<2>(2 * k);
+  }
+  if (others.size() >= 4) {
+    const std::optional<Pose> cMo = estimateObjectPose(camera, others, seen);
+    return cMo ? std::vector<Pose>{*cMo} : std::vector<Pose>{};
+  }
+  std::vector<cv::Point3d> objectPoints;
+  std::vector<cv::Point2d> imagePoints;
+  for (std::size_t j = 0; j < others.size(); ++j) {
+    const Eigen::Vector3d& p = others.keypoints[j].position;
+    objectPoints.emplace_back(p.x(), p.y(), p.z());
+    imagePoints.emplace_back(seen(2 * j), seen(2 * j + 1));
+  }
+  cv::Mat K, distortion(1, 5, CV_64F);
+  cv::eigen2cv(camera.intrinsicMatrix(), K);
+  for (int i = 0; i < 5; ++i) distortion.at<double>(i) = camera.distortion[i];
+  std::vector<cv::Mat> rvecs, tvecs;
+  try {
+    cv::solveP3P(objectPoints, imagePoints, K, distortion, rvecs, tvecs, cv::SOLVEPNP_P3P);
+  } catch (const cv::Exception&) {
+    return {};
+  }
+  std::vector<Pose> poses;
+  for (std::size_t i = 0; i < rvecs.size(); ++i) {
+    cv::Mat R;
+    cv::Rodrigues(rvecs[i], R);
+    Eigen::Matrix3d rotation;
+    Eigen::Vector3d translation;
+    cv::cv2eigen(R, rotation);
+    cv::cv2eigen(tvecs[i], translation);
+    if (!rotation.allFinite() || !translation.allFinite()) continue;
+    Pose cMo = Pose::Identity();
+    cMo.linear() = rotation;
+    cMo.translation() = translation;
+    poses.push_back(cMo);
+  }
+  return poses;
+}
+
+// Whether a set of keypoints (camera pixels) is a view the search believes:
+// a rigid view of the object within kMaximumReprojectionPx and, without a
+// prior, one within kMaximumSearchViewAngleRad of the object's z axis (up
+// from its table).
+bool believableView(const CameraModel& camera, const ObjectModel& object, const Eigen::VectorXd& pixels, bool withPrior) {
+  const std::optional<Pose> cMo = estimateObjectPose(camera, object, pixels);
+  if (!cMo || rigidReprojectionRmsPx(camera, object, pixels, *cMo) > NeuralObserver::kMaximumReprojectionPx) return false;
+  if (withPrior) return true;
+  const Eigen::Vector3d up = cMo->linear().col(2), towards = cMo->translation().normalized();
+  return std::abs(up.dot(towards)) >= std::cos(NeuralObserver::kMaximumSearchViewAngleRad);
+}
+
+void setFound(Observation& o, const Eigen::VectorXd& pixels) {
+  o.found = true;
+  o.pixels = pixels;
+  o.states.assign(pixels.size() / 2, Visibility::Visible);
+  o.message.clear();
+}
+
 // The search of NeuralObserver::kSearchPeak: each keypoint's strongest local
 // maxima (near its last position, with `previous`), the strongest set that
-// fits a plausible rigid view. Sets `o` found where it succeeds.
+// fits a plausible rigid view; failing that, the completion of
+// NeuralObserver::kCompletionPeak. Sets `o` found where either succeeds.
 void searchHypotheses(const torch::Tensor& heatmaps, int stride, const Eigen::VectorXd* previous, double toCamera,
                       const CameraModel& camera, const ObjectModel& object, Observation& o) {
   const std::size_t n = object.size();
-  const std::vector<std::vector<HeatmapPeak>> peaks = heatmapLocalPeaks(heatmaps, stride, NeuralObserver::kSearchPeak, 64);
+  const std::vector<std::vector<HeatmapPeak>> peaks =
+      heatmapLocalPeaks(heatmaps, stride, NeuralObserver::kCompletionPeak, 64);
+  auto nearPrevious = [&](const Eigen::Vector2d& uv, std::size_t k) {
+    return !previous || (uv - previous->segment<2>(2 * k)).norm() <= NeuralObserver::kTrackingRadiusPx;
+  };
   // Each keypoint's hypotheses, in camera pixels: few enough that the sets
   // to check stay at most 3^5 = 243 PnP solutions (2^8 for 6 to 8 keypoints).
   const std::size_t perKeypoint = n <= 5 ? 3 : n <= 8 ? 2 : 1;
   std::vector<std::vector<std::pair<Eigen::Vector2d, double>>> hypotheses(n);
+  std::vector<std::size_t> without;  // keypoints with no hypothesis
   for (std::size_t k = 0; k < n; ++k) {
     for (const HeatmapPeak& p : peaks[k]) {
       const Eigen::Vector2d uv(toCameraPixel(p.x, toCamera), toCameraPixel(p.y, toCamera));
-      const bool near = !previous || (uv - previous->segment<2>(2 * k)).norm() <= NeuralObserver::kTrackingRadiusPx;
-      if (near && hypotheses[k].size() < perKeypoint) hypotheses[k].emplace_back(uv, p.value);
-    }
-    if (hypotheses[k].empty()) return;  // keep the message of the strongest peaks
-  }
-  // Every set of one hypothesis per keypoint, the strongest first.
-  std::vector<std::vector<std::size_t>> sets(1, std::vector<std::size_t>(n, 0));
-  for (std::size_t k = 0; k < n; ++k) {
-    std::vector<std::vector<std::size_t>> more;
-    for (const auto& set : sets)
-      for (std::size_t i = 0; i < hypotheses[k].size(); ++i) {
-        more.push_back(set);
-        more.back()[k] = i;
+      if (p.value >= NeuralObserver::kSearchPeak && nearPrevious(uv, k) && hypotheses[k].size() < perKeypoint) {
+        hypotheses[k].emplace_back(uv, p.value);
       }
-    sets = std::move(more);
-  }
-  auto strength = [&](const std::vector<std::size_t>& set) {
-    double sum = 0;
-    for (std::size_t k = 0; k < n; ++k) sum += hypotheses[k][set[k]].second;
-    return sum;
-  };
-  std::stable_sort(sets.begin(), sets.end(), [&](const auto& l, const auto& r) { return strength(l) > strength(r); });
-  const double minimumViewCosine = std::cos(NeuralObserver::kMaximumSearchViewAngleRad);
-  for (const auto& set : sets) {
-    Eigen::VectorXd pixels(2 * n);
-    for (std::size_t k = 0; k < n; ++k) pixels.segment<2>(2 * k) = hypotheses[k][set[k]].first;
-    const std::optional<Pose> cMo = estimateObjectPose(camera, object, pixels);
-    if (!cMo || rigidReprojectionRmsPx(camera, object, pixels, *cMo) > NeuralObserver::kMaximumReprojectionPx) continue;
-    if (!previous) {
-      // The angle between the line of sight and the object's z axis (up from its table).
-      const Eigen::Vector3d up = cMo->linear().col(2), towards = cMo->translation().normalized();
-      if (std::abs(up.dot(towards)) < minimumViewCosine) continue;
     }
-    o.found = true;
-    o.pixels = pixels;
-    o.states.assign(n, Visibility::Visible);
-    o.message.clear();
-    return;
+    if (hypotheses[k].empty()) without.push_back(k);
   }
+  if (without.size() > 1) return;  // keep the message of the strongest peaks
+  if (without.empty()) {
+    // Every set of one hypothesis per keypoint, the strongest first.
+    std::vector<std::vector<std::size_t>> sets(1, std::vector<std::size_t>(n, 0));
+    for (std::size_t k = 0; k < n; ++k) {
+      std::vector<std::vector<std::size_t>> more;
+      for (const auto& set : sets)
+        for (std::size_t i = 0; i < hypotheses[k].size(); ++i) {
+          more.push_back(set);
+          more.back()[k] = i;
+        }
+      sets = std::move(more);
+    }
+    auto strength = [&](const std::vector<std::size_t>& set) {
+      double sum = 0;
+      for (std::size_t k = 0; k < n; ++k) sum += hypotheses[k][set[k]].second;
+      return sum;
+    };
+    std::stable_sort(sets.begin(), sets.end(), [&](const auto& l, const auto& r) { return strength(l) > strength(r); });
+    for (const auto& set : sets) {
+      Eigen::VectorXd pixels(2 * n);
+      for (std::size_t k = 0; k < n; ++k) pixels.segment<2>(2 * k) = hypotheses[k][set[k]].first;
+      if (believableView(camera, object, pixels, previous != nullptr)) {
+        setFound(o, pixels);
+        return;
+      }
+    }
+  }
+  // Completion: one keypoint's strong maxima all lie on look-alikes (or it
+  // has none), the others' strongest are right. Their view (PnP, or each of
+  // P3P's solutions) predicts where it is; its strongest local maximum there,
+  // down to kCompletionPeak, completes the set. The strongest believable
+  // completion wins.
+  std::vector<std::size_t> candidates = without;
+  if (candidates.empty())
+    for (std::size_t k = 0; k < n; ++k) candidates.push_back(k);
+  Eigen::VectorXd base = Eigen::VectorXd::Constant(2 * n, std::numeric_limits<double>::quiet_NaN());
+  for (std::size_t k = 0; k < n; ++k) {
+    if (!hypotheses[k].empty()) base.segment<2>(2 * k) = hypotheses[k].front().first;
+  }
+  double bestStrength = -1;
+  Eigen::VectorXd best;
+  for (const std::size_t left : candidates) {
+    double othersStrength = 0;
+    for (std::size_t k = 0; k < n; ++k) {
+      if (k != left) othersStrength += hypotheses[k].front().second;
+    }
+    for (const Pose& cMo : posesWithout(camera, object, base, left)) {
+      const Projection predicted = projectPoints(camera, cMo.inverse(), object.points());
+      if (!predicted.allInFront) continue;
+      const Eigen::Vector2d where = predicted.pixels.segment<2>(2 * left);
+      for (const HeatmapPeak& p : peaks[left]) {  // strongest first
+        const Eigen::Vector2d uv(toCameraPixel(p.x, toCamera), toCameraPixel(p.y, toCamera));
+        if ((uv - where).norm() > NeuralObserver::kCompletionRadiusPx || !nearPrevious(uv, left)) continue;
+        Eigen::VectorXd pixels = base;
+        pixels.segment<2>(2 * left) = uv;
+        if (othersStrength + p.value > bestStrength && believableView(camera, object, pixels, previous != nullptr)) {
+          bestStrength = othersStrength + p.value;
+          best = pixels;
+        }
+        break;
+      }
+    }
+  }
+  if (bestStrength >= 0) setFound(o, best);
 }
 
 }  // namespace

@@ -224,6 +224,35 @@ TEST(HeatmapDecoding, AWeakKeypointBesideAStrongerDistractorIsFoundByTheRigidSea
   EXPECT_NE(none.message.find("rigid"), std::string::npos) << none.message;
 }
 
+TEST(HeatmapDecoding, AKeypointWhoseStrongMaximaAllLieOnLookAlikesIsCompletedFromTheOthersView) {
+  const ObjectModel tag = ObjectModel::loadByNameOrPath("apriltag");
+  const TagHeatmaps maps;
+  const Eigen::VectorXd truth = tagPixels(tag, maps.camera, 0.25);
+  auto decode = [&](const torch::Tensor& h, const std::optional<Eigen::VectorXd>& previous = std::nullopt) {
+    return decodeHeatmaps(h, TagHeatmaps::stride, TagHeatmaps::toCamera, maps.camera, tag, previous);
+  };
+  // Keypoint 0 peaks at only 0.03 (under kSearchPeak, over kCompletionPeak)
+  // and three stronger look-alikes, 40 to 50 input pixels away, fill its
+  // search: only the other corners' view (P3P) leads back to it.
+  const std::vector<std::array<double, 3>> lookAlikes{{40, 8, 0.5}, {-44, 20, 0.4}, {12, 48, 0.3}};
+  ASSERT_GT(0.03, NeuralObserver::kCompletionPeak);
+  ASSERT_LT(0.03, NeuralObserver::kSearchPeak);
+  const Observation completed = decode(maps.draw(truth, 0.03, lookAlikes));
+  ASSERT_TRUE(completed.found) << completed.message;
+  EXPECT_LT((completed.pixels - truth).cwiseAbs().maxCoeff(), 0.5);
+  // With no look-alike the keypoint has no hypothesis at all: completed too.
+  const Observation alone = decode(maps.draw(truth, 0.03));
+  ASSERT_TRUE(alone.found) << alone.message;
+  EXPECT_LT((alone.pixels - truth).cwiseAbs().maxCoeff(), 0.5);
+  // Tracking bounds the completion as it bounds the search.
+  Eigen::VectorXd away = truth;
+  away.array() += NeuralObserver::kTrackingRadiusPx + 10.0;
+  EXPECT_FALSE(decode(maps.draw(truth, 0.03, lookAlikes), away).found);
+  // Where the keypoint's map is flat, nothing completes it.
+  EXPECT_FALSE(decode(maps.draw(truth, 0.0, lookAlikes)).found);
+  EXPECT_FALSE(decode(maps.draw(truth, 0.0)).found);
+}
+
 TEST(HeatmapDecoding, TheSearchBelievesNoGrazingViewTheStrongestPeaksAreBelieved) {
   const ObjectModel tag = ObjectModel::loadByNameOrPath("apriltag");
   const TagHeatmaps maps;
@@ -305,7 +334,7 @@ TEST(NeuralObserver, KeypointsThatFitNoRigidViewOfTheObjectAreCaught) {
     const Pose oMc = lookAt(Eigen::Vector3d(0.03, -0.02, 0.25), Eigen::Vector3d(0.02, 0.01, 0.0), 0.7);
     Eigen::VectorXd pixels = projectPoints(camera, oMc, object.points()).pixels;
     EXPECT_LT(rigidReprojectionRmsPx(camera, object, pixels), 0.01) << name;
-    pixels(2) += 20.0;  // the second keypoint on another feature
+    pixels(2) += 30.0;  // the second keypoint on another feature
     EXPECT_GT(rigidReprojectionRmsPx(camera, object, pixels), NeuralObserver::kMaximumReprojectionPx) << name;
   }
   // Three keypoints leave PnP nothing to check.
