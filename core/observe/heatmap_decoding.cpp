@@ -4,9 +4,6 @@
 #include "nn/observer_network.h"
 #include "observe/neural_observer.h"
 
-#include <opencv2/calib3d.hpp>
-#include <opencv2/core/eigen.hpp>
-
 #include <algorithm>
 #include <cmath>
 #include <limits>
@@ -18,8 +15,7 @@ namespace {
 // An input pixel (the network's resized image) in camera pixels.
 double toCameraPixel(double input, double toCamera) { return (input + 0.5) * toCamera - 0.5; }
 
-// The poses of `object` that put every keypoint but `left` at `pixels`: PnP
-// with 4 or more of them, P3P's (up to 4) solutions with 3.
+// The poses of `object` that put every keypoint but `left` at `pixels`.
 std::vector<Pose> posesWithout(const CameraModel& camera, const ObjectModel& object, const Eigen::VectorXd& pixels,
                                std::size_t left) {
   ObjectModel others = object;
@@ -28,41 +24,7 @@ std::vector<Pose> posesWithout(const CameraModel& camera, const ObjectModel& obj
   for (std::size_t k = 0, j = 0; k < object.size(); ++k) {
     if (k != left) seen.segment<2>(2 * j++) = pixels.segment<2>(2 * k);
   }
-  if (others.size() >= 4) {
-    const std::optional<Pose> cMo = estimateObjectPose(camera, others, seen);
-    return cMo ? std::vector<Pose>{*cMo} : std::vector<Pose>{};
-  }
-  std::vector<cv::Point3d> objectPoints;
-  std::vector<cv::Point2d> imagePoints;
-  for (std::size_t j = 0; j < others.size(); ++j) {
-    const Eigen::Vector3d& p = others.keypoints[j].position;
-    objectPoints.emplace_back(p.x(), p.y(), p.z());
-    imagePoints.emplace_back(seen(2 * j), seen(2 * j + 1));
-  }
-  cv::Mat K, distortion(1, 5, CV_64F);
-  cv::eigen2cv(camera.intrinsicMatrix(), K);
-  for (int i = 0; i < 5; ++i) distortion.at<double>(i) = camera.distortion[i];
-  std::vector<cv::Mat> rvecs, tvecs;
-  try {
-    cv::solveP3P(objectPoints, imagePoints, K, distortion, rvecs, tvecs, cv::SOLVEPNP_P3P);
-  } catch (const cv::Exception&) {
-    return {};
-  }
-  std::vector<Pose> poses;
-  for (std::size_t i = 0; i < rvecs.size(); ++i) {
-    cv::Mat R;
-    cv::Rodrigues(rvecs[i], R);
-    Eigen::Matrix3d rotation;
-    Eigen::Vector3d translation;
-    cv::cv2eigen(R, rotation);
-    cv::cv2eigen(tvecs[i], translation);
-    if (!rotation.allFinite() || !translation.allFinite()) continue;
-    Pose cMo = Pose::Identity();
-    cMo.linear() = rotation;
-    cMo.translation() = translation;
-    poses.push_back(cMo);
-  }
-  return poses;
+  return estimateObjectPoses(camera, others, seen);
 }
 
 // Whether a set of keypoints (camera pixels) is a view the search believes:
