@@ -23,7 +23,7 @@ class NeuralObserver : public Observer {
   // one keypoint on the wrong feature cannot pass as the object (30 px off
   // on any shipped object). 4 px turned away imprecise but right detections:
   // a close-up's corner 15 to 20 px off, every corner of a distant tag 3 to
-  // 9 px off (README, "Images in the loop").
+  // 9 px off (the README's stage-2 section has the measurements).
   static constexpr double kMaximumReprojectionPx = 6.0;
   // With 4 or more keypoints, where the strongest peaks fail: a search among
   // each keypoint's strongest local maxima (3, or fewer for objects of more
@@ -38,6 +38,8 @@ class NeuralObserver : public Observer {
   // The radius covers a step at the protocol's velocity limit (1.5 cm at
   // 30 cm, about 30 px at f = 600) with room to spare.
   static constexpr double kSearchPeak = 0.05;
+  static constexpr double kTrackingRadiusPx = 40.0;
+  static constexpr double kMaximumSearchViewAngleRad = 50.0 * 3.14159265358979323846 / 180.0;
   // Where the search finds no believable set: each keypoint in turn is
   // placed where the others' view (PnP; P3P's solutions for 4 keypoints)
   // predicts it, at its strongest local maximum of at least kCompletionPeak
@@ -45,8 +47,6 @@ class NeuralObserver : public Observer {
   // corner beside stronger look-alikes (a tag on printed text) is found so.
   static constexpr double kCompletionPeak = 0.02;
   static constexpr double kCompletionRadiusPx = 12.0;
-  static constexpr double kTrackingRadiusPx = 40.0;
-  static constexpr double kMaximumSearchViewAngleRad = 50.0 * 3.14159265358979323846 / 180.0;
 
  private:
   struct Network;
