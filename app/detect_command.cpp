@@ -5,6 +5,7 @@
 
 #include "control/pbvs_pnp.h"
 #include "eval/evaluation.h"
+#include "observe/neural_observer.h"
 #include "observe/observer.h"
 #include "observe/observer_evaluation.h"
 #include "render/image.h"
@@ -27,15 +28,29 @@ int runDetect(int argc, char** argv) {
   const std::string poseFile = args.value("--camera-pose", "");
   const std::string modelFile = args.value("--model", "");
   const bool json = args.flag("--json");
+  const std::size_t viewCount = NeuralObserver::defaultViewsWithoutPrior().size();
+  const bool viewsGiven = args.has("--views");
+  const long long views = args.integer("--views", static_cast<long long>(viewCount), 1, static_cast<long long>(viewCount));
+  if (viewsGiven && observerName != "neural") throw InputError("--views: only the neural observer looks through views");
   const std::string imagesDir =
       args.value("--images", (std::filesystem::path(datasetFile).parent_path() / "images").string());
   args.finish();
+  // The observer, looking at an image without a prior through its first `views` views.
+  auto makeDetector = [&] {
+    std::unique_ptr<Observer> observer = makeObserver(observerName, object, camera, modelFile);
+    if (auto* neural = dynamic_cast<NeuralObserver*>(observer.get())) {
+      std::vector<NeuralObserver::View> first = NeuralObserver::defaultViewsWithoutPrior();
+      first.resize(static_cast<std::size_t>(views));
+      neural->setViewsWithoutPrior(first);
+    }
+    return observer;
+  };
 
   if (!datasetFile.empty()) {
     // Score the observer on a labelled set: per-keypoint pixel error.
     if (!imageFile.empty()) throw InputError("--dataset: give either --image or --dataset");
     const AnnotationSet set = AnnotationSet::loadCoco(datasetFile, object);
-    const std::unique_ptr<Observer> observer = makeObserver(observerName, object, camera, modelFile);
+    const std::unique_ptr<Observer> observer = makeDetector();
     const ObserverScore score = scoreObserver(*observer, set, imagesDir, camera);
     nlohmann::json out = score.toJson();
     out["observer"] = observerName;
@@ -65,7 +80,7 @@ int runDetect(int argc, char** argv) {
   } else if (observerName == "gt") {
     throw InputError("--observer gt: needs --camera-pose FILE ({\"oMc\": [16 numbers]})");
   }
-  const std::unique_ptr<Observer> observer = makeObserver(observerName, object, camera, modelFile);
+  const std::unique_ptr<Observer> observer = makeDetector();
   const Observation seen = observer->observe({&image, oMc});
 
   nlohmann::json keypoints = nlohmann::json::array();

@@ -61,7 +61,7 @@ void printUsage() {
       "           [--camera FILE] [--backgrounds DIR] [--supersampling 1]\n"
       "  detect   keypoints and PnP pose cMo of the object in one image\n"
       "           --observer gt|apriltag|neural [--model FILE] --object NAME|FILE --image FILE [--camera FILE]\n"
-      "           [--camera-pose FILE (gt)] [--json]; exit 1 when the object is not found\n"
+      "           [--camera-pose FILE (gt)] [--views 8 (neural)] [--json]; exit 1 when the object is not found\n"
       "           or --dataset annotations.json [--images DIR]: per-keypoint error on a labelled set\n"
       "  servo    the live loop at 10 Hz: image -> observer -> controller -> robot\n"
       "           --robot sim|ur://HOST[:RTDE_PORT] [--script-port 30002] --camera sim|v4l2:N|file:PATH|folder:PATH\n"

@@ -6,7 +6,39 @@
 
 #include <opencv2/imgproc.hpp>
 
+#include <limits>
+
 namespace hyperservo {
+
+namespace {
+
+// Per keypoint, the detection nearest (summed distance) to all the others:
+// one view's look-alike corner does not move it, unlike a mean.
+Eigen::VectorXd keypointMedoids(const std::vector<Eigen::VectorXd>& detections) {
+  Eigen::VectorXd medoids = detections.front();
+  for (Eigen::Index k = 0; k < medoids.size(); k += 2) {
+    double smallest = std::numeric_limits<double>::infinity();
+    for (const Eigen::VectorXd& p : detections) {
+      double sum = 0;
+      for (const Eigen::VectorXd& q : detections) sum += (p.segment<2>(k) - q.segment<2>(k)).norm();
+      if (sum < smallest) smallest = sum, medoids.segment<2>(k) = p.segment<2>(k);
+    }
+  }
+  return medoids;
+}
+
+}  // namespace
+
+Eigen::VectorXd NeuralObserver::combineViews(const std::vector<Eigen::VectorXd>& detections) {
+  Eigen::VectorXd combined = detections.front();
+  if (detections.size() < 3) return combined;
+  const Eigen::VectorXd medoids = keypointMedoids(detections);
+  for (Eigen::Index k = 0; k < combined.size(); k += 2) {
+    if ((combined.segment<2>(k) - medoids.segment<2>(k)).norm() > kViewDisagreementPx)
+      combined.segment<2>(k) = medoids.segment<2>(k);
+  }
+  return combined;
+}
 
 struct NeuralObserver::Network {
   ObserverSpec spec;
@@ -27,6 +59,17 @@ NeuralObserver::NeuralObserver(const std::string& modelFile, const ObjectModel& 
   network_->net->eval();
 }
 
+std::vector<NeuralObserver::View> NeuralObserver::defaultViewsWithoutPrior() {
+  // Half a heatmap cell is 4 camera pixels at stride 4 (a 640x480 camera at 320x240).
+  return {{1.0, {0, 0}}, {0.8, {0, 0}}, {1.25, {0, 0}}, {0.7, {0, 0}},
+          {1.4, {0, 0}}, {1.0, {4, 4}}, {0.9, {2, 2}},  {1.1, {-2, 2}}};
+}
+
+void NeuralObserver::setViewsWithoutPrior(std::vector<View> views) {
+  if (views.empty()) throw InputError("the neural observer needs at least one view of an image");
+  viewsWithoutPrior_ = std::move(views);
+}
+
 NeuralObserver::~NeuralObserver() = default;
 
 Observation NeuralObserver::observe(const ObserverInput& input) {
@@ -37,17 +80,57 @@ Observation NeuralObserver::observe(const ObserverInput& input) {
     o.message = "the neural observer needs an image";
     return o;
   }
-  const ObserverSpec& spec = network_->spec;
   const RgbImage& image = *input.image;
   const cv::Mat rgb(image.height, image.width, CV_8UC3, const_cast<std::uint8_t*>(image.data.data()));
+  if (input.previousPixels) return detect(rgb, View{}, input.previousPixels);
+  // Without a prior: every view of viewsWithoutPrior_ (see its declaration).
+  Observation anchor;
+  std::vector<Eigen::VectorXd> found;
+  for (std::size_t v = 0; v < viewsWithoutPrior_.size(); ++v) {
+    Observation o =
+        detect(rgb, viewsWithoutPrior_[v], anchor.found ? std::optional<Eigen::VectorXd>(anchor.pixels) : std::nullopt);
+    if (v == 0 || (o.found && found.empty())) anchor = o;  // found nowhere: the image's own message
+    if (o.found) found.push_back(std::move(o.pixels));
+  }
+  if (found.size() < 3) return anchor;
+  const Eigen::VectorXd combined = combineViews(found);
+  if (object_.size() >= 4 && rigidReprojectionRmsPx(camera_, object_, combined) > kMaximumReprojectionPx) return anchor;
+  anchor.pixels = combined;
+  return anchor;
+}
+
+Observation NeuralObserver::detect(const cv::Mat& rgb, const View& view,
+                                   const std::optional<Eigen::VectorXd>& prior) const {
+  const ObserverSpec& spec = network_->spec;
+  // The view's image: the camera image scaled by view.scale about its centre
+  // and moved by view.shift, which a camera with these intrinsics sees.
+  const Eigen::Vector2d centre(0.5 * (rgb.cols - 1), 0.5 * (rgb.rows - 1));
+  const Eigen::Vector2d offset = (1.0 - view.scale) * centre + view.shift;
+  const bool identity = view.scale == 1.0 && view.shift.isZero();
+  cv::Mat warped;  // never `= rgb`: warpAffine would write into the caller's image
+  CameraModel camera = camera_;
+  std::optional<Eigen::VectorXd> viewPrior = prior;
+  if (!identity) {
+    const cv::Mat move = (cv::Mat_<double>(2, 3) << view.scale, 0, offset.x(), 0, view.scale, offset.y());
+    cv::warpAffine(rgb, warped, move, rgb.size(), cv::INTER_LINEAR, cv::BORDER_REPLICATE);
+    camera.fx *= view.scale, camera.fy *= view.scale;
+    camera.cx = view.scale * camera.cx + offset.x();
+    camera.cy = view.scale * camera.cy + offset.y();
+    if (viewPrior) {
+      for (Eigen::Index i = 0; i < viewPrior->size(); i += 2)
+        viewPrior->segment<2>(i) = view.scale * viewPrior->segment<2>(i) + offset;
+    }
+  }
   cv::Mat small;
-  cv::resize(rgb, small, cv::Size(spec.inputWidth, spec.inputHeight), 0, 0, cv::INTER_AREA);
+  cv::resize(identity ? rgb : warped, small, cv::Size(spec.inputWidth, spec.inputHeight), 0, 0, cv::INTER_AREA);
   torch::NoGradGuard noGrad;
   const torch::Tensor x = torch::from_blob(small.data, {1, small.rows, small.cols, 3}, torch::kUInt8)
                               .permute({0, 3, 1, 2}).to(torch::kFloat32).div(255.0);
   const torch::Tensor h = network_->net->forward(x);
-  return decodeHeatmaps(h[0], spec.stride, static_cast<double>(image.width) / spec.inputWidth, camera_, object_,
-                        input.previousPixels);
+  Observation o = decodeHeatmaps(h[0], spec.stride, static_cast<double>(rgb.cols) / spec.inputWidth, camera, object_,
+                                 viewPrior);
+  for (Eigen::Index i = 0; i < o.pixels.size(); i += 2) o.pixels.segment<2>(i) = (o.pixels.segment<2>(i) - offset) / view.scale;
+  return o;
 }
 
 }  // namespace hyperservo

@@ -7,6 +7,10 @@
 
 #include "observe/observer.h"
 
+namespace cv {
+class Mat;
+}
+
 namespace hyperservo {
 
 class NeuralObserver : public Observer {
@@ -48,11 +52,38 @@ class NeuralObserver : public Observer {
   static constexpr double kCompletionPeak = 0.02;
   static constexpr double kCompletionRadiusPx = 12.0;
 
+  // A way of looking at the camera image: scaled by `scale` about its centre,
+  // then moved by `shift` camera pixels (a camera with the matching intrinsics).
+  struct View {
+    double scale = 1.0;
+    Eigen::Vector2d shift = Eigen::Vector2d::Zero();
+  };
+  // Without a prior (a desired image, a first frame, `detect`) the observer
+  // looks through each of these views in turn. The first that finds the
+  // object anchors the others, which track from it; combineViews of their
+  // detections is the observation, where it still fits a rigid view. The
+  // default views: the image itself, zoomed out and in, and moved by half a
+  // heatmap cell (the README's stage-3 section has the figures).
+  static std::vector<View> defaultViewsWithoutPrior();
+  // Throws InputError when `views` is empty.
+  void setViewsWithoutPrior(std::vector<View> views);
+  // The anchor's (the first) detection, except that with 3 or more views a
+  // keypoint farther than kViewDisagreementPx from the views' medoid (the
+  // detection nearest to all the others) takes the medoid. The anchor's
+  // keypoints stay where the views agree because a tracked frame is one
+  // pass of the image itself, and servoing converges where its keypoints
+  // meet the desired image's: both should carry that pass's small bias.
+  static Eigen::VectorXd combineViews(const std::vector<Eigen::VectorXd>& detections);
+  static constexpr double kViewDisagreementPx = 3.0;
+
  private:
+  // One pass of the network over `rgb` seen through `view`.
+  Observation detect(const cv::Mat& rgb, const View& view, const std::optional<Eigen::VectorXd>& prior) const;
   struct Network;
   std::unique_ptr<Network> network_;
   ObjectModel object_;
   CameraModel camera_;
+  std::vector<View> viewsWithoutPrior_ = defaultViewsWithoutPrior();
 };
 
 }  // namespace hyperservo

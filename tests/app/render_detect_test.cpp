@@ -99,6 +99,11 @@ TEST(DetectCommand, NoObjectExitsNonZeroAndBadInputIsNamed) {
       {"detect --observer apriltag --object charging_port --image " + (dir / "images/00000.png").string(), "is not an AprilTag"},
       {"detect --observer gt --object apriltag --image " + (dir / "images/00000.png").string(), "needs --camera-pose"},
       {"detect --observer sift --object apriltag --image " + (dir / "images/00000.png").string(), "unknown observer \"sift\""},
+      {"detect --observer apriltag --views 2 --object apriltag --image " + (dir / "images/00000.png").string(),
+       "--views: only the neural observer"},
+      {"detect --observer neural --model " + std::string(HYPERSERVO_SOURCE_DIR) + "/resources/models/apriltag_observer.hsm --views 9 --object apriltag --image " +
+           (dir / "images/00000.png").string(),
+       "--views: 9 is outside [1, 8]"},
       {"render --object apriltag --count 1 --scene mars --out " + (dir / "x").string(), "--scene: expected lab, unseen or plain"},
       {"eval --controller pbvs --scene unseen --trials 1 --out " + (dir / "e").string(), "only with an image observer"},
   });

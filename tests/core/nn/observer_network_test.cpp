@@ -1,6 +1,8 @@
 #include "nn/observer_network.h"
 
 #include "data/synthetic_dataset.h"
+#include "eval/episode_sampler.h"
+#include "render/renderer.h"
 #include "observe/heatmap_decoding.h"
 #include "observe/neural_observer.h"
 #include "train/observer_trainer.h"
@@ -343,6 +345,63 @@ TEST(NeuralObserver, KeypointsThatFitNoRigidViewOfTheObjectAreCaught) {
   Eigen::VectorXd three(6);
   three << 100, 100, 300, 120, 90, 400;
   EXPECT_EQ(rigidReprojectionRmsPx(camera, triangle, three), 0.0);
+}
+
+TEST(NeuralObserver, ViewsMoveOnlyTheAnchorsKeypointsTheyPlaceElsewhere) {
+  Eigen::VectorXd truth(8);
+  truth << 100, 100, 200, 100, 200, 200, 100, 200;
+  std::vector<Eigen::VectorXd> views;
+  for (int v = 0; v < 5; ++v) {
+    Eigen::VectorXd seen = truth;
+    seen(2) += 0.5 * (v - 2);  // small view-to-view scatter
+    seen(7) -= 0.3 * (v - 2);
+    views.push_back(seen);
+  }
+  Eigen::VectorXd anchor = views[0];
+  views[0].segment<2>(0) += Eigen::Vector2d(12, 10);  // the anchor took an inner corner of the border
+  views[1].segment<2>(4) += Eigen::Vector2d(-15, 0);  // another view a look-alike of the third corner
+  const Eigen::VectorXd combined = NeuralObserver::combineViews(views);
+  // The first corner takes the views' medoid, the truth here; the others
+  // keep the anchor's positions exactly, their scatter and all.
+  EXPECT_LT((combined.segment<2>(0) - truth.segment<2>(0)).norm(), 1e-9);
+  EXPECT_EQ(combined.segment<6>(2), anchor.segment<6>(2));
+  // With two views there is no majority: the anchor stands.
+  EXPECT_EQ(NeuralObserver::combineViews({views[0], views[2]}), views[0]);
+}
+
+TEST(NeuralObserver, EachViewWithoutAPriorSeesTheTagWhereItIs) {
+  // The shipped observer on lab renders at desired poses: a view whose
+  // intrinsics or mapping back were wrong would be tens of pixels off.
+  const ObjectModel tag = ObjectModel::loadByNameOrPath("apriltag");
+  const CameraModel camera;
+  Renderer renderer(camera);
+  const EpisodeSampler sampler(tag, camera, ProtocolConfig::simulation(), 3);
+  NeuralObserver observer(std::string(HYPERSERVO_RESOURCES) + "/models/apriltag_observer.hsm", tag, camera);
+  const std::vector<NeuralObserver::View> views = NeuralObserver::defaultViewsWithoutPrior();
+  std::vector<double> errorSum(views.size() + 1, 0.0);  // each view alone, then all of them
+  const int images = 6;
+  for (int i = 0; i < images; ++i) {
+    renderer.setScene(buildScene(tag, {"lab", static_cast<std::uint64_t>(i), {}}));
+    const Pose oMc = sampler.episode(i).oMd;
+    const RgbImage image = renderer.render(oMc);
+    const Eigen::VectorXd truth = projectPoints(camera, oMc, tag.points()).pixels;
+    for (std::size_t v = 0; v <= views.size(); ++v) {
+      if (v < views.size()) observer.setViewsWithoutPrior({views[v]});
+      else observer.setViewsWithoutPrior(NeuralObserver::defaultViewsWithoutPrior());
+      const Observation seen = observer.observe({&image, std::nullopt});
+      ASSERT_TRUE(seen.found) << "image " << i << ", view " << v << ": " << seen.message;
+      errorSum[v] += (seen.pixels - truth).reshaped(2, 4).colwise().norm().mean() / images;
+    }
+  }
+  for (std::size_t v = 0; v < views.size(); ++v) {
+    std::printf("view %zu (scale %.2f, shift %.0f, %.0f): mean error %.2f px\n", v, views[v].scale, views[v].shift.x(),
+                views[v].shift.y(), errorSum[v]);
+    EXPECT_LT(errorSum[v], 3.5) << v;
+  }
+  std::printf("all views: mean error %.2f px\n", errorSum[views.size()]);
+  // Together no less precise than the image alone.
+  EXPECT_LE(errorSum[views.size()], errorSum[0] + 0.05);
+  EXPECT_THROW(observer.setViewsWithoutPrior({}), InputError);
 }
 
 TEST(NeuralObserver, WrongModelsAreRefused) {
