@@ -81,7 +81,7 @@ int runDetect(int argc, char** argv) {
     throw InputError("--observer gt: needs --camera-pose FILE ({\"oMc\": [16 numbers]})");
   }
   const std::unique_ptr<Observer> observer = makeDetector();
-  const Observation seen = observer->observe({&image, oMc});
+  const Observation seen = observer->observe({&image, oMc, std::nullopt});
 
   nlohmann::json keypoints = nlohmann::json::array();
   for (std::size_t k = 0; k < object.size(); ++k) {

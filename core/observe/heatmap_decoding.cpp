@@ -39,10 +39,12 @@ bool believableView(const CameraModel& camera, const ObjectModel& object, const 
   return std::abs(up.dot(towards)) >= std::cos(NeuralObserver::kMaximumSearchViewAngleRad);
 }
 
-void setFound(Observation& o, const Eigen::VectorXd& pixels) {
+// `predicted`: a keypoint placed where the others' view puts it, not seen.
+void setFound(Observation& o, const Eigen::VectorXd& pixels, std::optional<std::size_t> predicted = std::nullopt) {
   o.found = true;
   o.pixels = pixels;
   o.states.assign(pixels.size() / 2, Visibility::Visible);
+  if (predicted) o.states[*predicted] = Visibility::Occluded;
   o.message.clear();
 }
 
@@ -112,8 +114,9 @@ void searchHypotheses(const torch::Tensor& heatmaps, int stride, const Eigen::Ve
   for (std::size_t k = 0; k < n; ++k) {
     if (!hypotheses[k].empty()) base.segment<2>(2 * k) = hypotheses[k].front().first;
   }
-  double bestStrength = -1;
+  double bestStrength = -std::numeric_limits<double>::infinity();
   Eigen::VectorXd best;
+  std::optional<std::size_t> bestPredicted;
   for (const std::size_t left : candidates) {
     double othersStrength = 0;
     for (std::size_t k = 0; k < n; ++k) {
@@ -123,20 +126,38 @@ void searchHypotheses(const torch::Tensor& heatmaps, int stride, const Eigen::Ve
       const Projection predicted = projectPoints(camera, cMo.inverse(), object.points());
       if (!predicted.allInFront) continue;
       const Eigen::Vector2d where = predicted.pixels.segment<2>(2 * left);
+      bool nearAPeak = false;
       for (const HeatmapPeak& p : peaks[left]) {  // strongest first
         const Eigen::Vector2d uv(toCameraPixel(p.x, toCamera), toCameraPixel(p.y, toCamera));
         if ((uv - where).norm() > NeuralObserver::kCompletionRadiusPx || !nearPrevious(uv, left)) continue;
+        nearAPeak = true;
         Eigen::VectorXd pixels = base;
         pixels.segment<2>(2 * left) = uv;
         if (othersStrength + p.value > bestStrength && believableView(camera, object, pixels, previous != nullptr)) {
           bestStrength = othersStrength + p.value;
           best = pixels;
+          bestPredicted.reset();
         }
         break;
       }
+      // Tracking, with no maximum at all where the others' view puts the
+      // keypoint (a corner lost in the table's print for a few frames): the
+      // prediction itself, the view nearest to the keypoint's last position
+      // first, after every completion a maximum backs.
+      if (!nearAPeak && previous && nearPrevious(where, left)) {
+        const double strength =
+            othersStrength - 1.0 - (where - previous->segment<2>(2 * left)).norm() / NeuralObserver::kTrackingRadiusPx;
+        Eigen::VectorXd pixels = base;
+        pixels.segment<2>(2 * left) = where;
+        if (strength > bestStrength && believableView(camera, object, pixels, true)) {
+          bestStrength = strength;
+          best = pixels;
+          bestPredicted = left;
+        }
+      }
     }
   }
-  if (bestStrength >= 0) setFound(o, best);
+  if (best.size() > 0) setFound(o, best, bestPredicted);
 }
 
 }  // namespace

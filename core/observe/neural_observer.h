@@ -74,7 +74,7 @@ class NeuralObserver : public Observer {
   // pass of the image itself, and servoing converges where its keypoints
   // meet the desired image's: both should carry that pass's small bias.
   static Eigen::VectorXd combineViews(const std::vector<Eigen::VectorXd>& detections);
-  static constexpr double kViewDisagreementPx = 3.0;
+  static constexpr double kViewDisagreementPx = 8.0;
 
  private:
   // One pass of the network over `rgb` seen through `view`.

@@ -34,7 +34,9 @@ struct ObserverInput {
 struct Observation {
   bool found = false;
   Eigen::VectorXd pixels;               // 2n, model keypoint order
-  std::vector<Visibility> states;       // n
+  // n: Visible, or Occluded for a keypoint not seen in this frame that a
+  // tracking observer placed where the others' view of the object puts it.
+  std::vector<Visibility> states;
   std::string message;                  // why nothing was found
 };
 

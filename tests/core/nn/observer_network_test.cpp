@@ -255,6 +255,28 @@ TEST(HeatmapDecoding, AKeypointWhoseStrongMaximaAllLieOnLookAlikesIsCompletedFro
   EXPECT_FALSE(decode(maps.draw(truth, 0.0)).found);
 }
 
+TEST(HeatmapDecoding, ATrackedKeypointLostForAFrameIsPlacedWhereTheOthersViewPutsIt) {
+  const ObjectModel tag = ObjectModel::loadByNameOrPath("apriltag");
+  const TagHeatmaps maps;
+  const Eigen::VectorXd truth = tagPixels(tag, maps.camera, 0.25);
+  auto decode = [&](const std::optional<Eigen::VectorXd>& previous) {
+    return decodeHeatmaps(maps.draw(truth, 0.0), TagHeatmaps::stride, TagHeatmaps::toCamera, maps.camera, tag, previous);
+  };
+  // Keypoint 0's map is flat: nothing to detect it by.
+  EXPECT_FALSE(decode(std::nullopt).found);
+  Eigen::VectorXd previous = truth;
+  previous.array() += 6.0;  // the last frame
+  const Observation tracked = decode(previous);
+  ASSERT_TRUE(tracked.found) << tracked.message;
+  // Of P3P's views the one nearest the last frame, here the true one.
+  EXPECT_LT((tracked.pixels - truth).cwiseAbs().maxCoeff(), 0.5);
+  EXPECT_EQ(tracked.states[0], Visibility::Occluded);
+  for (std::size_t k = 1; k < 4; ++k) EXPECT_EQ(tracked.states[k], Visibility::Visible) << k;
+  // The prediction must stay within the tracking radius of the keypoint's last position.
+  previous.segment<2>(0) += Eigen::Vector2d::Constant(NeuralObserver::kTrackingRadiusPx);
+  EXPECT_FALSE(decode(previous).found);
+}
+
 TEST(HeatmapDecoding, TheSearchBelievesNoGrazingViewTheStrongestPeaksAreBelieved) {
   const ObjectModel tag = ObjectModel::loadByNameOrPath("apriltag");
   const TagHeatmaps maps;
