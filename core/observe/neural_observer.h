@@ -63,7 +63,7 @@ class NeuralObserver : public Observer {
   // object anchors the others, which track from it; combineViews of their
   // detections is the observation, where it still fits a rigid view. The
   // default views: the image itself, zoomed out and in, and moved by half a
-  // heatmap cell (the README's stage-3 section has the figures).
+  // heatmap cell (the README's stage-2 section has the figures).
   static std::vector<View> defaultViewsWithoutPrior();
   // Throws InputError when `views` is empty.
   void setViewsWithoutPrior(std::vector<View> views);
