@@ -410,7 +410,7 @@ TEST(NeuralObserver, EachViewWithoutAPriorSeesTheTagWhereItIs) {
     for (std::size_t v = 0; v <= views.size(); ++v) {
       if (v < views.size()) observer.setViewsWithoutPrior({views[v]});
       else observer.setViewsWithoutPrior(NeuralObserver::defaultViewsWithoutPrior());
-      const Observation seen = observer.observe({&image, std::nullopt});
+      const Observation seen = observer.observe({&image, std::nullopt, std::nullopt});
       ASSERT_TRUE(seen.found) << "image " << i << ", view " << v << ": " << seen.message;
       errorSum[v] += (seen.pixels - truth).reshaped(2, 4).colwise().norm().mean() / images;
     }
