@@ -12,6 +12,8 @@
 
 #include <cmath>
 #include <cstdlib>
+#include <set>
+#include <sstream>
 
 namespace hyperservo::cli {
 
@@ -105,6 +107,41 @@ void CliArgs::finish() const {
 
 namespace hyperservo::cli {
 
+namespace {
+
+// "38,64,70-72" -> {38, 64, 70, 71, 72}; duplicates are refused, since a
+// summary over a repeated episode would count it twice.
+std::vector<int> parseEpisodeIndices(const std::string& list) {
+  auto fail = [&](const std::string& why) -> std::vector<int> {
+    throw InputError("--episodes: " + why + " in \"" + list + "\" (expected indices like 3,17,40-45)");
+  };
+  auto parseIndex = [&](const std::string& text) {
+    if (text.empty() || text.size() > 7 || text.find_first_not_of("0123456789") != std::string::npos) {
+      fail("\"" + text + "\" is not an episode index");
+    }
+    return std::stoi(text);
+  };
+  std::vector<int> indices;
+  std::set<int> seen;
+  std::stringstream items(list);
+  std::string item;
+  while (std::getline(items, item, ',')) {
+    const std::size_t dash = item.find('-');
+    const int first = parseIndex(item.substr(0, dash));
+    const int last = dash == std::string::npos ? first : parseIndex(item.substr(dash + 1));
+    if (last < first) fail("range " + item + " runs backwards");
+    if (last - first >= 1000000) fail("range " + item + " holds more than 1,000,000 episodes");
+    for (int i = first; i <= last; ++i) {
+      if (!seen.insert(i).second) fail("episode " + std::to_string(i) + " given twice");
+      indices.push_back(i);
+    }
+  }
+  if (indices.empty() || list.back() == ',') fail("no episode index");
+  return indices;
+}
+
+}  // namespace
+
 EvalRequest readEpisodeFlags(CliArgs& args) {
   EvalRequest request;
   request.object = ObjectModel::loadByNameOrPath(args.value("--object", "apriltag"));
@@ -112,6 +149,11 @@ EvalRequest readEpisodeFlags(CliArgs& args) {
   request.protocol = ProtocolConfig::loadByNameOrPath(args.value("--protocol", "sim"));
   request.trials = static_cast<int>(args.integer("--trials", 500, 1, 1000000));
   request.seed = static_cast<std::uint64_t>(args.integer("--seed", 1, 0, 1LL << 62));
+  if (args.has("--episodes")) {
+    if (args.has("--trials")) throw InputError("--episodes: give either --episodes or --trials, not both");
+    request.episodeIndices = parseEpisodeIndices(args.value("--episodes", ""));
+    request.trials = static_cast<int>(request.episodeIndices.size());
+  }
   request.noisePx = args.number("--noise-px", 0.0, 0.0, 1000.0);
   if (args.has("--desired-poses")) request.heldDesiredPoses = loadDesiredPoses(args.value("--desired-poses", ""));
   request.observer = args.value("--observer", "gt");

@@ -23,6 +23,7 @@ void printUsage() {
       "           --controller NAME     pbvs, pbvs-centroid, ibvs-current, ibvs-desired,\n"
       "                                 ibvs-mean, pbvs-pnp (pbvs)\n"
       "           --trials N (500)  --seed S (1)  --out DIR (required)\n"
+      "           --episodes LIST       only these episodes of the seed, e.g. 38,64,70-72\n"
       "           --trajectories        also write DIR/trajectories/NNNN.jsonl\n"
       "           --noise-px SIGMA      Gaussian pixel noise on observed keypoints (0)\n"
       "           --lambda L            controller gain (0.4)\n"

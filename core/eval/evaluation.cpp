@@ -187,7 +187,8 @@ EvalOutcome evaluate(const EvalRequest& request, const ControllerFactory& makeCo
   }
 
   EvalOutcome outcome;
-  for (int i = 0; i < request.trials; ++i) {
+  for (int n = 0; n < request.trials; ++n) {
+    const int i = request.episodeIndices.empty() ? n : request.episodeIndices.at(n);
     if (renderer) {
       // Each episode its own table, light and camera effects, the same for every controller.
       renderer->setScene(buildScene(request.object, {request.scene, streamSeed(request.seed, i, 41), request.backgroundImages}));
@@ -205,7 +206,7 @@ EvalOutcome evaluate(const EvalRequest& request, const ControllerFactory& makeCo
       failureLines += line.dump() + "\n";
       writeFileAtomically((std::filesystem::path(request.failureFramesDir) / "failures.jsonl").string(), failureLines);
     }
-    if (progress && !progress(i + 1, request.trials)) {
+    if (progress && !progress(n + 1, request.trials)) {
       outcome.cancelled = true;
       break;
     }

@@ -26,6 +26,10 @@ struct EvalRequest {
   std::string controllerName;
   int trials = 500;
   std::uint64_t seed = 1;
+  // When set, only these episode indices of `seed` run, in this order (a
+  // failed episode replayed alone, with its own poses and scene); `trials`
+  // is then their count.
+  std::vector<int> episodeIndices;
   double noisePx = 0.0;
   bool recordTrajectories = false;
   // When set, every episode's desired pose is one of these (see EpisodeSampler).

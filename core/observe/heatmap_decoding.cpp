@@ -31,12 +31,16 @@ std::vector<Pose> posesWithout(const CameraModel& camera, const ObjectModel& obj
 // a rigid view of the object within kMaximumReprojectionPx and, without a
 // prior, one within kMaximumSearchViewAngleRad of the object's z axis (up
 // from its table).
+// Angle (rad) between the object's z axis and the line of sight to it.
+double viewAngleRad(const Pose& cMo) {
+  const Eigen::Vector3d up = cMo.linear().col(2), towards = cMo.translation().normalized();
+  return std::acos(std::min(1.0, std::abs(up.dot(towards))));
+}
+
 bool believableView(const CameraModel& camera, const ObjectModel& object, const Eigen::VectorXd& pixels, bool withPrior) {
   const std::optional<Pose> cMo = estimateObjectPose(camera, object, pixels);
   if (!cMo || rigidReprojectionRmsPx(camera, object, pixels, *cMo) > NeuralObserver::kMaximumReprojectionPx) return false;
-  if (withPrior) return true;
-  const Eigen::Vector3d up = cMo->linear().col(2), towards = cMo->translation().normalized();
-  return std::abs(up.dot(towards)) >= std::cos(NeuralObserver::kMaximumSearchViewAngleRad);
+  return withPrior || viewAngleRad(*cMo) <= NeuralObserver::kMaximumSearchViewAngleRad;
 }
 
 // `predicted`: a keypoint placed where the others' view puts it, not seen.
@@ -180,17 +184,26 @@ Observation decodeHeatmaps(const torch::Tensor& heatmaps, int stride, double toC
     }
   }
   o.found = seen == static_cast<int>(n);
+  const bool usable = previous && previous->size() == static_cast<Eigen::Index>(2 * n) && previous->allFinite();
   if (!o.found) {
     o.message = std::to_string(n - seen) + " keypoint(s) below the confidence threshold";
-  } else {
-    const double reprojectionPx = rigidReprojectionRmsPx(camera, object, o.pixels);
+  } else if (n >= 4) {
+    const std::optional<Pose> cMo = estimateObjectPose(camera, object, o.pixels);
+    const double reprojectionPx = cMo ? rigidReprojectionRmsPx(camera, object, o.pixels, *cMo)
+                                      : std::numeric_limits<double>::infinity();
     if (reprojectionPx > NeuralObserver::kMaximumReprojectionPx) {
       o.found = false;
       o.message = "the keypoints fit no rigid view of the object (reprojection " + std::to_string(reprojectionPx) + " px)";
+    } else if (!usable && viewAngleRad(*cMo) > NeuralObserver::kMaximumSearchViewAngleRad) {
+      // Without a prior the strongest peaks meet the search's rule: a corner
+      // on a look-alike can still fit a rigid view, a grazing one.
+      o.found = false;
+      o.message = "the keypoints fit only a grazing view of the object (" +
+                  std::to_string(static_cast<int>(std::lround(viewAngleRad(*cMo) * 180.0 / 3.14159265358979323846))) +
+                  " degrees from its z axis)";
     }
   }
   if (!o.found && n >= 4) {
-    const bool usable = previous && previous->size() == static_cast<Eigen::Index>(2 * n) && previous->allFinite();
     searchHypotheses(heatmaps, stride, usable ? &*previous : nullptr, toCamera, camera, object, o);
   }
   return o;

@@ -277,7 +277,7 @@ TEST(HeatmapDecoding, ATrackedKeypointLostForAFrameIsPlacedWhereTheOthersViewPut
   EXPECT_FALSE(decode(previous).found);
 }
 
-TEST(HeatmapDecoding, TheSearchBelievesNoGrazingViewTheStrongestPeaksAreBelieved) {
+TEST(HeatmapDecoding, WithoutAPriorNoGrazingViewIsBelievedTrackedOneIs) {
   const ObjectModel tag = ObjectModel::loadByNameOrPath("apriltag");
   const TagHeatmaps maps;
   const double grazing = NeuralObserver::kMaximumSearchViewAngleRad + 0.15;
@@ -285,9 +285,12 @@ TEST(HeatmapDecoding, TheSearchBelievesNoGrazingViewTheStrongestPeaksAreBelieved
   auto decode = [&](const torch::Tensor& h, const std::optional<Eigen::VectorXd>& previous = std::nullopt) {
     return decodeHeatmaps(h, TagHeatmaps::stride, TagHeatmaps::toCamera, maps.camera, tag, previous);
   };
-  EXPECT_TRUE(decode(maps.draw(steep, 1.0)).found);          // clear peaks
+  const Observation clear = decode(maps.draw(steep, 1.0));  // clear peaks
+  EXPECT_FALSE(clear.found);
+  EXPECT_NE(clear.message.find("grazing view"), std::string::npos) << clear.message;
   EXPECT_FALSE(decode(maps.draw(steep, 0.1)).found);         // a weak one, searched
-  EXPECT_TRUE(decode(maps.draw(steep, 0.1), steep).found);   // ... or tracked
+  EXPECT_TRUE(decode(maps.draw(steep, 1.0), steep).found);   // tracked: clear peaks
+  EXPECT_TRUE(decode(maps.draw(steep, 0.1), steep).found);   // ... or a weak one
   const Eigen::VectorXd moderate = tagPixels(tag, maps.camera, NeuralObserver::kMaximumSearchViewAngleRad - 0.15);
   EXPECT_TRUE(decode(maps.draw(moderate, 0.1)).found);
 }
