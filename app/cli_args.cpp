@@ -136,7 +136,7 @@ std::vector<int> parseEpisodeIndices(const std::string& list) {
       indices.push_back(i);
     }
   }
-  if (indices.empty() || list.back() == ',') fail("no episode index");
+  if (indices.empty() || list.back() == ',') fail("an empty item");
   return indices;
 }
 

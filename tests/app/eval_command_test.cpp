@@ -123,6 +123,12 @@ TEST(EvalCommand, BadFlagsExitWithCode2) {
       {"eval --trials 2", "--out: required"},
       {"eval --trials 2 --out /tmp/x --object teapot", "not a built-in object"},
       {"eval --trials 2 --out /tmp/x --camera /nonexistent.json", "/nonexistent.json: cannot open"},
+      {"eval --episodes 3,x --out /tmp/x", "--episodes: \"x\" is not an episode index"},
+      {"eval --episodes 3,-1 --out /tmp/x", "--episodes: \"\" is not an episode index"},
+      {"eval --episodes 9-4 --out /tmp/x", "--episodes: range 9-4 runs backwards"},
+      {"eval --episodes 2,1-3 --out /tmp/x", "--episodes: episode 2 given twice"},
+      {"eval --episodes 4, --out /tmp/x", "--episodes: an empty item"},
+      {"eval --episodes 4 --trials 5 --out /tmp/x", "--episodes: give either --episodes or --trials"},
       {"frobnicate", "unknown command"},
   });
 }

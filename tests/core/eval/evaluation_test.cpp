@@ -68,6 +68,27 @@ TEST(Evaluation, SameSeedSameEpisodesForEveryController) {
   EXPECT_GE(a.summary.successes, 17);
 }
 
+TEST(Evaluation, ChosenEpisodesReplayTheirRunsInTheFullSeed) {
+  // A failed episode replayed alone: the same poses, noise and outcome.
+  EvalRequest all = request("pbvs", 8), chosen = request("pbvs", 2);
+  all.noisePx = chosen.noisePx = 2.0;
+  chosen.episodeIndices = {6, 1};
+  const ControllerContext context{all.camera, all.object, 0.4};
+  const EvalOutcome a = evaluate(all, [&] { return makeController("pbvs", context); }, {});
+  const EvalOutcome b = evaluate(chosen, [&] { return makeController("pbvs", context); }, {});
+  ASSERT_EQ(b.episodes.size(), 2u);
+  EXPECT_EQ(b.summary.trials, 2);
+  for (int n = 0; n < 2; ++n) {
+    const EpisodeResult& replayed = b.episodes[n];
+    const EpisodeResult& original = a.episodes[chosen.episodeIndices[n]];
+    EXPECT_EQ(replayed.index, chosen.episodeIndices[n]);
+    EXPECT_EQ(replayed.oMc0.matrix(), original.oMc0.matrix());
+    EXPECT_EQ(replayed.steps, original.steps);
+    EXPECT_EQ(replayed.reason, original.reason);
+    EXPECT_EQ(replayed.oMcFinal.matrix(), original.oMcFinal.matrix());
+  }
+}
+
 TEST(Evaluation, ProgressCanCancel) {
   EvalRequest r = request("pbvs", 50);
   const ControllerContext context{r.camera, r.object, 0.4};
