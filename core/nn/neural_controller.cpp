@@ -5,7 +5,6 @@
 
 #include <algorithm>
 #include <cmath>
-#include <cstdlib>
 
 namespace hyperservo {
 
@@ -214,7 +213,7 @@ Eigen::Matrix<float, 6, 1> NeuralNetwork::forward(const Prepared& p, const Eigen
       break;
     }
   }
-  return squash(z - p.offset);
+  return squash(z);
 }
 
 Eigen::VectorXf normalizeKeypoints(const CameraModel& camera, const Eigen::VectorXd& pixels) {
@@ -231,10 +230,6 @@ NeuralController::NeuralController(NeuralNetwork network, const CameraModel& cam
 
 void NeuralController::setDesired(const DesiredObservation& desired) {
   prepared_ = network_.prepare(normalizeKeypoints(camera_, desired.sStar));
-  if (std::getenv("HS_ZERO_OFFSET")) {
-    const Eigen::Matrix<float, 6, 1> atGoal = network_.forward(prepared_, prepared_.sStar);
-    prepared_.offset = atGoal.unaryExpr([](float x) { return std::atanh(std::clamp(x / 0.15f, -0.999f, 0.999f)); });
-  }
 }
 
 Twist NeuralController::velocity(const ServoState& state) {

@@ -34,7 +34,6 @@ class NeuralNetwork {
     Eigen::VectorXf sStar;  // normalized desired keypoints
     Layer generated;        // HPN only
     Eigen::VectorXf latent;  // AE only
-    Eigen::Matrix<float, 6, 1> offset = Eigen::Matrix<float, 6, 1>::Zero();  // subtracted before the squash
   };
 
   const ArchitectureSpec& spec() const { return spec_; }
