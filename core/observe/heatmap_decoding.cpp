@@ -27,15 +27,16 @@ std::vector<Pose> posesWithout(const CameraModel& camera, const ObjectModel& obj
   return estimateObjectPoses(camera, others, seen);
 }
 
-// Whether a set of keypoints (camera pixels) is a view the search believes:
-// a rigid view of the object within kMaximumReprojectionPx and, without a
-// prior, one within kMaximumSearchViewAngleRad of the object's z axis (up
-// from its table).
 // Angle (rad) between the object's z axis and the line of sight to it.
 double viewAngleRad(const Pose& cMo) {
   const Eigen::Vector3d up = cMo.linear().col(2), towards = cMo.translation().normalized();
   return std::acos(std::min(1.0, std::abs(up.dot(towards))));
 }
+
+// Whether a set of keypoints (camera pixels) is a view the search believes:
+// a rigid view of the object within kMaximumReprojectionPx and, without a
+// prior, one within kMaximumSearchViewAngleRad of the object's z axis (up
+// from its table).
 
 bool believableView(const CameraModel& camera, const ObjectModel& object, const Eigen::VectorXd& pixels, bool withPrior) {
   const std::optional<Pose> cMo = estimateObjectPose(camera, object, pixels);

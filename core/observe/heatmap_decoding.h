@@ -14,7 +14,8 @@ namespace hyperservo {
 // `heatmaps`: one image's [n, h, w] maps at `stride` input pixels per cell;
 // `toCamera`: camera pixels per input pixel. Each keypoint at its map's
 // peak, found when every peak reaches NeuralObserver::kMinimumPeak and (4
-// keypoints or more) they fit a rigid view; where they do not, the search of
+// keypoints or more) they fit a rigid view, without `previous` one within
+// NeuralObserver::kMaximumSearchViewAngleRad; where they do not, the search of
 // NeuralObserver::kSearchPeak and then the completion of kCompletionPeak,
 // near `previous` (the last keypoints found, camera pixels) when it is given.
 Observation decodeHeatmaps(const torch::Tensor& heatmaps, int stride, double toCamera, const CameraModel& camera,
