@@ -37,7 +37,6 @@ double viewAngleRad(const Pose& cMo) {
 // a rigid view of the object within kMaximumReprojectionPx and, without a
 // prior, one within kMaximumSearchViewAngleRad of the object's z axis (up
 // from its table).
-
 bool believableView(const CameraModel& camera, const ObjectModel& object, const Eigen::VectorXd& pixels, bool withPrior) {
   const std::optional<Pose> cMo = estimateObjectPose(camera, object, pixels);
   if (!cMo || rigidReprojectionRmsPx(camera, object, pixels, *cMo) > NeuralObserver::kMaximumReprojectionPx) return false;
