@@ -187,8 +187,9 @@ EvalOutcome evaluate(const EvalRequest& request, const ControllerFactory& makeCo
   }
 
   EvalOutcome outcome;
-  for (int n = 0; n < request.trials; ++n) {
-    const int i = request.episodeIndices.empty() ? n : request.episodeIndices.at(n);
+  const int count = request.episodeIndices.empty() ? request.trials : static_cast<int>(request.episodeIndices.size());
+  for (int n = 0; n < count; ++n) {
+    const int i = request.episodeIndices.empty() ? n : request.episodeIndices[n];
     if (renderer) {
       // Each episode its own table, light and camera effects, the same for every controller.
       renderer->setScene(buildScene(request.object, {request.scene, streamSeed(request.seed, i, 41), request.backgroundImages}));
@@ -206,7 +207,7 @@ EvalOutcome evaluate(const EvalRequest& request, const ControllerFactory& makeCo
       failureLines += line.dump() + "\n";
       writeFileAtomically((std::filesystem::path(request.failureFramesDir) / "failures.jsonl").string(), failureLines);
     }
-    if (progress && !progress(n + 1, request.trials)) {
+    if (progress && !progress(n + 1, count)) {
       outcome.cancelled = true;
       break;
     }

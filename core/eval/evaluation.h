@@ -27,8 +27,8 @@ struct EvalRequest {
   int trials = 500;
   std::uint64_t seed = 1;
   // When set, only these episode indices of `seed` run, in this order (a
-  // failed episode replayed alone, with its own poses and scene); `trials`
-  // is then their count.
+  // failed episode replayed alone, with its own poses and scene), and
+  // `trials` is not read.
   std::vector<int> episodeIndices;
   double noisePx = 0.0;
   bool recordTrajectories = false;

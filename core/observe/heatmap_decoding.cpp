@@ -7,6 +7,7 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
+#include <string>
 
 namespace hyperservo {
 
@@ -33,14 +34,27 @@ double viewAngleRad(const Pose& cMo) {
   return std::acos(std::min(1.0, std::abs(up.dot(towards))));
 }
 
-// Whether a set of keypoints (camera pixels) is a view the search believes:
-// a rigid view of the object within kMaximumReprojectionPx and, without a
-// prior, one within kMaximumSearchViewAngleRad of the object's z axis (up
-// from its table).
-bool believableView(const CameraModel& camera, const ObjectModel& object, const Eigen::VectorXd& pixels, bool withPrior) {
+// Why a set of keypoints (camera pixels) is not a view the observer believes,
+// or nothing where it is one: a rigid view of the object within
+// kMaximumReprojectionPx and, without a prior, one within
+// kMaximumSearchViewAngleRad of the object's z axis (up from its table).
+std::optional<std::string> viewDoubt(const CameraModel& camera, const ObjectModel& object, const Eigen::VectorXd& pixels,
+                                     bool withPrior) {
   const std::optional<Pose> cMo = estimateObjectPose(camera, object, pixels);
-  if (!cMo || rigidReprojectionRmsPx(camera, object, pixels, *cMo) > NeuralObserver::kMaximumReprojectionPx) return false;
-  return withPrior || viewAngleRad(*cMo) <= NeuralObserver::kMaximumSearchViewAngleRad;
+  const double reprojectionPx =
+      cMo ? rigidReprojectionRmsPx(camera, object, pixels, *cMo) : std::numeric_limits<double>::infinity();
+  if (reprojectionPx > NeuralObserver::kMaximumReprojectionPx) {
+    return "the keypoints fit no rigid view of the object (reprojection " + std::to_string(reprojectionPx) + " px)";
+  }
+  if (withPrior) return std::nullopt;
+  const double angleRad = viewAngleRad(*cMo);
+  if (angleRad <= NeuralObserver::kMaximumSearchViewAngleRad) return std::nullopt;
+  return "the keypoints fit only a grazing view of the object (" +
+         std::to_string(static_cast<int>(std::lround(angleRad * 180.0 / M_PI))) + " degrees from its z axis)";
+}
+
+bool believableView(const CameraModel& camera, const ObjectModel& object, const Eigen::VectorXd& pixels, bool withPrior) {
+  return !viewDoubt(camera, object, pixels, withPrior);
 }
 
 // `predicted`: a keypoint placed where the others' view puts it, not seen.
@@ -188,19 +202,11 @@ Observation decodeHeatmaps(const torch::Tensor& heatmaps, int stride, double toC
   if (!o.found) {
     o.message = std::to_string(n - seen) + " keypoint(s) below the confidence threshold";
   } else if (n >= 4) {
-    const std::optional<Pose> cMo = estimateObjectPose(camera, object, o.pixels);
-    const double reprojectionPx = cMo ? rigidReprojectionRmsPx(camera, object, o.pixels, *cMo)
-                                      : std::numeric_limits<double>::infinity();
-    if (reprojectionPx > NeuralObserver::kMaximumReprojectionPx) {
+    // Without a prior the strongest peaks meet the search's view-angle rule
+    // too: a corner on a look-alike can still fit a rigid view, a grazing one.
+    if (std::optional<std::string> doubt = viewDoubt(camera, object, o.pixels, usable)) {
       o.found = false;
-      o.message = "the keypoints fit no rigid view of the object (reprojection " + std::to_string(reprojectionPx) + " px)";
-    } else if (!usable && viewAngleRad(*cMo) > NeuralObserver::kMaximumSearchViewAngleRad) {
-      // Without a prior the strongest peaks meet the search's rule: a corner
-      // on a look-alike can still fit a rigid view, a grazing one.
-      o.found = false;
-      o.message = "the keypoints fit only a grazing view of the object (" +
-                  std::to_string(static_cast<int>(std::lround(viewAngleRad(*cMo) * 180.0 / 3.14159265358979323846))) +
-                  " degrees from its z axis)";
+      o.message = std::move(*doubt);
     }
   }
   if (!o.found && n >= 4) {
