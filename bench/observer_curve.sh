@@ -4,7 +4,9 @@
 # each trained for about the same number of batches (BATCHES, 4500), then
 # scored on held-out lab and unseen renders. THREADS sets torch's threads,
 # STRIDE the heatmap stride (4, the default, or 8), PHOTOS a folder of photographs for
-# background replacement (for example /usr/share/wallpapers).
+# background replacement (for example /usr/share/wallpapers), PRETRAINED an
+# observer file whose weights every point starts from (for example one trained
+# on another object's renders, the paper's pretrained ResNet-18 in our terms).
 #   bench/observer_curve.sh DATASET_DIR HELD_LAB_DIR HELD_UNSEEN_DIR OUT_DIR [N...] [HYPERSERVO]
 # DATASET_DIR from `hyperservo render --object apriltag --count 750 --scene lab --seed 11 --out DIR`,
 # the held-out sets from `render --count 300 --scene lab --seed 99` and `--scene unseen --seed 98`.
@@ -17,6 +19,7 @@ batches=${BATCHES:-4500}   # 60 epochs of the 600-annotation set
 threads=${THREADS:-0}      # 0: every core
 extra=(--stride "${STRIDE:-4}")
 [ -n "${PHOTOS:-}" ] && extra+=(--background-photos "$PHOTOS")
+[ -n "${PRETRAINED:-}" ] && extra+=(--pretrained "$PRETRAINED")
 mkdir -p "$out"
 echo "| annotations | train images | epochs | wall (s) | validation error (px) | held-out lab: found, mean px | held-out unseen: found, mean px |" > "$out/curve.md"
 echo "| --- | --- | --- | --- | --- | --- | --- |" >> "$out/curve.md"

@@ -92,8 +92,8 @@ Observation NeuralObserver::observe(const ObserverInput& input) {
     if (v == 0 || (o.found && found.empty())) anchor = o;  // found nowhere: the image's own message
     if (o.found) found.push_back(std::move(o.pixels));
   }
-  if (found.size() < 3) return anchor;
-  const Eigen::VectorXd combined = combineViews(found);
+  if (found.empty()) return anchor;
+  const Eigen::VectorXd combined = combineViews(found);  // the anchor's own pixels with fewer than 3
   if (object_.size() >= 4 && rigidReprojectionRmsPx(camera_, object_, combined) > kMaximumReprojectionPx) return anchor;
   anchor.pixels = combined;
   return anchor;
