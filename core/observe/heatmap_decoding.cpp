@@ -13,9 +13,6 @@ namespace hyperservo {
 
 namespace {
 
-// An input pixel (the network's resized image) in camera pixels.
-double toCameraPixel(double input, double toCamera) { return (input + 0.5) * toCamera - 0.5; }
-
 // The poses of `object` that put every keypoint but `left` at `pixels`.
 std::vector<Pose> posesWithout(const CameraModel& camera, const ObjectModel& object, const Eigen::VectorXd& pixels,
                                std::size_t left) {

@@ -11,6 +11,13 @@
 
 namespace hyperservo {
 
+// An input pixel (the network's resized image) in camera pixels: a double,
+// or a tensor of them (stage 3's differentiable keypoints).
+template <class Pixel>
+Pixel toCameraPixel(const Pixel& input, double toCamera) {
+  return (input + 0.5) * toCamera - 0.5;
+}
+
 // `heatmaps`: one image's [n, h, w] maps at `stride` input pixels per cell;
 // `toCamera`: camera pixels per input pixel. Each keypoint at its map's
 // peak, found when every peak reaches NeuralObserver::kMinimumPeak and (4

@@ -72,7 +72,7 @@ struct IntegratedModel {
   // through the refined heatmap peaks, differentiable in the heatmap values.
   torch::Tensor keypoints(const torch::Tensor& images) {
     const torch::Tensor p = heatmapPeakPositions(observer->forward(images), spec.stride);  // input pixels
-    const torch::Tensor u = (p.select(2, 0) + 0.5) * toCamera - 0.5, v = (p.select(2, 1) + 0.5) * toCamera - 0.5;
+    const torch::Tensor u = toCameraPixel(p.select(2, 0), toCamera), v = toCameraPixel(p.select(2, 1), toCamera);
     return torch::stack({(u - camera.cx) / camera.fx, (v - camera.cy) / camera.fy}, 2).flatten(1);
   }
 
