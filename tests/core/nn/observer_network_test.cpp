@@ -436,7 +436,9 @@ TEST(NeuralObserver, WrongModelsAreRefused) {
   EXPECT_THROW(NeuralObserver(std::string(HYPERSERVO_RESOURCES) + "/models/apriltag_hpn.hsm", tag, camera), InputError);
   EXPECT_THROW(NeuralObserver("", tag, camera), InputError);
   // An observer for 5 keypoints is not one for the 4-corner tag.
-  const fs::path file = scratchFolder("hyperservo_observer_5") += ".hsm";
+  const fs::path dir = scratchFolder("hyperservo_observer_5");
+  fs::create_directories(dir);
+  const fs::path file = dir / "observer.hsm";
   ObserverNet net(ObserverSpec{"light", 5});
   ModelFile m;
   m.metadata = {{"format", "hyperservo-observer"}, {"backbone", "light"}, {"keypoints", 5}};
