@@ -86,7 +86,7 @@ int runBench(int argc, char** argv) {
   const ControllerContext context{base.camera, base.object, lambda, base.protocol.velocityLimit};
   nlohmann::json rows = nlohmann::json::array();
   std::ostringstream table;
-  table << "# " << base.object.name << ": " << base.trials << " episodes, seed " << base.seed;
+  table << "# " << base.object.name << ": " << base.episodeCount() << " episodes, seed " << base.seed;
   if (base.noisePx > 0) table << ", pixel noise σ = " << base.noisePx << " px";
   if (base.observer != "gt") {
     // PBVS and PBVS-centroid keep the true pose (the paper's "PBVS with ground truth").

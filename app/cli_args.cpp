@@ -152,7 +152,6 @@ EvalRequest readEpisodeFlags(CliArgs& args) {
   if (args.has("--episodes")) {
     if (args.has("--trials")) throw InputError("--episodes: give either --episodes or --trials, not both");
     request.episodeIndices = parseEpisodeIndices(args.value("--episodes", ""));
-    request.trials = static_cast<int>(request.episodeIndices.size());
   }
   request.noisePx = args.number("--noise-px", 0.0, 0.0, 1000.0);
   if (args.has("--desired-poses")) request.heldDesiredPoses = loadDesiredPoses(args.value("--desired-poses", ""));

@@ -62,7 +62,7 @@ int runEval(int argc, char** argv) {
               << "\n";
   }
   if (outcome.cancelled) {
-    std::cerr << "stopped after " << outcome.episodes.size() << " of " << request.trials
+    std::cerr << "stopped after " << outcome.episodes.size() << " of " << request.episodeCount()
               << " episodes; the files hold those\n";
     return 130;
   }

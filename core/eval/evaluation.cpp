@@ -187,7 +187,7 @@ EvalOutcome evaluate(const EvalRequest& request, const ControllerFactory& makeCo
   }
 
   EvalOutcome outcome;
-  const int count = request.episodeIndices.empty() ? request.trials : static_cast<int>(request.episodeIndices.size());
+  const int count = request.episodeCount();
   for (int n = 0; n < count; ++n) {
     const int i = request.episodeIndices.empty() ? n : request.episodeIndices[n];
     if (renderer) {

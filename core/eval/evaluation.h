@@ -30,6 +30,8 @@ struct EvalRequest {
   // failed episode replayed alone, with its own poses and scene), and
   // `trials` is not read.
   std::vector<int> episodeIndices;
+  // How many episodes run: `trials`, or the chosen indices.
+  int episodeCount() const { return episodeIndices.empty() ? trials : static_cast<int>(episodeIndices.size()); }
   double noisePx = 0.0;
   bool recordTrajectories = false;
   // When set, every episode's desired pose is one of these (see EpisodeSampler).
