@@ -106,15 +106,19 @@ torch::Tensor heatmapPositions(const torch::Tensor& heatmaps, int stride) {
   return expectedPositions(spatialSoftmax(kSoftmaxTemperature * heatmaps), stride);
 }
 
-torch::Tensor heatmapPeakPositions(const torch::Tensor& heatmaps, int stride) {
+namespace {
+
+// Input-pixel positions of the cells (py, px) of [B, n, h, w] maps, given as
+// [B, n, P] indices: [B, n, P, 2], each refined along each axis by the
+// parabola through the log of the cell and of its two neighbours (through a
+// replicated border, so a peak on the edge has them too). Differentiable in
+// the map's values.
+torch::Tensor refinedCellPositions(const torch::Tensor& heatmaps, const torch::Tensor& py, const torch::Tensor& px, int stride) {
   const int64_t w = heatmaps.size(3);
-  const torch::Tensor peak = heatmaps.flatten(2).argmax(2);  // [B, n]
-  const torch::Tensor py = torch::div(peak, w, "floor"), px = peak - py * w;
-  // Neighbours through a replicated border, so a peak on the edge has them too.
   const torch::Tensor padded = torch::nn::functional::pad(
       heatmaps, torch::nn::functional::PadFuncOptions({1, 1, 1, 1}).mode(torch::kReplicate));
   const torch::Tensor flat = padded.flatten(2).clamp_min(1e-6).log();
-  auto at = [&](int dy, int dx) { return flat.gather(2, ((py + 1 + dy) * (w + 2) + px + 1 + dx).unsqueeze(2)).squeeze(2); };
+  auto at = [&](int dy, int dx) { return flat.gather(2, (py + 1 + dy) * (w + 2) + px + 1 + dx); };
   const torch::Tensor centre = at(0, 0);
   auto offset = [&](const torch::Tensor& before, const torch::Tensor& after) {
     const torch::Tensor curvature = 2 * centre - before - after;
@@ -123,7 +127,16 @@ torch::Tensor heatmapPeakPositions(const torch::Tensor& heatmaps, int stride) {
   };
   const torch::Tensor x = (px.to(heatmaps.dtype()) + offset(at(0, -1), at(0, 1))) * stride + 0.5 * (stride - 1);
   const torch::Tensor y = (py.to(heatmaps.dtype()) + offset(at(-1, 0), at(1, 0))) * stride + 0.5 * (stride - 1);
-  return torch::stack({x, y}, 2);
+  return torch::stack({x, y}, 3);
+}
+
+}  // namespace
+
+torch::Tensor heatmapPeakPositions(const torch::Tensor& heatmaps, int stride) {
+  const int64_t w = heatmaps.size(3);
+  const torch::Tensor peak = heatmaps.flatten(2).argmax(2, /*keepdim=*/true);  // [B, n, 1]
+  const torch::Tensor py = torch::div(peak, w, "floor"), px = peak - py * w;
+  return refinedCellPositions(heatmaps, py, px, stride).squeeze(2);
 }
 
 std::vector<std::vector<HeatmapPeak>> heatmapLocalPeaks(const torch::Tensor& heatmaps, int stride, double minimumValue,
@@ -133,15 +146,7 @@ std::vector<std::vector<HeatmapPeak>> heatmapLocalPeaks(const torch::Tensor& hea
   const auto a = maps.accessor<double, 3>();
   std::vector<std::vector<HeatmapPeak>> all(static_cast<std::size_t>(n));
   for (int64_t k = 0; k < n; ++k) {
-    // The map through a replicated border, as heatmapPeakPositions reads it.
-    auto logAt = [&](int64_t y, int64_t x) {
-      return std::log(std::max(a[k][std::clamp<int64_t>(y, 0, h - 1)][std::clamp<int64_t>(x, 0, w - 1)], 1e-6));
-    };
-    auto offset = [](double before, double centre, double after) {
-      const double curvature = 2 * centre - before - after;
-      return curvature > 1e-6 ? std::clamp((after - before) / (2 * curvature), -0.5, 0.5) : 0.0;
-    };
-    std::vector<HeatmapPeak>& peaks = all[static_cast<std::size_t>(k)];
+    std::vector<int64_t> ys, xs;
     for (int64_t y = 0; y < h; ++y)
       for (int64_t x = 0; x < w; ++x) {
         const double v = a[k][y][x];
@@ -153,11 +158,19 @@ std::vector<std::vector<HeatmapPeak>> heatmapLocalPeaks(const torch::Tensor& hea
             const bool before = yy < y || (yy == y && xx < x);
             isMaximum = (yy == y && xx == x) || a[k][yy][xx] < v || (a[k][yy][xx] == v && !before);
           }
-        if (!isMaximum) continue;
-        const double centre = logAt(y, x);
-        peaks.push_back({(x + offset(logAt(y, x - 1), centre, logAt(y, x + 1))) * stride + 0.5 * (stride - 1),
-                         (y + offset(logAt(y - 1, x), centre, logAt(y + 1, x))) * stride + 0.5 * (stride - 1), v});
+        if (isMaximum) {
+          ys.push_back(y);
+          xs.push_back(x);
+        }
       }
+    std::vector<HeatmapPeak>& peaks = all[static_cast<std::size_t>(k)];
+    if (ys.empty()) continue;
+    const auto count = static_cast<int64_t>(ys.size());
+    const torch::Tensor positions =
+        refinedCellPositions(maps.slice(0, k, k + 1).unsqueeze(0), torch::tensor(ys).view({1, 1, count}),
+                             torch::tensor(xs).view({1, 1, count}), stride)[0][0];  // [P, 2]
+    const auto p = positions.accessor<double, 2>();
+    for (int64_t i = 0; i < count; ++i) peaks.push_back({p[i][0], p[i][1], a[k][ys[i]][xs[i]]});
     std::stable_sort(peaks.begin(), peaks.end(), [](const HeatmapPeak& l, const HeatmapPeak& r) { return l.value > r.value; });
     if (static_cast<int>(peaks.size()) > perKeypoint) peaks.resize(static_cast<std::size_t>(std::max(0, perKeypoint)));
   }

@@ -28,6 +28,7 @@
 #include <chrono>
 #include <cmath>
 #include <deque>
+#include <map>
 #include <filesystem>
 #include <fstream>
 #include <thread>
@@ -85,6 +86,11 @@ struct IntegratedModel {
     const torch::Tensor both = keypoints(torch::cat({current, desired}, 0));
     const int64_t b = current.size(0);
     return controller->forward(both.slice(0, b, 2 * b), both.slice(0, 0, b));
+  }
+  // V for current images toward one desired image's keypoints ([1, 2n], from
+  // keypoints()), so an episode finds its desired keypoints once, not per step.
+  torch::Tensor velocityToward(const torch::Tensor& current, const torch::Tensor& desiredKeypoints) {
+    return controller->forward(desiredKeypoints.expand({current.size(0), -1}), keypoints(current));
   }
 
   void save(const std::string& controllerPath, const std::string& observerPath, const nlohmann::json& e2e) {
@@ -425,6 +431,7 @@ E2eTrainResult trainEndToEnd(const E2eTrainConfig& config, const std::function<b
       }
       Pose oMc = episode.oMc0;
       std::optional<Eigen::VectorXd> lastSeen;
+      std::optional<torch::Tensor> desiredKeypoints;  // found the first time the learner acts
       for (int step = 0; step < config.maxEpisodeSteps && collected < config.stepsPerEpoch; ++step) {
         const Projection now = projectPoints(config.camera, oMc, config.object.points());
         if (!now.allInImage || !config.protocol.insideWorkspace(oMc.translation())) break;
@@ -437,7 +444,8 @@ E2eTrainResult trainEndToEnd(const E2eTrainConfig& config, const std::function<b
         Twist act = label;
         if (random.uniform(0, 1) >= entry.beta) {
           torch::NoGradGuard noGrad;
-          const torch::Tensor v = model.velocity(toTensor({&image}), toTensor({&desiredImages[desiredIndex]}));
+          if (!desiredKeypoints) desiredKeypoints = model.keypoints(toTensor({&desiredImages[desiredIndex]}));
+          const torch::Tensor v = model.velocityToward(toTensor({&image}), *desiredKeypoints);
           for (int i = 0; i < 6; ++i) act(i) = v[0][i].item<double>();
           act = clipTwist(act, config.protocol.velocityLimit);
         }
@@ -567,10 +575,15 @@ E2eTrainResult trainEndToEnd(const E2eTrainConfig& config, const std::function<b
     // far is scored again on this epoch's set before the two are compared.
     auto validationLoss = [&] {
       torch::NoGradGuard noGrad;
+      std::map<std::size_t, torch::Tensor> desiredKeypoints;  // each desired image's keypoints, found once
       double sum = 0;
       for (std::size_t i : validationPairs) {
         const E2ePair& p = pairs[i];
-        sum += torch::mse_loss(model.velocity(toTensor({&p.image}), toTensor({&desiredImages[p.desired]})), twistTensor(p.label)).item<double>();
+        auto desired = desiredKeypoints.find(p.desired);
+        if (desired == desiredKeypoints.end()) {
+          desired = desiredKeypoints.emplace(p.desired, model.keypoints(toTensor({&desiredImages[p.desired]}))).first;
+        }
+        sum += torch::mse_loss(model.velocityToward(toTensor({&p.image}), desired->second), twistTensor(p.label)).item<double>();
       }
       return validationPairs.empty() ? 0.0 : sum / validationPairs.size();
     };
