@@ -7,6 +7,7 @@
 #include "eval/episode_sampler.h"
 #include "eval/evaluation.h"
 #include "nn/neural_controller.h"
+#include "observe/desired_registration.h"
 #include "observe/observer.h"
 #include "robot/camera_source.h"
 #include "robot/servo_loop.h"
@@ -122,8 +123,12 @@ int runServo(int argc, char** argv) {
   const std::string sceneKind = args.value("--scene", "lab");
   const int scriptPort = static_cast<int>(args.integer("--script-port", 30002, 1, 65535));
   const std::string out = args.value("--out", "");
+  const bool registerToDesired = args.flag("--register-desired");
   args.finish();
   if (!desiredPoseFile.empty() && !desiredImageFile.empty()) throw InputError("--desired-pose, --desired-image: give one");
+  if (registerToDesired && desiredImageFile.empty()) {
+    throw InputError("--register-desired: registers the frames against the desired image; give --desired-image FILE");
+  }
   if (sceneKind != "lab" && sceneKind != "unseen" && sceneKind != "plain") {
     throw InputError("--scene: expected lab, unseen or plain, got \"" + sceneKind + "\"");
   }
@@ -154,6 +159,7 @@ int runServo(int argc, char** argv) {
   std::unique_ptr<Observer> observer = makeObserver(observerName, object, camera, observerModel);
   if (observerName == "gt" && cameraSpec != "sim") throw InputError("--observer gt: needs --camera sim (the truth is only known in simulation)");
 
+  DesiredImageRegistration registration(camera, object);
   DesiredObservation desired = desiredFromPose(object, camera, episode.oMd);
   if (!desiredPoseFile.empty()) {
     desired = desiredFromPose(object, camera, loadDesiredPoses(desiredPoseFile).front());
@@ -166,12 +172,14 @@ int runServo(int argc, char** argv) {
     if (!oMd) throw InputError(desiredImageFile + ": PnP found no pose for the desired keypoints");
     desired = desiredFromPose(object, camera, *oMd);
     desired.sStar = seen.pixels;
+    if (registerToDesired) registration.setDesired(image, seen.pixels);
   }
 
   robot->connect();
   SceneStyle style{sceneKind, streamSeed(1, static_cast<std::uint64_t>(episode.index), 41), {}};
   std::unique_ptr<CameraSource> source = makeCameraSource(cameraSpec, camera, SimulatedCameraSetup{robot.get(), object, cell, style});
   ServoLoop loop(*robot, *source, *observer, *controller, object, camera);
+  if (registerToDesired) loop.setDesiredRegistration(&registration);
 
   std::string lines;
   ServoLoopResult result;

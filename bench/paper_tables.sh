@@ -12,7 +12,8 @@
 #     one object's HPN-NC before and after E2E (Table VI with the toy horse)
 # HELD=DIR (a labelled set in the unseen scene, from `render --scene unseen`)
 # adds observer.md/.json to table4 and before-after: the per-keypoint error of
-# the observer before and after E2E on it.
+# the observer before and after E2E on it. EVAL_FLAGS (for example
+# --register-desired) is passed to every row's eval.
 set -euo pipefail
 bin=${HYPERSERVO:-build/app/hyperservo}
 what=$1
@@ -65,7 +66,7 @@ PY
 }
 eval_row() {  # name out controller model observer observer_model trials seed
   "$bin" eval --object "${OBJECT:-apriltag}" --controller "$3" ${4:+--model "$4"} --observer "$5" --observer-model "$6" \
-      --scene unseen --trials "$7" --seed "$8" --progress none --out "$2" > /dev/null
+      --scene unseen --trials "$7" --seed "$8" ${EVAL_FLAGS:-} --progress none --out "$2" > /dev/null
   row "$1" "$2" >> "$OUT/rows.jsonl"
 }
 case "$what" in

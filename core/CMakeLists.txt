@@ -15,6 +15,7 @@ add_library(hyperservo_core
   observe/neural_observer.cpp
   observe/heatmap_decoding.cpp
   observe/observer_evaluation.cpp
+  observe/desired_registration.cpp
   render/apriltag_family.cpp
   render/image.cpp
   render/scene.cpp
@@ -60,6 +61,6 @@ target_compile_options(hyperservo_core PRIVATE -Wall -Wextra)
 # Eigen and nlohmann types appear in core's headers; the rest stays private.
 target_link_libraries(hyperservo_core
   PUBLIC Eigen3::Eigen nlohmann_json::nlohmann_json
-  PRIVATE PkgConfig::BULLET PkgConfig::OSMESA PkgConfig::APRILTAG opencv_core opencv_calib3d opencv_imgproc opencv_imgcodecs opencv_videoio Threads::Threads ${TORCH_LIBRARIES})
+  PRIVATE PkgConfig::BULLET PkgConfig::OSMESA PkgConfig::APRILTAG opencv_core opencv_calib3d opencv_imgproc opencv_imgcodecs opencv_videoio opencv_video Threads::Threads ${TORCH_LIBRARIES})
 set_source_files_properties(util/resources.cpp PROPERTIES COMPILE_DEFINITIONS
   "HYPERSERVO_RESOURCE_DIR_BUILD=\"${HYPERSERVO_RESOURCE_DIR_BUILD}\";HYPERSERVO_RESOURCE_DIR_INSTALL=\"${HYPERSERVO_RESOURCE_DIR_INSTALL}\"")

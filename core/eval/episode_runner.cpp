@@ -60,7 +60,8 @@ EpisodeResult EpisodeRunner::run(const EpisodeSpec& spec, Controller& controller
   const Projection desired = projectPoints(camera_, spec.oMd, points_);
   DesiredObservation desiredObservation{desired.pixels, desired.depths, spec.oMd};
   if (options.observe) {
-    const std::optional<Eigen::VectorXd> seen = options.observe(spec.oMd, std::nullopt);
+    const KeypointSource& observeDesired = options.observeDesired ? options.observeDesired : options.observe;
+    const std::optional<Eigen::VectorXd> seen = observeDesired(spec.oMd, std::nullopt);
     if (!seen) {
       // The desired image shows no object: nothing to servo to.
       result.reason = EpisodeReason::ObservationLost;

@@ -56,6 +56,10 @@ struct EpisodeOptions {
   double noisePx = 0.0;  // σ of Gaussian pixel noise on observed keypoints
   bool recordTrajectory = false;
   KeypointSource observe;
+  // The desired image's keypoints, where they are found differently from a
+  // frame's (e.g. the desired image is kept to register frames against);
+  // `observe` when not set.
+  KeypointSource observeDesired;
   // Consecutive frames without the object on which the controller acts on the
   // last observation before the episode fails as observation_lost.
   int lostFramesAllowed = 5;

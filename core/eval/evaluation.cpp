@@ -1,5 +1,6 @@
 #include "eval/evaluation.h"
 
+#include "observe/desired_registration.h"
 #include "observe/observer.h"
 #include "render/renderer.h"
 #include "util/json_io.h"
@@ -99,6 +100,11 @@ nlohmann::json EvalSummary::toJson() const {
   j["noise_px"] = noisePx;
   j["observer"] = observer;
   if (!scene.empty()) j["scene"] = scene;
+  if (registerToDesired) {
+    j["register_to_desired"] = true;
+    j["observed_frames"] = observedFrames;
+    j["registered_frames"] = registeredFrames;
+  }
   j["wall_seconds"] = wallSeconds;
   return j;
 }
@@ -172,10 +178,34 @@ EvalOutcome evaluate(const EvalRequest& request, const ControllerFactory& makeCo
   // Images in the loop: render, observe, feed the observed keypoints.
   std::unique_ptr<Renderer> renderer;
   std::unique_ptr<Observer> observer;
+  std::unique_ptr<DesiredImageRegistration> registration;
+  long observedFrames = 0, registeredFrames = 0;
   if (request.observer != "gt") {
     observer = makeObserver(request.observer, request.object, request.camera, request.observerModel);
     renderer = std::make_unique<Renderer>(request.camera);
     options.observe = renderAndObserve(*renderer, *observer);
+    if (request.registerToDesired) {
+      registration = std::make_unique<DesiredImageRegistration>(request.camera, request.object);
+      options.observeDesired = [&](const Pose& oMd, const std::optional<Eigen::VectorXd>&) -> std::optional<Eigen::VectorXd> {
+        const RgbImage image = renderer->render(oMd);
+        const Observation seen = observer->observe({&image, oMd, std::nullopt});
+        if (!seen.found) {
+          registration->clear();
+          return std::nullopt;
+        }
+        registration->setDesired(image, seen.pixels);
+        return seen.pixels;
+      };
+      options.observe = [&](const Pose& oMc, const std::optional<Eigen::VectorXd>& previous) -> std::optional<Eigen::VectorXd> {
+        const RgbImage image = renderer->render(oMc);
+        const Observation seen = observer->observe({&image, oMc, previous});
+        if (!seen.found) return std::nullopt;
+        const RegisteredKeypoints refined = registration->refine(image, seen.pixels);
+        ++observedFrames;
+        if (refined.registered) ++registeredFrames;
+        return refined.pixels;
+      };
+    }
   }
 
   const bool writeFailures = renderer && !request.failureFramesDir.empty();
@@ -213,6 +243,9 @@ EvalOutcome evaluate(const EvalRequest& request, const ControllerFactory& makeCo
     }
   }
   outcome.summary = summarize(outcome.episodes, request);
+  outcome.summary.registerToDesired = registration != nullptr;
+  outcome.summary.observedFrames = observedFrames;
+  outcome.summary.registeredFrames = registeredFrames;
   outcome.summary.wallSeconds =
       std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   return outcome;

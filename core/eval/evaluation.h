@@ -43,6 +43,10 @@ struct EvalRequest {
   std::string observerModel;
   std::string scene = "lab";
   std::vector<std::string> backgroundImages;
+  // With images in the loop: each frame's keypoints registered against the
+  // desired image where it can be (DesiredImageRegistration), so the error
+  // near the goal is the measured image motion, not the observer's bias.
+  bool registerToDesired = false;
   // With images in the loop: where each failed episode's desired, first and
   // last frames go, drawn with the true and the observed keypoints, and
   // failures.jsonl says what the observer made of each (empty: none).
@@ -66,6 +70,10 @@ struct EvalSummary {
   double noisePx = 0.0;
   std::string observer = "gt";
   std::string scene;  // empty without images
+  // With registerToDesired: the observed frames, and how many of them were
+  // registered against the desired image.
+  bool registerToDesired = false;
+  long observedFrames = 0, registeredFrames = 0;
   double wallSeconds = 0.0;
 
   nlohmann::json toJson() const;

@@ -1,6 +1,7 @@
 #include "robot/servo_loop.h"
 
 #include "control/pbvs_pnp.h"
+#include "observe/desired_registration.h"
 #include "observe/observer.h"
 #include "robot/camera_source.h"
 #include "robot/robot.h"
@@ -92,23 +93,24 @@ ServoLoopResult ServoLoop::run(const DesiredObservation& desired, const ServoLoo
       continue;
     }
     lost = 0;
-    lastFound = seen.pixels;
+    const Eigen::VectorXd pixels = registration_ ? registration_->refine(*image, seen.pixels).pixels : seen.pixels;
+    lastFound = pixels;
     ServoState state;
-    state.s = seen.pixels;
+    state.s = pixels;
     std::optional<Pose> oMc = truth;
-    if (!oMc) oMc = estimateObjectPose(cameraModel_, object_, seen.pixels);
+    if (!oMc) oMc = estimateObjectPose(cameraModel_, object_, pixels);
     if (oMc) {
       Eigen::VectorXd projected;
       project(object_, cameraModel_, *oMc, projected, state.Z);
       state.oMc = *oMc;
       record.oMc = *oMc;
-      record.s = truth ? projected : seen.pixels;
+      record.s = truth ? projected : pixels;
       record.Z = state.Z;
     } else {
-      record.s = seen.pixels;
+      record.s = pixels;
     }
-    record.sObserved = seen.pixels;
-    const bool converged = EpisodeRunner::keypointError(seen.pixels, desired.sStar) <= options.keypointTolerancePx;
+    record.sObserved = pixels;
+    const bool converged = EpisodeRunner::keypointError(pixels, desired.sStar) <= options.keypointTolerancePx;
     if (converged) {
       robot_.halt();
       result.trajectory.push_back(record);

@@ -26,6 +26,7 @@ namespace hyperservo {
 class Robot;
 class CameraSource;
 class Observer;
+class DesiredImageRegistration;
 
 struct ServoLoopOptions {
   double rateHz = 10.0;
@@ -59,6 +60,10 @@ class ServoLoop {
   // (stop() latched when interrupted).
   // Called with every camera frame, before it is observed (a live view).
   void setFrameCallback(std::function<void(const RgbImage&)> onFrame) { onFrame_ = std::move(onFrame); }
+  // Each frame's keypoints registered against the desired image where they
+  // can be (DesiredImageRegistration, set up with the desired image); the
+  // registration must outlive the loop's runs.
+  void setDesiredRegistration(const DesiredImageRegistration* registration) { registration_ = registration; }
   ServoLoopResult run(const DesiredObservation& desired, const ServoLoopOptions& options,
                       const std::function<bool(const StepRecord&)>& onStep = {},
                       const std::atomic<bool>* interrupt = nullptr);
@@ -71,6 +76,7 @@ class ServoLoop {
   ObjectModel object_;
   CameraModel cameraModel_;
   std::function<void(const RgbImage&)> onFrame_;
+  const DesiredImageRegistration* registration_ = nullptr;
 };
 
 }  // namespace hyperservo

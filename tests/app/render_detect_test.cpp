@@ -106,6 +106,8 @@ TEST(DetectCommand, NoObjectExitsNonZeroAndBadInputIsNamed) {
        "--views: 9 is outside [1, 8]"},
       {"render --object apriltag --count 1 --scene mars --out " + (dir / "x").string(), "--scene: expected lab, unseen or plain"},
       {"eval --controller pbvs --scene unseen --trials 1 --out " + (dir / "e").string(), "only with an image observer"},
+      {"eval --controller pbvs --register-desired --trials 1 --out " + (dir / "e").string(),
+       "--register-desired: registers images against the desired image; give --observer apriltag|neural"},
   });
 }
 
@@ -129,6 +131,19 @@ TEST(EvalCommand, ImagesInTheLoopServoOnDetectedCorners) {
   }
   EXPECT_GT(difference, 0.0);
   EXPECT_LT(difference, 8 * 1.0);
+}
+
+TEST(EvalCommand, RegisterDesiredCountsTheFramesRegisteredAgainstTheDesiredImage) {
+  const fs::path out = scratchFolder("hyperservo_eval_register");
+  const CommandResult r = hyperservo("eval --object apriltag --controller pbvs --observer apriltag --scene lab --trials 2 "
+                                     "--seed 3 --register-desired --progress none --out " + out.string());
+  ASSERT_EQ(r.exitCode, 0) << r.err;
+  const auto summary = nlohmann::json::parse(readFile(out / "summary.json"));
+  EXPECT_EQ(summary["successes"], 2);
+  EXPECT_TRUE(summary["register_to_desired"].get<bool>());
+  const long observed = summary["observed_frames"], registered = summary["registered_frames"];
+  EXPECT_GT(registered, 0);
+  EXPECT_LT(registered, observed) << "the first frames are too far from the goal to register";
 }
 
 TEST(EvalCommand, FailureFramesShowWhatTheObserverMadeOfEachFailedEpisode) {

@@ -97,6 +97,7 @@ TEST(ServoCommand, BadInputIsRefusedWithItsName) {
       {"servo --robot sim --camera file:/nonexistent.mp4 --observer apriltag", "no such file"},
       {"servo --robot sim --hand-eye /nonexistent.json", "/nonexistent.json"},
       {"servo --robot sim --controller magic", "magic"},
+      {"servo --robot sim --register-desired", "--register-desired: registers the frames against the desired image; give --desired-image FILE"},
   });
   const CommandResult unreachable = hyperservo("servo --robot ur://127.0.0.1:1 --camera sim");
   EXPECT_EQ(unreachable.exitCode, 1);

@@ -20,6 +20,7 @@ hyperservo_core_test(json_io_test util/json_io_test.cpp)
 hyperservo_core_test(annotations_test data/annotations_test.cpp)
 hyperservo_core_test(project_test data/project_test.cpp)
 hyperservo_core_test(renderer_test render/renderer_test.cpp)
+hyperservo_core_test(desired_registration_test observe/desired_registration_test.cpp)
 
 # ViSP 3.5's vpServo is an independent implementation of IBVS and PBVS: the
 # oracle for our control laws.

@@ -3,7 +3,10 @@
 #include "robot/servo_loop.h"
 
 #include "control/controller.h"
+#include "observe/desired_registration.h"
 #include "observe/observer.h"
+#include "render/renderer.h"
+#include "render/scene.h"
 #include "robot/camera_source.h"
 #include "robot/ur_driver.h"
 #include "robot/ur_emulator.h"
@@ -11,6 +14,7 @@
 
 #include <gtest/gtest.h>
 
+#include <iostream>
 #include <memory>
 #include <optional>
 #include <vector>
@@ -84,6 +88,76 @@ TEST(ServoLoop, AnEpisodeThroughTheEmulatorConverges) {
   EXPECT_LT(error.teCm, 1.0);
   EXPECT_LT(error.reRad, 0.05);
   EXPECT_LT(r.latencyMeanMs, 100.0);
+}
+
+// An observer with a fixed error of a few pixels on some keypoints.
+class BiasedObserver : public Observer {
+ public:
+  BiasedObserver(std::unique_ptr<Observer> inner, Eigen::VectorXd bias) : inner_(std::move(inner)), bias_(std::move(bias)) {}
+  std::string name() const override { return inner_->name(); }
+  Observation observe(const ObserverInput& input) override {
+    Observation seen = inner_->observe(input);
+    if (seen.found) seen.pixels += bias_;
+    return seen;
+  }
+
+ private:
+  std::unique_ptr<Observer> inner_;
+  Eigen::VectorXd bias_;
+};
+
+// IBVS on the keypoints, converged at 2 px (L1) of observed error: where the camera ends.
+struct KeypointServoRun {
+  ServoLoopResult result;
+  double trueKeypointErrorPx = 0.0;  // L1 over the 8 coordinates, at the final pose
+};
+
+KeypointServoRun servoOnBiasedKeypoints(const Rig& rig, bool registerToDesired, int maxSteps) {
+  const SceneStyle style{"lab", 1, {}};
+  Renderer renderer(rig.camera);
+  renderer.setScene(buildScene(rig.object, style));
+  const RgbImage desiredImage = renderer.render(rig.oMd);
+  const Eigen::VectorXd truth = projectPoints(rig.camera, rig.oMd, rig.object.points()).pixels;
+  Eigen::VectorXd desiredBias(8), frameBias(8);
+  desiredBias << 3.0, -2.0, 0.0, 0.0, -1.5, 2.5, 0.0, 1.0;
+  frameBias << -2.0, 0.0, 1.0, 3.0, 0.0, -2.5, 2.0, 0.0;
+  DesiredObservation desired = desiredFromPose(rig.object, rig.camera, rig.oMd);
+  desired.sStar = truth + desiredBias;  // what a biased observer found in the desired image
+  DesiredImageRegistration registration(rig.camera, rig.object);
+  registration.setDesired(desiredImage, desired.sStar);
+
+  UrEmulator emulator(rig.emulatorOptions());
+  EXPECT_TRUE(emulator.arm().moveFlangeTo(rig.cell.flangeFor(rig.oMc0)));
+  UrDriver robot(rig.driverFor(emulator));
+  robot.connect();
+  auto camera = makeCameraSource("sim", rig.camera, SimulatedCameraSetup{&robot, rig.object, rig.cell, style});
+  BiasedObserver observer(makeObserver("apriltag", rig.object, rig.camera), frameBias);
+  auto controller = makeController("ibvs-mean", {rig.camera, rig.object, 1.0});
+  ServoLoop loop(robot, *camera, observer, *controller, rig.object, rig.camera);
+  if (registerToDesired) loop.setDesiredRegistration(&registration);
+  ServoLoopOptions options;
+  options.keypointTolerancePx = 2.0;
+  options.maxSteps = maxSteps;
+  KeypointServoRun run;
+  run.result = loop.run(desired, options);
+  const Pose oMcFinal = rig.cell.cameraInObject(emulator.arm().state().bMe);
+  run.trueKeypointErrorPx = (projectPoints(rig.camera, oMcFinal, rig.object.points()).pixels - truth).cwiseAbs().sum();
+  return run;
+}
+
+TEST(ServoLoop, FramesRegisteredAgainstTheDesiredImageEndAtTheTrueGoalDespiteTheObserversBias) {
+  Rig rig;
+  const KeypointServoRun registered = servoOnBiasedKeypoints(rig, true, 600);
+  EXPECT_TRUE(registered.result.converged) << registered.result.endReason << ": " << registered.result.message;
+  EXPECT_LT(registered.trueKeypointErrorPx, 4.0);
+  // The same loop without registration settles (IBVS at λ = 1 and 10 Hz: 8
+  // time constants in 80 steps) where the two biases balance, short of the
+  // observed 2 px and away from the goal.
+  const KeypointServoRun observed = servoOnBiasedKeypoints(rig, false, 80);
+  EXPECT_FALSE(observed.result.converged);
+  EXPECT_GT(observed.trueKeypointErrorPx, 12.0);
+  std::cout << "true keypoint error at the end (L1): registered " << registered.trueKeypointErrorPx << " px in "
+            << registered.result.steps << " steps; observer's keypoints alone " << observed.trueKeypointErrorPx << " px\n";
 }
 
 TEST(ServoLoop, ADroppedConnectionEndsTheLoopWithAClearError) {
