@@ -104,6 +104,7 @@ nlohmann::json EvalSummary::toJson() const {
     j["register_to_desired"] = true;
     j["observed_frames"] = observedFrames;
     j["registered_frames"] = registeredFrames;
+    j["bridged_frames"] = bridgedFrames;
   }
   j["wall_seconds"] = wallSeconds;
   return j;
@@ -179,7 +180,7 @@ EvalOutcome evaluate(const EvalRequest& request, const ControllerFactory& makeCo
   std::unique_ptr<Renderer> renderer;
   std::unique_ptr<Observer> observer;
   std::unique_ptr<DesiredImageRegistration> registration;
-  long observedFrames = 0, registeredFrames = 0;
+  long observedFrames = 0, registeredFrames = 0, bridgedFrames = 0;
   if (request.observer != "gt") {
     observer = makeObserver(request.observer, request.object, request.camera, request.observerModel);
     renderer = std::make_unique<Renderer>(request.camera);
@@ -199,10 +200,15 @@ EvalOutcome evaluate(const EvalRequest& request, const ControllerFactory& makeCo
       options.observe = [&](const Pose& oMc, const std::optional<Eigen::VectorXd>& previous) -> std::optional<Eigen::VectorXd> {
         const RgbImage image = renderer->render(oMc);
         const Observation seen = observer->observe({&image, oMc, previous});
-        if (!seen.found) return std::nullopt;
-        const RegisteredKeypoints refined = registration->refine(image, seen.pixels);
         ++observedFrames;
-        if (refined.registered) ++registeredFrames;
+        if (!seen.found && !previous) return std::nullopt;
+        // A frame the observer missed is registered from the last frame's keypoints.
+        const RegisteredKeypoints refined = registration->refine(image, seen.found ? seen.pixels : *previous);
+        if (refined.registered) {
+          ++registeredFrames;
+          if (!seen.found) ++bridgedFrames;
+        }
+        if (!seen.found && !refined.registered) return std::nullopt;
         return refined.pixels;
       };
     }
@@ -246,6 +252,7 @@ EvalOutcome evaluate(const EvalRequest& request, const ControllerFactory& makeCo
   outcome.summary.registerToDesired = registration != nullptr;
   outcome.summary.observedFrames = observedFrames;
   outcome.summary.registeredFrames = registeredFrames;
+  outcome.summary.bridgedFrames = bridgedFrames;
   outcome.summary.wallSeconds =
       std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   return outcome;

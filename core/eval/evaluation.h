@@ -70,10 +70,11 @@ struct EvalSummary {
   double noisePx = 0.0;
   std::string observer = "gt";
   std::string scene;  // empty without images
-  // With registerToDesired: the observed frames, and how many of them were
-  // registered against the desired image.
+  // With registerToDesired: the frames observed, how many of them were
+  // registered against the desired image, and how many of those the observer
+  // had missed (registered from the last frame's keypoints).
   bool registerToDesired = false;
-  long observedFrames = 0, registeredFrames = 0;
+  long observedFrames = 0, registeredFrames = 0, bridgedFrames = 0;
   double wallSeconds = 0.0;
 
   nlohmann::json toJson() const;

@@ -16,8 +16,10 @@
 // starting at the observer's keypoints, and the frame's keypoints become
 // s* + (tracked - s*): their error is the image motion, without the
 // observer's bias. Used only when every keypoint passes the checks below
-// (ViSP's KLT trackers use the same forward-backward check); otherwise the
-// observer's keypoints stand. No Qt, no torch.
+// (the forward-backward check of KLT trackers); otherwise the observer's
+// keypoints stand. A frame the observer missed can be registered from the
+// last frame's keypoints, so near the goal a dropped detection does not stop
+// the servo. No Qt, no torch.
 
 #include "geometry/camera.h"
 #include "render/image.h"
@@ -64,8 +66,10 @@ class DesiredImageRegistration {
   void clear();  // no desired image: refine() passes the observer's keypoints through
   bool hasDesired() const;
 
-  // `observed`: the observer's keypoints in `frame` (2n). Returns them
-  // registered against the desired image when every check passes.
+  // `observed`: the observer's keypoints in `frame` (2n), or, for a frame it
+  // missed, the last frame's (a tracker's prior: the checks then hold the
+  // track to them). Returns them registered against the desired image when
+  // every check passes, else unchanged.
   RegisteredKeypoints refine(const RgbImage& frame, const Eigen::VectorXd& observed) const;
 
  private:

@@ -77,7 +77,15 @@ ServoLoopResult ServoLoop::run(const DesiredObservation& desired, const ServoLoo
     }
     if (onFrame_) onFrame_(*image);
     const std::optional<Pose> truth = camera_.lastTruePose();
-    const Observation seen = observer_.observe({&*image, truth, lastFound});
+    Observation seen = observer_.observe({&*image, truth, lastFound});
+    if (registration_ && (seen.found || lastFound)) {
+      // A frame the observer missed is registered from the last frame's keypoints.
+      const RegisteredKeypoints registered = registration_->refine(*image, seen.found ? seen.pixels : *lastFound);
+      if (registered.registered) {
+        seen.found = true;
+        seen.pixels = registered.pixels;
+      }
+    }
     StepRecord record;
     record.step = step;
     record.sStar = desired.sStar;
@@ -93,24 +101,23 @@ ServoLoopResult ServoLoop::run(const DesiredObservation& desired, const ServoLoo
       continue;
     }
     lost = 0;
-    const Eigen::VectorXd pixels = registration_ ? registration_->refine(*image, seen.pixels).pixels : seen.pixels;
-    lastFound = pixels;
+    lastFound = seen.pixels;
     ServoState state;
-    state.s = pixels;
+    state.s = seen.pixels;
     std::optional<Pose> oMc = truth;
-    if (!oMc) oMc = estimateObjectPose(cameraModel_, object_, pixels);
+    if (!oMc) oMc = estimateObjectPose(cameraModel_, object_, seen.pixels);
     if (oMc) {
       Eigen::VectorXd projected;
       project(object_, cameraModel_, *oMc, projected, state.Z);
       state.oMc = *oMc;
       record.oMc = *oMc;
-      record.s = truth ? projected : pixels;
+      record.s = truth ? projected : seen.pixels;
       record.Z = state.Z;
     } else {
-      record.s = pixels;
+      record.s = seen.pixels;
     }
-    record.sObserved = pixels;
-    const bool converged = EpisodeRunner::keypointError(pixels, desired.sStar) <= options.keypointTolerancePx;
+    record.sObserved = seen.pixels;
+    const bool converged = EpisodeRunner::keypointError(seen.pixels, desired.sStar) <= options.keypointTolerancePx;
     if (converged) {
       robot_.halt();
       result.trajectory.push_back(record);

@@ -144,6 +144,7 @@ TEST(EvalCommand, RegisterDesiredCountsTheFramesRegisteredAgainstTheDesiredImage
   const long observed = summary["observed_frames"], registered = summary["registered_frames"];
   EXPECT_GT(registered, 0);
   EXPECT_LT(registered, observed) << "the first frames are too far from the goal to register";
+  EXPECT_EQ(summary["bridged_frames"], 0) << "the AprilTag observer misses no lab frame";
 }
 
 TEST(EvalCommand, FailureFramesShowWhatTheObserverMadeOfEachFailedEpisode) {

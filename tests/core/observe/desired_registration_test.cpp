@@ -53,6 +53,22 @@ TEST(DesiredImageRegistration, NearTheGoalTheErrorIsTheImageMotionNotTheObserver
   }
 }
 
+TEST(DesiredImageRegistration, AFrameTheObserverMissedIsRegisteredFromTheLastFramesKeypoints) {
+  Scene s;
+  s.forEpisode(2);
+  const Pose oMd = s.sampler.episode(2).oMd;
+  DesiredImageRegistration registration(s.camera, s.tag);
+  const Eigen::VectorXd sStar = withBias(s.truth(oMd), kDesiredBias);
+  registration.setDesired(s.renderer.render(oMd), sStar);
+  Twist step;  // one control step near the goal
+  step << 0.002, 0.001, -0.002, 0.0, 0.005, -0.01;
+  const Pose oMlast = oMd * se3Exp(step, 2.0), oMc = oMd * se3Exp(step, 1.0);
+  // No detection in this frame: the prior is the last frame's keypoints.
+  const RegisteredKeypoints r = registration.refine(s.renderer.render(oMc), withBias(s.truth(oMlast), kFrameBias));
+  ASSERT_TRUE(r.registered) << r.why;
+  EXPECT_LT(((r.pixels - sStar) - (s.truth(oMc) - s.truth(oMd))).cwiseAbs().sum(), 2.0);
+}
+
 TEST(DesiredImageRegistration, AtTheGoalTheErrorVanishes) {
   Scene s;
   s.forEpisode(3);
