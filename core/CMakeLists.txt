@@ -25,6 +25,7 @@ add_library(hyperservo_core
   eval/episode_runner.cpp
   eval/evaluation.cpp
   eval/episode_comparison.cpp
+  eval/images_in_the_loop.cpp
   nn/architecture.cpp
   nn/model_file.cpp
   nn/neural_controller.cpp

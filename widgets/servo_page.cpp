@@ -8,6 +8,7 @@
 #include "scene_view_3d.h"
 #include "time_series_chart.h"
 
+#include <QCheckBox>
 #include <QComboBox>
 #include <QFile>
 #include <QFileDialog>
@@ -50,6 +51,10 @@ ServoPage::ServoPage(QWidget* parent) : QWidget(parent) {
   auto* browse = new QPushButton(tr("…"), this);
   observer_ = new QComboBox(this);
   observer_->addItem(tr("ground truth (projection)"), "gt");
+  registerToDesired_ = new QCheckBox(tr("Register frames against the desired image"), this);
+  registerToDesired_->setToolTip(tr("Near the goal, each frame's keypoints are the desired ones moved by the image "
+                                    "motion Lucas-Kanade measures (image observers only)"));
+  registerToDesired_->setEnabled(false);
   sceneStyle_ = new QComboBox(this);
   sceneStyle_->addItem(tr("keypoints only"), "none");
   sceneStyle_->addItem(tr("rendered, lab scene"), "lab");
@@ -84,6 +89,7 @@ ServoPage::ServoPage(QWidget* parent) : QWidget(parent) {
   form->addRow(tr("Model"), modelRow);
   form->addRow(tr("Camera image"), sceneStyle_);
   form->addRow(tr("Observer"), observer_);
+  form->addRow(QString(), registerToDesired_);
   form->addRow(tr("Episode seed"), seed_);
   form->addRow(tr("Episode"), index_);
   auto* controls = new QGridLayout;
@@ -168,7 +174,11 @@ ServoPage::ServoPage(QWidget* parent) : QWidget(parent) {
     rerun();
   });
   connect(compare_, &QListWidget::itemChanged, this, rerun);
-  connect(observer_, &QComboBox::currentIndexChanged, this, rerun);
+  connect(observer_, &QComboBox::currentIndexChanged, this, [this, rerun] {
+    registerToDesired_->setEnabled(observer_->currentData().toString() != "gt");
+    rerun();
+  });
+  connect(registerToDesired_, &QCheckBox::toggled, this, rerun);
   connect(sceneStyle_, &QComboBox::currentIndexChanged, this, [this, rerun] {
     // An image observer needs rendered images.
     if (sceneStyle_->currentData().toString() == "none" && observer_->currentData().toString() != "gt") {
@@ -238,6 +248,7 @@ void ServoPage::setProject(const Project& project) {
     observer_->addItem(tr("ground truth (projection)"), "gt");
     if (project.object.appearance.value("type", "") == "apriltag") observer_->addItem(tr("AprilTag detector"), "apriltag");
   }
+  registerToDesired_->setEnabled(observer_->currentData().toString() != "gt");
   renderer_ = std::make_unique<Renderer>(project.camera);
   refreshControllerBox();
   setController(QString::fromStdString(project.controller), QString::fromStdString(project.controllerModelPath()));
@@ -328,6 +339,7 @@ void ServoPage::runEpisode() {
   options.observer = style == "none" ? "gt" : observer_->currentData().toString().toStdString();
   options.sceneStyle = style == "none" ? "lab" : style.toStdString();
   options.sceneSeed = sceneSeed();
+  options.registerToDesired = options.observer != "gt" && registerToDesired_->isChecked();
   if (renderer_ && style != "none") renderer_->setScene(buildScene(project_.object, {options.sceneStyle, options.sceneSeed, {}}));
   watcher_->setFuture(QtConcurrent::run([object = project_.object, camera = project_.camera, spec,
                                          controllers = choices(), options] {

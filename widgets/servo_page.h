@@ -98,6 +98,7 @@ class ServoPage : public QWidget {
   QComboBox* controller_ = nullptr;
   QLineEdit* model_ = nullptr;
   QComboBox* observer_ = nullptr;
+  QCheckBox* registerToDesired_ = nullptr;
   QComboBox* sceneStyle_ = nullptr;
   std::unique_ptr<Renderer> renderer_;  // the camera image of the shown step
   QSpinBox* seed_ = nullptr;

@@ -1,6 +1,8 @@
 #include "eval/episode_comparison.h"
 
+#include "eval/images_in_the_loop.h"
 #include "nn/neural_controller.h"
+#include "observe/desired_registration.h"
 #include "observe/observer.h"
 #include "render/renderer.h"
 
@@ -19,11 +21,13 @@ std::vector<ComparedRun> runSideBySide(const ObjectModel& object, const CameraMo
   options.recordTrajectory = true;
   std::unique_ptr<Renderer> renderer;
   std::unique_ptr<Observer> observer;
+  std::unique_ptr<DesiredImageRegistration> registration;
   if (side.observer != "gt") {
     observer = makeObserver(side.observer, object, camera, side.observerModel);
     renderer = std::make_unique<Renderer>(camera);
     renderer->setScene(buildScene(object, {side.sceneStyle, side.sceneSeed, {}}));
-    options.observe = renderAndObserve(*renderer, *observer);
+    if (side.registerToDesired) registration = std::make_unique<DesiredImageRegistration>(camera, object);
+    observeRenderedImages(options, *renderer, *observer, registration.get());
   }
   std::vector<ComparedRun> runs;
   for (const ControllerChoice& choice : controllers) {

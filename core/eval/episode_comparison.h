@@ -36,6 +36,7 @@ struct SideBySideOptions {
   std::string observerModel;
   std::string sceneStyle = "lab";
   std::uint64_t sceneSeed = 0;
+  bool registerToDesired = false;  // frames registered against the desired image (DesiredImageRegistration)
 };
 
 std::vector<ComparedRun> runSideBySide(const ObjectModel& object, const CameraModel& camera,

@@ -102,9 +102,9 @@ nlohmann::json EvalSummary::toJson() const {
   if (!scene.empty()) j["scene"] = scene;
   if (registerToDesired) {
     j["register_to_desired"] = true;
-    j["observed_frames"] = observedFrames;
-    j["registered_frames"] = registeredFrames;
-    j["bridged_frames"] = bridgedFrames;
+    j["observed_frames"] = registration.observedFrames;
+    j["registered_frames"] = registration.registeredFrames;
+    j["bridged_frames"] = registration.bridgedFrames;
   }
   j["wall_seconds"] = wallSeconds;
   return j;
@@ -180,38 +180,12 @@ EvalOutcome evaluate(const EvalRequest& request, const ControllerFactory& makeCo
   std::unique_ptr<Renderer> renderer;
   std::unique_ptr<Observer> observer;
   std::unique_ptr<DesiredImageRegistration> registration;
-  long observedFrames = 0, registeredFrames = 0, bridgedFrames = 0;
+  RegistrationCounts counts;
   if (request.observer != "gt") {
     observer = makeObserver(request.observer, request.object, request.camera, request.observerModel);
     renderer = std::make_unique<Renderer>(request.camera);
-    options.observe = renderAndObserve(*renderer, *observer);
-    if (request.registerToDesired) {
-      registration = std::make_unique<DesiredImageRegistration>(request.camera, request.object);
-      options.observeDesired = [&](const Pose& oMd, const std::optional<Eigen::VectorXd>&) -> std::optional<Eigen::VectorXd> {
-        const RgbImage image = renderer->render(oMd);
-        const Observation seen = observer->observe({&image, oMd, std::nullopt});
-        if (!seen.found) {
-          registration->clear();
-          return std::nullopt;
-        }
-        registration->setDesired(image, seen.pixels);
-        return seen.pixels;
-      };
-      options.observe = [&](const Pose& oMc, const std::optional<Eigen::VectorXd>& previous) -> std::optional<Eigen::VectorXd> {
-        const RgbImage image = renderer->render(oMc);
-        const Observation seen = observer->observe({&image, oMc, previous});
-        ++observedFrames;
-        if (!seen.found && !previous) return std::nullopt;
-        // A frame the observer missed is registered from the last frame's keypoints.
-        const RegisteredKeypoints refined = registration->refine(image, seen.found ? seen.pixels : *previous);
-        if (refined.registered) {
-          ++registeredFrames;
-          if (!seen.found) ++bridgedFrames;
-        }
-        if (!seen.found && !refined.registered) return std::nullopt;
-        return refined.pixels;
-      };
-    }
+    if (request.registerToDesired) registration = std::make_unique<DesiredImageRegistration>(request.camera, request.object);
+    observeRenderedImages(options, *renderer, *observer, registration.get(), &counts);
   }
 
   const bool writeFailures = renderer && !request.failureFramesDir.empty();
@@ -250,9 +224,7 @@ EvalOutcome evaluate(const EvalRequest& request, const ControllerFactory& makeCo
   }
   outcome.summary = summarize(outcome.episodes, request);
   outcome.summary.registerToDesired = registration != nullptr;
-  outcome.summary.observedFrames = observedFrames;
-  outcome.summary.registeredFrames = registeredFrames;
-  outcome.summary.bridgedFrames = bridgedFrames;
+  outcome.summary.registration = counts;
   outcome.summary.wallSeconds =
       std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   return outcome;

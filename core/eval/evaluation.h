@@ -9,6 +9,7 @@
 
 #include "control/controller.h"
 #include "eval/episode_runner.h"
+#include "eval/images_in_the_loop.h"
 
 #include <nlohmann/json.hpp>
 
@@ -70,11 +71,9 @@ struct EvalSummary {
   double noisePx = 0.0;
   std::string observer = "gt";
   std::string scene;  // empty without images
-  // With registerToDesired: the frames observed, how many of them were
-  // registered against the desired image, and how many of those the observer
-  // had missed (registered from the last frame's keypoints).
+  // With registerToDesired: what the registration did.
   bool registerToDesired = false;
-  long observedFrames = 0, registeredFrames = 0, bridgedFrames = 0;
+  RegistrationCounts registration;
   double wallSeconds = 0.0;
 
   nlohmann::json toJson() const;

@@ -3,7 +3,6 @@
 #include "control/pbvs_pnp.h"
 #include "observe/apriltag_observer.h"
 #include "observe/neural_observer.h"
-#include "render/renderer.h"
 #include "util/errors.h"
 
 #include <cmath>
@@ -42,17 +41,6 @@ class GroundTruthObserver : public Observer {
 };
 
 }  // namespace
-
-std::function<std::optional<Eigen::VectorXd>(const Pose& oMc, const std::optional<Eigen::VectorXd>& previous)>
-renderAndObserve(Renderer& renderer, Observer& observer) {
-  return [&renderer, &observer](const Pose& oMc,
-                                const std::optional<Eigen::VectorXd>& previous) -> std::optional<Eigen::VectorXd> {
-    const RgbImage image = renderer.render(oMc);
-    const Observation seen = observer.observe({&image, oMc, previous});
-    if (!seen.found) return std::nullopt;
-    return seen.pixels;
-  };
-}
 
 std::vector<std::string> observerNames() { return {"gt", "apriltag", "neural"}; }
 

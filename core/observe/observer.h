@@ -15,7 +15,6 @@
 #include "render/image.h"
 #include "scene/object_model.h"
 
-#include <functional>
 #include <memory>
 #include <optional>
 #include <string>
@@ -63,13 +62,5 @@ double rigidReprojectionRmsPx(const CameraModel& camera, const ObjectModel& obje
 // for callers that need the pose too; infinity where a keypoint is behind it.
 double rigidReprojectionRmsPx(const CameraModel& camera, const ObjectModel& object, const Eigen::VectorXd& pixels,
                               const Pose& cMo);
-
-class Renderer;
-// Keypoints as an image observer sees them (images in the servo loop): render
-// the camera pose, observe (tracking from `previous` where the observer can),
-// and give the pixels when the object is found.
-// Both references must outlive the returned function.
-std::function<std::optional<Eigen::VectorXd>(const Pose& oMc, const std::optional<Eigen::VectorXd>& previous)>
-renderAndObserve(Renderer& renderer, Observer& observer);
 
 }  // namespace hyperservo

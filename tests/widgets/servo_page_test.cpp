@@ -6,6 +6,7 @@
 #include "time_series_chart.h"
 #include "util/resources.h"
 
+#include <QCheckBox>
 #include <QTemporaryDir>
 #include <QtTest>
 
@@ -21,6 +22,7 @@ class ServoPageTest : public QObject {
   void movingTheDesiredCameraRerunsTheEpisode();
   void badModelFileIsReportedNotFatal();
   void detectedCornersOnRenderedImagesDriveTheController();
+  void registrationIsOfferedWithImageObserversOnly();
 };
 
 // Every action that changes the episode clears the runs first, so runs that
@@ -135,6 +137,24 @@ void ServoPageTest::detectedCornersOnRenderedImagesDriveTheController() {
   const double difference = (first.s - first.sObserved).cwiseAbs().maxCoeff();
   QVERIFY(difference > 0.0);
   QVERIFY(difference < 2.0);
+}
+
+void ServoPageTest::registrationIsOfferedWithImageObserversOnly() {
+  QTemporaryDir dir;
+  ServoPage page;
+  page.setProject(createSampleProject(dir.filePath("p")));
+  WAIT_FOR_RUN(page);
+  auto* registration = page.findChild<QCheckBox*>();
+  QVERIFY(registration);
+  QVERIFY(!registration->isEnabled());  // ground truth has no images to register
+  page.setCameraImage("lab");
+  page.setObserver("apriltag");
+  WAIT_FOR_RUN(page);
+  QVERIFY(registration->isEnabled());
+  registration->setChecked(true);  // reruns the episode with registered frames
+  WAIT_FOR_RUN(page);
+  QVERIFY2(page.runs()[0].error.empty(), page.runs()[0].error.c_str());
+  QVERIFY(page.runs()[0].result.success);
 }
 
 QTEST_MAIN(ServoPageTest)
