@@ -28,9 +28,9 @@
 #include <chrono>
 #include <cmath>
 #include <deque>
-#include <map>
 #include <filesystem>
 #include <fstream>
+#include <map>
 #include <thread>
 
 namespace hyperservo {
