@@ -35,15 +35,13 @@ void observeRenderedImages(EpisodeOptions& options, Renderer& renderer, Observer
     const RgbImage image = renderer.render(oMc);
     const Observation seen = observer.observe({&image, oMc, previous});
     if (counts) ++counts->observedFrames;
-    if (!seen.found && !previous) return std::nullopt;
-    // A frame the observer missed is registered from the last frame's keypoints.
-    const RegisteredKeypoints refined = registration->refine(image, seen.found ? seen.pixels : *previous);
-    if (refined.registered && counts) {
+    const std::optional<RegisteredKeypoints> keypoints = registration->frameKeypoints(image, seen, previous);
+    if (!keypoints) return std::nullopt;
+    if (keypoints->registered && counts) {
       ++counts->registeredFrames;
       if (!seen.found) ++counts->bridgedFrames;
     }
-    if (!seen.found && !refined.registered) return std::nullopt;
-    return refined.pixels;
+    return keypoints->pixels;
   };
 }
 

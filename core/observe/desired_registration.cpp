@@ -1,6 +1,5 @@
 #include "observe/desired_registration.h"
 
-#include "observe/observer.h"
 #include "util/errors.h"
 
 #include <opencv2/imgproc.hpp>
@@ -112,6 +111,14 @@ RegisteredKeypoints DesiredImageRegistration::refine(const RgbImage& frame, cons
   result.pixels = registered;
   result.registered = true;
   return result;
+}
+
+std::optional<RegisteredKeypoints> DesiredImageRegistration::frameKeypoints(
+    const RgbImage& frame, const Observation& seen, const std::optional<Eigen::VectorXd>& previous) const {
+  if (!seen.found && !previous) return std::nullopt;
+  RegisteredKeypoints keypoints = refine(frame, seen.found ? seen.pixels : *previous);
+  if (!seen.found && !keypoints.registered) return std::nullopt;
+  return keypoints;
 }
 
 }  // namespace hyperservo

@@ -22,12 +22,14 @@
 // the servo. No Qt, no torch.
 
 #include "geometry/camera.h"
+#include "observe/observer.h"
 #include "render/image.h"
 #include "scene/object_model.h"
 
 #include <Eigen/Core>
 
 #include <memory>
+#include <optional>
 #include <string>
 
 namespace hyperservo {
@@ -71,6 +73,11 @@ class DesiredImageRegistration {
   // track to them). Returns them registered against the desired image when
   // every check passes, else unchanged.
   RegisteredKeypoints refine(const RgbImage& frame, const Eigen::VectorXd& observed) const;
+  // One frame of a servo loop: refine() from the observer's keypoints when it
+  // found the object, else from the last frame's `previous`; nullopt for a
+  // missed frame that does not register (or has no previous keypoints).
+  std::optional<RegisteredKeypoints> frameKeypoints(const RgbImage& frame, const Observation& seen,
+                                                    const std::optional<Eigen::VectorXd>& previous) const;
 
  private:
   struct Desired;

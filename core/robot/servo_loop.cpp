@@ -78,12 +78,11 @@ ServoLoopResult ServoLoop::run(const DesiredObservation& desired, const ServoLoo
     if (onFrame_) onFrame_(*image);
     const std::optional<Pose> truth = camera_.lastTruePose();
     Observation seen = observer_.observe({&*image, truth, lastFound});
-    if (registration_ && (seen.found || lastFound)) {
-      // A frame the observer missed is registered from the last frame's keypoints.
-      const RegisteredKeypoints registered = registration_->refine(*image, seen.found ? seen.pixels : *lastFound);
-      if (registered.registered) {
+    if (registration_) {
+      // A frame the observer missed can be registered from the last frame's keypoints.
+      if (const auto keypoints = registration_->frameKeypoints(*image, seen, lastFound)) {
         seen.found = true;
-        seen.pixels = registered.pixels;
+        seen.pixels = keypoints->pixels;
       }
     }
     StepRecord record;
