@@ -45,7 +45,7 @@ void printUsage() {
       "  train observer     stage 2: heatmap keypoint detector on labelled images\n"
       "           --dataset annotations.json [--images DIR] --object NAME|FILE --out RUN_DIR\n"
       "           [--count N] [--backbone light|resnet18] [--stride 4|8] [--epochs 60] [--batch-size 8] [--validate-every 1]\n"
-      "           [--pretrained FILE] [--background-photos DIR] [--no-augment] [--augment-after-px 20] [--augment-by 0.3] [--augment-warmup 10] [--augment-warmup-batches 600] [--lr-schedule cosine|constant] [--resume]\n"
+      "           [--pretrained FILE] [--background-photos DIR] [--no-augment] [--augment-after-px 20] [--augment-by 0.3] [--augment-warmup 10] [--augment-warmup-batches 600] [--augment-turns 0] [--lr-schedule cosine|constant] [--resume]\n"
       "  train e2e          stage 3: observer and controller fine-tuned together, end to end\n"
       "           --controller-model FILE --observer-model FILE --dataset annotations.json [--images DIR]\n"
       "           --object NAME|FILE [--robot sim|ur5-sim|ur://HOST[:PORT] [--script-port 30002]] [--scene unseen]\n"

@@ -155,7 +155,7 @@ cv::Mat BackgroundPhotos::randomRegion(SeededRandom& r, int w, int h) const {
   return region;
 }
 
-ObserverSample augmentSample(const ObserverSample& in, SeededRandom& r, const BackgroundPhotos* photos) {
+ObserverSample augmentSample(const ObserverSample& in, SeededRandom& r, const BackgroundPhotos* photos, double turnShare) {
   // A fresh image: a copied cv::Mat shares its pixels, and the warp below
   // would then write into the training set itself.
   ObserverSample out;
@@ -191,7 +191,16 @@ ObserverSample augmentSample(const ObserverSample& in, SeededRandom& r, const Ba
     image = photos && !photos->empty() && r.uniform(0, 1) < 0.5 ? photos->randomRegion(r, w, h) : randomBackground(r, w, h);
     in.image.copyTo(image, mask);
   }
-  const cv::Mat H = randomHomography(r, w, h);
+  cv::Mat H = randomHomography(r, w, h);
+  // Drawn only when asked for, so that runs without turns keep their random sequence.
+  if (turnShare > 0 && r.uniform(0, 1) < turnShare && !labeled.empty()) {
+    cv::Point2f centre(0, 0);
+    for (const auto& p : labeled) centre += p;
+    centre *= 1.0f / labeled.size();
+    const double angle = r.uniform(-M_PI, M_PI), c = std::cos(angle), s = std::sin(angle);
+    const cv::Matx33d turn(c, -s, centre.x - c * centre.x + s * centre.y, s, c, centre.y - s * centre.x - c * centre.y, 0, 0, 1);
+    H = cv::Mat(cv::Matx33d(H) * turn);
+  }
   cv::warpPerspective(image, out.image, H, cv::Size(w, h), cv::INTER_LINEAR, cv::BORDER_REFLECT);
   std::vector<cv::Point2f> moved;
   cv::perspectiveTransform(in.keypoints, moved, H);

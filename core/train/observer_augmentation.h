@@ -55,7 +55,12 @@ class BackgroundPhotos {
 };
 
 // With photos, half of the background replacements use one of them, the
-// other half a procedural background.
-ObserverSample augmentSample(const ObserverSample& in, SeededRandom& random, const BackgroundPhotos* photos = nullptr);
+// other half a procedural background. With turnShare > 0, that share of the
+// samples is also turned in the image plane by an angle uniform in
+// [-180, 180] degrees about the labelled keypoints' centre (so the object
+// stays in view): which keypoint is which must then come from the object's
+// appearance, not from the image's up, as on a camera that rolls freely.
+ObserverSample augmentSample(const ObserverSample& in, SeededRandom& random, const BackgroundPhotos* photos = nullptr,
+                             double turnShare = 0.0);
 
 }  // namespace hyperservo

@@ -72,6 +72,7 @@ ObserverTrainResult trainObserver(const ObserverTrainConfig& config, const Obser
                                      {"augment_by_share", config.augmentByShare},
                                      {"augment_warmup_epochs", config.augmentWarmupEpochs},
                                      {"augment_warmup_batches", config.augmentWarmupBatches},
+                                     {"augment_turns", config.augmentTurnShare},
                                      {"background_photos", config.backgroundPhotos.size()},
                                      {"train_images_with_outline", outlined},
                                      {"learning_rate_schedule", config.cosineLearningRate ? "cosine" : "constant"},
@@ -134,7 +135,7 @@ ObserverTrainResult trainObserver(const ObserverTrainConfig& config, const Obser
       std::vector<ObserverSample> samples;
       for (std::size_t j = first; j < std::min(order.size(), first + config.batchSize); ++j) {
         const bool augmented = random.uniform(0, 1) < augmentShare;
-        samples.push_back(augmented ? augmentSample(train[order[j]], random, &photos) : train[order[j]]);
+        samples.push_back(augmented ? augmentSample(train[order[j]], random, &photos, config.augmentTurnShare) : train[order[j]]);
       }
       const ObserverBatch batch = makeObserverBatch(samples);
       const ObserverLossTerms terms = observerLoss(net->forward(batch.images), batch, spec, config.gammaHeatmap, config.gammaKeypoint, config.heatmapSigmaPx, toCamera);

@@ -53,6 +53,9 @@ struct ObserverTrainConfig {
   // threw the loss from 0.6 back to 25 (600 annotations: 10 epochs, 610 batches).
   int augmentWarmupEpochs = 10;
   int augmentWarmupBatches = 600;
+  // Share of the augmented images also turned by up to 180 degrees about the
+  // object (augmentSample's turnShare; 0: none, the default until now).
+  double augmentTurnShare = 0.0;
   bool cosineLearningRate = true;  // decay to 5 % of learningRate by the last epoch
   std::string pretrained;  // weights file (.hsm) to start from
   // Photographs for background replacement (half of the replacements; none: procedural only).

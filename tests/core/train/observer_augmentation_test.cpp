@@ -11,6 +11,8 @@
 
 #include <filesystem>
 #include <fstream>
+#include <set>
+#include <algorithm>
 
 namespace hyperservo {
 namespace {
@@ -52,6 +54,47 @@ TEST(ObserverAugmentation, KeypointsMoveWithTheImage) {
       EXPECT_GT(hi - lo, 60) << "sample " << i << " keypoint " << k;
     }
   }
+}
+
+TEST(ObserverAugmentation, TurnsRollTheObjectAllTheWayRoundAndKeepItInView) {
+  // The square near the image's corner: a turn about the image's centre would
+  // often push it out; about the keypoints' centre it stays in view. The first
+  // corner's direction from the centre covers every quadrant (the +-20 degrees
+  // of the plain homography only one), and every corner still sits on the edge.
+  ObserverSample original;
+  original.image = cv::Mat(240, 320, CV_8UC3, cv::Scalar(40, 40, 40));
+  cv::rectangle(original.image, cv::Rect(30, 30, 40, 40), cv::Scalar(255, 255, 255), cv::FILLED);
+  original.keypoints = {{30, 30}, {69, 30}, {69, 69}, {30, 69}};
+  original.labeled = {true, true, true, true};
+  auto quadrants = [&](double turnShare, int& allLabelled) {
+    SeededRandom random(23);
+    std::set<int> seen;
+    allLabelled = 0;
+    for (int i = 0; i < 200; ++i) {
+      const ObserverSample a = augmentSample(original, random, nullptr, turnShare);
+      if (std::count(a.labeled.begin(), a.labeled.end(), true) == 4) ++allLabelled;
+      const cv::Point2f centre = 0.25f * (a.keypoints[0] + a.keypoints[1] + a.keypoints[2] + a.keypoints[3]);
+      const cv::Point2f d = a.keypoints[0] - centre;
+      seen.insert((d.x >= 0 ? 1 : 0) + (d.y >= 0 ? 2 : 0));
+      cv::Mat gray;
+      cv::cvtColor(a.image, gray, cv::COLOR_RGB2GRAY);
+      for (std::size_t k = 0; k < 4; ++k) {
+        const cv::Point p(cvRound(a.keypoints[k].x), cvRound(a.keypoints[k].y));
+        const cv::Rect window(p.x - 3, p.y - 3, 7, 7);
+        if (!a.labeled[k] || (window & cv::Rect(0, 0, gray.cols, gray.rows)) != window) continue;
+        double lo, hi;
+        cv::minMaxLoc(gray(window), &lo, &hi);
+        EXPECT_GT(hi - lo, 60) << "turn share " << turnShare << " sample " << i << " keypoint " << k;
+      }
+    }
+    return seen.size();
+  };
+  int labelledPlain = 0, labelledTurned = 0;
+  EXPECT_EQ(quadrants(0.0, labelledPlain), 1u);
+  EXPECT_EQ(quadrants(1.0, labelledTurned), 4u);
+  // The turn itself moves no corner out (only the shift and scale do, as without it).
+  EXPECT_GT(labelledPlain, 50);
+  EXPECT_GT(labelledTurned, 0.85 * labelledPlain);
 }
 
 TEST(ObserverAugmentation, TheOutlineIsTheCollisionBoxSeenFromTheLabelledPose) {
