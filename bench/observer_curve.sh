@@ -7,7 +7,8 @@
 # background replacement (for example /usr/share/wallpapers), PRETRAINED an
 # observer file whose weights every point starts from (for example one trained
 # on another object's renders, the paper's pretrained ResNet-18 in our terms),
-# TURNS the share of augmented images turned by up to 180 degrees (--augment-turns).
+# TURNS the share of augmented images turned by up to 180 degrees (--augment-turns),
+# AUGMENT_BY the share of the epochs after which augmentation starts at the latest (--augment-by).
 #   bench/observer_curve.sh DATASET_DIR HELD_LAB_DIR HELD_UNSEEN_DIR OUT_DIR [N...] [HYPERSERVO]
 # DATASET_DIR from `hyperservo render --object apriltag --count 750 --scene lab --seed 11 --out DIR`,
 # the held-out sets from `render --count 300 --scene lab --seed 99` and `--scene unseen --seed 98`.
@@ -22,6 +23,7 @@ extra=(--stride "${STRIDE:-4}")
 [ -n "${PHOTOS:-}" ] && extra+=(--background-photos "$PHOTOS")
 [ -n "${PRETRAINED:-}" ] && extra+=(--pretrained "$PRETRAINED")
 [ -n "${TURNS:-}" ] && extra+=(--augment-turns "$TURNS")
+[ -n "${AUGMENT_BY:-}" ] && extra+=(--augment-by "$AUGMENT_BY")
 mkdir -p "$out"
 echo "| annotations | train images | epochs | wall (s) | validation error (px) | held-out lab: found, mean px | held-out unseen: found, mean px |" > "$out/curve.md"
 echo "| --- | --- | --- | --- | --- | --- | --- |" >> "$out/curve.md"

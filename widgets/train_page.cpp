@@ -100,6 +100,13 @@ TrainPage::TrainPage(QWidget* parent) : QWidget(parent), trainer_(QCoreApplicati
   observerLr_->setValue(1e-3);
   augment_ = new QCheckBox(tr("background, rotation, scale, shift, homography, light"), this);
   augment_->setChecked(true);
+  observerTurns_ = new QDoubleSpinBox(this);
+  observerTurns_->setRange(0.0, 1.0);
+  observerTurns_->setSingleStep(0.1);
+  observerTurns_->setValue(0.0);
+  observerTurns_->setSpecialValueText(tr("none"));
+  observerTurns_->setToolTip(tr("Share of the augmented images also turned by up to 180 degrees about the object: "
+                                "which keypoint is which must then come from the object's look (few annotations)."));
   // Heatmap cell in input pixels: 4 is the light backbone's default, resnet18 has 8 only.
   observerStride_ = new QComboBox(this);
   observerStride_->addItems({"4", "8"});
@@ -133,6 +140,7 @@ TrainPage::TrainPage(QWidget* parent) : QWidget(parent), trainer_(QCoreApplicati
   form2->addRow(tr("Learning rate"), observerLr_);
   form2->addRow(tr("Heatmap stride"), observerStride_);
   form2->addRow(tr("Augmentation"), augment_);
+  form2->addRow(tr("Turned images (any roll)"), observerTurns_);
   form2->addRow(tr("Background photos"), photosRow(observerPhotos_));
   // Stage 3: the paper's 5 DAgger epochs of 2,000 steps.
   e2eEpochs_ = spin(this, 1, 100000, 5);
@@ -237,6 +245,7 @@ void TrainPage::setProject(const Project& project) {
 
 void TrainPage::setEpochs(int epochs) { epochs_->setValue(epochs); }
 void TrainPage::setObserverEpochs(int epochs) { observerEpochs_->setValue(epochs); }
+void TrainPage::setObserverTurnShare(double share) { observerTurns_->setValue(share); }
 void TrainPage::setStage(Stage stage) { stage_->setCurrentIndex(stage); }
 TrainPage::Stage TrainPage::stage() const { return static_cast<Stage>(stage_->currentIndex()); }
 std::string TrainPage::stageFolder() const {
@@ -294,6 +303,7 @@ QStringList TrainPage::observerArguments(const QString& runDir) const {
                       "--progress", "jsonl"};
   if (observerCount_->value() > 0) args << "--count" << QString::number(observerCount_->value());
   if (!augment_->isChecked()) args << "--no-augment";
+  if (augment_->isChecked() && observerTurns_->value() > 0) args << "--augment-turns" << QString::number(observerTurns_->value(), 'g', 6);
   args << "--stride" << observerStride_->currentText();
   if (!observerPhotos_->text().trimmed().isEmpty()) args << "--background-photos" << observerPhotos_->text().trimmed();
   return args;

@@ -54,6 +54,9 @@ class TrainPage : public QWidget {
   void setObserverEpochs(int epochs);
   // light or resnet18; resnet18 has heatmaps at stride 8 only.
   void setObserverBackbone(const QString& backbone);
+  // Share of the augmented images turned by up to 180 degrees about the object
+  // (--augment-turns; 0: none), for a camera that rolls freely about it.
+  void setObserverTurnShare(double share);
   // A folder of photographs for background replacement in stages 2 and 3 (empty:
   // none); a folder picked with either stage's Browse button goes to both.
   void setBackgroundPhotos(const QString& folder);
@@ -108,6 +111,7 @@ class TrainPage : public QWidget {
   QSpinBox* observerCount_ = nullptr;
   QDoubleSpinBox* observerLr_ = nullptr;
   QCheckBox* augment_ = nullptr;
+  QDoubleSpinBox* observerTurns_ = nullptr;
   QComboBox* observerStride_ = nullptr;
   QLineEdit* observerPhotos_ = nullptr;
   QLineEdit* e2ePhotos_ = nullptr;

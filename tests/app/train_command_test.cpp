@@ -151,6 +151,7 @@ TEST(TrainCommand, BadFlagsAreRefused) {
       {"train observer --dataset a.json --backbone vgg --out /tmp/x", "--backbone: expected light or resnet18"},
       {"train observer --dataset a.json --stride 16 --out /tmp/x", "--stride: the light backbone has heatmaps at stride 4 or 8, not 16"},
       {"train observer --dataset a.json --backbone resnet18 --stride 4 --out /tmp/x", "--stride: the resnet18 backbone has heatmaps at stride 8, not 4"},
+      {"train observer --dataset a.json --augment-turns 1.5 --out /tmp/x", "--augment-turns: 1.5 is outside [0.000000, 1.000000]"},
       {"train observer --dataset a.json --background-photos /nonexistent --out /tmp/x",
        "--background-photos /nonexistent: not a folder"},
       {"train controller --resume --out /tmp/hyperservo_nothing_to_resume", "nothing to resume"},

@@ -84,6 +84,11 @@ void TrainPageTest::observerStageTrainsOnTheLabelledImages() {
   QCOMPARE(resnet.at(resnet.indexOf("--stride") + 1), QString("8"));
   page.setObserverBackbone("light");
   QVERIFY(!page.observerArguments("r").contains("--background-photos"));
+  // No turns unless asked for; the run below trains with half the augmented images turned.
+  QVERIFY(!page.observerArguments("r").contains("--augment-turns"));
+  page.setObserverTurnShare(0.5);
+  const QStringList turned = page.observerArguments("r");
+  QCOMPARE(turned.at(turned.indexOf("--augment-turns") + 1), QString("0.5"));
   // The project's own images serve as background photographs, for both stages.
   const QString photos = QString::fromStdString(project.imagesDir());
   page.setBackgroundPhotos(photos);
@@ -98,6 +103,9 @@ void TrainPageTest::observerStageTrainsOnTheLabelledImages() {
   QCOMPARE(page.lossChart()->pointCount("loss"), 2);
   QCOMPARE(page.validationChart()->pointCount("keypoint error px"), 2);
   QVERIFY2(page.log().contains("best validation error"), qPrintable(page.log()));
+  QFile config(page.runDir() + "/config.json");
+  QVERIFY(config.open(QIODevice::ReadOnly));
+  QVERIFY(config.readAll().contains("\"augment_turns\": 0.5"));
   QVERIFY(page.runDir().contains("runs/observer/"));
   QCOMPARE(page.runCount(), 1);
   page.useRun(0);
