@@ -107,6 +107,7 @@ TrainPage::TrainPage(QWidget* parent) : QWidget(parent), trainer_(QCoreApplicati
   observerTurns_->setSpecialValueText(tr("none"));
   observerTurns_->setToolTip(tr("Share of the augmented images also turned by up to 180 degrees about the object: "
                                 "which keypoint is which must then come from the object's look (few annotations)."));
+  QObject::connect(augment_, &QCheckBox::toggled, observerTurns_, &QWidget::setEnabled);
   // Heatmap cell in input pixels: 4 is the light backbone's default, resnet18 has 8 only.
   observerStride_ = new QComboBox(this);
   observerStride_->addItems({"4", "8"});
