@@ -26,6 +26,12 @@ cv::Mat randomHomography(SeededRandom& r, int w, int h) {
   return cv::Mat(back * perspective * similarity * toCentre);
 }
 
+cv::Point2f meanOf(const std::vector<cv::Point2f>& points) {
+  cv::Point2f sum(0, 0);
+  for (const auto& p : points) sum += p;
+  return sum * (1.0f / points.size());
+}
+
 cv::Scalar randomColour(SeededRandom& r) { return cv::Scalar(r.uniform(0, 255), r.uniform(0, 255), r.uniform(0, 255)); }
 
 // Procedural backgrounds for replacement (domain randomisation, as in Tobin
@@ -170,9 +176,7 @@ ObserverSample augmentSample(const ObserverSample& in, SeededRandom& r, const Ba
     if (in.labeled[k]) labeled.push_back(in.keypoints[k]);
   if (labeled.size() >= 3 && r.uniform(0, 1) < 0.5) {
     const std::vector<cv::Point2f>& around = in.outline.empty() ? labeled : in.outline;
-    cv::Point2f centre(0, 0);
-    for (const auto& p : around) centre += p;
-    centre *= 1.0f / around.size();
+    const cv::Point2f centre = meanOf(around);
     std::vector<cv::Point2f> hull;
     cv::convexHull(around, hull);
     std::vector<cv::Point> widened;
@@ -194,9 +198,7 @@ ObserverSample augmentSample(const ObserverSample& in, SeededRandom& r, const Ba
   cv::Mat H = randomHomography(r, w, h);
   // Drawn only when asked for, so that runs without turns keep their random sequence.
   if (turnShare > 0 && r.uniform(0, 1) < turnShare && !labeled.empty()) {
-    cv::Point2f centre(0, 0);
-    for (const auto& p : labeled) centre += p;
-    centre *= 1.0f / labeled.size();
+    const cv::Point2f centre = meanOf(labeled);
     const double angle = r.uniform(-M_PI, M_PI), c = std::cos(angle), s = std::sin(angle);
     const cv::Matx33d turn(c, -s, centre.x - c * centre.x + s * centre.y, s, c, centre.y - s * centre.x - c * centre.y, 0, 0, 1);
     H = cv::Mat(cv::Matx33d(H) * turn);
