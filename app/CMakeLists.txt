@@ -1,3 +1,4 @@
+set(CMAKE_AUTOMOC ON)
 add_executable(hyperservo
   main.cpp
   cli_args.cpp
@@ -7,6 +8,7 @@ add_executable(hyperservo
   info_command.cpp
   bench_command.cpp
   gui_command.cpp
+  ui_probe.cpp
   render_command.cpp
   detect_command.cpp
   robot_commands.cpp

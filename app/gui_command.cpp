@@ -8,6 +8,7 @@
 #include "main_window.h"
 #include "sample_project.h"
 #include "servo_page.h"
+#include "ui_probe.h"
 #include "util/errors.h"
 
 #include <QApplication>
@@ -18,12 +19,14 @@
 #include <QTemporaryDir>
 #include <QTimer>
 
+#include <chrono>
 #include <cstdlib>
 #include <iostream>
 
 namespace hyperservo::cli {
 
 int runGui(int argc, char** argv) {
+  const auto launched = std::chrono::steady_clock::now();
   CliArgs args(argc, argv);
   const std::string projectDir = args.value("--project", "");
   const bool headless = args.flag("--headless");
@@ -59,9 +62,7 @@ int runGui(int argc, char** argv) {
   QTemporaryDir sampleRoot;
   QString folder = QString::fromStdString(projectDir);
   if (sample) {
-    // The sample project lives in ~/HyperServo and is made once.
-    folder = QDir::home().filePath("HyperServo/sample_apriltag");
-    if (!QFile::exists(QDir(folder).filePath("project.json"))) createSampleProject(folder);
+    folder = ensureSampleProject();  // ~/HyperServo/sample_apriltag, made once
   } else if (folder.isEmpty() && headless) {
     folder = QDir(sampleRoot.path()).filePath("sample_apriltag");
     createSampleProject(folder);
@@ -84,6 +85,8 @@ int runGui(int argc, char** argv) {
     for (const QString& f : files) std::cout << f.toStdString() << "\n";
     return files.size() == window.pages()->count() ? 0 : 1;
   }
+  // A test driving the real window reads where everything is from this file.
+  if (const QString map = qEnvironmentVariable("HYPERSERVO_UI_MAP"); !map.isEmpty()) new UiProbe(window, map, launched);
   window.show();
   return app.exec();
 }

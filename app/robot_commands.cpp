@@ -3,7 +3,6 @@
 #include "cli_args.h"
 #include "commands.h"
 
-#include "control/pbvs_pnp.h"
 #include "eval/episode_sampler.h"
 #include "eval/evaluation.h"
 #include "nn/neural_controller.h"
@@ -57,6 +56,7 @@ int runEmulateUr(int argc, char** argv) {
   options.host = args.value("--host", "127.0.0.1");
   options.rtdePort = static_cast<int>(args.integer("--rtde-port", 30004, 0, 65535));
   options.scriptPort = static_cast<int>(args.integer("--script-port", 30002, 0, 65535));
+  options.dashboardPort = static_cast<int>(args.integer("--dashboard-port", 29999, 0, 65535));
   const ObjectModel object = ObjectModel::loadByNameOrPath(args.value("--object", "apriltag"));
   const CameraModel camera = CameraModel::load(args.value("--intrinsics", resourcePath("cameras/default.json")));
   const EpisodeSpec episode = episodeFlags(args, object, camera);
@@ -82,7 +82,8 @@ int runEmulateUr(int argc, char** argv) {
     throw InputError("--episode: the UR5 cannot reach the episode's initial camera pose");
   }
   std::cout << nlohmann::json{{"event", "listening"}, {"host", options.host}, {"rtde_port", emulator.rtdePort()},
-                              {"script_port", emulator.scriptPort()}, {"pid", static_cast<long>(::getpid())}}.dump()
+                              {"script_port", emulator.scriptPort()},
+                              {"dashboard_port", emulator.dashboardPort()}, {"pid", static_cast<long>(::getpid())}}.dump()
             << std::endl;
   InterruptGuard interrupts;
   const auto start = std::chrono::steady_clock::now();
@@ -95,7 +96,9 @@ int runEmulateUr(int argc, char** argv) {
   std::cout << nlohmann::json{{"event", "done"}, {"rtde_connections", s.rtdeConnections},
                               {"script_connections", s.scriptConnections}, {"requests", s.requests},
                               {"replies", s.replies}, {"data_packages", s.dataPackagesSent},
-                              {"output_rate_hz", s.outputRateHz}, {"script_commands", s.scriptCommands}}.dump()
+                              {"output_rate_hz", s.outputRateHz}, {"script_commands", s.scriptCommands},
+                              {"dashboard_connections", s.dashboardConnections},
+                              {"dashboard_commands", s.dashboardCommands}}.dump()
             << std::endl;
   return 0;
 }
@@ -166,13 +169,8 @@ int runServo(int argc, char** argv) {
   } else if (!desiredImageFile.empty()) {
     const RgbImage image = loadCameraImage(desiredImageFile, camera);
     std::unique_ptr<Observer> desiredObserver = makeObserver(observerName == "gt" ? "apriltag" : observerName, object, camera, observerModel);
-    const Observation seen = desiredObserver->observe({&image, std::nullopt});
-    if (!seen.found) throw InputError(desiredImageFile + ": the object is not found in the desired image (" + seen.message + ")");
-    const std::optional<Pose> oMd = estimateObjectPose(camera, object, seen.pixels);
-    if (!oMd) throw InputError(desiredImageFile + ": PnP found no pose for the desired keypoints");
-    desired = desiredFromPose(object, camera, *oMd);
-    desired.sStar = seen.pixels;
-    if (registerToDesired) registration.setDesired(image, seen.pixels);
+    desired = desiredFromImage(object, camera, *desiredObserver, image, desiredImageFile);
+    if (registerToDesired) registration.setDesired(image, desired.sStar);
   }
 
   robot->connect();

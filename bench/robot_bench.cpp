@@ -33,7 +33,7 @@ UrDriverOptions driverFor(const UrEmulator& emulator, double frequency) {
 
 nlohmann::json outputRate(double frequency) {
   UrEmulatorOptions e;
-  e.rtdePort = e.scriptPort = 0;
+  e.rtdePort = e.scriptPort = e.dashboardPort = 0;
   UrEmulator emulator(e);
   UrDriver robot(driverFor(emulator, frequency));
   robot.connect();
@@ -51,7 +51,7 @@ nlohmann::json outputRate(double frequency) {
 
 nlohmann::json silenceToStop(int trials) {
   UrEmulatorOptions e;
-  e.rtdePort = e.scriptPort = 0;
+  e.rtdePort = e.scriptPort = e.dashboardPort = 0;
   UrEmulator emulator(e);
   UrDriver robot(driverFor(emulator, 125));
   robot.connect();
@@ -97,7 +97,7 @@ nlohmann::json loopLatency(int steps) {
   const Workcell cell = Workcell::standard();
   const EpisodeSpec episode = EpisodeSampler(object, camera, ProtocolConfig::simulation(), 1).episode(3);
   UrEmulatorOptions e;
-  e.rtdePort = e.scriptPort = 0;
+  e.rtdePort = e.scriptPort = e.dashboardPort = 0;
   e.arm = SimulatedUr5Options::inWorkcell(cell, object);
   UrEmulator emulator(e);
   emulator.arm().moveFlangeTo(cell.flangeFor(episode.oMc0));

@@ -48,6 +48,7 @@ add_library(hyperservo_core
   robot/ur_script.cpp
   robot/ur_emulator.cpp
   robot/ur_driver.cpp
+  robot/ur_dashboard.cpp
   robot/camera_source.cpp
   robot/servo_loop.cpp
   robot/calibration.cpp

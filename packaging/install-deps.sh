@@ -18,4 +18,4 @@ $SUDO apt-get install -y --no-install-recommends \
   qt6-base-dev qt6-charts-dev libqt6opengl6-dev libgl-dev \
   libgtest-dev libgmock-dev \
   libvisp-dev \
-  xvfb xauth
+  xvfb xauth libx11-dev libxtst-dev

@@ -220,6 +220,11 @@ AnnotatePage::AnnotatePage(QWidget* parent) : QWidget(parent) {
 
 AnnotatePage::~AnnotatePage() = default;
 
+void AnnotatePage::showEvent(QShowEvent* event) {
+  QWidget::showEvent(event);
+  canvas_->setFocus(Qt::OtherFocusReason);
+}
+
 void AnnotatePage::setProject(const Project& project) {
   AnnotationSet set(project.object);
   if (QFile::exists(QString::fromStdString(project.annotationsFile()))) {

@@ -67,6 +67,10 @@ class AnnotatePage : public QWidget {
   void progressChanged(const QString& text);
   void errorOccurred(const QString& message);
 
+ protected:
+  // The labelling keys act at once: the canvas takes the keyboard when the page shows.
+  void showEvent(QShowEvent* event) override;
+
  private:
   void refreshCanvas();
   void refreshKeypointList();

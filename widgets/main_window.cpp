@@ -4,6 +4,7 @@
 #include "new_project_dialog.h"
 #include "scene_view_3d.h"
 #include "robot_page.h"
+#include "sample_project.h"
 #include "servo_page.h"
 #include "train_page.h"
 
@@ -14,12 +15,17 @@
 #include <QFile>
 #include <QFileDialog>
 #include <QLabel>
+#include <QHBoxLayout>
+#include <QListWidget>
 #include <QMenuBar>
 #include <QMessageBox>
 #include <QPainter>
 #include <QSaveFile>
 #include <QSettings>
+#include <QPushButton>
+#include <QStackedWidget>
 #include <QStatusBar>
+#include <QVBoxLayout>
 #include <QTabWidget>
 #include <QToolBar>
 #include <QUndoStack>
@@ -43,7 +49,11 @@ MainWindow::MainWindow(QWidget* parent) : QMainWindow(parent) {
   pages_->addTab(train_, tr("Train"));
   robot_ = new RobotPage(this);
   pages_->addTab(robot_, tr("Robot"));
-  setCentralWidget(pages_);
+  stack_ = new QStackedWidget(this);
+  start_ = buildStartView();
+  stack_->addWidget(start_);
+  stack_->addWidget(pages_);
+  setCentralWidget(stack_);
 
   QMenu* file = menuBar()->addMenu(tr("&File"));
   file->addAction(tr("&New project…"), QKeySequence::New, this, &MainWindow::newProjectDialog);
@@ -83,6 +93,7 @@ MainWindow::MainWindow(QWidget* parent) : QMainWindow(parent) {
   connect(train_, &TrainPage::projectChanged, this, [this](const Project& p) {
     project_ = p;
     servo_->setProject(p);
+    robot_->setProject(p);
     annotate_->setObserverModel(p.observerModel);
   });
   connect(pages_, &QTabWidget::currentChanged, this, [](int index) { QSettings(kOrganization, kApplication).setValue("page", index); });
@@ -104,8 +115,10 @@ bool MainWindow::openProject(const QString& folder, bool quiet) {
     annotate_->setProject(project);
     servo_->setProject(project);
     train_->setProject(project);
+    robot_->setProject(project);
     project_ = project;
     hasProject_ = true;
+    stack_->setCurrentWidget(pages_);
   } catch (const std::exception& e) {
     if (quiet) statusBar()->showMessage(QString::fromUtf8(e.what()));
     else showError(QString::fromUtf8(e.what()));
@@ -136,6 +149,60 @@ void MainWindow::openProjectDialog() {
   if (!folder.isEmpty()) openProject(folder);
 }
 
+bool MainWindow::openSampleProject() {
+  try {
+    return openProject(ensureSampleProject());
+  } catch (const std::exception& e) {
+    showError(tr("The sample project cannot be made: %1").arg(QString::fromUtf8(e.what())));
+    return false;
+  }
+}
+
+bool MainWindow::showsStartView() const { return stack_->currentWidget() == start_; }
+
+QWidget* MainWindow::buildStartView() {
+  auto* view = new QWidget(this);
+  view->setObjectName("startView");
+  auto* outer = new QVBoxLayout(view);
+  outer->addStretch(1);
+  auto* column = new QVBoxLayout;
+  auto* title = new QLabel(tr("<h1>HyperServo</h1>"
+                              "<p>Visual servoing to any desired pose: define an object's keypoints, train the controller in "
+                              "simulation (stage 1), label images and train the keypoint detector (stage 2), fine-tune both end "
+                              "to end (stage 3), and servo a simulated or real UR arm.</p>"
+                              "<p>New here? Open the sample project: an AprilTag with a trained controller, ready to servo.</p>"));
+  title->setWordWrap(true);
+  title->setMaximumWidth(640);
+  column->addWidget(title);
+  const std::pair<QString, QString> actions[] = {{"startSample", tr("Open the sample project (AprilTag)")},
+                                                 {"startNew", tr("New project…")},
+                                                 {"startOpen", tr("Open project folder…")}};
+  for (const auto& [name, label] : actions) {
+    auto* b = new QPushButton(label);
+    b->setObjectName(name);
+    b->setMinimumHeight(36);
+    b->setMaximumWidth(640);
+    column->addWidget(b);
+    if (name == "startSample") connect(b, &QPushButton::clicked, this, [this] { openSampleProject(); });
+    if (name == "startNew") connect(b, &QPushButton::clicked, this, &MainWindow::newProjectDialog);
+    if (name == "startOpen") connect(b, &QPushButton::clicked, this, &MainWindow::openProjectDialog);
+  }
+  column->addWidget(new QLabel(tr("Recent projects (double-click to open)")));
+  recentList_ = new QListWidget;
+  recentList_->setObjectName("startRecent");
+  recentList_->setMaximumWidth(640);
+  recentList_->setMaximumHeight(180);
+  connect(recentList_, &QListWidget::itemActivated, this, [this](QListWidgetItem* item) { openProject(item->text()); });
+  column->addWidget(recentList_);
+  auto* row = new QHBoxLayout;
+  row->addStretch(1);
+  row->addLayout(column);
+  row->addStretch(1);
+  outer->addLayout(row);
+  outer->addStretch(2);
+  return view;
+}
+
 void MainWindow::emergencyStop() {
   servo_->stop();
   robot_->stop();
@@ -155,10 +222,12 @@ void MainWindow::rememberProject(const QString& folder) {
 
 void MainWindow::rebuildRecentMenu() {
   recentMenu_->clear();
+  if (recentList_) recentList_->clear();
   for (const QString& folder : recentProjects()) {
     // Headless runs open temporary sample projects; gone ones are not offered.
     if (!QFile::exists(QDir(folder).filePath("project.json"))) continue;
     recentMenu_->addAction(folder, this, [this, folder] { openProject(folder); });
+    if (recentList_) recentList_->addItem(folder);
   }
   recentMenu_->setEnabled(!recentMenu_->isEmpty());
 }

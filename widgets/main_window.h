@@ -1,7 +1,8 @@
 #pragma once
 // The workbench: a project's Annotate, Servo, Train and Robot pages, a status bar,
 // recent projects and window state kept with QSettings, and a STOP action
-// (Esc) that halts all motion from every page.
+// (Esc) that halts all motion from every page. Without a project it shows a
+// start view: open the sample project, a new project, a folder, or a recent one.
 //
 //   MainWindow window;
 //   window.openProject("my_project");
@@ -13,7 +14,9 @@
 
 class QAction;
 class QLabel;
+class QListWidget;
 class QMenu;
+class QStackedWidget;
 class QTabWidget;
 
 namespace hyperservo {
@@ -33,6 +36,8 @@ class MainWindow : public QMainWindow {
   bool openProject(const QString& folder, bool quiet = false);
   void newProjectDialog();
   void openProjectDialog();
+  // Makes the sample project on first use (~/HyperServo/sample_apriltag) and opens it.
+  bool openSampleProject();
   bool hasProject() const { return hasProject_; }
   const Project& project() const { return project_; }
 
@@ -41,6 +46,8 @@ class MainWindow : public QMainWindow {
   TrainPage* trainPage() const { return train_; }
   RobotPage* robotPage() const { return robot_; }
   QTabWidget* pages() const { return pages_; }
+  QWidget* startView() const { return start_; }
+  bool showsStartView() const;
   QStringList pageNames() const;
   // One PNG per page into `dir` (annotate.png, servo.png, train.png, robot.png).
   QStringList saveScreenshots(const QString& dir);
@@ -54,10 +61,14 @@ class MainWindow : public QMainWindow {
   void emergencyStop();
   void rememberProject(const QString& folder);
   void rebuildRecentMenu();
+  QWidget* buildStartView();
   void showError(const QString& message);
 
   Project project_;
   bool hasProject_ = false;
+  QStackedWidget* stack_ = nullptr;
+  QWidget* start_ = nullptr;
+  QListWidget* recentList_ = nullptr;
   QTabWidget* pages_ = nullptr;
   AnnotatePage* annotate_ = nullptr;
   ServoPage* servo_ = nullptr;

@@ -1,21 +1,26 @@
 #include "robot_page.h"
 
 #include "keypoint_image_view.h"
+#include "scene_view_3d.h"
 
 #include "control/controller.h"
 #include "eval/episode_sampler.h"
 #include "nn/neural_controller.h"
+#include "observe/desired_registration.h"
 #include "observe/observer.h"
 #include "robot/camera_source.h"
-#include "robot/servo_loop.h"
 #include "robot/sim_robot.h"
+#include "robot/ur_dashboard.h"
 #include "robot/ur_driver.h"
 #include "robot/workcell.h"
 #include "util/errors.h"
 #include "util/resources.h"
 
+#include <QCheckBox>
 #include <QComboBox>
+#include <QDir>
 #include <QDoubleSpinBox>
+#include <QFile>
 #include <QFormLayout>
 #include <QGridLayout>
 #include <QGroupBox>
@@ -23,10 +28,14 @@
 #include <QLabel>
 #include <QLineEdit>
 #include <QMetaObject>
+#include <QPixmap>
 #include <QPlainTextEdit>
 #include <QPointer>
 #include <QPushButton>
+#include <QScrollArea>
+#include <QScrollBar>
 #include <QSpinBox>
+#include <QSplitter>
 #include <QTimer>
 #include <QVBoxLayout>
 #include <QtConcurrent/QtConcurrent>
@@ -45,12 +54,26 @@ QDoubleSpinBox* spin(double value, double min, double max, double step, int deci
   return s;
 }
 
+QImage toQImage(const RgbImage& frame) {
+  return QImage(frame.data.data(), frame.width, frame.height, frame.width * 3, QImage::Format_RGB888).copy();
+}
+
+constexpr char kDesiredViewFile[] = "desired_view.png";
+
 }  // namespace
 
 RobotPage::RobotPage(QWidget* parent) : QWidget(parent) {
+  project_.object = ObjectModel::loadByNameOrPath("apriltag");
   auto* layout = new QHBoxLayout(this);
-  auto* left = new QVBoxLayout;
-  layout->addLayout(left, 0);
+  // The controls scroll on small screens; the views take the rest.
+  auto* controls = new QWidget;
+  auto* left = new QVBoxLayout(controls);
+  left->setContentsMargins(0, 0, 0, 0);
+  auto* scroll = new QScrollArea;
+  scroll->setWidget(controls);
+  scroll->setWidgetResizable(true);
+  scroll->setHorizontalScrollBarPolicy(Qt::ScrollBarAlwaysOff);
+  layout->addWidget(scroll, 0);
 
   auto* connection = new QGroupBox(tr("Connection"));
   auto* form = new QFormLayout(connection);
@@ -64,18 +87,22 @@ RobotPage::RobotPage(QWidget* parent) : QWidget(parent) {
   scriptPort_ = new QSpinBox;
   scriptPort_->setRange(1, 65535);
   scriptPort_->setValue(30002);
+  scriptPort_->setToolTip(tr("URScript on 30002 needs Remote Control mode on e-Series robots"));
+  dashboardPort_ = new QSpinBox;
+  dashboardPort_->setRange(1, 65535);
+  dashboardPort_->setValue(29999);
   connect_ = new QPushButton(tr("Connect"));
+  connect_->setObjectName("robotConnect");
   form->addRow(tr("Robot"), robotKind_);
   form->addRow(tr("Address"), host_);
   form->addRow(tr("RTDE port"), rtdePort_);
   form->addRow(tr("Script port"), scriptPort_);
+  form->addRow(tr("Dashboard port"), dashboardPort_);
   form->addRow(connect_);
   left->addWidget(connection);
   auto updateAddress = [this] {
     const bool ur = robotKind_->currentData().toString() == "ur";
-    host_->setEnabled(ur);
-    rtdePort_->setEnabled(ur);
-    scriptPort_->setEnabled(ur);
+    for (QWidget* w : std::initializer_list<QWidget*>{host_, rtdePort_, scriptPort_, dashboardPort_}) w->setEnabled(ur);
   };
   connect(robotKind_, &QComboBox::currentIndexChanged, this, updateAddress);
   updateAddress();
@@ -88,9 +115,32 @@ RobotPage::RobotPage(QWidget* parent) : QWidget(parent) {
   joints_ = new QLabel("-");
   for (QLabel* l : {state_, pose_, joints_}) {
     l->setTextInteractionFlags(Qt::TextSelectableByMouse);
+    l->setWordWrap(true);
     stateLayout->addWidget(l);
   }
   left->addWidget(stateBox);
+
+  // Dashboard: what a teach pendant does to get an arm moving again.
+  auto* dashboardBox = new QGroupBox(tr("Dashboard (power, brakes, protective stop)"));
+  auto* dashboardGrid = new QGridLayout(dashboardBox);
+  const std::pair<const char*, QString> commands[] = {{"power on", tr("Power on")},
+                                                      {"brake release", tr("Brake release")},
+                                                      {"power off", tr("Power off")},
+                                                      {"unlock protective stop", tr("Unlock protective stop")},
+                                                      {"close safety popup", tr("Close safety popup")}};
+  int cell = 0;
+  for (const auto& [command, label] : commands) {
+    auto* b = new QPushButton(label);
+    b->setObjectName(QString("dashboard_%1").arg(QString(command).replace(' ', '_')));
+    const QString c = command;
+    connect(b, &QPushButton::clicked, this, [this, c] { dashboardCommand(c); });
+    dashboardGrid->addWidget(b, cell / 2, cell % 2);
+    ++cell;
+  }
+  dashboardState_ = new QLabel("-");
+  dashboardState_->setWordWrap(true);
+  dashboardGrid->addWidget(dashboardState_, 3, 0, 1, 2);
+  left->addWidget(dashboardBox);
 
   auto* limits = new QGroupBox(tr("Safety limits (applied at connect)"));
   auto* limitsForm = new QFormLayout(limits);
@@ -110,7 +160,7 @@ RobotPage::RobotPage(QWidget* parent) : QWidget(parent) {
       auto* b = new QPushButton(QString("%1%2").arg(direction > 0 ? "+" : "−").arg(axes[axis]));
       b->setAutoRepeat(false);
       b->setObjectName(QString("jog_%1_%2").arg(axes[axis]).arg(direction > 0 ? "plus" : "minus"));
-      jogGrid->addWidget(b, axis, direction > 0 ? 1 : 0);
+      jogGrid->addWidget(b, axis / 2, (axis % 2) * 2 + (direction > 0 ? 1 : 0));
       connect(b, &QPushButton::pressed, this, [this, axis, direction] {
         jogAxis_ = axis;
         jogDirection_ = direction;
@@ -125,16 +175,59 @@ RobotPage::RobotPage(QWidget* parent) : QWidget(parent) {
   }
   jogLinear_ = spin(0.02, 0.001, 0.15, 0.005, 3, " m/s");
   jogAngular_ = spin(0.1, 0.01, 0.15, 0.01, 2, " rad/s");
-  jogGrid->addWidget(new QLabel(tr("speed")), 6, 0);
-  jogGrid->addWidget(jogLinear_, 6, 1);
-  jogGrid->addWidget(new QLabel(tr("turn rate")), 7, 0);
-  jogGrid->addWidget(jogAngular_, 7, 1);
+  jogGrid->addWidget(new QLabel(tr("speed")), 3, 0, 1, 2);
+  jogGrid->addWidget(jogLinear_, 3, 2, 1, 2);
+  jogGrid->addWidget(new QLabel(tr("turn rate")), 4, 0, 1, 2);
+  jogGrid->addWidget(jogAngular_, 4, 2, 1, 2);
   left->addWidget(jogBox);
   jogTimer_ = new QTimer(this);
   jogTimer_->setInterval(50);  // well inside the 0.2 s command timeout
   connect(jogTimer_, &QTimer::timeout, this, [this] {
     if (jogAxis_ >= 0 && !jog(jogAxis_, jogDirection_)) jogTimer_->stop();
   });
+
+  auto* servoBox = new QGroupBox(tr("Servo"));
+  auto* servoForm = new QFormLayout(servoBox);
+  controller_ = new QComboBox;
+  observer_ = new QComboBox;
+  camera_ = new QLineEdit("sim");
+  camera_->setToolTip(tr("sim, v4l2:N, file:PATH or folder:PATH"));
+  target_ = new QComboBox;
+  target_->addItem(tr("Episode's desired pose"), "episode");
+  target_->addItem(tr("Captured desired view"), "captured");
+  episode_ = new QSpinBox;
+  episode_->setRange(0, 1000000);
+  gain_ = spin(0.4, 0.01, 5.0, 0.1, 2, "");
+  register_ = new QCheckBox(tr("Register frames against the desired image"));
+  register_->setToolTip(tr("Near the goal, each frame's keypoints are the desired ones moved by the measured image motion "
+                           "(as `servo --register-desired`)"));
+  capture_ = new QPushButton(tr("Capture desired view"));
+  capture_->setObjectName("captureDesired");
+  servo_ = new QPushButton(tr("Servo"));
+  servo_->setObjectName("servoStart");
+  servoForm->addRow(tr("Controller"), controller_);
+  servoForm->addRow(tr("Observer"), observer_);
+  servoForm->addRow(tr("Camera"), camera_);
+  servoForm->addRow(tr("Target"), target_);
+  servoForm->addRow(tr("Episode (seed 1)"), episode_);
+  servoForm->addRow(tr("Gain λ"), gain_);
+  servoForm->addRow(register_);
+  servoForm->addRow(capture_);
+  desiredThumb_ = new QLabel(tr("no desired view captured"));
+  desiredThumb_->setMinimumHeight(60);
+  servoForm->addRow(desiredThumb_);
+  servoForm->addRow(servo_);
+  left->addWidget(servoBox);
+  connect(capture_, &QPushButton::clicked, this, [this] { captureDesiredView(); });
+  connect(servo_, &QPushButton::clicked, this, [this] {
+    if (servoRunning()) servoCancel_ = true;
+    else startServo();
+  });
+  auto updateRegister = [this] {
+    register_->setEnabled(target_->currentData().toString() == "captured" && observer_->currentData().toString() != "gt");
+  };
+  connect(target_, &QComboBox::currentIndexChanged, this, updateRegister);
+  connect(observer_, &QComboBox::currentIndexChanged, this, updateRegister);
 
   stop_ = new QPushButton(tr("STOP (Esc)"));
   stop_->setObjectName("robotStop");
@@ -146,34 +239,21 @@ RobotPage::RobotPage(QWidget* parent) : QWidget(parent) {
   left->addWidget(stop_);
   left->addWidget(resume_);
   left->addStretch(1);
+  // As wide as the controls want, plus the scroll bar: nothing is cut on the right.
+  scroll->setMinimumWidth(controls->minimumSizeHint().width() + scroll->verticalScrollBar()->sizeHint().width() + 6);
 
   auto* right = new QVBoxLayout;
   layout->addLayout(right, 1);
-  auto* servoBox = new QGroupBox(tr("Servo"));
-  auto* servoForm = new QFormLayout(servoBox);
-  controller_ = new QComboBox;
-  for (const std::string& n : classicalControllerNames()) controller_->addItem(QString::fromStdString(n));
-  observer_ = new QComboBox;
-  observer_->addItems({"gt", "apriltag"});
-  camera_ = new QLineEdit("sim");
-  camera_->setToolTip(tr("sim, v4l2:N, file:PATH or folder:PATH"));
-  episode_ = new QSpinBox;
-  episode_->setRange(0, 1000000);
-  gain_ = spin(0.4, 0.01, 5.0, 0.1, 2, "");
-  servo_ = new QPushButton(tr("Servo to the episode's desired pose"));
-  servoForm->addRow(tr("Controller"), controller_);
-  servoForm->addRow(tr("Observer"), observer_);
-  servoForm->addRow(tr("Camera"), camera_);
-  servoForm->addRow(tr("Episode (seed 1)"), episode_);
-  servoForm->addRow(tr("Gain λ"), gain_);
-  servoForm->addRow(servo_);
-  right->addWidget(servoBox);
-  connect(servo_, &QPushButton::clicked, this, [this] {
-    if (servoRunning()) servoCancel_ = true;
-    else startServo();
-  });
+  auto* views = new QSplitter(Qt::Horizontal);
+  scene_ = new SceneView3D;
+  scene_->setObjectName("robotScene");
+  scene_->setDesiredEditable(false);
   image_ = new KeypointImageView;
-  right->addWidget(image_, 1);
+  views->addWidget(scene_);
+  views->addWidget(image_);
+  views->setStretchFactor(0, 1);
+  views->setStretchFactor(1, 1);
+  right->addWidget(views, 1);
   log_ = new QPlainTextEdit;
   log_->setReadOnly(true);
   log_->setMaximumBlockCount(500);
@@ -186,11 +266,13 @@ RobotPage::RobotPage(QWidget* parent) : QWidget(parent) {
   servoWatcher_ = new QFutureWatcher<ServoLoopResult>(this);
   connect(servoWatcher_, &QFutureWatcher<ServoLoopResult>::finished, this, [this] {
     const ServoLoopResult r = servoWatcher_->result();
-    servo_->setText(tr("Servo to the episode's desired pose"));
+    servo_->setText(tr("Servo"));
     say(tr("servo: %1 after %2 steps%3").arg(QString::fromStdString(r.endReason)).arg(r.steps)
             .arg(r.message.empty() ? QString() : ": " + QString::fromStdString(r.message)));
     Q_EMIT servoFinished(r.converged, QString::fromStdString(r.endReason));
   });
+  scene_->setScene(project_.object, project_.camera);
+  refreshChoices();
   setConnectedUi(false);
 }
 
@@ -209,11 +291,65 @@ void RobotPage::say(const QString& message) {
 bool RobotPage::isConnected() const { return robot_ && robot_->connected(); }
 bool RobotPage::servoRunning() const { return servoWatcher_->isRunning(); }
 
+void RobotPage::setProject(const Project& project) {
+  if (servoRunning()) {
+    servoCancel_ = true;
+    servoWatcher_->waitForFinished();
+  }
+  // The simulated arm's collision world holds the object: connect again for a new one.
+  if (robot_ && robotKind_->currentData().toString() == "sim") disconnectRobot();
+  project_ = project;
+  hasProject_ = true;
+  desiredImage_.reset();
+  desiredView_.reset();
+  desiredThumb_->setText(tr("no desired view captured"));
+  const QString file = desiredViewFile();
+  if (!file.isEmpty() && QFile::exists(file)) {
+    try {
+      desiredImage_ = loadCameraImage(file.toStdString(), project_.camera);
+      desiredThumb_->setPixmap(QPixmap::fromImage(toQImage(*desiredImage_)).scaledToHeight(90, Qt::SmoothTransformation));
+    } catch (const std::exception& e) {
+      say(tr("desired view: %1").arg(QString::fromUtf8(e.what())));
+    }
+  }
+  scene_->setScene(project_.object, project_.camera);
+  image_->setCamera(project_.camera);
+  image_->setObject(project_.object);
+  refreshChoices();
+}
+
+void RobotPage::refreshChoices() {
+  const QSignalBlocker a(controller_), b(observer_);
+  controller_->clear();
+  const std::string modelPath = project_.controllerModelPath();
+  if (hasProject_ && !modelPath.empty()) {
+    controller_->addItem(tr("%1 (the project's model)").arg(QString::fromStdString(project_.controller)), "project");
+  }
+  for (const std::string& n : classicalControllerNames()) controller_->addItem(QString::fromStdString(n), QString::fromStdString(n));
+  const int own = controller_->findData(QString::fromStdString(project_.controller));
+  controller_->setCurrentIndex(controller_->findData("project") >= 0 ? 0 : std::max(0, own));
+
+  observer_->clear();
+  observer_->addItem(tr("ground truth (simulated camera only)"), "gt");
+  if (project_.object.appearance.value("type", "") == "apriltag") observer_->addItem(tr("AprilTag detector"), "apriltag");
+  if (!project_.observerModel.empty()) observer_->addItem(tr("neural (the project's observer)"), "neural");
+  // The most capable image observer the project has.
+  observer_->setCurrentIndex(observer_->count() - 1);
+  target_->setCurrentIndex(desiredImage_ ? 1 : 0);
+  register_->setEnabled(target_->currentData().toString() == "captured" && observer_->currentData().toString() != "gt");
+}
+
+QString RobotPage::desiredViewFile() const {
+  if (!hasProject_ || project_.folder.empty()) return {};
+  return QDir(QString::fromStdString(project_.folder)).filePath(kDesiredViewFile);
+}
+
 void RobotPage::setConnectedUi(bool connected) {
   connect_->setText(connected ? tr("Disconnect") : tr("Connect"));
   robotKind_->setEnabled(!connected);
   for (QDoubleSpinBox* s : {maxLinear_, maxAngular_, zMin_}) s->setEnabled(!connected);
   servo_->setEnabled(connected);
+  capture_->setEnabled(connected);
 }
 
 bool RobotPage::connectRobot() {
@@ -223,15 +359,17 @@ bool RobotPage::connectRobot() {
   limits.maxAngularSpeed = maxAngular_->value();
   limits.workspace.min().z() = zMin_->value();
   const Workcell cell = Workcell::standard();
-  const ObjectModel object = ObjectModel::loadByNameOrPath("apriltag");
   try {
     if (robotKind_->currentData().toString() == "sim") {
       SimRobotOptions o;
       o.limits = limits;
-      o.arm = SimulatedUr5Options::inWorkcell(cell, object);
+      o.arm = SimulatedUr5Options::inWorkcell(cell, project_.object);
       auto sim = std::make_shared<SimRobot>(o);
-      const EpisodeSpec e = EpisodeSampler(object, CameraModel::defaultCamera(), ProtocolConfig::simulation(), 1).episode(episode_->value());
-      sim->arm().moveFlangeTo(cell.flangeFor(e.oMc0));
+      const EpisodeSpec e = EpisodeSampler(project_.object, project_.camera, ProtocolConfig::simulation(), 1).episode(episode_->value());
+      if (!sim->arm().moveFlangeTo(cell.flangeFor(e.oMc0))) {
+        throw InputError("the UR5 cannot reach episode " + std::to_string(episode_->value()) + "'s initial camera pose");
+      }
+      dashboard_ = std::make_unique<SimulatedDashboard>(sim->arm());
       robot_ = sim;
     } else {
       UrDriverOptions o;
@@ -241,15 +379,26 @@ bool RobotPage::connectRobot() {
       o.limits = limits;
       o.eMc = cell.eMc;
       robot_ = std::make_shared<UrDriver>(o);
+      dashboard_ = std::make_unique<DashboardClient>(o.host, dashboardPort_->value());
     }
     robot_->connect();
   } catch (const std::exception& e) {
     robot_.reset();
+    dashboard_.reset();
     say(tr("connect failed: %1").arg(QString::fromUtf8(e.what())));
     setConnectedUi(false);
     return false;
   }
   say(tr("connected to %1").arg(QString::fromStdString(robot_->name())));
+  // The arm can be watched and jogged without the Dashboard; say so when it is not there.
+  try {
+    dashboard_->connect();
+    dashboardState_->setText(tr("robot mode %1 · safety %2")
+                                 .arg(QString::fromStdString(dashboard_->robotMode()), QString::fromStdString(dashboard_->safetyStatus())));
+  } catch (const std::exception& e) {
+    dashboardState_->setText(tr("Dashboard not reachable: %1").arg(QString::fromUtf8(e.what())));
+  }
+  path_.clear();
   setConnectedUi(true);
   refresh_->start();
   refreshState();
@@ -257,19 +406,83 @@ bool RobotPage::connectRobot() {
   return true;
 }
 
-bool RobotPage::previewFrame() {
-  if (!robot_) return false;
-  const ObjectModel object = ObjectModel::loadByNameOrPath("apriltag");
-  const CameraModel camera = CameraModel::defaultCamera();
+bool RobotPage::dashboardCommand(const QString& command) {
+  if (!dashboard_) {
+    say(tr("dashboard: not connected"));
+    return false;
+  }
   try {
-    auto source = makeCameraSource(camera_->text().trimmed().toStdString(), camera,
-                                   SimulatedCameraSetup{robot_.get(), object, Workcell::standard(), SceneStyle{"lab", 1, {}}});
-    const std::optional<RgbImage> frame = source->grab();
+    const std::string c = command.toStdString();
+    DashboardReply reply;
+    if (c == "power on") reply = dashboard_->powerOn();
+    else if (c == "power off") reply = dashboard_->powerOff();
+    else if (c == "brake release") reply = dashboard_->brakeRelease();
+    else if (c == "unlock protective stop") reply = dashboard_->unlockProtectiveStop();
+    else if (c == "close safety popup") reply = dashboard_->closeSafetyPopup();
+    else throw InputError("unknown Dashboard command '" + c + "'");
+    dashboardState_->setText(tr("robot mode %1 · safety %2")
+                                 .arg(QString::fromStdString(dashboard_->robotMode()), QString::fromStdString(dashboard_->safetyStatus())));
+    say(tr("dashboard: %1 -> %2").arg(command, QString::fromStdString(reply.text)));
+    refreshState();
+    return reply.accepted;
+  } catch (const std::exception& e) {
+    say(tr("dashboard: %1: %2").arg(command, QString::fromUtf8(e.what())));
+    return false;
+  }
+}
+
+std::optional<RgbImage> RobotPage::grabFrame(std::optional<Pose>* truePose) {
+  if (!robot_) return std::nullopt;
+  auto source = makeCameraSource(camera_->text().trimmed().toStdString(), project_.camera,
+                                 SimulatedCameraSetup{robot_.get(), project_.object, Workcell::standard(), SceneStyle{"lab", 1, {}}});
+  std::optional<RgbImage> frame = source->grab();
+  if (truePose) *truePose = source->lastTruePose();
+  return frame;
+}
+
+bool RobotPage::previewFrame() {
+  try {
+    const std::optional<RgbImage> frame = grabFrame();
     if (!frame) return false;
-    image_->setCamera(camera);
-    image_->setBackground(QImage(frame->data.data(), frame->width, frame->height, frame->width * 3, QImage::Format_RGB888).copy());
+    image_->setCamera(project_.camera);
+    image_->setBackground(toQImage(*frame));
   } catch (const std::exception& e) {
     say(tr("camera: %1").arg(QString::fromUtf8(e.what())));
+    return false;
+  }
+  return true;
+}
+
+bool RobotPage::captureDesiredView() {
+  if (!robot_ || servoRunning()) {
+    say(tr("capture: %1").arg(robot_ ? tr("servoing") : tr("not connected")));
+    return false;
+  }
+  try {
+    std::optional<Pose> truePose;
+    const std::optional<RgbImage> frame = grabFrame(&truePose);
+    if (!frame) throw InputError("the camera gave no frame");
+    const std::string observerName = observer_->currentData().toString().toStdString();
+    DesiredObservation desired;
+    if (observerName == "gt") {
+      if (!truePose) throw InputError("the ground-truth observer needs the simulated camera");
+      desired = desiredFromPose(project_.object, project_.camera, *truePose);
+    } else {
+      std::unique_ptr<Observer> observer = makeObserver(observerName, project_.object, project_.camera, project_.observerModelPath());
+      desired = desiredFromImage(project_.object, project_.camera, *observer, *frame, "the captured desired view");
+    }
+    const QString file = desiredViewFile();
+    if (!file.isEmpty()) saveImage(*frame, file.toStdString());  // temporary file, then rename
+    desiredImage_ = frame;
+    desiredView_ = desired;
+    desiredThumb_->setPixmap(QPixmap::fromImage(toQImage(*frame)).scaledToHeight(90, Qt::SmoothTransformation));
+    target_->setCurrentIndex(target_->findData("captured"));
+    scene_->setDesiredPose(desired.oMd);
+    image_->setBackground(toQImage(*frame));
+    say(file.isEmpty() ? tr("desired view captured (no project: kept until the window closes)")
+                       : tr("desired view captured: %1").arg(file));
+  } catch (const std::exception& e) {
+    say(tr("capture: %1").arg(QString::fromUtf8(e.what())));
     return false;
   }
   return true;
@@ -284,7 +497,11 @@ void RobotPage::disconnectRobot() {
     robot_->disconnect();
   }
   robot_.reset();
+  dashboard_.reset();
   state_->setText(tr("not connected"));
+  dashboardState_->setText("-");
+  scene_->setArm(std::nullopt);
+  scene_->setCurrentPose(std::nullopt);
   setConnectedUi(false);
   say(tr("disconnected"));
 }
@@ -307,6 +524,21 @@ void RobotPage::refreshState() {
   QStringList q;
   for (int i = 0; i < 6; ++i) q << QString::number(s.q(i) * 180.0 / M_PI, 'f', 1);
   joints_->setText(tr("joints (deg)  %1").arg(q.join("  ")));
+
+  // The live arm: its joints from RTDE (or the simulator), the object where the work cell puts it.
+  const Workcell cell = Workcell::standard();
+  scene_->setArm(armInObject(s.q, cell));
+  const Pose oMc = cell.cameraInObject(s.bMe);
+  scene_->setCurrentPose(oMc);
+  if (servoRunning()) {
+    if (path_.empty() || (path_.back() - oMc.translation()).norm() > 1e-4) path_.push_back(oMc.translation());
+    scene_->setTrajectories({{path_, QColor(255, 170, 60), tr("camera path")}});
+  }
+  if (target_->currentData().toString() == "captured" && desiredView_) {
+    scene_->setDesiredPose(desiredView_->oMd);
+  } else {
+    scene_->setDesiredPose(EpisodeSampler(project_.object, project_.camera, ProtocolConfig::simulation(), 1).episode(episode_->value()).oMd);
+  }
 }
 
 bool RobotPage::jog(int axis, int direction) {
@@ -336,18 +568,40 @@ void RobotPage::resume() {
 
 bool RobotPage::startServo() {
   if (!robot_ || servoRunning()) return false;
-  const ObjectModel object = ObjectModel::loadByNameOrPath("apriltag");
-  const CameraModel camera = CameraModel::defaultCamera();
-  const Workcell cell = Workcell::standard();
-  const EpisodeSpec e = EpisodeSampler(object, camera, ProtocolConfig::simulation(), 1).episode(episode_->value());
+  const ObjectModel object = project_.object;
+  const CameraModel camera = project_.camera;
+  const bool toCapturedView = target_->currentData().toString() == "captured";
+  const std::string observerName = observer_->currentData().toString().toStdString();
   std::shared_ptr<CameraSource> source;
   std::shared_ptr<Observer> observer;
   std::shared_ptr<Controller> controller;
+  std::shared_ptr<DesiredImageRegistration> registration;
+  DesiredObservation desired;
   try {
-    source = makeCameraSource(camera_->text().trimmed().toStdString(), camera,
-                              SimulatedCameraSetup{robot_.get(), object, cell, SceneStyle{"lab", 1, {}}});
-    observer = makeObserver(observer_->currentText().toStdString(), object, camera);
-    controller = makeAnyController(controller_->currentText().toStdString(), {camera, object, gain_->value()}, "");
+    if (toCapturedView) {
+      if (!desiredImage_) throw InputError("no desired view: capture one first");
+      if (!desiredView_) {
+        // A view kept in the project from an earlier session: its keypoints come from the observer now.
+        if (observerName == "gt") throw InputError("a desired view from disk needs an image observer (AprilTag or neural)");
+        std::unique_ptr<Observer> o = makeObserver(observerName, object, camera, project_.observerModelPath());
+        desiredView_ = desiredFromImage(object, camera, *o, *desiredImage_, desiredViewFile().toStdString());
+      }
+      desired = *desiredView_;
+    } else {
+      desired = desiredFromPose(object, camera,
+                                EpisodeSampler(object, camera, ProtocolConfig::simulation(), 1).episode(episode_->value()).oMd);
+    }
+    const std::string cameraSpec = camera_->text().trimmed().toStdString();
+    if (observerName == "gt" && cameraSpec != "sim") throw InputError("the ground-truth observer needs the simulated camera");
+    source = makeCameraSource(cameraSpec, camera, SimulatedCameraSetup{robot_.get(), object, Workcell::standard(), SceneStyle{"lab", 1, {}}});
+    observer = makeObserver(observerName, object, camera, project_.observerModelPath());
+    const bool projectModel = controller_->currentData().toString() == "project";
+    controller = makeAnyController(projectModel ? project_.controller : controller_->currentData().toString().toStdString(),
+                                   {camera, object, gain_->value()}, projectModel ? project_.controllerModelPath() : "");
+    if (register_->isEnabled() && register_->isChecked()) {
+      registration = std::make_shared<DesiredImageRegistration>(camera, object);
+      registration->setDesired(*desiredImage_, desired.sStar);
+    }
   } catch (const std::exception& error) {
     say(tr("servo: %1").arg(QString::fromUtf8(error.what())));
     return false;
@@ -355,17 +609,20 @@ bool RobotPage::startServo() {
   image_->setCamera(camera);
   image_->setObject(object);
   image_->clearTrajectories();
+  path_.clear();
   servoStop_ = false;
   servoCancel_ = false;
   servo_->setText(tr("Stop servoing"));
-  say(tr("servo: episode %1 with %2").arg(episode_->value()).arg(controller_->currentText()));
+  say(tr("servo: to the %1 with %2, observer %3%4")
+          .arg(toCapturedView ? tr("captured desired view") : tr("desired pose of episode %1").arg(episode_->value()))
+          .arg(controller_->currentText(), observer_->currentText(), registration ? tr(", registered") : QString()));
   std::shared_ptr<Robot> robot = robot_;
-  const DesiredObservation desired = desiredFromPose(object, camera, e.oMd);
   QPointer<RobotPage> self(this);
   servoWatcher_->setFuture(QtConcurrent::run([=]() {
     ServoLoop loop(*robot, *source, *observer, *controller, object, camera);
+    if (registration) loop.setDesiredRegistration(registration.get());
     loop.setFrameCallback([self](const RgbImage& frame) {
-      const QImage image = QImage(frame.data.data(), frame.width, frame.height, frame.width * 3, QImage::Format_RGB888).copy();
+      const QImage image = toQImage(frame);
       QMetaObject::invokeMethod(self, [self, image] {
         if (self) self->image_->setBackground(image);
       }, Qt::QueuedConnection);

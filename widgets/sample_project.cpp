@@ -5,6 +5,7 @@
 #include "util/resources.h"
 
 #include <QDir>
+#include <QFile>
 #include <QImage>
 #include <QPainter>
 #include <QPainterPath>
@@ -87,6 +88,12 @@ Project createSampleProject(const QString& folder, const std::string& objectName
     project.save();
   }
   return project;
+}
+
+QString ensureSampleProject() {
+  const QString folder = QDir::home().filePath("HyperServo/sample_apriltag");
+  if (!QFile::exists(QDir(folder).filePath("project.json"))) createSampleProject(folder);
+  return folder;
 }
 
 }  // namespace hyperservo

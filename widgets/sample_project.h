@@ -15,5 +15,7 @@ namespace hyperservo {
 
 // Creates the project in `folder` (which must not hold one yet).
 Project createSampleProject(const QString& folder, const std::string& objectName = "apriltag");
+// ~/HyperServo/sample_apriltag, made the first time it is asked for; its folder.
+QString ensureSampleProject();
 
 }  // namespace hyperservo

@@ -25,6 +25,7 @@ class GlSurface : public QOpenGLWidget {
   void paintGL() override {
     QPainter painter(this);
     view_->paintScene(painter, size());
+    view_->countFrame();
   }
 
  private:
@@ -42,6 +43,7 @@ class SoftwareSurface : public QWidget {
   void paintEvent(QPaintEvent*) override {
     QPainter painter(this);
     view_->paintScene(painter, size());
+    view_->countFrame();
   }
 
  private:
@@ -54,6 +56,15 @@ bool openGlAvailable() {
 }
 
 }  // namespace
+
+SceneArm armInObject(const Joints& q, const Workcell& cell) {
+  SceneArm arm;
+  const std::array<Pose, 7> bMj = Ur5Kinematics().jointFrames(q);
+  const Pose oMb = cell.bMo.inverse();
+  for (std::size_t i = 0; i < bMj.size(); ++i) arm.oMjoints[i] = oMb * bMj[i];
+  arm.oMc = arm.oMjoints[6] * cell.eMc;
+  return arm;
+}
 
 SceneView3D::SceneView3D(QWidget* parent) : QWidget(parent) {
   openGl_ = openGlAvailable();
@@ -68,6 +79,7 @@ SceneView3D::SceneView3D(QWidget* parent) : QWidget(parent) {
 void SceneView3D::setScene(const ObjectModel& object, const CameraModel& camera) {
   object_ = object;
   camera_ = camera;
+  bodies_ = CollisionScene(object).staticBodies();
   // Look at the middle of the servoing volume, above the object.
   target_ = object.centroid() + Eigen::Vector3d(0, 0, 0.12);
   refresh();
@@ -86,6 +98,30 @@ void SceneView3D::setCurrentPose(const std::optional<Pose>& oMc) {
 void SceneView3D::setTrajectories(const std::vector<SceneTrajectory>& trajectories) {
   trajectories_ = trajectories;
   refresh();
+}
+
+void SceneView3D::setArm(const std::optional<SceneArm>& arm) {
+  if (arm && !armFramed_) {
+    // Show the whole arm the first time: look between its base and the object, from further away.
+    target_ = 0.5 * (arm->oMjoints[0].translation() + object_.centroid()) + Eigen::Vector3d(0, 0, 0.2);
+    distance_ = std::max(distance_, 1.9);
+    armFramed_ = true;
+  }
+  arm_ = arm;
+  refresh();
+}
+
+void SceneView3D::countFrame() const {
+  ++framesDrawn_;
+  const auto now = std::chrono::steady_clock::now();
+  recentFrames_.push_back(now);
+  while (!recentFrames_.empty() && now - recentFrames_.front() > std::chrono::seconds(1)) recentFrames_.erase(recentFrames_.begin());
+}
+
+double SceneView3D::frameRate() const {
+  if (recentFrames_.size() < 2) return 0.0;
+  const double span = std::chrono::duration<double>(recentFrames_.back() - recentFrames_.front()).count();
+  return span > 0 ? (recentFrames_.size() - 1) / span : 0.0;
 }
 
 void SceneView3D::refresh() { surface_->update(); }
@@ -131,14 +167,7 @@ void SceneView3D::paintScene(QPainter& painter, const QSize& size) const {
     if (pa && pb) painter.drawLine(*pa, *pb);
   };
 
-  // Table: a 10 cm grid over the workspace at z = 0.
-  painter.setPen(QPen(QColor(95, 100, 110), 1.0));
-  for (int i = -4; i <= 4; ++i) {
-    const double c = 0.1 * i;
-    const Eigen::Vector3d o(target_.x(), target_.y(), 0.0);
-    line(o + Eigen::Vector3d(c, -0.4, 0), o + Eigen::Vector3d(c, 0.4, 0));
-    line(o + Eigen::Vector3d(-0.4, c, 0), o + Eigen::Vector3d(0.4, c, 0));
-  }
+  paintBodies(painter, v);
   // Object frame axes (5 cm).
   const std::pair<Eigen::Vector3d, QColor> axes[] = {{Eigen::Vector3d::UnitX(), QColor(220, 70, 70)},
                                                      {Eigen::Vector3d::UnitY(), QColor(70, 200, 70)},
@@ -147,20 +176,7 @@ void SceneView3D::paintScene(QPainter& painter, const QSize& size) const {
     painter.setPen(QPen(color, 2.0));
     line(Eigen::Vector3d::Zero(), 0.05 * axis);
   }
-  // The object's collision box.
-  painter.setPen(QPen(QColor(200, 200, 200), 1.5));
-  const Eigen::Vector3d lo = object_.collisionMin, hi = object_.collisionMax;
-  for (int e = 0; e < 12; ++e) {
-    // The 12 box edges: for each axis, the 4 edges along it.
-    const int axis = e / 4, a = (e % 4) & 1, b = ((e % 4) >> 1) & 1;
-    Eigen::Vector3d p = lo, q = lo;
-    const int o1 = (axis + 1) % 3, o2 = (axis + 2) % 3;
-    p(o1) = q(o1) = a ? hi(o1) : lo(o1);
-    p(o2) = q(o2) = b ? hi(o2) : lo(o2);
-    p(axis) = lo(axis);
-    q(axis) = hi(axis);
-    line(p, q);
-  }
+  if (arm_) paintArm(painter, v);
 
   // Trajectories of the camera origin.
   for (const SceneTrajectory& t : trajectories_) {
@@ -214,6 +230,102 @@ void SceneView3D::paintScene(QPainter& painter, const QSize& size) const {
     y += 16;
     painter.setPen(t.color);
     painter.drawText(10, y, "— " + t.label);
+  }
+}
+
+void SceneView3D::paintBodies(QPainter& painter, const View& v) const {
+  auto line = [&](const Eigen::Vector3d& a, const Eigen::Vector3d& b) {
+    const auto pa = project(v, a), pb = project(v, b);
+    if (pa && pb) painter.drawLine(*pa, *pb);
+  };
+  for (const CollisionBody& body : bodies_) {
+    if (body.shape != CollisionBody::Shape::Plane) continue;
+    // The table: a 10 cm grid in the plane, around the view's target (and the arm's base).
+    const Pose& M = body.oMbody;
+    const Eigen::Vector3d local = M.inverse() * target_;
+    const double half = arm_ ? 0.8 : 0.4;
+    const double cx = std::round(local.x() * 10) / 10, cy = std::round(local.y() * 10) / 10;
+    QPolygonF top;
+    for (const auto& [x, y] : {std::pair{-1, -1}, {1, -1}, {1, 1}, {-1, 1}}) {
+      if (const auto p = project(v, M * Eigen::Vector3d(cx + x * half, cy + y * half, 0))) top << *p;
+    }
+    if (top.size() == 4) {
+      painter.setPen(Qt::NoPen);
+      painter.setBrush(QColor(74, 70, 64));
+      painter.drawPolygon(top);
+    }
+    painter.setPen(QPen(QColor(110, 108, 104), 1.0));
+    const int cells = static_cast<int>(std::lround(half * 10));
+    for (int i = -cells; i <= cells; ++i) {
+      const double c = 0.1 * i;
+      line(M * Eigen::Vector3d(cx + c, cy - half, 0), M * Eigen::Vector3d(cx + c, cy + half, 0));
+      line(M * Eigen::Vector3d(cx - half, cy + c, 0), M * Eigen::Vector3d(cx + half, cy + c, 0));
+    }
+  }
+  for (const CollisionBody& body : bodies_) {
+    if (body.shape != CollisionBody::Shape::Box) continue;
+    // The object's box: faces towards the viewer, shaded by their slant.
+    const Eigen::Vector3d h = body.halfExtents;
+    for (int axis = 0; axis < 3; ++axis) {
+      for (int sign : {-1, 1}) {
+        const Eigen::Vector3d normal = body.oMbody.linear().col(axis) * sign;
+        const Eigen::Vector3d centre = body.oMbody * (Eigen::Vector3d::Unit(axis) * sign * h(axis));
+        if (normal.dot(v.eye - centre) <= 0) continue;
+        const int a = (axis + 1) % 3, b = (axis + 2) % 3;
+        QPolygonF face;
+        for (const auto& [sa, sb] : {std::pair{-1, -1}, {1, -1}, {1, 1}, {-1, 1}}) {
+          Eigen::Vector3d corner = Eigen::Vector3d::Unit(axis) * sign * h(axis);
+          corner(a) = sa * h(a);
+          corner(b) = sb * h(b);
+          if (const auto p = project(v, body.oMbody * corner)) face << *p;
+        }
+        if (face.size() != 4) continue;
+        const double light = 0.55 + 0.45 * std::abs(normal.dot(Eigen::Vector3d(0.3, -0.4, 0.87).normalized()));
+        painter.setPen(QPen(QColor(40, 40, 40), 1.0));
+        painter.setBrush(QColor::fromRgbF(0.78 * light, 0.78 * light, 0.8 * light));
+        painter.drawPolygon(face);
+      }
+    }
+  }
+  painter.setBrush(Qt::NoBrush);
+}
+
+void SceneView3D::paintArm(QPainter& painter, const View& v) const {
+  // Capsules along the links (radii of the UR5's housings), farthest first.
+  struct Capsule {
+    Eigen::Vector3d a, b;
+    double radius;
+    QColor color;
+  };
+  const auto& J = arm_->oMjoints;
+  const QColor link(205, 208, 212), joint(70, 110, 160), camera(40, 40, 44);
+  const Eigen::Vector3d baseFloor = J[0] * Eigen::Vector3d(0, 0, 0);
+  std::vector<Capsule> parts = {
+      {baseFloor, J[1].translation(), 0.05, joint},
+      {J[1].translation(), J[2].translation(), 0.042, link},
+      {J[2].translation(), J[3].translation(), 0.035, link},
+      {J[3].translation(), J[4].translation(), 0.032, joint},
+      {J[4].translation(), J[5].translation(), 0.032, joint},
+      {J[5].translation(), J[6].translation(), 0.03, link},
+      {J[6].translation(), arm_->oMc.translation(), 0.018, camera},
+  };
+  // Joint housings: short cylinders about each joint's axis.
+  for (int i = 1; i <= 5; ++i) {
+    const Eigen::Vector3d axis = J[i].linear().col(2);
+    parts.push_back({J[i].translation() - 0.04 * axis, J[i].translation() + 0.04 * axis, 0.045, joint});
+  }
+  std::sort(parts.begin(), parts.end(), [&](const Capsule& x, const Capsule& y) {
+    return (0.5 * (x.a + x.b) - v.eye).dot(v.forward) > (0.5 * (y.a + y.b) - v.eye).dot(v.forward);
+  });
+  for (const Capsule& c : parts) {
+    const auto pa = project(v, c.a), pb = project(v, c.b);
+    if (!pa || !pb) continue;
+    const double depth = std::max(1e-3, (0.5 * (c.a + c.b) - v.eye).dot(v.forward));
+    const double width = std::max(2.0, 2.0 * v.focal * c.radius / depth);
+    painter.setPen(QPen(c.color.darker(160), width + 2.0, Qt::SolidLine, Qt::RoundCap));
+    painter.drawLine(*pa, *pb);
+    painter.setPen(QPen(c.color, width, Qt::SolidLine, Qt::RoundCap));
+    painter.drawLine(*pa, *pb);
   }
 }
 

@@ -40,6 +40,7 @@ QColor colorFor(int i) { return kPalette[i % (sizeof kPalette / sizeof kPalette[
 
 ServoPage::ServoPage(QWidget* parent) : QWidget(parent) {
   scene_ = new SceneView3D(this);
+  scene_->setObjectName("servoScene");
   image_ = new KeypointImageView(this);
   errorChart_ = new TimeSeriesChart(tr("keypoint error (px)"), tr("step"), this);
   teChart_ = new TimeSeriesChart(tr("TE (cm)"), tr("step"), this);
@@ -72,7 +73,9 @@ ServoPage::ServoPage(QWidget* parent) : QWidget(parent) {
   for (double s : {0.25, 0.5, 1.0, 2.0, 4.0, 8.0, 32.0}) speedBox_->addItem(QString("%1×").arg(s), s);
   speedBox_->setCurrentIndex(2);
   auto* run = new QPushButton(tr("Run"), this);
+  run->setObjectName("servoRun");
   auto* pauseButton = new QPushButton(tr("Pause"), this);
+  pauseButton->setObjectName("servoPause");
   auto* step = new QPushButton(tr("Step"), this);
   auto* resetButton = new QPushButton(tr("Reset"), this);
   auto* exportJson = new QPushButton(tr("Export trajectory…"), this);
@@ -90,6 +93,15 @@ ServoPage::ServoPage(QWidget* parent) : QWidget(parent) {
   form->addRow(tr("Camera image"), sceneStyle_);
   form->addRow(tr("Observer"), observer_);
   form->addRow(QString(), registerToDesired_);
+  showArm_ = new QCheckBox(tr("Show the UR5 carrying the camera"), this);
+  showArm_->setObjectName("servoShowArm");
+  showArm_->setToolTip(tr("The arm's joints are found by inverse kinematics for each step's camera pose, in the work cell "
+                          "of the Robot page (object 0.45 m in front of the base)"));
+  form->addRow(QString(), showArm_);
+  connect(showArm_, &QCheckBox::toggled, this, [this] {
+    solveArm();
+    showFrame(frame_);
+  });
   form->addRow(tr("Episode seed"), seed_);
   form->addRow(tr("Episode"), index_);
   auto* controls = new QGridLayout;
@@ -347,8 +359,25 @@ void ServoPage::runEpisode() {
   }));
 }
 
+void ServoPage::setShowArm(bool show) { showArm_->setChecked(show); }
+
+void ServoPage::solveArm() {
+  armJoints_.clear();
+  if (!showArm_->isChecked() || runs_.empty()) return;
+  // Each step from the last step's joints, so the arm moves without flipping its elbow or wrist.
+  const Ur5Kinematics ur5;
+  const Workcell cell = Workcell::standard();
+  Joints seed = Ur5Kinematics::lookingDown();
+  for (const StepRecord& step : runs_[0].result.trajectory) {
+    std::optional<Joints> q = ur5.inverse(cell.flangeFor(step.oMc), seed);
+    if (q) seed = *q;
+    armJoints_.push_back(q);
+  }
+}
+
 void ServoPage::episodeDone() {
   runs_ = watcher_->result();
+  solveArm();
   QStringList lines;
   for (std::size_t i = 0; i < runs_.size(); ++i) {
     const ComparedRun& r = runs_[i];
@@ -412,6 +441,8 @@ void ServoPage::showFrame(int frame) {
     const int last = std::min<int>(frame_, static_cast<int>(steps.size()) - 1);
     for (int k = 0; k <= last; ++k) image_->showStep(steps[k]);
     scene_->setCurrentPose(steps[last].oMc);
+    const bool armAtStep = last < static_cast<int>(armJoints_.size()) && armJoints_[last];
+    scene_->setArm(armAtStep ? std::optional<SceneArm>(armInObject(*armJoints_[last], Workcell::standard())) : std::nullopt);
     // The camera's rendered image at this step (the renderer is our camera).
     if (renderer_ && sceneStyle_->currentData().toString() != "none") {
       const RgbImage frame = renderer_->render(steps[last].oMc);
@@ -421,6 +452,7 @@ void ServoPage::showFrame(int frame) {
     }
   } else {
     scene_->setCurrentPose(std::nullopt);
+    scene_->setArm(std::nullopt);
   }
   frameLabel_->setText(tr("step %1 of %2").arg(frame_).arg(std::max(0, frameCount() - 1)));
 }

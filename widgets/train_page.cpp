@@ -64,6 +64,13 @@ TrainPage::TrainPage(QWidget* parent) : QWidget(parent), trainer_(QCoreApplicati
   evalTrials_ = spin(this, 1, 100000, 100);
   startButton_ = new QPushButton(tr("Start"), this);
   stopButton_ = new QPushButton(tr("Stop"), this);
+  // Names for the real-window test, which finds widgets by them.
+  startButton_->setObjectName("trainStart");
+  stopButton_->setObjectName("trainStop");
+  epochs_->setObjectName("trainEpochs");
+  steps_->setObjectName("trainSteps");
+  batches_->setObjectName("trainBatches");
+  evalTrials_->setObjectName("trainEvalTrials");
   stopButton_->setEnabled(false);
   progress_ = new QProgressBar(this);
   progress_->setRange(0, 100);

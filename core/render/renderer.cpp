@@ -12,8 +12,13 @@
 
 #include <algorithm>
 #include <cmath>
+#include <condition_variable>
+#include <exception>
+#include <functional>
 #include <limits>
+#include <mutex>
 #include <stdexcept>
+#include <thread>
 #include <vector>
 
 namespace hyperservo {
@@ -21,6 +26,66 @@ namespace hyperservo {
 namespace {
 constexpr int kNoiseMargin = 64;
 constexpr double kNear = 0.005, kFar = 5.0;  // clipping planes, metres
+
+// Runs each task on a thread of its own and waits for it. OSMesa and Qt's GLX
+// share Mesa's per-thread current context (one libglapi), so an OSMesa context
+// made current on a thread that draws Qt's GL widgets takes over their frames
+// (GLX believes its own context is still current and skips rebinding it).
+// Every OSMesa call therefore runs here, on a thread no other GL API uses.
+class ContextThread {
+ public:
+  ContextThread() : thread_([this] { serve(); }) {}
+  ~ContextThread() {
+    {
+      std::lock_guard<std::mutex> lock(mutex_);
+      quit_ = true;
+    }
+    wake_.notify_all();
+    thread_.join();
+  }
+  ContextThread(const ContextThread&) = delete;
+  ContextThread& operator=(const ContextThread&) = delete;
+
+  // Rethrows what the task threw.
+  void run(const std::function<void()>& task) {
+    std::lock_guard<std::mutex> caller(callMutex_);  // one task at a time
+    std::exception_ptr error;
+    std::unique_lock<std::mutex> lock(mutex_);
+    task_ = [&] {
+      try {
+        task();
+      } catch (...) {
+        error = std::current_exception();
+      }
+    };
+    wake_.notify_all();
+    done_.wait(lock, [this] { return !task_; });
+    lock.unlock();
+    if (error) std::rethrow_exception(error);
+  }
+
+ private:
+  void serve() {
+    std::unique_lock<std::mutex> lock(mutex_);
+    for (;;) {
+      wake_.wait(lock, [this] { return quit_ || task_; });
+      if (task_) {
+        task_();
+        task_ = nullptr;
+        done_.notify_all();
+      } else if (quit_) {
+        return;
+      }
+    }
+  }
+
+  std::mutex callMutex_, mutex_;
+  std::condition_variable wake_, done_;
+  std::function<void()> task_;
+  bool quit_ = false;
+  std::thread thread_;  // last: starts once the rest is built
+};
+
 }  // namespace
 
 struct Renderer::Context {
@@ -35,13 +100,17 @@ struct Renderer::Context {
   cv::Mat noiseUp, noiseDown;
   std::uint64_t frame = 0;
   GLint depthBits = 24;
+  ContextThread gl;  // every OSMesa and GL call runs on it
 
   ~Context() {
     if (!osmesa) return;
-    OSMesaMakeCurrent(osmesa, buffer.data(), GL_UNSIGNED_BYTE, width, height);
-    if (!textures.empty()) glDeleteTextures(static_cast<GLsizei>(textures.size()), textures.data());
-    for (GLuint l : lists) glDeleteLists(l, 1);
-    OSMesaDestroyContext(osmesa);
+    gl.run([this] {
+      OSMesaMakeCurrent(osmesa, buffer.data(), GL_UNSIGNED_BYTE, width, height);
+      if (!textures.empty()) glDeleteTextures(static_cast<GLsizei>(textures.size()), textures.data());
+      for (GLuint l : lists) glDeleteLists(l, 1);
+      OSMesaMakeCurrent(nullptr, nullptr, 0, 0, 0);  // nothing stays current on a freed context
+      OSMesaDestroyContext(osmesa);
+    });
   }
   void makeCurrent() {
     if (!OSMesaMakeCurrent(osmesa, buffer.data(), GL_UNSIGNED_BYTE, width, height)) {
@@ -55,61 +124,67 @@ Renderer::Renderer(const CameraModel& camera, int supersampling)
   context_->width = camera.width * supersampling_;
   context_->height = camera.height * supersampling_;
   context_->buffer.resize(static_cast<std::size_t>(context_->width) * context_->height * 4);
-  context_->osmesa = OSMesaCreateContextExt(OSMESA_RGBA, 24, 0, 0, nullptr);
-  if (!context_->osmesa) throw std::runtime_error("OSMesa: cannot create a rendering context");
-  context_->makeCurrent();
-  glGetIntegerv(GL_DEPTH_BITS, &context_->depthBits);
+  Context& c = *context_;
+  c.gl.run([&c] {
+    c.osmesa = OSMesaCreateContextExt(OSMESA_RGBA, 24, 0, 0, nullptr);
+    if (!c.osmesa) throw std::runtime_error("OSMesa: cannot create a rendering context");
+    c.makeCurrent();
+    glGetIntegerv(GL_DEPTH_BITS, &c.depthBits);
+  });
 }
 
 Renderer::~Renderer() = default;
 
 void Renderer::setScene(const RenderScene& scene) {
   Context& c = *context_;
-  c.makeCurrent();
-  if (!c.textures.empty()) glDeleteTextures(static_cast<GLsizei>(c.textures.size()), c.textures.data());
-  for (GLuint l : c.lists) glDeleteLists(l, 1);
-  c.textures.assign(scene.textures.size(), 0);
-  c.lists.clear();
-  c.decalLayers.clear();
-  if (!c.textures.empty()) glGenTextures(static_cast<GLsizei>(c.textures.size()), c.textures.data());
-  for (std::size_t i = 0; i < scene.textures.size(); ++i) {
-    const RgbImage& t = scene.textures[i];
-    glBindTexture(GL_TEXTURE_2D, c.textures[i]);
-    glPixelStorei(GL_UNPACK_ALIGNMENT, 1);
-    glTexImage2D(GL_TEXTURE_2D, 0, GL_RGB8, t.width, t.height, 0, GL_RGB, GL_UNSIGNED_BYTE, t.data.data());
-    // Small images are cell patterns (the AprilTag): keep their edges sharp.
-    const bool cells = t.width <= 16 && t.height <= 16;
-    // Bilinear without mipmaps: tables are seen at about a texel per pixel, and
-    // trilinear filtering halves llvmpipe's frame rate.
-    glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_MIN_FILTER, cells ? GL_NEAREST : GL_LINEAR);
-    glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_MAG_FILTER, cells ? GL_NEAREST : GL_LINEAR);
-    glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_WRAP_S, cells ? GL_CLAMP_TO_EDGE : GL_REPEAT);
-    glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_WRAP_T, cells ? GL_CLAMP_TO_EDGE : GL_REPEAT);
-  }
-  for (const Mesh& m : scene.meshes) {
-    const GLuint list = glGenLists(1);
-    glNewList(list, GL_COMPILE);
-    const bool textured = m.texture >= 0 && m.texture < static_cast<int>(c.textures.size());
-    if (textured) {
-      glEnable(GL_TEXTURE_2D);
-      glBindTexture(GL_TEXTURE_2D, c.textures[m.texture]);
-    } else {
-      glDisable(GL_TEXTURE_2D);
+  // Textures and one display list per mesh, on the context's thread.
+  c.gl.run([&c, &scene] {
+    c.makeCurrent();
+    if (!c.textures.empty()) glDeleteTextures(static_cast<GLsizei>(c.textures.size()), c.textures.data());
+    for (GLuint l : c.lists) glDeleteLists(l, 1);
+    c.textures.assign(scene.textures.size(), 0);
+    c.lists.clear();
+    c.decalLayers.clear();
+    if (!c.textures.empty()) glGenTextures(static_cast<GLsizei>(c.textures.size()), c.textures.data());
+    for (std::size_t i = 0; i < scene.textures.size(); ++i) {
+      const RgbImage& t = scene.textures[i];
+      glBindTexture(GL_TEXTURE_2D, c.textures[i]);
+      glPixelStorei(GL_UNPACK_ALIGNMENT, 1);
+      glTexImage2D(GL_TEXTURE_2D, 0, GL_RGB8, t.width, t.height, 0, GL_RGB, GL_UNSIGNED_BYTE, t.data.data());
+      // Small images are cell patterns (the AprilTag): keep their edges sharp.
+      const bool cells = t.width <= 16 && t.height <= 16;
+      // Bilinear without mipmaps: tables are seen at about a texel per pixel, and
+      // trilinear filtering halves llvmpipe's frame rate.
+      glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_MIN_FILTER, cells ? GL_NEAREST : GL_LINEAR);
+      glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_MAG_FILTER, cells ? GL_NEAREST : GL_LINEAR);
+      glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_WRAP_S, cells ? GL_CLAMP_TO_EDGE : GL_REPEAT);
+      glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_WRAP_T, cells ? GL_CLAMP_TO_EDGE : GL_REPEAT);
     }
-    if (m.lit) glEnable(GL_LIGHTING);
-    else glDisable(GL_LIGHTING);
-    glBegin(GL_TRIANGLES);
-    for (std::uint32_t index : m.triangles) {
-      glNormal3fv(m.normals[index].data());
-      glColor3fv(m.colors[index].data());
-      if (textured) glTexCoord2fv(m.uvs[index].data());
-      glVertex3fv(m.positions[index].data());
+    for (const Mesh& m : scene.meshes) {
+      const GLuint list = glGenLists(1);
+      glNewList(list, GL_COMPILE);
+      const bool textured = m.texture >= 0 && m.texture < static_cast<int>(c.textures.size());
+      if (textured) {
+        glEnable(GL_TEXTURE_2D);
+        glBindTexture(GL_TEXTURE_2D, c.textures[m.texture]);
+      } else {
+        glDisable(GL_TEXTURE_2D);
+      }
+      if (m.lit) glEnable(GL_LIGHTING);
+      else glDisable(GL_LIGHTING);
+      glBegin(GL_TRIANGLES);
+      for (std::uint32_t index : m.triangles) {
+        glNormal3fv(m.normals[index].data());
+        glColor3fv(m.colors[index].data());
+        if (textured) glTexCoord2fv(m.uvs[index].data());
+        glVertex3fv(m.positions[index].data());
+      }
+      glEnd();
+      glEndList();
+      c.lists.push_back(list);
+      c.decalLayers.push_back(m.decalLayer);
     }
-    glEnd();
-    glEndList();
-    c.lists.push_back(list);
-    c.decalLayers.push_back(m.decalLayer);
-  }
+  });
   scene_ = scene;
   scene_.meshes.clear();  // uploaded; keep the light and effects
   scene_.textures.clear();
@@ -130,63 +205,67 @@ void Renderer::setScene(const RenderScene& scene) {
 
 RgbImage Renderer::render(const Pose& oMc) {
   Context& c = *context_;
-  c.makeCurrent();
   const int s = supersampling_;
-  const double W = c.width, H = c.height;
-  // Intrinsics of the supersampled image: pixel centre i of the final image
-  // is the centre of samples s*i .. s*i + s - 1.
-  const double fx = camera_.fx * s, fy = camera_.fy * s;
-  const double cx = camera_.cx * s + 0.5 * (s - 1), cy = camera_.cy * s + 0.5 * (s - 1);
-  const double n = kNear, f = kFar;
-  // Camera frame (x right, y down, z forward) to OpenGL clip space, window
-  // x = u + 0.5 and window y = H - (v + 0.5) with OpenCV pixel centres.
-  const GLdouble projection[16] = {2 * fx / W, 0, 0, 0,
-                                   0, 2 * fy / H, 0, 0,
-                                   -(2 * (cx + 0.5) / W - 1), -(1 - 2 * (cy + 0.5) / H), -(f + n) / (f - n), -1,
-                                   0, 0, -2 * f * n / (f - n), 0};
-  glViewport(0, 0, c.width, c.height);
-  glMatrixMode(GL_PROJECTION);
-  glLoadMatrixd(projection);
-  // Modelview: object -> camera, then camera (y down, z forward) -> GL eye (y up, z back).
-  Eigen::Matrix4d cMo = oMc.inverse().matrix();
-  cMo.row(1) *= -1.0;
-  cMo.row(2) *= -1.0;
-  glMatrixMode(GL_MODELVIEW);
-  glLoadMatrixd(cMo.data());
+  // Draw on the context's thread; the image work below reads its buffer after.
+  c.gl.run([&] {
+    c.makeCurrent();
+    const double W = c.width, H = c.height;
+    // Intrinsics of the supersampled image: pixel centre i of the final image
+    // is the centre of samples s*i .. s*i + s - 1.
+    const double fx = camera_.fx * s, fy = camera_.fy * s;
+    const double cx = camera_.cx * s + 0.5 * (s - 1), cy = camera_.cy * s + 0.5 * (s - 1);
+    const double n = kNear, f = kFar;
+    // Camera frame (x right, y down, z forward) to OpenGL clip space, window
+    // x = u + 0.5 and window y = H - (v + 0.5) with OpenCV pixel centres.
+    const GLdouble projection[16] = {2 * fx / W, 0, 0, 0,
+                                     0, 2 * fy / H, 0, 0,
+                                     -(2 * (cx + 0.5) / W - 1), -(1 - 2 * (cy + 0.5) / H), -(f + n) / (f - n), -1,
+                                     0, 0, -2 * f * n / (f - n), 0};
+    glViewport(0, 0, c.width, c.height);
+    glMatrixMode(GL_PROJECTION);
+    glLoadMatrixd(projection);
+    // Modelview: object -> camera, then camera (y down, z forward) -> GL eye (y up, z back).
+    Eigen::Matrix4d cMo = oMc.inverse().matrix();
+    cMo.row(1) *= -1.0;
+    cMo.row(2) *= -1.0;
+    glMatrixMode(GL_MODELVIEW);
+    glLoadMatrixd(cMo.data());
+
+    const RenderScene& sc = scene_;
+    glClearColor(sc.clearColor.x(), sc.clearColor.y(), sc.clearColor.z(), 1.0f);
+    glClear(GL_COLOR_BUFFER_BIT | GL_DEPTH_BUFFER_BIT);
+    glEnable(GL_DEPTH_TEST);
+    glEnable(GL_NORMALIZE);
+    glShadeModel(GL_SMOOTH);
+    glEnable(GL_COLOR_MATERIAL);
+    glColorMaterial(GL_FRONT_AND_BACK, GL_AMBIENT_AND_DIFFUSE);
+    glTexEnvi(GL_TEXTURE_ENV, GL_TEXTURE_ENV_MODE, GL_MODULATE);
+    glEnable(GL_LIGHT0);
+    // The light direction is given in the object frame: set it under the modelview.
+    const GLfloat direction[4] = {sc.light.direction.x(), sc.light.direction.y(), sc.light.direction.z(), 0.0f};
+    const Eigen::Vector3f t = sc.light.tint;
+    const GLfloat diffuse[4] = {sc.light.diffuse * t.x(), sc.light.diffuse * t.y(), sc.light.diffuse * t.z(), 1};
+    const GLfloat ambient[4] = {sc.light.ambient * t.x(), sc.light.ambient * t.y(), sc.light.ambient * t.z(), 1};
+    const GLfloat none[4] = {0, 0, 0, 1};
+    glLightfv(GL_LIGHT0, GL_POSITION, direction);
+    glLightfv(GL_LIGHT0, GL_DIFFUSE, diffuse);
+    glLightfv(GL_LIGHT0, GL_AMBIENT, none);
+    glLightModelfv(GL_LIGHT_MODEL_AMBIENT, ambient);
+    // Decals (the tag on its plate, holes in the port) win the depth test.
+    for (std::size_t i = 0; i < c.lists.size(); ++i) {
+      const int layer = c.decalLayers[i];
+      if (layer > 0) {
+        glEnable(GL_POLYGON_OFFSET_FILL);
+        glPolygonOffset(-1.0f * layer, -4.0f * layer);
+      } else {
+        glDisable(GL_POLYGON_OFFSET_FILL);
+      }
+      glCallList(c.lists[i]);
+    }
+    glFinish();
+  });
 
   const RenderScene& sc = scene_;
-  glClearColor(sc.clearColor.x(), sc.clearColor.y(), sc.clearColor.z(), 1.0f);
-  glClear(GL_COLOR_BUFFER_BIT | GL_DEPTH_BUFFER_BIT);
-  glEnable(GL_DEPTH_TEST);
-  glEnable(GL_NORMALIZE);
-  glShadeModel(GL_SMOOTH);
-  glEnable(GL_COLOR_MATERIAL);
-  glColorMaterial(GL_FRONT_AND_BACK, GL_AMBIENT_AND_DIFFUSE);
-  glTexEnvi(GL_TEXTURE_ENV, GL_TEXTURE_ENV_MODE, GL_MODULATE);
-  glEnable(GL_LIGHT0);
-  // The light direction is given in the object frame: set it under the modelview.
-  const GLfloat direction[4] = {sc.light.direction.x(), sc.light.direction.y(), sc.light.direction.z(), 0.0f};
-  const Eigen::Vector3f t = sc.light.tint;
-  const GLfloat diffuse[4] = {sc.light.diffuse * t.x(), sc.light.diffuse * t.y(), sc.light.diffuse * t.z(), 1};
-  const GLfloat ambient[4] = {sc.light.ambient * t.x(), sc.light.ambient * t.y(), sc.light.ambient * t.z(), 1};
-  const GLfloat none[4] = {0, 0, 0, 1};
-  glLightfv(GL_LIGHT0, GL_POSITION, direction);
-  glLightfv(GL_LIGHT0, GL_DIFFUSE, diffuse);
-  glLightfv(GL_LIGHT0, GL_AMBIENT, none);
-  glLightModelfv(GL_LIGHT_MODEL_AMBIENT, ambient);
-  // Decals (the tag on its plate, holes in the port) win the depth test.
-  for (std::size_t i = 0; i < c.lists.size(); ++i) {
-    const int layer = c.decalLayers[i];
-    if (layer > 0) {
-      glEnable(GL_POLYGON_OFFSET_FILL);
-      glPolygonOffset(-1.0f * layer, -4.0f * layer);
-    } else {
-      glDisable(GL_POLYGON_OFFSET_FILL);
-    }
-    glCallList(c.lists[i]);
-  }
-  glFinish();
-
   // Downsample (box filter), flip rows (GL's are bottom-up), drop alpha, apply exposure.
   RgbImage image(camera_.width, camera_.height);
   const cv::Mat rgba(c.height, c.width, CV_8UC4, c.buffer.data());
@@ -216,7 +295,9 @@ double Renderer::surfaceDepth(double u, double v) const {
   Context& c = *context_;
   GLint width = 0, height = 0, bytes = 0;
   void* buffer = nullptr;
-  if (!OSMesaGetDepthBuffer(c.osmesa, &width, &height, &bytes, &buffer) || !buffer) return 0.0;
+  GLboolean got = GL_FALSE;
+  c.gl.run([&] { got = OSMesaGetDepthBuffer(c.osmesa, &width, &height, &bytes, &buffer); });
+  if (!got || !buffer) return 0.0;
   const int s = supersampling_;
   const int x = static_cast<int>(std::lround(u * s + 0.5 * (s - 1)));
   const int y = static_cast<int>(std::lround(v * s + 0.5 * (s - 1)));

@@ -2,7 +2,10 @@
 // Offscreen rendering of a RenderScene through OSMesa (Mesa's llvmpipe, no
 // display, no GPU), pixel-exact with the CameraModel: a point that projects
 // to (u, v) is drawn centred on pixel (u, v), pixel centres at integers as in
-// OpenCV. Edges are anti-aliased by supersampling.
+// OpenCV. Edges are anti-aliased by supersampling. Every OSMesa call runs
+// on a thread the renderer owns, so any thread may use it, the GUI thread of
+// a Qt program that draws OpenGL widgets included: its context is never
+// current on the caller's thread.
 //
 //   Renderer renderer(camera);
 //   renderer.setScene(buildScene(object, {"lab", 7}));

@@ -5,6 +5,7 @@
 #include "observe/observer.h"
 #include "robot/camera_source.h"
 #include "robot/robot.h"
+#include "util/errors.h"
 
 #include <chrono>
 #include <cmath>
@@ -38,6 +39,17 @@ DesiredObservation desiredFromPose(const ObjectModel& object, const CameraModel&
   d.oMd = oMd;
   project(object, camera, oMd, d.sStar, d.ZStar);
   return d;
+}
+
+DesiredObservation desiredFromImage(const ObjectModel& object, const CameraModel& camera, Observer& observer,
+                                    const RgbImage& image, const std::string& source) {
+  const Observation seen = observer.observe({&image, std::nullopt});
+  if (!seen.found) throw InputError(source + ": the object is not found in the desired image (" + seen.message + ")");
+  const std::optional<Pose> oMd = estimateObjectPose(camera, object, seen.pixels);
+  if (!oMd) throw InputError(source + ": PnP found no pose for the desired keypoints");
+  DesiredObservation desired = desiredFromPose(object, camera, *oMd);
+  desired.sStar = seen.pixels;
+  return desired;
 }
 
 ServoLoop::ServoLoop(Robot& robot, CameraSource& camera, Observer& observer, Controller& controller, ObjectModel object,

@@ -51,6 +51,12 @@ struct ServoLoopResult {
 // Desired keypoints from a desired camera pose (projection) or from a
 // desired image (the observer, then PnP for the pose and depths).
 DesiredObservation desiredFromPose(const ObjectModel& object, const CameraModel& camera, const Pose& oMd);
+// The observer's keypoints in the desired image are s*; PnP on them gives the
+// desired pose and depths. Throws InputError naming `source` (the image's
+// file or "the captured desired view") when the object is not found there or
+// PnP finds no pose.
+DesiredObservation desiredFromImage(const ObjectModel& object, const CameraModel& camera, Observer& observer,
+                                    const RgbImage& image, const std::string& source);
 
 class ServoLoop {
  public:

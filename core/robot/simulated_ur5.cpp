@@ -4,6 +4,7 @@
 
 #include <algorithm>
 #include <chrono>
+#include <limits>
 
 namespace hyperservo {
 
@@ -15,7 +16,7 @@ SimulatedUr5::~SimulatedUr5() = default;
 
 void SimulatedUr5::speedl(const Twist& flangeTwist, double acceleration, double angularAcceleration, double duration) {
   std::lock_guard<std::mutex> lock(mutex_);
-  if (safetyMode_ != static_cast<int>(SafetyMode::Normal)) return;  // the real controller ignores motion too
+  if (!movableLocked()) return;  // the real controller ignores motion too
   target_ = flangeTwist;
   acceleration_ = std::max(1e-3, acceleration);
   angularAcceleration_ = std::max(1e-3, angularAcceleration);
@@ -33,7 +34,7 @@ void SimulatedUr5::stopl(double deceleration) {
 void SimulatedUr5::step(double dt) {
   std::lock_guard<std::mutex> lock(mutex_);
   time_ += dt;
-  if (safetyMode_ != static_cast<int>(SafetyMode::Normal)) {
+  if (!movableLocked()) {
     current_.setZero();
     qd_.setZero();
     return;
@@ -75,7 +76,7 @@ RobotState SimulatedUr5::state() const {
   s.q = q_;
   s.bMe = kinematics_.forward(q_);
   s.tcpSpeed = kinematics_.jacobian(q_) * qd_;
-  s.robotMode = static_cast<int>(RobotMode::Running);
+  s.robotMode = robotMode_;
   s.safetyMode = safetyMode_;
   const bool moving = remaining_ > 0 || current_.norm() > 1e-9;
   s.runtimeState = static_cast<int>(moving ? RuntimeState::Playing : RuntimeState::Stopped);
@@ -98,13 +99,23 @@ void SimulatedUr5::setJoints(const Joints& q) {
   q_ = q;
 }
 
-void SimulatedUr5::protectiveStopLocked(const std::string& why) {
-  safetyMode_ = static_cast<int>(SafetyMode::ProtectiveStop);
-  lastEvent_ = "protective stop: " + why;
+bool SimulatedUr5::movableLocked() const {
+  return safetyMode_ == static_cast<int>(SafetyMode::Normal) && robotMode_ == static_cast<int>(RobotMode::Running);
+}
+
+void SimulatedUr5::haltLocked() {
   current_.setZero();
   target_.setZero();
   qd_.setZero();
   remaining_ = 0.0;
+}
+
+void SimulatedUr5::protectiveStopLocked(const std::string& why) {
+  safetyMode_ = static_cast<int>(SafetyMode::ProtectiveStop);
+  lastEvent_ = "protective stop: " + why;
+  safetyEventTime_ = time_;
+  safetyPopup_ = true;
+  haltLocked();
 }
 
 void SimulatedUr5::protectiveStop(const std::string& why) {
@@ -122,6 +133,49 @@ void SimulatedUr5::emergencyStop() {
 void SimulatedUr5::unlockProtectiveStop() {
   std::lock_guard<std::mutex> lock(mutex_);
   safetyMode_ = static_cast<int>(SafetyMode::Normal);
+}
+
+void SimulatedUr5::powerOff() {
+  std::lock_guard<std::mutex> lock(mutex_);
+  robotMode_ = static_cast<int>(RobotMode::PowerOff);
+  haltLocked();
+}
+
+void SimulatedUr5::powerOn() {
+  std::lock_guard<std::mutex> lock(mutex_);
+  if (robotMode_ == static_cast<int>(RobotMode::PowerOff)) robotMode_ = static_cast<int>(RobotMode::Idle);
+}
+
+void SimulatedUr5::releaseBrakes() {
+  std::lock_guard<std::mutex> lock(mutex_);
+  if (robotMode_ == static_cast<int>(RobotMode::PowerOff) || robotMode_ == static_cast<int>(RobotMode::Idle)) {
+    robotMode_ = static_cast<int>(RobotMode::Running);
+  }
+}
+
+int SimulatedUr5::robotMode() const {
+  std::lock_guard<std::mutex> lock(mutex_);
+  return robotMode_;
+}
+
+int SimulatedUr5::safetyMode() const {
+  std::lock_guard<std::mutex> lock(mutex_);
+  return safetyMode_;
+}
+
+double SimulatedUr5::secondsSinceSafetyEvent() const {
+  std::lock_guard<std::mutex> lock(mutex_);
+  return safetyEventTime_ < 0 ? std::numeric_limits<double>::infinity() : time_ - safetyEventTime_;
+}
+
+bool SimulatedUr5::safetyPopupOpen() const {
+  std::lock_guard<std::mutex> lock(mutex_);
+  return safetyPopup_;
+}
+
+void SimulatedUr5::closeSafetyPopup() {
+  std::lock_guard<std::mutex> lock(mutex_);
+  safetyPopup_ = false;
 }
 
 std::string SimulatedUr5::lastSafetyEvent() const {

@@ -68,10 +68,24 @@ class SimulatedUr5 {
   void emergencyStop();
   void unlockProtectiveStop();
   std::string lastSafetyEvent() const;
+  // Power and brakes, as the Dashboard server drives them. Motion commands are
+  // ignored unless the robot mode is RUNNING (powered on, brakes released).
+  void powerOff();
+  void powerOn();        // POWER_OFF -> IDLE: powered, brakes still engaged
+  void releaseBrakes();  // IDLE (or POWER_OFF, powering on first) -> RUNNING
+  int robotMode() const;
+  int safetyMode() const;
+  // Controller seconds since the last protective or emergency stop (infinity if none).
+  double secondsSinceSafetyEvent() const;
+  // A protective or emergency stop opens a popup on the teach pendant.
+  bool safetyPopupOpen() const;
+  void closeSafetyPopup();
   const SimulatedUr5Options& options() const { return options_; }
 
  private:
   void protectiveStopLocked(const std::string& why);
+  void haltLocked();
+  bool movableLocked() const;
 
   SimulatedUr5Options options_;
   Ur5Kinematics kinematics_;
@@ -83,6 +97,9 @@ class SimulatedUr5 {
   Twist current_ = Twist::Zero(), target_ = Twist::Zero();
   double acceleration_ = 0.5, angularAcceleration_ = 1.0, remaining_ = 0.0;
   int safetyMode_ = static_cast<int>(SafetyMode::Normal);
+  int robotMode_ = static_cast<int>(RobotMode::Running);
+  double safetyEventTime_ = -1.0;  // controller time of the last stop, -1 if none
+  bool safetyPopup_ = false;
   std::string lastEvent_;
 };
 

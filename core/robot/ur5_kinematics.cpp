@@ -35,10 +35,15 @@ Pose Ur5Kinematics::forward(const Joints& q) const {
   return T;
 }
 
-Matrix6d Ur5Kinematics::jacobian(const Joints& q) const {
+std::array<Pose, 7> Ur5Kinematics::jointFrames(const Joints& q) const {
   std::array<Pose, 7> frames;
   frames[0] = Pose::Identity();
   for (int i = 0; i < 6; ++i) frames[i + 1] = frames[i] * dhTransform(q(i), dh_.d(i), dh_.a(i), dh_.alpha(i));
+  return frames;
+}
+
+Matrix6d Ur5Kinematics::jacobian(const Joints& q) const {
+  const std::array<Pose, 7> frames = jointFrames(q);
   const Eigen::Vector3d pe = frames[6].translation();
   Matrix6d J;
   for (int i = 0; i < 6; ++i) {

@@ -10,6 +10,7 @@
 
 #include "geometry/se3.h"
 
+#include <array>
 #include <optional>
 
 namespace hyperservo {
@@ -25,6 +26,9 @@ class Ur5Kinematics {
  public:
   explicit Ur5Kinematics(DhParameters dh = DhParameters::ur5()) : dh_(dh) {}
   Pose forward(const Joints& q) const;
+  // The base frame, then the frame after each joint; frames[6] is the flange
+  // (forward(q)). Where the links are, for drawing the arm.
+  std::array<Pose, 7> jointFrames(const Joints& q) const;
   Matrix6d jacobian(const Joints& q) const;
   // Damped least-squares joint velocity for a base-frame flange twist.
   Joints jointVelocity(const Joints& q, const Twist& flangeTwist, double damping = 0.01) const;

@@ -2,6 +2,7 @@
 
 #include "robot/rtde_protocol.h"
 #include "robot/tcp_socket.h"
+#include "robot/ur_dashboard.h"
 #include "robot/ur_script.h"
 
 #include <algorithm>
@@ -20,11 +21,13 @@ UrEmulator::UrEmulator(const UrEmulatorOptions& options) : options_(options) {
   arm_ = std::make_unique<SimulatedUr5>(options_.arm);
   rtdeListener_ = std::make_unique<TcpListener>(options_.host, options_.rtdePort);
   scriptListener_ = std::make_unique<TcpListener>(options_.host, options_.scriptPort);
+  dashboardListener_ = std::make_unique<TcpListener>(options_.host, options_.dashboardPort);
   for (const std::string& name : options_.inputsInUse) inputsHeld_.insert(name);
   start_ = Clock::now();
   stepper_ = std::make_unique<RealTimeStepper>(*arm_);
-  serviceThreads_.emplace_back([this] { acceptLoop(*rtdeListener_, true); });
-  serviceThreads_.emplace_back([this] { acceptLoop(*scriptListener_, false); });
+  serviceThreads_.emplace_back([this] { acceptLoop(*rtdeListener_, Service::Rtde); });
+  serviceThreads_.emplace_back([this] { acceptLoop(*scriptListener_, Service::Script); });
+  serviceThreads_.emplace_back([this] { acceptLoop(*dashboardListener_, Service::Dashboard); });
   serviceThreads_.emplace_back([this] { faultLoop(); });
 }
 
@@ -32,6 +35,7 @@ UrEmulator::~UrEmulator() { shutdown(); }
 
 int UrEmulator::rtdePort() const { return rtdeListener_->port(); }
 int UrEmulator::scriptPort() const { return scriptListener_->port(); }
+int UrEmulator::dashboardPort() const { return dashboardListener_->port(); }
 
 UrEmulatorStats UrEmulator::stats() const {
   std::lock_guard<std::mutex> lock(mutex_);
@@ -83,7 +87,8 @@ void UrEmulator::faultLoop() {
   }
 }
 
-void UrEmulator::acceptLoop(TcpListener& listener, bool rtde) {
+void UrEmulator::acceptLoop(TcpListener& listener, Service service) {
+  static const char* const kNames[] = {"RTDE", "URScript", "Dashboard"};
   while (running_) {
     TcpSocket socket = listener.accept(0.05);
     if (!socket.valid()) continue;
@@ -92,14 +97,19 @@ void UrEmulator::acceptLoop(TcpListener& listener, bool rtde) {
     {
       std::lock_guard<std::mutex> lock(mutex_);
       connections_.push_back(connection);
-      (rtde ? stats_.rtdeConnections : stats_.scriptConnections)++;
+      ++(service == Service::Rtde ? stats_.rtdeConnections
+         : service == Service::Script ? stats_.scriptConnections : stats_.dashboardConnections);
       // Forget connections that have ended.
       connections_.erase(std::remove_if(connections_.begin(), connections_.end(), [](const auto& c) { return !c->open; }),
                          connections_.end());
     }
-    say(std::string(rtde ? "RTDE" : "URScript") + " client connected: " + connection->socket.peer());
+    say(std::string(kNames[static_cast<int>(service)]) + " client connected: " + connection->socket.peer());
     std::lock_guard<std::mutex> lock(mutex_);
-    connectionThreads_.emplace_back([this, connection, rtde] { rtde ? serveRtde(connection) : serveScript(connection); });
+    connectionThreads_.emplace_back([this, connection, service] {
+      if (service == Service::Rtde) serveRtde(connection);
+      else if (service == Service::Script) serveScript(connection);
+      else serveDashboard(connection);
+    });
   }
   listener.close();
 }
@@ -323,6 +333,35 @@ void UrEmulator::serveScript(std::shared_ptr<Connection> c) {
     }
   } catch (const std::exception& e) {
     say(std::string("URScript connection ended: ") + e.what());
+  }
+  c->open = false;
+  c->socket.close();
+}
+
+void UrEmulator::serveDashboard(std::shared_ptr<Connection> c) {
+  std::string pending;
+  std::uint8_t buffer[1024];
+  try {
+    c->socket.sendAll(std::string(kDashboardGreeting) + "\n");
+    while (running_ && c->open) {
+      const std::size_t n = c->socket.receiveSome(buffer, sizeof buffer, 0.05);
+      pending.append(reinterpret_cast<const char*>(buffer), n);
+      for (std::size_t end; (end = pending.find('\n')) != std::string::npos;) {
+        const std::string line = pending.substr(0, end);
+        pending.erase(0, end + 1);
+        const std::string reply = answerDashboardCommand(*arm_, line, options_.protectiveStopUnlockDelaySeconds);
+        {
+          std::lock_guard<std::mutex> lock(mutex_);
+          ++stats_.dashboardCommands;
+        }
+        say("dashboard: '" + line + "' -> '" + reply + "'");
+        c->socket.sendAll(reply + "\n");
+        if (reply == "Disconnected") c->open = false;
+      }
+      if (pending.size() > 4096) pending.clear();  // no line that long is a command
+    }
+  } catch (const std::exception& e) {
+    say(std::string("Dashboard connection ended: ") + e.what());
   }
   c->open = false;
   c->socket.close();

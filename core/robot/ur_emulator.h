@@ -1,6 +1,7 @@
 #pragma once
-// A UR controller emulator on loopback: RTDE (protocol v2) on one port and
-// URScript (speedl/stopl lines) on another, backed by SimulatedUr5 stepped in
+// A UR controller emulator on loopback: RTDE (protocol v2) on one port,
+// URScript (speedl/stopl lines) on another and the Dashboard server (power,
+// brakes, protective-stop recovery) on a third, backed by SimulatedUr5 stepped in
 // real time. One reply per request, as the real controller; data packages
 // at the client's requested frequency (up to 500 Hz). Faults by options:
 // dropped connections, a protective stop, reply delays, stale data, input
@@ -28,7 +29,8 @@ class TcpSocket;
 
 struct UrEmulatorOptions {
   std::string host = "127.0.0.1";
-  int rtdePort = 30004, scriptPort = 30002;
+  int rtdePort = 30004, scriptPort = 30002, dashboardPort = 29999;
+  double protectiveStopUnlockDelaySeconds = 5.0;  // the Dashboard's "unlock protective stop" waits this long
   SimulatedUr5Options arm;
   double maxFrequency = 500.0;
   // Faults; a negative time means never. Times count from the emulator's start.
@@ -41,7 +43,8 @@ struct UrEmulatorOptions {
 };
 
 struct UrEmulatorStats {
-  int rtdeConnections = 0, scriptConnections = 0;
+  int rtdeConnections = 0, scriptConnections = 0, dashboardConnections = 0;
+  int dashboardCommands = 0;
   int requests = 0, replies = 0;
   long dataPackagesSent = 0;
   int scriptCommands = 0;
@@ -54,6 +57,7 @@ class UrEmulator {
   ~UrEmulator();
   int rtdePort() const;
   int scriptPort() const;
+  int dashboardPort() const;
   SimulatedUr5& arm() { return *arm_; }
   UrEmulatorStats stats() const;
   // Drops every open connection now (as --drop-after does at its time).
@@ -62,16 +66,18 @@ class UrEmulator {
 
  private:
   struct Connection;
-  void acceptLoop(TcpListener& listener, bool rtde);
+  enum class Service { Rtde, Script, Dashboard };
+  void acceptLoop(TcpListener& listener, Service service);
   void serveRtde(std::shared_ptr<Connection> connection);
   void serveScript(std::shared_ptr<Connection> connection);
+  void serveDashboard(std::shared_ptr<Connection> connection);
   void faultLoop();
   void say(const std::string& line);
 
   UrEmulatorOptions options_;
   std::unique_ptr<SimulatedUr5> arm_;
   std::unique_ptr<RealTimeStepper> stepper_;
-  std::unique_ptr<TcpListener> rtdeListener_, scriptListener_;
+  std::unique_ptr<TcpListener> rtdeListener_, scriptListener_, dashboardListener_;
   std::atomic<bool> running_{true};
   mutable std::mutex mutex_;
   std::vector<std::shared_ptr<Connection>> connections_;

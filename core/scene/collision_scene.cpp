@@ -24,6 +24,15 @@ struct TouchCallback : btCollisionWorld::ContactResultCallback {
   }
 };
 
+Pose fromBullet(const btTransform& T) {
+  Pose M = Pose::Identity();
+  const btMatrix3x3& b = T.getBasis();
+  for (int r = 0; r < 3; ++r)
+    for (int c = 0; c < 3; ++c) M.matrix()(r, c) = b[r][c];
+  M.translation() = Eigen::Vector3d(T.getOrigin().x(), T.getOrigin().y(), T.getOrigin().z());
+  return M;
+}
+
 }  // namespace
 
 struct CollisionScene::BulletWorld {
@@ -82,6 +91,33 @@ bool CollisionScene::cameraInCollision() const {
   TouchCallback callback;
   world_->world.contactTest(&world_->camera, callback);
   return callback.touching;
+}
+
+std::vector<CollisionBody> CollisionScene::staticBodies() const {
+  std::vector<CollisionBody> bodies;
+  const btCollisionObjectArray& objects = world_->world.getCollisionObjectArray();
+  for (int i = 0; i < objects.size(); ++i) {
+    const btCollisionObject* o = objects[i];
+    if (!o->isStaticObject()) continue;
+    CollisionBody body;
+    body.oMbody = fromBullet(o->getWorldTransform());
+    if (const auto* plane = dynamic_cast<const btStaticPlaneShape*>(o->getCollisionShape())) {
+      // Bullet's plane is n . x = c: move the frame there and turn its z onto n.
+      const btVector3 n = plane->getPlaneNormal();
+      const Eigen::Vector3d normal(n.x(), n.y(), n.z());
+      body.shape = CollisionBody::Shape::Plane;
+      body.oMbody.translation() += body.oMbody.linear() * (plane->getPlaneConstant() * normal);
+      body.oMbody.linear() = body.oMbody.linear() * Eigen::Quaterniond::FromTwoVectors(Eigen::Vector3d::UnitZ(), normal).toRotationMatrix();
+    } else if (const auto* box = dynamic_cast<const btBoxShape*>(o->getCollisionShape())) {
+      const btVector3 h = box->getHalfExtentsWithMargin();
+      body.shape = CollisionBody::Shape::Box;
+      body.halfExtents = Eigen::Vector3d(h.x(), h.y(), h.z());
+    } else {
+      continue;
+    }
+    bodies.push_back(body);
+  }
+  return bodies;
 }
 
 }  // namespace hyperservo

@@ -12,8 +12,18 @@
 #include "scene/object_model.h"
 
 #include <memory>
+#include <vector>
 
 namespace hyperservo {
+
+// A static body of the collision world, as Bullet holds it (object frame):
+// a plane through oMbody's origin with normal oMbody's z, or a box of
+// halfExtents about oMbody.
+struct CollisionBody {
+  enum class Shape { Plane, Box } shape = Shape::Box;
+  Pose oMbody = Pose::Identity();
+  Eigen::Vector3d halfExtents = Eigen::Vector3d::Zero();
+};
 
 class CollisionScene {
  public:
@@ -29,6 +39,8 @@ class CollisionScene {
   void integrate(const Twist& cameraTwist, double dt);
   // True when the camera body touches the table or the object.
   bool cameraInCollision() const;
+  // The table and the object read back from the Bullet world (what a 3D view draws).
+  std::vector<CollisionBody> staticBodies() const;
 
  private:
   struct BulletWorld;

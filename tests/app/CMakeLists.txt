@@ -31,3 +31,13 @@ target_link_libraries(servo_command_test PRIVATE hyperservo::core GTest::gtest G
 target_compile_definitions(servo_command_test PRIVATE HYPERSERVO_BINARY="$<TARGET_FILE:hyperservo>")
 add_dependencies(servo_command_test hyperservo)
 gtest_discover_tests(servo_command_test DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 180)
+
+# The workbench in a real window on an Xvfb the test starts, driven with XTest.
+find_package(X11 REQUIRED)
+add_executable(gui_window_test gui_window_test.cpp)
+target_link_libraries(gui_window_test PRIVATE hyperservo::core X11::X11 X11::Xtst GTest::gtest GTest::gtest_main)
+target_compile_definitions(gui_window_test PRIVATE HYPERSERVO_BINARY="$<TARGET_FILE:hyperservo>")
+add_dependencies(gui_window_test hyperservo)
+# One process for the suite: its tests are the steps of one session, in order.
+add_test(NAME gui_window_test COMMAND gui_window_test)
+set_tests_properties(gui_window_test PROPERTIES TIMEOUT 400 ENVIRONMENT "DISPLAY=;QT_QPA_PLATFORM=")

@@ -21,7 +21,7 @@ struct Emulator {
   pid_t pid = 0;
   explicit Emulator(const std::string& flags) {
     const std::string command = std::string(HYPERSERVO_BINARY) +
-                                " emulate-ur --rtde-port 0 --script-port 0 --quiet --duration 60 " + flags;
+                                " emulate-ur --rtde-port 0 --script-port 0 --dashboard-port 0 --quiet --duration 60 " + flags;
     pipe = popen(command.c_str(), "r");
     char line[512] = {0};
     if (pipe && std::fgets(line, sizeof line, pipe)) {

@@ -20,6 +20,8 @@ hyperservo_core_test(json_io_test util/json_io_test.cpp)
 hyperservo_core_test(annotations_test data/annotations_test.cpp)
 hyperservo_core_test(project_test data/project_test.cpp)
 hyperservo_core_test(renderer_test render/renderer_test.cpp)
+# It checks which OSMesa context is current on its own thread.
+target_link_libraries(renderer_test PRIVATE PkgConfig::OSMESA)
 hyperservo_core_test(desired_registration_test observe/desired_registration_test.cpp)
 
 # ViSP 3.5's vpServo is an independent implementation of IBVS and PBVS: the
@@ -44,6 +46,7 @@ hyperservo_core_test(ur5_kinematics_test robot/ur5_kinematics_test.cpp)
 hyperservo_core_test(robot_test robot/robot_test.cpp)
 hyperservo_core_test(rtde_protocol_test robot/rtde_protocol_test.cpp ${PROJECT_SOURCE_DIR}/tests/fuzz/rtde_fuzz_target.cpp)
 hyperservo_core_test(ur_driver_test robot/ur_driver_test.cpp)
+hyperservo_core_test(ur_dashboard_test robot/ur_dashboard_test.cpp)
 hyperservo_core_test(servo_loop_test robot/servo_loop_test.cpp)
 hyperservo_core_test(calibration_test robot/calibration_test.cpp)
 target_link_libraries(calibration_test PRIVATE opencv_core opencv_imgproc opencv_imgcodecs)

@@ -1,12 +1,21 @@
 find_package(Qt6 REQUIRED COMPONENTS Test)
 set(CMAKE_AUTOMOC ON)
 
-# One QtTest executable per widget, run offscreen (no display needed).
+# One QtTest executable per widget, run twice: offscreen (no display needed)
+# and on a real X server (Xvfb with the xcb platform: OpenGL widgets, window
+# activation and keyboard focus as on a desktop), which xvfb-run starts.
+find_program(XVFB_RUN xvfb-run REQUIRED)
 function(hyperservo_widget_test name)
+  cmake_parse_arguments(ARG "NO_WINDOW" "" "" ${ARGN})
   add_executable(${name} ${name}.cpp)
   target_link_libraries(${name} PRIVATE hyperservo::widgets Qt6::Test)
   add_test(NAME ${name} COMMAND ${name})
   set_tests_properties(${name} PROPERTIES ENVIRONMENT "QT_QPA_PLATFORM=offscreen;XDG_RUNTIME_DIR=/tmp" TIMEOUT 180)
+  if(ARG_NO_WINDOW)
+    return()
+  endif()
+  add_test(NAME ${name}_xcb COMMAND ${XVFB_RUN} -a -s "-screen 0 1600x1000x24" $<TARGET_FILE:${name}>)
+  set_tests_properties(${name}_xcb PROPERTIES ENVIRONMENT "QT_QPA_PLATFORM=xcb;XDG_RUNTIME_DIR=/tmp" TIMEOUT 240)
 endfunction()
 
 hyperservo_widget_test(keypoint_image_view_test)
@@ -21,6 +30,6 @@ add_dependencies(train_page_test hyperservo)
 
 add_executable(autosave_writer autosave_writer.cpp)
 target_link_libraries(autosave_writer PRIVATE hyperservo::widgets)
-hyperservo_widget_test(autosave_kill_test)
+hyperservo_widget_test(autosave_kill_test NO_WINDOW)
 target_compile_definitions(autosave_kill_test PRIVATE AUTOSAVE_WRITER="$<TARGET_FILE:autosave_writer>")
 add_dependencies(autosave_kill_test autosave_writer)

@@ -49,6 +49,10 @@ void AnnotatePageTest::init() {
   page_->setProject(project_);
   page_->show();
   QVERIFY(QTest::qWaitForWindowExposed(page_.get()));
+  // Keys reach the window that has the keyboard: on a real X server (no window
+  // manager under Xvfb) the test gives it, as a user's click would.
+  page_->activateWindow();
+  QVERIFY(QTest::qWaitForWindowActive(page_.get()));
   page_->showImage(5);  // an unlabelled view
 }
 

@@ -53,7 +53,7 @@ class RobotPageTest : public QObject {
 
   void connectsToAUrByAddressAndReportsALostConnection() {
     UrEmulatorOptions o;
-    o.rtdePort = o.scriptPort = 0;
+    o.rtdePort = o.scriptPort = o.dashboardPort = 0;
     UrEmulator emulator(o);
     RobotPage page;
     page.robotKind()->setCurrentIndex(1);

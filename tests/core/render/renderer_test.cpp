@@ -5,8 +5,11 @@
 
 #include <gtest/gtest.h>
 
+#include <GL/osmesa.h>
+
 #include <cmath>
 #include <iostream>
+#include <thread>
 
 namespace hyperservo {
 namespace {
@@ -91,6 +94,33 @@ TEST(Renderer, LabAndUnseenScenesDiffer) {
     for (const char* labName : {"wood", "grey_laminate", "cutting_mat"}) EXPECT_NE(unseen.description, labName);
     EXPECT_TRUE(lab.description == "wood" || lab.description == "grey_laminate" || lab.description == "cutting_mat");
   }
+}
+
+// Mesa keeps one current context per thread for OSMesa and GLX alike: a
+// renderer that left its context current on the caller's thread would take
+// over the frames of a Qt window drawn on that thread (the workbench's crash).
+TEST(Renderer, LeavesNoContextCurrentOnTheCallersThread) {
+  const ObjectModel tag = ObjectModel::loadByNameOrPath("apriltag");
+  const CameraModel camera = CameraModel::defaultCamera();
+  const EpisodeSpec e = EpisodeSampler(tag, camera, ProtocolConfig::simulation(), 3).episode(0);
+  ASSERT_EQ(OSMesaGetCurrentContext(), nullptr);
+  {
+    Renderer renderer(camera);
+    EXPECT_EQ(OSMesaGetCurrentContext(), nullptr);
+    renderer.setScene(buildScene(tag, {"lab", 1, {}}));
+    const RgbImage image = renderer.render(e.oMc0);
+    EXPECT_EQ(OSMesaGetCurrentContext(), nullptr);
+    EXPECT_TRUE(std::isfinite(renderer.surfaceDepth(camera.cx, camera.cy)));
+    // The next frame from another thread is the one a second renderer draws on this thread.
+    RgbImage fromThread;
+    std::thread([&] { fromThread = renderer.render(e.oMc0); }).join();
+    Renderer twin(camera);
+    twin.setScene(buildScene(tag, {"lab", 1, {}}));
+    EXPECT_EQ(twin.render(e.oMc0).data, image.data);
+    EXPECT_EQ(twin.render(e.oMc0).data, fromThread.data);
+    EXPECT_EQ(OSMesaGetCurrentContext(), nullptr);
+  }
+  EXPECT_EQ(OSMesaGetCurrentContext(), nullptr);
 }
 
 }  // namespace

@@ -31,7 +31,7 @@ struct Rig {
 
   UrEmulatorOptions emulatorOptions() const {
     UrEmulatorOptions o;
-    o.rtdePort = o.scriptPort = 0;
+    o.rtdePort = o.scriptPort = o.dashboardPort = 0;
     o.arm = SimulatedUr5Options::inWorkcell(cell, object);
     return o;
   }

@@ -41,5 +41,16 @@ TEST(Ur5Kinematics, InverseReachesAForwardPose) {
   EXPECT_TRUE(ur5.forward(*solved).isApprox(target, 1e-6));
 }
 
+TEST(Ur5Kinematics, JointFramesEndAtTheFlangeWithLinksOfTheDhLengths) {
+  const Ur5Kinematics ur5;
+  const Joints q = Ur5Kinematics::lookingDown();
+  const std::array<Pose, 7> frames = ur5.jointFrames(q);
+  EXPECT_TRUE(frames[0].isApprox(Pose::Identity()));
+  EXPECT_TRUE(frames[6].isApprox(ur5.forward(q), 1e-12));
+  // Shoulder to elbow and elbow to wrist are the UR5's upper arm and forearm.
+  EXPECT_NEAR((frames[2].translation() - frames[1].translation()).norm(), 0.425, 1e-9);
+  EXPECT_NEAR((frames[3].translation() - frames[2].translation()).norm(), 0.39225, 1e-9);
+}
+
 }  // namespace
 }  // namespace hyperservo

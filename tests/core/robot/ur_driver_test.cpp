@@ -17,6 +17,7 @@ UrEmulatorOptions loopback() {
   UrEmulatorOptions o;
   o.rtdePort = 0;  // any free port
   o.scriptPort = 0;
+  o.dashboardPort = 0;
   return o;
 }
 

@@ -55,5 +55,26 @@ TEST(CollisionScene, IntegrateAppliesTheBodyTwistExponential) {
   EXPECT_EQ(steps, 6);
 }
 
+TEST(CollisionScene, StaticBodiesAreTheTablePlaneAndTheObjectBox) {
+  const ObjectModel object = ObjectModel::loadByNameOrPath("apriltag");
+  const CollisionScene scene(object);
+  const std::vector<CollisionBody> bodies = scene.staticBodies();
+  ASSERT_EQ(bodies.size(), 2u);  // the camera is kinematic, not static
+  int planes = 0, boxes = 0;
+  for (const CollisionBody& b : bodies) {
+    if (b.shape == CollisionBody::Shape::Plane) {
+      ++planes;
+      EXPECT_NEAR(b.oMbody.translation().z(), 0.0, 1e-12);
+      EXPECT_TRUE(b.oMbody.linear().col(2).isApprox(Eigen::Vector3d::UnitZ(), 1e-12));
+    } else {
+      ++boxes;
+      EXPECT_TRUE(b.oMbody.translation().isApprox(0.5 * (object.collisionMin + object.collisionMax), 1e-6));
+      EXPECT_TRUE(b.halfExtents.isApprox(0.5 * (object.collisionMax - object.collisionMin), 1e-6));
+    }
+  }
+  EXPECT_EQ(planes, 1);
+  EXPECT_EQ(boxes, 1);
+}
+
 }  // namespace
 }  // namespace hyperservo

@@ -218,7 +218,7 @@ TEST(EndToEnd, CollectsThroughTheServoLoopOnTheEmulatedUr) {
   // UR emulator over TCP (10 Hz, real time), the camera rendered at its pose.
   const Fixture f("e2e_robot");
   UrEmulatorOptions e;
-  e.rtdePort = e.scriptPort = 0;
+  e.rtdePort = e.scriptPort = e.dashboardPort = 0;
   const Workcell cell = Workcell::standard();
   e.arm = SimulatedUr5Options::inWorkcell(cell, f.object);
   UrEmulator emulator(e);
