@@ -20,6 +20,7 @@ namespace hyperservo {
 NewProjectDialog::NewProjectDialog(QWidget* parent) : QDialog(parent) {
   setWindowTitle(tr("New project"));
   folder_ = new QLineEdit(this);
+  folder_->setObjectName("newProjectFolder");
   auto* browseFolder = new QPushButton(tr("…"), this);
   builtIn_ = new QComboBox(this);
   for (const std::string& name : ObjectModel::builtInNames()) builtIn_->addItem(QString::fromStdString(name));

@@ -333,8 +333,8 @@ void RobotPage::refreshChoices() {
   observer_->addItem(tr("ground truth (simulated camera only)"), "gt");
   if (project_.object.appearance.value("type", "") == "apriltag") observer_->addItem(tr("AprilTag detector"), "apriltag");
   if (!project_.observerModel.empty()) observer_->addItem(tr("neural (the project's observer)"), "neural");
-  // The most capable image observer the project has.
-  observer_->setCurrentIndex(observer_->count() - 1);
+  // The project's own observer when it has one, else the truth of the simulated camera.
+  observer_->setCurrentIndex(std::max(0, observer_->findData("neural")));
   target_->setCurrentIndex(desiredImage_ ? 1 : 0);
   register_->setEnabled(target_->currentData().toString() == "captured" && observer_->currentData().toString() != "gt");
 }

@@ -66,6 +66,7 @@ class SceneView3D : public QWidget {
   // The arm to draw (nullopt: none). The view zooms out to show it whole the first time one is set.
   void setArm(const std::optional<SceneArm>& arm);
   bool showsArm() const { return arm_.has_value(); }
+  const std::optional<SceneArm>& arm() const { return arm_; }
   const std::vector<CollisionBody>& collisionBodies() const { return bodies_; }
   // Frames drawn on screen, and their rate over the last second (frames per second).
   long framesDrawn() const { return framesDrawn_; }

@@ -38,6 +38,7 @@
 
 // Last: Xlib's macros (None, Bool, Status) would break the headers above.
 #include <X11/Xlib.h>
+#include <X11/XKBlib.h>
 #include <X11/Xutil.h>
 #include <X11/extensions/XTest.h>
 #include <X11/keysym.h>
@@ -107,12 +108,16 @@ struct Session {
     }
   }
 
-  void launch() {
+  void launch(const std::vector<std::string>& guiArgs = {"--sample"}) {
     fs::create_directories(root / "home");
     fs::create_directories(root / "runtime");
     ::chmod((root / "runtime").c_str(), 0700);
+    fs::remove(mapFile());
+    appEnded = quitRequested = false;
     launched = Clock::now();
-    app = spawn({HYPERSERVO_BINARY, "gui", "--sample"},
+    std::vector<std::string> argv = {HYPERSERVO_BINARY, "gui"};
+    argv.insert(argv.end(), guiArgs.begin(), guiArgs.end());
+    app = spawn(argv,
                 {{"DISPLAY", ":" + std::to_string(display)}, {"QT_QPA_PLATFORM", "xcb"}, {"HOME", (root / "home").string()},
                  {"XDG_CONFIG_HOME", (root / "home" / ".config").string()}, {"XDG_RUNTIME_DIR", (root / "runtime").string()},
                  {"HYPERSERVO_UI_MAP", mapFile().string()}},
@@ -186,8 +191,17 @@ struct Session {
     XFlush(x);
     pause(0.08);
   }
+  // Types text as key strokes, with Shift where the character needs it (_ on the - key).
   void type(const std::string& text) {
-    for (char c : text) key(XStringToKeysym(std::string(1, c).c_str()));
+    static const std::map<char, KeySym> punctuation = {{'/', XK_slash}, {'_', XK_underscore}, {'.', XK_period},
+                                                       {'-', XK_minus}, {' ', XK_space}};
+    for (char c : text) {
+      const auto p = punctuation.find(c);
+      const KeySym sym = p != punctuation.end() ? p->second : XStringToKeysym(std::string(1, c).c_str());
+      const KeyCode code = XKeysymToKeycode(x, sym);
+      const bool shifted = XkbKeycodeToKeysym(x, code, 0, 0) != sym;
+      key(sym, shifted ? XK_Shift_L : NoSymbol);
+    }
   }
   // Replaces a spin box's value as a user does: click it, select all, type.
   bool setField(const std::string& name, const std::string& value) {
@@ -292,7 +306,8 @@ class RealWindow : public ::testing::Test {
   }
   void SetUp() override {
     ASSERT_NE(session->x, nullptr) << "no Xvfb display could be started";
-    ASSERT_TRUE(session->alive()) << "the workbench died:\n" << session->logTail();
+    // After the Ctrl+Q step the next step launches the workbench again itself.
+    if (!session->quitRequested) ASSERT_TRUE(session->alive()) << "the workbench died:\n" << session->logTail();
   }
   void TearDown() override {
     if (!session->quitRequested) EXPECT_TRUE(session->alive()) << "the workbench died:\n" << session->logTail();
@@ -311,7 +326,7 @@ TEST_F(RealWindow, OpensTheSampleProjectAndDrawsItsFirstFrame) {
       << session->logTail();
   const double wall = std::chrono::duration<double, std::milli>(Clock::now() - session->launched).count();
   std::cout << "[ measure  ] launch to first drawn frame: " << session->map["first_paint_ms"].get<double>()
-            << " ms in the app, " << wall << " ms seen from outside (map written every 200 ms)\n";
+            << " ms in the app, " << wall << " ms from exec, seen from outside\n";
   EXPECT_EQ(session->map["project"], session->sampleProject().string());
   session->focusWindow();
 }
@@ -437,6 +452,36 @@ TEST_F(RealWindow, EveryPageAgainThenQuitsCleanly) {
   ASSERT_FALSE(session->alive()) << "Ctrl+Q did not close the workbench";
   EXPECT_TRUE(WIFEXITED(session->appStatus)) << "ended by signal " << WTERMSIG(session->appStatus) << "\n" << session->logTail();
   if (WIFEXITED(session->appStatus)) EXPECT_EQ(WEXITSTATUS(session->appStatus), 0);
+}
+
+// `hyperservo gui` with no project: the start view, then File → New as a newcomer does.
+TEST_F(RealWindow, WithoutAProjectTheStartViewAndFileNewLeadToEveryPage) {
+  session->launch({});
+  ASSERT_TRUE(session->waitFor([](const json& m) { return m["first_paint_ms"].get<double>() > 0; }, 60)) << session->logTail();
+  EXPECT_EQ(session->map["page"], "start");
+  EXPECT_GT(Session::drawnShare(session->grab(session->windowRect())), 0.05) << "the start view looks blank";
+  ASSERT_TRUE(session->map["buttons"].contains("window/Open the sample project (AprilTag)"));
+  ASSERT_TRUE(session->clickNamed("widgets", "startNew"));
+  ASSERT_TRUE(session->waitFor([](const json& m) { return m["widgets"].contains("newProjectFolder"); }, 10));
+  const fs::path folder = session->root / "home" / "my_tag_project";
+  ASSERT_TRUE(session->clickNamed("widgets", "newProjectFolder"));
+  session->key(XK_a, XK_Control_L);
+  session->type(folder.string());
+  session->key(XK_Return);
+  ASSERT_TRUE(session->waitFor([](const json& m) { return m["page"] != "start"; }, 15)) << session->logTail();
+  EXPECT_TRUE(fs::exists(folder / "project.json"));
+  EXPECT_EQ(session->map["project"], folder.string());
+  for (const char* page : {"annotate", "servo", "train", "robot"}) {
+    ASSERT_TRUE(session->clickNamed("tabs", page));
+    expectPageDrawn(page);
+  }
+  session->focusWindow();
+  session->quitRequested = true;
+  session->key(XK_q, XK_Control_L);
+  const auto end = Clock::now() + std::chrono::seconds(20);
+  while (session->alive() && Clock::now() < end) session->pause(0.1);
+  ASSERT_FALSE(session->alive());
+  EXPECT_TRUE(WIFEXITED(session->appStatus) && WEXITSTATUS(session->appStatus) == 0) << session->logTail();
 }
 
 }  // namespace

@@ -19,11 +19,13 @@ function(hyperservo_widget_test name)
 endfunction()
 
 hyperservo_widget_test(keypoint_image_view_test)
+hyperservo_widget_test(main_window_test)
 hyperservo_widget_test(annotate_page_test)
 target_compile_definitions(annotate_page_test PRIVATE HYPERSERVO_RESOURCES="${PROJECT_SOURCE_DIR}/resources")
 hyperservo_widget_test(servo_page_test)
 hyperservo_widget_test(train_page_test)
 hyperservo_widget_test(robot_page_test)
+target_compile_definitions(robot_page_test PRIVATE HYPERSERVO_RESOURCES="${PROJECT_SOURCE_DIR}/resources")
 target_compile_definitions(train_page_test PRIVATE HYPERSERVO_BINARY="$<TARGET_FILE:hyperservo>"
   HYPERSERVO_RESOURCES="${PROJECT_SOURCE_DIR}/resources")
 add_dependencies(train_page_test hyperservo)

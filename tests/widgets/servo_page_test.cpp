@@ -23,6 +23,7 @@ class ServoPageTest : public QObject {
   void badModelFileIsReportedNotFatal();
   void detectedCornersOnRenderedImagesDriveTheController();
   void registrationIsOfferedWithImageObserversOnly();
+  void theUr5CarriesTheCameraWhenShown();
 };
 
 // Every action that changes the episode clears the runs first, so runs that
@@ -155,6 +156,23 @@ void ServoPageTest::registrationIsOfferedWithImageObserversOnly() {
   WAIT_FOR_RUN(page);
   QVERIFY2(page.runs()[0].error.empty(), page.runs()[0].error.c_str());
   QVERIFY(page.runs()[0].result.success);
+}
+
+void ServoPageTest::theUr5CarriesTheCameraWhenShown() {
+  QTemporaryDir dir;
+  ServoPage page;
+  page.setProject(createSampleProject(dir.filePath("p")));
+  WAIT_FOR_RUN(page);
+  QVERIFY(!page.sceneView()->showsArm());
+  page.setShowArm(true);
+  const int mid = page.frameCount() / 2;
+  page.seek(mid);
+  QVERIFY(page.sceneView()->showsArm());
+  // The arm's joints put its camera where the episode's camera is at that step.
+  const Pose& oMc = page.runs()[0].result.trajectory[mid].oMc;
+  QVERIFY(page.sceneView()->arm()->oMc.isApprox(oMc, 1e-5));
+  page.setShowArm(false);
+  QVERIFY(!page.sceneView()->showsArm());
 }
 
 QTEST_MAIN(ServoPageTest)
