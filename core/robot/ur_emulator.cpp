@@ -302,69 +302,66 @@ void UrEmulator::serveRtde(std::shared_ptr<Connection> c) {
   for (const std::string& n : inputsTaken) inputsHeld_.erase(n);
 }
 
-void UrEmulator::serveScript(std::shared_ptr<Connection> c) {
+void UrEmulator::serveLines(Connection& c, const std::string& service, const std::function<void(const std::string&)>& onLine) {
   std::string pending;
   std::uint8_t buffer[4096];
   try {
-    while (running_ && c->open) {
-      const std::size_t n = c->socket.receiveSome(buffer, sizeof buffer, 0.05);
+    while (running_ && c.open) {
+      const std::size_t n = c.socket.receiveSome(buffer, sizeof buffer, 0.05);
       pending.append(reinterpret_cast<const char*>(buffer), n);
-      for (std::size_t end; (end = pending.find('\n')) != std::string::npos;) {
+      for (std::size_t end; c.open && (end = pending.find('\n')) != std::string::npos;) {
         const std::string line = pending.substr(0, end);
         pending.erase(0, end + 1);
-        try {
-          const std::optional<urscript::Command> command = urscript::parseLine(line);
-          if (!command) continue;
-          {
-            std::lock_guard<std::mutex> lock(mutex_);
-            ++stats_.scriptCommands;
-          }
-          if (command->kind == urscript::Command::Kind::Speedl) {
-            arm_->speedl(command->twist, command->acceleration, command->angularAcceleration, command->duration);
-          } else {
-            arm_->stopl(command->acceleration);
-          }
-        } catch (const std::invalid_argument& e) {
-          say(std::string("URScript error: ") + e.what());
-          arm_->stopl(2.0);  // the controller aborts a faulty program: the arm stops
-        }
+        onLine(line);
       }
-      if (pending.size() > 65536) pending.clear();
+      if (pending.size() > 65536) pending.clear();  // no line that long is a command
     }
   } catch (const std::exception& e) {
-    say(std::string("URScript connection ended: ") + e.what());
+    say(service + " connection ended: " + e.what());
   }
-  c->open = false;
-  c->socket.close();
+  c.open = false;
+  c.socket.close();
+}
+
+void UrEmulator::serveScript(std::shared_ptr<Connection> c) {
+  serveLines(*c, "URScript", [this](const std::string& line) {
+    try {
+      const std::optional<urscript::Command> command = urscript::parseLine(line);
+      if (!command) return;
+      {
+        std::lock_guard<std::mutex> lock(mutex_);
+        ++stats_.scriptCommands;
+      }
+      if (command->kind == urscript::Command::Kind::Speedl) {
+        arm_->speedl(command->twist, command->acceleration, command->angularAcceleration, command->duration);
+      } else {
+        arm_->stopl(command->acceleration);
+      }
+    } catch (const std::invalid_argument& e) {
+      say(std::string("URScript error: ") + e.what());
+      arm_->stopl(2.0);  // the controller aborts a faulty program: the arm stops
+    }
+  });
 }
 
 void UrEmulator::serveDashboard(std::shared_ptr<Connection> c) {
-  std::string pending;
-  std::uint8_t buffer[1024];
   try {
     c->socket.sendAll(std::string(kDashboardGreeting) + "\n");
-    while (running_ && c->open) {
-      const std::size_t n = c->socket.receiveSome(buffer, sizeof buffer, 0.05);
-      pending.append(reinterpret_cast<const char*>(buffer), n);
-      for (std::size_t end; (end = pending.find('\n')) != std::string::npos;) {
-        const std::string line = pending.substr(0, end);
-        pending.erase(0, end + 1);
-        const std::string reply = answerDashboardCommand(*arm_, line, options_.protectiveStopUnlockDelaySeconds);
-        {
-          std::lock_guard<std::mutex> lock(mutex_);
-          ++stats_.dashboardCommands;
-        }
-        say("dashboard: '" + line + "' -> '" + reply + "'");
-        c->socket.sendAll(reply + "\n");
-        if (reply == "Disconnected") c->open = false;
-      }
-      if (pending.size() > 4096) pending.clear();  // no line that long is a command
-    }
   } catch (const std::exception& e) {
     say(std::string("Dashboard connection ended: ") + e.what());
+    c->open = false;
+    return;
   }
-  c->open = false;
-  c->socket.close();
+  serveLines(*c, "Dashboard", [this, c](const std::string& line) {
+    const std::string reply = answerDashboardCommand(*arm_, line, options_.protectiveStopUnlockDelaySeconds);
+    {
+      std::lock_guard<std::mutex> lock(mutex_);
+      ++stats_.dashboardCommands;
+    }
+    say("dashboard: '" + line + "' -> '" + reply + "'");
+    c->socket.sendAll(reply + "\n");  // a failed send ends the connection in serveLines
+    if (reply == "Disconnected") c->open = false;
+  });
 }
 
 }  // namespace hyperservo

@@ -71,6 +71,8 @@ class UrEmulator {
   void serveRtde(std::shared_ptr<Connection> connection);
   void serveScript(std::shared_ptr<Connection> connection);
   void serveDashboard(std::shared_ptr<Connection> connection);
+  // Reads lines until the connection or the emulator ends; closes the connection.
+  void serveLines(Connection& connection, const std::string& service, const std::function<void(const std::string&)>& onLine);
   void faultLoop();
   void say(const std::string& line);
 

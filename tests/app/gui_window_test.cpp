@@ -312,6 +312,17 @@ class RealWindow : public ::testing::Test {
   void TearDown() override {
     if (!session->quitRequested) EXPECT_TRUE(session->alive()) << "the workbench died:\n" << session->logTail();
   }
+  // Ctrl+Q as a user presses it: the workbench ends by itself, with exit status 0.
+  void quitWithCtrlQ() {
+    session->focusWindow();
+    session->quitRequested = true;
+    session->key(XK_q, XK_Control_L);
+    const auto end = Clock::now() + std::chrono::seconds(20);
+    while (session->alive() && Clock::now() < end) session->pause(0.1);
+    ASSERT_FALSE(session->alive()) << "Ctrl+Q did not close the workbench";
+    EXPECT_TRUE(WIFEXITED(session->appStatus)) << "ended by signal " << WTERMSIG(session->appStatus) << "\n" << session->logTail();
+    if (WIFEXITED(session->appStatus)) EXPECT_EQ(WEXITSTATUS(session->appStatus), 0);
+  }
   // The page is up and draws something over most of the window.
   void expectPageDrawn(const std::string& page) {
     ASSERT_TRUE(session->waitFor([&](const json& m) { return m["page"] == page; }, 10)) << page << " never came up";
@@ -369,14 +380,13 @@ TEST_F(RealWindow, ServoPagePlaysAnEpisodeInTheOpenGlView) {
   EXPECT_TRUE(session->map["servo"]["scene"]["opengl"].get<bool>()) << "the 3D view fell back to software on a real display";
   const double framesBefore = session->map["servo"]["scene"]["frames"];
   ASSERT_TRUE(session->clickNamed("widgets", "servoRun"));
-  ASSERT_TRUE(session->waitFor([](const json& m) { return m["servo"]["frame"].get<int>() >= 20; }, 20));
-  session->pause(2.0);
-  ASSERT_TRUE(session->waitFor([](const json&) { return true; }, 1));
+  // Past the 60 steps after which the old renderer corrupted Qt's glyphs and crashed.
+  ASSERT_TRUE(session->waitFor([](const json& m) { return m["servo"]["frame"].get<int>() >= 80; }, 30));
   const json scene = session->map["servo"]["scene"];
   std::cout << "[ measure  ] Servo page 3D view at 1x: " << scene["fps"].get<double>() << " frames/s, "
             << scene["frames"].get<double>() - framesBefore << " frames drawn, at step " << session->map["servo"]["frame"]
             << " of " << session->map["servo"]["frames"] << "\n";
-  EXPECT_GT(scene["frames"].get<double>(), framesBefore + 20);
+  EXPECT_GT(scene["frames"].get<double>(), framesBefore + 60);
   EXPECT_GT(scene["fps"].get<double>(), 5.0);  // 10 steps a second at 1x
   const double share = Session::drawnShare(session->grab(session->map["widgets"]["servoScene"]));
   EXPECT_GT(share, 0.3) << "the 3D view looks blank";
@@ -444,14 +454,7 @@ TEST_F(RealWindow, EveryPageAgainThenQuitsCleanly) {
     ASSERT_TRUE(session->clickNamed("tabs", page));
     expectPageDrawn(page);
   }
-  session->focusWindow();
-  session->quitRequested = true;
-  session->key(XK_q, XK_Control_L);
-  const auto end = Clock::now() + std::chrono::seconds(20);
-  while (session->alive() && Clock::now() < end) session->pause(0.1);
-  ASSERT_FALSE(session->alive()) << "Ctrl+Q did not close the workbench";
-  EXPECT_TRUE(WIFEXITED(session->appStatus)) << "ended by signal " << WTERMSIG(session->appStatus) << "\n" << session->logTail();
-  if (WIFEXITED(session->appStatus)) EXPECT_EQ(WEXITSTATUS(session->appStatus), 0);
+  quitWithCtrlQ();
 }
 
 // `hyperservo gui` with no project: the start view, then File → New as a newcomer does.
@@ -475,13 +478,7 @@ TEST_F(RealWindow, WithoutAProjectTheStartViewAndFileNewLeadToEveryPage) {
     ASSERT_TRUE(session->clickNamed("tabs", page));
     expectPageDrawn(page);
   }
-  session->focusWindow();
-  session->quitRequested = true;
-  session->key(XK_q, XK_Control_L);
-  const auto end = Clock::now() + std::chrono::seconds(20);
-  while (session->alive() && Clock::now() < end) session->pause(0.1);
-  ASSERT_FALSE(session->alive());
-  EXPECT_TRUE(WIFEXITED(session->appStatus) && WEXITSTATUS(session->appStatus) == 0) << session->logTail();
+  quitWithCtrlQ();
 }
 
 }  // namespace
