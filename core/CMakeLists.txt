@@ -43,6 +43,7 @@ add_library(hyperservo_core
   robot/ur5_kinematics.cpp
   robot/simulated_ur5.cpp
   robot/sim_robot.cpp
+  robot/ur5_carrier.cpp
   robot/rtde_protocol.cpp
   robot/tcp_socket.cpp
   robot/ur_script.cpp

@@ -5,6 +5,7 @@
 #include "eval/episode_sampler.h"
 #include "keypoint_image_view.h"
 #include "nn/neural_controller.h"
+#include "robot/ur5_carrier.h"
 #include "scene_view_3d.h"
 #include "time_series_chart.h"
 
@@ -93,15 +94,13 @@ ServoPage::ServoPage(QWidget* parent) : QWidget(parent) {
   form->addRow(tr("Camera image"), sceneStyle_);
   form->addRow(tr("Observer"), observer_);
   form->addRow(QString(), registerToDesired_);
-  showArm_ = new QCheckBox(tr("Show the UR5 carrying the camera"), this);
-  showArm_->setObjectName("servoShowArm");
-  showArm_->setToolTip(tr("The arm's joints are found by inverse kinematics for each step's camera pose, in the work cell "
-                          "of the Robot page (object 0.45 m in front of the base)"));
-  form->addRow(QString(), showArm_);
-  connect(showArm_, &QCheckBox::toggled, this, [this] {
-    solveArm();
-    showFrame(frame_);
-  });
+  carrier_ = new QComboBox(this);
+  carrier_->setObjectName("servoCarrier");
+  carrier_->addItem(tr("free camera (the paper's protocol)"), "free");
+  carrier_->addItem(tr("simulated UR5"), "ur5");
+  carrier_->setToolTip(tr("On the UR5 each step's camera twist is a speedl of the flange: the arm's joint limits, "
+                          "accelerations and protective stops decide where the camera goes"));
+  form->addRow(tr("Camera on"), carrier_);
   form->addRow(tr("Episode seed"), seed_);
   form->addRow(tr("Episode"), index_);
   auto* controls = new QGridLayout;
@@ -191,6 +190,7 @@ ServoPage::ServoPage(QWidget* parent) : QWidget(parent) {
     rerun();
   });
   connect(registerToDesired_, &QCheckBox::toggled, this, rerun);
+  connect(carrier_, &QComboBox::currentIndexChanged, this, rerun);
   connect(sceneStyle_, &QComboBox::currentIndexChanged, this, [this, rerun] {
     // An image observer needs rendered images.
     if (sceneStyle_->currentData().toString() == "none" && observer_->currentData().toString() != "gt") {
@@ -352,6 +352,7 @@ void ServoPage::runEpisode() {
   options.sceneStyle = style == "none" ? "lab" : style.toStdString();
   options.sceneSeed = sceneSeed();
   options.registerToDesired = options.observer != "gt" && registerToDesired_->isChecked();
+  if (carrier_->currentData().toString() == "ur5") options.carrier = simulatedUr5Carrier(project_.object, Workcell::standard());
   if (renderer_ && style != "none") renderer_->setScene(buildScene(project_.object, {options.sceneStyle, options.sceneSeed, {}}));
   watcher_->setFuture(QtConcurrent::run([object = project_.object, camera = project_.camera, spec,
                                          controllers = choices(), options] {
@@ -359,25 +360,13 @@ void ServoPage::runEpisode() {
   }));
 }
 
-void ServoPage::setShowArm(bool show) { showArm_->setChecked(show); }
-
-void ServoPage::solveArm() {
-  armJoints_.clear();
-  if (!showArm_->isChecked() || runs_.empty()) return;
-  // Each step from the last step's joints, so the arm moves without flipping its elbow or wrist.
-  const Ur5Kinematics ur5;
-  const Workcell cell = Workcell::standard();
-  Joints seed = Ur5Kinematics::lookingDown();
-  for (const StepRecord& step : runs_[0].result.trajectory) {
-    std::optional<Joints> q = ur5.inverse(cell.flangeFor(step.oMc), seed);
-    if (q) seed = *q;
-    armJoints_.push_back(q);
-  }
+void ServoPage::setCameraCarrier(const QString& carrier) {
+  const int index = carrier_->findData(carrier);
+  if (index >= 0) carrier_->setCurrentIndex(index);  // reruns through the combo's signal
 }
 
 void ServoPage::episodeDone() {
   runs_ = watcher_->result();
-  solveArm();
   QStringList lines;
   for (std::size_t i = 0; i < runs_.size(); ++i) {
     const ComparedRun& r = runs_[i];
@@ -441,8 +430,8 @@ void ServoPage::showFrame(int frame) {
     const int last = std::min<int>(frame_, static_cast<int>(steps.size()) - 1);
     for (int k = 0; k <= last; ++k) image_->showStep(steps[k]);
     scene_->setCurrentPose(steps[last].oMc);
-    const bool armAtStep = last < static_cast<int>(armJoints_.size()) && armJoints_[last];
-    scene_->setArm(armAtStep ? std::optional<SceneArm>(armInObject(*armJoints_[last], Workcell::standard())) : std::nullopt);
+    const Eigen::VectorXd& q = steps[last].robotJoints;
+    scene_->setArm(q.size() == 6 ? std::optional<SceneArm>(armInObject(q, Workcell::standard())) : std::nullopt);
     // The camera's rendered image at this step (the renderer is our camera).
     if (renderer_ && sceneStyle_->currentData().toString() != "none") {
       const RgbImage frame = renderer_->render(steps[last].oMc);

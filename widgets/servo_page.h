@@ -11,7 +11,6 @@
 #include "data/project.h"
 #include "eval/episode_comparison.h"
 #include "render/renderer.h"
-#include "robot/ur5_kinematics.h"
 
 #include <QFutureWatcher>
 #include <QWidget>
@@ -68,10 +67,9 @@ class ServoPage : public QWidget {
   const std::vector<ComparedRun>& runs() const { return runs_; }
   TimeSeriesChart* errorChart() const { return errorChart_; }
   SceneView3D* sceneView() const { return scene_; }
-  // The UR5 carrying the camera in the 3D view, its joints found by inverse
-  // kinematics for each step's camera pose (the episode itself runs in the
-  // protocol's free-camera simulation).
-  void setShowArm(bool show);
+  // "free": the protocol's free camera; "ur5": the simulated UR5 carries the
+  // camera (its joint limits, accelerations and protective stops), drawn in 3D.
+  void setCameraCarrier(const QString& carrier);
 
  Q_SIGNALS:
   void finished();
@@ -84,7 +82,6 @@ class ServoPage : public QWidget {
   void showFrame(int frame);
   void episodeDone();
   void refreshControllerBox();
-  void solveArm();
 
   Project project_;
   bool hasProject_ = false;
@@ -105,8 +102,7 @@ class ServoPage : public QWidget {
   QLineEdit* model_ = nullptr;
   QComboBox* observer_ = nullptr;
   QCheckBox* registerToDesired_ = nullptr;
-  QCheckBox* showArm_ = nullptr;
-  std::vector<std::optional<Joints>> armJoints_;  // per step of the main run; nullopt where out of reach
+  QComboBox* carrier_ = nullptr;
   QComboBox* sceneStyle_ = nullptr;
   std::unique_ptr<Renderer> renderer_;  // the camera image of the shown step
   QSpinBox* seed_ = nullptr;

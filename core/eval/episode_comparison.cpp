@@ -19,6 +19,7 @@ std::vector<ComparedRun> runSideBySide(const ObjectModel& object, const CameraMo
   EpisodeOptions options;
   options.noisePx = side.noisePx;
   options.recordTrajectory = true;
+  options.carrier = side.carrier;
   std::unique_ptr<Renderer> renderer;
   std::unique_ptr<Observer> observer;
   std::unique_ptr<DesiredImageRegistration> registration;

@@ -37,6 +37,7 @@ struct SideBySideOptions {
   std::string sceneStyle = "lab";
   std::uint64_t sceneSeed = 0;
   bool registerToDesired = false;  // frames registered against the desired image (DesiredImageRegistration)
+  std::optional<CameraCarrier> carrier;  // a robot carrying the camera; unset: the protocol's free camera
 };
 
 std::vector<ComparedRun> runSideBySide(const ObjectModel& object, const CameraModel& camera,

@@ -82,6 +82,12 @@ EpisodeResult EpisodeRunner::run(const EpisodeSpec& spec, Controller& controller
   int lost = 0;
   int step = 0;
   std::optional<EpisodeReason> stopReason;  // set by the physical checks after a move
+  Eigen::VectorXd joints;
+  if (options.carrier) {
+    const std::optional<Pose> reached = options.carrier->start(spec.oMc0, joints);
+    if (reached) scene.setCameraPose(*reached);
+    else stopReason = EpisodeReason::OutOfWorkspace;
+  }
   for (;;) {
     const Pose& oMc = scene.cameraPose();
     const Projection current = projectPoints(camera_, oMc, points_);
@@ -108,6 +114,7 @@ EpisodeResult EpisodeRunner::run(const EpisodeSpec& spec, Controller& controller
       record.sStarObserved = desiredObservation.sStar;
       record.Z = current.depths;
       record.ZStar = desired.depths;
+      record.robotJoints = joints;
     }
     if (stopReason) {
       if (options.recordTrajectory) result.trajectory.push_back(record);
@@ -140,8 +147,18 @@ EpisodeResult EpisodeRunner::run(const EpisodeSpec& spec, Controller& controller
       result.trajectory.push_back(record);
     }
 
-    scene.integrate(v, protocol_.stepSeconds);
     ++step;
+    if (options.carrier) {
+      bool collided = false;
+      const std::optional<Pose> moved = options.carrier->move(v, protocol_.stepSeconds, joints, collided);
+      if (!moved) {
+        stopReason = collided ? EpisodeReason::Collision : EpisodeReason::OutOfWorkspace;
+        continue;  // the robot stopped where it was
+      }
+      scene.setCameraPose(*moved);
+    } else {
+      scene.integrate(v, protocol_.stepSeconds);
+    }
     if (!protocol_.insideWorkspace(scene.cameraPose().translation())) {
       stopReason = EpisodeReason::OutOfWorkspace;
     } else if (scene.cameraInCollision()) {

@@ -29,6 +29,7 @@ struct StepRecord {
   Eigen::VectorXd Z, ZStar;                  // depths in the current and desired camera
   Twist v = Twist::Zero();                   // commanded twist after clipping
   bool hasCommand = false;                   // false on the episode's last state
+  Eigen::VectorXd robotJoints;               // the carrying robot's joints (rad), when a robot carries the camera
 };
 
 struct EpisodeResult {
@@ -52,6 +53,18 @@ struct EpisodeResult {
 using KeypointSource =
     std::function<std::optional<Eigen::VectorXd>(const Pose& oMc, const std::optional<Eigen::VectorXd>& previous)>;
 
+// A robot carrying the camera, in place of the protocol's free camera
+// (oMc <- oMc exp(dt v)): `start` puts the camera at the episode's first pose
+// and says where it got (within its inverse kinematics' tolerance), `move`
+// applies one step's camera twist and says where the camera went. Both fill
+// the robot's joints, and return nullopt when the robot cannot reach the pose
+// or stopped itself (a protective stop; `collided` when it hit the table or
+// the object).
+struct CameraCarrier {
+  std::function<std::optional<Pose>(const Pose& oMc0, Eigen::VectorXd& joints)> start;
+  std::function<std::optional<Pose>(const Twist& cameraTwist, double dt, Eigen::VectorXd& joints, bool& collided)> move;
+};
+
 struct EpisodeOptions {
   double noisePx = 0.0;  // σ of Gaussian pixel noise on observed keypoints
   bool recordTrajectory = false;
@@ -63,6 +76,9 @@ struct EpisodeOptions {
   // Consecutive frames without the object on which the controller acts on the
   // last observation before the episode fails as observation_lost.
   int lostFramesAllowed = 5;
+  // Unset: the free camera. A robot's stop ends the episode as collision when
+  // it hit the table or object, else as out_of_workspace (out of its reach).
+  std::optional<CameraCarrier> carrier;
 };
 
 // Rotation (θ of dRc, rad) and translation (|dtc|, cm) error of a camera pose

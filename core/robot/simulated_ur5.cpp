@@ -63,7 +63,10 @@ void SimulatedUr5::step(double dt) {
   const Pose bMe = kinematics_.forward(q_);
   if (collisions_) {
     collisions_->setCameraPose(options_.bMo.inverse() * bMe * options_.eMc);
-    if (collisions_->cameraInCollision()) protectiveStopLocked("the camera hit the table or the object");
+    if (collisions_->cameraInCollision()) {
+      protectiveStopLocked("the camera hit the table or the object");
+      stopWasCollision_ = true;
+    }
   } else if ((bMe * options_.eMc).translation().z() < 0.0 || bMe.translation().z() < 0.0) {
     protectiveStopLocked("the tool went below the table");
   }
@@ -115,6 +118,7 @@ void SimulatedUr5::protectiveStopLocked(const std::string& why) {
   lastEvent_ = "protective stop: " + why;
   safetyEventTime_ = time_;
   safetyPopup_ = true;
+  stopWasCollision_ = false;
   haltLocked();
 }
 
@@ -166,6 +170,11 @@ int SimulatedUr5::safetyMode() const {
 double SimulatedUr5::secondsSinceSafetyEvent() const {
   std::lock_guard<std::mutex> lock(mutex_);
   return safetyEventTime_ < 0 ? std::numeric_limits<double>::infinity() : time_ - safetyEventTime_;
+}
+
+bool SimulatedUr5::lastStopWasCollision() const {
+  std::lock_guard<std::mutex> lock(mutex_);
+  return stopWasCollision_;
 }
 
 bool SimulatedUr5::safetyPopupOpen() const {

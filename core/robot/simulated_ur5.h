@@ -68,6 +68,8 @@ class SimulatedUr5 {
   void emergencyStop();
   void unlockProtectiveStop();
   std::string lastSafetyEvent() const;
+  // Whether the last protective stop was the camera hitting the table or the object.
+  bool lastStopWasCollision() const;
   // Power and brakes, as the Dashboard server drives them. Motion commands are
   // ignored unless the robot mode is RUNNING (powered on, brakes released).
   void powerOff();
@@ -100,6 +102,7 @@ class SimulatedUr5 {
   int robotMode_ = static_cast<int>(RobotMode::Running);
   double safetyEventTime_ = -1.0;  // controller time of the last stop, -1 if none
   bool safetyPopup_ = false;
+  bool stopWasCollision_ = false;
   std::string lastEvent_;
 };
 

@@ -377,6 +377,14 @@ TEST_F(RealWindow, ServoPagePlaysAnEpisodeInTheOpenGlView) {
   ASSERT_TRUE(session->clickNamed("tabs", "servo"));
   expectPageDrawn("servo");
   ASSERT_TRUE(session->waitFor([](const json& m) { return m["servo"]["frames"].get<int>() > 1 && !m["servo"]["running"].get<bool>(); }, 60));
+  // "Camera on": the simulated UR5, picked from the combo's list with the keyboard.
+  ASSERT_TRUE(session->clickNamed("widgets", "servoCarrier"));
+  session->pause(0.3);
+  session->key(XK_Down);
+  session->key(XK_Return);
+  ASSERT_TRUE(session->waitFor([](const json& m) { return m["servo"]["running"].get<bool>(); }, 5)) << "the episode did not rerun";
+  ASSERT_TRUE(session->waitFor([](const json& m) { return m["servo"]["frames"].get<int>() > 1 && !m["servo"]["running"].get<bool>(); }, 60));
+  EXPECT_TRUE(session->map["servo"]["scene"]["arm"].get<bool>()) << "the UR5 is not drawn";
   EXPECT_TRUE(session->map["servo"]["scene"]["opengl"].get<bool>()) << "the 3D view fell back to software on a real display";
   const double framesBefore = session->map["servo"]["scene"]["frames"];
   ASSERT_TRUE(session->clickNamed("widgets", "servoRun"));
@@ -461,6 +469,8 @@ TEST_F(RealWindow, EveryPageAgainThenQuitsCleanly) {
 TEST_F(RealWindow, WithoutAProjectTheStartViewAndFileNewLeadToEveryPage) {
   session->launch({});
   ASSERT_TRUE(session->waitFor([](const json& m) { return m["first_paint_ms"].get<double>() > 0; }, 60)) << session->logTail();
+  std::cout << "[ measure  ] `gui` (start view) launch to first drawn frame: "
+            << std::chrono::duration<double, std::milli>(Clock::now() - session->launched).count() << " ms from exec\n";
   EXPECT_EQ(session->map["page"], "start");
   EXPECT_GT(Session::drawnShare(session->grab(session->windowRect())), 0.05) << "the start view looks blank";
   ASSERT_TRUE(session->map["buttons"].contains("window/Open the sample project (AprilTag)"));

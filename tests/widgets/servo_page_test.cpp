@@ -23,7 +23,7 @@ class ServoPageTest : public QObject {
   void badModelFileIsReportedNotFatal();
   void detectedCornersOnRenderedImagesDriveTheController();
   void registrationIsOfferedWithImageObserversOnly();
-  void theUr5CarriesTheCameraWhenShown();
+  void theSimulatedUr5CarriesTheCameraThroughTheEpisode();
 };
 
 // Every action that changes the episode clears the runs first, so runs that
@@ -158,20 +158,31 @@ void ServoPageTest::registrationIsOfferedWithImageObserversOnly() {
   QVERIFY(page.runs()[0].result.success);
 }
 
-void ServoPageTest::theUr5CarriesTheCameraWhenShown() {
+void ServoPageTest::theSimulatedUr5CarriesTheCameraThroughTheEpisode() {
   QTemporaryDir dir;
   ServoPage page;
   page.setProject(createSampleProject(dir.filePath("p")));
   WAIT_FOR_RUN(page);
   QVERIFY(!page.sceneView()->showsArm());
-  page.setShowArm(true);
+  const EpisodeResult free = page.runs()[0].result;
+  page.setCameraCarrier("ur5");
+  WAIT_FOR_RUN(page);
+  const EpisodeResult& onArm = page.runs()[0].result;
+  QVERIFY2(onArm.success, reasonName(onArm.reason));
+  // The same first command; the arm ramps up to it (0.5 m/s²) where the free camera jumps to it,
+  // so it covers v dt - v² / 2a instead of v dt.
+  auto firstMove = [](const EpisodeResult& r) { return (r.trajectory[1].oMc.translation() - r.trajectory[0].oMc.translation()).norm(); };
+  QVERIFY(onArm.trajectory[0].v.isApprox(free.trajectory[0].v, 1e-4));
+  QVERIFY2(firstMove(onArm) < firstMove(free) - 1e-4, qPrintable(QString("%1 vs %2").arg(firstMove(onArm)).arg(firstMove(free))));
   const int mid = page.frameCount() / 2;
   page.seek(mid);
   QVERIFY(page.sceneView()->showsArm());
-  // The arm's joints put its camera where the episode's camera is at that step.
-  const Pose& oMc = page.runs()[0].result.trajectory[mid].oMc;
-  QVERIFY(page.sceneView()->arm()->oMc.isApprox(oMc, 1e-5));
-  page.setShowArm(false);
+  // The joints the arm reached put its camera where the episode's camera is at that step.
+  QCOMPARE(onArm.trajectory[mid].robotJoints.size(), Eigen::Index(6));
+  QVERIFY(page.sceneView()->arm()->oMc.isApprox(onArm.trajectory[mid].oMc, 1e-9));
+  page.setCameraCarrier("free");
+  WAIT_FOR_RUN(page);
+  page.seek(mid);
   QVERIFY(!page.sceneView()->showsArm());
 }
 
