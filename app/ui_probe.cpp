@@ -99,6 +99,7 @@ void UiProbe::write() {
   servo["frame"] = window_.servoPage()->frame();
   servo["frames"] = window_.servoPage()->frameCount();
   servo["running"] = window_.servoPage()->isRunning();
+  servo["carrier"] = window_.servoPage()->cameraCarrier();
   servo["scene"] = sceneViewState(window_.servoPage()->sceneView());
   state["servo"] = servo;
   QJsonObject train;

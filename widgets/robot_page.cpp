@@ -383,8 +383,8 @@ bool RobotPage::connectRobot() {
     }
     robot_->connect();
   } catch (const std::exception& e) {
-    robot_.reset();
     dashboard_.reset();
+    robot_.reset();
     say(tr("connect failed: %1").arg(QString::fromUtf8(e.what())));
     setConnectedUi(false);
     return false;
@@ -496,8 +496,8 @@ void RobotPage::disconnectRobot() {
     robot_->halt();
     robot_->disconnect();
   }
+  dashboard_.reset();  // first: the simulated one acts on the robot's arm
   robot_.reset();
-  dashboard_.reset();
   state_->setText(tr("not connected"));
   dashboardState_->setText("-");
   scene_->setArm(std::nullopt);

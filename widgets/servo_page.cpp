@@ -365,6 +365,8 @@ void ServoPage::setCameraCarrier(const QString& carrier) {
   if (index >= 0) carrier_->setCurrentIndex(index);  // reruns through the combo's signal
 }
 
+QString ServoPage::cameraCarrier() const { return carrier_->currentData().toString(); }
+
 void ServoPage::episodeDone() {
   runs_ = watcher_->result();
   QStringList lines;

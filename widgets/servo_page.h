@@ -70,6 +70,7 @@ class ServoPage : public QWidget {
   // "free": the protocol's free camera; "ur5": the simulated UR5 carries the
   // camera (its joint limits, accelerations and protective stops), drawn in 3D.
   void setCameraCarrier(const QString& carrier);
+  QString cameraCarrier() const;
 
  Q_SIGNALS:
   void finished();

@@ -377,13 +377,17 @@ TEST_F(RealWindow, ServoPagePlaysAnEpisodeInTheOpenGlView) {
   ASSERT_TRUE(session->clickNamed("tabs", "servo"));
   expectPageDrawn("servo");
   ASSERT_TRUE(session->waitFor([](const json& m) { return m["servo"]["frames"].get<int>() > 1 && !m["servo"]["running"].get<bool>(); }, 60));
-  // "Camera on": the simulated UR5, picked from the combo's list with the keyboard.
-  ASSERT_TRUE(session->clickNamed("widgets", "servoCarrier"));
-  session->pause(0.3);
-  session->key(XK_Down);
-  session->key(XK_Return);
-  ASSERT_TRUE(session->waitFor([](const json& m) { return m["servo"]["running"].get<bool>(); }, 5)) << "the episode did not rerun";
-  ASSERT_TRUE(session->waitFor([](const json& m) { return m["servo"]["frames"].get<int>() > 1 && !m["servo"]["running"].get<bool>(); }, 60));
+  // "Camera on": the simulated UR5, the combo's next entry: one notch of the wheel over it.
+  ASSERT_TRUE(session->waitFor([](const json& m) { return m["widgets"].contains("servoCarrier"); }, 5));
+  const auto [cx, cy] = Session::centre(session->map["widgets"]["servoCarrier"]);
+  session->moveTo(cx, cy);
+  XTestFakeButtonEvent(session->x, 5, True, CurrentTime);  // wheel down
+  XTestFakeButtonEvent(session->x, 5, False, CurrentTime);
+  XFlush(session->x);
+  ASSERT_TRUE(session->waitFor([](const json& m) { return m["servo"]["carrier"] == "ur5"; }, 5)) << "the UR5 was not chosen";
+  ASSERT_TRUE(session->waitFor([](const json& m) {
+    return m["servo"]["frames"].get<int>() > 1 && !m["servo"]["running"].get<bool>() && m["servo"]["scene"]["arm"].get<bool>();
+  }, 60));
   EXPECT_TRUE(session->map["servo"]["scene"]["arm"].get<bool>()) << "the UR5 is not drawn";
   EXPECT_TRUE(session->map["servo"]["scene"]["opengl"].get<bool>()) << "the 3D view fell back to software on a real display";
   const double framesBefore = session->map["servo"]["scene"]["frames"];
