@@ -14,21 +14,21 @@
 #include <QDir>
 #include <QFile>
 #include <QFileDialog>
-#include <QLabel>
 #include <QHBoxLayout>
+#include <QLabel>
 #include <QListWidget>
 #include <QMenuBar>
 #include <QMessageBox>
 #include <QPainter>
+#include <QPushButton>
 #include <QSaveFile>
 #include <QSettings>
-#include <QPushButton>
 #include <QStackedWidget>
 #include <QStatusBar>
-#include <QVBoxLayout>
 #include <QTabWidget>
 #include <QToolBar>
 #include <QUndoStack>
+#include <QVBoxLayout>
 
 namespace hyperservo {
 
@@ -172,7 +172,7 @@ QWidget* MainWindow::buildStartView() {
                               "to end (stage 3), and servo a simulated or real UR arm.</p>"
                               "<p>New here? Open the sample project: an AprilTag with a trained controller, ready to servo.</p>"));
   title->setWordWrap(true);
-  title->setMaximumWidth(640);
+  title->setFixedWidth(600);
   column->addWidget(title);
   const std::pair<QString, QString> actions[] = {{"startSample", tr("Open the sample project (AprilTag)")},
                                                  {"startNew", tr("New project…")},
@@ -181,7 +181,7 @@ QWidget* MainWindow::buildStartView() {
     auto* b = new QPushButton(label);
     b->setObjectName(name);
     b->setMinimumHeight(36);
-    b->setMaximumWidth(640);
+    b->setFixedWidth(600);
     column->addWidget(b);
     if (name == "startSample") connect(b, &QPushButton::clicked, this, [this] { openSampleProject(); });
     if (name == "startNew") connect(b, &QPushButton::clicked, this, &MainWindow::newProjectDialog);
@@ -190,7 +190,7 @@ QWidget* MainWindow::buildStartView() {
   column->addWidget(new QLabel(tr("Recent projects (double-click to open)")));
   recentList_ = new QListWidget;
   recentList_->setObjectName("startRecent");
-  recentList_->setMaximumWidth(640);
+  recentList_->setFixedWidth(600);
   recentList_->setMaximumHeight(180);
   connect(recentList_, &QListWidget::itemActivated, this, [this](QListWidgetItem* item) { openProject(item->text()); });
   column->addWidget(recentList_);

@@ -8,7 +8,7 @@
 // Where widgets are comes from the app's HYPERSERVO_UI_MAP file. Any page
 // that shows a blank window, or a process that dies, fails the test.
 //
-// HYPERSERVO_SCREENSHOTS=DIR keeps a PNG of each page (the README's pictures).
+// HYPERSERVO_SCREENSHOTS=DIR keeps a PNG of each page and of the start view (the README's pictures).
 
 #include "data/annotations.h"
 #include "data/project.h"
@@ -477,6 +477,7 @@ TEST_F(RealWindow, WithoutAProjectTheStartViewAndFileNewLeadToEveryPage) {
             << std::chrono::duration<double, std::milli>(Clock::now() - session->launched).count() << " ms from exec\n";
   EXPECT_EQ(session->map["page"], "start");
   EXPECT_GT(Session::drawnShare(session->grab(session->windowRect())), 0.05) << "the start view looks blank";
+  session->keepScreenshot("start");
   ASSERT_TRUE(session->map["buttons"].contains("window/Open the sample project (AprilTag)"));
   ASSERT_TRUE(session->clickNamed("widgets", "startNew"));
   ASSERT_TRUE(session->waitFor([](const json& m) { return m["widgets"].contains("newProjectFolder"); }, 10));
