@@ -339,6 +339,10 @@ void RobotPage::refreshChoices() {
   register_->setEnabled(target_->currentData().toString() == "captured" && observer_->currentData().toString() != "gt");
 }
 
+EpisodeSpec RobotPage::episode() const {
+  return EpisodeSampler(project_.object, project_.camera, ProtocolConfig::simulation(), 1).episode(episode_->value());
+}
+
 QString RobotPage::desiredViewFile() const {
   if (!hasProject_ || project_.folder.empty()) return {};
   return QDir(QString::fromStdString(project_.folder)).filePath(kDesiredViewFile);
@@ -365,7 +369,7 @@ bool RobotPage::connectRobot() {
       o.limits = limits;
       o.arm = SimulatedUr5Options::inWorkcell(cell, project_.object);
       auto sim = std::make_shared<SimRobot>(o);
-      const EpisodeSpec e = EpisodeSampler(project_.object, project_.camera, ProtocolConfig::simulation(), 1).episode(episode_->value());
+      const EpisodeSpec e = episode();
       if (!sim->arm().moveFlangeTo(cell.flangeFor(e.oMc0))) {
         throw InputError("the UR5 cannot reach episode " + std::to_string(episode_->value()) + "'s initial camera pose");
       }
@@ -412,14 +416,7 @@ bool RobotPage::dashboardCommand(const QString& command) {
     return false;
   }
   try {
-    const std::string c = command.toStdString();
-    DashboardReply reply;
-    if (c == "power on") reply = dashboard_->powerOn();
-    else if (c == "power off") reply = dashboard_->powerOff();
-    else if (c == "brake release") reply = dashboard_->brakeRelease();
-    else if (c == "unlock protective stop") reply = dashboard_->unlockProtectiveStop();
-    else if (c == "close safety popup") reply = dashboard_->closeSafetyPopup();
-    else throw InputError("unknown Dashboard command '" + c + "'");
+    const DashboardReply reply = dashboard_->command(command.toStdString());
     dashboardState_->setText(tr("robot mode %1 · safety %2")
                                  .arg(QString::fromStdString(dashboard_->robotMode()), QString::fromStdString(dashboard_->safetyStatus())));
     say(tr("dashboard: %1 -> %2").arg(command, QString::fromStdString(reply.text)));
@@ -537,7 +534,7 @@ void RobotPage::refreshState() {
   if (target_->currentData().toString() == "captured" && desiredView_) {
     scene_->setDesiredPose(desiredView_->oMd);
   } else {
-    scene_->setDesiredPose(EpisodeSampler(project_.object, project_.camera, ProtocolConfig::simulation(), 1).episode(episode_->value()).oMd);
+    scene_->setDesiredPose(episode().oMd);
   }
 }
 
@@ -588,8 +585,7 @@ bool RobotPage::startServo() {
       }
       desired = *desiredView_;
     } else {
-      desired = desiredFromPose(object, camera,
-                                EpisodeSampler(object, camera, ProtocolConfig::simulation(), 1).episode(episode_->value()).oMd);
+      desired = desiredFromPose(object, camera, episode().oMd);
     }
     const std::string cameraSpec = camera_->text().trimmed().toStdString();
     if (observerName == "gt" && cameraSpec != "sim") throw InputError("the ground-truth observer needs the simulated camera");

@@ -17,6 +17,7 @@
 //   page.stop();
 
 #include "data/project.h"
+#include "eval/episode_sampler.h"
 #include "render/image.h"
 #include "robot/servo_loop.h"
 
@@ -105,6 +106,7 @@ class RobotPage : public QWidget {
   void setConnectedUi(bool connected);
   std::optional<RgbImage> grabFrame(std::optional<Pose>* truePose = nullptr);
   QString desiredViewFile() const;
+  EpisodeSpec episode() const;  // the chosen episode of seed 1 (initial and desired poses)
 
   Project project_;
   bool hasProject_ = false;

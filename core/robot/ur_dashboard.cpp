@@ -42,11 +42,27 @@ std::string RobotDashboard::value(const std::string& command, const std::string&
   return trimmed(reply.substr(prefix.size()));
 }
 
-DashboardReply RobotDashboard::powerOn() { return expect("power on", "Powering on"); }
-DashboardReply RobotDashboard::powerOff() { return expect("power off", "Powering off"); }
-DashboardReply RobotDashboard::brakeRelease() { return expect("brake release", "Brake releasing"); }
-DashboardReply RobotDashboard::unlockProtectiveStop() { return expect("unlock protective stop", "Protective stop releasing"); }
-DashboardReply RobotDashboard::closeSafetyPopup() { return expect("close safety popup", "closing safety popup"); }
+namespace {
+// The state-changing commands and how the controller's reply starts when it accepts one.
+const std::pair<const char*, const char*> kCommands[] = {{"power on", "Powering on"},
+                                                         {"power off", "Powering off"},
+                                                         {"brake release", "Brake releasing"},
+                                                         {"unlock protective stop", "Protective stop releasing"},
+                                                         {"close safety popup", "closing safety popup"}};
+}  // namespace
+
+DashboardReply RobotDashboard::command(const std::string& name) {
+  for (const auto& [command, accepted] : kCommands) {
+    if (name == command) return expect(command, accepted);
+  }
+  throw RobotError("dashboard: unknown command '" + name + "'");
+}
+
+DashboardReply RobotDashboard::powerOn() { return command("power on"); }
+DashboardReply RobotDashboard::powerOff() { return command("power off"); }
+DashboardReply RobotDashboard::brakeRelease() { return command("brake release"); }
+DashboardReply RobotDashboard::unlockProtectiveStop() { return command("unlock protective stop"); }
+DashboardReply RobotDashboard::closeSafetyPopup() { return command("close safety popup"); }
 std::string RobotDashboard::robotMode() { return value("robotmode", "Robotmode:"); }
 std::string RobotDashboard::safetyStatus() { return value("safetystatus", "Safetystatus:"); }
 

@@ -38,6 +38,9 @@ class RobotDashboard {
   DashboardReply brakeRelease();
   DashboardReply unlockProtectiveStop();
   DashboardReply closeSafetyPopup();
+  // One of the five commands above by its Dashboard name ("power on", "brake
+  // release", ...); throws RobotError naming any other.
+  DashboardReply command(const std::string& name);
   std::string robotMode();     // e.g. "RUNNING"
   std::string safetyStatus();  // e.g. "PROTECTIVE_STOP"
 

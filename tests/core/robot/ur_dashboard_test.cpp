@@ -125,6 +125,10 @@ TEST(UrDashboard, SimulatedDashboardDrivesTheInProcessArm) {
   EXPECT_EQ(arm.robotMode(), static_cast<int>(RobotMode::PowerOff));
   EXPECT_TRUE(dashboard.brakeRelease().accepted);  // powers on first
   EXPECT_EQ(arm.robotMode(), static_cast<int>(RobotMode::Running));
+  // The same commands by their Dashboard names, as the Robot page's buttons send them.
+  EXPECT_TRUE(dashboard.command("power off").accepted);
+  EXPECT_EQ(arm.robotMode(), static_cast<int>(RobotMode::PowerOff));
+  EXPECT_THROW(dashboard.command("fly"), RobotError);
 }
 
 }  // namespace
