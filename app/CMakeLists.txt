@@ -10,6 +10,7 @@ add_executable(hyperservo
   gui_command.cpp
   ui_probe.cpp
   render_command.cpp
+  merge_command.cpp
   detect_command.cpp
   robot_commands.cpp
   calibrate_command.cpp

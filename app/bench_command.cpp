@@ -65,6 +65,36 @@ std::vector<BenchEntry> neuralEntries(const std::string& dir, const ObjectModel&
 }
 }  // namespace
 
+std::string benchTableHeader(const std::string& object, int episodes, std::uint64_t seed, double noisePx,
+                             const std::string& observer, const std::string& scene, const Shard& shard) {
+  std::ostringstream table;
+  table << "# " << object << ": " << episodes << " episodes, seed " << seed;
+  if (!shard.whole()) table << ", shard " << shard.text();
+  if (noisePx > 0) table << ", pixel noise σ = " << noisePx << " px";
+  if (observer != "gt") {
+    // PBVS and PBVS-centroid keep the true pose (the paper's "PBVS with ground truth").
+    table << ", keypoints from the " << observer << " observer on rendered " << scene
+          << " scenes (pbvs and pbvs-centroid, scaled or not, use the true pose)";
+  }
+  table << "\n\n| Controller | SR (%) | TS (0.1 s) | RE (rad) | TE (cm) | #Parameters | Inference (µs) |\n"
+        << "| --- | --- | --- | --- | --- | --- | --- |\n";
+  return table.str();
+}
+
+std::string benchTableLine(const EvalSummary& summary, const std::string& label, const std::string& parameters) {
+  // The summary's row, with the parameter column inserted before the time.
+  std::string line = summary.tableRow();
+  line.replace(2, summary.controller.size(), label);
+  const auto lastBar = line.rfind('|', line.size() - 2);
+  line.insert(lastBar, "| " + parameters + " ");
+  return line;
+}
+
+extern const char* const kBenchTableFooter;
+const char* const kBenchTableFooter =
+    "\nTS, RE and TE: mean ± std over successful episodes. #Parameters: in the servo loop "
+    "(trainable in brackets). Inference: mean time of one controller call.\n";
+
 int runBench(int argc, char** argv) {
   CliArgs args(argc, argv);
   const EvalRequest base = readEpisodeFlags(args);
@@ -86,44 +116,34 @@ int runBench(int argc, char** argv) {
   const ControllerContext context{base.camera, base.object, lambda, base.protocol.velocityLimit};
   nlohmann::json rows = nlohmann::json::array();
   std::ostringstream table;
-  table << "# " << base.object.name << ": " << base.episodeCount() << " episodes, seed " << base.seed;
-  if (base.noisePx > 0) table << ", pixel noise σ = " << base.noisePx << " px";
-  if (base.observer != "gt") {
-    // PBVS and PBVS-centroid keep the true pose (the paper's "PBVS with ground truth").
-    table << ", keypoints from the " << base.observer << " observer on rendered " << base.scene
-          << " scenes (pbvs and pbvs-centroid, scaled or not, use the true pose)";
-  }
-  table << "\n\n| Controller | SR (%) | TS (0.1 s) | RE (rad) | TE (cm) | #Parameters | Inference (µs) |\n"
-        << "| --- | --- | --- | --- | --- | --- | --- |\n";
+  table << benchTableHeader(base.object.name, base.episodeCount(), base.seed, base.noisePx, base.observer, base.scene,
+                            base.shard);
   for (const BenchEntry& entry : entries) {
     EvalRequest request = base;
     request.controllerName = entry.controller;
     ProgressReporter reporter(mode, entry.label);
     const EvalOutcome outcome = evaluate(
         request, [&] { return makeAnyController(entry.controller, context, entry.model); },
-        [&](int done, int total) {
-          reporter.update(done, total);
+        [&](const EvalProgress& p) {
+          reporter.update(p.done, p.total, p.frames);
           return true;
         });
     reporter.finish();
-    writeEvalOutputs(outcome, request, (fs::path(out) / "runs" / entry.controller).string() +
-                                           (entry.model.empty() ? "" : "-" + fs::path(entry.model).stem().string()));
+    const std::string run =
+        "runs/" + entry.controller + (entry.model.empty() ? "" : "-" + fs::path(entry.model).stem().string());
+    writeEvalOutputs(outcome, request, (fs::path(out) / run).string());
     nlohmann::json row = outcome.summary.toJson();
     row["label"] = entry.label;
     row["model"] = entry.model;
     row["parameters"] = entry.parameters;
+    row["run"] = run;
     rows.push_back(row);
-    // The summary's row, with the parameter column inserted before the time.
-    std::string line = outcome.summary.tableRow();
-    line.replace(2, entry.controller.size(), entry.label);
-    const auto lastBar = line.rfind('|', line.size() - 2);
-    line.insert(lastBar, "| " + entry.parameters + " ");
+    const std::string line = benchTableLine(outcome.summary, entry.label, entry.parameters);
     table << line << "\n";
     if (reporter.jsonLines()) reporter.event({{"event", "row"}, {"row", row}});
     else if (mode != ProgressMode::None) std::cerr << line << "\n";
   }
-  table << "\nTS, RE and TE: mean ± std over successful episodes. #Parameters: in the servo loop "
-           "(trainable in brackets). Inference: mean time of one controller call.\n";
+  table << kBenchTableFooter;
   fs::create_directories(out);
   writeFileAtomically((fs::path(out) / "table.json").string(), rows.dump(2) + "\n");
   writeFileAtomically((fs::path(out) / "table.md").string(), table.str());

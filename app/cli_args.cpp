@@ -167,6 +167,8 @@ EvalRequest readEpisodeFlags(CliArgs& args) {
   if ((args.has("--scene") || args.has("--backgrounds")) && request.observer == "gt") {
     throw InputError("--scene: only with an image observer (--observer apriltag); gt uses no images");
   }
+  request.jobs = static_cast<int>(args.integer("--jobs", 1, 1, 256));
+  if (args.has("--shard")) request.shard = Shard::parse(args.value("--shard", ""), "--shard");
   request.registerToDesired = args.flag("--register-desired");
   if (request.registerToDesired && request.observer == "gt") {
     throw InputError("--register-desired: registers images against the desired image; give --observer apriltag|neural");

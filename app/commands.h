@@ -5,6 +5,8 @@
 #include "eval/evaluation.h"
 
 #include <atomic>
+#include <cstdint>
+#include <string>
 
 namespace hyperservo::cli {
 
@@ -36,6 +38,13 @@ int runDetect(int argc, char** argv);
 int runEmulateUr(int argc, char** argv);
 int runServo(int argc, char** argv);
 int runCalibrate(int argc, char** argv);
+int runMerge(int argc, char** argv);
+
+// bench's table.md, written by bench and again by merge from merged shards.
+std::string benchTableHeader(const std::string& object, int episodes, std::uint64_t seed, double noisePx,
+                             const std::string& observer, const std::string& scene, const Shard& shard);
+std::string benchTableLine(const EvalSummary& summary, const std::string& label, const std::string& parameters);
+extern const char* const kBenchTableFooter;
 void printUsage();
 
 }  // namespace hyperservo::cli

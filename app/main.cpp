@@ -37,6 +37,9 @@ void printUsage() {
       "           --failure-frames DIR  each failed episode's desired, first and last frames\n"
       "           --register-desired    near the goal, each frame's keypoints registered against\n"
       "                                 the desired image (Lucas-Kanade), not the observer's alone\n"
+      "           --jobs N              episodes on N threads at once, the same results (1)\n"
+      "           --shard I/N           only the I-th of N blocks of the episodes (0 <= I < N); `merge` joins them\n"
+      "           --profile             where the time went, per stage, to stderr and DIR/profile.json\n"
       "  train controller   stage 1: DAgger imitation of a PBVS teacher (see the README)\n"
       "           --arch hpn|fcn|densenet|ae  --object NAME|FILE  --out RUN_DIR\n"
       "           [--teacher pbvs|pbvs-centroid[-scaled]|pbvs-scaled] [--epochs 100] [--steps-per-epoch 10000]\n"
@@ -58,10 +61,12 @@ void printUsage() {
       "           --out RUN_DIR [--resume] [--progress jsonl]\n"
       "  info MODEL [--json]    architecture, parameter counts, object, camera, training command\n"
       "  bench    every controller on the same episodes: table.md and table.json\n"
-      "           --object NAME|FILE --trials 500 --seed S [--models DIR] --out DIR\n"
+      "           --object NAME|FILE --trials 500 --seed S [--models DIR] --out DIR [--jobs N] [--shard I/N]\n"
       "  render   synthetic labelled images: DIR/images/, annotations.json (COCO), poses.jsonl\n"
       "           --object NAME|FILE --count N --scene lab|unseen|plain --seed S --out DIR\n"
-      "           [--camera FILE] [--backgrounds DIR] [--supersampling 1]\n"
+      "           [--camera FILE] [--backgrounds DIR] [--supersampling 1] [--shard I/N]\n"
+      "  merge    the shards of one eval, bench or render run (--shard I/N) into the files one run writes\n"
+      "           DIR... --out DIR\n"
       "  detect   keypoints and PnP pose cMo of the object in one image\n"
       "           --observer gt|apriltag|neural [--model FILE] --object NAME|FILE --image FILE [--camera FILE]\n"
       "           [--camera-pose FILE (gt)] [--views 8 (neural)] [--json]; exit 1 when the object is not found\n"
@@ -120,6 +125,7 @@ int main(int argc, char** argv) {
     if (command == "emulate-ur") return cli::runEmulateUr(argc - 2, argv + 2);
     if (command == "servo") return cli::runServo(argc - 2, argv + 2);
     if (command == "calibrate") return cli::runCalibrate(argc - 2, argv + 2);
+    if (command == "merge") return cli::runMerge(argc - 2, argv + 2);
     std::cerr << "hyperservo: unknown command \"" << command << "\"; see hyperservo --help\n";
     return 2;
   } catch (const InputError& e) {

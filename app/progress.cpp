@@ -28,24 +28,42 @@ void ProgressReporter::event(const nlohmann::json& j) const {
   std::cout << j.dump() << std::endl;
 }
 
-void ProgressReporter::update(int done, int total) {
+namespace {
+
+// 75 s -> "1m15s", 3725 s -> "1h02m".
+std::string clockText(double seconds) {
+  const long s = static_cast<long>(seconds + 0.5);
+  char text[32];
+  if (s >= 3600) std::snprintf(text, sizeof text, "%ldh%02ldm", s / 3600, s / 60 % 60);
+  else if (s >= 60) std::snprintf(text, sizeof text, "%ldm%02lds", s / 60, s % 60);
+  else std::snprintf(text, sizeof text, "%lds", s);
+  return text;
+}
+
+}  // namespace
+
+void ProgressReporter::update(int done, int total, long frames) {
   const auto now = std::chrono::steady_clock::now();
   const double elapsed = std::chrono::duration<double>(now - start_).count();
   const double eta = done > 0 ? elapsed * (total - done) / done : 0.0;
+  const double fps = frames >= 0 && elapsed > 0 ? frames / elapsed : -1.0;
   const bool last = done >= total;
   if (!last && now - lastDraw_ < std::chrono::milliseconds(100)) return;
   lastDraw_ = now;
   if (mode_ == ProgressMode::JsonLines) {
-    event({{"event", "progress"}, {"done", done}, {"total", total},
-           {"elapsed_s", elapsed}, {"eta_s", eta}});
+    nlohmann::json j = {{"event", "progress"}, {"done", done}, {"total", total}, {"elapsed_s", elapsed}, {"eta_s", eta}};
+    if (frames >= 0) j["frames"] = frames, j["fps"] = fps;
+    event(j);
     return;
   }
   if (mode_ == ProgressMode::None || !terminal_) return;
   const int width = 30;
   const int filled = total > 0 ? width * done / total : width;
-  std::fprintf(stderr, "\r%s [%s%s] %d/%d  %.1fs, eta %.1fs ", label_.c_str(),
-               std::string(filled, '#').c_str(), std::string(width - filled, '.').c_str(), done,
-               total, elapsed, eta);
+  char rate[32] = "";
+  if (fps >= 0) std::snprintf(rate, sizeof rate, "  %.1f fps", fps);
+  std::fprintf(stderr, "\r%s [%s%s] %d/%d%s  %s, %s left ", label_.c_str(), std::string(filled, '#').c_str(),
+               std::string(width - filled, '.').c_str(), done, total, rate, clockText(elapsed).c_str(),
+               done > 0 ? clockText(eta).c_str() : "?");
   std::fflush(stderr);
 }
 

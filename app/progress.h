@@ -16,7 +16,8 @@ ProgressMode parseProgressMode(const std::string& text);
 class ProgressReporter {
  public:
   ProgressReporter(ProgressMode mode, std::string label);
-  void update(int done, int total);
+  // `frames` (when known: rendered frames, images) gives frames per second.
+  void update(int done, int total, long frames = -1);
   void finish();
   // One JSON object per line on stdout, in JSON-lines mode only.
   void event(const nlohmann::json& j) const;

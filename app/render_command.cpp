@@ -24,6 +24,7 @@ int runRender(int argc, char** argv) {
   config.supersampling = static_cast<int>(args.integer("--supersampling", 1, 1, 4));
   if (args.has("--backgrounds")) config.backgroundImages = listBackgroundImages(args.value("--backgrounds", ""));
   config.outDir = args.required("--out");
+  if (args.has("--shard")) config.shard = Shard::parse(args.value("--shard", ""), "--shard");
   const ProgressMode mode = parseProgressMode(args.value("--progress", "bar"));
   args.finish();
   if (config.scene != "lab" && config.scene != "unseen" && config.scene != "plain") {
@@ -33,7 +34,7 @@ int runRender(int argc, char** argv) {
   ProgressReporter reporter(mode, "render");
   InterruptGuard interrupts;
   const DatasetSummary s = renderDataset(config, [&](int done, int total) {
-    reporter.update(done, total);
+    reporter.update(done, total, done);  // one frame per image
     return !InterruptGuard::requested();
   });
   reporter.finish();

@@ -25,6 +25,7 @@ add_library(hyperservo_core
   eval/episode_runner.cpp
   eval/evaluation.cpp
   eval/episode_comparison.cpp
+  eval/eval_merge.cpp
   eval/images_in_the_loop.cpp
   nn/architecture.cpp
   nn/model_file.cpp
@@ -32,6 +33,7 @@ add_library(hyperservo_core
   nn/torch_networks.cpp
   nn/observer_network.cpp
   nn/observer_spec.cpp
+  nn/tensor_threads.cpp
   train/controller_trainer.cpp
   train/run_index.cpp
   train/observer_trainer.cpp
@@ -54,6 +56,8 @@ add_library(hyperservo_core
   robot/servo_loop.cpp
   robot/calibration.cpp
   util/allocator.cpp
+  util/stage_clock.cpp
+  util/shard.cpp
   util/json_io.cpp
   util/resources.cpp
 )

@@ -1,5 +1,7 @@
 #include "control/pbvs_pnp.h"
 
+#include "util/stage_clock.h"
+
 #include <opencv2/calib3d.hpp>
 #include <opencv2/core/eigen.hpp>
 
@@ -50,6 +52,7 @@ std::optional<Pose> poseFromRodrigues(const cv::Mat& rvec, const cv::Mat& tvec) 
 
 std::optional<Pose> estimateObjectPose(const CameraModel& camera, const ObjectModel& object,
                                        const Eigen::VectorXd& pixels) {
+  const StageTimer timer("pnp");
   std::vector<cv::Point3d> objectPoints;
   std::vector<cv::Point2d> imagePoints;
   if (!correspondences(object, pixels, objectPoints, imagePoints)) return std::nullopt;
@@ -72,6 +75,7 @@ std::vector<Pose> estimateObjectPoses(const CameraModel& camera, const ObjectMod
     const std::optional<Pose> cMo = estimateObjectPose(camera, object, pixels);
     return cMo ? std::vector<Pose>{*cMo} : std::vector<Pose>{};
   }
+  const StageTimer timer("pnp");
   std::vector<cv::Point3d> objectPoints;
   std::vector<cv::Point2d> imagePoints;
   if (!correspondences(object, pixels, objectPoints, imagePoints)) return {};

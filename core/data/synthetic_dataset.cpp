@@ -6,6 +6,7 @@
 #include "util/errors.h"
 #include "util/json_io.h"
 
+#include <algorithm>
 #include <chrono>
 #include <cstdio>
 #include <filesystem>
@@ -29,7 +30,8 @@ DatasetSummary renderDataset(const DatasetConfig& config, const std::function<bo
   DatasetSummary summary;
   const std::vector<Eigen::Vector3d> points = config.object.points();
 
-  for (int i = 0; i < config.count; ++i) {
+  const auto [first, last] = config.shard.range(config.count);
+  for (int i = first; i < last; ++i) {
     // Half near the desired poses, half over the initial poses' wider range.
     SeededRandom random(streamSeed(config.seed, static_cast<std::uint64_t>(i), 53));
     const bool nearGoal = random.uniform(0, 1) < 0.5;
@@ -64,7 +66,7 @@ DatasetSummary renderDataset(const DatasetConfig& config, const std::function<bo
     const auto rowMajor = poseToRowMajor(oMc);
     poses += nlohmann::json{{"file", name}, {"oMc", rowMajor}, {"scene", scene.description}}.dump() + "\n";
     ++summary.images;
-    if (progress && !progress(i + 1, config.count)) {
+    if (progress && !progress(i + 1 - first, last - first)) {
       summary.cancelled = true;
       break;
     }
@@ -72,8 +74,77 @@ DatasetSummary renderDataset(const DatasetConfig& config, const std::function<bo
   annotations.saveCoco((fs::path(config.outDir) / "annotations.json").string());
   writeFileAtomically((fs::path(config.outDir) / "poses.jsonl").string(), poses);
   writeFileAtomically((fs::path(config.outDir) / "camera.json").string(), config.camera.toJson());
+  if (!config.shard.whole()) {
+    const nlohmann::json shard = {{"shard", config.shard.text()},
+                                  {"images", {first, first + summary.images}},
+                                  {"count", config.count},
+                                  {"seed", config.seed},
+                                  {"scene", config.scene},
+                                  {"supersampling", config.supersampling},
+                                  {"object", config.object.toJson()}};
+    writeFileAtomically((fs::path(config.outDir) / "shard.json").string(), shard.dump(2) + "\n");
+  }
   summary.wallSeconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   return summary;
+}
+
+bool isDatasetShardFolder(const std::string& dir) { return fs::exists(fs::path(dir) / "shard.json"); }
+
+int mergeDatasetShards(const std::vector<std::string>& shardDirs, const std::string& outDir) {
+  struct ShardSet {
+    std::string dir;
+    nlohmann::json info;
+    Shard shard;
+  };
+  std::vector<ShardSet> shards;
+  for (const std::string& dir : shardDirs) {
+    const std::string file = (fs::path(dir) / "shard.json").string();
+    if (!fs::exists(file)) throw InputError(dir + ": no shard.json (not a shard of a render run)");
+    const JsonDocument doc = JsonDocument::load(file);
+    shards.push_back({dir, doc.root().raw(), Shard::parse(doc.root().string("shard"), file + ": shard")});
+  }
+  std::sort(shards.begin(), shards.end(), [](const ShardSet& a, const ShardSet& b) { return a.shard.index < b.shard.index; });
+  const ShardSet& front = shards.front();
+  const int count = front.shard.count;
+  for (std::size_t i = 0; i < shards.size(); ++i) {
+    const ShardSet& s = shards[i];
+    if (s.shard.count != count || s.shard.index != static_cast<int>(i) || static_cast<int>(shards.size()) != count) {
+      throw InputError("merge: the " + std::to_string(count) + " shards of a render run must each be given once; " + s.dir +
+                       " is shard " + s.shard.text());
+    }
+    for (const char* field : {"count", "seed", "scene", "supersampling", "object"}) {
+      if (s.info.value(field, nlohmann::json()) != front.info.value(field, nlohmann::json()))
+        throw InputError(s.dir + ": shard.json: " + field + " differs from " + front.dir + "'s: not a shard of the same run");
+    }
+    const auto [expectedFirst, expectedLast] = s.shard.range(front.info.value("count", 0));
+    if (s.info.value("images", nlohmann::json()) != nlohmann::json{expectedFirst, expectedLast})
+      throw InputError(s.dir + ": shard.json: images " + s.info.value("images", nlohmann::json()).dump() + " is not the whole block [" +
+                       std::to_string(expectedFirst) + ", " + std::to_string(expectedLast) + ") (stopped early?)");
+    if (readFileBytes((fs::path(s.dir) / "camera.json").string()) != readFileBytes((fs::path(front.dir) / "camera.json").string()))
+      throw InputError(s.dir + ": camera.json differs from " + front.dir + "'s");
+  }
+  const ObjectModel object = ObjectModel::parse(front.info.at("object"), (fs::path(front.dir) / "shard.json").string());
+  AnnotationSet annotations(object);
+  std::string poses;
+  std::error_code error;
+  fs::create_directories(fs::path(outDir) / "images", error);
+  if (error) throw InputError(outDir + ": cannot create folder: " + error.message());
+  for (const ShardSet& s : shards) {
+    const AnnotationSet part = AnnotationSet::loadCoco((fs::path(s.dir) / "annotations.json").string(), object);
+    for (int i = 0; i < part.size(); ++i) {
+      const std::string& name = part.image(i).file;
+      const fs::path from = fs::path(s.dir) / "images" / name, to = fs::path(outDir) / "images" / name;
+      fs::remove(to, error);
+      fs::create_hard_link(from, to, error);
+      if (error) fs::copy_file(from, to, fs::copy_options::overwrite_existing);
+    }
+    annotations.merge(part);
+    poses += readFileBytes((fs::path(s.dir) / "poses.jsonl").string(), "poses.jsonl");
+  }
+  annotations.saveCoco((fs::path(outDir) / "annotations.json").string());
+  writeFileAtomically((fs::path(outDir) / "poses.jsonl").string(), poses);
+  writeFileAtomically((fs::path(outDir) / "camera.json").string(), readFileBytes((fs::path(front.dir) / "camera.json").string()));
+  return annotations.size();
 }
 
 }  // namespace hyperservo

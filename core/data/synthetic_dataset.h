@@ -14,6 +14,7 @@
 
 #include "geometry/camera.h"
 #include "scene/object_model.h"
+#include "util/shard.h"
 
 #include <cstdint>
 #include <functional>
@@ -31,6 +32,9 @@ struct DatasetConfig {
   std::vector<std::string> backgroundImages;
   int supersampling = 1;
   std::string outDir;
+  // Only this shard's block of the `count` images (their names and poses as
+  // in the whole set); shard.json then says which, for mergeDatasetShards.
+  Shard shard;
 };
 
 struct DatasetSummary {
@@ -43,5 +47,13 @@ struct DatasetSummary {
 
 // progress(done, total) returns false to stop; what is written so far stays valid.
 DatasetSummary renderDataset(const DatasetConfig& config, const std::function<bool(int, int)>& progress);
+
+// The shards of one `render` run joined into the set the unsharded run
+// writes: images/ (hard links where the file system allows, else copies),
+// annotations.json, poses.jsonl, camera.json. Throws InputError naming the
+// folder when they are not every shard of one run. Returns the image count.
+int mergeDatasetShards(const std::vector<std::string>& shardDirs, const std::string& outDir);
+// Whether `dir` holds a shard of a `render` run (its shard.json).
+bool isDatasetShardFolder(const std::string& dir);
 
 }  // namespace hyperservo

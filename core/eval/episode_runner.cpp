@@ -1,6 +1,7 @@
 #include "eval/episode_runner.h"
 
 #include "scene/collision_scene.h"
+#include "util/stage_clock.h"
 
 #include <chrono>
 #include <optional>
@@ -134,7 +135,10 @@ EpisodeResult EpisodeRunner::run(const EpisodeSpec& spec, Controller& controller
     }
     const ServoState state{*seen, current.depths, oMc};
     const auto start = std::chrono::steady_clock::now();
-    const Twist raw = controller.velocity(state);
+    const Twist raw = [&] {
+      const StageTimer timer("controller");
+      return controller.velocity(state);
+    }();
     result.controllerSeconds +=
         std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
     ++result.controllerCalls;

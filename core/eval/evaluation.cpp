@@ -1,5 +1,6 @@
 #include "eval/evaluation.h"
 
+#include "nn/tensor_threads.h"
 #include "observe/desired_registration.h"
 #include "observe/observer.h"
 #include "render/renderer.h"
@@ -7,12 +8,16 @@
 
 #include <opencv2/imgproc.hpp>
 
+#include <atomic>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
+#include <mutex>
+#include <optional>
 #include <sstream>
+#include <thread>
 
 namespace hyperservo {
 
@@ -97,6 +102,7 @@ nlohmann::json EvalSummary::toJson() const {
   j["te_std_cm"] = teStdCm;
   j["failures"] = failures;
   j["inference_us_mean"] = inferenceUsMean;
+  j["controller_calls"] = controllerCalls;
   j["noise_px"] = noisePx;
   j["observer"] = observer;
   if (!scene.empty()) j["scene"] = scene;
@@ -107,6 +113,10 @@ nlohmann::json EvalSummary::toJson() const {
     j["bridged_frames"] = registration.bridgedFrames;
   }
   j["wall_seconds"] = wallSeconds;
+  if (!shard.whole()) {
+    j["shard"] = shard.text();
+    j["run_episodes"] = runEpisodes;
+  }
   return j;
 }
 
@@ -162,68 +172,165 @@ EvalSummary summarize(const std::vector<EpisodeResult>& episodes, const EvalRequ
   s.teMeanCm = teStats.mean;
   s.teStdCm = teStats.std;
   s.inferenceUsMean = controllerCalls > 0 ? 1e6 * controllerSeconds / controllerCalls : 0.0;
+  s.controllerCalls = controllerCalls;
+  s.shard = request.shard;
+  s.runEpisodes = request.episodeCount();
   return s;
+}
+
+namespace {
+
+// What one thread needs to run episodes: its own controller and, with images
+// in the loop, its own renderer, observer and registration.
+struct EpisodeWorker {
+  std::unique_ptr<Controller> controller;
+  std::unique_ptr<Renderer> renderer;
+  std::unique_ptr<Observer> observer;
+  std::unique_ptr<DesiredImageRegistration> registration;
+  RegistrationCounts counts;
+  EpisodeOptions options;
+};
+
+std::unique_ptr<EpisodeWorker> makeWorker(const EvalRequest& request, const ControllerFactory& makeController) {
+  auto worker = std::make_unique<EpisodeWorker>();
+  worker->controller = makeController();
+  worker->options.noisePx = request.noisePx;
+  worker->options.recordTrajectory = request.recordTrajectories;
+  if (request.observer != "gt") {
+    // Images in the loop: render, observe, feed the observed keypoints.
+    worker->observer = makeObserver(request.observer, request.object, request.camera, request.observerModel);
+    worker->renderer = std::make_unique<Renderer>(request.camera);
+    if (request.registerToDesired)
+      worker->registration = std::make_unique<DesiredImageRegistration>(request.camera, request.object);
+    observeRenderedImages(worker->options, *worker->renderer, *worker->observer, worker->registration.get(),
+                          &worker->counts);
+  }
+  return worker;
+}
+
+// A failed episode's desired, first and last frames and its failures.jsonl line.
+std::string writeFailureFrames(EpisodeWorker& worker, const EvalRequest& request, const EpisodeResult& episode) {
+  char stem[32];
+  std::snprintf(stem, sizeof stem, "%04d_", episode.index);
+  const std::filesystem::path base = std::filesystem::path(request.failureFramesDir) / stem;
+  nlohmann::json line = {{"index", episode.index}, {"reason", reasonName(episode.reason)}, {"steps", episode.steps}};
+  line["desired"] = writeFailureFrame(*worker.renderer, *worker.observer, request.object, episode.oMd, base.string() + "desired");
+  line["first"] = writeFailureFrame(*worker.renderer, *worker.observer, request.object, episode.oMc0, base.string() + "first");
+  line["last"] = writeFailureFrame(*worker.renderer, *worker.observer, request.object, episode.oMcFinal, base.string() + "last");
+  return line.dump() + "\n";
+}
+
+// Resets LibTorch's threads to what they were when the run ends.
+class TensorThreadsDuringRun {
+ public:
+  explicit TensorThreadsDuringRun(int threads) : before_(threads > 0 ? setTensorThreads(threads) : 0) {}
+  ~TensorThreadsDuringRun() {
+    if (before_ > 0) setTensorThreads(before_);
+  }
+
+ private:
+  int before_;
+};
+
+}  // namespace
+
+std::vector<int> EvalRequest::shardEpisodes() const {
+  std::vector<int> all = episodeIndices;
+  if (all.empty()) {
+    for (int i = 0; i < trials; ++i) all.push_back(i);
+  }
+  const auto [first, last] = shard.range(static_cast<int>(all.size()));
+  return std::vector<int>(all.begin() + first, all.begin() + last);
 }
 
 EvalOutcome evaluate(const EvalRequest& request, const ControllerFactory& makeController,
                      const ProgressCallback& progress) {
   const auto start = std::chrono::steady_clock::now();
+  if (request.jobs < 1) throw InputError("jobs: expected 1 or more, got " + std::to_string(request.jobs));
   EpisodeSampler sampler(request.object, request.camera, request.protocol, request.seed);
   sampler.holdDesiredPoses(request.heldDesiredPoses);
-  EpisodeRunner runner(request.object, request.camera, request.protocol);
-  std::unique_ptr<Controller> controller = makeController();
-  EpisodeOptions options;
-  options.noisePx = request.noisePx;
-  options.recordTrajectory = request.recordTrajectories;
+  const EpisodeRunner runner(request.object, request.camera, request.protocol);
+  const std::vector<int> indices = request.shardEpisodes();
+  const int count = static_cast<int>(indices.size());
+  const int jobs = std::max(1, std::min(request.jobs, std::max(count, 1)));
+  // Workers share the cores: one LibTorch thread each, not one per core each.
+  const TensorThreadsDuringRun threads(jobs > 1 ? 1 : 0);
+  std::vector<std::unique_ptr<EpisodeWorker>> workers;
+  for (int j = 0; j < jobs; ++j) workers.push_back(makeWorker(request, makeController));
 
-  // Images in the loop: render, observe, feed the observed keypoints.
-  std::unique_ptr<Renderer> renderer;
-  std::unique_ptr<Observer> observer;
-  std::unique_ptr<DesiredImageRegistration> registration;
-  RegistrationCounts counts;
-  if (request.observer != "gt") {
-    observer = makeObserver(request.observer, request.object, request.camera, request.observerModel);
-    renderer = std::make_unique<Renderer>(request.camera);
-    if (request.registerToDesired) registration = std::make_unique<DesiredImageRegistration>(request.camera, request.object);
-    observeRenderedImages(options, *renderer, *observer, registration.get(), &counts);
-  }
-
-  const bool writeFailures = renderer && !request.failureFramesDir.empty();
-  std::string failureLines;
+  const bool writeFailures = request.observer != "gt" && !request.failureFramesDir.empty();
   if (writeFailures) {
     std::error_code error;
     std::filesystem::create_directories(request.failureFramesDir, error);
     if (error) throw InputError(request.failureFramesDir + ": cannot create folder: " + error.message());
   }
 
+  // Episodes go to whichever worker is free; results land in their slots, so
+  // the outcome is the sequential run's whatever the order they finish in.
+  std::vector<std::optional<EpisodeResult>> results(static_cast<std::size_t>(count));
+  std::map<int, std::string> failureLines;  // by episode index
+  std::mutex mutex;
+  std::atomic<int> next{0};
+  std::atomic<bool> stop{false};
+  int done = 0;
+  long frames = 0;
+  bool cancelled = false;
+  std::exception_ptr failure;
+  auto work = [&](EpisodeWorker& worker) {
+    try {
+      for (int n = next++; n < count && !stop; n = next++) {
+        const int i = indices[static_cast<std::size_t>(n)];
+        if (worker.renderer) {
+          // Each episode its own table, light and camera effects, the same for every controller.
+          worker.renderer->setScene(
+              buildScene(request.object, {request.scene, streamSeed(request.seed, i, 41), request.backgroundImages}));
+        }
+        EpisodeResult episode = runner.run(sampler.episode(i), *worker.controller, worker.options);
+        const std::string failureLine =
+            writeFailures && !episode.success ? writeFailureFrames(worker, request, episode) : std::string();
+        std::lock_guard<std::mutex> lock(mutex);
+        if (!failureLine.empty()) {
+          failureLines[episode.index] = failureLine;
+          std::string lines;
+          for (const auto& [index, line] : failureLines) lines += line;
+          writeFileAtomically((std::filesystem::path(request.failureFramesDir) / "failures.jsonl").string(), lines);
+        }
+        frames += episode.steps + 1;
+        results[static_cast<std::size_t>(n)] = std::move(episode);
+        ++done;
+        if (progress && !stop && !progress({done, count, frames})) {
+          cancelled = true;
+          stop = true;
+        }
+      }
+    } catch (...) {
+      std::lock_guard<std::mutex> lock(mutex);
+      if (!failure) failure = std::current_exception();
+      stop = true;
+    }
+  };
+  if (jobs == 1) {
+    work(*workers.front());
+  } else {
+    std::vector<std::thread> pool;
+    for (auto& worker : workers) pool.emplace_back(work, std::ref(*worker));
+    for (std::thread& t : pool) t.join();
+  }
+  if (failure) std::rethrow_exception(failure);
+
   EvalOutcome outcome;
-  const int count = request.episodeCount();
-  for (int n = 0; n < count; ++n) {
-    const int i = request.episodeIndices.empty() ? n : request.episodeIndices[n];
-    if (renderer) {
-      // Each episode its own table, light and camera effects, the same for every controller.
-      renderer->setScene(buildScene(request.object, {request.scene, streamSeed(request.seed, i, 41), request.backgroundImages}));
-    }
-    outcome.episodes.push_back(runner.run(sampler.episode(i), *controller, options));
-    const EpisodeResult& episode = outcome.episodes.back();
-    if (writeFailures && !episode.success) {
-      char stem[32];
-      std::snprintf(stem, sizeof stem, "%04d_", episode.index);
-      const std::filesystem::path base = std::filesystem::path(request.failureFramesDir) / stem;
-      nlohmann::json line = {{"index", episode.index}, {"reason", reasonName(episode.reason)}, {"steps", episode.steps}};
-      line["desired"] = writeFailureFrame(*renderer, *observer, request.object, episode.oMd, base.string() + "desired");
-      line["first"] = writeFailureFrame(*renderer, *observer, request.object, episode.oMc0, base.string() + "first");
-      line["last"] = writeFailureFrame(*renderer, *observer, request.object, episode.oMcFinal, base.string() + "last");
-      failureLines += line.dump() + "\n";
-      writeFileAtomically((std::filesystem::path(request.failureFramesDir) / "failures.jsonl").string(), failureLines);
-    }
-    if (progress && !progress(n + 1, count)) {
-      outcome.cancelled = true;
-      break;
-    }
+  outcome.cancelled = cancelled;
+  for (std::optional<EpisodeResult>& episode : results) {
+    if (episode) outcome.episodes.push_back(std::move(*episode));
+  }
+  RegistrationCounts counts;
+  for (const auto& worker : workers) {
+    counts.observedFrames += worker->counts.observedFrames;
+    counts.registeredFrames += worker->counts.registeredFrames;
+    counts.bridgedFrames += worker->counts.bridgedFrames;
   }
   outcome.summary = summarize(outcome.episodes, request);
-  outcome.summary.registerToDesired = registration != nullptr;
+  outcome.summary.registerToDesired = workers.front()->registration != nullptr;
   outcome.summary.registration = counts;
   outcome.summary.wallSeconds =
       std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();

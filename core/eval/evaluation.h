@@ -10,6 +10,7 @@
 #include "control/controller.h"
 #include "eval/episode_runner.h"
 #include "eval/images_in_the_loop.h"
+#include "util/shard.h"
 
 #include <nlohmann/json.hpp>
 
@@ -52,6 +53,14 @@ struct EvalRequest {
   // last frames go, drawn with the true and the observed keypoints, and
   // failures.jsonl says what the observer made of each (empty: none).
   std::string failureFramesDir;
+  // Episodes run on this many threads at once, each with its own renderer,
+  // observer and controller (LibTorch then one thread each); the outcome is
+  // the one-thread run's.
+  int jobs = 1;
+  // Only this shard's block of the episodes above runs (`merge` joins the shards).
+  Shard shard;
+  // The episode indices this request runs: its indices, or 0..trials-1, cut to its shard.
+  std::vector<int> shardEpisodes() const;
 };
 
 // The paper's metrics: SR over all trials; TS, RE, TE mean and (population)
@@ -68,6 +77,7 @@ struct EvalSummary {
   double teMeanCm = 0.0, teStdCm = 0.0;
   std::map<std::string, int> failures;  // count per reason of failed episodes
   double inferenceUsMean = 0.0;         // controller time per control step
+  long controllerCalls = 0;
   double noisePx = 0.0;
   std::string observer = "gt";
   std::string scene;  // empty without images
@@ -75,6 +85,9 @@ struct EvalSummary {
   bool registerToDesired = false;
   RegistrationCounts registration;
   double wallSeconds = 0.0;
+  // A shard's summary: which, and how many episodes the whole run has.
+  Shard shard;
+  int runEpisodes = 0;
 
   nlohmann::json toJson() const;
   // The paper's table row: SR %, TS, RE, TE with ± std.
@@ -91,8 +104,15 @@ struct EvalOutcome {
 };
 
 using ControllerFactory = std::function<std::unique_ptr<Controller>()>;
+// Where a run is, after each episode: episodes done of the total, and the
+// frames (control steps and the final state, each a rendered frame with
+// images in the loop) those episodes took.
+struct EvalProgress {
+  int done = 0, total = 0;
+  long frames = 0;
+};
 // Returns false to cancel; called after every episode.
-using ProgressCallback = std::function<bool(int done, int total)>;
+using ProgressCallback = std::function<bool(const EvalProgress& progress)>;
 
 EvalOutcome evaluate(const EvalRequest& request, const ControllerFactory& makeController,
                      const ProgressCallback& progress);

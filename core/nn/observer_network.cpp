@@ -4,6 +4,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <vector>
 
 namespace hyperservo {
 
@@ -13,14 +14,32 @@ namespace {
 
 // Convolution, batch norm, ReLU (a module, since Sequentials do not nest).
 struct ConvBnReluImpl : nn::Module {
-  ConvBnReluImpl(int in, int out, int kernel, int stride, int dilation = 1) {
+  ConvBnReluImpl(int in, int out, int kernel, int stride, int dilation = 1)
+      : stride_(stride), padding_(dilation * (kernel / 2)), dilation_(dilation) {
     conv = register_module("conv", nn::Conv2d(nn::Conv2dOptions(in, out, kernel).stride(stride)
                                                   .padding(dilation * (kernel / 2)).dilation(dilation).bias(false)));
     bn = register_module("bn", nn::BatchNorm2d(out));
   }
-  torch::Tensor forward(const torch::Tensor& x) { return torch::relu(bn(conv(x))); }
+  torch::Tensor forward(const torch::Tensor& x) {
+    if (!foldedWeight.defined()) return torch::relu(bn(conv(x)));
+    // oneDNN directly: LibTorch's dispatch sends the dilated convolution to
+    // its slow reference loop.
+    return at::mkldnn_convolution(x, foldedWeight, foldedBias, {padding_, padding_}, {stride_, stride_},
+                                  {dilation_, dilation_}, 1)
+        .relu_();
+  }
+  // The batch norm's running statistics folded into the convolution's weights
+  // (channels last), for inference: one convolution in place of two passes.
+  void fold() {
+    torch::NoGradGuard noGrad;
+    const torch::Tensor scale = bn->weight / torch::sqrt(bn->running_var + bn->options.eps());
+    foldedWeight = (conv->weight * scale.view({-1, 1, 1, 1})).contiguous(torch::MemoryFormat::ChannelsLast);
+    foldedBias = bn->bias - bn->running_mean * scale;
+  }
   nn::Conv2d conv{nullptr};
   nn::BatchNorm2d bn{nullptr};
+  torch::Tensor foldedWeight, foldedBias;
+  int64_t stride_, padding_, dilation_;
 };
 TORCH_MODULE(ConvBnRelu);
 ConvBnRelu convBnRelu(int in, int out, int kernel, int stride, int dilation = 1) {
@@ -65,6 +84,22 @@ struct LightBackboneImpl : nn::Module {
     if (stride == 4) refine = register_module("refine", nn::Sequential(ConvBnRelu(96 + 32, 48, 1, 1), ConvBnRelu(48, 48, 3, 1)));
   }
   static int outputChannels(int stride) { return stride == 4 ? 48 : 96; }
+  // The features over stride-8 cells [x0, x1) x [y0, y1) (stride-4 cells
+  // twice those at stride 4), exact away from a cut edge by the margin the
+  // caller keeps: fuse's and refine's 3x3 convolutions and the 2x upsampling
+  // see zeros and clamped values there instead of the neighbours.
+  torch::Tensor forwardRegion(const torch::Tensor& x, int64_t x0, int64_t y0, int64_t x1, int64_t y1) {
+    const torch::Tensor f4 = fine[1]->as<ConvBnRelu>()->forward(fine[0]->as<ConvBnRelu>()->forward(x));
+    const torch::Tensor f8 = fine[2]->as<ConvBnRelu>()->forward(f4);
+    const torch::Tensor c = resizedTo(coarse->forward(f8), f8);
+    auto cut = [](const torch::Tensor& t, int64_t a0, int64_t b0, int64_t a1, int64_t b1) {
+      return t.slice(3, a0, a1).slice(2, b0, b1);
+    };
+    const torch::Tensor joined = fuse->forward(torch::cat({cut(f8, x0, y0, x1, y1), cut(c, x0, y0, x1, y1)}, 1));
+    if (stride_ != 4) return joined;
+    const torch::Tensor f4Cut = cut(f4, 2 * x0, 2 * y0, 2 * x1, 2 * y1);
+    return refine->forward(torch::cat({f4Cut, resizedTo(joined, f4Cut)}, 1));
+  }
   torch::Tensor forward(const torch::Tensor& x) {
     const torch::Tensor f4 = fine[1]->as<ConvBnRelu>()->forward(fine[0]->as<ConvBnRelu>()->forward(x));
     const torch::Tensor f8 = fine[2]->as<ConvBnRelu>()->forward(f4);
@@ -139,6 +174,36 @@ torch::Tensor heatmapPeakPositions(const torch::Tensor& heatmaps, int stride) {
   return refinedCellPositions(heatmaps, py, px, stride).squeeze(2);
 }
 
+std::vector<HeatmapPeak> heatmapStrongestPeaks(const torch::Tensor& heatmaps, int stride) {
+  const torch::Tensor maps = heatmaps.detach().to(torch::kCPU, torch::kFloat32).contiguous();
+  const int64_t n = maps.size(0), h = maps.size(1), w = maps.size(2);
+  const float* data = maps.data_ptr<float>();
+  std::vector<HeatmapPeak> peaks(static_cast<std::size_t>(n));
+  for (int64_t k = 0; k < n; ++k) {
+    const float* map = data + k * h * w;
+    int64_t best = 0;  // the first maximum in scan order, as argmax's
+    for (int64_t i = 1; i < h * w; ++i)
+      if (map[i] > map[best]) best = i;
+    const int64_t py = best / w, px = best % w;
+    // refinedCellPositions' parabola through the log of the peak and its
+    // neighbours, in the same float arithmetic, with a replicated border.
+    auto logAt = [&](int64_t y, int64_t x) {
+      return std::log(std::max(map[std::clamp<int64_t>(y, 0, h - 1) * w + std::clamp<int64_t>(x, 0, w - 1)], 1e-6f));
+    };
+    const float centre = logAt(py, px);
+    auto offset = [&](float before, float after) {
+      const float curvature = 2 * centre - before - after;
+      return curvature > 1e-6f ? std::clamp((after - before) / (2 * std::max(curvature, 1e-6f)), -0.5f, 0.5f) : 0.0f;
+    };
+    const float x = (static_cast<float>(px) + offset(logAt(py, px - 1), logAt(py, px + 1))) * static_cast<float>(stride) +
+                    0.5f * static_cast<float>(stride - 1);
+    const float y = (static_cast<float>(py) + offset(logAt(py - 1, px), logAt(py + 1, px))) * static_cast<float>(stride) +
+                    0.5f * static_cast<float>(stride - 1);
+    peaks[static_cast<std::size_t>(k)] = {x, y, map[best]};
+  }
+  return peaks;
+}
+
 std::vector<std::vector<HeatmapPeak>> heatmapLocalPeaks(const torch::Tensor& heatmaps, int stride, double minimumValue,
                                                         int perKeypoint) {
   const torch::Tensor maps = heatmaps.detach().to(torch::kCPU, torch::kFloat64).contiguous();
@@ -210,13 +275,96 @@ torch::Tensor autoExposed(const torch::Tensor& images) {
   return (images * gain.view({-1, 1, 1, 1})).clamp(0.0, 1.0);
 }
 
-torch::Tensor ObserverNetImpl::forward(const torch::Tensor& images) {
-  // Per-channel standardisation of 0..1 input (ImageNet statistics, so a user's
-  // pretrained weights see what they expect).
+namespace {
+
+// Per-channel standardisation (ImageNet statistics, so a user's pretrained
+// weights see what they expect).
+constexpr float kChannelMean[3] = {0.485f, 0.456f, 0.406f};
+constexpr float kChannelStd[3] = {0.229f, 0.224f, 0.225f};
+
+// autoExposed(images) standardised, as tensor operations (any device, gradients).
+torch::Tensor standardized(const torch::Tensor& images) {
   const auto options = images.options();
-  const torch::Tensor mean = torch::tensor({0.485, 0.456, 0.406}, options).view({1, 3, 1, 1});
-  const torch::Tensor std = torch::tensor({0.229, 0.224, 0.225}, options).view({1, 3, 1, 1});
-  return head_->forward(backbone_->forward((autoExposed(images) - mean) / std));
+  const torch::Tensor mean = torch::tensor({kChannelMean[0], kChannelMean[1], kChannelMean[2]}, options).view({1, 3, 1, 1});
+  const torch::Tensor std = torch::tensor({kChannelStd[0], kChannelStd[1], kChannelStd[2]}, options).view({1, 3, 1, 1});
+  return (autoExposed(images) - mean) / std;
+}
+
+// The same for inference on the CPU in one pass per image, written channels
+// last: the tensor operations' five passes and their k-th value took a
+// quarter of a tracked frame's network time.
+torch::Tensor standardizedChannelsLast(const torch::Tensor& images) {
+  const torch::Tensor in = images.contiguous();
+  const int64_t batch = in.size(0), height = in.size(2), width = in.size(3), pixels = height * width;
+  torch::Tensor out = torch::empty({batch, 3, height, width}, in.options().memory_format(torch::MemoryFormat::ChannelsLast));
+  const int64_t rank = std::max<int64_t>(1, static_cast<int64_t>(std::ceil(kAutoExposurePercentile * pixels)));
+  std::vector<float> luminance(static_cast<std::size_t>(pixels));
+  for (int64_t b = 0; b < batch; ++b) {
+    const float* red = in.data_ptr<float>() + b * 3 * pixels;
+    const float* green = red + pixels;
+    const float* blue = green + pixels;
+    for (int64_t i = 0; i < pixels; ++i) luminance[static_cast<std::size_t>(i)] = (red[i] + green[i] + blue[i]) / 3.0f;
+    std::nth_element(luminance.begin(), luminance.begin() + (rank - 1), luminance.end());
+    const float bright = std::max(luminance[static_cast<std::size_t>(rank - 1)], 1e-3f);
+    const float gain = std::clamp(static_cast<float>(kAutoExposureTarget) / bright, 1.0f, static_cast<float>(kAutoExposureMaxGain));
+    float* o = out.data_ptr<float>() + b * 3 * pixels;  // height, width, channel
+    const float* channels[3] = {red, green, blue};
+    for (int64_t i = 0; i < pixels; ++i)
+      for (int c = 0; c < 3; ++c) o[3 * i + c] = (std::clamp(channels[c][i] * gain, 0.0f, 1.0f) - kChannelMean[c]) / kChannelStd[c];
+  }
+  return out;
+}
+
+}  // namespace
+
+torch::Tensor ObserverNetImpl::forward(const torch::Tensor& images) {
+  return head_->forward(backbone_->forward(networkInput(images)));
+}
+
+torch::Tensor ObserverNetImpl::networkInput(const torch::Tensor& images) const {
+  const bool inferenceOnCpu = frozen_ && images.device().is_cpu() && images.scalar_type() == torch::kFloat32 &&
+                              images.dim() == 4 && images.size(1) == 3 && !images.requires_grad();
+  return inferenceOnCpu ? standardizedChannelsLast(images) : standardized(images);
+}
+
+void ObserverNetImpl::freezeForInference() {
+  eval();
+  torch::NoGradGuard noGrad;
+  for (const std::shared_ptr<nn::Module>& m : modules(/*include_self=*/false)) {
+    if (auto block = std::dynamic_pointer_cast<ConvBnReluImpl>(m)) block->fold();
+    else if (auto conv = std::dynamic_pointer_cast<nn::Conv2dImpl>(m))
+      conv->weight.set_data(conv->weight.contiguous(torch::MemoryFormat::ChannelsLast));
+  }
+  frozen_ = true;
+}
+
+torch::Tensor ObserverNetImpl::forwardWindow(const torch::Tensor& images, HeatmapWindow window) {
+  const int64_t cellsX = images.size(3) / spec_.stride, cellsY = images.size(2) / spec_.stride;
+  window.x0 = std::clamp<int64_t>(window.x0, 0, cellsX), window.x1 = std::clamp<int64_t>(window.x1, window.x0, cellsX);
+  window.y0 = std::clamp<int64_t>(window.y0, 0, cellsY), window.y1 = std::clamp<int64_t>(window.y1, window.y0, cellsY);
+  const std::shared_ptr<LightBackboneImpl> light =
+      spec_.backbone == "light" ? std::dynamic_pointer_cast<LightBackboneImpl>(backbone_->ptr(0)) : nullptr;
+  if (!light || window.x0 >= window.x1 || window.y0 >= window.y1) {
+    torch::Tensor heatmaps = forward(images);
+    torch::Tensor masked = torch::zeros_like(heatmaps);
+    masked.slice(3, window.x0, window.x1).slice(2, window.y0, window.y1) =
+        heatmaps.slice(3, window.x0, window.x1).slice(2, window.y0, window.y1);
+    return masked;
+  }
+  // The window in stride-8 cells, widened by the margin and clamped to the
+  // features' extent (an image edge is an edge in forward() too).
+  const int64_t perCell = spec_.stride == 4 ? 2 : 1;  // heatmap cells per stride-8 cell
+  const int64_t featureX = (images.size(3) + 7) / 8, featureY = (images.size(2) + 7) / 8;
+  const int64_t x0 = std::max<int64_t>(0, window.x0 / perCell - kWindowMarginCells);
+  const int64_t y0 = std::max<int64_t>(0, window.y0 / perCell - kWindowMarginCells);
+  const int64_t x1 = std::min(featureX, (window.x1 + perCell - 1) / perCell + kWindowMarginCells);
+  const int64_t y1 = std::min(featureY, (window.y1 + perCell - 1) / perCell + kWindowMarginCells);
+  const torch::Tensor region = head_->forward(light->forwardRegion(networkInput(images), x0, y0, x1, y1));
+  torch::Tensor heatmaps = torch::zeros({images.size(0), spec_.keypoints, cellsY, cellsX}, images.options());
+  const int64_t ox = perCell * x0, oy = perCell * y0;  // the region's first heatmap cell
+  heatmaps.slice(3, window.x0, window.x1).slice(2, window.y0, window.y1) =
+      region.slice(3, window.x0 - ox, window.x1 - ox).slice(2, window.y0 - oy, window.y1 - oy);
+  return heatmaps;
 }
 
 void ObserverNetImpl::exportTo(ModelFile& file) {

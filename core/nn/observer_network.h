@@ -48,6 +48,10 @@ torch::Tensor heatmapPeakPositions(const torch::Tensor& heatmaps, int stride);
 struct HeatmapPeak {
   double x = 0, y = 0, value = 0;
 };
+// heatmapPeakPositions and each map's peak value for one image's [n, h, w]
+// maps, as plain loops without autograd (a decoded frame's dozen small tensor
+// operations cost more than the loops).
+std::vector<HeatmapPeak> heatmapStrongestPeaks(const torch::Tensor& heatmaps, int stride);
 // For each map of `heatmaps` ([n, h, w], one image), its local maxima (over
 // the 8 neighbours) of at least `minimumValue`, strongest first, at most
 // `perKeypoint` of them.
@@ -57,16 +61,36 @@ std::vector<std::vector<HeatmapPeak>> heatmapLocalPeaks(const torch::Tensor& hea
 // (pixel centres at integers): [B, n, 2] as (x, y).
 torch::Tensor expectedPositions(const torch::Tensor& probabilities, int stride);
 
+// Heatmap cells [x0, x1) x [y0, y1), clamped to the map by forwardWindow.
+struct HeatmapWindow {
+  int64_t x0 = 0, y0 = 0, x1 = 0, y1 = 0;
+};
+
 class ObserverNetImpl : public torch::nn::Module {
  public:
   explicit ObserverNetImpl(const ObserverSpec& spec);
   torch::Tensor forward(const torch::Tensor& images);  // [B, 3, H, W] in 0..1 -> heatmaps [B, n, h, w]
+  // forward() inside `window` and 0 outside it. The light backbone computes
+  // its stride-8 and stride-32 features over the whole image and its fusion
+  // and head only over the window and a margin of kWindowMarginCells, so each
+  // cell inside is forward()'s (to float rounding) at a fraction of the cost:
+  // a tracker's search around the last keypoints. ResNet-18: forward() masked.
+  torch::Tensor forwardWindow(const torch::Tensor& images, HeatmapWindow window);
+  static constexpr int64_t kWindowMarginCells = 3;  // stride-8 cells
+  // For an inference-only copy (NeuralObserver's): eval mode, each batch norm
+  // folded into its convolution, weights and activations channels last (what
+  // oneDNN runs fastest). The outputs stay forward()'s to float rounding; the
+  // copy must not be trained after.
+  void freezeForInference();
   const ObserverSpec& spec() const { return spec_; }
   void exportTo(ModelFile& file);
   void importFrom(const ModelFile& file);  // throws InputError on missing or mis-shaped tensors
 
  private:
+  // The backbone's input: autoExposed, standardised (channels last when frozen).
+  torch::Tensor networkInput(const torch::Tensor& images) const;
   ObserverSpec spec_;
+  bool frozen_ = false;
   torch::nn::Sequential backbone_{nullptr};
   torch::nn::Sequential head_{nullptr};
 };

@@ -1,6 +1,7 @@
 #include "observe/desired_registration.h"
 
 #include "util/errors.h"
+#include "util/stage_clock.h"
 
 #include <opencv2/imgproc.hpp>
 #include <opencv2/video/tracking.hpp>
@@ -116,6 +117,7 @@ RegisteredKeypoints DesiredImageRegistration::refine(const RgbImage& frame, cons
 std::optional<RegisteredKeypoints> DesiredImageRegistration::frameKeypoints(
     const RgbImage& frame, const Observation& seen, const std::optional<Eigen::VectorXd>& previous) const {
   if (!seen.found && !previous) return std::nullopt;
+  const StageTimer timer("registration");
   RegisteredKeypoints keypoints = refine(frame, seen.found ? seen.pixels : *previous);
   if (!seen.found && !keypoints.registered) return std::nullopt;
   return keypoints;

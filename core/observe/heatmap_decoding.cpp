@@ -183,13 +183,12 @@ Observation decodeHeatmaps(const torch::Tensor& heatmaps, int stride, double toC
   const std::size_t n = object.size();
   o.states.assign(n, Visibility::Unlabeled);
   o.pixels = Eigen::VectorXd::Constant(2 * n, std::numeric_limits<double>::quiet_NaN());
-  const torch::Tensor positions = heatmapPeakPositions(heatmaps.unsqueeze(0), stride)[0];  // [n, 2] input pixels
-  const torch::Tensor peaks = std::get<0>(heatmaps.flatten(1).max(1));   // trained to peak at 1
+  const std::vector<HeatmapPeak> peaks = heatmapStrongestPeaks(heatmaps, stride);  // input pixels; trained to peak at 1
   int seen = 0;
   for (std::size_t k = 0; k < n; ++k) {
-    o.pixels(2 * k) = toCameraPixel(positions[k][0].item<double>(), toCamera);
-    o.pixels(2 * k + 1) = toCameraPixel(positions[k][1].item<double>(), toCamera);
-    if (peaks[k].item<double>() >= NeuralObserver::kMinimumPeak) {
+    o.pixels(2 * k) = toCameraPixel(peaks[k].x, toCamera);
+    o.pixels(2 * k + 1) = toCameraPixel(peaks[k].y, toCamera);
+    if (peaks[k].value >= NeuralObserver::kMinimumPeak) {
       o.states[k] = Visibility::Visible;
       ++seen;
     }

@@ -3,9 +3,11 @@
 #include "nn/observer_network.h"
 #include "observe/heatmap_decoding.h"
 #include "util/errors.h"
+#include "util/stage_clock.h"
 
 #include <opencv2/imgproc.hpp>
 
+#include <cmath>
 #include <limits>
 
 namespace hyperservo {
@@ -25,6 +27,75 @@ Eigen::VectorXd keypointMedoids(const std::vector<Eigen::VectorXd>& detections) 
     }
   }
   return medoids;
+}
+
+// One view of the camera image, ready for the network: the view's image
+// resized to the network's input, the camera that sees it and how its pixels
+// map back to the camera image's.
+struct PreparedView {
+  torch::Tensor input;  // [1, 3, h, w], 0..1
+  CameraModel camera;
+  Eigen::Vector2d offset = Eigen::Vector2d::Zero();
+  double scale = 1.0;
+};
+
+HeatmapWindow trackingWindow(const ObserverSpec& spec, const Eigen::VectorXd& previous, double toCamera) {
+  // Every cell the decoding reads with a prior: each maximum within
+  // kTrackingRadiusPx of a keypoint's last position, and the cell beside it
+  // that refines it.
+  const int stride = spec.stride;
+  const double reach = NeuralObserver::kTrackingRadiusPx + 2.0 * stride * toCamera;
+  const Eigen::Map<const Eigen::Matrix2Xd> points(previous.data(), 2, previous.size() / 2);
+  const Eigen::Vector2d low = points.rowwise().minCoeff().array() - reach, high = points.rowwise().maxCoeff().array() + reach;
+  auto cell = [&](double cameraPixel) { return ((cameraPixel + 0.5) / toCamera - 0.5) / stride; };
+  return {static_cast<int64_t>(std::floor(cell(low.x()))), static_cast<int64_t>(std::floor(cell(low.y()))),
+          static_cast<int64_t>(std::ceil(cell(high.x()))) + 1, static_cast<int64_t>(std::ceil(cell(high.y()))) + 1};
+}
+
+PreparedView prepare(const cv::Mat& rgb, const NeuralObserver::View& view, const ObserverSpec& spec, const CameraModel& camera) {
+  // The view's image: the camera image scaled by view.scale about its centre
+  // and moved by view.shift, which a camera with these intrinsics sees.
+  PreparedView prepared;
+  const Eigen::Vector2d centre(0.5 * (rgb.cols - 1), 0.5 * (rgb.rows - 1));
+  prepared.offset = (1.0 - view.scale) * centre + view.shift;
+  prepared.scale = view.scale;
+  prepared.camera = camera;
+  const bool identity = view.scale == 1.0 && view.shift.isZero();
+  cv::Mat warped;  // never `= rgb`: warpAffine would write into the caller's image
+  if (!identity) {
+    const Eigen::Vector2d& offset = prepared.offset;
+    const cv::Mat move = (cv::Mat_<double>(2, 3) << view.scale, 0, offset.x(), 0, view.scale, offset.y());
+    cv::warpAffine(rgb, warped, move, rgb.size(), cv::INTER_LINEAR, cv::BORDER_REPLICATE);
+    CameraModel& viewCamera = prepared.camera;
+    viewCamera.fx *= view.scale, viewCamera.fy *= view.scale;
+    viewCamera.cx = view.scale * viewCamera.cx + offset.x();
+    viewCamera.cy = view.scale * viewCamera.cy + offset.y();
+  }
+  cv::Mat small;
+  cv::resize(identity ? rgb : warped, small, cv::Size(spec.inputWidth, spec.inputHeight), 0, 0, cv::INTER_AREA);
+  prepared.input = torch::from_blob(small.data, {1, small.rows, small.cols, 3}, torch::kUInt8)
+                       .permute({0, 3, 1, 2}).to(torch::kFloat32).div(255.0);
+  return prepared;
+}
+
+torch::Tensor runNetwork(ObserverNet& net, const torch::Tensor& inputs, const std::optional<HeatmapWindow>& window) {
+  const StageTimer timer("network");
+  if (!window) return net->forward(inputs);
+  return net->forwardWindow(inputs, *window);
+}
+
+Observation decodeView(const torch::Tensor& heatmaps, const PreparedView& view, double toCamera, int stride,
+                       const ObjectModel& object, const std::optional<Eigen::VectorXd>& prior) {
+  const StageTimer timer("decode");
+  std::optional<Eigen::VectorXd> viewPrior = prior;
+  if (viewPrior) {
+    for (Eigen::Index i = 0; i < viewPrior->size(); i += 2)
+      viewPrior->segment<2>(i) = view.scale * viewPrior->segment<2>(i) + view.offset;
+  }
+  Observation o = decodeHeatmaps(heatmaps, stride, toCamera, view.camera, object, viewPrior);
+  for (Eigen::Index i = 0; i < o.pixels.size(); i += 2)
+    o.pixels.segment<2>(i) = (o.pixels.segment<2>(i) - view.offset) / view.scale;
+  return o;
 }
 
 }  // namespace
@@ -56,7 +127,7 @@ NeuralObserver::NeuralObserver(const std::string& modelFile, const ObjectModel& 
   }
   network_->net = ObserverNet(network_->spec);
   network_->net->importFrom(file);
-  network_->net->eval();
+  network_->net->freezeForInference();
 }
 
 std::vector<NeuralObserver::View> NeuralObserver::defaultViewsWithoutPrior() {
@@ -82,13 +153,28 @@ Observation NeuralObserver::observe(const ObserverInput& input) {
   }
   const RgbImage& image = *input.image;
   const cv::Mat rgb(image.height, image.width, CV_8UC3, const_cast<std::uint8_t*>(image.data.data()));
-  if (input.previousPixels) return detect(rgb, View{}, input.previousPixels);
-  // Without a prior: every view of viewsWithoutPrior_ (see its declaration).
+  torch::NoGradGuard noGrad;
+  const ObserverSpec& spec = network_->spec;
+  const double toCamera = static_cast<double>(rgb.cols) / spec.inputWidth;
+  if (input.previousPixels) {
+    const StageTimer timer("observe_tracked");
+    const PreparedView view = prepare(rgb, View{}, spec, camera_);
+    std::optional<HeatmapWindow> window;
+    if (input.previousPixels->allFinite() && input.previousPixels->size() == static_cast<Eigen::Index>(2 * object_.size()))
+      window = trackingWindow(spec, *input.previousPixels, toCamera);
+    const torch::Tensor heatmaps = runNetwork(network_->net, view.input, window);
+    return decodeView(heatmaps[0], view, toCamera, spec.stride, object_, input.previousPixels);
+  }
+  const StageTimer timer("observe_views");
+  // Without a prior: every view of viewsWithoutPrior_ (see its declaration),
+  // one pass each (a batch of them runs slower than the passes one by one).
   Observation anchor;
   std::vector<Eigen::VectorXd> found;
   for (std::size_t v = 0; v < viewsWithoutPrior_.size(); ++v) {
-    Observation o =
-        detect(rgb, viewsWithoutPrior_[v], anchor.found ? std::optional<Eigen::VectorXd>(anchor.pixels) : std::nullopt);
+    const PreparedView view = prepare(rgb, viewsWithoutPrior_[v], spec, camera_);
+    const torch::Tensor heatmaps = runNetwork(network_->net, view.input, std::nullopt);
+    Observation o = decodeView(heatmaps[0], view, toCamera, spec.stride, object_,
+                               anchor.found ? std::optional<Eigen::VectorXd>(anchor.pixels) : std::nullopt);
     if (v == 0 || (o.found && found.empty())) anchor = o;  // found nowhere: the image's own message
     if (o.found) found.push_back(std::move(o.pixels));
   }
@@ -97,40 +183,6 @@ Observation NeuralObserver::observe(const ObserverInput& input) {
   if (object_.size() >= 4 && rigidReprojectionRmsPx(camera_, object_, combined) > kMaximumReprojectionPx) return anchor;
   anchor.pixels = combined;
   return anchor;
-}
-
-Observation NeuralObserver::detect(const cv::Mat& rgb, const View& view,
-                                   const std::optional<Eigen::VectorXd>& prior) const {
-  const ObserverSpec& spec = network_->spec;
-  // The view's image: the camera image scaled by view.scale about its centre
-  // and moved by view.shift, which a camera with these intrinsics sees.
-  const Eigen::Vector2d centre(0.5 * (rgb.cols - 1), 0.5 * (rgb.rows - 1));
-  const Eigen::Vector2d offset = (1.0 - view.scale) * centre + view.shift;
-  const bool identity = view.scale == 1.0 && view.shift.isZero();
-  cv::Mat warped;  // never `= rgb`: warpAffine would write into the caller's image
-  CameraModel camera = camera_;
-  std::optional<Eigen::VectorXd> viewPrior = prior;
-  if (!identity) {
-    const cv::Mat move = (cv::Mat_<double>(2, 3) << view.scale, 0, offset.x(), 0, view.scale, offset.y());
-    cv::warpAffine(rgb, warped, move, rgb.size(), cv::INTER_LINEAR, cv::BORDER_REPLICATE);
-    camera.fx *= view.scale, camera.fy *= view.scale;
-    camera.cx = view.scale * camera.cx + offset.x();
-    camera.cy = view.scale * camera.cy + offset.y();
-    if (viewPrior) {
-      for (Eigen::Index i = 0; i < viewPrior->size(); i += 2)
-        viewPrior->segment<2>(i) = view.scale * viewPrior->segment<2>(i) + offset;
-    }
-  }
-  cv::Mat small;
-  cv::resize(identity ? rgb : warped, small, cv::Size(spec.inputWidth, spec.inputHeight), 0, 0, cv::INTER_AREA);
-  torch::NoGradGuard noGrad;
-  const torch::Tensor x = torch::from_blob(small.data, {1, small.rows, small.cols, 3}, torch::kUInt8)
-                              .permute({0, 3, 1, 2}).to(torch::kFloat32).div(255.0);
-  const torch::Tensor h = network_->net->forward(x);
-  Observation o = decodeHeatmaps(h[0], spec.stride, static_cast<double>(rgb.cols) / spec.inputWidth, camera, object_,
-                                 viewPrior);
-  for (Eigen::Index i = 0; i < o.pixels.size(); i += 2) o.pixels.segment<2>(i) = (o.pixels.segment<2>(i) - offset) / view.scale;
-  return o;
 }
 
 }  // namespace hyperservo

@@ -80,8 +80,6 @@ class NeuralObserver : public Observer {
   static constexpr double kViewDisagreementPx = 8.0;
 
  private:
-  // One pass of the network over `rgb` seen through `view`.
-  Observation detect(const cv::Mat& rgb, const View& view, const std::optional<Eigen::VectorXd>& prior) const;
   struct Network;
   std::unique_ptr<Network> network_;
   ObjectModel object_;

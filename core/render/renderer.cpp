@@ -2,6 +2,7 @@
 
 #include "eval/episode_sampler.h"
 #include "util/errors.h"
+#include "util/stage_clock.h"
 
 #define GL_GLEXT_PROTOTYPES
 #include <GL/osmesa.h>
@@ -204,6 +205,7 @@ void Renderer::setScene(const RenderScene& scene) {
 }
 
 RgbImage Renderer::render(const Pose& oMc) {
+  const StageTimer timer("render");
   Context& c = *context_;
   const int s = supersampling_;
   // Draw on the context's thread; the image work below reads its buffer after.

@@ -41,3 +41,9 @@ add_dependencies(gui_window_test hyperservo)
 # One process for the suite: its tests are the steps of one session, in order.
 add_test(NAME gui_window_test COMMAND gui_window_test)
 set_tests_properties(gui_window_test PROPERTIES TIMEOUT 400 ENVIRONMENT "DISPLAY=;QT_QPA_PLATFORM=")
+
+add_executable(merge_command_test merge_command_test.cpp)
+target_link_libraries(merge_command_test PRIVATE hyperservo::core GTest::gtest GTest::gtest_main)
+target_compile_definitions(merge_command_test PRIVATE HYPERSERVO_BINARY="$<TARGET_FILE:hyperservo>")
+add_dependencies(merge_command_test hyperservo)
+gtest_discover_tests(merge_command_test DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 300)

@@ -94,10 +94,11 @@ TEST(Evaluation, ProgressCanCancel) {
   const ControllerContext context{r.camera, r.object, 0.4};
   int calls = 0;
   const EvalOutcome out = evaluate(r, [&] { return makeController("pbvs", context); },
-                                   [&](int done, int total) {
+                                   [&](const EvalProgress& p) {
                                      ++calls;
-                                     EXPECT_EQ(total, 50);
-                                     return done < 5;
+                                     EXPECT_EQ(p.total, 50);
+                                     EXPECT_GT(p.frames, p.done);  // each episode at least its first frame and a step
+                                     return p.done < 5;
                                    });
   EXPECT_TRUE(out.cancelled);
   EXPECT_EQ(out.episodes.size(), 5u);

@@ -117,6 +117,53 @@ TEST(ObserverNet, LightBackboneAtStride4GivesHeatmapsTwiceAsFine) {
   EXPECT_THROW(ObserverNet{spec}, InputError);
 }
 
+TEST(ObserverNet, AWindowedPassIsTheFullPassInsideTheWindowAndZeroOutside) {
+  torch::manual_seed(7);
+  for (const auto& [backbone, stride] : std::vector<std::pair<std::string, int>>{{"light", 4}, {"light", 8}, {"resnet18", 8}}) {
+    ObserverSpec spec{backbone, 4};
+    spec.stride = stride;
+    ObserverNet net(spec);
+    net->eval();
+    torch::NoGradGuard noGrad;
+    const torch::Tensor x = torch::rand({1, 3, 240, 320});
+    const torch::Tensor full = net->forward(x);
+    // Inside the map, on its edges and corners, one cell, past the map.
+    const std::vector<HeatmapWindow> windows = {{10, 8, 30, 22}, {0, 0, 12, 9}, {50, 40, 80, 60}, {33, 17, 34, 18}, {-5, 20, 200, 25}};
+    for (const HeatmapWindow& w : windows) {
+      const torch::Tensor windowed = net->forwardWindow(x, w);
+      ASSERT_EQ(windowed.sizes(), full.sizes());
+      const int64_t x0 = std::clamp<int64_t>(w.x0, 0, full.size(3)), x1 = std::clamp<int64_t>(w.x1, 0, full.size(3));
+      const int64_t y0 = std::clamp<int64_t>(w.y0, 0, full.size(2)), y1 = std::clamp<int64_t>(w.y1, 0, full.size(2));
+      const torch::Tensor inside = windowed.slice(3, x0, x1).slice(2, y0, y1);
+      EXPECT_TRUE(torch::allclose(inside, full.slice(3, x0, x1).slice(2, y0, y1), 1e-5, 1e-6))
+          << backbone << " stride " << stride << " window " << w.x0 << "," << w.y0 << " max difference "
+          << (inside - full.slice(3, x0, x1).slice(2, y0, y1)).abs().max().item<double>();
+      torch::Tensor outside = windowed.clone();
+      outside.slice(3, x0, x1).slice(2, y0, y1).zero_();
+      EXPECT_EQ(outside.abs().max().item<double>(), 0.0);
+    }
+  }
+}
+
+TEST(HeatmapPeak, TheLoopsFindTheTensorOperationsPeaks) {
+  torch::manual_seed(3);
+  for (int stride : {4, 8}) {
+    // Random maps, a map with its peak on the border, and a flat one (argmax's first cell).
+    torch::Tensor maps = torch::rand({4, 30, 40});
+    maps[1][0][17] = 2.0;
+    maps[2].fill_(0.25);
+    const torch::Tensor positions = heatmapPeakPositions(maps.unsqueeze(0), stride)[0];
+    const torch::Tensor values = std::get<0>(maps.flatten(1).max(1));
+    const std::vector<HeatmapPeak> peaks = heatmapStrongestPeaks(maps, stride);
+    ASSERT_EQ(peaks.size(), 4u);
+    for (int k = 0; k < 4; ++k) {
+      EXPECT_NEAR(peaks[k].x, positions[k][0].item<double>(), 1e-4) << k;
+      EXPECT_NEAR(peaks[k].y, positions[k][1].item<double>(), 1e-4) << k;
+      EXPECT_EQ(peaks[k].value, values[k].item<double>()) << k;
+    }
+  }
+}
+
 TEST(HeatmapPeak, TheTrainingTargetDecodesToItsKeypointAtEitherStride) {
   // The loss's Gaussian (kHeatmapSigmaPx wide, cell centres at j*stride +
   // (stride-1)/2) decodes back to the keypoint below one cell.

@@ -1,0 +1,12 @@
+#pragma once
+// How many threads LibTorch (and the OpenMP BLAS under it) gives one
+// computation, without including torch: a run that spreads episodes over
+// threads sets 1, so two workers do not each ask for every core.
+
+namespace hyperservo {
+
+// Sets LibTorch's intra-op threads for the process (threads started later
+// take it too); 0: one per core. Returns the count before.
+int setTensorThreads(int threads);
+
+}  // namespace hyperservo
