@@ -80,13 +80,15 @@ Project createSampleProject(const QString& folder, const std::string& objectName
     }
   }
   annotations.saveCoco(project.annotationsFile());
-  // The shipped HPN-NC of the object, when there is one.
+  // The shipped HPN-NC and stage-2 observer of the object, where there are.
   const std::string model = resourcePath("models/" + objectName + "_hpn.hsm");
   if (std::filesystem::exists(model)) {
     project.controller = "hpn";
     project.controllerModel = model;
-    project.save();
   }
+  const std::string observer = resourcePath("models/" + objectName + "_observer.hsm");
+  if (std::filesystem::exists(observer)) project.observerModel = observer;
+  project.save();
   return project;
 }
 

@@ -30,6 +30,8 @@
 #include <QtConcurrent/QtConcurrentRun>
 
 #include <fstream>
+#include <limits>
+#include <mutex>
 
 namespace hyperservo {
 
@@ -145,19 +147,13 @@ ServoPage::ServoPage(QWidget* parent) : QWidget(parent) {
 
   timer_ = new QTimer(this);
   timer_->setInterval(100);
-  connect(timer_, &QTimer::timeout, this, [this] {
-    if (frame_ + 1 >= frameCount()) {
-      timer_->stop();
-      return;
-    }
-    showFrame(frame_ + 1);
-  });
+  connect(timer_, &QTimer::timeout, this, &ServoPage::playbackTick);
   watcher_ = new QFutureWatcher<std::vector<ComparedRun>>(this);
   connect(watcher_, &QFutureWatcher<std::vector<ComparedRun>>::finished, this, &ServoPage::episodeDone);
 
   connect(run, &QPushButton::clicked, this, [this] {
-    if (runs_.empty()) runEpisode();
-    else play();
+    if (runs_.empty() && !watcher_->isRunning()) runEpisode();
+    play();  // live while the episode still runs
   });
   connect(pauseButton, &QPushButton::clicked, this, &ServoPage::pause);
   connect(step, &QPushButton::clicked, this, &ServoPage::stepOnce);
@@ -235,7 +231,44 @@ ServoPage::ServoPage(QWidget* parent) : QWidget(parent) {
   }
 }
 
+struct ServoPage::LiveSteps {
+  std::mutex mutex;
+  std::vector<std::vector<StepRecord>> steps;  // per run, as recorded
+};
+
 ServoPage::~ServoPage() { watcher_->waitForFinished(); }
+
+void ServoPage::pullLiveSteps() {
+  if (!live_) return;
+  const std::lock_guard<std::mutex> lock(live_->mutex);
+  for (std::size_t i = 0; i < liveRuns_.size() && i < live_->steps.size(); ++i) {
+    std::vector<StepRecord>& have = liveRuns_[i].result.trajectory;
+    const std::vector<StepRecord>& recorded = live_->steps[i];
+    have.insert(have.end(), recorded.begin() + static_cast<std::ptrdiff_t>(have.size()), recorded.end());
+  }
+}
+
+void ServoPage::playbackTick() {
+  pullLiveSteps();
+  const bool live = runs_.empty() && watcher_->isRunning();
+  if (live && !liveShown_) {
+    // The first step shows as soon as every run has it.
+    if (frameCount() > 0) {
+      liveShown_ = true;
+      showFrame(0);
+    }
+    return;
+  }
+  if (frame_ + 1 < frameCount()) {
+    showFrame(frame_ + 1);
+  } else if (live) {
+    ++stalledTicks_;  // the playback caught up with the episode
+  } else {
+    timer_->stop();
+  }
+}
+
+bool ServoPage::playing() const { return timer_->isActive(); }
 
 void ServoPage::refreshControllerBox() {
   const QString current = controller_->currentText();
@@ -259,6 +292,8 @@ void ServoPage::setProject(const Project& project) {
     observer_->clear();
     observer_->addItem(tr("ground truth (projection)"), "gt");
     if (project.object.appearance.value("type", "") == "apriltag") observer_->addItem(tr("AprilTag detector"), "apriltag");
+    if (!project.observerModelPath().empty() && QFile::exists(QString::fromStdString(project.observerModelPath())))
+      observer_->addItem(tr("neural observer (the project's)"), "neural");
   }
   registerToDesired_->setEnabled(observer_->currentData().toString() != "gt");
   renderer_ = std::make_unique<Renderer>(project.camera);
@@ -352,10 +387,24 @@ void ServoPage::runEpisode() {
   options.sceneStyle = style == "none" ? "lab" : style.toStdString();
   options.sceneSeed = sceneSeed();
   options.registerToDesired = options.observer != "gt" && registerToDesired_->isChecked();
-  if (carrier_->currentData().toString() == "ur5") options.carrier = simulatedUr5Carrier(project_.object, Workcell::standard());
+  if (carrier_->currentData().toString() == "ur5")
+    options.makeCarrier = [object = project_.object] { return simulatedUr5Carrier(object, Workcell::standard()); };
+  if (options.observer == "neural") options.observerModel = project_.observerModelPath();
   if (renderer_ && style != "none") renderer_->setScene(buildScene(project_.object, {options.sceneStyle, options.sceneSeed, {}}));
-  watcher_->setFuture(QtConcurrent::run([object = project_.object, camera = project_.camera, spec,
-                                         controllers = choices(), options] {
+  // Each run's steps as they come, for live playback.
+  const std::vector<ControllerChoice> controllers = choices();
+  live_ = std::make_shared<LiveSteps>();
+  live_->steps.resize(controllers.size());
+  liveRuns_.assign(controllers.size(), ComparedRun{});
+  for (std::size_t i = 0; i < controllers.size(); ++i) liveRuns_[i].controller = controllers[i];
+  liveShown_ = false;
+  stalledTicks_ = 0;
+  frame_ = 0;
+  options.onStep = [live = live_](std::size_t run, const StepRecord& step) {
+    const std::lock_guard<std::mutex> lock(live->mutex);
+    live->steps[run].push_back(step);
+  };
+  watcher_->setFuture(QtConcurrent::run([object = project_.object, camera = project_.camera, spec, controllers, options] {
     return runSideBySide(object, camera, ProtocolConfig::simulation(), spec, controllers, options);
   }));
 }
@@ -369,6 +418,8 @@ QString ServoPage::cameraCarrier() const { return carrier_->currentData().toStri
 
 void ServoPage::episodeDone() {
   runs_ = watcher_->result();
+  live_.reset();
+  liveRuns_.clear();
   QStringList lines;
   for (std::size_t i = 0; i < runs_.size(); ++i) {
     const ComparedRun& r = runs_[i];
@@ -404,31 +455,43 @@ void ServoPage::episodeDone() {
     teChart_->setPoints(name, t, colorFor(static_cast<int>(i)));
     reChart_->setPoints(name, r, colorFor(static_cast<int>(i)));
   }
-  showFrame(0);
+  // Live playback goes on from where it is; otherwise the first step.
+  showFrame(timer_->isActive() ? frame_ : 0);
   Q_EMIT finished();
 }
 
 int ServoPage::frameCount() const {
   int n = 0;
-  for (const ComparedRun& r : runs_) n = std::max(n, static_cast<int>(r.result.trajectory.size()));
-  return n;
+  if (!runs_.empty()) {
+    for (const ComparedRun& r : runs_) n = std::max(n, static_cast<int>(r.result.trajectory.size()));
+    return n;
+  }
+  // Live: the steps every run has, a run that has ended counting as all of them.
+  int common = std::numeric_limits<int>::max();
+  for (const ComparedRun& r : liveRuns_) {
+    const auto& steps = r.result.trajectory;
+    n = std::max(n, static_cast<int>(steps.size()));
+    const bool ended = !steps.empty() && !steps.back().hasCommand;
+    if (!ended) common = std::min(common, static_cast<int>(steps.size()));
+  }
+  return common == std::numeric_limits<int>::max() ? n : common;
 }
 
 void ServoPage::showFrame(int frame) {
   frame_ = std::clamp(frame, 0, std::max(0, frameCount() - 1));
   std::vector<SceneTrajectory> trajectories;
-  for (std::size_t i = 0; i < runs_.size(); ++i) {
-    const auto& steps = runs_[i].result.trajectory;
+  for (std::size_t i = 0; i < shownRuns().size(); ++i) {
+    const auto& steps = shownRuns()[i].result.trajectory;
     SceneTrajectory t;
     t.color = colorFor(static_cast<int>(i));
-    t.label = QString::fromStdString(runs_[i].controller.name);
+    t.label = QString::fromStdString(shownRuns()[i].controller.name);
     for (int k = 0; k <= frame_ && k < static_cast<int>(steps.size()); ++k) t.positions.push_back(steps[k].oMc.translation());
     trajectories.push_back(std::move(t));
   }
   scene_->setTrajectories(trajectories);
   image_->clearTrajectories();
-  if (!runs_.empty() && !runs_[0].result.trajectory.empty()) {
-    const auto& steps = runs_[0].result.trajectory;
+  if (!shownRuns().empty() && !shownRuns()[0].result.trajectory.empty()) {
+    const auto& steps = shownRuns()[0].result.trajectory;
     const int last = std::min<int>(frame_, static_cast<int>(steps.size()) - 1);
     for (int k = 0; k <= last; ++k) image_->showStep(steps[k]);
     scene_->setCurrentPose(steps[last].oMc);
@@ -449,7 +512,10 @@ void ServoPage::showFrame(int frame) {
 }
 
 void ServoPage::play() {
-  if (runs_.empty()) return;
+  if (runs_.empty()) {
+    if (watcher_->isRunning()) timer_->start();  // live: follows the episode as it runs
+    return;
+  }
   if (frame_ + 1 >= frameCount()) showFrame(0);
   timer_->start();
 }

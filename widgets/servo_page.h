@@ -5,8 +5,9 @@
 // Fig. 16), the desired camera set by sampling or by dragging it, and export
 // of the trajectory (the JSONL of `eval --trajectories`) and of a PNG.
 //
-// Episodes run in core (runSideBySide) on a worker thread; the page replays
-// the recorded steps at 10 Hz times the chosen speed.
+// Episodes run in core (runSideBySide) on worker threads; the page replays
+// the recorded steps at 10 Hz times the chosen speed, live while the episode
+// still runs (Run or Play before it has finished).
 
 #include "data/project.h"
 #include "eval/episode_comparison.h"
@@ -14,6 +15,8 @@
 
 #include <QFutureWatcher>
 #include <QWidget>
+
+#include <memory>
 
 class QCheckBox;
 class QComboBox;
@@ -43,7 +46,7 @@ class ServoPage : public QWidget {
   void setEpisode(int seed, int index);
   // "none" (keypoints only), "lab" or "unseen" rendered images.
   void setCameraImage(const QString& style);
-  // "gt" or, on rendered images, "apriltag".
+  // "gt" or, on rendered images, "apriltag" or "neural" (the project's observer model).
   void setObserver(const QString& name);
 
   // Runs the episode for every chosen controller (asynchronous; finished() tells).
@@ -65,6 +68,10 @@ class ServoPage : public QWidget {
   int frame() const { return frame_; }
   int frameCount() const;
   const std::vector<ComparedRun>& runs() const { return runs_; }
+  // Ticks of live playback that found no next step yet (the episode behind
+  // the playback), since the last runEpisode().
+  int stalledTicks() const { return stalledTicks_; }
+  bool playing() const;
   TimeSeriesChart* errorChart() const { return errorChart_; }
   SceneView3D* sceneView() const { return scene_; }
   // "free": the protocol's free camera; "ur5": the simulated UR5 carries the
@@ -83,11 +90,20 @@ class ServoPage : public QWidget {
   void showFrame(int frame);
   void episodeDone();
   void refreshControllerBox();
+  // The runs shown: the finished ones, or while the episode runs, its steps so far.
+  const std::vector<ComparedRun>& shownRuns() const { return runs_.empty() ? liveRuns_ : runs_; }
+  void pullLiveSteps();
+  void playbackTick();
 
   Project project_;
   bool hasProject_ = false;
   std::optional<Pose> customDesired_;
   std::vector<ComparedRun> runs_;
+  struct LiveSteps;
+  std::shared_ptr<LiveSteps> live_;     // filled by the running episode's threads
+  std::vector<ComparedRun> liveRuns_;   // what of it the page has taken
+  bool liveShown_ = false;              // live playback has shown its first step
+  int stalledTicks_ = 0;
   int frame_ = 0;
   std::uint64_t sceneSeed() const;
   double speed_ = 1.0;

@@ -7,6 +7,7 @@
 #include "render/renderer.h"
 
 #include <exception>
+#include <thread>
 
 namespace hyperservo {
 
@@ -16,32 +17,36 @@ std::vector<ComparedRun> runSideBySide(const ObjectModel& object, const CameraMo
                                        const SideBySideOptions& side) {
   const EpisodeRunner runner(object, camera, protocol);
   const ControllerContext context{camera, object, side.lambda, protocol.velocityLimit};
-  EpisodeOptions options;
-  options.noisePx = side.noisePx;
-  options.recordTrajectory = true;
-  options.carrier = side.carrier;
-  std::unique_ptr<Renderer> renderer;
-  std::unique_ptr<Observer> observer;
-  std::unique_ptr<DesiredImageRegistration> registration;
-  if (side.observer != "gt") {
-    observer = makeObserver(side.observer, object, camera, side.observerModel);
-    renderer = std::make_unique<Renderer>(camera);
-    renderer->setScene(buildScene(object, {side.sceneStyle, side.sceneSeed, {}}));
-    if (side.registerToDesired) registration = std::make_unique<DesiredImageRegistration>(camera, object);
-    observeRenderedImages(options, *renderer, *observer, registration.get());
-  }
-  std::vector<ComparedRun> runs;
-  for (const ControllerChoice& choice : controllers) {
-    ComparedRun run;
-    run.controller = choice;
+  std::vector<ComparedRun> runs(controllers.size());
+  auto runOne = [&](std::size_t i) {
+    ComparedRun& run = runs[i];
+    run.controller = controllers[i];
     try {
-      const std::unique_ptr<Controller> controller = makeAnyController(choice.name, context, choice.modelFile);
+      EpisodeOptions options;
+      options.noisePx = side.noisePx;
+      options.recordTrajectory = true;
+      if (side.makeCarrier) options.carrier = side.makeCarrier();
+      if (side.onStep) options.onStep = [&side, i](const StepRecord& step) { side.onStep(i, step); };
+      std::unique_ptr<Renderer> renderer;
+      std::unique_ptr<Observer> observer;
+      std::unique_ptr<DesiredImageRegistration> registration;
+      if (side.observer != "gt") {
+        observer = makeObserver(side.observer, object, camera, side.observerModel);
+        renderer = std::make_unique<Renderer>(camera);
+        renderer->setScene(buildScene(object, {side.sceneStyle, side.sceneSeed, {}}));
+        if (side.registerToDesired) registration = std::make_unique<DesiredImageRegistration>(camera, object);
+        observeRenderedImages(options, *renderer, *observer, registration.get());
+      }
+      const std::unique_ptr<Controller> controller = makeAnyController(run.controller.name, context, run.controller.modelFile);
       run.result = runner.run(spec, *controller, options);
     } catch (const std::exception& e) {
       run.error = e.what();
     }
-    runs.push_back(std::move(run));
-  }
+  };
+  std::vector<std::thread> threads;
+  for (std::size_t i = 1; i < controllers.size(); ++i) threads.emplace_back(runOne, i);
+  if (!controllers.empty()) runOne(0);
+  for (std::thread& t : threads) t.join();
   return runs;
 }
 

@@ -9,6 +9,7 @@
 
 #include "eval/episode_runner.h"
 
+#include <functional>
 #include <string>
 #include <utility>
 #include <vector>
@@ -37,9 +38,16 @@ struct SideBySideOptions {
   std::string sceneStyle = "lab";
   std::uint64_t sceneSeed = 0;
   bool registerToDesired = false;  // frames registered against the desired image (DesiredImageRegistration)
-  std::optional<CameraCarrier> carrier;  // a robot carrying the camera; unset: the protocol's free camera
+  // A robot carrying the camera, one made for each run (a carrier serves one
+  // episode at a time); unset: the protocol's free camera.
+  std::function<CameraCarrier()> makeCarrier;
+  // Each run's steps as they are recorded (the run's index in `controllers`),
+  // for a live view; called from the runs' threads.
+  std::function<void(std::size_t run, const StepRecord& step)> onStep;
 };
 
+// The controllers run at once, each on its own thread with its own renderer
+// and observer: a live view sees every run advance together.
 std::vector<ComparedRun> runSideBySide(const ObjectModel& object, const CameraModel& camera,
                                        const ProtocolConfig& protocol, const EpisodeSpec& spec,
                                        const std::vector<ControllerChoice>& controllers,

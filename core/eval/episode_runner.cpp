@@ -117,8 +117,13 @@ EpisodeResult EpisodeRunner::run(const EpisodeSpec& spec, Controller& controller
       record.ZStar = desired.depths;
       record.robotJoints = joints;
     }
+    // A recorded step, also to whoever watches the episode live.
+    auto keep = [&] {
+      result.trajectory.push_back(record);
+      if (options.onStep) options.onStep(record);
+    };
     if (stopReason) {
-      if (options.recordTrajectory) result.trajectory.push_back(record);
+      if (options.recordTrajectory) keep();
       break;
     }
 
@@ -130,7 +135,7 @@ EpisodeResult EpisodeRunner::run(const EpisodeSpec& spec, Controller& controller
       seen = lastSeen;  // a missed frame: act on the last observation, as a tracker would
     } else {
       stopReason = EpisodeReason::ObservationLost;
-      if (options.recordTrajectory) result.trajectory.push_back(record);
+      if (options.recordTrajectory) keep();
       break;
     }
     const ServoState state{*seen, current.depths, oMc};
@@ -148,7 +153,7 @@ EpisodeResult EpisodeRunner::run(const EpisodeSpec& spec, Controller& controller
       record.sObserved = state.s;
       record.v = v;
       record.hasCommand = true;
-      result.trajectory.push_back(record);
+      keep();
     }
 
     ++step;

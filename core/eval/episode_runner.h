@@ -79,6 +79,9 @@ struct EpisodeOptions {
   // Unset: the free camera. A robot's stop ends the episode as collision when
   // it hit the table or object, else as out_of_workspace (out of its reach).
   std::optional<CameraCarrier> carrier;
+  // With recordTrajectory: each step as it is recorded, on the running
+  // thread (a live view of the episode).
+  std::function<void(const StepRecord&)> onStep;
 };
 
 // Rotation (θ of dRc, rad) and translation (|dtc|, cm) error of a camera pose

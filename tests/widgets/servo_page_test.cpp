@@ -24,6 +24,7 @@ class ServoPageTest : public QObject {
   void detectedCornersOnRenderedImagesDriveTheController();
   void registrationIsOfferedWithImageObserversOnly();
   void theSimulatedUr5CarriesTheCameraThroughTheEpisode();
+  void playsLiveWhileTheNeuralObserverEpisodeRuns();
 };
 
 // Every action that changes the episode clears the runs first, so runs that
@@ -184,6 +185,33 @@ void ServoPageTest::theSimulatedUr5CarriesTheCameraThroughTheEpisode() {
   WAIT_FOR_RUN(page);
   page.seek(mid);
   QVERIFY(!page.sceneView()->showsArm());
+}
+
+void ServoPageTest::playsLiveWhileTheNeuralObserverEpisodeRuns() {
+  // The sample project's stage-2 observer in the loop on unseen scenes.
+  QTemporaryDir dir;
+  ServoPage page;
+  page.setProject(createSampleProject(dir.filePath("p")));
+  WAIT_FOR_RUN(page);
+  page.setCameraImage("unseen");
+  page.setObserver("neural");
+  // At 32x the playback outruns the episode, so it shows steps while the
+  // episode still runs and waits for the next ones.
+  page.setSpeed(32.0);
+  page.play();
+  QTRY_VERIFY_WITH_TIMEOUT(page.frame() >= 3, 30000);
+  const bool stepsShownBeforeTheEnd = page.runs().empty();
+  WAIT_FOR_RUN(page);
+  QVERIFY(stepsShownBeforeTheEnd || page.stalledTicks() > 0);
+  QVERIFY2(page.stalledTicks() > 0, "the playback never caught up with the running episode");
+  const ComparedRun& run = page.runs()[0];
+  QVERIFY2(run.error.empty(), run.error.c_str());
+  QCOMPARE(run.controller.name, std::string("hpn"));
+  // The controller saw the network's keypoints, not the projections.
+  const StepRecord& first = run.result.trajectory.front();
+  QVERIFY((first.s - first.sObserved).cwiseAbs().maxCoeff() > 0.0);
+  // Playback goes on to the last step after the episode has ended.
+  QTRY_COMPARE_WITH_TIMEOUT(page.frame(), page.frameCount() - 1, 30000);
 }
 
 QTEST_MAIN(ServoPageTest)
