@@ -20,36 +20,6 @@
 
 namespace hyperservo::cli {
 
-namespace {
-
-// `--profile`: each stage's wall time (summed over threads; nested stages
-// inside their callers': network and decode inside observe_*, pnp inside
-// decode and registration) to stderr and to profile.json.
-void writeStageProfile(double wallSeconds, const std::string& out) {
-  static const std::map<std::string, std::string> meaning = {
-      {"render", "rendering the camera image"},
-      {"observe_tracked", "observer on a frame with the last keypoints (one pass)"},
-      {"observe_views", "observer without a prior: desired image, first frame (all views)"},
-      {"network", "network passes (resize, forward)"},
-      {"decode", "heatmap decoding (peaks, search, rigid check)"},
-      {"pnp", "PnP (rigid checks, PBVS-PnP)"},
-      {"registration", "registration against the desired image (Lucas-Kanade, checks)"},
-      {"controller", "controller"}};
-  nlohmann::json stages = nlohmann::json::object();
-  std::fprintf(stderr, "%-16s %10s %9s %10s %7s  %s\n", "stage", "seconds", "calls", "ms/call", "share", "what");
-  for (const auto& [stage, total] : StageClock::totals()) {
-    const double share = wallSeconds > 0 ? total.seconds / wallSeconds : 0.0;
-    const auto it = meaning.find(stage);
-    std::fprintf(stderr, "%-16s %10.2f %9ld %10.3f %6.1f%%  %s\n", stage.c_str(), total.seconds, total.calls,
-                 total.calls ? 1e3 * total.seconds / total.calls : 0.0, 100.0 * share,
-                 it == meaning.end() ? "" : it->second.c_str());
-    stages[stage] = {{"seconds", total.seconds}, {"calls", total.calls}, {"share_of_wall", share}};
-  }
-  const nlohmann::json j = {{"wall_seconds", wallSeconds}, {"stages", stages}};
-  writeFileAtomically((std::filesystem::path(out) / "profile.json").string(), j.dump(2) + "\n");
-}
-
-}  // namespace
 
 int runEval(int argc, char** argv) {
   CliArgs args(argc, argv);

@@ -35,4 +35,8 @@ class ProgressReporter {
   std::chrono::steady_clock::time_point lastDraw_;
 };
 
+// `--profile`: each stage of StageClock's wall time (summed over threads;
+// nested stages inside their callers') to stderr and to OUT/profile.json.
+void writeStageProfile(double wallSeconds, const std::string& out);
+
 }  // namespace hyperservo::cli

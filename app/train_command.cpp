@@ -9,11 +9,14 @@
 #include "train/controller_trainer.h"
 #include "train/e2e_trainer.h"
 #include "train/observer_trainer.h"
+#include "util/stage_clock.h"
 #include "util/errors.h"
+#include "util/stage_clock.h"
 #include "util/json_io.h"
 #include "util/resources.h"
 
 #include <atomic>
+#include <chrono>
 #include <csignal>
 #include <cstdio>
 #include <filesystem>
@@ -128,7 +131,9 @@ int runTrainE2e(int argc, char** argv, const std::string& command) {
   config.resume = args.flag("--resume");
   config.outDir = args.required("--out");
   const ProgressMode mode = parseProgressMode(args.value("--progress", "bar"));
+  const bool profile = args.flag("--profile");
   args.finish();
+  StageClock::enable(profile);
   if (robot != "sim" && robot != "ur5-sim" && robot.rfind("ur://", 0) != 0) {
     throw InputError("--robot: expected sim, ur5-sim or ur://HOST[:PORT], got \"" + robot + "\"");
   }
@@ -137,6 +142,7 @@ int runTrainE2e(int argc, char** argv, const std::string& command) {
   if (!photos.empty()) config.backgroundPhotos = listImageFilesRecursively(photos, "--background-photos " + photos);
   ProgressReporter reporter(mode, "train e2e");
   InterruptGuard interrupts;
+  const auto trainStart = std::chrono::steady_clock::now();
   const E2eTrainResult result = trainEndToEnd(
       config,
       [&](const E2eEpochLog& e) {
@@ -168,6 +174,7 @@ int runTrainE2e(int argc, char** argv, const std::string& command) {
       },
       &InterruptGuard::flag());
   reporter.finish();
+  if (profile) writeStageProfile(std::chrono::duration<double>(std::chrono::steady_clock::now() - trainStart).count(), config.outDir);
   return reporter.conclude({{"epochs_done", result.epochsDone}, {"best_validation_e2e", result.bestValidationE2e},
                             {"best_controller", result.bestControllerPath}, {"best_observer", result.bestObserverPath},
                             {"out", config.outDir}},

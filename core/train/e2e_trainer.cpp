@@ -22,6 +22,7 @@
 #include "util/errors.h"
 #include "util/hash.h"
 #include "util/json_io.h"
+#include "util/stage_clock.h"
 
 #include <opencv2/imgproc.hpp>
 
@@ -317,6 +318,7 @@ E2eTrainResult trainEndToEnd(const E2eTrainConfig& config, const std::function<b
     auto labelEpisode = [&](const std::vector<MotionLabelFrame>& frames, const std::vector<cv::Mat>& images,
                             const std::vector<Eigen::VectorXd>& truth) {
       ++entry.motionLabelTries;
+      const StageTimer timer("e2e_motion_labels");
       const MotionLabels labels = labelFromMotion(config.camera, config.object, frames);
       if (!labels.found) return;
       ++entry.motionLabelledEpisodes;
@@ -441,16 +443,19 @@ E2eTrainResult trainEndToEnd(const E2eTrainConfig& config, const std::function<b
         }
         const Twist label = clipTwist(teacher->velocity({now.pixels, now.depths, oMc}), config.protocol.velocityLimit);
         const cv::Mat image = inputImage(renderer.render(oMc), model.spec);
+        const StageTimer stepTimer("e2e_collect_step_after_render");
         Twist act = label;
         if (random.uniform(0, 1) >= entry.beta) {
           torch::NoGradGuard noGrad;
           if (!desiredKeypoints) desiredKeypoints = model.keypoints(toTensor({&desiredImages[desiredIndex]}));
+          const StageTimer timer("e2e_learner_pass");
           const torch::Tensor v = model.velocityToward(toTensor({&image}), *desiredKeypoints);
           for (int i = 0; i < 6; ++i) act(i) = v[0][i].item<double>();
           act = clipTwist(act, config.protocol.velocityLimit);
         }
         record(now.pixels, image, label);
         if (labelFromThisEpisode) {
+          const StageTimer timer("e2e_observe_for_motion_labels");
           const Observation seen = model.observe(image, config.object, lastSeen);
           if (seen.found) lastSeen = seen.pixels;
           addMotionFrame(oMc, seen, image, now.pixels);
@@ -461,6 +466,7 @@ E2eTrainResult trainEndToEnd(const E2eTrainConfig& config, const std::function<b
     }
     while (static_cast<int>(pairs.size()) > config.maxPairs) pairs.pop_front();
     if (config.ncRehearsalSteps > 0 && !(stop && stop->load())) {
+      const StageTimer timer("e2e_rehearsal");
       // Rehearsal for D_NC (see the config): stage 1's DAgger step, on true keypoints.
       ModelFile current = model.controllerFile;
       model.controller->exportTo(current);
@@ -528,6 +534,7 @@ E2eTrainResult trainEndToEnd(const E2eTrainConfig& config, const std::function<b
     int iterations = 0;
     for (; iterations < config.iterationsPerEpoch; ++iterations) {
       if (stop && stop->load()) break;
+      const StageTimer timer("e2e_train_iteration");
       const torch::Tensor index = torch::randint(ncCount, {config.ncBatch}, torch::kLong);
       const torch::Tensor ncTarget = labelAll.index_select(0, index);
       const torch::Tensor ncPrediction = model.controller->forward(starAll.index_select(0, index), currentAll.index_select(0, index));
@@ -574,6 +581,7 @@ E2eTrainResult trainEndToEnd(const E2eTrainConfig& config, const std::function<b
     // (and holds harder states once the learner acts), so the best model so
     // far is scored again on this epoch's set before the two are compared.
     auto validationLoss = [&] {
+      const StageTimer timer("e2e_validation");
       torch::NoGradGuard noGrad;
       std::map<std::size_t, torch::Tensor> desiredKeypoints;  // each desired image's keypoints, found once
       double sum = 0;
