@@ -103,6 +103,7 @@ int runBench(int argc, char** argv) {
   const std::string out = args.required("--out");
   const ProgressMode mode = parseProgressMode(args.value("--progress", "bar"));
   args.finish();
+  drawOnEachJobsThread(base);
 
   std::vector<BenchEntry> entries;
   for (const std::string& name : classicalControllerNames()) entries.push_back({name, name, "", "\\"});

@@ -176,6 +176,10 @@ EvalRequest readEpisodeFlags(CliArgs& args) {
   return request;
 }
 
+void drawOnEachJobsThread(const EvalRequest& request) {
+  if (request.jobs > 1) setenv("LP_NUM_THREADS", "0", /*overwrite=*/0);
+}
+
 namespace {
 std::atomic<bool> interruptRequested{false};
 void onInterrupt(int) { interruptRequested = true; }

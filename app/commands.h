@@ -15,6 +15,10 @@ class CliArgs;
 // The flags that pick the episodes, shared by eval and bench: --object,
 // --camera, --protocol, --trials, --seed, --noise-px, --desired-poses.
 EvalRequest readEpisodeFlags(CliArgs& args);
+// With --jobs N > 1, before any renderer exists: each job's renderer draws on
+// its own thread (LP_NUM_THREADS=0 unless set), since llvmpipe's rasterizer
+// team per renderer (a thread per core each) would only fight the other jobs.
+void drawOnEachJobsThread(const EvalRequest& request);
 
 // While alive, Ctrl-C and SIGTERM set requested() instead of killing the
 // process, so long commands can stop cleanly and keep their results.

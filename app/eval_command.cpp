@@ -7,16 +7,12 @@
 #include "nn/neural_controller.h"
 #include "util/errors.h"
 #include "util/resources.h"
-#include "util/json_io.h"
 #include "util/stage_clock.h"
 
 #include <atomic>
 #include <csignal>
-#include <cstdlib>
 #include <filesystem>
-#include <cstdio>
 #include <iostream>
-#include <map>
 
 namespace hyperservo::cli {
 
@@ -39,9 +35,7 @@ int runEval(int argc, char** argv) {
   const bool profile = args.flag("--profile");
   args.finish();
   StageClock::enable(profile);
-  // Each job's renderer draws on its own thread: llvmpipe's rasterizer team
-  // per renderer (one thread per core each) would only fight the other jobs.
-  if (request.jobs > 1) setenv("LP_NUM_THREADS", "0", /*overwrite=*/0);
+  drawOnEachJobsThread(request);
 
   const ControllerContext context{request.camera, request.object, lambda, request.protocol.velocityLimit};
   // Fail on an unknown controller or a bad model before any episode runs.

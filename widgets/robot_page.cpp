@@ -288,6 +288,10 @@ void RobotPage::say(const QString& message) {
   Q_EMIT statusChanged(message);
 }
 
+std::string RobotPage::observerModelFor(const std::string& observerName) const {
+  return observerName == "neural" ? project_.observerModelPath() : std::string();
+}
+
 bool RobotPage::isConnected() const { return robot_ && robot_->connected(); }
 bool RobotPage::servoRunning() const { return servoWatcher_->isRunning(); }
 
@@ -465,7 +469,7 @@ bool RobotPage::captureDesiredView() {
       if (!truePose) throw InputError("the ground-truth observer needs the simulated camera");
       desired = desiredFromPose(project_.object, project_.camera, *truePose);
     } else {
-      std::unique_ptr<Observer> observer = makeObserver(observerName, project_.object, project_.camera, project_.observerModelPath());
+      std::unique_ptr<Observer> observer = makeObserver(observerName, project_.object, project_.camera, observerModelFor(observerName));
       desired = desiredFromImage(project_.object, project_.camera, *observer, *frame, "the captured desired view");
     }
     const QString file = desiredViewFile();
@@ -580,7 +584,7 @@ bool RobotPage::startServo() {
       if (!desiredView_) {
         // A view kept in the project from an earlier session: its keypoints come from the observer now.
         if (observerName == "gt") throw InputError("a desired view from disk needs an image observer (AprilTag or neural)");
-        std::unique_ptr<Observer> o = makeObserver(observerName, object, camera, project_.observerModelPath());
+        std::unique_ptr<Observer> o = makeObserver(observerName, object, camera, observerModelFor(observerName));
         desiredView_ = desiredFromImage(object, camera, *o, *desiredImage_, desiredViewFile().toStdString());
       }
       desired = *desiredView_;
@@ -590,7 +594,7 @@ bool RobotPage::startServo() {
     const std::string cameraSpec = camera_->text().trimmed().toStdString();
     if (observerName == "gt" && cameraSpec != "sim") throw InputError("the ground-truth observer needs the simulated camera");
     source = makeCameraSource(cameraSpec, camera, SimulatedCameraSetup{robot_.get(), object, Workcell::standard(), SceneStyle{"lab", 1, {}}});
-    observer = makeObserver(observerName, object, camera, project_.observerModelPath());
+    observer = makeObserver(observerName, object, camera, observerModelFor(observerName));
     const bool projectModel = controller_->currentData().toString() == "project";
     controller = makeAnyController(projectModel ? project_.controller : controller_->currentData().toString().toStdString(),
                                    {camera, object, gain_->value()}, projectModel ? project_.controllerModelPath() : "");

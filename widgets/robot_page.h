@@ -100,6 +100,8 @@ class RobotPage : public QWidget {
   void servoFinished(bool converged, const QString& reason);
 
  private:
+  // The project's observer model for the neural observer; the others take none.
+  std::string observerModelFor(const std::string& observerName) const;
   void refreshState();
   void refreshChoices();
   void say(const QString& message);

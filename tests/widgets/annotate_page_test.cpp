@@ -228,7 +228,9 @@ void AnnotatePageTest::predictThenCorrectWithTheShippedObserver() {
   QCOMPARE(page_->annotations().image(row).labeledCount(), 0);
   // Without an observer the key says so and changes nothing.
   QSignalSpy errors(page_.get(), &AnnotatePage::errorOccurred);
-  page_->setProject(project_);
+  Project withoutObserver = project_;
+  withoutObserver.observerModel.clear();
+  page_->setProject(withoutObserver);
   page_->showImage(row);
   QCOMPARE(page_->predictCurrent(), 0);
   QVERIFY(errors.count() >= 1);
