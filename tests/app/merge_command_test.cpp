@@ -2,6 +2,7 @@
 // joined again give the files the unsharded run writes; --jobs gives the
 // one-thread run's episodes.
 #include "cli_runner.h"
+#include "scratch_folder.h"
 #include "util/json_io.h"
 
 #include <gtest/gtest.h>
@@ -18,11 +19,7 @@ using hyperservo::cli_test::expectRefused;
 using hyperservo::cli_test::hyperservo;
 using hyperservo::cli_test::readFile;
 
-fs::path scratch(const std::string& name) {
-  const fs::path p = fs::temp_directory_path() / ("hyperservo_merge_" + name);
-  fs::remove_all(p);
-  return p;
-}
+fs::path scratch(const std::string& name) { return test_support::scratchFolder("hyperservo_merge_" + name); }
 
 // summary.json without the fields that time the run (wall and inference time).
 nlohmann::json untimedSummary(const fs::path& file) {
