@@ -110,7 +110,6 @@ void writeStageProfile(double wallSeconds, const std::string& out) {
   writeFileAtomically((fs::path(out) / "profile.json").string(), j.dump(2) + "\n");
 }
 
-
 int ProgressReporter::conclude(nlohmann::json result, bool stopped) const {
   result["event"] = stopped ? "stopped" : "done";
   if (jsonLines()) event(result);

@@ -11,11 +11,13 @@ set -euo pipefail
 here=$(cd "$(dirname "$0")" && pwd)
 sweep=$(realpath "$1") shards=$2 out=$(realpath -m "$3") mode=${4:-slurm}
 hyperservo=${HYPERSERVO:-$(realpath "$here/../../build/app/hyperservo")}
-lines=$(grep -cv '^\s*\(#\|$\)' "$sweep")
+# The sweep's runs: its lines without comments and blank lines.
+entries() { grep -v '^\s*\(#\|$\)' "$sweep"; }
+lines=$(entries | wc -l)
 mkdir -p "$out"
 start=$(date +%s.%N)
 if [ "$mode" = --one-process ]; then
-  grep -v '^\s*\(#\|$\)' "$sweep" | while IFS= read -r entry; do
+  entries | while IFS= read -r entry; do
     name=${entry%%:*}
     # shellcheck disable=SC2086
     "$hyperservo" ${entry#*:} --jobs "$(nproc)" --progress none --out "$out/$name/merged" > "$out/$name.txt"
@@ -27,7 +29,7 @@ else
     "$here/sweep_merge.sbatch" "$sweep" "$shards" "$out" "$hyperservo")
   while squeue -h -j "$array,$merge" 2>/dev/null | grep -q .; do sleep 2; done
   state=$(sacct -n -X -j "$merge" -o State 2>/dev/null | head -1 | tr -d ' ' || true)
-  if [ ! -s "$out/$(grep -v '^\s*\(#\|$\)' "$sweep" | head -1 | cut -d: -f1)/merged/summary.json" ]; then
+  if [ ! -s "$out/$(entries | head -1 | cut -d: -f1)/merged/summary.json" ]; then
     echo "run_sweep.sh: the merge did not finish ($state); see $out/slurm-*.out" >&2
     exit 1
   fi
@@ -35,7 +37,7 @@ fi
 end=$(date +%s.%N)
 printf '%s runs, %s: %.1f s wall\n' "$lines" "$( [ "$mode" = --one-process ] && echo "one process, --jobs $(nproc)" || echo "Slurm array of $((lines * shards)) tasks + merge")" \
   "$(awk -v a="$start" -v b="$end" 'BEGIN {print b - a}')"
-grep -v '^\s*\(#\|$\)' "$sweep" | while IFS= read -r entry; do
+entries | while IFS= read -r entry; do
   name=${entry%%:*}
   python3 -c "import json,sys; s=json.load(open(sys.argv[1])); print(f\"{sys.argv[2]}: SR {100*s['success_rate']:.1f} % ({s['successes']}/{s['trials']}), TS {s['ts_mean']:.2f}\")" \
     "$out/$name/merged/summary.json" "$name"

@@ -6,7 +6,6 @@
 #include "util/errors.h"
 #include "util/json_io.h"
 
-#include <algorithm>
 #include <chrono>
 #include <cstdio>
 #include <filesystem>
@@ -96,22 +95,19 @@ int mergeDatasetShards(const std::vector<std::string>& shardDirs, const std::str
     nlohmann::json info;
     Shard shard;
   };
-  std::vector<ShardSet> shards;
+  std::vector<ShardSet> read;
+  std::vector<std::pair<Shard, std::string>> which;
   for (const std::string& dir : shardDirs) {
     const std::string file = (fs::path(dir) / "shard.json").string();
     if (!fs::exists(file)) throw InputError(dir + ": no shard.json (not a shard of a render run)");
     const JsonDocument doc = JsonDocument::load(file);
-    shards.push_back({dir, doc.root().raw(), Shard::parse(doc.root().string("shard"), file + ": shard")});
+    read.push_back({dir, doc.root().raw(), Shard::parse(doc.root().string("shard"), file + ": shard")});
+    which.emplace_back(read.back().shard, dir);
   }
-  std::sort(shards.begin(), shards.end(), [](const ShardSet& a, const ShardSet& b) { return a.shard.index < b.shard.index; });
+  std::vector<ShardSet> shards;
+  for (std::size_t i : completeShardOrder(which)) shards.push_back(std::move(read[i]));
   const ShardSet& front = shards.front();
-  const int count = front.shard.count;
-  for (std::size_t i = 0; i < shards.size(); ++i) {
-    const ShardSet& s = shards[i];
-    if (s.shard.count != count || s.shard.index != static_cast<int>(i) || static_cast<int>(shards.size()) != count) {
-      throw InputError("merge: the " + std::to_string(count) + " shards of a render run must each be given once; " + s.dir +
-                       " is shard " + s.shard.text());
-    }
+  for (const ShardSet& s : shards) {
     for (const char* field : {"count", "seed", "scene", "supersampling", "object"}) {
       if (s.info.value(field, nlohmann::json()) != front.info.value(field, nlohmann::json()))
         throw InputError(s.dir + ": shard.json: " + field + " differs from " + front.dir + "'s: not a shard of the same run");

@@ -3,7 +3,6 @@
 #include "util/errors.h"
 #include "util/json_io.h"
 
-#include <algorithm>
 #include <filesystem>
 #include <map>
 #include <sstream>
@@ -83,25 +82,16 @@ const char* const kRunFields[] = {"controller", "object",  "seed",         "nois
 bool isEvalRunFolder(const std::string& dir) { return fs::exists(fs::path(dir) / "summary.json"); }
 
 EvalSummary mergeEvalShards(const std::vector<std::string>& shardDirs, const std::string& outDir) {
-  if (shardDirs.empty()) throw InputError("merge: no shard folders given");
+  std::vector<ShardFiles> read;
+  std::vector<std::pair<Shard, std::string>> which;
+  for (const std::string& dir : shardDirs) {
+    read.push_back(readShard(dir));
+    which.emplace_back(read.back().shard, dir);
+  }
   std::vector<ShardFiles> shards;
-  for (const std::string& dir : shardDirs) shards.push_back(readShard(dir));
-  std::sort(shards.begin(), shards.end(), [](const ShardFiles& a, const ShardFiles& b) { return a.shard.index < b.shard.index; });
+  for (std::size_t i : completeShardOrder(which)) shards.push_back(std::move(read[i]));
   const ShardFiles& first = shards.front();
-  const int count = first.shard.count;
-  for (std::size_t i = 1; i < shards.size(); ++i) {
-    if (shards[i].shard.count != count)
-      throw InputError(shards[i].dir + ": shard " + shards[i].shard.text() + " is of a run split in " +
-                       std::to_string(shards[i].shard.count) + ", " + first.dir + "'s in " + std::to_string(count));
-    if (shards[i].shard.index == shards[i - 1].shard.index)
-      throw InputError("merge: shard " + shards[i].shard.text() + " given twice (" + shards[i - 1].dir + ", " + shards[i].dir + ")");
-  }
-  for (int index = 0, at = 0; index < count; ++index) {
-    if (at < static_cast<int>(shards.size()) && shards[static_cast<std::size_t>(at)].shard.index == index) ++at;
-    else throw InputError("merge: shard " + std::to_string(index) + "/" + std::to_string(count) + " is missing; give every shard of the run");
-  }
-  for (std::size_t i = 0; i < shards.size(); ++i) {
-    const ShardFiles& s = shards[i];
+  for (const ShardFiles& s : shards) {
     for (const char* field : kRunFields) {
       if (s.summary.value(field, nlohmann::json()) != first.summary.value(field, nlohmann::json())) {
         throw InputError(s.dir + ": summary.json: " + field + " " + s.summary.value(field, nlohmann::json()).dump() +

@@ -9,6 +9,7 @@
 
 #include <string>
 #include <utility>
+#include <vector>
 
 namespace hyperservo {
 
@@ -22,5 +23,10 @@ struct Shard {
   // "I/N" with 0 <= I < N; throws InputError naming `field` and the value otherwise.
   static Shard parse(const std::string& text, const std::string& field = "shard");
 };
+
+// For `merge`: the order that puts `shards` (each with the folder it was read
+// from) in index order, once they are checked to be shards 0..N-1 of one
+// split, each given once. Throws InputError naming the folders otherwise.
+std::vector<std::size_t> completeShardOrder(const std::vector<std::pair<Shard, std::string>>& shards);
 
 }  // namespace hyperservo

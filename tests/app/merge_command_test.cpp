@@ -9,6 +9,7 @@
 
 #include <filesystem>
 #include <string>
+#include <vector>
 
 namespace hyperservo {
 namespace {
@@ -29,6 +30,24 @@ nlohmann::json untimedSummary(const fs::path& file) {
   return j;
 }
 
+// `run` once whole into dir/whole and as `shards` shards into dir/s0, dir/s1, ...
+void runWholeAndShards(const std::string& run, const fs::path& dir, int shards) {
+  const CommandResult whole = hyperservo(run + " --out " + (dir / "whole").string());
+  ASSERT_EQ(whole.exitCode, 0) << whole.err;
+  for (int i = 0; i < shards; ++i) {
+    const CommandResult shard = hyperservo(run + " --shard " + std::to_string(i) + "/" + std::to_string(shards) + " --out " +
+                                           (dir / ("s" + std::to_string(i))).string());
+    ASSERT_EQ(shard.exitCode, 0) << shard.err;
+  }
+}
+
+// `hyperservo merge` of the shard folders `names` (in that order) into dir/merged.
+CommandResult mergeInto(const fs::path& dir, const std::vector<std::string>& names) {
+  std::string args = "merge";
+  for (const std::string& name : names) args += " " + (dir / name).string();
+  return hyperservo(args + " --out " + (dir / "merged").string());
+}
+
 void expectSameEvalRun(const fs::path& whole, const fs::path& merged) {
   EXPECT_EQ(readFile(merged / "episodes.jsonl"), readFile(whole / "episodes.jsonl"));
   EXPECT_EQ(readFile(merged / "protocol.json"), readFile(whole / "protocol.json"));
@@ -46,20 +65,14 @@ void expectSameEvalRun(const fs::path& whole, const fs::path& merged) {
 TEST(MergeCommand, EvalShardsJoinIntoTheUnshardedRunsFiles) {
   const fs::path dir = scratch("eval");
   const std::string run = "eval --object apriltag --controller pbvs-pnp --noise-px 1 --trials 11 --seed 5 --trajectories --progress none";
-  ASSERT_EQ(hyperservo(run + " --out " + (dir / "whole").string()).exitCode, 0);
-  std::string shards;
+  runWholeAndShards(run, dir, 3);
   for (int i = 0; i < 3; ++i) {
-    const fs::path shard = dir / ("shard" + std::to_string(i));
-    const CommandResult r = hyperservo(run + " --shard " + std::to_string(i) + "/3 --out " + shard.string());
-    ASSERT_EQ(r.exitCode, 0) << r.err;
-    const auto summary = JsonDocument::load((shard / "summary.json").string()).root().raw();
+    const auto summary = JsonDocument::load((dir / ("s" + std::to_string(i)) / "summary.json").string()).root().raw();
     EXPECT_EQ(summary["shard"], std::to_string(i) + "/3");
     EXPECT_EQ(summary["run_episodes"], 11);
-    shards += " " + shard.string();
   }
   // Blocks of 3, 4 and 4 episodes, given out of order.
-  const CommandResult merged = hyperservo("merge " + (dir / "shard2").string() + " " + (dir / "shard0").string() + " " +
-                                          (dir / "shard1").string() + " --out " + (dir / "merged").string());
+  const CommandResult merged = mergeInto(dir, {"s2", "s0", "s1"});
   ASSERT_EQ(merged.exitCode, 0) << merged.err;
   EXPECT_NE(merged.out.find("| pbvs-pnp | "), std::string::npos) << merged.out;
   expectSameEvalRun(dir / "whole", dir / "merged");
@@ -67,12 +80,12 @@ TEST(MergeCommand, EvalShardsJoinIntoTheUnshardedRunsFiles) {
   // Not the shards of one run: one missing, one given twice, another seed's.
   ASSERT_EQ(hyperservo("eval --object apriltag --controller pbvs-pnp --noise-px 1 --trials 11 --seed 6 --progress none --shard 1/3 --out " +
                        (dir / "other").string()).exitCode, 0);
-  expectRefused({{"merge " + (dir / "shard0").string() + " " + (dir / "shard1").string() + " --out " + (dir / "bad").string(),
+  expectRefused({{"merge " + (dir / "s0").string() + " " + (dir / "s1").string() + " --out " + (dir / "bad").string(),
                   "shard 2/3 is missing"},
-                 {"merge " + (dir / "shard0").string() + " " + (dir / "shard1").string() + " " + (dir / "shard1").string() +
+                 {"merge " + (dir / "s0").string() + " " + (dir / "s1").string() + " " + (dir / "s1").string() +
                       " --out " + (dir / "bad").string(),
                   "shard 1/3 given twice"},
-                 {"merge " + (dir / "shard0").string() + " " + (dir / "other").string() + " " + (dir / "shard2").string() +
+                 {"merge " + (dir / "s0").string() + " " + (dir / "other").string() + " " + (dir / "s2").string() +
                       " --out " + (dir / "bad").string(),
                   "seed"},
                  {"merge " + dir.string() + " --out " + (dir / "bad").string(), "neither an eval or bench run"},
@@ -86,14 +99,13 @@ TEST(MergeCommand, ImagesInTheLoopShardedAndOnTwoThreadsGiveTheSameEpisodes) {
   const fs::path dir = scratch("images");
   const std::string run = "eval --object apriltag --controller pbvs-pnp --observer apriltag --scene lab --register-desired "
                           "--protocol real --trials 4 --seed 9 --progress none";
-  ASSERT_EQ(hyperservo(run + " --out " + (dir / "whole").string()).exitCode, 0);
+  runWholeAndShards(run, dir, 2);
   const CommandResult jobs = hyperservo(run + " --jobs 2 --out " + (dir / "jobs2").string());
   ASSERT_EQ(jobs.exitCode, 0) << jobs.err;
   EXPECT_EQ(readFile(dir / "jobs2" / "episodes.jsonl"), readFile(dir / "whole" / "episodes.jsonl"));
   EXPECT_EQ(untimedSummary(dir / "jobs2" / "summary.json"), untimedSummary(dir / "whole" / "summary.json"));
-  for (int i = 0; i < 2; ++i)
-    ASSERT_EQ(hyperservo(run + " --shard " + std::to_string(i) + "/2 --out " + (dir / ("s" + std::to_string(i))).string()).exitCode, 0);
-  ASSERT_EQ(hyperservo("merge " + (dir / "s0").string() + " " + (dir / "s1").string() + " --out " + (dir / "merged").string()).exitCode, 0);
+  const CommandResult merged = mergeInto(dir, {"s0", "s1"});
+  ASSERT_EQ(merged.exitCode, 0) << merged.err;
   expectSameEvalRun(dir / "whole", dir / "merged");
   const auto summary = JsonDocument::load((dir / "merged" / "summary.json").string()).root().raw();
   EXPECT_GT(summary["observed_frames"].get<long>(), 100);
@@ -102,11 +114,8 @@ TEST(MergeCommand, ImagesInTheLoopShardedAndOnTwoThreadsGiveTheSameEpisodes) {
 TEST(MergeCommand, BenchShardsJoinIntoTheUnshardedTable) {
   const fs::path dir = scratch("bench");
   const std::string run = "bench --object apriltag --trials 5 --seed 2 --progress none";
-  ASSERT_EQ(hyperservo(run + " --out " + (dir / "whole").string()).exitCode, 0);
-  for (int i = 0; i < 2; ++i)
-    ASSERT_EQ(hyperservo(run + " --shard " + std::to_string(i) + "/2 --out " + (dir / ("s" + std::to_string(i))).string()).exitCode, 0);
-  const CommandResult merged =
-      hyperservo("merge " + (dir / "s0").string() + " " + (dir / "s1").string() + " --out " + (dir / "merged").string());
+  runWholeAndShards(run, dir, 2);
+  const CommandResult merged = mergeInto(dir, {"s0", "s1"});
   ASSERT_EQ(merged.exitCode, 0) << merged.err;
   // The table without its inference column (timed), row by row.
   auto untimedTable = [](const std::string& text) {
@@ -131,11 +140,8 @@ TEST(MergeCommand, BenchShardsJoinIntoTheUnshardedTable) {
 TEST(MergeCommand, RenderShardsJoinIntoTheUnshardedDataSet) {
   const fs::path dir = scratch("render");
   const std::string run = "render --object apriltag --count 5 --scene lab --seed 3 --progress none";
-  ASSERT_EQ(hyperservo(run + " --out " + (dir / "whole").string()).exitCode, 0);
-  for (int i = 0; i < 2; ++i)
-    ASSERT_EQ(hyperservo(run + " --shard " + std::to_string(i) + "/2 --out " + (dir / ("s" + std::to_string(i))).string()).exitCode, 0);
-  const CommandResult merged =
-      hyperservo("merge " + (dir / "s1").string() + " " + (dir / "s0").string() + " --out " + (dir / "merged").string());
+  runWholeAndShards(run, dir, 2);
+  const CommandResult merged = mergeInto(dir, {"s1", "s0"});  // out of order
   ASSERT_EQ(merged.exitCode, 0) << merged.err;
   for (const char* file : {"annotations.json", "poses.jsonl", "camera.json"})
     EXPECT_EQ(readFile(dir / "merged" / file), readFile(dir / "whole" / file)) << file;
@@ -146,7 +152,7 @@ TEST(MergeCommand, RenderShardsJoinIntoTheUnshardedDataSet) {
   }
   EXPECT_EQ(images, 5);
   EXPECT_FALSE(fs::exists(dir / "merged" / "shard.json"));
-  expectRefused({{"merge " + (dir / "s0").string() + " --out " + (dir / "bad").string(), "must each be given once"}});
+  expectRefused({{"merge " + (dir / "s0").string() + " --out " + (dir / "bad").string(), "shard 1/2 is missing"}});
 }
 
 }  // namespace

@@ -145,6 +145,44 @@ TEST(ObserverNet, AWindowedPassIsTheFullPassInsideTheWindowAndZeroOutside) {
   }
 }
 
+TEST(ObserverNet, TheInferenceCopyGivesTheTrainedNetworksHeatmaps) {
+  torch::manual_seed(11);
+  for (int stride : {4, 8}) {
+    ObserverSpec spec{"light", 4};
+    spec.stride = stride;
+    ObserverNet trained(spec);
+    {
+      // Batch norms with statistics and affine terms of their own, as after training.
+      torch::NoGradGuard noGrad;
+      for (auto& b : trained->named_buffers()) {
+        if (b.key().find("running_mean") != std::string::npos) b.value().copy_(0.1 * torch::randn_like(b.value()));
+        if (b.key().find("running_var") != std::string::npos) b.value().copy_(torch::rand_like(b.value()) + 0.5);
+      }
+      for (auto& p : trained->named_parameters()) {
+        if (p.key().find("bn") != std::string::npos) p.value().copy_(torch::rand_like(p.value()) + 0.5);
+      }
+    }
+    trained->eval();
+    ModelFile file;
+    trained->exportTo(file);
+    ObserverNet frozen(spec);
+    frozen->importFrom(file);
+    frozen->freezeForInference();
+    torch::NoGradGuard noGrad;
+    // A dim image (auto exposure brightens it) and a bright one.
+    for (double brightness : {0.3, 1.0}) {
+      const torch::Tensor x = brightness * torch::rand({1, 3, 240, 320});
+      const torch::Tensor expected = trained->forward(x);
+      EXPECT_TRUE(torch::allclose(frozen->forward(x), expected, 1e-4, 1e-5))
+          << "stride " << stride << " max difference " << (frozen->forward(x) - expected).abs().max().item<double>();
+      const HeatmapWindow w{5, 4, 17, 13};
+      const torch::Tensor windowed = frozen->forwardWindow(x, w);
+      EXPECT_TRUE(torch::allclose(windowed.slice(3, 5, 17).slice(2, 4, 13), expected.slice(3, 5, 17).slice(2, 4, 13), 1e-4, 1e-5))
+          << "stride " << stride;
+    }
+  }
+}
+
 TEST(HeatmapPeak, TheLoopsFindTheTensorOperationsPeaks) {
   torch::manual_seed(3);
   for (int stride : {4, 8}) {
