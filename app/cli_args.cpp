@@ -157,10 +157,14 @@ EvalRequest readEpisodeFlags(CliArgs& args) {
   if (args.has("--desired-poses")) request.heldDesiredPoses = loadDesiredPoses(args.value("--desired-poses", ""));
   request.observer = args.value("--observer", "gt");
   request.observerModel = args.value("--observer-model", "");
+  if (args.has("--observer-rules")) {
+    if (request.observer != "neural") throw InputError("--observer-rules: only the neural observer has rules (--observer neural)");
+    request.observerRules = ObserverRules::load(args.value("--observer-rules", ""));
+  }
   request.scene = args.value("--scene", "lab");
   if (args.has("--backgrounds")) request.backgroundImages = listBackgroundImages(args.value("--backgrounds", ""));
   // Refuse a bad observer or scene before any episode runs.
-  makeObserver(request.observer, request.object, request.camera, request.observerModel);
+  makeObserver(request.observer, request.object, request.camera, request.observerModel, request.observerRules);
   if (request.scene != "lab" && request.scene != "unseen" && request.scene != "plain") {
     throw InputError("--scene: expected lab, unseen or plain, got \"" + request.scene + "\"");
   }

@@ -28,6 +28,11 @@ int runDetect(int argc, char** argv) {
   const std::string poseFile = args.value("--camera-pose", "");
   const std::string modelFile = args.value("--model", "");
   const bool json = args.flag("--json");
+  ObserverRules rules;
+  if (args.has("--observer-rules")) {
+    if (observerName != "neural") throw InputError("--observer-rules: only the neural observer has rules (--observer neural)");
+    rules = ObserverRules::load(args.value("--observer-rules", ""));
+  }
   const std::size_t viewCount = NeuralObserver::defaultViewsWithoutPrior().size();
   const bool viewsGiven = args.has("--views");
   const long long views = args.integer("--views", static_cast<long long>(viewCount), 1, static_cast<long long>(viewCount));
@@ -37,7 +42,7 @@ int runDetect(int argc, char** argv) {
   args.finish();
   // The observer, looking at an image without a prior through its first `views` views.
   auto makeDetector = [&] {
-    std::unique_ptr<Observer> observer = makeObserver(observerName, object, camera, modelFile);
+    std::unique_ptr<Observer> observer = makeObserver(observerName, object, camera, modelFile, rules);
     if (auto* neural = dynamic_cast<NeuralObserver*>(observer.get())) {
       std::vector<NeuralObserver::View> first = NeuralObserver::defaultViewsWithoutPrior();
       first.resize(static_cast<std::size_t>(views));

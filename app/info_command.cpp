@@ -21,6 +21,20 @@ void printObjectAndCamera(const nlohmann::json& m) {
   if (m.contains("camera")) std::cout << "camera         " << m["camera"].dump() << "\n";
 }
 
+// A stage-3 file: its own metrics, then the command and the figures of what
+// it was fine-tuned from. False for a file stage 3 never wrote.
+bool printStageThreeMetrics(const nlohmann::json& m) {
+  if (!m.contains("metrics") || m["metrics"].value("stage", "") != "e2e") return false;
+  const nlohmann::json& e = m["metrics"];
+  std::cout << "end to end     epoch " << e.value("epoch", 0) << ", E2E validation loss " << e.value("validation_e2e", 0.0)
+            << " on " << e.value("validation_pairs", 0) << " held-out pairs, collection SR "
+            << 100.0 * e.value("collect_success_rate", 0.0) << "%, scene " << e.value("scene", "?") << ", "
+            << e.value("wall_seconds", 0.0) << " s\n";
+  if (m.contains("e2e_training")) std::cout << "e2e command    " << m["e2e_training"].value("command", "") << "\n";
+  if (m.contains("initial_metrics")) std::cout << "before E2E     " << m["initial_metrics"].dump() << "\n";
+  return true;
+}
+
 }  // namespace
 
 int runInfo(int argc, char** argv) {
@@ -45,8 +59,7 @@ int runInfo(int argc, char** argv) {
               << m.value("keypoints", 0) << " keypoints, " << parameters << " numbers (weights and batch-norm statistics)\n";
     printObjectAndCamera(m);
     if (m.contains("training")) std::cout << "training       " << m["training"].value("command", "") << "\n";
-    if (m.contains("metrics")) std::cout << "metrics        " << m["metrics"].dump() << "\n";
-    if (m.contains("e2e_training")) std::cout << "end to end     " << m["e2e_training"].dump() << "\n";
+    if (!printStageThreeMetrics(m) && m.contains("metrics")) std::cout << "metrics        " << m["metrics"].dump() << "\n";
     return 0;
   }
   const NeuralNetwork network = NeuralNetwork::fromModel(file);
@@ -76,10 +89,13 @@ int runInfo(int argc, char** argv) {
               << "teacher        " << m["training"].value("teacher", "") << "\n";
   }
   if (m.contains("e2e_training")) std::cout << "end to end     " << m["e2e_training"].dump() << "\n";
+  printStageThreeMetrics(m);
   if (m.contains("metrics") && m["metrics"].contains("validation")) {
     const auto& v = m["metrics"]["validation"];
-    std::cout << "validation     SR " << 100.0 * v.value("success_rate", 0.0) << "% TS " << v.value("ts_mean", 0.0)
-              << " on " << v.value("trials", 0) << " episodes (seed " << v.value("seed", 0) << "), epoch "
+    const bool anySuccess = v.contains("ts_mean") && v["ts_mean"].is_number();
+    std::cout << "validation     SR " << 100.0 * v.value("success_rate", 0.0) << "% TS "
+              << (anySuccess ? std::to_string(v["ts_mean"].get<double>()) : std::string("-")) << " on "
+              << v.value("trials", 0) << " episodes (seed " << v.value("seed", 0) << "), epoch "
               << m["metrics"].value("epoch", 0) << ", " << m["metrics"].value("wall_seconds", 0.0) << " s\n";
   }
   return 0;

@@ -253,7 +253,7 @@ int runTrain(int argc, char** argv) {
                             {"dataset_size", e.datasetSize}, {"wall_s", e.wallSeconds}};
         if (e.successRate) {
           j["success_rate"] = *e.successRate;
-          j["ts_mean"] = *e.tsMean;
+          j["ts_mean"] = *e.successRate > 0.0 ? nlohmann::json(*e.tsMean) : nlohmann::json(nullptr);
         }
         if (reporter.jsonLines()) {
           reporter.event(j);

@@ -54,7 +54,8 @@ for a in archs:
     before = json.load(open(f"{out}/held_before_{a}/summary.json"))
     log = [json.loads(l) for l in open(f"{out}/finetune_{a}/log.jsonl")]
     e1, e3 = log[0], log[2]
-    lines.append(f"| {a} | {100*before['success_rate']:.1f} | {before['ts_mean']:.1f} | {100*e1['success_rate']:.1f} | {e1['ts_mean']:.1f} | {100*e3['success_rate']:.1f} | {e3['ts_mean']:.1f} |")
+    ts = lambda r: "—" if r.get("ts_mean") is None else f"{r['ts_mean']:.1f}"  # null: no success
+    lines.append(f"| {a} | {100*before['success_rate']:.1f} | {ts(before)} | {100*e1['success_rate']:.1f} | {ts(e1)} | {100*e3['success_rate']:.1f} | {ts(e3)} |")
 open(f"{out}/fig7.md", "w").write("\n".join(lines) + "\n")
 print("\n".join(lines))
 PY

@@ -8,6 +8,7 @@
 # observer file whose weights every point starts from (for example one trained
 # on another object's renders, the paper's pretrained ResNet-18 in our terms),
 # TURNS the share of augmented images turned by up to 180 degrees (--augment-turns),
+# OBJECT the object (default apriltag),
 # AUGMENT_BY the share of the epochs after which augmentation starts at the latest (--augment-by).
 #   bench/observer_curve.sh DATASET_DIR HELD_LAB_DIR HELD_UNSEEN_DIR OUT_DIR [N...] [HYPERSERVO]
 # DATASET_DIR from `hyperservo render --object apriltag --count 750 --scene lab --seed 11 --out DIR`,
@@ -17,6 +18,7 @@ data=$1 held=$2 unseen=$3 out=$4
 shift 4
 counts=(${COUNTS:-600 300 100 60 30})
 bin=${HYPERSERVO:-build/app/hyperservo}
+object=${OBJECT:-apriltag}  # the object file or built-in name the data set was rendered with
 batches=${BATCHES:-4500}   # 60 epochs of the 600-annotation set
 threads=${THREADS:-0}      # 0: every core
 extra=(--stride "${STRIDE:-4}")
@@ -33,10 +35,10 @@ for n in "${counts[@]}"; do
   epochs=$(( (batches + per_epoch - 1) / per_epoch ))
   every=$(( epochs / 60 > 1 ? epochs / 60 : 1 ))
   run="$out/n$n"
-  "$bin" train observer --dataset "$data/annotations.json" --object apriltag --count "$n" --epochs "$epochs" \
+  "$bin" train observer --dataset "$data/annotations.json" --object "$object" --count "$n" --epochs "$epochs" \
       --validate-every "$every" --threads "$threads" "${extra[@]}" --out "$run" --progress none > "$run.train.json"
-  "$bin" detect --observer neural --model "$run/best.hsm" --object apriltag --dataset "$held/annotations.json" --json > "$run.lab.json"
-  "$bin" detect --observer neural --model "$run/best.hsm" --object apriltag --dataset "$unseen/annotations.json" --json > "$run.unseen.json"
+  "$bin" detect --observer neural --model "$run/best.hsm" --object "$object" --dataset "$held/annotations.json" --json > "$run.lab.json"
+  "$bin" detect --observer neural --model "$run/best.hsm" --object "$object" --dataset "$unseen/annotations.json" --json > "$run.unseen.json"
   python3 - "$n" "$run" "$epochs" >> "$out/curve.md" <<'PY'
 import json, sys
 n, run, epochs = sys.argv[1], sys.argv[2], sys.argv[3]

@@ -14,6 +14,7 @@ add_library(hyperservo_core
   observe/apriltag_observer.cpp
   observe/neural_observer.cpp
   observe/heatmap_decoding.cpp
+  observe/observer_rules.cpp
   observe/observer_evaluation.cpp
   observe/desired_registration.cpp
   render/apriltag_family.cpp

@@ -466,7 +466,9 @@ void TrainPage::plotEpoch(int epoch, double loss, const QJsonObject& line) {
   }
   if (line.contains("success_rate")) {
     validationChart_->append("SR %", {double(epoch), 100.0 * line.value("success_rate").toDouble()}, QColor(60, 160, 60));
-    validationChart_->append("TS / 10", {double(epoch), line.value("ts_mean").toDouble() / 10.0}, QColor(60, 110, 200));
+    if (line.value("ts_mean").isDouble()) {  // null when no episode succeeded
+      validationChart_->append("TS / 10", {double(epoch), line.value("ts_mean").toDouble() / 10.0}, QColor(60, 110, 200));
+    }
   }
 }
 

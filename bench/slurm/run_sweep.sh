@@ -39,6 +39,6 @@ printf '%s runs, %s: %.1f s wall\n' "$lines" "$( [ "$mode" = --one-process ] && 
   "$(awk -v a="$start" -v b="$end" 'BEGIN {print b - a}')"
 entries | while IFS= read -r entry; do
   name=${entry%%:*}
-  python3 -c "import json,sys; s=json.load(open(sys.argv[1])); print(f\"{sys.argv[2]}: SR {100*s['success_rate']:.1f} % ({s['successes']}/{s['trials']}), TS {s['ts_mean']:.2f}\")" \
+  python3 -c "import json,sys; s=json.load(open(sys.argv[1])); print(f\"{sys.argv[2]}: SR {100*s['success_rate']:.1f} % ({s['successes']}/{s['trials']}), TS {'-' if s['ts_mean'] is None else format(s['ts_mean'], '.2f')}\")" \
     "$out/$name/merged/summary.json" "$name"
 done

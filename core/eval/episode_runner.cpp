@@ -95,7 +95,8 @@ EpisodeResult EpisodeRunner::run(const EpisodeSpec& spec, Controller& controller
     if (!stopReason) {
       if (!current.allInImage) {
         stopReason = EpisodeReason::OutOfFov;
-      } else if (keypointError(current.pixels, desired.pixels) <= protocol_.keypointTolerancePx) {
+      } else if (!protocol_.convergeOnObserved &&
+                 keypointError(current.pixels, desired.pixels) <= protocol_.keypointTolerancePx) {
         stopReason = EpisodeReason::Converged;
       } else if (step >= protocol_.maxSteps) {
         const Pose dMc = spec.oMd.inverse() * oMc;
@@ -131,6 +132,15 @@ EpisodeResult EpisodeRunner::run(const EpisodeSpec& spec, Controller& controller
     if (seen) {
       lastSeen = seen;
       lost = 0;
+      if (protocol_.convergeOnObserved &&
+          keypointError(*seen, desiredObservation.sStar) <= protocol_.keypointTolerancePx) {
+        stopReason = EpisodeReason::Converged;
+        if (options.recordTrajectory) {
+          record.sObserved = *seen;
+          keep();
+        }
+        break;
+      }
     } else if (lastSeen && ++lost <= options.lostFramesAllowed) {
       seen = lastSeen;  // a missed frame: act on the last observation, as a tracker would
     } else {

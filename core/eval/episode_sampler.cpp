@@ -41,15 +41,42 @@ EpisodeSampler::EpisodeSampler(ObjectModel object, CameraModel camera, ProtocolC
       protocol_(protocol),
       seed_(seed) {}
 
+namespace {
+double headingOf(const Pose& oMc) { return std::atan2(oMc.linear()(1, 0), oMc.linear()(0, 0)); }
+
+// x(r) = cos r x0 + sin r y0 for a roll r of `unrolled`; solves for x(r)'s
+// projection on the xy plane pointing along (cos h, sin h).
+double rollForHeading(const Pose& unrolled, double h) {
+  const Eigen::Vector2d d(std::cos(h), std::sin(h));
+  const Eigen::Vector2d a = unrolled.linear().col(0).head<2>(), b = unrolled.linear().col(1).head<2>();
+  auto cross = [](const Eigen::Vector2d& u, const Eigen::Vector2d& v) { return u.x() * v.y() - u.y() * v.x(); };
+  double r = std::atan2(-cross(a, d), cross(b, d));
+  if ((std::cos(r) * a + std::sin(r) * b).dot(d) < 0.0) r += kPi;
+  return r;
+}
+}  // namespace
+
 Pose EpisodeSampler::samplePose(SeededRandom& random, double xyRange, double zCentre,
                                 double zSpread) const {
+  return samplePose(random, xyRange, zCentre, zSpread, 0.0, kPi);
+}
+
+Pose EpisodeSampler::samplePose(SeededRandom& random, double xyRange, double zCentre, double zSpread,
+                                double heading, double headingRange) const {
   const Eigen::Vector3d centroid = object_.centroid();
   const std::vector<Eigen::Vector3d> points = object_.points();
+  const bool anyRoll = headingRange >= kPi;
   for (int attempt = 0; attempt < 10000; ++attempt) {
     const Eigen::Vector3d offset(random.uniform(-xyRange, xyRange),
                                  random.uniform(-xyRange, xyRange),
                                  random.uniform(zCentre - zSpread, zCentre + zSpread));
-    const double roll = random.uniform(-kPi, kPi);
+    double roll = random.uniform(-kPi, kPi);
+    if (!anyRoll) {
+      // The same draw, scaled into the range: the roll whose x axis points
+      // along the heading wanted in the object's xy plane.
+      const double wanted = heading + roll / kPi * headingRange;
+      roll = rollForHeading(lookAt(centroid + offset, centroid, 0.0), wanted);
+    }
     const Pose oMc = lookAt(centroid + offset, centroid, roll);
     if (projectPoints(camera_, oMc, points).allInImage) return oMc;
   }
@@ -68,7 +95,8 @@ EpisodeSpec EpisodeSampler::episode(int index) const {
     spec.oMd = heldDesired_[static_cast<std::size_t>(index) % heldDesired_.size()];
   }
   SeededRandom initial(streamSeed(seed_, index, kInitialPose));
-  spec.oMc0 = samplePose(initial, protocol_.initialXY, protocol_.initialZ, protocol_.initialZSpread);
+  spec.oMc0 = samplePose(initial, protocol_.initialXY, protocol_.initialZ, protocol_.initialZSpread,
+                         headingOf(spec.oMd), protocol_.initialRollOffsetRad);
   spec.noiseSeed = streamSeed(seed_, index, kObservationNoise);
   return spec;
 }

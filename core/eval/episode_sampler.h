@@ -51,6 +51,10 @@ class EpisodeSampler {
   // uniform roll, resampled until every keypoint is in view. Throws
   // std::runtime_error when 10,000 draws never see every keypoint.
   Pose samplePose(SeededRandom& random, double xyRange, double zCentre, double zSpread) const;
+  // The same with the camera's heading (its x axis's direction in the
+  // object's xy plane) within ±headingRange of `heading`.
+  Pose samplePose(SeededRandom& random, double xyRange, double zCentre, double zSpread, double heading,
+                  double headingRange) const;
 
  private:
   ObjectModel object_;

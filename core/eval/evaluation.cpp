@@ -94,12 +94,15 @@ nlohmann::json EvalSummary::toJson() const {
   j["seed"] = seed;
   j["success_rate"] = successRate;
   j["successes"] = successes;
-  j["ts_mean"] = tsMean;
-  j["ts_std"] = tsStd;
-  j["re_mean_rad"] = reMeanRad;
-  j["re_std_rad"] = reStdRad;
-  j["te_mean_cm"] = teMeanCm;
-  j["te_std_cm"] = teStdCm;
+  // TS, RE and TE are over the successful episodes: none, no figure.
+  auto overSuccesses = [&](double x) { return successes > 0 ? nlohmann::json(x) : nlohmann::json(nullptr); };
+  j["ts_mean"] = overSuccesses(tsMean);
+  j["ts_std"] = overSuccesses(tsStd);
+  j["re_mean_rad"] = overSuccesses(reMeanRad);
+  j["re_std_rad"] = overSuccesses(reStdRad);
+  j["te_mean_cm"] = overSuccesses(teMeanCm);
+  j["te_std_cm"] = overSuccesses(teStdCm);
+  j["within_pose_tolerance"] = withinPoseTolerance;
   j["failures"] = failures;
   j["inference_us_mean"] = inferenceUsMean;
   j["controller_calls"] = controllerCalls;
@@ -130,9 +133,10 @@ std::string EvalSummary::tableRow() const {
   std::snprintf(sr, sizeof sr, "%.1f", 100.0 * successRate);
   std::snprintf(inference, sizeof inference, "%.2f", inferenceUsMean);
   std::ostringstream row;
-  row << "| " << controller << " | " << sr << " | " << formatPlusMinus(tsMean, tsStd, 2) << " | "
-      << formatPlusMinus(reMeanRad, reStdRad, 3) << " | " << formatPlusMinus(teMeanCm, teStdCm, 3)
-      << " | " << inference << " |";
+  const bool any = successes > 0;
+  row << "| " << controller << " | " << sr << " | " << (any ? formatPlusMinus(tsMean, tsStd, 2) : "—") << " | "
+      << (any ? formatPlusMinus(reMeanRad, reStdRad, 3) : "—") << " | "
+      << (any ? formatPlusMinus(teMeanCm, teStdCm, 3) : "—") << " | " << inference << " |";
   return row.str();
 }
 
@@ -154,6 +158,9 @@ EvalSummary summarize(const std::vector<EpisodeResult>& episodes, const EvalRequ
   for (const EpisodeResult& e : episodes) {
     controllerSeconds += e.controllerSeconds;
     controllerCalls += e.controllerCalls;
+    if (e.reRad < request.protocol.rotationToleranceRad && e.teCm < request.protocol.translationToleranceCm) {
+      ++s.withinPoseTolerance;
+    }
     if (!e.success) {
       ++s.failures[reasonName(e.reason)];
       continue;
@@ -198,7 +205,7 @@ std::unique_ptr<EpisodeWorker> makeWorker(const EvalRequest& request, const Cont
   worker->options.recordTrajectory = request.recordTrajectories;
   if (request.observer != "gt") {
     // Images in the loop: render, observe, feed the observed keypoints.
-    worker->observer = makeObserver(request.observer, request.object, request.camera, request.observerModel);
+    worker->observer = makeObserver(request.observer, request.object, request.camera, request.observerModel, request.observerRules);
     worker->renderer = std::make_unique<Renderer>(request.camera);
     if (request.registerToDesired)
       worker->registration = std::make_unique<DesiredImageRegistration>(request.camera, request.object);
@@ -425,6 +432,9 @@ void writeEvalOutputs(const EvalOutcome& outcome, const EvalRequest& request,
   }
   // The protocol the episodes ran under, so a run can be repeated exactly.
   writeFileAtomically((fs::path(dir) / "protocol.json").string(), request.protocol.toJson());
+  if (request.observer == "neural") {  // the rules the observer decided by, loadable with --observer-rules
+    writeFileAtomically((fs::path(dir) / "observer_rules.json").string(), request.observerRules.toJson().dump(2) + "\n");
+  }
   // The summary last: its presence means the run is complete.
   writeFileAtomically((fs::path(dir) / "summary.json").string(),
                       outcome.summary.toJson().dump(2) + "\n");

@@ -10,6 +10,7 @@
 #include "control/controller.h"
 #include "eval/episode_runner.h"
 #include "eval/images_in_the_loop.h"
+#include "observe/observer_rules.h"
 #include "util/shard.h"
 
 #include <nlohmann/json.hpp>
@@ -43,6 +44,7 @@ struct EvalRequest {
   // (lab | unseen), one scene per episode, and feeds what the observer finds.
   std::string observer = "gt";
   std::string observerModel;
+  ObserverRules observerRules;  // the neural observer's
   std::string scene = "lab";
   std::vector<std::string> backgroundImages;
   // With images in the loop: each frame's keypoints registered against the
@@ -75,6 +77,8 @@ struct EvalSummary {
   double tsMean = 0.0, tsStd = 0.0;
   double reMeanRad = 0.0, reStdRad = 0.0;
   double teMeanCm = 0.0, teStdCm = 0.0;
+  // Episodes, successful or not, that ended within δr and δt of the desired pose.
+  int withinPoseTolerance = 0;
   std::map<std::string, int> failures;  // count per reason of failed episodes
   double inferenceUsMean = 0.0;         // controller time per control step
   long controllerCalls = 0;

@@ -18,12 +18,14 @@ void visitFields(ProtocolConfig& c, Visitor&& visit) {
   visit("initial_xy_m", c.initialXY);
   visit("initial_z_m", c.initialZ);
   visit("initial_z_spread_m", c.initialZSpread);
+  visit("initial_roll_offset_rad", c.initialRollOffsetRad);
   visit("step_s", c.stepSeconds);
   visit("velocity_limit", c.velocityLimit);
   visit("keypoint_tolerance_px", c.keypointTolerancePx);
   visit("max_steps", c.maxSteps);
   visit("rotation_tolerance_rad", c.rotationToleranceRad);
   visit("translation_tolerance_cm", c.translationToleranceCm);
+  visit("converge_on_observed", c.convergeOnObserved);
   visit("workspace_xy_m", c.workspaceXY);
   visit("workspace_z_min_m", c.workspaceZMin);
   visit("workspace_z_max_m", c.workspaceZMax);
@@ -39,9 +41,31 @@ ProtocolConfig ProtocolConfig::realRobot() {
   return c;
 }
 
+ProtocolConfig ProtocolConfig::paperReal() {
+  ProtocolConfig c = realRobot();
+  c.convergeOnObserved = true;
+  // Fitted on development seed 2 so that PBVS with the true pose takes the
+  // paper's Table IV steps (bench/SEEDS.md, docs/protocols.md): the initial
+  // camera near the desired one's height, its heading within 15 degrees.
+  c.desiredXY = 0.04;
+  c.desiredZ = 0.15;
+  c.desiredZSpread = 0.04;
+  c.initialXY = 0.03;
+  c.initialZ = 0.15;
+  c.initialZSpread = 0.03;
+  c.initialRollOffsetRad = 15.0 * 3.14159265358979323846 / 180.0;
+  return c;
+}
+
+ProtocolConfig ProtocolConfig::presetNamed(const std::string& name) {
+  if (name == "sim") return simulation();
+  if (name == "real") return realRobot();
+  if (name == "paper-real") return paperReal();
+  throw InputError("unknown protocol preset '" + name + "' (sim, real, paper-real)");
+}
+
 ProtocolConfig ProtocolConfig::loadByNameOrPath(const std::string& nameOrPath) {
-  if (nameOrPath == "sim") return simulation();
-  if (nameOrPath == "real") return realRobot();
+  if (nameOrPath == "sim" || nameOrPath == "real" || nameOrPath == "paper-real") return presetNamed(nameOrPath);
   return load(nameOrPath);
 }
 
@@ -49,14 +73,22 @@ ProtocolConfig ProtocolConfig::load(const std::string& file) {
   const JsonDocument doc = JsonDocument::load(file);
   const JsonField root = doc.root();
   root.requireObject();
-  ProtocolConfig c = root.has("preset") && root.string("preset") == "real" ? realRobot()
-                                                                           : simulation();
+  ProtocolConfig c = simulation();
+  if (root.has("preset")) {
+    const std::string preset = root.string("preset");
+    if (preset != "sim" && preset != "real" && preset != "paper-real") {
+      root.member("preset").fail("unknown preset '" + preset + "' (sim, real, paper-real)");
+    }
+    c = presetNamed(preset);
+  }
   std::map<std::string, bool> known{{"preset", true}};
   visitFields(c, [&](const char* name, auto& field) {
     known[name] = true;
     if (!root.has(name)) return;
     using T = std::decay_t<decltype(field)>;
-    if constexpr (std::is_same_v<T, int>) {
+    if constexpr (std::is_same_v<T, bool>) {
+      field = root.boolean(name);
+    } else if constexpr (std::is_same_v<T, int>) {
       field = root.positiveInteger(name);
     } else {
       field = root.number(name);
@@ -65,6 +97,9 @@ ProtocolConfig ProtocolConfig::load(const std::string& file) {
   });
   for (const auto& item : root.raw().items()) {
     if (!known.count(item.key())) root.member(item.key()).fail("unknown protocol field");
+  }
+  if (c.initialRollOffsetRad > 3.14159265358979323846 + 1e-9) {
+    root.member("initial_roll_offset_rad").fail("must be at most pi");
   }
   if (c.stepSeconds <= 0.0) root.member("step_s").fail("must be positive");
   if (c.workspaceZMin >= c.workspaceZMax) {

@@ -25,33 +25,36 @@ std::vector<Pose> posesWithout(const CameraModel& camera, const ObjectModel& obj
   return estimateObjectPoses(camera, others, seen);
 }
 
-// Angle (rad) between the object's z axis and the line of sight to it.
-double viewAngleRad(const Pose& cMo) {
-  const Eigen::Vector3d up = cMo.linear().col(2), towards = cMo.translation().normalized();
-  return std::acos(std::min(1.0, std::abs(up.dot(towards))));
-}
-
 // Why a set of keypoints (camera pixels) is not a view the observer believes,
 // or nothing where it is one: a rigid view of the object within
-// kMaximumReprojectionPx and, without a prior, one within
-// kMaximumSearchViewAngleRad of the object's z axis (up from its table).
+// rules.maximumReprojectionPx and, without a prior, one no steeper than
+// rules.viewLimitDeg allows.
 std::optional<std::string> viewDoubt(const CameraModel& camera, const ObjectModel& object, const Eigen::VectorXd& pixels,
-                                     bool withPrior) {
+                                     bool withPrior, const ObserverRules& rules) {
   const std::optional<Pose> cMo = estimateObjectPose(camera, object, pixels);
   const double reprojectionPx =
       cMo ? rigidReprojectionRmsPx(camera, object, pixels, *cMo) : std::numeric_limits<double>::infinity();
-  if (reprojectionPx > NeuralObserver::kMaximumReprojectionPx) {
+  if (reprojectionPx > rules.maximumReprojectionPx) {
     return "the keypoints fit no rigid view of the object (reprojection " + std::to_string(reprojectionPx) + " px)";
   }
   if (withPrior) return std::nullopt;
-  const double angleRad = viewAngleRad(*cMo);
-  if (angleRad <= NeuralObserver::kMaximumSearchViewAngleRad) return std::nullopt;
-  return "the keypoints fit only a grazing view of the object (" +
-         std::to_string(static_cast<int>(std::lround(angleRad * 180.0 / M_PI))) + " degrees from its z axis)";
+  const bool planar = object.planeNormal().has_value();
+  const double angleDeg = viewAngleDeg(object, *cMo), limitDeg = rules.viewLimitDeg(planar);
+  if (angleDeg <= limitDeg) return std::nullopt;
+  auto degrees = [](double x) { return std::to_string(static_cast<int>(std::lround(x))); };
+  if (planar && limitDeg >= rules.maximumPlanarViewAngleDeg) {
+    return "the keypoints fit only a grazing view of the planar object (" + degrees(angleDeg) +
+           " degrees from its normal; maximum_planar_view_angle_deg " + degrees(limitDeg) + ")";
+  }
+  return "the keypoints fit only a view " + degrees(angleDeg) + " degrees from the object's " +
+         (planar ? "normal" : "z axis") + ", steeper than the model's training views (up to " +
+         degrees(rules.trainedViewAngleDeg) + " degrees; beyond_training_views_deg " +
+         degrees(rules.beyondTrainingViewsDeg) + ")";
 }
 
-bool believableView(const CameraModel& camera, const ObjectModel& object, const Eigen::VectorXd& pixels, bool withPrior) {
-  return !viewDoubt(camera, object, pixels, withPrior);
+bool believableView(const CameraModel& camera, const ObjectModel& object, const Eigen::VectorXd& pixels, bool withPrior,
+                    const ObserverRules& rules) {
+  return !viewDoubt(camera, object, pixels, withPrior, rules);
 }
 
 // `predicted`: a keypoint placed where the others' view puts it, not seen.
@@ -63,17 +66,17 @@ void setFound(Observation& o, const Eigen::VectorXd& pixels, std::optional<std::
   o.message.clear();
 }
 
-// The search of NeuralObserver::kSearchPeak: each keypoint's strongest local
+// The search down to rules.searchPeak: each keypoint's strongest local
 // maxima (near its last position, with `previous`), the strongest set that
 // fits a plausible rigid view; failing that, the completion of
-// NeuralObserver::kCompletionPeak. Sets `o` found where either succeeds.
+// rules.completionPeak. Sets `o` found where either succeeds.
 void searchHypotheses(const torch::Tensor& heatmaps, int stride, const Eigen::VectorXd* previous, double toCamera,
-                      const CameraModel& camera, const ObjectModel& object, Observation& o) {
+                      const CameraModel& camera, const ObjectModel& object, const ObserverRules& rules, Observation& o) {
   const std::size_t n = object.size();
   const std::vector<std::vector<HeatmapPeak>> peaks =
-      heatmapLocalPeaks(heatmaps, stride, NeuralObserver::kCompletionPeak, 64);
+      heatmapLocalPeaks(heatmaps, stride, rules.completionPeak, 64);
   auto nearPrevious = [&](const Eigen::Vector2d& uv, std::size_t k) {
-    return !previous || (uv - previous->segment<2>(2 * k)).norm() <= NeuralObserver::kTrackingRadiusPx;
+    return !previous || (uv - previous->segment<2>(2 * k)).norm() <= rules.trackingRadiusPx;
   };
   // Each keypoint's hypotheses, in camera pixels: few enough that the sets
   // to check stay at most 3^5 = 243 PnP solutions (2^8 for 6 to 8 keypoints).
@@ -83,7 +86,7 @@ void searchHypotheses(const torch::Tensor& heatmaps, int stride, const Eigen::Ve
   for (std::size_t k = 0; k < n; ++k) {
     for (const HeatmapPeak& p : peaks[k]) {
       const Eigen::Vector2d uv(toCameraPixel(p.x, toCamera), toCameraPixel(p.y, toCamera));
-      if (p.value >= NeuralObserver::kSearchPeak && nearPrevious(uv, k) && hypotheses[k].size() < perKeypoint) {
+      if (p.value >= rules.searchPeak && nearPrevious(uv, k) && hypotheses[k].size() < perKeypoint) {
         hypotheses[k].emplace_back(uv, p.value);
       }
     }
@@ -111,7 +114,7 @@ void searchHypotheses(const torch::Tensor& heatmaps, int stride, const Eigen::Ve
     for (const auto& set : sets) {
       Eigen::VectorXd pixels(2 * n);
       for (std::size_t k = 0; k < n; ++k) pixels.segment<2>(2 * k) = hypotheses[k][set[k]].first;
-      if (believableView(camera, object, pixels, previous != nullptr)) {
+      if (believableView(camera, object, pixels, previous != nullptr, rules)) {
         setFound(o, pixels);
         return;
       }
@@ -144,11 +147,11 @@ void searchHypotheses(const torch::Tensor& heatmaps, int stride, const Eigen::Ve
       bool nearAPeak = false;
       for (const HeatmapPeak& p : peaks[left]) {  // strongest first
         const Eigen::Vector2d uv(toCameraPixel(p.x, toCamera), toCameraPixel(p.y, toCamera));
-        if ((uv - where).norm() > NeuralObserver::kCompletionRadiusPx || !nearPrevious(uv, left)) continue;
+        if ((uv - where).norm() > rules.completionRadiusPx || !nearPrevious(uv, left)) continue;
         nearAPeak = true;
         Eigen::VectorXd pixels = base;
         pixels.segment<2>(2 * left) = uv;
-        if (othersStrength + p.value > bestStrength && believableView(camera, object, pixels, previous != nullptr)) {
+        if (othersStrength + p.value > bestStrength && believableView(camera, object, pixels, previous != nullptr, rules)) {
           bestStrength = othersStrength + p.value;
           best = pixels;
           bestPredicted.reset();
@@ -161,10 +164,10 @@ void searchHypotheses(const torch::Tensor& heatmaps, int stride, const Eigen::Ve
       // first, after every completion a maximum backs.
       if (!nearAPeak && previous && nearPrevious(where, left)) {
         const double strength =
-            othersStrength - 1.0 - (where - previous->segment<2>(2 * left)).norm() / NeuralObserver::kTrackingRadiusPx;
+            othersStrength - 1.0 - (where - previous->segment<2>(2 * left)).norm() / rules.trackingRadiusPx;
         Eigen::VectorXd pixels = base;
         pixels.segment<2>(2 * left) = where;
-        if (strength > bestStrength && believableView(camera, object, pixels, true)) {
+        if (strength > bestStrength && believableView(camera, object, pixels, true, rules)) {
           bestStrength = strength;
           best = pixels;
           bestPredicted = left;
@@ -178,7 +181,8 @@ void searchHypotheses(const torch::Tensor& heatmaps, int stride, const Eigen::Ve
 }  // namespace
 
 Observation decodeHeatmaps(const torch::Tensor& heatmaps, int stride, double toCamera, const CameraModel& camera,
-                           const ObjectModel& object, const std::optional<Eigen::VectorXd>& previous) {
+                           const ObjectModel& object, const std::optional<Eigen::VectorXd>& previous,
+                           const ObserverRules& rules) {
   Observation o;
   const std::size_t n = object.size();
   o.states.assign(n, Visibility::Unlabeled);
@@ -188,7 +192,7 @@ Observation decodeHeatmaps(const torch::Tensor& heatmaps, int stride, double toC
   for (std::size_t k = 0; k < n; ++k) {
     o.pixels(2 * k) = toCameraPixel(peaks[k].x, toCamera);
     o.pixels(2 * k + 1) = toCameraPixel(peaks[k].y, toCamera);
-    if (peaks[k].value >= NeuralObserver::kMinimumPeak) {
+    if (peaks[k].value >= rules.minimumPeak) {
       o.states[k] = Visibility::Visible;
       ++seen;
     }
@@ -200,13 +204,13 @@ Observation decodeHeatmaps(const torch::Tensor& heatmaps, int stride, double toC
   } else if (n >= 4) {
     // Without a prior the strongest peaks meet the search's view-angle rule
     // too: a corner on a look-alike can still fit a rigid view, a grazing one.
-    if (std::optional<std::string> doubt = viewDoubt(camera, object, o.pixels, usable)) {
+    if (std::optional<std::string> doubt = viewDoubt(camera, object, o.pixels, usable, rules)) {
       o.found = false;
       o.message = std::move(*doubt);
     }
   }
   if (!o.found && n >= 4) {
-    searchHypotheses(heatmaps, stride, usable ? &*previous : nullptr, toCamera, camera, object, o);
+    searchHypotheses(heatmaps, stride, usable ? &*previous : nullptr, toCamera, camera, object, rules, o);
   }
   return o;
 }

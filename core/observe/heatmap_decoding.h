@@ -4,6 +4,7 @@
 // Includes torch: only core's sources and tests include it.
 
 #include "observe/observer.h"
+#include "observe/observer_rules.h"
 
 #include <torch/torch.h>
 
@@ -20,12 +21,14 @@ Pixel toCameraPixel(const Pixel& input, double toCamera) {
 
 // `heatmaps`: one image's [n, h, w] maps at `stride` input pixels per cell;
 // `toCamera`: camera pixels per input pixel. Each keypoint at its map's
-// peak, found when every peak reaches NeuralObserver::kMinimumPeak and (4
-// keypoints or more) they fit a rigid view, without `previous` one within
-// NeuralObserver::kMaximumSearchViewAngleRad; where they do not, the search of
-// NeuralObserver::kSearchPeak and then the completion of kCompletionPeak,
-// near `previous` (the last keypoints found, camera pixels) when it is given.
+// peak, found when every peak reaches rules.minimumPeak and (4 keypoints or
+// more) they fit a rigid view that, without `previous`, is no grazing view
+// of a planar object; where they do not, the search down to
+// rules.searchPeak and then the completion, near `previous` (the last
+// keypoints found, camera pixels) when it is given. ObserverRules documents
+// each rule.
 Observation decodeHeatmaps(const torch::Tensor& heatmaps, int stride, double toCamera, const CameraModel& camera,
-                           const ObjectModel& object, const std::optional<Eigen::VectorXd>& previous);
+                           const ObjectModel& object, const std::optional<Eigen::VectorXd>& previous,
+                           const ObserverRules& rules = ObserverRules());
 
 }  // namespace hyperservo

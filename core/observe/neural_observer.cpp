@@ -39,12 +39,13 @@ struct PreparedView {
   double scale = 1.0;
 };
 
-HeatmapWindow trackingWindow(const ObserverSpec& spec, const Eigen::VectorXd& previous, double toCamera) {
+HeatmapWindow trackingWindow(const ObserverSpec& spec, const Eigen::VectorXd& previous, double toCamera,
+                             double trackingRadiusPx) {
   // Every cell the decoding reads with a prior: each maximum within
-  // kTrackingRadiusPx of a keypoint's last position, and the cell beside it
+  // trackingRadiusPx of a keypoint's last position, and the cell beside it
   // that refines it.
   const int stride = spec.stride;
-  const double reach = NeuralObserver::kTrackingRadiusPx + 2.0 * stride * toCamera;
+  const double reach = trackingRadiusPx + 2.0 * stride * toCamera;
   const Eigen::Map<const Eigen::Matrix2Xd> points(previous.data(), 2, previous.size() / 2);
   const Eigen::Vector2d low = points.rowwise().minCoeff().array() - reach, high = points.rowwise().maxCoeff().array() + reach;
   auto cell = [&](double cameraPixel) { return ((cameraPixel + 0.5) / toCamera - 0.5) / stride; };
@@ -85,14 +86,14 @@ torch::Tensor runNetwork(ObserverNet& net, const torch::Tensor& inputs, const st
 }
 
 Observation decodeView(const torch::Tensor& heatmaps, const PreparedView& view, double toCamera, int stride,
-                       const ObjectModel& object, const std::optional<Eigen::VectorXd>& prior) {
+                       const ObjectModel& object, const std::optional<Eigen::VectorXd>& prior, const ObserverRules& rules) {
   const StageTimer timer("decode");
   std::optional<Eigen::VectorXd> viewPrior = prior;
   if (viewPrior) {
     for (Eigen::Index i = 0; i < viewPrior->size(); i += 2)
       viewPrior->segment<2>(i) = view.scale * viewPrior->segment<2>(i) + view.offset;
   }
-  Observation o = decodeHeatmaps(heatmaps, stride, toCamera, view.camera, object, viewPrior);
+  Observation o = decodeHeatmaps(heatmaps, stride, toCamera, view.camera, object, viewPrior, rules);
   for (Eigen::Index i = 0; i < o.pixels.size(); i += 2)
     o.pixels.segment<2>(i) = (o.pixels.segment<2>(i) - view.offset) / view.scale;
   return o;
@@ -100,12 +101,12 @@ Observation decodeView(const torch::Tensor& heatmaps, const PreparedView& view, 
 
 }  // namespace
 
-Eigen::VectorXd NeuralObserver::combineViews(const std::vector<Eigen::VectorXd>& detections) {
+Eigen::VectorXd NeuralObserver::combineViews(const std::vector<Eigen::VectorXd>& detections, double disagreementPx) {
   Eigen::VectorXd combined = detections.front();
   if (detections.size() < 3) return combined;
   const Eigen::VectorXd medoids = keypointMedoids(detections);
   for (Eigen::Index k = 0; k < combined.size(); k += 2) {
-    if ((combined.segment<2>(k) - medoids.segment<2>(k)).norm() > kViewDisagreementPx)
+    if ((combined.segment<2>(k) - medoids.segment<2>(k)).norm() > disagreementPx)
       combined.segment<2>(k) = medoids.segment<2>(k);
   }
   return combined;
@@ -128,6 +129,17 @@ NeuralObserver::NeuralObserver(const std::string& modelFile, const ObjectModel& 
   network_->net = ObserverNet(network_->spec);
   network_->net->importFrom(file);
   network_->net->freezeForInference();
+  rules_.trainedViewAngleDeg = kUnrecordedTrainingViewAngleDeg;
+  const nlohmann::json& views = file.metadata.value("training_views", nlohmann::json::object());
+  if (views.contains("max_view_angle_deg") && views["max_view_angle_deg"].is_number()) {
+    rules_.trainedViewAngleDeg = views["max_view_angle_deg"].get<double>();
+  }
+}
+
+void NeuralObserver::setRules(const ObserverRules& rules) {
+  const double trained = rules_.trainedViewAngleDeg;
+  rules_ = rules;
+  rules_.trainedViewAngleDeg = trained;
 }
 
 std::vector<NeuralObserver::View> NeuralObserver::defaultViewsWithoutPrior() {
@@ -161,9 +173,9 @@ Observation NeuralObserver::observe(const ObserverInput& input) {
     const PreparedView view = prepare(rgb, View{}, spec, camera_);
     std::optional<HeatmapWindow> window;
     if (input.previousPixels->allFinite() && input.previousPixels->size() == static_cast<Eigen::Index>(2 * object_.size()))
-      window = trackingWindow(spec, *input.previousPixels, toCamera);
+      window = trackingWindow(spec, *input.previousPixels, toCamera, rules_.trackingRadiusPx);
     const torch::Tensor heatmaps = runNetwork(network_->net, view.input, window);
-    return decodeView(heatmaps[0], view, toCamera, spec.stride, object_, input.previousPixels);
+    return decodeView(heatmaps[0], view, toCamera, spec.stride, object_, input.previousPixels, rules_);
   }
   const StageTimer timer("observe_views");
   // Without a prior: every view of viewsWithoutPrior_ (see its declaration),
@@ -174,13 +186,13 @@ Observation NeuralObserver::observe(const ObserverInput& input) {
     const PreparedView view = prepare(rgb, viewsWithoutPrior_[v], spec, camera_);
     const torch::Tensor heatmaps = runNetwork(network_->net, view.input, std::nullopt);
     Observation o = decodeView(heatmaps[0], view, toCamera, spec.stride, object_,
-                               anchor.found ? std::optional<Eigen::VectorXd>(anchor.pixels) : std::nullopt);
+                               anchor.found ? std::optional<Eigen::VectorXd>(anchor.pixels) : std::nullopt, rules_);
     if (v == 0 || (o.found && found.empty())) anchor = o;  // found nowhere: the image's own message
     if (o.found) found.push_back(std::move(o.pixels));
   }
   if (found.empty()) return anchor;
-  const Eigen::VectorXd combined = combineViews(found);  // the anchor's own pixels with fewer than 3
-  if (object_.size() >= 4 && rigidReprojectionRmsPx(camera_, object_, combined) > kMaximumReprojectionPx) return anchor;
+  const Eigen::VectorXd combined = combineViews(found, rules_.viewDisagreementPx);  // the anchor's own pixels with fewer than 3
+  if (object_.size() >= 4 && rigidReprojectionRmsPx(camera_, object_, combined) > rules_.maximumReprojectionPx) return anchor;
   anchor.pixels = combined;
   return anchor;
 }

@@ -6,6 +6,7 @@
 //   Observation seen = o.observe({&image, std::nullopt});
 
 #include "observe/observer.h"
+#include "observe/observer_rules.h"
 
 namespace cv {
 class Mat;
@@ -20,40 +21,14 @@ class NeuralObserver : public Observer {
   ~NeuralObserver() override;
   std::string name() const override { return "neural"; }
   Observation observe(const ObserverInput& input) override;
-  // Heatmap peak (trained towards 1) under which a keypoint counts as not seen.
-  static constexpr double kMinimumPeak = 0.15;
-  // With 4 or more keypoints, a detection farther than this (RMS, px) from
-  // every rigid view of the object (rigidReprojectionRmsPx) is not found:
-  // one keypoint on the wrong feature cannot pass as the object (30 px off
-  // on any shipped object). 4 px turned away imprecise but right detections:
-  // a close-up's corner 15 to 20 px off, every corner of a distant tag 3 to
-  // 9 px off (the README's stage-2 section has the measurements).
-  static constexpr double kMaximumReprojectionPx = 6.0;
-  // With 4 or more keypoints, where the strongest peaks fail: a search among
-  // each keypoint's strongest local maxima (3, or fewer for objects of more
-  // than 5 keypoints) down to kSearchPeak; the strongest
-  // set that fits a rigid view is the detection. With a prior
-  // (ObserverInput::previousPixels: tracking) only maxima within
-  // kTrackingRadiusPx (camera pixels) of each keypoint's last position count;
-  // without one, only views within kMaximumSearchViewAngleRad of the
-  // object's z axis (the camera above its table), and so must the strongest
-  // peaks. Every data set `render` draws and every episode the protocol
-  // samples looks from within 35.3 degrees (the renders: 31); on 300 unseen
-  // renders every false set was a grazing view of 58 degrees or more, but one
-  // desired image of seed 1's unseen episodes (episode 89) had a false set at
-  // 45 degrees whose corner sat 98 px off.
-  // The radius covers a step at the protocol's velocity limit (1.5 cm at
-  // 30 cm, about 30 px at f = 600) with room to spare.
-  static constexpr double kSearchPeak = 0.05;
-  static constexpr double kTrackingRadiusPx = 40.0;
-  static constexpr double kMaximumSearchViewAngleRad = 40.0 * 3.14159265358979323846 / 180.0;
-  // Where the search finds no believable set: each keypoint in turn is
-  // placed where the others' view (PnP; P3P's solutions for 4 keypoints)
-  // predicts it, at its strongest local maximum of at least kCompletionPeak
-  // within kCompletionRadiusPx (camera pixels) of that prediction. A weak
-  // corner beside stronger look-alikes (a tag on printed text) is found so.
-  static constexpr double kCompletionPeak = 0.02;
-  static constexpr double kCompletionRadiusPx = 12.0;
+  // What the observer believes (thresholds, search and tracking radii): see
+  // ObserverRules. The steepest training view stays the model file's.
+  void setRules(const ObserverRules& rules);
+  const ObserverRules& rules() const { return rules_; }
+  // A model file that does not record its training views learnt from
+  // `render`'s sets, whose camera is never more than atan(sqrt(2) / 2) =
+  // 35.3 degrees off the object's z axis.
+  static constexpr double kUnrecordedTrainingViewAngleDeg = 35.3;
 
   // A way of looking at the camera image: scaled by `scale` about its centre,
   // then moved by `shift` camera pixels (a camera with the matching intrinsics).
@@ -71,13 +46,13 @@ class NeuralObserver : public Observer {
   // Throws InputError when `views` is empty.
   void setViewsWithoutPrior(std::vector<View> views);
   // The anchor's (the first) detection, except that with 3 or more views a
-  // keypoint farther than kViewDisagreementPx from the views' medoid (the
+  // keypoint farther than disagreementPx from the views' medoid (the
   // detection nearest to all the others) takes the medoid. The anchor's
   // keypoints stay where the views agree because a tracked frame is one
   // pass of the image itself, and servoing converges where its keypoints
   // meet the desired image's: both should carry that pass's small bias.
-  static Eigen::VectorXd combineViews(const std::vector<Eigen::VectorXd>& detections);
-  static constexpr double kViewDisagreementPx = 8.0;
+  static Eigen::VectorXd combineViews(const std::vector<Eigen::VectorXd>& detections,
+                                      double disagreementPx = ObserverRules().viewDisagreementPx);
 
  private:
   struct Network;
@@ -85,6 +60,7 @@ class NeuralObserver : public Observer {
   ObjectModel object_;
   CameraModel camera_;
   std::vector<View> viewsWithoutPrior_ = defaultViewsWithoutPrior();
+  ObserverRules rules_;
 };
 
 }  // namespace hyperservo

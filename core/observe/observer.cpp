@@ -45,12 +45,22 @@ class GroundTruthObserver : public Observer {
 std::vector<std::string> observerNames() { return {"gt", "apriltag", "neural"}; }
 
 std::unique_ptr<Observer> makeObserver(const std::string& name, const ObjectModel& object, const CameraModel& camera,
-                                       const std::string& modelFile) {
+                                       const std::string& modelFile, const ObserverRules& rules) {
   if (name != "neural" && !modelFile.empty()) throw InputError("--observer-model: observer \"" + name + "\" takes no model");
   if (name == "gt") return std::make_unique<GroundTruthObserver>(object, camera);
   if (name == "apriltag") return std::make_unique<AprilTagObserver>(object, camera);
-  if (name == "neural") return std::make_unique<NeuralObserver>(modelFile, object, camera);
+  if (name == "neural") {
+    auto neural = std::make_unique<NeuralObserver>(modelFile, object, camera);
+    neural->setRules(rules);
+    return neural;
+  }
   throw InputError("--observer: unknown observer \"" + name + "\" (gt, apriltag, neural)");
+}
+
+double viewAngleDeg(const ObjectModel& object, const Pose& cMo) {
+  const Eigen::Vector3d direction = object.planeNormal().value_or(Eigen::Vector3d::UnitZ());
+  const Eigen::Vector3d axis = cMo.linear() * direction, towards = cMo.translation().normalized();
+  return std::acos(std::min(1.0, std::abs(axis.dot(towards)))) * 180.0 / M_PI;
 }
 
 double rigidReprojectionRmsPx(const CameraModel& camera, const ObjectModel& object, const Eigen::VectorXd& pixels) {

@@ -12,6 +12,7 @@
 #include "data/annotations.h"
 #include "geometry/camera.h"
 #include "geometry/se3.h"
+#include "observe/observer_rules.h"
 #include "render/image.h"
 #include "scene/object_model.h"
 
@@ -49,9 +50,14 @@ class Observer {
 // name: gt | apriltag | neural (with modelFile). Throws InputError for an
 // unknown name, or an object the observer cannot see (apriltag needs an
 // apriltag appearance, neural a model for the object).
+// `rules`: the neural observer's (ObserverRules); the others have none.
 std::unique_ptr<Observer> makeObserver(const std::string& name, const ObjectModel& object, const CameraModel& camera,
-                                       const std::string& modelFile = "");
+                                       const std::string& modelFile = "", const ObserverRules& rules = ObserverRules());
 std::vector<std::string> observerNames();
+
+// Angle (degrees) between the line of sight to the object and its plane's
+// normal (a planar object) or its z axis (any other): how steep a view is.
+double viewAngleDeg(const ObjectModel& object, const Pose& cMo);
 
 // Root-mean-square distance (px) between `pixels` and the object's keypoints
 // reprojected at the pose PnP estimates from them: how far the detection is

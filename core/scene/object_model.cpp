@@ -4,6 +4,9 @@
 #include "util/resources.h"
 
 #include <Eigen/Geometry>
+#include <Eigen/SVD>
+
+#include <cmath>
 
 #include <filesystem>
 #include <regex>
@@ -133,6 +136,17 @@ Eigen::Vector3d ObjectModel::centroid() const {
   Eigen::Vector3d c = Eigen::Vector3d::Zero();
   for (const auto& k : keypoints) c += k.position;
   return c / static_cast<double>(keypoints.size());
+}
+
+std::optional<Eigen::Vector3d> ObjectModel::planeNormal(double toleranceM) const {
+  const Eigen::Vector3d c = centroid();
+  Eigen::Matrix3Xd centred(3, keypoints.size());
+  for (std::size_t k = 0; k < keypoints.size(); ++k) centred.col(static_cast<Eigen::Index>(k)) = keypoints[k].position - c;
+  const Eigen::JacobiSVD<Eigen::Matrix3Xd> svd(centred, Eigen::ComputeFullU);
+  // The smallest singular value over sqrt(n): the RMS distance off the best plane.
+  const double offPlane = svd.singularValues()(2) / std::sqrt(static_cast<double>(keypoints.size()));
+  if (offPlane > toleranceM) return std::nullopt;
+  return Eigen::Vector3d(svd.matrixU().col(2));
 }
 
 }  // namespace hyperservo

@@ -7,6 +7,7 @@
 #include <Eigen/Core>
 #include <nlohmann/json.hpp>
 
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -43,6 +44,9 @@ struct ObjectModel {
   std::size_t size() const { return keypoints.size(); }
   std::vector<Eigen::Vector3d> points() const;
   Eigen::Vector3d centroid() const;
+  // The unit normal (object frame) of the plane every keypoint lies on,
+  // within toleranceM; none for an object whose keypoints span 3D.
+  std::optional<Eigen::Vector3d> planeNormal(double toleranceM = 1e-3) const;
 };
 
 }  // namespace hyperservo

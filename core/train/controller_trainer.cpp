@@ -385,7 +385,8 @@ ControllerTrainResult trainController(ControllerTrainConfig config, const EpochC
     }
     if (entry.successRate) {
       line["success_rate"] = *entry.successRate;
-      line["ts_mean"] = *entry.tsMean;
+      // TS is over the successful episodes: none, no figure.
+      line["ts_mean"] = *entry.successRate > 0.0 ? nlohmann::json(*entry.tsMean) : nlohmann::json(nullptr);
       line["best"] = entry.best;
     }
     // An epoch cut short by a stop is not logged or counted: resuming runs it again.

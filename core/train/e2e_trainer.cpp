@@ -94,14 +94,24 @@ struct IntegratedModel {
     return controller->forward(desiredKeypoints.expand({current.size(0), -1}), keypoints(current));
   }
 
+  // Each file carries stage 3's metrics as its own; what it started from
+  // keeps its figures under "initial_metrics".
   void save(const std::string& controllerPath, const std::string& observerPath, const nlohmann::json& e2e) {
+    auto stamp = [&](ModelFile& f) {
+      if (f.metadata.contains("metrics")) f.metadata["initial_metrics"] = f.metadata["metrics"];
+      nlohmann::json metrics = e2e;
+      metrics.erase("command");
+      metrics["stage"] = "e2e";
+      f.metadata["metrics"] = metrics;
+      f.metadata["e2e_training"] = e2e;
+    };
     ModelFile c = controllerFile;
     controller->exportTo(c);
-    c.metadata["e2e_training"] = e2e;
+    stamp(c);
     c.save(controllerPath);
     ModelFile o = observerFile;
     observer->exportTo(o);
-    o.metadata["e2e_training"] = e2e;
+    stamp(o);
     o.save(observerPath);
   }
   void load(const std::string& controllerPath, const std::string& observerPath) {
@@ -597,7 +607,12 @@ E2eTrainResult trainEndToEnd(const E2eTrainConfig& config, const std::function<b
     };
     entry.validationE2e = validationLoss();
     entry.wallSeconds = secondsSince(start);
-    const nlohmann::json e2eMetadata = {{"command", config.command}, {"epoch", entry.epoch}, {"validation_e2e", entry.validationE2e},
+    const nlohmann::json e2eMetadata = {{"command", config.command},
+                                        {"epoch", entry.epoch},
+                                        {"validation_e2e", entry.validationE2e},
+                                        {"validation_pairs", entry.validationPairs},
+                                        {"collect_success_rate", entry.collectSuccessRate},
+                                        {"wall_seconds", entry.wallSeconds},
                                         {"scene", config.scene}};
     model.save(lastController, lastObserver, e2eMetadata);
     double bestOnThisSet = std::numeric_limits<double>::infinity();

@@ -2,7 +2,10 @@
 
 #include "data/annotations.h"
 #include "eval/episode_sampler.h"
+#include "control/pbvs_pnp.h"
 #include "nn/observer_network.h"
+#include "observe/heatmap_decoding.h"
+#include "observe/observer.h"
 #include "render/image.h"
 #include "train/observer_augmentation.h"
 #include "train/observer_loss.h"
@@ -26,6 +29,31 @@ namespace {
 namespace fs = std::filesystem;
 using Clock = std::chrono::steady_clock;
 
+
+// The steepest view among the training images whose keypoints are all
+// labelled and fit a rigid view (PnP on the labels): what the model learnt
+// from, which the observer answers for (ObserverRules::beyondTrainingViewsDeg).
+nlohmann::json trainingViews(const std::vector<ObserverSample>& train, const ObjectModel& object, const CameraModel& camera,
+                             double toCamera) {
+  double steepest = 0.0;
+  int posed = 0;
+  for (const ObserverSample& sample : train) {
+    if (std::count(sample.labeled.begin(), sample.labeled.end(), true) != static_cast<long>(object.size())) continue;
+    Eigen::VectorXd pixels(2 * object.size());
+    for (std::size_t k = 0; k < object.size(); ++k) {
+      pixels(2 * k) = toCameraPixel(static_cast<double>(sample.keypoints[k].x), toCamera);
+      pixels(2 * k + 1) = toCameraPixel(static_cast<double>(sample.keypoints[k].y), toCamera);
+    }
+    const std::optional<Pose> cMo = estimateObjectPose(camera, object, pixels);
+    if (!cMo || (object.size() >= 4 && rigidReprojectionRmsPx(camera, object, pixels, *cMo) > 3.0)) continue;
+    steepest = std::max(steepest, viewAngleDeg(object, *cMo));
+    ++posed;
+  }
+  nlohmann::json j = {{"images_posed", posed}, {"images", train.size()}};
+  // No posed image: nothing known, so no limit from the training views.
+  j["max_view_angle_deg"] = posed > 0 ? steepest : 90.0;
+  return j;
+}
 
 }  // namespace
 
@@ -77,6 +105,7 @@ ObserverTrainResult trainObserver(const ObserverTrainConfig& config, const Obser
                                      {"train_images_with_outline", outlined},
                                      {"learning_rate_schedule", config.cosineLearningRate ? "cosine" : "constant"},
                                      {"seed", config.seed}, {"command", config.command}};
+  const nlohmann::json views = trainingViews(train, config.object, config.camera, toCamera);
   auto modelFile = [&](const nlohmann::json& metrics) {
     ModelFile file;
     nlohmann::json names = nlohmann::json::array();
@@ -84,7 +113,8 @@ ObserverTrainResult trainObserver(const ObserverTrainConfig& config, const Obser
     file.metadata = {{"format", "hyperservo-observer"}, {"backbone", spec.backbone}, {"keypoints", spec.keypoints},
                      {"input_width", spec.inputWidth}, {"input_height", spec.inputHeight}, {"stride", spec.stride},
                      {"object", config.object.toJson()}, {"keypoint_names", names},
-                     {"camera", config.camera.toJsonObject()}, {"training", configJson}, {"metrics", metrics}};
+                     {"camera", config.camera.toJsonObject()}, {"training", configJson}, {"metrics", metrics},
+                     {"training_views", views}};
     net->exportTo(file);
     return file;
   };

@@ -29,7 +29,8 @@ std::vector<RunInfo> listRuns(const std::string& folder) {
         const nlohmann::json metrics = JsonDocument::load((it->path() / "metrics.json").string()).root().raw();
         if (metrics.contains("validation")) {
           run.bestSuccessRate = metrics["validation"].value("success_rate", 0.0);
-          run.bestTsMean = metrics["validation"].value("ts_mean", 0.0);
+          const nlohmann::json& ts = metrics["validation"].value("ts_mean", nlohmann::json());
+          run.bestTsMean = ts.is_number() ? ts.get<double>() : 0.0;  // null: no episode succeeded
         }
         if (metrics.contains("validation_e2e")) run.bestValidationE2e = metrics["validation_e2e"].get<double>();
         if (metrics.contains("validation_error_px")) run.bestValidationErrorPx = metrics["validation_error_px"].get<double>();

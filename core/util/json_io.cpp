@@ -86,6 +86,12 @@ int JsonField::positiveInteger(const std::string& key) const {
 
 std::string JsonField::string(const std::string& key) const { return member(key).asString(); }
 
+bool JsonField::boolean(const std::string& key) const {
+  JsonField f = member(key);
+  if (!f.raw().is_boolean()) f.fail("expected true or false, got " + f.raw().dump());
+  return f.raw().get<bool>();
+}
+
 std::vector<double> JsonField::numbers(const std::string& key, std::size_t expectedSize) const {
   JsonField f = member(key);
   const std::size_t size = f.arraySize();

@@ -32,6 +32,7 @@ class JsonField {
   double positiveNumber(const std::string& key) const;
   int positiveInteger(const std::string& key) const;
   std::string string(const std::string& key) const;
+  bool boolean(const std::string& key) const;        // true or false
   std::vector<double> numbers(const std::string& key, std::size_t expectedSize) const;
 
   double asNumber() const;

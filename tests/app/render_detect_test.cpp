@@ -9,6 +9,8 @@
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
 
+#include <utility>
+
 namespace hyperservo::cli_test {
 namespace {
 
@@ -113,7 +115,8 @@ TEST(DetectCommand, NoObjectExitsNonZeroAndBadInputIsNamed) {
 
 TEST(EvalCommand, ImagesInTheLoopServoOnDetectedCorners) {
   const fs::path out = scratchFolder("hyperservo_eval_images");
-  const CommandResult r = hyperservo("eval --object apriltag --controller pbvs --observer apriltag --scene lab --trials 2 "
+  // PBVS on the poses PnP finds from the detections: a wrong observer fails it.
+  const CommandResult r = hyperservo("eval --object apriltag --controller pbvs-pnp --observer apriltag --scene lab --trials 2 "
                                      "--seed 3 --trajectories --progress none --out " + out.string());
   ASSERT_EQ(r.exitCode, 0) << r.err;
   const auto summary = nlohmann::json::parse(readFile(out / "summary.json"));
@@ -135,7 +138,7 @@ TEST(EvalCommand, ImagesInTheLoopServoOnDetectedCorners) {
 
 TEST(EvalCommand, RegisterDesiredCountsTheFramesRegisteredAgainstTheDesiredImage) {
   const fs::path out = scratchFolder("hyperservo_eval_register");
-  const CommandResult r = hyperservo("eval --object apriltag --controller pbvs --observer apriltag --scene lab --trials 2 "
+  const CommandResult r = hyperservo("eval --object apriltag --controller pbvs-pnp --observer apriltag --scene lab --trials 2 "
                                      "--seed 3 --register-desired --progress none --out " + out.string());
   ASSERT_EQ(r.exitCode, 0) << r.err;
   const auto summary = nlohmann::json::parse(readFile(out / "summary.json"));
@@ -145,6 +148,31 @@ TEST(EvalCommand, RegisterDesiredCountsTheFramesRegisteredAgainstTheDesiredImage
   EXPECT_GT(registered, 0);
   EXPECT_LT(registered, observed) << "the first frames are too far from the goal to register";
   EXPECT_EQ(summary["bridged_frames"], 0) << "the AprilTag observer misses no lab frame";
+}
+
+TEST(EvalCommand, TheShippedStageThreeModelsServoOnTheirOwnKeypointsAndRegistration) {
+  // HPN-NC reads only the keypoints: a wrong observer or a wrong registration fails it.
+  const fs::path out = scratchFolder("hyperservo_eval_neural");
+  const std::string models = std::string(HYPERSERVO_SOURCE_DIR) + "/resources/models/e2e_unseen/";
+  const CommandResult r = hyperservo("eval --object apriltag --controller hpn --model " + models + "apriltag_hpn.hsm "
+                                     "--observer neural --observer-model " + models + "apriltag_observer.hsm "
+                                     "--scene unseen --register-desired --trials 2 --seed 3 --trajectories --progress none --out " +
+                                     out.string());
+  ASSERT_EQ(r.exitCode, 0) << r.err;
+  const auto summary = nlohmann::json::parse(readFile(out / "summary.json"));
+  EXPECT_EQ(summary["successes"], 2);
+  EXPECT_GT(summary["registered_frames"].get<long>(), 0);
+  // Near the goal the controller's keypoints are the registered ones, within a pixel or two of the truth.
+  std::ifstream trajectory(out / "trajectories/0000.jsonl");
+  std::string line, acted, last;  // the final line is the end state, which no controller saw
+  while (std::getline(trajectory, line)) acted = std::exchange(last, line);
+  const auto step = nlohmann::json::parse(acted);
+  double worst = 0;
+  for (std::size_t i = 0; i < step["s"].size(); ++i) {
+    worst = std::max(worst, std::abs(step["s"][i].get<double>() - step["s_observed"][i].get<double>()));
+  }
+  EXPECT_GT(worst, 0.0);
+  EXPECT_LT(worst, 4.0);
 }
 
 TEST(EvalCommand, FailureFramesShowWhatTheObserverMadeOfEachFailedEpisode) {

@@ -1,6 +1,7 @@
 #include "eval/episode_runner.h"
 
 #include "control/pbvs.h"
+#include "control/pbvs_pnp.h"
 
 #include <gtest/gtest.h>
 
@@ -103,6 +104,31 @@ TEST_F(Runner, WithinPoseToleranceAtTheEndIsASuccess) {
   EXPECT_EQ(r.steps, 400);
 }
 
+TEST_F(Runner, OnARealRobotConvergenceIsJudgedOnTheObservedKeypoints) {
+  // An observer that sees every current image as the desired one: the real
+  // robot's protocol stops at once, the true projections never would.
+  const EpisodeSpec spec = easyEpisode();
+  const Eigen::VectorXd desiredPixels = projectPoints(camera, spec.oMd, object.points()).pixels;
+  EpisodeOptions fooled;
+  fooled.observe = [&](const Pose&, const std::optional<Eigen::VectorXd>&) -> std::optional<Eigen::VectorXd> {
+    return desiredPixels;
+  };
+  ConstantController still(Twist::Zero());
+  protocol.maxSteps = 50;
+  const EpisodeResult judgedOnTruth = EpisodeRunner(object, camera, protocol).run(spec, still, fooled);
+  EXPECT_EQ(judgedOnTruth.reason, EpisodeReason::MaxSteps);
+  protocol.convergeOnObserved = true;
+  const EpisodeResult judgedOnObserved = EpisodeRunner(object, camera, protocol).run(spec, still, fooled);
+  EXPECT_TRUE(judgedOnObserved.success);
+  EXPECT_EQ(judgedOnObserved.reason, EpisodeReason::Converged);
+  EXPECT_EQ(judgedOnObserved.steps, 0);
+  EXPECT_GT(judgedOnObserved.teCm, 5.0);  // RE and TE still tell the truth
+  // PBVS on true keypoints converges the same either way.
+  protocol.maxSteps = 600;
+  PbvsController pbvs(0.4);
+  EXPECT_TRUE(EpisodeRunner(object, camera, protocol).run(spec, pbvs, {}).success);
+}
+
 TEST_F(Runner, TurningAwayLosesTheKeypoints) {
   EpisodeRunner runner(object, camera, protocol);
   ConstantController turn(twist(0, 0, 0, 0.15, 0, 0));
@@ -155,7 +181,7 @@ TEST_F(Runner, NoiseIsSeededPerEpisode) {
 
 TEST_F(Runner, TheObserverIsGivenTheLastKeypointsFoundOfTheCurrentImages) {
   EpisodeRunner runner(object, camera, protocol);
-  PbvsController pbvs(0.4);
+  PbvsPnpController pbvs(camera, object, 0.4);  // acts on what the observer reports
   // Records each call's prior; misses the frame of step 3.
   std::vector<std::optional<Eigen::VectorXd>> priors, answers;
   EpisodeOptions options;
@@ -183,7 +209,7 @@ namespace {
 
 TEST_F(Runner, AFewMissedFramesActOnTheLastObservationMoreFail) {
   EpisodeRunner runner(object, camera, protocol);
-  PbvsController pbvs(0.4);
+  PbvsPnpController pbvs(camera, object, 0.4);  // acts on what the observer reports
   // An observer that misses every frame from step 5 on, or only frames 5-7.
   auto observerMissing = [&](int from, int to) {
     auto step = std::make_shared<int>(-1);  // the first call observes the desired pose

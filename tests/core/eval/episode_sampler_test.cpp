@@ -65,6 +65,33 @@ TEST_P(Sampler, OneSeedGivesTheSameEpisodes) {
   EXPECT_NE(a.episode(3).oMc0.matrix(), a.episode(4).oMc0.matrix());
 }
 
+TEST_P(Sampler, PaperRealHoldsTheInitialHeadingNearTheDesiredOne) {
+  const ProtocolConfig paper = ProtocolConfig::paperReal();
+  EpisodeSampler sampler(object, camera, paper, 11);
+  auto heading = [](const Pose& M) { return std::atan2(M.linear()(1, 0), M.linear()(0, 0)); };
+  double largest = 0.0, desiredMin = 10, desiredMax = -10;
+  for (int i = 0; i < 300; ++i) {
+    const EpisodeSpec e = sampler.episode(i);
+    const double d = heading(e.oMd);
+    double offset = heading(e.oMc0) - d;
+    offset = std::atan2(std::sin(offset), std::cos(offset));
+    largest = std::max(largest, std::abs(offset));
+    desiredMin = std::min(desiredMin, d);
+    desiredMax = std::max(desiredMax, d);
+    const Eigen::Vector3d s = e.oMc0.translation() - object.centroid();
+    EXPECT_LE(std::abs(s.x()), paper.initialXY);
+    EXPECT_GE(s.z(), paper.initialZ - paper.initialZSpread);
+    EXPECT_TRUE(projectPoints(camera, e.oMc0, object.points()).allInImage);
+    // Still looking at the centroid.
+    EXPECT_NEAR((e.oMc0.inverse() * object.centroid()).head<2>().norm(), 0.0, 1e-9);
+  }
+  EXPECT_LE(largest, paper.initialRollOffsetRad + 1e-9);
+  EXPECT_GT(largest, 0.8 * paper.initialRollOffsetRad);  // the range is used, not just its centre
+  // Desired poses stay arbitrary in roll.
+  EXPECT_LT(desiredMin, -3.0);
+  EXPECT_GT(desiredMax, 3.0);
+}
+
 INSTANTIATE_TEST_SUITE_P(BuiltIns, Sampler, ::testing::Values("apriltag", "charging_port", "toy_horse"));
 
 TEST(SeededRandom, IsPortableAndUniform) {

@@ -54,6 +54,21 @@ TEST(Evaluation, MetricsCountOnlySuccessfulTrials) {
   EXPECT_EQ(s.tableRow(), "| pbvs | 75.0 | 20.00 ± 8.16 | 0.020 ± 0.008 | 0.200 ± 0.082 | 1.00 |");
 }
 
+TEST(Evaluation, WithoutASuccessTsReAndTeAreNoFigureAtAll) {
+  // Episode 1 failed within δr and δt of the goal (out of steps): counted near the pose, not a success.
+  const std::vector<EpisodeResult> episodes{episode(0, EpisodeReason::OutOfFov, 5, 2.0, 20.0),
+                                            episode(1, EpisodeReason::MaxSteps, 600, 0.01, 0.5)};
+  const EvalSummary s = summarize(episodes, request("fcn", 2));
+  EXPECT_EQ(s.successes, 0);
+  EXPECT_EQ(s.withinPoseTolerance, 1);
+  const nlohmann::json j = s.toJson();
+  for (const char* key : {"ts_mean", "ts_std", "re_mean_rad", "re_std_rad", "te_mean_cm", "te_std_cm"}) {
+    EXPECT_TRUE(j.at(key).is_null()) << key;
+  }
+  EXPECT_EQ(j.at("success_rate"), 0.0);
+  EXPECT_EQ(s.tableRow(), "| fcn | 0.0 | — | — | — | 1.00 |");
+}
+
 TEST(Evaluation, SameSeedSameEpisodesForEveryController) {
   EvalRequest pbvs = request("pbvs", 20), ibvs = request("ibvs-mean", 20);
   const ControllerContext context{pbvs.camera, pbvs.object, 0.4};

@@ -36,6 +36,26 @@ TEST(Protocol, RealRobotThresholds) {
   EXPECT_DOUBLE_EQ(p.keypointTolerancePx, 10.0);
 }
 
+TEST(Protocol, PaperRealIsTheRealThresholdsOnShortEpisodesJudgedByWhatIsObserved) {
+  const ProtocolConfig p = ProtocolConfig::loadByNameOrPath("paper-real");
+  EXPECT_EQ(p.maxSteps, 200);
+  EXPECT_DOUBLE_EQ(p.translationToleranceCm, 1.732);
+  EXPECT_DOUBLE_EQ(p.keypointTolerancePx, 10.0);
+  EXPECT_TRUE(p.convergeOnObserved);
+  EXPECT_LT(p.initialRollOffsetRad, M_PI);
+  EXPECT_FALSE(ProtocolConfig::simulation().convergeOnObserved);
+  EXPECT_DOUBLE_EQ(ProtocolConfig::simulation().initialRollOffsetRad, M_PI);
+  // A file's preset and its fields: paper-real with a longer budget.
+  const ProtocolConfig longer =
+      ProtocolConfig::load(writeTemp(R"({"preset": "paper-real", "max_steps": 600, "converge_on_observed": false})"));
+  EXPECT_EQ(longer.maxSteps, 600);
+  EXPECT_FALSE(longer.convergeOnObserved);
+  EXPECT_DOUBLE_EQ(longer.initialXY, p.initialXY);
+  const ProtocolConfig back = ProtocolConfig::load(writeTemp(p.toJson()));
+  EXPECT_TRUE(back.convergeOnObserved);
+  EXPECT_DOUBLE_EQ(back.initialRollOffsetRad, p.initialRollOffsetRad);
+}
+
 TEST(Protocol, FileOverridesFieldsAndRoundTrips) {
   const ProtocolConfig p = ProtocolConfig::load(writeTemp(R"({"max_steps": 300, "velocity_limit": 0.1})"));
   EXPECT_EQ(p.maxSteps, 300);
@@ -63,6 +83,11 @@ TEST(Protocol, BadFieldsAreNamed) {
   EXPECT_NE(message(R"({"velocity_limit": "fast"})").find("velocity_limit: expected a number"), std::string::npos);
   EXPECT_NE(message(R"({"step_s": 0})").find("step_s: must be positive"), std::string::npos);
   EXPECT_NE(message(R"({"workspace_z_min_m": 0.7})").find("workspace_z_min_m"), std::string::npos);
+  EXPECT_NE(message(R"({"preset": "rea1"})").find("preset: unknown preset 'rea1'"), std::string::npos);
+  EXPECT_NE(message(R"({"converge_on_observed": 1})").find("converge_on_observed: expected true or false"),
+            std::string::npos);
+  EXPECT_NE(message(R"({"initial_roll_offset_rad": 4})").find("initial_roll_offset_rad: must be at most pi"),
+            std::string::npos);
 }
 
 TEST(Protocol, Workspace) {

@@ -281,7 +281,7 @@ TEST(HeatmapDecoding, AWeakKeypointBesideAStrongerDistractorIsFoundByTheRigidSea
   const ObjectModel tag = ObjectModel::loadByNameOrPath("apriltag");
   const TagHeatmaps maps;
   const Eigen::VectorXd truth = tagPixels(tag, maps.camera, 0.25);
-  // Keypoint 0 is weak (0.1, under kMinimumPeak) and has a stronger blob 18
+  // Keypoint 0 is weak (0.1, under ObserverRules::minimumPeak) and has a stronger blob 18
   // input pixels (36 camera pixels, inside the tracking radius) away, which
   // is its map's peak; the other three are clear.
   const torch::Tensor heatmaps = maps.draw(truth, 0.1, {{18, -2, 0.3}});
@@ -300,7 +300,7 @@ TEST(HeatmapDecoding, AWeakKeypointBesideAStrongerDistractorIsFoundByTheRigidSea
   EXPECT_LT((tracked.pixels - truth).cwiseAbs().maxCoeff(), 0.5);
   // A prior farther than the tracking radius: the object moved away from it.
   previous = truth;
-  previous.array() += NeuralObserver::kTrackingRadiusPx + 10.0;
+  previous.array() += ObserverRules().trackingRadiusPx + 10.0;
   EXPECT_FALSE(decode(previous).found);
   // A prior of the wrong size is no prior.
   EXPECT_TRUE(decode(Eigen::VectorXd(truth.head(6))).found);
@@ -318,12 +318,12 @@ TEST(HeatmapDecoding, AKeypointWhoseStrongMaximaAllLieOnLookAlikesIsCompletedFro
   auto decode = [&](const torch::Tensor& h, const std::optional<Eigen::VectorXd>& previous = std::nullopt) {
     return decodeHeatmaps(h, TagHeatmaps::stride, TagHeatmaps::toCamera, maps.camera, tag, previous);
   };
-  // Keypoint 0 peaks at only 0.03 (under kSearchPeak, over kCompletionPeak)
+  // Keypoint 0 peaks at only 0.03 (under the search's peak, over the completion's)
   // and three stronger look-alikes, 40 to 50 input pixels away, fill its
   // search: only the other corners' view (P3P) leads back to it.
   const std::vector<std::array<double, 3>> lookAlikes{{40, 8, 0.5}, {-44, 20, 0.4}, {12, 48, 0.3}};
-  ASSERT_GT(0.03, NeuralObserver::kCompletionPeak);
-  ASSERT_LT(0.03, NeuralObserver::kSearchPeak);
+  ASSERT_GT(0.03, ObserverRules().completionPeak);
+  ASSERT_LT(0.03, ObserverRules().searchPeak);
   const Observation completed = decode(maps.draw(truth, 0.03, lookAlikes));
   ASSERT_TRUE(completed.found) << completed.message;
   EXPECT_LT((completed.pixels - truth).cwiseAbs().maxCoeff(), 0.5);
@@ -333,7 +333,7 @@ TEST(HeatmapDecoding, AKeypointWhoseStrongMaximaAllLieOnLookAlikesIsCompletedFro
   EXPECT_LT((alone.pixels - truth).cwiseAbs().maxCoeff(), 0.5);
   // Tracking bounds the completion as it bounds the search.
   Eigen::VectorXd away = truth;
-  away.array() += NeuralObserver::kTrackingRadiusPx + 10.0;
+  away.array() += ObserverRules().trackingRadiusPx + 10.0;
   EXPECT_FALSE(decode(maps.draw(truth, 0.03, lookAlikes), away).found);
   // Where the keypoint's map is flat, nothing completes it.
   EXPECT_FALSE(decode(maps.draw(truth, 0.0, lookAlikes)).found);
@@ -358,26 +358,80 @@ TEST(HeatmapDecoding, ATrackedKeypointLostForAFrameIsPlacedWhereTheOthersViewPut
   EXPECT_EQ(tracked.states[0], Visibility::Occluded);
   for (std::size_t k = 1; k < 4; ++k) EXPECT_EQ(tracked.states[k], Visibility::Visible) << k;
   // The prediction must stay within the tracking radius of the keypoint's last position.
-  previous.segment<2>(0) += Eigen::Vector2d::Constant(NeuralObserver::kTrackingRadiusPx);
+  previous.segment<2>(0) += Eigen::Vector2d::Constant(ObserverRules().trackingRadiusPx);
   EXPECT_FALSE(decode(previous).found);
 }
 
-TEST(HeatmapDecoding, WithoutAPriorNoGrazingViewIsBelievedTrackedOneIs) {
+TEST(HeatmapDecoding, WithoutAPriorNoGrazingViewOfAPlanarObjectIsBelievedTrackedOneIs) {
   const ObjectModel tag = ObjectModel::loadByNameOrPath("apriltag");
   const TagHeatmaps maps;
-  const double grazing = NeuralObserver::kMaximumSearchViewAngleRad + 0.15;
-  const Eigen::VectorXd steep = tagPixels(tag, maps.camera, grazing);
-  auto decode = [&](const torch::Tensor& h, const std::optional<Eigen::VectorXd>& previous = std::nullopt) {
-    return decodeHeatmaps(h, TagHeatmaps::stride, TagHeatmaps::toCamera, maps.camera, tag, previous);
+  const ObserverRules rules;
+  const double limit = rules.maximumPlanarViewAngleDeg * M_PI / 180.0;
+  const Eigen::VectorXd steep = tagPixels(tag, maps.camera, limit + 0.05);
+  auto decode = [&](const torch::Tensor& h, const std::optional<Eigen::VectorXd>& previous = std::nullopt,
+                    const ObserverRules& with = ObserverRules()) {
+    return decodeHeatmaps(h, TagHeatmaps::stride, TagHeatmaps::toCamera, maps.camera, tag, previous, with);
   };
   const Observation clear = decode(maps.draw(steep, 1.0));  // clear peaks
   EXPECT_FALSE(clear.found);
-  EXPECT_NE(clear.message.find("grazing view"), std::string::npos) << clear.message;
-  EXPECT_FALSE(decode(maps.draw(steep, 0.1)).found);         // a weak one, searched
-  EXPECT_TRUE(decode(maps.draw(steep, 1.0), steep).found);   // tracked: clear peaks
-  EXPECT_TRUE(decode(maps.draw(steep, 0.1), steep).found);   // ... or a weak one
-  const Eigen::VectorXd moderate = tagPixels(tag, maps.camera, NeuralObserver::kMaximumSearchViewAngleRad - 0.15);
-  EXPECT_TRUE(decode(maps.draw(moderate, 0.1)).found);
+  EXPECT_NE(clear.message.find("grazing view of the planar object"), std::string::npos) << clear.message;
+  EXPECT_TRUE(decode(maps.draw(steep, 1.0), steep).found);  // tracked
+  // Views the protocol never draws, 45 to 75 degrees off the tag's normal: believed, clear or searched.
+  for (double degrees : {45.0, 60.0, 75.0}) {
+    const Eigen::VectorXd oblique = tagPixels(tag, maps.camera, degrees * M_PI / 180.0);
+    EXPECT_TRUE(decode(maps.draw(oblique, 1.0)).found) << degrees;
+    EXPECT_TRUE(decode(maps.draw(oblique, 0.1)).found) << degrees;
+  }
+  // The limit is a setting: a user's rules file moves it.
+  const auto file = std::filesystem::temp_directory_path() / "hyperservo_observer_rules.json";
+  std::ofstream(file) << R"({"maximum_planar_view_angle_deg": 40})";
+  const ObserverRules strict = ObserverRules::load(file.string());
+  EXPECT_DOUBLE_EQ(strict.maximumPlanarViewAngleDeg, 40.0);
+  EXPECT_DOUBLE_EQ(strict.trackingRadiusPx, rules.trackingRadiusPx);
+  EXPECT_FALSE(decode(maps.draw(tagPixels(tag, maps.camera, 45.0 * M_PI / 180.0), 1.0), std::nullopt, strict).found);
+}
+
+TEST(HeatmapDecoding, AnObjectThatIsNotPlanarIsBelievedFromAnySide) {
+  // The tag's corners lifted into a tent: no plane, so no grazing views.
+  ObjectModel tent = ObjectModel::loadByNameOrPath("apriltag");
+  tent.keypoints[0].position.z() = 0.02;
+  tent.keypoints[2].position.z() = 0.02;
+  ASSERT_FALSE(tent.planeNormal());
+  ASSERT_TRUE(ObjectModel::loadByNameOrPath("apriltag").planeNormal());
+  const TagHeatmaps maps;
+  // Seen from its side: the camera 85 degrees off the object's z axis.
+  Pose oMc = Pose::Identity();
+  oMc.linear() = Eigen::AngleAxisd(85.0 * M_PI / 180.0, Eigen::Vector3d::UnitX()).toRotationMatrix() *
+                 Eigen::AngleAxisd(M_PI, Eigen::Vector3d::UnitX()).toRotationMatrix();
+  oMc.translation() = tent.centroid() - 0.3 * oMc.linear().col(2);
+  const Projection side = projectPoints(maps.camera, oMc, tent.points());
+  ASSERT_TRUE(side.allInImage);
+  const Observation seen = decodeHeatmaps(maps.draw(side.pixels, 1.0), TagHeatmaps::stride, TagHeatmaps::toCamera,
+                                          maps.camera, tent, std::nullopt);
+  ASSERT_TRUE(seen.found) << seen.message;
+  EXPECT_LT((seen.pixels - side.pixels).cwiseAbs().maxCoeff(), 0.5);
+}
+
+TEST(ObserverRules, BadFilesAreNamedFieldByField) {
+  auto message = [](const std::string& text) {
+    const auto file = std::filesystem::temp_directory_path() / "hyperservo_bad_rules.json";
+    std::ofstream(file) << text;
+    try {
+      ObserverRules::load(file.string());
+    } catch (const InputError& e) {
+      return std::string(e.what());
+    }
+    return std::string();
+  };
+  EXPECT_NE(message(R"({"tracking_radius": 30})").find("tracking_radius: unknown observer rule"), std::string::npos);
+  EXPECT_NE(message(R"({"minimum_peak": 2})").find("minimum_peak: must be in [0, 1.0]"), std::string::npos);
+  EXPECT_NE(message(R"({"search_peak": "low"})").find("search_peak: expected a number"), std::string::npos);
+  // Every rule round-trips through its file.
+  ObserverRules changed;
+  changed.completionRadiusPx = 20.0;
+  const auto file = std::filesystem::temp_directory_path() / "hyperservo_rules_back.json";
+  std::ofstream(file) << changed.toJson().dump();
+  EXPECT_DOUBLE_EQ(ObserverRules::load(file.string()).completionRadiusPx, 20.0);
 }
 
 TEST(ObserverTrainer, TinyRunLowersTheLossAndServesAsAnObserver) {
@@ -401,8 +455,16 @@ TEST(ObserverTrainer, TinyRunLowersTheLossAndServesAsAnObserver) {
   EXPECT_GT(config.at("train_images").get<int>(), 0);
   EXPECT_EQ(config.at("train_images_with_outline"), config.at("train_images"));
 
+  // The model records the steepest view it learnt from (render's poses: within 36 degrees), which its observer keeps.
+  const nlohmann::json views = ModelFile::load(r.bestModelPath).metadata.at("training_views");
+  EXPECT_EQ(views.at("images_posed"), config.at("train_images"));
+  const double steepest = views.at("max_view_angle_deg").get<double>();
+  EXPECT_GT(steepest, 0.0);
+  EXPECT_LT(steepest, 36.0);
+
   // The best model loads as the neural observer and answers for an image.
   NeuralObserver observer(r.bestModelPath, data.object, data.camera);
+  EXPECT_DOUBLE_EQ(observer.rules().trainedViewAngleDeg, steepest);
   const RgbImage image = loadImage((dir / "data/images/00000.png").string());
   const Observation seen = observer.observe({&image, std::nullopt});
   EXPECT_EQ(seen.pixels.size(), 8);
@@ -447,7 +509,7 @@ TEST(NeuralObserver, KeypointsThatFitNoRigidViewOfTheObjectAreCaught) {
     Eigen::VectorXd pixels = projectPoints(camera, oMc, object.points()).pixels;
     EXPECT_LT(rigidReprojectionRmsPx(camera, object, pixels), 0.01) << name;
     pixels(2) += 30.0;  // the second keypoint on another feature
-    EXPECT_GT(rigidReprojectionRmsPx(camera, object, pixels), NeuralObserver::kMaximumReprojectionPx) << name;
+    EXPECT_GT(rigidReprojectionRmsPx(camera, object, pixels), ObserverRules().maximumReprojectionPx) << name;
   }
   // Three keypoints leave PnP nothing to check.
   ObjectModel triangle = ObjectModel::loadByNameOrPath("apriltag");
@@ -512,6 +574,52 @@ TEST(NeuralObserver, EachViewWithoutAPriorSeesTheTagWhereItIs) {
   // Together no less precise than the image alone.
   EXPECT_LE(errorSum[views.size()], errorSum[0] + 0.05);
   EXPECT_THROW(observer.setViewsWithoutPrior({}), InputError);
+}
+
+TEST(NeuralObserver, FromViewsSteeperThanItsTrainingItAnswersRightOrNotAtAll) {
+  // The shipped observer learnt from renders within 35 degrees of the tag's
+  // normal. On lab renders 45 to 65 degrees off: found where its training
+  // reaches (within ObserverRules::beyondTrainingViewsDeg), each corner
+  // visible; beyond, right or refused, never a wrong set.
+  const ObjectModel tag = ObjectModel::loadByNameOrPath("apriltag");
+  const CameraModel camera;
+  Renderer renderer(camera);
+  renderer.setScene(buildScene(tag, {"lab", 2, {}}));
+  NeuralObserver observer(std::string(HYPERSERVO_RESOURCES) + "/models/apriltag_observer.hsm", tag, camera);
+  const double believedDeg = observer.rules().viewLimitDeg(true);
+  EXPECT_DOUBLE_EQ(believedDeg, NeuralObserver::kUnrecordedTrainingViewAngleDeg + ObserverRules().beyondTrainingViewsDeg);
+  int found = 0;
+  // At 75 degrees this model's heatmaps can form a false set that fits a
+  // shallower rigid view (136 px off at heading 0): no rule on its answer
+  // tells it from a right one. Only training images from such views cure that.
+  for (double degrees : {45.0, 55.0, 65.0}) {
+    for (double heading : {0.0, 2.0}) {
+      const double tilt = degrees * M_PI / 180.0;
+      const Eigen::Vector3d eye = tag.centroid() + 0.22 * Eigen::Vector3d(std::sin(tilt) * std::cos(heading),
+                                                                        std::sin(tilt) * std::sin(heading), std::cos(tilt));
+      const Pose oMc = lookAt(eye, tag.centroid(), 0.4);
+      const RgbImage image = renderer.render(oMc);
+      const Eigen::VectorXd truth = projectPoints(camera, oMc, tag.points()).pixels;
+      const Observation seen = observer.observe({&image, std::nullopt, std::nullopt});
+      if (degrees <= believedDeg) {
+        EXPECT_TRUE(seen.found) << degrees << " degrees: " << seen.message;
+      }
+      if (!seen.found) {  // refused, with its reason: steeper than its training, or no rigid fit
+        EXPECT_GT(degrees, believedDeg) << seen.message;
+        continue;
+      }
+      ++found;
+      EXPECT_LT((seen.pixels - truth).reshaped(2, 4).colwise().norm().maxCoeff(), 6.0) << degrees;
+      for (Visibility v : seen.states) EXPECT_EQ(v, Visibility::Visible) << degrees;
+    }
+  }
+  EXPECT_GE(found, 2);
+  // A rules file can widen what it answers for, and it then answers for what it never learnt.
+  ObserverRules trusting;
+  trusting.beyondTrainingViewsDeg = 60.0;
+  observer.setRules(trusting);
+  EXPECT_DOUBLE_EQ(observer.rules().trainedViewAngleDeg, NeuralObserver::kUnrecordedTrainingViewAngleDeg);
+  EXPECT_DOUBLE_EQ(observer.rules().viewLimitDeg(true), ObserverRules().maximumPlanarViewAngleDeg);
 }
 
 TEST(NeuralObserver, WrongModelsAreRefused) {

@@ -69,7 +69,7 @@ TEST(ServoLoop, AnEpisodeThroughTheEmulatorConverges) {
   robot.connect();
   auto camera = makeCameraSource("sim", rig.camera, SimulatedCameraSetup{&robot, rig.object, rig.cell, SceneStyle{"lab", 1, {}}});
   RecordingObserver observer(makeObserver("apriltag", rig.object, rig.camera));
-  auto controller = makeController("pbvs", {rig.camera, rig.object, 1.0});
+  auto controller = makeController("pbvs-pnp", {rig.camera, rig.object, 1.0});  // reads the detections
   ServoLoop loop(robot, *camera, observer, *controller, rig.object, rig.camera);
   const ServoLoopResult r = loop.run(desiredFromPose(rig.object, rig.camera, rig.oMd), ServoLoopOptions{});
   EXPECT_TRUE(r.converged) << r.endReason << ": " << r.message;

@@ -120,6 +120,15 @@ TEST(EndToEnd, ATinyRunLogsAllThreeLossTermsAndWritesUsableModels) {
   const ModelFile controller = ModelFile::load(r.bestControllerPath);
   EXPECT_NO_THROW(NeuralNetwork::fromModel(controller, &f.object));
   EXPECT_TRUE(controller.metadata.contains("e2e_training"));
+  // Each file carries stage 3's figures as its metrics, and what it started from beside them.
+  const ModelFile observerFile = ModelFile::load(r.bestObserverPath);
+  for (const ModelFile* file : {&controller, &observerFile}) {
+    const nlohmann::json& metrics = file->metadata.at("metrics");
+    EXPECT_EQ(metrics.value("stage", ""), "e2e");
+    EXPECT_DOUBLE_EQ(metrics.at("validation_e2e").get<double>(), lines.back()["validation_e2e"].get<double>());
+    EXPECT_TRUE(file->metadata.contains("initial_metrics"));
+  }
+  EXPECT_EQ(controller.metadata["initial_metrics"], ModelFile::load(kController).metadata["metrics"]);
   EXPECT_NO_THROW(makeObserver("neural", f.object, f.camera, r.bestObserverPath));
 }
 
