@@ -71,6 +71,11 @@ with open(out + "/observer.md", "w") as f:
                 + " | ".join(f"{k['mean_error_px']:.2f}" for k in r["keypoints"]) + " |\n")
 print(open(out + "/observer.md").read())
 PY
+  # The paper's Fig. 15: the error per keypoint before and after E2E, as a chart.
+  local chart=${CHART:-$(dirname "$0")/../build/bench/observer_error_chart}
+  if [ -x "$chart" ]; then
+    "$chart" "$1/observer.png" "before E2E=$1/observer_before.json" "after E2E=$1/observer_after.json"
+  fi
 }
 eval_row() {  # name out controller model observer observer_model trials seed
   if [ -n "$4" ] && [ ! -f "$4" ]; then echo "no $4: row \"$1\" left out" >&2; return 0; fi
