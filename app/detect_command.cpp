@@ -65,7 +65,15 @@ int runDetect(int argc, char** argv) {
     } else {
       std::cout << "| keypoint | mean error (px) | median (px) |\n| --- | --- | --- |\n";
       for (std::size_t k = 0; k < score.keypointNames.size(); ++k) {
-        std::cout << "| " << score.keypointNames[k] << " | " << score.meanErrorPx[k] << " | " << score.medianErrorPx[k] << " |\n";
+        if (score.scoredPx[k] == 0) {
+          std::cout << "| " << score.keypointNames[k] << " | — (never visible) | — |\n";
+        } else {
+          std::cout << "| " << score.keypointNames[k] << " | " << score.meanErrorPx[k] << " | " << score.medianErrorPx[k] << " |\n";
+        }
+      }
+      if (score.occludedLabels > 0) {
+        std::cout << score.occludedAgreed << " of " << score.occludedLabels
+                  << " keypoints labelled occluded were called occluded by the observer\n";
       }
       std::cout << score.found << " of " << score.images << " images found, mean error " << score.meanErrorAllPx
                 << " px, " << score.msPerFrame << " ms per frame\n";

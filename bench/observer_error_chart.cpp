@@ -37,7 +37,8 @@ Series load(const std::string& argument) {
   const nlohmann::json j = nlohmann::json::parse(in);
   for (const auto& k : j.at("keypoints")) {
     s.names.push_back(k.at("name").get<std::string>());
-    s.errors.push_back(k.at("mean_error_px").get<double>());
+    const nlohmann::json& error = k.at("mean_error_px");  // null: never visible, drawn as no bar
+    s.errors.push_back(error.is_number() ? error.get<double>() : 0.0);
   }
   s.found = j.at("found").get<int>();
   s.images = j.at("images").get<int>();

@@ -68,7 +68,7 @@ with open(out + "/observer.md", "w") as f:
     f.write("| --- | --- | --- | " + " | ".join("---" for _ in names) + " |\n")
     for w, r in rows.items():
         f.write(f"| {w} E2E | {r['found']}/{r['images']} | {r['mean_error_px']:.2f} | "
-                + " | ".join(f"{k['mean_error_px']:.2f}" for k in r["keypoints"]) + " |\n")
+                + " | ".join("—" if k['mean_error_px'] is None else f"{k['mean_error_px']:.2f}" for k in r["keypoints"]) + " |\n")
 print(open(out + "/observer.md").read())
 PY
   # The paper's Fig. 15: the error per keypoint before and after E2E, as a chart.

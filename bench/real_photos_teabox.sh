@@ -28,5 +28,7 @@ python3 - "$out/held_out_detect.json" <<'PY'
 import json, sys
 r = json.load(open(sys.argv[1]))
 print(f"held-out frames: found {r['found']}/{r['images']}, mean error {r['mean_error_px']:.2f} px; per corner: " +
-      ", ".join(f"{k['name']} {k['mean_error_px']:.2f}" for k in r["keypoints"]))
+      ", ".join(f"{k['name']} " + ("never visible" if k['mean_error_px'] is None else f"{k['mean_error_px']:.2f}")
+                for k in r["keypoints"]) +
+      f"; occluded labels the observer also called occluded: {r['occluded_agreed']}/{r['occluded_labels']}")
 PY

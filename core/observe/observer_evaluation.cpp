@@ -12,7 +12,12 @@ namespace hyperservo {
 nlohmann::json ObserverScore::toJson() const {
   nlohmann::json perKeypoint = nlohmann::json::array();
   for (std::size_t k = 0; k < keypointNames.size(); ++k) {
-    perKeypoint.push_back({{"name", keypointNames[k]}, {"mean_error_px", meanErrorPx[k]}, {"median_error_px", medianErrorPx[k]}});
+    // A keypoint with no visible label has no error to report: null, not 0.
+    const bool scored = k < scoredPx.size() && scoredPx[k] > 0;
+    perKeypoint.push_back({{"name", keypointNames[k]},
+                           {"mean_error_px", scored ? nlohmann::json(meanErrorPx[k]) : nlohmann::json(nullptr)},
+                           {"median_error_px", scored ? nlohmann::json(medianErrorPx[k]) : nlohmann::json(nullptr)},
+                           {"scored", k < scoredPx.size() ? scoredPx[k] : 0}});
   }
   nlohmann::json imageResults = nlohmann::json::array();
   for (const ImageResult& r : perImage) {
@@ -23,7 +28,7 @@ nlohmann::json ObserverScore::toJson() const {
   }
   return {{"images", images}, {"found", found}, {"found_rate", images ? double(found) / images : 0.0},
           {"mean_error_px", meanErrorAllPx}, {"keypoints", perKeypoint}, {"ms_per_frame", msPerFrame},
-          {"per_image", imageResults}};
+          {"occluded_labels", occludedLabels}, {"occluded_agreed", occludedAgreed}, {"per_image", imageResults}};
 }
 
 ObserverScore scoreObserver(Observer& observer, const AnnotationSet& set, const std::string& imagesDir,
@@ -47,6 +52,10 @@ ObserverScore scoreObserver(Observer& observer, const AnnotationSet& set, const 
       ++score.found;
       int visible = 0;
       for (std::size_t k = 0; k < n; ++k) {
+        if (a.keypoints[k].visibility == Visibility::Occluded) {
+          ++score.occludedLabels;
+          if (k < seen.states.size() && seen.states[k] == Visibility::Occluded) ++score.occludedAgreed;
+        }
         if (a.keypoints[k].visibility != Visibility::Visible) continue;
         const double error = std::hypot(seen.pixels(2 * k) - a.keypoints[k].u, seen.pixels(2 * k + 1) - a.keypoints[k].v);
         errors[k].push_back(error);
@@ -65,6 +74,7 @@ ObserverScore scoreObserver(Observer& observer, const AnnotationSet& set, const 
     for (double v : e) sum += v;
     total += sum;
     count += e.size();
+    score.scoredPx.push_back(static_cast<int>(e.size()));
     score.meanErrorPx.push_back(e.empty() ? 0.0 : sum / e.size());
     std::sort(e.begin(), e.end());
     score.medianErrorPx.push_back(e.empty() ? 0.0 : e[e.size() / 2]);

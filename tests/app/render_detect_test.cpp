@@ -9,6 +9,7 @@
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
 
+#include <fstream>
 #include <utility>
 
 namespace hyperservo::cli_test {
@@ -79,6 +80,22 @@ TEST(DetectCommand, ScoresALabelledSetImageByImage) {
   EXPECT_EQ(j["per_image"][1]["file"], "00001.png");
   EXPECT_FALSE(j["per_image"][1]["found"].get<bool>());
   EXPECT_FALSE(j["per_image"][1]["message"].get<std::string>().empty());
+  EXPECT_EQ(j["keypoints"][0]["scored"], 1);
+
+  // Corner 1 labelled occluded everywhere: no error to report for it, and the
+  // AprilTag observer, which sees every corner it finds, agrees with no occluded label.
+  auto coco = nlohmann::json::parse(readFile(dir / "tags/annotations.json"));
+  for (auto& annotation : coco["annotations"]) annotation["keypoints"][2] = 1;
+  std::ofstream(dir / "tags/occluded.json") << coco.dump();
+  const CommandResult o = hyperservo("detect --observer apriltag --object apriltag --json --dataset " +
+                                     (dir / "tags/occluded.json").string() + " --images " + (dir / "tags/images").string());
+  ASSERT_EQ(o.exitCode, 0) << o.err;
+  const auto k = nlohmann::json::parse(o.out);
+  EXPECT_TRUE(k["keypoints"][0]["mean_error_px"].is_null());
+  EXPECT_EQ(k["keypoints"][0]["scored"], 0);
+  EXPECT_EQ(k["keypoints"][1]["scored"], 1);
+  EXPECT_EQ(k["occluded_labels"], 1);  // in the one image where the tag was found
+  EXPECT_EQ(k["occluded_agreed"], 0);
 }
 
 TEST(DetectCommand, NoObjectExitsNonZeroAndBadInputIsNamed) {
