@@ -113,6 +113,11 @@ int main(int argc, char** argv) {
     tracker.setDisplayFeatures(false);
     vpCameraParameters cam;
     tracker.getCameraParameters(cam);
+    // A model point's pixel at pose cMo (CONFIG's pinhole camera, no distortion).
+    auto project = [&](const Eigen::Matrix4d& cMo, const Eigen::Vector3d& point) {
+      const Eigen::Vector3d p = cMo.topLeftCorner<3, 3>() * point + cMo.topRightCorner<3, 1>();
+      return Eigen::Vector2d(cam.get_u0() + cam.get_px() * p.x() / p.z(), cam.get_v0() + cam.get_py() * p.y() / p.z());
+    };
 
     cv::VideoCapture capture(video);
     if (!capture.isOpened()) throw std::runtime_error(video + ": cannot open");
@@ -171,9 +176,8 @@ int main(int argc, char** argv) {
       if (index % 10 == 0) {
         cv::Mat check = frame.clone();
         for (const Eigen::Vector3d& point : model.points) {
-          const Eigen::Vector3d p = M.topLeftCorner<3, 3>() * point + M.topRightCorner<3, 1>();
-          cv::circle(check, cv::Point2d(cam.get_u0() + cam.get_px() * p.x() / p.z(), cam.get_v0() + cam.get_py() * p.y() / p.z()),
-                     5, cv::Scalar(0, 0, 255), 2);
+          const Eigen::Vector2d uv = project(M, point);
+          cv::circle(check, cv::Point2d(uv.x(), uv.y()), 5, cv::Scalar(0, 0, 255), 2);
         }
         cv::imwrite((out / ("check_" + std::string(name))).string(), check);
       }
@@ -206,10 +210,10 @@ int main(int argc, char** argv) {
       AnnotationSet& set = chosen[f] ? train : heldOut;
       const int image = set.addImage(files[f], width, height);
       for (std::size_t k = 0; k < model.points.size(); ++k) {
-        const Eigen::Vector3d p = poses[f].topLeftCorner<3, 3>() * model.points[k] + poses[f].topRightCorner<3, 1>();
+        const Eigen::Vector2d uv = project(poses[f], model.points[k]);
         KeypointLabel label;
-        label.u = cam.get_u0() + cam.get_px() * p.x() / p.z();
-        label.v = cam.get_v0() + cam.get_py() * p.y() / p.z();
+        label.u = uv.x();
+        label.v = uv.y();
         label.visibility = visible[k] ? Visibility::Visible : Visibility::Occluded;
         set.setLabel(image, static_cast<int>(k), label);
       }

@@ -4,6 +4,9 @@
 
 #include <cmath>
 #include <map>
+#include <string>
+#include <utility>
+#include <vector>
 
 namespace hyperservo {
 
@@ -57,15 +60,38 @@ ProtocolConfig ProtocolConfig::paperReal() {
   return c;
 }
 
+namespace {
+
+using PresetMaker = ProtocolConfig (*)();
+
+// The named presets, in the order messages list them.
+const std::vector<std::pair<std::string, PresetMaker>>& presets() {
+  static const std::vector<std::pair<std::string, PresetMaker>> all{
+      {"sim", &ProtocolConfig::simulation}, {"real", &ProtocolConfig::realRobot}, {"paper-real", &ProtocolConfig::paperReal}};
+  return all;
+}
+
+PresetMaker findPreset(const std::string& name) {
+  for (const auto& [preset, make] : presets())
+    if (preset == name) return make;
+  return nullptr;
+}
+
+std::string presetList() {
+  std::string known;
+  for (const auto& preset : presets()) known += (known.empty() ? "" : ", ") + preset.first;
+  return known;
+}
+
+}  // namespace
+
 ProtocolConfig ProtocolConfig::presetNamed(const std::string& name) {
-  if (name == "sim") return simulation();
-  if (name == "real") return realRobot();
-  if (name == "paper-real") return paperReal();
-  throw InputError("unknown protocol preset '" + name + "' (sim, real, paper-real)");
+  if (const PresetMaker make = findPreset(name)) return make();
+  throw InputError("unknown protocol preset '" + name + "' (" + presetList() + ")");
 }
 
 ProtocolConfig ProtocolConfig::loadByNameOrPath(const std::string& nameOrPath) {
-  if (nameOrPath == "sim" || nameOrPath == "real" || nameOrPath == "paper-real") return presetNamed(nameOrPath);
+  if (findPreset(nameOrPath)) return presetNamed(nameOrPath);
   return load(nameOrPath);
 }
 
@@ -76,9 +102,7 @@ ProtocolConfig ProtocolConfig::load(const std::string& file) {
   ProtocolConfig c = simulation();
   if (root.has("preset")) {
     const std::string preset = root.string("preset");
-    if (preset != "sim" && preset != "real" && preset != "paper-real") {
-      root.member("preset").fail("unknown preset '" + preset + "' (sim, real, paper-real)");
-    }
+    if (!findPreset(preset)) root.member("preset").fail("unknown preset '" + preset + "' (" + presetList() + ")");
     c = presetNamed(preset);
   }
   std::map<std::string, bool> known{{"preset", true}};
