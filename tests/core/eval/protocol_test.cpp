@@ -11,7 +11,9 @@ namespace hyperservo {
 namespace {
 
 std::string writeTemp(const std::string& text) {
-  const auto path = std::filesystem::temp_directory_path() / "hyperservo_protocol.json";
+  // One file per test: ctest runs the tests of this file side by side.
+  const auto path = std::filesystem::temp_directory_path() /
+                    ("hyperservo_protocol_" + std::string(::testing::UnitTest::GetInstance()->current_test_info()->name()) + ".json");
   std::ofstream(path) << text;
   return path.string();
 }
