@@ -49,6 +49,7 @@ int runTrainObserver(int argc, char** argv, const std::string& command) {
   config.augmentWarmupEpochs = static_cast<int>(args.integer("--augment-warmup", config.augmentWarmupEpochs, 0, 1000000));
   config.augmentWarmupBatches = static_cast<int>(args.integer("--augment-warmup-batches", config.augmentWarmupBatches, 0, 100000000));
   config.augmentTurnShare = args.number("--augment-turns", config.augmentTurnShare, 0.0, 1.0);
+  config.occludedPeak = args.number("--occluded-peak", config.occludedPeak, 0.0, 1.0);
   const std::string schedule = args.value("--lr-schedule", "cosine");
   if (schedule != "cosine" && schedule != "constant") {
     throw InputError("--lr-schedule: expected cosine or constant, got \"" + schedule + "\"");

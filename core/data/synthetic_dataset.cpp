@@ -6,7 +6,11 @@
 #include "util/errors.h"
 #include "util/json_io.h"
 
+#include <Eigen/Geometry>
+
+#include <algorithm>
 #include <chrono>
+#include <cmath>
 #include <cstdio>
 #include <filesystem>
 
@@ -14,9 +18,45 @@ namespace hyperservo {
 
 namespace fs = std::filesystem;
 
+namespace {
+
+// A camera anywhere over the table: its line of sight to a point near the
+// centroid `anglesDeg` off the table's normal `up`, from any side, at any
+// roll and distance in [nearest, farthest], every keypoint in the image.
+Pose sampleViewFromAround(SeededRandom& random, const ObjectModel& object, const CameraModel& camera,
+                          const Eigen::Vector3d& up, const std::pair<double, double>& anglesDeg, double nearest,
+                          double farthest) {
+  const Eigen::Quaterniond toWorld = Eigen::Quaterniond::FromTwoVectors(Eigen::Vector3d::UnitZ(), up.normalized());
+  const std::vector<Eigen::Vector3d> points = object.points();
+  for (int attempt = 0; attempt < 10000; ++attempt) {
+    const double tilt = random.uniform(anglesDeg.first, anglesDeg.second) * M_PI / 180.0;
+    const double azimuth = random.uniform(-M_PI, M_PI);
+    const Eigen::Vector3d towardsEye =
+        toWorld * Eigen::Vector3d(std::sin(tilt) * std::cos(azimuth), std::sin(tilt) * std::sin(azimuth), std::cos(tilt));
+    const Eigen::Vector3d target =
+        object.centroid() + toWorld * Eigen::Vector3d(random.uniform(-0.02, 0.02), random.uniform(-0.02, 0.02), 0.0);
+    const double distance = random.uniform(nearest, farthest);
+    const Pose oMc = lookAt(target + distance * towardsEye, target, random.uniform(-M_PI, M_PI));
+    if (projectPoints(camera, oMc, points).allInImage) return oMc;
+  }
+  throw InputError("object '" + object.name + "': no camera pose " + std::to_string(anglesDeg.first) + " to " +
+                   std::to_string(anglesDeg.second) + " degrees off the table's normal sees every keypoint");
+}
+
+}  // namespace
+
 DatasetSummary renderDataset(const DatasetConfig& config, const std::function<bool(int, int)>& progress) {
   const auto start = std::chrono::steady_clock::now();
   if (config.outDir.empty()) throw InputError("--out: a folder is required");
+  if (config.restingFaces.empty()) throw InputError("resting faces: none given");
+  for (const Eigen::Vector3d& face : config.restingFaces)
+    if (face.norm() < 1e-9) throw InputError("resting faces: the zero vector is no direction");
+  if (config.viewAnglesDeg) {
+    const auto [low, high] = *config.viewAnglesDeg;
+    if (!(low >= 0.0 && low <= high && high < 90.0))
+      throw InputError("view angles: expected 0 <= MIN <= MAX < 90 degrees, got " + std::to_string(low) + " to " +
+                       std::to_string(high));
+  }
   std::error_code error;
   fs::create_directories(fs::path(config.outDir) / "images", error);
   if (error) throw InputError(config.outDir + ": cannot create folder: " + error.message());
@@ -34,11 +74,19 @@ DatasetSummary renderDataset(const DatasetConfig& config, const std::function<bo
     // Half near the desired poses, half over the initial poses' wider range.
     SeededRandom random(streamSeed(config.seed, static_cast<std::uint64_t>(i), 53));
     const bool nearGoal = random.uniform(0, 1) < 0.5;
-    const Pose oMc = nearGoal ? sampler.samplePose(random, protocol.desiredXY, protocol.desiredZ, protocol.desiredZSpread)
-                              : sampler.samplePose(random, protocol.initialXY, protocol.initialZ, protocol.initialZSpread);
+    // Its own stream, so that one face keeps the images of the sets before faces existed.
+    SeededRandom faceRandom(streamSeed(config.seed, static_cast<std::uint64_t>(i), 61));
+    const std::size_t face = config.restingFaces.size() == 1 ? 0
+        : static_cast<std::size_t>(faceRandom.uniform(0, 1) * config.restingFaces.size()) % config.restingFaces.size();
+    const Eigen::Vector3d up = -config.restingFaces[face].normalized();
+    const Pose oMc = config.viewAnglesDeg
+        ? sampleViewFromAround(random, config.object, config.camera, up, *config.viewAnglesDeg, protocol.desiredZ,
+                               2.0 * protocol.desiredZ)
+        : nearGoal ? sampler.samplePose(random, protocol.desiredXY, protocol.desiredZ, protocol.desiredZSpread)
+                   : sampler.samplePose(random, protocol.initialXY, protocol.initialZ, protocol.initialZSpread);
     const RenderScene scene =
         buildScene(config.object, {config.scene, streamSeed(config.seed, static_cast<std::uint64_t>(i), 59),
-                                   config.backgroundImages});
+                                   config.backgroundImages, up});
     renderer.setScene(scene);
     const auto renderStart = std::chrono::steady_clock::now();
     const RgbImage image = renderer.render(oMc);
@@ -63,7 +111,12 @@ DatasetSummary renderDataset(const DatasetConfig& config, const std::function<bo
       annotations.setLabel(index, static_cast<int>(k), label);
     }
     const auto rowMajor = poseToRowMajor(oMc);
-    poses += nlohmann::json{{"file", name}, {"oMc", rowMajor}, {"scene", scene.description}}.dump() + "\n";
+    const Eigen::Vector3d sight = (oMc.translation() - config.object.centroid()).normalized();
+    const double offNormalDeg = std::acos(std::clamp(sight.dot(up), -1.0, 1.0)) * 180.0 / M_PI;
+    const Eigen::Vector3d& restingFace = config.restingFaces[face];
+    poses += nlohmann::json{{"file", name}, {"oMc", rowMajor}, {"scene", scene.description},
+                            {"resting_face", {restingFace.x(), restingFace.y(), restingFace.z()}},
+                            {"off_table_normal_deg", offNormalDeg}}.dump() + "\n";
     ++summary.images;
     if (progress && !progress(i + 1 - first, last - first)) {
       summary.cancelled = true;
@@ -74,12 +127,18 @@ DatasetSummary renderDataset(const DatasetConfig& config, const std::function<bo
   writeFileAtomically((fs::path(config.outDir) / "poses.jsonl").string(), poses);
   writeFileAtomically((fs::path(config.outDir) / "camera.json").string(), config.camera.toJson());
   if (!config.shard.whole()) {
+    nlohmann::json facesJson = nlohmann::json::array();
+    for (const Eigen::Vector3d& f : config.restingFaces) facesJson.push_back({f.x(), f.y(), f.z()});
     const nlohmann::json shard = {{"shard", config.shard.text()},
                                   {"images", {first, first + summary.images}},
                                   {"count", config.count},
                                   {"seed", config.seed},
                                   {"scene", config.scene},
                                   {"supersampling", config.supersampling},
+                                  {"resting_faces", facesJson},
+                                  {"view_angles_deg", config.viewAnglesDeg ? nlohmann::json{config.viewAnglesDeg->first,
+                                                                                            config.viewAnglesDeg->second}
+                                                                           : nlohmann::json()},
                                   {"object", config.object.toJson()}};
     writeFileAtomically((fs::path(config.outDir) / "shard.json").string(), shard.dump(2) + "\n");
   }
@@ -108,7 +167,7 @@ int mergeDatasetShards(const std::vector<std::string>& shardDirs, const std::str
   for (std::size_t i : completeShardOrder(which)) shards.push_back(std::move(read[i]));
   const ShardSet& front = shards.front();
   for (const ShardSet& s : shards) {
-    for (const char* field : {"count", "seed", "scene", "supersampling", "object"}) {
+    for (const char* field : {"count", "seed", "scene", "supersampling", "resting_faces", "view_angles_deg", "object"}) {
       if (s.info.value(field, nlohmann::json()) != front.info.value(field, nlohmann::json()))
         throw InputError(s.dir + ": shard.json: " + field + " differs from " + front.dir + "'s: not a shard of the same run");
     }

@@ -16,8 +16,11 @@
 #include "scene/object_model.h"
 #include "util/shard.h"
 
+#include <Eigen/Core>
+
 #include <cstdint>
 #include <functional>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -32,6 +35,15 @@ struct DatasetConfig {
   std::vector<std::string> backgroundImages;
   int supersampling = 1;
   std::string outDir;
+  // The object's faces that rest on the table, one drawn per image: each
+  // an outward normal in the object frame (-z: lying as modelled; -y stands
+  // a model on its y side).
+  std::vector<Eigen::Vector3d> restingFaces{-Eigen::Vector3d::UnitZ()};
+  // Views from all round instead of the protocol's poses: the line of sight
+  // to the object between these angles (degrees, below 90) off the table's
+  // normal, from any side, 1 to 2 times the protocol's desired distance.
+  // Empty: the protocol's desired and initial poses.
+  std::optional<std::pair<double, double>> viewAnglesDeg;
   // Only this shard's block of the `count` images (their names and poses as
   // in the whole set); shard.json then says which, for mergeDatasetShards.
   Shard shard;

@@ -178,6 +178,28 @@ void searchHypotheses(const torch::Tensor& heatmaps, int stride, const Eigen::Ve
   if (best.size() > 0) setFound(o, best, bestPredicted);
 }
 
+// A found keypoint the model learnt to tell hidden (ObserverRules::seenAtPeak):
+// the strongest cell within one of its position decides.
+void markHidden(const torch::Tensor& heatmaps, int stride, double toCamera, const ObserverRules& rules, Observation& o) {
+  if (!o.found || rules.learntOccludedPeak >= rules.visiblePeak) return;
+  const torch::Tensor maps = heatmaps.detach().to(torch::kCPU, torch::kFloat32).contiguous();
+  const int64_t h = maps.size(1), w = maps.size(2);
+  const float* data = maps.data_ptr<float>();
+  for (std::size_t k = 0; k < o.states.size(); ++k) {
+    if (o.states[k] != Visibility::Visible) continue;
+    auto cellOf = [&](double cameraPixel) {
+      const double input = (cameraPixel + 0.5) / toCamera - 0.5;
+      return static_cast<int64_t>(std::lround((input - 0.5 * (stride - 1)) / stride));
+    };
+    const int64_t cx = cellOf(o.pixels(2 * k)), cy = cellOf(o.pixels(2 * k + 1));
+    float peak = 0.0f;
+    for (int64_t y = std::max<int64_t>(0, cy - 1); y <= std::min(h - 1, cy + 1); ++y)
+      for (int64_t x = std::max<int64_t>(0, cx - 1); x <= std::min(w - 1, cx + 1); ++x)
+        peak = std::max(peak, data[(static_cast<int64_t>(k) * h + y) * w + x]);
+    if (!rules.seenAtPeak(peak)) o.states[k] = Visibility::Occluded;
+  }
+}
+
 }  // namespace
 
 Observation decodeHeatmaps(const torch::Tensor& heatmaps, int stride, double toCamera, const CameraModel& camera,
@@ -212,6 +234,7 @@ Observation decodeHeatmaps(const torch::Tensor& heatmaps, int stride, double toC
   if (!o.found && n >= 4) {
     searchHypotheses(heatmaps, stride, usable ? &*previous : nullptr, toCamera, camera, object, rules, o);
   }
+  markHidden(heatmaps, stride, toCamera, rules, o);
   return o;
 }
 

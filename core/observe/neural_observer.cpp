@@ -134,12 +134,17 @@ NeuralObserver::NeuralObserver(const std::string& modelFile, const ObjectModel& 
   if (views.contains("max_view_angle_deg") && views["max_view_angle_deg"].is_number()) {
     rules_.trainedViewAngleDeg = views["max_view_angle_deg"].get<double>();
   }
+  const nlohmann::json& visibility = file.metadata.value("visibility", nlohmann::json::object());
+  if (visibility.contains("occluded_peak") && visibility["occluded_peak"].is_number()) {
+    rules_.learntOccludedPeak = visibility["occluded_peak"].get<double>();
+  }
 }
 
 void NeuralObserver::setRules(const ObserverRules& rules) {
-  const double trained = rules_.trainedViewAngleDeg;
+  const double trained = rules_.trainedViewAngleDeg, occludedPeak = rules_.learntOccludedPeak;
   rules_ = rules;
   rules_.trainedViewAngleDeg = trained;
+  rules_.learntOccludedPeak = occludedPeak;
 }
 
 std::vector<NeuralObserver::View> NeuralObserver::defaultViewsWithoutPrior() {

@@ -21,6 +21,7 @@ void visitRules(Rules& r, Visitor&& visit) {
   visit("completion_peak", r.completionPeak, 1.0);
   visit("completion_radius_px", r.completionRadiusPx, 1e4);
   visit("view_disagreement_px", r.viewDisagreementPx, 1e4);
+  visit("visible_peak", r.visiblePeak, 1.0);
 }
 
 }  // namespace

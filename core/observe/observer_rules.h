@@ -43,6 +43,14 @@ struct ObserverRules {
   // Views without a prior: a keypoint farther than this from the views'
   // medoid takes the medoid.
   double viewDisagreementPx = 8.0;
+  // A model that learnt hidden keypoints at a lower peak (learntOccludedPeak
+  // under 1) reports a keypoint it places with a peak under this as
+  // Occluded: placed where it is, not seen.
+  double visiblePeak = 0.7;
+  // The target peak of the model's hidden training keypoints: set by the
+  // observer from its model file, not from the rules file. 1: the model
+  // never learnt to tell them, and every keypoint found is reported Visible.
+  double learntOccludedPeak = 1.0;
 
   // Fields absent from the file keep their defaults. Throws InputError naming
   // the file and the field (unknown, not a number, out of range).
@@ -51,6 +59,8 @@ struct ObserverRules {
   // The steepest view (degrees) believed without a prior, for an object
   // planar or not.
   double viewLimitDeg(bool planar) const;
+  // Whether a found keypoint whose heatmap peaks at `peak` is seen.
+  bool seenAtPeak(double peak) const { return learntOccludedPeak >= visiblePeak || peak >= visiblePeak; }
 };
 
 }  // namespace hyperservo

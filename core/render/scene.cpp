@@ -5,10 +5,13 @@
 
 #include "render/apriltag_family.h"
 
+#include <Eigen/Geometry>
+
 #include <algorithm>
 #include <cstdlib>
 #include <cmath>
 #include <functional>
+#include <limits>
 
 namespace hyperservo {
 
@@ -317,10 +320,16 @@ RenderScene buildScene(const ObjectModel& object, const SceneStyle& style) {
   scene.meshes = objectMeshes(object, scene.textures);
   SeededRandom random(streamSeed(style.seed, 0, 31));
 
-  // The table under the object: its lowest point rests on it.
-  float bottom = 0.0f;
+  // The table under the object: its lowest point along style.up rests on it.
+  // `toWorld` turns the table's frame (z up) into the object frame.
+  const Eigen::Quaternionf toWorld =
+      Eigen::Quaternionf::FromTwoVectors(V3::UnitZ(), style.up.normalized().cast<float>());
+  const V3 up = toWorld * V3::UnitZ();
+  float bottom = std::numeric_limits<float>::infinity();
   for (const Mesh& m : scene.meshes)
-    for (const V3& p : m.positions) bottom = std::min(bottom, p.z());
+    for (const V3& p : m.positions) bottom = std::min(bottom, p.dot(up));
+  if (!std::isfinite(bottom)) bottom = 0.0f;
+  if (up.isApprox(V3::UnitZ())) bottom = std::min(bottom, 0.0f);  // as before: never above the object frame's origin
   const bool unseen = style.kind == "unseen";
   std::string tableName = "plain";
   RgbImage table;
@@ -339,19 +348,20 @@ RenderScene buildScene(const ObjectModel& object, const SceneStyle& style) {
   scene.textures.push_back(std::move(table));
   Mesh tableMesh;
   tableMesh.texture = static_cast<int>(scene.textures.size()) - 1;
-  const V3 c = object.centroid().cast<float>();
+  const V3 centroid = object.centroid().cast<float>();
+  const V3 c = centroid + (bottom - centroid.dot(up)) * up;  // under the centroid, on the table
+  const V3 ex = toWorld * V3::UnitX(), ey = toWorld * V3::UnitY();
   const float half = 0.6f, tile = 0.2f;  // a 1.2 m table, texture tiles of 20 cm
-  tableMesh.addQuad(V3(c.x() - half, c.y() - half, bottom), V3(c.x() + half, c.y() - half, bottom),
-                    V3(c.x() + half, c.y() + half, bottom), V3(c.x() - half, c.y() + half, bottom), V3(1, 1, 1),
-                    V2(0, 0), V2(2 * half / tile, 2 * half / tile));
+  tableMesh.addQuad(c - half * ex - half * ey, c + half * ex - half * ey, c + half * ex + half * ey, c - half * ex + half * ey,
+                    V3(1, 1, 1), V2(0, 0), V2(2 * half / tile, 2 * half / tile));
   scene.meshes.insert(scene.meshes.begin(), std::move(tableMesh));
 
   // Light and camera effects: moderate in the lab, wider and tinted when unseen.
   if (style.kind != "plain") {
     const double tilt = unseen ? random.uniform(0.3, 1.2) : random.uniform(0.0, 0.5);
     const double azimuth = random.uniform(-M_PI, M_PI);
-    scene.light.direction = V3(static_cast<float>(std::sin(tilt) * std::cos(azimuth)),
-                               static_cast<float>(std::sin(tilt) * std::sin(azimuth)), static_cast<float>(std::cos(tilt)));
+    scene.light.direction = toWorld * V3(static_cast<float>(std::sin(tilt) * std::cos(azimuth)),
+                                         static_cast<float>(std::sin(tilt) * std::sin(azimuth)), static_cast<float>(std::cos(tilt)));
     scene.light.diffuse = static_cast<float>(unseen ? random.uniform(0.4, 0.9) : random.uniform(0.6, 0.8));
     scene.light.ambient = static_cast<float>(unseen ? random.uniform(0.15, 0.45) : random.uniform(0.3, 0.4));
     if (unseen) {
@@ -362,6 +372,8 @@ RenderScene buildScene(const ObjectModel& object, const SceneStyle& style) {
     scene.blurSigmaPx = static_cast<float>(unseen ? random.uniform(0.0, 1.2) : random.uniform(0.0, 0.5));
     scene.noiseSigma = static_cast<float>(unseen ? random.uniform(1.0, 6.0) : random.uniform(0.0, 2.0));
     scene.noiseSeed = random.next();
+  } else {
+    scene.light.direction = toWorld * scene.light.direction;
   }
   scene.clearColor = V3(0.08f, 0.08f, 0.09f);
   scene.description = tableName;

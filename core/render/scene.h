@@ -69,6 +69,10 @@ struct SceneStyle {
   std::string kind = "lab";   // lab | unseen | plain (no variation, for tests)
   std::uint64_t seed = 0;
   std::vector<std::string> backgroundImages;  // the user's own table textures (image files)
+  // The table's normal in the object frame (unit): +z for an object lying as
+  // modelled; another axis lays the table, and turns the light, under
+  // another face of the object.
+  Eigen::Vector3d up = Eigen::Vector3d::UnitZ();
 };
 
 RenderScene buildScene(const ObjectModel& object, const SceneStyle& style);

@@ -167,6 +167,7 @@ ObserverSample augmentSample(const ObserverSample& in, SeededRandom& r, const Ba
   ObserverSample out;
   out.keypoints = in.keypoints;
   out.labeled = in.labeled;
+  out.occluded = in.occluded;
   const int w = in.image.cols, h = in.image.rows;
   cv::Mat image = in.image;
   // Background replacement: keep the object (its outline, or else the

@@ -24,6 +24,9 @@ struct ObserverSample {
   cv::Mat image;                           // network input size, RGB
   std::vector<cv::Point2f> keypoints;      // input pixels
   std::vector<bool> labeled;
+  // Labelled as hidden (COCO v = 1): trained towards a lower peak, so the
+  // observer tells a hidden keypoint from a seen one. Empty: none hidden.
+  std::vector<bool> occluded;
   // The object's silhouette bound (input pixels, convex): what background
   // replacement keeps. Empty: unknown, keep the keypoints' hull, widened.
   std::vector<cv::Point2f> outline;

@@ -19,7 +19,7 @@ cv::Mat toMat(const RgbImage& image) {
   return cv::Mat(image.height, image.width, CV_8UC3, const_cast<std::uint8_t*>(image.data.data())).clone();
 }
 
-ObserverBatch makeObserverBatch(const std::vector<ObserverSample>& samples) {
+ObserverBatch makeObserverBatch(const std::vector<ObserverSample>& samples, double occludedPeak) {
   const int64_t b = static_cast<int64_t>(samples.size());
   const int h = samples[0].image.rows, w = samples[0].image.cols;
   const int64_t n = static_cast<int64_t>(samples[0].keypoints.size());
@@ -27,12 +27,15 @@ ObserverBatch makeObserverBatch(const std::vector<ObserverSample>& samples) {
   batch.images = torch::empty({b, h, w, 3}, torch::kUInt8);
   batch.targets = torch::zeros({b, n, 2});
   batch.mask = torch::zeros({b, n});
+  batch.peaks = torch::ones({b, n});
   for (int64_t i = 0; i < b; ++i) {
     std::memcpy(batch.images[i].data_ptr(), samples[i].image.data, static_cast<std::size_t>(h) * w * 3);
     for (int64_t k = 0; k < n; ++k) {
       batch.targets[i][k][0] = samples[i].keypoints[k].x;
       batch.targets[i][k][1] = samples[i].keypoints[k].y;
       batch.mask[i][k] = samples[i].labeled[k] ? 1.0f : 0.0f;
+      if (k < static_cast<int64_t>(samples[i].occluded.size()) && samples[i].occluded[k])
+        batch.peaks[i][k] = static_cast<float>(occludedPeak);
     }
   }
   batch.images = batch.images.permute({0, 3, 1, 2}).to(torch::kFloat32).div_(255.0);
@@ -41,7 +44,8 @@ ObserverBatch makeObserverBatch(const std::vector<ObserverSample>& samples) {
 
 
 // The paper's loss per keypoint: gamma_h * sum (g - h)^2 + gamma_k * |s - E[x]|^2,
-// s and E[x] in camera pixels; g a Gaussian peaking at 1 on the keypoint, h the
+// s and E[x] in camera pixels; g a Gaussian peaking at 1 on the keypoint (at
+// batch.peaks for a hidden one), h the
 // regressed heatmap, E[x] its spatial-softmax position. The error reported is
 // the observer's: at the heatmap's refined peak.
 ObserverLossTerms observerLoss(const torch::Tensor& h, const ObserverBatch& batch, const ObserverSpec& spec, double gammaHeatmap,
@@ -51,7 +55,7 @@ ObserverLossTerms observerLoss(const torch::Tensor& h, const ObserverBatch& batc
   const torch::Tensor ys = torch::arange(rows).to(torch::kFloat32) * spec.stride + 0.5 * (spec.stride - 1);
   const torch::Tensor tx = batch.targets.select(2, 0).unsqueeze(2).unsqueeze(3);  // [B,n,1,1]
   const torch::Tensor ty = batch.targets.select(2, 1).unsqueeze(2).unsqueeze(3);
-  torch::Tensor g = torch::exp(-((xs.view({1, 1, 1, cols}) - tx).pow(2) + (ys.view({1, 1, rows, 1}) - ty).pow(2)) /
+  torch::Tensor g = batch.peaks.unsqueeze(2).unsqueeze(3) * torch::exp(-((xs.view({1, 1, 1, cols}) - tx).pow(2) + (ys.view({1, 1, rows, 1}) - ty).pow(2)) /
                                (2 * sigmaPx * sigmaPx));
   const torch::Tensor heatmapTerm = (g - h).pow(2).flatten(2).sum(2);                       // [B,n]
   const torch::Tensor positions = heatmapPositions(h, spec.stride);                         // input pixels
@@ -70,7 +74,7 @@ ObserverLossTerms observerLoss(const torch::Tensor& h, const ObserverBatch& batc
 
 
 ObserverSample labelledSample(const cv::Mat& inputImage, const Eigen::VectorXd& cameraPixels, const CameraModel& camera,
-                              const ObjectModel& object) {
+                              const ObjectModel& object, const std::vector<bool>& occluded) {
   const double toCamera = static_cast<double>(camera.width) / inputImage.cols;
   // Camera pixel centres at integers -> input pixel centres at integers.
   auto toInput = [toCamera](double u, double v) {
@@ -83,6 +87,7 @@ ObserverSample labelledSample(const cv::Mat& inputImage, const Eigen::VectorXd& 
     const bool labelled = std::isfinite(u) && std::isfinite(v);
     s.keypoints.push_back(labelled ? toInput(u, v) : cv::Point2f(0, 0));
     s.labeled.push_back(labelled);
+    s.occluded.push_back(labelled && static_cast<std::size_t>(k) < occluded.size() && occluded[static_cast<std::size_t>(k)]);
   }
   for (const cv::Point2f& p : projectedObjectOutline(camera, object, cameraPixels)) s.outline.push_back(toInput(p.x, p.y));
   return s;
@@ -106,12 +111,14 @@ void loadObserverSamples(const std::string& annotationsFile, const std::string& 
     cv::Mat small;
     cv::resize(toMat(image), small, cv::Size(spec.inputWidth, spec.inputHeight), 0, 0, cv::INTER_AREA);
     Eigen::VectorXd labelledPixels(2 * a.keypoints.size());
+    std::vector<bool> occluded(a.keypoints.size());
     for (std::size_t k = 0; k < a.keypoints.size(); ++k) {
       const KeypointLabel& label = a.keypoints[k];
       labelledPixels(2 * k) = label.labeled() ? label.u : std::nan("");
       labelledPixels(2 * k + 1) = label.labeled() ? label.v : std::nan("");
+      occluded[k] = label.visibility == Visibility::Occluded;
     }
-    (isValidation ? validation : train).push_back(labelledSample(small, labelledPixels, camera, object));
+    (isValidation ? validation : train).push_back(labelledSample(small, labelledPixels, camera, object, occluded));
   }
   if (train.empty()) throw InputError(annotationsFile + ": no labelled training images");
   if (validation.empty()) {

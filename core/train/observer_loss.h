@@ -21,8 +21,10 @@ namespace hyperservo {
 
 struct ObserverBatch {
   torch::Tensor images, targets, mask;  // [B,3,H,W] in 0..1, [B,n,2] input pixels, [B,n]
+  torch::Tensor peaks;                  // [B,n]: the target Gaussian's height, 1 or occludedPeak
 };
-ObserverBatch makeObserverBatch(const std::vector<ObserverSample>& samples);
+// occludedPeak: the target height of a keypoint labelled hidden (1: as a seen one).
+ObserverBatch makeObserverBatch(const std::vector<ObserverSample>& samples, double occludedPeak = 1.0);
 
 struct ObserverLossTerms {
   torch::Tensor total;
@@ -32,7 +34,8 @@ struct ObserverLossTerms {
 
 // The paper's loss per keypoint: gamma_h * sum (g - h)^2 + gamma_k * |s - E[x]|^2,
 // s and E[x] in camera pixels (input pixels times toCamera); g a Gaussian of
-// sigmaPx input pixels peaking at 1 on the keypoint.
+// sigmaPx input pixels peaking on the keypoint at the batch's peak (1, or
+// lower for a hidden keypoint).
 ObserverLossTerms observerLoss(const torch::Tensor& heatmaps, const ObserverBatch& batch, const ObserverSpec& spec,
                                double gammaHeatmap, double gammaKeypoint, double sigmaPx, double toCamera);
 
@@ -46,8 +49,9 @@ void loadObserverSamples(const std::string& annotationsFile, const std::string& 
 // A sample of an image already at the network's input size, labelled by
 // keypoints in camera pixels (NaN: not labelled): the keypoints in input
 // pixels, and the object's outline where they fit a rigid view.
+// `occluded` (empty, or one flag per keypoint): the keypoints labelled hidden.
 ObserverSample labelledSample(const cv::Mat& inputImage, const Eigen::VectorXd& cameraPixels, const CameraModel& camera,
-                              const ObjectModel& object);
+                              const ObjectModel& object, const std::vector<bool>& occluded = {});
 
 cv::Mat toMat(const RgbImage& image);
 

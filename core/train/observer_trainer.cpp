@@ -104,6 +104,7 @@ ObserverTrainResult trainObserver(const ObserverTrainConfig& config, const Obser
                                      {"background_photos", config.backgroundPhotos.size()},
                                      {"train_images_with_outline", outlined},
                                      {"learning_rate_schedule", config.cosineLearningRate ? "cosine" : "constant"},
+                                     {"occluded_peak", config.occludedPeak},
                                      {"seed", config.seed}, {"command", config.command}};
   const nlohmann::json views = trainingViews(train, config.object, config.camera, toCamera);
   auto modelFile = [&](const nlohmann::json& metrics) {
@@ -114,7 +115,7 @@ ObserverTrainResult trainObserver(const ObserverTrainConfig& config, const Obser
                      {"input_width", spec.inputWidth}, {"input_height", spec.inputHeight}, {"stride", spec.stride},
                      {"object", config.object.toJson()}, {"keypoint_names", names},
                      {"camera", config.camera.toJsonObject()}, {"training", configJson}, {"metrics", metrics},
-                     {"training_views", views}};
+                     {"training_views", views}, {"visibility", {{"occluded_peak", config.occludedPeak}}}};
     net->exportTo(file);
     return file;
   };
@@ -167,7 +168,7 @@ ObserverTrainResult trainObserver(const ObserverTrainConfig& config, const Obser
         const bool augmented = random.uniform(0, 1) < augmentShare;
         samples.push_back(augmented ? augmentSample(train[order[j]], random, &photos, config.augmentTurnShare) : train[order[j]]);
       }
-      const ObserverBatch batch = makeObserverBatch(samples);
+      const ObserverBatch batch = makeObserverBatch(samples, config.occludedPeak);
       const ObserverLossTerms terms = observerLoss(net->forward(batch.images), batch, spec, config.gammaHeatmap, config.gammaKeypoint, config.heatmapSigmaPx, toCamera);
       optimizer.zero_grad();
       terms.total.backward();
@@ -191,7 +192,7 @@ ObserverTrainResult trainObserver(const ObserverTrainConfig& config, const Obser
       int validationBatches = 0;
       for (std::size_t first = 0; first < validation.size(); first += 16) {
         std::vector<ObserverSample> samples(validation.begin() + first, validation.begin() + std::min(validation.size(), first + 16));
-        const ObserverBatch batch = makeObserverBatch(samples);
+        const ObserverBatch batch = makeObserverBatch(samples, config.occludedPeak);
         const ObserverLossTerms terms = observerLoss(net->forward(batch.images), batch, spec, config.gammaHeatmap, config.gammaKeypoint, config.heatmapSigmaPx, toCamera);
         lossTotal += terms.total.item<double>();
         errorTotal += terms.errorPx;

@@ -36,6 +36,10 @@ struct ObserverTrainConfig {
   // model reached 1.6 px on held-out lab renders at stride 4, 2.5 px at 8.
   int stride = 4;
   double heatmapSigmaPx = kHeatmapSigmaPx;  // the target Gaussian's width in input pixels
+  // The target peak of a keypoint labelled hidden (COCO v = 1), which the
+  // observer still places; below the seen ones' 1, so that its peak tells
+  // the observer which keypoints it sees (ObserverRules::visiblePeak). 1: as seen.
+  double occludedPeak = 0.4;
   bool augment = true;
   // Augmentation starts once the network has found the keypoints (validation
   // error below augmentAfterErrorPx) and then covers a growing share of the

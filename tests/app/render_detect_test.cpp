@@ -11,6 +11,7 @@
 
 #include <fstream>
 #include <utility>
+#include <vector>
 
 namespace hyperservo::cli_test {
 namespace {
@@ -32,6 +33,34 @@ TEST(RenderCommand, WritesImagesCocoAndPoses) {
   for (std::string line; std::getline(poses, line); ++lines) EXPECT_EQ(nlohmann::json::parse(line)["oMc"].size(), 16u);
   EXPECT_EQ(lines, 6);
   EXPECT_TRUE(fs::exists(out / "camera.json"));
+}
+
+TEST(RenderCommand, ViewsFromAllRoundOverTheFacesAskedAndClearErrorsForBadOnes) {
+  const fs::path out = scratchFolder("hyperservo_render_all_round");
+  const CommandResult r = hyperservo("render --object toy_horse --count 4 --scene plain --seed 2 --rest-on -y,-z --view-angles 50:70"
+                                     " --progress none --out " + out.string());
+  ASSERT_EQ(r.exitCode, 0) << r.err;
+  std::ifstream poses(out / "poses.jsonl");
+  int lines = 0;
+  for (std::string line; std::getline(poses, line); ++lines) {
+    const auto j = nlohmann::json::parse(line);
+    EXPECT_EQ(j["resting_face"].size(), 3u);
+    // Off the normal of the table under that face, measured to the centroid (the camera looks within 2 cm of it).
+    EXPECT_GT(j["off_table_normal_deg"].get<double>(), 40.0);
+    EXPECT_LT(j["off_table_normal_deg"].get<double>(), 80.0);
+  }
+  EXPECT_EQ(lines, 4);
+  for (const auto& [flags, named] : std::vector<std::pair<std::string, std::string>>{
+           {"--view-angles 70", "--view-angles: expected MIN:MAX"},
+           {"--view-angles 10:95", "--view-angles: expected MIN:MAX"},
+           {"--view-angles a:20", "--view-angles: expected MIN:MAX"},
+           {"--rest-on -y,up", "--rest-on: expected a list of -z, +z, -y, +y, -x, +x"}}) {
+    const fs::path bad = scratchFolder("hyperservo_render_bad");
+    const CommandResult e = hyperservo("render --object toy_horse --count 1 --progress none " + flags + " --out " + bad.string());
+    EXPECT_EQ(e.exitCode, 2) << flags;
+    EXPECT_NE(e.err.find(named), std::string::npos) << e.err;
+    EXPECT_FALSE(fs::exists(bad / "annotations.json")) << flags;
+  }
 }
 
 TEST(DetectCommand, FindsTheRenderedTagAndItsPose) {

@@ -391,6 +391,33 @@ TEST(HeatmapDecoding, WithoutAPriorNoGrazingViewOfAPlanarObjectIsBelievedTracked
   EXPECT_FALSE(decode(maps.draw(tagPixels(tag, maps.camera, 45.0 * M_PI / 180.0), 1.0), std::nullopt, strict).found);
 }
 
+TEST(HeatmapDecoding, AModelThatLearntHiddenKeypointsReportsTheOnesItPlacesAtALowPeakOccluded) {
+  const ObjectModel tag = ObjectModel::loadByNameOrPath("apriltag");
+  const TagHeatmaps maps;
+  const Eigen::VectorXd truth = tagPixels(tag, maps.camera, 0.25);
+  ObserverRules learnt;
+  learnt.learntOccludedPeak = 0.4;  // as train observer's default --occluded-peak records it
+  auto decode = [&](double peak, const ObserverRules& rules, const std::optional<Eigen::VectorXd>& previous = std::nullopt) {
+    return decodeHeatmaps(maps.draw(truth, peak), TagHeatmaps::stride, TagHeatmaps::toCamera, maps.camera, tag, previous, rules);
+  };
+  // Keypoint 0 at the hidden keypoints' trained peak: placed where it is, reported occluded.
+  for (const auto& previous : {std::optional<Eigen::VectorXd>(), std::optional<Eigen::VectorXd>(truth)}) {
+    const Observation hidden = decode(0.4, learnt, previous);
+    ASSERT_TRUE(hidden.found) << hidden.message;
+    EXPECT_LT((hidden.pixels - truth).cwiseAbs().maxCoeff(), 0.5);
+    EXPECT_EQ(hidden.states[0], Visibility::Occluded);
+    for (std::size_t k = 1; k < 4; ++k) EXPECT_EQ(hidden.states[k], Visibility::Visible) << k;
+  }
+  // At the seen keypoints' peak it is visible.
+  for (Visibility v : decode(0.95, learnt).states) EXPECT_EQ(v, Visibility::Visible);
+  // A model that never learnt the difference reports every keypoint it finds visible.
+  for (Visibility v : decode(0.4, ObserverRules()).states) EXPECT_EQ(v, Visibility::Visible);
+  // The threshold is a rule.
+  ObserverRules lenient = learnt;
+  lenient.visiblePeak = 0.3;
+  for (Visibility v : decode(0.4, lenient).states) EXPECT_EQ(v, Visibility::Visible);
+}
+
 TEST(HeatmapDecoding, AnObjectThatIsNotPlanarIsBelievedFromAnySide) {
   // The tag's corners lifted into a tent: no plane, so no grazing views.
   ObjectModel tent = ObjectModel::loadByNameOrPath("apriltag");
@@ -426,6 +453,9 @@ TEST(ObserverRules, BadFilesAreNamedFieldByField) {
   EXPECT_NE(message(R"({"tracking_radius": 30})").find("tracking_radius: unknown observer rule"), std::string::npos);
   EXPECT_NE(message(R"({"minimum_peak": 2})").find("minimum_peak: must be in [0, 1.0]"), std::string::npos);
   EXPECT_NE(message(R"({"search_peak": "low"})").find("search_peak: expected a number"), std::string::npos);
+  EXPECT_NE(message(R"({"visible_peak": -0.5})").find("visible_peak: must be in [0, 1.0]"), std::string::npos);
+  // What the model file records is not the rules file's to set.
+  EXPECT_NE(message(R"({"learnt_occluded_peak": 0.4})").find("unknown observer rule"), std::string::npos);
   // Every rule round-trips through its file.
   ObserverRules changed;
   changed.completionRadiusPx = 20.0;
@@ -465,6 +495,11 @@ TEST(ObserverTrainer, TinyRunLowersTheLossAndServesAsAnObserver) {
   // The best model loads as the neural observer and answers for an image.
   NeuralObserver observer(r.bestModelPath, data.object, data.camera);
   EXPECT_DOUBLE_EQ(observer.rules().trainedViewAngleDeg, steepest);
+  // It learnt hidden keypoints at the default lower peak, which its observer keeps through a rules change.
+  EXPECT_DOUBLE_EQ(ModelFile::load(r.bestModelPath).metadata.at("visibility").at("occluded_peak").get<double>(),
+                   ObserverTrainConfig().occludedPeak);
+  observer.setRules(ObserverRules());
+  EXPECT_DOUBLE_EQ(observer.rules().learntOccludedPeak, ObserverTrainConfig().occludedPeak);
   const RgbImage image = loadImage((dir / "data/images/00000.png").string());
   const Observation seen = observer.observe({&image, std::nullopt});
   EXPECT_EQ(seen.pixels.size(), 8);

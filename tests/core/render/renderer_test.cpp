@@ -86,6 +86,28 @@ TEST(Renderer, ChargingPortHolesAndHorseMarksAreCentredOnTheKeypoints) {
   }
 }
 
+TEST(Renderer, AnObjectStandingOnAnotherFaceHasTheTableAndTheLightUnderAndOverThatFace) {
+  // The toy horse is modelled lying on its flank (-z); standing, its hooves (-y) rest on the table.
+  const ObjectModel horse = ObjectModel::loadByNameOrPath("toy_horse");
+  for (const Eigen::Vector3d& up : {Eigen::Vector3d(0, 0, 1), Eigen::Vector3d(0, 1, 0), Eigen::Vector3d(-1, 0, 0)}) {
+    for (const char* kind : {"plain", "lab"}) {
+      const RenderScene scene = buildScene(horse, {kind, 4, {}, up});
+      const Eigen::Vector3f u = up.cast<float>();
+      double lowestObject = 1e9, lowestTable = 1e9, highestTable = -1e9;
+      for (std::size_t m = 1; m < scene.meshes.size(); ++m)
+        for (const auto& p : scene.meshes[m].positions) lowestObject = std::min(lowestObject, static_cast<double>(p.dot(u)));
+      for (const auto& p : scene.meshes[0].positions) {  // the table
+        lowestTable = std::min(lowestTable, static_cast<double>(p.dot(u)));
+        highestTable = std::max(highestTable, static_cast<double>(p.dot(u)));
+      }
+      EXPECT_NEAR(highestTable - lowestTable, 0.0, 1e-5) << up.transpose() << " " << kind;  // flat across up
+      EXPECT_NEAR(lowestTable, std::min(lowestObject, up.z() > 0.5 ? 0.0 : lowestObject), 1e-5) << up.transpose();
+      for (const auto& n : scene.meshes[0].normals) EXPECT_GT(n.dot(u), 0.99f) << up.transpose();  // facing up
+      EXPECT_GT(scene.light.direction.normalized().dot(u), 0.3f) << up.transpose() << " " << kind;  // lit from above
+    }
+  }
+}
+
 TEST(Renderer, LabAndUnseenScenesDiffer) {
   const ObjectModel tag = ObjectModel::loadByNameOrPath("apriltag");
   for (int seed = 0; seed < 6; ++seed) {
