@@ -334,7 +334,8 @@ int AnnotatePage::predictCurrent() {
     undo_->beginMacro(tr("predict %1").arg(QString::fromStdString(labels.file)));
     for (int k = 0; k < annotations_.keypointCount(); ++k) {
       if (labels.keypoints[k].labeled() || seen.states[k] == Visibility::Unlabeled) continue;
-      edit(image_, k, {seen.pixels(2 * k), seen.pixels(2 * k + 1), Visibility::Visible},
+      // The observer's own state: a model that learnt hidden keypoints places them as occluded.
+      edit(image_, k, {seen.pixels(2 * k), seen.pixels(2 * k + 1), seen.states[k]},
            tr("predict %1").arg(QString::fromStdString(project_.object.keypoints[k].name)));
       ++placed;
     }

@@ -221,6 +221,8 @@ void AnnotatePageTest::predictThenCorrectWithTheShippedObserver() {
     const double error = std::hypot(predicted.keypoints[k].u - truth.image(0).keypoints[k].u,
                                     predicted.keypoints[k].v - truth.image(0).keypoints[k].v);
     QVERIFY2(error < 6.0, qPrintable(QString("keypoint %1 off by %2 px").arg(k).arg(error)));
+    // The observer's state: every corner of this render is in sight, and the label says so.
+    QCOMPARE(predicted.keypoints[k].visibility, truth.image(0).keypoints[k].visibility);
   }
   QCOMPARE(page_->undoStack()->count(), undoBefore + 1);  // one step for the whole prediction
   QCOMPARE(onDisk().image(row).labeledCount(), 4);         // autosaved
