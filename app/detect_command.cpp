@@ -73,8 +73,11 @@ int runDetect(int argc, char** argv) {
       }
       if (score.occludedLabels > 0) {
         std::cout << score.occludedAgreed << " of " << score.occludedLabels
-                  << " keypoints labelled occluded were called occluded by the observer\n";
+                  << " keypoints labelled occluded were called occluded by the observer (placed "
+                  << score.occludedMeanErrorPx << " px from their labels on average)\n";
       }
+      std::cout << score.visibleCalledOccluded << " of " << score.visibleLabels
+                << " keypoints labelled visible were called occluded\n";
       std::cout << score.found << " of " << score.images << " images found, mean error " << score.meanErrorAllPx
                 << " px, " << score.msPerFrame << " ms per frame\n";
     }

@@ -28,7 +28,10 @@ nlohmann::json ObserverScore::toJson() const {
   }
   return {{"images", images}, {"found", found}, {"found_rate", images ? double(found) / images : 0.0},
           {"mean_error_px", meanErrorAllPx}, {"keypoints", perKeypoint}, {"ms_per_frame", msPerFrame},
-          {"occluded_labels", occludedLabels}, {"occluded_agreed", occludedAgreed}, {"per_image", imageResults}};
+          {"occluded_labels", occludedLabels}, {"occluded_agreed", occludedAgreed},
+          {"occluded_mean_error_px", occludedLabels ? nlohmann::json(occludedMeanErrorPx) : nlohmann::json()},
+          {"visible_labels", visibleLabels}, {"visible_called_occluded", visibleCalledOccluded},
+          {"per_image", imageResults}};
 }
 
 ObserverScore scoreObserver(Observer& observer, const AnnotationSet& set, const std::string& imagesDir,
@@ -37,7 +40,7 @@ ObserverScore scoreObserver(Observer& observer, const AnnotationSet& set, const 
   score.keypointNames = set.keypointNames();
   const std::size_t n = score.keypointNames.size();
   std::vector<std::vector<double>> errors(n);
-  double seconds = 0.0;
+  double seconds = 0.0, occludedErrorSum = 0.0;
   for (int i = 0; i < set.size(); ++i) {
     const AnnotatedImage& a = set.image(i);
     if (a.labeledCount() == 0) continue;
@@ -55,8 +58,11 @@ ObserverScore scoreObserver(Observer& observer, const AnnotationSet& set, const 
         if (a.keypoints[k].visibility == Visibility::Occluded) {
           ++score.occludedLabels;
           if (k < seen.states.size() && seen.states[k] == Visibility::Occluded) ++score.occludedAgreed;
+          occludedErrorSum += std::hypot(seen.pixels(2 * k) - a.keypoints[k].u, seen.pixels(2 * k + 1) - a.keypoints[k].v);
         }
         if (a.keypoints[k].visibility != Visibility::Visible) continue;
+        ++score.visibleLabels;
+        if (k < seen.states.size() && seen.states[k] == Visibility::Occluded) ++score.visibleCalledOccluded;
         const double error = std::hypot(seen.pixels(2 * k) - a.keypoints[k].u, seen.pixels(2 * k + 1) - a.keypoints[k].v);
         errors[k].push_back(error);
         result.meanErrorPx += error;
@@ -80,6 +86,7 @@ ObserverScore scoreObserver(Observer& observer, const AnnotationSet& set, const 
     score.medianErrorPx.push_back(e.empty() ? 0.0 : e[e.size() / 2]);
   }
   score.meanErrorAllPx = count ? total / count : 0.0;
+  score.occludedMeanErrorPx = score.occludedLabels ? occludedErrorSum / score.occludedLabels : 0.0;
   score.msPerFrame = score.images ? 1000.0 * seconds / score.images : 0.0;
   return score;
 }

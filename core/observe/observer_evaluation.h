@@ -21,6 +21,11 @@ struct ObserverScore {
   // Labels occluded in images where the object was found, and how many of
   // them the observer also called occluded (not seen, placed by the others).
   int occludedLabels = 0, occludedAgreed = 0;
+  // Their mean distance (px) to where the observer placed them.
+  double occludedMeanErrorPx = 0.0;
+  // Labels visible in images where the object was found, and how many of
+  // them the observer called occluded: the other half of its visibility.
+  int visibleLabels = 0, visibleCalledOccluded = 0;
   double meanErrorAllPx = 0.0;
   double msPerFrame = 0.0;
   // Each scored image: found or why not, and its mean keypoint error.

@@ -125,6 +125,10 @@ TEST(DetectCommand, ScoresALabelledSetImageByImage) {
   EXPECT_EQ(k["keypoints"][1]["scored"], 1);
   EXPECT_EQ(k["occluded_labels"], 1);  // in the one image where the tag was found
   EXPECT_EQ(k["occluded_agreed"], 0);
+  EXPECT_LT(k["occluded_mean_error_px"].get<double>(), 0.75);  // still placed where the label is
+  EXPECT_EQ(k["visible_labels"], 3);
+  EXPECT_EQ(k["visible_called_occluded"], 0);
+  EXPECT_TRUE(j["occluded_mean_error_px"].is_null());  // no occluded label at all
 }
 
 TEST(DetectCommand, NoObjectExitsNonZeroAndBadInputIsNamed) {
