@@ -40,6 +40,9 @@ struct Rig {
     d.rtdePort = emulator.rtdePort();
     d.scriptPort = emulator.scriptPort();
     d.eMc = cell.eMc;
+    // These tests are about the loop, not the stale-state stop (robot_test's):
+    // a loaded machine can hold the emulator's stream for more than 0.1 s.
+    d.limits.staleStateAfter = 2.0;
     return d;
   }
 };
