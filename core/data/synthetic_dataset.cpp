@@ -51,6 +51,9 @@ DatasetSummary renderDataset(const DatasetConfig& config, const std::function<bo
   if (config.restingFaces.empty()) throw InputError("resting faces: none given");
   for (const Eigen::Vector3d& face : config.restingFaces)
     if (face.norm() < 1e-9) throw InputError("resting faces: the zero vector is no direction");
+  const bool lyingAsModelled = config.restingFaces.size() == 1 && config.restingFaces[0].normalized().isApprox(-Eigen::Vector3d::UnitZ());
+  if (!lyingAsModelled && !config.viewAnglesDeg)
+    throw InputError("resting faces other than -z need view angles: the protocol's poses look down the object's z axis");
   if (config.viewAnglesDeg) {
     const auto [low, high] = *config.viewAnglesDeg;
     if (!(low >= 0.0 && low <= high && high < 90.0))

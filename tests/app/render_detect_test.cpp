@@ -54,7 +54,8 @@ TEST(RenderCommand, ViewsFromAllRoundOverTheFacesAskedAndClearErrorsForBadOnes) 
            {"--view-angles 70", "--view-angles: expected MIN:MAX"},
            {"--view-angles 10:95", "--view-angles: expected MIN:MAX"},
            {"--view-angles a:20", "--view-angles: expected MIN:MAX"},
-           {"--rest-on -y,up", "--rest-on: expected a list of -z, +z, -y, +y, -x, +x"}}) {
+           {"--rest-on -y,up", "--rest-on: expected a list of -z, +z, -y, +y, -x, +x"},
+           {"--rest-on -y", "--rest-on -y needs --view-angles MIN:MAX"}}) {
     const fs::path bad = scratchFolder("hyperservo_render_bad");
     const CommandResult e = hyperservo("render --object toy_horse --count 1 --progress none " + flags + " --out " + bad.string());
     EXPECT_EQ(e.exitCode, 2) << flags;

@@ -93,6 +93,8 @@ TEST(SyntheticDataset, BadViewAnglesAndFacesAreRefusedBeforeAnythingIsWritten) {
   EXPECT_THROW(renderDataset(c, {}), InputError);
   c.restingFaces.clear();
   EXPECT_THROW(renderDataset(c, {}), InputError);
+  c.restingFaces = {-Eigen::Vector3d::UnitY()};  // standing, seen from the protocol's poses: from below the table
+  EXPECT_THROW(renderDataset(c, {}), InputError);
   EXPECT_FALSE(fs::exists(dir / "out" / "annotations.json"));
 }
 
