@@ -2,6 +2,7 @@
 #include "commands.h"
 
 #include "nn/neural_controller.h"
+#include "nn/observer_spec.h"
 #include "util/errors.h"
 
 #include <iostream>
@@ -59,16 +60,11 @@ int runInfo(int argc, char** argv) {
               << m.value("keypoints", 0) << " keypoints, " << parameters << " numbers (weights and batch-norm statistics)\n";
     printObjectAndCamera(m);
     if (m.contains("training")) std::cout << "training       " << m["training"].value("command", "") << "\n";
-    const nlohmann::json& views = m.value("training_views", nlohmann::json::object());
-    if (views.contains("max_view_angle_deg") && views["max_view_angle_deg"].is_number()) {
-      std::cout << "views          trained up to " << views["max_view_angle_deg"].get<double>()
-                << " degrees off the object's normal or z axis\n";
+    if (const std::optional<double> steepest = recordedTrainingViewAngleDeg(m)) {
+      std::cout << "views          trained up to " << *steepest << " degrees off the object's normal or z axis\n";
     }
-    const nlohmann::json& visibility = m.value("visibility", nlohmann::json::object());
-    if (visibility.contains("occluded_peak") && visibility["occluded_peak"].is_number() &&
-        visibility["occluded_peak"].get<double>() < 1.0) {
-      std::cout << "visibility     hidden keypoints learnt at peak " << visibility["occluded_peak"].get<double>()
-                << ": reported occluded below visible_peak\n";
+    if (const double occludedPeak = learntOccludedPeak(m); occludedPeak < 1.0) {
+      std::cout << "visibility     hidden keypoints learnt at peak " << occludedPeak << ": reported occluded below visible_peak\n";
     } else {
       std::cout << "visibility     not learnt: every keypoint found is reported visible\n";
     }

@@ -16,4 +16,23 @@ void checkObserverArchitecture(const std::string& backbone, int stride) {
   }
 }
 
+namespace {
+
+std::optional<double> recordedNumber(const nlohmann::json& metadata, const char* section, const char* field) {
+  if (!metadata.is_object()) return std::nullopt;
+  const nlohmann::json& part = metadata.value(section, nlohmann::json::object());
+  if (!part.is_object() || !part.contains(field) || !part[field].is_number()) return std::nullopt;
+  return part[field].get<double>();
+}
+
+}  // namespace
+
+std::optional<double> recordedTrainingViewAngleDeg(const nlohmann::json& metadata) {
+  return recordedNumber(metadata, "training_views", "max_view_angle_deg");
+}
+
+double learntOccludedPeak(const nlohmann::json& metadata) {
+  return recordedNumber(metadata, "visibility", "occluded_peak").value_or(1.0);
+}
+
 }  // namespace hyperservo

@@ -3,6 +3,9 @@
 // training target, and the backbones and strides there are. The trainer's
 // config and the command line use this; the network is in observer_network.h.
 
+#include <nlohmann/json.hpp>
+
+#include <optional>
 #include <string>
 
 namespace hyperservo {
@@ -20,5 +23,12 @@ constexpr double kHeatmapSigmaPx = 8.0;
 // Throws InputError for an unknown backbone, or one without heatmaps at this
 // stride (light: 4 or 8, resnet18: 8).
 void checkObserverArchitecture(const std::string& backbone, int stride);
+
+// What an observer model file records of its training, read in one place:
+// the steepest view of its training images (training_views; none: not
+// recorded), and the target peak it learnt hidden keypoints at (visibility;
+// 1 where not recorded: it never learnt to tell them).
+std::optional<double> recordedTrainingViewAngleDeg(const nlohmann::json& metadata);
+double learntOccludedPeak(const nlohmann::json& metadata);
 
 }  // namespace hyperservo

@@ -188,8 +188,7 @@ void markHidden(const torch::Tensor& heatmaps, int stride, double toCamera, cons
   for (std::size_t k = 0; k < o.states.size(); ++k) {
     if (o.states[k] != Visibility::Visible) continue;
     auto cellOf = [&](double cameraPixel) {
-      const double input = (cameraPixel + 0.5) / toCamera - 0.5;
-      return static_cast<int64_t>(std::lround((input - 0.5 * (stride - 1)) / stride));
+      return static_cast<int64_t>(std::lround((toInputPixel(cameraPixel, toCamera) - 0.5 * (stride - 1)) / stride));
     };
     const int64_t cx = cellOf(o.pixels(2 * k)), cy = cellOf(o.pixels(2 * k + 1));
     float peak = 0.0f;

@@ -18,6 +18,8 @@ template <class Pixel>
 Pixel toCameraPixel(const Pixel& input, double toCamera) {
   return (input + 0.5) * toCamera - 0.5;
 }
+// Its inverse: a camera pixel in the network's input pixels.
+inline double toInputPixel(double camera, double toCamera) { return (camera + 0.5) / toCamera - 0.5; }
 
 // `heatmaps`: one image's [n, h, w] maps at `stride` input pixels per cell;
 // `toCamera`: camera pixels per input pixel. Each keypoint at its map's

@@ -1,6 +1,7 @@
 #include "observe/neural_observer.h"
 
 #include "nn/observer_network.h"
+#include "nn/observer_spec.h"
 #include "observe/heatmap_decoding.h"
 #include "util/errors.h"
 #include "util/stage_clock.h"
@@ -48,7 +49,7 @@ HeatmapWindow trackingWindow(const ObserverSpec& spec, const Eigen::VectorXd& pr
   const double reach = trackingRadiusPx + 2.0 * stride * toCamera;
   const Eigen::Map<const Eigen::Matrix2Xd> points(previous.data(), 2, previous.size() / 2);
   const Eigen::Vector2d low = points.rowwise().minCoeff().array() - reach, high = points.rowwise().maxCoeff().array() + reach;
-  auto cell = [&](double cameraPixel) { return ((cameraPixel + 0.5) / toCamera - 0.5) / stride; };
+  auto cell = [&](double cameraPixel) { return toInputPixel(cameraPixel, toCamera) / stride; };
   return {static_cast<int64_t>(std::floor(cell(low.x()))), static_cast<int64_t>(std::floor(cell(low.y()))),
           static_cast<int64_t>(std::ceil(cell(high.x()))) + 1, static_cast<int64_t>(std::ceil(cell(high.y()))) + 1};
 }
@@ -129,15 +130,8 @@ NeuralObserver::NeuralObserver(const std::string& modelFile, const ObjectModel& 
   network_->net = ObserverNet(network_->spec);
   network_->net->importFrom(file);
   network_->net->freezeForInference();
-  rules_.trainedViewAngleDeg = kUnrecordedTrainingViewAngleDeg;
-  const nlohmann::json& views = file.metadata.value("training_views", nlohmann::json::object());
-  if (views.contains("max_view_angle_deg") && views["max_view_angle_deg"].is_number()) {
-    rules_.trainedViewAngleDeg = views["max_view_angle_deg"].get<double>();
-  }
-  const nlohmann::json& visibility = file.metadata.value("visibility", nlohmann::json::object());
-  if (visibility.contains("occluded_peak") && visibility["occluded_peak"].is_number()) {
-    rules_.learntOccludedPeak = visibility["occluded_peak"].get<double>();
-  }
+  rules_.trainedViewAngleDeg = recordedTrainingViewAngleDeg(file.metadata).value_or(kUnrecordedTrainingViewAngleDeg);
+  rules_.learntOccludedPeak = learntOccludedPeak(file.metadata);
 }
 
 void NeuralObserver::setRules(const ObserverRules& rules) {

@@ -55,15 +55,16 @@ ObserverScore scoreObserver(Observer& observer, const AnnotationSet& set, const 
       ++score.found;
       int visible = 0;
       for (std::size_t k = 0; k < n; ++k) {
+        const bool calledOccluded = k < seen.states.size() && seen.states[k] == Visibility::Occluded;
+        const double error = std::hypot(seen.pixels(2 * k) - a.keypoints[k].u, seen.pixels(2 * k + 1) - a.keypoints[k].v);
         if (a.keypoints[k].visibility == Visibility::Occluded) {
           ++score.occludedLabels;
-          if (k < seen.states.size() && seen.states[k] == Visibility::Occluded) ++score.occludedAgreed;
-          occludedErrorSum += std::hypot(seen.pixels(2 * k) - a.keypoints[k].u, seen.pixels(2 * k + 1) - a.keypoints[k].v);
+          score.occludedAgreed += calledOccluded;
+          occludedErrorSum += error;
         }
         if (a.keypoints[k].visibility != Visibility::Visible) continue;
         ++score.visibleLabels;
-        if (k < seen.states.size() && seen.states[k] == Visibility::Occluded) ++score.visibleCalledOccluded;
-        const double error = std::hypot(seen.pixels(2 * k) - a.keypoints[k].u, seen.pixels(2 * k + 1) - a.keypoints[k].v);
+        score.visibleCalledOccluded += calledOccluded;
         errors[k].push_back(error);
         result.meanErrorPx += error;
         ++visible;

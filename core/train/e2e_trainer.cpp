@@ -6,6 +6,7 @@
 #include "nn/model_file.h"
 #include "nn/neural_controller.h"
 #include "nn/observer_network.h"
+#include "nn/observer_spec.h"
 #include "nn/torch_networks.h"
 #include "render/renderer.h"
 #include "render/scene.h"
@@ -224,8 +225,7 @@ E2eTrainResult trainEndToEnd(const E2eTrainConfig& config, const std::function<b
   }
   IntegratedModel model(config.controllerModel, config.observerModel, config.object, config.camera);
   // The observer keeps telling hidden keypoints at the peak it learnt them at (1: it never did).
-  const double learntOccludedPeak =
-      model.observerFile.metadata.value("visibility", nlohmann::json::object()).value("occluded_peak", 1.0);
+  const double occludedPeak = learntOccludedPeak(model.observerFile.metadata);
   // Unset choices follow the controller's stage 1 (its metadata).
   const nlohmann::json stage1 = model.controllerFile.metadata.value("training", nlohmann::json::object());
   const std::string teacherName = !config.teacher.empty() ? config.teacher : stage1.value("teacher", "pbvs");
@@ -559,7 +559,7 @@ E2eTrainResult trainEndToEnd(const E2eTrainConfig& config, const std::function<b
       for (int i = 0; i < config.motionLabelBatch && !motionLabelled.empty(); ++i) {
         noSamples.push_back(motionLabelled[static_cast<std::size_t>(random.uniform(0, 1) * motionLabelled.size()) % motionLabelled.size()]);
       }
-      const ObserverBatch noBatch = makeObserverBatch(noSamples, learntOccludedPeak);
+      const ObserverBatch noBatch = makeObserverBatch(noSamples, occludedPeak);
       const torch::Tensor lossNo = observerLoss(model.observer->forward(noBatch.images), noBatch, model.spec, 10.0, 1e-5, kHeatmapSigmaPx, model.toCamera).total;
       std::vector<const cv::Mat*> current, desiredBatch;
       std::vector<torch::Tensor> labels;

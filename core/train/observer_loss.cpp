@@ -1,6 +1,7 @@
 #include "train/observer_loss.h"
 
 #include "data/annotations.h"
+#include "observe/heatmap_decoding.h"
 #include "render/image.h"
 #include "util/errors.h"
 
@@ -78,7 +79,7 @@ ObserverSample labelledSample(const cv::Mat& inputImage, const Eigen::VectorXd& 
   const double toCamera = static_cast<double>(camera.width) / inputImage.cols;
   // Camera pixel centres at integers -> input pixel centres at integers.
   auto toInput = [toCamera](double u, double v) {
-    return cv::Point2f(static_cast<float>((u + 0.5) / toCamera - 0.5), static_cast<float>((v + 0.5) / toCamera - 0.5));
+    return cv::Point2f(static_cast<float>(toInputPixel(u, toCamera)), static_cast<float>(toInputPixel(v, toCamera)));
   };
   ObserverSample s;
   s.image = inputImage;
