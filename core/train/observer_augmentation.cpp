@@ -8,6 +8,7 @@
 #include <opencv2/imgproc.hpp>
 
 #include <cmath>
+#include <string>
 
 namespace hyperservo {
 
@@ -104,12 +105,81 @@ cv::Mat grainBackground(SeededRandom& r, int w, int h) {
   return 0.5 * big + 0.5 * smoothBackground(r, w, h);
 }
 
+// Printed matter (a page, a label, a manual left on the bench): lines of
+// random words in one of OpenCV's Hershey fonts, in one to three columns,
+// turned by any angle. Small dark marks in rows look like holes and corners
+// at a glance; the detector must learn to pass them over.
+cv::Mat printBackground(SeededRandom& r, int w, int h) {
+  static const int fonts[] = {cv::FONT_HERSHEY_SIMPLEX, cv::FONT_HERSHEY_PLAIN, cv::FONT_HERSHEY_DUPLEX,
+                              cv::FONT_HERSHEY_COMPLEX, cv::FONT_HERSHEY_TRIPLEX, cv::FONT_HERSHEY_COMPLEX_SMALL};
+  static const char letters[] = "abcdefghijklmnopqrstuvwxyzABCDEFGHIJKLMNOPQRSTUVWXYZ0123456789.,-:;()";
+  const bool inverted = r.uniform(0, 1) < 0.15;  // light print on a dark page
+  const double paper = r.uniform(150, 250), ink = r.uniform(0, 90);
+  const cv::Scalar tint(r.uniform(-15, 15), r.uniform(-15, 15), r.uniform(-15, 15));
+  const cv::Scalar pageColour = cv::Scalar::all(inverted ? ink : paper) + tint;
+  const cv::Scalar inkColour = cv::Scalar::all(inverted ? paper : ink) + tint;
+  const int side = static_cast<int>(std::ceil(std::hypot(w, h))) + 2;  // the page covers the view at any turn
+  cv::Mat page(side, side, CV_8UC3, pageColour);
+  const int font = fonts[static_cast<int>(r.uniform(0, 1) * 6) % 6];
+  const double scale = r.uniform(0, 1) < 0.1 ? r.uniform(1.0, 1.6) : r.uniform(0.3, 1.0);  // now and then a headline
+  const int thickness = r.uniform(0, 1) < 0.7 ? 1 : 2;
+  int baseline = 0;
+  const int lineHeight = cv::getTextSize("Hg", font, scale, thickness, &baseline).height + baseline;
+  const int spacing = std::max(4, static_cast<int>(lineHeight * r.uniform(1.1, 2.0)));
+  const int columns = 1 + static_cast<int>(r.uniform(0, 3)) % 3;
+  const int gutter = static_cast<int>(r.uniform(8, 40));
+  const int columnWidth = (side - (columns + 1) * gutter) / columns;
+  for (int c = 0; c < columns; ++c) {
+    const int left = gutter + c * (columnWidth + gutter);
+    for (int y = spacing; y < side; y += spacing) {
+      if (r.uniform(0, 1) < 0.08) continue;  // a paragraph break
+      std::string line;
+      int width = 0;
+      for (int misses = 0; misses < 3;) {  // a word that does not fit: try a shorter one, then end the line
+        std::string word;
+        const int length = 1 + static_cast<int>(r.uniform(0, 9));
+        for (int i = 0; i < length; ++i) word += letters[static_cast<int>(r.uniform(0, 1) * (sizeof(letters) - 1)) % (sizeof(letters) - 1)];
+        const std::string next = line.empty() ? word : line + " " + word;
+        const int nextWidth = cv::getTextSize(next, font, scale, thickness, &baseline).width;
+        if (nextWidth > columnWidth) {
+          ++misses;
+          continue;
+        }
+        line = next;
+        width = nextWidth;
+      }
+      if (width > 0) cv::putText(page, line, cv::Point(left, y), font, scale, inkColour, thickness, cv::LINE_AA);
+    }
+  }
+  const cv::Mat turn = cv::getRotationMatrix2D(cv::Point2f(side / 2.0f, side / 2.0f), r.uniform(0, 360), 1.0);
+  cv::Mat turned;
+  cv::warpAffine(page, turned, turn, page.size(), cv::INTER_LINEAR, cv::BORDER_REFLECT);
+  return turned(cv::Rect((side - w) / 2, (side - h) / 2, w, h)).clone();
+}
+
+}  // namespace
+
+cv::Mat proceduralBackground(BackgroundKind kind, SeededRandom& r, int w, int h) {
+  switch (kind) {
+    case BackgroundKind::Smooth: return smoothBackground(r, w, h);
+    case BackgroundKind::Stripes: return stripeBackground(r, w, h);
+    case BackgroundKind::Clutter: return clutterBackground(r, w, h);
+    case BackgroundKind::Grain: return grainBackground(r, w, h);
+    case BackgroundKind::Print: return printBackground(r, w, h);
+  }
+  return smoothBackground(r, w, h);
+}
+
+namespace {
+
 cv::Mat randomBackground(SeededRandom& r, int w, int h) {
   const double pick = r.uniform(0, 1);
-  cv::Mat background = pick < 0.25   ? smoothBackground(r, w, h)
-                       : pick < 0.5  ? stripeBackground(r, w, h)
-                       : pick < 0.8  ? clutterBackground(r, w, h)
-                                     : grainBackground(r, w, h);
+  const BackgroundKind kind = pick < 0.2    ? BackgroundKind::Smooth
+                              : pick < 0.4  ? BackgroundKind::Stripes
+                              : pick < 0.65 ? BackgroundKind::Clutter
+                              : pick < 0.8  ? BackgroundKind::Grain
+                                            : BackgroundKind::Print;
+  cv::Mat background = proceduralBackground(kind, r, w, h);
   cv::Mat noise(h, w, CV_8UC3);
   cv::randn(noise, cv::Scalar::all(0), cv::Scalar::all(r.uniform(2, 20)));
   return background + noise;

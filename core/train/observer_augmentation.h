@@ -1,8 +1,8 @@
 #pragma once
 // Stage 2's augmentation (paper Sec. V): background replacement outside the
 // object (its projected collision box where the labels give its pose; else
-// the keypoints' hull, widened) by procedural smooth, striped, cluttered or
-// grainy backgrounds (domain randomisation) or photographs; a random
+// the keypoints' hull, widened) by procedural smooth, striped, cluttered,
+// grainy or printed backgrounds (domain randomisation) or photographs; a random
 // rotation, scale, shift and slight perspective (one homography); light
 // gain/offset and tint, blur and sensor noise. Keypoints
 // move with the image and those pushed out of it become unlabelled.
@@ -56,6 +56,11 @@ class BackgroundPhotos {
  private:
   std::vector<cv::Mat> photos_;
 };
+
+// The procedural backgrounds of the replacement (domain randomisation): smooth
+// shading, stripes and grids, clutter, grain, and printed text.
+enum class BackgroundKind { Smooth, Stripes, Clutter, Grain, Print };
+cv::Mat proceduralBackground(BackgroundKind kind, SeededRandom& random, int w, int h);  // w x h, RGB
 
 // With photos, half of the background replacements use one of them, the
 // other half a procedural background. With turnShare > 0, that share of the

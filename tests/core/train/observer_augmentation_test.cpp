@@ -10,6 +10,7 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <cmath>
 #include <filesystem>
 #include <fstream>
 #include <set>
@@ -196,6 +197,34 @@ TEST(ObserverAugmentation, PhotographsFromNestedFoldersReplaceHalfTheBackgrounds
     EXPECT_NE(std::string(e.what()).find("broken.jpg"), std::string::npos) << e.what();
   }
   EXPECT_THROW(listImageFilesRecursively((dir / "Red/metadata").string(), "--background-photos"), InputError);
+}
+
+
+TEST(ObserverAugmentation, PrintedBackgroundsAreLinesOfSmallMarksAtAnyTurn) {
+  // Printed matter on a table lured the detector's peaks onto its letters; the
+  // print background must look like text: many small marks, none large.
+  SeededRandom random(21);
+  std::set<int> orientations;
+  for (int i = 0; i < 12; ++i) {
+    const cv::Mat page = proceduralBackground(BackgroundKind::Print, random, 320, 240);
+    ASSERT_EQ(page.size(), cv::Size(320, 240));
+    ASSERT_EQ(page.type(), CV_8UC3);
+    cv::Mat gray, marks;
+    cv::cvtColor(page, gray, cv::COLOR_RGB2GRAY);
+    cv::threshold(gray, marks, 0, 255, cv::THRESH_BINARY | cv::THRESH_OTSU);
+    // The ink is the minority class whichever way round the page is printed.
+    if (cv::countNonZero(marks) > marks.total() / 2) cv::bitwise_not(marks, marks);
+    cv::Mat labels, stats, centroids;
+    const int components = cv::connectedComponentsWithStats(marks, labels, stats, centroids) - 1;
+    EXPECT_GT(components, 20) << "page " << i;
+    const double inkShare = static_cast<double>(cv::countNonZero(marks)) / marks.total();
+    EXPECT_GT(inkShare, 0.01) << "page " << i;
+    EXPECT_LT(inkShare, 0.5) << "page " << i;
+    // The lines' direction, from the ink's second moments.
+    const cv::Moments m = cv::moments(marks, true);
+    orientations.insert(static_cast<int>(std::floor((0.5 * std::atan2(2 * m.mu11, m.mu20 - m.mu02) + M_PI / 2) / (M_PI / 4))));
+  }
+  EXPECT_GE(orientations.size(), 2u) << "every page printed the same way up";
 }
 
 }  // namespace
