@@ -43,7 +43,7 @@ void printUsage() {
       "  train controller   stage 1: DAgger imitation of a PBVS teacher (see the README)\n"
       "           --arch hpn|fcn|densenet|ae  --object NAME|FILE  --out RUN_DIR\n"
       "           [--teacher pbvs|pbvs-centroid[-scaled]|pbvs-scaled] [--epochs 100] [--steps-per-epoch 10000]\n"
-      "           [--batches 500] [--batch-size 512] [--lr 1e-3] [--loss mse|relative] [--failure-steps 0]\n"
+      "           [--batches 500] [--batch-size 512] [--lr 1e-3] [--loss mse|relative] [--failure-steps 0] [--keypoint-noise-px 0]\n"
       "           [--eval-every 5] [--eval-trials 100] [--resume] [--init MODEL --desired-poses FILE]\n"
       "  train observer     stage 2: heatmap keypoint detector on labelled images\n"
       "           --dataset annotations.json [--images DIR] --object NAME|FILE --out RUN_DIR\n"

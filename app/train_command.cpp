@@ -212,6 +212,7 @@ int runTrain(int argc, char** argv) {
   config.loss = args.value("--loss", config.loss);
   config.relativeFloor = args.number("--relative-floor", config.relativeFloor, 1e-9, 10.0);
   config.collectTolerancePx = args.number("--collect-tolerance-px", config.collectTolerancePx, 0.0, 1e6);
+  config.keypointNoisePx = args.number("--keypoint-noise-px", config.keypointNoisePx, 0.0, 50.0);
   config.finalLearningRateRatio = args.number("--final-lr-ratio", config.finalLearningRateRatio, 0.0, 1.0);
   config.beta0 = args.number("--beta0", config.beta0, 0.0, 1.0);
   config.betaDecay = args.number("--beta-decay", config.betaDecay, 0.0, 1.0);
@@ -240,6 +241,7 @@ int runTrain(int argc, char** argv) {
     if (!args.has("--teacher")) config.teacher = training.value("teacher", config.teacher);
     if (!args.has("--loss")) config.loss = training.value("loss", config.loss);
     if (!args.has("--relative-floor")) config.relativeFloor = training.value("relative_floor", config.relativeFloor);
+    if (!args.has("--keypoint-noise-px")) config.keypointNoisePx = training.value("keypoint_noise_px", config.keypointNoisePx);
   }
   config.outDir = args.required("--out");
   const ProgressMode mode = parseProgressMode(args.value("--progress", "bar"));

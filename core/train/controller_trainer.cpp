@@ -104,6 +104,7 @@ nlohmann::json configJson(const ControllerTrainConfig& c) {
           {"learning_rate", c.learningRate},
           {"final_learning_rate_ratio", c.finalLearningRateRatio},
           {"collect_tolerance_px", c.collectTolerancePx},
+          {"keypoint_noise_px", c.keypointNoisePx},
           {"loss", c.loss},
           {"relative_floor", c.relativeFloor},
           {"beta0", c.beta0},
@@ -287,19 +288,23 @@ ControllerTrainResult trainController(ControllerTrainConfig config, const EpochC
       auto aggregate = [&](const EpisodeSpec& spec, const EpisodeResult& episode, long limit) {
         const Projection desired = projectPoints(config.camera, spec.oMd, config.object.points());
         labeler->setDesired({desired.pixels, desired.depths, spec.oMd});
-        const Eigen::VectorXf sStar = normalizeKeypoints(config.camera, desired.pixels);
+        // The learner is trained on what it read (noisy with keypointNoisePx), the teacher labels the true state.
+        const bool noisy = config.keypointNoisePx > 0.0;
         long added = 0;
         for (const StepRecord& r : episode.trajectory) {
           if (added >= limit) break;
           if (!r.s.allFinite()) continue;  // a keypoint behind the camera has no pixel
+          if (noisy && !r.hasCommand) continue;  // the last record: nothing was read there
           const Twist label = clipTwist(labeler->velocity({r.s, r.Z, r.oMc}), config.protocol.velocityLimit);
-          dataset.add(sStar, normalizeKeypoints(config.camera, r.s), label);
+          dataset.add(normalizeKeypoints(config.camera, noisy ? r.sStarObserved : desired.pixels),
+                      normalizeKeypoints(config.camera, noisy ? r.sObserved : r.s), label);
           ++added;
         }
         return added;
       };
       EpisodeOptions options;
       options.recordTrajectory = true;
+      options.noisePx = config.keypointNoisePx;
       long collected = 0;
       while (collected < config.stepsPerEpoch) {
         const EpisodeSpec spec = sampler.episode(static_cast<int>(episodeCursor++));
@@ -356,6 +361,7 @@ ControllerTrainResult trainController(ControllerTrainConfig config, const EpochC
       request.trials = config.evalTrials;
       request.seed = config.validationSeed;
       request.heldDesiredPoses = config.heldDesiredPoses;
+      request.noisePx = config.keypointNoisePx;
       const EvalOutcome validation = evaluate(request, [&] { return eigenController(net, config); }, {});
       entry.successRate = validation.summary.successRate;
       entry.tsMean = validation.summary.tsMean;

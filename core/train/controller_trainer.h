@@ -47,6 +47,11 @@ struct ControllerTrainConfig {
   // protocol's δf, so that D_NC holds states close to the goal, where the
   // learner must be most precise.
   double collectTolerancePx = 1.0;
+  // σ (px) of Gaussian noise on every keypoint the learner reads (s each step,
+  // s* once per episode) in collection, failure mining and validation; the
+  // teacher still labels from the true pose. An observer's per-frame jitter is
+  // of this kind, and a controller trained without it wanders on it.
+  double keypointNoisePx = 0.0;
   // Failure mining: each epoch also rolls out the learner alone on up to
   // failureEpisodesMax fresh episodes and keeps only the states of those it
   // fails (by the protocol's rules), until failureStepsPerEpoch are added. A

@@ -7,6 +7,8 @@
 
 #include <gtest/gtest.h>
 
+#include <cmath>
+#include <cstdint>
 #include <filesystem>
 #include <fstream>
 
@@ -143,6 +145,58 @@ TEST(ControllerTrainer, FailureMiningAddsTheFailedEpisodesStates) {
   EXPECT_GT(log[0]["failure_steps"].get<int>(), 0);
   EXPECT_LE(log[0]["failure_steps"].get<int>(), 601);  // steps 0 to the protocol's limit of 600
   EXPECT_EQ(log[0]["dataset_size"], 600 + log[0]["failure_steps"].get<int>());
+}
+
+// D_NC as dataset.bin stores it: s*, s and V of every sample, in that order.
+struct StoredSamples {
+  long count = 0;
+  int inputSize = 0;
+  std::vector<float> sStar, s, v;
+};
+
+StoredSamples readDataset(const std::string& dir) {
+  std::ifstream in(fs::path(dir) / "dataset.bin", std::ios::binary);
+  std::int64_t header[2] = {0, 0};
+  in.read(reinterpret_cast<char*>(header), sizeof header);
+  StoredSamples d;
+  d.inputSize = static_cast<int>(header[0]);
+  d.count = header[1];
+  d.sStar.resize(d.count * d.inputSize);
+  d.s.resize(d.count * d.inputSize);
+  d.v.resize(d.count * 6);
+  for (auto* part : {&d.sStar, &d.s, &d.v}) in.read(reinterpret_cast<char*>(part->data()), part->size() * sizeof(float));
+  return d;
+}
+
+TEST(ControllerTrainer, KeypointNoiseReachesWhatTheLearnerReadsNotTheTeachersLabels) {
+  auto firstEpoch = [](const std::string& name, double noisePx) {
+    ControllerTrainConfig c = tinySchedule(name, Architecture::Hpn);
+    c.epochs = 1;
+    c.batchesPerEpoch = 0;
+    c.keypointNoisePx = noisePx;
+    trainController(c, {}, nullptr);
+    return c.outDir;
+  };
+  const std::string cleanDir = firstEpoch("noise_clean", 0.0), noisyDir = firstEpoch("noise_2px", 2.0);
+  const StoredSamples clean = readDataset(cleanDir), noisy = readDataset(noisyDir);
+  ASSERT_EQ(clean.count, 600);
+  ASSERT_EQ(noisy.count, 600);
+  // The first epoch is the teacher's alone, and its first episode starts at the
+  // same pose in both runs: the same state, the same label, read through noise.
+  const double fx = CameraModel::defaultCamera().fx;
+  for (int i = 0; i < 6; ++i) EXPECT_NEAR(noisy.v[i], clean.v[i], 1e-6) << "label component " << i;
+  double squared = 0.0;
+  for (int i = 0; i < clean.inputSize; ++i) squared += std::pow((noisy.s[i] - clean.s[i]) * fx, 2);
+  const double rmsPx = std::sqrt(squared / clean.inputSize);
+  EXPECT_GT(rmsPx, 0.5);
+  EXPECT_LT(rmsPx, 6.0);
+  bool desiredMoved = false;
+  for (int i = 0; i < clean.inputSize; ++i) desiredMoved |= std::abs(noisy.sStar[i] - clean.sStar[i]) * fx > 0.1;
+  EXPECT_TRUE(desiredMoved) << "s* was read without noise";
+  // The model says how it was trained, and its validation ran under the same noise.
+  const ModelFile best = ModelFile::load((fs::path(noisyDir) / "best.hsm").string());
+  EXPECT_EQ(best.metadata["training"]["keypoint_noise_px"], 2.0);
+  EXPECT_EQ(best.metadata["metrics"]["validation"]["noise_px"], 2.0);
 }
 
 TEST(ControllerTrainer, StoppedRunResumesFromItsCheckpoint) {
