@@ -49,8 +49,8 @@ struct ControllerTrainConfig {
   double collectTolerancePx = 1.0;
   // σ (px) of Gaussian noise on every keypoint the learner reads (s each step,
   // s* once per episode) in collection, failure mining and validation; the
-  // teacher still labels from the true pose. An observer's per-frame jitter is
-  // of this kind, and a controller trained without it wanders on it.
+  // teacher still labels from the true pose: the controller meets an
+  // observer's error and jitter in training, not first in the loop.
   double keypointNoisePx = 0.0;
   // Failure mining: each epoch also rolls out the learner alone on up to
   // failureEpisodesMax fresh episodes and keeps only the states of those it
