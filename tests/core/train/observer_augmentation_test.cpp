@@ -199,10 +199,9 @@ TEST(ObserverAugmentation, PhotographsFromNestedFoldersReplaceHalfTheBackgrounds
   EXPECT_THROW(listImageFilesRecursively((dir / "Red/metadata").string(), "--background-photos"), InputError);
 }
 
-
 TEST(ObserverAugmentation, PrintedBackgroundsAreLinesOfSmallMarksAtAnyTurn) {
   // Printed matter on a table lured the detector's peaks onto its letters; the
-  // print background must look like text: many small marks, none large.
+  // print background must look like text: many small marks, a minority of ink.
   SeededRandom random(21);
   std::set<int> orientations;
   for (int i = 0; i < 12; ++i) {
