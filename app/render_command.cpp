@@ -71,7 +71,7 @@ int runRender(int argc, char** argv) {
   config.outDir = args.required("--out");
   config.restingFaces = parseRestingFaces(args.value("--rest-on", "-z"));
   if (args.has("--view-angles")) config.viewAnglesDeg = parseViewAngles(args.value("--view-angles", ""));
-  if (args.has("--rest-on") && !config.viewAnglesDeg && args.value("--rest-on", "-z") != "-z")
+  if (needsViewAngles(config.restingFaces) && !config.viewAnglesDeg)
     throw InputError("--rest-on " + args.value("--rest-on", "") + " needs --view-angles MIN:MAX: the protocol's poses look down the object's z axis");
   if (args.has("--shard")) config.shard = Shard::parse(args.value("--shard", ""), "--shard");
   const ProgressMode mode = parseProgressMode(args.value("--progress", "bar"));

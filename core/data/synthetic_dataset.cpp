@@ -45,14 +45,17 @@ Pose sampleViewFromAround(SeededRandom& random, const ObjectModel& object, const
 
 }  // namespace
 
+bool needsViewAngles(const std::vector<Eigen::Vector3d>& restingFaces) {
+  return !(restingFaces.size() == 1 && restingFaces[0].normalized().isApprox(-Eigen::Vector3d::UnitZ()));
+}
+
 DatasetSummary renderDataset(const DatasetConfig& config, const std::function<bool(int, int)>& progress) {
   const auto start = std::chrono::steady_clock::now();
   if (config.outDir.empty()) throw InputError("--out: a folder is required");
   if (config.restingFaces.empty()) throw InputError("resting faces: none given");
   for (const Eigen::Vector3d& face : config.restingFaces)
     if (face.norm() < 1e-9) throw InputError("resting faces: the zero vector is no direction");
-  const bool lyingAsModelled = config.restingFaces.size() == 1 && config.restingFaces[0].normalized().isApprox(-Eigen::Vector3d::UnitZ());
-  if (!lyingAsModelled && !config.viewAnglesDeg)
+  if (needsViewAngles(config.restingFaces) && !config.viewAnglesDeg)
     throw InputError("resting faces other than -z need view angles: the protocol's poses look down the object's z axis");
   if (config.viewAnglesDeg) {
     const auto [low, high] = *config.viewAnglesDeg;

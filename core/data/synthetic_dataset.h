@@ -49,6 +49,10 @@ struct DatasetConfig {
   Shard shard;
 };
 
+// The protocol's camera poses look down the object's z axis: only an object
+// lying on its -z face, as modelled, may be drawn without view angles.
+bool needsViewAngles(const std::vector<Eigen::Vector3d>& restingFaces);
+
 struct DatasetSummary {
   int images = 0;
   int keypointsVisible = 0, keypointsOccluded = 0, keypointsOutside = 0;

@@ -288,16 +288,15 @@ ControllerTrainResult trainController(ControllerTrainConfig config, const EpochC
       auto aggregate = [&](const EpisodeSpec& spec, const EpisodeResult& episode, long limit) {
         const Projection desired = projectPoints(config.camera, spec.oMd, config.object.points());
         labeler->setDesired({desired.pixels, desired.depths, spec.oMd});
-        // The learner is trained on what it read (noisy with keypointNoisePx), the teacher labels the true state.
-        const bool noisy = config.keypointNoisePx > 0.0;
+        // The learner is trained on what it read (the true pixels unless keypointNoisePx), the teacher labels the true state.
         long added = 0;
         for (const StepRecord& r : episode.trajectory) {
           if (added >= limit) break;
           if (!r.s.allFinite()) continue;  // a keypoint behind the camera has no pixel
-          if (noisy && !r.hasCommand) continue;  // the last record: nothing was read there
+          // The last record read nothing (its s is the true one): with noise, it is not what the learner sees.
+          if (config.keypointNoisePx > 0.0 && !r.hasCommand) continue;
           const Twist label = clipTwist(labeler->velocity({r.s, r.Z, r.oMc}), config.protocol.velocityLimit);
-          dataset.add(normalizeKeypoints(config.camera, noisy ? r.sStarObserved : desired.pixels),
-                      normalizeKeypoints(config.camera, noisy ? r.sObserved : r.s), label);
+          dataset.add(normalizeKeypoints(config.camera, r.sStarObserved), normalizeKeypoints(config.camera, r.sObserved), label);
           ++added;
         }
         return added;
