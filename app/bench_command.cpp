@@ -1,4 +1,3 @@
-#include "cli_args.h"
 #include "commands.h"
 #include "progress.h"
 
@@ -95,14 +94,22 @@ const char* const kBenchTableFooter =
     "\nTS, RE and TE: mean ± std over successful episodes. #Parameters: in the servo loop "
     "(trainable in brackets). Inference: mean time of one controller call.\n";
 
-int runBench(int argc, char** argv) {
-  CliArgs args(argc, argv);
-  const EvalRequest base = readEpisodeFlags(args);
-  const double lambda = args.number("--lambda", 0.4, 1e-6, 100.0);
-  const std::string modelsDir = args.value("--models", "");
-  const std::string out = args.required("--out");
-  const ProgressMode mode = parseProgressMode(args.value("--progress", "bar"));
-  args.finish();
+namespace {
+
+struct BenchOptions {
+  EpisodeFlags episodes;
+  double lambda = 0.4;
+  std::string models;
+  std::string out;
+  std::string progress = "bar";
+};
+
+int runBench(const BenchOptions& o, const CLI::App& command) {
+  const EvalRequest base = toEvalRequest(o.episodes, command);
+  const double lambda = o.lambda;
+  const std::string& modelsDir = o.models;
+  const std::string& out = o.out;
+  const ProgressMode mode = parseProgressMode(o.progress);
   drawOnEachJobsThread(base);
 
   std::vector<BenchEntry> entries;
@@ -150,6 +157,20 @@ int runBench(int argc, char** argv) {
   writeFileAtomically((fs::path(out) / "table.md").string(), table.str());
   std::cout << table.str();
   return 0;
+}
+
+}  // namespace
+
+void declareBench(CommandLine& cli) {
+  auto o = std::make_shared<BenchOptions>();
+  CLI::App* command = cli.root().add_subcommand(
+      "bench", "every controller on the same episodes, as the paper's Table II: OUT/table.md and table.json");
+  declareEpisodeFlags(command, o->episodes);
+  command->add_option("--models", o->models, "a folder of neural controller models (.hsm) of this object to add as rows");
+  command->add_option("--lambda", o->lambda, "the classical controllers' gain")->check(CLI::Range(1e-6, 100.0));
+  command->add_option("--out", o->out, "the bench folder: table.md, table.json, runs/CONTROLLER/")->required();
+  addProgressOption(command, o->progress);
+  cli.onRun(command, [o, command] { return runBench(*o, *command); });
 }
 
 }  // namespace hyperservo::cli

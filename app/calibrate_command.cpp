@@ -1,7 +1,6 @@
 // `hyperservo calibrate camera|hand-eye`: intrinsics from chessboard images,
 // and the camera's pose on the flange from robot poses and target views.
 
-#include "cli_args.h"
 #include "commands.h"
 
 #include "render/image.h"
@@ -71,49 +70,89 @@ void loadPoses(const std::string& file, const std::string& imagesDir, std::vecto
   if (poses.empty()) throw InputError(file + ": no poses");
 }
 
+struct BoardOptions {
+  std::string images;
+  double square = 0.025;
+  std::string board = "9x6";
+  std::string out;
+};
+
+void declareBoardOptions(CLI::App* command, BoardOptions& o, const std::string& outHelp) {
+  command->add_option("--images", o.images, "the folder of chessboard images")->required();
+  command->add_option("--board", o.board, "the chessboard's inner corners, COLUMNSxROWS");
+  command->add_option("--square", o.square, "the side of one square, in metres")->check(CLI::Range(1e-6, 10.0));
+  command->add_option("--out", o.out, outHelp)->required();
+}
+
+int runCalibrateCamera(const BoardOptions& o) {
+  const ChessboardSpec board = ChessboardSpec::parse(o.board, o.square, "--board");
+  const std::string& out = o.out;
+  const double square = o.square;
+  const IntrinsicsResult r = calibrateIntrinsics(listImageFiles(o.images, "--images " + o.images), board);
+  nlohmann::json camera = r.camera.toJsonObject();
+  camera["calibration"] = {{"rms_px", r.rmsPx}, {"images_used", r.imagesUsed}, {"rejected", r.rejected},
+                           {"board", std::to_string(board.columns) + "x" + std::to_string(board.rows)}, {"square_m", square}};
+  writeFileAtomically(out, camera.dump(2) + "\n");
+  std::cout << nlohmann::json{{"out", out}, {"rms_px", r.rmsPx}, {"images_used", r.imagesUsed},
+                              {"rejected", r.rejected.size()}, {"fx", r.camera.fx}, {"fy", r.camera.fy},
+                              {"cx", r.camera.cx}, {"cy", r.camera.cy}}.dump()
+            << std::endl;
+  return 0;
+}
+
+struct HandEyeOptions {
+  HandEyeOptions() : intrinsics(resourcePath("cameras/default.json")) {}
+  BoardOptions board;
+  std::string poses;
+  std::string intrinsics;
+  std::string method = "park";
+};
+
+int runCalibrateHandEye(const HandEyeOptions& o) {
+  const ChessboardSpec board = ChessboardSpec::parse(o.board.board, o.board.square, "--board");
+  const std::string& out = o.board.out;
+  const CameraModel camera = CameraModel::load(o.intrinsics);
+  std::vector<Pose> poses;
+  std::vector<std::string> images;
+  loadPoses(o.poses, o.board.images, poses, images);
+  const HandEyeResult r = calibrateHandEyeFromImages(poses, images, camera, board, o.method);
+  const nlohmann::json result = {{"eMc", poseToRowMajor(r.eMc)}, {"method", r.method}, {"views", r.views},
+                                 {"target_spread_mm", r.translationSpreadMm}, {"target_spread_deg", r.rotationSpreadDeg}};
+  writeFileAtomically(out, result.dump(2) + "\n");
+  std::cout << result.dump() << std::endl;
+  if (r.translationSpreadMm > 5.0) {
+    std::cerr << "hyperservo calibrate hand-eye: warning: the target moves by " << r.translationSpreadMm
+              << " mm between views under this eMc; check the poses' order or try another --method\n";
+  }
+  return 0;
+}
+
 }  // namespace
 
-int runCalibrate(int argc, char** argv) {
-  if (argc < 1) throw InputError("calibrate: expected camera or hand-eye");
-  const std::string what = argv[0];
-  CliArgs args(argc - 1, argv + 1);
-  const std::string imagesDir = args.required("--images");
-  const double square = args.number("--square", 0.025, 1e-6, 10.0);
-  const ChessboardSpec board = ChessboardSpec::parse(args.value("--board", "9x6"), square, "--board");
-  const std::string out = args.required("--out");
-  if (what == "camera") {
-    args.finish();
-    const IntrinsicsResult r = calibrateIntrinsics(listImageFiles(imagesDir, "--images " + imagesDir), board);
-    nlohmann::json camera = r.camera.toJsonObject();
-    camera["calibration"] = {{"rms_px", r.rmsPx}, {"images_used", r.imagesUsed}, {"rejected", r.rejected},
-                             {"board", std::to_string(board.columns) + "x" + std::to_string(board.rows)}, {"square_m", square}};
-    writeFileAtomically(out, camera.dump(2) + "\n");
-    std::cout << nlohmann::json{{"out", out}, {"rms_px", r.rmsPx}, {"images_used", r.imagesUsed},
-                                {"rejected", r.rejected.size()}, {"fx", r.camera.fx}, {"fy", r.camera.fy},
-                                {"cx", r.camera.cx}, {"cy", r.camera.cy}}.dump()
-              << std::endl;
-    return 0;
-  }
-  if (what == "hand-eye") {
-    const std::string posesFile = args.required("--poses");
-    const CameraModel camera = CameraModel::load(args.value("--intrinsics", resourcePath("cameras/default.json")));
-    const std::string method = args.value("--method", "park");
-    args.finish();
-    std::vector<Pose> poses;
-    std::vector<std::string> images;
-    loadPoses(posesFile, imagesDir, poses, images);
-    const HandEyeResult r = calibrateHandEyeFromImages(poses, images, camera, board, method);
-    const nlohmann::json result = {{"eMc", poseToRowMajor(r.eMc)}, {"method", r.method}, {"views", r.views},
-                                   {"target_spread_mm", r.translationSpreadMm}, {"target_spread_deg", r.rotationSpreadDeg}};
-    writeFileAtomically(out, result.dump(2) + "\n");
-    std::cout << result.dump() << std::endl;
-    if (r.translationSpreadMm > 5.0) {
-      std::cerr << "hyperservo calibrate hand-eye: warning: the target moves by " << r.translationSpreadMm
-                << " mm between views under this eMc; check the poses' order or try another --method\n";
-    }
-    return 0;
-  }
-  throw InputError("calibrate: expected camera or hand-eye, got \"" + what + "\"");
+void declareCalibrate(CommandLine& cli) {
+  CLI::App* calibrate = cli.root().add_subcommand("calibrate", "camera intrinsics, or the hand-eye transform eMc, from chessboard images");
+  calibrate->allow_extras();
+  cli.onRun(calibrate, [calibrate] {
+    const std::vector<std::string> rest = calibrate->remaining();
+    throw InputError("expected camera or hand-eye" + (rest.empty() ? std::string() : ", got \"" + rest.front() + "\""));
+    return 2;
+  });
+
+  auto camera = std::make_shared<BoardOptions>();
+  CLI::App* cameraCommand = calibrate->add_subcommand("camera", "intrinsics from chessboard images -> a camera JSON");
+  declareBoardOptions(cameraCommand, *camera, "the camera JSON to write");
+  cli.onRun(cameraCommand, [camera] { return runCalibrateCamera(*camera); });
+
+  auto handEye = std::make_shared<HandEyeOptions>();
+  CLI::App* handEyeCommand = calibrate->add_subcommand(
+      "hand-eye", "eMc from flange poses and views of a fixed chessboard -> a JSON for servo --hand-eye");
+  declareBoardOptions(handEyeCommand, handEye->board, "the hand-eye JSON to write");
+  handEyeCommand->add_option("--poses", handEye->poses, "JSON lines: {\"image\", \"bMe\" (16 numbers) | \"tcp_pose\" (x, y, z, rx, ry, rz)}")
+      ->required();
+  handEyeCommand->add_option("--intrinsics", handEye->intrinsics, "the camera JSON");
+  handEyeCommand->add_option("--method", handEye->method, "OpenCV's hand-eye method")
+      ->check(CLI::IsMember({"tsai", "park", "horaud", "andreff", "daniilidis"}));
+  cli.onRun(handEyeCommand, [handEye] { return runCalibrateHandEye(*handEye); });
 }
 
 }  // namespace hyperservo::cli

@@ -1,6 +1,9 @@
 #pragma once
-// The headless subcommands of `hyperservo`. Each returns the process exit
-// code: 0 done, 1 runtime failure, 2 bad input, 130 stopped by Ctrl-C.
+// What the headless commands of `hyperservo` share: the episode flags of eval
+// and bench, Ctrl-C handling, bench's table. Each command declares itself in
+// command_line.h.
+
+#include "command_line.h"
 
 #include "eval/evaluation.h"
 
@@ -10,11 +13,29 @@
 
 namespace hyperservo::cli {
 
-class CliArgs;
-
-// The flags that pick the episodes, shared by eval and bench: --object,
-// --camera, --protocol, --trials, --seed, --noise-px, --desired-poses.
-EvalRequest readEpisodeFlags(CliArgs& args);
+// The flags that pick the episodes and how they are seen, shared by eval and bench.
+struct EpisodeFlags {
+  EpisodeFlags();
+  std::string object = "apriltag";
+  std::string camera;  // the default camera file
+  std::string protocol = "sim";
+  int trials = 500;
+  std::uint64_t seed = 1;
+  std::string episodes;
+  double noisePx = 0.0;
+  std::string desiredPoses;
+  std::string observer = "gt";
+  std::string observerModel;
+  std::string observerRules;
+  std::string scene = "lab";
+  std::string backgrounds;
+  int jobs = 1;
+  std::string shard;
+  bool registerDesired = false;
+};
+void declareEpisodeFlags(CLI::App* command, EpisodeFlags& flags);
+// Loads and checks what the flags name; throws InputError naming the flag.
+EvalRequest toEvalRequest(const EpisodeFlags& flags, const CLI::App& command);
 // With --jobs N > 1, before any renderer exists: each job's renderer draws on
 // its own thread (LP_NUM_THREADS=0 unless set), since llvmpipe's rasterizer
 // team per renderer (a thread per core each) would only fight the other jobs.
@@ -32,23 +53,10 @@ class InterruptGuard {
   static bool requested() { return flag().load(); }
 };
 
-int runEval(int argc, char** argv);
-int runTrain(int argc, char** argv);
-int runInfo(int argc, char** argv);
-int runBench(int argc, char** argv);
-int runGui(int argc, char** argv);
-int runRender(int argc, char** argv);
-int runDetect(int argc, char** argv);
-int runEmulateUr(int argc, char** argv);
-int runServo(int argc, char** argv);
-int runCalibrate(int argc, char** argv);
-int runMerge(int argc, char** argv);
-
 // bench's table.md, written by bench and again by merge from merged shards.
 std::string benchTableHeader(const std::string& object, int episodes, std::uint64_t seed, double noisePx,
                              const std::string& observer, const std::string& scene, const Shard& shard);
 std::string benchTableLine(const EvalSummary& summary, const std::string& label, const std::string& parameters);
 extern const char* const kBenchTableFooter;
-void printUsage();
 
 }  // namespace hyperservo::cli

@@ -1,6 +1,5 @@
 // `hyperservo detect`: keypoints and the PnP pose of the object in one image.
 
-#include "cli_args.h"
 #include "commands.h"
 
 #include "control/pbvs_pnp.h"
@@ -18,28 +17,42 @@
 
 namespace hyperservo::cli {
 
-int runDetect(int argc, char** argv) {
-  CliArgs args(argc, argv);
-  const std::string observerName = args.value("--observer", "apriltag");
-  const ObjectModel object = ObjectModel::loadByNameOrPath(args.value("--object", "apriltag"));
-  const CameraModel camera = CameraModel::load(args.value("--camera", resourcePath("cameras/default.json")));
-  const std::string datasetFile = args.value("--dataset", "");
-  const std::string imageFile = datasetFile.empty() ? args.required("--image") : args.value("--image", "");
-  const std::string poseFile = args.value("--camera-pose", "");
-  const std::string modelFile = args.value("--model", "");
-  const bool json = args.flag("--json");
+namespace {
+
+struct DetectOptions {
+  DetectOptions() : camera(resourcePath("cameras/default.json")) {}
+  std::string observer = "apriltag";
+  std::string object = "apriltag";
+  std::string camera;
+  std::string dataset;
+  std::string image;
+  std::string images;
+  std::string cameraPose;
+  std::string model;
+  std::string rules;
+  long long views = static_cast<long long>(NeuralObserver::defaultViewsWithoutPrior().size());
+  bool json = false;
+};
+
+int runDetect(const DetectOptions& o, const CLI::App& command) {
+  const std::string& observerName = o.observer;
+  const ObjectModel object = ObjectModel::loadByNameOrPath(o.object);
+  const CameraModel camera = CameraModel::load(o.camera);
+  const std::string& datasetFile = o.dataset;
+  if (datasetFile.empty() && o.image.empty()) throw InputError("--image: required (or --dataset)");
+  const std::string& imageFile = o.image;
+  const std::string& poseFile = o.cameraPose;
+  const std::string& modelFile = o.model;
+  const bool json = o.json;
   ObserverRules rules;
-  if (args.has("--observer-rules")) {
+  if (given(command, "--observer-rules")) {
     if (observerName != "neural") throw InputError("--observer-rules: only the neural observer has rules (--observer neural)");
-    rules = ObserverRules::load(args.value("--observer-rules", ""));
+    rules = ObserverRules::load(o.rules);
   }
-  const std::size_t viewCount = NeuralObserver::defaultViewsWithoutPrior().size();
-  const bool viewsGiven = args.has("--views");
-  const long long views = args.integer("--views", static_cast<long long>(viewCount), 1, static_cast<long long>(viewCount));
-  if (viewsGiven && observerName != "neural") throw InputError("--views: only the neural observer looks through views");
+  const long long views = o.views;
+  if (given(command, "--views") && observerName != "neural") throw InputError("--views: only the neural observer looks through views");
   const std::string imagesDir =
-      args.value("--images", (std::filesystem::path(datasetFile).parent_path() / "images").string());
-  args.finish();
+      given(command, "--images") ? o.images : (std::filesystem::path(datasetFile).parent_path() / "images").string();
   // The observer, looking at an image without a prior through its first `views` views.
   auto makeDetector = [&] {
     std::unique_ptr<Observer> observer = makeObserver(observerName, object, camera, modelFile, rules);
@@ -129,6 +142,28 @@ int runDetect(int argc, char** argv) {
     return 1;
   }
   return 0;
+}
+
+}  // namespace
+
+void declareDetect(CommandLine& cli) {
+  auto o = std::make_shared<DetectOptions>();
+  CLI::App* command = cli.root().add_subcommand(
+      "detect", "the object's keypoints and PnP pose cMo in one image (exit 1 when it is not found), "
+                "or the observer's per-keypoint error on a labelled set");
+  command->add_option("--observer", o->observer, "gt, apriltag or neural");
+  command->add_option("--model", o->model, "the neural observer's model file");
+  command->add_option("--observer-rules", o->rules, "the neural observer's acceptance rules, JSON");
+  command->add_option("--object", o->object, "apriltag, charging_port, toy_horse, or an object JSON file");
+  command->add_option("--camera", o->camera, "camera intrinsics JSON");
+  command->add_option("--image", o->image, "the image to look at");
+  command->add_option("--camera-pose", o->cameraPose, "for --observer gt: {\"oMc\": [16 numbers]}");
+  command->add_option("--views", o->views, "the neural observer's views of an image without a prior (fewer: faster)")
+      ->check(CLI::Range(1LL, o->views));
+  command->add_option("--dataset", o->dataset, "a labelled set (COCO annotations.json) to score the observer on, instead of --image");
+  command->add_option("--images", o->images, "the labelled set's images (default: the folder images/ beside --dataset)");
+  command->add_flag("--json", o->json, "print JSON instead of a table");
+  cli.onRun(command, [o, command] { return runDetect(*o, *command); });
 }
 
 }  // namespace hyperservo::cli

@@ -1,4 +1,3 @@
-#include "cli_args.h"
 #include "commands.h"
 #include "progress.h"
 
@@ -17,23 +16,35 @@
 namespace hyperservo::cli {
 
 
-int runEval(int argc, char** argv) {
-  CliArgs args(argc, argv);
-  EvalRequest request = readEpisodeFlags(args);
-  request.controllerName = args.value("--controller", "pbvs");
-  request.recordTrajectories = args.flag("--trajectories");
-  const double lambda = args.number("--lambda", 0.4, 1e-6, 100.0);
-  const std::string modelPath = args.value("--model", "");
-  const std::string out = args.required("--out");
-  if (args.has("--failure-frames")) {
-    request.failureFramesDir = args.value("--failure-frames", "");
+namespace {
+
+struct EvalOptions {
+  EpisodeFlags episodes;
+  std::string controller = "pbvs";
+  bool trajectories = false;
+  double lambda = 0.4;
+  std::string model;
+  std::string out;
+  std::string failureFrames;
+  std::string progress = "bar";
+  bool profile = false;
+};
+
+int runEval(const EvalOptions& o, const CLI::App& command) {
+  EvalRequest request = toEvalRequest(o.episodes, command);
+  request.controllerName = o.controller;
+  request.recordTrajectories = o.trajectories;
+  const double lambda = o.lambda;
+  const std::string& modelPath = o.model;
+  const std::string& out = o.out;
+  if (given(command, "--failure-frames")) {
+    request.failureFramesDir = o.failureFrames;
     if (request.observer == "gt") {
       throw InputError("--failure-frames: the frames come from images in the loop; give --observer apriltag|neural");
     }
   }
-  const ProgressMode mode = parseProgressMode(args.value("--progress", "bar"));
-  const bool profile = args.flag("--profile");
-  args.finish();
+  const ProgressMode mode = parseProgressMode(o.progress);
+  const bool profile = o.profile;
   StageClock::enable(profile);
   drawOnEachJobsThread(request);
 
@@ -73,6 +84,27 @@ int runEval(int argc, char** argv) {
     return 130;
   }
   return 0;
+}
+
+}  // namespace
+
+void declareEval(CommandLine& cli) {
+  auto o = std::make_shared<EvalOptions>();
+  CLI::App* command = cli.root().add_subcommand(
+      "eval", "servo a simulated camera on seeded episodes and report SR, TS, RE and TE");
+  declareEpisodeFlags(command, o->episodes);
+  command->add_option("--controller", o->controller,
+                      "pbvs, pbvs-centroid, ibvs-current, ibvs-desired, ibvs-mean, pbvs-pnp, "
+                      "or a neural controller (hpn, fcn, densenet, ae) with --model");
+  command->add_option("--model", o->model, "the neural controller's model file");
+  command->add_option("--lambda", o->lambda, "the classical controllers' gain")->check(CLI::Range(1e-6, 100.0));
+  command->add_option("--out", o->out, "the run folder: summary.json, episodes.jsonl, table.md")->required();
+  command->add_flag("--trajectories", o->trajectories, "also write OUT/trajectories/NNNN.jsonl, one line per step");
+  command->add_option("--failure-frames", o->failureFrames,
+                      "a folder for each failed episode's desired, first and last frames (image observers)");
+  addProgressOption(command, o->progress);
+  command->add_flag("--profile", o->profile, "where the time went, per stage, to stderr and OUT/profile.json");
+  cli.onRun(command, [o, command] { return runEval(*o, *command); });
 }
 
 }  // namespace hyperservo::cli

@@ -4,7 +4,6 @@
 
 #include "commands.h"
 
-#include "cli_args.h"
 #include "main_window.h"
 #include "sample_project.h"
 #include "servo_page.h"
@@ -25,14 +24,21 @@
 
 namespace hyperservo::cli {
 
-int runGui(int argc, char** argv) {
+namespace {
+
+struct GuiOptions {
+  std::string project;
+  bool headless = false;
+  bool sample = false;
+  std::string screenshots;
+};
+
+int runGui(const GuiOptions& o) {
   const auto launched = std::chrono::steady_clock::now();
-  CliArgs args(argc, argv);
-  const std::string projectDir = args.value("--project", "");
-  const bool headless = args.flag("--headless");
-  const bool sample = args.flag("--sample");
-  const std::string screenshots = args.value("--screenshot", "");
-  args.finish();
+  const std::string& projectDir = o.project;
+  const bool headless = o.headless;
+  const bool sample = o.sample;
+  const std::string& screenshots = o.screenshots;
   if (!screenshots.empty() && !headless) throw InputError("--screenshot: needs --headless");
   if (headless && screenshots.empty()) throw InputError("--headless: needs --screenshot DIR");
   if (sample && !projectDir.empty()) throw InputError("--sample: give either --sample or --project");
@@ -89,6 +95,20 @@ int runGui(int argc, char** argv) {
   if (const QString map = qEnvironmentVariable("HYPERSERVO_UI_MAP"); !map.isEmpty()) new UiProbe(window, map, launched);
   window.show();
   return app.exec();
+}
+
+}  // namespace
+
+void declareGui(CommandLine& cli) {
+  auto o = std::make_shared<GuiOptions>();
+  CLI::App* command = cli.root().add_subcommand("gui", "the workbench (also: hyperservo with no command)");
+  command->add_option("--project", o->project, "a project folder to open");
+  command->add_flag("--sample", o->sample, "open the sample project in ~/HyperServo (made on first use)");
+  command->add_flag("--headless", o->headless, "no window: with --screenshot, one PNG per page; no display needed");
+  command->add_option("--screenshot", o->screenshots, "the folder for --headless's screenshots");
+  cli.onRun(command, [o] { return runGui(*o); });
+  // No command at all: the workbench with nothing preselected.
+  cli.onRun(&cli.root(), [] { return runGui(GuiOptions{}); });
 }
 
 }  // namespace hyperservo::cli

@@ -1,4 +1,3 @@
-#include "cli_args.h"
 #include "commands.h"
 
 #include "nn/neural_controller.h"
@@ -36,14 +35,20 @@ bool printStageThreeMetrics(const nlohmann::json& m) {
   return true;
 }
 
-}  // namespace
+// Which build of hyperservo trained the file, by stage.
+void printBuiltBy(const nlohmann::json& m) {
+  std::string line;
+  for (const char* stage : {"training", "e2e_training"}) {
+    if (!m.contains(stage) || !m[stage].is_object() || !m[stage].contains("hyperservo")) continue;
+    const nlohmann::json& b = m[stage]["hyperservo"];
+    if (!line.empty()) line += "; ";
+    line += std::string(stage) == "training" ? "trained by " : "fine-tuned end to end by ";
+    line += "hyperservo " + b.value("version", "?") + " (commit " + b.value("commit", "?") + ")";
+  }
+  std::cout << "built by       " << (line.empty() ? "not recorded (written before models recorded it)" : line) << "\n";
+}
 
-int runInfo(int argc, char** argv) {
-  if (argc < 1) throw InputError("info: expected a model file");
-  const std::string path = argv[0];
-  CliArgs args(argc - 1, argv + 1);
-  const bool json = args.flag("--json");
-  args.finish();
+int runInfo(const std::string& path, bool json) {
   const ModelFile file = ModelFile::load(path);
   if (file.metadata.value("format", "") == "hyperservo-observer") {
     // A stage-2 observer: its backbone, input, keypoints, training and metrics.
@@ -68,6 +73,7 @@ int runInfo(int argc, char** argv) {
     } else {
       std::cout << "visibility     not learnt: every keypoint found is reported visible\n";
     }
+    printBuiltBy(m);
     if (!printStageThreeMetrics(m) && m.contains("metrics")) std::cout << "metrics        " << m["metrics"].dump() << "\n";
     return 0;
   }
@@ -98,6 +104,7 @@ int runInfo(int argc, char** argv) {
               << "teacher        " << m["training"].value("teacher", "") << "\n";
   }
   if (m.contains("e2e_training")) std::cout << "end to end     " << m["e2e_training"].dump() << "\n";
+  printBuiltBy(m);
   printStageThreeMetrics(m);
   if (m.contains("metrics") && m["metrics"].contains("validation")) {
     const auto& v = m["metrics"]["validation"];
@@ -108,6 +115,18 @@ int runInfo(int argc, char** argv) {
               << m["metrics"].value("epoch", 0) << ", " << m["metrics"].value("wall_seconds", 0.0) << " s\n";
   }
   return 0;
+}
+
+}  // namespace
+
+void declareInfo(CommandLine& cli) {
+  auto path = std::make_shared<std::string>();
+  auto json = std::make_shared<bool>(false);
+  CLI::App* command = cli.root().add_subcommand(
+      "info", "what a model file holds: architecture, parameters, object, camera, training command, metrics");
+  command->add_option("model", *path, "the model file (.hsm)")->required();
+  command->add_flag("--json", *json, "print the whole metadata as JSON");
+  cli.onRun(command, [path, json] { return runInfo(*path, *json); });
 }
 
 }  // namespace hyperservo::cli

@@ -1,7 +1,6 @@
 // `hyperservo merge DIR... --out DIR`: the shards of one eval, bench or
 // render run (`--shard I/N`) joined into the files the unsharded run writes.
 
-#include "cli_args.h"
 #include "commands.h"
 
 #include "data/synthetic_dataset.h"
@@ -48,15 +47,7 @@ void mergeBenchShards(const std::vector<std::string>& dirs, const std::string& o
   std::cout << table;
 }
 
-}  // namespace
-
-int runMerge(int argc, char** argv) {
-  std::vector<std::string> dirs;
-  int i = 0;
-  for (; i < argc && std::string(argv[i]).rfind("--", 0) != 0; ++i) dirs.push_back(argv[i]);
-  CliArgs args(argc - i, argv + i);
-  const std::string out = args.required("--out");
-  args.finish();
+int runMerge(const std::vector<std::string>& dirs, const std::string& out) {
   if (dirs.empty()) throw InputError("merge: give the shards' folders, then --out DIR");
   for (const std::string& dir : dirs) {
     if (!fs::is_directory(dir)) throw InputError(dir + ": not a folder");
@@ -76,6 +67,18 @@ int runMerge(int argc, char** argv) {
     throw InputError(dirs.front() + ": neither an eval or bench run (summary.json, table.json) nor a render shard (shard.json)");
   }
   return 0;
+}
+
+}  // namespace
+
+void declareMerge(CommandLine& cli) {
+  auto dirs = std::make_shared<std::vector<std::string>>();
+  auto out = std::make_shared<std::string>();
+  CLI::App* command = cli.root().add_subcommand(
+      "merge", "the shards of one eval, bench or render run (--shard I/N) into the files one run writes");
+  command->add_option("shards", *dirs, "the shards' folders")->required();
+  command->add_option("--out", *out, "the merged run's folder")->required();
+  cli.onRun(command, [dirs, out] { return runMerge(*dirs, *out); });
 }
 
 }  // namespace hyperservo::cli

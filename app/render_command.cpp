@@ -1,6 +1,5 @@
 // `hyperservo render`: a synthetic labelled data set (images, COCO keypoints, poses).
 
-#include "cli_args.h"
 #include "commands.h"
 #include "progress.h"
 
@@ -56,29 +55,29 @@ std::pair<double, double> parseViewAngles(const std::string& text) {
   return {low, high};
 }
 
-}  // namespace
-
-int runRender(int argc, char** argv) {
-  CliArgs args(argc, argv);
+struct RenderOptions {
+  RenderOptions() : camera(resourcePath("cameras/default.json")) {}
   DatasetConfig config;
-  config.object = ObjectModel::loadByNameOrPath(args.value("--object", "apriltag"));
-  config.camera = CameraModel::load(args.value("--camera", resourcePath("cameras/default.json")));
-  config.count = static_cast<int>(args.integer("--count", 100, 1, 10000000));
-  config.scene = args.value("--scene", "lab");
-  config.seed = static_cast<std::uint64_t>(args.integer("--seed", 0, 0, 1LL << 62));
-  config.supersampling = static_cast<int>(args.integer("--supersampling", 1, 1, 4));
-  if (args.has("--backgrounds")) config.backgroundImages = listBackgroundImages(args.value("--backgrounds", ""));
-  config.outDir = args.required("--out");
-  config.restingFaces = parseRestingFaces(args.value("--rest-on", "-z"));
-  if (args.has("--view-angles")) config.viewAnglesDeg = parseViewAngles(args.value("--view-angles", ""));
+  std::string object = "apriltag";
+  std::string camera;
+  std::string backgrounds;
+  std::string restOn = "-z";
+  std::string viewAngles;
+  std::string shard;
+  std::string progress = "bar";
+};
+
+int runRender(RenderOptions& o, const CLI::App& command) {
+  DatasetConfig& config = o.config;
+  config.object = ObjectModel::loadByNameOrPath(o.object);
+  config.camera = CameraModel::load(o.camera);
+  if (given(command, "--backgrounds")) config.backgroundImages = listBackgroundImages(o.backgrounds);
+  config.restingFaces = parseRestingFaces(o.restOn);
+  if (given(command, "--view-angles")) config.viewAnglesDeg = parseViewAngles(o.viewAngles);
   if (needsViewAngles(config.restingFaces) && !config.viewAnglesDeg)
-    throw InputError("--rest-on " + args.value("--rest-on", "") + " needs --view-angles MIN:MAX: the protocol's poses look down the object's z axis");
-  if (args.has("--shard")) config.shard = Shard::parse(args.value("--shard", ""), "--shard");
-  const ProgressMode mode = parseProgressMode(args.value("--progress", "bar"));
-  args.finish();
-  if (config.scene != "lab" && config.scene != "unseen" && config.scene != "plain") {
-    throw InputError("--scene: expected lab, unseen or plain, got \"" + config.scene + "\"");
-  }
+    throw InputError("--rest-on " + o.restOn + " needs --view-angles MIN:MAX: the protocol's poses look down the object's z axis");
+  if (given(command, "--shard")) config.shard = Shard::parse(o.shard, "--shard");
+  const ProgressMode mode = parseProgressMode(o.progress);
 
   ProgressReporter reporter(mode, "render");
   InterruptGuard interrupts;
@@ -95,6 +94,29 @@ int runRender(int argc, char** argv) {
                                {"wall_seconds", s.wallSeconds},
                            {"out", config.outDir}},
                           s.cancelled);
+}
+
+}  // namespace
+
+void declareRender(CommandLine& cli) {
+  auto o = std::make_shared<RenderOptions>();
+  CLI::App* command = cli.root().add_subcommand(
+      "render", "a synthetic labelled data set: OUT/images/, annotations.json (COCO keypoints), poses.jsonl");
+  command->add_option("--object", o->object, "apriltag, charging_port, toy_horse, or an object JSON file");
+  command->add_option("--camera", o->camera, "camera intrinsics JSON");
+  command->add_option("--count", o->config.count, "images to render")->check(CLI::Range(1, 10000000));
+  command->add_option("--scene", o->config.scene, "lab (our table), unseen (other tables and lights), plain")
+      ->check(CLI::IsMember({"lab", "unseen", "plain"}));
+  addSeedOption(command, o->config.seed, "the seed that draws the poses, scenes and lights");
+  command->add_option("--supersampling", o->config.supersampling, "render at N times the size, then shrink (anti-aliasing)")
+      ->check(CLI::Range(1, 4));
+  command->add_option("--backgrounds", o->backgrounds, "a folder of your own table images for unseen scenes");
+  command->add_option("--view-angles", o->viewAngles, "MIN:MAX: cameras from all round, MIN to MAX degrees off the table's normal");
+  command->add_option("--rest-on", o->restOn, "the object's faces on the table, one of the list per image: -z,+z,-y,+y,-x,+x");
+  command->add_option("--shard", o->shard, "only the I-th of N blocks of the images, I/N; `merge` joins them");
+  command->add_option("--out", o->config.outDir, "the data set's folder")->required();
+  addProgressOption(command, o->progress);
+  cli.onRun(command, [o, command] { return runRender(*o, *command); });
 }
 
 }  // namespace hyperservo::cli

@@ -1,6 +1,5 @@
 // `hyperservo emulate-ur` and `hyperservo servo`: the robot side.
 
-#include "cli_args.h"
 #include "commands.h"
 
 #include "eval/episode_sampler.h"
@@ -41,33 +40,42 @@ Pose loadHandEye(const std::string& file) {
   }
 }
 
-// The initial camera pose of a seeded episode, for the simulated arms.
-EpisodeSpec episodeFlags(CliArgs& args, const ObjectModel& object, const CameraModel& camera) {
-  const auto seed = static_cast<std::uint64_t>(args.integer("--seed", 1, 0, 1LL << 62));
-  const int index = static_cast<int>(args.integer("--episode", 0, 0, 100000000));
-  return EpisodeSampler(object, camera, ProtocolConfig::simulation(), seed).episode(index);
+// Where the simulated arms start: the initial camera pose of a seeded episode.
+struct StartFlags {
+  std::uint64_t seed = 1;
+  int episode = 0;
+};
+
+void declareStartFlags(CLI::App* command, StartFlags& f) {
+  addSeedOption(command, f.seed, "with --episode: the simulated arm starts at this episode's initial camera pose");
+  command->add_option("--episode", f.episode, "the episode of --seed")->check(CLI::Range(0, 100000000));
 }
 
-}  // namespace
+EpisodeSpec startEpisode(const StartFlags& f, const ObjectModel& object, const CameraModel& camera) {
+  return EpisodeSampler(object, camera, ProtocolConfig::simulation(), f.seed).episode(f.episode);
+}
 
-int runEmulateUr(int argc, char** argv) {
-  CliArgs args(argc, argv);
+struct EmulatorFlags {
+  EmulatorFlags() : intrinsics(resourcePath("cameras/default.json")) {}
   UrEmulatorOptions options;
-  options.host = args.value("--host", "127.0.0.1");
-  options.rtdePort = static_cast<int>(args.integer("--rtde-port", 30004, 0, 65535));
-  options.scriptPort = static_cast<int>(args.integer("--script-port", 30002, 0, 65535));
-  options.dashboardPort = static_cast<int>(args.integer("--dashboard-port", 29999, 0, 65535));
-  const ObjectModel object = ObjectModel::loadByNameOrPath(args.value("--object", "apriltag"));
-  const CameraModel camera = CameraModel::load(args.value("--intrinsics", resourcePath("cameras/default.json")));
-  const EpisodeSpec episode = episodeFlags(args, object, camera);
-  options.dropAfterSeconds = args.number("--drop-after", -1, -1, 1e9);
-  options.protectiveStopAfterSeconds = args.number("--protective-stop-after", -1, -1, 1e9);
-  options.replyDelaySeconds = args.number("--delay-ms", 0, 0, 10000) / 1000.0;
-  options.staleAfterSeconds = args.number("--stale-after", -1, -1, 1e9);
-  const std::string inUse = args.value("--inputs-in-use", "");
-  const double duration = args.number("--duration", 0, 0, 1e9);
-  const bool quiet = args.flag("--quiet");
-  args.finish();
+  std::string object = "apriltag";
+  std::string intrinsics;
+  StartFlags start;
+  double delayMs = 0;
+  std::string inputsInUse;
+  double duration = 0;
+  bool quiet = false;
+};
+
+int runEmulateUr(EmulatorFlags& f) {
+  UrEmulatorOptions& options = f.options;
+  const ObjectModel object = ObjectModel::loadByNameOrPath(f.object);
+  const CameraModel camera = CameraModel::load(f.intrinsics);
+  const EpisodeSpec episode = startEpisode(f.start, object, camera);
+  options.replyDelaySeconds = f.delayMs / 1000.0;
+  const std::string& inUse = f.inputsInUse;
+  const double duration = f.duration;
+  const bool quiet = f.quiet;
   for (std::size_t start = 0; start < inUse.size();) {
     const std::size_t comma = std::min(inUse.find(',', start), inUse.size());
     options.inputsInUse.push_back(inUse.substr(start, comma - start));
@@ -103,37 +111,52 @@ int runEmulateUr(int argc, char** argv) {
   return 0;
 }
 
-int runServo(int argc, char** argv) {
+struct ServoFlags {
+  ServoFlags() : intrinsics(resourcePath("cameras/default.json")) {}
+  std::string robot;
+  std::string camera = "sim";
+  std::string object = "apriltag";
+  std::string intrinsics;
+  std::string controller = "pbvs";
+  std::string model;
+  std::string observer;
+  std::string observerModel;
+  std::string desiredPose;
+  std::string desiredImage;
+  StartFlags start;
+  ServoLoopOptions loop;
+  double lambda = 0.4;
+  std::string handEye;
+  std::string scene = "lab";
+  int scriptPort = 30002;
+  std::string out;
+  bool registerDesired = false;
+};
+
+int runServo(const ServoFlags& f) {
   // From the start: a Ctrl-C during set-up must not kill the process mid-connection.
   InterruptGuard interrupts;
-  CliArgs args(argc, argv);
-  const std::string robotSpec = args.required("--robot");
-  const std::string cameraSpec = args.value("--camera", "sim");
-  const ObjectModel object = ObjectModel::loadByNameOrPath(args.value("--object", "apriltag"));
-  const CameraModel camera = CameraModel::load(args.value("--intrinsics", resourcePath("cameras/default.json")));
-  const std::string controllerName = args.value("--controller", "pbvs");
-  const std::string modelFile = args.value("--model", "");
-  const std::string observerName = args.value("--observer", cameraSpec == "sim" ? "gt" : "apriltag");
-  const std::string observerModel = args.value("--observer-model", "");
-  const std::string desiredPoseFile = args.value("--desired-pose", "");
-  const std::string desiredImageFile = args.value("--desired-image", "");
-  const EpisodeSpec episode = episodeFlags(args, object, camera);
-  ServoLoopOptions loopOptions;
-  loopOptions.maxSteps = static_cast<int>(args.integer("--steps", 600, 1, 1000000));
-  loopOptions.rateHz = args.number("--rate", 10.0, 0.1, 500.0);
-  const double lambda = args.number("--lambda", 0.4, 1e-6, 100.0);
-  const std::string handEyeFile = args.value("--hand-eye", "");
-  const std::string sceneKind = args.value("--scene", "lab");
-  const int scriptPort = static_cast<int>(args.integer("--script-port", 30002, 1, 65535));
-  const std::string out = args.value("--out", "");
-  const bool registerToDesired = args.flag("--register-desired");
-  args.finish();
+  const std::string& robotSpec = f.robot;
+  const std::string& cameraSpec = f.camera;
+  const ObjectModel object = ObjectModel::loadByNameOrPath(f.object);
+  const CameraModel camera = CameraModel::load(f.intrinsics);
+  const std::string& controllerName = f.controller;
+  const std::string& modelFile = f.model;
+  const std::string observerName = !f.observer.empty() ? f.observer : cameraSpec == "sim" ? "gt" : "apriltag";
+  const std::string& observerModel = f.observerModel;
+  const std::string& desiredPoseFile = f.desiredPose;
+  const std::string& desiredImageFile = f.desiredImage;
+  const EpisodeSpec episode = startEpisode(f.start, object, camera);
+  const ServoLoopOptions& loopOptions = f.loop;
+  const double lambda = f.lambda;
+  const std::string& handEyeFile = f.handEye;
+  const std::string& sceneKind = f.scene;
+  const int scriptPort = f.scriptPort;
+  const std::string& out = f.out;
+  const bool registerToDesired = f.registerDesired;
   if (!desiredPoseFile.empty() && !desiredImageFile.empty()) throw InputError("--desired-pose, --desired-image: give one");
   if (registerToDesired && desiredImageFile.empty()) {
     throw InputError("--register-desired: registers the frames against the desired image; give --desired-image FILE");
-  }
-  if (sceneKind != "lab" && sceneKind != "unseen" && sceneKind != "plain") {
-    throw InputError("--scene: expected lab, unseen or plain, got \"" + sceneKind + "\"");
   }
 
   Workcell cell = Workcell::standard();
@@ -212,6 +235,56 @@ int runServo(int argc, char** argv) {
   if (result.endReason == "interrupted") return 130;
   if (!result.converged) std::cerr << "hyperservo servo: " << result.endReason << ": " << result.message << "\n";
   return result.converged ? 0 : 1;
+}
+
+}  // namespace
+
+void declareRobotCommands(CommandLine& cli) {
+  auto s = std::make_shared<ServoFlags>();
+  CLI::App* servo = cli.root().add_subcommand(
+      "servo", "the live loop: image -> observer -> controller -> robot; exit 0 converged, 1 not, 130 Ctrl-C (robot stopped)");
+  servo->add_option("--robot", s->robot, "sim (a simulated UR5) or ur://HOST[:RTDE_PORT] (a UR controller, or emulate-ur)")->required();
+  servo->add_option("--script-port", s->scriptPort, "the UR controller's URScript port")->check(CLI::Range(1, 65535));
+  servo->add_option("--camera", s->camera, "sim (rendered), v4l2:N, file:VIDEO or folder:IMAGES");
+  servo->add_option("--intrinsics", s->intrinsics, "the camera JSON");
+  servo->add_option("--hand-eye", s->handEye, "eMc from `calibrate hand-eye`");
+  servo->add_option("--object", s->object, "apriltag, charging_port, toy_horse, or an object JSON file");
+  servo->add_option("--controller", s->controller, "pbvs, ibvs-mean, pbvs-pnp, ... or hpn, fcn, densenet, ae with --model");
+  servo->add_option("--model", s->model, "the neural controller's model file");
+  servo->add_option("--lambda", s->lambda, "the classical controllers' gain")->check(CLI::Range(1e-6, 100.0));
+  servo->add_option("--observer", s->observer, "gt, apriltag or neural (default: gt with --camera sim, apriltag otherwise)");
+  servo->add_option("--observer-model", s->observerModel, "the neural observer's model file");
+  servo->add_option("--desired-pose", s->desiredPose, "the desired pose oMd (JSON lines; the first is used)");
+  servo->add_option("--desired-image", s->desiredImage, "an image taken at the desired pose: its keypoints are s*");
+  servo->add_flag("--register-desired", s->registerDesired, "near the goal, register each frame against --desired-image");
+  declareStartFlags(servo, s->start);
+  servo->add_option("--steps", s->loop.maxSteps, "the most steps before giving up")->check(CLI::Range(1, 1000000));
+  servo->add_option("--rate", s->loop.rateHz, "control rate, Hz")->check(CLI::Range(0.1, 500.0));
+  servo->add_option("--scene", s->scene, "with --camera sim: the scene style")->check(CLI::IsMember({"lab", "unseen", "plain"}));
+  servo->add_option("--out", s->out, "a folder for trajectory.jsonl and summary.json");
+  cli.onRun(servo, [s] { return runServo(*s); });
+
+  auto e = std::make_shared<EmulatorFlags>();
+  CLI::App* emulate = cli.root().add_subcommand(
+      "emulate-ur", "a UR controller on loopback (RTDE, URScript, Dashboard) backed by the simulated UR5, with faults on demand");
+  emulate->add_option("--host", e->options.host, "the address to listen on");
+  emulate->add_option("--rtde-port", e->options.rtdePort, "0 picks a free port")->check(CLI::Range(0, 65535));
+  emulate->add_option("--script-port", e->options.scriptPort, "0 picks a free port")->check(CLI::Range(0, 65535));
+  emulate->add_option("--dashboard-port", e->options.dashboardPort, "0 picks a free port")->check(CLI::Range(0, 65535));
+  emulate->add_option("--object", e->object, "the object on the table");
+  emulate->add_option("--intrinsics", e->intrinsics, "the camera JSON");
+  declareStartFlags(emulate, e->start);
+  emulate->add_option("--drop-after", e->options.dropAfterSeconds, "fault: close every connection once, after S seconds (-1: never)")
+      ->check(CLI::Range(-1.0, 1e9));
+  emulate->add_option("--protective-stop-after", e->options.protectiveStopAfterSeconds,
+                      "fault: a protective stop after S seconds (-1: never)")->check(CLI::Range(-1.0, 1e9));
+  emulate->add_option("--delay-ms", e->delayMs, "fault: delay every reply by D ms")->check(CLI::Range(0.0, 10000.0));
+  emulate->add_option("--stale-after", e->options.staleAfterSeconds, "fault: after S seconds the data keeps coming, its content frozen (-1: never)")
+      ->check(CLI::Range(-1.0, 1e9));
+  emulate->add_option("--inputs-in-use", e->inputsInUse, "fault: RTDE input variables held by another client, comma-separated");
+  emulate->add_option("--duration", e->duration, "stop after S seconds (0: run until Ctrl-C)")->check(CLI::Range(0.0, 1e9));
+  emulate->add_flag("--quiet", e->quiet, "no log on stderr");
+  cli.onRun(emulate, [e] { return runEmulateUr(*e); });
 }
 
 }  // namespace hyperservo::cli

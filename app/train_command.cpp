@@ -1,4 +1,3 @@
-#include "cli_args.h"
 #include "commands.h"
 #include "progress.h"
 
@@ -9,7 +8,6 @@
 #include "train/controller_trainer.h"
 #include "train/e2e_trainer.h"
 #include "train/observer_trainer.h"
-#include "util/stage_clock.h"
 #include "util/errors.h"
 #include "util/stage_clock.h"
 #include "util/json_io.h"
@@ -27,45 +25,51 @@ namespace hyperservo::cli {
 
 namespace {
 
-// `train observer`: stage 2 on labelled images.
-int runTrainObserver(int argc, char** argv, const std::string& command) {
-  CliArgs args(argc, argv);
+// The options every trainer shares besides its config.
+struct CommonTrainFlags {
+  CommonTrainFlags() : camera(resourcePath("cameras/default.json")) {}
+  std::string object = "apriltag";
+  std::string camera;
+  std::string progress = "bar";
+};
+
+void declareCommonTrainFlags(CLI::App* command, CommonTrainFlags& f, bool& resume, std::string& out) {
+  command->add_option("--object", f.object, "apriltag, charging_port, toy_horse, or an object JSON file");
+  command->add_option("--camera", f.camera, "camera intrinsics JSON");
+  command->add_option("--out", out, "the run folder: config.json, log.jsonl, checkpoints, best and last models")->required();
+  command->add_flag("--resume", resume, "go on from the run folder's last checkpoint");
+  addProgressOption(command, f.progress);
+}
+
+// The default images folder of a COCO file: images/ beside it.
+std::string imagesBeside(const std::string& annotationsFile) {
+  return (std::filesystem::path(annotationsFile).parent_path() / "images").string();
+}
+
+struct ObserverFlags {
   ObserverTrainConfig config;
-  config.command = command;
-  config.annotationsFile = args.required("--dataset");
-  config.imagesDir = args.value("--images", (std::filesystem::path(config.annotationsFile).parent_path() / "images").string());
-  config.object = ObjectModel::loadByNameOrPath(args.value("--object", "apriltag"));
-  config.camera = CameraModel::load(args.value("--camera", resourcePath("cameras/default.json")));
-  config.count = static_cast<int>(args.integer("--count", 0, 0, 100000000));
-  config.backbone = args.value("--backbone", "light");
-  config.stride = static_cast<int>(args.integer("--stride", config.backbone == "light" ? 4 : 8, 1, 64));
-  config.epochs = static_cast<int>(args.integer("--epochs", config.epochs, 1, 1000000));
-  config.batchSize = static_cast<int>(args.integer("--batch-size", config.batchSize, 1, 4096));
-  config.learningRate = args.number("--lr", config.learningRate, 1e-8, 1.0);
-  config.augment = !args.flag("--no-augment");
-  config.validateEvery = static_cast<int>(args.integer("--validate-every", 1, 1, 1000000));
-  config.augmentAfterErrorPx = args.number("--augment-after-px", config.augmentAfterErrorPx, 0.0, 1e6);
-  config.augmentByShare = args.number("--augment-by", config.augmentByShare, 0.0, 1.0);
-  config.augmentWarmupEpochs = static_cast<int>(args.integer("--augment-warmup", config.augmentWarmupEpochs, 0, 1000000));
-  config.augmentWarmupBatches = static_cast<int>(args.integer("--augment-warmup-batches", config.augmentWarmupBatches, 0, 100000000));
-  config.augmentTurnShare = args.number("--augment-turns", config.augmentTurnShare, 0.0, 1.0);
-  config.occludedPeak = args.number("--occluded-peak", config.occludedPeak, 0.0, 1.0);
-  const std::string schedule = args.value("--lr-schedule", "cosine");
-  if (schedule != "cosine" && schedule != "constant") {
-    throw InputError("--lr-schedule: expected cosine or constant, got \"" + schedule + "\"");
-  }
-  config.cosineLearningRate = schedule == "cosine";
-  config.pretrained = args.value("--pretrained", "");
-  const std::string photos = args.value("--background-photos", "");
-  config.seed = static_cast<std::uint64_t>(args.integer("--seed", 12345, 0, 1LL << 62));
-  config.threads = static_cast<int>(args.integer("--threads", 0, 0, 1024));
-  config.resume = args.flag("--resume");
-  config.outDir = args.required("--out");
-  const ProgressMode mode = parseProgressMode(args.value("--progress", "bar"));
-  args.finish();
+  CommonTrainFlags common;
+  bool noAugment = false;
+  std::string schedule = "cosine";
+  std::string photos;
+};
+
+// `train observer`: stage 2 on labelled images.
+int runTrainObserver(ObserverFlags& f, const CLI::App& command) {
+  ObserverTrainConfig& config = f.config;
+  config.command = typedCommand();
+  if (!given(command, "--images")) config.imagesDir = imagesBeside(config.annotationsFile);
+  config.object = ObjectModel::loadByNameOrPath(f.common.object);
+  config.camera = CameraModel::load(f.common.camera);
+  if (!given(command, "--stride")) config.stride = config.backbone == "light" ? 4 : 8;
+  config.augment = !f.noAugment;
+  config.cosineLearningRate = f.schedule == "cosine";
+  const std::string& photos = f.photos;
+  const ProgressMode mode = parseProgressMode(f.common.progress);
   checkObserverArchitecture(config.backbone, config.stride);  // before the data set is read
   if (!photos.empty()) config.backgroundPhotos = listImageFilesRecursively(photos, "--background-photos " + photos);
   ProgressReporter reporter(mode, "train observer");
+  config.onPhase = [&](const PhaseProgress& p) { reporter.phase(p); };
   InterruptGuard interrupts;
   const ObserverTrainResult result = trainObserver(
       config,
@@ -76,10 +80,11 @@ int runTrainObserver(int argc, char** argv, const std::string& command) {
                           {"validated", e.validated}, {"wall_s", e.wallSeconds}});
         } else {
           reporter.update(e.epoch, e.epochs);
-          if (mode != ProgressMode::None) {
-            std::fprintf(stderr, "\nepoch %d/%d  loss %.4g  validation loss %.4g  error %.2f px  (%.0f s)%s\n", e.epoch,
-                         e.epochs, e.loss, e.validationLoss, e.validationErrorPx, e.wallSeconds, e.best ? "  best" : "");
-          }
+          reporter.line(e.validated ? printfText("epoch %d/%d  loss %.4g  validation loss %.4g  error %.2f px  (%.0f s)%s", e.epoch,
+                                                 e.epochs, e.loss, e.validationLoss, e.validationErrorPx, e.wallSeconds,
+                                                 e.best ? "  best" : "")
+                                    : printfText("epoch %d/%d  loss %.4g  (not validated this epoch)  (%.0f s)", e.epoch,
+                                                 e.epochs, e.loss, e.wallSeconds));
         }
         return !InterruptGuard::requested();
       },
@@ -93,47 +98,27 @@ int runTrainObserver(int argc, char** argv, const std::string& command) {
                           result.stopped);
 }
 
-// `train e2e`: stage 3, observer and controller fine-tuned together.
-int runTrainE2e(int argc, char** argv, const std::string& command) {
-  CliArgs args(argc, argv);
+struct E2eFlags {
   E2eTrainConfig config;
-  config.command = command;
-  config.controllerModel = args.required("--controller-model");
-  config.observerModel = args.required("--observer-model");
-  config.annotationsFile = args.required("--dataset");
-  config.imagesDir = args.value("--images", (std::filesystem::path(config.annotationsFile).parent_path() / "images").string());
-  config.object = ObjectModel::loadByNameOrPath(args.value("--object", "apriltag"));
-  config.camera = CameraModel::load(args.value("--camera", resourcePath("cameras/default.json")));
-  const std::string robot = args.value("--robot", "sim");
-  config.scene = args.value("--scene", "unseen");
-  const std::string backgrounds = args.value("--backgrounds", "");
-  const std::string photos = args.value("--background-photos", "");
-  config.epochs = static_cast<int>(args.integer("--epochs", config.epochs, 1, 100000));
-  config.stepsPerEpoch = static_cast<int>(args.integer("--steps-per-epoch", config.stepsPerEpoch, 1, 10000000));
-  config.iterationsPerEpoch = static_cast<int>(args.integer("--iterations", config.iterationsPerEpoch, 1, 10000000));
-  config.ncBatch = static_cast<int>(args.integer("--nc-batch", config.ncBatch, 1, 65536));
-  config.noBatch = static_cast<int>(args.integer("--no-batch", config.noBatch, 1, 256));
-  config.e2eBatch = static_cast<int>(args.integer("--e2e-batch", config.e2eBatch, 1, 256));
-  config.weightE2e = args.number("--e2e-weight", config.weightE2e, 0.0, 1e9);
-  config.weightNo = args.number("--no-weight", config.weightNo, 0.0, 1e9);
-  config.weightNc = args.number("--nc-weight", config.weightNc, 0.0, 1e9);
-  config.learningRate = args.number("--lr", config.learningRate, 1e-9, 1.0);
-  config.controllerLearningRate = args.number("--controller-lr", config.controllerLearningRate, 0.0, 1.0);
-  config.beta0 = args.number("--beta", config.beta0, 0.0, 1.0);
-  config.teacher = args.value("--teacher", config.teacher);
-  config.ncLoss = args.value("--nc-loss", config.ncLoss);
-  config.e2eControllerShare = args.number("--e2e-controller-share", config.e2eControllerShare, 0.0, 1.0);
-  config.annotationCount = static_cast<int>(args.integer("--count", 0, 0, 100000000));
-  config.ncRehearsalSteps = static_cast<int>(args.integer("--nc-rehearsal-steps", config.ncRehearsalSteps, 0, 100000000));
-  config.motionLabelBatch = static_cast<int>(args.integer("--motion-label-batch", config.motionLabelBatch, 0, 64));
-  config.scriptPort = static_cast<int>(args.integer("--script-port", 30002, 1, 65535));
-  config.seed = static_cast<std::uint64_t>(args.integer("--seed", static_cast<long long>(config.seed), 0, 1LL << 62));
-  config.threads = static_cast<int>(args.integer("--threads", 0, 0, 1024));
-  config.resume = args.flag("--resume");
-  config.outDir = args.required("--out");
-  const ProgressMode mode = parseProgressMode(args.value("--progress", "bar"));
-  const bool profile = args.flag("--profile");
-  args.finish();
+  CommonTrainFlags common;
+  std::string robot = "sim";
+  std::string backgrounds;
+  std::string photos;
+  bool profile = false;
+};
+
+// `train e2e`: stage 3, observer and controller fine-tuned together.
+int runTrainE2e(E2eFlags& f, const CLI::App& command) {
+  E2eTrainConfig& config = f.config;
+  config.command = typedCommand();
+  if (!given(command, "--images")) config.imagesDir = imagesBeside(config.annotationsFile);
+  config.object = ObjectModel::loadByNameOrPath(f.common.object);
+  config.camera = CameraModel::load(f.common.camera);
+  const std::string& robot = f.robot;
+  const std::string& backgrounds = f.backgrounds;
+  const std::string& photos = f.photos;
+  const ProgressMode mode = parseProgressMode(f.common.progress);
+  const bool profile = f.profile;
   StageClock::enable(profile);
   if (robot != "sim" && robot != "ur5-sim" && robot.rfind("ur://", 0) != 0) {
     throw InputError("--robot: expected sim, ur5-sim or ur://HOST[:PORT], got \"" + robot + "\"");
@@ -142,6 +127,7 @@ int runTrainE2e(int argc, char** argv, const std::string& command) {
   if (!backgrounds.empty()) config.backgroundImages = listBackgroundImages(backgrounds);
   if (!photos.empty()) config.backgroundPhotos = listImageFilesRecursively(photos, "--background-photos " + photos);
   ProgressReporter reporter(mode, "train e2e");
+  config.onPhase = [&](const PhaseProgress& p) { reporter.phase(p); };
   InterruptGuard interrupts;
   const auto trainStart = std::chrono::steady_clock::now();
   const E2eTrainResult result = trainEndToEnd(
@@ -160,15 +146,13 @@ int runTrainE2e(int argc, char** argv, const std::string& command) {
           reporter.event(j);
         } else {
           reporter.update(e.epoch, e.epochs);
-          if (mode != ProgressMode::None) {
-            std::fprintf(stderr, "\nepoch %d/%d  L_NC %.3g  L_NO %.3g  L_E2E %.3g  validation E2E %.3g  collection SR %.0f %%  (%.0f s)%s\n",
-                         e.epoch, e.epochs, e.lossNc, e.lossNo, e.lossE2e, e.validationE2e, 100.0 * e.collectSuccessRate,
-                         e.wallSeconds, e.best ? "  best" : "");
-            if (config.motionLabelBatch > 0) {
-              std::fprintf(stderr, "  labels from motion: %d of %d episodes, %ld frames, %.2f px from the truth (detections %.2f px)\n",
-                           e.motionLabelledEpisodes, e.motionLabelTries, e.motionLabelledFrames, e.motionLabelErrorPx,
-                           e.motionLabelObserverErrorPx);
-            }
+          reporter.line(printfText("epoch %d/%d  L_NC %.3g  L_NO %.3g  L_E2E %.3g  validation E2E %.3g  collection SR %.0f %%  (%.0f s)%s",
+                                   e.epoch, e.epochs, e.lossNc, e.lossNo, e.lossE2e, e.validationE2e,
+                                   100.0 * e.collectSuccessRate, e.wallSeconds, e.best ? "  best" : ""));
+          if (config.motionLabelBatch > 0) {
+            reporter.line(printfText("  labels from motion: %d of %d episodes, %ld frames, %.2f px from the truth (detections %.2f px)",
+                                     e.motionLabelledEpisodes, e.motionLabelTries, e.motionLabelledFrames,
+                                     e.motionLabelErrorPx, e.motionLabelObserverErrorPx));
           }
         }
         return !InterruptGuard::requested();
@@ -182,72 +166,42 @@ int runTrainE2e(int argc, char** argv, const std::string& command) {
                            result.stopped);
 }
 
-}  // namespace
-
-int runTrain(int argc, char** argv) {
-  const std::string what = argc >= 1 ? argv[0] : "";
-  if (what != "controller" && what != "observer" && what != "e2e") {
-    throw InputError("train: expected \"train controller\", \"train observer\" or \"train e2e\"");
-  }
-  // The command line, frozen into the run's config and its model files.
-  std::string command = "hyperservo train";
-  for (int i = 0; i < argc; ++i) command += std::string(" ") + argv[i];
-  if (what == "observer") return runTrainObserver(argc - 1, argv + 1, command);
-  if (what == "e2e") return runTrainE2e(argc - 1, argv + 1, command);
-  CliArgs args(argc - 1, argv + 1);
+struct ControllerFlags {
   ControllerTrainConfig config;
-  config.command = command;
-  config.object = ObjectModel::loadByNameOrPath(args.value("--object", "apriltag"));
-  config.camera = CameraModel::load(args.value("--camera", resourcePath("cameras/default.json")));
-  config.protocol = ProtocolConfig::loadByNameOrPath(args.value("--protocol", "sim"));
-  config.initModel = args.value("--init", "");
-  const std::string arch = args.value("--arch", "hpn");
+  CommonTrainFlags common;
+  std::string protocol = "sim";
+  std::string arch = "hpn";
+  std::string desiredPoses;
+};
+
+// `train controller`: stage 1, DAgger imitation of a PBVS teacher.
+int runTrainController(ControllerFlags& f, const CLI::App& command) {
+  ControllerTrainConfig& config = f.config;
+  config.command = typedCommand();
+  config.object = ObjectModel::loadByNameOrPath(f.common.object);
+  config.camera = CameraModel::load(f.common.camera);
+  config.protocol = ProtocolConfig::loadByNameOrPath(f.protocol);
+  const std::string& arch = f.arch;
   config.architecture = parseArchitecture(arch);
-  config.teacher = args.value("--teacher", "pbvs");
-  config.epochs = static_cast<int>(args.integer("--epochs", config.epochs, 1, 100000));
-  config.stepsPerEpoch = static_cast<int>(args.integer("--steps-per-epoch", config.stepsPerEpoch, 1, 100000000));
-  config.batchesPerEpoch = static_cast<int>(args.integer("--batches", config.batchesPerEpoch, 0, 100000000));
-  config.batchSize = static_cast<int>(args.integer("--batch-size", config.batchSize, 1, 1 << 20));
-  config.learningRate = args.number("--lr", config.learningRate, 1e-9, 10.0);
-  config.loss = args.value("--loss", config.loss);
-  config.relativeFloor = args.number("--relative-floor", config.relativeFloor, 1e-9, 10.0);
-  config.collectTolerancePx = args.number("--collect-tolerance-px", config.collectTolerancePx, 0.0, 1e6);
-  config.keypointNoisePx = args.number("--keypoint-noise-px", config.keypointNoisePx, 0.0, 50.0);
-  config.finalLearningRateRatio = args.number("--final-lr-ratio", config.finalLearningRateRatio, 0.0, 1.0);
-  config.beta0 = args.number("--beta0", config.beta0, 0.0, 1.0);
-  config.betaDecay = args.number("--beta-decay", config.betaDecay, 0.0, 1.0);
-  config.evalEvery = static_cast<int>(args.integer("--eval-every", config.evalEvery, 1, 100000));
-  config.evalTrials = static_cast<int>(args.integer("--eval-trials", config.evalTrials, 1, 1000000));
-  config.seed = static_cast<std::uint64_t>(args.integer("--seed", static_cast<long long>(config.seed), 0, 1LL << 62));
-  config.validationSeed = static_cast<std::uint64_t>(
-      args.integer("--validation-seed", static_cast<long long>(config.validationSeed), 0, 1LL << 62));
-  config.maxDatasetSize = static_cast<int>(args.integer("--max-dataset", config.maxDatasetSize, 1000, 100000000));
-  config.failureStepsPerEpoch =
-      static_cast<int>(args.integer("--failure-steps", config.failureStepsPerEpoch, 0, 100000000));
-  config.failureEpisodesMax =
-      static_cast<int>(args.integer("--failure-episodes-max", config.failureEpisodesMax, 1, 100000000));
-  config.threads = static_cast<int>(args.integer("--threads", 0, 0, 1024));
-  config.resume = args.flag("--resume");
-  if (args.has("--desired-poses")) config.heldDesiredPoses = loadDesiredPoses(args.value("--desired-poses", ""));
+  if (given(command, "--desired-poses")) config.heldDesiredPoses = loadDesiredPoses(f.desiredPoses);
   if (!config.initModel.empty()) {
     const ModelFile init = ModelFile::load(config.initModel);
     const Architecture initArchitecture = NeuralNetwork::specFromMetadata(init.metadata, config.initModel).architecture;
-    if (args.has("--arch") && initArchitecture != config.architecture) {
+    if (given(command, "--arch") && initArchitecture != config.architecture) {
       throw InputError("--arch: " + arch + " does not match --init " + config.initModel + ", a " +
                        architectureName(initArchitecture) + " model");
     }
     // Fine-tuning keeps the teacher and loss the model learnt from, unless told otherwise.
     const nlohmann::json training = init.metadata.value("training", nlohmann::json::object());
-    if (!args.has("--teacher")) config.teacher = training.value("teacher", config.teacher);
-    if (!args.has("--loss")) config.loss = training.value("loss", config.loss);
-    if (!args.has("--relative-floor")) config.relativeFloor = training.value("relative_floor", config.relativeFloor);
-    if (!args.has("--keypoint-noise-px")) config.keypointNoisePx = training.value("keypoint_noise_px", config.keypointNoisePx);
+    if (!given(command, "--teacher")) config.teacher = training.value("teacher", config.teacher);
+    if (!given(command, "--loss")) config.loss = training.value("loss", config.loss);
+    if (!given(command, "--relative-floor")) config.relativeFloor = training.value("relative_floor", config.relativeFloor);
+    if (!given(command, "--keypoint-noise-px")) config.keypointNoisePx = training.value("keypoint_noise_px", config.keypointNoisePx);
   }
-  config.outDir = args.required("--out");
-  const ProgressMode mode = parseProgressMode(args.value("--progress", "bar"));
-  args.finish();
+  const ProgressMode mode = parseProgressMode(f.common.progress);
 
   ProgressReporter reporter(mode, "train " + arch);
+  config.onPhase = [&](const PhaseProgress& p) { reporter.phase(p); };
   InterruptGuard interrupts;
   const ControllerTrainResult result = trainController(
       config,
@@ -262,10 +216,12 @@ int runTrain(int argc, char** argv) {
           reporter.event(j);
         } else {
           reporter.update(e.epoch, e.epochs);
-          if (e.successRate && mode != ProgressMode::None) {
-            std::fprintf(stderr, "\nepoch %d/%d  loss %.3g  validation SR %.1f%%  TS %.1f  (%.0f s)%s\n", e.epoch,
-                         e.epochs, e.loss, 100.0 * *e.successRate, *e.tsMean, e.wallSeconds,
-                         e.best ? "  best" : "");
+          if (e.successRate) {
+            const std::string ts = *e.successRate > 0.0 ? printfText("%.1f", *e.tsMean) : std::string("-");
+            reporter.line(printfText("epoch %d/%d  loss %.3g  validation SR %.1f%%  TS %s  (%.0f s)%s", e.epoch, e.epochs,
+                                     e.loss, 100.0 * *e.successRate, ts.c_str(), e.wallSeconds, e.best ? "  best" : ""));
+          } else {
+            reporter.line(printfText("epoch %d/%d  loss %.3g  (%.0f s)", e.epoch, e.epochs, e.loss, e.wallSeconds));
           }
         }
         return !InterruptGuard::requested();
@@ -278,6 +234,136 @@ int runTrain(int argc, char** argv) {
                                {"best_model", result.bestModelPath},
                                {"out", config.outDir}},
                           result.stopped);
+}
+
+void declareTrainController(CommandLine& cli, CLI::App* train) {
+  auto f = std::make_shared<ControllerFlags>();
+  ControllerTrainConfig& c = f->config;
+  CLI::App* command = train->add_subcommand("controller", "stage 1: the neural controller imitates a PBVS teacher, with DAgger");
+  command->add_option("--arch", f->arch, "hpn (HPN-NC), fcn, densenet or ae");
+  declareCommonTrainFlags(command, f->common, c.resume, c.outDir);
+  command->add_option("--protocol", f->protocol, "the episodes' thresholds and pose ranges: sim, real, or a JSON file");
+  command->add_option("--teacher", c.teacher, "pbvs, pbvs-centroid, pbvs-scaled or pbvs-centroid-scaled");
+  command->add_option("--epochs", c.epochs, "training epochs")->check(CLI::Range(1, 100000));
+  command->add_option("--steps-per-epoch", c.stepsPerEpoch, "DAgger steps collected per epoch")->check(CLI::Range(1, 100000000));
+  command->add_option("--batches", c.batchesPerEpoch, "gradient steps per epoch")->check(CLI::Range(0, 100000000));
+  command->add_option("--batch-size", c.batchSize, "samples per gradient step")->check(CLI::Range(1, 1 << 20));
+  command->add_option("--lr", c.learningRate, "Adam's learning rate")->check(CLI::Range(1e-9, 10.0));
+  command->add_option("--final-lr-ratio", c.finalLearningRateRatio, "the learning rate at the last epoch, as a share of --lr")
+      ->check(CLI::Range(0.0, 1.0));
+  command->add_option("--loss", c.loss, "mse (the paper's) or relative (error over the teacher's speed)")
+      ->check(CLI::IsMember({"mse", "relative"}));
+  command->add_option("--relative-floor", c.relativeFloor, "the relative loss's floor on the teacher's speed")->check(CLI::Range(1e-9, 10.0));
+  command->add_option("--collect-tolerance-px", c.collectTolerancePx, "collection stops an episode this close to s*")
+      ->check(CLI::Range(0.0, 1e6));
+  command->add_option("--keypoint-noise-px", c.keypointNoisePx, "Gaussian noise on what the learner reads (s and s*), px")
+      ->check(CLI::Range(0.0, 50.0));
+  command->add_option("--beta0", c.beta0, "DAgger: the teacher's share of the first epoch's actions")->check(CLI::Range(0.0, 1.0));
+  command->add_option("--beta-decay", c.betaDecay, "DAgger: the teacher's share shrinks by this factor each epoch")->check(CLI::Range(0.0, 1.0));
+  command->add_option("--failure-steps", c.failureStepsPerEpoch, "failure mining: steps per epoch from the learner's failed episodes")
+      ->check(CLI::Range(0, 100000000));
+  command->add_option("--failure-episodes-max", c.failureEpisodesMax, "failure mining: the most failed episodes kept")
+      ->check(CLI::Range(1, 100000000));
+  command->add_option("--max-dataset", c.maxDatasetSize, "the aggregated data set's cap, samples")->check(CLI::Range(1000, 100000000));
+  command->add_option("--eval-every", c.evalEvery, "epochs between validations")->check(CLI::Range(1, 100000));
+  command->add_option("--eval-trials", c.evalTrials, "validation episodes")->check(CLI::Range(1, 1000000));
+  addSeedOption(command, c.seed, "the training episodes' seed");
+  command->add_option("--validation-seed", c.validationSeed, "the validation episodes' seed")
+      ->check(CLI::Range(std::uint64_t{0}, std::uint64_t{1} << 62));
+  command->add_option("--init", c.initModel, "fine-tune this model instead of starting afresh");
+  command->add_option("--desired-poses", f->desiredPoses, "held desired poses (JSON lines of oMd) instead of drawn ones");
+  addThreadsOption(command, c.threads);
+  cli.onRun(command, [f, command] { return runTrainController(*f, *command); });
+}
+
+void declareTrainObserver(CommandLine& cli, CLI::App* train) {
+  auto f = std::make_shared<ObserverFlags>();
+  ObserverTrainConfig& c = f->config;
+  CLI::App* command = train->add_subcommand("observer", "stage 2: the heatmap keypoint detector, from labelled images");
+  command->add_option("--dataset", c.annotationsFile, "the labelled images, COCO keypoints (annotations.json)")->required();
+  command->add_option("--images", c.imagesDir, "the images' folder (default: images/ beside --dataset)");
+  declareCommonTrainFlags(command, f->common, c.resume, c.outDir);
+  command->add_option("--count", c.count, "use the first N labelled images, split 80/20 (0: all)")->check(CLI::Range(0, 100000000));
+  command->add_option("--backbone", c.backbone, "light (ours, from scratch) or resnet18")->check(CLI::IsMember({"light", "resnet18"}));
+  command->add_option("--stride", c.stride, "input pixels per heatmap cell (default: 4 for light, 8 for resnet18)")
+      ->check(CLI::Range(1, 64))
+      ->default_str("");
+  command->add_option("--pretrained", c.pretrained, "start from these weights (.hsm)");
+  command->add_option("--epochs", c.epochs, "training epochs")->check(CLI::Range(1, 1000000));
+  command->add_option("--batch-size", c.batchSize, "images per gradient step")->check(CLI::Range(1, 4096));
+  command->add_option("--lr", c.learningRate, "Adam's learning rate")->check(CLI::Range(1e-8, 1.0));
+  command->add_option("--lr-schedule", f->schedule, "cosine (to 5 % at the last epoch) or constant")
+      ->check(CLI::IsMember({"cosine", "constant"}));
+  command->add_option("--validate-every", c.validateEvery, "epochs between validations")->check(CLI::Range(1, 1000000));
+  command->add_flag("--no-augment", f->noAugment, "no augmentation (backgrounds, light, blur, occluders, turns)");
+  command->add_option("--augment-after-px", c.augmentAfterErrorPx, "augmentation starts once validation error is below this, px")
+      ->check(CLI::Range(0.0, 1e6));
+  command->add_option("--augment-by", c.augmentByShare, "the share of augmented images once it starts")->check(CLI::Range(0.0, 1.0));
+  command->add_option("--augment-warmup", c.augmentWarmupEpochs, "epochs over which augmentation ramps up")->check(CLI::Range(0, 1000000));
+  command->add_option("--augment-warmup-batches", c.augmentWarmupBatches, "or this many batches, whichever is longer")
+      ->check(CLI::Range(0, 100000000));
+  command->add_option("--augment-turns", c.augmentTurnShare, "the share of images turned about the object (0: none)")
+      ->check(CLI::Range(0.0, 1.0));
+  command->add_option("--occluded-peak", c.occludedPeak, "the heatmap peak taught for keypoints labelled hidden")->check(CLI::Range(0.0, 1.0));
+  command->add_option("--background-photos", f->photos, "a folder of photographs for background replacement (searched recursively)");
+  addSeedOption(command, c.seed, "the split, augmentation and initialisation seed");
+  addThreadsOption(command, c.threads);
+  cli.onRun(command, [f, command] { return runTrainObserver(*f, *command); });
+}
+
+void declareTrainE2e(CommandLine& cli, CLI::App* train) {
+  auto f = std::make_shared<E2eFlags>();
+  E2eTrainConfig& c = f->config;
+  CLI::App* command = train->add_subcommand("e2e", "stage 3: observer and controller fine-tuned together, end to end");
+  command->add_option("--controller-model", c.controllerModel, "the stage-1 controller (.hsm)")->required();
+  command->add_option("--observer-model", c.observerModel, "the stage-2 observer (.hsm)")->required();
+  command->add_option("--dataset", c.annotationsFile, "the labelled images (COCO), the observer's regulariser L_NO")->required();
+  command->add_option("--images", c.imagesDir, "the images' folder (default: images/ beside --dataset)");
+  command->add_option("--count", c.annotationCount, "use the first N labelled images (0: all)")->check(CLI::Range(0, 100000000));
+  declareCommonTrainFlags(command, f->common, c.resume, c.outDir);
+  command->add_option("--robot", f->robot, "sim, ur5-sim (the simulated UR5) or ur://HOST[:PORT] (a real UR)");
+  command->add_option("--script-port", c.scriptPort, "the UR controller's URScript port")->check(CLI::Range(1, 65535));
+  command->add_option("--scene", c.scene, "the rendered scenes' style")->check(CLI::IsMember({"lab", "unseen", "plain"}));
+  command->add_option("--backgrounds", f->backgrounds, "a folder of your own table images for unseen scenes");
+  command->add_option("--background-photos", f->photos, "a folder of photographs for the observer's background replacement");
+  command->add_option("--epochs", c.epochs, "training epochs")->check(CLI::Range(1, 100000));
+  command->add_option("--steps-per-epoch", c.stepsPerEpoch, "servo steps collected per epoch")->check(CLI::Range(1, 10000000));
+  command->add_option("--iterations", c.iterationsPerEpoch, "gradient steps per epoch")->check(CLI::Range(1, 10000000));
+  command->add_option("--nc-batch", c.ncBatch, "controller samples per step (L_NC)")->check(CLI::Range(1, 65536));
+  command->add_option("--no-batch", c.noBatch, "labelled images per step (L_NO)")->check(CLI::Range(1, 256));
+  command->add_option("--e2e-batch", c.e2eBatch, "image pairs per step (L_E2E)")->check(CLI::Range(1, 256));
+  command->add_option("--e2e-weight", c.weightE2e, "L_E2E's weight")->check(CLI::Range(0.0, 1e9));
+  command->add_option("--no-weight", c.weightNo, "L_NO's weight")->check(CLI::Range(0.0, 1e9));
+  command->add_option("--nc-weight", c.weightNc, "L_NC's weight")->check(CLI::Range(0.0, 1e9));
+  command->add_option("--lr", c.learningRate, "the observer's learning rate")->check(CLI::Range(1e-9, 1.0));
+  command->add_option("--controller-lr", c.controllerLearningRate, "the controller's learning rate")->check(CLI::Range(0.0, 1.0));
+  command->add_option("--beta", c.beta0, "DAgger: the teacher's share of the first epoch's actions")->check(CLI::Range(0.0, 1.0));
+  command->add_option("--teacher", c.teacher, "the teacher that labels the collected steps (default: the controller's own)");
+  command->add_option("--nc-loss", c.ncLoss, "mse or relative (default: the controller's own)");
+  command->add_option("--e2e-controller-share", c.e2eControllerShare, "how much of L_E2E's gradient reaches the controller")
+      ->check(CLI::Range(0.0, 1.0));
+  command->add_option("--nc-rehearsal-steps", c.ncRehearsalSteps, "stage-1 steps rehearsed per epoch, against forgetting")
+      ->check(CLI::Range(0, 100000000));
+  command->add_option("--motion-label-batch", c.motionLabelBatch, "labels from the robot's motion per L_NO batch (0: none)")
+      ->check(CLI::Range(0, 64));
+  addSeedOption(command, c.seed, "the collection and sampling seed");
+  addThreadsOption(command, c.threads);
+  command->add_flag("--profile", f->profile, "where the time went, per stage, to stderr and OUT/profile.json");
+  cli.onRun(command, [f, command] { return runTrainE2e(*f, *command); });
+}
+
+}  // namespace
+
+void declareTrain(CommandLine& cli) {
+  CLI::App* train = cli.root().add_subcommand("train", "the three training stages: controller, observer, e2e");
+  train->allow_extras();
+  cli.onRun(train, [] {
+    throw InputError("expected \"train controller\", \"train observer\" or \"train e2e\"");
+    return 2;
+  });
+  declareTrainController(cli, train);
+  declareTrainObserver(cli, train);
+  declareTrainE2e(cli, train);
 }
 
 }  // namespace hyperservo::cli

@@ -61,8 +61,17 @@ add_library(hyperservo_core
   util/shard.cpp
   util/json_io.cpp
   util/resources.cpp
+  util/build_info.cpp
+  ${CMAKE_CURRENT_BINARY_DIR}/build_info_generated.cpp
 )
 add_library(hyperservo::core ALIAS hyperservo_core)
+# The version and git commit, refreshed at every build (util/build_info.h).
+add_custom_target(hyperservo_build_info
+  COMMAND ${CMAKE_COMMAND} -DSOURCE_DIR=${PROJECT_SOURCE_DIR} -DVERSION=${PROJECT_VERSION}
+          -DOUT=${CMAKE_CURRENT_BINARY_DIR}/build_info_generated.cpp -P ${PROJECT_SOURCE_DIR}/packaging/cmake/build_info.cmake
+  BYPRODUCTS ${CMAKE_CURRENT_BINARY_DIR}/build_info_generated.cpp
+  COMMENT "Recording the git commit")
+add_dependencies(hyperservo_core hyperservo_build_info)
 target_include_directories(hyperservo_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_compile_features(hyperservo_core PUBLIC cxx_std_17)
 target_compile_options(hyperservo_core PRIVATE -Wall -Wextra)

@@ -9,7 +9,7 @@ if [ "$(id -u)" -ne 0 ]; then SUDO="sudo"; fi
 $SUDO apt-get update
 $SUDO apt-get install -y --no-install-recommends \
   build-essential cmake ninja-build pkg-config ccache git ca-certificates \
-  libeigen3-dev nlohmann-json3-dev \
+  libeigen3-dev nlohmann-json3-dev libcli11-dev \
   libbullet-dev \
   libopencv-dev \
   libtorch-dev libopenblas0-openmp \
@@ -18,4 +18,5 @@ $SUDO apt-get install -y --no-install-recommends \
   qt6-base-dev qt6-charts-dev libqt6opengl6-dev libgl-dev \
   libgtest-dev libgmock-dev \
   libvisp-dev \
-  xvfb xauth libx11-dev libxtst-dev
+  xvfb xauth libx11-dev libxtst-dev \
+  python3 python3-numpy

@@ -1,4 +1,5 @@
 #include "train/controller_trainer.h"
+#include "util/build_info.h"
 
 #include "control/controller.h"
 #include "eval/evaluation.h"
@@ -120,6 +121,7 @@ nlohmann::json configJson(const ControllerTrainConfig& c) {
           {"init_model", c.initModel},
           {"held_desired_poses", c.heldDesiredPoses.size()},
           {"command", c.command},
+          {"hyperservo", buildInfoJson()},
           {"camera", c.camera.toJsonObject()},
           {"protocol", c.protocol.toJsonObject()}};
 }
@@ -275,6 +277,9 @@ ControllerTrainResult trainController(ControllerTrainConfig config, const EpochC
   for (int epoch = firstEpoch; epoch < config.epochs; ++epoch) {
     EpochLog entry;
     entry.epoch = epoch + 1;
+    auto reportPhase = [&](const char* phase, long done, long total, const char* unit) {
+      if (config.onPhase) config.onPhase({epoch + 1, config.epochs, phase, done, total, unit});
+    };
     entry.epochs = config.epochs;
     entry.beta = config.beta0 * std::pow(config.betaDecay, epoch);
 
@@ -309,6 +314,7 @@ ControllerTrainResult trainController(ControllerTrainConfig config, const EpochC
         const EpisodeSpec spec = sampler.episode(static_cast<int>(episodeCursor++));
         MixtureController policy(*learner, *policyTeacher, entry.beta, spec.noiseSeed);
         collected += aggregate(spec, runner.run(spec, policy, options), config.stepsPerEpoch - collected);
+        reportPhase("collect", collected, config.stepsPerEpoch, "steps");
       }
       for (int tried = 0; entry.failureSteps < config.failureStepsPerEpoch && tried < config.failureEpisodesMax; ++tried) {
         const EpisodeSpec spec = sampler.episode(static_cast<int>(episodeCursor++));
@@ -316,6 +322,7 @@ ControllerTrainResult trainController(ControllerTrainConfig config, const EpochC
         if (episode.success) continue;
         ++entry.failureEpisodes;
         entry.failureSteps += static_cast<int>(aggregate(spec, episode, config.failureStepsPerEpoch - entry.failureSteps));
+        reportPhase("mine failures", entry.failureSteps, config.failureStepsPerEpoch, "steps");
       }
       dataset.keepNewest(config.maxDatasetSize);
     }
@@ -344,6 +351,7 @@ ControllerTrainResult trainController(ControllerTrainConfig config, const EpochC
       loss.backward();
       optimizer.step();
       lossSum += loss.item<double>();
+      reportPhase("train", batches + 1, config.batchesPerEpoch, "batches");
     }
     entry.loss = batches > 0 ? lossSum / batches : 0.0;
     entry.trainSeconds = secondsSince(trainStart);
@@ -361,7 +369,11 @@ ControllerTrainResult trainController(ControllerTrainConfig config, const EpochC
       request.seed = config.validationSeed;
       request.heldDesiredPoses = config.heldDesiredPoses;
       request.noisePx = config.keypointNoisePx;
-      const EvalOutcome validation = evaluate(request, [&] { return eigenController(net, config); }, {});
+      const EvalOutcome validation = evaluate(request, [&] { return eigenController(net, config); },
+                                              [&](const EvalProgress& p) {
+                                                reportPhase("validate", p.done, p.total, "episodes");
+                                                return true;
+                                              });
       entry.successRate = validation.summary.successRate;
       entry.tsMean = validation.summary.tsMean;
       const bool better = validation.summary.successRate > result.bestSuccessRate ||

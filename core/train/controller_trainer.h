@@ -14,6 +14,8 @@
 #include "scene/object_model.h"
 
 #include <atomic>
+#include "train/phase_progress.h"
+
 #include <functional>
 #include <optional>
 #include <string>
@@ -74,6 +76,7 @@ struct ControllerTrainConfig {
   std::vector<Pose> heldDesiredPoses;   // fine-tune for these desired poses
   std::string outDir;
   std::string command;                  // recorded in the model's metadata
+  PhaseProgressCallback onPhase;        // within each epoch, when set
   bool resume = false;
 };
 

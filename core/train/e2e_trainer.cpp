@@ -1,4 +1,5 @@
 #include "train/e2e_trainer.h"
+#include "util/build_info.h"
 
 #include "control/controller.h"
 #include "eval/episode_runner.h"
@@ -102,6 +103,7 @@ struct IntegratedModel {
       if (f.metadata.contains("metrics")) f.metadata["initial_metrics"] = f.metadata["metrics"];
       nlohmann::json metrics = e2e;
       metrics.erase("command");
+      metrics.erase("hyperservo");
       metrics["stage"] = "e2e";
       f.metadata["metrics"] = metrics;
       f.metadata["e2e_training"] = e2e;
@@ -263,7 +265,8 @@ E2eTrainResult trainEndToEnd(const E2eTrainConfig& config, const std::function<b
       {"teacher", teacherName},                     {"nc_rehearsal_steps", config.ncRehearsalSteps},
       {"nc_loss", ncLoss},                         {"background_photos", config.backgroundPhotos.size()},
       {"motion_label_batch", config.motionLabelBatch},
-      {"seed", config.seed},                       {"command", config.command}};
+      {"seed", config.seed},                       {"command", config.command},
+      {"hyperservo", buildInfoJson()}};
 
   E2eTrainResult result;
   result.bestValidationE2e = std::numeric_limits<double>::infinity();
@@ -317,6 +320,9 @@ E2eTrainResult trainEndToEnd(const E2eTrainConfig& config, const std::function<b
     E2eEpochLog entry;
     entry.epoch = epoch + 1;
     entry.epochs = config.epochs;
+    auto reportPhase = [&](const char* phase, long done, long total, const char* unit) {
+      if (config.onPhase) config.onPhase({epoch + 1, config.epochs, phase, done, total, unit});
+    };
     entry.beta = config.beta0 * std::pow(config.betaDecay, epoch);
 
     // Collect: the mixture acts; PBVS labels every visited state from the true poses.
@@ -354,6 +360,7 @@ E2eTrainResult trainEndToEnd(const E2eTrainConfig& config, const std::function<b
       while (static_cast<int>(motionLabelled.size()) > config.maxPairs) motionLabelled.pop_front();
     };
     while (collected < config.stepsPerEpoch) {
+      reportPhase("collect", collected, config.stepsPerEpoch, "steps");
       if (stop && stop->load()) break;
       const EpisodeSpec episode = sampler.episode(static_cast<int>(episodeCursor++));
       renderer.setScene(buildScene(config.object, SceneStyle{config.scene, streamSeed(config.seed, episode.index, 41), config.backgroundImages}));
@@ -546,6 +553,7 @@ E2eTrainResult trainEndToEnd(const E2eTrainConfig& config, const std::function<b
     double sumNc = 0, sumNo = 0, sumE2e = 0;
     int iterations = 0;
     for (; iterations < config.iterationsPerEpoch; ++iterations) {
+      reportPhase("train", iterations, config.iterationsPerEpoch, "iterations");
       if (stop && stop->load()) break;
       const StageTimer timer("e2e_train_iteration");
       const torch::Tensor index = torch::randint(ncCount, {config.ncBatch}, torch::kLong);
@@ -611,6 +619,7 @@ E2eTrainResult trainEndToEnd(const E2eTrainConfig& config, const std::function<b
     entry.validationE2e = validationLoss();
     entry.wallSeconds = secondsSince(start);
     const nlohmann::json e2eMetadata = {{"command", config.command},
+                                        {"hyperservo", buildInfoJson()},
                                         {"epoch", entry.epoch},
                                         {"validation_e2e", entry.validationE2e},
                                         {"validation_pairs", entry.validationPairs},

@@ -24,6 +24,8 @@
 #include "scene/object_model.h"
 
 #include <atomic>
+#include "train/phase_progress.h"
+
 #include <functional>
 #include <string>
 #include <vector>
@@ -91,6 +93,7 @@ struct E2eTrainConfig {
   int threads = 0;
   bool resume = false;
   std::string outDir, command;
+  PhaseProgressCallback onPhase;  // within each epoch, when set
 };
 
 struct E2eEpochLog {

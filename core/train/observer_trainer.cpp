@@ -1,4 +1,5 @@
 #include "train/observer_trainer.h"
+#include "util/build_info.h"
 
 #include "data/annotations.h"
 #include "eval/episode_sampler.h"
@@ -105,7 +106,8 @@ ObserverTrainResult trainObserver(const ObserverTrainConfig& config, const Obser
                                      {"train_images_with_outline", outlined},
                                      {"learning_rate_schedule", config.cosineLearningRate ? "cosine" : "constant"},
                                      {"occluded_peak", config.occludedPeak},
-                                     {"seed", config.seed}, {"command", config.command}};
+                                     {"seed", config.seed}, {"command", config.command},
+                                     {"hyperservo", buildInfoJson()}};
   const nlohmann::json views = trainingViews(train, config.object, config.camera, toCamera);
   auto modelFile = [&](const nlohmann::json& metrics) {
     ModelFile file;
@@ -175,6 +177,7 @@ ObserverTrainResult trainObserver(const ObserverTrainConfig& config, const Obser
       optimizer.step();
       lossSum += terms.total.item<double>();
       ++batches;
+      if (config.onPhase) config.onPhase({epoch + 1, config.epochs, "train", batches, batchesPerEpoch, "batches"});
     }
     if (stopping) {
       result.stopped = true;
@@ -196,6 +199,10 @@ ObserverTrainResult trainObserver(const ObserverTrainConfig& config, const Obser
         const ObserverLossTerms terms = observerLoss(net->forward(batch.images), batch, spec, config.gammaHeatmap, config.gammaKeypoint, config.heatmapSigmaPx, toCamera);
         lossTotal += terms.total.item<double>();
         errorTotal += terms.errorPx;
+        if (config.onPhase) {
+          config.onPhase({epoch + 1, config.epochs, "validate", static_cast<long>(std::min(validation.size(), first + 16)),
+                          static_cast<long>(validation.size()), "images"});
+        }
         count += terms.count;
         ++validationBatches;
       }

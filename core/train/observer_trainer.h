@@ -16,6 +16,8 @@
 #include "scene/object_model.h"
 
 #include <atomic>
+#include "train/phase_progress.h"
+
 #include <functional>
 #include <string>
 
@@ -68,6 +70,7 @@ struct ObserverTrainConfig {
   int threads = 0;
   bool resume = false;
   std::string command;
+  PhaseProgressCallback onPhase;  // within each epoch, when set
 };
 
 struct ObserverEpochLog {

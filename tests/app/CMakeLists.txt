@@ -47,3 +47,10 @@ target_link_libraries(merge_command_test PRIVATE hyperservo::core GTest::gtest G
 target_compile_definitions(merge_command_test PRIVATE HYPERSERVO_BINARY="$<TARGET_FILE:hyperservo>")
 add_dependencies(merge_command_test hyperservo)
 gtest_discover_tests(merge_command_test DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 300)
+
+add_executable(command_line_test command_line_test.cpp)
+target_link_libraries(command_line_test PRIVATE hyperservo_cli GTest::gtest GTest::gtest_main)
+target_compile_definitions(command_line_test PRIVATE HYPERSERVO_BINARY="$<TARGET_FILE:hyperservo>"
+  HYPERSERVO_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+add_dependencies(command_line_test hyperservo)
+gtest_discover_tests(command_line_test DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 180)

@@ -117,10 +117,10 @@ TEST(EvalCommand, BadObjectFilesExitWithCode2AndNameFileAndField) {
 TEST(EvalCommand, BadFlagsExitWithCode2) {
   expectRefused({
       {"eval --trials 2 --out /tmp/x --controller teapot", "unknown controller \"teapot\""},
-      {"eval --trials zero --out /tmp/x", "--trials: expected a whole number"},
+      {"eval --trials zero --out /tmp/x", "--trials: Value zero not in range 1 to 1000000"},
       {"eval --trials 2 --out /tmp/x --noise-px -1", "--noise-px"},
       {"eval --trials 2 --out /tmp/x --frobnicate 3", "--frobnicate: unknown option"},
-      {"eval --trials 2", "--out: required"},
+      {"eval --trials 2", "--out is required"},
       {"eval --trials 2 --out /tmp/x --object teapot", "not a built-in object"},
       {"eval --trials 2 --out /tmp/x --camera /nonexistent.json", "/nonexistent.json: cannot open"},
       {"eval --episodes 3,x --out /tmp/x", "--episodes: \"x\" is not an episode index"},

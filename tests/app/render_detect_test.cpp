@@ -156,8 +156,8 @@ TEST(DetectCommand, NoObjectExitsNonZeroAndBadInputIsNamed) {
        "--views: only the neural observer"},
       {"detect --observer neural --model " + std::string(HYPERSERVO_SOURCE_DIR) + "/resources/models/apriltag_observer.hsm --views 9 --object apriltag --image " +
            (dir / "images/00000.png").string(),
-       "--views: 9 is outside [1, 8]"},
-      {"render --object apriltag --count 1 --scene mars --out " + (dir / "x").string(), "--scene: expected lab, unseen or plain"},
+       "--views: Value 9 not in range 1 to 8"},
+      {"render --object apriltag --count 1 --scene mars --out " + (dir / "x").string(), "--scene: mars not in {lab,unseen,plain}"},
       {"eval --controller pbvs --scene unseen --trials 1 --out " + (dir / "e").string(), "only with an image observer"},
       {"eval --controller pbvs --register-desired --trials 1 --out " + (dir / "e").string(),
        "--register-desired: registers images against the desired image; give --observer apriltag|neural"},

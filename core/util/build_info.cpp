@@ -1,0 +1,7 @@
+#include "util/build_info.h"
+
+namespace hyperservo {
+
+nlohmann::json buildInfoJson() { return {{"version", projectVersion()}, {"commit", sourceCommit()}}; }
+
+}  // namespace hyperservo
