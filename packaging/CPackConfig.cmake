@@ -5,11 +5,15 @@ install(FILES packaging/desktop/io.github.hyperservo.HyperServo.metainfo.xml
         DESTINATION ${CMAKE_INSTALL_DATADIR}/metainfo)
 install(FILES packaging/desktop/hyperservo.svg
         DESTINATION ${CMAKE_INSTALL_DATADIR}/icons/hicolor/scalable/apps)
+# Debian keeps each package's licence as /usr/share/doc/PACKAGE/copyright.
+install(FILES LICENSE DESTINATION ${CMAKE_INSTALL_DATADIR}/doc/hyperservo RENAME copyright)
+install(FILES CITATION.cff DESTINATION ${CMAKE_INSTALL_DATADIR}/doc/hyperservo)
 
 set(CPACK_GENERATOR "DEB")
 set(CPACK_PACKAGE_NAME "hyperservo")
 set(CPACK_PACKAGE_VENDOR "HyperServo")
 set(CPACK_PACKAGE_DESCRIPTION_SUMMARY "Learning-based visual servoing workbench (HPN-NC)")
+set(CPACK_RESOURCE_FILE_LICENSE "${PROJECT_SOURCE_DIR}/LICENSE")
 set(CPACK_PACKAGE_CONTACT "HyperServo developers <hyperservo@example.org>")
 set(CPACK_PACKAGING_INSTALL_PREFIX "/usr")
 set(CPACK_DEBIAN_PACKAGE_SECTION "science")

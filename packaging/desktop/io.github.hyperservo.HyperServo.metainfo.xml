@@ -2,7 +2,7 @@
 <component type="desktop-application">
   <id>io.github.hyperservo.HyperServo</id>
   <metadata_license>CC0-1.0</metadata_license>
-  <project_license>LicenseRef-proprietary</project_license>
+  <project_license>BSD-3-Clause</project_license>
   <name>HyperServo</name>
   <summary>Learning-based visual servoing with arbitrary desired poses</summary>
   <description>
