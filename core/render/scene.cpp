@@ -51,7 +51,9 @@ float fractalNoise(float x, float y, int period, std::uint64_t seed) {
   return sum / 0.9375f;
 }
 
-using Shader = std::function<V3(float u, float v)>;  // u, v in [0, 1), tileable
+// u, v in [0, 1), tileable. Shaders declare "-> V3": an Eigen expression returned
+// by value would refer to temporaries that die with the lambda.
+using Shader = std::function<V3(float u, float v)>;
 
 RgbImage shade(int size, const Shader& shader) {
   RgbImage image(size, size);
@@ -74,20 +76,20 @@ struct NamedTexture {
 const std::vector<NamedTexture>& labTables() {
   static const std::vector<NamedTexture> list = {
       {"wood", [](std::uint64_t s) {
-         return shade(256, [s](float u, float v) {
+         return shade(256, [s](float u, float v) -> V3 {
            const float grain = fractalNoise(u * 4, v * 32, 4, s);
            const float rings = 0.5f + 0.5f * std::sin(12.0f * static_cast<float>(M_PI) * v + 6.0f * grain);  // tileable
            return V3(0.55f + 0.15f * rings, 0.38f + 0.1f * rings, 0.22f + 0.06f * rings);
          });
        }},
       {"grey_laminate", [](std::uint64_t s) {
-         return shade(256, [s](float u, float v) {
+         return shade(256, [s](float u, float v) -> V3 {
            const float n = fractalNoise(u * 16, v * 16, 16, s);
            return V3(0.62f, 0.63f, 0.64f) + V3::Constant(0.12f * (n - 0.5f));
          });
        }},
       {"cutting_mat", [](std::uint64_t s) {
-         return shade(256, [s](float u, float v) {
+         return shade(256, [s](float u, float v) -> V3 {
            const float n = fractalNoise(u * 8, v * 8, 8, s);
            const bool line = std::fmod(u * 10, 1.0f) < 0.03f || std::fmod(v * 10, 1.0f) < 0.03f;
            const V3 base(0.18f, 0.42f + 0.05f * n, 0.3f);
@@ -102,27 +104,27 @@ const std::vector<NamedTexture>& labTables() {
 const std::vector<NamedTexture>& unseenTables() {
   static const std::vector<NamedTexture> list = {
       {"dark_marble", [](std::uint64_t s) {
-         return shade(256, [s](float u, float v) {
+         return shade(256, [s](float u, float v) -> V3 {
            const float n = fractalNoise(u * 6, v * 6, 6, s);
            const float vein = std::pow(std::abs(std::sin(4.0f * static_cast<float>(M_PI) * (u + v) + 8.0f * n)), 12.0f);
            return V3(0.12f, 0.12f, 0.14f) + V3::Constant(0.08f * n) + V3::Constant(0.6f * vein);
          });
        }},
       {"carpet", [](std::uint64_t s) {
-         return shade(256, [s](float u, float v) {
+         return shade(256, [s](float u, float v) -> V3 {
            const float r = fractalNoise(u * 32, v * 32, 32, s), g = fractalNoise(u * 32, v * 32, 32, s + 9),
                        b = fractalNoise(u * 32, v * 32, 32, s + 23);
            return V3(0.5f * r + 0.3f, 0.25f * g + 0.1f, 0.35f * b + 0.2f);
          });
        }},
       {"blue_checker", [](std::uint64_t) {
-         return shade(256, [](float u, float v) {
+         return shade(256, [](float u, float v) -> V3 {
            const bool odd = (static_cast<int>(u * 4) + static_cast<int>(v * 4)) % 2;
            return odd ? V3(0.15f, 0.25f, 0.6f) : V3(0.85f, 0.85f, 0.9f);
          });
        }},
       {"newspaper", [](std::uint64_t s) {
-         return shade(256, [s](float u, float v) {
+         return shade(256, [s](float u, float v) -> V3 {
            // Rows of "text": short dark dashes on off-white paper.
            const float row = std::fmod(v * 40, 1.0f);
            const float word = valueNoise(u * 60, std::floor(v * 40), 64, s);

@@ -14,6 +14,13 @@
 
 namespace hyperservo {
 
+std::string defaultKeypointColor(std::size_t index) {
+  // Sasha Trubetskoy's 20 distinct colours, first ten: what labelers show.
+  static const char* const palette[] = {"#e6194b", "#3cb44b", "#4363d8", "#f58231", "#911eb4",
+                                        "#42d4f4", "#f032e6", "#bfef45", "#fabed4", "#469990"};
+  return palette[index % (sizeof palette / sizeof palette[0])];
+}
+
 namespace {
 // Padding of the collision box around the keypoints when the file gives none.
 constexpr double kCollisionPadding = 0.01;
@@ -48,9 +55,13 @@ ObjectModel ObjectModel::parse(const nlohmann::json& j, const std::string& file)
     }
     const std::vector<double> p = entry.numbers("position", 3);
     k.position = Eigen::Vector3d(p[0], p[1], p[2]);
-    k.color = entry.string("color");
-    if (!std::regex_match(k.color, colorPattern)) {
-      entry.member("color").fail("expected \"#rrggbb\", got \"" + k.color + "\"");
+    if (entry.has("color")) {
+      k.color = entry.string("color");
+      if (!std::regex_match(k.color, colorPattern)) {
+        entry.member("color").fail("expected \"#rrggbb\", got \"" + k.color + "\"");
+      }
+    } else {
+      k.color = defaultKeypointColor(i);
     }
     model.keypoints.push_back(k);
   }

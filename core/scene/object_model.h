@@ -16,8 +16,11 @@ namespace hyperservo {
 struct Keypoint {
   std::string name;
   Eigen::Vector3d position;  // metres, object frame
-  std::string color;         // "#rrggbb"
+  std::string color;         // "#rrggbb"; an object file may leave it out
 };
+
+// The colour of keypoint `index` when the object file gives none.
+std::string defaultKeypointColor(std::size_t index);
 
 struct ObjectModel {
   std::string name;

@@ -65,6 +65,19 @@ TEST(ObjectModel, LoadsAUsersFileByPath) {
   EXPECT_GT(m.collisionMax.x(), 0.05);
 }
 
+TEST(ObjectModel, AKeypointWithoutAColourGetsOneOfTheLabelersPalette) {
+  const ObjectModel m = ObjectModel::loadByNameOrPath(writeTemp(R"({"name": "plain", "keypoints": [
+      {"name": "a", "position": [0, 0, 0]},
+      {"name": "b", "position": [0.05, 0, 0], "color": "#00ff00"},
+      {"name": "c", "position": [0, 0.05, 0]}]})"));
+  EXPECT_EQ(m.keypoints[0].color, defaultKeypointColor(0));
+  EXPECT_EQ(m.keypoints[1].color, "#00ff00");
+  EXPECT_EQ(m.keypoints[2].color, defaultKeypointColor(2));
+  EXPECT_NE(defaultKeypointColor(0), defaultKeypointColor(2));
+  // Written back with the colours it was given, so the file reads the same next time.
+  EXPECT_EQ(m.toJson()["keypoints"][2]["color"], defaultKeypointColor(2));
+}
+
 TEST(ObjectModel, UnknownNameSaysWhatIsBuiltIn) {
   try {
     ObjectModel::loadByNameOrPath("teapot");
@@ -122,12 +135,6 @@ TEST(ObjectModel, EveryKindOfBadFileGetsItsError) {
       {"name": "b", "position": [1, 0, 0], "color": "#ff0000"},
       {"name": "c", "position": [0, 1, 0], "color": "#ff0000"}]})")
                 .find("keypoints[0].color: expected \"#rrggbb\""),
-            std::string::npos);
-  EXPECT_NE(errorOf(R"({"name": "x", "keypoints": [
-      {"name": "a", "position": [0, 0, 0]},
-      {"name": "b", "position": [1, 0, 0], "color": "#ff0000"},
-      {"name": "c", "position": [0, 1, 0], "color": "#ff0000"}]})")
-                .find("keypoints[0].color: missing field"),
             std::string::npos);
   EXPECT_NE(errorOf(R"({"name": "x", "keypoints": [
       {"name": "a", "position": [0, 0, 0], "color": "#ff0000"},
