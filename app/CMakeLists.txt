@@ -15,6 +15,7 @@ add_library(hyperservo_cli STATIC
   detect_command.cpp
   robot_commands.cpp
   calibrate_command.cpp
+  camera_command.cpp
 )
 target_include_directories(hyperservo_cli PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(hyperservo_cli PUBLIC hyperservo::core hyperservo::widgets)

@@ -107,6 +107,7 @@ CommandLine::CommandLine()
   declareDetect(*this);
   declareRobotCommands(*this);
   declareCalibrate(*this);
+  declareCamera(*this);
   declareGui(*this);
   // Hidden: writes docs/cli.md, which a test checks against these declarations.
   CLI::App* reference = root_->add_subcommand("cli-reference", "this command line's reference, as Markdown")->group("");

@@ -62,6 +62,7 @@ void declareRender(CommandLine& cli);
 void declareDetect(CommandLine& cli);
 void declareRobotCommands(CommandLine& cli);  // servo and emulate-ur
 void declareCalibrate(CommandLine& cli);
+void declareCamera(CommandLine& cli);
 void declareMerge(CommandLine& cli);
 
 }  // namespace hyperservo::cli

@@ -1,6 +1,8 @@
-// `hyperservo detect`: keypoints and the PnP pose of the object in one image.
+// `hyperservo detect`: keypoints and the PnP pose of the object in one image,
+// in every frame of a folder or a video, or scored on a labelled set.
 
 #include "commands.h"
+#include "progress.h"
 
 #include "control/pbvs_pnp.h"
 #include "eval/evaluation.h"
@@ -8,6 +10,7 @@
 #include "observe/observer.h"
 #include "observe/observer_evaluation.h"
 #include "render/image.h"
+#include "robot/camera_source.h"
 #include "util/errors.h"
 #include "util/json_io.h"
 #include "util/resources.h"
@@ -32,14 +35,134 @@ struct DetectOptions {
   std::string rules;
   long long views = static_cast<long long>(NeuralObserver::defaultViewsWithoutPrior().size());
   bool json = false;
+  std::string video;
+  std::string out;
+  bool noTracking = false;
+  std::string progress = "bar";
 };
+
+// One frame's keypoints as detect prints them, and as a JSON line.
+nlohmann::json keypointsJson(const ObjectModel& object, const Observation& seen) {
+  nlohmann::json keypoints = nlohmann::json::array();
+  for (std::size_t k = 0; k < object.size(); ++k) {
+    nlohmann::json entry = {{"name", object.keypoints[k].name}, {"state", visibilityName(seen.states[k])}};
+    if (seen.found && seen.states[k] != Visibility::Unlabeled) {
+      entry["u"] = seen.pixels(2 * k);
+      entry["v"] = seen.pixels(2 * k + 1);
+    }
+    keypoints.push_back(entry);
+  }
+  return keypoints;
+}
+
+// DeepLabCut's analysed-video CSV: three header rows (scorer, bodyparts,
+// coords x/y/likelihood), then one row per frame. Our observers report
+// visibility, not a probability: likelihood 1 for a visible keypoint, 0 for a
+// hidden one; x and y empty where nothing was found.
+std::string deepLabCutHeader(const ObjectModel& object, const std::string& scorer) {
+  std::string rows[3] = {"scorer", "bodyparts", "coords"};
+  for (const Keypoint& k : object.keypoints) {
+    for (const char* coordinate : {"x", "y", "likelihood"}) {
+      rows[0] += "," + scorer;
+      rows[1] += "," + k.name;
+      rows[2] += std::string(",") + coordinate;
+    }
+  }
+  return rows[0] + "\n" + rows[1] + "\n" + rows[2] + "\n";
+}
+
+std::string deepLabCutRow(const std::string& index, const ObjectModel& object, const Observation& seen) {
+  std::string row = index;
+  for (std::size_t k = 0; k < object.size(); ++k) {
+    if (!seen.found || seen.states[k] == Visibility::Unlabeled) {
+      row += ",,,0";
+      continue;
+    }
+    row += "," + printfText("%.3f", seen.pixels(2 * k)) + "," + printfText("%.3f", seen.pixels(2 * k + 1)) +
+           (seen.states[k] == Visibility::Visible ? ",1" : ",0");
+  }
+  return row + "\n";
+}
+
+// The files `--out BASE` names: BASE.jsonl and BASE.csv (a given .jsonl or .csv dropped).
+std::pair<std::string, std::string> outputFiles(const std::string& out) {
+  std::filesystem::path base(out);
+  if (base.extension() == ".jsonl" || base.extension() == ".csv") base.replace_extension();
+  return {base.string() + ".jsonl", base.string() + ".csv"};
+}
+
+// --images DIR or --video FILE: every frame, each tracked from the last one
+// found (as a servo loop does) unless --no-tracking.
+int detectFrames(const DetectOptions& o, const ObjectModel& object, const CameraModel& camera,
+                 const std::function<std::unique_ptr<Observer>()>& makeDetector) {
+  if (o.out.empty()) throw InputError("--out: required with --images or --video (BASE.jsonl and BASE.csv are written)");
+  if (o.observer == "gt") throw InputError("--observer gt: needs a camera pose per frame; give apriltag or neural");
+  std::vector<std::string> files;
+  std::unique_ptr<CameraSource> video;
+  if (!o.video.empty()) {
+    if (!std::filesystem::is_regular_file(o.video)) throw InputError("--video " + o.video + ": no such file");
+    video = makeCameraSource("file:" + o.video, camera);
+  } else {
+    files = listImageFiles(o.images, "--images " + o.images);
+    if (files.empty()) throw InputError("--images " + o.images + ": no images in the folder");
+  }
+  const auto [jsonlFile, csvFile] = outputFiles(o.out);
+  const std::unique_ptr<Observer> observer = makeDetector();
+  ProgressReporter reporter(parseProgressMode(o.progress), "detect");
+  InterruptGuard interrupts;
+  std::string lines, csv = deepLabCutHeader(object, "hyperservo-" + o.observer);
+  std::optional<Eigen::VectorXd> last;
+  int frames = 0, found = 0;
+  for (;; ++frames) {
+    if (InterruptGuard::requested()) break;
+    std::optional<RgbImage> image;
+    std::string name;
+    if (video) {
+      image = video->grab();
+      if (!image) break;
+      name = std::to_string(frames);
+    } else {
+      if (frames >= static_cast<int>(files.size())) break;
+      image = loadCameraImage(files[static_cast<std::size_t>(frames)], camera);
+      name = std::filesystem::relative(files[static_cast<std::size_t>(frames)], o.images).string();
+    }
+    const Observation seen = observer->observe({&*image, std::nullopt, o.noTracking ? std::nullopt : last});
+    if (seen.found) {
+      last = seen.pixels;
+      ++found;
+    } else {
+      last.reset();
+    }
+    nlohmann::json line = {{"frame", frames}, {"found", seen.found}, {"keypoints", keypointsJson(object, seen)}};
+    if (video) line["video"] = o.video;
+    else line["image"] = files[static_cast<std::size_t>(frames)];
+    std::optional<Pose> cMo;
+    if (seen.found) cMo = estimateObjectPose(camera, object, seen.pixels);
+    line["cMo"] = cMo ? nlohmann::json(poseToRowMajor(*cMo)) : nlohmann::json(nullptr);
+    if (!seen.found) line["message"] = seen.message;
+    lines += line.dump() + "\n";
+    csv += deepLabCutRow(name, object, seen);
+    reporter.update(frames + 1, video ? 0 : static_cast<int>(files.size()), frames + 1);
+  }
+  reporter.finish();
+  writeFileAtomically(jsonlFile, lines);
+  writeFileAtomically(csvFile, csv);
+  return reporter.conclude({{"frames", frames}, {"found", found}, {"observer", o.observer}, {"object", object.name},
+                            {"jsonl", jsonlFile}, {"csv", csvFile}},
+                           InterruptGuard::requested());
+}
 
 int runDetect(const DetectOptions& o, const CLI::App& command) {
   const std::string& observerName = o.observer;
   const ObjectModel object = ObjectModel::loadByNameOrPath(o.object);
   const CameraModel camera = CameraModel::load(o.camera);
   const std::string& datasetFile = o.dataset;
-  if (datasetFile.empty() && o.image.empty()) throw InputError("--image: required (or --dataset)");
+  const bool frames = !o.video.empty() || (datasetFile.empty() && given(command, "--images"));
+  if (!frames && datasetFile.empty() && o.image.empty()) throw InputError("--image: required (or --images, --video, --dataset)");
+  if (!o.video.empty() && (given(command, "--images") || !o.image.empty() || !datasetFile.empty())) {
+    throw InputError("--video: give one of --image, --images, --video or --dataset");
+  }
+  if (frames && !o.image.empty()) throw InputError("--images: give one of --image, --images, --video or --dataset");
   const std::string& imageFile = o.image;
   const std::string& poseFile = o.cameraPose;
   const std::string& modelFile = o.model;
@@ -64,6 +187,7 @@ int runDetect(const DetectOptions& o, const CLI::App& command) {
     return observer;
   };
 
+  if (frames) return detectFrames(o, object, camera, makeDetector);
   if (!datasetFile.empty()) {
     // Score the observer on a labelled set: per-keypoint pixel error.
     if (!imageFile.empty()) throw InputError("--dataset: give either --image or --dataset");
@@ -112,15 +236,7 @@ int runDetect(const DetectOptions& o, const CLI::App& command) {
   const std::unique_ptr<Observer> observer = makeDetector();
   const Observation seen = observer->observe({&image, oMc, std::nullopt});
 
-  nlohmann::json keypoints = nlohmann::json::array();
-  for (std::size_t k = 0; k < object.size(); ++k) {
-    nlohmann::json entry = {{"name", object.keypoints[k].name}, {"state", visibilityName(seen.states[k])}};
-    if (seen.states[k] != Visibility::Unlabeled) {
-      entry["u"] = seen.pixels(2 * k);
-      entry["v"] = seen.pixels(2 * k + 1);
-    }
-    keypoints.push_back(entry);
-  }
+  const nlohmann::json keypoints = keypointsJson(object, seen);
   nlohmann::json out = {{"image", imageFile}, {"observer", observerName}, {"object", object.name},
                         {"found", seen.found}, {"keypoints", keypoints}};
   std::optional<Pose> cMo;
@@ -161,7 +277,12 @@ void declareDetect(CommandLine& cli) {
   command->add_option("--views", o->views, "the neural observer's views of an image without a prior (fewer: faster)")
       ->check(CLI::Range(1LL, o->views));
   command->add_option("--dataset", o->dataset, "a labelled set (COCO annotations.json) to score the observer on, instead of --image");
-  command->add_option("--images", o->images, "the labelled set's images (default: the folder images/ beside --dataset)");
+  command->add_option("--images", o->images,
+                      "a folder of frames to detect in, with --out; with --dataset, the set's images (default: images/ beside it)");
+  command->add_option("--video", o->video, "a video file to detect in, frame by frame, with --out");
+  command->add_option("--out", o->out, "with --images or --video: BASE.jsonl (one line per frame) and BASE.csv (DeepLabCut's layout)");
+  command->add_flag("--no-tracking", o->noTracking, "look at each frame afresh instead of tracking from the last one found");
+  addProgressOption(command, o->progress);
   command->add_flag("--json", o->json, "print JSON instead of a table");
   cli.onRun(command, [o, command] { return runDetect(*o, *command); });
 }

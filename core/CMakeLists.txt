@@ -1,6 +1,7 @@
 add_library(hyperservo_core
   geometry/se3.cpp
   geometry/camera.cpp
+  geometry/camera_files.cpp
   scene/object_model.cpp
   scene/collision_scene.cpp
   control/controller.cpp
@@ -8,6 +9,7 @@ add_library(hyperservo_core
   control/ibvs.cpp
   control/pbvs_pnp.cpp
   data/annotations.cpp
+  data/deeplabcut_csv.cpp
   data/project.cpp
   data/synthetic_dataset.cpp
   observe/observer.cpp

@@ -1,5 +1,7 @@
 #include "annotate_page.h"
 
+#include "data/deeplabcut_csv.h"
+
 #include "annotation_canvas.h"
 #include "observe/observer.h"
 #include "render/image.h"
@@ -127,7 +129,8 @@ AnnotatePage::AnnotatePage(QWidget* parent) : QWidget(parent) {
   imageInfo_ = new QLabel(this);
   imageInfo_->setWordWrap(true);
 
-  auto* importButton = new QPushButton(tr("Import COCO…"), this);
+  auto* importButton = new QPushButton(tr("Import…"), this);
+  importButton->setToolTip(tr("Labels from COCO keypoints (CVAT, SLEAP, Label Studio) or DeepLabCut's CollectedData CSV"));
   auto* exportButton = new QPushButton(tr("Export COCO…"), this);
   auto* helpButton = new QPushButton(tr("Keys (H)"), this);
   auto* fitButton = new QPushButton(tr("Fit (F)"), this);
@@ -176,8 +179,9 @@ AnnotatePage::AnnotatePage(QWidget* parent) : QWidget(parent) {
   connect(predictButton_, &QPushButton::clicked, this, [this] { predictCurrent(); });
   connect(fitButton, &QPushButton::clicked, canvas_, &AnnotationCanvas::fitToWindow);
   connect(importButton, &QPushButton::clicked, this, [this] {
-    const QString file = QFileDialog::getOpenFileName(this, tr("Import COCO keypoints"), QString(), tr("COCO JSON (*.json)"));
-    if (!file.isEmpty()) importCoco(file);
+    const QString file = QFileDialog::getOpenFileName(this, tr("Import keypoint labels"), QString(),
+                                                      tr("Keypoint labels (*.json *.csv);;COCO JSON (*.json);;DeepLabCut CSV (*.csv)"));
+    if (!file.isEmpty()) importLabels(file);
   });
   connect(exportButton, &QPushButton::clicked, this, [this] {
     const QString file = QFileDialog::getSaveFileName(this, tr("Export COCO keypoints"), "annotations_export.json",
@@ -394,9 +398,12 @@ void AnnotatePage::removeCurrent() {
   edit(image_, k, KeypointLabel{}, tr("remove %1").arg(QString::fromStdString(project_.object.keypoints[k].name)));
 }
 
-void AnnotatePage::importCoco(const QString& file) {
+void AnnotatePage::importLabels(const QString& file) {
   try {
-    const AnnotationSet imported = AnnotationSet::loadCoco(file.toStdString(), project_.object);
+    // DeepLabCut's CSV by its name; anything else is read as COCO, which says so if it is not.
+    const AnnotationSet imported = file.endsWith(".csv", Qt::CaseInsensitive)
+        ? loadDeepLabCutCsv(file.toStdString(), project_.object, project_.imagesDir())
+        : AnnotationSet::loadCoco(file.toStdString(), project_.object);
     const int changed = annotations_.merge(imported);
     undo_->clear();
     save();

@@ -47,7 +47,8 @@ class AnnotatePage : public QWidget {
   void toggleHelp();
   // Import merges a COCO file into the project (one undo step per changed label
   // is not kept: import clears the undo history); export writes a copy.
-  void importCoco(const QString& file);
+  // COCO keypoints JSON, or DeepLabCut's CollectedData CSV (by its .csv name).
+  void importLabels(const QString& file);
   void exportCoco(const QString& file) const;
 
   // Predict-then-correct: the project's observer (stage 2) on the current

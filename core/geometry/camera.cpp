@@ -1,15 +1,14 @@
 #include "geometry/camera.h"
 
+#include "geometry/camera_files.h"
+
 #include "util/json_io.h"
 
 #include <cmath>
 
 namespace hyperservo {
 
-CameraModel CameraModel::load(const std::string& file) {
-  const JsonDocument doc = JsonDocument::load(file);
-  return parse(doc.root());
-}
+CameraModel CameraModel::load(const std::string& file) { return loadCameraFile(file); }
 
 CameraModel CameraModel::parse(const JsonField& root) {
   root.requireObject();

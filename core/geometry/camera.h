@@ -28,6 +28,7 @@ struct CameraModel {
 
   // The DESIGN default: a PyBullet camera with a 60° vertical field of view.
   static CameraModel defaultCamera() { return CameraModel{}; }
+  // Our JSON, or OpenCV, ROS or ViSP files (geometry/camera_files.h).
   // Throws InputError naming the file and field.
   static CameraModel load(const std::string& file);
   // The same fields inside a larger document (a project file).

@@ -20,7 +20,8 @@ gtest_discover_tests(gui_command_test DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 12
   ENVIRONMENT "DISPLAY=;QT_QPA_PLATFORM=;XDG_RUNTIME_DIR=/tmp")
 
 add_executable(render_detect_test render_detect_test.cpp)
-target_link_libraries(render_detect_test PRIVATE hyperservo::core GTest::gtest GTest::gtest_main)
+# OpenCV writes the test's video.
+target_link_libraries(render_detect_test PRIVATE hyperservo::core opencv_core opencv_imgcodecs opencv_videoio GTest::gtest GTest::gtest_main)
 target_compile_definitions(render_detect_test PRIVATE HYPERSERVO_BINARY="$<TARGET_FILE:hyperservo>"
   HYPERSERVO_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 add_dependencies(render_detect_test hyperservo)

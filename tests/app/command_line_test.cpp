@@ -52,7 +52,7 @@ TEST(CommandLine, TheTopLevelHelpNamesEveryCommand) {
   const CommandResult r = hyperservo("--help");
   ASSERT_EQ(r.exitCode, 0) << r.err;
   for (const char* command : {"eval", "train", "info", "bench", "render", "merge", "detect", "servo", "emulate-ur",
-                              "calibrate", "gui"}) {
+                              "calibrate", "camera", "gui"}) {
     EXPECT_NE(r.out.find(std::string("\n  ") + command + " "), std::string::npos) << command << " missing from\n" << r.out;
   }
   EXPECT_EQ(hyperservo("help").out, r.out);

@@ -7,6 +7,9 @@
 #include "scene/object_model.h"
 
 #include <gtest/gtest.h>
+
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/videoio.hpp>
 #include <nlohmann/json.hpp>
 
 #include <fstream>
@@ -89,6 +92,71 @@ TEST(DetectCommand, FindsTheRenderedTagAndItsPose) {
                                       " --camera-pose " + (out / "pose.json").string());
   ASSERT_EQ(gt.exitCode, 0) << gt.err;
   EXPECT_NEAR(nlohmann::json::parse(gt.out)["keypoints"][2]["u"].get<double>(), set.image(0).keypoints[2].u, 1e-9);
+}
+
+// The cells of one CSV line.
+std::vector<std::string> cells(const std::string& line) {
+  std::vector<std::string> out(1);
+  for (char c : line) {
+    if (c == ',') out.emplace_back();
+    else out.back() += c;
+  }
+  return out;
+}
+
+TEST(DetectCommand, EveryFrameOfAFolderAndAVideoAsJsonLinesAndDeepLabCutCsv) {
+  const fs::path dir = scratchFolder("hyperservo_detect_frames");
+  ASSERT_EQ(hyperservo("render --object apriltag --count 4 --scene lab --seed 21 --progress none --out " + dir.string()).exitCode, 0);
+  const ObjectModel tag = ObjectModel::loadByNameOrPath("apriltag");
+  const AnnotationSet truth = AnnotationSet::loadCoco((dir / "annotations.json").string(), tag);
+
+  const CommandResult folder = hyperservo("detect --observer apriltag --object apriltag --images " + (dir / "images").string() +
+                                          " --progress none --out " + (dir / "folder").string());
+  ASSERT_EQ(folder.exitCode, 0) << folder.err;
+  std::ifstream jsonl(dir / "folder.jsonl");
+  int frames = 0;
+  for (std::string line; std::getline(jsonl, line); ++frames) {
+    const auto j = nlohmann::json::parse(line);
+    EXPECT_EQ(j["frame"], frames);
+    ASSERT_TRUE(j["found"].get<bool>()) << line;
+    const AnnotatedImage& labels = truth.image(truth.indexOf(fs::path(j["image"].get<std::string>()).filename().string()));
+    for (int k = 0; k < 4; ++k) EXPECT_NEAR(j["keypoints"][k]["u"].get<double>(), labels.keypoints[k].u, 0.75);
+  }
+  EXPECT_EQ(frames, 4);
+  // DeepLabCut's layout: scorer, bodyparts, coords rows, then a row per frame.
+  std::ifstream csv(dir / "folder.csv");
+  std::vector<std::vector<std::string>> rows;
+  for (std::string line; std::getline(csv, line);) rows.push_back(cells(line));
+  ASSERT_EQ(rows.size(), 3u + 4u);
+  EXPECT_EQ(rows[0][0], "scorer");
+  EXPECT_EQ(rows[1][0], "bodyparts");
+  EXPECT_EQ(rows[1][1], "corner_1");
+  EXPECT_EQ(rows[1][4], "corner_2");
+  EXPECT_EQ(rows[2][1] + rows[2][2] + rows[2][3], "xylikelihood");
+  EXPECT_EQ(rows[3][0], "00000.png");
+  EXPECT_NEAR(std::stod(rows[3][4]), truth.image(0).keypoints[1].u, 0.75);
+  EXPECT_EQ(rows[3][3], "1");
+
+  // The same frames as a video: MJPEG in AVI, which OpenCV writes and reads itself.
+  cv::VideoWriter writer((dir / "frames.avi").string(), cv::VideoWriter::fourcc('M', 'J', 'P', 'G'), 10, cv::Size(640, 480));
+  ASSERT_TRUE(writer.isOpened());
+  for (int i = 0; i < 4; ++i) writer.write(cv::imread((dir / "images" / truth.image(i).file).string()));
+  writer.release();
+  const CommandResult video = hyperservo("detect --observer apriltag --object apriltag --video " + (dir / "frames.avi").string() +
+                                         " --progress none --out " + (dir / "video.jsonl").string());
+  ASSERT_EQ(video.exitCode, 0) << video.err;
+  std::ifstream videoLines(dir / "video.jsonl");
+  int videoFrames = 0, found = 0;
+  for (std::string line; std::getline(videoLines, line); ++videoFrames) found += nlohmann::json::parse(line)["found"].get<bool>();
+  EXPECT_EQ(videoFrames, 4);
+  EXPECT_EQ(found, 4);
+  EXPECT_TRUE(fs::exists(dir / "video.csv"));
+
+  expectRefused({{"detect --observer apriltag --object apriltag --images " + (dir / "images").string(), "--out: required with --images"},
+                 {"detect --observer gt --object apriltag --images " + (dir / "images").string() + " --out " + (dir / "x").string(),
+                  "--observer gt: needs a camera pose per frame"},
+                 {"detect --observer apriltag --object apriltag --video " + (dir / "none.avi").string() + " --out " + (dir / "x").string(),
+                  "none.avi: no such file"}});
 }
 
 TEST(DetectCommand, ScoresALabelledSetImageByImage) {

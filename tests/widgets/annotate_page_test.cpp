@@ -14,7 +14,10 @@
 #include <QUndoStack>
 
 #include <cmath>
+#include <fstream>
 #include <QtTest>
+
+#include <fstream>
 
 using namespace hyperservo;
 
@@ -27,6 +30,7 @@ class AnnotatePageTest : public QObject {
   void keysNavigateCycleStatesAndDelete();
   void dragMovesAPoint();
   void exportAndImportCoco();
+  void importDeepLabCutLabels();
   void tenThousandImagesStayFast();
   void predictThenCorrectWithTheShippedObserver();
 
@@ -149,7 +153,7 @@ void AnnotatePageTest::exportAndImportCoco() {
   QCOMPARE(copy.labeledImages(), 4);
   page_->undoStack()->undo();
   QCOMPARE(page_->annotations().labeledImages(), 3);
-  page_->importCoco(exported);
+  page_->importLabels(exported);
   QCOMPARE(page_->annotations().labeledImages(), 4);
   QCOMPARE(onDisk().labeledImages(), 4);
   // A file for another object is refused with a message, and nothing changes.
@@ -158,10 +162,37 @@ void AnnotatePageTest::exportAndImportCoco() {
   other.addImage("view_0000.png", 640, 480);
   const QString wrong = dir_->filePath("wrong.json");
   other.saveCoco(wrong.toStdString());
-  page_->importCoco(wrong);
+  page_->importLabels(wrong);
   QCOMPARE(errors.count(), 1);
   QVERIFY(errors.first().first().toString().contains("wrong.json"));
   QCOMPARE(onDisk().labeledImages(), 4);
+}
+
+void AnnotatePageTest::importDeepLabCutLabels() {
+  // A DeepLabCut project's CollectedData CSV for two of the project's images.
+  const QString csv = dir_->filePath("CollectedData_alice.csv");
+  {
+    std::ofstream out(csv.toStdString());
+    out << "scorer,,,alice,alice\nbodyparts,,,corner_2,corner_2\ncoords,,,x,y\n"
+           "labeled-data,video1,view_0001.png,101.5,202.25\nlabeled-data,video1,view_0003.png,,\n";
+  }
+  page_->importLabels(csv);
+  const AnnotationSet saved = onDisk();
+  const int image = saved.indexOf("view_0001.png");
+  QVERIFY(image >= 0);
+  QCOMPARE(saved.image(image).keypoints[1].u, 101.5);
+  QCOMPARE(saved.image(image).keypoints[1].v, 202.25);
+  QCOMPARE(saved.image(image).keypoints[1].visibility, Visibility::Visible);
+  // A body part the object lacks: refused with the file named, nothing written.
+  {
+    std::ofstream out(dir_->filePath("bad.csv").toStdString());
+    out << "scorer,a,a\nbodyparts,nose,nose\ncoords,x,y\nview_0001.png,1,2\n";
+  }
+  QSignalSpy errors(page_.get(), &AnnotatePage::errorOccurred);
+  page_->importLabels(dir_->filePath("bad.csv"));
+  QCOMPARE(errors.count(), 1);
+  QVERIFY(errors.first().first().toString().contains("bad.csv: row 2: body part \"nose\""));
+  QCOMPARE(onDisk().image(image).keypoints[1].u, 101.5);
 }
 
 void AnnotatePageTest::tenThousandImagesStayFast() {
