@@ -99,6 +99,7 @@ std::string ProgressReporter::statusText(Clock::time_point now) const {
     const PhaseProgress& p = *phase_;
     text += " | epoch " + std::to_string(p.epoch) + "/" + std::to_string(p.epochs) + " " + p.phase + " " +
             countText(p.done, p.total, false) + " " + p.unit;
+    if (p.done > 0 && inPhase > 0.5) text += printfText(", %.0f/s", p.done / inPhase);
     if (p.done > 0 && p.total > p.done) text += ", " + clockText(inPhase * (p.total - p.done) / p.done) + " left";
   }
   return text;

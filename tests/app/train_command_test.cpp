@@ -1,5 +1,6 @@
 // `hyperservo train controller`, `info`, `eval --model` and `bench` as a user runs them.
 #include "cli_runner.h"
+#include "util/build_info.h"
 #include "scratch_folder.h"
 #include "util/json_io.h"
 
@@ -47,6 +48,30 @@ TEST_F(TrainedModel, TrainingStreamsJsonLinesAndWritesTheRunFolder) {
   const auto config = JsonDocument::load((run_ / "config.json").string()).root().raw();
   EXPECT_EQ(config["epochs"], 2);
   EXPECT_EQ(config["teacher"], "pbvs");
+  // The build that trained it, in the run folder and in the model.
+  EXPECT_EQ(config["hyperservo"]["version"], std::string(projectVersion()));
+  EXPECT_EQ(config["hyperservo"]["commit"], std::string(sourceCommit()));
+  const CommandResult info = hyperservo("info " + (run_ / "best.hsm").string());
+  EXPECT_NE(info.out.find("built by       trained by hyperservo " + std::string(projectVersion()) + " (commit " + sourceCommit()),
+            std::string::npos)
+      << info.out;
+}
+
+// Off a terminal (a log file, nohup, a scheduler) progress is plain lines:
+// one at once, the phase inside the epoch, and every epoch's loss.
+TEST(TrainCommand, ProgressOffATerminalIsPlainLinesWithEveryEpochsLoss) {
+  const fs::path run = test_support::scratchFolder("hyperservo_cli_train_progress");
+  const CommandResult r = hyperservo("train controller --arch fcn --object apriltag --epochs 3 --steps-per-epoch 400 --batches 10 "
+                                     "--batch-size 64 --eval-every 2 --eval-trials 3 --threads 1 --out " + run.string());
+  ASSERT_EQ(r.exitCode, 0) << r.err;
+  EXPECT_EQ(r.err.find('\r'), std::string::npos) << "no carriage returns in a log";
+  EXPECT_NE(r.err.find("train fcn "), std::string::npos) << r.err;
+  EXPECT_NE(r.err.find("| epoch 1/3 collect "), std::string::npos) << r.err;  // the first line, inside epoch 1
+  for (const char* epoch : {"epoch 1/3  loss ", "epoch 2/3  loss ", "epoch 3/3  loss "}) {
+    EXPECT_NE(r.err.find(epoch), std::string::npos) << epoch << " missing from\n" << r.err;
+  }
+  EXPECT_NE(r.err.find("epoch 2/3  loss"), std::string::npos);
+  EXPECT_NE(r.err.find("validation SR"), std::string::npos);  // epochs 2 and 3 validate
 }
 
 TEST_F(TrainedModel, InfoPrintsArchitectureCountsAndProvenance) {
