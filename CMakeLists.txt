@@ -19,7 +19,7 @@ endif()
 
 find_package(Eigen3 3.3 REQUIRED NO_MODULE)
 find_package(nlohmann_json 3 REQUIRED)
-find_package(OpenCV 4 REQUIRED COMPONENTS core calib3d imgproc imgcodecs videoio video)
+find_package(OpenCV 4 REQUIRED COMPONENTS core calib3d imgproc imgcodecs videoio video aruco)
 find_package(Threads REQUIRED)
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(BULLET REQUIRED IMPORTED_TARGET bullet)

@@ -1,4 +1,4 @@
-// `hyperservo calibrate camera|hand-eye`: intrinsics from chessboard images,
+// `hyperservo calibrate camera|hand-eye`: intrinsics from images of a target,
 // and the camera's pose on the flange from robot poses and target views.
 
 #include "commands.h"
@@ -72,26 +72,38 @@ void loadPoses(const std::string& file, const std::string& imagesDir, std::vecto
 
 struct BoardOptions {
   std::string images;
+  std::string target = "chessboard";
   double square = 0.025;
+  double marker = 0.0;
+  std::string dictionary = "DICT_5X5_100";
   std::string board = "9x6";
   std::string out;
+  ChessboardSpec spec() const { return ChessboardSpec::parse(target, board, square, marker, dictionary); }
 };
 
 void declareBoardOptions(CLI::App* command, BoardOptions& o, const std::string& outHelp) {
-  command->add_option("--images", o.images, "the folder of chessboard images")->required();
-  command->add_option("--board", o.board, "the chessboard's inner corners, COLUMNSxROWS");
-  command->add_option("--square", o.square, "the side of one square, in metres")->check(CLI::Range(1e-6, 10.0));
+  command->add_option("--images", o.images, "the folder of images of the target")->required();
+  command->add_option("--target", o.target, "chessboard, circles (a symmetric circle grid), acircles (asymmetric) or charuco")
+      ->check(CLI::IsMember({"chessboard", "circles", "acircles", "charuco"}));
+  command->add_option("--board", o.board,
+                      "COLUMNSxROWS: a chessboard's inner corners, a grid's circles per row and column, a ChArUco board's squares");
+  command->add_option("--square", o.square,
+                      "metres: a square's side; for circle grids the spacing of neighbouring centres (acircles: between rows)")
+      ->check(CLI::Range(1e-6, 10.0));
+  command->add_option("--marker", o.marker, "ChArUco: a marker's side, metres")->check(CLI::Range(0.0, 10.0));
+  command->add_option("--dictionary", o.dictionary, "ChArUco: OpenCV's ArUco dictionary");
   command->add_option("--out", o.out, outHelp)->required();
 }
 
 int runCalibrateCamera(const BoardOptions& o) {
-  const ChessboardSpec board = ChessboardSpec::parse(o.board, o.square, "--board");
+  const ChessboardSpec board = o.spec();
   const std::string& out = o.out;
   const double square = o.square;
   const IntrinsicsResult r = calibrateIntrinsics(listImageFiles(o.images, "--images " + o.images), board);
   nlohmann::json camera = r.camera.toJsonObject();
   camera["calibration"] = {{"rms_px", r.rmsPx}, {"images_used", r.imagesUsed}, {"rejected", r.rejected},
-                           {"board", std::to_string(board.columns) + "x" + std::to_string(board.rows)}, {"square_m", square}};
+                           {"board", std::to_string(board.columns) + "x" + std::to_string(board.rows)}, {"target", o.target},
+                           {"square_m", square}};
   writeFileAtomically(out, camera.dump(2) + "\n");
   std::cout << nlohmann::json{{"out", out}, {"rms_px", r.rmsPx}, {"images_used", r.imagesUsed},
                               {"rejected", r.rejected.size()}, {"fx", r.camera.fx}, {"fy", r.camera.fy},
@@ -109,7 +121,7 @@ struct HandEyeOptions {
 };
 
 int runCalibrateHandEye(const HandEyeOptions& o) {
-  const ChessboardSpec board = ChessboardSpec::parse(o.board.board, o.board.square, "--board");
+  const ChessboardSpec board = o.board.spec();
   const std::string& out = o.board.out;
   const CameraModel camera = CameraModel::load(o.intrinsics);
   std::vector<Pose> poses;
@@ -130,7 +142,7 @@ int runCalibrateHandEye(const HandEyeOptions& o) {
 }  // namespace
 
 void declareCalibrate(CommandLine& cli) {
-  CLI::App* calibrate = cli.root().add_subcommand("calibrate", "camera intrinsics, or the hand-eye transform eMc, from chessboard images");
+  CLI::App* calibrate = cli.root().add_subcommand("calibrate", "camera intrinsics, or the hand-eye transform eMc, from images of a chessboard, circle grid or ChArUco board");
   calibrate->allow_extras();
   cli.onRun(calibrate, [calibrate] {
     const std::vector<std::string> rest = calibrate->remaining();
@@ -139,13 +151,13 @@ void declareCalibrate(CommandLine& cli) {
   });
 
   auto camera = std::make_shared<BoardOptions>();
-  CLI::App* cameraCommand = calibrate->add_subcommand("camera", "intrinsics from chessboard images -> a camera JSON");
+  CLI::App* cameraCommand = calibrate->add_subcommand("camera", "intrinsics from images of a calibration target -> a camera JSON");
   declareBoardOptions(cameraCommand, *camera, "the camera JSON to write");
   cli.onRun(cameraCommand, [camera] { return runCalibrateCamera(*camera); });
 
   auto handEye = std::make_shared<HandEyeOptions>();
   CLI::App* handEyeCommand = calibrate->add_subcommand(
-      "hand-eye", "eMc from flange poses and views of a fixed chessboard -> a JSON for servo --hand-eye");
+      "hand-eye", "eMc from flange poses and views of a fixed target -> a JSON for servo --hand-eye");
   declareBoardOptions(handEyeCommand, handEye->board, "the hand-eye JSON to write");
   handEyeCommand->add_option("--poses", handEye->poses, "JSON lines: {\"image\", \"bMe\" (16 numbers) | \"tcp_pose\" (x, y, z, rx, ry, rz)}")
       ->required();

@@ -80,6 +80,6 @@ target_compile_options(hyperservo_core PRIVATE -Wall -Wextra)
 # Eigen and nlohmann types appear in core's headers; the rest stays private.
 target_link_libraries(hyperservo_core
   PUBLIC Eigen3::Eigen nlohmann_json::nlohmann_json
-  PRIVATE PkgConfig::BULLET PkgConfig::OSMESA PkgConfig::APRILTAG opencv_core opencv_calib3d opencv_imgproc opencv_imgcodecs opencv_videoio opencv_video Threads::Threads ${TORCH_LIBRARIES})
+  PRIVATE PkgConfig::BULLET PkgConfig::OSMESA PkgConfig::APRILTAG opencv_core opencv_calib3d opencv_imgproc opencv_imgcodecs opencv_videoio opencv_video opencv_aruco Threads::Threads ${TORCH_LIBRARIES})
 set_source_files_properties(util/resources.cpp PROPERTIES COMPILE_DEFINITIONS
   "HYPERSERVO_RESOURCE_DIR_BUILD=\"${HYPERSERVO_RESOURCE_DIR_BUILD}\";HYPERSERVO_RESOURCE_DIR_INSTALL=\"${HYPERSERVO_RESOURCE_DIR_INSTALL}\"")

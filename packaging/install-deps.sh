@@ -11,7 +11,7 @@ $SUDO apt-get install -y --no-install-recommends \
   build-essential cmake ninja-build pkg-config ccache git ca-certificates \
   libeigen3-dev nlohmann-json3-dev libcli11-dev \
   libbullet-dev \
-  libopencv-dev \
+  libopencv-dev libopencv-contrib-dev \
   libtorch-dev libopenblas0-openmp \
   libosmesa6-dev \
   libapriltag-dev \

@@ -2,6 +2,7 @@
 
 #include "util/errors.h"
 
+#include <opencv2/aruco/charuco.hpp>
 #include <opencv2/calib3d.hpp>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
@@ -9,6 +10,27 @@
 #include <cmath>
 
 namespace hyperservo {
+
+namespace {
+
+// OpenCV's predefined ArUco dictionary by its name, e.g. DICT_5X5_100.
+cv::Ptr<cv::aruco::Dictionary> charucoDictionary(const std::string& name) {
+  static const std::pair<const char*, cv::aruco::PREDEFINED_DICTIONARY_NAME> names[] = {
+      {"DICT_4X4_50", cv::aruco::DICT_4X4_50},     {"DICT_4X4_100", cv::aruco::DICT_4X4_100},
+      {"DICT_4X4_250", cv::aruco::DICT_4X4_250},   {"DICT_4X4_1000", cv::aruco::DICT_4X4_1000},
+      {"DICT_5X5_50", cv::aruco::DICT_5X5_50},     {"DICT_5X5_100", cv::aruco::DICT_5X5_100},
+      {"DICT_5X5_250", cv::aruco::DICT_5X5_250},   {"DICT_5X5_1000", cv::aruco::DICT_5X5_1000},
+      {"DICT_6X6_50", cv::aruco::DICT_6X6_50},     {"DICT_6X6_100", cv::aruco::DICT_6X6_100},
+      {"DICT_6X6_250", cv::aruco::DICT_6X6_250},   {"DICT_6X6_1000", cv::aruco::DICT_6X6_1000},
+      {"DICT_7X7_50", cv::aruco::DICT_7X7_50},     {"DICT_7X7_100", cv::aruco::DICT_7X7_100},
+      {"DICT_7X7_250", cv::aruco::DICT_7X7_250},   {"DICT_7X7_1000", cv::aruco::DICT_7X7_1000},
+      {"DICT_ARUCO_ORIGINAL", cv::aruco::DICT_ARUCO_ORIGINAL}};
+  for (const auto& [text, id] : names)
+    if (name == text) return cv::aruco::getPredefinedDictionary(id);
+  throw InputError("--dictionary: \"" + name + "\" is not one of OpenCV's ArUco dictionaries (DICT_4X4_50 ... DICT_7X7_1000, DICT_ARUCO_ORIGINAL)");
+}
+
+}  // namespace
 
 ChessboardSpec ChessboardSpec::parse(const std::string& size, double squareMeters, const std::string& flag) {
   ChessboardSpec b;
@@ -29,28 +51,115 @@ ChessboardSpec ChessboardSpec::parse(const std::string& size, double squareMeter
   return b;
 }
 
+ChessboardSpec ChessboardSpec::parse(const std::string& kind, const std::string& size, double squareMeters, double markerMeters,
+                                     const std::string& dictionary) {
+  ChessboardSpec b;
+  if (kind == "chessboard") {
+    b = parse(size, squareMeters, "--board");
+  } else {
+    // Grids of 2 circles and ChArUco boards of 2 squares are real targets; the chessboard rule is 3.
+    const std::size_t x = size.find('x');
+    try {
+      std::size_t used = 0;
+      if (x == std::string::npos) throw std::invalid_argument(size);
+      b.columns = std::stoi(size.substr(0, x), &used);
+      if (used != x) throw std::invalid_argument(size);
+      b.rows = std::stoi(size.substr(x + 1), &used);
+      if (used != size.size() - x - 1) throw std::invalid_argument(size);
+    } catch (const std::exception&) {
+      throw InputError("--board: expected COLUMNSxROWS (" + std::string(kind == "charuco" ? "squares" : "circles") +
+                       "), got \"" + size + "\"");
+    }
+    if (b.columns < 2 || b.rows < 2) throw InputError("--board: at least 2x2, got \"" + size + "\"");
+    if (!(squareMeters > 0)) throw InputError("--square: expected a positive size in metres");
+    b.squareMeters = squareMeters;
+    if (kind == "circles") {
+      b.kind = TargetKind::Circles;
+    } else if (kind == "acircles") {
+      b.kind = TargetKind::AsymmetricCircles;
+    } else if (kind == "charuco") {
+      b.kind = TargetKind::Charuco;
+      if (!(markerMeters > 0) || markerMeters >= squareMeters) {
+        throw InputError("--marker: a ChArUco board needs its marker side, above 0 and below --square (" +
+                         std::to_string(squareMeters) + " m)");
+      }
+      b.markerMeters = markerMeters;
+      b.dictionary = dictionary;
+      charucoDictionary(dictionary);  // refuse an unknown name now
+    } else {
+      throw InputError("--target: expected chessboard, circles, acircles or charuco, got \"" + kind + "\"");
+    }
+  }
+  return b;
+}
+
+std::string ChessboardSpec::describe() const {
+  static const char* const names[] = {"chessboard", "circle grid", "asymmetric circle grid", "ChArUco board"};
+  return std::to_string(columns) + "x" + std::to_string(rows) + " " + names[static_cast<int>(kind)];
+}
+
 namespace {
 
-std::vector<cv::Point3f> boardPoints(const ChessboardSpec& board) {
+// What one image shows of the target: image points and their target-frame points.
+struct TargetView {
+  std::vector<cv::Point2f> image;
+  std::vector<cv::Point3f> object;
+};
+
+std::vector<cv::Point3f> gridPoints(const ChessboardSpec& board) {
   std::vector<cv::Point3f> points;
+  const auto q = static_cast<float>(board.squareMeters);
   for (int r = 0; r < board.rows; ++r)
-    for (int c = 0; c < board.columns; ++c)
-      points.emplace_back(static_cast<float>(c * board.squareMeters), static_cast<float>(r * board.squareMeters), 0.0f);
+    for (int c = 0; c < board.columns; ++c) {
+      // The asymmetric grid's rows are offset by half a spacing (OpenCV's layout).
+      const float x = board.kind == TargetKind::AsymmetricCircles ? static_cast<float>(2 * c + r % 2) * q : static_cast<float>(c) * q;
+      points.emplace_back(x, static_cast<float>(r) * q, 0.0f);
+    }
   return points;
 }
 
-std::optional<std::vector<cv::Point2f>> detect(const std::string& file, const ChessboardSpec& board, cv::Size& size) {
+cv::Ptr<cv::aruco::CharucoBoard> charucoBoard(const ChessboardSpec& board) {
+  return cv::aruco::CharucoBoard::create(board.columns, board.rows, static_cast<float>(board.squareMeters),
+                                         static_cast<float>(board.markerMeters), charucoDictionary(board.dictionary));
+}
+
+std::optional<TargetView> detect(const std::string& file, const ChessboardSpec& board, cv::Size& size) {
   const cv::Mat gray = cv::imread(file, cv::IMREAD_GRAYSCALE);
   if (gray.empty()) throw InputError(file + ": cannot read the image");
   size = gray.size();
-  std::vector<cv::Point2f> corners;
+  TargetView view;
   const cv::Size pattern(board.columns, board.rows);
-  if (!cv::findChessboardCorners(gray, pattern, corners, cv::CALIB_CB_ADAPTIVE_THRESH | cv::CALIB_CB_NORMALIZE_IMAGE)) {
-    return std::nullopt;
+  switch (board.kind) {
+    case TargetKind::Chessboard:
+      if (!cv::findChessboardCorners(gray, pattern, view.image, cv::CALIB_CB_ADAPTIVE_THRESH | cv::CALIB_CB_NORMALIZE_IMAGE)) {
+        return std::nullopt;
+      }
+      cv::cornerSubPix(gray, view.image, cv::Size(5, 5), cv::Size(-1, -1),
+                       cv::TermCriteria(cv::TermCriteria::EPS + cv::TermCriteria::COUNT, 50, 1e-3));
+      view.object = gridPoints(board);
+      return view;
+    case TargetKind::Circles:
+    case TargetKind::AsymmetricCircles: {
+      const int flags = board.kind == TargetKind::Circles ? cv::CALIB_CB_SYMMETRIC_GRID : cv::CALIB_CB_ASYMMETRIC_GRID;
+      if (!cv::findCirclesGrid(gray, pattern, view.image, flags)) return std::nullopt;
+      view.object = gridPoints(board);
+      return view;
+    }
+    case TargetKind::Charuco: {
+      const cv::Ptr<cv::aruco::CharucoBoard> charuco = charucoBoard(board);
+      std::vector<std::vector<cv::Point2f>> markers;
+      std::vector<int> markerIds;
+      cv::aruco::detectMarkers(gray, charuco->dictionary, markers, markerIds);
+      if (markerIds.empty()) return std::nullopt;
+      std::vector<int> cornerIds;
+      cv::aruco::interpolateCornersCharuco(markers, markerIds, gray, charuco, view.image, cornerIds);
+      // A partial view counts once it holds enough corners for a pose.
+      if (cornerIds.size() < 6) return std::nullopt;
+      for (int id : cornerIds) view.object.push_back(charuco->chessboardCorners[static_cast<std::size_t>(id)]);
+      return view;
+    }
   }
-  cv::cornerSubPix(gray, corners, cv::Size(5, 5), cv::Size(-1, -1),
-                   cv::TermCriteria(cv::TermCriteria::EPS + cv::TermCriteria::COUNT, 50, 1e-3));
-  return corners;
+  return std::nullopt;
 }
 
 cv::Mat toCv(const Eigen::Matrix3d& R) {
@@ -67,12 +176,12 @@ cv::Mat toCv(const Eigen::Vector3d& t) { return (cv::Mat_<double>(3, 1) << t.x()
 std::optional<std::vector<Eigen::Vector2d>> findChessboard(const std::string& imageFile, const ChessboardSpec& board,
                                                            int* width, int* height) {
   cv::Size size;
-  const auto corners = detect(imageFile, board, size);
+  const auto view = detect(imageFile, board, size);
   if (width) *width = size.width;
   if (height) *height = size.height;
-  if (!corners) return std::nullopt;
+  if (!view) return std::nullopt;
   std::vector<Eigen::Vector2d> out;
-  for (const auto& p : *corners) out.emplace_back(p.x, p.y);
+  for (const auto& p : view->image) out.emplace_back(p.x, p.y);
   return out;
 }
 
@@ -83,22 +192,21 @@ IntrinsicsResult calibrateIntrinsics(const std::vector<std::string>& imageFiles,
   cv::Size size;
   for (const std::string& file : imageFiles) {
     cv::Size s;
-    const auto corners = detect(file, board, s);
+    const auto view = detect(file, board, s);
     if (size.area() == 0) size = s;
     if (s != size) {
       throw InputError(file + ": is " + std::to_string(s.width) + "x" + std::to_string(s.height) + ", the first image " +
                        std::to_string(size.width) + "x" + std::to_string(size.height));
     }
-    if (!corners) {
+    if (!view) {
       result.rejected.push_back(file);
       continue;
     }
-    imagePoints.push_back(*corners);
-    objectPoints.push_back(boardPoints(board));
+    imagePoints.push_back(view->image);
+    objectPoints.push_back(view->object);
   }
   if (imagePoints.size() < 3) {
-    throw InputError("calibration: the " + std::to_string(board.columns) + "x" + std::to_string(board.rows) +
-                     " board was found in " + std::to_string(imagePoints.size()) + " of " + std::to_string(imageFiles.size()) +
+    throw InputError("calibration: the " + board.describe() + " was found in " + std::to_string(imagePoints.size()) + " of " + std::to_string(imageFiles.size()) +
                      " images; at least 3 are needed");
   }
   cv::Mat K, distortion;
@@ -174,10 +282,10 @@ HandEyeResult calibrateHandEyeFromImages(const std::vector<Pose>& bMe, const std
   std::vector<Pose> cMt;
   for (const std::string& file : imageFiles) {
     cv::Size size;
-    const auto corners = detect(file, board, size);
-    if (!corners) throw InputError(file + ": the chessboard is not found");
+    const auto view = detect(file, board, size);
+    if (!view) throw InputError(file + ": the " + board.describe() + " is not found");
     cv::Mat rvec, tvec;
-    cv::solvePnP(boardPoints(board), *corners, K, distortion, rvec, tvec);
+    cv::solvePnP(view->object, view->image, K, distortion, rvec, tvec);
     cv::Mat R;
     cv::Rodrigues(rvec, R);
     Pose T = Pose::Identity();

@@ -16,11 +16,26 @@
 
 namespace hyperservo {
 
+// The targets labs own: a chessboard, a symmetric or asymmetric circle grid
+// (OpenCV's and ViSP's dot targets) or a ChArUco board.
+enum class TargetKind { Chessboard, Circles, AsymmetricCircles, Charuco };
+
 struct ChessboardSpec {
-  int columns = 9, rows = 6;    // inner corners
+  // Chessboard: inner corners; circle grids: circles per row and per column;
+  // ChArUco: squares.
+  int columns = 9, rows = 6;
+  // The side of a square; for circle grids the distance between neighbouring
+  // centres (asymmetric: between rows, half the spacing within a row, as OpenCV's sample).
   double squareMeters = 0.025;
+  TargetKind kind = TargetKind::Chessboard;
+  double markerMeters = 0.0;           // ChArUco: the side of a marker
+  std::string dictionary = "DICT_5X5_100";  // ChArUco: OpenCV's predefined dictionary
   // "9x6" -> columns 9, rows 6; throws InputError naming `flag`.
   static ChessboardSpec parse(const std::string& size, double squareMeters, const std::string& flag);
+  // kind: chessboard | circles | acircles | charuco. Throws InputError naming the flags.
+  static ChessboardSpec parse(const std::string& kind, const std::string& size, double squareMeters, double markerMeters,
+                              const std::string& dictionary);
+  std::string describe() const;  // "9x6 chessboard", for messages
 };
 
 // The board's inner corners in one image, sub-pixel refined, in OpenCV's
@@ -48,8 +63,8 @@ struct HandEyeResult {
 std::vector<std::string> handEyeMethods();  // tsai, park, horaud, andreff, daniilidis
 // From flange poses bMe_i and target poses in the camera cMt_i.
 HandEyeResult solveHandEye(const std::vector<Pose>& bMe, const std::vector<Pose>& cMt, const std::string& method);
-// The target poses by PnP on the chessboard of each image; images without a
-// board are an InputError naming the file.
+// The target poses by PnP on the target in each image; images without it
+// are an InputError naming the file.
 HandEyeResult calibrateHandEyeFromImages(const std::vector<Pose>& bMe, const std::vector<std::string>& imageFiles,
                                          const CameraModel& camera, const ChessboardSpec& board, const std::string& method);
 
