@@ -91,6 +91,9 @@ std::string ProgressReporter::statusText(Clock::time_point now) const {
     text += ", " + clockText(elapsed);
     if (!phase_) text += ", " + (done_ > 0 ? clockText(elapsed * (total_ - done_) / done_) : std::string("?")) + " left";
   } else {
+    // An open-ended run (a video): the count so far.
+    if (done_ > 0) text += " " + std::to_string(done_) + " done,";
+    if (done_ > 0 && frames_ >= 0 && elapsed > 0) text += printfText(" %.1f fps,", frames_ / elapsed);
     text += " " + clockText(elapsed);
   }
   if (phase_) {
@@ -145,9 +148,9 @@ void ProgressReporter::update(int done, int total, long frames) {
   done_ = done;
   total_ = total;
   frames_ = frames;
-  if (done >= total) phase_.reset();  // the run's last unit ends any phase
+  if (total > 0 && done >= total) phase_.reset();  // the run's last unit ends any phase
   if (terminal_) {
-    if (done < total && now - lastDraw_ < std::chrono::milliseconds(100)) return;
+    if ((total <= 0 || done < total) && now - lastDraw_ < std::chrono::milliseconds(100)) return;
     lastDraw_ = now;
     drawBar(now);
   } else if (!lastLine_) {

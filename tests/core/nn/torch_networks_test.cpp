@@ -5,6 +5,8 @@
 
 #include <gtest/gtest.h>
 
+#include <unistd.h>
+
 #include <filesystem>
 
 namespace hyperservo {
@@ -28,7 +30,9 @@ TEST_P(EigenEqualsTorch, ForwardWithin1e5) {
   net->exportTo(file);
   file.metadata = {{"format", "hyperservo-controller"}, {"architecture", architectureName(architecture)},
                    {"keypoints", keypoints}, {"hidden", spec.hidden}};
-  const std::string path = (std::filesystem::temp_directory_path() / "hyperservo_eigen_torch.hsm").string();
+  // One file per process: CTest runs the parameterised cases side by side.
+  const std::string path =
+      (std::filesystem::temp_directory_path() / ("hyperservo_eigen_torch_" + std::to_string(::getpid()) + ".hsm")).string();
   file.save(path);
   const NeuralNetwork eigen = NeuralNetwork::fromModel(ModelFile::load(path));
 

@@ -4,6 +4,8 @@
 
 #include <gtest/gtest.h>
 
+#include <unistd.h>
+
 #include <filesystem>
 #include <fstream>
 
@@ -11,7 +13,8 @@ namespace hyperservo {
 namespace {
 
 std::string writeTemp(const std::string& text) {
-  const auto path = std::filesystem::temp_directory_path() / "hyperservo_object_bad.json";
+  // One file per process: CTest runs this file's tests side by side.
+  const auto path = std::filesystem::temp_directory_path() / ("hyperservo_object_bad_" + std::to_string(::getpid()) + ".json");
   std::ofstream(path) << text;
   return path.string();
 }
