@@ -64,6 +64,7 @@ add_library(hyperservo_core
   util/json_io.cpp
   util/resources.cpp
   util/build_info.cpp
+  util/seeded_random.cpp
   ${CMAKE_CURRENT_BINARY_DIR}/build_info_generated.cpp
 )
 add_library(hyperservo::core ALIAS hyperservo_core)

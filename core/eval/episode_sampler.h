@@ -9,27 +9,12 @@
 #include "geometry/camera.h"
 #include "geometry/se3.h"
 #include "scene/object_model.h"
+#include "util/seeded_random.h"
 
 #include <cstdint>
 #include <vector>
 
 namespace hyperservo {
-
-// A portable random stream (splitmix64), so episodes do not depend on the
-// standard library's distributions, which differ between implementations.
-class SeededRandom {
- public:
-  explicit SeededRandom(std::uint64_t seed) : state_(seed) {}
-  std::uint64_t next();
-  double uniform(double lo, double hi);  // [lo, hi)
-  double gaussian();                     // standard normal (Box-Muller)
-
- private:
-  std::uint64_t state_;
-};
-
-// Seed of an independent stream for one episode and one purpose.
-std::uint64_t streamSeed(std::uint64_t seed, std::uint64_t index, std::uint64_t purpose);
 
 struct EpisodeSpec {
   int index = 0;

@@ -1,6 +1,6 @@
 #include "render/renderer.h"
 
-#include "eval/episode_sampler.h"
+#include "util/seeded_random.h"
 #include "util/errors.h"
 #include "util/stage_clock.h"
 

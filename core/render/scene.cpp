@@ -1,6 +1,6 @@
 #include "render/scene.h"
 
-#include "eval/episode_sampler.h"
+#include "util/seeded_random.h"
 #include "util/errors.h"
 
 #include "render/apriltag_family.h"

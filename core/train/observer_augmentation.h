@@ -10,7 +10,7 @@
 //   ObserverSample s{image, keypoints, labeled};
 //   ObserverSample a = augmentSample(s, random);   // s is left untouched
 
-#include "eval/episode_sampler.h"
+#include "util/seeded_random.h"
 #include "geometry/camera.h"
 #include "scene/object_model.h"
 

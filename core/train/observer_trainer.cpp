@@ -2,7 +2,7 @@
 #include "util/build_info.h"
 
 #include "data/annotations.h"
-#include "eval/episode_sampler.h"
+#include "util/seeded_random.h"
 #include "control/pbvs_pnp.h"
 #include "nn/observer_network.h"
 #include "observe/heatmap_decoding.h"
