@@ -4,7 +4,7 @@
 #include "commands.h"
 #include "progress.h"
 
-#include "control/pbvs_pnp.h"
+#include "scene/object_pose.h"
 #include "eval/evaluation.h"
 #include "observe/neural_observer.h"
 #include "observe/observer.h"

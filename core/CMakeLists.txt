@@ -2,8 +2,10 @@ add_library(hyperservo_core
   geometry/se3.cpp
   geometry/camera.cpp
   geometry/camera_files.cpp
+  geometry/pnp.cpp
   scene/object_model.cpp
   scene/collision_scene.cpp
+  scene/object_pose.cpp
   control/controller.cpp
   control/pbvs.cpp
   control/ibvs.cpp

@@ -1,19 +1,11 @@
 #pragma once
 #include "control/controller.h"
+#include "scene/object_pose.h"
 
 #include <optional>
 #include <vector>
 
 namespace hyperservo {
-
-// Pose of the object in a camera from observed pixels (cv::solvePnP, SQPnP
-// then Levenberg-Marquardt refinement). nullopt when OpenCV finds none.
-std::optional<Pose> estimateObjectPose(const CameraModel& camera, const ObjectModel& object,
-                                       const Eigen::VectorXd& pixels);
-// Every pose PnP allows: with 3 keypoints P3P's solutions (up to 4), else
-// estimateObjectPose's one (none where it fails).
-std::vector<Pose> estimateObjectPoses(const CameraModel& camera, const ObjectModel& object,
-                                      const Eigen::VectorXd& pixels);
 
 // PBVS on poses estimated by PnP from the observed keypoints, at the desired
 // pose (once) and at each step: the paper's strongest classical baseline.

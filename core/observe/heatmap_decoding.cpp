@@ -1,6 +1,6 @@
 #include "observe/heatmap_decoding.h"
 
-#include "control/pbvs_pnp.h"
+#include "scene/object_pose.h"
 #include "nn/observer_network.h"
 #include "observe/neural_observer.h"
 

@@ -1,6 +1,6 @@
 #include "observe/observer.h"
 
-#include "control/pbvs_pnp.h"
+#include "scene/object_pose.h"
 #include "observe/apriltag_observer.h"
 #include "observe/neural_observer.h"
 #include "util/errors.h"

@@ -1,6 +1,6 @@
 #include "robot/servo_loop.h"
 
-#include "control/pbvs_pnp.h"
+#include "scene/object_pose.h"
 #include "observe/desired_registration.h"
 #include "observe/observer.h"
 #include "robot/camera_source.h"

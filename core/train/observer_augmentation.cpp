@@ -1,6 +1,6 @@
 #include "train/observer_augmentation.h"
 
-#include "control/pbvs_pnp.h"
+#include "scene/object_pose.h"
 #include "observe/observer.h"
 #include "render/image.h"
 

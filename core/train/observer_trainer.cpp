@@ -3,7 +3,7 @@
 
 #include "data/annotations.h"
 #include "util/seeded_random.h"
-#include "control/pbvs_pnp.h"
+#include "scene/object_pose.h"
 #include "nn/observer_network.h"
 #include "observe/heatmap_decoding.h"
 #include "observe/observer.h"
