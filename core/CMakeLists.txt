@@ -6,6 +6,7 @@ add_library(hyperservo_core
   scene/object_model.cpp
   scene/collision_scene.cpp
   scene/object_pose.cpp
+  scene/keypoint_visibility.cpp
   control/controller.cpp
   control/pbvs.cpp
   control/ibvs.cpp

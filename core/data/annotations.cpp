@@ -10,24 +10,6 @@
 
 namespace hyperservo {
 
-Visibility nextVisibility(Visibility v) {
-  switch (v) {
-    case Visibility::Visible: return Visibility::Occluded;
-    case Visibility::Occluded: return Visibility::Unlabeled;
-    case Visibility::Unlabeled: return Visibility::Visible;
-  }
-  return Visibility::Visible;
-}
-
-const char* visibilityName(Visibility v) {
-  switch (v) {
-    case Visibility::Visible: return "visible";
-    case Visibility::Occluded: return "occluded";
-    case Visibility::Unlabeled: return "unlabelled";
-  }
-  return "?";
-}
-
 const char* splitName(Split split) { return split == Split::Train ? "train" : "val"; }
 
 int AnnotatedImage::labeledCount() const {

@@ -8,6 +8,7 @@
 //
 // Counters are kept up to date on every edit, so a GUI never rescans the set.
 
+#include "scene/keypoint_visibility.h"
 #include "scene/object_model.h"
 
 #include <nlohmann/json.hpp>
@@ -17,12 +18,6 @@
 #include <vector>
 
 namespace hyperservo {
-
-// COCO's v: 0 not labelled, 1 labelled but occluded, 2 labelled and visible.
-enum class Visibility { Unlabeled = 0, Occluded = 1, Visible = 2 };
-// The next state in the cycle visible -> occluded -> unlabelled -> visible.
-Visibility nextVisibility(Visibility v);
-const char* visibilityName(Visibility v);
 
 struct KeypointLabel {
   double u = 0.0, v = 0.0;  // pixels

@@ -9,7 +9,7 @@
 // "apriltag" detects the tag with libapriltag, "neural" (stage 2) reads a
 // trained heatmap network.
 
-#include "data/annotations.h"
+#include "scene/keypoint_visibility.h"
 #include "geometry/camera.h"
 #include "geometry/se3.h"
 #include "observe/observer_rules.h"

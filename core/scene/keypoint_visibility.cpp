@@ -1,0 +1,23 @@
+#include "scene/keypoint_visibility.h"
+
+namespace hyperservo {
+
+Visibility nextVisibility(Visibility v) {
+  switch (v) {
+    case Visibility::Visible: return Visibility::Occluded;
+    case Visibility::Occluded: return Visibility::Unlabeled;
+    case Visibility::Unlabeled: return Visibility::Visible;
+  }
+  return Visibility::Visible;
+}
+
+const char* visibilityName(Visibility v) {
+  switch (v) {
+    case Visibility::Visible: return "visible";
+    case Visibility::Occluded: return "occluded";
+    case Visibility::Unlabeled: return "unlabelled";
+  }
+  return "?";
+}
+
+}  // namespace hyperservo
