@@ -38,9 +38,7 @@ PoseError poseError(const Pose& oMd, const Pose& oMc) {
   return {rotationAngle(dMc), dMc.translation().norm() * 100.0};
 }
 
-double EpisodeRunner::keypointError(const Eigen::VectorXd& s, const Eigen::VectorXd& sStar) {
-  return (s - sStar).cwiseAbs().sum();
-}
+double EpisodeRunner::keypointError(const Eigen::VectorXd& s, const Eigen::VectorXd& sStar) { return keypointErrorPx(s, sStar); }
 
 EpisodeResult EpisodeRunner::run(const EpisodeSpec& spec, Controller& controller,
                                  const EpisodeOptions& options) const {

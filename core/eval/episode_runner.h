@@ -6,6 +6,7 @@
 //   if (r.success) ...  // r.reason is Converged or PoseTolerance
 
 #include "control/controller.h"
+#include "control/step_record.h"
 #include "eval/episode_sampler.h"
 #include "eval/protocol.h"
 
@@ -20,17 +21,6 @@ namespace hyperservo {
 enum class EpisodeReason { Converged, PoseTolerance, MaxSteps, OutOfFov, OutOfWorkspace, Collision, ObservationLost };
 const char* reasonName(EpisodeReason reason);
 std::vector<EpisodeReason> allReasons();
-
-struct StepRecord {
-  int step = 0;
-  Pose oMc;
-  Eigen::VectorXd s, sStar;                  // true projections, pixels
-  Eigen::VectorXd sObserved, sStarObserved;  // what the controller saw (noise)
-  Eigen::VectorXd Z, ZStar;                  // depths in the current and desired camera
-  Twist v = Twist::Zero();                   // commanded twist after clipping
-  bool hasCommand = false;                   // false on the episode's last state
-  Eigen::VectorXd robotJoints;               // the carrying robot's joints (rad), when a robot carries the camera
-};
 
 struct EpisodeResult {
   int index = 0;

@@ -9,11 +9,11 @@
 // "apriltag" detects the tag with libapriltag, "neural" (stage 2) reads a
 // trained heatmap network.
 
-#include "scene/keypoint_visibility.h"
 #include "geometry/camera.h"
 #include "geometry/se3.h"
 #include "observe/observer_rules.h"
 #include "render/image.h"
+#include "scene/keypoint_visibility.h"
 #include "scene/object_model.h"
 
 #include <memory>

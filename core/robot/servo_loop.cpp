@@ -1,10 +1,10 @@
 #include "robot/servo_loop.h"
 
-#include "scene/object_pose.h"
 #include "observe/desired_registration.h"
 #include "observe/observer.h"
 #include "robot/camera_source.h"
 #include "robot/robot.h"
+#include "scene/object_pose.h"
 #include "util/errors.h"
 
 #include <chrono>
@@ -128,7 +128,7 @@ ServoLoopResult ServoLoop::run(const DesiredObservation& desired, const ServoLoo
       record.s = seen.pixels;
     }
     record.sObserved = seen.pixels;
-    const bool converged = EpisodeRunner::keypointError(seen.pixels, desired.sStar) <= options.keypointTolerancePx;
+    const bool converged = keypointErrorPx(seen.pixels, desired.sStar) <= options.keypointTolerancePx;
     if (converged) {
       robot_.halt();
       result.trajectory.push_back(record);

@@ -11,7 +11,7 @@
 // on a real robot.
 
 #include "control/controller.h"
-#include "eval/episode_runner.h"
+#include "control/step_record.h"
 #include "geometry/camera.h"
 #include "render/image.h"
 #include "scene/object_model.h"

@@ -3,6 +3,7 @@
 #include "robot/servo_loop.h"
 
 #include "control/controller.h"
+#include "eval/episode_runner.h"
 #include "observe/desired_registration.h"
 #include "observe/observer.h"
 #include "render/renderer.h"
