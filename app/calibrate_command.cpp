@@ -142,13 +142,9 @@ int runCalibrateHandEye(const HandEyeOptions& o) {
 }  // namespace
 
 void declareCalibrate(CommandLine& cli) {
-  CLI::App* calibrate = cli.root().add_subcommand("calibrate", "camera intrinsics, or the hand-eye transform eMc, from images of a chessboard, circle grid or ChArUco board");
-  calibrate->allow_extras();
-  cli.onRun(calibrate, [calibrate] {
-    const std::vector<std::string> rest = calibrate->remaining();
-    throw InputError("expected camera or hand-eye" + (rest.empty() ? std::string() : ", got \"" + rest.front() + "\""));
-    return 2;
-  });
+  CLI::App* calibrate = addCommandGroup(
+      cli, "calibrate", "camera intrinsics, or the hand-eye transform eMc, from images of a chessboard, circle grid or ChArUco board",
+      "expected camera or hand-eye");
 
   auto camera = std::make_shared<BoardOptions>();
   CLI::App* cameraCommand = calibrate->add_subcommand("camera", "intrinsics from images of a calibration target -> a camera JSON");

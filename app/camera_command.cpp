@@ -20,17 +20,10 @@ struct ConvertOptions {
   std::string format = "auto";
 };
 
-// The format an output name asks for: .json ours, .yml OpenCV YAML, .yaml ROS
-// camera_info, .xml OpenCV XML; ViSP's XML only when named.
 CameraFormat outputFormat(const ConvertOptions& o) {
   if (o.format != "auto") return *parseCameraFormat(o.format);
-  std::string e = std::filesystem::path(o.out).extension().string();
-  for (char& c : e) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
-  if (e == ".json") return CameraFormat::Json;
-  if (e == ".yml") return CameraFormat::OpenCvYaml;
-  if (e == ".yaml") return CameraFormat::Ros;
-  if (e == ".xml") return CameraFormat::OpenCvXml;
-  throw InputError("--out: " + o.out + ": cannot tell the format from \"" + e +
+  if (const std::optional<CameraFormat> format = cameraFormatForOutput(o.out)) return *format;
+  throw InputError("--out: " + o.out + ": cannot tell the format from \"" + std::filesystem::path(o.out).extension().string() +
                    "\"; give --format json|opencv-yaml|opencv-xml|ros|visp");
 }
 
@@ -47,13 +40,7 @@ int runConvert(const ConvertOptions& o) {
 }  // namespace
 
 void declareCamera(CommandLine& cli) {
-  CLI::App* camera = cli.root().add_subcommand("camera", "camera intrinsics files: ours, OpenCV's, ROS's and ViSP's");
-  camera->allow_extras();
-  cli.onRun(camera, [camera] {
-    const std::vector<std::string> rest = camera->remaining();
-    throw InputError("expected convert" + (rest.empty() ? std::string() : ", got \"" + rest.front() + "\""));
-    return 2;
-  });
+  CLI::App* camera = addCommandGroup(cli, "camera", "camera intrinsics files: ours, OpenCV's, ROS's and ViSP's", "expected convert");
   auto o = std::make_shared<ConvertOptions>();
   CLI::App* convert = camera->add_subcommand(
       "convert", "read a camera file (our JSON, OpenCV YAML/XML, ROS camera_info YAML, ViSP XML) and write it in another format");

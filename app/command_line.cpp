@@ -88,6 +88,17 @@ CLI::Option* addSeedOption(CLI::App* command, std::uint64_t& seed, const std::st
   return command->add_option("--seed", seed, help)->check(CLI::Range(std::uint64_t{0}, std::uint64_t{1} << 62));
 }
 
+CLI::App* addCommandGroup(CommandLine& cli, const std::string& name, const std::string& description,
+                          const std::string& expected) {
+  CLI::App* group = cli.root().add_subcommand(name, description);
+  group->allow_extras();
+  cli.onRun(group, [group, expected]() -> int {
+    const std::vector<std::string> rest = group->remaining();
+    throw InputError(expected + (rest.empty() ? std::string() : ", got \"" + rest.front() + "\""));
+  });
+  return group;
+}
+
 CommandLine::CommandLine()
     : root_(std::make_unique<CLI::App>(
           "HyperServo: visual servoing to any desired pose with a hyper-network controller (HPN-NC).\n"
@@ -156,7 +167,6 @@ int CommandLine::run(int argc, char** argv) {
   typed = "hyperservo";
   for (const std::string& w : words) typed += " " + w;
 
-  std::string where = "hyperservo";
   try {
     std::vector<std::string> reversed(words.rbegin(), words.rend());
     root_->parse(reversed);
@@ -175,7 +185,7 @@ int CommandLine::run(int argc, char** argv) {
     return 2;
   }
   const CLI::App* command = selectedCommand(*root_);
-  where = commandPath(*command);
+  const std::string where = commandPath(*command);
   const std::vector<std::string> extra = root_->remaining(true);
   if (command == root_.get() && !extra.empty()) {
     std::cerr << "hyperservo: unknown command \"" << extra.front() << "\"; see hyperservo --help\n";

@@ -49,6 +49,10 @@ CLI::Option* addProgressOption(CLI::App* command, std::string& mode);
 CLI::Option* addThreadsOption(CLI::App* command, int& threads);
 // A whole-number seed in [0, 2^62].
 CLI::Option* addSeedOption(CLI::App* command, std::uint64_t& seed, const std::string& help);
+// A command that only holds others (train, calibrate, camera). Named alone,
+// or with a word it does not hold, it says "EXPECTED, got \"WORD\"" (exit 2).
+CLI::App* addCommandGroup(CommandLine& cli, const std::string& name, const std::string& description,
+                          const std::string& expected);
 // True when the user gave `name` on this command's line.
 inline bool given(const CLI::App& command, const std::string& name) { return command.count(name) > 0; }
 

@@ -46,7 +46,7 @@ nlohmann::json keypointsJson(const ObjectModel& object, const Observation& seen)
   nlohmann::json keypoints = nlohmann::json::array();
   for (std::size_t k = 0; k < object.size(); ++k) {
     nlohmann::json entry = {{"name", object.keypoints[k].name}, {"state", visibilityName(seen.states[k])}};
-    if (seen.found && seen.states[k] != Visibility::Unlabeled) {
+    if (seen.states[k] != Visibility::Unlabeled) {
       entry["u"] = seen.pixels(2 * k);
       entry["v"] = seen.pixels(2 * k + 1);
     }

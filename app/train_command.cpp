@@ -355,12 +355,8 @@ void declareTrainE2e(CommandLine& cli, CLI::App* train) {
 }  // namespace
 
 void declareTrain(CommandLine& cli) {
-  CLI::App* train = cli.root().add_subcommand("train", "the three training stages: controller, observer, e2e");
-  train->allow_extras();
-  cli.onRun(train, [] {
-    throw InputError("expected \"train controller\", \"train observer\" or \"train e2e\"");
-    return 2;
-  });
+  CLI::App* train = addCommandGroup(cli, "train", "the three training stages: controller, observer, e2e",
+                                    "expected \"train controller\", \"train observer\" or \"train e2e\"");
   declareTrainController(cli, train);
   declareTrainObserver(cli, train);
   declareTrainE2e(cli, train);

@@ -283,7 +283,19 @@ CameraFormat detectCameraFormat(const std::string& path, const std::string& text
   return CameraFormat::Json;
 }
 
+std::optional<CameraFormat> cameraFormatForOutput(const std::string& path) {
+  const std::string e = lowerExtension(path);
+  if (e == ".json") return CameraFormat::Json;
+  if (e == ".yml") return CameraFormat::OpenCvYaml;
+  if (e == ".yaml") return CameraFormat::Ros;
+  if (e == ".xml") return CameraFormat::OpenCvXml;
+  return std::nullopt;
+}
+
 CameraModel loadCameraFile(const std::string& path) {
+  const std::string e = lowerExtension(path);
+  // Our JSON (any name but YAML and XML) is read once, by the reader that names its fields.
+  if (e != ".yaml" && e != ".yml" && e != ".xml") return CameraModel::parse(JsonDocument::load(path).root());
   const std::string text = readFileBytes(path, "camera file");
   switch (detectCameraFormat(path, text)) {
     case CameraFormat::Json: return CameraModel::parse(JsonDocument::load(path).root());

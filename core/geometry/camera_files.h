@@ -23,6 +23,10 @@ std::string cameraFormatName(CameraFormat format);
 // starts with %YAML, else ROS); .xml (OpenCV with <opencv_storage>, else ViSP).
 CameraFormat detectCameraFormat(const std::string& path, const std::string& text);
 
+// The format a file to write asks for by its name: .json ours, .yml OpenCV
+// YAML, .yaml ROS camera_info, .xml OpenCV XML; nullopt for other names.
+std::optional<CameraFormat> cameraFormatForOutput(const std::string& path);
+
 // Throws InputError naming the file and the field.
 CameraModel loadCameraFile(const std::string& path);
 // Atomic. What the format cannot hold is returned as one line each (ViSP's

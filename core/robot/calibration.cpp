@@ -30,19 +30,26 @@ cv::Ptr<cv::aruco::Dictionary> charucoDictionary(const std::string& name) {
   throw InputError("--dictionary: \"" + name + "\" is not one of OpenCV's ArUco dictionaries (DICT_4X4_50 ... DICT_7X7_1000, DICT_ARUCO_ORIGINAL)");
 }
 
+// "9x6" -> 9, 6; false for anything else.
+bool parseColumnsByRows(const std::string& size, int& columns, int& rows) {
+  const std::size_t x = size.find('x');
+  if (x == std::string::npos) return false;
+  try {
+    std::size_t used = 0;
+    columns = std::stoi(size.substr(0, x), &used);
+    if (used != x) return false;
+    rows = std::stoi(size.substr(x + 1), &used);
+    return used == size.size() - x - 1;
+  } catch (const std::exception&) {
+    return false;
+  }
+}
+
 }  // namespace
 
 ChessboardSpec ChessboardSpec::parse(const std::string& size, double squareMeters, const std::string& flag) {
   ChessboardSpec b;
-  const std::size_t x = size.find('x');
-  try {
-    std::size_t used = 0;
-    if (x == std::string::npos) throw std::invalid_argument(size);
-    b.columns = std::stoi(size.substr(0, x), &used);
-    if (used != x) throw std::invalid_argument(size);
-    b.rows = std::stoi(size.substr(x + 1), &used);
-    if (used != size.size() - x - 1) throw std::invalid_argument(size);
-  } catch (const std::exception&) {
+  if (!parseColumnsByRows(size, b.columns, b.rows)) {
     throw InputError(flag + ": expected COLUMNSxROWS of inner corners (e.g. 9x6), got \"" + size + "\"");
   }
   if (b.columns < 3 || b.rows < 3) throw InputError(flag + ": at least 3x3 inner corners, got \"" + size + "\"");
@@ -58,15 +65,7 @@ ChessboardSpec ChessboardSpec::parse(const std::string& kind, const std::string&
     b = parse(size, squareMeters, "--board");
   } else {
     // Grids of 2 circles and ChArUco boards of 2 squares are real targets; the chessboard rule is 3.
-    const std::size_t x = size.find('x');
-    try {
-      std::size_t used = 0;
-      if (x == std::string::npos) throw std::invalid_argument(size);
-      b.columns = std::stoi(size.substr(0, x), &used);
-      if (used != x) throw std::invalid_argument(size);
-      b.rows = std::stoi(size.substr(x + 1), &used);
-      if (used != size.size() - x - 1) throw std::invalid_argument(size);
-    } catch (const std::exception&) {
+    if (!parseColumnsByRows(size, b.columns, b.rows)) {
       throw InputError("--board: expected COLUMNSxROWS (" + std::string(kind == "charuco" ? "squares" : "circles") +
                        "), got \"" + size + "\"");
     }
