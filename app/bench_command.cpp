@@ -36,10 +36,14 @@ std::vector<BenchEntry> neuralEntries(const std::string& dir, const ObjectModel&
   // The paper's row order: FCN, DenseNet, AE, HPN.
   auto rank = [](Architecture a) {
     switch (a) {
-      case Architecture::Fcn: return 0;
-      case Architecture::DenseNet: return 1;
-      case Architecture::Ae: return 2;
-      case Architecture::Hpn: return 3;
+      case Architecture::Fcn:
+        return 0;
+      case Architecture::DenseNet:
+        return 1;
+      case Architecture::Ae:
+        return 2;
+      case Architecture::Hpn:
+        return 3;
     }
     return 4;
   };
@@ -55,8 +59,9 @@ std::vector<BenchEntry> neuralEntries(const std::string& dir, const ObjectModel&
     const ParameterCounts c = countParameters(spec);
     std::string params = std::to_string(c.inLoop);
     if (c.trainable != c.inLoop) params += " (" + std::to_string(c.trainable) + ")";
-    ranked.push_back({rank(a), {architectureLongName(a) + " (" + p.filename().string() + ")", architectureName(a),
-                                p.string(), params}});
+    ranked.push_back(
+        {rank(a),
+         {architectureLongName(a) + " (" + p.filename().string() + ")", architectureName(a), p.string(), params}});
   }
   std::stable_sort(ranked.begin(), ranked.end(), [](const auto& x, const auto& y) { return x.first < y.first; });
   for (auto& [r, entry] : ranked) entries.push_back(entry);
@@ -124,8 +129,8 @@ int runBench(const BenchOptions& o, const CLI::App& command) {
   const ControllerContext context{base.camera, base.object, lambda, base.protocol.velocityLimit};
   nlohmann::json rows = nlohmann::json::array();
   std::ostringstream table;
-  table << benchTableHeader(base.object.name, base.episodeCount(), base.seed, base.noisePx, base.observer, base.scene,
-                            base.shard);
+  table << benchTableHeader(base.object.name, base.episodeCount(), base.seed, base.noisePx, base.observer,
+                            sceneKindName(base.scene), base.shard);
   for (const BenchEntry& entry : entries) {
     EvalRequest request = base;
     request.controllerName = entry.controller;
@@ -148,8 +153,10 @@ int runBench(const BenchOptions& o, const CLI::App& command) {
     rows.push_back(row);
     const std::string line = benchTableLine(outcome.summary, entry.label, entry.parameters);
     table << line << "\n";
-    if (reporter.jsonLines()) reporter.event({{"event", "row"}, {"row", row}});
-    else if (mode != ProgressMode::None) std::cerr << line << "\n";
+    if (reporter.jsonLines())
+      reporter.event({{"event", "row"}, {"row", row}});
+    else if (mode != ProgressMode::None)
+      std::cerr << line << "\n";
   }
   table << kBenchTableFooter;
   fs::create_directories(out);
@@ -166,7 +173,8 @@ void declareBench(CommandLine& cli) {
   CLI::App* command = cli.root().add_subcommand(
       "bench", "every controller on the same episodes, as the paper's Table II: OUT/table.md and table.json");
   declareEpisodeFlags(command, o->episodes);
-  command->add_option("--models", o->models, "a folder of neural controller models (.hsm) of this object to add as rows");
+  command->add_option("--models", o->models,
+                      "a folder of neural controller models (.hsm) of this object to add as rows");
   command->add_option("--lambda", o->lambda, "the classical controllers' gain")->check(CLI::Range(1e-6, 100.0));
   command->add_option("--out", o->out, "the bench folder: table.md, table.json, runs/CONTROLLER/")->required();
   addProgressOption(command, o->progress);

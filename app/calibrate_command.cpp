@@ -23,7 +23,8 @@ namespace fs = std::filesystem;
 
 // One JSON object per line: {"image": "view0.png", "bMe": [16 numbers]} or,
 // as the UR pendant and RTDE give it, {"image": ..., "tcp_pose": [x, y, z, rx, ry, rz]}.
-void loadPoses(const std::string& file, const std::string& imagesDir, std::vector<Pose>& poses, std::vector<std::string>& images) {
+void loadPoses(const std::string& file, const std::string& imagesDir, std::vector<Pose>& poses,
+               std::vector<std::string>& images) {
   std::ifstream in(file);
   if (!in) throw InputError(file + ": cannot read the file");
   std::string line;
@@ -42,7 +43,8 @@ void loadPoses(const std::string& file, const std::string& imagesDir, std::vecto
     const std::string image = (fs::path(imagesDir) / j["image"].get<std::string>()).string();
     if (!fs::exists(image)) throw InputError(where + ": image: no such file " + image);
     auto numbers = [&](const char* key, std::size_t count) {
-      if (!j[key].is_array() || j[key].size() != count) throw InputError(where + ": " + key + ": expected " + std::to_string(count) + " numbers");
+      if (!j[key].is_array() || j[key].size() != count)
+        throw InputError(where + ": " + key + ": expected " + std::to_string(count) + " numbers");
       std::vector<double> v;
       for (const auto& x : j[key]) {
         if (!x.is_number()) throw InputError(where + ": " + key + ": expected numbers");
@@ -83,12 +85,17 @@ struct BoardOptions {
 
 void declareBoardOptions(CLI::App* command, BoardOptions& o, const std::string& outHelp) {
   command->add_option("--images", o.images, "the folder of images of the target")->required();
-  command->add_option("--target", o.target, "chessboard, circles (a symmetric circle grid), acircles (asymmetric) or charuco")
+  command
+      ->add_option("--target", o.target,
+                   "chessboard, circles (a symmetric circle grid), acircles (asymmetric) or charuco")
       ->check(CLI::IsMember({"chessboard", "circles", "acircles", "charuco"}));
-  command->add_option("--board", o.board,
-                      "COLUMNSxROWS: a chessboard's inner corners, a grid's circles per row and column, a ChArUco board's squares");
-  command->add_option("--square", o.square,
-                      "metres: a square's side; for circle grids the spacing of neighbouring centres (acircles: between rows)")
+  command->add_option(
+      "--board", o.board,
+      "COLUMNSxROWS: a chessboard's inner corners, a grid's circles per row and column, a ChArUco board's squares");
+  command
+      ->add_option(
+          "--square", o.square,
+          "metres: a square's side; for circle grids the spacing of neighbouring centres (acircles: between rows)")
       ->check(CLI::Range(1e-6, 10.0));
   command->add_option("--marker", o.marker, "ChArUco: a marker's side, metres")->check(CLI::Range(0.0, 10.0));
   command->add_option("--dictionary", o.dictionary, "ChArUco: OpenCV's ArUco dictionary");
@@ -101,13 +108,20 @@ int runCalibrateCamera(const BoardOptions& o) {
   const double square = o.square;
   const IntrinsicsResult r = calibrateIntrinsics(listImageFiles(o.images, "--images " + o.images), board);
   nlohmann::json camera = r.camera.toJsonObject();
-  camera["calibration"] = {{"rms_px", r.rmsPx}, {"images_used", r.imagesUsed}, {"rejected", r.rejected},
-                           {"board", std::to_string(board.columns) + "x" + std::to_string(board.rows)}, {"target", o.target},
-                           {"square_m", square}};
+  camera["calibration"] = {
+      {"rms_px", r.rmsPx},      {"images_used", r.imagesUsed},
+      {"rejected", r.rejected}, {"board", std::to_string(board.columns) + "x" + std::to_string(board.rows)},
+      {"target", o.target},     {"square_m", square}};
   writeFileAtomically(out, camera.dump(2) + "\n");
-  std::cout << nlohmann::json{{"out", out}, {"rms_px", r.rmsPx}, {"images_used", r.imagesUsed},
-                              {"rejected", r.rejected.size()}, {"fx", r.camera.fx}, {"fy", r.camera.fy},
-                              {"cx", r.camera.cx}, {"cy", r.camera.cy}}.dump()
+  std::cout << nlohmann::json{{"out", out},
+                              {"rms_px", r.rmsPx},
+                              {"images_used", r.imagesUsed},
+                              {"rejected", r.rejected.size()},
+                              {"fx", r.camera.fx},
+                              {"fy", r.camera.fy},
+                              {"cx", r.camera.cx},
+                              {"cy", r.camera.cy}}
+                   .dump()
             << std::endl;
   return 0;
 }
@@ -128,8 +142,11 @@ int runCalibrateHandEye(const HandEyeOptions& o) {
   std::vector<std::string> images;
   loadPoses(o.poses, o.board.images, poses, images);
   const HandEyeResult r = calibrateHandEyeFromImages(poses, images, camera, board, o.method);
-  const nlohmann::json result = {{"eMc", poseToRowMajor(r.eMc)}, {"method", r.method}, {"views", r.views},
-                                 {"target_spread_mm", r.translationSpreadMm}, {"target_spread_deg", r.rotationSpreadDeg}};
+  const nlohmann::json result = {{"eMc", poseToRowMajor(r.eMc)},
+                                 {"method", r.method},
+                                 {"views", r.views},
+                                 {"target_spread_mm", r.translationSpreadMm},
+                                 {"target_spread_deg", r.rotationSpreadDeg}};
   writeFileAtomically(out, result.dump(2) + "\n");
   std::cout << result.dump() << std::endl;
   if (r.translationSpreadMm > 5.0) {
@@ -143,11 +160,13 @@ int runCalibrateHandEye(const HandEyeOptions& o) {
 
 void declareCalibrate(CommandLine& cli) {
   CLI::App* calibrate = addCommandGroup(
-      cli, "calibrate", "camera intrinsics, or the hand-eye transform eMc, from images of a chessboard, circle grid or ChArUco board",
+      cli, "calibrate",
+      "camera intrinsics, or the hand-eye transform eMc, from images of a chessboard, circle grid or ChArUco board",
       "expected camera or hand-eye");
 
   auto camera = std::make_shared<BoardOptions>();
-  CLI::App* cameraCommand = calibrate->add_subcommand("camera", "intrinsics from images of a calibration target -> a camera JSON");
+  CLI::App* cameraCommand =
+      calibrate->add_subcommand("camera", "intrinsics from images of a calibration target -> a camera JSON");
   declareBoardOptions(cameraCommand, *camera, "the camera JSON to write");
   cli.onRun(cameraCommand, [camera] { return runCalibrateCamera(*camera); });
 
@@ -155,7 +174,9 @@ void declareCalibrate(CommandLine& cli) {
   CLI::App* handEyeCommand = calibrate->add_subcommand(
       "hand-eye", "eMc from flange poses and views of a fixed target -> a JSON for servo --hand-eye");
   declareBoardOptions(handEyeCommand, handEye->board, "the hand-eye JSON to write");
-  handEyeCommand->add_option("--poses", handEye->poses, "JSON lines: {\"image\", \"bMe\" (16 numbers) | \"tcp_pose\" (x, y, z, rx, ry, rz)}")
+  handEyeCommand
+      ->add_option("--poses", handEye->poses,
+                   "JSON lines: {\"image\", \"bMe\" (16 numbers) | \"tcp_pose\" (x, y, z, rx, ry, rz)}")
       ->required();
   handEyeCommand->add_option("--intrinsics", handEye->intrinsics, "the camera JSON");
   handEyeCommand->add_option("--method", handEye->method, "OpenCV's hand-eye method")

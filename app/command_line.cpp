@@ -5,6 +5,7 @@
 #include "util/errors.h"
 #include "util/resources.h"
 
+#include <algorithm>
 #include <iostream>
 #include <sstream>
 
@@ -67,9 +68,7 @@ std::string commandPath(const CLI::App& command) {
   return commandPath(*command.get_parent()) + " " + command.get_name();
 }
 
-std::string versionLine() {
-  return std::string("hyperservo ") + projectVersion() + " (commit " + sourceCommit() + ")";
-}
+std::string versionLine() { return std::string("hyperservo ") + projectVersion() + " (commit " + sourceCommit() + ")"; }
 
 CLI::Option* addProgressOption(CLI::App* command, std::string& mode) {
   return command
@@ -84,8 +83,23 @@ CLI::Option* addThreadsOption(CLI::App* command, int& threads) {
       ->check(CLI::Range(0, 1024));
 }
 
+std::string messageNamingFlags(const CLI::App& command, const InputError& error) {
+  if (error.field().empty()) return error.what();
+  std::string flag = "--" + error.field();
+  std::replace(flag.begin(), flag.end(), '_', '-');
+  // A field this command has no flag for (one read from a file) keeps its name.
+  return command.get_option_no_throw(flag) ? flag + error.rest() : error.what();
+}
+
 CLI::Option* addSeedOption(CLI::App* command, std::uint64_t& seed, const std::string& help) {
   return command->add_option("--seed", seed, help)->check(CLI::Range(std::uint64_t{0}, std::uint64_t{1} << 62));
+}
+
+CLI::Option* addSceneOption(CLI::App* command, SceneKind& kind, const std::string& help) {
+  CLI::Option* option = command->add_option_function<std::string>(
+      "--scene", [&kind](const std::string& text) { kind = sceneKindNamed(text); }, help);
+  option->check(CLI::IsMember(sceneKindNames()))->default_str(sceneKindName(kind));
+  return option;
 }
 
 CLI::App* addCommandGroup(CommandLine& cli, const std::string& name, const std::string& description,
@@ -107,8 +121,9 @@ CommandLine::CommandLine()
   root_->option_defaults()->always_capture_default();
   root_->get_formatter()->column_width(36);
   root_->set_version_flag("--version", versionLine(), "the version and the git commit it was built from");
-  root_->footer("Exit codes: 0 done, 1 failure, 2 bad input, 130 stopped (Ctrl-C).\n"
-                "Each command answers --help, e.g. hyperservo eval --help.");
+  root_->footer(
+      "Exit codes: 0 done, 1 failure, 2 bad input, 130 stopped (Ctrl-C).\n"
+      "Each command answers --help, e.g. hyperservo eval --help.");
   declareEval(*this);
   declareTrain(*this);
   declareInfo(*this);
@@ -144,7 +159,8 @@ std::string CommandLine::markdownReference() const {
   out << "# Command-line reference\n\n"
       << "Generated from the parser's declarations by `hyperservo cli-reference > docs/cli.md`; a test checks\n"
       << "that this file matches them. Every command also answers `--help`.\n\n"
-      << "## hyperservo\n\n```text\n" << helpOf(*root_) << "```\n";
+      << "## hyperservo\n\n```text\n"
+      << helpOf(*root_) << "```\n";
   std::vector<const CLI::App*> commands;
   std::function<void(const CLI::App&)> walk = [&](const CLI::App& command) {
     for (const CLI::App* sub : command.get_subcommands([](const CLI::App* c) { return !c->get_group().empty(); })) {
@@ -154,8 +170,7 @@ std::string CommandLine::markdownReference() const {
   };
   walk(*root_);
   for (const CLI::App* command : commands) {
-    out << "\n## " << commandPath(*command) << "\n\n```text\n"
-        << helpOf(*command) << "```\n";
+    out << "\n## " << commandPath(*command) << "\n\n```text\n" << helpOf(*command) << "```\n";
   }
   return out.str();
 }
@@ -200,7 +215,7 @@ int CommandLine::run(int argc, char** argv) {
     try {
       return action();
     } catch (const InputError& e) {
-      std::cerr << where << ": " << e.what() << "\n";
+      std::cerr << where << ": " << messageNamingFlags(*command, e) << "\n";
       return 2;
     } catch (const RobotError& e) {
       std::cerr << where << ": robot: " << e.what() << "\n";

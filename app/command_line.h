@@ -5,6 +5,9 @@
 //   CommandLine cli;                 // declares every command
 //   return cli.run(argc, argv);      // 0 done, 1 failure, 2 bad input, 130 stopped
 
+#include "render/scene_kind.h"
+#include "util/errors.h"
+
 #include <CLI/CLI.hpp>
 
 #include <functional>
@@ -49,6 +52,11 @@ CLI::Option* addProgressOption(CLI::App* command, std::string& mode);
 CLI::Option* addThreadsOption(CLI::App* command, int& threads);
 // A whole-number seed in [0, 2^62].
 CLI::Option* addSeedOption(CLI::App* command, std::uint64_t& seed, const std::string& help);
+// An InputError's message with its field named as this command's flag
+// ("scene: ..." -> "--scene: ..."), where the command has that flag.
+std::string messageNamingFlags(const CLI::App& command, const InputError& error);
+// --scene NAME into `kind`, refusing a name that is not a scene kind (render/scene_kind.h).
+CLI::Option* addSceneOption(CLI::App* command, SceneKind& kind, const std::string& help);
 // A command that only holds others (train, calibrate, camera). Named alone,
 // or with a word it does not hold, it says "EXPECTED, got \"WORD\"" (exit 2).
 CLI::App* addCommandGroup(CommandLine& cli, const std::string& name, const std::string& description,

@@ -27,7 +27,7 @@ struct EpisodeFlags {
   std::string observer = "gt";
   std::string observerModel;
   std::string observerRules;
-  std::string scene = "lab";
+  SceneKind scene = SceneKind::Lab;
   std::string backgrounds;
   int jobs = 1;
   std::string shard;

@@ -4,13 +4,13 @@
 #include "commands.h"
 #include "progress.h"
 
-#include "scene/object_pose.h"
 #include "eval/evaluation.h"
 #include "observe/neural_observer.h"
 #include "observe/observer.h"
 #include "observe/observer_evaluation.h"
 #include "render/image.h"
 #include "robot/camera_source.h"
+#include "scene/object_pose.h"
 #include "util/errors.h"
 #include "util/json_io.h"
 #include "util/resources.h"
@@ -134,8 +134,10 @@ int detectFrames(const DetectOptions& o, const ObjectModel& object, const Camera
       last.reset();
     }
     nlohmann::json line = {{"frame", frames}, {"found", seen.found}, {"keypoints", keypointsJson(object, seen)}};
-    if (video) line["video"] = o.video;
-    else line["image"] = files[static_cast<std::size_t>(frames)];
+    if (video)
+      line["video"] = o.video;
+    else
+      line["image"] = files[static_cast<std::size_t>(frames)];
     std::optional<Pose> cMo;
     if (seen.found) cMo = estimateObjectPose(camera, object, seen.pixels);
     line["cMo"] = cMo ? nlohmann::json(poseToRowMajor(*cMo)) : nlohmann::json(nullptr);
@@ -147,8 +149,12 @@ int detectFrames(const DetectOptions& o, const ObjectModel& object, const Camera
   reporter.finish();
   writeFileAtomically(jsonlFile, lines);
   writeFileAtomically(csvFile, csv);
-  return reporter.conclude({{"frames", frames}, {"found", found}, {"observer", o.observer}, {"object", object.name},
-                            {"jsonl", jsonlFile}, {"csv", csvFile}},
+  return reporter.conclude({{"frames", frames},
+                            {"found", found},
+                            {"observer", o.observer},
+                            {"object", object.name},
+                            {"jsonl", jsonlFile},
+                            {"csv", csvFile}},
                            InterruptGuard::requested());
 }
 
@@ -158,7 +164,8 @@ int runDetect(const DetectOptions& o, const CLI::App& command) {
   const CameraModel camera = CameraModel::load(o.camera);
   const std::string& datasetFile = o.dataset;
   const bool frames = !o.video.empty() || (datasetFile.empty() && given(command, "--images"));
-  if (!frames && datasetFile.empty() && o.image.empty()) throw InputError("--image: required (or --images, --video, --dataset)");
+  if (!frames && datasetFile.empty() && o.image.empty())
+    throw InputError("--image: required (or --images, --video, --dataset)");
   if (!o.video.empty() && (given(command, "--images") || !o.image.empty() || !datasetFile.empty())) {
     throw InputError("--video: give one of --image, --images, --video or --dataset");
   }
@@ -169,11 +176,13 @@ int runDetect(const DetectOptions& o, const CLI::App& command) {
   const bool json = o.json;
   ObserverRules rules;
   if (given(command, "--observer-rules")) {
-    if (observerName != "neural") throw InputError("--observer-rules: only the neural observer has rules (--observer neural)");
+    if (observerName != "neural")
+      throw InputError("--observer-rules: only the neural observer has rules (--observer neural)");
     rules = ObserverRules::load(o.rules);
   }
   const long long views = o.views;
-  if (given(command, "--views") && observerName != "neural") throw InputError("--views: only the neural observer looks through views");
+  if (given(command, "--views") && observerName != "neural")
+    throw InputError("--views: only the neural observer looks through views");
   const std::string imagesDir =
       given(command, "--images") ? o.images : (std::filesystem::path(datasetFile).parent_path() / "images").string();
   // The observer, looking at an image without a prior through its first `views` views.
@@ -205,7 +214,8 @@ int runDetect(const DetectOptions& o, const CLI::App& command) {
         if (score.scoredPx[k] == 0) {
           std::cout << "| " << score.keypointNames[k] << " | — (never visible) | — |\n";
         } else {
-          std::cout << "| " << score.keypointNames[k] << " | " << score.meanErrorPx[k] << " | " << score.medianErrorPx[k] << " |\n";
+          std::cout << "| " << score.keypointNames[k] << " | " << score.meanErrorPx[k] << " | "
+                    << score.medianErrorPx[k] << " |\n";
         }
       }
       if (score.occludedLabels > 0) {
@@ -237,8 +247,11 @@ int runDetect(const DetectOptions& o, const CLI::App& command) {
   const Observation seen = observer->observe({&image, oMc, std::nullopt});
 
   const nlohmann::json keypoints = keypointsJson(object, seen);
-  nlohmann::json out = {{"image", imageFile}, {"observer", observerName}, {"object", object.name},
-                        {"found", seen.found}, {"keypoints", keypoints}};
+  nlohmann::json out = {{"image", imageFile},
+                        {"observer", observerName},
+                        {"object", object.name},
+                        {"found", seen.found},
+                        {"keypoints", keypoints}};
   std::optional<Pose> cMo;
   if (seen.found) cMo = estimateObjectPose(camera, object, seen.pixels);
   out["cMo"] = cMo ? nlohmann::json(poseToRowMajor(*cMo)) : nlohmann::json(nullptr);
@@ -254,7 +267,8 @@ int runDetect(const DetectOptions& o, const CLI::App& command) {
     if (cMo) std::cout << "cMo translation (m): " << cMo->translation().transpose() << "\n";
   }
   if (!seen.found) {
-    std::cerr << "hyperservo detect: " << imageFile << ": object " << object.name << " not found: " << seen.message << "\n";
+    std::cerr << "hyperservo detect: " << imageFile << ": object " << object.name << " not found: " << seen.message
+              << "\n";
     return 1;
   }
   return 0;
@@ -264,9 +278,10 @@ int runDetect(const DetectOptions& o, const CLI::App& command) {
 
 void declareDetect(CommandLine& cli) {
   auto o = std::make_shared<DetectOptions>();
-  CLI::App* command = cli.root().add_subcommand(
-      "detect", "the object's keypoints and PnP pose cMo in one image (exit 1 when it is not found), "
-                "or the observer's per-keypoint error on a labelled set");
+  CLI::App* command =
+      cli.root().add_subcommand("detect",
+                                "the object's keypoints and PnP pose cMo in one image (exit 1 when it is not found), "
+                                "or the observer's per-keypoint error on a labelled set");
   command->add_option("--observer", o->observer, "gt, apriltag or neural");
   command->add_option("--model", o->model, "the neural observer's model file");
   command->add_option("--observer-rules", o->rules, "the neural observer's acceptance rules, JSON");
@@ -276,12 +291,16 @@ void declareDetect(CommandLine& cli) {
   command->add_option("--camera-pose", o->cameraPose, "for --observer gt: {\"oMc\": [16 numbers]}");
   command->add_option("--views", o->views, "the neural observer's views of an image without a prior (fewer: faster)")
       ->check(CLI::Range(1LL, o->views));
-  command->add_option("--dataset", o->dataset, "a labelled set (COCO annotations.json) to score the observer on, instead of --image");
-  command->add_option("--images", o->images,
-                      "a folder of frames to detect in, with --out; with --dataset, the set's images (default: images/ beside it)");
+  command->add_option("--dataset", o->dataset,
+                      "a labelled set (COCO annotations.json) to score the observer on, instead of --image");
+  command->add_option(
+      "--images", o->images,
+      "a folder of frames to detect in, with --out; with --dataset, the set's images (default: images/ beside it)");
   command->add_option("--video", o->video, "a video file to detect in, frame by frame, with --out");
-  command->add_option("--out", o->out, "with --images or --video: BASE.jsonl (one line per frame) and BASE.csv (DeepLabCut's layout)");
-  command->add_flag("--no-tracking", o->noTracking, "look at each frame afresh instead of tracking from the last one found");
+  command->add_option("--out", o->out,
+                      "with --images or --video: BASE.jsonl (one line per frame) and BASE.csv (DeepLabCut's layout)");
+  command->add_flag("--no-tracking", o->noTracking,
+                    "look at each frame afresh instead of tracking from the last one found");
   addProgressOption(command, o->progress);
   command->add_flag("--json", o->json, "print JSON instead of a table");
   cli.onRun(command, [o, command] { return runDetect(*o, *command); });

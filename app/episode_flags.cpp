@@ -54,22 +54,31 @@ EpisodeFlags::EpisodeFlags() : camera(resourcePath("cameras/default.json")) {}
 void declareEpisodeFlags(CLI::App* command, EpisodeFlags& f) {
   command->add_option("--object", f.object, "apriltag, charging_port, toy_horse, or an object JSON file");
   command->add_option("--camera", f.camera, "camera intrinsics JSON");
-  command->add_option("--protocol", f.protocol, "thresholds and pose ranges: sim, real (the paper's real robot), or a JSON file");
+  command->add_option("--protocol", f.protocol,
+                      "thresholds and pose ranges: sim, real (the paper's real robot), or a JSON file");
   command->add_option("--trials", f.trials, "episodes to run")->check(CLI::Range(1, 1000000));
   addSeedOption(command, f.seed, "the seed that draws the episodes (bench/SEEDS.md names the test seeds)");
-  command->add_option("--episodes", f.episodes, "only these episodes of the seed, e.g. 38,64,70-72 (instead of --trials)");
-  command->add_option("--noise-px", f.noisePx, "Gaussian pixel noise on the observed keypoints")->check(CLI::Range(0.0, 1000.0));
-  command->add_option("--desired-poses", f.desiredPoses, "held desired poses (JSON lines of oMd) instead of drawn ones");
-  command->add_option("--observer", f.observer, "where the keypoints come from: gt (projected truth), apriltag, neural (rendered images in the loop)");
+  command->add_option("--episodes", f.episodes,
+                      "only these episodes of the seed, e.g. 38,64,70-72 (instead of --trials)");
+  command->add_option("--noise-px", f.noisePx, "Gaussian pixel noise on the observed keypoints")
+      ->check(CLI::Range(0.0, 1000.0));
+  command->add_option("--desired-poses", f.desiredPoses,
+                      "held desired poses (JSON lines of oMd) instead of drawn ones");
+  command->add_option(
+      "--observer", f.observer,
+      "where the keypoints come from: gt (projected truth), apriltag, neural (rendered images in the loop)");
   command->add_option("--observer-model", f.observerModel, "the neural observer's model file (--observer neural)");
-  command->add_option("--observer-rules", f.observerRules, "the neural observer's acceptance rules, JSON (docs/formats.md)");
-  command->add_option("--scene", f.scene, "scene style of the rendered images (image observers only)")
-      ->check(CLI::IsMember({"lab", "unseen", "plain"}));
+  command->add_option("--observer-rules", f.observerRules,
+                      "the neural observer's acceptance rules, JSON (docs/formats.md)");
+  addSceneOption(command, f.scene, "scene style of the rendered images (image observers only)");
   command->add_option("--backgrounds", f.backgrounds, "a folder of your own table images for unseen scenes");
-  command->add_option("--jobs", f.jobs, "episodes on this many threads at once; the results are the same")->check(CLI::Range(1, 256));
-  command->add_option("--shard", f.shard, "only the I-th of N blocks of the episodes, I/N with 0 <= I < N; `merge` joins them");
+  command->add_option("--jobs", f.jobs, "episodes on this many threads at once; the results are the same")
+      ->check(CLI::Range(1, 256));
+  command->add_option("--shard", f.shard,
+                      "only the I-th of N blocks of the episodes, I/N with 0 <= I < N; `merge` joins them");
   command->add_flag("--register-desired", f.registerDesired,
-                    "near the goal, register each frame against the desired image (Lucas-Kanade) rather than trust the observer alone");
+                    "near the goal, register each frame against the desired image (Lucas-Kanade) rather than trust the "
+                    "observer alone");
 }
 
 EvalRequest toEvalRequest(const EpisodeFlags& f, const CLI::App& command) {
@@ -88,7 +97,8 @@ EvalRequest toEvalRequest(const EpisodeFlags& f, const CLI::App& command) {
   request.observer = f.observer;
   request.observerModel = f.observerModel;
   if (given(command, "--observer-rules")) {
-    if (request.observer != "neural") throw InputError("--observer-rules: only the neural observer has rules (--observer neural)");
+    if (request.observer != "neural")
+      throw InputError("--observer-rules: only the neural observer has rules (--observer neural)");
     request.observerRules = ObserverRules::load(f.observerRules);
   }
   request.scene = f.scene;

@@ -15,7 +15,6 @@
 
 namespace hyperservo::cli {
 
-
 namespace {
 
 struct EvalOptions {
@@ -57,11 +56,11 @@ int runEval(const EvalOptions& o, const CLI::App& command) {
   {
     InterruptGuard interrupts;
     outcome = evaluate(
-      request, [&] { return makeAnyController(request.controllerName, context, modelPath); },
-      [&](const EvalProgress& p) {
-        reporter.update(p.done, p.total, p.frames);
-        return !InterruptGuard::requested();
-      });
+        request, [&] { return makeAnyController(request.controllerName, context, modelPath); },
+        [&](const EvalProgress& p) {
+          reporter.update(p.done, p.total, p.frames);
+          return !InterruptGuard::requested();
+        });
   }
   reporter.finish();
 
@@ -74,9 +73,8 @@ int runEval(const EvalOptions& o, const CLI::App& command) {
     reporter.event(done);
   } else {
     std::cout << EvalSummary::tableHeader() << "\n" << outcome.summary.tableRow() << "\n";
-    std::cout << outcome.summary.trials << " episodes of " << request.object.name << ", seed "
-              << request.seed << ", " << outcome.summary.wallSeconds << " s; results in " << out
-              << "\n";
+    std::cout << outcome.summary.trials << " episodes of " << request.object.name << ", seed " << request.seed << ", "
+              << outcome.summary.wallSeconds << " s; results in " << out << "\n";
   }
   if (outcome.cancelled) {
     std::cerr << "stopped after " << outcome.episodes.size() << " of " << request.shardEpisodes().size()
@@ -90,8 +88,8 @@ int runEval(const EvalOptions& o, const CLI::App& command) {
 
 void declareEval(CommandLine& cli) {
   auto o = std::make_shared<EvalOptions>();
-  CLI::App* command = cli.root().add_subcommand(
-      "eval", "servo a simulated camera on seeded episodes and report SR, TS, RE and TE");
+  CLI::App* command =
+      cli.root().add_subcommand("eval", "servo a simulated camera on seeded episodes and report SR, TS, RE and TE");
   declareEpisodeFlags(command, o->episodes);
   command->add_option("--controller", o->controller,
                       "pbvs, pbvs-centroid, ibvs-current, ibvs-desired, ibvs-mean, pbvs-pnp, "

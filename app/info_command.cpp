@@ -26,10 +26,10 @@ void printObjectAndCamera(const nlohmann::json& m) {
 bool printStageThreeMetrics(const nlohmann::json& m) {
   if (!m.contains("metrics") || m["metrics"].value("stage", "") != "e2e") return false;
   const nlohmann::json& e = m["metrics"];
-  std::cout << "end to end     epoch " << e.value("epoch", 0) << ", E2E validation loss " << e.value("validation_e2e", 0.0)
-            << " on " << e.value("validation_pairs", 0) << " held-out pairs, collection SR "
-            << 100.0 * e.value("collect_success_rate", 0.0) << "%, scene " << e.value("scene", "?") << ", "
-            << e.value("wall_seconds", 0.0) << " s\n";
+  std::cout << "end to end     epoch " << e.value("epoch", 0) << ", E2E validation loss "
+            << e.value("validation_e2e", 0.0) << " on " << e.value("validation_pairs", 0)
+            << " held-out pairs, collection SR " << 100.0 * e.value("collect_success_rate", 0.0) << "%, scene "
+            << e.value("scene", "?") << ", " << e.value("wall_seconds", 0.0) << " s\n";
   if (m.contains("e2e_training")) std::cout << "e2e command    " << m["e2e_training"].value("command", "") << "\n";
   if (m.contains("initial_metrics")) std::cout << "before E2E     " << m["initial_metrics"].dump() << "\n";
   return true;
@@ -60,21 +60,24 @@ int runInfo(const std::string& path, bool json) {
     std::size_t parameters = 0;
     for (const NamedTensor& t : file.tensors) parameters += t.values.size();
     std::cout << "model          " << path << "\n"
-              << "observer       " << m.value("backbone", "?") << " backbone, heatmaps at stride " << m.value("stride", 0)
-              << " of a " << m.value("input_width", 0) << "x" << m.value("input_height", 0) << " input, "
-              << m.value("keypoints", 0) << " keypoints, " << parameters << " numbers (weights and batch-norm statistics)\n";
+              << "observer       " << m.value("backbone", "?") << " backbone, heatmaps at stride "
+              << m.value("stride", 0) << " of a " << m.value("input_width", 0) << "x" << m.value("input_height", 0)
+              << " input, " << m.value("keypoints", 0) << " keypoints, " << parameters
+              << " numbers (weights and batch-norm statistics)\n";
     printObjectAndCamera(m);
     if (m.contains("training")) std::cout << "training       " << m["training"].value("command", "") << "\n";
     if (const std::optional<double> steepest = recordedTrainingViewAngleDeg(m)) {
       std::cout << "views          trained up to " << *steepest << " degrees off the object's normal or z axis\n";
     }
     if (const double occludedPeak = learntOccludedPeak(m); occludedPeak < 1.0) {
-      std::cout << "visibility     hidden keypoints learnt at peak " << occludedPeak << ": reported occluded below visible_peak\n";
+      std::cout << "visibility     hidden keypoints learnt at peak " << occludedPeak
+                << ": reported occluded below visible_peak\n";
     } else {
       std::cout << "visibility     not learnt: every keypoint found is reported visible\n";
     }
     printBuiltBy(m);
-    if (!printStageThreeMetrics(m) && m.contains("metrics")) std::cout << "metrics        " << m["metrics"].dump() << "\n";
+    if (!printStageThreeMetrics(m) && m.contains("metrics"))
+      std::cout << "metrics        " << m["metrics"].dump() << "\n";
     return 0;
   }
   const NeuralNetwork network = NeuralNetwork::fromModel(file);
@@ -86,8 +89,9 @@ int runInfo(const std::string& path, bool json) {
     return 0;
   }
   std::cout << "model          " << path << "\n"
-            << "architecture   " << architectureLongName(spec.architecture) << " (" << architectureName(spec.architecture)
-            << "), " << spec.keypoints << " keypoints, hidden " << spec.hidden << "\n"
+            << "architecture   " << architectureLongName(spec.architecture) << " ("
+            << architectureName(spec.architecture) << "), " << spec.keypoints << " keypoints, hidden " << spec.hidden
+            << "\n"
             << "parameters     " << counts.trainable << " trainable, " << counts.inLoop << " in the servo loop";
   if (counts.frozen) std::cout << ", " << counts.frozen << " frozen (auto-encoder)";
   std::cout << "\nlayers        ";

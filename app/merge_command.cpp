@@ -39,9 +39,9 @@ void mergeBenchShards(const std::vector<std::string>& dirs, const std::string& o
     lines << benchTableLine(summary, row.string("label"), row.string("parameters")) << "\n";
     any = summary;
   }
-  const std::string table = benchTableHeader(any.object, any.runEpisodes, any.seed, any.noisePx, any.observer,
-                                             any.scene, Shard{}) +
-                            lines.str() + kBenchTableFooter;
+  const std::string table =
+      benchTableHeader(any.object, any.runEpisodes, any.seed, any.noisePx, any.observer, any.scene, Shard{}) +
+      lines.str() + kBenchTableFooter;
   writeFileAtomically((fs::path(out) / "table.json").string(), merged.dump(2) + "\n");
   writeFileAtomically((fs::path(out) / "table.md").string(), table);
   std::cout << table;
@@ -57,14 +57,16 @@ int runMerge(const std::vector<std::string>& dirs, const std::string& out) {
     mergeBenchShards(dirs, out);
   } else if (isEvalRunFolder(dirs.front())) {
     const EvalSummary summary = mergeEvalShards(dirs, out);
-    std::cout << EvalSummary::tableHeader() << "\n" << summary.tableRow() << "\n"
+    std::cout << EvalSummary::tableHeader() << "\n"
+              << summary.tableRow() << "\n"
               << summary.trials << " episodes of " << summary.object << ", seed " << summary.seed << " from "
               << dirs.size() << " shards; results in " << out << "\n";
   } else if (isDatasetShardFolder(dirs.front())) {
     const int images = mergeDatasetShards(dirs, out);
     std::cout << images << " images from " << dirs.size() << " shards in " << out << "\n";
   } else {
-    throw InputError(dirs.front() + ": neither an eval or bench run (summary.json, table.json) nor a render shard (shard.json)");
+    throw InputError(dirs.front() +
+                     ": neither an eval or bench run (summary.json, table.json) nor a render shard (shard.json)");
   }
   return 0;
 }

@@ -8,8 +8,8 @@
 #include <cstdarg>
 #include <cstdio>
 #include <filesystem>
-#include <map>
 #include <iostream>
+#include <map>
 
 #include <unistd.h>
 
@@ -30,9 +30,12 @@ constexpr auto kLinePeriod = std::chrono::seconds(10);
 std::string clockText(double seconds) {
   const long s = static_cast<long>(seconds + 0.5);
   char text[32];
-  if (s >= 3600) std::snprintf(text, sizeof text, "%ldh%02ldm", s / 3600, s / 60 % 60);
-  else if (s >= 60) std::snprintf(text, sizeof text, "%ldm%02lds", s / 60, s % 60);
-  else std::snprintf(text, sizeof text, "%lds", s);
+  if (s >= 3600)
+    std::snprintf(text, sizeof text, "%ldh%02ldm", s / 3600, s / 60 % 60);
+  else if (s >= 60)
+    std::snprintf(text, sizeof text, "%ldm%02lds", s / 60, s % 60);
+  else
+    std::snprintf(text, sizeof text, "%lds", s);
   return text;
 }
 
@@ -89,7 +92,8 @@ std::string ProgressReporter::statusText(Clock::time_point now) const {
       text += rate;
     }
     text += ", " + clockText(elapsed);
-    if (!phase_) text += ", " + (done_ > 0 ? clockText(elapsed * (total_ - done_) / done_) : std::string("?")) + " left";
+    if (!phase_)
+      text += ", " + (done_ > 0 ? clockText(elapsed * (total_ - done_) / done_) : std::string("?")) + " left";
   } else {
     // An open-ended run (a video): the count so far.
     if (done_ > 0) text += " " + std::to_string(done_) + " done,";
@@ -138,7 +142,8 @@ void ProgressReporter::update(int done, int total, long frames) {
     lastDraw_ = now;
     const double elapsed = secondsBetween(start_, now);
     const double eta = done > 0 ? elapsed * (total - done) / done : 0.0;
-    nlohmann::json j = {{"event", "progress"}, {"done", done}, {"total", total}, {"elapsed_s", elapsed}, {"eta_s", eta}};
+    nlohmann::json j = {
+        {"event", "progress"}, {"done", done}, {"total", total}, {"elapsed_s", elapsed}, {"eta_s", eta}};
     if (frames >= 0) j["frames"] = frames, j["fps"] = elapsed > 0 ? frames / elapsed : -1.0;
     event(j);
     return;
@@ -243,8 +248,10 @@ void writeStageProfile(double wallSeconds, const std::string& out) {
 
 int ProgressReporter::conclude(nlohmann::json result, bool stopped) const {
   result["event"] = stopped ? "stopped" : "done";
-  if (jsonLines()) event(result);
-  else std::cout << result.dump(2) << "\n";
+  if (jsonLines())
+    event(result);
+  else
+    std::cout << result.dump(2) << "\n";
   return stopped ? 130 : 0;
 }
 

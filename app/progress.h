@@ -46,7 +46,7 @@ class ProgressReporter {
   using Clock = std::chrono::steady_clock;
   // The status line: the run's count, then the phase within an epoch.
   std::string statusText(Clock::time_point now) const;
-  void drawBar(Clock::time_point now);  // on a terminal
+  void drawBar(Clock::time_point now);    // on a terminal
   void printLine(Clock::time_point now);  // off a terminal
   void heartbeat();
 

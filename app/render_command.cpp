@@ -21,7 +21,7 @@ namespace {
 // --rest-on: the object's faces on the table (one drawn per image), as axes of its frame.
 std::vector<Eigen::Vector3d> parseRestingFaces(const std::string& list) {
   static const std::vector<std::pair<std::string, Eigen::Vector3d>> faces = {
-      {"-z", -Eigen::Vector3d::UnitZ()}, {"+z", Eigen::Vector3d::UnitZ()}, {"-y", -Eigen::Vector3d::UnitY()},
+      {"-z", -Eigen::Vector3d::UnitZ()}, {"+z", Eigen::Vector3d::UnitZ()},  {"-y", -Eigen::Vector3d::UnitY()},
       {"+y", Eigen::Vector3d::UnitY()},  {"-x", -Eigen::Vector3d::UnitX()}, {"+x", Eigen::Vector3d::UnitX()}};
   std::vector<Eigen::Vector3d> chosen;
   std::size_t from = 0;
@@ -30,8 +30,9 @@ std::vector<Eigen::Vector3d> parseRestingFaces(const std::string& list) {
     const std::string text = list.substr(from, comma - from);
     const auto it = std::find_if(faces.begin(), faces.end(), [&](const auto& f) { return f.first == text; });
     if (it == faces.end())
-      throw InputError("--rest-on: expected a list of -z, +z, -y, +y, -x, +x (the object's faces on the table), got \"" +
-                       text + "\" in \"" + list + "\"");
+      throw InputError(
+          "--rest-on: expected a list of -z, +z, -y, +y, -x, +x (the object's faces on the table), got \"" + text +
+          "\" in \"" + list + "\"");
     chosen.push_back(it->second);
     from = comma + 1;
   }
@@ -50,8 +51,10 @@ std::pair<double, double> parseViewAngles(const std::string& text) {
   } catch (const std::exception&) {
     lowEnd = std::string::npos;
   }
-  if (colon == std::string::npos || lowEnd != colon || highEnd != text.size() - colon - 1 || !(low >= 0 && low <= high && high < 90))
-    throw InputError("--view-angles: expected MIN:MAX degrees off the table's normal, 0 <= MIN <= MAX < 90, got \"" + text + "\"");
+  if (colon == std::string::npos || lowEnd != colon || highEnd != text.size() - colon - 1 ||
+      !(low >= 0 && low <= high && high < 90))
+    throw InputError("--view-angles: expected MIN:MAX degrees off the table's normal, 0 <= MIN <= MAX < 90, got \"" +
+                     text + "\"");
   return {low, high};
 }
 
@@ -75,7 +78,8 @@ int runRender(RenderOptions& o, const CLI::App& command) {
   config.restingFaces = parseRestingFaces(o.restOn);
   if (given(command, "--view-angles")) config.viewAnglesDeg = parseViewAngles(o.viewAngles);
   if (needsViewAngles(config.restingFaces) && !config.viewAnglesDeg)
-    throw InputError("--rest-on " + o.restOn + " needs --view-angles MIN:MAX: the protocol's poses look down the object's z axis");
+    throw InputError("--rest-on " + o.restOn +
+                     " needs --view-angles MIN:MAX: the protocol's poses look down the object's z axis");
   if (given(command, "--shard")) config.shard = Shard::parse(o.shard, "--shard");
   const ProgressMode mode = parseProgressMode(o.progress);
 
@@ -87,13 +91,13 @@ int runRender(RenderOptions& o, const CLI::App& command) {
   });
   reporter.finish();
   return reporter.conclude({{"images", s.images},
-                               {"keypoints_visible", s.keypointsVisible},
-                               {"keypoints_occluded", s.keypointsOccluded},
-                               {"keypoints_outside", s.keypointsOutside},
-                               {"render_fps", s.renderSeconds > 0 ? s.images / s.renderSeconds : 0.0},
-                               {"wall_seconds", s.wallSeconds},
-                           {"out", config.outDir}},
-                          s.cancelled);
+                            {"keypoints_visible", s.keypointsVisible},
+                            {"keypoints_occluded", s.keypointsOccluded},
+                            {"keypoints_outside", s.keypointsOutside},
+                            {"render_fps", s.renderSeconds > 0 ? s.images / s.renderSeconds : 0.0},
+                            {"wall_seconds", s.wallSeconds},
+                            {"out", config.outDir}},
+                           s.cancelled);
 }
 
 }  // namespace
@@ -105,14 +109,17 @@ void declareRender(CommandLine& cli) {
   command->add_option("--object", o->object, "apriltag, charging_port, toy_horse, or an object JSON file");
   command->add_option("--camera", o->camera, "camera intrinsics JSON");
   command->add_option("--count", o->config.count, "images to render")->check(CLI::Range(1, 10000000));
-  command->add_option("--scene", o->config.scene, "lab (our table), unseen (other tables and lights), plain")
-      ->check(CLI::IsMember({"lab", "unseen", "plain"}));
+  addSceneOption(command, o->config.scene, "lab (our table), unseen (other tables and lights), plain");
   addSeedOption(command, o->config.seed, "the seed that draws the poses, scenes and lights");
-  command->add_option("--supersampling", o->config.supersampling, "render at N times the size, then shrink (anti-aliasing)")
+  command
+      ->add_option("--supersampling", o->config.supersampling,
+                   "render at N times the size, then shrink (anti-aliasing)")
       ->check(CLI::Range(1, 4));
   command->add_option("--backgrounds", o->backgrounds, "a folder of your own table images for unseen scenes");
-  command->add_option("--view-angles", o->viewAngles, "MIN:MAX: cameras from all round, MIN to MAX degrees off the table's normal");
-  command->add_option("--rest-on", o->restOn, "the object's faces on the table, one of the list per image: -z,+z,-y,+y,-x,+x");
+  command->add_option("--view-angles", o->viewAngles,
+                      "MIN:MAX: cameras from all round, MIN to MAX degrees off the table's normal");
+  command->add_option("--rest-on", o->restOn,
+                      "the object's faces on the table, one of the list per image: -z,+z,-y,+y,-x,+x");
   command->add_option("--shard", o->shard, "only the I-th of N blocks of the images, I/N; `merge` joins them");
   command->add_option("--out", o->config.outDir, "the data set's folder")->required();
   addProgressOption(command, o->progress);

@@ -1,17 +1,17 @@
 #include "commands.h"
 #include "progress.h"
 
+#include "eval/evaluation.h"
 #include "nn/neural_controller.h"
 #include "nn/observer_spec.h"
 #include "render/image.h"
-#include "eval/evaluation.h"
 #include "train/controller_trainer.h"
 #include "train/e2e_trainer.h"
 #include "train/observer_trainer.h"
 #include "util/errors.h"
-#include "util/stage_clock.h"
 #include "util/json_io.h"
 #include "util/resources.h"
+#include "util/stage_clock.h"
 
 #include <atomic>
 #include <chrono>
@@ -36,7 +36,8 @@ struct CommonTrainFlags {
 void declareCommonTrainFlags(CLI::App* command, CommonTrainFlags& f, bool& resume, std::string& out) {
   command->add_option("--object", f.object, "apriltag, charging_port, toy_horse, or an object JSON file");
   command->add_option("--camera", f.camera, "camera intrinsics JSON");
-  command->add_option("--out", out, "the run folder: config.json, log.jsonl, checkpoints, best and last models")->required();
+  command->add_option("--out", out, "the run folder: config.json, log.jsonl, checkpoints, best and last models")
+      ->required();
   command->add_flag("--resume", resume, "go on from the run folder's last checkpoint");
   addProgressOption(command, f.progress);
 }
@@ -75,27 +76,35 @@ int runTrainObserver(ObserverFlags& f, const CLI::App& command) {
       config,
       [&](const ObserverEpochLog& e) {
         if (reporter.jsonLines()) {
-          reporter.event({{"event", "epoch"}, {"epoch", e.epoch}, {"epochs", e.epochs}, {"loss", e.loss},
-                          {"validation_loss", e.validationLoss}, {"validation_error_px", e.validationErrorPx},
-                          {"validated", e.validated}, {"wall_s", e.wallSeconds}});
+          reporter.event({{"event", "epoch"},
+                          {"epoch", e.epoch},
+                          {"epochs", e.epochs},
+                          {"loss", e.loss},
+                          {"validation_loss", e.validationLoss},
+                          {"validation_error_px", e.validationErrorPx},
+                          {"validated", e.validated},
+                          {"wall_s", e.wallSeconds}});
         } else {
           reporter.update(e.epoch, e.epochs);
-          reporter.line(e.validated ? printfText("epoch %d/%d  loss %.4g  validation loss %.4g  error %.2f px  (%.0f s)%s", e.epoch,
-                                                 e.epochs, e.loss, e.validationLoss, e.validationErrorPx, e.wallSeconds,
-                                                 e.best ? "  best" : "")
-                                    : printfText("epoch %d/%d  loss %.4g  (not validated this epoch)  (%.0f s)", e.epoch,
-                                                 e.epochs, e.loss, e.wallSeconds));
+          reporter.line(e.validated
+                            ? printfText("epoch %d/%d  loss %.4g  validation loss %.4g  error %.2f px  (%.0f s)%s",
+                                         e.epoch, e.epochs, e.loss, e.validationLoss, e.validationErrorPx,
+                                         e.wallSeconds, e.best ? "  best" : "")
+                            : printfText("epoch %d/%d  loss %.4g  (not validated this epoch)  (%.0f s)", e.epoch,
+                                         e.epochs, e.loss, e.wallSeconds));
         }
         return !InterruptGuard::requested();
       },
       &InterruptGuard::flag());
   reporter.finish();
   return reporter.conclude({{"epochs_done", result.epochsDone},
-                               {"train_images", result.trainImages}, {"validation_images", result.validationImages},
-                               {"best_validation_loss", result.bestValidationLoss},
-                               {"best_validation_error_px", result.bestValidationErrorPx},
-                               {"best_model", result.bestModelPath}, {"out", config.outDir}},
-                          result.stopped);
+                            {"train_images", result.trainImages},
+                            {"validation_images", result.validationImages},
+                            {"best_validation_loss", result.bestValidationLoss},
+                            {"best_validation_error_px", result.bestValidationErrorPx},
+                            {"best_model", result.bestModelPath},
+                            {"out", config.outDir}},
+                           result.stopped);
 }
 
 struct E2eFlags {
@@ -133,35 +142,50 @@ int runTrainE2e(E2eFlags& f, const CLI::App& command) {
   const E2eTrainResult result = trainEndToEnd(
       config,
       [&](const E2eEpochLog& e) {
-        nlohmann::json j = {{"event", "epoch"}, {"epoch", e.epoch}, {"epochs", e.epochs}, {"loss", e.lossNc + e.lossNo + e.lossE2e},
-                            {"loss_nc", e.lossNc}, {"loss_no", e.lossNo}, {"loss_e2e", e.lossE2e},
-                            {"validation_e2e", e.validationE2e}, {"collect_success_rate", e.collectSuccessRate},
-                            {"pairs", e.pairs}, {"wall_s", e.wallSeconds}};
+        nlohmann::json j = {{"event", "epoch"},
+                            {"epoch", e.epoch},
+                            {"epochs", e.epochs},
+                            {"loss", e.lossNc + e.lossNo + e.lossE2e},
+                            {"loss_nc", e.lossNc},
+                            {"loss_no", e.lossNo},
+                            {"loss_e2e", e.lossE2e},
+                            {"validation_e2e", e.validationE2e},
+                            {"collect_success_rate", e.collectSuccessRate},
+                            {"pairs", e.pairs},
+                            {"wall_s", e.wallSeconds}};
         if (config.motionLabelBatch > 0) {
-          j["motion_labels"] = {{"episodes", e.motionLabelledEpisodes}, {"tried", e.motionLabelTries},
-                                {"frames", e.motionLabelledFrames}, {"error_px", e.motionLabelErrorPx},
+          j["motion_labels"] = {{"episodes", e.motionLabelledEpisodes},
+                                {"tried", e.motionLabelTries},
+                                {"frames", e.motionLabelledFrames},
+                                {"error_px", e.motionLabelErrorPx},
                                 {"observer_error_px", e.motionLabelObserverErrorPx}};
         }
         if (reporter.jsonLines()) {
           reporter.event(j);
         } else {
           reporter.update(e.epoch, e.epochs);
-          reporter.line(printfText("epoch %d/%d  L_NC %.3g  L_NO %.3g  L_E2E %.3g  validation E2E %.3g  collection SR %.0f %%  (%.0f s)%s",
-                                   e.epoch, e.epochs, e.lossNc, e.lossNo, e.lossE2e, e.validationE2e,
-                                   100.0 * e.collectSuccessRate, e.wallSeconds, e.best ? "  best" : ""));
+          reporter.line(printfText(
+              "epoch %d/%d  L_NC %.3g  L_NO %.3g  L_E2E %.3g  validation E2E %.3g  collection SR %.0f %%  (%.0f s)%s",
+              e.epoch, e.epochs, e.lossNc, e.lossNo, e.lossE2e, e.validationE2e, 100.0 * e.collectSuccessRate,
+              e.wallSeconds, e.best ? "  best" : ""));
           if (config.motionLabelBatch > 0) {
-            reporter.line(printfText("  labels from motion: %d of %d episodes, %ld frames, %.2f px from the truth (detections %.2f px)",
-                                     e.motionLabelledEpisodes, e.motionLabelTries, e.motionLabelledFrames,
-                                     e.motionLabelErrorPx, e.motionLabelObserverErrorPx));
+            reporter.line(printfText(
+                "  labels from motion: %d of %d episodes, %ld frames, %.2f px from the truth (detections %.2f px)",
+                e.motionLabelledEpisodes, e.motionLabelTries, e.motionLabelledFrames, e.motionLabelErrorPx,
+                e.motionLabelObserverErrorPx));
           }
         }
         return !InterruptGuard::requested();
       },
       &InterruptGuard::flag());
   reporter.finish();
-  if (profile) writeStageProfile(std::chrono::duration<double>(std::chrono::steady_clock::now() - trainStart).count(), config.outDir);
-  return reporter.conclude({{"epochs_done", result.epochsDone}, {"best_validation_e2e", result.bestValidationE2e},
-                            {"best_controller", result.bestControllerPath}, {"best_observer", result.bestObserverPath},
+  if (profile)
+    writeStageProfile(std::chrono::duration<double>(std::chrono::steady_clock::now() - trainStart).count(),
+                      config.outDir);
+  return reporter.conclude({{"epochs_done", result.epochsDone},
+                            {"best_validation_e2e", result.bestValidationE2e},
+                            {"best_controller", result.bestControllerPath},
+                            {"best_observer", result.bestObserverPath},
                             {"out", config.outDir}},
                            result.stopped);
 }
@@ -195,8 +219,10 @@ int runTrainController(ControllerFlags& f, const CLI::App& command) {
     const nlohmann::json training = init.metadata.value("training", nlohmann::json::object());
     if (!given(command, "--teacher")) config.teacher = training.value("teacher", config.teacher);
     if (!given(command, "--loss")) config.loss = training.value("loss", config.loss);
-    if (!given(command, "--relative-floor")) config.relativeFloor = training.value("relative_floor", config.relativeFloor);
-    if (!given(command, "--keypoint-noise-px")) config.keypointNoisePx = training.value("keypoint_noise_px", config.keypointNoisePx);
+    if (!given(command, "--relative-floor"))
+      config.relativeFloor = training.value("relative_floor", config.relativeFloor);
+    if (!given(command, "--keypoint-noise-px"))
+      config.keypointNoisePx = training.value("keypoint_noise_px", config.keypointNoisePx);
   }
   const ProgressMode mode = parseProgressMode(f.common.progress);
 
@@ -206,8 +232,12 @@ int runTrainController(ControllerFlags& f, const CLI::App& command) {
   const ControllerTrainResult result = trainController(
       config,
       [&](const EpochLog& e) {
-        nlohmann::json j = {{"event", "epoch"}, {"epoch", e.epoch}, {"epochs", e.epochs}, {"loss", e.loss},
-                            {"dataset_size", e.datasetSize}, {"wall_s", e.wallSeconds}};
+        nlohmann::json j = {{"event", "epoch"},
+                            {"epoch", e.epoch},
+                            {"epochs", e.epochs},
+                            {"loss", e.loss},
+                            {"dataset_size", e.datasetSize},
+                            {"wall_s", e.wallSeconds}};
         if (e.successRate) {
           j["success_rate"] = *e.successRate;
           j["ts_mean"] = *e.successRate > 0.0 ? nlohmann::json(*e.tsMean) : nlohmann::json(nullptr);
@@ -218,8 +248,9 @@ int runTrainController(ControllerFlags& f, const CLI::App& command) {
           reporter.update(e.epoch, e.epochs);
           if (e.successRate) {
             const std::string ts = *e.successRate > 0.0 ? printfText("%.1f", *e.tsMean) : std::string("-");
-            reporter.line(printfText("epoch %d/%d  loss %.3g  validation SR %.1f%%  TS %s  (%.0f s)%s", e.epoch, e.epochs,
-                                     e.loss, 100.0 * *e.successRate, ts.c_str(), e.wallSeconds, e.best ? "  best" : ""));
+            reporter.line(printfText("epoch %d/%d  loss %.3g  validation SR %.1f%%  TS %s  (%.0f s)%s", e.epoch,
+                                     e.epochs, e.loss, 100.0 * *e.successRate, ts.c_str(), e.wallSeconds,
+                                     e.best ? "  best" : ""));
           } else {
             reporter.line(printfText("epoch %d/%d  loss %.3g  (%.0f s)", e.epoch, e.epochs, e.loss, e.wallSeconds));
           }
@@ -229,49 +260,61 @@ int runTrainController(ControllerFlags& f, const CLI::App& command) {
       &InterruptGuard::flag());
   reporter.finish();
   return reporter.conclude({{"epochs_done", result.epochsDone},
-                               {"best_success_rate", result.bestSuccessRate},
-                               {"best_ts_mean", result.bestTsMean},
-                               {"best_model", result.bestModelPath},
-                               {"out", config.outDir}},
-                          result.stopped);
+                            {"best_success_rate", result.bestSuccessRate},
+                            {"best_ts_mean", result.bestTsMean},
+                            {"best_model", result.bestModelPath},
+                            {"out", config.outDir}},
+                           result.stopped);
 }
 
 void declareTrainController(CommandLine& cli, CLI::App* train) {
   auto f = std::make_shared<ControllerFlags>();
   ControllerTrainConfig& c = f->config;
-  CLI::App* command = train->add_subcommand("controller", "stage 1: the neural controller imitates a PBVS teacher, with DAgger");
+  CLI::App* command =
+      train->add_subcommand("controller", "stage 1: the neural controller imitates a PBVS teacher, with DAgger");
   command->add_option("--arch", f->arch, "hpn (HPN-NC), fcn, densenet or ae");
   declareCommonTrainFlags(command, f->common, c.resume, c.outDir);
   command->add_option("--protocol", f->protocol, "the episodes' thresholds and pose ranges: sim, real, or a JSON file");
   command->add_option("--teacher", c.teacher, "pbvs, pbvs-centroid, pbvs-scaled or pbvs-centroid-scaled");
   command->add_option("--epochs", c.epochs, "training epochs")->check(CLI::Range(1, 100000));
-  command->add_option("--steps-per-epoch", c.stepsPerEpoch, "DAgger steps collected per epoch")->check(CLI::Range(1, 100000000));
+  command->add_option("--steps-per-epoch", c.stepsPerEpoch, "DAgger steps collected per epoch")
+      ->check(CLI::Range(1, 100000000));
   command->add_option("--batches", c.batchesPerEpoch, "gradient steps per epoch")->check(CLI::Range(0, 100000000));
   command->add_option("--batch-size", c.batchSize, "samples per gradient step")->check(CLI::Range(1, 1 << 20));
   command->add_option("--lr", c.learningRate, "Adam's learning rate")->check(CLI::Range(1e-9, 10.0));
-  command->add_option("--final-lr-ratio", c.finalLearningRateRatio, "the learning rate at the last epoch, as a share of --lr")
+  command
+      ->add_option("--final-lr-ratio", c.finalLearningRateRatio,
+                   "the learning rate at the last epoch, as a share of --lr")
       ->check(CLI::Range(0.0, 1.0));
   command->add_option("--loss", c.loss, "mse (the paper's) or relative (error over the teacher's speed)")
       ->check(CLI::IsMember({"mse", "relative"}));
-  command->add_option("--relative-floor", c.relativeFloor, "the relative loss's floor on the teacher's speed")->check(CLI::Range(1e-9, 10.0));
+  command->add_option("--relative-floor", c.relativeFloor, "the relative loss's floor on the teacher's speed")
+      ->check(CLI::Range(1e-9, 10.0));
   command->add_option("--collect-tolerance-px", c.collectTolerancePx, "collection stops an episode this close to s*")
       ->check(CLI::Range(0.0, 1e6));
-  command->add_option("--keypoint-noise-px", c.keypointNoisePx, "Gaussian noise on what the learner reads (s and s*), px")
+  command
+      ->add_option("--keypoint-noise-px", c.keypointNoisePx, "Gaussian noise on what the learner reads (s and s*), px")
       ->check(CLI::Range(0.0, 50.0));
-  command->add_option("--beta0", c.beta0, "DAgger: the teacher's share of the first epoch's actions")->check(CLI::Range(0.0, 1.0));
-  command->add_option("--beta-decay", c.betaDecay, "DAgger: the teacher's share shrinks by this factor each epoch")->check(CLI::Range(0.0, 1.0));
-  command->add_option("--failure-steps", c.failureStepsPerEpoch, "failure mining: steps per epoch from the learner's failed episodes")
+  command->add_option("--beta0", c.beta0, "DAgger: the teacher's share of the first epoch's actions")
+      ->check(CLI::Range(0.0, 1.0));
+  command->add_option("--beta-decay", c.betaDecay, "DAgger: the teacher's share shrinks by this factor each epoch")
+      ->check(CLI::Range(0.0, 1.0));
+  command
+      ->add_option("--failure-steps", c.failureStepsPerEpoch,
+                   "failure mining: steps per epoch from the learner's failed episodes")
       ->check(CLI::Range(0, 100000000));
   command->add_option("--failure-episodes-max", c.failureEpisodesMax, "failure mining: the most failed episodes kept")
       ->check(CLI::Range(1, 100000000));
-  command->add_option("--max-dataset", c.maxDatasetSize, "the aggregated data set's cap, samples")->check(CLI::Range(1000, 100000000));
+  command->add_option("--max-dataset", c.maxDatasetSize, "the aggregated data set's cap, samples")
+      ->check(CLI::Range(1000, 100000000));
   command->add_option("--eval-every", c.evalEvery, "epochs between validations")->check(CLI::Range(1, 100000));
   command->add_option("--eval-trials", c.evalTrials, "validation episodes")->check(CLI::Range(1, 1000000));
   addSeedOption(command, c.seed, "the training episodes' seed");
   command->add_option("--validation-seed", c.validationSeed, "the validation episodes' seed")
       ->check(CLI::Range(std::uint64_t{0}, std::uint64_t{1} << 62));
   command->add_option("--init", c.initModel, "fine-tune this model instead of starting afresh");
-  command->add_option("--desired-poses", f->desiredPoses, "held desired poses (JSON lines of oMd) instead of drawn ones");
+  command->add_option("--desired-poses", f->desiredPoses,
+                      "held desired poses (JSON lines of oMd) instead of drawn ones");
   addThreadsOption(command, c.threads);
   cli.onRun(command, [f, command] { return runTrainController(*f, *command); });
 }
@@ -280,11 +323,14 @@ void declareTrainObserver(CommandLine& cli, CLI::App* train) {
   auto f = std::make_shared<ObserverFlags>();
   ObserverTrainConfig& c = f->config;
   CLI::App* command = train->add_subcommand("observer", "stage 2: the heatmap keypoint detector, from labelled images");
-  command->add_option("--dataset", c.annotationsFile, "the labelled images, COCO keypoints (annotations.json)")->required();
+  command->add_option("--dataset", c.annotationsFile, "the labelled images, COCO keypoints (annotations.json)")
+      ->required();
   command->add_option("--images", c.imagesDir, "the images' folder (default: images/ beside --dataset)");
   declareCommonTrainFlags(command, f->common, c.resume, c.outDir);
-  command->add_option("--count", c.count, "use the first N labelled images, split 80/20 (0: all)")->check(CLI::Range(0, 100000000));
-  command->add_option("--backbone", c.backbone, "light (ours, from scratch) or resnet18")->check(CLI::IsMember({"light", "resnet18"}));
+  command->add_option("--count", c.count, "use the first N labelled images, split 80/20 (0: all)")
+      ->check(CLI::Range(0, 100000000));
+  command->add_option("--backbone", c.backbone, "light (ours, from scratch) or resnet18")
+      ->check(CLI::IsMember({"light", "resnet18"}));
   command->add_option("--stride", c.stride, "input pixels per heatmap cell (default: 4 for light, 8 for resnet18)")
       ->check(CLI::Range(1, 64))
       ->default_str("");
@@ -296,16 +342,22 @@ void declareTrainObserver(CommandLine& cli, CLI::App* train) {
       ->check(CLI::IsMember({"cosine", "constant"}));
   command->add_option("--validate-every", c.validateEvery, "epochs between validations")->check(CLI::Range(1, 1000000));
   command->add_flag("--no-augment", f->noAugment, "no augmentation (backgrounds, light, blur, occluders, turns)");
-  command->add_option("--augment-after-px", c.augmentAfterErrorPx, "augmentation starts once validation error is below this, px")
+  command
+      ->add_option("--augment-after-px", c.augmentAfterErrorPx,
+                   "augmentation starts once validation error is below this, px")
       ->check(CLI::Range(0.0, 1e6));
-  command->add_option("--augment-by", c.augmentByShare, "the share of augmented images once it starts")->check(CLI::Range(0.0, 1.0));
-  command->add_option("--augment-warmup", c.augmentWarmupEpochs, "epochs over which augmentation ramps up")->check(CLI::Range(0, 1000000));
+  command->add_option("--augment-by", c.augmentByShare, "the share of augmented images once it starts")
+      ->check(CLI::Range(0.0, 1.0));
+  command->add_option("--augment-warmup", c.augmentWarmupEpochs, "epochs over which augmentation ramps up")
+      ->check(CLI::Range(0, 1000000));
   command->add_option("--augment-warmup-batches", c.augmentWarmupBatches, "or this many batches, whichever is longer")
       ->check(CLI::Range(0, 100000000));
   command->add_option("--augment-turns", c.augmentTurnShare, "the share of images turned about the object (0: none)")
       ->check(CLI::Range(0.0, 1.0));
-  command->add_option("--occluded-peak", c.occludedPeak, "the heatmap peak taught for keypoints labelled hidden")->check(CLI::Range(0.0, 1.0));
-  command->add_option("--background-photos", f->photos, "a folder of photographs for background replacement (searched recursively)");
+  command->add_option("--occluded-peak", c.occludedPeak, "the heatmap peak taught for keypoints labelled hidden")
+      ->check(CLI::Range(0.0, 1.0));
+  command->add_option("--background-photos", f->photos,
+                      "a folder of photographs for background replacement (searched recursively)");
   addSeedOption(command, c.seed, "the split, augmentation and initialisation seed");
   addThreadsOption(command, c.threads);
   cli.onRun(command, [f, command] { return runTrainObserver(*f, *command); });
@@ -317,17 +369,21 @@ void declareTrainE2e(CommandLine& cli, CLI::App* train) {
   CLI::App* command = train->add_subcommand("e2e", "stage 3: observer and controller fine-tuned together, end to end");
   command->add_option("--controller-model", c.controllerModel, "the stage-1 controller (.hsm)")->required();
   command->add_option("--observer-model", c.observerModel, "the stage-2 observer (.hsm)")->required();
-  command->add_option("--dataset", c.annotationsFile, "the labelled images (COCO), the observer's regulariser L_NO")->required();
+  command->add_option("--dataset", c.annotationsFile, "the labelled images (COCO), the observer's regulariser L_NO")
+      ->required();
   command->add_option("--images", c.imagesDir, "the images' folder (default: images/ beside --dataset)");
-  command->add_option("--count", c.annotationCount, "use the first N labelled images (0: all)")->check(CLI::Range(0, 100000000));
+  command->add_option("--count", c.annotationCount, "use the first N labelled images (0: all)")
+      ->check(CLI::Range(0, 100000000));
   declareCommonTrainFlags(command, f->common, c.resume, c.outDir);
   command->add_option("--robot", f->robot, "sim, ur5-sim (the simulated UR5) or ur://HOST[:PORT] (a real UR)");
   command->add_option("--script-port", c.scriptPort, "the UR controller's URScript port")->check(CLI::Range(1, 65535));
-  command->add_option("--scene", c.scene, "the rendered scenes' style")->check(CLI::IsMember({"lab", "unseen", "plain"}));
+  addSceneOption(command, c.scene, "the rendered scenes' style");
   command->add_option("--backgrounds", f->backgrounds, "a folder of your own table images for unseen scenes");
-  command->add_option("--background-photos", f->photos, "a folder of photographs for the observer's background replacement");
+  command->add_option("--background-photos", f->photos,
+                      "a folder of photographs for the observer's background replacement");
   command->add_option("--epochs", c.epochs, "training epochs")->check(CLI::Range(1, 100000));
-  command->add_option("--steps-per-epoch", c.stepsPerEpoch, "servo steps collected per epoch")->check(CLI::Range(1, 10000000));
+  command->add_option("--steps-per-epoch", c.stepsPerEpoch, "servo steps collected per epoch")
+      ->check(CLI::Range(1, 10000000));
   command->add_option("--iterations", c.iterationsPerEpoch, "gradient steps per epoch")->check(CLI::Range(1, 10000000));
   command->add_option("--nc-batch", c.ncBatch, "controller samples per step (L_NC)")->check(CLI::Range(1, 65536));
   command->add_option("--no-batch", c.noBatch, "labelled images per step (L_NO)")->check(CLI::Range(1, 256));
@@ -336,15 +392,23 @@ void declareTrainE2e(CommandLine& cli, CLI::App* train) {
   command->add_option("--no-weight", c.weightNo, "L_NO's weight")->check(CLI::Range(0.0, 1e9));
   command->add_option("--nc-weight", c.weightNc, "L_NC's weight")->check(CLI::Range(0.0, 1e9));
   command->add_option("--lr", c.learningRate, "the observer's learning rate")->check(CLI::Range(1e-9, 1.0));
-  command->add_option("--controller-lr", c.controllerLearningRate, "the controller's learning rate")->check(CLI::Range(0.0, 1.0));
-  command->add_option("--beta", c.beta0, "DAgger: the teacher's share of the first epoch's actions")->check(CLI::Range(0.0, 1.0));
-  command->add_option("--teacher", c.teacher, "the teacher that labels the collected steps (default: the controller's own)");
-  command->add_option("--nc-loss", c.ncLoss, "mse or relative (default: the controller's own)");
-  command->add_option("--e2e-controller-share", c.e2eControllerShare, "how much of L_E2E's gradient reaches the controller")
+  command->add_option("--controller-lr", c.controllerLearningRate, "the controller's learning rate")
       ->check(CLI::Range(0.0, 1.0));
-  command->add_option("--nc-rehearsal-steps", c.ncRehearsalSteps, "stage-1 steps rehearsed per epoch, against forgetting")
+  command->add_option("--beta", c.beta0, "DAgger: the teacher's share of the first epoch's actions")
+      ->check(CLI::Range(0.0, 1.0));
+  command->add_option("--teacher", c.teacher,
+                      "the teacher that labels the collected steps (default: the controller's own)");
+  command->add_option("--nc-loss", c.ncLoss, "mse or relative (default: the controller's own)");
+  command
+      ->add_option("--e2e-controller-share", c.e2eControllerShare,
+                   "how much of L_E2E's gradient reaches the controller")
+      ->check(CLI::Range(0.0, 1.0));
+  command
+      ->add_option("--nc-rehearsal-steps", c.ncRehearsalSteps, "stage-1 steps rehearsed per epoch, against forgetting")
       ->check(CLI::Range(0, 100000000));
-  command->add_option("--motion-label-batch", c.motionLabelBatch, "labels from the robot's motion per L_NO batch (0: none)")
+  command
+      ->add_option("--motion-label-batch", c.motionLabelBatch,
+                   "labels from the robot's motion per L_NO batch (0: none)")
       ->check(CLI::Range(0, 64));
   addSeedOption(command, c.seed, "the collection and sampling seed");
   addThreadsOption(command, c.threads);

@@ -64,7 +64,8 @@ void UiProbe::write() {
   for (QWidget* w : window_.findChildren<QWidget*>()) {
     if (!w->isVisible()) continue;
     const QRect rect(QPoint(0, 0), w->size());
-    if (!w->objectName().isEmpty() && !w->objectName().startsWith("qt_")) widgets[w->objectName()] = globalRect(w, rect);
+    if (!w->objectName().isEmpty() && !w->objectName().startsWith("qt_"))
+      widgets[w->objectName()] = globalRect(w, rect);
     if (auto* b = qobject_cast<QAbstractButton*>(w); b && !b->text().isEmpty()) {
       // "page/text": which page holds the button, "window" outside the pages.
       QString page = "window";
@@ -109,8 +110,8 @@ void UiProbe::write() {
   robot["connected"] = window_.robotPage()->isConnected();
   robot["scene"] = sceneViewState(window_.robotPage()->sceneView());
   robot["message"] = window_.robotPage()->lastMessage();
-  if (const Robot* r = window_.robotPage()->robot(); r && r->connected()) {
-    const Eigen::Vector3d p = r->state().bMe.translation();
+  if (const std::optional<RobotState> s = window_.robotPage()->robotState()) {
+    const Eigen::Vector3d p = s->bMe.translation();
     robot["tcp"] = QJsonArray{p.x(), p.y(), p.z()};
   }
   state["robot"] = robot;

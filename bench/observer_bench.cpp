@@ -45,12 +45,14 @@ int main(int argc, char** argv) {
   const int64_t cellsX = spec.inputWidth / spec.stride, cellsY = spec.inputHeight / spec.stride;
   // A tag of about 100 camera pixels tracked with a 40 px radius: ~ 200 camera px square.
   const int64_t side = 200 / 2 / spec.stride;
-  const HeatmapWindow window{cellsX / 2 - side / 2, cellsY / 2 - side / 2, cellsX / 2 + side / 2, cellsY / 2 + side / 2};
+  const HeatmapWindow window{cellsX / 2 - side / 2, cellsY / 2 - side / 2, cellsX / 2 + side / 2,
+                             cellsY / 2 + side / 2};
   std::printf("largest difference, frozen copy - as trained: %.3g\n",
               (frozen->forward(one) - net->forward(one)).abs().max().item<double>());
-  std::printf("| network | threads | whole image (ms) | window %lldx%lld cells (ms) | 8 views, one batch (ms) |\n"
-              "| --- | --- | --- | --- | --- |\n",
-              static_cast<long long>(side), static_cast<long long>(side));
+  std::printf(
+      "| network | threads | whole image (ms) | window %lldx%lld cells (ms) | 8 views, one batch (ms) |\n"
+      "| --- | --- | --- | --- | --- |\n",
+      static_cast<long long>(side), static_cast<long long>(side));
   for (int threads : {1, 2}) {
     torch::set_num_threads(threads);
     for (ObserverNet* n : {&net, &frozen}) {

@@ -79,7 +79,8 @@ int main(int argc, char** argv) {
   for (int tick = 0; tick <= static_cast<int>(top); ++tick) {
     if (top > 10 && tick % 2) continue;
     cv::line(canvas, {left, yOf(tick)}, {width - right, yOf(tick)}, grid, 1);
-    cv::putText(canvas, std::to_string(tick), {left - 30, yOf(tick) + 5}, cv::FONT_HERSHEY_SIMPLEX, 0.45, ink, 1, cv::LINE_AA);
+    cv::putText(canvas, std::to_string(tick), {left - 30, yOf(tick) + 5}, cv::FONT_HERSHEY_SIMPLEX, 0.45, ink, 1,
+                cv::LINE_AA);
   }
   cv::putText(canvas, "mean error (px)", {8, plotTop - 15}, cv::FONT_HERSHEY_SIMPLEX, 0.5, ink, 1, cv::LINE_AA);
   // Colours of the bars, one per observer (BGR).
@@ -94,7 +95,8 @@ int main(int argc, char** argv) {
                     colours[s % colours.size()], cv::FILLED);
       char value[16];
       std::snprintf(value, sizeof value, "%.2f", series[s].errors[k]);
-      cv::putText(canvas, value, {x, yOf(series[s].errors[k]) - 4}, cv::FONT_HERSHEY_SIMPLEX, 0.35, ink, 1, cv::LINE_AA);
+      cv::putText(canvas, value, {x, yOf(series[s].errors[k]) - 4}, cv::FONT_HERSHEY_SIMPLEX, 0.35, ink, 1,
+                  cv::LINE_AA);
     }
     cv::putText(canvas, series.front().names[k], {x0, yOf(0) + 20}, cv::FONT_HERSHEY_SIMPLEX, 0.5, ink, 1, cv::LINE_AA);
   }
@@ -102,8 +104,8 @@ int main(int argc, char** argv) {
   for (std::size_t s = 0; s < series.size(); ++s) {
     const int y = height - bottom + 45 + static_cast<int>(s % 2) * 20, x = left + static_cast<int>(s / 2) * 420;
     cv::rectangle(canvas, {x, y - 10}, {x + 14, y + 2}, colours[s % colours.size()], cv::FILLED);
-    const std::string text = series[s].label + " (found " + std::to_string(series[s].found) + "/" +
-                             std::to_string(series[s].images) + ")";
+    const std::string text =
+        series[s].label + " (found " + std::to_string(series[s].found) + "/" + std::to_string(series[s].images) + ")";
     cv::putText(canvas, text, {x + 20, y}, cv::FONT_HERSHEY_SIMPLEX, 0.45, ink, 1, cv::LINE_AA);
   }
   // Written beside the target, then renamed: no half-written chart.

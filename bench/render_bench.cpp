@@ -6,8 +6,8 @@
 //
 //   build/bench/render_bench [FRAMES_PER_SCENE (200)] [SCENES (5)]
 
-#include "eval/episode_sampler.h"
 #include "render/renderer.h"
+#include "scene/episode_sampler.h"
 
 #include <chrono>
 #include <cstdio>
@@ -33,14 +33,15 @@ int main(int argc, char** argv) {
       Renderer renderer(camera, supersampling);
       double seconds = 0.0;
       for (int scene = 0; scene < scenes; ++scene) {
-        renderer.setScene(buildScene(tag, {kind, static_cast<std::uint64_t>(scene), {}}));
+        renderer.setScene(buildScene(tag, {sceneKindNamed(kind), static_cast<std::uint64_t>(scene), {}}));
         renderer.render(sampler.episode(0).oMc0);  // the first frame uploads the textures
         const auto start = std::chrono::steady_clock::now();
         for (int i = 0; i < frames; ++i) renderer.render(sampler.episode(i).oMc0);
         seconds += std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
       }
       const int total = frames * scenes;
-      std::printf("| %s | %d | %d | %.1f | %.2f |\n", kind, supersampling, total, total / seconds, 1000.0 * seconds / total);
+      std::printf("| %s | %d | %d | %.1f | %.2f |\n", kind, supersampling, total, total / seconds,
+                  1000.0 * seconds / total);
     }
   }
   return 0;

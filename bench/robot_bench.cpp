@@ -3,13 +3,13 @@
 // in -> command out) at 10 Hz through the emulator.
 //   build/bench/robot_bench [STEPS]   -> one JSON object on stdout
 #include "control/controller.h"
-#include "eval/episode_sampler.h"
 #include "observe/observer.h"
 #include "robot/camera_source.h"
 #include "robot/servo_loop.h"
 #include "robot/ur_driver.h"
 #include "robot/ur_emulator.h"
 #include "robot/workcell.h"
+#include "scene/episode_sampler.h"
 
 #include <nlohmann/json.hpp>
 
@@ -46,7 +46,9 @@ nlohmann::json outputRate(double frequency) {
     last = t;
     std::this_thread::sleep_for(std::chrono::microseconds(200));
   }
-  return {{"requested_hz", frequency}, {"emulator_sent_hz", emulator.stats().outputRateHz}, {"driver_saw_hz", changes / 3.0}};
+  return {{"requested_hz", frequency},
+          {"emulator_sent_hz", emulator.stats().outputRateHz},
+          {"driver_saw_hz", changes / 3.0}};
 }
 
 nlohmann::json silenceToStop(int trials) {
@@ -87,8 +89,11 @@ nlohmann::json silenceToStop(int trials) {
     for (double y : x) s += y;
     return x.empty() ? 0.0 : s / x.size();
   };
-  return {{"trials", trials}, {"speed_m_s", 0.1}, {"deceleration_starts_s_mean", mean(decelerating)},
-          {"standstill_s_mean", mean(stopped)}, {"standstill_s_max", *std::max_element(stopped.begin(), stopped.end())}};
+  return {{"trials", trials},
+          {"speed_m_s", 0.1},
+          {"deceleration_starts_s_mean", mean(decelerating)},
+          {"standstill_s_mean", mean(stopped)},
+          {"standstill_s_max", *std::max_element(stopped.begin(), stopped.end())}};
 }
 
 nlohmann::json loopLatency(int steps) {
@@ -103,15 +108,21 @@ nlohmann::json loopLatency(int steps) {
   emulator.arm().moveFlangeTo(cell.flangeFor(episode.oMc0));
   UrDriver robot(driverFor(emulator, 125));
   robot.connect();
-  auto source = makeCameraSource("sim", camera, SimulatedCameraSetup{&robot, object, cell, SceneStyle{"lab", 1, {}}});
+  auto source =
+      makeCameraSource("sim", camera, SimulatedCameraSetup{&robot, object, cell, SceneStyle{SceneKind::Lab, 1, {}}});
   auto observer = makeObserver("apriltag", object, camera);
   auto controller = makeController("pbvs", {camera, object, 0.4});
   ServoLoop loop(robot, *source, *observer, *controller, object, camera);
   ServoLoopOptions options;
   options.maxSteps = steps;
   const ServoLoopResult r = loop.run(desiredFromPose(object, camera, episode.oMd), options);
-  return {{"steps", r.steps}, {"rate_hz", options.rateHz}, {"observer", "apriltag"}, {"controller", "pbvs"},
-          {"latency_ms_mean", r.latencyMeanMs}, {"latency_ms_max", r.latencyMaxMs}, {"period_ms_mean", r.periodMeanMs},
+  return {{"steps", r.steps},
+          {"rate_hz", options.rateHz},
+          {"observer", "apriltag"},
+          {"controller", "pbvs"},
+          {"latency_ms_mean", r.latencyMeanMs},
+          {"latency_ms_max", r.latencyMaxMs},
+          {"period_ms_mean", r.periodMeanMs},
           {"end_reason", r.endReason}};
 }
 

@@ -40,8 +40,9 @@ int main(int argc, char** argv) {
   page.setProject(createSampleProject(dir.filePath("p")));
   waitFor([&] { return !page.runs().empty(); }, 60000);
   page.setCameraImage(scene);
-  std::printf("| episode | steps | first step shown (ms) | playback ticks that waited for the episode | wall at 1x (s) |\n"
-              "| --- | --- | --- | --- | --- |\n");
+  std::printf(
+      "| episode | steps | first step shown (ms) | playback ticks that waited for the episode | wall at 1x (s) |\n"
+      "| --- | --- | --- | --- | --- |\n");
   for (int e = 0; e < episodes; ++e) {
     page.setEpisode(1, e);
     page.setObserver("neural");  // a rerun too, on the first pass

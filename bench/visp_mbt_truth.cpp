@@ -16,13 +16,13 @@
 #include "geometry/camera.h"
 #include "util/json_io.h"
 
-#include <opencv2/imgcodecs.hpp>
-#include <opencv2/calib3d.hpp>
-#include <opencv2/imgproc.hpp>
-#include <opencv2/videoio.hpp>
 #include <visp3/core/vpImageConvert.h>
 #include <visp3/core/vpPoint.h>
 #include <visp3/mbt/vpMbGenericTracker.h>
+#include <opencv2/calib3d.hpp>
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
+#include <opencv2/videoio.hpp>
 
 #include <Eigen/Dense>
 
@@ -64,7 +64,7 @@ CaoModel loadCao(const std::string& file) {
     m.points.emplace_back(x, y, z);
   }
   for (int n = static_cast<int>(next()), i = 0; i < n; ++i) next(), next();  // lines
-  for (int n = static_cast<int>(next()), i = 0; i < n; ++i)                   // faces from lines
+  for (int n = static_cast<int>(next()), i = 0; i < n; ++i)                  // faces from lines
     for (int k = static_cast<int>(next()), j = 0; j < k; ++j) next();
   for (int n = static_cast<int>(next()), i = 0; i < n; ++i) {
     std::vector<int> face;
@@ -107,7 +107,9 @@ int main(int argc, char** argv) {
     const CaoModel model = loadCao(cao);
     fs::create_directories(out / "images");
 
-    vpMbGenericTracker tracker(std::getenv("MBT_EDGES_ONLY") ? int(vpMbGenericTracker::EDGE_TRACKER) : int(vpMbGenericTracker::EDGE_TRACKER | vpMbGenericTracker::KLT_TRACKER));
+    vpMbGenericTracker tracker(std::getenv("MBT_EDGES_ONLY")
+                                   ? int(vpMbGenericTracker::EDGE_TRACKER)
+                                   : int(vpMbGenericTracker::EDGE_TRACKER | vpMbGenericTracker::KLT_TRACKER));
     tracker.loadConfigFile(config, false);
     tracker.loadModel(cao);
     tracker.setDisplayFeatures(false);
@@ -187,16 +189,23 @@ int main(int argc, char** argv) {
     // The object and the camera, in our files.
     nlohmann::json keypoints = nlohmann::json::array();
     for (std::size_t k = 0; k < model.points.size(); ++k) {
-      static const char* colours[] = {"#e6194b", "#3cb44b", "#4363d8", "#f58231", "#911eb4", "#46f0f0", "#f032e6", "#bcf60c"};
+      static const char* colours[] = {"#e6194b", "#3cb44b", "#4363d8", "#f58231",
+                                      "#911eb4", "#46f0f0", "#f032e6", "#bcf60c"};
       keypoints.push_back({{"name", "corner_" + std::to_string(k)},
                            {"position", {model.points[k].x(), model.points[k].y(), model.points[k].z()}},
                            {"color", colours[k % 8]}});
     }
-    writeFileAtomically((out / "object.json").string(),
-                        nlohmann::json{{"name", fs::path(cao).stem().string()}, {"keypoints", keypoints}}.dump(2) + "\n");
-    writeFileAtomically((out / "camera.json").string(),
-                        nlohmann::json{{"width", width}, {"height", height}, {"fx", cam.get_px()}, {"fy", cam.get_py()},
-                                       {"cx", cam.get_u0()}, {"cy", cam.get_v0()}}.dump(2) + "\n");
+    writeFileAtomically(
+        (out / "object.json").string(),
+        nlohmann::json{{"name", fs::path(cao).stem().string()}, {"keypoints", keypoints}}.dump(2) + "\n");
+    writeFileAtomically((out / "camera.json").string(), nlohmann::json{{"width", width},
+                                                                       {"height", height},
+                                                                       {"fx", cam.get_px()},
+                                                                       {"fy", cam.get_py()},
+                                                                       {"cx", cam.get_u0()},
+                                                                       {"cy", cam.get_v0()}}
+                                                                .dump(2) +
+                                                            "\n");
     const ObjectModel object = ObjectModel::load((out / "object.json").string());
 
     // Labels from the tracked poses; TRAIN_COUNT frames spread evenly for training.

@@ -130,12 +130,14 @@ AnnotatePage::AnnotatePage(QWidget* parent) : QWidget(parent) {
   imageInfo_->setWordWrap(true);
 
   auto* importButton = new QPushButton(tr("Import…"), this);
-  importButton->setToolTip(tr("Labels from COCO keypoints (CVAT, SLEAP, Label Studio) or DeepLabCut's CollectedData CSV"));
+  importButton->setToolTip(
+      tr("Labels from COCO keypoints (CVAT, SLEAP, Label Studio) or DeepLabCut's CollectedData CSV"));
   auto* exportButton = new QPushButton(tr("Export COCO…"), this);
   auto* helpButton = new QPushButton(tr("Keys (H)"), this);
   auto* fitButton = new QPushButton(tr("Fit (F)"), this);
   predictButton_ = new QPushButton(tr("Predict (P)"), this);
-  predictButton_->setToolTip(tr("The project's trained observer places the keypoints still unlabelled; correct them by dragging"));
+  predictButton_->setToolTip(
+      tr("The project's trained observer places the keypoints still unlabelled; correct them by dragging"));
   predictButton_->setEnabled(false);
 
   auto* side = new QWidget(this);
@@ -159,10 +161,9 @@ AnnotatePage::AnnotatePage(QWidget* parent) : QWidget(parent) {
   layout->setContentsMargins(0, 0, 0, 0);
   layout->addWidget(splitter);
 
-  connect(imageList_->selectionModel(), &QItemSelectionModel::currentChanged, this,
-          [this](const QModelIndex& index) {
-            if (index.isValid() && index.row() != image_) showImage(index.row());
-          });
+  connect(imageList_->selectionModel(), &QItemSelectionModel::currentChanged, this, [this](const QModelIndex& index) {
+    if (index.isValid() && index.row() != image_) showImage(index.row());
+  });
   connect(keypointList_, &QListWidget::currentRowChanged, this, [this](int row) {
     if (row >= 0) canvas_->setCurrentKeypoint(row);
   });
@@ -179,8 +180,9 @@ AnnotatePage::AnnotatePage(QWidget* parent) : QWidget(parent) {
   connect(predictButton_, &QPushButton::clicked, this, [this] { predictCurrent(); });
   connect(fitButton, &QPushButton::clicked, canvas_, &AnnotationCanvas::fitToWindow);
   connect(importButton, &QPushButton::clicked, this, [this] {
-    const QString file = QFileDialog::getOpenFileName(this, tr("Import keypoint labels"), QString(),
-                                                      tr("Keypoint labels (*.json *.csv);;COCO JSON (*.json);;DeepLabCut CSV (*.csv)"));
+    const QString file =
+        QFileDialog::getOpenFileName(this, tr("Import keypoint labels"), QString(),
+                                     tr("Keypoint labels (*.json *.csv);;COCO JSON (*.json);;DeepLabCut CSV (*.csv)"));
     if (!file.isEmpty()) importLabels(file);
   });
   connect(exportButton, &QPushButton::clicked, this, [this] {
@@ -200,7 +202,8 @@ AnnotatePage::AnnotatePage(QWidget* parent) : QWidget(parent) {
   addKey({Qt::Key_Right, Qt::Key_D}, [this] { nextImage(+1); });
   addKey({Qt::Key_Left, Qt::Key_A}, [this] { nextImage(-1); });
   addKey({Qt::Key_U}, [this] { nextUnlabeledImage(); });
-  addKey({Qt::Key_Tab}, [this] { selectKeypoint((currentKeypoint() + 1) % std::max(1, annotations_.keypointCount())); });
+  addKey({Qt::Key_Tab},
+         [this] { selectKeypoint((currentKeypoint() + 1) % std::max(1, annotations_.keypointCount())); });
   addKey({Qt::Key_Backtab, QKeySequence(Qt::SHIFT | Qt::Key_Backtab), QKeySequence(Qt::SHIFT | Qt::Key_Tab)}, [this] {
     const int n = std::max(1, annotations_.keypointCount());
     selectKeypoint((currentKeypoint() + n - 1) % n);
@@ -210,7 +213,8 @@ AnnotatePage::AnnotatePage(QWidget* parent) : QWidget(parent) {
   addKey({Qt::Key_F}, [this] { canvas_->fitToWindow(); });
   addKey({Qt::Key_H, Qt::Key_F1}, [this] { toggleHelp(); });
   addKey({Qt::Key_P}, [this] { predictCurrent(); });
-  addKey({Qt::Key_Plus, Qt::Key_Equal}, [this] { canvas_->zoomBy(1.25, QPointF(canvas_->width() / 2.0, canvas_->height() / 2.0)); });
+  addKey({Qt::Key_Plus, Qt::Key_Equal},
+         [this] { canvas_->zoomBy(1.25, QPointF(canvas_->width() / 2.0, canvas_->height() / 2.0)); });
   addKey({Qt::Key_Minus}, [this] { canvas_->zoomBy(0.8, QPointF(canvas_->width() / 2.0, canvas_->height() / 2.0)); });
   QAction* undoAction = undo_->createUndoAction(this, tr("Undo"));
   undoAction->setShortcuts(QKeySequence::Undo);
@@ -252,8 +256,10 @@ void AnnotatePage::setProject(const Project& project) {
     keypointList_->addItem(new QListWidgetItem(QIcon(swatch), QString::fromStdString(k.name)));
   }
   image_ = -1;
-  if (annotations_.size() > 0) showImage(0);
-  else canvas_->setImage(QImage());
+  if (annotations_.size() > 0)
+    showImage(0);
+  else
+    canvas_->setImage(QImage());
   refreshKeypointList();
   Q_EMIT progressChanged(progressText());
 }
@@ -344,7 +350,10 @@ int AnnotatePage::predictCurrent() {
       ++placed;
     }
     undo_->endMacro();
-    if (placed == 0) Q_EMIT errorOccurred(tr("predict: nothing new (%1)").arg(QString::fromStdString(seen.message.empty() ? "every keypoint is labelled" : seen.message)));
+    if (placed == 0)
+      Q_EMIT errorOccurred(
+          tr("predict: nothing new (%1)")
+              .arg(QString::fromStdString(seen.message.empty() ? "every keypoint is labelled" : seen.message)));
     return placed;
   } catch (const std::exception& e) {
     Q_EMIT errorOccurred(tr("predict: %1").arg(QString::fromUtf8(e.what())));
@@ -389,7 +398,9 @@ void AnnotatePage::cycle(int keypoint) {
   KeypointLabel label = annotations_.image(image_).keypoints[keypoint];
   if (!label.labeled()) return;  // an unlabelled point has no position to keep
   label.visibility = nextVisibility(label.visibility);
-  edit(image_, keypoint, label, tr("%1: %2").arg(QString::fromStdString(project_.object.keypoints[keypoint].name), visibilityName(label.visibility)));
+  edit(image_, keypoint, label,
+       tr("%1: %2").arg(QString::fromStdString(project_.object.keypoints[keypoint].name),
+                        visibilityName(label.visibility)));
 }
 
 void AnnotatePage::removeCurrent() {
@@ -402,8 +413,8 @@ void AnnotatePage::importLabels(const QString& file) {
   try {
     // DeepLabCut's CSV by its name; anything else is read as COCO, which says so if it is not.
     const AnnotationSet imported = file.endsWith(".csv", Qt::CaseInsensitive)
-        ? loadDeepLabCutCsv(file.toStdString(), project_.object, project_.imagesDir())
-        : AnnotationSet::loadCoco(file.toStdString(), project_.object);
+                                       ? loadDeepLabCutCsv(file.toStdString(), project_.object, project_.imagesDir())
+                                       : AnnotationSet::loadCoco(file.toStdString(), project_.object);
     const int changed = annotations_.merge(imported);
     undo_->clear();
     save();

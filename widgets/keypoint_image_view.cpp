@@ -15,9 +15,7 @@ QVector<QPointF> toPoints(const Eigen::VectorXd& pixels) {
 }
 }  // namespace
 
-KeypointImageView::KeypointImageView(QWidget* parent) : QWidget(parent) {
-  setMinimumSize(160, 120);
-}
+KeypointImageView::KeypointImageView(QWidget* parent) : QWidget(parent) { setMinimumSize(160, 120); }
 
 void KeypointImageView::setCamera(const CameraModel& camera) {
   imageWidth_ = camera.width;
@@ -69,8 +67,10 @@ void KeypointImageView::paintEvent(QPaintEvent*) {
   painter.setRenderHint(QPainter::Antialiasing);
   painter.fillRect(rect(), QColor(40, 40, 40));
   const QRectF image = imageRect();
-  if (background_.isNull()) painter.fillRect(image, Qt::white);
-  else painter.drawImage(image, background_);
+  if (background_.isNull())
+    painter.fillRect(image, Qt::white);
+  else
+    painter.drawImage(image, background_);
   painter.setClipRect(image);
   auto colorOf = [&](int i) { return i < colors_.size() ? colors_[i] : QColor(Qt::black); };
 

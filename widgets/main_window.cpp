@@ -2,9 +2,9 @@
 
 #include "annotate_page.h"
 #include "new_project_dialog.h"
-#include "scene_view_3d.h"
 #include "robot_page.h"
 #include "sample_project.h"
+#include "scene_view_3d.h"
 #include "servo_page.h"
 #include "train_page.h"
 
@@ -42,12 +42,12 @@ MainWindow::MainWindow(QWidget* parent) : QMainWindow(parent) {
   setWindowTitle("HyperServo");
   pages_ = new QTabWidget(this);
   annotate_ = new AnnotatePage(this);
-  servo_ = new ServoPage(this);
+  servo_ = new ServoPage(PageParts::standard(), this);
   train_ = new TrainPage(this);
   pages_->addTab(annotate_, tr("Annotate"));
   pages_->addTab(servo_, tr("Servo"));
   pages_->addTab(train_, tr("Train"));
-  robot_ = new RobotPage(this);
+  robot_ = new RobotPage(PageParts::standard(), this);
   pages_->addTab(robot_, tr("Robot"));
   stack_ = new QStackedWidget(this);
   start_ = buildStartView();
@@ -85,7 +85,8 @@ MainWindow::MainWindow(QWidget* parent) : QMainWindow(parent) {
   statusBar()->addPermanentWidget(progressLabel_);
 
   connect(annotate_, &AnnotatePage::progressChanged, progressLabel_, &QLabel::setText);
-  connect(annotate_, &AnnotatePage::errorOccurred, this, [this](const QString& m) { statusBar()->showMessage(m, 8000); });
+  connect(annotate_, &AnnotatePage::errorOccurred, this,
+          [this](const QString& m) { statusBar()->showMessage(m, 8000); });
   connect(servo_, &ServoPage::statusChanged, this, [this](const QString& m) { statusBar()->showMessage(m, 5000); });
   connect(servo_, &ServoPage::errorOccurred, this, [this](const QString& m) { statusBar()->showMessage(m, 8000); });
   connect(robot_, &RobotPage::statusChanged, this, [this](const QString& m) { statusBar()->showMessage(m, 8000); });
@@ -96,7 +97,8 @@ MainWindow::MainWindow(QWidget* parent) : QMainWindow(parent) {
     robot_->setProject(p);
     annotate_->setObserverModel(p.observerModel);
   });
-  connect(pages_, &QTabWidget::currentChanged, this, [](int index) { QSettings(kOrganization, kApplication).setValue("page", index); });
+  connect(pages_, &QTabWidget::currentChanged, this,
+          [](int index) { QSettings(kOrganization, kApplication).setValue("page", index); });
 
   const QSettings s(kOrganization, kApplication);
   restoreGeometry(s.value("geometry").toByteArray());
@@ -120,8 +122,10 @@ bool MainWindow::openProject(const QString& folder, bool quiet) {
     hasProject_ = true;
     stack_->setCurrentWidget(pages_);
   } catch (const std::exception& e) {
-    if (quiet) statusBar()->showMessage(QString::fromUtf8(e.what()));
-    else showError(QString::fromUtf8(e.what()));
+    if (quiet)
+      statusBar()->showMessage(QString::fromUtf8(e.what()));
+    else
+      showError(QString::fromUtf8(e.what()));
     return false;
   }
   setWindowTitle(QString("HyperServo — %1").arg(QDir(folder).dirName()));
@@ -166,11 +170,12 @@ QWidget* MainWindow::buildStartView() {
   auto* outer = new QVBoxLayout(view);
   outer->addStretch(1);
   auto* column = new QVBoxLayout;
-  auto* title = new QLabel(tr("<h1>HyperServo</h1>"
-                              "<p>Visual servoing to any desired pose: define an object's keypoints, train the controller in "
-                              "simulation (stage 1), label images and train the keypoint detector (stage 2), fine-tune both end "
-                              "to end (stage 3), and servo a simulated or real UR arm.</p>"
-                              "<p>New here? Open the sample project: an AprilTag with a trained controller, ready to servo.</p>"));
+  auto* title = new QLabel(
+      tr("<h1>HyperServo</h1>"
+         "<p>Visual servoing to any desired pose: define an object's keypoints, train the controller in "
+         "simulation (stage 1), label images and train the keypoint detector (stage 2), fine-tune both end "
+         "to end (stage 3), and servo a simulated or real UR arm.</p>"
+         "<p>New here? Open the sample project: an AprilTag with a trained controller, ready to servo.</p>"));
   title->setWordWrap(true);
   title->setFixedWidth(600);
   column->addWidget(title);
@@ -209,7 +214,9 @@ void MainWindow::emergencyStop() {
   statusBar()->showMessage(tr("STOP: playback halted, robot stopped"), 5000);
 }
 
-QStringList MainWindow::recentProjects() { return QSettings(kOrganization, kApplication).value("recentProjects").toStringList(); }
+QStringList MainWindow::recentProjects() {
+  return QSettings(kOrganization, kApplication).value("recentProjects").toStringList();
+}
 
 void MainWindow::rememberProject(const QString& folder) {
   QStringList recent = recentProjects();

@@ -11,8 +11,8 @@
 #include <QLabel>
 #include <QLineEdit>
 #include <QPushButton>
-#include <QTableWidget>
 #include <QTabWidget>
+#include <QTableWidget>
 #include <QVBoxLayout>
 
 namespace hyperservo {
@@ -94,7 +94,8 @@ NewProjectDialog::NewProjectDialog(QWidget* parent) : QDialog(parent) {
     points_->setItem(r, 4, new QTableWidgetItem(colors[r % 8]));
   });
   connect(removeRow, &QPushButton::clicked, this, [this] {
-    if (points_->rowCount() > 0) points_->removeRow(points_->currentRow() >= 0 ? points_->currentRow() : points_->rowCount() - 1);
+    if (points_->rowCount() > 0)
+      points_->removeRow(points_->currentRow() >= 0 ? points_->currentRow() : points_->rowCount() - 1);
   });
 }
 
@@ -104,7 +105,8 @@ void NewProjectDialog::chooseTableSource() { source_->setCurrentIndex(2); }
 
 ObjectModel NewProjectDialog::buildObject() const {
   switch (source_->currentIndex()) {
-    case 0: return ObjectModel::loadByNameOrPath(builtIn_->currentText().toStdString());
+    case 0:
+      return ObjectModel::loadByNameOrPath(builtIn_->currentText().toStdString());
     case 1:
       if (file_->text().isEmpty()) throw InputError("choose an object file");
       return ObjectModel::load(file_->text().toStdString());
@@ -124,10 +126,10 @@ ObjectModel NewProjectDialog::buildObject() const {
           }
           position.push_back(value);
         }
-        keypoints.push_back({{"name", text(0).toStdString()}, {"position", position}, {"color", text(4).toStdString()}});
+        keypoints.push_back(
+            {{"name", text(0).toStdString()}, {"position", position}, {"color", text(4).toStdString()}});
       }
-      return ObjectModel::parse({{"name", objectName_->text().toStdString()}, {"keypoints", keypoints}},
-                                "point table");
+      return ObjectModel::parse({{"name", objectName_->text().toStdString()}, {"keypoints", keypoints}}, "point table");
     }
   }
 }

@@ -1,18 +1,19 @@
 #include "robot_page.h"
 
+#include "qt_image.h"
+
 #include "keypoint_image_view.h"
 #include "scene_view_3d.h"
 
 #include "control/controller.h"
-#include "eval/episode_sampler.h"
 #include "nn/neural_controller.h"
 #include "observe/desired_registration.h"
 #include "observe/observer.h"
 #include "robot/camera_source.h"
 #include "robot/sim_robot.h"
 #include "robot/ur_dashboard.h"
-#include "robot/ur_driver.h"
 #include "robot/workcell.h"
+#include "scene/episode_sampler.h"
 #include "util/errors.h"
 #include "util/resources.h"
 
@@ -54,15 +55,11 @@ QDoubleSpinBox* spin(double value, double min, double max, double step, int deci
   return s;
 }
 
-QImage toQImage(const RgbImage& frame) {
-  return QImage(frame.data.data(), frame.width, frame.height, frame.width * 3, QImage::Format_RGB888).copy();
-}
-
 constexpr char kDesiredViewFile[] = "desired_view.png";
 
 }  // namespace
 
-RobotPage::RobotPage(QWidget* parent) : QWidget(parent) {
+RobotPage::RobotPage(PageParts parts, QWidget* parent) : QWidget(parent), parts_(std::move(parts)) {
   project_.object = ObjectModel::loadByNameOrPath("apriltag");
   auto* layout = new QHBoxLayout(this);
   // The controls scroll on small screens; the views take the rest.
@@ -75,159 +72,17 @@ RobotPage::RobotPage(QWidget* parent) : QWidget(parent) {
   scroll->setHorizontalScrollBarPolicy(Qt::ScrollBarAlwaysOff);
   layout->addWidget(scroll, 0);
 
-  auto* connection = new QGroupBox(tr("Connection"));
-  auto* form = new QFormLayout(connection);
-  robotKind_ = new QComboBox;
-  robotKind_->addItem(tr("Simulated UR5"), "sim");
-  robotKind_->addItem(tr("UR robot (RTDE + URScript)"), "ur");
-  host_ = new QLineEdit("127.0.0.1");
-  rtdePort_ = new QSpinBox;
-  rtdePort_->setRange(1, 65535);
-  rtdePort_->setValue(30004);
-  scriptPort_ = new QSpinBox;
-  scriptPort_->setRange(1, 65535);
-  scriptPort_->setValue(30002);
-  scriptPort_->setToolTip(tr("URScript on 30002 needs Remote Control mode on e-Series robots"));
-  dashboardPort_ = new QSpinBox;
-  dashboardPort_->setRange(1, 65535);
-  dashboardPort_->setValue(29999);
-  connect_ = new QPushButton(tr("Connect"));
-  connect_->setObjectName("robotConnect");
-  form->addRow(tr("Robot"), robotKind_);
-  form->addRow(tr("Address"), host_);
-  form->addRow(tr("RTDE port"), rtdePort_);
-  form->addRow(tr("Script port"), scriptPort_);
-  form->addRow(tr("Dashboard port"), dashboardPort_);
-  form->addRow(connect_);
-  left->addWidget(connection);
-  auto updateAddress = [this] {
-    const bool ur = robotKind_->currentData().toString() == "ur";
-    for (QWidget* w : std::initializer_list<QWidget*>{host_, rtdePort_, scriptPort_, dashboardPort_}) w->setEnabled(ur);
-  };
-  connect(robotKind_, &QComboBox::currentIndexChanged, this, updateAddress);
-  updateAddress();
-  connect(connect_, &QPushButton::clicked, this, [this] { isConnected() ? disconnectRobot() : (void)connectRobot(); });
+  left->addWidget(buildConnectionBox());
 
-  auto* stateBox = new QGroupBox(tr("State"));
-  auto* stateLayout = new QVBoxLayout(stateBox);
-  state_ = new QLabel(tr("not connected"));
-  pose_ = new QLabel("-");
-  joints_ = new QLabel("-");
-  for (QLabel* l : {state_, pose_, joints_}) {
-    l->setTextInteractionFlags(Qt::TextSelectableByMouse);
-    l->setWordWrap(true);
-    stateLayout->addWidget(l);
-  }
-  left->addWidget(stateBox);
+  left->addWidget(buildStateBox());
 
-  // Dashboard: what a teach pendant does to get an arm moving again.
-  auto* dashboardBox = new QGroupBox(tr("Dashboard (power, brakes, protective stop)"));
-  auto* dashboardGrid = new QGridLayout(dashboardBox);
-  const std::pair<const char*, QString> commands[] = {{"power on", tr("Power on")},
-                                                      {"brake release", tr("Brake release")},
-                                                      {"power off", tr("Power off")},
-                                                      {"unlock protective stop", tr("Unlock protective stop")},
-                                                      {"close safety popup", tr("Close safety popup")}};
-  int cell = 0;
-  for (const auto& [command, label] : commands) {
-    auto* b = new QPushButton(label);
-    b->setObjectName(QString("dashboard_%1").arg(QString(command).replace(' ', '_')));
-    const QString c = command;
-    connect(b, &QPushButton::clicked, this, [this, c] { dashboardCommand(c); });
-    dashboardGrid->addWidget(b, cell / 2, cell % 2);
-    ++cell;
-  }
-  dashboardState_ = new QLabel("-");
-  dashboardState_->setWordWrap(true);
-  dashboardGrid->addWidget(dashboardState_, 3, 0, 1, 2);
-  left->addWidget(dashboardBox);
+  left->addWidget(buildDashboardBox());
 
-  auto* limits = new QGroupBox(tr("Safety limits (applied at connect)"));
-  auto* limitsForm = new QFormLayout(limits);
-  maxLinear_ = spin(0.15, 0.001, 0.5, 0.01, 3, " m/s");
-  maxAngular_ = spin(0.15, 0.001, 1.0, 0.01, 3, " rad/s");
-  zMin_ = spin(0.02, -0.5, 1.0, 0.01, 3, " m");
-  limitsForm->addRow(tr("Per-axis speed"), maxLinear_);
-  limitsForm->addRow(tr("Per-axis turn rate"), maxAngular_);
-  limitsForm->addRow(tr("Lowest flange/camera z"), zMin_);
-  left->addWidget(limits);
+  left->addWidget(buildLimitsBox());
 
-  auto* jogBox = new QGroupBox(tr("Jog (hold; base frame)"));
-  auto* jogGrid = new QGridLayout(jogBox);
-  const char* axes[] = {"X", "Y", "Z", "Rx", "Ry", "Rz"};
-  for (int axis = 0; axis < 6; ++axis) {
-    for (int direction : {-1, 1}) {
-      auto* b = new QPushButton(QString("%1%2").arg(direction > 0 ? "+" : "−").arg(axes[axis]));
-      b->setAutoRepeat(false);
-      b->setObjectName(QString("jog_%1_%2").arg(axes[axis]).arg(direction > 0 ? "plus" : "minus"));
-      jogGrid->addWidget(b, axis / 2, (axis % 2) * 2 + (direction > 0 ? 1 : 0));
-      connect(b, &QPushButton::pressed, this, [this, axis, direction] {
-        jogAxis_ = axis;
-        jogDirection_ = direction;
-        if (jog(axis, direction)) jogTimer_->start();
-      });
-      connect(b, &QPushButton::released, this, [this] {
-        jogTimer_->stop();
-        jogAxis_ = -1;
-        if (robot_) robot_->halt();
-      });
-    }
-  }
-  jogLinear_ = spin(0.02, 0.001, 0.15, 0.005, 3, " m/s");
-  jogAngular_ = spin(0.1, 0.01, 0.15, 0.01, 2, " rad/s");
-  jogGrid->addWidget(new QLabel(tr("speed")), 3, 0, 1, 2);
-  jogGrid->addWidget(jogLinear_, 3, 2, 1, 2);
-  jogGrid->addWidget(new QLabel(tr("turn rate")), 4, 0, 1, 2);
-  jogGrid->addWidget(jogAngular_, 4, 2, 1, 2);
-  left->addWidget(jogBox);
-  jogTimer_ = new QTimer(this);
-  jogTimer_->setInterval(50);  // well inside the 0.2 s command timeout
-  connect(jogTimer_, &QTimer::timeout, this, [this] {
-    if (jogAxis_ >= 0 && !jog(jogAxis_, jogDirection_)) jogTimer_->stop();
-  });
+  left->addWidget(buildJogBox());
 
-  auto* servoBox = new QGroupBox(tr("Servo"));
-  auto* servoForm = new QFormLayout(servoBox);
-  controller_ = new QComboBox;
-  observer_ = new QComboBox;
-  camera_ = new QLineEdit("sim");
-  camera_->setToolTip(tr("sim, v4l2:N, file:PATH or folder:PATH"));
-  target_ = new QComboBox;
-  target_->addItem(tr("Episode's desired pose"), "episode");
-  target_->addItem(tr("Captured desired view"), "captured");
-  episode_ = new QSpinBox;
-  episode_->setRange(0, 1000000);
-  gain_ = spin(0.4, 0.01, 5.0, 0.1, 2, "");
-  register_ = new QCheckBox(tr("Register frames against the desired image"));
-  register_->setToolTip(tr("Near the goal, each frame's keypoints are the desired ones moved by the measured image motion "
-                           "(as `servo --register-desired`)"));
-  capture_ = new QPushButton(tr("Capture desired view"));
-  capture_->setObjectName("captureDesired");
-  servo_ = new QPushButton(tr("Servo"));
-  servo_->setObjectName("servoStart");
-  servoForm->addRow(tr("Controller"), controller_);
-  servoForm->addRow(tr("Observer"), observer_);
-  servoForm->addRow(tr("Camera"), camera_);
-  servoForm->addRow(tr("Target"), target_);
-  servoForm->addRow(tr("Episode (seed 1)"), episode_);
-  servoForm->addRow(tr("Gain λ"), gain_);
-  servoForm->addRow(register_);
-  servoForm->addRow(capture_);
-  desiredThumb_ = new QLabel(tr("no desired view captured"));
-  desiredThumb_->setMinimumHeight(60);
-  servoForm->addRow(desiredThumb_);
-  servoForm->addRow(servo_);
-  left->addWidget(servoBox);
-  connect(capture_, &QPushButton::clicked, this, [this] { captureDesiredView(); });
-  connect(servo_, &QPushButton::clicked, this, [this] {
-    if (servoRunning()) servoCancel_ = true;
-    else startServo();
-  });
-  auto updateRegister = [this] {
-    register_->setEnabled(target_->currentData().toString() == "captured" && observer_->currentData().toString() != "gt");
-  };
-  connect(target_, &QComboBox::currentIndexChanged, this, updateRegister);
-  connect(observer_, &QComboBox::currentIndexChanged, this, updateRegister);
+  left->addWidget(buildServoBox());
 
   stop_ = new QPushButton(tr("STOP (Esc)"));
   stop_->setObjectName("robotStop");
@@ -267,13 +122,197 @@ RobotPage::RobotPage(QWidget* parent) : QWidget(parent) {
   connect(servoWatcher_, &QFutureWatcher<ServoLoopResult>::finished, this, [this] {
     const ServoLoopResult r = servoWatcher_->result();
     servo_->setText(tr("Servo"));
-    say(tr("servo: %1 after %2 steps%3").arg(QString::fromStdString(r.endReason)).arg(r.steps)
+    say(tr("servo: %1 after %2 steps%3")
+            .arg(QString::fromStdString(r.endReason))
+            .arg(r.steps)
             .arg(r.message.empty() ? QString() : ": " + QString::fromStdString(r.message)));
     Q_EMIT servoFinished(r.converged, QString::fromStdString(r.endReason));
   });
   scene_->setScene(project_.object, project_.camera);
   refreshChoices();
   setConnectedUi(false);
+}
+
+QWidget* RobotPage::buildConnectionBox() {
+  auto* connection = new QGroupBox(tr("Connection"));
+  auto* form = new QFormLayout(connection);
+  robotKind_ = new QComboBox;
+  robotKind_->setObjectName("robotKind");
+  robotKind_->addItem(tr("Simulated UR5"), "sim");
+  robotKind_->addItem(tr("UR robot (RTDE + URScript)"), "ur");
+  host_ = new QLineEdit("127.0.0.1");
+  host_->setObjectName("robotHost");
+  rtdePort_ = new QSpinBox;
+  rtdePort_->setObjectName("rtdePort");
+  rtdePort_->setRange(1, 65535);
+  rtdePort_->setValue(30004);
+  scriptPort_ = new QSpinBox;
+  scriptPort_->setObjectName("scriptPort");
+  scriptPort_->setRange(1, 65535);
+  scriptPort_->setValue(30002);
+  scriptPort_->setToolTip(tr("URScript on 30002 needs Remote Control mode on e-Series robots"));
+  dashboardPort_ = new QSpinBox;
+  dashboardPort_->setObjectName("dashboardPort");
+  dashboardPort_->setRange(1, 65535);
+  dashboardPort_->setValue(29999);
+  connect_ = new QPushButton(tr("Connect"));
+  connect_->setObjectName("robotConnect");
+  form->addRow(tr("Robot"), robotKind_);
+  form->addRow(tr("Address"), host_);
+  form->addRow(tr("RTDE port"), rtdePort_);
+  form->addRow(tr("Script port"), scriptPort_);
+  form->addRow(tr("Dashboard port"), dashboardPort_);
+  form->addRow(connect_);
+  auto updateAddress = [this] {
+    const bool ur = robotKind_->currentData().toString() == "ur";
+    for (QWidget* w : std::initializer_list<QWidget*>{host_, rtdePort_, scriptPort_, dashboardPort_}) w->setEnabled(ur);
+  };
+  connect(robotKind_, &QComboBox::currentIndexChanged, this, updateAddress);
+  updateAddress();
+  connect(connect_, &QPushButton::clicked, this, [this] { isConnected() ? disconnectRobot() : (void)connectRobot(); });
+  return connection;
+}
+
+QWidget* RobotPage::buildStateBox() {
+  auto* stateBox = new QGroupBox(tr("State"));
+  auto* stateLayout = new QVBoxLayout(stateBox);
+  state_ = new QLabel(tr("not connected"));
+  state_->setObjectName("robotState");
+  pose_ = new QLabel("-");
+  pose_->setObjectName("robotPose");
+  joints_ = new QLabel("-");
+  for (QLabel* l : {state_, pose_, joints_}) {
+    l->setTextInteractionFlags(Qt::TextSelectableByMouse);
+    l->setWordWrap(true);
+    stateLayout->addWidget(l);
+  }
+  return stateBox;
+}
+
+QWidget* RobotPage::buildDashboardBox() {
+  // Dashboard: what a teach pendant does to get an arm moving again.
+  auto* dashboardBox = new QGroupBox(tr("Dashboard (power, brakes, protective stop)"));
+  auto* dashboardGrid = new QGridLayout(dashboardBox);
+  const std::pair<const char*, QString> commands[] = {{"power on", tr("Power on")},
+                                                      {"brake release", tr("Brake release")},
+                                                      {"power off", tr("Power off")},
+                                                      {"unlock protective stop", tr("Unlock protective stop")},
+                                                      {"close safety popup", tr("Close safety popup")}};
+  int cell = 0;
+  for (const auto& [command, label] : commands) {
+    auto* b = new QPushButton(label);
+    b->setObjectName(QString("dashboard_%1").arg(QString(command).replace(' ', '_')));
+    const QString c = command;
+    connect(b, &QPushButton::clicked, this, [this, c] { dashboardCommand(c); });
+    dashboardGrid->addWidget(b, cell / 2, cell % 2);
+    ++cell;
+  }
+  dashboardState_ = new QLabel("-");
+  dashboardState_->setWordWrap(true);
+  dashboardGrid->addWidget(dashboardState_, 3, 0, 1, 2);
+  return dashboardBox;
+}
+
+QWidget* RobotPage::buildLimitsBox() {
+  auto* limits = new QGroupBox(tr("Safety limits (applied at connect)"));
+  auto* limitsForm = new QFormLayout(limits);
+  maxLinear_ = spin(0.15, 0.001, 0.5, 0.01, 3, " m/s");
+  maxAngular_ = spin(0.15, 0.001, 1.0, 0.01, 3, " rad/s");
+  zMin_ = spin(0.02, -0.5, 1.0, 0.01, 3, " m");
+  limitsForm->addRow(tr("Per-axis speed"), maxLinear_);
+  limitsForm->addRow(tr("Per-axis turn rate"), maxAngular_);
+  limitsForm->addRow(tr("Lowest flange/camera z"), zMin_);
+  return limits;
+}
+
+QWidget* RobotPage::buildJogBox() {
+  auto* jogBox = new QGroupBox(tr("Jog (hold; base frame)"));
+  auto* jogGrid = new QGridLayout(jogBox);
+  const char* axes[] = {"X", "Y", "Z", "Rx", "Ry", "Rz"};
+  for (int axis = 0; axis < 6; ++axis) {
+    for (int direction : {-1, 1}) {
+      auto* b = new QPushButton(QString("%1%2").arg(direction > 0 ? "+" : "−").arg(axes[axis]));
+      b->setAutoRepeat(false);
+      b->setObjectName(QString("jog_%1_%2").arg(axes[axis]).arg(direction > 0 ? "plus" : "minus"));
+      jogGrid->addWidget(b, axis / 2, (axis % 2) * 2 + (direction > 0 ? 1 : 0));
+      connect(b, &QPushButton::pressed, this, [this, axis, direction] {
+        jogAxis_ = axis;
+        jogDirection_ = direction;
+        if (jog(axis, direction)) jogTimer_->start();
+      });
+      connect(b, &QPushButton::released, this, [this] {
+        jogTimer_->stop();
+        jogAxis_ = -1;
+        if (robot_) robot_->halt();
+      });
+    }
+  }
+  jogLinear_ = spin(0.02, 0.001, 0.15, 0.005, 3, " m/s");
+  jogAngular_ = spin(0.1, 0.01, 0.15, 0.01, 2, " rad/s");
+  jogGrid->addWidget(new QLabel(tr("speed")), 3, 0, 1, 2);
+  jogGrid->addWidget(jogLinear_, 3, 2, 1, 2);
+  jogGrid->addWidget(new QLabel(tr("turn rate")), 4, 0, 1, 2);
+  jogGrid->addWidget(jogAngular_, 4, 2, 1, 2);
+  jogTimer_ = new QTimer(this);
+  jogTimer_->setInterval(50);  // well inside the 0.2 s command timeout
+  connect(jogTimer_, &QTimer::timeout, this, [this] {
+    if (jogAxis_ >= 0 && !jog(jogAxis_, jogDirection_)) jogTimer_->stop();
+  });
+  return jogBox;
+}
+
+QWidget* RobotPage::buildServoBox() {
+  auto* servoBox = new QGroupBox(tr("Servo"));
+  auto* servoForm = new QFormLayout(servoBox);
+  controller_ = new QComboBox;
+  controller_->setObjectName("servoController");
+  observer_ = new QComboBox;
+  observer_->setObjectName("servoObserver");
+  camera_ = new QLineEdit("sim");
+  camera_->setToolTip(tr("sim, v4l2:N, file:PATH or folder:PATH"));
+  target_ = new QComboBox;
+  target_->setObjectName("servoTarget");
+  target_->addItem(tr("Episode's desired pose"), "episode");
+  target_->addItem(tr("Captured desired view"), "captured");
+  episode_ = new QSpinBox;
+  episode_->setRange(0, 1000000);
+  gain_ = spin(0.4, 0.01, 5.0, 0.1, 2, "");
+  gain_->setObjectName("servoGain");
+  register_ = new QCheckBox(tr("Register frames against the desired image"));
+  register_->setObjectName("registerToDesired");
+  register_->setToolTip(
+      tr("Near the goal, each frame's keypoints are the desired ones moved by the measured image motion "
+         "(as `servo --register-desired`)"));
+  capture_ = new QPushButton(tr("Capture desired view"));
+  capture_->setObjectName("captureDesired");
+  servo_ = new QPushButton(tr("Servo"));
+  servo_->setObjectName("servoStart");
+  servoForm->addRow(tr("Controller"), controller_);
+  servoForm->addRow(tr("Observer"), observer_);
+  servoForm->addRow(tr("Camera"), camera_);
+  servoForm->addRow(tr("Target"), target_);
+  servoForm->addRow(tr("Episode (seed 1)"), episode_);
+  servoForm->addRow(tr("Gain λ"), gain_);
+  servoForm->addRow(register_);
+  servoForm->addRow(capture_);
+  desiredThumb_ = new QLabel(tr("no desired view captured"));
+  desiredThumb_->setMinimumHeight(60);
+  servoForm->addRow(desiredThumb_);
+  servoForm->addRow(servo_);
+  connect(capture_, &QPushButton::clicked, this, [this] { captureDesiredView(); });
+  connect(servo_, &QPushButton::clicked, this, [this] {
+    if (servoRunning())
+      servoCancel_ = true;
+    else
+      startServo();
+  });
+  auto updateRegister = [this] {
+    register_->setEnabled(target_->currentData().toString() == "captured" &&
+                          observer_->currentData().toString() != "gt");
+  };
+  connect(target_, &QComboBox::currentIndexChanged, this, updateRegister);
+  connect(observer_, &QComboBox::currentIndexChanged, this, updateRegister);
+  return servoBox;
 }
 
 RobotPage::~RobotPage() {
@@ -293,6 +332,11 @@ std::string RobotPage::observerModelFor(const std::string& observerName) const {
 }
 
 bool RobotPage::isConnected() const { return robot_ && robot_->connected(); }
+
+std::optional<RobotState> RobotPage::robotState() const {
+  if (!isConnected()) return std::nullopt;
+  return robot_->state();
+}
 bool RobotPage::servoRunning() const { return servoWatcher_->isRunning(); }
 
 void RobotPage::setProject(const Project& project) {
@@ -311,7 +355,8 @@ void RobotPage::setProject(const Project& project) {
   if (!file.isEmpty() && QFile::exists(file)) {
     try {
       desiredImage_ = loadCameraImage(file.toStdString(), project_.camera);
-      desiredThumb_->setPixmap(QPixmap::fromImage(toQImage(*desiredImage_)).scaledToHeight(90, Qt::SmoothTransformation));
+      desiredThumb_->setPixmap(
+          QPixmap::fromImage(toQImage(*desiredImage_)).scaledToHeight(90, Qt::SmoothTransformation));
     } catch (const std::exception& e) {
       say(tr("desired view: %1").arg(QString::fromUtf8(e.what())));
     }
@@ -329,13 +374,15 @@ void RobotPage::refreshChoices() {
   if (hasProject_ && !modelPath.empty()) {
     controller_->addItem(tr("%1 (the project's model)").arg(QString::fromStdString(project_.controller)), "project");
   }
-  for (const std::string& n : classicalControllerNames()) controller_->addItem(QString::fromStdString(n), QString::fromStdString(n));
+  for (const std::string& n : classicalControllerNames())
+    controller_->addItem(QString::fromStdString(n), QString::fromStdString(n));
   const int own = controller_->findData(QString::fromStdString(project_.controller));
   controller_->setCurrentIndex(controller_->findData("project") >= 0 ? 0 : std::max(0, own));
 
   observer_->clear();
   observer_->addItem(tr("ground truth (simulated camera only)"), "gt");
-  if (project_.object.appearance.value("type", "") == "apriltag") observer_->addItem(tr("AprilTag detector"), "apriltag");
+  if (project_.object.appearance.value("type", "") == "apriltag")
+    observer_->addItem(tr("AprilTag detector"), "apriltag");
   if (!project_.observerModel.empty()) observer_->addItem(tr("neural (the project's observer)"), "neural");
   // The project's own observer when it has one, else the truth of the simulated camera.
   observer_->setCurrentIndex(std::max(0, observer_->findData("neural")));
@@ -366,29 +413,21 @@ bool RobotPage::connectRobot() {
   limits.maxLinearSpeed = maxLinear_->value();
   limits.maxAngularSpeed = maxAngular_->value();
   limits.workspace.min().z() = zMin_->value();
-  const Workcell cell = Workcell::standard();
+  RobotRequest request;
+  request.spec = robotKind_->currentData().toString() == "sim"
+                     ? "sim"
+                     : "ur://" + host_->text().trimmed().toStdString() + ":" + std::to_string(rtdePort_->value());
+  request.object = project_.object;
+  request.limits = limits;
+  request.scriptPort = scriptPort_->value();
+  request.dashboardPort = dashboardPort_->value();
   try {
-    if (robotKind_->currentData().toString() == "sim") {
-      SimRobotOptions o;
-      o.limits = limits;
-      o.arm = SimulatedUr5Options::inWorkcell(cell, project_.object);
-      auto sim = std::make_shared<SimRobot>(o);
-      const EpisodeSpec e = episode();
-      if (!sim->arm().moveFlangeTo(cell.flangeFor(e.oMc0))) {
-        throw InputError("the UR5 cannot reach episode " + std::to_string(episode_->value()) + "'s initial camera pose");
-      }
-      dashboard_ = std::make_unique<SimulatedDashboard>(sim->arm());
-      robot_ = sim;
-    } else {
-      UrDriverOptions o;
-      o.host = host_->text().trimmed().toStdString();
-      o.rtdePort = rtdePort_->value();
-      o.scriptPort = scriptPort_->value();
-      o.limits = limits;
-      o.eMc = cell.eMc;
-      robot_ = std::make_shared<UrDriver>(o);
-      dashboard_ = std::make_unique<DashboardClient>(o.host, dashboardPort_->value());
+    RobotConnection connection = parts_.makeRobot(request);
+    if (connection.simulated && !connection.simulated->arm().moveFlangeTo(request.cell.flangeFor(episode().oMc0))) {
+      throw InputError("the UR5 cannot reach episode " + std::to_string(episode_->value()) + "'s initial camera pose");
     }
+    robot_ = std::move(connection.robot);
+    dashboard_ = std::move(connection.dashboard);
     robot_->connect();
   } catch (const std::exception& e) {
     dashboard_.reset();
@@ -400,9 +439,11 @@ bool RobotPage::connectRobot() {
   say(tr("connected to %1").arg(QString::fromStdString(robot_->name())));
   // The arm can be watched and jogged without the Dashboard; say so when it is not there.
   try {
+    if (!dashboard_) throw std::runtime_error("this robot has none");
     dashboard_->connect();
-    dashboardState_->setText(tr("robot mode %1 · safety %2")
-                                 .arg(QString::fromStdString(dashboard_->robotMode()), QString::fromStdString(dashboard_->safetyStatus())));
+    dashboardState_->setText(
+        tr("robot mode %1 · safety %2")
+            .arg(QString::fromStdString(dashboard_->robotMode()), QString::fromStdString(dashboard_->safetyStatus())));
   } catch (const std::exception& e) {
     dashboardState_->setText(tr("Dashboard not reachable: %1").arg(QString::fromUtf8(e.what())));
   }
@@ -421,8 +462,9 @@ bool RobotPage::dashboardCommand(const QString& command) {
   }
   try {
     const DashboardReply reply = dashboard_->command(command.toStdString());
-    dashboardState_->setText(tr("robot mode %1 · safety %2")
-                                 .arg(QString::fromStdString(dashboard_->robotMode()), QString::fromStdString(dashboard_->safetyStatus())));
+    dashboardState_->setText(
+        tr("robot mode %1 · safety %2")
+            .arg(QString::fromStdString(dashboard_->robotMode()), QString::fromStdString(dashboard_->safetyStatus())));
     say(tr("dashboard: %1 -> %2").arg(command, QString::fromStdString(reply.text)));
     refreshState();
     return reply.accepted;
@@ -434,8 +476,9 @@ bool RobotPage::dashboardCommand(const QString& command) {
 
 std::optional<RgbImage> RobotPage::grabFrame(std::optional<Pose>* truePose) {
   if (!robot_) return std::nullopt;
-  auto source = makeCameraSource(camera_->text().trimmed().toStdString(), project_.camera,
-                                 SimulatedCameraSetup{robot_.get(), project_.object, Workcell::standard(), SceneStyle{"lab", 1, {}}});
+  auto source = parts_.makeCamera(
+      camera_->text().trimmed().toStdString(), project_.camera,
+      SimulatedCameraSetup{robot_.get(), project_.object, Workcell::standard(), SceneStyle{SceneKind::Lab, 1, {}}});
   std::optional<RgbImage> frame = source->grab();
   if (truePose) *truePose = source->lastTruePose();
   return frame;
@@ -469,7 +512,8 @@ bool RobotPage::captureDesiredView() {
       if (!truePose) throw InputError("the ground-truth observer needs the simulated camera");
       desired = desiredFromPose(project_.object, project_.camera, *truePose);
     } else {
-      std::unique_ptr<Observer> observer = makeObserver(observerName, project_.object, project_.camera, observerModelFor(observerName));
+      std::unique_ptr<Observer> observer =
+          parts_.makeObserver(observerName, project_.object, project_.camera, observerModelFor(observerName));
       desired = desiredFromImage(project_.object, project_.camera, *observer, *frame, "the captured desired view");
     }
     const QString file = desiredViewFile();
@@ -515,13 +559,18 @@ void RobotPage::refreshState() {
   }
   const RobotState s = robot_->state();
   state_->setText(tr("robot %1 · safety %2 · program %3%4")
-                      .arg(QString::fromStdString(robotModeName(s.robotMode)), QString::fromStdString(safetyModeName(s.safetyMode)),
+                      .arg(QString::fromStdString(robotModeName(s.robotMode)),
+                           QString::fromStdString(safetyModeName(s.safetyMode)),
                            QString::fromStdString(runtimeStateName(s.runtimeState)),
                            robot_->stopLatched() ? tr(" · STOP latched") : QString()));
   const Eigen::Vector3d p = s.bMe.translation(), r = rotationToThetaU(s.bMe.linear());
   pose_->setText(tr("TCP  x %1  y %2  z %3 m   rx %4  ry %5  rz %6 rad")
-                     .arg(p.x(), 0, 'f', 4).arg(p.y(), 0, 'f', 4).arg(p.z(), 0, 'f', 4)
-                     .arg(r.x(), 0, 'f', 3).arg(r.y(), 0, 'f', 3).arg(r.z(), 0, 'f', 3));
+                     .arg(p.x(), 0, 'f', 4)
+                     .arg(p.y(), 0, 'f', 4)
+                     .arg(p.z(), 0, 'f', 4)
+                     .arg(r.x(), 0, 'f', 3)
+                     .arg(r.y(), 0, 'f', 3)
+                     .arg(r.z(), 0, 'f', 3));
   QStringList q;
   for (int i = 0; i < 6; ++i) q << QString::number(s.q(i) * 180.0 / M_PI, 'f', 1);
   joints_->setText(tr("joints (deg)  %1").arg(q.join("  ")));
@@ -583,8 +632,9 @@ bool RobotPage::startServo() {
       if (!desiredImage_) throw InputError("no desired view: capture one first");
       if (!desiredView_) {
         // A view kept in the project from an earlier session: its keypoints come from the observer now.
-        if (observerName == "gt") throw InputError("a desired view from disk needs an image observer (AprilTag or neural)");
-        std::unique_ptr<Observer> o = makeObserver(observerName, object, camera, observerModelFor(observerName));
+        if (observerName == "gt")
+          throw InputError("a desired view from disk needs an image observer (AprilTag or neural)");
+        std::unique_ptr<Observer> o = parts_.makeObserver(observerName, object, camera, observerModelFor(observerName));
         desiredView_ = desiredFromImage(object, camera, *o, *desiredImage_, desiredViewFile().toStdString());
       }
       desired = *desiredView_;
@@ -592,12 +642,16 @@ bool RobotPage::startServo() {
       desired = desiredFromPose(object, camera, episode().oMd);
     }
     const std::string cameraSpec = camera_->text().trimmed().toStdString();
-    if (observerName == "gt" && cameraSpec != "sim") throw InputError("the ground-truth observer needs the simulated camera");
-    source = makeCameraSource(cameraSpec, camera, SimulatedCameraSetup{robot_.get(), object, Workcell::standard(), SceneStyle{"lab", 1, {}}});
-    observer = makeObserver(observerName, object, camera, observerModelFor(observerName));
+    if (observerName == "gt" && cameraSpec != "sim")
+      throw InputError("the ground-truth observer needs the simulated camera");
+    source = parts_.makeCamera(
+        cameraSpec, camera,
+        SimulatedCameraSetup{robot_.get(), object, Workcell::standard(), SceneStyle{SceneKind::Lab, 1, {}}});
+    observer = parts_.makeObserver(observerName, object, camera, observerModelFor(observerName));
     const bool projectModel = controller_->currentData().toString() == "project";
-    controller = makeAnyController(projectModel ? project_.controller : controller_->currentData().toString().toStdString(),
-                                   {camera, object, gain_->value()}, projectModel ? project_.controllerModelPath() : "");
+    controller =
+        makeAnyController(projectModel ? project_.controller : controller_->currentData().toString().toStdString(),
+                          {camera, object, gain_->value()}, projectModel ? project_.controllerModelPath() : "");
     if (register_->isEnabled() && register_->isChecked()) {
       registration = std::make_shared<DesiredImageRegistration>(camera, object);
       registration->setDesired(*desiredImage_, desired.sStar);
@@ -623,16 +677,25 @@ bool RobotPage::startServo() {
     if (registration) loop.setDesiredRegistration(registration.get());
     loop.setFrameCallback([self](const RgbImage& frame) {
       const QImage image = toQImage(frame);
-      QMetaObject::invokeMethod(self, [self, image] {
-        if (self) self->image_->setBackground(image);
-      }, Qt::QueuedConnection);
+      QMetaObject::invokeMethod(
+          self,
+          [self, image] {
+            if (self) self->image_->setBackground(image);
+          },
+          Qt::QueuedConnection);
     });
-    return loop.run(desired, ServoLoopOptions{}, [self, this](const StepRecord& step) {
-      QMetaObject::invokeMethod(self, [self, step] {
-        if (self) self->image_->showStep(step);
-      }, Qt::QueuedConnection);
-      return !servoCancel_.load();
-    }, &servoStop_);
+    return loop.run(
+        desired, ServoLoopOptions{},
+        [self, this](const StepRecord& step) {
+          QMetaObject::invokeMethod(
+              self,
+              [self, step] {
+                if (self) self->image_->showStep(step);
+              },
+              Qt::QueuedConnection);
+          return !servoCancel_.load();
+        },
+        &servoStop_);
   }));
   return true;
 }

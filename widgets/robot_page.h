@@ -17,9 +17,10 @@
 //   page.stop();
 
 #include "data/project.h"
-#include "eval/episode_sampler.h"
+#include "page_parts.h"
 #include "render/image.h"
 #include "robot/servo_loop.h"
+#include "scene/episode_sampler.h"
 
 #include <QFutureWatcher>
 #include <QWidget>
@@ -48,7 +49,9 @@ class SceneView3D;
 class RobotPage : public QWidget {
   Q_OBJECT
  public:
-  explicit RobotPage(QWidget* parent = nullptr);
+  // The robot, camera and observers come from `parts` (PageParts::standard(): the real ones).
+  explicit RobotPage(PageParts parts, QWidget* parent = nullptr);
+  explicit RobotPage(QWidget* parent = nullptr) : RobotPage(PageParts::standard(), parent) {}
   ~RobotPage() override;
 
   // The object, camera, controller and observer to servo with; until one is
@@ -76,30 +79,28 @@ class RobotPage : public QWidget {
   bool servoRunning() const;
   // One frame of the camera (sim, or the device named) into the image view.
   bool previewFrame();
-  void stop();    // STOP: latched until Resume
+  void stop();  // STOP: latched until Resume
   void resume();
 
-  QComboBox* robotKind() const { return robotKind_; }
-  QLineEdit* hostField() const { return host_; }
-  QSpinBox* rtdePortField() const { return rtdePort_; }
-  QSpinBox* scriptPortField() const { return scriptPort_; }
-  QSpinBox* dashboardPortField() const { return dashboardPort_; }
-  QDoubleSpinBox* gainField() const { return gain_; }
-  QComboBox* controllerField() const { return controller_; }
-  QComboBox* observerField() const { return observer_; }
-  QComboBox* targetField() const { return target_; }
-  QCheckBox* registerField() const { return register_; }
-  QLabel* stateLabel() const { return state_; }
-  QLabel* poseLabel() const { return pose_; }
+  // The connected robot's latest state (none when not connected).
+  std::optional<RobotState> robotState() const;
+  // The fields, for a test or a probe: findChild by name (robotKind, robotHost, rtdePort, scriptPort,
+  // dashboardPort, servoGain, servoController, servoObserver, servoTarget, registerToDesired, robotState, robotPose).
   SceneView3D* sceneView() const { return scene_; }
   QString lastMessage() const { return lastMessage_; }
-  Robot* robot() const { return robot_.get(); }
 
  Q_SIGNALS:
   void statusChanged(const QString& message);
   void servoFinished(bool converged, const QString& reason);
 
  private:
+  // The control column's boxes, each with its fields and their connections.
+  QWidget* buildConnectionBox();
+  QWidget* buildStateBox();
+  QWidget* buildDashboardBox();
+  QWidget* buildLimitsBox();
+  QWidget* buildJogBox();
+  QWidget* buildServoBox();
   // The project's observer model for the neural observer; the others take none.
   std::string observerModelFor(const std::string& observerName) const;
   void refreshState();
@@ -110,6 +111,7 @@ class RobotPage : public QWidget {
   QString desiredViewFile() const;
   EpisodeSpec episode() const;  // the chosen episode of seed 1 (initial and desired poses)
 
+  PageParts parts_;
   Project project_;
   bool hasProject_ = false;
   std::shared_ptr<Robot> robot_;
@@ -132,7 +134,7 @@ class RobotPage : public QWidget {
   int jogAxis_ = -1, jogDirection_ = 0;
   std::optional<RgbImage> desiredImage_;
   std::optional<DesiredObservation> desiredView_;
-  std::vector<Eigen::Vector3d> path_;  // camera origins of the running servo, object frame
+  std::vector<Eigen::Vector3d> path_;     // camera origins of the running servo, object frame
   std::atomic<bool> servoStop_{false};    // STOP: the loop stops the robot and latches
   std::atomic<bool> servoCancel_{false};  // "Stop servoing": the loop halts the robot
   QFutureWatcher<ServoLoopResult>* servoWatcher_ = nullptr;

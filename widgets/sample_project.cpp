@@ -1,7 +1,7 @@
 #include "sample_project.h"
 
 #include "data/annotations.h"
-#include "eval/episode_sampler.h"
+#include "scene/episode_sampler.h"
 #include "util/resources.h"
 
 #include <QDir>
@@ -63,15 +63,16 @@ QImage drawView(const ObjectModel& object, const CameraModel& camera, const Proj
 }  // namespace
 
 Project createSampleProject(const QString& folder, const std::string& objectName) {
-  Project project = Project::create(folder.toStdString(), ObjectModel::loadByNameOrPath(objectName),
-                                    CameraModel::defaultCamera());
+  Project project =
+      Project::create(folder.toStdString(), ObjectModel::loadByNameOrPath(objectName), CameraModel::defaultCamera());
   const EpisodeSampler sampler(project.object, project.camera, ProtocolConfig::simulation(), 2024);
   AnnotationSet annotations(project.object);
   for (int i = 0; i < 8; ++i) {
     const EpisodeSpec spec = sampler.episode(i);
     const Projection p = projectPoints(project.camera, spec.oMc0, project.object.points());
     const QString name = QString("view_%1.png").arg(i, 4, 10, QChar('0'));
-    drawView(project.object, project.camera, p, 1000 + i).save(QDir(QString::fromStdString(project.imagesDir())).filePath(name));
+    drawView(project.object, project.camera, p, 1000 + i)
+        .save(QDir(QString::fromStdString(project.imagesDir())).filePath(name));
     const int index = annotations.addImage(name.toStdString(), project.camera.width, project.camera.height);
     if (i < 3) {
       for (std::size_t k = 0; k < project.object.size(); ++k) {

@@ -115,7 +115,8 @@ void SceneView3D::countFrame() const {
   ++framesDrawn_;
   const auto now = std::chrono::steady_clock::now();
   recentFrames_.push_back(now);
-  while (!recentFrames_.empty() && now - recentFrames_.front() > std::chrono::seconds(1)) recentFrames_.erase(recentFrames_.begin());
+  while (!recentFrames_.empty() && now - recentFrames_.front() > std::chrono::seconds(1))
+    recentFrames_.erase(recentFrames_.begin());
 }
 
 double SceneView3D::frameRate() const {
@@ -188,7 +189,9 @@ void SceneView3D::paintScene(QPainter& painter, const QSize& size) const {
   auto frustum = [&](const Pose& oMc, const QPen& pen) {
     painter.setPen(pen);
     const double depth = 0.04;
-    const Eigen::Vector2d corners[4] = {{0, 0}, {double(camera_.width), 0}, {double(camera_.width), double(camera_.height)},
+    const Eigen::Vector2d corners[4] = {{0, 0},
+                                        {double(camera_.width), 0},
+                                        {double(camera_.width), double(camera_.height)},
                                         {0, double(camera_.height)}};
     Eigen::Vector3d world[4];
     for (int i = 0; i < 4; ++i) {

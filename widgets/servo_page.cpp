@@ -1,11 +1,12 @@
 #include "servo_page.h"
 
+#include "qt_image.h"
+
 #include "control/controller.h"
 #include "eval/evaluation.h"
-#include "eval/episode_sampler.h"
 #include "keypoint_image_view.h"
 #include "nn/neural_controller.h"
-#include "robot/ur5_carrier.h"
+#include "scene/episode_sampler.h"
 #include "scene_view_3d.h"
 #include "time_series_chart.h"
 
@@ -41,7 +42,7 @@ const QColor kPalette[] = {QColor(255, 170, 60), QColor(80, 170, 255), QColor(23
 QColor colorFor(int i) { return kPalette[i % (sizeof kPalette / sizeof kPalette[0])]; }
 }  // namespace
 
-ServoPage::ServoPage(QWidget* parent) : QWidget(parent) {
+ServoPage::ServoPage(PageParts parts, QWidget* parent) : QWidget(parent), parts_(std::move(parts)) {
   scene_ = new SceneView3D(this);
   scene_->setObjectName("servoScene");
   image_ = new KeypointImageView(this);
@@ -56,8 +57,9 @@ ServoPage::ServoPage(QWidget* parent) : QWidget(parent) {
   observer_ = new QComboBox(this);
   observer_->addItem(tr("ground truth (projection)"), "gt");
   registerToDesired_ = new QCheckBox(tr("Register frames against the desired image"), this);
-  registerToDesired_->setToolTip(tr("Near the goal, each frame's keypoints are the desired ones moved by the image "
-                                    "motion Lucas-Kanade measures (image observers only)"));
+  registerToDesired_->setToolTip(
+      tr("Near the goal, each frame's keypoints are the desired ones moved by the image "
+         "motion Lucas-Kanade measures (image observers only)"));
   registerToDesired_->setEnabled(false);
   sceneStyle_ = new QComboBox(this);
   sceneStyle_->addItem(tr("keypoints only"), "none");
@@ -100,8 +102,9 @@ ServoPage::ServoPage(QWidget* parent) : QWidget(parent) {
   carrier_->setObjectName("servoCarrier");
   carrier_->addItem(tr("free camera (the paper's protocol)"), "free");
   carrier_->addItem(tr("simulated UR5"), "ur5");
-  carrier_->setToolTip(tr("On the UR5 each step's camera twist is a speedl of the flange: the arm's joint limits, "
-                          "accelerations and protective stops decide where the camera goes"));
+  carrier_->setToolTip(
+      tr("On the UR5 each step's camera twist is a speedl of the flange: the arm's joint limits, "
+         "accelerations and protective stops decide where the camera goes"));
   form->addRow(tr("Camera on"), carrier_);
   form->addRow(tr("Episode seed"), seed_);
   form->addRow(tr("Episode"), index_);
@@ -195,10 +198,10 @@ ServoPage::ServoPage(QWidget* parent) : QWidget(parent) {
     }
     rerun();
   });
-  connect(speedBox_, &QComboBox::currentIndexChanged, this,
-          [this] { setSpeed(speedBox_->currentData().toDouble()); });
+  connect(speedBox_, &QComboBox::currentIndexChanged, this, [this] { setSpeed(speedBox_->currentData().toDouble()); });
   connect(browse, &QPushButton::clicked, this, [this, rerun] {
-    const QString file = QFileDialog::getOpenFileName(this, tr("Controller model"), model_->text(), tr("Models (*.hsm)"));
+    const QString file =
+        QFileDialog::getOpenFileName(this, tr("Controller model"), model_->text(), tr("Models (*.hsm)"));
     if (file.isEmpty()) return;
     model_->setText(file);
     refreshControllerBox();
@@ -215,8 +218,8 @@ ServoPage::ServoPage(QWidget* parent) : QWidget(parent) {
     rerun();
   });
   connect(exportJson, &QPushButton::clicked, this, [this] {
-    const QString file = QFileDialog::getSaveFileName(this, tr("Export trajectory"), "trajectory.jsonl",
-                                                      tr("JSON lines (*.jsonl)"));
+    const QString file =
+        QFileDialog::getSaveFileName(this, tr("Export trajectory"), "trajectory.jsonl", tr("JSON lines (*.jsonl)"));
     if (!file.isEmpty()) exportTrajectory(file);
   });
   connect(exportImage, &QPushButton::clicked, this, [this] {
@@ -291,7 +294,8 @@ void ServoPage::setProject(const Project& project) {
     const QSignalBlocker block(observer_);
     observer_->clear();
     observer_->addItem(tr("ground truth (projection)"), "gt");
-    if (project.object.appearance.value("type", "") == "apriltag") observer_->addItem(tr("AprilTag detector"), "apriltag");
+    if (project.object.appearance.value("type", "") == "apriltag")
+      observer_->addItem(tr("AprilTag detector"), "apriltag");
     if (!project.observerModelPath().empty() && QFile::exists(QString::fromStdString(project.observerModelPath())))
       observer_->addItem(tr("neural observer (the project's)"), "neural");
   }
@@ -384,13 +388,17 @@ void ServoPage::runEpisode() {
   SideBySideOptions options;
   const QString style = sceneStyle_->currentData().toString();
   options.observer = style == "none" ? "gt" : observer_->currentData().toString().toStdString();
-  options.sceneStyle = style == "none" ? "lab" : style.toStdString();
+  options.sceneStyle = style == "none" ? SceneKind::Lab : sceneKindNamed(style.toStdString());
   options.sceneSeed = sceneSeed();
   options.registerToDesired = options.observer != "gt" && registerToDesired_->isChecked();
   if (carrier_->currentData().toString() == "ur5")
-    options.makeCarrier = [object = project_.object] { return simulatedUr5Carrier(object, Workcell::standard()); };
+    options.makeCarrier = [make = parts_.makeCarrier, object = project_.object] {
+      return make(object, Workcell::standard());
+    };
   if (options.observer == "neural") options.observerModel = project_.observerModelPath();
-  if (renderer_ && style != "none") renderer_->setScene(buildScene(project_.object, {options.sceneStyle, options.sceneSeed, {}}));
+  options.makeObserver = parts_.makeObserver;
+  if (renderer_ && style != "none")
+    renderer_->setScene(buildScene(project_.object, {options.sceneStyle, options.sceneSeed, {}}));
   // Each run's steps as they come, for live playback.
   const std::vector<ControllerChoice> controllers = choices();
   live_ = std::make_shared<LiveSteps>();
@@ -404,9 +412,10 @@ void ServoPage::runEpisode() {
     const std::lock_guard<std::mutex> lock(live->mutex);
     live->steps[run].push_back(step);
   };
-  watcher_->setFuture(QtConcurrent::run([object = project_.object, camera = project_.camera, spec, controllers, options] {
-    return runSideBySide(object, camera, ProtocolConfig::simulation(), spec, controllers, options);
-  }));
+  watcher_->setFuture(
+      QtConcurrent::run([object = project_.object, camera = project_.camera, spec, controllers, options] {
+        return runSideBySide(object, camera, ProtocolConfig::simulation(), spec, controllers, options);
+      }));
 }
 
 void ServoPage::setCameraCarrier(const QString& carrier) {
@@ -425,7 +434,8 @@ void ServoPage::episodeDone() {
     const ComparedRun& r = runs_[i];
     const QString name = QString::fromStdString(r.controller.name);
     if (!r.error.empty()) {
-      lines << QString("<span style='color:#e55'>%1: %2</span>").arg(name, QString::fromStdString(r.error).toHtmlEscaped());
+      lines << QString("<span style='color:#e55'>%1: %2</span>")
+                   .arg(name, QString::fromStdString(r.error).toHtmlEscaped());
       Q_EMIT errorOccurred(QString::fromStdString(r.error));
       continue;
     }
@@ -485,7 +495,8 @@ void ServoPage::showFrame(int frame) {
     SceneTrajectory t;
     t.color = colorFor(static_cast<int>(i));
     t.label = QString::fromStdString(shownRuns()[i].controller.name);
-    for (int k = 0; k <= frame_ && k < static_cast<int>(steps.size()); ++k) t.positions.push_back(steps[k].oMc.translation());
+    for (int k = 0; k <= frame_ && k < static_cast<int>(steps.size()); ++k)
+      t.positions.push_back(steps[k].oMc.translation());
     trajectories.push_back(std::move(t));
   }
   scene_->setTrajectories(trajectories);
@@ -499,8 +510,7 @@ void ServoPage::showFrame(int frame) {
     scene_->setArm(q.size() == 6 ? std::optional<SceneArm>(armInObject(q, Workcell::standard())) : std::nullopt);
     // The camera's rendered image at this step (the renderer is our camera).
     if (renderer_ && sceneStyle_->currentData().toString() != "none") {
-      const RgbImage frame = renderer_->render(steps[last].oMc);
-      image_->setBackground(QImage(frame.data.data(), frame.width, frame.height, frame.width * 3, QImage::Format_RGB888).copy());
+      image_->setBackground(toQImage(renderer_->render(steps[last].oMc)));
     } else {
       image_->setBackground(QImage());
     }

@@ -11,6 +11,7 @@
 
 #include "data/project.h"
 #include "eval/episode_comparison.h"
+#include "page_parts.h"
 #include "render/renderer.h"
 
 #include <QFutureWatcher>
@@ -36,7 +37,9 @@ class TimeSeriesChart;
 class ServoPage : public QWidget {
   Q_OBJECT
  public:
-  explicit ServoPage(QWidget* parent = nullptr);
+  // The observers and the UR5 carrying the camera come from `parts`.
+  explicit ServoPage(PageParts parts, QWidget* parent = nullptr);
+  explicit ServoPage(QWidget* parent = nullptr) : ServoPage(PageParts::standard(), parent) {}
   ~ServoPage() override;
 
   void setProject(const Project& project);
@@ -58,7 +61,7 @@ class ServoPage : public QWidget {
   void reset();
   void setSpeed(double factor);
   void seek(int frame);  // shows step `frame` (clamped), paused
-  void stop();  // the global STOP: halts playback
+  void stop();           // the global STOP: halts playback
 
   // Writes the main controller's trajectory as JSON lines; returns false and
   // reports through errorOccurred on failure.
@@ -100,9 +103,9 @@ class ServoPage : public QWidget {
   std::optional<Pose> customDesired_;
   std::vector<ComparedRun> runs_;
   struct LiveSteps;
-  std::shared_ptr<LiveSteps> live_;     // filled by the running episode's threads
-  std::vector<ComparedRun> liveRuns_;   // what of it the page has taken
-  bool liveShown_ = false;              // live playback has shown its first step
+  std::shared_ptr<LiveSteps> live_;    // filled by the running episode's threads
+  std::vector<ComparedRun> liveRuns_;  // what of it the page has taken
+  bool liveShown_ = false;             // live playback has shown its first step
   int stalledTicks_ = 0;
   int frame_ = 0;
   std::uint64_t sceneSeed() const;
@@ -121,6 +124,7 @@ class ServoPage : public QWidget {
   QCheckBox* registerToDesired_ = nullptr;
   QComboBox* carrier_ = nullptr;
   QComboBox* sceneStyle_ = nullptr;
+  PageParts parts_;
   std::unique_ptr<Renderer> renderer_;  // the camera image of the shown step
   QSpinBox* seed_ = nullptr;
   QSpinBox* index_ = nullptr;

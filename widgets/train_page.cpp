@@ -77,7 +77,8 @@ TrainPage::TrainPage(QWidget* parent) : QWidget(parent), trainer_(QCoreApplicati
   progress_->setValue(0);
   eta_ = new QLabel(this);
   lossChart_ = new TimeSeriesChart(tr("training loss"), tr("epoch"), this);
-  validationChart_ = new TimeSeriesChart(tr("validation: SR (%) and TS (steps / 10); keypoint error (px)"), tr("epoch"), this);
+  validationChart_ =
+      new TimeSeriesChart(tr("validation: SR (%) and TS (steps / 10); keypoint error (px)"), tr("epoch"), this);
   log_ = new QPlainTextEdit(this);
   log_->setReadOnly(true);
   log_->setMaximumBlockCount(5000);
@@ -112,8 +113,9 @@ TrainPage::TrainPage(QWidget* parent) : QWidget(parent), trainer_(QCoreApplicati
   observerTurns_->setSingleStep(0.1);
   observerTurns_->setValue(0.0);
   observerTurns_->setSpecialValueText(tr("none"));
-  observerTurns_->setToolTip(tr("Share of the augmented images also turned by up to 180 degrees about the object: "
-                                "which keypoint is which must then come from the object's look (few annotations)."));
+  observerTurns_->setToolTip(
+      tr("Share of the augmented images also turned by up to 180 degrees about the object: "
+         "which keypoint is which must then come from the object's look (few annotations)."));
   QObject::connect(augment_, &QCheckBox::toggled, observerTurns_, &QWidget::setEnabled);
   // Heatmap cell in input pixels: 4 is the light backbone's default, resnet18 has 8 only.
   observerStride_ = new QComboBox(this);
@@ -129,7 +131,8 @@ TrainPage::TrainPage(QWidget* parent) : QWidget(parent), trainer_(QCoreApplicati
     field->setPlaceholderText(tr("none: procedural backgrounds only"));
     auto* browse = new QPushButton(tr("Browse…"), this);
     QObject::connect(browse, &QPushButton::clicked, this, [this, field] {
-      const QString folder = QFileDialog::getExistingDirectory(this, tr("Folder of background photographs"), field->text());
+      const QString folder =
+          QFileDialog::getExistingDirectory(this, tr("Folder of background photographs"), field->text());
       if (!folder.isEmpty()) setBackgroundPhotos(folder);
     });
     auto* row = new QWidget(this);
@@ -164,7 +167,8 @@ TrainPage::TrainPage(QWidget* parent) : QWidget(parent), trainer_(QCoreApplicati
   auto* stage3 = new QGroupBox(tr("Stage 3 — end to end (observer and controller together)"), this);
   auto* form3 = new QFormLayout(stage3);
   form3->addRow(new QLabel(tr("Fine-tunes the project's controller and observer on its labelled images\n"
-                              "and on robot data collected in simulation (L_NC + L_NO + L_E2E)."), this));
+                              "and on robot data collected in simulation (L_NC + L_NO + L_E2E)."),
+                           this));
   form3->addRow(tr("DAgger epochs"), e2eEpochs_);
   form3->addRow(tr("Steps per epoch"), e2eSteps_);
   form3->addRow(tr("Iterations per epoch"), e2eIterations_);
@@ -278,40 +282,55 @@ void TrainPage::setBackgroundPhotos(const QString& folder) {
 
 QStringList TrainPage::e2eArguments(const QString& runDir) const {
   const QDir dir(runDir);
-  QStringList args = {"train", "e2e",
-          "--controller-model", QString::fromStdString(project_.controllerModelPath()),
-          "--observer-model", QString::fromStdString(project_.observerModelPath()),
-          "--dataset", QString::fromStdString(project_.annotationsFile()),
-          "--images", QString::fromStdString(project_.imagesDir()),
-          "--object", dir.filePath("object.json"),
-          "--camera", dir.filePath("camera.json"),
-          "--scene", e2eScene_->currentText(),
-          "--epochs", QString::number(e2eEpochs_->value()),
-          "--steps-per-epoch", QString::number(e2eSteps_->value()),
-          "--iterations", QString::number(e2eIterations_->value()),
-          "--lr", QString::number(e2eLr_->value(), 'g', 8),
-          "--out", runDir,
-          "--progress", "jsonl"};
+  QStringList args = {"train",
+                      "e2e",
+                      "--controller-model",
+                      QString::fromStdString(project_.controllerModelPath()),
+                      "--observer-model",
+                      QString::fromStdString(project_.observerModelPath()),
+                      "--dataset",
+                      QString::fromStdString(project_.annotationsFile()),
+                      "--images",
+                      QString::fromStdString(project_.imagesDir()),
+                      "--object",
+                      dir.filePath("object.json"),
+                      "--camera",
+                      dir.filePath("camera.json"),
+                      "--scene",
+                      e2eScene_->currentText(),
+                      "--epochs",
+                      QString::number(e2eEpochs_->value()),
+                      "--steps-per-epoch",
+                      QString::number(e2eSteps_->value()),
+                      "--iterations",
+                      QString::number(e2eIterations_->value()),
+                      "--lr",
+                      QString::number(e2eLr_->value(), 'g', 8),
+                      "--out",
+                      runDir,
+                      "--progress",
+                      "jsonl"};
   if (!e2ePhotos_->text().trimmed().isEmpty()) args << "--background-photos" << e2ePhotos_->text().trimmed();
   return args;
 }
 
 QStringList TrainPage::observerArguments(const QString& runDir) const {
   const QDir dir(runDir);
-  QStringList args = {"train", "observer",
-                      "--dataset", QString::fromStdString(project_.annotationsFile()),
-                      "--images", QString::fromStdString(project_.imagesDir()),
-                      "--object", dir.filePath("object.json"),
-                      "--camera", dir.filePath("camera.json"),
-                      "--backbone", backbone_->currentText(),
-                      "--epochs", QString::number(observerEpochs_->value()),
+  QStringList args = {"train",        "observer",
+                      "--dataset",    QString::fromStdString(project_.annotationsFile()),
+                      "--images",     QString::fromStdString(project_.imagesDir()),
+                      "--object",     dir.filePath("object.json"),
+                      "--camera",     dir.filePath("camera.json"),
+                      "--backbone",   backbone_->currentText(),
+                      "--epochs",     QString::number(observerEpochs_->value()),
                       "--batch-size", QString::number(observerBatchSize_->value()),
-                      "--lr", QString::number(observerLr_->value(), 'g', 8),
-                      "--out", runDir,
-                      "--progress", "jsonl"};
+                      "--lr",         QString::number(observerLr_->value(), 'g', 8),
+                      "--out",        runDir,
+                      "--progress",   "jsonl"};
   if (observerCount_->value() > 0) args << "--count" << QString::number(observerCount_->value());
   if (!augment_->isChecked()) args << "--no-augment";
-  if (augment_->isChecked() && observerTurns_->value() > 0) args << "--augment-turns" << QString::number(observerTurns_->value(), 'g', 6);
+  if (augment_->isChecked() && observerTurns_->value() > 0)
+    args << "--augment-turns" << QString::number(observerTurns_->value(), 'g', 6);
   args << "--stride" << observerStride_->currentText();
   if (!observerPhotos_->text().trimmed().isEmpty()) args << "--background-photos" << observerPhotos_->text().trimmed();
   return args;
@@ -323,21 +342,36 @@ void TrainPage::setEvalTrials(int trials) { evalTrials_->setValue(trials); }
 
 QStringList TrainPage::controllerArguments(const QString& runDir) const {
   const QDir dir(runDir);
-  return {"train", "controller",
-          "--arch", arch_->currentText(),
-          "--object", dir.filePath("object.json"),
-          "--camera", dir.filePath("camera.json"),
-          "--teacher", teacher_->currentText(),
-          "--loss", loss_->currentText(),
-          "--epochs", QString::number(epochs_->value()),
-          "--steps-per-epoch", QString::number(steps_->value()),
-          "--batches", QString::number(batches_->value()),
-          "--batch-size", QString::number(batchSize_->value()),
-          "--lr", QString::number(lr_->value(), 'g', 8),
-          "--eval-every", QString::number(evalEvery_->value()),
-          "--eval-trials", QString::number(evalTrials_->value()),
-          "--out", runDir,
-          "--progress", "jsonl"};
+  return {"train",
+          "controller",
+          "--arch",
+          arch_->currentText(),
+          "--object",
+          dir.filePath("object.json"),
+          "--camera",
+          dir.filePath("camera.json"),
+          "--teacher",
+          teacher_->currentText(),
+          "--loss",
+          loss_->currentText(),
+          "--epochs",
+          QString::number(epochs_->value()),
+          "--steps-per-epoch",
+          QString::number(steps_->value()),
+          "--batches",
+          QString::number(batches_->value()),
+          "--batch-size",
+          QString::number(batchSize_->value()),
+          "--lr",
+          QString::number(lr_->value(), 'g', 8),
+          "--eval-every",
+          QString::number(evalEvery_->value()),
+          "--eval-trials",
+          QString::number(evalTrials_->value()),
+          "--out",
+          runDir,
+          "--progress",
+          "jsonl"};
 }
 
 bool TrainPage::isTraining() const { return process_ && process_->state() != QProcess::NotRunning; }
@@ -352,8 +386,9 @@ void TrainPage::appendLog(const QString& text) {
 void TrainPage::start() {
   if (!hasProject_ || isTraining()) return;
   if (stage() == EndToEndStage && (project_.controllerModel.empty() || project_.observerModel.empty())) {
-    appendLog(tr("stage 3 needs the project's neural controller (stage 1) and observer (stage 2): choose a run of each "
-                 "with \"Use as project model\""));
+    appendLog(
+        tr("stage 3 needs the project's neural controller (stage 1) and observer (stage 2): choose a run of each "
+           "with \"Use as project model\""));
     return;
   }
   // A run folder per start, holding the object and camera the child trains on.
@@ -394,7 +429,8 @@ void TrainPage::start() {
   startButton_->setEnabled(false);
   stopButton_->setEnabled(true);
   process_->start(trainer_, args);
-  Q_EMIT statusChanged(tr("training %1 in %2").arg(stage() == ObserverStage ? tr("the observer") : arch_->currentText(), runDir_));
+  Q_EMIT statusChanged(
+      tr("training %1 in %2").arg(stage() == ObserverStage ? tr("the observer") : arch_->currentText(), runDir_));
 }
 
 void TrainPage::stop() {
@@ -426,7 +462,11 @@ void TrainPage::handleLine(const QByteArray& line) {
     progress_->setValue(100 * epoch / epochs);
     const double wall = j.value("wall_s").toDouble();
     const double eta = epoch > 0 ? wall / epoch * (epochs - epoch) : 0.0;
-    eta_->setText(tr("epoch %1 of %2 · %3 s elapsed · about %4 s left").arg(epoch).arg(epochs).arg(wall, 0, 'f', 0).arg(eta, 0, 'f', 0));
+    eta_->setText(tr("epoch %1 of %2 · %3 s elapsed · about %4 s left")
+                      .arg(epoch)
+                      .arg(epochs)
+                      .arg(wall, 0, 'f', 0)
+                      .arg(eta, 0, 'f', 0));
     plotEpoch(epoch, j.value("loss").toDouble(), j);
   } else if ((event == "done" || event == "stopped") && j.contains("best_validation_e2e")) {
     appendLog(tr("%1: %2 epochs, best E2E validation loss %3, models %4 and %5")
@@ -457,17 +497,21 @@ void TrainPage::plotEpoch(int epoch, double loss, const QJsonObject& line) {
     lossChart_->append("L_NC", {double(epoch), line.value("loss_nc").toDouble()}, QColor(220, 120, 40));
     lossChart_->append("L_NO", {double(epoch), line.value("loss_no").toDouble()}, QColor(60, 110, 200));
     lossChart_->append("L_E2E", {double(epoch), line.value("loss_e2e").toDouble()}, QColor(60, 160, 60));
-    validationChart_->append("E2E validation", {double(epoch), line.value("validation_e2e").toDouble()}, QColor(160, 60, 160));
+    validationChart_->append("E2E validation", {double(epoch), line.value("validation_e2e").toDouble()},
+                             QColor(160, 60, 160));
     return;
   }
   lossChart_->append("loss", {double(epoch), loss}, QColor(220, 120, 40));
   if (line.contains("validation_error_px")) {
-    validationChart_->append("keypoint error px", {double(epoch), line.value("validation_error_px").toDouble()}, QColor(160, 60, 160));
+    validationChart_->append("keypoint error px", {double(epoch), line.value("validation_error_px").toDouble()},
+                             QColor(160, 60, 160));
   }
   if (line.contains("success_rate")) {
-    validationChart_->append("SR %", {double(epoch), 100.0 * line.value("success_rate").toDouble()}, QColor(60, 160, 60));
+    validationChart_->append("SR %", {double(epoch), 100.0 * line.value("success_rate").toDouble()},
+                             QColor(60, 160, 60));
     if (line.value("ts_mean").isDouble()) {  // null when no episode succeeded
-      validationChart_->append("TS / 10", {double(epoch), line.value("ts_mean").toDouble() / 10.0}, QColor(60, 110, 200));
+      validationChart_->append("TS / 10", {double(epoch), line.value("ts_mean").toDouble() / 10.0},
+                               QColor(60, 110, 200));
     }
   }
 }
@@ -500,7 +544,9 @@ void TrainPage::finished(int exitCode, QProcess::ExitStatus status) {
   startButton_->setEnabled(true);
   stopButton_->setEnabled(false);
   refreshRuns();
-  Q_EMIT statusChanged(crashed ? tr("training crashed") : exitCode == 0 ? tr("training done") : tr("training ended (exit %1)").arg(exitCode));
+  Q_EMIT statusChanged(crashed         ? tr("training crashed")
+                       : exitCode == 0 ? tr("training done")
+                                       : tr("training ended (exit %1)").arg(exitCode));
   Q_EMIT trainingFinished(exitCode, crashed);
 }
 
@@ -509,7 +555,10 @@ void TrainPage::refreshRuns() {
   const std::vector<RunInfo> runs = listRuns(project_.runsDir(stageFolder()));
   const bool observer = stage() == ObserverStage, e2e = stage() == EndToEndStage;
   runs_->setHorizontalHeaderLabels({tr("run"), observer ? tr("backbone") : tr("arch"), tr("epochs"),
-                                    observer ? tr("best error") : e2e ? tr("best E2E val") : tr("best SR"), tr("TS"), tr("wall")});
+                                    observer ? tr("best error")
+                                    : e2e    ? tr("best E2E val")
+                                             : tr("best SR"),
+                                    tr("TS"), tr("wall")});
   runs_->setRowCount(static_cast<int>(runs.size()));
   for (int row = 0; row < static_cast<int>(runs.size()); ++row) {
     const RunInfo& r = runs[row];
@@ -524,9 +573,12 @@ void TrainPage::refreshRuns() {
     cell(0, QString::fromStdString(r.name));
     cell(1, QString::fromStdString(r.architecture));
     cell(2, QString("%1/%2").arg(r.epochsDone).arg(r.epochsPlanned));
-    if (e2e) cell(3, r.bestValidationE2e ? QString::number(*r.bestValidationE2e, 'g', 3) : QString("–"));
-    else if (observer) cell(3, r.bestValidationErrorPx ? QString("%1 px").arg(*r.bestValidationErrorPx, 0, 'f', 2) : QString("–"));
-    else cell(3, r.bestSuccessRate ? QString("%1 %").arg(100.0 * *r.bestSuccessRate, 0, 'f', 1) : QString("–"));
+    if (e2e)
+      cell(3, r.bestValidationE2e ? QString::number(*r.bestValidationE2e, 'g', 3) : QString("–"));
+    else if (observer)
+      cell(3, r.bestValidationErrorPx ? QString("%1 px").arg(*r.bestValidationErrorPx, 0, 'f', 2) : QString("–"));
+    else
+      cell(3, r.bestSuccessRate ? QString("%1 %").arg(100.0 * *r.bestSuccessRate, 0, 'f', 1) : QString("–"));
     cell(4, r.bestTsMean ? QString::number(*r.bestTsMean, 'f', 1) : QString("–"));
     cell(5, r.wallSeconds ? QString("%1 s").arg(*r.wallSeconds, 0, 'f', 0) : QString("–"));
   }
@@ -545,8 +597,12 @@ void TrainPage::useRun(int row) {
   if (stage() == EndToEndStage) {
     // Both fine-tuned models become the project's.
     const QString folder = runs_->item(row, 0)->data(Qt::UserRole + 2).toString();
-    project_.controllerModel = std::filesystem::relative(QDir(folder).filePath("best_controller.hsm").toStdString(), project_.folder).generic_string();
-    project_.observerModel = std::filesystem::relative(QDir(folder).filePath("best_observer.hsm").toStdString(), project_.folder).generic_string();
+    project_.controllerModel =
+        std::filesystem::relative(QDir(folder).filePath("best_controller.hsm").toStdString(), project_.folder)
+            .generic_string();
+    project_.observerModel =
+        std::filesystem::relative(QDir(folder).filePath("best_observer.hsm").toStdString(), project_.folder)
+            .generic_string();
   } else if (stage() == ObserverStage) {
     project_.observerModel = relative;
   } else {
@@ -559,8 +615,9 @@ void TrainPage::useRun(int row) {
     Q_EMIT statusChanged(QString::fromUtf8(e.what()));
     return;
   }
-  Q_EMIT statusChanged(stage() == ObserverStage ? tr("project observer: %1").arg(model)
-                                               : tr("project controller: %1 (%2)").arg(QString::fromStdString(project_.controller), model));
+  Q_EMIT statusChanged(stage() == ObserverStage
+                           ? tr("project observer: %1").arg(model)
+                           : tr("project controller: %1 (%2)").arg(QString::fromStdString(project_.controller), model));
   Q_EMIT projectChanged(project_);
 }
 

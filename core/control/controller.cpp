@@ -26,7 +26,8 @@ class ScaledController : public Controller {
 // The law's name without the "-scaled" suffix; empty when there is none.
 std::string scaledLaw(const std::string& name) {
   const std::string suffix = kScaledSuffix;
-  const bool scaled = name.size() > suffix.size() && name.compare(name.size() - suffix.size(), suffix.size(), suffix) == 0;
+  const bool scaled =
+      name.size() > suffix.size() && name.compare(name.size() - suffix.size(), suffix.size(), suffix) == 0;
   return scaled ? name.substr(0, name.size() - suffix.size()) : std::string();
 }
 }  // namespace
@@ -39,16 +40,15 @@ bool isClassicalControllerName(const std::string& name) {
   return false;
 }
 
-void checkTeacherName(const std::string& name, const std::string& where) {
+void checkTeacherName(const std::string& name, const std::string& field) {
   if (isClassicalControllerName(name)) return;
   std::string known;
   for (const std::string& law : classicalControllerNames()) known += (known.empty() ? "" : ", ") + law;
-  throw InputError(where + ": expected a classical controller (" + known + ", each also with " + kScaledSuffix +
-                   "), got \"" + name + "\"");
+  throw InputError::ofField(field, ": expected a classical controller (" + known + ", each also with " + kScaledSuffix +
+                                       "), got \"" + name + "\"");
 }
 
-std::unique_ptr<Controller> makeController(const std::string& name,
-                                           const ControllerContext& context) {
+std::unique_ptr<Controller> makeController(const std::string& name, const ControllerContext& context) {
   if (const std::string law = scaledLaw(name); !law.empty()) {
     if (!(context.velocityLimit > 0.0)) throw InputError("velocity limit: must be positive for " + name);
     return std::make_unique<ScaledController>(makeController(law, context), context.velocityLimit);
@@ -60,14 +60,12 @@ std::unique_ptr<Controller> makeController(const std::string& name,
     return std::make_unique<IbvsController>(context.camera, InteractionDepth::Current, lambda);
   if (name == "ibvs-desired")
     return std::make_unique<IbvsController>(context.camera, InteractionDepth::Desired, lambda);
-  if (name == "ibvs-mean")
-    return std::make_unique<IbvsController>(context.camera, InteractionDepth::Mean, lambda);
-  if (name == "pbvs-pnp")
-    return std::make_unique<PbvsPnpController>(context.camera, context.object, lambda);
+  if (name == "ibvs-mean") return std::make_unique<IbvsController>(context.camera, InteractionDepth::Mean, lambda);
+  if (name == "pbvs-pnp") return std::make_unique<PbvsPnpController>(context.camera, context.object, lambda);
   std::string known;
   for (const auto& n : classicalControllerNames()) known += (known.empty() ? "" : ", ") + n;
-  throw InputError("--controller: unknown controller \"" + name + "\" (known: " + known + ", each also with the suffix " +
-                   kScaledSuffix + ")");
+  throw InputError::ofField("controller", ": unknown controller \"" + name + "\" (known: " + known +
+                                              ", each also with the suffix " + kScaledSuffix + ")");
 }
 
 Twist clipTwist(const Twist& v, double limit) { return v.cwiseMax(-limit).cwiseMin(limit); }

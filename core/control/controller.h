@@ -20,9 +20,9 @@ namespace hyperservo {
 // What a controller may read at the desired pose. Pixels are observations
 // (possibly noisy); depths and poses come from the simulator or the robot.
 struct DesiredObservation {
-  Eigen::VectorXd sStar;   // desired keypoints, pixels (u1, v1, ...)
-  Eigen::VectorXd ZStar;   // keypoint depths in the desired camera
-  Pose oMd;                // desired camera pose in the object frame
+  Eigen::VectorXd sStar;  // desired keypoints, pixels (u1, v1, ...)
+  Eigen::VectorXd ZStar;  // keypoint depths in the desired camera
+  Pose oMd;               // desired camera pose in the object frame
 };
 
 // What a controller may read at each step.
@@ -56,12 +56,11 @@ std::vector<std::string> classicalControllerNames();
 inline constexpr const char* kScaledSuffix = "-scaled";
 // True for a classical name, with or without the suffix.
 bool isClassicalControllerName(const std::string& name);
-// Throws InputError naming `where` unless `name` is a classical controller,
+// Throws InputError naming `field` unless `name` is a classical controller,
 // the only kind that can label states as a teacher.
-void checkTeacherName(const std::string& name, const std::string& where);
+void checkTeacherName(const std::string& name, const std::string& field);
 // Throws InputError for an unknown name.
-std::unique_ptr<Controller> makeController(const std::string& name,
-                                           const ControllerContext& context);
+std::unique_ptr<Controller> makeController(const std::string& name, const ControllerContext& context);
 
 // Each component clipped to [-limit, limit] (the paper's velocity limit).
 Twist clipTwist(const Twist& v, double limit);

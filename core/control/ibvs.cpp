@@ -9,9 +9,12 @@ IbvsController::IbvsController(const CameraModel& camera, InteractionDepth depth
 
 std::string IbvsController::name() const {
   switch (depth_) {
-    case InteractionDepth::Current: return "ibvs-current";
-    case InteractionDepth::Desired: return "ibvs-desired";
-    case InteractionDepth::Mean: return "ibvs-mean";
+    case InteractionDepth::Current:
+      return "ibvs-current";
+    case InteractionDepth::Desired:
+      return "ibvs-desired";
+    case InteractionDepth::Mean:
+      return "ibvs-mean";
   }
   return "ibvs";
 }
@@ -24,8 +27,7 @@ Eigen::VectorXd IbvsController::normalize(const Eigen::VectorXd& pixels) const {
   return x;
 }
 
-Eigen::MatrixXd IbvsController::interactionMatrix(const Eigen::VectorXd& x,
-                                                  const Eigen::VectorXd& Z) {
+Eigen::MatrixXd IbvsController::interactionMatrix(const Eigen::VectorXd& x, const Eigen::VectorXd& Z) {
   const Eigen::Index n = Z.size();
   Eigen::MatrixXd L(2 * n, 6);
   for (Eigen::Index i = 0; i < n; ++i) {
@@ -43,9 +45,15 @@ Twist IbvsController::velocity(const ServoState& state) {
   const Eigen::VectorXd x = normalize(state.s);
   Eigen::MatrixXd L;
   switch (depth_) {
-    case InteractionDepth::Current: L = interactionMatrix(x, state.Z); break;
-    case InteractionDepth::Desired: L = LStar_; break;
-    case InteractionDepth::Mean: L = 0.5 * (interactionMatrix(x, state.Z) + LStar_); break;
+    case InteractionDepth::Current:
+      L = interactionMatrix(x, state.Z);
+      break;
+    case InteractionDepth::Desired:
+      L = LStar_;
+      break;
+    case InteractionDepth::Mean:
+      L = 0.5 * (interactionMatrix(x, state.Z) + LStar_);
+      break;
   }
   // Pseudo-inverse by SVD, small singular values dropped as ViSP does.
   Eigen::JacobiSVD<Eigen::MatrixXd> svd(L, Eigen::ComputeThinU | Eigen::ComputeThinV);

@@ -9,16 +9,12 @@ Twist pbvsVelocity(const Pose& dMc, double lambda) {
   return v;
 }
 
-Twist PbvsController::velocity(const ServoState& state) {
-  return pbvsVelocity(dMo_ * state.oMc, lambda_);
-}
+Twist PbvsController::velocity(const ServoState& state) { return pbvsVelocity(dMo_ * state.oMc, lambda_); }
 
 PbvsCentroidController::PbvsCentroidController(const ObjectModel& object, double lambda)
     : lambda_(lambda), oCentroid_(object.centroid()) {}
 
-void PbvsCentroidController::setDesired(const DesiredObservation& desired) {
-  dMo_ = desired.oMd.inverse();
-}
+void PbvsCentroidController::setDesired(const DesiredObservation& desired) { dMo_ = desired.oMd.inverse(); }
 
 Twist PbvsCentroidController::velocity(const ServoState& state) {
   const Pose cMo = state.oMc.inverse();

@@ -2,8 +2,7 @@
 
 namespace hyperservo {
 
-PbvsPnpController::PbvsPnpController(const CameraModel& camera, const ObjectModel& object,
-                                     double lambda)
+PbvsPnpController::PbvsPnpController(const CameraModel& camera, const ObjectModel& object, double lambda)
     : camera_(camera), object_(object), lambda_(lambda) {}
 
 void PbvsPnpController::setDesired(const DesiredObservation& desired) {

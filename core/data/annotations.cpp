@@ -13,8 +13,8 @@ namespace hyperservo {
 const char* splitName(Split split) { return split == Split::Train ? "train" : "val"; }
 
 int AnnotatedImage::labeledCount() const {
-  return static_cast<int>(std::count_if(keypoints.begin(), keypoints.end(),
-                                        [](const KeypointLabel& k) { return k.labeled(); }));
+  return static_cast<int>(
+      std::count_if(keypoints.begin(), keypoints.end(), [](const KeypointLabel& k) { return k.labeled(); }));
 }
 
 AnnotationSet::AnnotationSet(const ObjectModel& object)
@@ -122,8 +122,12 @@ nlohmann::json AnnotationSet::toCoco() const {
   return {{"info", {{"description", "HyperServo keypoint annotations"}, {"version", "1.0"}}},
           {"images", images},
           {"annotations", annotations},
-          {"categories", {{{"id", 1}, {"name", objectName_}, {"supercategory", "object"},
-                           {"keypoints", names_}, {"skeleton", nlohmann::json::array()}}}}};
+          {"categories",
+           {{{"id", 1},
+             {"name", objectName_},
+             {"supercategory", "object"},
+             {"keypoints", names_},
+             {"skeleton", nlohmann::json::array()}}}}};
 }
 
 void AnnotationSet::saveCoco(const std::string& file) const { writeFileAtomically(file, toCoco().dump(1) + "\n"); }
@@ -150,7 +154,8 @@ AnnotationSet AnnotationSet::fromCoco(const nlohmann::json& coco, const ObjectMo
     const auto it = std::find(set.names_.begin(), set.names_.end(), name);
     if (it == set.names_.end()) names.element(i).fail("keypoint \"" + name + "\" is not in object " + object.name);
     toModel[i] = static_cast<int>(it - set.names_.begin());
-    if (std::count(toModel.begin(), toModel.begin() + i, toModel[i])) names.element(i).fail("duplicate keypoint \"" + name + "\"");
+    if (std::count(toModel.begin(), toModel.begin() + i, toModel[i]))
+      names.element(i).fail("duplicate keypoint \"" + name + "\"");
   }
   if (n != object.size()) {
     names.fail("has " + std::to_string(n) + " keypoints, object " + object.name + " has " +
@@ -187,8 +192,10 @@ AnnotationSet AnnotationSet::fromCoco(const nlohmann::json& coco, const ObjectMo
       const auto it = indexById.find(imageId);
       if (it == indexById.end()) annotation.member("image_id").fail("no image has id " + std::to_string(imageId));
       if (set.images_[it->second].labeledCount() > 0) {
-        annotation.member("image_id").fail("image " + std::to_string(imageId) + " has a second annotation; "
-                                           "one object instance per image is supported");
+        annotation.member("image_id")
+            .fail("image " + std::to_string(imageId) +
+                  " has a second annotation; "
+                  "one object instance per image is supported");
       }
       const std::vector<double> triplets = annotation.numbers("keypoints", 3 * n);
       for (std::size_t i = 0; i < n; ++i) {

@@ -64,9 +64,11 @@ AnnotationSet loadDeepLabCutCsv(const std::string& file, const ObjectModel& obje
   for (std::size_t k = 0; k < object.size(); ++k) keypointOf[object.keypoints[k].name] = static_cast<int>(k);
   std::vector<int> columnKeypoint;  // per pair
   for (std::size_t c = indexColumns; c < width; c += 2) {
-    if (rows[1].size() <= c + 1 || rows[1][c] != rows[1][c + 1]) fail(1, "column " + std::to_string(c + 1) + ": x and y of different body parts");
+    if (rows[1].size() <= c + 1 || rows[1][c] != rows[1][c + 1])
+      fail(1, "column " + std::to_string(c + 1) + ": x and y of different body parts");
     if (rows[2][c] != "x" || rows[2][c + 1] != "y") {
-      fail(2, "column " + std::to_string(c + 1) + ": expected x then y, got \"" + rows[2][c] + "\", \"" + rows[2][c + 1] + "\"");
+      fail(2, "column " + std::to_string(c + 1) + ": expected x then y, got \"" + rows[2][c] + "\", \"" +
+                  rows[2][c + 1] + "\"");
     }
     const auto it = keypointOf.find(rows[1][c]);
     if (it == keypointOf.end()) {
@@ -80,7 +82,8 @@ AnnotationSet loadDeepLabCutCsv(const std::string& file, const ObjectModel& obje
   std::map<std::string, std::size_t> rowOfImage;
   for (std::size_t r = 3; r < rows.size(); ++r) {
     const std::vector<std::string>& row = rows[r];
-    if (row.size() != width) fail(static_cast<int>(r), "expected " + std::to_string(width) + " cells, got " + std::to_string(row.size()));
+    if (row.size() != width)
+      fail(static_cast<int>(r), "expected " + std::to_string(width) + " cells, got " + std::to_string(row.size()));
     const std::string path = indexColumns == 1 ? row[0] : row[indexColumns - 1];
     const std::string name = std::filesystem::path(path).filename().string();
     if (name.empty()) fail(static_cast<int>(r), "no image file name in the index column");
@@ -92,8 +95,8 @@ AnnotationSet loadDeepLabCutCsv(const std::string& file, const ObjectModel& obje
     const std::filesystem::path imagePath = std::filesystem::path(imagesDir) / name;
     const cv::Mat pixels = std::filesystem::is_regular_file(imagePath) ? cv::imread(imagePath.string()) : cv::Mat();
     if (pixels.empty()) {
-      fail(static_cast<int>(r), "image " + name + " is not a readable image in " + imagesDir +
-                                    " (copy labeled-data/VIDEO/ there first)");
+      fail(static_cast<int>(r),
+           "image " + name + " is not a readable image in " + imagesDir + " (copy labeled-data/VIDEO/ there first)");
     }
     const int image = set.addImage(name, pixels.cols, pixels.rows);
     for (std::size_t p = 0; p < columnKeypoint.size(); ++p) {
@@ -107,8 +110,8 @@ AnnotationSet loadDeepLabCutCsv(const std::string& file, const ObjectModel& obje
         y = std::stod(ys, &usedY);
         if (usedX != xs.size() || usedY != ys.size()) throw std::invalid_argument(xs);
       } catch (const std::exception&) {
-        fail(static_cast<int>(r), "column " + std::to_string(indexColumns + 2 * p + 1) + ": expected numbers, got \"" + xs +
-                                      "\", \"" + ys + "\"");
+        fail(static_cast<int>(r), "column " + std::to_string(indexColumns + 2 * p + 1) + ": expected numbers, got \"" +
+                                      xs + "\", \"" + ys + "\"");
       }
       if (!std::isfinite(x) || !std::isfinite(y)) continue;
       set.setLabel(image, columnKeypoint[p], {x, y, Visibility::Visible});

@@ -51,10 +51,10 @@ Project Project::create(const std::string& folder, const ObjectModel& object, co
 
 void Project::save() const {
   nlohmann::json j = {{"format", kFormat},
-                            {"version", 1},
-                            {"object", object.toJson()},
-                            {"camera", camera.toJsonObject()},
-                            {"controller", {{"name", controller}, {"model", controllerModel}}}};
+                      {"version", 1},
+                      {"object", object.toJson()},
+                      {"camera", camera.toJsonObject()},
+                      {"controller", {{"name", controller}, {"model", controllerModel}}}};
   if (!observerModel.empty()) j["observer"] = {{"model", observerModel}};
   writeFileAtomically(projectFile(), j.dump(2) + "\n");
 }

@@ -1,10 +1,11 @@
 #include "data/synthetic_dataset.h"
 
 #include "data/annotations.h"
-#include "eval/episode_sampler.h"
 #include "render/renderer.h"
+#include "scene/episode_sampler.h"
 #include "util/errors.h"
 #include "util/json_io.h"
+#include "util/stage_clock.h"
 
 #include <Eigen/Geometry>
 
@@ -31,8 +32,8 @@ Pose sampleViewFromAround(SeededRandom& random, const ObjectModel& object, const
   for (int attempt = 0; attempt < 10000; ++attempt) {
     const double tilt = random.uniform(anglesDeg.first, anglesDeg.second) * M_PI / 180.0;
     const double azimuth = random.uniform(-M_PI, M_PI);
-    const Eigen::Vector3d towardsEye =
-        toWorld * Eigen::Vector3d(std::sin(tilt) * std::cos(azimuth), std::sin(tilt) * std::sin(azimuth), std::cos(tilt));
+    const Eigen::Vector3d towardsEye = toWorld * Eigen::Vector3d(std::sin(tilt) * std::cos(azimuth),
+                                                                 std::sin(tilt) * std::sin(azimuth), std::cos(tilt));
     const Eigen::Vector3d target =
         object.centroid() + toWorld * Eigen::Vector3d(random.uniform(-0.02, 0.02), random.uniform(-0.02, 0.02), 0.0);
     const double distance = random.uniform(nearest, farthest);
@@ -50,13 +51,14 @@ bool needsViewAngles(const std::vector<Eigen::Vector3d>& restingFaces) {
 }
 
 DatasetSummary renderDataset(const DatasetConfig& config, const std::function<bool(int, int)>& progress) {
-  const auto start = std::chrono::steady_clock::now();
-  if (config.outDir.empty()) throw InputError("--out: a folder is required");
+  const Stopwatch wall;
+  if (config.outDir.empty()) throw InputError::ofField("out", ": a folder is required");
   if (config.restingFaces.empty()) throw InputError("resting faces: none given");
   for (const Eigen::Vector3d& face : config.restingFaces)
     if (face.norm() < 1e-9) throw InputError("resting faces: the zero vector is no direction");
   if (needsViewAngles(config.restingFaces) && !config.viewAnglesDeg)
-    throw InputError("resting faces other than -z need view angles: the protocol's poses look down the object's z axis");
+    throw InputError(
+        "resting faces other than -z need view angles: the protocol's poses look down the object's z axis");
   if (config.viewAnglesDeg) {
     const auto [low, high] = *config.viewAnglesDeg;
     if (!(low >= 0.0 && low <= high && high < 90.0))
@@ -82,21 +84,23 @@ DatasetSummary renderDataset(const DatasetConfig& config, const std::function<bo
     const bool nearGoal = random.uniform(0, 1) < 0.5;
     // Its own stream, so that one face keeps the images of the sets before faces existed.
     SeededRandom faceRandom(streamSeed(config.seed, static_cast<std::uint64_t>(i), 61));
-    const std::size_t face = config.restingFaces.size() == 1 ? 0
-        : static_cast<std::size_t>(faceRandom.uniform(0, 1) * config.restingFaces.size()) % config.restingFaces.size();
+    const std::size_t face = config.restingFaces.size() == 1
+                                 ? 0
+                                 : static_cast<std::size_t>(faceRandom.uniform(0, 1) * config.restingFaces.size()) %
+                                       config.restingFaces.size();
     const Eigen::Vector3d up = -config.restingFaces[face].normalized();
-    const Pose oMc = config.viewAnglesDeg
-        ? sampleViewFromAround(random, config.object, config.camera, up, *config.viewAnglesDeg, protocol.desiredZ,
-                               2.0 * protocol.desiredZ)
+    const Pose oMc =
+        config.viewAnglesDeg ? sampleViewFromAround(random, config.object, config.camera, up, *config.viewAnglesDeg,
+                                                    protocol.desiredZ, 2.0 * protocol.desiredZ)
         : nearGoal ? sampler.samplePose(random, protocol.desiredXY, protocol.desiredZ, protocol.desiredZSpread)
                    : sampler.samplePose(random, protocol.initialXY, protocol.initialZ, protocol.initialZSpread);
-    const RenderScene scene =
-        buildScene(config.object, {config.scene, streamSeed(config.seed, static_cast<std::uint64_t>(i), 59),
-                                   config.backgroundImages, up});
+    const RenderScene scene = buildScene(
+        config.object,
+        {config.scene, streamSeed(config.seed, static_cast<std::uint64_t>(i), 59), config.backgroundImages, up});
     renderer.setScene(scene);
-    const auto renderStart = std::chrono::steady_clock::now();
+    const Stopwatch renderTime;
     const RgbImage image = renderer.render(oMc);
-    summary.renderSeconds += std::chrono::duration<double>(std::chrono::steady_clock::now() - renderStart).count();
+    summary.renderSeconds += renderTime.seconds();
 
     char name[32];
     std::snprintf(name, sizeof name, "%05d.png", i);
@@ -120,9 +124,13 @@ DatasetSummary renderDataset(const DatasetConfig& config, const std::function<bo
     const Eigen::Vector3d sight = (oMc.translation() - config.object.centroid()).normalized();
     const double offNormalDeg = std::acos(std::clamp(sight.dot(up), -1.0, 1.0)) * 180.0 / M_PI;
     const Eigen::Vector3d& restingFace = config.restingFaces[face];
-    poses += nlohmann::json{{"file", name}, {"oMc", rowMajor}, {"scene", scene.description},
+    poses += nlohmann::json{{"file", name},
+                            {"oMc", rowMajor},
+                            {"scene", scene.description},
                             {"resting_face", {restingFace.x(), restingFace.y(), restingFace.z()}},
-                            {"off_table_normal_deg", offNormalDeg}}.dump() + "\n";
+                            {"off_table_normal_deg", offNormalDeg}}
+                 .dump() +
+             "\n";
     ++summary.images;
     if (progress && !progress(i + 1 - first, last - first)) {
       summary.cancelled = true;
@@ -135,20 +143,21 @@ DatasetSummary renderDataset(const DatasetConfig& config, const std::function<bo
   if (!config.shard.whole()) {
     nlohmann::json facesJson = nlohmann::json::array();
     for (const Eigen::Vector3d& f : config.restingFaces) facesJson.push_back({f.x(), f.y(), f.z()});
-    const nlohmann::json shard = {{"shard", config.shard.text()},
-                                  {"images", {first, first + summary.images}},
-                                  {"count", config.count},
-                                  {"seed", config.seed},
-                                  {"scene", config.scene},
-                                  {"supersampling", config.supersampling},
-                                  {"resting_faces", facesJson},
-                                  {"view_angles_deg", config.viewAnglesDeg ? nlohmann::json{config.viewAnglesDeg->first,
-                                                                                            config.viewAnglesDeg->second}
-                                                                           : nlohmann::json()},
-                                  {"object", config.object.toJson()}};
+    const nlohmann::json shard = {
+        {"shard", config.shard.text()},
+        {"images", {first, first + summary.images}},
+        {"count", config.count},
+        {"seed", config.seed},
+        {"scene", sceneKindName(config.scene)},
+        {"supersampling", config.supersampling},
+        {"resting_faces", facesJson},
+        {"view_angles_deg", config.viewAnglesDeg
+                                ? nlohmann::json{config.viewAnglesDeg->first, config.viewAnglesDeg->second}
+                                : nlohmann::json()},
+        {"object", config.object.toJson()}};
     writeFileAtomically((fs::path(config.outDir) / "shard.json").string(), shard.dump(2) + "\n");
   }
-  summary.wallSeconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  summary.wallSeconds = wall.seconds();
   return summary;
 }
 
@@ -173,15 +182,19 @@ int mergeDatasetShards(const std::vector<std::string>& shardDirs, const std::str
   for (std::size_t i : completeShardOrder(which)) shards.push_back(std::move(read[i]));
   const ShardSet& front = shards.front();
   for (const ShardSet& s : shards) {
-    for (const char* field : {"count", "seed", "scene", "supersampling", "resting_faces", "view_angles_deg", "object"}) {
+    for (const char* field :
+         {"count", "seed", "scene", "supersampling", "resting_faces", "view_angles_deg", "object"}) {
       if (s.info.value(field, nlohmann::json()) != front.info.value(field, nlohmann::json()))
-        throw InputError(s.dir + ": shard.json: " + field + " differs from " + front.dir + "'s: not a shard of the same run");
+        throw InputError(s.dir + ": shard.json: " + field + " differs from " + front.dir +
+                         "'s: not a shard of the same run");
     }
     const auto [expectedFirst, expectedLast] = s.shard.range(front.info.value("count", 0));
     if (s.info.value("images", nlohmann::json()) != nlohmann::json{expectedFirst, expectedLast})
-      throw InputError(s.dir + ": shard.json: images " + s.info.value("images", nlohmann::json()).dump() + " is not the whole block [" +
-                       std::to_string(expectedFirst) + ", " + std::to_string(expectedLast) + ") (stopped early?)");
-    if (readFileBytes((fs::path(s.dir) / "camera.json").string()) != readFileBytes((fs::path(front.dir) / "camera.json").string()))
+      throw InputError(s.dir + ": shard.json: images " + s.info.value("images", nlohmann::json()).dump() +
+                       " is not the whole block [" + std::to_string(expectedFirst) + ", " +
+                       std::to_string(expectedLast) + ") (stopped early?)");
+    if (readFileBytes((fs::path(s.dir) / "camera.json").string()) !=
+        readFileBytes((fs::path(front.dir) / "camera.json").string()))
       throw InputError(s.dir + ": camera.json differs from " + front.dir + "'s");
   }
   const ObjectModel object = ObjectModel::parse(front.info.at("object"), (fs::path(front.dir) / "shard.json").string());
@@ -204,7 +217,8 @@ int mergeDatasetShards(const std::vector<std::string>& shardDirs, const std::str
   }
   annotations.saveCoco((fs::path(outDir) / "annotations.json").string());
   writeFileAtomically((fs::path(outDir) / "poses.jsonl").string(), poses);
-  writeFileAtomically((fs::path(outDir) / "camera.json").string(), readFileBytes((fs::path(front.dir) / "camera.json").string()));
+  writeFileAtomically((fs::path(outDir) / "camera.json").string(),
+                      readFileBytes((fs::path(front.dir) / "camera.json").string()));
   return annotations.size();
 }
 

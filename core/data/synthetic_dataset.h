@@ -5,7 +5,7 @@
 // for the paper's manual annotations.
 //
 //   DatasetConfig c{object, camera};
-//   c.count = 600; c.scene = "lab"; c.outDir = "data/lab";
+//   c.count = 600; c.scene = SceneKind::Lab; c.outDir = "data/lab";
 //   DatasetSummary s = renderDataset(c, {});
 //
 // The folder gets images/NNNNN.png, annotations.json (COCO keypoints, with
@@ -13,6 +13,7 @@
 // (one line per image: file, oMc, scene) and camera.json.
 
 #include "geometry/camera.h"
+#include "render/scene_kind.h"
 #include "scene/object_model.h"
 #include "util/shard.h"
 
@@ -30,7 +31,7 @@ struct DatasetConfig {
   ObjectModel object;
   CameraModel camera;
   int count = 100;
-  std::string scene = "lab";  // lab | unseen | plain
+  SceneKind scene = SceneKind::Lab;
   std::uint64_t seed = 0;
   std::vector<std::string> backgroundImages;
   int supersampling = 1;

@@ -31,13 +31,15 @@ std::vector<ComparedRun> runSideBySide(const ObjectModel& object, const CameraMo
       std::unique_ptr<Observer> observer;
       std::unique_ptr<DesiredImageRegistration> registration;
       if (side.observer != "gt") {
-        observer = makeObserver(side.observer, object, camera, side.observerModel);
+        observer = side.makeObserver ? side.makeObserver(side.observer, object, camera, side.observerModel)
+                                     : makeObserver(side.observer, object, camera, side.observerModel);
         renderer = std::make_unique<Renderer>(camera);
         renderer->setScene(buildScene(object, {side.sceneStyle, side.sceneSeed, {}}));
         if (side.registerToDesired) registration = std::make_unique<DesiredImageRegistration>(camera, object);
         observeRenderedImages(options, *renderer, *observer, registration.get());
       }
-      const std::unique_ptr<Controller> controller = makeAnyController(run.controller.name, context, run.controller.modelFile);
+      const std::unique_ptr<Controller> controller =
+          makeAnyController(run.controller.name, context, run.controller.modelFile);
       run.result = runner.run(spec, *controller, options);
     } catch (const std::exception& e) {
       run.error = e.what();

@@ -8,6 +8,8 @@
 //   runs[1].result.trajectory[k].s   // HPN's keypoints at step k
 
 #include "eval/episode_runner.h"
+#include "observe/observer.h"
+#include "render/scene_kind.h"
 
 #include <functional>
 #include <string>
@@ -28,19 +30,21 @@ struct ComparedRun {
 };
 
 // Images in the loop when `observer` is not "gt": each step is rendered in a
-// scene of `sceneStyle` (lab | unseen) seeded by `sceneSeed`, and the
+// scene of `sceneStyle` seeded by `sceneSeed`, and the
 // controllers see what the observer finds.
 struct SideBySideOptions {
   double noisePx = 0.0;
   double lambda = 0.4;
   std::string observer = "gt";
   std::string observerModel;
-  std::string sceneStyle = "lab";
+  SceneKind sceneStyle = SceneKind::Lab;
   std::uint64_t sceneSeed = 0;
   bool registerToDesired = false;  // frames registered against the desired image (DesiredImageRegistration)
   // A robot carrying the camera, one made for each run (a carrier serves one
   // episode at a time); unset: the protocol's free camera.
   std::function<CameraCarrier()> makeCarrier;
+  // Builds each run's observer of `observer`'s name; unset: makeObserver.
+  ObserverFactory makeObserver;
   // Each run's steps as they are recorded (the run's index in `controllers`),
   // for a live view; called from the runs' threads.
   std::function<void(std::size_t run, const StepRecord& step)> onStep;

@@ -7,8 +7,9 @@
 
 #include "control/controller.h"
 #include "control/step_record.h"
-#include "eval/episode_sampler.h"
-#include "eval/protocol.h"
+#include "robot/camera_carrier.h"
+#include "scene/episode_sampler.h"
+#include "scene/protocol.h"
 
 #include <functional>
 #include <optional>
@@ -16,6 +17,8 @@
 #include <vector>
 
 namespace hyperservo {
+
+class CollisionScene;
 
 // ObservationLost: an image observer found no object (images in the loop).
 enum class EpisodeReason { Converged, PoseTolerance, MaxSteps, OutOfFov, OutOfWorkspace, Collision, ObservationLost };
@@ -42,18 +45,6 @@ struct EpisodeResult {
 // the first frame), for an observer that tracks.
 using KeypointSource =
     std::function<std::optional<Eigen::VectorXd>(const Pose& oMc, const std::optional<Eigen::VectorXd>& previous)>;
-
-// A robot carrying the camera, in place of the protocol's free camera
-// (oMc <- oMc exp(dt v)): `start` puts the camera at the episode's first pose
-// and says where it got (within its inverse kinematics' tolerance), `move`
-// applies one step's camera twist and says where the camera went. Both fill
-// the robot's joints, and return nullopt when the robot cannot reach the pose
-// or stopped itself (a protective stop; `collided` when it hit the table or
-// the object).
-struct CameraCarrier {
-  std::function<std::optional<Pose>(const Pose& oMc0, Eigen::VectorXd& joints)> start;
-  std::function<std::optional<Pose>(const Twist& cameraTwist, double dt, Eigen::VectorXd& joints, bool& collided)> move;
-};
 
 struct EpisodeOptions {
   double noisePx = 0.0;  // σ of Gaussian pixel noise on observed keypoints
@@ -85,13 +76,19 @@ PoseError poseError(const Pose& oMd, const Pose& oMc);
 class EpisodeRunner {
  public:
   EpisodeRunner(ObjectModel object, CameraModel camera, ProtocolConfig protocol);
-  EpisodeResult run(const EpisodeSpec& spec, Controller& controller,
-                    const EpisodeOptions& options) const;
+  EpisodeResult run(const EpisodeSpec& spec, Controller& controller, const EpisodeOptions& options) const;
 
   // Sum over keypoints of |u - u*| + |v - v*| (the paper's δf test).
   static double keypointError(const Eigen::VectorXd& s, const Eigen::VectorXd& sStar);
 
  private:
+  // Why the episode ends at this pose before acting, by the protocol's rules (nullopt: it goes on).
+  std::optional<EpisodeReason> stopAt(const EpisodeSpec& spec, const Pose& oMc, const Projection& current,
+                                      const Eigen::VectorXd& sStar, int step) const;
+  // One step's move of the camera (free, or by the carrier), and why that ends the episode.
+  std::optional<EpisodeReason> move(CollisionScene& scene, const Twist& v, Eigen::VectorXd& joints,
+                                    const EpisodeOptions& options) const;
+
   ObjectModel object_;
   CameraModel camera_;
   ProtocolConfig protocol_;

@@ -35,10 +35,12 @@ ShardFiles readShard(const std::string& dir) {
   ShardFiles f;
   f.dir = dir;
   const std::string summaryFile = (fs::path(dir) / "summary.json").string();
-  if (!fs::exists(summaryFile)) throw InputError(dir + ": no summary.json (not an eval run, or one that did not finish)");
+  if (!fs::exists(summaryFile))
+    throw InputError(dir + ": no summary.json (not an eval run, or one that did not finish)");
   const JsonDocument summary = JsonDocument::load(summaryFile);
   f.summary = summary.root().raw();
-  f.shard = summary.root().has("shard") ? Shard::parse(summary.root().string("shard"), summaryFile + ": shard") : Shard{};
+  f.shard =
+      summary.root().has("shard") ? Shard::parse(summary.root().string("shard"), summaryFile + ": shard") : Shard{};
   f.protocol = readFileBytes((fs::path(dir) / "protocol.json").string(), "protocol.json");
   const std::string episodesFile = (fs::path(dir) / "episodes.jsonl").string();
   std::istringstream lines(readFileBytes(episodesFile, "episodes.jsonl"));
@@ -74,8 +76,8 @@ ShardFiles readShard(const std::string& dir) {
 }
 
 // The fields every shard of one run shares.
-const char* const kRunFields[] = {"controller", "object",  "seed",         "noise_px", "observer",
-                                  "scene",      "run_episodes", "register_to_desired"};
+const char* const kRunFields[] = {"controller", "object", "seed",         "noise_px",
+                                  "observer",   "scene",  "run_episodes", "register_to_desired"};
 
 }  // namespace
 
@@ -109,7 +111,7 @@ EvalSummary mergeEvalShards(const std::vector<std::string>& shardDirs, const std
   request.seed = first.summary.value("seed", std::uint64_t{0});
   request.noisePx = first.summary.value("noise_px", 0.0);
   request.observer = first.summary.value("observer", "gt");
-  request.scene = first.summary.value("scene", "");
+  request.scene = sceneKindNamed(first.summary.value("scene", "lab"));
   std::vector<EpisodeResult> episodes;
   std::string episodeLines;
   std::map<std::string, std::string> trajectories;

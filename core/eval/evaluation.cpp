@@ -5,6 +5,7 @@
 #include "observe/observer.h"
 #include "render/renderer.h"
 #include "util/json_io.h"
+#include "util/stage_clock.h"
 
 #include <opencv2/imgproc.hpp>
 
@@ -40,8 +41,10 @@ MeanStd meanStd(const std::vector<double>& values) {
 nlohmann::json vectorJson(const Eigen::VectorXd& v) {
   nlohmann::json a = nlohmann::json::array();
   for (Eigen::Index i = 0; i < v.size(); ++i) {
-    if (std::isfinite(v(i))) a.push_back(v(i));
-    else a.push_back(nullptr);
+    if (std::isfinite(v(i)))
+      a.push_back(v(i));
+    else
+      a.push_back(nullptr);
   }
   return a;
 }
@@ -52,8 +55,8 @@ nlohmann::json poseJson(const Pose& M) { return poseToRowMajor(M); }
 // prior): the rendered image (stem.png, for `detect`), the same with the true
 // keypoints (green rings) and the observed ones (red crosses) drawn
 // (stem_marked.png), and the observer's verdict.
-nlohmann::json writeFailureFrame(Renderer& renderer, Observer& observer, const ObjectModel& object,
-                                 const Pose& oMc, const std::string& stem) {
+nlohmann::json writeFailureFrame(Renderer& renderer, Observer& observer, const ObjectModel& object, const Pose& oMc,
+                                 const std::string& stem) {
   const RgbImage image = renderer.render(oMc);
   const Observation seen = observer.observe({&image, oMc, std::nullopt});
   const Projection truth = projectPoints(renderer.camera(), oMc, object.points());
@@ -62,7 +65,8 @@ nlohmann::json writeFailureFrame(Renderer& renderer, Observer& observer, const O
   cv::Mat canvas(marked.height, marked.width, CV_8UC3, marked.data.data());
   const bool hasPixels = seen.pixels.size() == static_cast<Eigen::Index>(2 * object.size());
   for (std::size_t k = 0; k < object.size(); ++k) {
-    cv::circle(canvas, cv::Point2d(truth.pixels(2 * k), truth.pixels(2 * k + 1)), 6, cv::Scalar(0, 255, 0), 1, cv::LINE_AA);
+    cv::circle(canvas, cv::Point2d(truth.pixels(2 * k), truth.pixels(2 * k + 1)), 6, cv::Scalar(0, 255, 0), 1,
+               cv::LINE_AA);
     if (hasPixels && std::isfinite(seen.pixels(2 * k))) {
       cv::drawMarker(canvas, cv::Point2d(seen.pixels(2 * k), seen.pixels(2 * k + 1)), cv::Scalar(255, 0, 0),
                      cv::MARKER_CROSS, 9, 1, cv::LINE_AA);
@@ -148,7 +152,7 @@ EvalSummary summarize(const std::vector<EpisodeResult>& episodes, const EvalRequ
   s.seed = request.seed;
   s.noisePx = request.noisePx;
   s.observer = request.observer;
-  if (request.observer != "gt") s.scene = request.scene;
+  if (request.observer != "gt") s.scene = sceneKindName(request.scene);
   for (EpisodeReason r : allReasons()) {
     if (r != EpisodeReason::Converged && r != EpisodeReason::PoseTolerance) s.failures[reasonName(r)] = 0;
   }
@@ -205,7 +209,8 @@ std::unique_ptr<EpisodeWorker> makeWorker(const EvalRequest& request, const Cont
   worker->options.recordTrajectory = request.recordTrajectories;
   if (request.observer != "gt") {
     // Images in the loop: render, observe, feed the observed keypoints.
-    worker->observer = makeObserver(request.observer, request.object, request.camera, request.observerModel, request.observerRules);
+    worker->observer =
+        makeObserver(request.observer, request.object, request.camera, request.observerModel, request.observerRules);
     worker->renderer = std::make_unique<Renderer>(request.camera);
     if (request.registerToDesired)
       worker->registration = std::make_unique<DesiredImageRegistration>(request.camera, request.object);
@@ -221,9 +226,12 @@ std::string writeFailureFrames(EpisodeWorker& worker, const EvalRequest& request
   std::snprintf(stem, sizeof stem, "%04d_", episode.index);
   const std::filesystem::path base = std::filesystem::path(request.failureFramesDir) / stem;
   nlohmann::json line = {{"index", episode.index}, {"reason", reasonName(episode.reason)}, {"steps", episode.steps}};
-  line["desired"] = writeFailureFrame(*worker.renderer, *worker.observer, request.object, episode.oMd, base.string() + "desired");
-  line["first"] = writeFailureFrame(*worker.renderer, *worker.observer, request.object, episode.oMc0, base.string() + "first");
-  line["last"] = writeFailureFrame(*worker.renderer, *worker.observer, request.object, episode.oMcFinal, base.string() + "last");
+  line["desired"] =
+      writeFailureFrame(*worker.renderer, *worker.observer, request.object, episode.oMd, base.string() + "desired");
+  line["first"] =
+      writeFailureFrame(*worker.renderer, *worker.observer, request.object, episode.oMc0, base.string() + "first");
+  line["last"] =
+      writeFailureFrame(*worker.renderer, *worker.observer, request.object, episode.oMcFinal, base.string() + "last");
   return line.dump() + "\n";
 }
 
@@ -252,7 +260,7 @@ std::vector<int> EvalRequest::shardEpisodes() const {
 
 EvalOutcome evaluate(const EvalRequest& request, const ControllerFactory& makeController,
                      const ProgressCallback& progress) {
-  const auto start = std::chrono::steady_clock::now();
+  const Stopwatch wall;
   if (request.jobs < 1) throw InputError("jobs: expected 1 or more, got " + std::to_string(request.jobs));
   EpisodeSampler sampler(request.object, request.camera, request.protocol, request.seed);
   sampler.holdDesiredPoses(request.heldDesiredPoses);
@@ -339,8 +347,7 @@ EvalOutcome evaluate(const EvalRequest& request, const ControllerFactory& makeCo
   outcome.summary = summarize(outcome.episodes, request);
   outcome.summary.registerToDesired = workers.front()->registration != nullptr;
   outcome.summary.registration = counts;
-  outcome.summary.wallSeconds =
-      std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  outcome.summary.wallSeconds = wall.seconds();
   return outcome;
 }
 
@@ -382,23 +389,19 @@ std::vector<Pose> loadDesiredPoses(const std::string& file) {
 }
 
 nlohmann::json episodeToJson(const EpisodeResult& e) {
-  return {{"index", e.index},
-          {"success", e.success},
-          {"reason", reasonName(e.reason)},
-          {"steps", e.steps},
-          {"re_rad", e.reRad},
-          {"te_cm", e.teCm},
-          {"oMd", poseJson(e.oMd)},
-          {"oMc0", poseJson(e.oMc0)},
-          {"oMc_final", poseJson(e.oMcFinal)}};
+  return {{"index", e.index},       {"success", e.success},     {"reason", reasonName(e.reason)},
+          {"steps", e.steps},       {"re_rad", e.reRad},        {"te_cm", e.teCm},
+          {"oMd", poseJson(e.oMd)}, {"oMc0", poseJson(e.oMc0)}, {"oMc_final", poseJson(e.oMcFinal)}};
 }
 
 nlohmann::json stepToJson(const StepRecord& r, bool withObserved) {
-  nlohmann::json j = {{"step", r.step},        {"oMc", poseJson(r.oMc)}, {"s", vectorJson(r.s)},
-                      {"s_star", vectorJson(r.sStar)}, {"Z", vectorJson(r.Z)},
-                      {"Z_star", vectorJson(r.ZStar)}};
-  if (r.hasCommand) j["v"] = vectorJson(r.v);
-  else j["v"] = nullptr;
+  nlohmann::json j = {{"step", r.step},       {"oMc", poseJson(r.oMc)},
+                      {"s", vectorJson(r.s)}, {"s_star", vectorJson(r.sStar)},
+                      {"Z", vectorJson(r.Z)}, {"Z_star", vectorJson(r.ZStar)}};
+  if (r.hasCommand)
+    j["v"] = vectorJson(r.v);
+  else
+    j["v"] = nullptr;
   if (withObserved) {
     j["s_observed"] = vectorJson(r.sObserved);
     j["s_star_observed"] = vectorJson(r.sStarObserved);
@@ -406,8 +409,7 @@ nlohmann::json stepToJson(const StepRecord& r, bool withObserved) {
   return j;
 }
 
-void writeEvalOutputs(const EvalOutcome& outcome, const EvalRequest& request,
-                      const std::string& dir) {
+void writeEvalOutputs(const EvalOutcome& outcome, const EvalRequest& request, const std::string& dir) {
   namespace fs = std::filesystem;
   std::error_code error;
   fs::create_directories(dir, error);
@@ -433,11 +435,11 @@ void writeEvalOutputs(const EvalOutcome& outcome, const EvalRequest& request,
   // The protocol the episodes ran under, so a run can be repeated exactly.
   writeFileAtomically((fs::path(dir) / "protocol.json").string(), request.protocol.toJson());
   if (request.observer == "neural") {  // the rules the observer decided by, loadable with --observer-rules
-    writeFileAtomically((fs::path(dir) / "observer_rules.json").string(), request.observerRules.toJson().dump(2) + "\n");
+    writeFileAtomically((fs::path(dir) / "observer_rules.json").string(),
+                        request.observerRules.toJson().dump(2) + "\n");
   }
   // The summary last: its presence means the run is complete.
-  writeFileAtomically((fs::path(dir) / "summary.json").string(),
-                      outcome.summary.toJson().dump(2) + "\n");
+  writeFileAtomically((fs::path(dir) / "summary.json").string(), outcome.summary.toJson().dump(2) + "\n");
 }
 
 }  // namespace hyperservo

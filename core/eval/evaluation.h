@@ -11,6 +11,7 @@
 #include "eval/episode_runner.h"
 #include "eval/images_in_the_loop.h"
 #include "observe/observer_rules.h"
+#include "render/scene_kind.h"
 #include "util/shard.h"
 
 #include <nlohmann/json.hpp>
@@ -45,7 +46,7 @@ struct EvalRequest {
   std::string observer = "gt";
   std::string observerModel;
   ObserverRules observerRules;  // the neural observer's
-  std::string scene = "lab";
+  SceneKind scene = SceneKind::Lab;
   std::vector<std::string> backgroundImages;
   // With images in the loop: each frame's keypoints registered against the
   // desired image where it can be (DesiredImageRegistration), so the error
@@ -130,7 +131,6 @@ nlohmann::json stepToJson(const StepRecord& step, bool withObserved);
 
 // summary.json, episodes.jsonl and (with trajectories) trajectories/NNNN.jsonl,
 // each written atomically. Creates `dir`.
-void writeEvalOutputs(const EvalOutcome& outcome, const EvalRequest& request,
-                      const std::string& dir);
+void writeEvalOutputs(const EvalOutcome& outcome, const EvalRequest& request, const std::string& dir);
 
 }  // namespace hyperservo

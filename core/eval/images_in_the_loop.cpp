@@ -10,8 +10,9 @@ void observeRenderedImages(EpisodeOptions& options, Renderer& renderer, Observer
                            DesiredImageRegistration* registration, RegistrationCounts* counts) {
   if (!registration) {
     options.observeDesired = nullptr;
-    options.observe = [&renderer, &observer](const Pose& oMc,
-                                             const std::optional<Eigen::VectorXd>& previous) -> std::optional<Eigen::VectorXd> {
+    options.observe = [&renderer, &observer](
+                          const Pose& oMc,
+                          const std::optional<Eigen::VectorXd>& previous) -> std::optional<Eigen::VectorXd> {
       const RgbImage image = renderer.render(oMc);
       const Observation seen = observer.observe({&image, oMc, previous});
       if (!seen.found) return std::nullopt;
@@ -20,7 +21,8 @@ void observeRenderedImages(EpisodeOptions& options, Renderer& renderer, Observer
     return;
   }
   options.observeDesired = [&renderer, &observer, registration](
-                               const Pose& oMd, const std::optional<Eigen::VectorXd>&) -> std::optional<Eigen::VectorXd> {
+                               const Pose& oMd,
+                               const std::optional<Eigen::VectorXd>&) -> std::optional<Eigen::VectorXd> {
     const RgbImage image = renderer.render(oMd);
     const Observation seen = observer.observe({&image, oMd, std::nullopt});
     if (!seen.found) {
@@ -31,7 +33,8 @@ void observeRenderedImages(EpisodeOptions& options, Renderer& renderer, Observer
     return seen.pixels;
   };
   options.observe = [&renderer, &observer, registration, counts](
-                        const Pose& oMc, const std::optional<Eigen::VectorXd>& previous) -> std::optional<Eigen::VectorXd> {
+                        const Pose& oMc,
+                        const std::optional<Eigen::VectorXd>& previous) -> std::optional<Eigen::VectorXd> {
     const RgbImage image = renderer.render(oMc);
     const Observation seen = observer.observe({&image, oMc, previous});
     if (counts) ++counts->observedFrames;

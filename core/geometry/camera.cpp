@@ -27,8 +27,7 @@ CameraModel CameraModel::parse(const JsonField& root) {
 }
 
 nlohmann::json CameraModel::toJsonObject() const {
-  nlohmann::json j = {{"width", width}, {"height", height}, {"fx", fx},
-                      {"fy", fy},       {"cx", cx},         {"cy", cy}};
+  nlohmann::json j = {{"width", width}, {"height", height}, {"fx", fx}, {"fy", fy}, {"cx", cx}, {"cy", cy}};
   if (hasDistortion()) j["distortion"] = distortion;
   return j;
 }
@@ -85,13 +84,11 @@ bool CameraModel::inImage(const Eigen::Vector2d& uv) const {
 
 Eigen::Matrix<double, 2, 6> pointInteractionMatrix(double x, double y, double Z) {
   Eigen::Matrix<double, 2, 6> L;
-  L << -1.0 / Z, 0.0, x / Z, x * y, -(1.0 + x * x), y,
-       0.0, -1.0 / Z, y / Z, 1.0 + y * y, -x * y, -x;
+  L << -1.0 / Z, 0.0, x / Z, x * y, -(1.0 + x * x), y, 0.0, -1.0 / Z, y / Z, 1.0 + y * y, -x * y, -x;
   return L;
 }
 
-Projection projectPoints(const CameraModel& camera, const Pose& oMc,
-                         const std::vector<Eigen::Vector3d>& oPoints) {
+Projection projectPoints(const CameraModel& camera, const Pose& oMc, const std::vector<Eigen::Vector3d>& oPoints) {
   const Pose cMo = oMc.inverse();
   const Eigen::Index n = static_cast<Eigen::Index>(oPoints.size());
   Projection p;

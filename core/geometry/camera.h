@@ -57,7 +57,6 @@ struct Projection {
   bool allInFront = true;  // every Z > 0
   bool allInImage = true;  // every point in front and inside the image
 };
-Projection projectPoints(const CameraModel& camera, const Pose& oMc,
-                         const std::vector<Eigen::Vector3d>& oPoints);
+Projection projectPoints(const CameraModel& camera, const Pose& oMc, const std::vector<Eigen::Vector3d>& oPoints);
 
 }  // namespace hyperservo

@@ -78,12 +78,14 @@ CameraModel loadOpenCv(const std::string& path) {
     }
     D.convertTo(D, CV_64F);
     const int n = static_cast<int>(D.total());
-    if (n != 0 && n < 4) throw InputError(path + ": distortion_coefficients: expected 4, 5 or more numbers, got " + std::to_string(n));
+    if (n != 0 && n < 4)
+      throw InputError(path + ": distortion_coefficients: expected 4, 5 or more numbers, got " + std::to_string(n));
     for (int i = 0; i < std::min(n, 5); ++i) c.distortion[static_cast<std::size_t>(i)] = D.at<double>(i);
     for (int i = 5; i < n; ++i) {
       if (D.at<double>(i) != 0.0) {
-        throw InputError(path + ": distortion_coefficients: " + std::to_string(n) +
-                         " coefficients with the rational or thin-prism terms set; HyperServo's model has k1, k2, p1, p2, k3");
+        throw InputError(
+            path + ": distortion_coefficients: " + std::to_string(n) +
+            " coefficients with the rational or thin-prism terms set; HyperServo's model has k1, k2, p1, p2, k3");
       }
     }
   }
@@ -113,7 +115,8 @@ std::string saveOpenCv(const CameraModel& c, const std::string& path, CameraForm
 std::vector<double> rosMatrix(const std::string& text, const std::string& key, const std::string& path) {
   const std::regex block(key + R"(\s*:[\s\S]*?data\s*:\s*\[([^\]]*)\])");
   std::smatch m;
-  if (!std::regex_search(text, m, block)) throw InputError(path + ": " + key + ": missing field (expected rows, cols and data: [...])");
+  if (!std::regex_search(text, m, block))
+    throw InputError(path + ": " + key + ": missing field (expected rows, cols and data: [...])");
   std::vector<double> values;
   std::stringstream items(m[1].str());
   std::string item;
@@ -145,20 +148,24 @@ CameraModel loadRos(const std::string& path, const std::string& raw) {
   c.width = rosInteger(text, "image_width", path);
   c.height = rosInteger(text, "image_height", path);
   const std::vector<double> K = rosMatrix(text, "camera_matrix", path);
-  if (K.size() != 9) throw InputError(path + ": camera_matrix.data: expected 9 numbers, got " + std::to_string(K.size()));
+  if (K.size() != 9)
+    throw InputError(path + ": camera_matrix.data: expected 9 numbers, got " + std::to_string(K.size()));
   c.fx = K[0], c.cx = K[2], c.fy = K[4], c.cy = K[5];
   std::smatch model;
   if (std::regex_search(text, model, std::regex(R"(distortion_model\s*:\s*["']?([A-Za-z_]+))"))) {
     const std::string name = model[1].str();
     if (name != "plumb_bob" && name != "rational_polynomial") {
-      throw InputError(path + ": distortion_model: \"" + name + "\" is not supported (plumb_bob or rational_polynomial with zero rational terms)");
+      throw InputError(path + ": distortion_model: \"" + name +
+                       "\" is not supported (plumb_bob or rational_polynomial with zero rational terms)");
     }
   }
   if (std::regex_search(text, std::regex(R"(distortion_coefficients\s*:)"))) {
     const std::vector<double> D = rosMatrix(text, "distortion_coefficients", path);
     for (std::size_t i = 0; i < std::min<std::size_t>(D.size(), 5); ++i) c.distortion[i] = D[i];
     for (std::size_t i = 5; i < D.size(); ++i) {
-      if (D[i] != 0.0) throw InputError(path + ": distortion_coefficients: the rational terms are set; HyperServo's model has k1, k2, p1, p2, k3");
+      if (D[i] != 0.0)
+        throw InputError(
+            path + ": distortion_coefficients: the rational terms are set; HyperServo's model has k1, k2, p1, p2, k3");
     }
   }
   return checked(c, path);
@@ -220,9 +227,13 @@ CameraModel loadVisp(const std::string& path, const std::string& text) {
   for (std::sregex_iterator it(body.begin(), body.end(), modelPattern), end; it != end; ++it) {
     const std::string model = (*it)[1].str();
     const std::string type = xmlValue(model, "type");
-    if (type == "perspectiveProjWithoutDistortion") without = model;
-    else if (type == "perspectiveProjWithDistortion") with = model;
-    else throw InputError(path + ": model.type: \"" + type + "\" is not supported (perspectiveProjWithoutDistortion or perspectiveProjWithDistortion)");
+    if (type == "perspectiveProjWithoutDistortion")
+      without = model;
+    else if (type == "perspectiveProjWithDistortion")
+      with = model;
+    else
+      throw InputError(path + ": model.type: \"" + type +
+                       "\" is not supported (perspectiveProjWithoutDistortion or perspectiveProjWithDistortion)");
   }
   const std::string& chosen = !with.empty() ? with : without;
   if (chosen.empty()) throw InputError(path + ": model: missing field");
@@ -242,13 +253,15 @@ std::string saveVisp(const CameraModel& c, std::vector<std::string>& dropped) {
   std::ostringstream out;
   out << "<?xml version=\"1.0\"?>\n<root>\n  <camera>\n    <name>Camera</name>\n"
       << "    <image_width>" << c.width << "</image_width>\n    <image_height>" << c.height << "</image_height>\n"
-      << "    <model>\n      <type>perspectiveProjWithoutDistortion</type>\n      <px>" << number(c.fx) << "</px>\n      <py>"
-      << number(c.fy) << "</py>\n      <u0>" << number(c.cx) << "</u0>\n      <v0>" << number(c.cy) << "</v0>\n    </model>\n";
+      << "    <model>\n      <type>perspectiveProjWithoutDistortion</type>\n      <px>" << number(c.fx)
+      << "</px>\n      <py>" << number(c.fy) << "</py>\n      <u0>" << number(c.cx) << "</u0>\n      <v0>"
+      << number(c.cy) << "</v0>\n    </model>\n";
   if (c.hasDistortion()) {
     // kdu maps distorted to undistorted; -kud is its first-order inverse.
-    out << "    <model>\n      <type>perspectiveProjWithDistortion</type>\n      <px>" << number(c.fx) << "</px>\n      <py>"
-        << number(c.fy) << "</py>\n      <u0>" << number(c.cx) << "</u0>\n      <v0>" << number(c.cy) << "</v0>\n      <kud>"
-        << number(c.distortion[0]) << "</kud>\n      <kdu>" << number(-c.distortion[0]) << "</kdu>\n    </model>\n";
+    out << "    <model>\n      <type>perspectiveProjWithDistortion</type>\n      <px>" << number(c.fx)
+        << "</px>\n      <py>" << number(c.fy) << "</py>\n      <u0>" << number(c.cx) << "</u0>\n      <v0>"
+        << number(c.cy) << "</v0>\n      <kud>" << number(c.distortion[0]) << "</kud>\n      <kdu>"
+        << number(-c.distortion[0]) << "</kdu>\n    </model>\n";
   }
   out << "  </camera>\n</root>\n";
   return out.str();
@@ -267,11 +280,16 @@ std::optional<CameraFormat> parseCameraFormat(const std::string& text) {
 
 std::string cameraFormatName(CameraFormat format) {
   switch (format) {
-    case CameraFormat::Json: return "json";
-    case CameraFormat::OpenCvYaml: return "opencv-yaml";
-    case CameraFormat::OpenCvXml: return "opencv-xml";
-    case CameraFormat::Ros: return "ros";
-    case CameraFormat::Visp: return "visp";
+    case CameraFormat::Json:
+      return "json";
+    case CameraFormat::OpenCvYaml:
+      return "opencv-yaml";
+    case CameraFormat::OpenCvXml:
+      return "opencv-xml";
+    case CameraFormat::Ros:
+      return "ros";
+    case CameraFormat::Visp:
+      return "visp";
   }
   return "json";
 }
@@ -279,7 +297,8 @@ std::string cameraFormatName(CameraFormat format) {
 CameraFormat detectCameraFormat(const std::string& path, const std::string& text) {
   const std::string e = lowerExtension(path);
   if (e == ".yaml" || e == ".yml") return text.rfind("%YAML", 0) == 0 ? CameraFormat::OpenCvYaml : CameraFormat::Ros;
-  if (e == ".xml") return text.find("<opencv_storage>") != std::string::npos ? CameraFormat::OpenCvXml : CameraFormat::Visp;
+  if (e == ".xml")
+    return text.find("<opencv_storage>") != std::string::npos ? CameraFormat::OpenCvXml : CameraFormat::Visp;
   return CameraFormat::Json;
 }
 
@@ -298,11 +317,15 @@ CameraModel loadCameraFile(const std::string& path) {
   if (e != ".yaml" && e != ".yml" && e != ".xml") return CameraModel::parse(JsonDocument::load(path).root());
   const std::string text = readFileBytes(path, "camera file");
   switch (detectCameraFormat(path, text)) {
-    case CameraFormat::Json: return CameraModel::parse(JsonDocument::load(path).root());
+    case CameraFormat::Json:
+      return CameraModel::parse(JsonDocument::load(path).root());
     case CameraFormat::OpenCvYaml:
-    case CameraFormat::OpenCvXml: return loadOpenCv(path);
-    case CameraFormat::Ros: return loadRos(path, text);
-    case CameraFormat::Visp: return loadVisp(path, text);
+    case CameraFormat::OpenCvXml:
+      return loadOpenCv(path);
+    case CameraFormat::Ros:
+      return loadRos(path, text);
+    case CameraFormat::Visp:
+      return loadVisp(path, text);
   }
   throw std::logic_error("camera format");
 }
@@ -311,11 +334,19 @@ std::vector<std::string> saveCameraFile(const CameraModel& camera, const std::st
   std::vector<std::string> dropped;
   std::string text;
   switch (format) {
-    case CameraFormat::Json: text = camera.toJson(); break;
+    case CameraFormat::Json:
+      text = camera.toJson();
+      break;
     case CameraFormat::OpenCvYaml:
-    case CameraFormat::OpenCvXml: text = saveOpenCv(camera, path, format); break;
-    case CameraFormat::Ros: text = saveRos(camera); break;
-    case CameraFormat::Visp: text = saveVisp(camera, dropped); break;
+    case CameraFormat::OpenCvXml:
+      text = saveOpenCv(camera, path, format);
+      break;
+    case CameraFormat::Ros:
+      text = saveRos(camera);
+      break;
+    case CameraFormat::Visp:
+      text = saveVisp(camera, dropped);
+      break;
   }
   writeFileAtomically(path, text);
   return dropped;

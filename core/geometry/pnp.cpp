@@ -59,7 +59,8 @@ std::optional<Pose> estimatePose(const CameraModel& camera, const std::vector<Ei
   const OpenCvCamera intrinsics(camera);
   cv::Mat rvec, tvec;
   try {
-    if (!cv::solvePnP(objectPoints, imagePoints, intrinsics.K, intrinsics.distortion, rvec, tvec, false, cv::SOLVEPNP_SQPNP)) {
+    if (!cv::solvePnP(objectPoints, imagePoints, intrinsics.K, intrinsics.distortion, rvec, tvec, false,
+                      cv::SOLVEPNP_SQPNP)) {
       return std::nullopt;
     }
     cv::solvePnPRefineLM(objectPoints, imagePoints, intrinsics.K, intrinsics.distortion, rvec, tvec);

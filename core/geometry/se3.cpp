@@ -7,9 +7,7 @@ namespace hyperservo {
 
 Eigen::Matrix3d skew(const Eigen::Vector3d& a) {
   Eigen::Matrix3d S;
-  S << 0.0, -a.z(), a.y(),
-       a.z(), 0.0, -a.x(),
-       -a.y(), a.x(), 0.0;
+  S << 0.0, -a.z(), a.y(), a.z(), 0.0, -a.x(), -a.y(), a.x(), 0.0;
   return S;
 }
 
@@ -92,8 +90,8 @@ Pose poseFromRowMajor(const std::array<double, 16>& values, double tolerance) {
   for (double x : values) {
     if (!std::isfinite(x)) throw std::invalid_argument("pose has a non-finite entry");
   }
-  if (std::abs(values[12]) > tolerance || std::abs(values[13]) > tolerance ||
-      std::abs(values[14]) > tolerance || std::abs(values[15] - 1.0) > tolerance) {
+  if (std::abs(values[12]) > tolerance || std::abs(values[13]) > tolerance || std::abs(values[14]) > tolerance ||
+      std::abs(values[15] - 1.0) > tolerance) {
     throw std::invalid_argument("pose's last row must be 0 0 0 1");
   }
   Pose M = Pose::Identity();
@@ -102,8 +100,7 @@ Pose poseFromRowMajor(const std::array<double, 16>& values, double tolerance) {
     M.translation()(r) = values[r * 4 + 3];
   }
   const Eigen::Matrix3d R = M.linear();
-  if ((R.transpose() * R - Eigen::Matrix3d::Identity()).cwiseAbs().maxCoeff() > tolerance ||
-      R.determinant() < 0.0) {
+  if ((R.transpose() * R - Eigen::Matrix3d::Identity()).cwiseAbs().maxCoeff() > tolerance || R.determinant() < 0.0) {
     throw std::invalid_argument("pose's rotation is not a proper orthonormal matrix");
   }
   return M;

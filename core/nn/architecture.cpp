@@ -6,20 +6,28 @@ namespace hyperservo {
 
 std::string architectureName(Architecture a) {
   switch (a) {
-    case Architecture::Fcn: return "fcn";
-    case Architecture::Hpn: return "hpn";
-    case Architecture::DenseNet: return "densenet";
-    case Architecture::Ae: return "ae";
+    case Architecture::Fcn:
+      return "fcn";
+    case Architecture::Hpn:
+      return "hpn";
+    case Architecture::DenseNet:
+      return "densenet";
+    case Architecture::Ae:
+      return "ae";
   }
   return "?";
 }
 
 std::string architectureLongName(Architecture a) {
   switch (a) {
-    case Architecture::Fcn: return "FCN-NC";
-    case Architecture::Hpn: return "HPN-NC";
-    case Architecture::DenseNet: return "DenseNet-NC";
-    case Architecture::Ae: return "AE-NC";
+    case Architecture::Fcn:
+      return "FCN-NC";
+    case Architecture::Hpn:
+      return "HPN-NC";
+    case Architecture::DenseNet:
+      return "DenseNet-NC";
+    case Architecture::Ae:
+      return "AE-NC";
   }
   return "?";
 }
@@ -84,8 +92,10 @@ ParameterCounts countParameters(const ArchitectureSpec& spec) {
     for (std::int64_t d : shape) n *= d;
     const bool autoEncoder = name.rfind("encoder.", 0) == 0 || name.rfind("decoder.", 0) == 0;
     const bool hyper = name.rfind("hyper.", 0) == 0;
-    if (autoEncoder) c.frozen += n;
-    else c.trainable += n;
+    if (autoEncoder)
+      c.frozen += n;
+    else
+      c.trainable += n;
     if (!autoEncoder && !hyper) c.inLoop += n;
   }
   // HPN's loop runs the generated last layer instead of the hyper net.

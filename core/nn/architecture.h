@@ -18,19 +18,19 @@ enum class Architecture { Fcn, Hpn, DenseNet, Ae };
 struct ArchitectureSpec {
   Architecture architecture = Architecture::Hpn;
   int keypoints = 4;
-  int hidden = 256;        // FCN, low-level NC, hyper net and AE-NC controller widths
-  int denseGrowth = 209;   // DenseNet-NC: units per dense layer (~281k parameters for n = 4)
+  int hidden = 256;       // FCN, low-level NC, hyper net and AE-NC controller widths
+  int denseGrowth = 209;  // DenseNet-NC: units per dense layer (~281k parameters for n = 4)
   int denseLayers = 4;
-  int latent = 8;          // AE-NC latent size
-  int aeHidden = 64;       // AE-NC encoder/decoder hidden width
+  int latent = 8;     // AE-NC latent size
+  int aeHidden = 64;  // AE-NC encoder/decoder hidden width
 
   int inputSize() const { return 2 * keypoints; }
   // Size of the generated last layer: hidden x 6 weights + 6 biases.
   int generatedSize() const { return hidden * 6 + 6; }
 };
 
-std::string architectureName(Architecture a);          // "hpn", "fcn", "densenet", "ae"
-std::string architectureLongName(Architecture a);      // "HPN-NC", ...
+std::string architectureName(Architecture a);             // "hpn", "fcn", "densenet", "ae"
+std::string architectureLongName(Architecture a);         // "HPN-NC", ...
 Architecture parseArchitecture(const std::string& name);  // throws InputError
 
 struct ParameterCounts {

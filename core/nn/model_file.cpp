@@ -16,7 +16,6 @@ constexpr char kMagic[] = "HYPERSERVO-MODEL";  // 16 bytes, then the version
 constexpr std::uint32_t kVersion = 1;
 constexpr std::uint64_t kMaxTensorValues = 1ULL << 28;
 
-
 template <typename T>
 void put(std::string& out, T value) {
   out.append(reinterpret_cast<const char*>(&value), sizeof value);
@@ -99,8 +98,8 @@ ModelFile ModelFile::load(const std::string& path) {
   reader.take(16);
   const auto version = reader.get<std::uint32_t>();
   if (version != kVersion) {
-    throw InputError(path + ": model file version " + std::to_string(version) +
-                     " is not supported (expected " + std::to_string(kVersion) + ")");
+    throw InputError(path + ": model file version " + std::to_string(version) + " is not supported (expected " +
+                     std::to_string(kVersion) + ")");
   }
   ModelFile m;
   m.sourceFile = path;

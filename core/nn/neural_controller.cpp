@@ -15,9 +15,7 @@ constexpr int kMaxLayerWidth = 4096;
 
 Eigen::VectorXf relu(const Eigen::VectorXf& x) { return x.cwiseMax(0.0f); }
 
-Eigen::VectorXf apply(const NeuralNetwork::Layer& l, const Eigen::VectorXf& x) {
-  return l.weight * x + l.bias;
-}
+Eigen::VectorXf apply(const NeuralNetwork::Layer& l, const Eigen::VectorXf& x) { return l.weight * x + l.bias; }
 
 Eigen::Matrix<float, 6, 1> squash(const Eigen::Matrix<float, 6, 1>& z) {
   return (kOutputScale * z.array().tanh()).matrix();
@@ -43,8 +41,8 @@ ArchitectureSpec NeuralNetwork::specFromMetadata(const nlohmann::json& m, const 
   if (root.has("latent")) spec.latent = root.positiveInteger("latent");
   if (root.has("ae_hidden")) spec.aeHidden = root.positiveInteger("ae_hidden");
   // The servo loop's scratch buffers hold at most kMaxLayerWidth activations.
-  const int widest = std::max({spec.hidden, spec.inputSize() + spec.latent,
-                               2 * spec.inputSize() + spec.denseLayers * spec.denseGrowth});
+  const int widest = std::max(
+      {spec.hidden, spec.inputSize() + spec.latent, 2 * spec.inputSize() + spec.denseLayers * spec.denseGrowth});
   if (widest > kMaxLayerWidth) {
     root.fail("layers wider than " + std::to_string(kMaxLayerWidth) + " units are not supported");
   }
@@ -63,9 +61,8 @@ NeuralNetwork NeuralNetwork::fromModel(const ModelFile& file, const ObjectModel*
     if (names != file.metadata.end() && names->is_array()) {
       for (std::size_t i = 0; i < object->size() && i < names->size(); ++i) {
         if ((*names)[i] != object->keypoints[i].name) {
-          throw InputError(file.sourceFile + ": model keypoint " + std::to_string(i) + " is \"" +
-                           (*names)[i].dump() + "\" but object \"" + object->name + "\" has \"" +
-                           object->keypoints[i].name + "\" there");
+          throw InputError(file.sourceFile + ": model keypoint " + std::to_string(i) + " is \"" + (*names)[i].dump() +
+                           "\" but object \"" + object->name + "\" has \"" + object->keypoints[i].name + "\" there");
         }
       }
     }
@@ -77,9 +74,9 @@ NeuralNetwork NeuralNetwork::fromModel(const ModelFile& file, const ObjectModel*
     const NamedTensor& w = file.tensor(weightName);
     const NamedTensor& b = file.tensor(biasName);
     if (w.shape != weightShape || b.shape != biasShape) {
-      throw InputError(file.sourceFile + ": tensor " + weightName + " or " + biasName +
-                       " has the wrong shape for a " + architectureName(net.spec_.architecture) +
-                       " with " + std::to_string(net.spec_.keypoints) + " keypoints");
+      throw InputError(file.sourceFile + ": tensor " + weightName + " or " + biasName + " has the wrong shape for a " +
+                       architectureName(net.spec_.architecture) + " with " + std::to_string(net.spec_.keypoints) +
+                       " keypoints");
     }
     Layer l;
     l.weight = Eigen::Map<const Eigen::Matrix<float, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>>(
@@ -109,7 +106,8 @@ NeuralNetwork::Prepared NeuralNetwork::prepare(const Eigen::VectorXf& sStar) con
     const Eigen::VectorXf generated = apply(layer("hyper.2"), h);
     const int H = spec_.hidden;
     // Generated vector = 6 x H weights (row-major) then 6 biases.
-    p.generated.weight = Eigen::Map<const Eigen::Matrix<float, 6, Eigen::Dynamic, Eigen::RowMajor>>(generated.data(), 6, H);
+    p.generated.weight =
+        Eigen::Map<const Eigen::Matrix<float, 6, Eigen::Dynamic, Eigen::RowMajor>>(generated.data(), 6, H);
     p.generated.bias = generated.tail(6);
   } else if (spec_.architecture == Architecture::Ae) {
     p.latent = apply(layer("encoder.1"), relu(apply(layer("encoder.0"), sStar)));
@@ -127,8 +125,8 @@ namespace {
 // y = W x + b for a column-major W [out x in], skipping the zero inputs that a
 // ReLU leaves (about half of them) and adding four columns per pass over y, so
 // y stays in registers longer. The AVX2 clone runs where the CPU has it.
-__attribute__((target_clones("avx2", "default")))
-void denseLayer(const float* W, const float* b, const float* x, float* y, int out, int in) {
+__attribute__((target_clones("avx2", "default"))) void denseLayer(const float* W, const float* b, const float* x,
+                                                                  float* y, int out, int in) {
   int active[kMaxLayerWidth];
   int count = 0;
   for (int j = 0; j < in; ++j)
@@ -160,8 +158,12 @@ void NeuralNetwork::resolveLoopLayers() {
   loop_.clear();
   switch (spec_.architecture) {
     case Architecture::Fcn:
-    case Architecture::Ae: loop_ = {layerIndex("nc.0"), layerIndex("nc.1"), layerIndex("nc.2")}; break;
-    case Architecture::Hpn: loop_ = {layerIndex("nc.0"), layerIndex("nc.1")}; break;
+    case Architecture::Ae:
+      loop_ = {layerIndex("nc.0"), layerIndex("nc.1"), layerIndex("nc.2")};
+      break;
+    case Architecture::Hpn:
+      loop_ = {layerIndex("nc.0"), layerIndex("nc.1")};
+      break;
     case Architecture::DenseNet:
       for (int i = 0; i < spec_.denseLayers; ++i) loop_.push_back(layerIndex("dense." + std::to_string(i)));
       loop_.push_back(layerIndex("out"));
@@ -253,15 +255,15 @@ bool isNeuralControllerName(const std::string& name) {
 std::unique_ptr<Controller> makeAnyController(const std::string& name, const ControllerContext& context,
                                               const std::string& modelPath) {
   if (!isNeuralControllerName(name)) {
-    if (!modelPath.empty()) throw InputError("--model: controller \"" + name + "\" takes no model");
+    if (!modelPath.empty()) throw InputError::ofField("model", ": controller \"" + name + "\" takes no model");
     return makeController(name, context);
   }
-  if (modelPath.empty()) throw InputError("--model: controller \"" + name + "\" needs a model file");
+  if (modelPath.empty()) throw InputError::ofField("model", ": controller \"" + name + "\" needs a model file");
   const ModelFile file = ModelFile::load(modelPath);
   NeuralNetwork network = NeuralNetwork::fromModel(file, &context.object);
   if (architectureName(network.spec().architecture) != name) {
-    throw InputError(modelPath + ": model is a " + architectureName(network.spec().architecture) +
-                     " controller, not " + name);
+    throw InputError(modelPath + ": model is a " + architectureName(network.spec().architecture) + " controller, not " +
+                     name);
   }
   return std::make_unique<NeuralController>(std::move(network), context.camera);
 }

@@ -31,8 +31,8 @@ class NeuralNetwork {
   };
   // What one desired pose fixes: HPN's generated last layer, AE's latent code.
   struct Prepared {
-    Eigen::VectorXf sStar;  // normalized desired keypoints
-    Layer generated;        // HPN only
+    Eigen::VectorXf sStar;   // normalized desired keypoints
+    Layer generated;         // HPN only
     Eigen::VectorXf latent;  // AE only
   };
 

@@ -16,8 +16,11 @@ namespace {
 struct ConvBnReluImpl : nn::Module {
   ConvBnReluImpl(int in, int out, int kernel, int stride, int dilation = 1)
       : stride_(stride), padding_(dilation * (kernel / 2)), dilation_(dilation) {
-    conv = register_module("conv", nn::Conv2d(nn::Conv2dOptions(in, out, kernel).stride(stride)
-                                                  .padding(dilation * (kernel / 2)).dilation(dilation).bias(false)));
+    conv = register_module("conv", nn::Conv2d(nn::Conv2dOptions(in, out, kernel)
+                                                  .stride(stride)
+                                                  .padding(dilation * (kernel / 2))
+                                                  .dilation(dilation)
+                                                  .bias(false)));
     bn = register_module("bn", nn::BatchNorm2d(out));
   }
   torch::Tensor forward(const torch::Tensor& x) {
@@ -55,7 +58,8 @@ struct BasicBlockImpl : nn::Module {
     bn2 = register_module("bn2", nn::BatchNorm2d(out));
     if (stride != 1 || in != out) {
       downsample = register_module(
-          "downsample", nn::Sequential(nn::Conv2d(nn::Conv2dOptions(in, out, 1).stride(stride).bias(false)), nn::BatchNorm2d(out)));
+          "downsample",
+          nn::Sequential(nn::Conv2d(nn::Conv2dOptions(in, out, 1).stride(stride).bias(false)), nn::BatchNorm2d(out)));
     }
   }
   torch::Tensor forward(const torch::Tensor& x) {
@@ -77,11 +81,13 @@ TORCH_MODULE(BasicBlock);
 // held-out lab renders at stride 8, 16 camera pixels per cell; 1.6 px at 4).
 struct LightBackboneImpl : nn::Module {
   explicit LightBackboneImpl(int stride) : stride_(stride) {
-    fine = register_module("fine", nn::Sequential(ConvBnRelu(3, 24, 3, 2), ConvBnRelu(24, 32, 3, 2), ConvBnRelu(32, 64, 3, 2)));
-    coarse = register_module("coarse", nn::Sequential(ConvBnRelu(64, 96, 3, 2), ConvBnRelu(96, 128, 3, 2),
-                                                      ConvBnRelu(128, 128, 3, 1, 2)));
+    fine = register_module("fine",
+                           nn::Sequential(ConvBnRelu(3, 24, 3, 2), ConvBnRelu(24, 32, 3, 2), ConvBnRelu(32, 64, 3, 2)));
+    coarse = register_module(
+        "coarse", nn::Sequential(ConvBnRelu(64, 96, 3, 2), ConvBnRelu(96, 128, 3, 2), ConvBnRelu(128, 128, 3, 1, 2)));
     fuse = register_module("fuse", ConvBnRelu(64 + 128, 96, 3, 1));
-    if (stride == 4) refine = register_module("refine", nn::Sequential(ConvBnRelu(96 + 32, 48, 1, 1), ConvBnRelu(48, 48, 3, 1)));
+    if (stride == 4)
+      refine = register_module("refine", nn::Sequential(ConvBnRelu(96 + 32, 48, 1, 1), ConvBnRelu(48, 48, 3, 1)));
   }
   static int outputChannels(int stride) { return stride == 4 ? 48 : 96; }
   // The features over stride-8 cells [x0, x1) x [y0, y1) (stride-4 cells
@@ -109,9 +115,10 @@ struct LightBackboneImpl : nn::Module {
     return refine->forward(torch::cat({f4, resizedTo(joined, f4)}, 1));
   }
   static torch::Tensor resizedTo(const torch::Tensor& x, const torch::Tensor& like) {
-    return torch::nn::functional::interpolate(
-        x, torch::nn::functional::InterpolateFuncOptions().size(std::vector<int64_t>{like.size(2), like.size(3)})
-               .mode(torch::kBilinear).align_corners(false));
+    return torch::nn::functional::interpolate(x, torch::nn::functional::InterpolateFuncOptions()
+                                                     .size(std::vector<int64_t>{like.size(2), like.size(3)})
+                                                     .mode(torch::kBilinear)
+                                                     .align_corners(false));
   }
   int stride_;
   nn::Sequential fine{nullptr}, coarse{nullptr}, refine{nullptr};
@@ -148,10 +155,11 @@ namespace {
 // parabola through the log of the cell and of its two neighbours (through a
 // replicated border, so a peak on the edge has them too). Differentiable in
 // the map's values.
-torch::Tensor refinedCellPositions(const torch::Tensor& heatmaps, const torch::Tensor& py, const torch::Tensor& px, int stride) {
+torch::Tensor refinedCellPositions(const torch::Tensor& heatmaps, const torch::Tensor& py, const torch::Tensor& px,
+                                   int stride) {
   const int64_t w = heatmaps.size(3);
-  const torch::Tensor padded = torch::nn::functional::pad(
-      heatmaps, torch::nn::functional::PadFuncOptions({1, 1, 1, 1}).mode(torch::kReplicate));
+  const torch::Tensor padded =
+      torch::nn::functional::pad(heatmaps, torch::nn::functional::PadFuncOptions({1, 1, 1, 1}).mode(torch::kReplicate));
   const torch::Tensor flat = padded.flatten(2).clamp_min(1e-6).log();
   auto at = [&](int dy, int dx) { return flat.gather(2, (py + 1 + dy) * (w + 2) + px + 1 + dx); };
   const torch::Tensor centre = at(0, 0);
@@ -195,10 +203,12 @@ std::vector<HeatmapPeak> heatmapStrongestPeaks(const torch::Tensor& heatmaps, in
       const float curvature = 2 * centre - before - after;
       return curvature > 1e-6f ? std::clamp((after - before) / (2 * std::max(curvature, 1e-6f)), -0.5f, 0.5f) : 0.0f;
     };
-    const float x = (static_cast<float>(px) + offset(logAt(py, px - 1), logAt(py, px + 1))) * static_cast<float>(stride) +
-                    0.5f * static_cast<float>(stride - 1);
-    const float y = (static_cast<float>(py) + offset(logAt(py - 1, px), logAt(py + 1, px))) * static_cast<float>(stride) +
-                    0.5f * static_cast<float>(stride - 1);
+    const float x =
+        (static_cast<float>(px) + offset(logAt(py, px - 1), logAt(py, px + 1))) * static_cast<float>(stride) +
+        0.5f * static_cast<float>(stride - 1);
+    const float y =
+        (static_cast<float>(py) + offset(logAt(py - 1, px), logAt(py + 1, px))) * static_cast<float>(stride) +
+        0.5f * static_cast<float>(stride - 1);
     peaks[static_cast<std::size_t>(k)] = {x, y, map[best]};
   }
   return peaks;
@@ -236,7 +246,8 @@ std::vector<std::vector<HeatmapPeak>> heatmapLocalPeaks(const torch::Tensor& hea
                              torch::tensor(xs).view({1, 1, count}), stride)[0][0];  // [P, 2]
     const auto p = positions.accessor<double, 2>();
     for (int64_t i = 0; i < count; ++i) peaks.push_back({p[i][0], p[i][1], a[k][ys[i]][xs[i]]});
-    std::stable_sort(peaks.begin(), peaks.end(), [](const HeatmapPeak& l, const HeatmapPeak& r) { return l.value > r.value; });
+    std::stable_sort(peaks.begin(), peaks.end(),
+                     [](const HeatmapPeak& l, const HeatmapPeak& r) { return l.value > r.value; });
     if (static_cast<int>(peaks.size()) > perKeypoint) peaks.resize(static_cast<std::size_t>(std::max(0, perKeypoint)));
   }
   return all;
@@ -255,7 +266,8 @@ ObserverNetImpl::ObserverNetImpl(const ObserverSpec& spec) : spec_(spec) {
         nn::MaxPool2d(nn::MaxPool2dOptions(3).stride(2).padding(1)), BasicBlock(64, 64, 1), BasicBlock(64, 64, 1),
         BasicBlock(64, 128, 2), BasicBlock(128, 128, 1), BasicBlock(128, 256, 2), BasicBlock(256, 256, 1),
         BasicBlock(256, 512, 1), BasicBlock(512, 512, 1),
-        nn::Upsample(nn::UpsampleOptions().scale_factor(std::vector<double>{2, 2}).mode(torch::kBilinear).align_corners(false)),
+        nn::Upsample(
+            nn::UpsampleOptions().scale_factor(std::vector<double>{2, 2}).mode(torch::kBilinear).align_corners(false)),
         convBnRelu(512, 128, 3, 1));
     channels = 128;
   }
@@ -269,7 +281,8 @@ torch::Tensor autoExposed(const torch::Tensor& images) {
   // The brightness of each image's brightest surfaces (its 99.5th percentile
   // of luminance, no gradient: a camera's exposure setting, not a feature).
   const torch::Tensor luminance = images.detach().mean(1).flatten(1);
-  const int64_t rank = std::max<int64_t>(1, static_cast<int64_t>(std::ceil(kAutoExposurePercentile * luminance.size(1))));
+  const int64_t rank =
+      std::max<int64_t>(1, static_cast<int64_t>(std::ceil(kAutoExposurePercentile * luminance.size(1))));
   const torch::Tensor bright = std::get<0>(luminance.kthvalue(rank, 1));
   const torch::Tensor gain = (kAutoExposureTarget / bright.clamp_min(1e-3)).clamp(1.0, kAutoExposureMaxGain);
   return (images * gain.view({-1, 1, 1, 1})).clamp(0.0, 1.0);
@@ -285,7 +298,8 @@ constexpr float kChannelStd[3] = {0.229f, 0.224f, 0.225f};
 // autoExposed(images) standardised, as tensor operations (any device, gradients).
 torch::Tensor standardized(const torch::Tensor& images) {
   const auto options = images.options();
-  const torch::Tensor mean = torch::tensor({kChannelMean[0], kChannelMean[1], kChannelMean[2]}, options).view({1, 3, 1, 1});
+  const torch::Tensor mean =
+      torch::tensor({kChannelMean[0], kChannelMean[1], kChannelMean[2]}, options).view({1, 3, 1, 1});
   const torch::Tensor std = torch::tensor({kChannelStd[0], kChannelStd[1], kChannelStd[2]}, options).view({1, 3, 1, 1});
   return (autoExposed(images) - mean) / std;
 }
@@ -296,7 +310,8 @@ torch::Tensor standardized(const torch::Tensor& images) {
 torch::Tensor standardizedChannelsLast(const torch::Tensor& images) {
   const torch::Tensor in = images.contiguous();
   const int64_t batch = in.size(0), height = in.size(2), width = in.size(3), pixels = height * width;
-  torch::Tensor out = torch::empty({batch, 3, height, width}, in.options().memory_format(torch::MemoryFormat::ChannelsLast));
+  torch::Tensor out =
+      torch::empty({batch, 3, height, width}, in.options().memory_format(torch::MemoryFormat::ChannelsLast));
   const int64_t rank = std::max<int64_t>(1, static_cast<int64_t>(std::ceil(kAutoExposurePercentile * pixels)));
   std::vector<float> luminance(static_cast<std::size_t>(pixels));
   for (int64_t b = 0; b < batch; ++b) {
@@ -306,11 +321,13 @@ torch::Tensor standardizedChannelsLast(const torch::Tensor& images) {
     for (int64_t i = 0; i < pixels; ++i) luminance[static_cast<std::size_t>(i)] = (red[i] + green[i] + blue[i]) / 3.0f;
     std::nth_element(luminance.begin(), luminance.begin() + (rank - 1), luminance.end());
     const float bright = std::max(luminance[static_cast<std::size_t>(rank - 1)], 1e-3f);
-    const float gain = std::clamp(static_cast<float>(kAutoExposureTarget) / bright, 1.0f, static_cast<float>(kAutoExposureMaxGain));
+    const float gain =
+        std::clamp(static_cast<float>(kAutoExposureTarget) / bright, 1.0f, static_cast<float>(kAutoExposureMaxGain));
     float* o = out.data_ptr<float>() + b * 3 * pixels;  // height, width, channel
     const float* channels[3] = {red, green, blue};
     for (int64_t i = 0; i < pixels; ++i)
-      for (int c = 0; c < 3; ++c) o[3 * i + c] = (std::clamp(channels[c][i] * gain, 0.0f, 1.0f) - kChannelMean[c]) / kChannelStd[c];
+      for (int c = 0; c < 3; ++c)
+        o[3 * i + c] = (std::clamp(channels[c][i] * gain, 0.0f, 1.0f) - kChannelMean[c]) / kChannelStd[c];
   }
   return out;
 }
@@ -331,7 +348,8 @@ void ObserverNetImpl::freezeForInference() {
   eval();
   torch::NoGradGuard noGrad;
   for (const std::shared_ptr<nn::Module>& m : modules(/*include_self=*/false)) {
-    if (auto block = std::dynamic_pointer_cast<ConvBnReluImpl>(m)) block->fold();
+    if (auto block = std::dynamic_pointer_cast<ConvBnReluImpl>(m))
+      block->fold();
     else if (auto conv = std::dynamic_pointer_cast<nn::Conv2dImpl>(m))
       conv->weight.set_data(conv->weight.contiguous(torch::MemoryFormat::ChannelsLast));
   }
@@ -388,7 +406,8 @@ void ObserverNetImpl::importFrom(const ModelFile& file) {
     if (std::vector<int64_t>(target.sizes().begin(), target.sizes().end()) != t.shape) {
       throw InputError(file.sourceFile + ": tensor " + name + " has the wrong shape for this observer");
     }
-    target.copy_(torch::from_blob(const_cast<float*>(t.values.data()), target.sizes(), torch::kFloat32).to(target.dtype()));
+    target.copy_(
+        torch::from_blob(const_cast<float*>(t.values.data()), target.sizes(), torch::kFloat32).to(target.dtype()));
   };
   for (auto& p : named_parameters()) load(p.key(), p.value());
   for (auto& b : named_buffers()) load(b.key(), b.value());

@@ -118,9 +118,9 @@ torch::Tensor controllerImitationLoss(const torch::Tensor& prediction, const tor
   return torch::mse_loss(prediction, target);
 }
 
-void checkImitationLossName(const std::string& loss, const std::string& where) {
+void checkImitationLossName(const std::string& loss, const std::string& field) {
   if (loss != "mse" && loss != "relative") {
-    throw InputError(where + ": expected mse or relative, got \"" + loss + "\"");
+    throw InputError::ofField(field, ": expected mse or relative, got \"" + loss + "\"");
   }
 }
 

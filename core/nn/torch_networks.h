@@ -41,7 +41,7 @@ TORCH_MODULE(ControllerNet);
 // near the goal as much as the large ones far from it.
 torch::Tensor controllerImitationLoss(const torch::Tensor& prediction, const torch::Tensor& target,
                                       const std::string& loss, double relativeFloor);
-// Throws InputError naming `where` (a flag or a file's field) unless `loss` is mse or relative.
-void checkImitationLossName(const std::string& loss, const std::string& where);
+// Throws InputError naming `field` (a configuration field, or a file and its field) unless `loss` is mse or relative.
+void checkImitationLossName(const std::string& loss, const std::string& field);
 
 }  // namespace hyperservo

@@ -32,8 +32,9 @@ AprilTagObserver::AprilTagObserver(const ObjectModel& object, const CameraModel&
     : object_(object), camera_(camera) {
   const nlohmann::json& a = object.appearance;
   if (a.value("type", "") != "apriltag" || object.size() != 4) {
-    throw InputError("--observer apriltag: object " + object.name + " is not an AprilTag (its appearance.type is \"" +
-                     a.value("type", "") + "\")");
+    throw InputError::ofField("observer", " apriltag: object " + object.name +
+                                              " is not an AprilTag (its appearance.type is \"" + a.value("type", "") +
+                                              "\")");
   }
   detector_ = std::make_unique<Detector>(object);
   id_ = a.value("id", 0);

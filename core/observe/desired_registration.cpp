@@ -30,7 +30,8 @@ std::vector<cv::Mat> grayPyramid(const RgbImage& image, const DesiredRegistratio
 
 }  // namespace
 
-DesiredImageRegistration::DesiredImageRegistration(CameraModel camera, ObjectModel object, DesiredRegistrationOptions options)
+DesiredImageRegistration::DesiredImageRegistration(CameraModel camera, ObjectModel object,
+                                                   DesiredRegistrationOptions options)
     : camera_(std::move(camera)), object_(std::move(object)), options_(options) {}
 
 DesiredImageRegistration::~DesiredImageRegistration() = default;
@@ -93,7 +94,8 @@ RegisteredKeypoints DesiredImageRegistration::refine(const RgbImage& frame, cons
       result.why = "keypoint " + std::to_string(k + 1) + " was not tracked";
       return result;
     }
-    if (std::hypot(back[k].x - desired_->points[k].x, back[k].y - desired_->points[k].y) > options_.maxForwardBackwardPx) {
+    if (std::hypot(back[k].x - desired_->points[k].x, back[k].y - desired_->points[k].y) >
+        options_.maxForwardBackwardPx) {
       result.why = "keypoint " + std::to_string(k + 1) + " failed the forward-backward check";
       return result;
     }

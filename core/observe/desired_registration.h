@@ -35,8 +35,8 @@
 namespace hyperservo {
 
 struct DesiredRegistrationOptions {
-  int windowPx = 15;       // Lucas-Kanade window, pixels a side
-  int pyramidLevels = 3;   // levels above the image (displacements to ~15 * 2^3 px)
+  int windowPx = 15;      // Lucas-Kanade window, pixels a side
+  int pyramidLevels = 3;  // levels above the image (displacements to ~15 * 2^3 px)
   // Tracked back from the frame to the desired image, each keypoint must land
   // within this of where it started: a window that slid off its feature does not.
   double maxForwardBackwardPx = 0.25;

@@ -1,8 +1,8 @@
 #include "observe/heatmap_decoding.h"
 
-#include "scene/object_pose.h"
 #include "nn/observer_network.h"
 #include "observe/neural_observer.h"
+#include "scene/object_pose.h"
 
 #include <algorithm>
 #include <cmath>
@@ -29,8 +29,8 @@ std::vector<Pose> posesWithout(const CameraModel& camera, const ObjectModel& obj
 // or nothing where it is one: a rigid view of the object within
 // rules.maximumReprojectionPx and, without a prior, one no steeper than
 // rules.viewLimitDeg allows.
-std::optional<std::string> viewDoubt(const CameraModel& camera, const ObjectModel& object, const Eigen::VectorXd& pixels,
-                                     bool withPrior, const ObserverRules& rules) {
+std::optional<std::string> viewDoubt(const CameraModel& camera, const ObjectModel& object,
+                                     const Eigen::VectorXd& pixels, bool withPrior, const ObserverRules& rules) {
   const std::optional<Pose> cMo = estimateObjectPose(camera, object, pixels);
   const double reprojectionPx =
       cMo ? rigidReprojectionRmsPx(camera, object, pixels, *cMo) : std::numeric_limits<double>::infinity();
@@ -71,10 +71,10 @@ void setFound(Observation& o, const Eigen::VectorXd& pixels, std::optional<std::
 // fits a plausible rigid view; failing that, the completion of
 // rules.completionPeak. Sets `o` found where either succeeds.
 void searchHypotheses(const torch::Tensor& heatmaps, int stride, const Eigen::VectorXd* previous, double toCamera,
-                      const CameraModel& camera, const ObjectModel& object, const ObserverRules& rules, Observation& o) {
+                      const CameraModel& camera, const ObjectModel& object, const ObserverRules& rules,
+                      Observation& o) {
   const std::size_t n = object.size();
-  const std::vector<std::vector<HeatmapPeak>> peaks =
-      heatmapLocalPeaks(heatmaps, stride, rules.completionPeak, 64);
+  const std::vector<std::vector<HeatmapPeak>> peaks = heatmapLocalPeaks(heatmaps, stride, rules.completionPeak, 64);
   auto nearPrevious = [&](const Eigen::Vector2d& uv, std::size_t k) {
     return !previous || (uv - previous->segment<2>(2 * k)).norm() <= rules.trackingRadiusPx;
   };
@@ -151,7 +151,8 @@ void searchHypotheses(const torch::Tensor& heatmaps, int stride, const Eigen::Ve
         nearAPeak = true;
         Eigen::VectorXd pixels = base;
         pixels.segment<2>(2 * left) = uv;
-        if (othersStrength + p.value > bestStrength && believableView(camera, object, pixels, previous != nullptr, rules)) {
+        if (othersStrength + p.value > bestStrength &&
+            believableView(camera, object, pixels, previous != nullptr, rules)) {
           bestStrength = othersStrength + p.value;
           best = pixels;
           bestPredicted.reset();
@@ -180,7 +181,8 @@ void searchHypotheses(const torch::Tensor& heatmaps, int stride, const Eigen::Ve
 
 // A found keypoint the model learnt to tell hidden (ObserverRules::seenAtPeak):
 // the strongest cell within one of its position decides.
-void markHidden(const torch::Tensor& heatmaps, int stride, double toCamera, const ObserverRules& rules, Observation& o) {
+void markHidden(const torch::Tensor& heatmaps, int stride, double toCamera, const ObserverRules& rules,
+                Observation& o) {
   if (!o.found || rules.learntOccludedPeak >= rules.visiblePeak) return;
   const torch::Tensor maps = heatmaps.detach().to(torch::kCPU, torch::kFloat32).contiguous();
   const int64_t h = maps.size(1), w = maps.size(2);

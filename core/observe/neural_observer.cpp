@@ -48,13 +48,15 @@ HeatmapWindow trackingWindow(const ObserverSpec& spec, const Eigen::VectorXd& pr
   const int stride = spec.stride;
   const double reach = trackingRadiusPx + 2.0 * stride * toCamera;
   const Eigen::Map<const Eigen::Matrix2Xd> points(previous.data(), 2, previous.size() / 2);
-  const Eigen::Vector2d low = points.rowwise().minCoeff().array() - reach, high = points.rowwise().maxCoeff().array() + reach;
+  const Eigen::Vector2d low = points.rowwise().minCoeff().array() - reach,
+                        high = points.rowwise().maxCoeff().array() + reach;
   auto cell = [&](double cameraPixel) { return toInputPixel(cameraPixel, toCamera) / stride; };
   return {static_cast<int64_t>(std::floor(cell(low.x()))), static_cast<int64_t>(std::floor(cell(low.y()))),
           static_cast<int64_t>(std::ceil(cell(high.x()))) + 1, static_cast<int64_t>(std::ceil(cell(high.y()))) + 1};
 }
 
-PreparedView prepare(const cv::Mat& rgb, const NeuralObserver::View& view, const ObserverSpec& spec, const CameraModel& camera) {
+PreparedView prepare(const cv::Mat& rgb, const NeuralObserver::View& view, const ObserverSpec& spec,
+                     const CameraModel& camera) {
   // The view's image: the camera image scaled by view.scale about its centre
   // and moved by view.shift, which a camera with these intrinsics sees.
   PreparedView prepared;
@@ -76,7 +78,9 @@ PreparedView prepare(const cv::Mat& rgb, const NeuralObserver::View& view, const
   cv::Mat small;
   cv::resize(identity ? rgb : warped, small, cv::Size(spec.inputWidth, spec.inputHeight), 0, 0, cv::INTER_AREA);
   prepared.input = torch::from_blob(small.data, {1, small.rows, small.cols, 3}, torch::kUInt8)
-                       .permute({0, 3, 1, 2}).to(torch::kFloat32).div(255.0);
+                       .permute({0, 3, 1, 2})
+                       .to(torch::kFloat32)
+                       .div(255.0);
   return prepared;
 }
 
@@ -87,7 +91,8 @@ torch::Tensor runNetwork(ObserverNet& net, const torch::Tensor& inputs, const st
 }
 
 Observation decodeView(const torch::Tensor& heatmaps, const PreparedView& view, double toCamera, int stride,
-                       const ObjectModel& object, const std::optional<Eigen::VectorXd>& prior, const ObserverRules& rules) {
+                       const ObjectModel& object, const std::optional<Eigen::VectorXd>& prior,
+                       const ObserverRules& rules) {
   const StageTimer timer("decode");
   std::optional<Eigen::VectorXd> viewPrior = prior;
   if (viewPrior) {
@@ -120,12 +125,12 @@ struct NeuralObserver::Network {
 
 NeuralObserver::NeuralObserver(const std::string& modelFile, const ObjectModel& object, const CameraModel& camera)
     : network_(std::make_unique<Network>()), object_(object), camera_(camera) {
-  if (modelFile.empty()) throw InputError("--observer neural: needs a model (--observer-model FILE or --model FILE)");
+  if (modelFile.empty()) throw InputError::ofField("observer", " neural: needs a model file (observer_model)");
   const ModelFile file = ModelFile::load(modelFile);
   network_->spec = observerSpecFromMetadata(file.metadata, modelFile);
   if (network_->spec.keypoints != static_cast<int>(object.size())) {
-    throw InputError(modelFile + ": the observer finds " + std::to_string(network_->spec.keypoints) + " keypoints, object " +
-                     object.name + " has " + std::to_string(object.size()));
+    throw InputError(modelFile + ": the observer finds " + std::to_string(network_->spec.keypoints) +
+                     " keypoints, object " + object.name + " has " + std::to_string(object.size()));
   }
   network_->net = ObserverNet(network_->spec);
   network_->net->importFrom(file);
@@ -171,7 +176,8 @@ Observation NeuralObserver::observe(const ObserverInput& input) {
     const StageTimer timer("observe_tracked");
     const PreparedView view = prepare(rgb, View{}, spec, camera_);
     std::optional<HeatmapWindow> window;
-    if (input.previousPixels->allFinite() && input.previousPixels->size() == static_cast<Eigen::Index>(2 * object_.size()))
+    if (input.previousPixels->allFinite() &&
+        input.previousPixels->size() == static_cast<Eigen::Index>(2 * object_.size()))
       window = trackingWindow(spec, *input.previousPixels, toCamera, rules_.trackingRadiusPx);
     const torch::Tensor heatmaps = runNetwork(network_->net, view.input, window);
     return decodeView(heatmaps[0], view, toCamera, spec.stride, object_, input.previousPixels, rules_);
@@ -190,8 +196,10 @@ Observation NeuralObserver::observe(const ObserverInput& input) {
     if (o.found) found.push_back(std::move(o.pixels));
   }
   if (found.empty()) return anchor;
-  const Eigen::VectorXd combined = combineViews(found, rules_.viewDisagreementPx);  // the anchor's own pixels with fewer than 3
-  if (object_.size() >= 4 && rigidReprojectionRmsPx(camera_, object_, combined) > rules_.maximumReprojectionPx) return anchor;
+  const Eigen::VectorXd combined =
+      combineViews(found, rules_.viewDisagreementPx);  // the anchor's own pixels with fewer than 3
+  if (object_.size() >= 4 && rigidReprojectionRmsPx(camera_, object_, combined) > rules_.maximumReprojectionPx)
+    return anchor;
   anchor.pixels = combined;
   return anchor;
 }

@@ -1,8 +1,8 @@
 #include "observe/observer.h"
 
-#include "scene/object_pose.h"
 #include "observe/apriltag_observer.h"
 #include "observe/neural_observer.h"
+#include "scene/object_pose.h"
 #include "util/errors.h"
 
 #include <cmath>
@@ -42,11 +42,17 @@ class GroundTruthObserver : public Observer {
 
 }  // namespace
 
+ObserverFactory standardObserverFactory() {
+  return [](const std::string& name, const ObjectModel& object, const CameraModel& camera,
+            const std::string& modelFile) { return makeObserver(name, object, camera, modelFile); };
+}
+
 std::vector<std::string> observerNames() { return {"gt", "apriltag", "neural"}; }
 
 std::unique_ptr<Observer> makeObserver(const std::string& name, const ObjectModel& object, const CameraModel& camera,
                                        const std::string& modelFile, const ObserverRules& rules) {
-  if (name != "neural" && !modelFile.empty()) throw InputError("--observer-model: observer \"" + name + "\" takes no model");
+  if (name != "neural" && !modelFile.empty())
+    throw InputError::ofField("observer_model", ": observer \"" + name + "\" takes no model");
   if (name == "gt") return std::make_unique<GroundTruthObserver>(object, camera);
   if (name == "apriltag") return std::make_unique<AprilTagObserver>(object, camera);
   if (name == "neural") {
@@ -54,7 +60,7 @@ std::unique_ptr<Observer> makeObserver(const std::string& name, const ObjectMode
     neural->setRules(rules);
     return neural;
   }
-  throw InputError("--observer: unknown observer \"" + name + "\" (gt, apriltag, neural)");
+  throw InputError::ofField("observer", ": unknown observer \"" + name + "\" (gt, apriltag, neural)");
 }
 
 double viewAngleDeg(const ObjectModel& object, const Pose& cMo) {

@@ -16,6 +16,7 @@
 #include "scene/keypoint_visibility.h"
 #include "scene/object_model.h"
 
+#include <functional>
 #include <memory>
 #include <optional>
 #include <string>
@@ -33,11 +34,11 @@ struct ObserverInput {
 
 struct Observation {
   bool found = false;
-  Eigen::VectorXd pixels;               // 2n, model keypoint order
+  Eigen::VectorXd pixels;  // 2n, model keypoint order
   // n: Visible, or Occluded for a keypoint not seen in this frame that a
   // tracking observer placed where the others' view of the object puts it.
   std::vector<Visibility> states;
-  std::string message;                  // why nothing was found
+  std::string message;  // why nothing was found
 };
 
 class Observer {
@@ -54,6 +55,10 @@ class Observer {
 std::unique_ptr<Observer> makeObserver(const std::string& name, const ObjectModel& object, const CameraModel& camera,
                                        const std::string& modelFile = "", const ObserverRules& rules = ObserverRules());
 std::vector<std::string> observerNames();
+// Builds an observer by name, as makeObserver does (a page takes one, so a test can hand it a fake).
+using ObserverFactory = std::function<std::unique_ptr<Observer>(
+    const std::string& name, const ObjectModel& object, const CameraModel& camera, const std::string& modelFile)>;
+ObserverFactory standardObserverFactory();
 
 // Angle (degrees) between the line of sight to the object and its plane's
 // normal (a planar object) or its z axis (any other): how steep a view is.

@@ -2,6 +2,7 @@
 
 #include "render/image.h"
 #include "util/errors.h"
+#include "util/stage_clock.h"
 
 #include <algorithm>
 #include <chrono>
@@ -22,15 +23,23 @@ nlohmann::json ObserverScore::toJson() const {
   nlohmann::json imageResults = nlohmann::json::array();
   for (const ImageResult& r : perImage) {
     nlohmann::json entry = {{"file", r.file}, {"found", r.found}};
-    if (r.found) entry["mean_error_px"] = r.meanErrorPx;
-    else entry["message"] = r.message;
+    if (r.found)
+      entry["mean_error_px"] = r.meanErrorPx;
+    else
+      entry["message"] = r.message;
     imageResults.push_back(std::move(entry));
   }
-  return {{"images", images}, {"found", found}, {"found_rate", images ? double(found) / images : 0.0},
-          {"mean_error_px", meanErrorAllPx}, {"keypoints", perKeypoint}, {"ms_per_frame", msPerFrame},
-          {"occluded_labels", occludedLabels}, {"occluded_agreed", occludedAgreed},
+  return {{"images", images},
+          {"found", found},
+          {"found_rate", images ? double(found) / images : 0.0},
+          {"mean_error_px", meanErrorAllPx},
+          {"keypoints", perKeypoint},
+          {"ms_per_frame", msPerFrame},
+          {"occluded_labels", occludedLabels},
+          {"occluded_agreed", occludedAgreed},
           {"occluded_mean_error_px", occludedLabels ? nlohmann::json(occludedMeanErrorPx) : nlohmann::json()},
-          {"visible_labels", visibleLabels}, {"visible_called_occluded", visibleCalledOccluded},
+          {"visible_labels", visibleLabels},
+          {"visible_called_occluded", visibleCalledOccluded},
           {"per_image", imageResults}};
 }
 
@@ -46,9 +55,9 @@ ObserverScore scoreObserver(Observer& observer, const AnnotationSet& set, const 
     if (a.labeledCount() == 0) continue;
     const std::string file = (std::filesystem::path(imagesDir) / a.file).string();
     const RgbImage image = loadCameraImage(file, camera);
-    const auto start = std::chrono::steady_clock::now();
+    const Stopwatch observeTime;
     const Observation seen = observer.observe({&image, std::nullopt});
-    seconds += std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+    seconds += observeTime.seconds();
     ++score.images;
     ObserverScore::ImageResult result{a.file, seen.found, 0.0, seen.message};
     if (seen.found) {
@@ -56,7 +65,8 @@ ObserverScore scoreObserver(Observer& observer, const AnnotationSet& set, const 
       int visible = 0;
       for (std::size_t k = 0; k < n; ++k) {
         const bool calledOccluded = k < seen.states.size() && seen.states[k] == Visibility::Occluded;
-        const double error = std::hypot(seen.pixels(2 * k) - a.keypoints[k].u, seen.pixels(2 * k + 1) - a.keypoints[k].v);
+        const double error =
+            std::hypot(seen.pixels(2 * k) - a.keypoints[k].u, seen.pixels(2 * k + 1) - a.keypoints[k].v);
         if (a.keypoints[k].visibility == Visibility::Occluded) {
           ++score.occludedLabels;
           score.occludedAgreed += calledOccluded;

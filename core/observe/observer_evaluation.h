@@ -17,7 +17,7 @@ struct ObserverScore {
   int images = 0, found = 0;
   std::vector<std::string> keypointNames;
   std::vector<double> meanErrorPx, medianErrorPx;  // per keypoint, over its visible labels
-  std::vector<int> scoredPx;                        // per keypoint: how many visible labels were scored
+  std::vector<int> scoredPx;                       // per keypoint: how many visible labels were scored
   // Labels occluded in images where the object was found, and how many of
   // them the observer also called occluded (not seen, placed by the others).
   int occludedLabels = 0, occludedAgreed = 0;

@@ -37,7 +37,8 @@ ObserverRules ObserverRules::load(const std::string& file) {
     if (!root.has(name)) return;
     field = root.number(name);
     if (field < 0.0 || field > most) {
-      root.member(name).fail("must be in [0, " + nlohmann::json(most).dump() + "], got " + nlohmann::json(field).dump());
+      root.member(name).fail("must be in [0, " + nlohmann::json(most).dump() + "], got " +
+                             nlohmann::json(field).dump());
     }
   });
   for (const auto& item : root.raw().items()) {

@@ -36,7 +36,7 @@ RgbImage loadCameraImage(const std::string& file, const CameraModel& camera) {
   if (image.width != camera.width || image.height != camera.height) {
     throw InputError(file + ": image is " + std::to_string(image.width) + "x" + std::to_string(image.height) +
                      ", the camera is " + std::to_string(camera.width) + "x" + std::to_string(camera.height) +
-                     " (give the camera it was taken with: --camera FILE)");
+                     " (give the camera it was taken with)");
   }
   return image;
 }
@@ -81,6 +81,8 @@ std::vector<std::string> listImageFilesRecursively(const std::string& folder, co
   return imageFilesUnder<std::filesystem::recursive_directory_iterator>(folder, where);
 }
 
-std::vector<std::string> listBackgroundImages(const std::string& folder) { return listImageFiles(folder, "--backgrounds " + folder); }
+std::vector<std::string> listBackgroundImages(const std::string& folder) {
+  return namingField("backgrounds", [&] { return listImageFiles(folder, folder); });
+}
 
 }  // namespace hyperservo

@@ -1,12 +1,12 @@
 #include "render/renderer.h"
 
-#include "util/seeded_random.h"
 #include "util/errors.h"
+#include "util/seeded_random.h"
 #include "util/stage_clock.h"
 
 #define GL_GLEXT_PROTOTYPES
-#include <GL/osmesa.h>
 #include <GL/gl.h>
+#include <GL/osmesa.h>
 
 #include <opencv2/core.hpp>
 #include <opencv2/imgproc.hpp>
@@ -171,8 +171,10 @@ void Renderer::setScene(const RenderScene& scene) {
       } else {
         glDisable(GL_TEXTURE_2D);
       }
-      if (m.lit) glEnable(GL_LIGHTING);
-      else glDisable(GL_LIGHTING);
+      if (m.lit)
+        glEnable(GL_LIGHTING);
+      else
+        glDisable(GL_LIGHTING);
       glBegin(GL_TRIANGLES);
       for (std::uint32_t index : m.triangles) {
         glNormal3fv(m.normals[index].data());
@@ -197,7 +199,7 @@ void Renderer::setScene(const RenderScene& scene) {
     cv::Mat noise(camera_.height + kNoiseMargin, camera_.width + kNoiseMargin, CV_32FC3);
     cv::RNG rng(scene.noiseSeed);
     rng.fill(noise, cv::RNG::NORMAL, 0, scene.noiseSigma);
-    noise.convertTo(c.noiseUp, CV_8UC3);           // negative values saturate to 0
+    noise.convertTo(c.noiseUp, CV_8UC3);  // negative values saturate to 0
     cv::Mat negated = -noise;
     negated.convertTo(c.noiseDown, CV_8UC3);
   }
@@ -219,10 +221,22 @@ RgbImage Renderer::render(const Pose& oMc) {
     const double n = kNear, f = kFar;
     // Camera frame (x right, y down, z forward) to OpenGL clip space, window
     // x = u + 0.5 and window y = H - (v + 0.5) with OpenCV pixel centres.
-    const GLdouble projection[16] = {2 * fx / W, 0, 0, 0,
-                                     0, 2 * fy / H, 0, 0,
-                                     -(2 * (cx + 0.5) / W - 1), -(1 - 2 * (cy + 0.5) / H), -(f + n) / (f - n), -1,
-                                     0, 0, -2 * f * n / (f - n), 0};
+    const GLdouble projection[16] = {2 * fx / W,
+                                     0,
+                                     0,
+                                     0,
+                                     0,
+                                     2 * fy / H,
+                                     0,
+                                     0,
+                                     -(2 * (cx + 0.5) / W - 1),
+                                     -(1 - 2 * (cy + 0.5) / H),
+                                     -(f + n) / (f - n),
+                                     -1,
+                                     0,
+                                     0,
+                                     -2 * f * n / (f - n),
+                                     0};
     glViewport(0, 0, c.width, c.height);
     glMatrixMode(GL_PROJECTION);
     glLoadMatrixd(projection);
@@ -284,8 +298,8 @@ RgbImage Renderer::render(const Pose& oMc) {
     if (sc.blurSigmaPx > 0.25f) cv::GaussianBlur(m, m, cv::Size(0, 0), sc.blurSigmaPx);
     if (!c.noiseUp.empty()) {
       SeededRandom pick(streamSeed(sc.noiseSeed, c.frame++, 3));
-      const cv::Rect window(static_cast<int>(pick.uniform(0, kNoiseMargin)), static_cast<int>(pick.uniform(0, kNoiseMargin)),
-                            m.cols, m.rows);
+      const cv::Rect window(static_cast<int>(pick.uniform(0, kNoiseMargin)),
+                            static_cast<int>(pick.uniform(0, kNoiseMargin)), m.cols, m.rows);
       cv::add(m, c.noiseUp(window), m);  // saturating
       cv::subtract(m, c.noiseDown(window), m);
     }
@@ -307,7 +321,8 @@ double Renderer::surfaceDepth(double u, double v) const {
   const std::size_t index = static_cast<std::size_t>(height - 1 - y) * width + x;  // GL rows bottom-up
   // Mesa keeps a 24-bit depth in each 32-bit value (measured: 0.976 * 2^24 at 20 cm).
   const double maxValue = static_cast<double>((1ULL << c.depthBits) - 1);
-  const double d = bytes == 2 ? static_cast<const std::uint16_t*>(buffer)[index] : static_cast<const std::uint32_t*>(buffer)[index];
+  const double d =
+      bytes == 2 ? static_cast<const std::uint16_t*>(buffer)[index] : static_cast<const std::uint32_t*>(buffer)[index];
   const double window = d / maxValue;
   if (window >= 1.0) return std::numeric_limits<double>::infinity();
   const double ndc = 2.0 * window - 1.0;

@@ -1,15 +1,15 @@
 #include "render/scene.h"
 
-#include "util/seeded_random.h"
 #include "util/errors.h"
+#include "util/seeded_random.h"
 
 #include "render/apriltag_family.h"
 
 #include <Eigen/Geometry>
 
 #include <algorithm>
-#include <cstdlib>
 #include <cmath>
+#include <cstdlib>
 #include <functional>
 #include <limits>
 
@@ -75,20 +75,23 @@ struct NamedTexture {
 // Table textures the "lab" scene uses...
 const std::vector<NamedTexture>& labTables() {
   static const std::vector<NamedTexture> list = {
-      {"wood", [](std::uint64_t s) {
+      {"wood",
+       [](std::uint64_t s) {
          return shade(256, [s](float u, float v) -> V3 {
            const float grain = fractalNoise(u * 4, v * 32, 4, s);
            const float rings = 0.5f + 0.5f * std::sin(12.0f * static_cast<float>(M_PI) * v + 6.0f * grain);  // tileable
            return V3(0.55f + 0.15f * rings, 0.38f + 0.1f * rings, 0.22f + 0.06f * rings);
          });
        }},
-      {"grey_laminate", [](std::uint64_t s) {
+      {"grey_laminate",
+       [](std::uint64_t s) {
          return shade(256, [s](float u, float v) -> V3 {
            const float n = fractalNoise(u * 16, v * 16, 16, s);
            return V3(0.62f, 0.63f, 0.64f) + V3::Constant(0.12f * (n - 0.5f));
          });
        }},
-      {"cutting_mat", [](std::uint64_t s) {
+      {"cutting_mat",
+       [](std::uint64_t s) {
          return shade(256, [s](float u, float v) -> V3 {
            const float n = fractalNoise(u * 8, v * 8, 8, s);
            const bool line = std::fmod(u * 10, 1.0f) < 0.03f || std::fmod(v * 10, 1.0f) < 0.03f;
@@ -103,27 +106,31 @@ const std::vector<NamedTexture>& labTables() {
 // ...and the disjoint set the "unseen" scene uses.
 const std::vector<NamedTexture>& unseenTables() {
   static const std::vector<NamedTexture> list = {
-      {"dark_marble", [](std::uint64_t s) {
+      {"dark_marble",
+       [](std::uint64_t s) {
          return shade(256, [s](float u, float v) -> V3 {
            const float n = fractalNoise(u * 6, v * 6, 6, s);
            const float vein = std::pow(std::abs(std::sin(4.0f * static_cast<float>(M_PI) * (u + v) + 8.0f * n)), 12.0f);
            return V3(0.12f, 0.12f, 0.14f) + V3::Constant(0.08f * n) + V3::Constant(0.6f * vein);
          });
        }},
-      {"carpet", [](std::uint64_t s) {
+      {"carpet",
+       [](std::uint64_t s) {
          return shade(256, [s](float u, float v) -> V3 {
            const float r = fractalNoise(u * 32, v * 32, 32, s), g = fractalNoise(u * 32, v * 32, 32, s + 9),
                        b = fractalNoise(u * 32, v * 32, 32, s + 23);
            return V3(0.5f * r + 0.3f, 0.25f * g + 0.1f, 0.35f * b + 0.2f);
          });
        }},
-      {"blue_checker", [](std::uint64_t) {
+      {"blue_checker",
+       [](std::uint64_t) {
          return shade(256, [](float u, float v) -> V3 {
            const bool odd = (static_cast<int>(u * 4) + static_cast<int>(v * 4)) % 2;
            return odd ? V3(0.15f, 0.25f, 0.6f) : V3(0.85f, 0.85f, 0.9f);
          });
        }},
-      {"newspaper", [](std::uint64_t s) {
+      {"newspaper",
+       [](std::uint64_t s) {
          return shade(256, [s](float u, float v) -> V3 {
            // Rows of "text": short dark dashes on off-white paper.
            const float row = std::fmod(v * 40, 1.0f);
@@ -156,8 +163,9 @@ void Mesh::addQuad(const V3& a, const V3& b, const V3& c, const V3& d, const V3&
 }
 
 void Mesh::addBox(const V3& lo, const V3& hi, const V3& color) {
-  const V3 p[8] = {{lo.x(), lo.y(), lo.z()}, {hi.x(), lo.y(), lo.z()}, {hi.x(), hi.y(), lo.z()}, {lo.x(), hi.y(), lo.z()},
-                   {lo.x(), lo.y(), hi.z()}, {hi.x(), lo.y(), hi.z()}, {hi.x(), hi.y(), hi.z()}, {lo.x(), hi.y(), hi.z()}};
+  const V3 p[8] = {{lo.x(), lo.y(), lo.z()}, {hi.x(), lo.y(), lo.z()}, {hi.x(), hi.y(), lo.z()},
+                   {lo.x(), hi.y(), lo.z()}, {lo.x(), lo.y(), hi.z()}, {hi.x(), lo.y(), hi.z()},
+                   {hi.x(), hi.y(), hi.z()}, {lo.x(), hi.y(), hi.z()}};
   addQuad(p[4], p[5], p[6], p[7], color);  // top
   addQuad(p[3], p[2], p[1], p[0], color);  // bottom
   addQuad(p[0], p[1], p[5], p[4], color);
@@ -283,11 +291,11 @@ std::vector<Mesh> objectMeshes(const ObjectModel& object, std::vector<RgbImage>&
     // A horse lying on its side: its profile in the x-y plane, 4 cm thick.
     Mesh horse;
     const V3 brown(0.55f, 0.33f, 0.16f);
-    horse.addEllipsoid(V3(0.062f, 0.047f, 0.016f), V3(0.036f, 0.021f, 0.012f), brown);   // body
-    horse.addEllipsoid(V3(0.095f, 0.07f, 0.016f), V3(0.014f, 0.009f, 0.011f), brown);    // neck
-    horse.addEllipsoid(V3(0.111f, 0.083f, 0.02f), V3(0.015f, 0.01f, 0.014f), brown);     // head
-    horse.addEllipsoid(V3(0.034f, 0.018f, 0.014f), V3(0.006f, 0.017f, 0.01f), brown);    // front leg
-    horse.addEllipsoid(V3(0.088f, 0.018f, 0.014f), V3(0.006f, 0.017f, 0.01f), brown);    // back leg
+    horse.addEllipsoid(V3(0.062f, 0.047f, 0.016f), V3(0.036f, 0.021f, 0.012f), brown);                // body
+    horse.addEllipsoid(V3(0.095f, 0.07f, 0.016f), V3(0.014f, 0.009f, 0.011f), brown);                 // neck
+    horse.addEllipsoid(V3(0.111f, 0.083f, 0.02f), V3(0.015f, 0.01f, 0.014f), brown);                  // head
+    horse.addEllipsoid(V3(0.034f, 0.018f, 0.014f), V3(0.006f, 0.017f, 0.01f), brown);                 // front leg
+    horse.addEllipsoid(V3(0.088f, 0.018f, 0.014f), V3(0.006f, 0.017f, 0.01f), brown);                 // back leg
     horse.addEllipsoid(V3(0.02f, 0.056f, 0.012f), V3(0.012f, 0.004f, 0.006f), V3(0.3f, 0.2f, 0.1f));  // tail
     meshes.push_back(std::move(horse));
     // Dark round marks (hooves, eye, saddle) whose centres are the keypoints,
@@ -296,7 +304,8 @@ std::vector<Mesh> objectMeshes(const ObjectModel& object, std::vector<RgbImage>&
     for (const Keypoint& k : object.keypoints) {
       const V3 p = k.position.cast<float>();
       const float r = 0.0035f;
-      studs.addBox(V3(p.x() - 0.6f * r, p.y() - 0.6f * r, 0.004f), V3(p.x() + 0.6f * r, p.y() + 0.6f * r, p.z() - 0.0005f), brown);
+      studs.addBox(V3(p.x() - 0.6f * r, p.y() - 0.6f * r, 0.004f),
+                   V3(p.x() + 0.6f * r, p.y() + 0.6f * r, p.z() - 0.0005f), brown);
       marks.addDisc(p, r, V3(0.02f, 0.02f, 0.02f));
     }
     meshes.push_back(std::move(studs));
@@ -315,9 +324,6 @@ std::vector<Mesh> objectMeshes(const ObjectModel& object, std::vector<RgbImage>&
 }
 
 RenderScene buildScene(const ObjectModel& object, const SceneStyle& style) {
-  if (style.kind != "lab" && style.kind != "unseen" && style.kind != "plain") {
-    throw InputError("--scene: expected lab, unseen or plain, got \"" + style.kind + "\"");
-  }
   RenderScene scene;
   scene.meshes = objectMeshes(object, scene.textures);
   SeededRandom random(streamSeed(style.seed, 0, 31));
@@ -332,13 +338,14 @@ RenderScene buildScene(const ObjectModel& object, const SceneStyle& style) {
     for (const V3& p : m.positions) bottom = std::min(bottom, p.dot(up));
   if (!std::isfinite(bottom)) bottom = 0.0f;
   if (up.isApprox(V3::UnitZ())) bottom = std::min(bottom, 0.0f);  // as before: never above the object frame's origin
-  const bool unseen = style.kind == "unseen";
+  const bool unseen = style.kind == SceneKind::Unseen;
   std::string tableName = "plain";
   RgbImage table;
-  if (style.kind == "plain") {
+  if (style.kind == SceneKind::Plain) {
     table = shade(4, [](float, float) { return V3(0.55f, 0.55f, 0.55f); });
   } else if (unseen && !style.backgroundImages.empty() && random.uniform(0, 1) < 0.5) {
-    const auto& file = style.backgroundImages[static_cast<std::size_t>(random.uniform(0, 1) * style.backgroundImages.size())];
+    const auto& file =
+        style.backgroundImages[static_cast<std::size_t>(random.uniform(0, 1) * style.backgroundImages.size())];
     table = loadImage(file);
     tableName = file;
   } else {
@@ -354,21 +361,23 @@ RenderScene buildScene(const ObjectModel& object, const SceneStyle& style) {
   const V3 c = centroid + (bottom - centroid.dot(up)) * up;  // under the centroid, on the table
   const V3 ex = toWorld * V3::UnitX(), ey = toWorld * V3::UnitY();
   const float half = 0.6f, tile = 0.2f;  // a 1.2 m table, texture tiles of 20 cm
-  tableMesh.addQuad(c - half * ex - half * ey, c + half * ex - half * ey, c + half * ex + half * ey, c - half * ex + half * ey,
-                    V3(1, 1, 1), V2(0, 0), V2(2 * half / tile, 2 * half / tile));
+  tableMesh.addQuad(c - half * ex - half * ey, c + half * ex - half * ey, c + half * ex + half * ey,
+                    c - half * ex + half * ey, V3(1, 1, 1), V2(0, 0), V2(2 * half / tile, 2 * half / tile));
   scene.meshes.insert(scene.meshes.begin(), std::move(tableMesh));
 
   // Light and camera effects: moderate in the lab, wider and tinted when unseen.
-  if (style.kind != "plain") {
+  if (style.kind != SceneKind::Plain) {
     const double tilt = unseen ? random.uniform(0.3, 1.2) : random.uniform(0.0, 0.5);
     const double azimuth = random.uniform(-M_PI, M_PI);
-    scene.light.direction = toWorld * V3(static_cast<float>(std::sin(tilt) * std::cos(azimuth)),
-                                         static_cast<float>(std::sin(tilt) * std::sin(azimuth)), static_cast<float>(std::cos(tilt)));
+    scene.light.direction =
+        toWorld * V3(static_cast<float>(std::sin(tilt) * std::cos(azimuth)),
+                     static_cast<float>(std::sin(tilt) * std::sin(azimuth)), static_cast<float>(std::cos(tilt)));
     scene.light.diffuse = static_cast<float>(unseen ? random.uniform(0.4, 0.9) : random.uniform(0.6, 0.8));
     scene.light.ambient = static_cast<float>(unseen ? random.uniform(0.15, 0.45) : random.uniform(0.3, 0.4));
     if (unseen) {
-      scene.light.tint = V3(static_cast<float>(random.uniform(0.8, 1.1)), static_cast<float>(random.uniform(0.85, 1.05)),
-                            static_cast<float>(random.uniform(0.7, 1.1)));
+      scene.light.tint =
+          V3(static_cast<float>(random.uniform(0.8, 1.1)), static_cast<float>(random.uniform(0.85, 1.05)),
+             static_cast<float>(random.uniform(0.7, 1.1)));
     }
     scene.exposure = static_cast<float>(unseen ? random.uniform(0.7, 1.35) : random.uniform(0.9, 1.1));
     scene.blurSigmaPx = static_cast<float>(unseen ? random.uniform(0.0, 1.2) : random.uniform(0.0, 0.5));

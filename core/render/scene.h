@@ -4,12 +4,13 @@
 // image effects — built once per episode from the object model and a scene
 // style. The OSMesa renderer and the workbench's 3D view both draw it.
 //
-//   RenderScene scene = buildScene(object, camera, SceneStyle{"lab", /*seed=*/3});
+//   RenderScene scene = buildScene(object, camera, SceneStyle{SceneKind::Lab, /*seed=*/3});
 //   Renderer renderer(camera.width, camera.height);
 //   RgbImage image = renderer.render(scene, oMc);
 
 #include "geometry/camera.h"
 #include "render/image.h"
+#include "render/scene_kind.h"
 #include "scene/object_model.h"
 
 #include <Eigen/Core>
@@ -23,10 +24,10 @@ namespace hyperservo {
 struct Mesh {
   std::vector<Eigen::Vector3f> positions;  // object frame, metres
   std::vector<Eigen::Vector3f> normals;
-  std::vector<Eigen::Vector2f> uvs;        // empty when untextured
-  std::vector<Eigen::Vector3f> colors;     // per vertex, linear 0..1
-  std::vector<std::uint32_t> triangles;    // 3 indices each
-  int texture = -1;                        // index into RenderScene::textures
+  std::vector<Eigen::Vector2f> uvs;      // empty when untextured
+  std::vector<Eigen::Vector3f> colors;   // per vertex, linear 0..1
+  std::vector<std::uint32_t> triangles;  // 3 indices each
+  int texture = -1;                      // index into RenderScene::textures
   bool lit = true;
   // Decals lie on another surface (the tag on its plate, holes on the port):
   // layer k > 0 is pulled k depth steps towards the camera so it wins.
@@ -56,17 +57,17 @@ struct RenderScene {
   std::vector<RgbImage> textures;
   SceneLight light;
   Eigen::Vector3f clearColor{0.1f, 0.1f, 0.1f};
-  float exposure = 1.0f;      // multiplies the rendered colours
-  float blurSigmaPx = 0.0f;   // Gaussian blur after rendering
-  float noiseSigma = 0.0f;    // Gaussian pixel noise (0..255 units)
+  float exposure = 1.0f;     // multiplies the rendered colours
+  float blurSigmaPx = 0.0f;  // Gaussian blur after rendering
+  float noiseSigma = 0.0f;   // Gaussian pixel noise (0..255 units)
   std::uint64_t noiseSeed = 0;
-  std::string description;    // texture and light names, for annotations
+  std::string description;  // texture and light names, for annotations
 };
 
-// "lab" draws tables and lights from one set, "unseen" from a disjoint set
+// Lab draws tables and lights from one set, Unseen from a disjoint set
 // (DESIGN §5), so an observer trained on lab renders meets new ones.
 struct SceneStyle {
-  std::string kind = "lab";   // lab | unseen | plain (no variation, for tests)
+  SceneKind kind = SceneKind::Lab;
   std::uint64_t seed = 0;
   std::vector<std::string> backgroundImages;  // the user's own table textures (image files)
   // The table's normal in the object frame (unit): +z for an object lying as

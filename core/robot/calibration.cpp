@@ -16,18 +16,29 @@ namespace {
 // OpenCV's predefined ArUco dictionary by its name, e.g. DICT_5X5_100.
 cv::Ptr<cv::aruco::Dictionary> charucoDictionary(const std::string& name) {
   static const std::pair<const char*, cv::aruco::PREDEFINED_DICTIONARY_NAME> names[] = {
-      {"DICT_4X4_50", cv::aruco::DICT_4X4_50},     {"DICT_4X4_100", cv::aruco::DICT_4X4_100},
-      {"DICT_4X4_250", cv::aruco::DICT_4X4_250},   {"DICT_4X4_1000", cv::aruco::DICT_4X4_1000},
-      {"DICT_5X5_50", cv::aruco::DICT_5X5_50},     {"DICT_5X5_100", cv::aruco::DICT_5X5_100},
-      {"DICT_5X5_250", cv::aruco::DICT_5X5_250},   {"DICT_5X5_1000", cv::aruco::DICT_5X5_1000},
-      {"DICT_6X6_50", cv::aruco::DICT_6X6_50},     {"DICT_6X6_100", cv::aruco::DICT_6X6_100},
-      {"DICT_6X6_250", cv::aruco::DICT_6X6_250},   {"DICT_6X6_1000", cv::aruco::DICT_6X6_1000},
-      {"DICT_7X7_50", cv::aruco::DICT_7X7_50},     {"DICT_7X7_100", cv::aruco::DICT_7X7_100},
-      {"DICT_7X7_250", cv::aruco::DICT_7X7_250},   {"DICT_7X7_1000", cv::aruco::DICT_7X7_1000},
+      {"DICT_4X4_50", cv::aruco::DICT_4X4_50},
+      {"DICT_4X4_100", cv::aruco::DICT_4X4_100},
+      {"DICT_4X4_250", cv::aruco::DICT_4X4_250},
+      {"DICT_4X4_1000", cv::aruco::DICT_4X4_1000},
+      {"DICT_5X5_50", cv::aruco::DICT_5X5_50},
+      {"DICT_5X5_100", cv::aruco::DICT_5X5_100},
+      {"DICT_5X5_250", cv::aruco::DICT_5X5_250},
+      {"DICT_5X5_1000", cv::aruco::DICT_5X5_1000},
+      {"DICT_6X6_50", cv::aruco::DICT_6X6_50},
+      {"DICT_6X6_100", cv::aruco::DICT_6X6_100},
+      {"DICT_6X6_250", cv::aruco::DICT_6X6_250},
+      {"DICT_6X6_1000", cv::aruco::DICT_6X6_1000},
+      {"DICT_7X7_50", cv::aruco::DICT_7X7_50},
+      {"DICT_7X7_100", cv::aruco::DICT_7X7_100},
+      {"DICT_7X7_250", cv::aruco::DICT_7X7_250},
+      {"DICT_7X7_1000", cv::aruco::DICT_7X7_1000},
       {"DICT_ARUCO_ORIGINAL", cv::aruco::DICT_ARUCO_ORIGINAL}};
   for (const auto& [text, id] : names)
     if (name == text) return cv::aruco::getPredefinedDictionary(id);
-  throw InputError("--dictionary: \"" + name + "\" is not one of OpenCV's ArUco dictionaries (DICT_4X4_50 ... DICT_7X7_1000, DICT_ARUCO_ORIGINAL)");
+  throw InputError::ofField(
+      "dictionary",
+      ": \"" + name +
+          "\" is not one of OpenCV's ArUco dictionaries (DICT_4X4_50 ... DICT_7X7_1000, DICT_ARUCO_ORIGINAL)");
 }
 
 // "9x6" -> 9, 6; false for anything else.
@@ -47,30 +58,32 @@ bool parseColumnsByRows(const std::string& size, int& columns, int& rows) {
 
 }  // namespace
 
-ChessboardSpec ChessboardSpec::parse(const std::string& size, double squareMeters, const std::string& flag) {
+ChessboardSpec ChessboardSpec::parse(const std::string& size, double squareMeters, const std::string& field) {
   ChessboardSpec b;
   if (!parseColumnsByRows(size, b.columns, b.rows)) {
-    throw InputError(flag + ": expected COLUMNSxROWS of inner corners (e.g. 9x6), got \"" + size + "\"");
+    throw InputError::ofField(field, ": expected COLUMNSxROWS of inner corners (e.g. 9x6), got \"" + size + "\"");
   }
-  if (b.columns < 3 || b.rows < 3) throw InputError(flag + ": at least 3x3 inner corners, got \"" + size + "\"");
-  if (!(squareMeters > 0)) throw InputError("--square: expected a positive size in metres");
+  if (b.columns < 3 || b.rows < 3)
+    throw InputError::ofField(field, ": at least 3x3 inner corners, got \"" + size + "\"");
+  if (!(squareMeters > 0)) throw InputError::ofField("square", ": expected a positive size in metres");
   b.squareMeters = squareMeters;
   return b;
 }
 
-ChessboardSpec ChessboardSpec::parse(const std::string& kind, const std::string& size, double squareMeters, double markerMeters,
-                                     const std::string& dictionary) {
+ChessboardSpec ChessboardSpec::parse(const std::string& kind, const std::string& size, double squareMeters,
+                                     double markerMeters, const std::string& dictionary) {
   ChessboardSpec b;
   if (kind == "chessboard") {
-    b = parse(size, squareMeters, "--board");
+    b = parse(size, squareMeters, "board");
   } else {
     // Grids of 2 circles and ChArUco boards of 2 squares are real targets; the chessboard rule is 3.
     if (!parseColumnsByRows(size, b.columns, b.rows)) {
-      throw InputError("--board: expected COLUMNSxROWS (" + std::string(kind == "charuco" ? "squares" : "circles") +
-                       "), got \"" + size + "\"");
+      throw InputError::ofField("board", ": expected COLUMNSxROWS (" +
+                                             std::string(kind == "charuco" ? "squares" : "circles") + "), got \"" +
+                                             size + "\"");
     }
-    if (b.columns < 2 || b.rows < 2) throw InputError("--board: at least 2x2, got \"" + size + "\"");
-    if (!(squareMeters > 0)) throw InputError("--square: expected a positive size in metres");
+    if (b.columns < 2 || b.rows < 2) throw InputError::ofField("board", ": at least 2x2, got \"" + size + "\"");
+    if (!(squareMeters > 0)) throw InputError::ofField("square", ": expected a positive size in metres");
     b.squareMeters = squareMeters;
     if (kind == "circles") {
       b.kind = TargetKind::Circles;
@@ -79,14 +92,15 @@ ChessboardSpec ChessboardSpec::parse(const std::string& kind, const std::string&
     } else if (kind == "charuco") {
       b.kind = TargetKind::Charuco;
       if (!(markerMeters > 0) || markerMeters >= squareMeters) {
-        throw InputError("--marker: a ChArUco board needs its marker side, above 0 and below --square (" +
-                         std::to_string(squareMeters) + " m)");
+        throw InputError::ofField("marker",
+                                  ": a ChArUco board needs its marker side, above 0 and below the square side (" +
+                                      std::to_string(squareMeters) + " m)");
       }
       b.markerMeters = markerMeters;
       b.dictionary = dictionary;
       charucoDictionary(dictionary);  // refuse an unknown name now
     } else {
-      throw InputError("--target: expected chessboard, circles, acircles or charuco, got \"" + kind + "\"");
+      throw InputError::ofField("target", ": expected chessboard, circles, acircles or charuco, got \"" + kind + "\"");
     }
   }
   return b;
@@ -111,7 +125,8 @@ std::vector<cv::Point3f> gridPoints(const ChessboardSpec& board) {
   for (int r = 0; r < board.rows; ++r)
     for (int c = 0; c < board.columns; ++c) {
       // The asymmetric grid's rows are offset by half a spacing (OpenCV's layout).
-      const float x = board.kind == TargetKind::AsymmetricCircles ? static_cast<float>(2 * c + r % 2) * q : static_cast<float>(c) * q;
+      const float x = board.kind == TargetKind::AsymmetricCircles ? static_cast<float>(2 * c + r % 2) * q
+                                                                  : static_cast<float>(c) * q;
       points.emplace_back(x, static_cast<float>(r) * q, 0.0f);
     }
   return points;
@@ -130,7 +145,8 @@ std::optional<TargetView> detect(const std::string& file, const ChessboardSpec& 
   const cv::Size pattern(board.columns, board.rows);
   switch (board.kind) {
     case TargetKind::Chessboard:
-      if (!cv::findChessboardCorners(gray, pattern, view.image, cv::CALIB_CB_ADAPTIVE_THRESH | cv::CALIB_CB_NORMALIZE_IMAGE)) {
+      if (!cv::findChessboardCorners(gray, pattern, view.image,
+                                     cv::CALIB_CB_ADAPTIVE_THRESH | cv::CALIB_CB_NORMALIZE_IMAGE)) {
         return std::nullopt;
       }
       cv::cornerSubPix(gray, view.image, cv::Size(5, 5), cv::Size(-1, -1),
@@ -194,8 +210,8 @@ IntrinsicsResult calibrateIntrinsics(const std::vector<std::string>& imageFiles,
     const auto view = detect(file, board, s);
     if (size.area() == 0) size = s;
     if (s != size) {
-      throw InputError(file + ": is " + std::to_string(s.width) + "x" + std::to_string(s.height) + ", the first image " +
-                       std::to_string(size.width) + "x" + std::to_string(size.height));
+      throw InputError(file + ": is " + std::to_string(s.width) + "x" + std::to_string(s.height) +
+                       ", the first image " + std::to_string(size.width) + "x" + std::to_string(size.height));
     }
     if (!view) {
       result.rejected.push_back(file);
@@ -205,8 +221,8 @@ IntrinsicsResult calibrateIntrinsics(const std::vector<std::string>& imageFiles,
     objectPoints.push_back(view->object);
   }
   if (imagePoints.size() < 3) {
-    throw InputError("calibration: the " + board.describe() + " was found in " + std::to_string(imagePoints.size()) + " of " + std::to_string(imageFiles.size()) +
-                     " images; at least 3 are needed");
+    throw InputError("calibration: the " + board.describe() + " was found in " + std::to_string(imagePoints.size()) +
+                     " of " + std::to_string(imageFiles.size()) + " images; at least 3 are needed");
   }
   cv::Mat K, distortion;
   std::vector<cv::Mat> rvecs, tvecs;
@@ -219,7 +235,8 @@ IntrinsicsResult calibrateIntrinsics(const std::vector<std::string>& imageFiles,
   c.fy = K.at<double>(1, 1);
   c.cx = K.at<double>(0, 2);
   c.cy = K.at<double>(1, 2);
-  for (int i = 0; i < 5 && i < static_cast<int>(distortion.total()); ++i) c.distortion[static_cast<std::size_t>(i)] = distortion.at<double>(i);
+  for (int i = 0; i < 5 && i < static_cast<int>(distortion.total()); ++i)
+    c.distortion[static_cast<std::size_t>(i)] = distortion.at<double>(i);
   return result;
 }
 
@@ -227,14 +244,19 @@ std::vector<std::string> handEyeMethods() { return {"tsai", "park", "horaud", "a
 
 HandEyeResult solveHandEye(const std::vector<Pose>& bMe, const std::vector<Pose>& cMt, const std::string& method) {
   static const std::pair<const char*, cv::HandEyeCalibrationMethod> methods[] = {
-      {"tsai", cv::CALIB_HAND_EYE_TSAI},       {"park", cv::CALIB_HAND_EYE_PARK},
-      {"horaud", cv::CALIB_HAND_EYE_HORAUD},   {"andreff", cv::CALIB_HAND_EYE_ANDREFF},
+      {"tsai", cv::CALIB_HAND_EYE_TSAI},
+      {"park", cv::CALIB_HAND_EYE_PARK},
+      {"horaud", cv::CALIB_HAND_EYE_HORAUD},
+      {"andreff", cv::CALIB_HAND_EYE_ANDREFF},
       {"daniilidis", cv::CALIB_HAND_EYE_DANIILIDIS}};
   std::optional<cv::HandEyeCalibrationMethod> chosen;
   for (const auto& [name, m] : methods)
     if (method == name) chosen = m;
-  if (!chosen) throw InputError("--method: expected tsai, park, horaud, andreff or daniilidis, got \"" + method + "\"");
-  if (bMe.size() != cMt.size()) throw InputError("hand-eye: " + std::to_string(bMe.size()) + " robot poses for " + std::to_string(cMt.size()) + " views");
+  if (!chosen)
+    throw InputError::ofField("method", ": expected tsai, park, horaud, andreff or daniilidis, got \"" + method + "\"");
+  if (bMe.size() != cMt.size())
+    throw InputError("hand-eye: " + std::to_string(bMe.size()) + " robot poses for " + std::to_string(cMt.size()) +
+                     " views");
   if (bMe.size() < 3) throw InputError("hand-eye: at least 3 views are needed, got " + std::to_string(bMe.size()));
   std::vector<cv::Mat> Rg, tg, Rt, tt;
   for (std::size_t i = 0; i < bMe.size(); ++i) {
@@ -265,15 +287,18 @@ HandEyeResult solveHandEye(const std::vector<Pose>& bMe, const std::vector<Pose>
   mean /= static_cast<double>(targets.size());
   for (const Pose& T : targets) {
     result.translationSpreadMm = std::max(result.translationSpreadMm, 1000.0 * (T.translation() - mean).norm());
-    result.rotationSpreadDeg = std::max(result.rotationSpreadDeg, rotationAngle(targets[0].inverse() * T) * 180.0 / M_PI);
+    result.rotationSpreadDeg =
+        std::max(result.rotationSpreadDeg, rotationAngle(targets[0].inverse() * T) * 180.0 / M_PI);
   }
   return result;
 }
 
 HandEyeResult calibrateHandEyeFromImages(const std::vector<Pose>& bMe, const std::vector<std::string>& imageFiles,
-                                         const CameraModel& camera, const ChessboardSpec& board, const std::string& method) {
+                                         const CameraModel& camera, const ChessboardSpec& board,
+                                         const std::string& method) {
   if (bMe.size() != imageFiles.size()) {
-    throw InputError("hand-eye: " + std::to_string(bMe.size()) + " robot poses for " + std::to_string(imageFiles.size()) + " images");
+    throw InputError("hand-eye: " + std::to_string(bMe.size()) + " robot poses for " +
+                     std::to_string(imageFiles.size()) + " images");
   }
   cv::Mat K = toCv(camera.intrinsicMatrix());
   cv::Mat distortion(1, 5, CV_64F);

@@ -28,13 +28,14 @@ struct ChessboardSpec {
   // centres (asymmetric: between rows, half the spacing within a row, as OpenCV's sample).
   double squareMeters = 0.025;
   TargetKind kind = TargetKind::Chessboard;
-  double markerMeters = 0.0;           // ChArUco: the side of a marker
+  double markerMeters = 0.0;                // ChArUco: the side of a marker
   std::string dictionary = "DICT_5X5_100";  // ChArUco: OpenCV's predefined dictionary
-  // "9x6" -> columns 9, rows 6; throws InputError naming `flag`.
-  static ChessboardSpec parse(const std::string& size, double squareMeters, const std::string& flag);
-  // kind: chessboard | circles | acircles | charuco. Throws InputError naming the flags.
-  static ChessboardSpec parse(const std::string& kind, const std::string& size, double squareMeters, double markerMeters,
-                              const std::string& dictionary);
+  // "9x6" -> columns 9, rows 6; throws InputError naming `field`.
+  static ChessboardSpec parse(const std::string& size, double squareMeters, const std::string& field);
+  // kind: chessboard | circles | acircles | charuco. Throws InputError naming the fields (board, square, marker,
+  // dictionary, target).
+  static ChessboardSpec parse(const std::string& kind, const std::string& size, double squareMeters,
+                              double markerMeters, const std::string& dictionary);
   std::string describe() const;  // "9x6 chessboard", for messages
 };
 
@@ -66,6 +67,7 @@ HandEyeResult solveHandEye(const std::vector<Pose>& bMe, const std::vector<Pose>
 // The target poses by PnP on the target in each image; images without it
 // are an InputError naming the file.
 HandEyeResult calibrateHandEyeFromImages(const std::vector<Pose>& bMe, const std::vector<std::string>& imageFiles,
-                                         const CameraModel& camera, const ChessboardSpec& board, const std::string& method);
+                                         const CameraModel& camera, const ChessboardSpec& board,
+                                         const std::string& method);
 
 }  // namespace hyperservo

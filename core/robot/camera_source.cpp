@@ -39,10 +39,13 @@ RgbImage checkedFrame(const cv::Mat& bgr, const CameraModel& camera, const std::
                      ", the camera file says " + std::to_string(camera.width) + "x" + std::to_string(camera.height));
   }
   cv::Mat rgb;
-  if (bgr.channels() == 1) cv::cvtColor(bgr, rgb, cv::COLOR_GRAY2RGB);
-  else cv::cvtColor(bgr, rgb, cv::COLOR_BGR2RGB);
+  if (bgr.channels() == 1)
+    cv::cvtColor(bgr, rgb, cv::COLOR_GRAY2RGB);
+  else
+    cv::cvtColor(bgr, rgb, cv::COLOR_BGR2RGB);
   RgbImage image(rgb.cols, rgb.rows);
-  for (int y = 0; y < rgb.rows; ++y) std::copy_n(rgb.ptr<std::uint8_t>(y), rgb.cols * 3, image.data.data() + std::size_t(y) * rgb.cols * 3);
+  for (int y = 0; y < rgb.rows; ++y)
+    std::copy_n(rgb.ptr<std::uint8_t>(y), rgb.cols * 3, image.data.data() + std::size_t(y) * rgb.cols * 3);
   return image;
 }
 
@@ -57,7 +60,7 @@ class VideoCaptureSource : public CameraSource {
         index = std::stoi(target, &used);
         if (used != target.size() || index < 0) throw std::invalid_argument(target);
       } catch (const std::exception&) {
-        throw InputError("--camera " + spec + ": expected v4l2:N with N a device number (/dev/videoN)");
+        throw InputError::ofField("camera", " " + spec + ": expected v4l2:N with N a device number (/dev/videoN)");
       }
       capture_.open(index, cv::CAP_V4L2);
       if (capture_.isOpened()) {
@@ -65,16 +68,17 @@ class VideoCaptureSource : public CameraSource {
         capture_.set(cv::CAP_PROP_FRAME_HEIGHT, camera.height);
       }
     } else {
-      if (!std::filesystem::exists(target)) throw InputError("--camera " + spec + ": no such file");
+      if (!std::filesystem::exists(target)) throw InputError::ofField("camera", " " + spec + ": no such file");
       capture_.open(target);
     }
-    if (!capture_.isOpened()) throw InputError("--camera " + spec + ": cannot open it (OpenCV VideoCapture)");
+    if (!capture_.isOpened())
+      throw InputError::ofField("camera", " " + spec + ": cannot open it (OpenCV VideoCapture)");
   }
   std::string name() const override { return spec_; }
   std::optional<RgbImage> grab() override {
     cv::Mat frame;
     if (!capture_.read(frame) || frame.empty()) return std::nullopt;
-    return checkedFrame(frame, camera_, "--camera " + spec_);
+    return namingField("camera", [&] { return checkedFrame(frame, camera_, spec_); });
   }
 
  private:
@@ -86,7 +90,7 @@ class VideoCaptureSource : public CameraSource {
 class ImageFolderSource : public CameraSource {
  public:
   ImageFolderSource(const std::string& spec, const CameraModel& camera, const std::string& folder)
-      : spec_(spec), camera_(camera), files_(listImageFiles(folder, "--camera " + spec)) {}
+      : spec_(spec), camera_(camera), files_(namingField("camera", [&] { return listImageFiles(folder, spec); })) {}
   std::string name() const override { return spec_; }
   std::optional<RgbImage> grab() override {
     if (next_ >= files_.size()) return std::nullopt;
@@ -105,7 +109,9 @@ class ImageFolderSource : public CameraSource {
 std::unique_ptr<CameraSource> makeCameraSource(const std::string& spec, const CameraModel& camera,
                                                const std::optional<SimulatedCameraSetup>& sim) {
   if (spec == "sim") {
-    if (!sim || !sim->robot) throw InputError("--camera sim: the simulated camera needs the simulated scene (--robot sim or the emulator)");
+    if (!sim || !sim->robot)
+      throw InputError::ofField("camera",
+                                " sim: the simulated camera needs the simulated scene (robot sim or the emulator)");
     return std::make_unique<SimulatedCameraSource>(camera, *sim);
   }
   const std::size_t colon = spec.find(':');
@@ -115,7 +121,7 @@ std::unique_ptr<CameraSource> makeCameraSource(const std::string& spec, const Ca
     if (kind == "file") return std::make_unique<VideoCaptureSource>(spec, camera, false, target);
     if (kind == "folder") return std::make_unique<ImageFolderSource>(spec, camera, target);
   }
-  throw InputError("--camera: unknown camera \"" + spec + "\" (sim, v4l2:N, file:PATH, folder:PATH)");
+  throw InputError::ofField("camera", ": unknown camera \"" + spec + "\" (sim, v4l2:N, file:PATH, folder:PATH)");
 }
 
 }  // namespace hyperservo

@@ -13,6 +13,7 @@
 #include "robot/workcell.h"
 #include "scene/object_model.h"
 
+#include <functional>
 #include <memory>
 #include <optional>
 #include <string>
@@ -46,5 +47,8 @@ struct SimulatedCameraSetup {
 // the spec for an unknown kind, a device or file that cannot be opened.
 std::unique_ptr<CameraSource> makeCameraSource(const std::string& spec, const CameraModel& camera,
                                                const std::optional<SimulatedCameraSetup>& sim = std::nullopt);
+// Builds a camera source from its spec, as makeCameraSource does (a page takes one from outside).
+using CameraSourceFactory = std::function<std::unique_ptr<CameraSource>(
+    const std::string& spec, const CameraModel& camera, const std::optional<SimulatedCameraSetup>& sim)>;
 
 }  // namespace hyperservo

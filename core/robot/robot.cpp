@@ -7,43 +7,68 @@ namespace hyperservo {
 
 std::string robotModeName(int mode) {
   switch (static_cast<RobotMode>(mode)) {
-    case RobotMode::NoController: return "NO_CONTROLLER";
-    case RobotMode::Disconnected: return "DISCONNECTED";
-    case RobotMode::ConfirmSafety: return "CONFIRM_SAFETY";
-    case RobotMode::Booting: return "BOOTING";
-    case RobotMode::PowerOff: return "POWER_OFF";
-    case RobotMode::PowerOn: return "POWER_ON";
-    case RobotMode::Idle: return "IDLE";
-    case RobotMode::Backdrive: return "BACKDRIVE";
-    case RobotMode::Running: return "RUNNING";
-    case RobotMode::UpdatingFirmware: return "UPDATING_FIRMWARE";
+    case RobotMode::NoController:
+      return "NO_CONTROLLER";
+    case RobotMode::Disconnected:
+      return "DISCONNECTED";
+    case RobotMode::ConfirmSafety:
+      return "CONFIRM_SAFETY";
+    case RobotMode::Booting:
+      return "BOOTING";
+    case RobotMode::PowerOff:
+      return "POWER_OFF";
+    case RobotMode::PowerOn:
+      return "POWER_ON";
+    case RobotMode::Idle:
+      return "IDLE";
+    case RobotMode::Backdrive:
+      return "BACKDRIVE";
+    case RobotMode::Running:
+      return "RUNNING";
+    case RobotMode::UpdatingFirmware:
+      return "UPDATING_FIRMWARE";
   }
   return "UNKNOWN(" + std::to_string(mode) + ")";
 }
 
 std::string safetyModeName(int mode) {
   switch (static_cast<SafetyMode>(mode)) {
-    case SafetyMode::Normal: return "NORMAL";
-    case SafetyMode::Reduced: return "REDUCED";
-    case SafetyMode::ProtectiveStop: return "PROTECTIVE_STOP";
-    case SafetyMode::Recovery: return "RECOVERY";
-    case SafetyMode::SafeguardStop: return "SAFEGUARD_STOP";
-    case SafetyMode::SystemEmergencyStop: return "SYSTEM_EMERGENCY_STOP";
-    case SafetyMode::RobotEmergencyStop: return "ROBOT_EMERGENCY_STOP";
-    case SafetyMode::Violation: return "VIOLATION";
-    case SafetyMode::Fault: return "FAULT";
+    case SafetyMode::Normal:
+      return "NORMAL";
+    case SafetyMode::Reduced:
+      return "REDUCED";
+    case SafetyMode::ProtectiveStop:
+      return "PROTECTIVE_STOP";
+    case SafetyMode::Recovery:
+      return "RECOVERY";
+    case SafetyMode::SafeguardStop:
+      return "SAFEGUARD_STOP";
+    case SafetyMode::SystemEmergencyStop:
+      return "SYSTEM_EMERGENCY_STOP";
+    case SafetyMode::RobotEmergencyStop:
+      return "ROBOT_EMERGENCY_STOP";
+    case SafetyMode::Violation:
+      return "VIOLATION";
+    case SafetyMode::Fault:
+      return "FAULT";
   }
   return "UNKNOWN(" + std::to_string(mode) + ")";
 }
 
 std::string runtimeStateName(int state) {
   switch (static_cast<RuntimeState>(state)) {
-    case RuntimeState::Stopping: return "STOPPING";
-    case RuntimeState::Stopped: return "STOPPED";
-    case RuntimeState::Playing: return "PLAYING";
-    case RuntimeState::Pausing: return "PAUSING";
-    case RuntimeState::Paused: return "PAUSED";
-    case RuntimeState::Resuming: return "RESUMING";
+    case RuntimeState::Stopping:
+      return "STOPPING";
+    case RuntimeState::Stopped:
+      return "STOPPED";
+    case RuntimeState::Playing:
+      return "PLAYING";
+    case RuntimeState::Pausing:
+      return "PAUSING";
+    case RuntimeState::Paused:
+      return "PAUSED";
+    case RuntimeState::Resuming:
+      return "RESUMING";
   }
   return "UNKNOWN(" + std::to_string(state) + ")";
 }
@@ -83,8 +108,10 @@ CommandOutcome Robot::sendFlangeTwist(const Twist& requested) {
     std::snprintf(buffer, sizeof buffer, "the robot state is stale (unchanged for %.2f s)", stateAgeSeconds());
     return refuse(buffer);
   }
-  if (s.robotMode != static_cast<int>(RobotMode::Running)) return refuse("robot mode is " + robotModeName(s.robotMode) + ", not RUNNING");
-  if (s.safetyMode != static_cast<int>(SafetyMode::Normal)) return refuse("safety mode is " + safetyModeName(s.safetyMode) + ", not NORMAL");
+  if (s.robotMode != static_cast<int>(RobotMode::Running))
+    return refuse("robot mode is " + robotModeName(s.robotMode) + ", not RUNNING");
+  if (s.safetyMode != static_cast<int>(SafetyMode::Normal))
+    return refuse("safety mode is " + safetyModeName(s.safetyMode) + ", not NORMAL");
 
   CommandOutcome out;
   // Per-axis speed limits, met by scaling the whole twist so its direction holds.
@@ -119,7 +146,8 @@ CommandOutcome Robot::sendFlangeTwist(const Twist& requested) {
     if (!limits_.workspace.contains(points[k])) {
       char buffer[200];
       std::snprintf(buffer, sizeof buffer,
-                    "the %s would leave the workspace box: (%.3f, %.3f, %.3f) m is outside [%.2f, %.2f] x [%.2f, %.2f] x [%.2f, %.2f]",
+                    "the %s would leave the workspace box: (%.3f, %.3f, %.3f) m is outside [%.2f, %.2f] x [%.2f, %.2f] "
+                    "x [%.2f, %.2f]",
                     names[k], points[k].x(), points[k].y(), points[k].z(), limits_.workspace.min().x(),
                     limits_.workspace.max().x(), limits_.workspace.min().y(), limits_.workspace.max().y(),
                     limits_.workspace.min().z(), limits_.workspace.max().z());

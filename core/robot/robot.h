@@ -31,10 +31,29 @@ class RobotError : public std::runtime_error {
 };
 
 // UR controller modes, numbered as RTDE's robot_mode, safety_mode and runtime_state.
-enum class RobotMode : int { NoController = -1, Disconnected = 0, ConfirmSafety = 1, Booting = 2, PowerOff = 3,
-                             PowerOn = 4, Idle = 5, Backdrive = 6, Running = 7, UpdatingFirmware = 8 };
-enum class SafetyMode : int { Normal = 1, Reduced = 2, ProtectiveStop = 3, Recovery = 4, SafeguardStop = 5,
-                              SystemEmergencyStop = 6, RobotEmergencyStop = 7, Violation = 8, Fault = 9 };
+enum class RobotMode : int {
+  NoController = -1,
+  Disconnected = 0,
+  ConfirmSafety = 1,
+  Booting = 2,
+  PowerOff = 3,
+  PowerOn = 4,
+  Idle = 5,
+  Backdrive = 6,
+  Running = 7,
+  UpdatingFirmware = 8
+};
+enum class SafetyMode : int {
+  Normal = 1,
+  Reduced = 2,
+  ProtectiveStop = 3,
+  Recovery = 4,
+  SafeguardStop = 5,
+  SystemEmergencyStop = 6,
+  RobotEmergencyStop = 7,
+  Violation = 8,
+  Fault = 9
+};
 enum class RuntimeState : int { Stopping = 0, Stopped = 1, Playing = 2, Pausing = 3, Paused = 4, Resuming = 5 };
 std::string robotModeName(int mode);
 std::string safetyModeName(int mode);
@@ -51,22 +70,22 @@ struct RobotState {
 };
 
 struct SafetyLimits {
-  double maxLinearSpeed = 0.15;          // m/s, per axis
-  double maxAngularSpeed = 0.15;         // rad/s, per axis
-  double maxLinearAcceleration = 0.5;    // m/s^2, per axis between commands
-  double maxAngularAcceleration = 1.0;   // rad/s^2
+  double maxLinearSpeed = 0.15;         // m/s, per axis
+  double maxAngularSpeed = 0.15;        // rad/s, per axis
+  double maxLinearAcceleration = 0.5;   // m/s^2, per axis between commands
+  double maxAngularAcceleration = 1.0;  // rad/s^2
   // Flange and camera must stay in this box (base frame) at the predicted pose.
   Eigen::AlignedBox3d workspace{Eigen::Vector3d(-0.9, -0.9, 0.02), Eigen::Vector3d(0.9, 0.9, 1.0)};
-  double predictionHorizon = 0.2;        // s: the predicted pose is where the twist takes the flange
-  double commandTimeout = 0.2;           // s: a command lasts this long, then the robot stops itself
-  double staleStateAfter = 0.1;          // s without a fresh state: stop
+  double predictionHorizon = 0.2;  // s: the predicted pose is where the twist takes the flange
+  double commandTimeout = 0.2;     // s: a command lasts this long, then the robot stops itself
+  double staleStateAfter = 0.1;    // s without a fresh state: stop
 };
 
 struct CommandOutcome {
   bool sent = false;
-  std::string reason;           // why it was refused (empty when sent)
+  std::string reason;                 // why it was refused (empty when sent)
   Twist flangeTwist = Twist::Zero();  // what was sent, base frame, after the limits
-  bool scaled = false;          // the speed or acceleration limit shrank it
+  bool scaled = false;                // the speed or acceleration limit shrank it
 };
 
 // Camera twist [v; w] in the camera frame -> flange twist in the base frame

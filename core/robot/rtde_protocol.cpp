@@ -11,20 +11,29 @@ constexpr std::size_t kMaxPacket = 4096;  // the controller's recipes are limite
 
 std::string packetTypeName(std::uint8_t type) {
   switch (type) {
-    case kRequestProtocolVersion: return "REQUEST_PROTOCOL_VERSION";
-    case kGetUrControlVersion: return "GET_URCONTROL_VERSION";
-    case kTextMessage: return "TEXT_MESSAGE";
-    case kDataPackage: return "DATA_PACKAGE";
-    case kSetupOutputs: return "CONTROL_PACKAGE_SETUP_OUTPUTS";
-    case kSetupInputs: return "CONTROL_PACKAGE_SETUP_INPUTS";
-    case kStart: return "CONTROL_PACKAGE_START";
-    case kPause: return "CONTROL_PACKAGE_PAUSE";
+    case kRequestProtocolVersion:
+      return "REQUEST_PROTOCOL_VERSION";
+    case kGetUrControlVersion:
+      return "GET_URCONTROL_VERSION";
+    case kTextMessage:
+      return "TEXT_MESSAGE";
+    case kDataPackage:
+      return "DATA_PACKAGE";
+    case kSetupOutputs:
+      return "CONTROL_PACKAGE_SETUP_OUTPUTS";
+    case kSetupInputs:
+      return "CONTROL_PACKAGE_SETUP_INPUTS";
+    case kStart:
+      return "CONTROL_PACKAGE_START";
+    case kPause:
+      return "CONTROL_PACKAGE_PAUSE";
   }
   return "type " + std::to_string(type);
 }
 
 std::vector<std::uint8_t> encodePacket(std::uint8_t type, const std::vector<std::uint8_t>& payload) {
-  if (payload.size() + 3 > 0xffff) throw ProtocolError("RTDE packet too large (" + std::to_string(payload.size()) + " bytes)");
+  if (payload.size() + 3 > 0xffff)
+    throw ProtocolError("RTDE packet too large (" + std::to_string(payload.size()) + " bytes)");
   std::vector<std::uint8_t> out;
   const std::uint16_t size = static_cast<std::uint16_t>(payload.size() + 3);
   out.push_back(static_cast<std::uint8_t>(size >> 8));
@@ -34,7 +43,9 @@ std::vector<std::uint8_t> encodePacket(std::uint8_t type, const std::vector<std:
   return out;
 }
 
-void PacketReader::feed(const std::uint8_t* data, std::size_t size) { buffer_.insert(buffer_.end(), data, data + size); }
+void PacketReader::feed(const std::uint8_t* data, std::size_t size) {
+  buffer_.insert(buffer_.end(), data, data + size);
+}
 
 std::optional<Packet> PacketReader::next() {
   if (buffer_.size() < 3) return std::nullopt;
@@ -56,8 +67,12 @@ Writer& Writer::u8(std::uint8_t v) {
   return *this;
 }
 Writer& Writer::u16(std::uint16_t v) { return u8(static_cast<std::uint8_t>(v >> 8)).u8(static_cast<std::uint8_t>(v)); }
-Writer& Writer::u32(std::uint32_t v) { return u16(static_cast<std::uint16_t>(v >> 16)).u16(static_cast<std::uint16_t>(v)); }
-Writer& Writer::u64(std::uint64_t v) { return u32(static_cast<std::uint32_t>(v >> 32)).u32(static_cast<std::uint32_t>(v)); }
+Writer& Writer::u32(std::uint32_t v) {
+  return u16(static_cast<std::uint16_t>(v >> 16)).u16(static_cast<std::uint16_t>(v));
+}
+Writer& Writer::u64(std::uint64_t v) {
+  return u32(static_cast<std::uint32_t>(v >> 32)).u32(static_cast<std::uint32_t>(v));
+}
 Writer& Writer::i32(std::int32_t v) { return u32(static_cast<std::uint32_t>(v)); }
 Writer& Writer::f64(double v) {
   std::uint64_t bits;
@@ -76,8 +91,8 @@ Writer& Writer::shortText(const std::string& s) {
 
 void Reader::need(std::size_t n) const {
   if (remaining() < n) {
-    throw ProtocolError(what_ + ": truncated (needs " + std::to_string(n) + " more bytes at offset " + std::to_string(at_) +
-                        ", has " + std::to_string(remaining()) + ")");
+    throw ProtocolError(what_ + ": truncated (needs " + std::to_string(n) + " more bytes at offset " +
+                        std::to_string(at_) + ", has " + std::to_string(remaining()) + ")");
   }
 }
 std::uint8_t Reader::u8() {
@@ -111,7 +126,8 @@ std::string Reader::rest() {
 std::string Reader::shortText() {
   const std::size_t n = u8();
   need(n);
-  std::string s(bytes_.begin() + static_cast<std::ptrdiff_t>(at_), bytes_.begin() + static_cast<std::ptrdiff_t>(at_ + n));
+  std::string s(bytes_.begin() + static_cast<std::ptrdiff_t>(at_),
+                bytes_.begin() + static_cast<std::ptrdiff_t>(at_ + n));
   at_ += n;
   return s;
 }
@@ -120,11 +136,16 @@ void Reader::expectEnd() const {
 }
 
 std::optional<ValueType> parseValueType(const std::string& name) {
-  static const std::pair<const char*, ValueType> table[] = {
-      {"BOOL", ValueType::Bool},         {"UINT8", ValueType::Uint8},         {"UINT32", ValueType::Uint32},
-      {"UINT64", ValueType::Uint64},     {"INT32", ValueType::Int32},         {"DOUBLE", ValueType::Double},
-      {"VECTOR3D", ValueType::Vector3d}, {"VECTOR6D", ValueType::Vector6d},   {"VECTOR6INT32", ValueType::Vector6Int32},
-      {"VECTOR6UINT32", ValueType::Vector6Uint32}};
+  static const std::pair<const char*, ValueType> table[] = {{"BOOL", ValueType::Bool},
+                                                            {"UINT8", ValueType::Uint8},
+                                                            {"UINT32", ValueType::Uint32},
+                                                            {"UINT64", ValueType::Uint64},
+                                                            {"INT32", ValueType::Int32},
+                                                            {"DOUBLE", ValueType::Double},
+                                                            {"VECTOR3D", ValueType::Vector3d},
+                                                            {"VECTOR6D", ValueType::Vector6d},
+                                                            {"VECTOR6INT32", ValueType::Vector6Int32},
+                                                            {"VECTOR6UINT32", ValueType::Vector6Uint32}};
   for (const auto& [n, t] : table)
     if (name == n) return t;
   return std::nullopt;
@@ -132,27 +153,40 @@ std::optional<ValueType> parseValueType(const std::string& name) {
 
 std::string valueTypeName(ValueType type) {
   switch (type) {
-    case ValueType::Bool: return "BOOL";
-    case ValueType::Uint8: return "UINT8";
-    case ValueType::Uint32: return "UINT32";
-    case ValueType::Uint64: return "UINT64";
-    case ValueType::Int32: return "INT32";
-    case ValueType::Double: return "DOUBLE";
-    case ValueType::Vector3d: return "VECTOR3D";
-    case ValueType::Vector6d: return "VECTOR6D";
-    case ValueType::Vector6Int32: return "VECTOR6INT32";
-    case ValueType::Vector6Uint32: return "VECTOR6UINT32";
+    case ValueType::Bool:
+      return "BOOL";
+    case ValueType::Uint8:
+      return "UINT8";
+    case ValueType::Uint32:
+      return "UINT32";
+    case ValueType::Uint64:
+      return "UINT64";
+    case ValueType::Int32:
+      return "INT32";
+    case ValueType::Double:
+      return "DOUBLE";
+    case ValueType::Vector3d:
+      return "VECTOR3D";
+    case ValueType::Vector6d:
+      return "VECTOR6D";
+    case ValueType::Vector6Int32:
+      return "VECTOR6INT32";
+    case ValueType::Vector6Uint32:
+      return "VECTOR6UINT32";
   }
   return "?";
 }
 
 int valueCount(ValueType type) {
   switch (type) {
-    case ValueType::Vector3d: return 3;
+    case ValueType::Vector3d:
+      return 3;
     case ValueType::Vector6d:
     case ValueType::Vector6Int32:
-    case ValueType::Vector6Uint32: return 6;
-    default: return 1;
+    case ValueType::Vector6Uint32:
+      return 6;
+    default:
+      return 1;
   }
 }
 
@@ -161,13 +195,22 @@ void writeValue(Writer& w, const Value& v) {
     const double x = v.numbers[static_cast<std::size_t>(i)];
     switch (v.type) {
       case ValueType::Bool:
-      case ValueType::Uint8: w.u8(static_cast<std::uint8_t>(x)); break;
+      case ValueType::Uint8:
+        w.u8(static_cast<std::uint8_t>(x));
+        break;
       case ValueType::Uint32:
-      case ValueType::Vector6Uint32: w.u32(static_cast<std::uint32_t>(x)); break;
-      case ValueType::Uint64: w.u64(static_cast<std::uint64_t>(x)); break;
+      case ValueType::Vector6Uint32:
+        w.u32(static_cast<std::uint32_t>(x));
+        break;
+      case ValueType::Uint64:
+        w.u64(static_cast<std::uint64_t>(x));
+        break;
       case ValueType::Int32:
-      case ValueType::Vector6Int32: w.i32(static_cast<std::int32_t>(x)); break;
-      default: w.f64(x);
+      case ValueType::Vector6Int32:
+        w.i32(static_cast<std::int32_t>(x));
+        break;
+      default:
+        w.f64(x);
     }
   }
 }
@@ -179,13 +222,22 @@ Value readValue(Reader& r, ValueType type) {
     double& x = v.numbers[static_cast<std::size_t>(i)];
     switch (type) {
       case ValueType::Bool:
-      case ValueType::Uint8: x = r.u8(); break;
+      case ValueType::Uint8:
+        x = r.u8();
+        break;
       case ValueType::Uint32:
-      case ValueType::Vector6Uint32: x = r.u32(); break;
-      case ValueType::Uint64: x = static_cast<double>(r.u64()); break;
+      case ValueType::Vector6Uint32:
+        x = r.u32();
+        break;
+      case ValueType::Uint64:
+        x = static_cast<double>(r.u64());
+        break;
       case ValueType::Int32:
-      case ValueType::Vector6Int32: x = r.i32(); break;
-      default: x = r.f64();
+      case ValueType::Vector6Int32:
+        x = r.i32();
+        break;
+      default:
+        x = r.f64();
     }
   }
   return v;
@@ -205,17 +257,18 @@ bool isRegister(const std::string& name, const std::string& prefix) {
 
 std::optional<ValueType> outputVariableType(const std::string& name) {
   static const std::pair<const char*, ValueType> table[] = {
-      {"timestamp", ValueType::Double},          {"target_q", ValueType::Vector6d},
-      {"actual_q", ValueType::Vector6d},         {"actual_qd", ValueType::Vector6d},
-      {"actual_TCP_pose", ValueType::Vector6d},  {"actual_TCP_speed", ValueType::Vector6d},
-      {"target_TCP_pose", ValueType::Vector6d},  {"robot_mode", ValueType::Int32},
-      {"safety_mode", ValueType::Int32},         {"runtime_state", ValueType::Uint32},
-      {"speed_scaling", ValueType::Double},      {"robot_status_bits", ValueType::Uint32},
+      {"timestamp", ValueType::Double},         {"target_q", ValueType::Vector6d},
+      {"actual_q", ValueType::Vector6d},        {"actual_qd", ValueType::Vector6d},
+      {"actual_TCP_pose", ValueType::Vector6d}, {"actual_TCP_speed", ValueType::Vector6d},
+      {"target_TCP_pose", ValueType::Vector6d}, {"robot_mode", ValueType::Int32},
+      {"safety_mode", ValueType::Int32},        {"runtime_state", ValueType::Uint32},
+      {"speed_scaling", ValueType::Double},     {"robot_status_bits", ValueType::Uint32},
       {"safety_status_bits", ValueType::Uint32}};
   for (const auto& [n, t] : table)
     if (name == n) return t;
   if (isRegister(name, "output_int_register_") || isRegister(name, "input_int_register_")) return ValueType::Int32;
-  if (isRegister(name, "output_double_register_") || isRegister(name, "input_double_register_")) return ValueType::Double;
+  if (isRegister(name, "output_double_register_") || isRegister(name, "input_double_register_"))
+    return ValueType::Double;
   if (isRegister(name, "output_bit_register_") || isRegister(name, "input_bit_register_")) return ValueType::Bool;
   return std::nullopt;
 }

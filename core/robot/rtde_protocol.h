@@ -62,8 +62,8 @@ class Writer {
   Writer& u64(std::uint64_t v);
   Writer& i32(std::int32_t v);
   Writer& f64(double v);
-  Writer& text(const std::string& s);         // raw, no length (recipes, type lists)
-  Writer& shortText(const std::string& s);    // uint8 length, then the bytes
+  Writer& text(const std::string& s);       // raw, no length (recipes, type lists)
+  Writer& shortText(const std::string& s);  // uint8 length, then the bytes
   const std::vector<std::uint8_t>& bytes() const { return bytes_; }
 
  private:

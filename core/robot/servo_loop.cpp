@@ -6,6 +6,7 @@
 #include "robot/robot.h"
 #include "scene/object_pose.h"
 #include "util/errors.h"
+#include "util/stage_clock.h"
 
 #include <chrono>
 #include <cmath>
@@ -18,7 +19,8 @@ using Clock = std::chrono::steady_clock;
 namespace {
 
 // Pixels and depths of the object's keypoints seen from oMc.
-void project(const ObjectModel& object, const CameraModel& camera, const Pose& oMc, Eigen::VectorXd& s, Eigen::VectorXd& Z) {
+void project(const ObjectModel& object, const CameraModel& camera, const Pose& oMc, Eigen::VectorXd& s,
+             Eigen::VectorXd& Z) {
   const std::size_t n = object.size();
   s.resize(2 * static_cast<Eigen::Index>(n));
   Z.resize(static_cast<Eigen::Index>(n));
@@ -54,16 +56,21 @@ DesiredObservation desiredFromImage(const ObjectModel& object, const CameraModel
 
 ServoLoop::ServoLoop(Robot& robot, CameraSource& camera, Observer& observer, Controller& controller, ObjectModel object,
                      CameraModel cameraModel)
-    : robot_(robot), camera_(camera), observer_(observer), controller_(controller), object_(std::move(object)),
+    : robot_(robot),
+      camera_(camera),
+      observer_(observer),
+      controller_(controller),
+      object_(std::move(object)),
       cameraModel_(std::move(cameraModel)) {}
 
 ServoLoopResult ServoLoop::run(const DesiredObservation& desired, const ServoLoopOptions& options,
-                               const std::function<bool(const StepRecord&)>& onStep, const std::atomic<bool>* interrupt) {
+                               const std::function<bool(const StepRecord&)>& onStep,
+                               const std::atomic<bool>* interrupt) {
   ServoLoopResult result;
   controller_.setDesired(desired);
   const auto period = std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(1.0 / options.rateHz));
-  const auto start = Clock::now();
-  auto next = start;
+  const Stopwatch wall;
+  auto next = Clock::now();
   double latencySum = 0.0;
   int lost = 0;
   std::optional<Eigen::VectorXd> lastFound;  // a tracking observer's prior
@@ -160,7 +167,7 @@ ServoLoopResult ServoLoop::run(const DesiredObservation& desired, const ServoLoo
     std::this_thread::sleep_until(next);
   }
   robot_.halt();
-  result.wallSeconds = std::chrono::duration<double>(Clock::now() - start).count();
+  result.wallSeconds = wall.seconds();
   const int commanded = std::max(1, result.steps);
   result.latencyMeanMs = latencySum / commanded;
   result.periodMeanMs = 1000.0 * result.wallSeconds / std::max<std::size_t>(1, result.trajectory.size());

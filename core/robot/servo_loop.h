@@ -33,7 +33,7 @@ struct ServoLoopOptions {
   int maxSteps = 600;
   double keypointTolerancePx = 10.0;  // δf: converged when the observed error is below
   double velocityLimit = 0.15;
-  int lostFramesAllowed = 5;          // consecutive frames without the object before giving up
+  int lostFramesAllowed = 5;  // consecutive frames without the object before giving up
 };
 
 struct ServoLoopResult {

@@ -15,7 +15,8 @@ void SimRobot::disconnect() {
   stepper_.reset();
 }
 
-void SimRobot::commandFlangeTwist(const Twist& v, double linearAcceleration, double angularAcceleration, double duration) {
+void SimRobot::commandFlangeTwist(const Twist& v, double linearAcceleration, double angularAcceleration,
+                                  double duration) {
   arm_.speedl(v, linearAcceleration, angularAcceleration, duration);
 }
 

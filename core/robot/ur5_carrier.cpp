@@ -17,7 +17,7 @@ CameraCarrier simulatedUr5Carrier(const ObjectModel& object, const Workcell& cel
   const SafetyLimits limits;
   CameraCarrier carrier;
   carrier.start = [arm, cell](const Pose& oMc0, Eigen::VectorXd& joints) -> std::optional<Pose> {
-    arm->unlockProtectiveStop();  // a new episode
+    arm->unlockProtectiveStop();                   // a new episode
     arm->setJoints(Ur5Kinematics::lookingDown());  // the same inverse-kinematics seed for every episode
     const bool reached = arm->moveFlangeTo(cell.flangeFor(oMc0));
     const RobotState s = arm->state();

@@ -9,7 +9,7 @@
 //   options.carrier = simulatedUr5Carrier(object, Workcell::standard());
 //   EpisodeResult r = runner.run(spec, controller, options);  // r.trajectory[k].robotJoints
 
-#include "eval/episode_runner.h"
+#include "robot/camera_carrier.h"
 #include "robot/workcell.h"
 #include "scene/object_model.h"
 
@@ -18,5 +18,7 @@ namespace hyperservo {
 // Accelerations are the Robot interface's default limits (0.5 m/s², 1 rad/s²),
 // as on the Robot page. One carrier serves one episode at a time.
 CameraCarrier simulatedUr5Carrier(const ObjectModel& object, const Workcell& cell);
+// Builds the robot that carries the camera through an episode (a page takes one from outside).
+using CarrierFactory = std::function<CameraCarrier(const ObjectModel& object, const Workcell& cell)>;
 
 }  // namespace hyperservo

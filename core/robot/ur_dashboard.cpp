@@ -23,9 +23,7 @@ std::string trimmed(const std::string& s) {
   return s.substr(first, s.find_last_not_of(" \t\r\n") - first + 1);
 }
 
-bool startsWith(const std::string& text, const std::string& prefix) {
-  return lower(text).rfind(lower(prefix), 0) == 0;
-}
+bool startsWith(const std::string& text, const std::string& prefix) { return lower(text).rfind(lower(prefix), 0) == 0; }
 
 }  // namespace
 
@@ -114,7 +112,9 @@ std::string DashboardClient::send(const std::string& command) {
   }
 }
 
-std::string SimulatedDashboard::send(const std::string& command) { return answerDashboardCommand(arm_, command, unlockDelay_); }
+std::string SimulatedDashboard::send(const std::string& command) {
+  return answerDashboardCommand(arm_, command, unlockDelay_);
+}
 
 std::string answerDashboardCommand(SimulatedUr5& arm, const std::string& line, double unlockDelaySeconds) {
   const std::string command = lower(trimmed(line));
@@ -143,9 +143,11 @@ std::string answerDashboardCommand(SimulatedUr5& arm, const std::string& line, d
     return "closing safety popup";
   }
   if (command == "unlock protective stop") {
-    if (safety != static_cast<int>(SafetyMode::ProtectiveStop)) return "Cannot unlock protective stop: the robot is not in a protective stop";
+    if (safety != static_cast<int>(SafetyMode::ProtectiveStop))
+      return "Cannot unlock protective stop: the robot is not in a protective stop";
     if (arm.secondsSinceSafetyEvent() < unlockDelaySeconds) {
-      return "Cannot unlock protective stop until 5s after occurrence. Always inspect cause of protective stop before unlocking";
+      return "Cannot unlock protective stop until 5s after occurrence. Always inspect cause of protective stop before "
+             "unlocking";
     }
     arm.closeSafetyPopup();
     arm.unlockProtectiveStop();

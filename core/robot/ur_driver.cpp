@@ -4,6 +4,7 @@
 #include "robot/tcp_socket.h"
 #include "robot/ur_script.h"
 #include "util/errors.h"
+#include "util/warnings.h"
 
 #include <chrono>
 
@@ -31,14 +32,17 @@ struct UrDriver::Session {
   // data packages that may arrive in between.
   rtde::Packet request(std::uint8_t type, const rtde::Writer& payload, double timeout) {
     socket.sendAll(rtde::encodePacket(type, payload.bytes()));
-    const auto deadline = Clock::now() + std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(timeout));
+    const auto deadline =
+        Clock::now() + std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(timeout));
     std::uint8_t buffer[4096];
     while (true) {
       while (auto p = reader.next()) {
         if (p->type == type) return *p;
       }
       const double left = std::chrono::duration<double>(deadline - Clock::now()).count();
-      if (left <= 0) throw RobotError(where + ": no reply to " + rtde::packetTypeName(type) + " within " + std::to_string(timeout) + " s");
+      if (left <= 0)
+        throw RobotError(where + ": no reply to " + rtde::packetTypeName(type) + " within " + std::to_string(timeout) +
+                         " s");
       const std::size_t n = socket.receiveSome(buffer, sizeof buffer, left);
       reader.feed(buffer, n);
     }
@@ -46,19 +50,21 @@ struct UrDriver::Session {
 };
 
 void parseUrAddress(const std::string& address, UrDriverOptions& options) {
-  if (address.rfind("ur://", 0) != 0) throw InputError("--robot " + address + ": expected ur://HOST or ur://HOST:RTDE_PORT");
+  if (address.rfind("ur://", 0) != 0)
+    throw InputError::ofField("robot", " " + address + ": expected ur://HOST or ur://HOST:RTDE_PORT");
   std::string host = address.substr(5);
   if (const std::size_t colon = host.find(':'); colon != std::string::npos) {
     try {
       std::size_t used = 0;
       options.rtdePort = std::stoi(host.substr(colon + 1), &used);
-      if (used != host.size() - colon - 1 || options.rtdePort < 1 || options.rtdePort > 65535) throw std::invalid_argument(host);
+      if (used != host.size() - colon - 1 || options.rtdePort < 1 || options.rtdePort > 65535)
+        throw std::invalid_argument(host);
     } catch (const std::exception&) {
-      throw InputError("--robot " + address + ": expected ur://HOST or ur://HOST:RTDE_PORT");
+      throw InputError::ofField("robot", " " + address + ": expected ur://HOST or ur://HOST:RTDE_PORT");
     }
     host = host.substr(0, colon);
   }
-  if (host.empty()) throw InputError("--robot " + address + ": no host");
+  if (host.empty()) throw InputError::ofField("robot", " " + address + ": no host");
   options.host = host;
 }
 
@@ -76,7 +82,8 @@ std::unique_ptr<UrDriver::Session> UrDriver::handshake() {
       rtde::Writer w;
       rtde::Reader r(s->request(rtde::kRequestProtocolVersion, w.u16(rtde::kProtocolVersion), timeout).payload,
                      s->where + " REQUEST_PROTOCOL_VERSION reply");
-      if (r.u8() != 1) throw RobotError(s->where + ": the controller refused RTDE protocol version 2 (needs PolyScope 3.5 or newer)");
+      if (r.u8() != 1)
+        throw RobotError(s->where + ": the controller refused RTDE protocol version 2 (needs PolyScope 3.5 or newer)");
     }
     {
       rtde::Writer w;
@@ -104,19 +111,22 @@ std::unique_ptr<UrDriver::Session> UrDriver::handshake() {
       }
       for (std::size_t i = 0; i < types.size(); ++i) {
         if (types[i] == "NOT_FOUND") {
-          throw RobotError(s->where + ": output variable \"" + s->outputNames[i] +
-                           "\" is NOT_FOUND on this controller (check the name against the RTDE guide for its version)");
+          throw RobotError(
+              s->where + ": output variable \"" + s->outputNames[i] +
+              "\" is NOT_FOUND on this controller (check the name against the RTDE guide for its version)");
         }
         const auto t = rtde::parseValueType(types[i]);
-        if (!t) throw RobotError(s->where + ": output variable \"" + s->outputNames[i] + "\" has unknown type " + types[i]);
+        if (!t)
+          throw RobotError(s->where + ": output variable \"" + s->outputNames[i] + "\" has unknown type " + types[i]);
         if (i < kStateOutputs.size() && *t != *rtde::outputVariableType(s->outputNames[i])) {
-          throw RobotError(s->where + ": output variable \"" + s->outputNames[i] + "\" has type " + types[i] + ", expected " +
-                           rtde::valueTypeName(*rtde::outputVariableType(s->outputNames[i])));
+          throw RobotError(s->where + ": output variable \"" + s->outputNames[i] + "\" has type " + types[i] +
+                           ", expected " + rtde::valueTypeName(*rtde::outputVariableType(s->outputNames[i])));
         }
         s->outputTypes.push_back(*t);
       }
       if (s->outputRecipe == 0) {
-        throw RobotError(s->where + ": the controller refused the output recipe at " + std::to_string(options_.frequency) + " Hz");
+        throw RobotError(s->where + ": the controller refused the output recipe at " +
+                         std::to_string(options_.frequency) + " Hz");
       }
     }
     if (!options_.inputs.empty()) {
@@ -128,9 +138,11 @@ std::unique_ptr<UrDriver::Session> UrDriver::handshake() {
       for (std::size_t i = 0; i < types.size() && i < options_.inputs.size(); ++i) {
         if (types[i] == "IN_USE") {
           throw RobotError(s->where + ": input \"" + options_.inputs[i] +
-                           "\" is IN_USE by another RTDE client or a fieldbus (EtherNet/IP, PROFINET); free it or pick another register");
+                           "\" is IN_USE by another RTDE client or a fieldbus (EtherNet/IP, PROFINET); free it or pick "
+                           "another register");
         }
-        if (types[i] == "NOT_FOUND") throw RobotError(s->where + ": input variable \"" + options_.inputs[i] + "\" is NOT_FOUND");
+        if (types[i] == "NOT_FOUND")
+          throw RobotError(s->where + ": input variable \"" + options_.inputs[i] + "\" is NOT_FOUND");
         s->inputTypes.push_back(*rtde::parseValueType(types[i]));
       }
       if (s->inputRecipe == 0 || s->inputTypes.size() != options_.inputs.size()) {
@@ -150,7 +162,8 @@ std::unique_ptr<UrDriver::Session> UrDriver::handshake() {
 
 void UrDriver::openConnections() {
   std::unique_ptr<Session> s = handshake();
-  auto script = std::make_unique<TcpSocket>(TcpSocket::connectTo(options_.host, options_.scriptPort, options_.connectTimeout));
+  auto script =
+      std::make_unique<TcpSocket>(TcpSocket::connectTo(options_.host, options_.scriptPort, options_.connectTimeout));
   {
     std::lock_guard<std::mutex> lock(scriptMutex_);
     script_ = std::move(script);
@@ -170,7 +183,8 @@ void UrDriver::connect() {
   running_ = true;
   reader_ = std::thread([this] { readLoop(); });
   // The first state, so that the caller reads real values.
-  const auto deadline = Clock::now() + std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(options_.connectTimeout));
+  const auto deadline = Clock::now() + std::chrono::duration_cast<Clock::duration>(
+                                           std::chrono::duration<double>(options_.connectTimeout));
   while (!connected_ && Clock::now() < deadline && running_) std::this_thread::sleep_for(std::chrono::milliseconds(2));
   if (!connected_) {
     const std::string why = connectionError();
@@ -230,13 +244,16 @@ void UrDriver::readLoop() {
           if (next.timestamp != state_.timestamp || !connected_) lastChange_ = lastData;
           state_ = next;
           outputValues_.clear();
-          for (std::size_t i = kStateOutputs.size(); i < d.values.size(); ++i) outputValues_.push_back(d.values[i].scalar());
+          for (std::size_t i = kStateOutputs.size(); i < d.values.size(); ++i)
+            outputValues_.push_back(d.values[i].scalar());
           connected_ = true;
         } else if (p->type == rtde::kTextMessage) {
           const rtde::TextMessage m = rtde::parseTextMessage(*p);
           if (m.level <= 1) {
             std::lock_guard<std::mutex> lock(stateMutex_);
             error_ = "controller: " + m.message;
+          } else if (m.level == 2) {
+            warn(s->where + ": the controller warns: " + m.message);
           }
         }
       }
@@ -326,7 +343,8 @@ void UrDriver::sendScript(const std::string& line) {
   }
 }
 
-void UrDriver::commandFlangeTwist(const Twist& v, double linearAcceleration, double angularAcceleration, double duration) {
+void UrDriver::commandFlangeTwist(const Twist& v, double linearAcceleration, double angularAcceleration,
+                                  double duration) {
   sendScript(urscript::speedl(v, linearAcceleration, angularAcceleration, duration));
 }
 

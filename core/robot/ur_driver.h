@@ -34,11 +34,11 @@ class TcpSocket;
 struct UrDriverOptions {
   std::string host = "127.0.0.1";
   int rtdePort = 30004, scriptPort = 30002;
-  double frequency = 125.0;                 // RTDE output rate asked for
-  std::vector<std::string> extraOutputs;    // e.g. output_int_register_0
-  std::vector<std::string> inputs;          // input registers this client writes
+  double frequency = 125.0;               // RTDE output rate asked for
+  std::vector<std::string> extraOutputs;  // e.g. output_int_register_0
+  std::vector<std::string> inputs;        // input registers this client writes
   double connectTimeout = 2.0;
-  double dataTimeout = 1.0;                 // no data package this long: the connection is dead
+  double dataTimeout = 1.0;  // no data package this long: the connection is dead
   double reconnectInterval = 0.5;
   bool reconnect = true;
   SafetyLimits limits;

@@ -97,18 +97,23 @@ void UrEmulator::acceptLoop(TcpListener& listener, Service service) {
     {
       std::lock_guard<std::mutex> lock(mutex_);
       connections_.push_back(connection);
-      ++(service == Service::Rtde ? stats_.rtdeConnections
-         : service == Service::Script ? stats_.scriptConnections : stats_.dashboardConnections);
+      ++(service == Service::Rtde     ? stats_.rtdeConnections
+         : service == Service::Script ? stats_.scriptConnections
+                                      : stats_.dashboardConnections);
       // Forget connections that have ended.
-      connections_.erase(std::remove_if(connections_.begin(), connections_.end(), [](const auto& c) { return !c->open; }),
-                         connections_.end());
+      connections_.erase(
+          std::remove_if(connections_.begin(), connections_.end(), [](const auto& c) { return !c->open; }),
+          connections_.end());
     }
     say(std::string(kNames[static_cast<int>(service)]) + " client connected: " + connection->socket.peer());
     std::lock_guard<std::mutex> lock(mutex_);
     connectionThreads_.emplace_back([this, connection, service] {
-      if (service == Service::Rtde) serveRtde(connection);
-      else if (service == Service::Script) serveScript(connection);
-      else serveDashboard(connection);
+      if (service == Service::Rtde)
+        serveRtde(connection);
+      else if (service == Service::Script)
+        serveScript(connection);
+      else
+        serveDashboard(connection);
     });
   }
   listener.close();
@@ -123,47 +128,71 @@ rtde::Value stateValue(const std::string& name, const RobotState& s, const std::
   auto joints = [&](const Joints6& q) {
     for (int i = 0; i < 6; ++i) v.numbers[static_cast<std::size_t>(i)] = q(i);
   };
-  if (name == "timestamp") v.numbers[0] = s.timestamp;
-  else if (name == "actual_q" || name == "target_q") joints(s.q);
-  else if (name == "actual_qd") v.numbers.fill(0.0);
-  else if (name == "actual_TCP_pose" || name == "target_TCP_pose") six(urscript::urVectorFromPose(s.bMe));
-  else if (name == "actual_TCP_speed") joints(s.tcpSpeed);
-  else if (name == "robot_mode") v.numbers[0] = s.robotMode;
-  else if (name == "safety_mode") v.numbers[0] = s.safetyMode;
-  else if (name == "runtime_state") v.numbers[0] = s.runtimeState;
-  else if (name == "speed_scaling") v.numbers[0] = 1.0;
-  else if (inputs.count(name)) v.numbers[0] = inputs.at(name);  // input registers read back
-  return v;  // other registers and status bits: 0
+  if (name == "timestamp")
+    v.numbers[0] = s.timestamp;
+  else if (name == "actual_q" || name == "target_q")
+    joints(s.q);
+  else if (name == "actual_qd")
+    v.numbers.fill(0.0);
+  else if (name == "actual_TCP_pose" || name == "target_TCP_pose")
+    six(urscript::urVectorFromPose(s.bMe));
+  else if (name == "actual_TCP_speed")
+    joints(s.tcpSpeed);
+  else if (name == "robot_mode")
+    v.numbers[0] = s.robotMode;
+  else if (name == "safety_mode")
+    v.numbers[0] = s.safetyMode;
+  else if (name == "runtime_state")
+    v.numbers[0] = s.runtimeState;
+  else if (name == "speed_scaling")
+    v.numbers[0] = 1.0;
+  else if (inputs.count(name))
+    v.numbers[0] = inputs.at(name);  // input registers read back
+  return v;                          // other registers and status bits: 0
 }
 
 }  // namespace
 
-void UrEmulator::serveRtde(std::shared_ptr<Connection> c) {
-  rtde::PacketReader reader;
-  std::uint16_t version = 0;
-  std::vector<std::string> outputNames;
-  std::uint8_t outputRecipeId = 0;
-  double frequency = 125.0;
-  std::map<std::uint8_t, std::vector<std::string>> inputRecipes;
-  std::vector<std::string> inputsTaken;
-  std::uint8_t nextRecipeId = 1;
-  bool started = false;
-  long sentSinceStart = 0;
-  Clock::time_point startedAt{}, nextSend{};
-  std::optional<RobotState> frozen;
-  auto delay = [&] {
-    if (options_.replyDelaySeconds > 0) std::this_thread::sleep_for(std::chrono::duration<double>(options_.replyDelaySeconds));
-  };
-  auto reply = [&](std::uint8_t type, const rtde::Writer& w) {
+class UrEmulator::RtdeSession {
+ public:
+  RtdeSession(UrEmulator& emulator, Connection& connection) : emulator_(emulator), c_(connection) {}
+  ~RtdeSession() {
+    std::lock_guard<std::mutex> lock(emulator_.mutex_);
+    for (const std::string& n : inputsTaken_) emulator_.inputsHeld_.erase(n);
+  }
+
+  // Serves requests and streams outputs until the emulator stops or the client goes.
+  void serve() {
+    std::uint8_t buffer[4096];
+    while (emulator_.running_ && c_.open) {
+      double wait = 0.05;
+      if (started_) wait = std::max(0.0, std::chrono::duration<double>(nextSend_ - Clock::now()).count());
+      const std::size_t n = c_.socket.receiveSome(buffer, sizeof buffer, wait);
+      if (n > 0) {
+        reader_.feed(buffer, n);
+        while (auto p = reader_.next()) handle(*p);
+      }
+      if (started_ && Clock::now() >= nextSend_) sendOutputs();
+    }
+  }
+
+ private:
+  void delay() const {
+    if (emulator_.options_.replyDelaySeconds > 0)
+      std::this_thread::sleep_for(std::chrono::duration<double>(emulator_.options_.replyDelaySeconds));
+  }
+  void reply(std::uint8_t type, const rtde::Writer& w) {
     delay();
-    c->socket.sendAll(rtde::encodePacket(type, w.bytes()));
-    std::lock_guard<std::mutex> lock(mutex_);
-    ++stats_.replies;
-  };
-  auto handle = [&](const rtde::Packet& p) {
+    c_.socket.sendAll(rtde::encodePacket(type, w.bytes()));
+    std::lock_guard<std::mutex> lock(emulator_.mutex_);
+    ++emulator_.stats_.replies;
+  }
+  void complain(const std::string& message) { c_.socket.sendAll(rtde::encodeTextMessage({message, "RTDE", 1})); }
+
+  void handle(const rtde::Packet& p) {
     if (p.type != rtde::kDataPackage && p.type != rtde::kTextMessage) {
-      std::lock_guard<std::mutex> lock(mutex_);
-      ++stats_.requests;
+      std::lock_guard<std::mutex> lock(emulator_.mutex_);
+      ++emulator_.stats_.requests;
     }
     rtde::Reader r(p.payload, "RTDE " + rtde::packetTypeName(p.type));
     rtde::Writer w;
@@ -171,138 +200,165 @@ void UrEmulator::serveRtde(std::shared_ptr<Connection> c) {
       case rtde::kRequestProtocolVersion: {
         const std::uint16_t asked = r.u16();
         const bool accepted = asked == 1 || asked == 2;
-        if (accepted) version = asked;
+        if (accepted) version_ = asked;
         reply(p.type, w.u8(accepted ? 1 : 0));
         break;
       }
       case rtde::kGetUrControlVersion:
         reply(p.type, w.u32(5).u32(11).u32(0).u32(0));
         break;
-      case rtde::kSetupOutputs: {
-        if (version >= 2) frequency = r.f64();
-        const std::vector<std::string> names = rtde::splitList(r.rest());
-        std::vector<std::string> types;
-        bool ok = !names.empty() && !started;
-        for (const std::string& n : names) {
-          const auto t = rtde::outputVariableType(n);
-          types.push_back(t ? rtde::valueTypeName(*t) : "NOT_FOUND");
-          ok = ok && t.has_value();
-        }
-        ok = ok && frequency > 0 && frequency <= options_.maxFrequency;
-        if (ok) {
-          outputNames = names;
-          outputRecipeId = nextRecipeId++;
-        }
-        reply(p.type, w.u8(ok ? outputRecipeId : 0).text(rtde::joinList(types)));
+      case rtde::kSetupOutputs:
+        setupOutputs(r, w);
         break;
-      }
-      case rtde::kSetupInputs: {
-        const std::vector<std::string> names = rtde::splitList(r.rest());
-        std::vector<std::string> types;
-        bool ok = !names.empty() && !started;
-        std::uint8_t id = 0;
-        {
-          std::lock_guard<std::mutex> lock(mutex_);
-          for (const std::string& n : names) {
-            const auto t = rtde::inputVariableType(n);
-            if (!t) types.push_back("NOT_FOUND");
-            else if (inputsHeld_.count(n)) types.push_back("IN_USE");
-            else types.push_back(rtde::valueTypeName(*t));
-            ok = ok && t && !inputsHeld_.count(n);
-          }
-          if (ok) {
-            id = nextRecipeId++;
-            inputRecipes[id] = names;
-            for (const std::string& n : names) {
-              inputsHeld_.insert(n);
-              inputsTaken.push_back(n);
-            }
-          }
-        }
-        reply(p.type, w.u8(id).text(rtde::joinList(types)));
+      case rtde::kSetupInputs:
+        setupInputs(r, w);
         break;
-      }
       case rtde::kStart: {
-        const bool ok = !outputNames.empty();
-        if (ok && !started) {
-          started = true;
-          startedAt = nextSend = Clock::now();
-          sentSinceStart = 0;
+        const bool ok = !outputNames_.empty();
+        if (ok && !started_) {
+          started_ = true;
+          startedAt_ = nextSend_ = Clock::now();
+          sentSinceStart_ = 0;
         }
         reply(p.type, w.u8(ok ? 1 : 0));
         break;
       }
       case rtde::kPause:
-        started = false;
+        started_ = false;
         reply(p.type, w.u8(1));
         break;
-      case rtde::kDataPackage: {
-        if (r.remaining() < 1) throw rtde::ProtocolError("RTDE DATA_PACKAGE: empty");
-        const std::uint8_t id = r.u8();
-        const auto recipe = inputRecipes.find(id);
-        if (recipe == inputRecipes.end()) {
-          c->socket.sendAll(rtde::encodeTextMessage({"unknown input recipe id " + std::to_string(id), "RTDE", 1}));
-          break;
-        }
-        std::map<std::string, double> values;
-        for (const std::string& n : recipe->second) values[n] = rtde::readValue(r, *rtde::inputVariableType(n)).scalar();
-        r.expectEnd();
-        std::lock_guard<std::mutex> lock(mutex_);
-        for (const auto& [n, v] : values) inputValues_[n] = v;
+      case rtde::kDataPackage:
+        takeInputs(r);
         break;
-      }
       case rtde::kTextMessage:
-        say("client message: " + rtde::parseTextMessage(p).message);
+        emulator_.say("client message: " + rtde::parseTextMessage(p).message);
         break;
       default:
-        c->socket.sendAll(rtde::encodeTextMessage({"unknown RTDE package " + rtde::packetTypeName(p.type), "RTDE", 1}));
+        complain("unknown RTDE package " + rtde::packetTypeName(p.type));
     }
-  };
-
-  std::uint8_t buffer[4096];
-  try {
-    while (running_ && c->open) {
-      double wait = 0.05;
-      if (started) wait = std::max(0.0, std::chrono::duration<double>(nextSend - Clock::now()).count());
-      const std::size_t n = c->socket.receiveSome(buffer, sizeof buffer, wait);
-      if (n > 0) {
-        reader.feed(buffer, n);
-        while (auto p = reader.next()) handle(*p);
-      }
-      if (started && Clock::now() >= nextSend) {
-        const double t = std::chrono::duration<double>(Clock::now() - start_).count();
-        RobotState s = arm_->state();
-        if (options_.staleAfterSeconds >= 0 && t >= options_.staleAfterSeconds) {
-          if (!frozen) frozen = s;
-          s = *frozen;
-        }
-        rtde::DataPackage d;
-        d.recipeId = outputRecipeId;
-        {
-          std::lock_guard<std::mutex> lock(mutex_);
-          for (const std::string& name : outputNames) d.values.push_back(stateValue(name, s, inputValues_));
-        }
-        delay();
-        c->socket.sendAll(rtde::encodeDataPackage(d));
-        ++sentSinceStart;
-        nextSend += std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(1.0 / frequency));
-        if (Clock::now() - nextSend > std::chrono::milliseconds(100)) nextSend = Clock::now();  // fell behind: skip
-        std::lock_guard<std::mutex> lock(mutex_);
-        ++stats_.dataPackagesSent;
-        const double elapsed = std::chrono::duration<double>(Clock::now() - startedAt).count();
-        if (elapsed > 0.5) stats_.outputRateHz = sentSinceStart / elapsed;
-      }
-    }
-  } catch (const std::exception& e) {
-    say(std::string("RTDE connection ended: ") + e.what());
   }
-  c->open = false;
-  c->socket.close();
-  std::lock_guard<std::mutex> lock(mutex_);
-  for (const std::string& n : inputsTaken) inputsHeld_.erase(n);
+
+  void setupOutputs(rtde::Reader& r, rtde::Writer& w) {
+    if (version_ >= 2) frequency_ = r.f64();
+    const std::vector<std::string> names = rtde::splitList(r.rest());
+    std::vector<std::string> types;
+    bool ok = !names.empty() && !started_;
+    for (const std::string& n : names) {
+      const auto t = rtde::outputVariableType(n);
+      types.push_back(t ? rtde::valueTypeName(*t) : "NOT_FOUND");
+      ok = ok && t.has_value();
+    }
+    ok = ok && frequency_ > 0 && frequency_ <= emulator_.options_.maxFrequency;
+    if (ok) {
+      outputNames_ = names;
+      outputRecipeId_ = nextRecipeId_++;
+    }
+    reply(rtde::kSetupOutputs, w.u8(ok ? outputRecipeId_ : 0).text(rtde::joinList(types)));
+  }
+
+  // An input register belongs to one client at a time.
+  void setupInputs(rtde::Reader& r, rtde::Writer& w) {
+    const std::vector<std::string> names = rtde::splitList(r.rest());
+    std::vector<std::string> types;
+    bool ok = !names.empty() && !started_;
+    std::uint8_t id = 0;
+    {
+      std::lock_guard<std::mutex> lock(emulator_.mutex_);
+      const std::set<std::string>& held = emulator_.inputsHeld_;
+      for (const std::string& n : names) {
+        const auto t = rtde::inputVariableType(n);
+        if (!t)
+          types.push_back("NOT_FOUND");
+        else if (held.count(n))
+          types.push_back("IN_USE");
+        else
+          types.push_back(rtde::valueTypeName(*t));
+        ok = ok && t && !held.count(n);
+      }
+      if (ok) {
+        id = nextRecipeId_++;
+        inputRecipes_[id] = names;
+        for (const std::string& n : names) {
+          emulator_.inputsHeld_.insert(n);
+          inputsTaken_.push_back(n);
+        }
+      }
+    }
+    reply(rtde::kSetupInputs, w.u8(id).text(rtde::joinList(types)));
+  }
+
+  void takeInputs(rtde::Reader& r) {
+    if (r.remaining() < 1) throw rtde::ProtocolError("RTDE DATA_PACKAGE: empty");
+    const std::uint8_t id = r.u8();
+    const auto recipe = inputRecipes_.find(id);
+    if (recipe == inputRecipes_.end()) {
+      complain("unknown input recipe id " + std::to_string(id));
+      return;
+    }
+    std::map<std::string, double> values;
+    for (const std::string& n : recipe->second) values[n] = rtde::readValue(r, *rtde::inputVariableType(n)).scalar();
+    r.expectEnd();
+    std::lock_guard<std::mutex> lock(emulator_.mutex_);
+    for (const auto& [n, v] : values) emulator_.inputValues_[n] = v;
+  }
+
+  // One output package at the recipe's frequency (frozen once the state goes stale, as a fault).
+  void sendOutputs() {
+    const double t = std::chrono::duration<double>(Clock::now() - emulator_.start_).count();
+    RobotState s = emulator_.arm_->state();
+    const double staleAfter = emulator_.options_.staleAfterSeconds;
+    if (staleAfter >= 0 && t >= staleAfter) {
+      if (!frozen_) frozen_ = s;
+      s = *frozen_;
+    }
+    rtde::DataPackage d;
+    d.recipeId = outputRecipeId_;
+    {
+      std::lock_guard<std::mutex> lock(emulator_.mutex_);
+      for (const std::string& name : outputNames_) d.values.push_back(stateValue(name, s, emulator_.inputValues_));
+    }
+    delay();
+    c_.socket.sendAll(rtde::encodeDataPackage(d));
+    ++sentSinceStart_;
+    nextSend_ += std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(1.0 / frequency_));
+    if (Clock::now() - nextSend_ > std::chrono::milliseconds(100)) nextSend_ = Clock::now();  // fell behind: skip
+    std::lock_guard<std::mutex> lock(emulator_.mutex_);
+    ++emulator_.stats_.dataPackagesSent;
+    const double elapsed = std::chrono::duration<double>(Clock::now() - startedAt_).count();
+    if (elapsed > 0.5) emulator_.stats_.outputRateHz = sentSinceStart_ / elapsed;
+  }
+
+  UrEmulator& emulator_;
+  Connection& c_;
+  rtde::PacketReader reader_;
+  std::uint16_t version_ = 0;
+  std::vector<std::string> outputNames_;
+  std::uint8_t outputRecipeId_ = 0;
+  double frequency_ = 125.0;
+  std::map<std::uint8_t, std::vector<std::string>> inputRecipes_;
+  std::vector<std::string> inputsTaken_;
+  std::uint8_t nextRecipeId_ = 1;
+  bool started_ = false;
+  long sentSinceStart_ = 0;
+  Clock::time_point startedAt_{}, nextSend_{};
+  std::optional<RobotState> frozen_;
+};
+
+void UrEmulator::serveRtde(std::shared_ptr<Connection> c) {
+  {
+    RtdeSession session(*this, *c);
+    try {
+      session.serve();
+    } catch (const std::exception& e) {
+      say(std::string("RTDE connection ended: ") + e.what());
+    }
+    c->open = false;
+    c->socket.close();
+  }  // the session gives its input registers back
 }
 
-void UrEmulator::serveLines(Connection& c, const std::string& service, const std::function<void(const std::string&)>& onLine) {
+void UrEmulator::serveLines(Connection& c, const std::string& service,
+                            const std::function<void(const std::string&)>& onLine) {
   std::string pending;
   std::uint8_t buffer[4096];
   try {

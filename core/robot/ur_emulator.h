@@ -34,11 +34,11 @@ struct UrEmulatorOptions {
   SimulatedUr5Options arm;
   double maxFrequency = 500.0;
   // Faults; a negative time means never. Times count from the emulator's start.
-  double dropAfterSeconds = -1;             // close every connection once, then accept again
+  double dropAfterSeconds = -1;  // close every connection once, then accept again
   double protectiveStopAfterSeconds = -1;
-  double replyDelaySeconds = 0.0;           // before each reply and each data package
-  double staleAfterSeconds = -1;            // data keeps coming, its content frozen
-  std::vector<std::string> inputsInUse;     // input variables held by "another client"
+  double replyDelaySeconds = 0.0;               // before each reply and each data package
+  double staleAfterSeconds = -1;                // data keeps coming, its content frozen
+  std::vector<std::string> inputsInUse;         // input variables held by "another client"
   std::function<void(const std::string&)> log;  // one line per event, when set
 };
 
@@ -66,13 +66,15 @@ class UrEmulator {
 
  private:
   struct Connection;
+  class RtdeSession;  // one RTDE client's recipes and output stream
   enum class Service { Rtde, Script, Dashboard };
   void acceptLoop(TcpListener& listener, Service service);
   void serveRtde(std::shared_ptr<Connection> connection);
   void serveScript(std::shared_ptr<Connection> connection);
   void serveDashboard(std::shared_ptr<Connection> connection);
   // Reads lines until the connection or the emulator ends; closes the connection.
-  void serveLines(Connection& connection, const std::string& service, const std::function<void(const std::string&)>& onLine);
+  void serveLines(Connection& connection, const std::string& service,
+                  const std::function<void(const std::string&)>& onLine);
   void faultLoop();
   void say(const std::string& line);
 
@@ -86,8 +88,8 @@ class UrEmulator {
   std::set<std::string> inputsHeld_;
   std::map<std::string, double> inputValues_;
   UrEmulatorStats stats_;
-  std::vector<std::thread> serviceThreads_;      // accept and fault loops
-  std::vector<std::thread> connectionThreads_;   // guarded by mutex_
+  std::vector<std::thread> serviceThreads_;     // accept and fault loops
+  std::vector<std::thread> connectionThreads_;  // guarded by mutex_
   std::chrono::steady_clock::time_point start_;
 };
 

@@ -10,8 +10,8 @@ namespace hyperservo::urscript {
 
 std::string speedl(const Twist& v, double acceleration, double angularAcceleration, double duration) {
   char buffer[256];
-  std::snprintf(buffer, sizeof buffer, "speedl([%.6f,%.6f,%.6f,%.6f,%.6f,%.6f], %.4f, %.4f, %.4f)\n", v(0), v(1), v(2), v(3),
-                v(4), v(5), acceleration, duration, angularAcceleration);
+  std::snprintf(buffer, sizeof buffer, "speedl([%.6f,%.6f,%.6f,%.6f,%.6f,%.6f], %.4f, %.4f, %.4f)\n", v(0), v(1), v(2),
+                v(3), v(4), v(5), acceleration, duration, angularAcceleration);
   return buffer;
 }
 
@@ -33,7 +33,8 @@ std::string trim(const std::string& s) {
 std::vector<double> arguments(const std::string& line, const std::string& name) {
   const std::size_t open = name.size();
   const std::size_t close = line.rfind(')');
-  if (close == std::string::npos || close < open) throw std::invalid_argument(name + ": missing ')' in \"" + line + "\"");
+  if (close == std::string::npos || close < open)
+    throw std::invalid_argument(name + ": missing ')' in \"" + line + "\"");
   std::string inside = line.substr(open + 1, close - open - 1);
   for (char& c : inside)
     if (c == '[' || c == ']' || c == ',') c = ' ';
@@ -48,7 +49,8 @@ std::vector<double> arguments(const std::string& line, const std::string& name) 
     } catch (const std::exception&) {
       used = 0;
     }
-    if (used != token.size() || !std::isfinite(x)) throw std::invalid_argument(name + ": \"" + token + "\" is not a number");
+    if (used != token.size() || !std::isfinite(x))
+      throw std::invalid_argument(name + ": \"" + token + "\" is not a number");
     out.push_back(x);
   }
   return out;
@@ -61,7 +63,9 @@ std::optional<Command> parseLine(const std::string& raw) {
   Command c;
   if (line.rfind("speedl(", 0) == 0) {
     const std::vector<double> a = arguments(line, "speedl");
-    if (a.size() < 8 || a.size() > 9) throw std::invalid_argument("speedl: expected ([6 speeds], a, t[, aRot]), got " + std::to_string(a.size()) + " numbers");
+    if (a.size() < 8 || a.size() > 9)
+      throw std::invalid_argument("speedl: expected ([6 speeds], a, t[, aRot]), got " + std::to_string(a.size()) +
+                                  " numbers");
     c.kind = Command::Kind::Speedl;
     for (int i = 0; i < 6; ++i) c.twist(i) = a[static_cast<std::size_t>(i)];
     c.acceleration = a[6];

@@ -8,8 +8,7 @@ namespace {
 
 btTransform toBullet(const Pose& M) {
   const Eigen::Matrix3d R = M.rotation();
-  btMatrix3x3 basis(R(0, 0), R(0, 1), R(0, 2), R(1, 0), R(1, 1), R(1, 2), R(2, 0), R(2, 1),
-                    R(2, 2));
+  btMatrix3x3 basis(R(0, 0), R(0, 1), R(0, 2), R(1, 0), R(1, 1), R(1, 2), R(2, 0), R(2, 1), R(2, 2));
   const Eigen::Vector3d t = M.translation();
   return btTransform(basis, btVector3(t.x(), t.y(), t.z()));
 }
@@ -57,8 +56,7 @@ struct CollisionScene::BulletWorld {
     table.setCollisionFlags(btCollisionObject::CF_STATIC_OBJECT);
     const Eigen::Vector3d centre = 0.5 * (model.collisionMin + model.collisionMax);
     object.setCollisionShape(&objectShape);
-    object.setWorldTransform(btTransform(btQuaternion::getIdentity(),
-                                         btVector3(centre.x(), centre.y(), centre.z())));
+    object.setWorldTransform(btTransform(btQuaternion::getIdentity(), btVector3(centre.x(), centre.y(), centre.z())));
     object.setCollisionFlags(btCollisionObject::CF_STATIC_OBJECT);
     camera.setCollisionShape(&cameraShape);
     camera.setCollisionFlags(btCollisionObject::CF_KINEMATIC_OBJECT);
@@ -83,9 +81,7 @@ void CollisionScene::setCameraPose(const Pose& oMc) {
   world_->camera.setWorldTransform(toBullet(oMc));
 }
 
-void CollisionScene::integrate(const Twist& cameraTwist, double dt) {
-  setCameraPose(oMc_ * se3Exp(cameraTwist, dt));
-}
+void CollisionScene::integrate(const Twist& cameraTwist, double dt) { setCameraPose(oMc_ * se3Exp(cameraTwist, dt)); }
 
 bool CollisionScene::cameraInCollision() const {
   TouchCallback callback;
@@ -107,7 +103,8 @@ std::vector<CollisionBody> CollisionScene::staticBodies() const {
       const Eigen::Vector3d normal(n.x(), n.y(), n.z());
       body.shape = CollisionBody::Shape::Plane;
       body.oMbody.translation() += body.oMbody.linear() * (plane->getPlaneConstant() * normal);
-      body.oMbody.linear() = body.oMbody.linear() * Eigen::Quaterniond::FromTwoVectors(Eigen::Vector3d::UnitZ(), normal).toRotationMatrix();
+      body.oMbody.linear() = body.oMbody.linear() *
+                             Eigen::Quaterniond::FromTwoVectors(Eigen::Vector3d::UnitZ(), normal).toRotationMatrix();
     } else if (const auto* box = dynamic_cast<const btBoxShape*>(o->getCollisionShape())) {
       const btVector3 h = box->getHalfExtentsWithMargin();
       body.shape = CollisionBody::Shape::Box;

@@ -4,18 +4,24 @@ namespace hyperservo {
 
 Visibility nextVisibility(Visibility v) {
   switch (v) {
-    case Visibility::Visible: return Visibility::Occluded;
-    case Visibility::Occluded: return Visibility::Unlabeled;
-    case Visibility::Unlabeled: return Visibility::Visible;
+    case Visibility::Visible:
+      return Visibility::Occluded;
+    case Visibility::Occluded:
+      return Visibility::Unlabeled;
+    case Visibility::Unlabeled:
+      return Visibility::Visible;
   }
   return Visibility::Visible;
 }
 
 const char* visibilityName(Visibility v) {
   switch (v) {
-    case Visibility::Visible: return "visible";
-    case Visibility::Occluded: return "occluded";
-    case Visibility::Unlabeled: return "unlabelled";
+    case Visibility::Visible:
+      return "visible";
+    case Visibility::Occluded:
+      return "occluded";
+    case Visibility::Unlabeled:
+      return "unlabelled";
   }
   return "?";
 }

@@ -71,9 +71,8 @@ ObjectModel ObjectModel::parse(const nlohmann::json& j, const std::string& file)
   double largestArea = 0.0;
   for (std::size_t i = 1; i < n; ++i)
     for (std::size_t k = i + 1; k < n; ++k)
-      largestArea = std::max(largestArea, (model.keypoints[i].position - a)
-                                              .cross(model.keypoints[k].position - a)
-                                              .norm());
+      largestArea =
+          std::max(largestArea, (model.keypoints[i].position - a).cross(model.keypoints[k].position - a).norm());
   if (largestArea < 1e-8) list.fail("keypoints all lie on one line; a pose cannot be recovered");
 
   if (root.has("appearance")) {
@@ -104,9 +103,7 @@ ObjectModel ObjectModel::parse(const nlohmann::json& j, const std::string& file)
   return model;
 }
 
-std::vector<std::string> ObjectModel::builtInNames() {
-  return {"apriltag", "charging_port", "toy_horse"};
-}
+std::vector<std::string> ObjectModel::builtInNames() { return {"apriltag", "charging_port", "toy_horse"}; }
 
 ObjectModel ObjectModel::loadByNameOrPath(const std::string& nameOrPath) {
   for (const std::string& builtIn : builtInNames()) {
@@ -115,8 +112,7 @@ ObjectModel ObjectModel::loadByNameOrPath(const std::string& nameOrPath) {
   if (!std::filesystem::exists(nameOrPath)) {
     std::string known;
     for (const std::string& b : builtInNames()) known += (known.empty() ? "" : ", ") + b;
-    throw InputError(nameOrPath + ": no such object file, and not a built-in object (" + known +
-                     ")");
+    throw InputError(nameOrPath + ": no such object file, and not a built-in object (" + known + ")");
   }
   return load(nameOrPath);
 }
@@ -126,9 +122,8 @@ nlohmann::json ObjectModel::toJson() const {
   j["name"] = name;
   j["keypoints"] = nlohmann::json::array();
   for (const Keypoint& k : keypoints) {
-    j["keypoints"].push_back({{"name", k.name},
-                              {"position", {k.position.x(), k.position.y(), k.position.z()}},
-                              {"color", k.color}});
+    j["keypoints"].push_back(
+        {{"name", k.name}, {"position", {k.position.x(), k.position.y(), k.position.z()}}, {"color", k.color}});
   }
   j["appearance"] = appearance;
   j["collision_box"] = {{"min", {collisionMin.x(), collisionMin.y(), collisionMin.z()}},
@@ -152,7 +147,8 @@ Eigen::Vector3d ObjectModel::centroid() const {
 std::optional<Eigen::Vector3d> ObjectModel::planeNormal(double toleranceM) const {
   const Eigen::Vector3d c = centroid();
   Eigen::Matrix3Xd centred(3, keypoints.size());
-  for (std::size_t k = 0; k < keypoints.size(); ++k) centred.col(static_cast<Eigen::Index>(k)) = keypoints[k].position - c;
+  for (std::size_t k = 0; k < keypoints.size(); ++k)
+    centred.col(static_cast<Eigen::Index>(k)) = keypoints[k].position - c;
   const Eigen::JacobiSVD<Eigen::Matrix3Xd> svd(centred, Eigen::ComputeFullU);
   // The smallest singular value over sqrt(n): the RMS distance off the best plane.
   const double offPlane = svd.singularValues()(2) / std::sqrt(static_cast<double>(keypoints.size()));

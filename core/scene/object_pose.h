@@ -10,9 +10,11 @@
 namespace hyperservo {
 
 // nullopt when a pixel is not finite or OpenCV finds no pose.
-std::optional<Pose> estimateObjectPose(const CameraModel& camera, const ObjectModel& object, const Eigen::VectorXd& pixels);
+std::optional<Pose> estimateObjectPose(const CameraModel& camera, const ObjectModel& object,
+                                       const Eigen::VectorXd& pixels);
 // Every pose PnP allows: with 3 keypoints P3P's solutions (up to 4), else
 // estimateObjectPose's one (none where it fails).
-std::vector<Pose> estimateObjectPoses(const CameraModel& camera, const ObjectModel& object, const Eigen::VectorXd& pixels);
+std::vector<Pose> estimateObjectPoses(const CameraModel& camera, const ObjectModel& object,
+                                      const Eigen::VectorXd& pixels);
 
 }  // namespace hyperservo

@@ -4,16 +4,18 @@
 #include "control/controller.h"
 #include "eval/evaluation.h"
 #include "nn/neural_controller.h"
+#include "nn/tensor_threads.h"
 #include "nn/torch_networks.h"
 #include "train/optimizer_checkpoint.h"
 #include "util/errors.h"
 #include "util/json_io.h"
+#include "util/stage_clock.h"
 
 #include <chrono>
 #include <cmath>
-#include <optional>
 #include <filesystem>
 #include <fstream>
+#include <optional>
 #include <thread>
 
 namespace hyperservo {
@@ -21,9 +23,6 @@ namespace hyperservo {
 namespace {
 
 namespace fs = std::filesystem;
-using Clock = std::chrono::steady_clock;
-
-double secondsSince(Clock::time_point t) { return std::chrono::duration<double>(Clock::now() - t).count(); }
 
 // D_NC: (s*, s, V_teacher) triples in normalized coordinates, aggregated over epochs.
 struct Dataset {
@@ -54,8 +53,7 @@ struct Dataset {
   void load(const std::string& path, int expectedInputSize) {
     std::ifstream in(path, std::ios::binary);
     std::int64_t header[2] = {0, 0};
-    if (!in.read(reinterpret_cast<char*>(header), sizeof header) || header[0] != expectedInputSize ||
-        header[1] < 0) {
+    if (!in.read(reinterpret_cast<char*>(header), sizeof header) || header[0] != expectedInputSize || header[1] < 0) {
       throw InputError(path + ": not a dataset of this run");
     }
     inputSize = expectedInputSize;
@@ -144,9 +142,10 @@ ModelFile toModelFile(const ControllerNet& net, const ControllerTrainConfig& c, 
       {"object", c.object.toJson()},
       {"keypoint_names", names},
       {"camera", c.camera.toJsonObject()},
-      {"normalization", "inputs are normalized image coordinates x = (u - cx) / fx, y = (v - cy) / fy of "
-                        "each keypoint; HPN and FCN read e = s* - s, DenseNet concat(s*, s), AE "
-                        "concat(encoder(s*), s* - s)"},
+      {"normalization",
+       "inputs are normalized image coordinates x = (u - cx) / fx, y = (v - cy) / fy of "
+       "each keypoint; HPN and FCN read e = s* - s, DenseNet concat(s*, s), AE "
+       "concat(encoder(s*), s* - s)"},
       {"output", "0.15 * tanh: camera twist [vx, vy, vz, wx, wy, wz] in m/s and rad/s, current camera frame"},
       {"parameters", {{"trainable", counts.trainable}, {"in_loop", counts.inLoop}, {"frozen", counts.frozen}}},
       {"training", configJson(c)},
@@ -184,247 +183,307 @@ void pretrainAutoEncoder(ControllerNet& net, const ControllerTrainConfig& c) {
   }
 }
 
+// Stage 1 as named phases: start or resume, then per epoch collect (DAgger
+// roll-outs and failure mining), train, validate and checkpoint.
+class ControllerTrainer {
+ public:
+  ControllerTrainer(ControllerTrainConfig config, const std::atomic<bool>* stop);
+  ControllerTrainResult run(const EpochCallback& onEpoch);
+
+ private:
+  void startOrResume();
+  void collect(EpochLog& entry, int epoch);
+  long aggregate(Controller& labeler, const EpisodeSpec& spec, const EpisodeResult& episode, long limit);
+  int train(EpochLog& entry, int epoch, double learningRate);  // the batches it ran
+  double learningRate(int epoch) const;
+  void validate(EpochLog& entry, int epoch);
+  void appendLog(const EpochLog& entry, int batches, double learningRate);
+  void checkpoint(int epochsDone);
+  bool stopRequested() const { return stop_ && stop_->load(); }
+  void reportPhase(int epoch, const char* phase, long done, long total, const char* unit) const {
+    if (config_.onPhase) config_.onPhase({epoch + 1, config_.epochs, phase, done, total, unit});
+  }
+
+  ControllerTrainConfig config_;
+  const std::atomic<bool>* stop_;
+  Stopwatch wall_;
+  fs::path dir_, statePath_;
+  std::optional<ModelFile> init_;
+  ControllerNet net_{nullptr};
+  std::unique_ptr<torch::optim::Adam> optimizer_;
+  Dataset dataset_;
+  ControllerTrainResult result_;
+  int firstEpoch_ = 0;
+  long episodeCursor_ = 0;
+  std::string log_;
+  nlohmann::json bestMetrics_;
+  std::optional<EpisodeSampler> sampler_;
+  std::optional<EpisodeRunner> runner_, judge_;  // collection's rules, and the protocol's for failure mining
+};
+
+ControllerTrainer::ControllerTrainer(ControllerTrainConfig config, const std::atomic<bool>* stop)
+    : config_(std::move(config)), stop_(stop), dir_(config_.outDir), statePath_(dir_ / "state.json") {
+  const ControllerTrainConfig& c = config_;
+  setTensorThreads(c.threads);
+  torch::manual_seed(c.seed);
+  checkImitationLossName(c.loss, "loss");
+  checkTeacherName(c.teacher, "teacher");
+  std::error_code error;
+  fs::create_directories(dir_, error);
+  if (error) throw std::runtime_error(c.outDir + ": cannot create folder: " + error.message());
+  // The network: fresh, from --init, or from the run being resumed.
+  if (!config_.initModel.empty()) {
+    init_ = ModelFile::load(config_.initModel);
+    NeuralNetwork::fromModel(*init_, &config_.object);  // validates keypoints and tensors
+    config_.spec = NeuralNetwork::specFromMetadata(init_->metadata, config_.initModel);
+    config_.architecture = config_.spec.architecture;
+  } else {
+    config_.spec.architecture = config_.architecture;
+    config_.spec.keypoints = static_cast<int>(config_.object.size());
+  }
+  net_ = ControllerNet(config_.spec);
+  optimizer_ = std::make_unique<torch::optim::Adam>(net_->controllerParameters(),
+                                                    torch::optim::AdamOptions(config_.learningRate));
+  dataset_.inputSize = config_.spec.inputSize();
+}
+
+void ControllerTrainer::startOrResume() {
+  const ControllerTrainConfig& c = config_;
+  if (c.resume) {
+    if (!fs::exists(statePath_)) throw InputError(c.outDir + ": nothing to resume (no state.json)");
+    const auto state = JsonDocument::load(statePath_.string()).root().raw();
+    if (state.value("architecture", "") != architectureName(c.architecture) ||
+        state.value("object", "") != c.object.name) {
+      throw InputError(c.outDir + ": the run being resumed trains " + state.value("architecture", "?") + " on " +
+                       state.value("object", "?") + ", not " + architectureName(c.architecture) + " on " +
+                       c.object.name);
+    }
+    net_->importFrom(ModelFile::load((dir_ / "last.hsm").string()));
+    loadOptimizer(*optimizer_, dir_ / "optimizer.pt");
+    dataset_.load((dir_ / "dataset.bin").string(), dataset_.inputSize);
+    firstEpoch_ = state.at("epochs_done").get<int>();
+    episodeCursor_ = state.at("episode_cursor").get<long>();
+    result_.bestSuccessRate = state.at("best_success_rate").get<double>();
+    result_.bestTsMean = state.at("best_ts_mean").get<double>();
+    if (fs::exists(dir_ / "metrics.json")) {
+      bestMetrics_ = JsonDocument::load((dir_ / "metrics.json").string()).root().raw();
+    }
+    std::ifstream oldLog(dir_ / "log.jsonl");
+    log_.assign(std::istreambuf_iterator<char>(oldLog), std::istreambuf_iterator<char>());
+  } else {
+    if (init_) {
+      net_->importFrom(*init_);
+    } else if (c.architecture == Architecture::Ae) {
+      pretrainAutoEncoder(net_, c);
+    }
+    writeFileAtomically((dir_ / "config.json").string(), configJson(c).dump(2) + "\n");
+  }
+  sampler_.emplace(c.object, c.camera, c.protocol, c.seed);
+  sampler_->holdDesiredPoses(c.heldDesiredPoses);
+  ProtocolConfig collectProtocol = c.protocol;
+  collectProtocol.keypointTolerancePx = c.collectTolerancePx;
+  runner_.emplace(c.object, c.camera, collectProtocol);
+  judge_.emplace(c.object, c.camera, c.protocol);
+}
+
+ControllerTrainResult ControllerTrainer::run(const EpochCallback& onEpoch) {
+  startOrResume();
+  for (int epoch = firstEpoch_; epoch < config_.epochs; ++epoch) {
+    EpochLog entry;
+    entry.epoch = epoch + 1;
+    entry.epochs = config_.epochs;
+    entry.beta = config_.beta0 * std::pow(config_.betaDecay, epoch);
+    collect(entry, epoch);
+    const double lr = learningRate(epoch);
+    const int batches = train(entry, epoch, lr);
+    const bool stopping = stopRequested();
+    const bool lastEpoch = epoch + 1 == config_.epochs;
+    if (!stopping && ((epoch + 1) % config_.evalEvery == 0 || lastEpoch)) validate(entry, epoch);
+    entry.wallSeconds = wall_.seconds();
+    // An epoch cut short by a stop is not logged or counted: resuming runs it again.
+    if (!stopping) appendLog(entry, batches, lr);
+    result_.epochsDone = epoch + 1;
+    checkpoint(stopping ? epoch : epoch + 1);
+    if (stopping) {
+      result_.epochsDone = epoch;
+      result_.stopped = true;
+      break;
+    }
+    if (onEpoch && !onEpoch(entry)) {
+      result_.stopped = epoch + 1 < config_.epochs;
+      break;
+    }
+  }
+  if (fs::exists(dir_ / "best.hsm")) result_.bestModelPath = (dir_ / "best.hsm").string();
+  return result_;
+}
+
+// Labels every visited state of an episode with the teacher, up to `limit` states.
+long ControllerTrainer::aggregate(Controller& labeler, const EpisodeSpec& spec, const EpisodeResult& episode,
+                                  long limit) {
+  const ControllerTrainConfig& c = config_;
+  const Projection desired = projectPoints(c.camera, spec.oMd, c.object.points());
+  labeler.setDesired({desired.pixels, desired.depths, spec.oMd});
+  // The learner is trained on what it read (the true pixels unless
+  // keypointNoisePx), the teacher labels the true state.
+  long added = 0;
+  for (const StepRecord& r : episode.trajectory) {
+    if (added >= limit) break;
+    if (!r.s.allFinite()) continue;  // a keypoint behind the camera has no pixel
+    // The last record read nothing (its s is the true one): with noise, it is not what the learner sees.
+    if (c.keypointNoisePx > 0.0 && !r.hasCommand) continue;
+    const Twist label = clipTwist(labeler.velocity({r.s, r.Z, r.oMc}), c.protocol.velocityLimit);
+    dataset_.add(normalizeKeypoints(c.camera, r.sStarObserved), normalizeKeypoints(c.camera, r.sObserved), label);
+    ++added;
+  }
+  return added;
+}
+
+// Collect: roll out the mixture, label every visited state with the teacher;
+// then the learner alone, keeping the states of the episodes it fails.
+void ControllerTrainer::collect(EpochLog& entry, int epoch) {
+  const ControllerTrainConfig& c = config_;
+  const Stopwatch collectTime;
+  const ControllerContext teacherContext{c.camera, c.object, c.teacherLambda, c.protocol.velocityLimit};
+  std::unique_ptr<Controller> learner = eigenController(net_, c);
+  std::unique_ptr<Controller> policyTeacher = makeController(c.teacher, teacherContext);
+  std::unique_ptr<Controller> labeler = makeController(c.teacher, teacherContext);
+  EpisodeOptions options;
+  options.recordTrajectory = true;
+  options.noisePx = c.keypointNoisePx;
+  long collected = 0;
+  while (collected < c.stepsPerEpoch) {
+    const EpisodeSpec spec = sampler_->episode(static_cast<int>(episodeCursor_++));
+    MixtureController policy(*learner, *policyTeacher, entry.beta, spec.noiseSeed);
+    collected += aggregate(*labeler, spec, runner_->run(spec, policy, options), c.stepsPerEpoch - collected);
+    reportPhase(epoch, "collect", collected, c.stepsPerEpoch, "steps");
+  }
+  for (int tried = 0; entry.failureSteps < c.failureStepsPerEpoch && tried < c.failureEpisodesMax; ++tried) {
+    const EpisodeSpec spec = sampler_->episode(static_cast<int>(episodeCursor_++));
+    const EpisodeResult episode = judge_->run(spec, *learner, options);
+    if (episode.success) continue;
+    ++entry.failureEpisodes;
+    entry.failureSteps +=
+        static_cast<int>(aggregate(*labeler, spec, episode, c.failureStepsPerEpoch - entry.failureSteps));
+    reportPhase(epoch, "mine failures", entry.failureSteps, c.failureStepsPerEpoch, "steps");
+  }
+  dataset_.keepNewest(c.maxDatasetSize);
+  entry.collectSeconds = collectTime.seconds();
+  entry.datasetSize = dataset_.size();
+}
+
+// A cosine from the learning rate down to its final ratio over the epochs.
+double ControllerTrainer::learningRate(int epoch) const {
+  const ControllerTrainConfig& c = config_;
+  const double progress = c.epochs > 1 ? static_cast<double>(epoch) / (c.epochs - 1) : 1.0;
+  return c.learningRate *
+         (c.finalLearningRateRatio + (1.0 - c.finalLearningRateRatio) * 0.5 * (1.0 + std::cos(M_PI * progress)));
+}
+
+// Train: batches drawn uniformly from the aggregate.
+int ControllerTrainer::train(EpochLog& entry, int epoch, double learningRate) {
+  const ControllerTrainConfig& c = config_;
+  const Stopwatch trainTime;
+  for (auto& group : optimizer_->param_groups()) {
+    static_cast<torch::optim::AdamOptions&>(group.options()).lr(learningRate);
+  }
+  const long n = dataset_.size();
+  const torch::Tensor sStarAll = torch::from_blob(dataset_.sStar.data(), {n, dataset_.inputSize}, torch::kFloat32);
+  const torch::Tensor sAll = torch::from_blob(dataset_.s.data(), {n, dataset_.inputSize}, torch::kFloat32);
+  const torch::Tensor vAll = torch::from_blob(dataset_.v.data(), {n, 6}, torch::kFloat32);
+  double lossSum = 0.0;
+  int batches = 0;
+  for (; batches < c.batchesPerEpoch; ++batches) {
+    if (stopRequested()) break;
+    const torch::Tensor index = torch::randint(n, {c.batchSize}, torch::kLong);
+    const torch::Tensor prediction = net_->forward(sStarAll.index_select(0, index), sAll.index_select(0, index));
+    const torch::Tensor target = vAll.index_select(0, index);
+    const torch::Tensor loss = controllerImitationLoss(prediction, target, c.loss, c.relativeFloor);
+    optimizer_->zero_grad();
+    loss.backward();
+    optimizer_->step();
+    lossSum += loss.item<double>();
+    reportPhase(epoch, "train", batches + 1, c.batchesPerEpoch, "batches");
+  }
+  entry.loss = batches > 0 ? lossSum / batches : 0.0;
+  entry.trainSeconds = trainTime.seconds();
+  return batches;
+}
+
+// Validate on the fixed held-out episodes; keep the best model (SR, then TS).
+void ControllerTrainer::validate(EpochLog& entry, int epoch) {
+  const ControllerTrainConfig& c = config_;
+  EvalRequest request;
+  request.object = c.object;
+  request.camera = c.camera;
+  request.protocol = c.protocol;
+  request.controllerName = architectureName(c.architecture);
+  request.trials = c.evalTrials;
+  request.seed = c.validationSeed;
+  request.heldDesiredPoses = c.heldDesiredPoses;
+  request.noisePx = c.keypointNoisePx;
+  const EvalOutcome validation = evaluate(
+      request, [&] { return eigenController(net_, c); },
+      [&](const EvalProgress& p) {
+        reportPhase(epoch, "validate", p.done, p.total, "episodes");
+        return true;
+      });
+  entry.successRate = validation.summary.successRate;
+  entry.tsMean = validation.summary.tsMean;
+  const bool better =
+      validation.summary.successRate > result_.bestSuccessRate ||
+      (validation.summary.successRate == result_.bestSuccessRate && validation.summary.tsMean < result_.bestTsMean);
+  if (!better) return;
+  result_.bestSuccessRate = validation.summary.successRate;
+  result_.bestTsMean = validation.summary.tsMean;
+  bestMetrics_ = {{"validation", validation.summary.toJson()}, {"epoch", epoch + 1}, {"wall_seconds", wall_.seconds()}};
+  toModelFile(net_, c, bestMetrics_).save((dir_ / "best.hsm").string());
+  writeFileAtomically((dir_ / "metrics.json").string(), bestMetrics_.dump(2) + "\n");
+  entry.best = true;
+}
+
+void ControllerTrainer::appendLog(const EpochLog& entry, int batches, double learningRate) {
+  nlohmann::json line = {{"epoch", entry.epoch},
+                         {"loss", entry.loss},
+                         {"beta", entry.beta},
+                         {"dataset_size", entry.datasetSize},
+                         {"collect_s", entry.collectSeconds},
+                         {"train_s", entry.trainSeconds},
+                         {"wall_s", entry.wallSeconds},
+                         {"batches", batches},
+                         {"learning_rate", learningRate}};
+  if (config_.failureStepsPerEpoch > 0) {
+    line["failure_episodes"] = entry.failureEpisodes;
+    line["failure_steps"] = entry.failureSteps;
+  }
+  if (entry.successRate) {
+    line["success_rate"] = *entry.successRate;
+    // TS is over the successful episodes: none, no figure.
+    line["ts_mean"] = *entry.successRate > 0.0 ? nlohmann::json(*entry.tsMean) : nlohmann::json(nullptr);
+    line["best"] = entry.best;
+  }
+  log_ += line.dump() + "\n";
+  writeFileAtomically((dir_ / "log.jsonl").string(), log_);
+}
+
+void ControllerTrainer::checkpoint(int epochsDone) {
+  toModelFile(net_, config_, bestMetrics_).save((dir_ / "last.hsm").string());
+  saveOptimizer(*optimizer_, dir_ / "optimizer.pt");
+  dataset_.save((dir_ / "dataset.bin").string());
+  const nlohmann::json state = {{"architecture", architectureName(config_.architecture)},
+                                {"object", config_.object.name},
+                                {"epochs_done", epochsDone},
+                                {"episode_cursor", episodeCursor_},
+                                {"best_success_rate", result_.bestSuccessRate},
+                                {"best_ts_mean", result_.bestTsMean}};
+  writeFileAtomically(statePath_.string(), state.dump(2));
+}
+
 }  // namespace
 
 ControllerTrainResult trainController(ControllerTrainConfig config, const EpochCallback& onEpoch,
                                       const std::atomic<bool>* stop) {
-  const auto start = Clock::now();
-  torch::set_num_threads(config.threads > 0 ? config.threads
-                                            : static_cast<int>(std::max(1u, std::thread::hardware_concurrency())));
-  torch::manual_seed(config.seed);
-  checkImitationLossName(config.loss, "--loss");
-  checkTeacherName(config.teacher, "--teacher");
-  const fs::path dir(config.outDir);
-  std::error_code error;
-  fs::create_directories(dir, error);
-  if (error) throw std::runtime_error(config.outDir + ": cannot create folder: " + error.message());
-
-  // The network: fresh, from --init, or from the run being resumed.
-  std::optional<ModelFile> init;
-  if (!config.initModel.empty()) {
-    init = ModelFile::load(config.initModel);
-    NeuralNetwork::fromModel(*init, &config.object);  // validates keypoints and tensors
-    config.spec = NeuralNetwork::specFromMetadata(init->metadata, config.initModel);
-    config.architecture = config.spec.architecture;
-  } else {
-    config.spec.architecture = config.architecture;
-    config.spec.keypoints = static_cast<int>(config.object.size());
-  }
-  ControllerNet net(config.spec);
-  torch::optim::Adam optimizer(net->controllerParameters(), torch::optim::AdamOptions(config.learningRate));
-
-  Dataset dataset;
-  dataset.inputSize = config.spec.inputSize();
-  ControllerTrainResult result;
-  int firstEpoch = 0;
-  long episodeCursor = 0;
-  std::string log;
-  nlohmann::json bestMetrics;
-  const fs::path statePath = dir / "state.json";
-  if (config.resume) {
-    if (!fs::exists(statePath)) throw InputError(config.outDir + ": nothing to resume (no state.json)");
-    const auto state = JsonDocument::load(statePath.string()).root().raw();
-    if (state.value("architecture", "") != architectureName(config.architecture) ||
-        state.value("object", "") != config.object.name) {
-      throw InputError(config.outDir + ": the run being resumed trains " + state.value("architecture", "?") +
-                       " on " + state.value("object", "?") + ", not " + architectureName(config.architecture) +
-                       " on " + config.object.name);
-    }
-    net->importFrom(ModelFile::load((dir / "last.hsm").string()));
-    loadOptimizer(optimizer, dir / "optimizer.pt");
-    dataset.load((dir / "dataset.bin").string(), dataset.inputSize);
-    firstEpoch = state.at("epochs_done").get<int>();
-    episodeCursor = state.at("episode_cursor").get<long>();
-    result.bestSuccessRate = state.at("best_success_rate").get<double>();
-    result.bestTsMean = state.at("best_ts_mean").get<double>();
-    if (fs::exists(dir / "metrics.json")) {
-      bestMetrics = JsonDocument::load((dir / "metrics.json").string()).root().raw();
-    }
-    std::ifstream oldLog(dir / "log.jsonl");
-    log.assign(std::istreambuf_iterator<char>(oldLog), std::istreambuf_iterator<char>());
-  } else {
-    if (init) {
-      net->importFrom(*init);
-    } else if (config.architecture == Architecture::Ae) {
-      pretrainAutoEncoder(net, config);
-    }
-    writeFileAtomically((dir / "config.json").string(), configJson(config).dump(2) + "\n");
-  }
-
-  const ControllerContext teacherContext{config.camera, config.object, config.teacherLambda,
-                                         config.protocol.velocityLimit};
-  EpisodeSampler sampler(config.object, config.camera, config.protocol, config.seed);
-  sampler.holdDesiredPoses(config.heldDesiredPoses);
-  ProtocolConfig collectProtocol = config.protocol;
-  collectProtocol.keypointTolerancePx = config.collectTolerancePx;
-  EpisodeRunner runner(config.object, config.camera, collectProtocol);
-  EpisodeRunner judge(config.object, config.camera, config.protocol);  // failure mining: the protocol's rules
-
-  auto saveCheckpoint = [&](int epochsDone) {
-    toModelFile(net, config, bestMetrics).save((dir / "last.hsm").string());
-    saveOptimizer(optimizer, dir / "optimizer.pt");
-    dataset.save((dir / "dataset.bin").string());
-    writeFileAtomically(statePath.string(),
-                        nlohmann::json{{"architecture", architectureName(config.architecture)},
-                                       {"object", config.object.name},
-                                       {"epochs_done", epochsDone},
-                                       {"episode_cursor", episodeCursor},
-                                       {"best_success_rate", result.bestSuccessRate},
-                                       {"best_ts_mean", result.bestTsMean}}
-                                .dump(2));
-  };
-
-  for (int epoch = firstEpoch; epoch < config.epochs; ++epoch) {
-    EpochLog entry;
-    entry.epoch = epoch + 1;
-    auto reportPhase = [&](const char* phase, long done, long total, const char* unit) {
-      if (config.onPhase) config.onPhase({epoch + 1, config.epochs, phase, done, total, unit});
-    };
-    entry.epochs = config.epochs;
-    entry.beta = config.beta0 * std::pow(config.betaDecay, epoch);
-
-    // Collect: roll out the mixture, label every visited state with the teacher.
-    const auto collectStart = Clock::now();
-    {
-      std::unique_ptr<Controller> learner = eigenController(net, config);
-      std::unique_ptr<Controller> policyTeacher = makeController(config.teacher, teacherContext);
-      std::unique_ptr<Controller> labeler = makeController(config.teacher, teacherContext);
-      // Labels every visited state of an episode with the teacher, up to `limit` states.
-      auto aggregate = [&](const EpisodeSpec& spec, const EpisodeResult& episode, long limit) {
-        const Projection desired = projectPoints(config.camera, spec.oMd, config.object.points());
-        labeler->setDesired({desired.pixels, desired.depths, spec.oMd});
-        // The learner is trained on what it read (the true pixels unless keypointNoisePx), the teacher labels the true state.
-        long added = 0;
-        for (const StepRecord& r : episode.trajectory) {
-          if (added >= limit) break;
-          if (!r.s.allFinite()) continue;  // a keypoint behind the camera has no pixel
-          // The last record read nothing (its s is the true one): with noise, it is not what the learner sees.
-          if (config.keypointNoisePx > 0.0 && !r.hasCommand) continue;
-          const Twist label = clipTwist(labeler->velocity({r.s, r.Z, r.oMc}), config.protocol.velocityLimit);
-          dataset.add(normalizeKeypoints(config.camera, r.sStarObserved), normalizeKeypoints(config.camera, r.sObserved), label);
-          ++added;
-        }
-        return added;
-      };
-      EpisodeOptions options;
-      options.recordTrajectory = true;
-      options.noisePx = config.keypointNoisePx;
-      long collected = 0;
-      while (collected < config.stepsPerEpoch) {
-        const EpisodeSpec spec = sampler.episode(static_cast<int>(episodeCursor++));
-        MixtureController policy(*learner, *policyTeacher, entry.beta, spec.noiseSeed);
-        collected += aggregate(spec, runner.run(spec, policy, options), config.stepsPerEpoch - collected);
-        reportPhase("collect", collected, config.stepsPerEpoch, "steps");
-      }
-      for (int tried = 0; entry.failureSteps < config.failureStepsPerEpoch && tried < config.failureEpisodesMax; ++tried) {
-        const EpisodeSpec spec = sampler.episode(static_cast<int>(episodeCursor++));
-        const EpisodeResult episode = judge.run(spec, *learner, options);
-        if (episode.success) continue;
-        ++entry.failureEpisodes;
-        entry.failureSteps += static_cast<int>(aggregate(spec, episode, config.failureStepsPerEpoch - entry.failureSteps));
-        reportPhase("mine failures", entry.failureSteps, config.failureStepsPerEpoch, "steps");
-      }
-      dataset.keepNewest(config.maxDatasetSize);
-    }
-    entry.collectSeconds = secondsSince(collectStart);
-    entry.datasetSize = dataset.size();
-
-    // Train: batches drawn uniformly from the aggregate.
-    const auto trainStart = Clock::now();
-    const double progress = config.epochs > 1 ? static_cast<double>(epoch) / (config.epochs - 1) : 1.0;
-    const double lr = config.learningRate * (config.finalLearningRateRatio +
-                                             (1.0 - config.finalLearningRateRatio) * 0.5 * (1.0 + std::cos(M_PI * progress)));
-    for (auto& group : optimizer.param_groups()) static_cast<torch::optim::AdamOptions&>(group.options()).lr(lr);
-    const long n = dataset.size();
-    const torch::Tensor sStarAll = torch::from_blob(dataset.sStar.data(), {n, dataset.inputSize}, torch::kFloat32);
-    const torch::Tensor sAll = torch::from_blob(dataset.s.data(), {n, dataset.inputSize}, torch::kFloat32);
-    const torch::Tensor vAll = torch::from_blob(dataset.v.data(), {n, 6}, torch::kFloat32);
-    double lossSum = 0.0;
-    int batches = 0;
-    for (; batches < config.batchesPerEpoch; ++batches) {
-      if (stop && stop->load()) break;
-      const torch::Tensor index = torch::randint(n, {config.batchSize}, torch::kLong);
-      const torch::Tensor prediction = net->forward(sStarAll.index_select(0, index), sAll.index_select(0, index));
-      const torch::Tensor target = vAll.index_select(0, index);
-      const torch::Tensor loss = controllerImitationLoss(prediction, target, config.loss, config.relativeFloor);
-      optimizer.zero_grad();
-      loss.backward();
-      optimizer.step();
-      lossSum += loss.item<double>();
-      reportPhase("train", batches + 1, config.batchesPerEpoch, "batches");
-    }
-    entry.loss = batches > 0 ? lossSum / batches : 0.0;
-    entry.trainSeconds = secondsSince(trainStart);
-    const bool stopping = stop && stop->load();
-
-    // Validate on the fixed held-out episodes; keep the best model.
-    const bool lastEpoch = epoch + 1 == config.epochs;
-    if (!stopping && ((epoch + 1) % config.evalEvery == 0 || lastEpoch)) {
-      EvalRequest request;
-      request.object = config.object;
-      request.camera = config.camera;
-      request.protocol = config.protocol;
-      request.controllerName = architectureName(config.architecture);
-      request.trials = config.evalTrials;
-      request.seed = config.validationSeed;
-      request.heldDesiredPoses = config.heldDesiredPoses;
-      request.noisePx = config.keypointNoisePx;
-      const EvalOutcome validation = evaluate(request, [&] { return eigenController(net, config); },
-                                              [&](const EvalProgress& p) {
-                                                reportPhase("validate", p.done, p.total, "episodes");
-                                                return true;
-                                              });
-      entry.successRate = validation.summary.successRate;
-      entry.tsMean = validation.summary.tsMean;
-      const bool better = validation.summary.successRate > result.bestSuccessRate ||
-                          (validation.summary.successRate == result.bestSuccessRate &&
-                           validation.summary.tsMean < result.bestTsMean);
-      if (better) {
-        result.bestSuccessRate = validation.summary.successRate;
-        result.bestTsMean = validation.summary.tsMean;
-        bestMetrics = {{"validation", validation.summary.toJson()}, {"epoch", epoch + 1},
-                       {"wall_seconds", secondsSince(start)}};
-        toModelFile(net, config, bestMetrics).save((dir / "best.hsm").string());
-        writeFileAtomically((dir / "metrics.json").string(), bestMetrics.dump(2) + "\n");
-        entry.best = true;
-      }
-    }
-    entry.wallSeconds = secondsSince(start);
-
-    nlohmann::json line = {{"epoch", entry.epoch},         {"loss", entry.loss},
-                           {"beta", entry.beta},           {"dataset_size", entry.datasetSize},
-                           {"collect_s", entry.collectSeconds}, {"train_s", entry.trainSeconds},
-                           {"wall_s", entry.wallSeconds},  {"batches", batches},
-                           {"learning_rate", lr}};
-    if (config.failureStepsPerEpoch > 0) {
-      line["failure_episodes"] = entry.failureEpisodes;
-      line["failure_steps"] = entry.failureSteps;
-    }
-    if (entry.successRate) {
-      line["success_rate"] = *entry.successRate;
-      // TS is over the successful episodes: none, no figure.
-      line["ts_mean"] = *entry.successRate > 0.0 ? nlohmann::json(*entry.tsMean) : nlohmann::json(nullptr);
-      line["best"] = entry.best;
-    }
-    // An epoch cut short by a stop is not logged or counted: resuming runs it again.
-    if (!stopping) {
-      log += line.dump() + "\n";
-      writeFileAtomically((dir / "log.jsonl").string(), log);
-    }
-    result.epochsDone = epoch + 1;
-    saveCheckpoint(stopping ? epoch : epoch + 1);
-    if (stopping) {
-      result.epochsDone = epoch;
-      result.stopped = true;
-      break;
-    }
-    if (onEpoch && !onEpoch(entry)) {
-      result.stopped = epoch + 1 < config.epochs;
-      break;
-    }
-  }
-  if (fs::exists(dir / "best.hsm")) result.bestModelPath = (dir / "best.hsm").string();
-  return result;
+  return ControllerTrainer(std::move(config), stop).run(onEpoch);
 }
 
 }  // namespace hyperservo

@@ -8,10 +8,10 @@
 //   config.outDir = "runs/controller/hpn";
 //   ControllerTrainResult r = trainController(config, [](const EpochLog& e) { return true; }, nullptr);
 
-#include "eval/protocol.h"
 #include "geometry/camera.h"
 #include "nn/architecture.h"
 #include "scene/object_model.h"
+#include "scene/protocol.h"
 
 #include <atomic>
 #include "train/phase_progress.h"
@@ -63,20 +63,20 @@ struct ControllerTrainConfig {
   int failureEpisodesMax = 5000;
   // Learning rate decays by cosine annealing to learningRate * finalLearningRateRatio.
   double finalLearningRateRatio = 0.01;
-  int maxDatasetSize = 1000000;  // oldest samples are dropped beyond this
+  int maxDatasetSize = 1000000;   // oldest samples are dropped beyond this
   int autoEncoderBatches = 2000;  // AE-NC: pre-training of the frozen auto-encoder
 
   int evalEvery = 5;
   int evalTrials = 100;
-  std::uint64_t seed = 12345;           // training episodes
-  std::uint64_t validationSeed = 777;   // held-out validation episodes
-  int threads = 0;                      // 0: all cores
+  std::uint64_t seed = 12345;          // training episodes
+  std::uint64_t validationSeed = 777;  // held-out validation episodes
+  int threads = 0;                     // 0: all cores
 
-  std::string initModel;                // fine-tune from this model
-  std::vector<Pose> heldDesiredPoses;   // fine-tune for these desired poses
+  std::string initModel;               // fine-tune from this model
+  std::vector<Pose> heldDesiredPoses;  // fine-tune for these desired poses
   std::string outDir;
-  std::string command;                  // recorded in the model's metadata
-  PhaseProgressCallback onPhase;        // within each epoch, when set
+  std::string command;            // recorded in the model's metadata
+  PhaseProgressCallback onPhase;  // within each epoch, when set
   bool resume = false;
 };
 
@@ -88,7 +88,7 @@ struct EpochLog {
   long datasetSize = 0;
   int failureEpisodes = 0, failureSteps = 0;  // failure mining: failed episodes found, states added
   double collectSeconds = 0.0, trainSeconds = 0.0, wallSeconds = 0.0;  // wall since the run began
-  std::optional<double> successRate, tsMean;  // on validation epochs
+  std::optional<double> successRate, tsMean;                           // on validation epochs
   bool best = false;
 };
 

@@ -3,21 +3,22 @@
 
 #include "control/controller.h"
 #include "eval/episode_runner.h"
-#include "eval/episode_sampler.h"
 #include "nn/model_file.h"
 #include "nn/neural_controller.h"
 #include "nn/observer_network.h"
 #include "nn/observer_spec.h"
+#include "nn/tensor_threads.h"
 #include "nn/torch_networks.h"
-#include "render/renderer.h"
-#include "render/scene.h"
 #include "observe/heatmap_decoding.h"
 #include "observe/observer.h"
+#include "render/renderer.h"
+#include "render/scene.h"
 #include "robot/camera_source.h"
+#include "robot/robot_factory.h"
 #include "robot/servo_loop.h"
 #include "robot/sim_robot.h"
-#include "robot/ur_driver.h"
 #include "robot/workcell.h"
+#include "scene/episode_sampler.h"
 #include "train/motion_labels.h"
 #include "train/observer_loss.h"
 #include "train/optimizer_checkpoint.h"
@@ -41,10 +42,6 @@ namespace hyperservo {
 namespace {
 
 namespace fs = std::filesystem;
-using Clock = std::chrono::steady_clock;
-
-double secondsSince(Clock::time_point t) { return std::chrono::duration<double>(Clock::now() - t).count(); }
-
 // The two networks of the integrated model and what links them.
 struct IntegratedModel {
   ObserverNet observer{nullptr};
@@ -64,8 +61,8 @@ struct IntegratedModel {
     observerFile = ModelFile::load(observerModel);
     spec = observerSpecFromMetadata(observerFile.metadata, observerModel);
     if (spec.keypoints != static_cast<int>(object.size())) {
-      throw InputError(observerModel + ": the observer finds " + std::to_string(spec.keypoints) + " keypoints, the object has " +
-                       std::to_string(object.size()));
+      throw InputError(observerModel + ": the observer finds " + std::to_string(spec.keypoints) +
+                       " keypoints, the object has " + std::to_string(object.size()));
     }
     observer = ObserverNet(spec);
     observer->importFrom(observerFile);
@@ -82,7 +79,8 @@ struct IntegratedModel {
 
   // What the neural observer finds in one input-size image (its decoding and
   // rigid check), tracking from `previous` where given.
-  Observation observe(const cv::Mat& inputImage, const ObjectModel& object, const std::optional<Eigen::VectorXd>& previous);
+  Observation observe(const cv::Mat& inputImage, const ObjectModel& object,
+                      const std::optional<Eigen::VectorXd>& previous);
 
   // V for (current, desired) image pairs: [B,3,H,W] each -> [B, 6].
   torch::Tensor velocity(const torch::Tensor& current, const torch::Tensor& desired) {
@@ -203,8 +201,9 @@ double gradientNorm(const std::vector<torch::Tensor>& parameters) {
 
 }  // namespace
 
-E2eGradients e2eGradients(const std::string& controllerModel, const std::string& observerModel, const ObjectModel& object,
-                          const CameraModel& camera, const RgbImage& current, const RgbImage& desired, const Twist& target) {
+E2eGradients e2eGradients(const std::string& controllerModel, const std::string& observerModel,
+                          const ObjectModel& object, const CameraModel& camera, const RgbImage& current,
+                          const RgbImage& desired, const Twist& target) {
   IntegratedModel model(controllerModel, observerModel, object, camera);
   model.observer->eval();
   const cv::Mat I = inputImage(current, model.spec), Istar = inputImage(desired, model.spec);
@@ -217,466 +216,633 @@ E2eGradients e2eGradients(const std::string& controllerModel, const std::string&
   return g;
 }
 
-E2eTrainResult trainEndToEnd(const E2eTrainConfig& config, const std::function<bool(const E2eEpochLog&)>& onEpoch,
-                             const std::atomic<bool>* stop) {
-  const auto start = Clock::now();
-  torch::set_num_threads(config.threads > 0 ? config.threads : static_cast<int>(std::max(1u, std::thread::hardware_concurrency())));
+namespace {
+
+// Stage 3 as named phases: start or resume, then per epoch collect (on the
+// robot or the simulated camera, plus the stage-1 rehearsal), train, validate
+// and checkpoint. The order of the random draws is the run's seed's.
+class EndToEndTrainer {
+ public:
+  EndToEndTrainer(const E2eTrainConfig& config, const std::atomic<bool>* stop);
+  E2eTrainResult run(const std::function<bool(const E2eEpochLog&)>& onEpoch);
+
+ private:
+  // One epoch's tallies of the labels from motion.
+  struct MotionLabelTally {
+    double labelErrorSum = 0.0, observerErrorSum = 0.0;
+    long labelErrorCount = 0, observerErrorCount = 0;
+  };
+  // One collection episode: its desired view and its frames for labels from motion.
+  struct CollectionEpisode {
+    EpisodeSpec spec;
+    Projection desired;
+    std::size_t desiredIndex = 0;
+    bool validation = false;
+    bool labelFromMotion = false;
+    Eigen::VectorXf sStar;
+    std::unique_ptr<Controller> teacher;
+    std::vector<MotionLabelFrame> motionFrames;
+    std::vector<cv::Mat> motionImages;
+    std::vector<Eigen::VectorXd> truePixels;
+  };
+
+  void startOrResume();
+  void connectRobot();
+  void collect(E2eEpochLog& entry, int epoch);
+  CollectionEpisode beginEpisode();
+  void recordStep(CollectionEpisode& episode, const Eigen::VectorXd& pixels, const cv::Mat& image, const Twist& label);
+  static void addMotionFrame(CollectionEpisode& episode, const Pose& oMc, const Observation& seen, const cv::Mat& image,
+                             const Eigen::VectorXd& truth);
+  void labelEpisodeFromMotion(const CollectionEpisode& episode, E2eEpochLog& entry, MotionLabelTally& tally);
+  bool collectOnRobot(CollectionEpisode& episode, double beta);  // true when it converged
+  bool collectInSimulation(CollectionEpisode& episode, double beta);
+  void rehearse(int epoch, double beta);
+  void addControllerSample(const Eigen::VectorXf& sStar, const Eigen::VectorXd& pixels, const Twist& label);
+  void splitPairs(E2eEpochLog& entry);
+  bool train(E2eEpochLog& entry, int epoch);  // false when stopped within the epoch
+  double validationLoss();
+  void validateAndCheckpoint(E2eEpochLog& entry);
+  void appendLog(const E2eEpochLog& entry);
+  bool stopRequested() const { return stop_ && stop_->load(); }
+  void reportPhase(int epoch, const char* phase, long done, long total, const char* unit) const {
+    if (config_.onPhase) config_.onPhase({epoch + 1, config_.epochs, phase, done, total, unit});
+  }
+
+  const E2eTrainConfig& config_;
+  const std::atomic<bool>* stop_;
+  Stopwatch wall_;
+  std::unique_ptr<IntegratedModel> model_;
+  double occludedPeak_ = 1.0;  // where the observer learnt to put hidden keypoints' peaks
+  std::string teacherName_, ncLoss_;
+  double relativeFloor_ = 0.01;
+  std::vector<ObserverSample> labelled_;  // D_NO trains on all labels
+  fs::path dir_;
+  std::string bestController_, bestObserver_, lastController_, lastObserver_;
+  std::vector<torch::Tensor> controllerParameters_;
+  std::unique_ptr<torch::optim::Adam> optimizer_;
+  BackgroundPhotos photos_;
+  E2eTrainResult result_;
+  int firstEpoch_ = 0;
+  long episodeCursor_ = 0;
+  std::string log_;
+
+  // The aggregates: D_NC as flat arrays, D_E2E as pairs, and D_NO's frames labelled from motion.
+  std::vector<float> ncStar_, ncCurrent_, ncLabel_;
+  std::vector<cv::Mat> desiredImages_;
+  std::deque<E2ePair> pairs_;
+  std::deque<ObserverSample> motionLabelled_;
+  std::vector<std::size_t> trainPairs_, validationPairs_;
+  long collected_ = 0;          // this epoch's steps
+  int emptyRobotEpisodes_ = 0;  // robot episodes in a row that gave no step
+
+  int inputs_ = 0;
+  EpisodeSampler sampler_;
+  ControllerContext teacherContext_;
+  Renderer renderer_;
+  SeededRandom random_;
+  Workcell cell_ = Workcell::standard();
+  std::shared_ptr<Robot> robot_;
+  SimRobot* simulatedRobot_ = nullptr;  // robot_, when it is the simulated UR5
+};
+
+EndToEndTrainer::EndToEndTrainer(const E2eTrainConfig& config, const std::atomic<bool>* stop)
+    : config_(config),
+      stop_(stop),
+      sampler_(config.object, config.camera, config.protocol, config.seed),
+      teacherContext_{config.camera, config.object, config.teacherLambda, config.protocol.velocityLimit},
+      renderer_(config.camera),
+      random_(streamSeed(config.seed, 0, 97)) {
+  setTensorThreads(config.threads);
   torch::manual_seed(config.seed);
-  if (config.scene != "lab" && config.scene != "unseen" && config.scene != "plain") {
-    throw InputError("--scene: expected lab, unseen or plain, got \"" + config.scene + "\"");
-  }
-  IntegratedModel model(config.controllerModel, config.observerModel, config.object, config.camera);
-  // The observer keeps telling hidden keypoints at the peak it learnt them at (1: it never did).
-  const double occludedPeak = learntOccludedPeak(model.observerFile.metadata);
+  model_ =
+      std::make_unique<IntegratedModel>(config.controllerModel, config.observerModel, config.object, config.camera);
+  occludedPeak_ = learntOccludedPeak(model_->observerFile.metadata);
   // Unset choices follow the controller's stage 1 (its metadata).
-  const nlohmann::json stage1 = model.controllerFile.metadata.value("training", nlohmann::json::object());
-  const std::string teacherName = !config.teacher.empty() ? config.teacher : stage1.value("teacher", "pbvs");
-  const std::string ncLoss = !config.ncLoss.empty() ? config.ncLoss : stage1.value("loss", "mse");
-  const double relativeFloor = stage1.value("relative_floor", 0.01);
-  checkImitationLossName(ncLoss, config.ncLoss.empty() ? config.controllerModel + ": training.loss" : "--nc-loss");
-  checkTeacherName(teacherName, config.teacher.empty() ? config.controllerModel + ": training.teacher" : "--teacher");
-  std::vector<ObserverSample> labelled, labelledValidation;
-  loadObserverSamples(config.annotationsFile, config.imagesDir, config.object, config.camera, model.spec,
-                      config.annotationCount, labelled, labelledValidation);
-  labelled.insert(labelled.end(), labelledValidation.begin(), labelledValidation.end());  // D_NO trains on all labels
+  const nlohmann::json stage1 = model_->controllerFile.metadata.value("training", nlohmann::json::object());
+  teacherName_ = !config.teacher.empty() ? config.teacher : stage1.value("teacher", "pbvs");
+  ncLoss_ = !config.ncLoss.empty() ? config.ncLoss : stage1.value("loss", "mse");
+  relativeFloor_ = stage1.value("relative_floor", 0.01);
+  checkImitationLossName(ncLoss_, config.ncLoss.empty() ? config.controllerModel + ": training.loss" : "nc_loss");
+  checkTeacherName(teacherName_, config.teacher.empty() ? config.controllerModel + ": training.teacher" : "teacher");
+  std::vector<ObserverSample> validation;
+  loadObserverSamples(config.annotationsFile, config.imagesDir, config.object, config.camera, model_->spec,
+                      config.annotationCount, labelled_, validation);
+  labelled_.insert(labelled_.end(), validation.begin(), validation.end());
 
-  const fs::path dir(config.outDir);
-  fs::create_directories(dir);
-  const std::string bestController = (dir / "best_controller.hsm").string(), bestObserver = (dir / "best_observer.hsm").string();
-  const std::string lastController = (dir / "last_controller.hsm").string(), lastObserver = (dir / "last_observer.hsm").string();
-  std::vector<torch::Tensor> controllerParameters = model.controller->controllerParameters();
+  dir_ = fs::path(config.outDir);
+  fs::create_directories(dir_);
+  bestController_ = (dir_ / "best_controller.hsm").string();
+  bestObserver_ = (dir_ / "best_observer.hsm").string();
+  lastController_ = (dir_ / "last_controller.hsm").string();
+  lastObserver_ = (dir_ / "last_observer.hsm").string();
+  controllerParameters_ = model_->controller->controllerParameters();
   std::vector<torch::optim::OptimizerParamGroup> groups;
-  groups.emplace_back(model.observer->parameters(), std::make_unique<torch::optim::AdamOptions>(config.learningRate));
-  groups.emplace_back(controllerParameters, std::make_unique<torch::optim::AdamOptions>(config.controllerLearningRate));
-  torch::optim::Adam optimizer(std::move(groups), torch::optim::AdamOptions(config.learningRate));
-  const BackgroundPhotos photos(config.backgroundPhotos);
-  const nlohmann::json configJson = {
-      {"controller_model", config.controllerModel}, {"observer_model", config.observerModel},
-      {"annotations", config.annotationsFile},     {"images", config.imagesDir},
-      {"annotation_count", config.annotationCount},
-      {"object", config.object.name},              {"scene", config.scene},
-      {"epochs", config.epochs},                   {"steps_per_epoch", config.stepsPerEpoch},
-      {"iterations_per_epoch", config.iterationsPerEpoch},
-      {"batches", {{"nc", config.ncBatch}, {"no", config.noBatch}, {"e2e", config.e2eBatch}}},
-      {"weights", {{"nc", config.weightNc}, {"no", config.weightNo}, {"e2e", config.weightE2e}}},
-      {"e2e_controller_share", config.e2eControllerShare},
-      {"learning_rate", config.learningRate},      {"controller_learning_rate", config.controllerLearningRate},
-      {"beta0", config.beta0},                     {"beta_decay", config.betaDecay},
-      {"teacher", teacherName},                     {"nc_rehearsal_steps", config.ncRehearsalSteps},
-      {"nc_loss", ncLoss},                         {"background_photos", config.backgroundPhotos.size()},
-      {"motion_label_batch", config.motionLabelBatch},
-      {"seed", config.seed},                       {"command", config.command},
-      {"hyperservo", buildInfoJson()}};
+  groups.emplace_back(model_->observer->parameters(), std::make_unique<torch::optim::AdamOptions>(config.learningRate));
+  groups.emplace_back(controllerParameters_,
+                      std::make_unique<torch::optim::AdamOptions>(config.controllerLearningRate));
+  optimizer_ = std::make_unique<torch::optim::Adam>(std::move(groups), torch::optim::AdamOptions(config.learningRate));
+  photos_ = BackgroundPhotos(config.backgroundPhotos);
+  inputs_ = 2 * static_cast<int>(config.object.size());
+}
 
-  E2eTrainResult result;
-  result.bestValidationE2e = std::numeric_limits<double>::infinity();
-  int firstEpoch = 0;
-  long episodeCursor = 0;
-  std::string log;
-  if (config.resume) {
-    if (!fs::exists(dir / "state.json")) throw InputError(config.outDir + ": nothing to resume (no state.json)");
-    const auto state = JsonDocument::load((dir / "state.json").string()).root().raw();
-    firstEpoch = state.at("epochs_done").get<int>();
-    episodeCursor = state.at("episode_cursor").get<long>();
-    result.bestValidationE2e = state.at("best_validation_e2e").get<double>();
-    model.load(bestController, bestObserver);  // the best model goes on
-    loadOptimizer(optimizer, dir / "optimizer.pt");
-    std::ifstream oldLog(dir / "log.jsonl");
-    log.assign(std::istreambuf_iterator<char>(oldLog), std::istreambuf_iterator<char>());
-  } else {
-    writeFileAtomically((dir / "config.json").string(), configJson.dump(2) + "\n");
+void EndToEndTrainer::startOrResume() {
+  const E2eTrainConfig& c = config_;
+  result_.bestValidationE2e = std::numeric_limits<double>::infinity();
+  if (c.resume) {
+    if (!fs::exists(dir_ / "state.json")) throw InputError(c.outDir + ": nothing to resume (no state.json)");
+    const auto state = JsonDocument::load((dir_ / "state.json").string()).root().raw();
+    firstEpoch_ = state.at("epochs_done").get<int>();
+    episodeCursor_ = state.at("episode_cursor").get<long>();
+    result_.bestValidationE2e = state.at("best_validation_e2e").get<double>();
+    model_->load(bestController_, bestObserver_);  // the best model goes on
+    loadOptimizer(*optimizer_, dir_ / "optimizer.pt");
+    std::ifstream oldLog(dir_ / "log.jsonl");
+    log_.assign(std::istreambuf_iterator<char>(oldLog), std::istreambuf_iterator<char>());
+    return;
   }
+  const nlohmann::json configJson = {{"controller_model", c.controllerModel},
+                                     {"observer_model", c.observerModel},
+                                     {"annotations", c.annotationsFile},
+                                     {"images", c.imagesDir},
+                                     {"annotation_count", c.annotationCount},
+                                     {"object", c.object.name},
+                                     {"scene", sceneKindName(c.scene)},
+                                     {"epochs", c.epochs},
+                                     {"steps_per_epoch", c.stepsPerEpoch},
+                                     {"iterations_per_epoch", c.iterationsPerEpoch},
+                                     {"batches", {{"nc", c.ncBatch}, {"no", c.noBatch}, {"e2e", c.e2eBatch}}},
+                                     {"weights", {{"nc", c.weightNc}, {"no", c.weightNo}, {"e2e", c.weightE2e}}},
+                                     {"e2e_controller_share", c.e2eControllerShare},
+                                     {"learning_rate", c.learningRate},
+                                     {"controller_learning_rate", c.controllerLearningRate},
+                                     {"beta0", c.beta0},
+                                     {"beta_decay", c.betaDecay},
+                                     {"teacher", teacherName_},
+                                     {"nc_rehearsal_steps", c.ncRehearsalSteps},
+                                     {"nc_loss", ncLoss_},
+                                     {"background_photos", c.backgroundPhotos.size()},
+                                     {"motion_label_batch", c.motionLabelBatch},
+                                     {"seed", c.seed},
+                                     {"command", c.command},
+                                     {"hyperservo", buildInfoJson()}};
+  writeFileAtomically((dir_ / "config.json").string(), configJson.dump(2) + "\n");
+}
 
-  // The aggregates.
-  std::vector<float> ncStar, ncCurrent, ncLabel;
-  std::vector<cv::Mat> desiredImages;
-  std::deque<E2ePair> pairs;
-  std::deque<ObserverSample> motionLabelled;  // frames labelled from the robot's motion (training episodes only)
-  const int inputs = 2 * static_cast<int>(config.object.size());
-  EpisodeSampler sampler(config.object, config.camera, config.protocol, config.seed);
-  const ControllerContext teacherContext{config.camera, config.object, config.teacherLambda,
-                                         config.protocol.velocityLimit};
-  Renderer renderer(config.camera);
-  SeededRandom random(streamSeed(config.seed, 0, 97));
-  // Collection on a robot (the simulated UR5 or a UR) goes through the servo loop.
-  const Workcell cell = Workcell::standard();
-  std::unique_ptr<Robot> robot;
-  if (config.robot == "ur5-sim") {
-    SimRobotOptions o;
-    o.arm = SimulatedUr5Options::inWorkcell(cell, config.object);
-    robot = std::make_unique<SimRobot>(o);
-  } else if (config.robot.rfind("ur://", 0) == 0) {
-    UrDriverOptions o;
-    parseUrAddress(config.robot, o);
-    o.scriptPort = config.scriptPort;
-    o.eMc = cell.eMc;
-    robot = std::make_unique<UrDriver>(o);
-  } else if (config.robot != "sim") {
-    throw InputError("--robot: expected sim, ur5-sim or ur://HOST[:PORT], got \"" + config.robot + "\"");
-  }
-  if (robot) robot->connect();
+// Collection on a robot (the simulated UR5 or a UR) goes through the servo loop.
+void EndToEndTrainer::connectRobot() {
+  if (config_.robot == "sim") return;  // the protocol's free camera
+  RobotRequest request;
+  request.spec = config_.robot;
+  request.cell = cell_;
+  request.object = config_.object;
+  request.scriptPort = config_.scriptPort;
+  RobotConnection connection = makeRobot(request);
+  robot_ = connection.robot;
+  simulatedRobot_ = connection.simulated;
+  robot_->connect();
+}
 
-  for (int epoch = firstEpoch; epoch < config.epochs; ++epoch) {
+E2eTrainResult EndToEndTrainer::run(const std::function<bool(const E2eEpochLog&)>& onEpoch) {
+  startOrResume();
+  connectRobot();
+  for (int epoch = firstEpoch_; epoch < config_.epochs; ++epoch) {
     E2eEpochLog entry;
     entry.epoch = epoch + 1;
-    entry.epochs = config.epochs;
-    auto reportPhase = [&](const char* phase, long done, long total, const char* unit) {
-      if (config.onPhase) config.onPhase({epoch + 1, config.epochs, phase, done, total, unit});
-    };
-    entry.beta = config.beta0 * std::pow(config.betaDecay, epoch);
-
-    // Collect: the mixture acts; PBVS labels every visited state from the true poses.
-    const auto collectStart = Clock::now();
-    model.observer->eval();
-    int episodes = 0, successes = 0, emptyEpisodes = 0;
-    long collected = 0;
-    double motionLabelErrorSum = 0.0, motionObserverErrorSum = 0.0;
-    long motionLabelErrorCount = 0, motionObserverErrorCount = 0;
-    // Labels from motion for one episode's frames (truth: the keypoints at
-    // the true poses, only to report how good the labels are).
-    auto labelEpisode = [&](const std::vector<MotionLabelFrame>& frames, const std::vector<cv::Mat>& images,
-                            const std::vector<Eigen::VectorXd>& truth) {
-      ++entry.motionLabelTries;
-      const StageTimer timer("e2e_motion_labels");
-      const MotionLabels labels = labelFromMotion(config.camera, config.object, frames);
-      if (!labels.found) return;
-      ++entry.motionLabelledEpisodes;
-      for (std::size_t i = 0; i < frames.size(); ++i) {
-        const Eigen::VectorXd& p = labels.pixels[i];
-        const bool truthKnown = truth[i].size() == p.size() && truth[i].allFinite();
-        for (Eigen::Index k = 0; truthKnown && 2 * k + 1 < p.size(); ++k) {
-          if (std::isfinite(p(2 * k))) {
-            motionLabelErrorSum += (p.segment<2>(2 * k) - truth[i].segment<2>(2 * k)).norm();
-            ++motionLabelErrorCount;
-          }
-          if (frames[i].observed) {
-            motionObserverErrorSum += (frames[i].observed->segment<2>(2 * k) - truth[i].segment<2>(2 * k)).norm();
-            ++motionObserverErrorCount;
-          }
-        }
-        if (!p.array().isFinite().any()) continue;
-        motionLabelled.push_back(labelledSample(images[i], p, config.camera, config.object));
-      }
-      while (static_cast<int>(motionLabelled.size()) > config.maxPairs) motionLabelled.pop_front();
-    };
-    while (collected < config.stepsPerEpoch) {
-      reportPhase("collect", collected, config.stepsPerEpoch, "steps");
-      if (stop && stop->load()) break;
-      const EpisodeSpec episode = sampler.episode(static_cast<int>(episodeCursor++));
-      renderer.setScene(buildScene(config.object, SceneStyle{config.scene, streamSeed(config.seed, episode.index, 41), config.backgroundImages}));
-      const Projection desired = projectPoints(config.camera, episode.oMd, config.object.points());
-      std::unique_ptr<Controller> teacher = makeController(teacherName, teacherContext);
-      teacher->setDesired({desired.pixels, desired.depths, episode.oMd});
-      desiredImages.push_back(inputImage(renderer.render(episode.oMd), model.spec));
-      const std::size_t desiredIndex = desiredImages.size() - 1;
-      const std::string key = std::to_string(episode.index);
-      const bool validationEpisode = fnv1a(key.data(), key.size()) % 5 == 0;
-      const Eigen::VectorXf sStar = normalizeKeypoints(config.camera, desired.pixels);
-      ++episodes;
-      // The episode's frames for labels from motion: the desired view first.
-      const bool labelFromThisEpisode = config.motionLabelBatch > 0 && !validationEpisode;
-      std::vector<MotionLabelFrame> motionFrames;
-      std::vector<cv::Mat> motionImages;
-      std::vector<Eigen::VectorXd> truePixels;
-      auto addMotionFrame = [&](const Pose& oMc, const Observation& seen, const cv::Mat& image, const Eigen::VectorXd& truth) {
-        motionFrames.push_back({oMc, seen.found ? std::optional<Eigen::VectorXd>(seen.pixels) : std::nullopt});
-        motionImages.push_back(image);
-        truePixels.push_back(truth);
-      };
-      if (labelFromThisEpisode) addMotionFrame(episode.oMd, model.observe(desiredImages[desiredIndex], config.object, std::nullopt),
-                                               desiredImages[desiredIndex], desired.pixels);
-      auto record = [&](const Eigen::VectorXd& pixels, const cv::Mat& image, const Twist& label) {
-        const Eigen::VectorXf s = normalizeKeypoints(config.camera, pixels);
-        ncStar.insert(ncStar.end(), sStar.data(), sStar.data() + inputs);
-        ncCurrent.insert(ncCurrent.end(), s.data(), s.data() + inputs);
-        for (int i = 0; i < 6; ++i) ncLabel.push_back(static_cast<float>(label(i)));
-        E2ePair pair;
-        pair.desired = desiredIndex;
-        pair.image = image;
-        pair.label = label;
-        pair.validation = validationEpisode;
-        pairs.push_back(std::move(pair));
-        ++collected;
-      };
-      if (robot) {
-        // Through the robot's own servo loop at its rate: the simulated UR5 or
-        // a UR (the emulator), the camera rendered at the robot's pose.
-        if (auto* sim = dynamic_cast<SimRobot*>(robot.get())) {
-          sim->arm().unlockProtectiveStop();
-          sim->arm().moveFlangeTo(cell.flangeFor(episode.oMc0));
-        }
-        robot->resume();
-        model.save(lastController, lastObserver, nlohmann::json::object());
-        CollectionObserver observer(makeObserver("neural", config.object, config.camera, lastObserver),
-                                    makeObserver("gt", config.object, config.camera));
-        NeuralController learner(NeuralNetwork::fromModel(ModelFile::load(lastController), &config.object), config.camera);
-        const cv::Mat& Istar = desiredImages[desiredIndex];
-        Eigen::VectorXd sStarSeen;
-        {
-          torch::NoGradGuard noGrad;
-          const torch::Tensor k = model.keypoints(toTensor({&Istar}));
-          sStarSeen.resize(inputs);
-          for (int i = 0; i < inputs; ++i) {
-            const double normalized = k[0][i].item<double>();
-            sStarSeen(i) = i % 2 == 0 ? normalized * config.camera.fx + config.camera.cx : normalized * config.camera.fy + config.camera.cy;
-          }
-        }
-        DesiredObservation learnerDesired{sStarSeen, desired.depths, episode.oMd};
-        learner.setDesired(learnerDesired);
-        RobotMixture policy(*teacher, learner, entry.beta, random);
-        auto source = makeCameraSource("sim", config.camera, SimulatedCameraSetup{robot.get(), config.object, cell,
-                                                                                 SceneStyle{config.scene, streamSeed(config.seed, episode.index, 41), config.backgroundImages}});
-        ServoLoop loop(*robot, *source, observer, policy, config.object, config.camera);
-        cv::Mat lastFrame;
-        loop.setFrameCallback([&](const RgbImage& frame) { lastFrame = inputImage(frame, model.spec); });
-        ServoLoopOptions options;
-        options.maxSteps = config.maxEpisodeSteps;
-        options.keypointTolerancePx = config.protocol.keypointTolerancePx;
-        const ServoLoopResult r = loop.run(learnerDesired, options, [&](const StepRecord& step) {
-          const Twist label = clipTwist(teacher->velocity({step.s, step.Z, step.oMc}), config.protocol.velocityLimit);
-          const cv::Mat frame = lastFrame.clone();
-          record(step.s, frame, label);
-          // The robot's pose of its camera (its kinematics; here in the object's frame).
-          if (labelFromThisEpisode) addMotionFrame(step.oMc, observer.lastNeural(), frame, step.s);
-          return collected < config.stepsPerEpoch && !(stop && stop->load());
-        }, stop);
-        if (r.converged) ++successes;
-        if (labelFromThisEpisode) labelEpisode(motionFrames, motionImages, truePixels);
-        if (r.endReason == "robot" && !dynamic_cast<SimRobot*>(robot.get())) {
-          throw RobotError("stage 3 collection: " + r.message);
-        }
-        emptyEpisodes = r.trajectory.empty() ? emptyEpisodes + 1 : 0;
-        if (emptyEpisodes >= 20) {
-          throw RobotError("stage 3 collection: 20 episodes in a row gave no step (last: " + r.endReason + ": " + r.message + ")");
-        }
-        continue;
-      }
-      Pose oMc = episode.oMc0;
-      std::optional<Eigen::VectorXd> lastSeen;
-      std::optional<torch::Tensor> desiredKeypoints;  // found the first time the learner acts
-      for (int step = 0; step < config.maxEpisodeSteps && collected < config.stepsPerEpoch; ++step) {
-        const Projection now = projectPoints(config.camera, oMc, config.object.points());
-        if (!now.allInImage || !config.protocol.insideWorkspace(oMc.translation())) break;
-        if (EpisodeRunner::keypointError(now.pixels, desired.pixels) <= config.protocol.keypointTolerancePx) {
-          ++successes;
-          break;
-        }
-        const Twist label = clipTwist(teacher->velocity({now.pixels, now.depths, oMc}), config.protocol.velocityLimit);
-        const cv::Mat image = inputImage(renderer.render(oMc), model.spec);
-        const StageTimer stepTimer("e2e_collect_step_after_render");
-        Twist act = label;
-        if (random.uniform(0, 1) >= entry.beta) {
-          torch::NoGradGuard noGrad;
-          if (!desiredKeypoints) desiredKeypoints = model.keypoints(toTensor({&desiredImages[desiredIndex]}));
-          const StageTimer timer("e2e_learner_pass");
-          const torch::Tensor v = model.velocityToward(toTensor({&image}), *desiredKeypoints);
-          for (int i = 0; i < 6; ++i) act(i) = v[0][i].item<double>();
-          act = clipTwist(act, config.protocol.velocityLimit);
-        }
-        record(now.pixels, image, label);
-        if (labelFromThisEpisode) {
-          const StageTimer timer("e2e_observe_for_motion_labels");
-          const Observation seen = model.observe(image, config.object, lastSeen);
-          if (seen.found) lastSeen = seen.pixels;
-          addMotionFrame(oMc, seen, image, now.pixels);
-        }
-        oMc = oMc * se3Exp(act, config.protocol.stepSeconds);
-      }
-      if (labelFromThisEpisode) labelEpisode(motionFrames, motionImages, truePixels);
-    }
-    while (static_cast<int>(pairs.size()) > config.maxPairs) pairs.pop_front();
-    if (config.ncRehearsalSteps > 0 && !(stop && stop->load())) {
-      const StageTimer timer("e2e_rehearsal");
-      // Rehearsal for D_NC (see the config): stage 1's DAgger step, on true keypoints.
-      ModelFile current = model.controllerFile;
-      model.controller->exportTo(current);
-      NeuralController learner(NeuralNetwork::fromModel(current, &config.object), config.camera);
-      std::unique_ptr<Controller> teacher = makeController(teacherName, teacherContext);
-      ProtocolConfig rehearsalProtocol = config.protocol;
-      rehearsalProtocol.keypointTolerancePx = 1.0;  // as stage 1: near-goal states too
-      const EpisodeRunner runner(config.object, config.camera, rehearsalProtocol);
-      EpisodeSampler rehearsalSampler(config.object, config.camera, config.protocol, streamSeed(config.seed, epoch, 53));
-      long rehearsed = 0;
-      for (int index = 0; rehearsed < config.ncRehearsalSteps; ++index) {
-        const EpisodeSpec episode = rehearsalSampler.episode(index);
-        const Projection desired = projectPoints(config.camera, episode.oMd, config.object.points());
-        const DesiredObservation observed{desired.pixels, desired.depths, episode.oMd};
-        teacher->setDesired(observed);
-        learner.setDesired(observed);
-        RobotMixture policy(*teacher, learner, entry.beta, random);
-        EpisodeOptions options;
-        options.recordTrajectory = true;
-        const EpisodeResult r = runner.run(episode, policy, options);
-        const Eigen::VectorXf sStar = normalizeKeypoints(config.camera, desired.pixels);
-        for (const StepRecord& step : r.trajectory) {
-          if (!step.s.allFinite()) continue;
-          const Twist label = clipTwist(teacher->velocity({step.s, step.Z, step.oMc}), config.protocol.velocityLimit);
-          const Eigen::VectorXf s = normalizeKeypoints(config.camera, step.s);
-          ncStar.insert(ncStar.end(), sStar.data(), sStar.data() + inputs);
-          ncCurrent.insert(ncCurrent.end(), s.data(), s.data() + inputs);
-          for (int i = 0; i < 6; ++i) ncLabel.push_back(static_cast<float>(label(i)));
-          if (++rehearsed >= config.ncRehearsalSteps) break;
-        }
-      }
-    }
-    entry.collectSeconds = secondsSince(collectStart);
-    entry.motionLabelledFrames = static_cast<long>(motionLabelled.size());
-    entry.motionLabelErrorPx = motionLabelErrorCount ? motionLabelErrorSum / motionLabelErrorCount : 0.0;
-    entry.motionLabelObserverErrorPx = motionObserverErrorCount ? motionObserverErrorSum / motionObserverErrorCount : 0.0;
-    entry.collectSuccessRate = episodes ? double(successes) / episodes : 0.0;
-    std::vector<std::size_t> trainPairs, validationPairs;
-    for (std::size_t i = 0; i < pairs.size(); ++i) (pairs[i].validation ? validationPairs : trainPairs).push_back(i);
-    if (trainPairs.empty() || validationPairs.empty()) {
-      // Too few episodes for a split: the last pair validates.
-      trainPairs.clear();
-      validationPairs.clear();
-      for (std::size_t i = 0; i + 1 < pairs.size(); ++i) trainPairs.push_back(i);
-      if (!pairs.empty()) validationPairs.push_back(pairs.size() - 1);
-      if (trainPairs.empty() && !pairs.empty()) trainPairs.push_back(0);
-    }
-    entry.pairs = static_cast<long>(pairs.size());
-    entry.validationPairs = static_cast<long>(validationPairs.size());
-    const long ncCount = static_cast<long>(ncLabel.size() / 6);
-    entry.ncSamples = ncCount;
-    if (stop && stop->load()) {
-      result.stopped = true;
+    entry.epochs = config_.epochs;
+    entry.beta = config_.beta0 * std::pow(config_.betaDecay, epoch);
+    collect(entry, epoch);
+    if (stopRequested()) {
+      result_.stopped = true;
       break;
     }
-
-    // Train: L = L_NC + L_NO + L_E2E on batches of 512, 2 and 1. Batch norm
-    // keeps its running statistics (batches of 1 and 2 would not estimate them).
-    const auto trainStart = Clock::now();
-    model.observer->eval();
-    const torch::Tensor starAll = torch::from_blob(ncStar.data(), {ncCount, inputs}, torch::kFloat32);
-    const torch::Tensor currentAll = torch::from_blob(ncCurrent.data(), {ncCount, inputs}, torch::kFloat32);
-    const torch::Tensor labelAll = torch::from_blob(ncLabel.data(), {ncCount, 6}, torch::kFloat32);
-    double sumNc = 0, sumNo = 0, sumE2e = 0;
-    int iterations = 0;
-    for (; iterations < config.iterationsPerEpoch; ++iterations) {
-      reportPhase("train", iterations, config.iterationsPerEpoch, "iterations");
-      if (stop && stop->load()) break;
-      const StageTimer timer("e2e_train_iteration");
-      const torch::Tensor index = torch::randint(ncCount, {config.ncBatch}, torch::kLong);
-      const torch::Tensor ncTarget = labelAll.index_select(0, index);
-      const torch::Tensor ncPrediction = model.controller->forward(starAll.index_select(0, index), currentAll.index_select(0, index));
-      const torch::Tensor lossNc = controllerImitationLoss(ncPrediction, ncTarget, ncLoss, relativeFloor);
-      std::vector<ObserverSample> noSamples;
-      for (int i = 0; i < config.noBatch; ++i) {
-        noSamples.push_back(augmentSample(labelled[static_cast<std::size_t>(random.uniform(0, 1) * labelled.size()) % labelled.size()], random, &photos));
-      }
-      for (int i = 0; i < config.motionLabelBatch && !motionLabelled.empty(); ++i) {
-        noSamples.push_back(motionLabelled[static_cast<std::size_t>(random.uniform(0, 1) * motionLabelled.size()) % motionLabelled.size()]);
-      }
-      const ObserverBatch noBatch = makeObserverBatch(noSamples, occludedPeak);
-      const torch::Tensor lossNo = observerLoss(model.observer->forward(noBatch.images), noBatch, model.spec, 10.0, 1e-5, kHeatmapSigmaPx, model.toCamera).total;
-      std::vector<const cv::Mat*> current, desiredBatch;
-      std::vector<torch::Tensor> labels;
-      for (int i = 0; i < config.e2eBatch; ++i) {
-        const E2ePair& p = pairs[trainPairs[static_cast<std::size_t>(random.uniform(0, 1) * trainPairs.size()) % trainPairs.size()]];
-        current.push_back(&p.image);
-        desiredBatch.push_back(&desiredImages[p.desired]);
-        labels.push_back(twistTensor(p.label));
-      }
-      const torch::Tensor lossE2e = torch::mse_loss(model.velocity(toTensor(current), toTensor(desiredBatch)), torch::cat(labels, 0));
-      optimizer.zero_grad();
-      // L_E2E first, so that the controller's share of its gradient can be
-      // scaled before L_NC and L_NO add theirs.
-      (config.weightE2e * lossE2e).backward();
-      if (config.e2eControllerShare != 1.0) {
-        for (torch::Tensor& p : controllerParameters)
-          if (p.grad().defined()) p.grad().mul_(config.e2eControllerShare);
-      }
-      (config.weightNc * lossNc + config.weightNo * lossNo).backward();
-      optimizer.step();
-      sumNc += lossNc.item<double>();
-      sumNo += lossNo.item<double>();
-      sumE2e += lossE2e.item<double>();
-    }
-    const bool interrupted = iterations < config.iterationsPerEpoch;
-    entry.lossNc = iterations ? sumNc / iterations : 0.0;
-    entry.lossNo = iterations ? sumNo / iterations : 0.0;
-    entry.lossE2e = iterations ? sumE2e / iterations : 0.0;
-    entry.trainSeconds = secondsSince(trainStart);
-
-    // Validate on the held-out episodes' pairs. The set grows with every epoch
-    // (and holds harder states once the learner acts), so the best model so
-    // far is scored again on this epoch's set before the two are compared.
-    auto validationLoss = [&] {
-      const StageTimer timer("e2e_validation");
-      torch::NoGradGuard noGrad;
-      std::map<std::size_t, torch::Tensor> desiredKeypoints;  // each desired image's keypoints, found once
-      double sum = 0;
-      for (std::size_t i : validationPairs) {
-        const E2ePair& p = pairs[i];
-        auto desired = desiredKeypoints.find(p.desired);
-        if (desired == desiredKeypoints.end()) {
-          desired = desiredKeypoints.emplace(p.desired, model.keypoints(toTensor({&desiredImages[p.desired]}))).first;
-        }
-        sum += torch::mse_loss(model.velocityToward(toTensor({&p.image}), desired->second), twistTensor(p.label)).item<double>();
-      }
-      return validationPairs.empty() ? 0.0 : sum / validationPairs.size();
-    };
-    entry.validationE2e = validationLoss();
-    entry.wallSeconds = secondsSince(start);
-    const nlohmann::json e2eMetadata = {{"command", config.command},
-                                        {"hyperservo", buildInfoJson()},
-                                        {"epoch", entry.epoch},
-                                        {"validation_e2e", entry.validationE2e},
-                                        {"validation_pairs", entry.validationPairs},
-                                        {"collect_success_rate", entry.collectSuccessRate},
-                                        {"wall_seconds", entry.wallSeconds},
-                                        {"scene", config.scene}};
-    model.save(lastController, lastObserver, e2eMetadata);
-    double bestOnThisSet = std::numeric_limits<double>::infinity();
-    if (fs::exists(bestController)) {
-      model.load(bestController, bestObserver);
-      bestOnThisSet = validationLoss();
-      model.load(lastController, lastObserver);
-    }
-    entry.bestValidationE2e = std::min(bestOnThisSet, entry.validationE2e);
-    if (entry.validationE2e < bestOnThisSet) {
-      entry.best = true;
-      result.bestValidationE2e = entry.validationE2e;
-      model.save(bestController, bestObserver, e2eMetadata);
-      writeFileAtomically((dir / "metrics.json").string(),
-                          nlohmann::json{{"epoch", entry.epoch}, {"validation_e2e", entry.validationE2e},
-                                         {"wall_seconds", entry.wallSeconds}}.dump(2) + "\n");
-    } else {
-      result.bestValidationE2e = bestOnThisSet;
-    }
-    log += nlohmann::json{{"epoch", entry.epoch},           {"loss_nc", entry.lossNc},
-                          {"loss_no", entry.lossNo},         {"loss_e2e", entry.lossE2e},
-                          {"validation_e2e", entry.validationE2e}, {"best_on_this_set", entry.bestValidationE2e},
-                          {"collect_success_rate", entry.collectSuccessRate},
-                          {"motion_labels", {{"episodes", entry.motionLabelledEpisodes}, {"tried", entry.motionLabelTries},
-                                             {"frames", entry.motionLabelledFrames}, {"error_px", entry.motionLabelErrorPx},
-                                             {"observer_error_px", entry.motionLabelObserverErrorPx}}},
-                          {"beta", entry.beta},              {"pairs", entry.pairs},
-                          {"validation_pairs", entry.validationPairs}, {"collect_s", entry.collectSeconds},
-                          {"train_s", entry.trainSeconds},   {"wall_s", entry.wallSeconds},
-                          {"best", entry.best}}.dump() + "\n";
-    writeFileAtomically((dir / "log.jsonl").string(), log);
-    saveOptimizer(optimizer, dir / "optimizer.pt");
-    writeFileAtomically((dir / "state.json").string(),
-                        nlohmann::json{{"epochs_done", entry.epoch}, {"episode_cursor", episodeCursor},
-                                       {"best_validation_e2e", result.bestValidationE2e}}.dump(2));
-    result.epochsDone = entry.epoch;
-    // The paper's rule: the model with the smallest E2E validation loss starts the next epoch.
-    if (!entry.best) model.load(bestController, bestObserver);
-    if (interrupted) {
-      result.stopped = true;
+    const bool finished = train(entry, epoch);
+    validateAndCheckpoint(entry);
+    if (!finished) {
+      result_.stopped = true;
       break;
     }
     if (onEpoch && !onEpoch(entry)) {
-      result.stopped = entry.epoch < config.epochs;
+      result_.stopped = entry.epoch < config_.epochs;
       break;
     }
   }
-  if (fs::exists(bestController)) {
-    result.bestControllerPath = bestController;
-    result.bestObserverPath = bestObserver;
+  if (fs::exists(bestController_)) {
+    result_.bestControllerPath = bestController_;
+    result_.bestObserverPath = bestObserver_;
   }
-  return result;
+  return result_;
+}
+
+// Collect: the mixture acts; PBVS labels every visited state from the true poses.
+void EndToEndTrainer::collect(E2eEpochLog& entry, int epoch) {
+  const Stopwatch collectTime;
+  model_->observer->eval();
+  int episodes = 0, successes = 0;
+  MotionLabelTally tally;
+  collected_ = 0;
+  emptyRobotEpisodes_ = 0;
+  while (collected_ < config_.stepsPerEpoch) {
+    reportPhase(epoch, "collect", collected_, config_.stepsPerEpoch, "steps");
+    if (stopRequested()) break;
+    CollectionEpisode episode = beginEpisode();
+    ++episodes;
+    const bool converged = robot_ ? collectOnRobot(episode, entry.beta) : collectInSimulation(episode, entry.beta);
+    if (converged) ++successes;
+    if (episode.labelFromMotion) labelEpisodeFromMotion(episode, entry, tally);
+  }
+  while (static_cast<int>(pairs_.size()) > config_.maxPairs) pairs_.pop_front();
+  if (config_.ncRehearsalSteps > 0 && !stopRequested()) rehearse(epoch, entry.beta);
+  entry.collectSeconds = collectTime.seconds();
+  entry.motionLabelledFrames = static_cast<long>(motionLabelled_.size());
+  entry.motionLabelErrorPx = tally.labelErrorCount ? tally.labelErrorSum / tally.labelErrorCount : 0.0;
+  entry.motionLabelObserverErrorPx = tally.observerErrorCount ? tally.observerErrorSum / tally.observerErrorCount : 0.0;
+  entry.collectSuccessRate = episodes ? double(successes) / episodes : 0.0;
+  splitPairs(entry);
+  entry.ncSamples = static_cast<long>(ncLabel_.size() / 6);
+}
+
+EndToEndTrainer::CollectionEpisode EndToEndTrainer::beginEpisode() {
+  CollectionEpisode episode;
+  episode.spec = sampler_.episode(static_cast<int>(episodeCursor_++));
+  renderer_.setScene(buildScene(
+      config_.object,
+      SceneStyle{config_.scene, streamSeed(config_.seed, episode.spec.index, 41), config_.backgroundImages}));
+  episode.desired = projectPoints(config_.camera, episode.spec.oMd, config_.object.points());
+  episode.teacher = makeController(teacherName_, teacherContext_);
+  episode.teacher->setDesired({episode.desired.pixels, episode.desired.depths, episode.spec.oMd});
+  desiredImages_.push_back(inputImage(renderer_.render(episode.spec.oMd), model_->spec));
+  episode.desiredIndex = desiredImages_.size() - 1;
+  const std::string key = std::to_string(episode.spec.index);
+  episode.validation = fnv1a(key.data(), key.size()) % 5 == 0;
+  episode.sStar = normalizeKeypoints(config_.camera, episode.desired.pixels);
+  // The episode's frames for labels from motion: the desired view first.
+  episode.labelFromMotion = config_.motionLabelBatch > 0 && !episode.validation;
+  if (episode.labelFromMotion) {
+    const cv::Mat& desiredImage = desiredImages_[episode.desiredIndex];
+    addMotionFrame(episode, episode.spec.oMd, model_->observe(desiredImage, config_.object, std::nullopt), desiredImage,
+                   episode.desired.pixels);
+  }
+  return episode;
+}
+
+void EndToEndTrainer::addControllerSample(const Eigen::VectorXf& sStar, const Eigen::VectorXd& pixels,
+                                          const Twist& label) {
+  const Eigen::VectorXf s = normalizeKeypoints(config_.camera, pixels);
+  ncStar_.insert(ncStar_.end(), sStar.data(), sStar.data() + inputs_);
+  ncCurrent_.insert(ncCurrent_.end(), s.data(), s.data() + inputs_);
+  for (int i = 0; i < 6; ++i) ncLabel_.push_back(static_cast<float>(label(i)));
+}
+
+void EndToEndTrainer::recordStep(CollectionEpisode& episode, const Eigen::VectorXd& pixels, const cv::Mat& image,
+                                 const Twist& label) {
+  addControllerSample(episode.sStar, pixels, label);
+  E2ePair pair;
+  pair.desired = episode.desiredIndex;
+  pair.image = image;
+  pair.label = label;
+  pair.validation = episode.validation;
+  pairs_.push_back(std::move(pair));
+  ++collected_;
+}
+
+void EndToEndTrainer::addMotionFrame(CollectionEpisode& episode, const Pose& oMc, const Observation& seen,
+                                     const cv::Mat& image, const Eigen::VectorXd& truth) {
+  episode.motionFrames.push_back({oMc, seen.found ? std::optional<Eigen::VectorXd>(seen.pixels) : std::nullopt});
+  episode.motionImages.push_back(image);
+  episode.truePixels.push_back(truth);
+}
+
+// Labels from motion for one episode's frames (truth: the keypoints at the
+// true poses, only to report how good the labels are).
+void EndToEndTrainer::labelEpisodeFromMotion(const CollectionEpisode& episode, E2eEpochLog& entry,
+                                             MotionLabelTally& tally) {
+  ++entry.motionLabelTries;
+  const StageTimer timer("e2e_motion_labels");
+  const std::vector<MotionLabelFrame>& frames = episode.motionFrames;
+  const MotionLabels labels = labelFromMotion(config_.camera, config_.object, frames);
+  if (!labels.found) return;
+  ++entry.motionLabelledEpisodes;
+  for (std::size_t i = 0; i < frames.size(); ++i) {
+    const Eigen::VectorXd& p = labels.pixels[i];
+    const Eigen::VectorXd& truth = episode.truePixels[i];
+    const bool truthKnown = truth.size() == p.size() && truth.allFinite();
+    for (Eigen::Index k = 0; truthKnown && 2 * k + 1 < p.size(); ++k) {
+      if (std::isfinite(p(2 * k))) {
+        tally.labelErrorSum += (p.segment<2>(2 * k) - truth.segment<2>(2 * k)).norm();
+        ++tally.labelErrorCount;
+      }
+      if (frames[i].observed) {
+        tally.observerErrorSum += (frames[i].observed->segment<2>(2 * k) - truth.segment<2>(2 * k)).norm();
+        ++tally.observerErrorCount;
+      }
+    }
+    if (!p.array().isFinite().any()) continue;
+    motionLabelled_.push_back(labelledSample(episode.motionImages[i], p, config_.camera, config_.object));
+  }
+  while (static_cast<int>(motionLabelled_.size()) > config_.maxPairs) motionLabelled_.pop_front();
+}
+
+// Through the robot's own servo loop at its rate: the simulated UR5 or a UR
+// (the emulator), the camera rendered at the robot's pose.
+bool EndToEndTrainer::collectOnRobot(CollectionEpisode& episode, double beta) {
+  if (SimRobot* sim = simulatedRobot_) {
+    sim->arm().unlockProtectiveStop();
+    sim->arm().moveFlangeTo(cell_.flangeFor(episode.spec.oMc0));
+  }
+  robot_->resume();
+  model_->save(lastController_, lastObserver_, nlohmann::json::object());
+  CollectionObserver observer(makeObserver("neural", config_.object, config_.camera, lastObserver_),
+                              makeObserver("gt", config_.object, config_.camera));
+  NeuralController learner(NeuralNetwork::fromModel(ModelFile::load(lastController_), &config_.object), config_.camera);
+  // The learner acts toward the keypoints the observer finds in the desired image.
+  Eigen::VectorXd sStarSeen(inputs_);
+  {
+    torch::NoGradGuard noGrad;
+    const torch::Tensor k = model_->keypoints(toTensor({&desiredImages_[episode.desiredIndex]}));
+    for (int i = 0; i < inputs_; ++i) {
+      const double normalized = k[0][i].item<double>();
+      sStarSeen(i) = i % 2 == 0 ? normalized * config_.camera.fx + config_.camera.cx
+                                : normalized * config_.camera.fy + config_.camera.cy;
+    }
+  }
+  DesiredObservation learnerDesired{sStarSeen, episode.desired.depths, episode.spec.oMd};
+  learner.setDesired(learnerDesired);
+  RobotMixture policy(*episode.teacher, learner, beta, random_);
+  auto source = makeCameraSource(
+      "sim", config_.camera,
+      SimulatedCameraSetup{
+          robot_.get(), config_.object, cell_,
+          SceneStyle{config_.scene, streamSeed(config_.seed, episode.spec.index, 41), config_.backgroundImages}});
+  ServoLoop loop(*robot_, *source, observer, policy, config_.object, config_.camera);
+  cv::Mat lastFrame;
+  loop.setFrameCallback([&](const RgbImage& frame) { lastFrame = inputImage(frame, model_->spec); });
+  ServoLoopOptions options;
+  options.maxSteps = config_.maxEpisodeSteps;
+  options.keypointTolerancePx = config_.protocol.keypointTolerancePx;
+  const ServoLoopResult r = loop.run(
+      learnerDesired, options,
+      [&](const StepRecord& step) {
+        const Twist label =
+            clipTwist(episode.teacher->velocity({step.s, step.Z, step.oMc}), config_.protocol.velocityLimit);
+        const cv::Mat frame = lastFrame.clone();
+        recordStep(episode, step.s, frame, label);
+        // The robot's pose of its camera (its kinematics; here in the object's frame).
+        if (episode.labelFromMotion) addMotionFrame(episode, step.oMc, observer.lastNeural(), frame, step.s);
+        return collected_ < config_.stepsPerEpoch && !stopRequested();
+      },
+      stop_);
+  if (r.endReason == "robot" && !simulatedRobot_) {
+    throw RobotError("stage 3 collection: " + r.message);
+  }
+  emptyRobotEpisodes_ = r.trajectory.empty() ? emptyRobotEpisodes_ + 1 : 0;
+  if (emptyRobotEpisodes_ >= 20) {
+    throw RobotError("stage 3 collection: 20 episodes in a row gave no step (last: " + r.endReason + ": " + r.message +
+                     ")");
+  }
+  return r.converged;
+}
+
+// The protocol's free camera, rendered at each pose; the learner acts on the
+// integrated model's velocity from the image.
+bool EndToEndTrainer::collectInSimulation(CollectionEpisode& episode, double beta) {
+  Pose oMc = episode.spec.oMc0;
+  std::optional<Eigen::VectorXd> lastSeen;
+  std::optional<torch::Tensor> desiredKeypoints;  // found the first time the learner acts
+  for (int step = 0; step < config_.maxEpisodeSteps && collected_ < config_.stepsPerEpoch; ++step) {
+    const Projection now = projectPoints(config_.camera, oMc, config_.object.points());
+    if (!now.allInImage || !config_.protocol.insideWorkspace(oMc.translation())) break;
+    if (EpisodeRunner::keypointError(now.pixels, episode.desired.pixels) <= config_.protocol.keypointTolerancePx) {
+      return true;
+    }
+    const Twist label =
+        clipTwist(episode.teacher->velocity({now.pixels, now.depths, oMc}), config_.protocol.velocityLimit);
+    const cv::Mat image = inputImage(renderer_.render(oMc), model_->spec);
+    const StageTimer stepTimer("e2e_collect_step_after_render");
+    Twist act = label;
+    if (random_.uniform(0, 1) >= beta) {
+      torch::NoGradGuard noGrad;
+      if (!desiredKeypoints) desiredKeypoints = model_->keypoints(toTensor({&desiredImages_[episode.desiredIndex]}));
+      const StageTimer timer("e2e_learner_pass");
+      const torch::Tensor v = model_->velocityToward(toTensor({&image}), *desiredKeypoints);
+      for (int i = 0; i < 6; ++i) act(i) = v[0][i].item<double>();
+      act = clipTwist(act, config_.protocol.velocityLimit);
+    }
+    recordStep(episode, now.pixels, image, label);
+    if (episode.labelFromMotion) {
+      const StageTimer timer("e2e_observe_for_motion_labels");
+      const Observation seen = model_->observe(image, config_.object, lastSeen);
+      if (seen.found) lastSeen = seen.pixels;
+      addMotionFrame(episode, oMc, seen, image, now.pixels);
+    }
+    oMc = oMc * se3Exp(act, config_.protocol.stepSeconds);
+  }
+  return false;
+}
+
+// Rehearsal for D_NC (see the config): stage 1's DAgger step, on true keypoints.
+void EndToEndTrainer::rehearse(int epoch, double beta) {
+  const StageTimer timer("e2e_rehearsal");
+  ModelFile current = model_->controllerFile;
+  model_->controller->exportTo(current);
+  NeuralController learner(NeuralNetwork::fromModel(current, &config_.object), config_.camera);
+  std::unique_ptr<Controller> teacher = makeController(teacherName_, teacherContext_);
+  ProtocolConfig rehearsalProtocol = config_.protocol;
+  rehearsalProtocol.keypointTolerancePx = 1.0;  // as stage 1: near-goal states too
+  const EpisodeRunner runner(config_.object, config_.camera, rehearsalProtocol);
+  EpisodeSampler rehearsalSampler(config_.object, config_.camera, config_.protocol,
+                                  streamSeed(config_.seed, epoch, 53));
+  long rehearsed = 0;
+  for (int index = 0; rehearsed < config_.ncRehearsalSteps; ++index) {
+    const EpisodeSpec episode = rehearsalSampler.episode(index);
+    const Projection desired = projectPoints(config_.camera, episode.oMd, config_.object.points());
+    const DesiredObservation observed{desired.pixels, desired.depths, episode.oMd};
+    teacher->setDesired(observed);
+    learner.setDesired(observed);
+    RobotMixture policy(*teacher, learner, beta, random_);
+    EpisodeOptions options;
+    options.recordTrajectory = true;
+    const EpisodeResult r = runner.run(episode, policy, options);
+    const Eigen::VectorXf sStar = normalizeKeypoints(config_.camera, desired.pixels);
+    for (const StepRecord& step : r.trajectory) {
+      if (!step.s.allFinite()) continue;
+      const Twist label = clipTwist(teacher->velocity({step.s, step.Z, step.oMc}), config_.protocol.velocityLimit);
+      addControllerSample(sStar, step.s, label);
+      if (++rehearsed >= config_.ncRehearsalSteps) break;
+    }
+  }
+}
+
+// 20 % of the episodes validate; with too few episodes for a split, the last pair does.
+void EndToEndTrainer::splitPairs(E2eEpochLog& entry) {
+  trainPairs_.clear();
+  validationPairs_.clear();
+  for (std::size_t i = 0; i < pairs_.size(); ++i) (pairs_[i].validation ? validationPairs_ : trainPairs_).push_back(i);
+  if (trainPairs_.empty() || validationPairs_.empty()) {
+    trainPairs_.clear();
+    validationPairs_.clear();
+    for (std::size_t i = 0; i + 1 < pairs_.size(); ++i) trainPairs_.push_back(i);
+    if (!pairs_.empty()) validationPairs_.push_back(pairs_.size() - 1);
+    if (trainPairs_.empty() && !pairs_.empty()) trainPairs_.push_back(0);
+  }
+  entry.pairs = static_cast<long>(pairs_.size());
+  entry.validationPairs = static_cast<long>(validationPairs_.size());
+}
+
+// Train: L = L_NC + L_NO + L_E2E on batches of 512, 2 and 1. Batch norm keeps
+// its running statistics (batches of 1 and 2 would not estimate them).
+bool EndToEndTrainer::train(E2eEpochLog& entry, int epoch) {
+  const Stopwatch trainTime;
+  IntegratedModel& model = *model_;
+  model.observer->eval();
+  const long ncCount = entry.ncSamples;
+  const torch::Tensor starAll = torch::from_blob(ncStar_.data(), {ncCount, inputs_}, torch::kFloat32);
+  const torch::Tensor currentAll = torch::from_blob(ncCurrent_.data(), {ncCount, inputs_}, torch::kFloat32);
+  const torch::Tensor labelAll = torch::from_blob(ncLabel_.data(), {ncCount, 6}, torch::kFloat32);
+  auto pick = [this](std::size_t size) { return static_cast<std::size_t>(random_.uniform(0, 1) * size) % size; };
+  double sumNc = 0, sumNo = 0, sumE2e = 0;
+  int iterations = 0;
+  for (; iterations < config_.iterationsPerEpoch; ++iterations) {
+    reportPhase(epoch, "train", iterations, config_.iterationsPerEpoch, "iterations");
+    if (stopRequested()) break;
+    const StageTimer timer("e2e_train_iteration");
+    const torch::Tensor index = torch::randint(ncCount, {config_.ncBatch}, torch::kLong);
+    const torch::Tensor ncTarget = labelAll.index_select(0, index);
+    const torch::Tensor ncPrediction =
+        model.controller->forward(starAll.index_select(0, index), currentAll.index_select(0, index));
+    const torch::Tensor lossNc = controllerImitationLoss(ncPrediction, ncTarget, ncLoss_, relativeFloor_);
+    std::vector<ObserverSample> noSamples;
+    for (int i = 0; i < config_.noBatch; ++i) {
+      noSamples.push_back(augmentSample(labelled_[pick(labelled_.size())], random_, &photos_));
+    }
+    for (int i = 0; i < config_.motionLabelBatch && !motionLabelled_.empty(); ++i) {
+      noSamples.push_back(motionLabelled_[pick(motionLabelled_.size())]);
+    }
+    const ObserverBatch noBatch = makeObserverBatch(noSamples, occludedPeak_);
+    const torch::Tensor lossNo = observerLoss(model.observer->forward(noBatch.images), noBatch, model.spec, 10.0, 1e-5,
+                                              kHeatmapSigmaPx, model.toCamera)
+                                     .total;
+    std::vector<const cv::Mat*> current, desiredBatch;
+    std::vector<torch::Tensor> labels;
+    for (int i = 0; i < config_.e2eBatch; ++i) {
+      const E2ePair& p = pairs_[trainPairs_[pick(trainPairs_.size())]];
+      current.push_back(&p.image);
+      desiredBatch.push_back(&desiredImages_[p.desired]);
+      labels.push_back(twistTensor(p.label));
+    }
+    const torch::Tensor lossE2e =
+        torch::mse_loss(model.velocity(toTensor(current), toTensor(desiredBatch)), torch::cat(labels, 0));
+    optimizer_->zero_grad();
+    // L_E2E first, so that the controller's share of its gradient can be
+    // scaled before L_NC and L_NO add theirs.
+    (config_.weightE2e * lossE2e).backward();
+    if (config_.e2eControllerShare != 1.0) {
+      for (torch::Tensor& p : controllerParameters_)
+        if (p.grad().defined()) p.grad().mul_(config_.e2eControllerShare);
+    }
+    (config_.weightNc * lossNc + config_.weightNo * lossNo).backward();
+    optimizer_->step();
+    sumNc += lossNc.item<double>();
+    sumNo += lossNo.item<double>();
+    sumE2e += lossE2e.item<double>();
+  }
+  entry.lossNc = iterations ? sumNc / iterations : 0.0;
+  entry.lossNo = iterations ? sumNo / iterations : 0.0;
+  entry.lossE2e = iterations ? sumE2e / iterations : 0.0;
+  entry.trainSeconds = trainTime.seconds();
+  return iterations == config_.iterationsPerEpoch;
+}
+
+// The mean E2E loss on the held-out episodes' pairs.
+double EndToEndTrainer::validationLoss() {
+  const StageTimer timer("e2e_validation");
+  torch::NoGradGuard noGrad;
+  std::map<std::size_t, torch::Tensor> desiredKeypoints;  // each desired image's keypoints, found once
+  double sum = 0;
+  for (std::size_t i : validationPairs_) {
+    const E2ePair& p = pairs_[i];
+    auto desired = desiredKeypoints.find(p.desired);
+    if (desired == desiredKeypoints.end()) {
+      desired = desiredKeypoints.emplace(p.desired, model_->keypoints(toTensor({&desiredImages_[p.desired]}))).first;
+    }
+    sum += torch::mse_loss(model_->velocityToward(toTensor({&p.image}), desired->second), twistTensor(p.label))
+               .item<double>();
+  }
+  return validationPairs_.empty() ? 0.0 : sum / validationPairs_.size();
+}
+
+// The validation set grows with every epoch (and holds harder states once the
+// learner acts), so the best model so far is scored again on this epoch's set
+// before the two are compared. The paper's rule: the model with the smallest
+// E2E validation loss starts the next epoch.
+void EndToEndTrainer::validateAndCheckpoint(E2eEpochLog& entry) {
+  entry.validationE2e = validationLoss();
+  entry.wallSeconds = wall_.seconds();
+  const nlohmann::json e2eMetadata = {{"command", config_.command},
+                                      {"hyperservo", buildInfoJson()},
+                                      {"epoch", entry.epoch},
+                                      {"validation_e2e", entry.validationE2e},
+                                      {"validation_pairs", entry.validationPairs},
+                                      {"collect_success_rate", entry.collectSuccessRate},
+                                      {"wall_seconds", entry.wallSeconds},
+                                      {"scene", sceneKindName(config_.scene)}};
+  model_->save(lastController_, lastObserver_, e2eMetadata);
+  double bestOnThisSet = std::numeric_limits<double>::infinity();
+  if (fs::exists(bestController_)) {
+    model_->load(bestController_, bestObserver_);
+    bestOnThisSet = validationLoss();
+    model_->load(lastController_, lastObserver_);
+  }
+  entry.bestValidationE2e = std::min(bestOnThisSet, entry.validationE2e);
+  if (entry.validationE2e < bestOnThisSet) {
+    entry.best = true;
+    result_.bestValidationE2e = entry.validationE2e;
+    model_->save(bestController_, bestObserver_, e2eMetadata);
+    const nlohmann::json metrics = {
+        {"epoch", entry.epoch}, {"validation_e2e", entry.validationE2e}, {"wall_seconds", entry.wallSeconds}};
+    writeFileAtomically((dir_ / "metrics.json").string(), metrics.dump(2) + "\n");
+  } else {
+    result_.bestValidationE2e = bestOnThisSet;
+  }
+  appendLog(entry);
+  saveOptimizer(*optimizer_, dir_ / "optimizer.pt");
+  const nlohmann::json state = {{"epochs_done", entry.epoch},
+                                {"episode_cursor", episodeCursor_},
+                                {"best_validation_e2e", result_.bestValidationE2e}};
+  writeFileAtomically((dir_ / "state.json").string(), state.dump(2));
+  result_.epochsDone = entry.epoch;
+  if (!entry.best) model_->load(bestController_, bestObserver_);
+}
+
+void EndToEndTrainer::appendLog(const E2eEpochLog& entry) {
+  const nlohmann::json line = {{"epoch", entry.epoch},
+                               {"loss_nc", entry.lossNc},
+                               {"loss_no", entry.lossNo},
+                               {"loss_e2e", entry.lossE2e},
+                               {"validation_e2e", entry.validationE2e},
+                               {"best_on_this_set", entry.bestValidationE2e},
+                               {"collect_success_rate", entry.collectSuccessRate},
+                               {"motion_labels",
+                                {{"episodes", entry.motionLabelledEpisodes},
+                                 {"tried", entry.motionLabelTries},
+                                 {"frames", entry.motionLabelledFrames},
+                                 {"error_px", entry.motionLabelErrorPx},
+                                 {"observer_error_px", entry.motionLabelObserverErrorPx}}},
+                               {"beta", entry.beta},
+                               {"pairs", entry.pairs},
+                               {"validation_pairs", entry.validationPairs},
+                               {"collect_s", entry.collectSeconds},
+                               {"train_s", entry.trainSeconds},
+                               {"wall_s", entry.wallSeconds},
+                               {"best", entry.best}};
+  log_ += line.dump() + "\n";
+  writeFileAtomically((dir_ / "log.jsonl").string(), log_);
+}
+
+}  // namespace
+
+E2eTrainResult trainEndToEnd(const E2eTrainConfig& config, const std::function<bool(const E2eEpochLog&)>& onEpoch,
+                             const std::atomic<bool>* stop) {
+  return EndToEndTrainer(config, stop).run(onEpoch);
 }
 
 }  // namespace hyperservo

@@ -17,11 +17,12 @@
 //   E2eTrainResult r = trainEndToEnd(c, onEpoch, &stopFlag);
 //   // r.bestControllerPath, r.bestObserverPath: eval --model ... --observer-model ...
 
-#include "eval/protocol.h"
 #include "geometry/camera.h"
 #include "geometry/se3.h"
 #include "render/image.h"
+#include "render/scene_kind.h"
 #include "scene/object_model.h"
+#include "scene/protocol.h"
 
 #include <atomic>
 #include "train/phase_progress.h"
@@ -35,11 +36,11 @@ namespace hyperservo {
 struct E2eTrainConfig {
   std::string controllerModel, observerModel;  // stage 1 and stage 2 models (.hsm)
   std::string annotationsFile, imagesDir;      // D_NO: the observer's labelled images
-  int annotationCount = 0;                     // D_NO: the first N labelled images of the file (0: all), as stage 2's --count
+  int annotationCount = 0;  // D_NO: the first N labelled images of the file (0: all), as stage 2's --count
   ObjectModel object;
   CameraModel camera;
   ProtocolConfig protocol;
-  std::string scene = "unseen";                // where the robot collects its images
+  SceneKind scene = SceneKind::Unseen;  // where the robot collects its images
   // sim: the protocol's simulated camera (fast). ur5-sim: the simulated UR5
   // through the safety layer and the servo loop at 10 Hz (real time).
   // ur://HOST[:PORT]: a UR or `hyperservo emulate-ur`, the same loop; its
@@ -60,11 +61,10 @@ struct E2eTrainConfig {
   // trains (L_E2E's labels on noisy observed keypoints otherwise shrink the
   // controller's commands).
   double e2eControllerShare = 1.0;
-  double learningRate = 1e-4;            // the observer's (Adam)
-  // The controller's: stage 1 ends at 1e-5 (its cosine's floor). A fresh
-  // Adam at 1e-4 moves every weight by up to ~1e-4 per step whatever its
-  // gradient, which wrecked the controller within one epoch (95.6 % -> 61 %
-  // SR on true keypoints, measured); 0 freezes it.
+  double learningRate = 1e-4;  // the observer's (Adam)
+  // The controller's: where stage 1 ends (its cosine's floor), since a fresh
+  // Adam moves every weight by about its rate per step whatever the gradient
+  // (docs/training.md); 0 freezes it.
   double controllerLearningRate = 1e-5;
   double beta0 = 0.5, betaDecay = 0.5;  // the teacher acts with probability beta0 * betaDecay^epoch
   // The labels' law: empty takes the controller model's stage-1 teacher (its
@@ -88,7 +88,7 @@ struct E2eTrainConfig {
   // stage 3, whose only signal from the robot's scene is L_E2E.
   int motionLabelBatch = 0;
   int maxEpisodeSteps = 300;
-  int maxPairs = 8000;           // D_E2E keeps the newest pairs (each is a 320x240 image)
+  int maxPairs = 8000;  // D_E2E keeps the newest pairs (each is a 320x240 image)
   std::uint64_t seed = 2024;
   int threads = 0;
   bool resume = false;
@@ -133,7 +133,8 @@ E2eTrainResult trainEndToEnd(const E2eTrainConfig& config, const std::function<b
 struct E2eGradients {
   double loss = 0.0, observerGradientNorm = 0.0, controllerGradientNorm = 0.0;
 };
-E2eGradients e2eGradients(const std::string& controllerModel, const std::string& observerModel, const ObjectModel& object,
-                          const CameraModel& camera, const RgbImage& current, const RgbImage& desired, const Twist& target);
+E2eGradients e2eGradients(const std::string& controllerModel, const std::string& observerModel,
+                          const ObjectModel& object, const CameraModel& camera, const RgbImage& current,
+                          const RgbImage& desired, const Twist& target);
 
 }  // namespace hyperservo

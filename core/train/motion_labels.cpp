@@ -1,7 +1,7 @@
 #include "train/motion_labels.h"
 
-#include "scene/object_pose.h"
 #include "observe/observer.h"
+#include "scene/object_pose.h"
 
 #include <Eigen/Cholesky>
 
@@ -22,7 +22,8 @@ Eigen::VectorXd projected(const CameraModel& camera, const ObjectModel& object, 
 }
 
 // How far a frame's detection lies from the object at bMo (infinity behind the camera).
-double reprojectionRms(const CameraModel& camera, const ObjectModel& object, const Pose& bMo, const MotionLabelFrame& frame) {
+double reprojectionRms(const CameraModel& camera, const ObjectModel& object, const Pose& bMo,
+                       const MotionLabelFrame& frame) {
   return rigidReprojectionRmsPx(camera, object, *frame.observed, frame.bMc.inverse() * bMo);
 }
 
@@ -84,8 +85,8 @@ Pose refine(const CameraModel& camera, const ObjectModel& object, Pose bMo, cons
 
 }  // namespace
 
-MotionLabels labelFromMotion(const CameraModel& camera, const ObjectModel& object, const std::vector<MotionLabelFrame>& frames,
-                             const MotionLabelOptions& options) {
+MotionLabels labelFromMotion(const CameraModel& camera, const ObjectModel& object,
+                             const std::vector<MotionLabelFrame>& frames, const MotionLabelOptions& options) {
   MotionLabels labels;
   std::vector<std::size_t> observed;
   for (std::size_t i = 0; i < frames.size(); ++i) {
@@ -94,8 +95,9 @@ MotionLabels labelFromMotion(const CameraModel& camera, const ObjectModel& objec
     observed.push_back(i);
   }
   labels.observedFrames = static_cast<int>(observed.size());
-  const int needed = std::max(options.minimumInliers,
-                              static_cast<int>(std::ceil(options.minimumInlierShare * static_cast<double>(observed.size()))));
+  const int needed =
+      std::max(options.minimumInliers,
+               static_cast<int>(std::ceil(options.minimumInlierShare * static_cast<double>(observed.size()))));
   if (object.size() < 4) {
     labels.message = "the object has fewer than 4 keypoints: one view's pose is not checked";
     return labels;

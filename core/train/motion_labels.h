@@ -23,7 +23,7 @@
 namespace hyperservo {
 
 struct MotionLabelFrame {
-  Pose bMc;                                // the camera in the robot's fixed frame
+  Pose bMc;                                 // the camera in the robot's fixed frame
   std::optional<Eigen::VectorXd> observed;  // the observer's keypoints (camera pixels, 2n), where it found the object
 };
 
@@ -39,14 +39,14 @@ struct MotionLabels {
   bool found = false;
   Pose bMo = Pose::Identity();
   int observedFrames = 0, inlierFrames = 0;
-  double inlierRmsPx = 0.0;            // mean reprojection RMS over the agreeing frames
+  double inlierRmsPx = 0.0;  // mean reprojection RMS over the agreeing frames
   // Per frame, the object's keypoints projected (camera pixels, 2n); NaN
   // for a keypoint behind the camera or outside the image.
   std::vector<Eigen::VectorXd> pixels;
-  std::string message;                 // why nothing was labelled
+  std::string message;  // why nothing was labelled
 };
 
-MotionLabels labelFromMotion(const CameraModel& camera, const ObjectModel& object, const std::vector<MotionLabelFrame>& frames,
-                             const MotionLabelOptions& options = {});
+MotionLabels labelFromMotion(const CameraModel& camera, const ObjectModel& object,
+                             const std::vector<MotionLabelFrame>& frames, const MotionLabelOptions& options = {});
 
 }  // namespace hyperservo

@@ -1,8 +1,8 @@
 #include "train/observer_augmentation.h"
 
-#include "scene/object_pose.h"
 #include "observe/observer.h"
 #include "render/image.h"
+#include "scene/object_pose.h"
 
 #include <Eigen/Geometry>
 #include <opencv2/imgproc.hpp>
@@ -45,8 +45,8 @@ cv::Mat smoothBackground(SeededRandom& r, int w, int h) {
   for (int y = 0; y < small.rows; ++y)
     for (int x = 0; x < small.cols; ++x) {
       const cv::Scalar c = randomColour(r);
-      small.at<cv::Vec3b>(y, x) = cv::Vec3b(cv::saturate_cast<uchar>(c[0]), cv::saturate_cast<uchar>(c[1]),
-                                            cv::saturate_cast<uchar>(c[2]));
+      small.at<cv::Vec3b>(y, x) =
+          cv::Vec3b(cv::saturate_cast<uchar>(c[0]), cv::saturate_cast<uchar>(c[1]), cv::saturate_cast<uchar>(c[2]));
     }
   cv::Mat big;
   cv::resize(small, big, cv::Size(w, h), 0, 0, cv::INTER_CUBIC);
@@ -65,8 +65,8 @@ cv::Mat stripeBackground(SeededRandom& r, int w, int h) {
       bool on = t - std::floor(t) < duty;
       if (crossed) on = on != (u - std::floor(u) < duty);
       const cv::Scalar& c = on ? a : b;
-      out.at<cv::Vec3b>(y, x) = cv::Vec3b(cv::saturate_cast<uchar>(c[0]), cv::saturate_cast<uchar>(c[1]),
-                                          cv::saturate_cast<uchar>(c[2]));
+      out.at<cv::Vec3b>(y, x) =
+          cv::Vec3b(cv::saturate_cast<uchar>(c[0]), cv::saturate_cast<uchar>(c[1]), cv::saturate_cast<uchar>(c[2]));
     }
   return out;
 }
@@ -86,8 +86,8 @@ cv::Mat clutterBackground(SeededRandom& r, int w, int h) {
       std::vector<cv::Point> polygon(corners, corners + 4);
       cv::fillConvexPoly(out, polygon, randomColour(r), cv::LINE_AA);
     } else if (kind < 0.7) {
-      cv::ellipse(out, centre, cv::Size(size / 2 + 1, static_cast<int>(r.uniform(2, 0.15 * w))), r.uniform(0, 180), 0, 360,
-                  randomColour(r), -1, cv::LINE_AA);
+      cv::ellipse(out, centre, cv::Size(size / 2 + 1, static_cast<int>(r.uniform(2, 0.15 * w))), r.uniform(0, 180), 0,
+                  360, randomColour(r), -1, cv::LINE_AA);
     } else {
       const cv::Point end(static_cast<int>(r.uniform(0, w)), static_cast<int>(r.uniform(0, h)));
       cv::line(out, centre, end, randomColour(r), static_cast<int>(r.uniform(1, 6)), cv::LINE_AA);
@@ -110,7 +110,7 @@ cv::Mat grainBackground(SeededRandom& r, int w, int h) {
 // turned by any angle. Small dark marks in rows look like holes and corners
 // at a glance; the detector must learn to pass them over.
 cv::Mat printBackground(SeededRandom& r, int w, int h) {
-  static const int fonts[] = {cv::FONT_HERSHEY_SIMPLEX, cv::FONT_HERSHEY_PLAIN, cv::FONT_HERSHEY_DUPLEX,
+  static const int fonts[] = {cv::FONT_HERSHEY_SIMPLEX, cv::FONT_HERSHEY_PLAIN,   cv::FONT_HERSHEY_DUPLEX,
                               cv::FONT_HERSHEY_COMPLEX, cv::FONT_HERSHEY_TRIPLEX, cv::FONT_HERSHEY_COMPLEX_SMALL};
   static const char letters[] = "abcdefghijklmnopqrstuvwxyzABCDEFGHIJKLMNOPQRSTUVWXYZ0123456789.,-:;()";
   const bool inverted = r.uniform(0, 1) < 0.15;  // light print on a dark page
@@ -138,7 +138,8 @@ cv::Mat printBackground(SeededRandom& r, int w, int h) {
       for (int misses = 0; misses < 3;) {  // a word that does not fit: try a shorter one, then end the line
         std::string word;
         const int length = 1 + static_cast<int>(r.uniform(0, 9));
-        for (int i = 0; i < length; ++i) word += letters[static_cast<int>(r.uniform(0, 1) * (sizeof(letters) - 1)) % (sizeof(letters) - 1)];
+        for (int i = 0; i < length; ++i)
+          word += letters[static_cast<int>(r.uniform(0, 1) * (sizeof(letters) - 1)) % (sizeof(letters) - 1)];
         const std::string next = line.empty() ? word : line + " " + word;
         const int nextWidth = cv::getTextSize(next, font, scale, thickness, &baseline).width;
         if (nextWidth > columnWidth) {
@@ -161,11 +162,16 @@ cv::Mat printBackground(SeededRandom& r, int w, int h) {
 
 cv::Mat proceduralBackground(BackgroundKind kind, SeededRandom& r, int w, int h) {
   switch (kind) {
-    case BackgroundKind::Smooth: return smoothBackground(r, w, h);
-    case BackgroundKind::Stripes: return stripeBackground(r, w, h);
-    case BackgroundKind::Clutter: return clutterBackground(r, w, h);
-    case BackgroundKind::Grain: return grainBackground(r, w, h);
-    case BackgroundKind::Print: return printBackground(r, w, h);
+    case BackgroundKind::Smooth:
+      return smoothBackground(r, w, h);
+    case BackgroundKind::Stripes:
+      return stripeBackground(r, w, h);
+    case BackgroundKind::Clutter:
+      return clutterBackground(r, w, h);
+    case BackgroundKind::Grain:
+      return grainBackground(r, w, h);
+    case BackgroundKind::Print:
+      return printBackground(r, w, h);
   }
   return smoothBackground(r, w, h);
 }
@@ -197,7 +203,8 @@ std::vector<cv::Point2f> projectedObjectOutline(const CameraModel& camera, const
   const Eigen::AlignedBox3d box(object.collisionMin, object.collisionMax);
   std::vector<cv::Point2f> corners;
   for (int i = 0; i < 8; ++i) {
-    const std::optional<Eigen::Vector2d> uv = camera.project(*cMo * box.corner(static_cast<Eigen::AlignedBox3d::CornerType>(i)));
+    const std::optional<Eigen::Vector2d> uv =
+        camera.project(*cMo * box.corner(static_cast<Eigen::AlignedBox3d::CornerType>(i)));
     if (!uv) return {};
     corners.emplace_back(static_cast<float>(uv->x()), static_cast<float>(uv->y()));
   }
@@ -231,7 +238,8 @@ cv::Mat BackgroundPhotos::randomRegion(SeededRandom& r, int w, int h) const {
   return region;
 }
 
-ObserverSample augmentSample(const ObserverSample& in, SeededRandom& r, const BackgroundPhotos* photos, double turnShare) {
+ObserverSample augmentSample(const ObserverSample& in, SeededRandom& r, const BackgroundPhotos* photos,
+                             double turnShare) {
   // A fresh image: a copied cv::Mat shares its pixels, and the warp below
   // would then write into the training set itself.
   ObserverSample out;
@@ -263,7 +271,8 @@ ObserverSample augmentSample(const ObserverSample& in, SeededRandom& r, const Ba
     }
     cv::Mat mask = cv::Mat::zeros(h, w, CV_8U);
     cv::fillConvexPoly(mask, widened, 255);
-    image = photos && !photos->empty() && r.uniform(0, 1) < 0.5 ? photos->randomRegion(r, w, h) : randomBackground(r, w, h);
+    image =
+        photos && !photos->empty() && r.uniform(0, 1) < 0.5 ? photos->randomRegion(r, w, h) : randomBackground(r, w, h);
     in.image.copyTo(image, mask);
   }
   cv::Mat H = randomHomography(r, w, h);
@@ -271,7 +280,8 @@ ObserverSample augmentSample(const ObserverSample& in, SeededRandom& r, const Ba
   if (turnShare > 0 && r.uniform(0, 1) < turnShare && !labeled.empty()) {
     const cv::Point2f centre = meanOf(labeled);
     const double angle = r.uniform(-M_PI, M_PI), c = std::cos(angle), s = std::sin(angle);
-    const cv::Matx33d turn(c, -s, centre.x - c * centre.x + s * centre.y, s, c, centre.y - s * centre.x - c * centre.y, 0, 0, 1);
+    const cv::Matx33d turn(c, -s, centre.x - c * centre.x + s * centre.y, s, c, centre.y - s * centre.x - c * centre.y,
+                           0, 0, 1);
     H = cv::Mat(cv::Matx33d(H) * turn);
   }
   cv::warpPerspective(image, out.image, H, cv::Size(w, h), cv::INTER_LINEAR, cv::BORDER_REFLECT);
@@ -299,6 +309,5 @@ ObserverSample augmentSample(const ObserverSample& in, SeededRandom& r, const Ba
   }
   return out;
 }
-
 
 }  // namespace hyperservo

@@ -10,9 +10,9 @@
 //   ObserverSample s{image, keypoints, labeled};
 //   ObserverSample a = augmentSample(s, random);   // s is left untouched
 
-#include "util/seeded_random.h"
 #include "geometry/camera.h"
 #include "scene/object_model.h"
+#include "util/seeded_random.h"
 
 #include <opencv2/core.hpp>
 
@@ -21,8 +21,8 @@
 namespace hyperservo {
 
 struct ObserverSample {
-  cv::Mat image;                           // network input size, RGB
-  std::vector<cv::Point2f> keypoints;      // input pixels
+  cv::Mat image;                       // network input size, RGB
+  std::vector<cv::Point2f> keypoints;  // input pixels
   std::vector<bool> labeled;
   // Labelled as hidden (COCO v = 1): trained towards a lower peak, so the
   // observer tells a hidden keypoint from a seen one. Empty: none hidden.

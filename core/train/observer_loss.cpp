@@ -15,7 +15,6 @@ namespace hyperservo {
 
 namespace fs = std::filesystem;
 
-
 cv::Mat toMat(const RgbImage& image) {
   return cv::Mat(image.height, image.width, CV_8UC3, const_cast<std::uint8_t*>(image.data.data())).clone();
 }
@@ -43,24 +42,24 @@ ObserverBatch makeObserverBatch(const std::vector<ObserverSample>& samples, doub
   return batch;
 }
 
-
 // The paper's loss per keypoint: gamma_h * sum (g - h)^2 + gamma_k * |s - E[x]|^2,
 // s and E[x] in camera pixels; g a Gaussian peaking at 1 on the keypoint (at
 // batch.peaks for a hidden one), h the
 // regressed heatmap, E[x] its spatial-softmax position. The error reported is
 // the observer's: at the heatmap's refined peak.
-ObserverLossTerms observerLoss(const torch::Tensor& h, const ObserverBatch& batch, const ObserverSpec& spec, double gammaHeatmap,
-                               double gammaKeypoint, double sigmaPx, double toCamera) {
+ObserverLossTerms observerLoss(const torch::Tensor& h, const ObserverBatch& batch, const ObserverSpec& spec,
+                               double gammaHeatmap, double gammaKeypoint, double sigmaPx, double toCamera) {
   const int64_t rows = h.size(2), cols = h.size(3);
   const torch::Tensor xs = torch::arange(cols).to(torch::kFloat32) * spec.stride + 0.5 * (spec.stride - 1);
   const torch::Tensor ys = torch::arange(rows).to(torch::kFloat32) * spec.stride + 0.5 * (spec.stride - 1);
   const torch::Tensor tx = batch.targets.select(2, 0).unsqueeze(2).unsqueeze(3);  // [B,n,1,1]
   const torch::Tensor ty = batch.targets.select(2, 1).unsqueeze(2).unsqueeze(3);
-  torch::Tensor g = batch.peaks.unsqueeze(2).unsqueeze(3) * torch::exp(-((xs.view({1, 1, 1, cols}) - tx).pow(2) + (ys.view({1, 1, rows, 1}) - ty).pow(2)) /
+  torch::Tensor g = batch.peaks.unsqueeze(2).unsqueeze(3) *
+                    torch::exp(-((xs.view({1, 1, 1, cols}) - tx).pow(2) + (ys.view({1, 1, rows, 1}) - ty).pow(2)) /
                                (2 * sigmaPx * sigmaPx));
-  const torch::Tensor heatmapTerm = (g - h).pow(2).flatten(2).sum(2);                       // [B,n]
-  const torch::Tensor positions = heatmapPositions(h, spec.stride);                         // input pixels
-  const torch::Tensor offset = (positions - batch.targets) * toCamera;                      // camera pixels
+  const torch::Tensor heatmapTerm = (g - h).pow(2).flatten(2).sum(2);   // [B,n]
+  const torch::Tensor positions = heatmapPositions(h, spec.stride);     // input pixels
+  const torch::Tensor offset = (positions - batch.targets) * toCamera;  // camera pixels
   const torch::Tensor keypointTerm = offset.pow(2).sum(2);
   const torch::Tensor perKeypoint = gammaHeatmap * heatmapTerm + gammaKeypoint * keypointTerm;
   const torch::Tensor valid = batch.mask.sum().clamp_min(1.0);
@@ -72,7 +71,6 @@ ObserverLossTerms observerLoss(const torch::Tensor& h, const ObserverBatch& batc
   terms.count = batch.mask.sum().item<double>();
   return terms;
 }
-
 
 ObserverSample labelledSample(const cv::Mat& inputImage, const Eigen::VectorXd& cameraPixels, const CameraModel& camera,
                               const ObjectModel& object, const std::vector<bool>& occluded) {
@@ -88,15 +86,17 @@ ObserverSample labelledSample(const cv::Mat& inputImage, const Eigen::VectorXd& 
     const bool labelled = std::isfinite(u) && std::isfinite(v);
     s.keypoints.push_back(labelled ? toInput(u, v) : cv::Point2f(0, 0));
     s.labeled.push_back(labelled);
-    s.occluded.push_back(labelled && static_cast<std::size_t>(k) < occluded.size() && occluded[static_cast<std::size_t>(k)]);
+    s.occluded.push_back(labelled && static_cast<std::size_t>(k) < occluded.size() &&
+                         occluded[static_cast<std::size_t>(k)]);
   }
-  for (const cv::Point2f& p : projectedObjectOutline(camera, object, cameraPixels)) s.outline.push_back(toInput(p.x, p.y));
+  for (const cv::Point2f& p : projectedObjectOutline(camera, object, cameraPixels))
+    s.outline.push_back(toInput(p.x, p.y));
   return s;
 }
 
 void loadObserverSamples(const std::string& annotationsFile, const std::string& imagesDir, const ObjectModel& object,
-                         const CameraModel& camera, const ObserverSpec& spec, int count, std::vector<ObserverSample>& train,
-                         std::vector<ObserverSample>& validation) {
+                         const CameraModel& camera, const ObserverSpec& spec, int count,
+                         std::vector<ObserverSample>& train, std::vector<ObserverSample>& validation) {
   // Data: the labelled images of the file (the first `count` of them, as the
   // paper's n annotations), by the file's 80/20 split.
   const AnnotationSet annotations = AnnotationSet::loadCoco(annotationsFile, object);

@@ -43,8 +43,8 @@ ObserverLossTerms observerLoss(const torch::Tensor& heatmaps, const ObserverBatc
 // `count` labelled ones when count > 0), split by the file's train/validation
 // split; a set without validation images holds out its last training image.
 void loadObserverSamples(const std::string& annotationsFile, const std::string& imagesDir, const ObjectModel& object,
-                         const CameraModel& camera, const ObserverSpec& spec, int count, std::vector<ObserverSample>& train,
-                         std::vector<ObserverSample>& validation);
+                         const CameraModel& camera, const ObserverSpec& spec, int count,
+                         std::vector<ObserverSample>& train, std::vector<ObserverSample>& validation);
 
 // A sample of an image already at the network's input size, labelled by
 // keypoints in camera pixels (NaN: not labelled): the keypoints in input

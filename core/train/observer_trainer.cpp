@@ -2,17 +2,19 @@
 #include "util/build_info.h"
 
 #include "data/annotations.h"
-#include "util/seeded_random.h"
-#include "scene/object_pose.h"
 #include "nn/observer_network.h"
+#include "nn/tensor_threads.h"
 #include "observe/heatmap_decoding.h"
 #include "observe/observer.h"
 #include "render/image.h"
+#include "scene/object_pose.h"
 #include "train/observer_augmentation.h"
 #include "train/observer_loss.h"
 #include "train/optimizer_checkpoint.h"
 #include "util/errors.h"
 #include "util/json_io.h"
+#include "util/seeded_random.h"
+#include "util/stage_clock.h"
 
 #include <opencv2/imgproc.hpp>
 
@@ -28,14 +30,12 @@ namespace hyperservo {
 namespace {
 
 namespace fs = std::filesystem;
-using Clock = std::chrono::steady_clock;
-
 
 // The steepest view among the training images whose keypoints are all
 // labelled and fit a rigid view (PnP on the labels): what the model learnt
 // from, which the observer answers for (ObserverRules::beyondTrainingViewsDeg).
-nlohmann::json trainingViews(const std::vector<ObserverSample>& train, const ObjectModel& object, const CameraModel& camera,
-                             double toCamera) {
+nlohmann::json trainingViews(const std::vector<ObserverSample>& train, const ObjectModel& object,
+                             const CameraModel& camera, double toCamera) {
   double steepest = 0.0;
   int posed = 0;
   for (const ObserverSample& sample : train) {
@@ -56,198 +56,288 @@ nlohmann::json trainingViews(const std::vector<ObserverSample>& train, const Obj
   return j;
 }
 
+// Stage 2 as named phases: start or resume, then per epoch train (shuffled,
+// with the augmentation's ramp), validate, and checkpoint at validations.
+class ObserverTrainer {
+ public:
+  ObserverTrainer(const ObserverTrainConfig& config, const std::atomic<bool>* stop);
+  ObserverTrainResult run(const ObserverEpochCallback& onEpoch);
+
+ private:
+  nlohmann::json configJson() const;
+  ModelFile modelFile(const nlohmann::json& metrics);
+  void startOrResume();
+  double augmentShare(int epoch) const;
+  double learningRate(int epoch) const;
+  bool train(ObserverEpochLog& entry, int epoch);  // false when stopped within the epoch
+  void validate(int epoch);
+  void keepIfBest(ObserverEpochLog& entry);
+  void checkpoint(const ObserverEpochLog& entry);
+  bool stopRequested() const { return stop_ && stop_->load(); }
+
+  const ObserverTrainConfig& config_;
+  const std::atomic<bool>* stop_;
+  Stopwatch wall_;
+  ObserverSpec spec_;
+  double toCamera_ = 2.0;  // camera pixels per input pixel
+  std::vector<ObserverSample> train_, validation_;
+  BackgroundPhotos photos_;
+  fs::path dir_;
+  ObserverNet net_{nullptr};
+  std::unique_ptr<torch::optim::Adam> optimizer_;
+  ObserverTrainResult result_;
+  int firstEpoch_ = 0;
+  double lastValidationLoss_ = 0.0, lastValidationErrorPx_ = 0.0;
+  int augmentFrom_ = -1;  // the first epoch with augmentation (-1: not yet), from the validation error
+  std::string log_;
+  nlohmann::json views_;
+  int batchesPerEpoch_ = 1, warmupEpochs_ = 0;
+};
+
+ObserverTrainer::ObserverTrainer(const ObserverTrainConfig& config, const std::atomic<bool>* stop)
+    : config_(config), stop_(stop), dir_(config.outDir) {
+  setTensorThreads(config.threads);
+  torch::manual_seed(config.seed);
+  spec_.backbone = config.backbone;
+  spec_.keypoints = static_cast<int>(config.object.size());
+  spec_.stride = config.stride;
+  spec_.inputWidth = config.camera.width / 2;
+  spec_.inputHeight = config.camera.height / 2;
+  toCamera_ = static_cast<double>(config.camera.width) / spec_.inputWidth;
+  loadObserverSamples(config.annotationsFile, config.imagesDir, config.object, config.camera, spec_, config.count,
+                      train_, validation_);
+  photos_ = BackgroundPhotos(config.backgroundPhotos);
+  fs::create_directories(dir_);
+  net_ = ObserverNet(spec_);
+  if (!config.pretrained.empty()) net_->importFrom(ModelFile::load(config.pretrained));
+  optimizer_ = std::make_unique<torch::optim::Adam>(net_->parameters(), torch::optim::AdamOptions(config.learningRate));
+  result_.trainImages = static_cast<int>(train_.size());
+  result_.validationImages = static_cast<int>(validation_.size());
+  result_.bestValidationLoss = std::numeric_limits<double>::infinity();
+  augmentFrom_ = config.augmentAfterErrorPx <= 0 ? 0 : -1;
+  views_ = trainingViews(train_, config.object, config.camera, toCamera_);
+  // The augmentation ramp in epochs: augmentWarmupEpochs, and at least augmentWarmupBatches.
+  batchesPerEpoch_ = std::max(1, static_cast<int>((train_.size() + config.batchSize - 1) / config.batchSize));
+  warmupEpochs_ = config.augmentWarmupEpochs <= 0
+                      ? 0
+                      : std::max(config.augmentWarmupEpochs,
+                                 (config.augmentWarmupBatches + batchesPerEpoch_ - 1) / batchesPerEpoch_);
+}
+
+nlohmann::json ObserverTrainer::configJson() const {
+  const ObserverTrainConfig& c = config_;
+  const auto outlined =
+      std::count_if(train_.begin(), train_.end(), [](const ObserverSample& s) { return !s.outline.empty(); });
+  return {{"object", c.object.name},
+          {"backbone", spec_.backbone},
+          {"stride", spec_.stride},
+          {"annotations", c.annotationsFile},
+          {"images", c.imagesDir},
+          {"count", c.count},
+          {"train_images", train_.size()},
+          {"validation_images", validation_.size()},
+          {"epochs", c.epochs},
+          {"batch_size", c.batchSize},
+          {"learning_rate", c.learningRate},
+          {"gamma_h", c.gammaHeatmap},
+          {"gamma_k", c.gammaKeypoint},
+          {"augment", c.augment},
+          {"augment_after_error_px", c.augmentAfterErrorPx},
+          {"augment_by_share", c.augmentByShare},
+          {"augment_warmup_epochs", c.augmentWarmupEpochs},
+          {"augment_warmup_batches", c.augmentWarmupBatches},
+          {"augment_turns", c.augmentTurnShare},
+          {"background_photos", c.backgroundPhotos.size()},
+          {"train_images_with_outline", outlined},
+          {"learning_rate_schedule", c.cosineLearningRate ? "cosine" : "constant"},
+          {"occluded_peak", c.occludedPeak},
+          {"seed", c.seed},
+          {"command", c.command},
+          {"hyperservo", buildInfoJson()}};
+}
+
+ModelFile ObserverTrainer::modelFile(const nlohmann::json& metrics) {
+  ModelFile file;
+  nlohmann::json names = nlohmann::json::array();
+  for (const Keypoint& k : config_.object.keypoints) names.push_back(k.name);
+  file.metadata = {{"format", "hyperservo-observer"},
+                   {"backbone", spec_.backbone},
+                   {"keypoints", spec_.keypoints},
+                   {"input_width", spec_.inputWidth},
+                   {"input_height", spec_.inputHeight},
+                   {"stride", spec_.stride},
+                   {"object", config_.object.toJson()},
+                   {"keypoint_names", names},
+                   {"camera", config_.camera.toJsonObject()},
+                   {"training", configJson()},
+                   {"metrics", metrics},
+                   {"training_views", views_},
+                   {"visibility", {{"occluded_peak", config_.occludedPeak}}}};
+  net_->exportTo(file);
+  return file;
+}
+
+void ObserverTrainer::startOrResume() {
+  if (!config_.resume) {
+    writeFileAtomically((dir_ / "config.json").string(), configJson().dump(2) + "\n");
+    return;
+  }
+  if (!fs::exists(dir_ / "state.json")) throw InputError(config_.outDir + ": nothing to resume (no state.json)");
+  const auto state = JsonDocument::load((dir_ / "state.json").string()).root().raw();
+  firstEpoch_ = state.at("epochs_done").get<int>();
+  augmentFrom_ = state.value("augment_from_epoch", augmentFrom_);
+  result_.bestValidationLoss = state.at("best_validation_loss").get<double>();
+  result_.bestValidationErrorPx = state.value("best_validation_error_px", 0.0);
+  net_->importFrom(ModelFile::load((dir_ / "last.hsm").string()));
+  loadOptimizer(*optimizer_, dir_ / "optimizer.pt");
+  std::ifstream oldLog(dir_ / "log.jsonl");
+  log_.assign(std::istreambuf_iterator<char>(oldLog), std::istreambuf_iterator<char>());
+}
+
+ObserverTrainResult ObserverTrainer::run(const ObserverEpochCallback& onEpoch) {
+  startOrResume();
+  for (int epoch = firstEpoch_; epoch < config_.epochs; ++epoch) {
+    ObserverEpochLog entry;
+    entry.epoch = epoch + 1;
+    entry.epochs = config_.epochs;
+    if (!train(entry, epoch)) {
+      result_.stopped = true;
+      break;
+    }
+    // Validation without augmentation, every validateEvery epochs and at the last.
+    entry.validated = (epoch + 1) % std::max(1, config_.validateEvery) == 0 || epoch + 1 == config_.epochs;
+    net_->eval();
+    if (entry.validated) validate(epoch);
+    entry.validationLoss = lastValidationLoss_;
+    entry.validationErrorPx = lastValidationErrorPx_;
+    entry.wallSeconds = wall_.seconds();
+    if (augmentFrom_ < 0 && ((entry.validated && entry.validationErrorPx < config_.augmentAfterErrorPx) ||
+                             epoch + 1 >= config_.augmentByShare * config_.epochs)) {
+      augmentFrom_ = epoch + 1;
+    }
+    keepIfBest(entry);
+    checkpoint(entry);
+    result_.epochsDone = entry.epoch;
+    if (onEpoch && !onEpoch(entry)) {
+      result_.stopped = entry.epoch < config_.epochs;
+      break;
+    }
+  }
+  if (fs::exists(dir_ / "best.hsm")) result_.bestModelPath = (dir_ / "best.hsm").string();
+  return result_;
+}
+
+double ObserverTrainer::augmentShare(int epoch) const {
+  if (!config_.augment || augmentFrom_ < 0) return 0.0;
+  return warmupEpochs_ <= 0 ? 1.0 : std::min(1.0, double(epoch - augmentFrom_ + 1) / warmupEpochs_);
+}
+
+double ObserverTrainer::learningRate(int epoch) const {
+  const ObserverTrainConfig& c = config_;
+  if (!c.cosineLearningRate) return c.learningRate;
+  return c.learningRate * (0.05 + 0.95 * 0.5 * (1.0 + std::cos(M_PI * epoch / std::max(1, c.epochs))));
+}
+
+// One pass over the training images in a shuffled order; a share of them augmented.
+bool ObserverTrainer::train(ObserverEpochLog& entry, int epoch) {
+  const ObserverTrainConfig& c = config_;
+  SeededRandom random(streamSeed(c.seed, static_cast<std::uint64_t>(epoch), 61));
+  std::vector<std::size_t> order(train_.size());
+  for (std::size_t i = 0; i < order.size(); ++i) order[i] = i;
+  for (std::size_t i = order.size(); i > 1; --i)
+    std::swap(order[i - 1], order[static_cast<std::size_t>(random.uniform(0, 1) * i) % i]);
+  entry.augmentShare = augmentShare(epoch);
+  const double lr = learningRate(epoch);
+  for (auto& group : optimizer_->param_groups()) static_cast<torch::optim::AdamOptions&>(group.options()).lr(lr);
+  net_->train();
+  double lossSum = 0;
+  int batches = 0;
+  for (std::size_t first = 0; first < order.size(); first += c.batchSize) {
+    if (stopRequested()) return false;
+    std::vector<ObserverSample> samples;
+    for (std::size_t j = first; j < std::min(order.size(), first + c.batchSize); ++j) {
+      const bool augmented = random.uniform(0, 1) < entry.augmentShare;
+      samples.push_back(augmented ? augmentSample(train_[order[j]], random, &photos_, c.augmentTurnShare)
+                                  : train_[order[j]]);
+    }
+    const ObserverBatch batch = makeObserverBatch(samples, c.occludedPeak);
+    const ObserverLossTerms terms = observerLoss(net_->forward(batch.images), batch, spec_, c.gammaHeatmap,
+                                                 c.gammaKeypoint, c.heatmapSigmaPx, toCamera_);
+    optimizer_->zero_grad();
+    terms.total.backward();
+    optimizer_->step();
+    lossSum += terms.total.item<double>();
+    ++batches;
+    if (c.onPhase) c.onPhase({epoch + 1, c.epochs, "train", batches, batchesPerEpoch_, "batches"});
+  }
+  entry.loss = batches ? lossSum / batches : 0.0;
+  return true;
+}
+
+void ObserverTrainer::validate(int epoch) {
+  const ObserverTrainConfig& c = config_;
+  torch::NoGradGuard noGrad;
+  double lossTotal = 0, errorTotal = 0, count = 0;
+  int validationBatches = 0;
+  for (std::size_t first = 0; first < validation_.size(); first += 16) {
+    const std::size_t end = std::min(validation_.size(), first + 16);
+    std::vector<ObserverSample> samples(validation_.begin() + first, validation_.begin() + end);
+    const ObserverBatch batch = makeObserverBatch(samples, c.occludedPeak);
+    const ObserverLossTerms terms = observerLoss(net_->forward(batch.images), batch, spec_, c.gammaHeatmap,
+                                                 c.gammaKeypoint, c.heatmapSigmaPx, toCamera_);
+    lossTotal += terms.total.item<double>();
+    errorTotal += terms.errorPx;
+    if (c.onPhase) {
+      c.onPhase(
+          {epoch + 1, c.epochs, "validate", static_cast<long>(end), static_cast<long>(validation_.size()), "images"});
+    }
+    count += terms.count;
+    ++validationBatches;
+  }
+  lastValidationLoss_ = lossTotal / std::max(1, validationBatches);
+  lastValidationErrorPx_ = count > 0 ? errorTotal / count : 0.0;
+}
+
+// The smallest validation loss wins.
+void ObserverTrainer::keepIfBest(ObserverEpochLog& entry) {
+  if (!entry.validated || entry.validationLoss >= result_.bestValidationLoss) return;
+  entry.best = true;
+  result_.bestValidationLoss = entry.validationLoss;
+  result_.bestValidationErrorPx = entry.validationErrorPx;
+  const nlohmann::json metrics = {{"epoch", entry.epoch},
+                                  {"validation_loss", entry.validationLoss},
+                                  {"validation_error_px", entry.validationErrorPx},
+                                  {"wall_seconds", entry.wallSeconds}};
+  modelFile(metrics).save((dir_ / "best.hsm").string());
+  writeFileAtomically((dir_ / "metrics.json").string(), metrics.dump(2) + "\n");
+}
+
+// Checkpoints at validations (a resume redoes at most validateEvery - 1 epochs).
+void ObserverTrainer::checkpoint(const ObserverEpochLog& entry) {
+  const nlohmann::json line = {{"epoch", entry.epoch},
+                               {"loss", entry.loss},
+                               {"validation_loss", entry.validationLoss},
+                               {"validation_error_px", entry.validationErrorPx},
+                               {"augmented", entry.augmentShare},
+                               {"wall_s", entry.wallSeconds},
+                               {"best", entry.best}};
+  log_ += line.dump() + "\n";
+  if (!entry.validated) return;
+  writeFileAtomically((dir_ / "log.jsonl").string(), log_);
+  modelFile({}).save((dir_ / "last.hsm").string());
+  saveOptimizer(*optimizer_, dir_ / "optimizer.pt");
+  const nlohmann::json state = {{"epochs_done", entry.epoch},
+                                {"best_validation_loss", result_.bestValidationLoss},
+                                {"best_validation_error_px", result_.bestValidationErrorPx},
+                                {"augment_from_epoch", augmentFrom_}};
+  writeFileAtomically((dir_ / "state.json").string(), state.dump(2));
+}
+
 }  // namespace
 
 ObserverTrainResult trainObserver(const ObserverTrainConfig& config, const ObserverEpochCallback& onEpoch,
                                   const std::atomic<bool>* stop) {
-  const auto start = Clock::now();
-  torch::set_num_threads(config.threads > 0 ? config.threads : static_cast<int>(std::max(1u, std::thread::hardware_concurrency())));
-  torch::manual_seed(config.seed);
-  ObserverSpec spec;
-  spec.backbone = config.backbone;
-  spec.keypoints = static_cast<int>(config.object.size());
-  spec.stride = config.stride;
-  spec.inputWidth = config.camera.width / 2;
-  spec.inputHeight = config.camera.height / 2;
-  const double toCamera = static_cast<double>(config.camera.width) / spec.inputWidth;
-
-  std::vector<ObserverSample> train, validation;
-  loadObserverSamples(config.annotationsFile, config.imagesDir, config.object, config.camera, spec, config.count, train,
-                      validation);
-
-  const BackgroundPhotos photos(config.backgroundPhotos);
-  const fs::path dir(config.outDir);
-  fs::create_directories(dir);
-  ObserverNet net(spec);
-  if (!config.pretrained.empty()) net->importFrom(ModelFile::load(config.pretrained));
-  torch::optim::Adam optimizer(net->parameters(), torch::optim::AdamOptions(config.learningRate));
-  ObserverTrainResult result;
-  result.trainImages = static_cast<int>(train.size());
-  result.validationImages = static_cast<int>(validation.size());
-  result.bestValidationLoss = std::numeric_limits<double>::infinity();
-  int firstEpoch = 0;
-  double lastValidationLoss = 0.0, lastValidationErrorPx = 0.0;
-  // The first epoch with augmentation (-1: not yet), from the validation error.
-  int augmentFrom = config.augmentAfterErrorPx <= 0 ? 0 : -1;
-  std::string log;
-  const auto outlined = std::count_if(train.begin(), train.end(), [](const ObserverSample& s) { return !s.outline.empty(); });
-  const nlohmann::json configJson = {{"object", config.object.name}, {"backbone", spec.backbone},
-                                     {"stride", spec.stride}, {"annotations", config.annotationsFile}, {"images", config.imagesDir},
-                                     {"count", config.count}, {"train_images", train.size()},
-                                     {"validation_images", validation.size()}, {"epochs", config.epochs},
-                                     {"batch_size", config.batchSize}, {"learning_rate", config.learningRate},
-                                     {"gamma_h", config.gammaHeatmap}, {"gamma_k", config.gammaKeypoint},
-                                     {"augment", config.augment}, {"augment_after_error_px", config.augmentAfterErrorPx},
-                                     {"augment_by_share", config.augmentByShare},
-                                     {"augment_warmup_epochs", config.augmentWarmupEpochs},
-                                     {"augment_warmup_batches", config.augmentWarmupBatches},
-                                     {"augment_turns", config.augmentTurnShare},
-                                     {"background_photos", config.backgroundPhotos.size()},
-                                     {"train_images_with_outline", outlined},
-                                     {"learning_rate_schedule", config.cosineLearningRate ? "cosine" : "constant"},
-                                     {"occluded_peak", config.occludedPeak},
-                                     {"seed", config.seed}, {"command", config.command},
-                                     {"hyperservo", buildInfoJson()}};
-  const nlohmann::json views = trainingViews(train, config.object, config.camera, toCamera);
-  auto modelFile = [&](const nlohmann::json& metrics) {
-    ModelFile file;
-    nlohmann::json names = nlohmann::json::array();
-    for (const Keypoint& k : config.object.keypoints) names.push_back(k.name);
-    file.metadata = {{"format", "hyperservo-observer"}, {"backbone", spec.backbone}, {"keypoints", spec.keypoints},
-                     {"input_width", spec.inputWidth}, {"input_height", spec.inputHeight}, {"stride", spec.stride},
-                     {"object", config.object.toJson()}, {"keypoint_names", names},
-                     {"camera", config.camera.toJsonObject()}, {"training", configJson}, {"metrics", metrics},
-                     {"training_views", views}, {"visibility", {{"occluded_peak", config.occludedPeak}}}};
-    net->exportTo(file);
-    return file;
-  };
-  if (config.resume) {
-    if (!fs::exists(dir / "state.json")) throw InputError(config.outDir + ": nothing to resume (no state.json)");
-    const auto state = JsonDocument::load((dir / "state.json").string()).root().raw();
-    firstEpoch = state.at("epochs_done").get<int>();
-    augmentFrom = state.value("augment_from_epoch", augmentFrom);
-    result.bestValidationLoss = state.at("best_validation_loss").get<double>();
-    result.bestValidationErrorPx = state.value("best_validation_error_px", 0.0);
-    net->importFrom(ModelFile::load((dir / "last.hsm").string()));
-    loadOptimizer(optimizer, dir / "optimizer.pt");
-    std::ifstream oldLog(dir / "log.jsonl");
-    log.assign(std::istreambuf_iterator<char>(oldLog), std::istreambuf_iterator<char>());
-  } else {
-    writeFileAtomically((dir / "config.json").string(), configJson.dump(2) + "\n");
-  }
-
-  // The augmentation ramp in epochs: augmentWarmupEpochs, and at least augmentWarmupBatches.
-  const int batchesPerEpoch = std::max(1, static_cast<int>((train.size() + config.batchSize - 1) / config.batchSize));
-  const int warmupEpochs = config.augmentWarmupEpochs <= 0 ? 0
-      : std::max(config.augmentWarmupEpochs, (config.augmentWarmupBatches + batchesPerEpoch - 1) / batchesPerEpoch);
-  for (int epoch = firstEpoch; epoch < config.epochs; ++epoch) {
-    ObserverEpochLog entry;
-    entry.epoch = epoch + 1;
-    entry.epochs = config.epochs;
-    SeededRandom random(streamSeed(config.seed, static_cast<std::uint64_t>(epoch), 61));
-    std::vector<std::size_t> order(train.size());
-    for (std::size_t i = 0; i < order.size(); ++i) order[i] = i;
-    for (std::size_t i = order.size(); i > 1; --i) std::swap(order[i - 1], order[static_cast<std::size_t>(random.uniform(0, 1) * i) % i]);
-    double augmentShare = 0.0;
-    if (config.augment && augmentFrom >= 0) {
-      augmentShare = warmupEpochs <= 0 ? 1.0 : std::min(1.0, double(epoch - augmentFrom + 1) / warmupEpochs);
-    }
-    const double learningRate = config.cosineLearningRate
-        ? config.learningRate * (0.05 + 0.95 * 0.5 * (1.0 + std::cos(M_PI * epoch / std::max(1, config.epochs))))
-        : config.learningRate;
-    for (auto& group : optimizer.param_groups()) static_cast<torch::optim::AdamOptions&>(group.options()).lr(learningRate);
-    net->train();
-    double lossSum = 0;
-    int batches = 0;
-    bool stopping = false;
-    for (std::size_t first = 0; first < order.size(); first += config.batchSize) {
-      if (stop && stop->load()) {
-        stopping = true;
-        break;
-      }
-      std::vector<ObserverSample> samples;
-      for (std::size_t j = first; j < std::min(order.size(), first + config.batchSize); ++j) {
-        const bool augmented = random.uniform(0, 1) < augmentShare;
-        samples.push_back(augmented ? augmentSample(train[order[j]], random, &photos, config.augmentTurnShare) : train[order[j]]);
-      }
-      const ObserverBatch batch = makeObserverBatch(samples, config.occludedPeak);
-      const ObserverLossTerms terms = observerLoss(net->forward(batch.images), batch, spec, config.gammaHeatmap, config.gammaKeypoint, config.heatmapSigmaPx, toCamera);
-      optimizer.zero_grad();
-      terms.total.backward();
-      optimizer.step();
-      lossSum += terms.total.item<double>();
-      ++batches;
-      if (config.onPhase) config.onPhase({epoch + 1, config.epochs, "train", batches, batchesPerEpoch, "batches"});
-    }
-    if (stopping) {
-      result.stopped = true;
-      break;
-    }
-    entry.loss = batches ? lossSum / batches : 0.0;
-
-    // Validation without augmentation; the smallest validation loss wins.
-    const bool validating = (epoch + 1) % std::max(1, config.validateEvery) == 0 || epoch + 1 == config.epochs;
-    net->eval();
-    entry.validated = validating;
-    if (validating) {
-      torch::NoGradGuard noGrad;
-      double lossTotal = 0, errorTotal = 0, count = 0;
-      int validationBatches = 0;
-      for (std::size_t first = 0; first < validation.size(); first += 16) {
-        std::vector<ObserverSample> samples(validation.begin() + first, validation.begin() + std::min(validation.size(), first + 16));
-        const ObserverBatch batch = makeObserverBatch(samples, config.occludedPeak);
-        const ObserverLossTerms terms = observerLoss(net->forward(batch.images), batch, spec, config.gammaHeatmap, config.gammaKeypoint, config.heatmapSigmaPx, toCamera);
-        lossTotal += terms.total.item<double>();
-        errorTotal += terms.errorPx;
-        if (config.onPhase) {
-          config.onPhase({epoch + 1, config.epochs, "validate", static_cast<long>(std::min(validation.size(), first + 16)),
-                          static_cast<long>(validation.size()), "images"});
-        }
-        count += terms.count;
-        ++validationBatches;
-      }
-      lastValidationLoss = lossTotal / std::max(1, validationBatches);
-      lastValidationErrorPx = count > 0 ? errorTotal / count : 0.0;
-    }
-    entry.validationLoss = lastValidationLoss;
-    entry.validationErrorPx = lastValidationErrorPx;
-    entry.wallSeconds = std::chrono::duration<double>(Clock::now() - start).count();
-    if (augmentFrom < 0 && ((validating && entry.validationErrorPx < config.augmentAfterErrorPx) ||
-                            epoch + 1 >= config.augmentByShare * config.epochs)) {
-      augmentFrom = epoch + 1;
-    }
-    entry.augmentShare = augmentShare;
-    if (validating && entry.validationLoss < result.bestValidationLoss) {
-      entry.best = true;
-      result.bestValidationLoss = entry.validationLoss;
-      result.bestValidationErrorPx = entry.validationErrorPx;
-      const nlohmann::json metrics = {{"epoch", entry.epoch}, {"validation_loss", entry.validationLoss},
-                                      {"validation_error_px", entry.validationErrorPx}, {"wall_seconds", entry.wallSeconds}};
-      modelFile(metrics).save((dir / "best.hsm").string());
-      writeFileAtomically((dir / "metrics.json").string(), metrics.dump(2) + "\n");
-    }
-    log += nlohmann::json{{"epoch", entry.epoch}, {"loss", entry.loss}, {"validation_loss", entry.validationLoss},
-                          {"validation_error_px", entry.validationErrorPx}, {"augmented", entry.augmentShare},
-                          {"wall_s", entry.wallSeconds},
-                          {"best", entry.best}}.dump() + "\n";
-    // Checkpoints at validations (a resume redoes at most validateEvery - 1 epochs).
-    if (validating) {
-      writeFileAtomically((dir / "log.jsonl").string(), log);
-      modelFile({}).save((dir / "last.hsm").string());
-      saveOptimizer(optimizer, dir / "optimizer.pt");
-      writeFileAtomically((dir / "state.json").string(),
-                          nlohmann::json{{"epochs_done", entry.epoch}, {"best_validation_loss", result.bestValidationLoss},
-                                         {"best_validation_error_px", result.bestValidationErrorPx},
-                                         {"augment_from_epoch", augmentFrom}}.dump(2));
-    }
-    result.epochsDone = entry.epoch;
-    if (onEpoch && !onEpoch(entry)) {
-      result.stopped = entry.epoch < config.epochs;
-      break;
-    }
-  }
-  if (fs::exists(dir / "best.hsm")) result.bestModelPath = (dir / "best.hsm").string();
-  return result;
+  return ObserverTrainer(config, stop).run(onEpoch);
 }
 
 }  // namespace hyperservo

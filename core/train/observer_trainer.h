@@ -27,15 +27,14 @@ struct ObserverTrainConfig {
   ObjectModel object;
   CameraModel camera;
   std::string annotationsFile, imagesDir, outDir;
-  int count = 0;  // use the first N labelled images, split 80/20 by the file (0: all)
+  int count = 0;          // use the first N labelled images, split 80/20 by the file (0: all)
   int validateEvery = 1;  // epochs between validations (small sets run many short epochs)
   std::string backbone = "light";
   int epochs = 60;
   int batchSize = 8;
   double learningRate = 1e-3;
   double gammaHeatmap = 10.0, gammaKeypoint = 1e-5;
-  // Heatmap cell in input pixels: 4 (light backbone only) or 8. The 600-annotation
-  // model reached 1.6 px on held-out lab renders at stride 4, 2.5 px at 8.
+  // Heatmap cell in input pixels: 4 (light backbone only, the finer) or 8.
   int stride = 4;
   double heatmapSigmaPx = kHeatmapSigmaPx;  // the target Gaussian's width in input pixels
   // The target peak of a keypoint labelled hidden (COCO v = 1), which the
@@ -43,27 +42,21 @@ struct ObserverTrainConfig {
   // the observer which keypoints it sees (ObserverRules::visiblePeak). 1: as seen.
   double occludedPeak = 0.4;
   bool augment = true;
-  // Augmentation starts once the network has found the keypoints (validation
-  // error below augmentAfterErrorPx) and then covers a growing share of the
-  // images over augmentWarmupEpochs. From the start, the task is hard enough
-  // that the network stays on its all-zero-heatmap plateau (seen on 604
-  // renders: 3,270 batches without leaving it).
-  // On a few annotations the unaugmented network memorises its training
-  // images and the validation error never gets there (30 annotations: 119 px
-  // after 256 of 1,000 epochs), so augmentation starts at the latest after
-  // augmentByShare of the epochs (the 600-annotation run crossed 20 px at 30 %).
+  // Augmentation starts once the network has found the keypoints (augmented
+  // from the start it stays on its all-zero-heatmap plateau), or at the latest
+  // after augmentByShare of the epochs (on a few annotations it never finds
+  // them unaugmented); docs/training.md has the runs behind these defaults.
   double augmentAfterErrorPx = 20.0;
   double augmentByShare = 0.3;
-  // The ramp lasts augmentWarmupEpochs, and at least augmentWarmupBatches:
-  // on 10 annotations 10 epochs are 20 batches, and the sudden augmentation
-  // threw the loss from 0.6 back to 25 (600 annotations: 10 epochs, 610 batches).
+  // The ramp lasts augmentWarmupEpochs, and at least augmentWarmupBatches, so
+  // that a small set's few batches do not meet the augmentation all at once.
   int augmentWarmupEpochs = 10;
   int augmentWarmupBatches = 600;
   // Share of the augmented images also turned by up to 180 degrees about the
   // object (augmentSample's turnShare; 0: none, the default until now).
   double augmentTurnShare = 0.0;
   bool cosineLearningRate = true;  // decay to 5 % of learningRate by the last epoch
-  std::string pretrained;  // weights file (.hsm) to start from
+  std::string pretrained;          // weights file (.hsm) to start from
   // Photographs for background replacement (half of the replacements; none: procedural only).
   std::vector<std::string> backgroundPhotos;
   std::uint64_t seed = 12345;

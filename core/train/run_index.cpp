@@ -19,7 +19,8 @@ std::vector<RunInfo> listRuns(const std::string& folder) {
     run.folder = it->path().string();
     try {
       const nlohmann::json config = JsonDocument::load((it->path() / "config.json").string()).root().raw();
-      run.architecture = config.value("architecture", config.value("backbone", config.contains("observer_model") ? "e2e" : ""));
+      run.architecture =
+          config.value("architecture", config.value("backbone", config.contains("observer_model") ? "e2e" : ""));
       run.teacher = config.value("teacher", "");
       run.epochsPlanned = config.value("epochs", 0);
       if (fs::exists(it->path() / "state.json")) {
@@ -33,15 +34,18 @@ std::vector<RunInfo> listRuns(const std::string& folder) {
           run.bestTsMean = ts.is_number() ? ts.get<double>() : 0.0;  // null: no episode succeeded
         }
         if (metrics.contains("validation_e2e")) run.bestValidationE2e = metrics["validation_e2e"].get<double>();
-        if (metrics.contains("validation_error_px")) run.bestValidationErrorPx = metrics["validation_error_px"].get<double>();
+        if (metrics.contains("validation_error_px"))
+          run.bestValidationErrorPx = metrics["validation_error_px"].get<double>();
         if (metrics.contains("epoch")) run.bestEpoch = metrics["epoch"].get<int>();
         if (metrics.contains("wall_seconds")) run.wallSeconds = metrics["wall_seconds"].get<double>();
       }
     } catch (const std::exception& e) {
       run.problem = e.what();
     }
-    if (fs::exists(it->path() / "best.hsm")) run.bestModel = (it->path() / "best.hsm").string();
-    else if (fs::exists(it->path() / "best_controller.hsm")) run.bestModel = (it->path() / "best_controller.hsm").string();
+    if (fs::exists(it->path() / "best.hsm"))
+      run.bestModel = (it->path() / "best.hsm").string();
+    else if (fs::exists(it->path() / "best_controller.hsm"))
+      run.bestModel = (it->path() / "best_controller.hsm").string();
     runs.push_back(std::move(run));
   }
   std::sort(runs.begin(), runs.end(), [](const RunInfo& a, const RunInfo& b) { return a.name > b.name; });

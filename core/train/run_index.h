@@ -11,8 +11,8 @@
 namespace hyperservo {
 
 struct RunInfo {
-  std::string name;     // folder name (a timestamp for workbench runs)
-  std::string folder;   // full path
+  std::string name;          // folder name (a timestamp for workbench runs)
+  std::string folder;        // full path
   std::string architecture;  // controller architecture, or observer backbone
   std::string teacher;
   int epochsPlanned = 0;

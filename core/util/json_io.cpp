@@ -29,9 +29,7 @@ void JsonField::requireObject() const {
   if (!value_.is_object()) fail("expected an object, got " + typeName(value_));
 }
 
-bool JsonField::has(const std::string& key) const {
-  return value_.is_object() && value_.contains(key);
-}
+bool JsonField::has(const std::string& key) const { return value_.is_object() && value_.contains(key); }
 
 JsonField JsonField::member(const std::string& key) const {
   requireObject();
@@ -151,8 +149,10 @@ class PathTrackingParser : public nlohmann::detail::json_sax_dom_parser<nlohmann
   std::string path() const {
     std::string p;
     for (const Frame& f : frames_) {
-      if (f.isArray) p += "[" + std::to_string(f.index) + "]";
-      else if (!f.key.empty()) p += (p.empty() ? "" : ".") + f.key;
+      if (f.isArray)
+        p += "[" + std::to_string(f.index) + "]";
+      else if (!f.key.empty())
+        p += (p.empty() ? "" : ".") + f.key;
     }
     return p;
   }
@@ -211,8 +211,8 @@ JsonDocument JsonDocument::load(const std::string& file) {
     if (parser.errorIsRange()) {
       throw InputError(where + "expected a finite number, got " + parser.errorToken());
     }
-    throw InputError(where + "not valid JSON at " + lineAndColumn(text, parser.errorPosition()) +
-                     " (near '" + parser.errorToken() + "')");
+    throw InputError(where + "not valid JSON at " + lineAndColumn(text, parser.errorPosition()) + " (near '" +
+                     parser.errorToken() + "')");
   }
   return doc;
 }

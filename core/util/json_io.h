@@ -23,16 +23,16 @@ class JsonField {
   const std::string& path() const { return path_; }
   bool has(const std::string& key) const;
 
-  JsonField member(const std::string& key) const;    // required member
-  JsonField element(std::size_t index) const;        // required array element
-  std::size_t arraySize() const;                     // throws unless an array
+  JsonField member(const std::string& key) const;  // required member
+  JsonField element(std::size_t index) const;      // required array element
+  std::size_t arraySize() const;                   // throws unless an array
   void requireObject() const;
 
-  double number(const std::string& key) const;       // finite number
+  double number(const std::string& key) const;  // finite number
   double positiveNumber(const std::string& key) const;
   int positiveInteger(const std::string& key) const;
   std::string string(const std::string& key) const;
-  bool boolean(const std::string& key) const;        // true or false
+  bool boolean(const std::string& key) const;  // true or false
   std::vector<double> numbers(const std::string& key, std::size_t expectedSize) const;
 
   double asNumber() const;

@@ -51,8 +51,11 @@ std::vector<std::size_t> completeShardOrder(const std::vector<std::pair<Shard, s
       throw InputError("merge: shard " + shard.text() + " given twice (" + beforeDir + ", " + dir + ")");
   }
   for (int index = 0, at = 0; index < count; ++index) {
-    if (at < static_cast<int>(order.size()) && shards[order[static_cast<std::size_t>(at)]].first.index == index) ++at;
-    else throw InputError("merge: shard " + std::to_string(index) + "/" + std::to_string(count) + " is missing; give every shard of the run");
+    if (at < static_cast<int>(order.size()) && shards[order[static_cast<std::size_t>(at)]].first.index == index)
+      ++at;
+    else
+      throw InputError("merge: shard " + std::to_string(index) + "/" + std::to_string(count) +
+                       " is missing; give every shard of the run");
   }
   return order;
 }

@@ -7,6 +7,7 @@
 //   { StageTimer t("render"); renderer.render(oMc); }
 //   for (const auto& [stage, total] : StageClock::totals()) ...
 
+#include <chrono>
 #include <map>
 #include <string>
 
@@ -36,6 +37,17 @@ class StageTimer {
  private:
   const char* stage_;
   long long startNs_ = -1;
+};
+
+// Wall seconds since construction or the last restart: a run's or a phase's time.
+class Stopwatch {
+ public:
+  Stopwatch() : start_(std::chrono::steady_clock::now()) {}
+  double seconds() const { return std::chrono::duration<double>(std::chrono::steady_clock::now() - start_).count(); }
+  void restart() { start_ = std::chrono::steady_clock::now(); }
+
+ private:
+  std::chrono::steady_clock::time_point start_;
 };
 
 }  // namespace hyperservo

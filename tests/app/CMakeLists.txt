@@ -1,18 +1,18 @@
 add_executable(eval_command_test eval_command_test.cpp)
-target_link_libraries(eval_command_test PRIVATE hyperservo::core GTest::gtest GTest::gtest_main)
+target_link_libraries(eval_command_test PRIVATE hyperservo::core GTest::gtest hyperservo_strict_test_main)
 target_compile_definitions(eval_command_test PRIVATE HYPERSERVO_BINARY="$<TARGET_FILE:hyperservo>")
 add_dependencies(eval_command_test hyperservo)
 gtest_discover_tests(eval_command_test DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 120)
 
 add_executable(train_command_test train_command_test.cpp)
-target_link_libraries(train_command_test PRIVATE hyperservo::core GTest::gtest GTest::gtest_main)
+target_link_libraries(train_command_test PRIVATE hyperservo::core GTest::gtest hyperservo_strict_test_main)
 target_compile_definitions(train_command_test PRIVATE HYPERSERVO_BINARY="$<TARGET_FILE:hyperservo>"
   HYPERSERVO_RESOURCES="${PROJECT_SOURCE_DIR}/resources")
 add_dependencies(train_command_test hyperservo)
 gtest_discover_tests(train_command_test DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 300)
 
 add_executable(gui_command_test gui_command_test.cpp)
-target_link_libraries(gui_command_test PRIVATE hyperservo::core GTest::gtest GTest::gtest_main)
+target_link_libraries(gui_command_test PRIVATE hyperservo::core GTest::gtest hyperservo_strict_test_main)
 target_compile_definitions(gui_command_test PRIVATE HYPERSERVO_BINARY="$<TARGET_FILE:hyperservo>")
 add_dependencies(gui_command_test hyperservo)
 # DISPLAY and QT_QPA_PLATFORM unset: the headless path must not need them.
@@ -21,14 +21,14 @@ gtest_discover_tests(gui_command_test DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 12
 
 add_executable(render_detect_test render_detect_test.cpp)
 # OpenCV writes the test's video.
-target_link_libraries(render_detect_test PRIVATE hyperservo::core opencv_core opencv_imgcodecs opencv_videoio GTest::gtest GTest::gtest_main)
+target_link_libraries(render_detect_test PRIVATE hyperservo::core opencv_core opencv_imgcodecs opencv_videoio GTest::gtest hyperservo_strict_test_main)
 target_compile_definitions(render_detect_test PRIVATE HYPERSERVO_BINARY="$<TARGET_FILE:hyperservo>"
   HYPERSERVO_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 add_dependencies(render_detect_test hyperservo)
 gtest_discover_tests(render_detect_test DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 180)
 
 add_executable(servo_command_test servo_command_test.cpp)
-target_link_libraries(servo_command_test PRIVATE hyperservo::core GTest::gtest GTest::gtest_main)
+target_link_libraries(servo_command_test PRIVATE hyperservo::core GTest::gtest hyperservo_strict_test_main)
 target_compile_definitions(servo_command_test PRIVATE HYPERSERVO_BINARY="$<TARGET_FILE:hyperservo>")
 add_dependencies(servo_command_test hyperservo)
 gtest_discover_tests(servo_command_test DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 180)
@@ -36,7 +36,7 @@ gtest_discover_tests(servo_command_test DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 
 # The workbench in a real window on an Xvfb the test starts, driven with XTest.
 find_package(X11 REQUIRED)
 add_executable(gui_window_test gui_window_test.cpp)
-target_link_libraries(gui_window_test PRIVATE hyperservo::core X11::X11 X11::Xtst GTest::gtest GTest::gtest_main)
+target_link_libraries(gui_window_test PRIVATE hyperservo::core X11::X11 X11::Xtst GTest::gtest hyperservo_strict_test_main)
 target_compile_definitions(gui_window_test PRIVATE HYPERSERVO_BINARY="$<TARGET_FILE:hyperservo>")
 add_dependencies(gui_window_test hyperservo)
 # One process for the suite: its tests are the steps of one session, in order.
@@ -44,13 +44,13 @@ add_test(NAME gui_window_test COMMAND gui_window_test)
 set_tests_properties(gui_window_test PROPERTIES TIMEOUT 400 ENVIRONMENT "DISPLAY=;QT_QPA_PLATFORM=")
 
 add_executable(merge_command_test merge_command_test.cpp)
-target_link_libraries(merge_command_test PRIVATE hyperservo::core GTest::gtest GTest::gtest_main)
+target_link_libraries(merge_command_test PRIVATE hyperservo::core GTest::gtest hyperservo_strict_test_main)
 target_compile_definitions(merge_command_test PRIVATE HYPERSERVO_BINARY="$<TARGET_FILE:hyperservo>")
 add_dependencies(merge_command_test hyperservo)
 gtest_discover_tests(merge_command_test DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 300)
 
 add_executable(command_line_test command_line_test.cpp)
-target_link_libraries(command_line_test PRIVATE hyperservo_cli GTest::gtest GTest::gtest_main)
+target_link_libraries(command_line_test PRIVATE hyperservo_cli GTest::gtest hyperservo_strict_test_main)
 target_compile_definitions(command_line_test PRIVATE HYPERSERVO_BINARY="$<TARGET_FILE:hyperservo>"
   HYPERSERVO_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 add_dependencies(command_line_test hyperservo)

@@ -1,7 +1,7 @@
 // `hyperservo --help` at every level, `--version`, parse errors, and
 // docs/cli.md, all against the parser's own declarations.
-#include "cli_runner.h"
 #include "command_line.h"
+#include "cli_runner.h"
 #include "util/build_info.h"
 
 #include <gtest/gtest.h>
@@ -40,7 +40,8 @@ TEST(CommandLine, EveryCommandsHelpListsEveryFlagItAcceptsWithItsDefault) {
       const std::string shown = option->get_default_str();
       if (!shown.empty()) {
         EXPECT_NE(r.out.find(name), std::string::npos);
-        EXPECT_NE(r.out.find("=" + shown), std::string::npos) << words << " --help: " << name << " without its default " << shown;
+        EXPECT_NE(r.out.find("=" + shown), std::string::npos)
+            << words << " --help: " << name << " without its default " << shown;
       }
       ++flags;
     }
@@ -53,7 +54,8 @@ TEST(CommandLine, TheTopLevelHelpNamesEveryCommand) {
   ASSERT_EQ(r.exitCode, 0) << r.err;
   for (const char* command : {"eval", "train", "info", "bench", "render", "merge", "detect", "servo", "emulate-ur",
                               "calibrate", "camera", "gui"}) {
-    EXPECT_NE(r.out.find(std::string("\n  ") + command + " "), std::string::npos) << command << " missing from\n" << r.out;
+    EXPECT_NE(r.out.find(std::string("\n  ") + command + " "), std::string::npos) << command << " missing from\n"
+                                                                                  << r.out;
   }
   EXPECT_EQ(hyperservo("help").out, r.out);
   EXPECT_NE(hyperservo("train --help").out.find("controller"), std::string::npos);
@@ -80,7 +82,8 @@ TEST(CommandLine, ParseErrorsExitTwoAndNameTheFlag) {
 TEST(CommandLine, DocsCliMdIsTheParsersReference) {
   const std::string file = std::string(HYPERSERVO_SOURCE_DIR) + "/docs/cli.md";
   const std::string expected = cli::CommandLine().markdownReference();
-  EXPECT_EQ(readFile(file), expected) << file << " is out of date: run `build/app/hyperservo cli-reference > docs/cli.md`";
+  EXPECT_EQ(readFile(file), expected) << file
+                                      << " is out of date: run `build/app/hyperservo cli-reference > docs/cli.md`";
   EXPECT_EQ(hyperservo("cli-reference").out, expected);
 }
 

@@ -41,7 +41,8 @@ fs::path writeObject(const std::string& name, const std::string& text) {
 
 TEST(EvalCommand, PrintsThePapersTableRowAndWritesItsFiles) {
   const fs::path dir = scratch("pbvs");
-  const CommandResult r = hyperservo("eval --object apriltag --controller pbvs --trials 10 --seed 4 --trajectories --out " + dir.string());
+  const CommandResult r =
+      hyperservo("eval --object apriltag --controller pbvs --trials 10 --seed 4 --trajectories --out " + dir.string());
   ASSERT_EQ(r.exitCode, 0) << r.err;
   EXPECT_NE(r.out.find("| Controller | SR (%) | TS (0.1 s) | RE (rad) | TE (cm)"), std::string::npos) << r.out;
   EXPECT_NE(r.out.find("| pbvs | "), std::string::npos) << r.out;
@@ -98,15 +99,18 @@ TEST(EvalCommand, BadObjectFilesExitWithCode2AndNameFileAndField) {
       {R"({"name": "x", "keypoints": [{"name": "a", "position": [0, 0, 1e999], "color": "#ffffff"}]})",
        "keypoints[0].position[2]: expected a finite number"},
       {R"({"name": "x", "keypoints": [{"name": "a", "position": [0, 0, 0], "color": "#ffffff"},
-           {"name": "b", "position": [1, 0, 0], "color": "#ffffff"}]})", "at least 3 keypoints"},
+           {"name": "b", "position": [1, 0, 0], "color": "#ffffff"}]})",
+       "at least 3 keypoints"},
       {R"({"name": "x", "keypoints": [{"name": "a", "position": [0, 0, 0], "color": "#ffffff"},
            {"name": "b", "position": [1, 0, 0], "color": "#ffffff"},
-           {"name": "b", "position": [0, 1, 0], "color": "#ffffff"}]})", "keypoints[2].name: duplicate"},
+           {"name": "b", "position": [0, 1, 0], "color": "#ffffff"}]})",
+       "keypoints[2].name: duplicate"},
   };
   int i = 0;
   for (const auto& [text, expected] : cases) {
     const fs::path file = writeObject("bad" + std::to_string(i++), text);
-    const CommandResult r = hyperservo("eval --object " + file.string() + " --trials 2 --out " + scratch("bad").string());
+    const CommandResult r =
+        hyperservo("eval --object " + file.string() + " --trials 2 --out " + scratch("bad").string());
     EXPECT_EQ(r.exitCode, 2) << text;
     EXPECT_NE(r.err.find(file.string()), std::string::npos) << r.err;
     EXPECT_NE(r.err.find(expected), std::string::npos) << r.err;
@@ -136,8 +140,8 @@ TEST(EvalCommand, BadFlagsExitWithCode2) {
 TEST(EvalCommand, CtrlCStopsCleanlyAndKeepsTheFinishedEpisodes) {
   const fs::path dir = scratch("interrupt"), log = scratch("interrupt.log");
   const std::string out = dir.string();
-  const char* argv[] = {HYPERSERVO_BINARY, "eval", "--controller", "pbvs-pnp", "--trials", "1000000",
-                        "--progress", "jsonl", "--out", out.c_str(), nullptr};
+  const char* argv[] = {HYPERSERVO_BINARY, "eval",  "--controller", "pbvs-pnp",  "--trials", "1000000",
+                        "--progress",      "jsonl", "--out",        out.c_str(), nullptr};
   posix_spawn_file_actions_t actions;
   posix_spawn_file_actions_init(&actions);
   posix_spawn_file_actions_addopen(&actions, 1, log.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
@@ -146,8 +150,7 @@ TEST(EvalCommand, CtrlCStopsCleanlyAndKeepsTheFinishedEpisodes) {
   posix_spawn_file_actions_destroy(&actions);
   // Interrupt once episodes are running (the handler is installed by then).
   const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(60);
-  while (readFile(log).find("\"progress\"") == std::string::npos &&
-         std::chrono::steady_clock::now() < deadline) {
+  while (readFile(log).find("\"progress\"") == std::string::npos && std::chrono::steady_clock::now() < deadline) {
     std::this_thread::sleep_for(std::chrono::milliseconds(20));
   }
   kill(pid, SIGINT);

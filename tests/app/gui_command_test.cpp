@@ -19,7 +19,8 @@ TEST(GuiCommand, HeadlessScreenshotsOfEveryPageOnTheSampleProject) {
   const fs::path dir = test_support::scratchFolder("hyperservo_shots");
   const CommandResult r = hyperservo("gui --headless --screenshot " + dir.string());
   ASSERT_EQ(r.exitCode, 0) << r.err;
-  for (const char* page : {"annotate", "servo", "train", "robot"}) EXPECT_TRUE(isPng(dir / (std::string(page) + ".png"))) << page;
+  for (const char* page : {"annotate", "servo", "train", "robot"})
+    EXPECT_TRUE(isPng(dir / (std::string(page) + ".png"))) << page;
 }
 
 TEST(GuiCommand, HeadlessScreenshotsOfAGivenProject) {
@@ -32,8 +33,8 @@ TEST(GuiCommand, HeadlessScreenshotsOfAGivenProject) {
       {"name": "b", "position": [0.05, 0, 0], "color": "#00ff00"},
       {"name": "c", "position": [0, 0.04, 0.01], "color": "#0000ff"}]},
     "camera": {"width": 640, "height": 480, "fx": 415.7, "fy": 415.7, "cx": 320, "cy": 240}})";
-  const CommandResult r = hyperservo("gui --headless --screenshot " + (root / "shots").string() + " --project " +
-                                     (root / "p").string());
+  const CommandResult r =
+      hyperservo("gui --headless --screenshot " + (root / "shots").string() + " --project " + (root / "p").string());
   ASSERT_EQ(r.exitCode, 0) << r.err;
   EXPECT_TRUE(isPng(root / "shots" / "servo.png"));
   EXPECT_TRUE(fs::exists(root / "p" / "annotations.json"));

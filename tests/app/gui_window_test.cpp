@@ -12,9 +12,9 @@
 
 #include "data/annotations.h"
 #include "data/project.h"
-#include "eval/episode_sampler.h"
 #include "geometry/camera.h"
 #include "render/image.h"
+#include "scene/episode_sampler.h"
 
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
@@ -37,8 +37,8 @@
 #include <thread>
 
 // Last: Xlib's macros (None, Bool, Status) would break the headers above.
-#include <X11/Xlib.h>
 #include <X11/XKBlib.h>
+#include <X11/Xlib.h>
 #include <X11/Xutil.h>
 #include <X11/extensions/XTest.h>
 #include <X11/keysym.h>
@@ -77,7 +77,8 @@ struct Session {
     return log.size() > 3000 ? log.substr(log.size() - 3000) : log;
   }
 
-  static pid_t spawn(const std::vector<std::string>& argv, const std::map<std::string, std::string>& env, const fs::path& log) {
+  static pid_t spawn(const std::vector<std::string>& argv, const std::map<std::string, std::string>& env,
+                     const fs::path& log) {
     const pid_t pid = fork();
     if (pid != 0) return pid;
     for (const auto& [name, value] : env) setenv(name.c_str(), value.c_str(), 1);
@@ -96,8 +97,8 @@ struct Session {
   void startXvfb() {
     for (int n = 90; n < 200 && !x; ++n) {
       if (fs::exists("/tmp/.X" + std::to_string(n) + "-lock")) continue;
-      xvfb = spawn({"Xvfb", ":" + std::to_string(n), "-screen", "0", "1600x1000x24", "-nolisten", "tcp", "-noreset"}, {},
-                   root / "xvfb.log");
+      xvfb = spawn({"Xvfb", ":" + std::to_string(n), "-screen", "0", "1600x1000x24", "-nolisten", "tcp", "-noreset"},
+                   {}, root / "xvfb.log");
       const std::string name = ":" + std::to_string(n);
       for (int i = 0; i < 100 && !x; ++i) {
         std::this_thread::sleep_for(std::chrono::milliseconds(50));
@@ -118,8 +119,11 @@ struct Session {
     std::vector<std::string> argv = {HYPERSERVO_BINARY, "gui"};
     argv.insert(argv.end(), guiArgs.begin(), guiArgs.end());
     app = spawn(argv,
-                {{"DISPLAY", ":" + std::to_string(display)}, {"QT_QPA_PLATFORM", "xcb"}, {"HOME", (root / "home").string()},
-                 {"XDG_CONFIG_HOME", (root / "home" / ".config").string()}, {"XDG_RUNTIME_DIR", (root / "runtime").string()},
+                {{"DISPLAY", ":" + std::to_string(display)},
+                 {"QT_QPA_PLATFORM", "xcb"},
+                 {"HOME", (root / "home").string()},
+                 {"XDG_CONFIG_HOME", (root / "home" / ".config").string()},
+                 {"XDG_RUNTIME_DIR", (root / "runtime").string()},
                  {"HYPERSERVO_UI_MAP", mapFile().string()}},
                 logFile());
   }
@@ -193,8 +197,8 @@ struct Session {
   }
   // Types text as key strokes, with Shift where the character needs it (_ on the - key).
   void type(const std::string& text) {
-    static const std::map<char, KeySym> punctuation = {{'/', XK_slash}, {'_', XK_underscore}, {'.', XK_period},
-                                                       {'-', XK_minus}, {' ', XK_space}};
+    static const std::map<char, KeySym> punctuation = {
+        {'/', XK_slash}, {'_', XK_underscore}, {'.', XK_period}, {'-', XK_minus}, {' ', XK_space}};
     for (char c : text) {
       const auto p = punctuation.find(c);
       const KeySym sym = p != punctuation.end() ? p->second : XStringToKeysym(std::string(1, c).c_str());
@@ -237,7 +241,8 @@ struct Session {
   RgbImage grab(const json& rect) {
     const int gx = rect[0], gy = rect[1], w = rect[2], h = rect[3];
     RgbImage image(w, h);
-    XImage* xi = XGetImage(x, DefaultRootWindow(x), gx, gy, static_cast<unsigned>(w), static_cast<unsigned>(h), AllPlanes, ZPixmap);
+    XImage* xi = XGetImage(x, DefaultRootWindow(x), gx, gy, static_cast<unsigned>(w), static_cast<unsigned>(h),
+                           AllPlanes, ZPixmap);
     if (!xi) return image;
     for (int v = 0; v < h; ++v) {
       for (int u = 0; u < w; ++u) {
@@ -320,7 +325,8 @@ class RealWindow : public ::testing::Test {
     const auto end = Clock::now() + std::chrono::seconds(20);
     while (session->alive() && Clock::now() < end) session->pause(0.1);
     ASSERT_FALSE(session->alive()) << "Ctrl+Q did not close the workbench";
-    EXPECT_TRUE(WIFEXITED(session->appStatus)) << "ended by signal " << WTERMSIG(session->appStatus) << "\n" << session->logTail();
+    EXPECT_TRUE(WIFEXITED(session->appStatus)) << "ended by signal " << WTERMSIG(session->appStatus) << "\n"
+                                               << session->logTail();
     if (WIFEXITED(session->appStatus)) EXPECT_EQ(WEXITSTATUS(session->appStatus), 0);
   }
   // The page is up and draws something over most of the window.
@@ -333,7 +339,8 @@ class RealWindow : public ::testing::Test {
 };
 
 TEST_F(RealWindow, OpensTheSampleProjectAndDrawsItsFirstFrame) {
-  ASSERT_TRUE(session->waitFor([](const json& m) { return m["first_paint_ms"].get<double>() > 0 && !m["tabs"].empty(); }, 60))
+  ASSERT_TRUE(
+      session->waitFor([](const json& m) { return m["first_paint_ms"].get<double>() > 0 && !m["tabs"].empty(); }, 60))
       << session->logTail();
   const double wall = std::chrono::duration<double, std::milli>(Clock::now() - session->launched).count();
   std::cout << "[ measure  ] launch to first drawn frame: " << session->map["first_paint_ms"].get<double>()
@@ -354,7 +361,8 @@ TEST_F(RealWindow, AnnotatePageTakesThreeClickedKeypoints) {
   const double step = session->map["annotate"]["pixel_step"];
   // The first three corners, where the sample project drew them (its views are episodes of seed 2024).
   const Project project = Project::open(session->sampleProject().string());
-  const EpisodeSpec view = EpisodeSampler(project.object, project.camera, ProtocolConfig::simulation(), 2024).episode(image);
+  const EpisodeSpec view =
+      EpisodeSampler(project.object, project.camera, ProtocolConfig::simulation(), 2024).episode(image);
   const Projection corners = projectPoints(project.camera, view.oMc0, project.object.points());
   for (int k = 0; k < 3; ++k) {
     session->click(static_cast<int>(std::lround(ox + corners.pixels(2 * k) * step)),
@@ -376,7 +384,8 @@ TEST_F(RealWindow, AnnotatePageTakesThreeClickedKeypoints) {
 TEST_F(RealWindow, ServoPagePlaysAnEpisodeInTheOpenGlView) {
   ASSERT_TRUE(session->clickNamed("tabs", "servo"));
   expectPageDrawn("servo");
-  ASSERT_TRUE(session->waitFor([](const json& m) { return m["servo"]["frames"].get<int>() > 1 && !m["servo"]["running"].get<bool>(); }, 60));
+  ASSERT_TRUE(session->waitFor(
+      [](const json& m) { return m["servo"]["frames"].get<int>() > 1 && !m["servo"]["running"].get<bool>(); }, 60));
   // "Camera on": the simulated UR5, the combo's next entry: one notch of the wheel over it.
   ASSERT_TRUE(session->waitFor([](const json& m) { return m["widgets"].contains("servoCarrier"); }, 5));
   const auto [cx, cy] = Session::centre(session->map["widgets"]["servoCarrier"]);
@@ -384,20 +393,25 @@ TEST_F(RealWindow, ServoPagePlaysAnEpisodeInTheOpenGlView) {
   XTestFakeButtonEvent(session->x, 5, True, CurrentTime);  // wheel down
   XTestFakeButtonEvent(session->x, 5, False, CurrentTime);
   XFlush(session->x);
-  ASSERT_TRUE(session->waitFor([](const json& m) { return m["servo"]["carrier"] == "ur5"; }, 5)) << "the UR5 was not chosen";
-  ASSERT_TRUE(session->waitFor([](const json& m) {
-    return m["servo"]["frames"].get<int>() > 1 && !m["servo"]["running"].get<bool>() && m["servo"]["scene"]["arm"].get<bool>();
-  }, 60));
+  ASSERT_TRUE(session->waitFor([](const json& m) { return m["servo"]["carrier"] == "ur5"; }, 5))
+      << "the UR5 was not chosen";
+  ASSERT_TRUE(session->waitFor(
+      [](const json& m) {
+        return m["servo"]["frames"].get<int>() > 1 && !m["servo"]["running"].get<bool>() &&
+               m["servo"]["scene"]["arm"].get<bool>();
+      },
+      60));
   EXPECT_TRUE(session->map["servo"]["scene"]["arm"].get<bool>()) << "the UR5 is not drawn";
-  EXPECT_TRUE(session->map["servo"]["scene"]["opengl"].get<bool>()) << "the 3D view fell back to software on a real display";
+  EXPECT_TRUE(session->map["servo"]["scene"]["opengl"].get<bool>())
+      << "the 3D view fell back to software on a real display";
   const double framesBefore = session->map["servo"]["scene"]["frames"];
   ASSERT_TRUE(session->clickNamed("widgets", "servoRun"));
   // Past the 60 steps after which the old renderer corrupted Qt's glyphs and crashed.
   ASSERT_TRUE(session->waitFor([](const json& m) { return m["servo"]["frame"].get<int>() >= 80; }, 30));
   const json scene = session->map["servo"]["scene"];
   std::cout << "[ measure  ] Servo page 3D view at 1x: " << scene["fps"].get<double>() << " frames/s, "
-            << scene["frames"].get<double>() - framesBefore << " frames drawn, at step " << session->map["servo"]["frame"]
-            << " of " << session->map["servo"]["frames"] << "\n";
+            << scene["frames"].get<double>() - framesBefore << " frames drawn, at step "
+            << session->map["servo"]["frame"] << " of " << session->map["servo"]["frames"] << "\n";
   EXPECT_GT(scene["frames"].get<double>(), framesBefore + 60);
   EXPECT_GT(scene["fps"].get<double>(), 5.0);  // 10 steps a second at 1x
   const double share = Session::drawnShare(session->grab(session->map["widgets"]["servoScene"]));
@@ -430,7 +444,8 @@ TEST_F(RealWindow, RobotPageConnectsRecoversThroughTheDashboardAndJogs) {
   ASSERT_TRUE(session->clickNamed("tabs", "robot"));
   expectPageDrawn("robot");
   ASSERT_TRUE(session->clickNamed("widgets", "robotConnect"));
-  ASSERT_TRUE(session->waitFor([](const json& m) { return m["robot"]["connected"].get<bool>() && m["robot"].contains("tcp"); }, 15));
+  ASSERT_TRUE(session->waitFor(
+      [](const json& m) { return m["robot"]["connected"].get<bool>() && m["robot"].contains("tcp"); }, 15));
   EXPECT_TRUE(session->map["robot"]["scene"]["arm"].get<bool>()) << "the UR5 is not drawn";
   EXPECT_TRUE(session->map["robot"]["scene"]["opengl"].get<bool>());
   session->pause(0.5);
@@ -438,12 +453,19 @@ TEST_F(RealWindow, RobotPageConnectsRecoversThroughTheDashboardAndJogs) {
 
   // Powered off, the arm refuses to jog; powered on with its brakes released, it moves.
   ASSERT_TRUE(session->clickNamed("widgets", "dashboard_power_off"));
-  ASSERT_TRUE(session->waitFor([](const json& m) { return m["robot"]["message"].get<std::string>().find("Powering off") != std::string::npos; }, 5));
+  ASSERT_TRUE(session->waitFor(
+      [](const json& m) { return m["robot"]["message"].get<std::string>().find("Powering off") != std::string::npos; },
+      5));
   ASSERT_TRUE(session->clickNamed("widgets", "jog_X_plus"));
-  EXPECT_TRUE(session->waitFor([](const json& m) { return m["robot"]["message"].get<std::string>().find("POWER_OFF") != std::string::npos; }, 5))
+  EXPECT_TRUE(session->waitFor(
+      [](const json& m) { return m["robot"]["message"].get<std::string>().find("POWER_OFF") != std::string::npos; }, 5))
       << session->map["robot"]["message"];
   ASSERT_TRUE(session->clickNamed("widgets", "dashboard_brake_release"));
-  ASSERT_TRUE(session->waitFor([](const json& m) { return m["robot"]["message"].get<std::string>().find("Brake releasing") != std::string::npos; }, 5));
+  ASSERT_TRUE(session->waitFor(
+      [](const json& m) {
+        return m["robot"]["message"].get<std::string>().find("Brake releasing") != std::string::npos;
+      },
+      5));
 
   const double x0 = session->map["robot"]["tcp"][0];
   ASSERT_TRUE(session->waitFor([](const json& m) { return m["widgets"].contains("jog_X_plus"); }, 5));
@@ -472,7 +494,8 @@ TEST_F(RealWindow, EveryPageAgainThenQuitsCleanly) {
 // `hyperservo gui` with no project: the start view, then File → New as a newcomer does.
 TEST_F(RealWindow, WithoutAProjectTheStartViewAndFileNewLeadToEveryPage) {
   session->launch({});
-  ASSERT_TRUE(session->waitFor([](const json& m) { return m["first_paint_ms"].get<double>() > 0; }, 60)) << session->logTail();
+  ASSERT_TRUE(session->waitFor([](const json& m) { return m["first_paint_ms"].get<double>() > 0; }, 60))
+      << session->logTail();
   std::cout << "[ measure  ] `gui` (start view) launch to first drawn frame: "
             << std::chrono::duration<double, std::milli>(Clock::now() - session->launched).count() << " ms from exec\n";
   EXPECT_EQ(session->map["page"], "start");

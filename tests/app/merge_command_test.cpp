@@ -35,8 +35,8 @@ void runWholeAndShards(const std::string& run, const fs::path& dir, int shards) 
   const CommandResult whole = hyperservo(run + " --out " + (dir / "whole").string());
   ASSERT_EQ(whole.exitCode, 0) << whole.err;
   for (int i = 0; i < shards; ++i) {
-    const CommandResult shard = hyperservo(run + " --shard " + std::to_string(i) + "/" + std::to_string(shards) + " --out " +
-                                           (dir / ("s" + std::to_string(i))).string());
+    const CommandResult shard = hyperservo(run + " --shard " + std::to_string(i) + "/" + std::to_string(shards) +
+                                           " --out " + (dir / ("s" + std::to_string(i))).string());
     ASSERT_EQ(shard.exitCode, 0) << shard.err;
   }
 }
@@ -64,7 +64,8 @@ void expectSameEvalRun(const fs::path& whole, const fs::path& merged) {
 
 TEST(MergeCommand, EvalShardsJoinIntoTheUnshardedRunsFiles) {
   const fs::path dir = scratch("eval");
-  const std::string run = "eval --object apriltag --controller pbvs-pnp --noise-px 1 --trials 11 --seed 5 --trajectories --progress none";
+  const std::string run =
+      "eval --object apriltag --controller pbvs-pnp --noise-px 1 --trials 11 --seed 5 --trajectories --progress none";
   runWholeAndShards(run, dir, 3);
   for (int i = 0; i < 3; ++i) {
     const auto summary = JsonDocument::load((dir / ("s" + std::to_string(i)) / "summary.json").string()).root().raw();
@@ -78,8 +79,11 @@ TEST(MergeCommand, EvalShardsJoinIntoTheUnshardedRunsFiles) {
   expectSameEvalRun(dir / "whole", dir / "merged");
 
   // Not the shards of one run: one missing, one given twice, another seed's.
-  ASSERT_EQ(hyperservo("eval --object apriltag --controller pbvs-pnp --noise-px 1 --trials 11 --seed 6 --progress none --shard 1/3 --out " +
-                       (dir / "other").string()).exitCode, 0);
+  ASSERT_EQ(hyperservo("eval --object apriltag --controller pbvs-pnp --noise-px 1 --trials 11 --seed 6 --progress none "
+                       "--shard 1/3 --out " +
+                       (dir / "other").string())
+                .exitCode,
+            0);
   expectRefused({{"merge " + (dir / "s0").string() + " " + (dir / "s1").string() + " --out " + (dir / "bad").string(),
                   "shard 2/3 is missing"},
                  {"merge " + (dir / "s0").string() + " " + (dir / "s1").string() + " " + (dir / "s1").string() +
@@ -97,8 +101,9 @@ TEST(MergeCommand, EvalShardsJoinIntoTheUnshardedRunsFiles) {
 TEST(MergeCommand, ImagesInTheLoopShardedAndOnTwoThreadsGiveTheSameEpisodes) {
   // The AprilTag observer on rendered lab scenes: every episode renders and observes each step.
   const fs::path dir = scratch("images");
-  const std::string run = "eval --object apriltag --controller pbvs-pnp --observer apriltag --scene lab --register-desired "
-                          "--protocol real --trials 4 --seed 9 --progress none";
+  const std::string run =
+      "eval --object apriltag --controller pbvs-pnp --observer apriltag --scene lab --register-desired "
+      "--protocol real --trials 4 --seed 9 --progress none";
   runWholeAndShards(run, dir, 2);
   const CommandResult jobs = hyperservo(run + " --jobs 2 --out " + (dir / "jobs2").string());
   ASSERT_EQ(jobs.exitCode, 0) << jobs.err;
@@ -125,7 +130,8 @@ TEST(MergeCommand, BenchShardsJoinIntoTheUnshardedTable) {
       std::size_t end = text.find('\n', start);
       if (end == std::string::npos) end = text.size();
       std::string line = text.substr(start, end - start);
-      if (line.rfind("| ", 0) == 0 && line.find("---") == std::string::npos) line = line.substr(0, line.rfind('|', line.size() - 2));
+      if (line.rfind("| ", 0) == 0 && line.find("---") == std::string::npos)
+        line = line.substr(0, line.rfind('|', line.size() - 2));
       out += line + "\n";
       start = end + 1;
     }
@@ -134,7 +140,8 @@ TEST(MergeCommand, BenchShardsJoinIntoTheUnshardedTable) {
   EXPECT_EQ(untimedTable(readFile(dir / "merged" / "table.md")), untimedTable(readFile(dir / "whole" / "table.md")));
   const auto rows = JsonDocument::load((dir / "whole" / "table.json").string()).root().raw();
   ASSERT_GT(rows.size(), 3u);
-  for (const auto& row : rows) expectSameEvalRun(dir / "whole" / row["run"].get<std::string>(), dir / "merged" / row["run"].get<std::string>());
+  for (const auto& row : rows)
+    expectSameEvalRun(dir / "whole" / row["run"].get<std::string>(), dir / "merged" / row["run"].get<std::string>());
 }
 
 TEST(MergeCommand, RenderShardsJoinIntoTheUnshardedDataSet) {

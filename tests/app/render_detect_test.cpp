@@ -8,9 +8,9 @@
 
 #include <gtest/gtest.h>
 
+#include <nlohmann/json.hpp>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/videoio.hpp>
-#include <nlohmann/json.hpp>
 
 #include <fstream>
 #include <utility>
@@ -25,9 +25,11 @@ using test_support::scratchFolder;
 
 TEST(RenderCommand, WritesImagesCocoAndPoses) {
   const fs::path out = scratchFolder("hyperservo_render");
-  const CommandResult r = hyperservo("render --object apriltag --count 6 --scene unseen --seed 4 --progress none --out " + out.string());
+  const CommandResult r =
+      hyperservo("render --object apriltag --count 6 --scene unseen --seed 4 --progress none --out " + out.string());
   ASSERT_EQ(r.exitCode, 0) << r.err;
-  const AnnotationSet set = AnnotationSet::loadCoco((out / "annotations.json").string(), ObjectModel::loadByNameOrPath("apriltag"));
+  const AnnotationSet set =
+      AnnotationSet::loadCoco((out / "annotations.json").string(), ObjectModel::loadByNameOrPath("apriltag"));
   EXPECT_EQ(set.size(), 6);
   EXPECT_EQ(set.labeledImages(), 6);
   for (int i = 0; i < set.size(); ++i) EXPECT_TRUE(fs::exists(out / "images" / set.image(i).file));
@@ -40,8 +42,10 @@ TEST(RenderCommand, WritesImagesCocoAndPoses) {
 
 TEST(RenderCommand, ViewsFromAllRoundOverTheFacesAskedAndClearErrorsForBadOnes) {
   const fs::path out = scratchFolder("hyperservo_render_all_round");
-  const CommandResult r = hyperservo("render --object toy_horse --count 4 --scene plain --seed 2 --rest-on -y,-z --view-angles 50:70"
-                                     " --progress none --out " + out.string());
+  const CommandResult r = hyperservo(
+      "render --object toy_horse --count 4 --scene plain --seed 2 --rest-on -y,-z --view-angles 50:70"
+      " --progress none --out " +
+      out.string());
   ASSERT_EQ(r.exitCode, 0) << r.err;
   std::ifstream poses(out / "poses.jsonl");
   int lines = 0;
@@ -60,7 +64,8 @@ TEST(RenderCommand, ViewsFromAllRoundOverTheFacesAskedAndClearErrorsForBadOnes) 
            {"--rest-on -y,up", "--rest-on: expected a list of -z, +z, -y, +y, -x, +x"},
            {"--rest-on -y", "--rest-on -y needs --view-angles MIN:MAX"}}) {
     const fs::path bad = scratchFolder("hyperservo_render_bad");
-    const CommandResult e = hyperservo("render --object toy_horse --count 1 --progress none " + flags + " --out " + bad.string());
+    const CommandResult e =
+        hyperservo("render --object toy_horse --count 1 --progress none " + flags + " --out " + bad.string());
     EXPECT_EQ(e.exitCode, 2) << flags;
     EXPECT_NE(e.err.find(named), std::string::npos) << e.err;
     EXPECT_FALSE(fs::exists(bad / "annotations.json")) << flags;
@@ -69,14 +74,18 @@ TEST(RenderCommand, ViewsFromAllRoundOverTheFacesAskedAndClearErrorsForBadOnes) 
 
 TEST(DetectCommand, FindsTheRenderedTagAndItsPose) {
   const fs::path out = scratchFolder("hyperservo_detect");
-  ASSERT_EQ(hyperservo("render --object apriltag --count 2 --scene lab --seed 9 --progress none --out " + out.string()).exitCode, 0);
-  const CommandResult r = hyperservo("detect --observer apriltag --object apriltag --json --image " + (out / "images/00000.png").string());
+  ASSERT_EQ(hyperservo("render --object apriltag --count 2 --scene lab --seed 9 --progress none --out " + out.string())
+                .exitCode,
+            0);
+  const CommandResult r =
+      hyperservo("detect --observer apriltag --object apriltag --json --image " + (out / "images/00000.png").string());
   ASSERT_EQ(r.exitCode, 0) << r.err;
   const auto j = nlohmann::json::parse(r.out);
   EXPECT_TRUE(j["found"].get<bool>());
   ASSERT_EQ(j["keypoints"].size(), 4u);
   // The detection agrees with the label written by render.
-  const AnnotationSet set = AnnotationSet::loadCoco((out / "annotations.json").string(), ObjectModel::loadByNameOrPath("apriltag"));
+  const AnnotationSet set =
+      AnnotationSet::loadCoco((out / "annotations.json").string(), ObjectModel::loadByNameOrPath("apriltag"));
   for (int k = 0; k < 4; ++k) {
     EXPECT_NEAR(j["keypoints"][k]["u"].get<double>(), set.image(0).keypoints[k].u, 0.75);
     EXPECT_NEAR(j["keypoints"][k]["v"].get<double>(), set.image(0).keypoints[k].v, 0.75);
@@ -88,8 +97,9 @@ TEST(DetectCommand, FindsTheRenderedTagAndItsPose) {
   std::string line;
   std::getline(poses, line);
   std::ofstream(out / "pose.json") << line;
-  const CommandResult gt = hyperservo("detect --observer gt --object apriltag --json --image " + (out / "images/00000.png").string() +
-                                      " --camera-pose " + (out / "pose.json").string());
+  const CommandResult gt =
+      hyperservo("detect --observer gt --object apriltag --json --image " + (out / "images/00000.png").string() +
+                 " --camera-pose " + (out / "pose.json").string());
   ASSERT_EQ(gt.exitCode, 0) << gt.err;
   EXPECT_NEAR(nlohmann::json::parse(gt.out)["keypoints"][2]["u"].get<double>(), set.image(0).keypoints[2].u, 1e-9);
 }
@@ -98,20 +108,25 @@ TEST(DetectCommand, FindsTheRenderedTagAndItsPose) {
 std::vector<std::string> cells(const std::string& line) {
   std::vector<std::string> out(1);
   for (char c : line) {
-    if (c == ',') out.emplace_back();
-    else out.back() += c;
+    if (c == ',')
+      out.emplace_back();
+    else
+      out.back() += c;
   }
   return out;
 }
 
 TEST(DetectCommand, EveryFrameOfAFolderAndAVideoAsJsonLinesAndDeepLabCutCsv) {
   const fs::path dir = scratchFolder("hyperservo_detect_frames");
-  ASSERT_EQ(hyperservo("render --object apriltag --count 4 --scene lab --seed 21 --progress none --out " + dir.string()).exitCode, 0);
+  ASSERT_EQ(hyperservo("render --object apriltag --count 4 --scene lab --seed 21 --progress none --out " + dir.string())
+                .exitCode,
+            0);
   const ObjectModel tag = ObjectModel::loadByNameOrPath("apriltag");
   const AnnotationSet truth = AnnotationSet::loadCoco((dir / "annotations.json").string(), tag);
 
-  const CommandResult folder = hyperservo("detect --observer apriltag --object apriltag --images " + (dir / "images").string() +
-                                          " --progress none --out " + (dir / "folder").string());
+  const CommandResult folder =
+      hyperservo("detect --observer apriltag --object apriltag --images " + (dir / "images").string() +
+                 " --progress none --out " + (dir / "folder").string());
   ASSERT_EQ(folder.exitCode, 0) << folder.err;
   std::ifstream jsonl(dir / "folder.jsonl");
   int frames = 0;
@@ -119,7 +134,8 @@ TEST(DetectCommand, EveryFrameOfAFolderAndAVideoAsJsonLinesAndDeepLabCutCsv) {
     const auto j = nlohmann::json::parse(line);
     EXPECT_EQ(j["frame"], frames);
     ASSERT_TRUE(j["found"].get<bool>()) << line;
-    const AnnotatedImage& labels = truth.image(truth.indexOf(fs::path(j["image"].get<std::string>()).filename().string()));
+    const AnnotatedImage& labels =
+        truth.image(truth.indexOf(fs::path(j["image"].get<std::string>()).filename().string()));
     for (int k = 0; k < 4; ++k) EXPECT_NEAR(j["keypoints"][k]["u"].get<double>(), labels.keypoints[k].u, 0.75);
   }
   EXPECT_EQ(frames, 4);
@@ -138,34 +154,47 @@ TEST(DetectCommand, EveryFrameOfAFolderAndAVideoAsJsonLinesAndDeepLabCutCsv) {
   EXPECT_EQ(rows[3][3], "1");
 
   // The same frames as a video: MJPEG in AVI, which OpenCV writes and reads itself.
-  cv::VideoWriter writer((dir / "frames.avi").string(), cv::VideoWriter::fourcc('M', 'J', 'P', 'G'), 10, cv::Size(640, 480));
+  cv::VideoWriter writer((dir / "frames.avi").string(), cv::VideoWriter::fourcc('M', 'J', 'P', 'G'), 10,
+                         cv::Size(640, 480));
   ASSERT_TRUE(writer.isOpened());
   for (int i = 0; i < 4; ++i) writer.write(cv::imread((dir / "images" / truth.image(i).file).string()));
   writer.release();
-  const CommandResult video = hyperservo("detect --observer apriltag --object apriltag --video " + (dir / "frames.avi").string() +
-                                         " --progress none --out " + (dir / "video.jsonl").string());
+  const CommandResult video =
+      hyperservo("detect --observer apriltag --object apriltag --video " + (dir / "frames.avi").string() +
+                 " --progress none --out " + (dir / "video.jsonl").string());
   ASSERT_EQ(video.exitCode, 0) << video.err;
   std::ifstream videoLines(dir / "video.jsonl");
   int videoFrames = 0, found = 0;
-  for (std::string line; std::getline(videoLines, line); ++videoFrames) found += nlohmann::json::parse(line)["found"].get<bool>();
+  for (std::string line; std::getline(videoLines, line); ++videoFrames)
+    found += nlohmann::json::parse(line)["found"].get<bool>();
   EXPECT_EQ(videoFrames, 4);
   EXPECT_EQ(found, 4);
   EXPECT_TRUE(fs::exists(dir / "video.csv"));
 
-  expectRefused({{"detect --observer apriltag --object apriltag --images " + (dir / "images").string(), "--out: required with --images"},
-                 {"detect --observer gt --object apriltag --images " + (dir / "images").string() + " --out " + (dir / "x").string(),
+  expectRefused({{"detect --observer apriltag --object apriltag --images " + (dir / "images").string(),
+                  "--out: required with --images"},
+                 {"detect --observer gt --object apriltag --images " + (dir / "images").string() + " --out " +
+                      (dir / "x").string(),
                   "--observer gt: needs a camera pose per frame"},
-                 {"detect --observer apriltag --object apriltag --video " + (dir / "none.avi").string() + " --out " + (dir / "x").string(),
+                 {"detect --observer apriltag --object apriltag --video " + (dir / "none.avi").string() + " --out " +
+                      (dir / "x").string(),
                   "none.avi: no such file"}});
 }
 
 TEST(DetectCommand, ScoresALabelledSetImageByImage) {
   const fs::path dir = scratchFolder("hyperservo_detect_set");
-  ASSERT_EQ(hyperservo("render --object apriltag --count 2 --scene lab --seed 9 --progress none --out " + (dir / "tags").string()).exitCode, 0);
-  ASSERT_EQ(hyperservo("render --object charging_port --count 1 --scene lab --progress none --out " + (dir / "port").string()).exitCode, 0);
+  ASSERT_EQ(hyperservo("render --object apriltag --count 2 --scene lab --seed 9 --progress none --out " +
+                       (dir / "tags").string())
+                .exitCode,
+            0);
+  ASSERT_EQ(
+      hyperservo("render --object charging_port --count 1 --scene lab --progress none --out " + (dir / "port").string())
+          .exitCode,
+      0);
   // The second labelled image now shows no tag.
   fs::copy_file(dir / "port/images/00000.png", dir / "tags/images/00001.png", fs::copy_options::overwrite_existing);
-  const CommandResult r = hyperservo("detect --observer apriltag --object apriltag --json --dataset " + (dir / "tags/annotations.json").string());
+  const CommandResult r = hyperservo("detect --observer apriltag --object apriltag --json --dataset " +
+                                     (dir / "tags/annotations.json").string());
   ASSERT_EQ(r.exitCode, 0) << r.err;
   const auto j = nlohmann::json::parse(r.out);
   EXPECT_EQ(j["images"], 2);
@@ -185,8 +214,9 @@ TEST(DetectCommand, ScoresALabelledSetImageByImage) {
   auto coco = nlohmann::json::parse(readFile(dir / "tags/annotations.json"));
   for (auto& annotation : coco["annotations"]) annotation["keypoints"][2] = 1;
   std::ofstream(dir / "tags/occluded.json") << coco.dump();
-  const CommandResult o = hyperservo("detect --observer apriltag --object apriltag --json --dataset " +
-                                     (dir / "tags/occluded.json").string() + " --images " + (dir / "tags/images").string());
+  const CommandResult o =
+      hyperservo("detect --observer apriltag --object apriltag --json --dataset " +
+                 (dir / "tags/occluded.json").string() + " --images " + (dir / "tags/images").string());
   ASSERT_EQ(o.exitCode, 0) << o.err;
   const auto k = nlohmann::json::parse(o.out);
   EXPECT_TRUE(k["keypoints"][0]["mean_error_px"].is_null());
@@ -202,30 +232,39 @@ TEST(DetectCommand, ScoresALabelledSetImageByImage) {
 
 TEST(DetectCommand, NoObjectExitsNonZeroAndBadInputIsNamed) {
   const fs::path dir = scratchFolder("hyperservo_detect_bad");
-  ASSERT_EQ(hyperservo("render --object charging_port --count 1 --scene lab --progress none --out " + dir.string()).exitCode, 0);
-  const CommandResult none = hyperservo("detect --observer apriltag --object apriltag --image " + (dir / "images/00000.png").string());
+  ASSERT_EQ(
+      hyperservo("render --object charging_port --count 1 --scene lab --progress none --out " + dir.string()).exitCode,
+      0);
+  const CommandResult none =
+      hyperservo("detect --observer apriltag --object apriltag --image " + (dir / "images/00000.png").string());
   EXPECT_EQ(none.exitCode, 1);
   EXPECT_NE(none.err.find("not found"), std::string::npos) << none.err;
   std::ofstream(dir / "text.png") << "not an image";
   fs::create_directories(dir / "small");
-  ASSERT_EQ(hyperservo("render --object apriltag --count 1 --progress none --camera " +
-                       std::string(HYPERSERVO_SOURCE_DIR) + "/tests/app/data/camera_320x240.json --out " + (dir / "small").string())
-                .exitCode,
-            0);
+  ASSERT_EQ(
+      hyperservo("render --object apriltag --count 1 --progress none --camera " + std::string(HYPERSERVO_SOURCE_DIR) +
+                 "/tests/app/data/camera_320x240.json --out " + (dir / "small").string())
+          .exitCode,
+      0);
   expectRefused({
       {"detect --object apriltag --image " + (dir / "missing.png").string(), "missing.png: no such image file"},
       {"detect --object apriltag --image " + (dir / "text.png").string(), "text.png: not a readable image"},
       {"detect --object apriltag --image " + dir.string(), "is a folder"},
-      {"detect --object apriltag --image " + (dir / "small/images/00000.png").string(), "image is 320x240, the camera is 640x480"},
-      {"detect --observer apriltag --object charging_port --image " + (dir / "images/00000.png").string(), "is not an AprilTag"},
+      {"detect --object apriltag --image " + (dir / "small/images/00000.png").string(),
+       "image is 320x240, the camera is 640x480"},
+      {"detect --observer apriltag --object charging_port --image " + (dir / "images/00000.png").string(),
+       "is not an AprilTag"},
       {"detect --observer gt --object apriltag --image " + (dir / "images/00000.png").string(), "needs --camera-pose"},
-      {"detect --observer sift --object apriltag --image " + (dir / "images/00000.png").string(), "unknown observer \"sift\""},
+      {"detect --observer sift --object apriltag --image " + (dir / "images/00000.png").string(),
+       "unknown observer \"sift\""},
       {"detect --observer apriltag --views 2 --object apriltag --image " + (dir / "images/00000.png").string(),
        "--views: only the neural observer"},
-      {"detect --observer neural --model " + std::string(HYPERSERVO_SOURCE_DIR) + "/resources/models/apriltag_observer.hsm --views 9 --object apriltag --image " +
+      {"detect --observer neural --model " + std::string(HYPERSERVO_SOURCE_DIR) +
+           "/resources/models/apriltag_observer.hsm --views 9 --object apriltag --image " +
            (dir / "images/00000.png").string(),
        "--views: Value 9 not in range 1 to 8"},
-      {"render --object apriltag --count 1 --scene mars --out " + (dir / "x").string(), "--scene: mars not in {lab,unseen,plain}"},
+      {"render --object apriltag --count 1 --scene mars --out " + (dir / "x").string(),
+       "--scene: mars not in {lab,unseen,plain}"},
       {"eval --controller pbvs --scene unseen --trials 1 --out " + (dir / "e").string(), "only with an image observer"},
       {"eval --controller pbvs --register-desired --trials 1 --out " + (dir / "e").string(),
        "--register-desired: registers images against the desired image; give --observer apriltag|neural"},
@@ -235,8 +274,10 @@ TEST(DetectCommand, NoObjectExitsNonZeroAndBadInputIsNamed) {
 TEST(EvalCommand, ImagesInTheLoopServoOnDetectedCorners) {
   const fs::path out = scratchFolder("hyperservo_eval_images");
   // PBVS on the poses PnP finds from the detections: a wrong observer fails it.
-  const CommandResult r = hyperservo("eval --object apriltag --controller pbvs-pnp --observer apriltag --scene lab --trials 2 "
-                                     "--seed 3 --trajectories --progress none --out " + out.string());
+  const CommandResult r = hyperservo(
+      "eval --object apriltag --controller pbvs-pnp --observer apriltag --scene lab --trials 2 "
+      "--seed 3 --trajectories --progress none --out " +
+      out.string());
   ASSERT_EQ(r.exitCode, 0) << r.err;
   const auto summary = nlohmann::json::parse(readFile(out / "summary.json"));
   EXPECT_EQ(summary["observer"], "apriltag");
@@ -257,8 +298,10 @@ TEST(EvalCommand, ImagesInTheLoopServoOnDetectedCorners) {
 
 TEST(EvalCommand, RegisterDesiredCountsTheFramesRegisteredAgainstTheDesiredImage) {
   const fs::path out = scratchFolder("hyperservo_eval_register");
-  const CommandResult r = hyperservo("eval --object apriltag --controller pbvs-pnp --observer apriltag --scene lab --trials 2 "
-                                     "--seed 3 --register-desired --progress none --out " + out.string());
+  const CommandResult r = hyperservo(
+      "eval --object apriltag --controller pbvs-pnp --observer apriltag --scene lab --trials 2 "
+      "--seed 3 --register-desired --progress none --out " +
+      out.string());
   ASSERT_EQ(r.exitCode, 0) << r.err;
   const auto summary = nlohmann::json::parse(readFile(out / "summary.json"));
   EXPECT_EQ(summary["successes"], 2);
@@ -273,10 +316,14 @@ TEST(EvalCommand, TheShippedStageThreeModelsServoOnTheirOwnKeypointsAndRegistrat
   // HPN-NC reads only the keypoints: a wrong observer or a wrong registration fails it.
   const fs::path out = scratchFolder("hyperservo_eval_neural");
   const std::string models = std::string(HYPERSERVO_SOURCE_DIR) + "/resources/models/e2e_unseen/";
-  const CommandResult r = hyperservo("eval --object apriltag --controller hpn --model " + models + "apriltag_hpn.hsm "
-                                     "--observer neural --observer-model " + models + "apriltag_observer.hsm "
-                                     "--scene unseen --register-desired --trials 2 --seed 3 --trajectories --progress none --out " +
-                                     out.string());
+  const CommandResult r =
+      hyperservo("eval --object apriltag --controller hpn --model " + models +
+                 "apriltag_hpn.hsm "
+                 "--observer neural --observer-model " +
+                 models +
+                 "apriltag_observer.hsm "
+                 "--scene unseen --register-desired --trials 2 --seed 3 --trajectories --progress none --out " +
+                 out.string());
   ASSERT_EQ(r.exitCode, 0) << r.err;
   const auto summary = nlohmann::json::parse(readFile(out / "summary.json"));
   EXPECT_EQ(summary["successes"], 2);
@@ -301,9 +348,11 @@ TEST(EvalCommand, FailureFramesShowWhatTheObserverMadeOfEachFailedEpisode) {
   auto protocol = nlohmann::json::parse(readFile(out / "gt/protocol.json"));
   protocol["max_steps"] = 3;
   std::ofstream(out / "short.json") << protocol.dump();
-  const CommandResult r = hyperservo("eval --object apriltag --controller pbvs --observer apriltag --scene lab --trials 2 --seed 3 "
-                                     "--protocol " + (out / "short.json").string() + " --progress none --out " +
-                                     (out / "run").string() + " --failure-frames " + (out / "frames").string());
+  const CommandResult r = hyperservo(
+      "eval --object apriltag --controller pbvs --observer apriltag --scene lab --trials 2 --seed 3 "
+      "--protocol " +
+      (out / "short.json").string() + " --progress none --out " + (out / "run").string() + " --failure-frames " +
+      (out / "frames").string());
   ASSERT_EQ(r.exitCode, 0) << r.err;
   std::ifstream failures(out / "frames/failures.jsonl");
   int lines = 0;
@@ -324,11 +373,13 @@ TEST(EvalCommand, FailureFramesShowWhatTheObserverMadeOfEachFailedEpisode) {
   const CommandResult noImages = hyperservo("eval --trials 1 --progress none --out " + (out / "x").string() +
                                             " --failure-frames " + (out / "y").string());
   EXPECT_EQ(noImages.exitCode, 2);
-  EXPECT_NE(noImages.err.find("--failure-frames: the frames come from images in the loop"), std::string::npos) << noImages.err;
+  EXPECT_NE(noImages.err.find("--failure-frames: the frames come from images in the loop"), std::string::npos)
+      << noImages.err;
 }
 
 TEST(InfoCommand, DescribesTheShippedObserver) {
-  const CommandResult r = hyperservo(std::string("info ") + HYPERSERVO_SOURCE_DIR + "/resources/models/apriltag_observer.hsm");
+  const CommandResult r =
+      hyperservo(std::string("info ") + HYPERSERVO_SOURCE_DIR + "/resources/models/apriltag_observer.hsm");
   EXPECT_EQ(r.exitCode, 0) << r.err;
   EXPECT_NE(r.out.find("light backbone"), std::string::npos) << r.out;
   EXPECT_NE(r.out.find("hyperservo train observer"), std::string::npos) << r.out;

@@ -7,8 +7,8 @@
 
 #include <gtest/gtest.h>
 
-#include <cstdio>
 #include <signal.h>
+#include <cstdio>
 #include <thread>
 
 namespace hyperservo::cli_test {
@@ -21,7 +21,8 @@ struct Emulator {
   pid_t pid = 0;
   explicit Emulator(const std::string& flags) {
     const std::string command = std::string(HYPERSERVO_BINARY) +
-                                " emulate-ur --rtde-port 0 --script-port 0 --dashboard-port 0 --quiet --duration 60 " + flags;
+                                " emulate-ur --rtde-port 0 --script-port 0 --dashboard-port 0 --quiet --duration 60 " +
+                                flags;
     pipe = popen(command.c_str(), "r");
     char line[512] = {0};
     if (pipe && std::fgets(line, sizeof line, pipe)) {
@@ -47,9 +48,9 @@ TEST(ServoCommand, LogsEveryStepAsEvalTrajectoriesThroughTheEmulator) {
   Emulator emulator("--seed 1 --episode 3");
   ASSERT_GT(emulator.rtdePort, 0);
   const auto dir = test_support::scratchFolder("servo_cli");
-  const CommandResult r = hyperservo("servo " + emulator.robotFlags() +
-                                     " --camera sim --observer apriltag --controller pbvs --seed 1 --episode 3 --steps 15 --out " +
-                                     dir.string());
+  const CommandResult r = hyperservo(
+      "servo " + emulator.robotFlags() +
+      " --camera sim --observer apriltag --controller pbvs --seed 1 --episode 3 --steps 15 --out " + dir.string());
   EXPECT_EQ(r.exitCode, 1) << r.err;  // 15 steps are too few to converge
   const auto summary = nlohmann::json::parse(readFile(dir / "summary.json"));
   EXPECT_EQ(summary.at("end_reason"), "max_steps");
@@ -60,7 +61,8 @@ TEST(ServoCommand, LogsEveryStepAsEvalTrajectoriesThroughTheEmulator) {
   for (std::size_t at = 0; (at = lines.find('\n', at)) != std::string::npos; ++at) ++count;
   EXPECT_EQ(count, 15);
   const auto first = nlohmann::json::parse(lines.substr(0, lines.find('\n')));
-  for (const char* field : {"step", "oMc", "s", "s_star", "v"}) EXPECT_TRUE(first.contains(field)) << field << " in " << first.dump();
+  for (const char* field : {"step", "oMc", "s", "s_star", "v"})
+    EXPECT_TRUE(first.contains(field)) << field << " in " << first.dump();
 }
 
 TEST(ServoCommand, CtrlCStopsTheRobotAndExits130) {
@@ -68,20 +70,23 @@ TEST(ServoCommand, CtrlCStopsTheRobotAndExits130) {
   ASSERT_GT(emulator.rtdePort, 0);
   // Matched by this emulator's port, so a servo run by a test beside this one is
   // not hit; anchored at the start, so the shell that runs the command is not hit.
-  const std::string interrupt = "pkill -INT -f '^[^ ]*hyperservo servo --robot ur://127.0.0.1:" +
-                                std::to_string(emulator.rtdePort) + " ' >/dev/null 2>&1";
+  const std::string interrupt =
+      "pkill -INT -f '^[^ ]*hyperservo servo --robot ur://127.0.0.1:" + std::to_string(emulator.rtdePort) +
+      " ' >/dev/null 2>&1";
   std::thread interrupter([interrupt] {
     std::this_thread::sleep_for(std::chrono::milliseconds(3000));  // past start-up, even on a loaded machine
     std::system(interrupt.c_str());
   });
-  const CommandResult r = hyperservo("servo " + emulator.robotFlags() + " --camera sim --controller pbvs --seed 1 --episode 3");
+  const CommandResult r =
+      hyperservo("servo " + emulator.robotFlags() + " --camera sim --controller pbvs --seed 1 --episode 3");
   interrupter.join();
   EXPECT_EQ(r.exitCode, 130) << r.err;
   EXPECT_NE(r.out.find("\"end_reason\":\"interrupted\""), std::string::npos) << r.out;
 }
 
 TEST(ServoCommand, ASimulatedRobotServosWithoutAnEmulator) {
-  const CommandResult r = hyperservo("servo --robot sim --camera sim --controller pbvs --lambda 1.5 --seed 2 --episode 1 --steps 200");
+  const CommandResult r =
+      hyperservo("servo --robot sim --camera sim --controller pbvs --lambda 1.5 --seed 2 --episode 1 --steps 200");
   EXPECT_EQ(r.exitCode, 0) << r.out << r.err;
   const auto summary = nlohmann::json::parse(r.out);
   EXPECT_TRUE(summary.at("converged").get<bool>());
@@ -97,7 +102,8 @@ TEST(ServoCommand, BadInputIsRefusedWithItsName) {
       {"servo --robot sim --camera file:/nonexistent.mp4 --observer apriltag", "no such file"},
       {"servo --robot sim --hand-eye /nonexistent.json", "/nonexistent.json"},
       {"servo --robot sim --controller magic", "magic"},
-      {"servo --robot sim --register-desired", "--register-desired: registers the frames against the desired image; give --desired-image FILE"},
+      {"servo --robot sim --register-desired",
+       "--register-desired: registers the frames against the desired image; give --desired-image FILE"},
   });
   const CommandResult unreachable = hyperservo("servo --robot ur://127.0.0.1:1 --camera sim");
   EXPECT_EQ(unreachable.exitCode, 1);
@@ -109,7 +115,8 @@ TEST(CalibrateCommand, BadInputIsRefusedWithItsName) {
       {"calibrate lens --images /tmp --out /tmp/x.json", "expected camera or hand-eye"},
       {"calibrate camera --images /nonexistent --out /tmp/x.json", "--images /nonexistent: not a folder"},
       {"calibrate camera --images /tmp --board 9by6 --out /tmp/x.json", "--board: expected COLUMNSxROWS"},
-      {"calibrate hand-eye --images /tmp --poses /nonexistent.jsonl --out /tmp/x.json", "/nonexistent.jsonl: cannot read"},
+      {"calibrate hand-eye --images /tmp --poses /nonexistent.jsonl --out /tmp/x.json",
+       "/nonexistent.jsonl: cannot read"},
   });
 }
 

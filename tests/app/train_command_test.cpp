@@ -1,7 +1,7 @@
 // `hyperservo train controller`, `info`, `eval --model` and `bench` as a user runs them.
 #include "cli_runner.h"
-#include "util/build_info.h"
 #include "scratch_folder.h"
+#include "util/build_info.h"
 #include "util/json_io.h"
 
 #include <gtest/gtest.h>
@@ -22,7 +22,8 @@ using hyperservo::cli_test::expectRefused;
 using hyperservo::cli_test::hyperservo;
 using hyperservo::cli_test::readFile;
 
-const char* kTiny = " --epochs 2 --steps-per-epoch 400 --batches 10 --batch-size 64 --eval-every 1 --eval-trials 3 --threads 1";
+const char* kTiny =
+    " --epochs 2 --steps-per-epoch 400 --batches 10 --batch-size 64 --eval-every 1 --eval-trials 3 --threads 1";
 
 class TrainedModel : public ::testing::Test {
  protected:
@@ -52,7 +53,8 @@ TEST_F(TrainedModel, TrainingStreamsJsonLinesAndWritesTheRunFolder) {
   EXPECT_EQ(config["hyperservo"]["version"], std::string(projectVersion()));
   EXPECT_EQ(config["hyperservo"]["commit"], std::string(sourceCommit()));
   const CommandResult info = hyperservo("info " + (run_ / "best.hsm").string());
-  EXPECT_NE(info.out.find("built by       trained by hyperservo " + std::string(projectVersion()) + " (commit " + sourceCommit()),
+  EXPECT_NE(info.out.find("built by       trained by hyperservo " + std::string(projectVersion()) + " (commit " +
+                          sourceCommit()),
             std::string::npos)
       << info.out;
 }
@@ -61,8 +63,10 @@ TEST_F(TrainedModel, TrainingStreamsJsonLinesAndWritesTheRunFolder) {
 // one at once, the phase inside the epoch, and every epoch's loss.
 TEST(TrainCommand, ProgressOffATerminalIsPlainLinesWithEveryEpochsLoss) {
   const fs::path run = test_support::scratchFolder("hyperservo_cli_train_progress");
-  const CommandResult r = hyperservo("train controller --arch fcn --object apriltag --epochs 3 --steps-per-epoch 400 --batches 10 "
-                                     "--batch-size 64 --eval-every 2 --eval-trials 3 --threads 1 --out " + run.string());
+  const CommandResult r = hyperservo(
+      "train controller --arch fcn --object apriltag --epochs 3 --steps-per-epoch 400 --batches 10 "
+      "--batch-size 64 --eval-every 2 --eval-trials 3 --threads 1 --out " +
+      run.string());
   ASSERT_EQ(r.exitCode, 0) << r.err;
   EXPECT_EQ(r.err.find('\r'), std::string::npos) << "no carriage returns in a log";
   EXPECT_NE(r.err.find("train fcn "), std::string::npos) << r.err;
@@ -86,8 +90,8 @@ TEST_F(TrainedModel, InfoPrintsArchitectureCountsAndProvenance) {
 
 TEST_F(TrainedModel, EvalRunsTheModelOnTheFoundationsEpisodes) {
   const fs::path dir = fs::temp_directory_path() / "hyperservo_cli_eval_hpn";
-  const CommandResult r = hyperservo("eval --controller hpn --model " + (run_ / "best.hsm").string() +
-                                     " --trials 3 --out " + dir.string());
+  const CommandResult r =
+      hyperservo("eval --controller hpn --model " + (run_ / "best.hsm").string() + " --trials 3 --out " + dir.string());
   ASSERT_EQ(r.exitCode, 0) << r.err;
   const auto summary = JsonDocument::load((dir / "summary.json").string()).root().raw();
   EXPECT_EQ(summary["controller"], "hpn");
@@ -123,8 +127,9 @@ TEST_F(TrainedModel, BenchWritesTheTableForClassicalAndNeuralControllers) {
                                      " --progress none --out " + out.string());
   ASSERT_EQ(r.exitCode, 0) << r.err;
   const std::string table = readFile(out / "table.md");
-  for (const char* row : {"| pbvs |", "| pbvs-centroid |", "| ibvs-current |", "| ibvs-desired |", "| ibvs-mean |",
-                          "| pbvs-pnp |", "| pbvs-scaled |", "| pbvs-centroid-scaled |", "| HPN-NC (apriltag_hpn.hsm) |"}) {
+  for (const char* row :
+       {"| pbvs |", "| pbvs-centroid |", "| ibvs-current |", "| ibvs-desired |", "| ibvs-mean |", "| pbvs-pnp |",
+        "| pbvs-scaled |", "| pbvs-centroid-scaled |", "| HPN-NC (apriltag_hpn.hsm) |"}) {
     EXPECT_NE(table.find(row), std::string::npos) << row << "\n" << table;
   }
   EXPECT_NE(table.find("69638 (532486)"), std::string::npos) << table;
@@ -141,7 +146,8 @@ const std::string kModels = std::string(HYPERSERVO_RESOURCES) + "/models";
 
 TEST(TrainCommand, FineTuningKeepsTheTeacherAndLossTheModelLearntFrom) {
   // The shipped HPN-NC learnt from pbvs-centroid-scaled with the relative loss.
-  const std::string init = " --init " + kModels + "/apriltag_hpn.hsm --object apriltag --epochs 1 --steps-per-epoch 200"
+  const std::string init = " --init " + kModels +
+                           "/apriltag_hpn.hsm --object apriltag --epochs 1 --steps-per-epoch 200"
                            " --batches 2 --batch-size 32 --eval-trials 2 --threads 1 --progress none --out ";
   const fs::path kept = test_support::scratchFolder("hyperservo_cli_finetune_kept");
   CommandResult r = hyperservo("train controller" + init + kept.string());
@@ -162,20 +168,25 @@ TEST(TrainCommand, BadFlagsAreRefused) {
       {"train controller --arch resnet --out /tmp/x", "unknown architecture \"resnet\""},
       {"train controller --teacher ibvs --epochs 1 --out /tmp/hyperservo_bad_teacher",
        "--teacher: expected a classical controller"},
-      {"train controller --loss huber --epochs 1 --out /tmp/hyperservo_bad_loss", "--loss: huber not in {mse,relative}"},
+      {"train controller --loss huber --epochs 1 --out /tmp/hyperservo_bad_loss",
+       "--loss: huber not in {mse,relative}"},
       {"train e2e --out /tmp/x", "--controller-model is required"},
       {"train walk --out /tmp/x", "expected \"train controller\", \"train observer\" or \"train e2e\""},
-      {"train e2e --controller-model /nonexistent.hsm --observer-model /nonexistent2.hsm --dataset /nonexistent.json --out /tmp/x",
+      {"train e2e --controller-model /nonexistent.hsm --observer-model /nonexistent2.hsm --dataset /nonexistent.json "
+       "--out /tmp/x",
        "/nonexistent.hsm"},
-      {"train e2e --controller-model a --observer-model b --dataset c --robot kuka --out /tmp/x", "--robot: expected sim, ur5-sim or ur://"},
+      {"train e2e --controller-model a --observer-model b --dataset c --robot kuka --out /tmp/x",
+       "--robot: expected sim, ur5-sim or ur://"},
       {"train e2e --controller-model " + kModels + "/apriltag_hpn.hsm --observer-model " + kModels +
            "/apriltag_observer.hsm --dataset c --teacher ibvs --out /tmp/x",
        "--teacher: expected a classical controller"},
       {"train observer --out /tmp/x", "--dataset is required"},
       {"train observer --dataset /nonexistent/annotations.json --out /tmp/x", "/nonexistent/annotations.json"},
       {"train observer --dataset a.json --backbone vgg --out /tmp/x", "--backbone: vgg not in {light,resnet18}"},
-      {"train observer --dataset a.json --stride 16 --out /tmp/x", "--stride: the light backbone has heatmaps at stride 4 or 8, not 16"},
-      {"train observer --dataset a.json --backbone resnet18 --stride 4 --out /tmp/x", "--stride: the resnet18 backbone has heatmaps at stride 8, not 4"},
+      {"train observer --dataset a.json --stride 16 --out /tmp/x",
+       "--stride: the light backbone has heatmaps at stride 4 or 8, not 16"},
+      {"train observer --dataset a.json --backbone resnet18 --stride 4 --out /tmp/x",
+       "--stride: the resnet18 backbone has heatmaps at stride 8, not 4"},
       {"train observer --dataset a.json --augment-turns 1.5 --out /tmp/x", "--augment-turns: Value 1.5 not in range"},
       {"train observer --dataset a.json --background-photos /nonexistent --out /tmp/x",
        "--background-photos /nonexistent: not a folder"},

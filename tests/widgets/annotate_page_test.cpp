@@ -9,13 +9,13 @@
 
 #include <QTemporaryDir>
 
-#include <filesystem>
 #include <QSignalSpy>
 #include <QUndoStack>
+#include <filesystem>
 
+#include <QtTest>
 #include <cmath>
 #include <fstream>
-#include <QtTest>
 
 #include <fstream>
 
@@ -35,9 +35,7 @@ class AnnotatePageTest : public QObject {
   void predictThenCorrectWithTheShippedObserver();
 
  private:
-  QPoint widgetPoint(double u, double v) const {
-    return page_->canvas()->imageToWidget(QPointF(u, v)).toPoint();
-  }
+  QPoint widgetPoint(double u, double v) const { return page_->canvas()->imageToWidget(QPointF(u, v)).toPoint(); }
   AnnotationSet onDisk() const { return AnnotationSet::loadCoco(project_.annotationsFile(), project_.object); }
 
   std::unique_ptr<QTemporaryDir> dir_;
@@ -73,7 +71,8 @@ void AnnotatePageTest::clicksPlaceKeypointsInOrderAndAutosaveCoco() {
   const double tolerance = 1.0 / page_->canvas()->zoom();
   for (int k = 0; k < 4; ++k) {
     QCOMPARE(image.keypoints[k].visibility, Visibility::Visible);
-    QVERIFY2(std::abs(image.keypoints[k].u - clicks[k].x()) <= tolerance, qPrintable(QString::number(image.keypoints[k].u)));
+    QVERIFY2(std::abs(image.keypoints[k].u - clicks[k].x()) <= tolerance,
+             qPrintable(QString::number(image.keypoints[k].u)));
     QVERIFY(std::abs(image.keypoints[k].v - clicks[k].y()) <= tolerance);
   }
   QCOMPARE(page_->progressText(), QString("4 of 8 images labelled"));
@@ -215,7 +214,8 @@ void AnnotatePageTest::tenThousandImagesStayFast() {
     QTest::keyClick(page_->canvas(), Qt::Key_Right);
   }
   const qint64 editMs = timer.elapsed();
-  qInfo() << "10,008 images: open" << openMs << "ms; 20 clicks, each autosaved, and 20 image changes:" << editMs << "ms";
+  qInfo() << "10,008 images: open" << openMs << "ms; 20 clicks, each autosaved, and 20 image changes:" << editMs
+          << "ms";
   QCOMPARE(page_->annotations().labeledImages(), labelledBefore + 20);
   QCOMPARE(onDisk().labeledImages(), labelledBefore + 20);
   // Not a timing test: only a sanity bound far above the figures printed above.
@@ -256,7 +256,7 @@ void AnnotatePageTest::predictThenCorrectWithTheShippedObserver() {
     QCOMPARE(predicted.keypoints[k].visibility, truth.image(0).keypoints[k].visibility);
   }
   QCOMPARE(page_->undoStack()->count(), undoBefore + 1);  // one step for the whole prediction
-  QCOMPARE(onDisk().image(row).labeledCount(), 4);         // autosaved
+  QCOMPARE(onDisk().image(row).labeledCount(), 4);        // autosaved
   page_->undoStack()->undo();
   QCOMPARE(page_->annotations().image(row).labeledCount(), 0);
   // Without an observer the key says so and changes nothing.

@@ -1,3 +1,5 @@
+// keypoint_image_view.cpp: desired rings and current discs in model colours,
+// and an episode's 2D trajectories.
 #include "keypoint_image_view.h"
 
 #include "control/pbvs.h"

@@ -36,9 +36,11 @@ class MainWindowTest : public QObject {
     QTest::mouseClick(sample, Qt::LeftButton);
     QTRY_VERIFY_WITH_TIMEOUT(window.hasProject(), 20000);
     QVERIFY(!window.showsStartView());
-    QCOMPARE(QString::fromStdString(window.project().folder), QDir(home_.path()).filePath("HyperServo/sample_apriltag"));
+    QCOMPARE(QString::fromStdString(window.project().folder),
+             QDir(home_.path()).filePath("HyperServo/sample_apriltag"));
     // The Robot page servoes the project's object with the project's controller.
-    QCOMPARE(window.robotPage()->controllerField()->currentData().toString(), QString("project"));
+    QCOMPARE(window.robotPage()->findChild<QComboBox*>("servoController")->currentData().toString(),
+             QString("project"));
   }
 
   void theStartViewListsRecentProjectsAndOpensOne() {

@@ -1,8 +1,8 @@
 // The Servo page runs real episodes through core and replays them.
 
+#include "servo_page.h"
 #include "sample_project.h"
 #include "scene_view_3d.h"
-#include "servo_page.h"
 #include "time_series_chart.h"
 #include "util/resources.h"
 
@@ -172,9 +172,12 @@ void ServoPageTest::theSimulatedUr5CarriesTheCameraThroughTheEpisode() {
   QVERIFY2(onArm.success, reasonName(onArm.reason));
   // The same first command; the arm ramps up to it (0.5 m/s²) where the free camera jumps to it,
   // so it covers v dt - v² / 2a instead of v dt.
-  auto firstMove = [](const EpisodeResult& r) { return (r.trajectory[1].oMc.translation() - r.trajectory[0].oMc.translation()).norm(); };
+  auto firstMove = [](const EpisodeResult& r) {
+    return (r.trajectory[1].oMc.translation() - r.trajectory[0].oMc.translation()).norm();
+  };
   QVERIFY(onArm.trajectory[0].v.isApprox(free.trajectory[0].v, 1e-4));
-  QVERIFY2(firstMove(onArm) < firstMove(free) - 1e-4, qPrintable(QString("%1 vs %2").arg(firstMove(onArm)).arg(firstMove(free))));
+  QVERIFY2(firstMove(onArm) < firstMove(free) - 1e-4,
+           qPrintable(QString("%1 vs %2").arg(firstMove(onArm)).arg(firstMove(free))));
   const int mid = page.frameCount() / 2;
   page.seek(mid);
   QVERIFY(page.sceneView()->showsArm());

@@ -1,9 +1,9 @@
 // The Train page runs our real `hyperservo train controller` as a child
 // process with a tiny schedule and follows its JSON lines.
 
+#include "train_page.h"
 #include "sample_project.h"
 #include "time_series_chart.h"
-#include "train_page.h"
 
 #include <QFile>
 #include <QProgressBar>
@@ -171,8 +171,9 @@ void TrainPageTest::crashingTrainerLeavesTheGuiRunning() {
   const QString script = dir.filePath("crash.sh");
   QFile f(script);
   QVERIFY(f.open(QIODevice::WriteOnly));
-  f.write("#!/bin/sh\necho '{\"event\":\"epoch\",\"epoch\":1,\"epochs\":4,\"loss\":0.5,\"wall_s\":1}'\n"
-          "echo 'about to fail' >&2\nkill -SEGV $$\n");
+  f.write(
+      "#!/bin/sh\necho '{\"event\":\"epoch\",\"epoch\":1,\"epochs\":4,\"loss\":0.5,\"wall_s\":1}'\n"
+      "echo 'about to fail' >&2\nkill -SEGV $$\n");
   f.close();
   f.setPermissions(QFile::ReadOwner | QFile::WriteOwner | QFile::ExeOwner);
   TrainPage page;

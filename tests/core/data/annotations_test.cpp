@@ -1,3 +1,5 @@
+// annotations.cpp: labels counted on every edit, COCO round trips and imports by
+// keypoint name, bad files named by field, atomic saves, the visibility cycle.
 #include "data/annotations.h"
 
 #include "util/errors.h"

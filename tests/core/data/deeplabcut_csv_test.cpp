@@ -83,13 +83,15 @@ TEST(DeepLabCutCsv, OneIndexColumnAsOlderDeepLabCutWritesIt) {
 TEST(DeepLabCutCsv, BadFilesNameTheRow) {
   const ObjectModel tag = ObjectModel::loadByNameOrPath("apriltag");
   EXPECT_NE(errorOf("{\"images\": []}\n", tag).find("not a DeepLabCut labelled-data CSV"), std::string::npos);
-  EXPECT_NE(errorOf("scorer,a,a\nbodyparts,nose,nose\ncoords,x,y\nimg000.png,1,2\n", tag)
-                .find("row 2: body part \"nose\" is not a keypoint of apriltag (corner_1, corner_2, corner_3, corner_4)"),
-            std::string::npos);
+  EXPECT_NE(
+      errorOf("scorer,a,a\nbodyparts,nose,nose\ncoords,x,y\nimg000.png,1,2\n", tag)
+          .find("row 2: body part \"nose\" is not a keypoint of apriltag (corner_1, corner_2, corner_3, corner_4)"),
+      std::string::npos);
   EXPECT_NE(errorOf("scorer,a,a\nbodyparts,corner_1,corner_1\ncoords,x,y\nimg000.png,1,two\n", tag)
                 .find("row 4: column 2: expected numbers"),
             std::string::npos);
-  EXPECT_NE(errorOf("scorer,a,a\nbodyparts,corner_1,corner_1\ncoords,x,y\nimg000.png,1\n", tag).find("row 4: expected 3 cells, got 2"),
+  EXPECT_NE(errorOf("scorer,a,a\nbodyparts,corner_1,corner_1\ncoords,x,y\nimg000.png,1\n", tag)
+                .find("row 4: expected 3 cells, got 2"),
             std::string::npos);
   EXPECT_NE(errorOf("scorer,a,a\nbodyparts,corner_1,corner_1\ncoords,x,y\nmissing.png,1,2\n", tag)
                 .find("row 4: image missing.png is not a readable image"),
@@ -97,8 +99,9 @@ TEST(DeepLabCutCsv, BadFilesNameTheRow) {
   EXPECT_NE(errorOf("scorer,a,a\nbodyparts,corner_1,corner_1\ncoords,x,y\nv1/img000.png,1,2\nv2/img000.png,3,4\n", tag)
                 .find("row 5: image img000.png is also on row 4"),
             std::string::npos);
-  EXPECT_NE(errorOf("scorer,a,a\nindividuals,m1,m1\nbodyparts,corner_1,corner_1\ncoords,x,y\n", tag).find("multi-animal"),
-            std::string::npos);
+  EXPECT_NE(
+      errorOf("scorer,a,a\nindividuals,m1,m1\nbodyparts,corner_1,corner_1\ncoords,x,y\n", tag).find("multi-animal"),
+      std::string::npos);
 }
 
 }  // namespace

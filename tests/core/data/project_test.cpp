@@ -1,7 +1,9 @@
+// project.cpp: a project created then opened keeps its object, camera and
+// controller; images listed sorted; a bad project file names its field.
 #include "data/project.h"
 
-#include "util/errors.h"
 #include "scratch_folder.h"
+#include "util/errors.h"
 
 #include <gtest/gtest.h>
 

@@ -38,7 +38,7 @@ TEST(SyntheticDataset, ViewsFromAllRoundLookAtTheObjectFromTheAnglesAskedOverThe
   DatasetConfig c;
   c.object = ObjectModel::loadByNameOrPath("toy_horse");
   c.count = 24;
-  c.scene = "plain";
+  c.scene = SceneKind::Plain;
   c.seed = 8;
   c.restingFaces = {-Eigen::Vector3d::UnitY(), -Eigen::Vector3d::UnitZ()};  // standing on its hooves, or lying
   c.viewAnglesDeg = std::make_pair(45.0, 75.0);
@@ -52,7 +52,8 @@ TEST(SyntheticDataset, ViewsFromAllRoundLookAtTheObjectFromTheAnglesAskedOverThe
   for (std::size_t i = 0; i < lines.size(); ++i) {
     const Pose oMc = poseOf(lines[i]);
     const Eigen::Vector3d face(lines[i]["resting_face"][0], lines[i]["resting_face"][1], lines[i]["resting_face"][2]);
-    ASSERT_TRUE(face.isApprox(-Eigen::Vector3d::UnitY()) || face.isApprox(-Eigen::Vector3d::UnitZ())) << face.transpose();
+    ASSERT_TRUE(face.isApprox(-Eigen::Vector3d::UnitY()) || face.isApprox(-Eigen::Vector3d::UnitZ()))
+        << face.transpose();
     standing += face.isApprox(-Eigen::Vector3d::UnitY());
     // The optical axis is the line of sight to the point looked at: within the angles off the table's normal.
     const double offDeg = std::acos(std::clamp(-oMc.linear().col(2).dot(-face), -1.0, 1.0)) * 180.0 / M_PI;

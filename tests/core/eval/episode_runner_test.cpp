@@ -1,3 +1,5 @@
+// episode_runner.cpp: one episode under the protocol: convergence, pose
+// tolerance, every way to fail, clipping, seeded noise and missed frames.
 #include "eval/episode_runner.h"
 
 #include "control/pbvs.h"
@@ -185,7 +187,8 @@ TEST_F(Runner, TheObserverIsGivenTheLastKeypointsFoundOfTheCurrentImages) {
   // Records each call's prior; misses the frame of step 3.
   std::vector<std::optional<Eigen::VectorXd>> priors, answers;
   EpisodeOptions options;
-  options.observe = [&](const Pose& oMc, const std::optional<Eigen::VectorXd>& previous) -> std::optional<Eigen::VectorXd> {
+  options.observe = [&](const Pose& oMc,
+                        const std::optional<Eigen::VectorXd>& previous) -> std::optional<Eigen::VectorXd> {
     priors.push_back(previous);
     std::optional<Eigen::VectorXd> seen = projectPoints(camera, oMc, object.points()).pixels;
     if (answers.size() == 4) seen.reset();  // call 0 is the desired image, call k + 1 step k
@@ -213,7 +216,8 @@ TEST_F(Runner, AFewMissedFramesActOnTheLastObservationMoreFail) {
   // An observer that misses every frame from step 5 on, or only frames 5-7.
   auto observerMissing = [&](int from, int to) {
     auto step = std::make_shared<int>(-1);  // the first call observes the desired pose
-    return [this, step, from, to](const Pose& oMc, const std::optional<Eigen::VectorXd>&) -> std::optional<Eigen::VectorXd> {
+    return [this, step, from, to](const Pose& oMc,
+                                  const std::optional<Eigen::VectorXd>&) -> std::optional<Eigen::VectorXd> {
       const int k = (*step)++;
       if (k >= from && k <= to) return std::nullopt;
       return projectPoints(camera, oMc, object.points()).pixels;

@@ -1,3 +1,5 @@
+// evaluation.cpp: SR, TS, RE and TE over successes only, the same episodes for
+// every controller, chosen episodes, cancelling, and the run folder it writes.
 #include "eval/evaluation.h"
 
 #include "util/json_io.h"
@@ -108,13 +110,14 @@ TEST(Evaluation, ProgressCanCancel) {
   EvalRequest r = request("pbvs", 50);
   const ControllerContext context{r.camera, r.object, 0.4};
   int calls = 0;
-  const EvalOutcome out = evaluate(r, [&] { return makeController("pbvs", context); },
-                                   [&](const EvalProgress& p) {
-                                     ++calls;
-                                     EXPECT_EQ(p.total, 50);
-                                     EXPECT_GT(p.frames, p.done);  // each episode at least its first frame and a step
-                                     return p.done < 5;
-                                   });
+  const EvalOutcome out = evaluate(
+      r, [&] { return makeController("pbvs", context); },
+      [&](const EvalProgress& p) {
+        ++calls;
+        EXPECT_EQ(p.total, 50);
+        EXPECT_GT(p.frames, p.done);  // each episode at least its first frame and a step
+        return p.done < 5;
+      });
   EXPECT_TRUE(out.cancelled);
   EXPECT_EQ(out.episodes.size(), 5u);
   EXPECT_EQ(out.summary.trials, 5);
@@ -131,9 +134,8 @@ TEST(Evaluation, WritesSummaryEpisodesAndTrajectories) {
   writeEvalOutputs(out, r, dir.string());
 
   const auto summary = JsonDocument::load((dir / "summary.json").string()).root().raw();
-  for (const char* key : {"controller", "object", "trials", "seed", "success_rate", "successes",
-                          "ts_mean", "ts_std", "re_mean_rad", "re_std_rad", "te_mean_cm",
-                          "te_std_cm", "failures", "inference_us_mean"}) {
+  for (const char* key : {"controller", "object", "trials", "seed", "success_rate", "successes", "ts_mean", "ts_std",
+                          "re_mean_rad", "re_std_rad", "te_mean_cm", "te_std_cm", "failures", "inference_us_mean"}) {
     EXPECT_TRUE(summary.contains(key)) << key;
   }
   EXPECT_EQ(summary["trials"], 3);

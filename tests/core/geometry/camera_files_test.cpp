@@ -159,9 +159,12 @@ TEST(CameraFiles, AVispCameraAsVpXmlParserCameraWritesIt) {
 
 TEST(CameraFiles, EveryFormatReadsBackWhatItWrote) {
   const CameraModel camera = calibrated();
-  for (const auto& [name, format] : std::vector<std::pair<std::string, CameraFormat>>{
-           {"a.json", CameraFormat::Json}, {"a.yml", CameraFormat::OpenCvYaml}, {"a.xml", CameraFormat::OpenCvXml},
-           {"ros.yaml", CameraFormat::Ros}, {"visp.xml", CameraFormat::Visp}}) {
+  for (const auto& [name, format] :
+       std::vector<std::pair<std::string, CameraFormat>>{{"a.json", CameraFormat::Json},
+                                                         {"a.yml", CameraFormat::OpenCvYaml},
+                                                         {"a.xml", CameraFormat::OpenCvXml},
+                                                         {"ros.yaml", CameraFormat::Ros},
+                                                         {"visp.xml", CameraFormat::Visp}}) {
     const fs::path file = scratch() / name;
     const std::vector<std::string> dropped = saveCameraFile(camera, file.string(), format);
     const std::string text = readText(file);
@@ -182,25 +185,34 @@ TEST(CameraFiles, EveryFormatReadsBackWhatItWrote) {
 }
 
 TEST(CameraFiles, BadFilesAreRefusedWithTheFieldNamed) {
-  EXPECT_NE(errorOf(write("no_k.yaml", "image_width: 640\nimage_height: 480\n")).find("no_k.yaml: camera_matrix: missing field"),
+  EXPECT_NE(errorOf(write("no_k.yaml", "image_width: 640\nimage_height: 480\n"))
+                .find("no_k.yaml: camera_matrix: missing field"),
             std::string::npos);
-  EXPECT_NE(errorOf(write("short_k.yaml", "image_width: 640\nimage_height: 480\ncamera_matrix:\n  rows: 3\n  cols: 3\n  data: [1, 0, 2]\n"))
-                .find("camera_matrix.data: expected 9 numbers, got 3"),
-            std::string::npos);
-  EXPECT_NE(errorOf(write("fisheye.yaml", "image_width: 640\nimage_height: 480\ncamera_matrix:\n  data: [500, 0, 320, 0, 500, 240, 0, 0, 1]\n"
-                                          "distortion_model: equidistant\n"))
-                .find("distortion_model: \"equidistant\" is not supported"),
-            std::string::npos);
-  EXPECT_NE(errorOf(write("zero_f.yaml", "image_width: 640\nimage_height: 480\ncamera_matrix:\n  data: [0, 0, 320, 0, 500, 240, 0, 0, 1]\n"))
-                .find("fx: expected a positive focal length"),
-            std::string::npos);
-  EXPECT_NE(errorOf(write("no_size.yml", "%YAML:1.0\n---\ncamera_matrix: !!opencv-matrix\n   rows: 3\n   cols: 3\n   dt: d\n"
-                                         "   data: [ 700., 0., 400., 0., 700., 300., 0., 0., 1. ]\n"))
+  EXPECT_NE(
+      errorOf(write("short_k.yaml",
+                    "image_width: 640\nimage_height: 480\ncamera_matrix:\n  rows: 3\n  cols: 3\n  data: [1, 0, 2]\n"))
+          .find("camera_matrix.data: expected 9 numbers, got 3"),
+      std::string::npos);
+  EXPECT_NE(
+      errorOf(write("fisheye.yaml",
+                    "image_width: 640\nimage_height: 480\ncamera_matrix:\n  data: [500, 0, 320, 0, 500, 240, 0, 0, 1]\n"
+                    "distortion_model: equidistant\n"))
+          .find("distortion_model: \"equidistant\" is not supported"),
+      std::string::npos);
+  EXPECT_NE(
+      errorOf(write("zero_f.yaml",
+                    "image_width: 640\nimage_height: 480\ncamera_matrix:\n  data: [0, 0, 320, 0, 500, 240, 0, 0, 1]\n"))
+          .find("fx: expected a positive focal length"),
+      std::string::npos);
+  EXPECT_NE(errorOf(write("no_size.yml",
+                          "%YAML:1.0\n---\ncamera_matrix: !!opencv-matrix\n   rows: 3\n   cols: 3\n   dt: d\n"
+                          "   data: [ 700., 0., 400., 0., 700., 300., 0., 0., 1. ]\n"))
                 .find("image_width: missing field"),
             std::string::npos);
-  EXPECT_NE(errorOf(write("v.xml", "<root><camera><image_width>640</image_width><image_height>480</image_height><model>"
-                                   "<type>perspectiveProjWithoutDistortion</type><px>six hundred</px><py>600</py><u0>320</u0>"
-                                   "<v0>240</v0></model></camera></root>"))
+  EXPECT_NE(errorOf(write("v.xml",
+                          "<root><camera><image_width>640</image_width><image_height>480</image_height><model>"
+                          "<type>perspectiveProjWithoutDistortion</type><px>six hundred</px><py>600</py><u0>320</u0>"
+                          "<v0>240</v0></model></camera></root>"))
                 .find("v.xml: px: expected a number, got \"six hundred\""),
             std::string::npos);
   EXPECT_NE(errorOf(scratch() / "missing.yaml").find("cannot open"), std::string::npos);

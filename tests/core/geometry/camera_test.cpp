@@ -1,3 +1,5 @@
+// camera.cpp: the pinhole projection, visibility, the interaction matrix,
+// distortion, and camera files read, refused and written.
 #include "geometry/camera.h"
 
 #include "util/errors.h"
@@ -108,13 +110,13 @@ TEST(Camera, BadFilesNameTheField) {
             std::string::npos);
   EXPECT_NE(errorOf(R"({"width":640,"height":480,"fx":"big","fy":1,"cx":320,"cy":240})").find("fx: expected a number"),
             std::string::npos);
-  EXPECT_NE(errorOf(R"({"width":0,"height":480,"fx":1,"fy":1,"cx":320,"cy":240})").find("width"),
-            std::string::npos);
+  EXPECT_NE(errorOf(R"({"width":0,"height":480,"fx":1,"fy":1,"cx":320,"cy":240})").find("width"), std::string::npos);
   EXPECT_NE(errorOf(R"({"width":640,"height":480,"fx":-3,"fy":1,"cx":320,"cy":240})").find("fx: expected a positive"),
             std::string::npos);
   EXPECT_NE(errorOf(R"({"width":640,"height":480,"fx":1,"fy":1,"cx":320,"cy":1e999})").find("cy: expected a finite"),
             std::string::npos);
-  EXPECT_NE(errorOf(R"({"width":640,"height":480,"fx":1,"fy":1,"cx":320,"cy":2,"distortion":[1,2]})").find("distortion: expected 5"),
+  EXPECT_NE(errorOf(R"({"width":640,"height":480,"fx":1,"fy":1,"cx":320,"cy":2,"distortion":[1,2]})")
+                .find("distortion: expected 5"),
             std::string::npos);
   EXPECT_NE(errorOf("[]").find("expected an object"), std::string::npos);
   EXPECT_THROW(CameraModel::load("/nonexistent/camera.json"), InputError);

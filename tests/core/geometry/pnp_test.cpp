@@ -25,7 +25,8 @@ Eigen::VectorXd pixelsOf(const CameraModel& camera, const Pose& cMo, const std::
 
 TEST(Pnp, RecoversThePoseOfFourOrMorePointsFromTheirProjections) {
   const CameraModel camera;
-  const std::vector<Eigen::Vector3d> points = {{0, 0, 0}, {0.05, 0, 0}, {0.05, 0.04, 0.01}, {0, 0.04, 0.02}, {0.02, 0.02, 0.03}};
+  const std::vector<Eigen::Vector3d> points = {
+      {0, 0, 0}, {0.05, 0, 0}, {0.05, 0.04, 0.01}, {0, 0.04, 0.02}, {0.02, 0.02, 0.03}};
   const Pose truth = cameraPose();
   const std::optional<Pose> cMo = estimatePose(camera, points, pixelsOf(camera, truth, points));
   ASSERT_TRUE(cMo);

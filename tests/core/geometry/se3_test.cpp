@@ -1,3 +1,5 @@
+// se3.cpp: theta-u near 0 and pi, Rodrigues, the SE(3) exponential and log,
+// row-major poses, look-at, skew.
 #include "geometry/se3.h"
 
 #include <gtest/gtest.h>

@@ -1,3 +1,4 @@
+// architecture.cpp: parameter counts against the paper's, and names.
 #include "nn/architecture.h"
 
 #include "util/errors.h"

@@ -1,3 +1,5 @@
+// model_file.cpp: .hsm files saved and loaded, and corrupt, foreign or
+// mismatched ones refused.
 #include "nn/model_file.h"
 
 #include "nn/neural_controller.h"
@@ -13,7 +15,9 @@ namespace {
 
 namespace fs = std::filesystem;
 
-std::string temp(const std::string& name) { return (fs::temp_directory_path() / ("hyperservo_model_" + name)).string(); }
+std::string temp(const std::string& name) {
+  return (fs::temp_directory_path() / ("hyperservo_model_" + name)).string();
+}
 
 ModelFile sample() {
   ModelFile m;
@@ -33,9 +37,7 @@ std::string bytesOf(const std::string& path) {
   return {std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>()};
 }
 
-void writeBytes(const std::string& path, const std::string& bytes) {
-  std::ofstream(path, std::ios::binary) << bytes;
-}
+void writeBytes(const std::string& path, const std::string& bytes) { std::ofstream(path, std::ios::binary) << bytes; }
 
 std::string loadError(const std::string& path) {
   try {

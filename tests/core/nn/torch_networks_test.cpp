@@ -28,11 +28,14 @@ TEST_P(EigenEqualsTorch, ForwardWithin1e5) {
   }
   ModelFile file;
   net->exportTo(file);
-  file.metadata = {{"format", "hyperservo-controller"}, {"architecture", architectureName(architecture)},
-                   {"keypoints", keypoints}, {"hidden", spec.hidden}};
+  file.metadata = {{"format", "hyperservo-controller"},
+                   {"architecture", architectureName(architecture)},
+                   {"keypoints", keypoints},
+                   {"hidden", spec.hidden}};
   // One file per process: CTest runs the parameterised cases side by side.
   const std::string path =
-      (std::filesystem::temp_directory_path() / ("hyperservo_eigen_torch_" + std::to_string(::getpid()) + ".hsm")).string();
+      (std::filesystem::temp_directory_path() / ("hyperservo_eigen_torch_" + std::to_string(::getpid()) + ".hsm"))
+          .string();
   file.save(path);
   const NeuralNetwork eigen = NeuralNetwork::fromModel(ModelFile::load(path));
 
@@ -59,16 +62,17 @@ TEST_P(EigenEqualsTorch, ForwardWithin1e5) {
   EXPECT_TRUE(torch::equal(reloaded->forward(sStar, s), net->forward(sStar, s)));
 }
 
-INSTANTIATE_TEST_SUITE_P(
-    AllArchitectures, EigenEqualsTorch,
-    ::testing::Combine(::testing::Values(Architecture::Fcn, Architecture::Hpn, Architecture::DenseNet, Architecture::Ae),
-                       ::testing::Values(4, 5)));
+INSTANTIATE_TEST_SUITE_P(AllArchitectures, EigenEqualsTorch,
+                         ::testing::Combine(::testing::Values(Architecture::Fcn, Architecture::Hpn,
+                                                              Architecture::DenseNet, Architecture::Ae),
+                                            ::testing::Values(4, 5)));
 
 TEST(TorchNetworks, AutoEncoderIsFrozenInTheControllerLoss) {
   ControllerNet net(ArchitectureSpec{Architecture::Ae, 4});
   const torch::Tensor sStar = torch::randn({8, 8}), s = torch::randn({8, 8});
   net->forward(sStar, s).sum().backward();
-  for (auto& p : net->autoEncoderParameters()) EXPECT_FALSE(p.grad().defined() && p.grad().abs().sum().item<double>() > 0);
+  for (auto& p : net->autoEncoderParameters())
+    EXPECT_FALSE(p.grad().defined() && p.grad().abs().sum().item<double>() > 0);
   for (auto& p : net->controllerParameters()) EXPECT_TRUE(p.grad().defined());
 }
 

@@ -1,8 +1,10 @@
+// desired_registration.cpp: near the goal the error is the measured image
+// motion, missed frames registered, and when the observer's keypoints stand.
 #include "observe/desired_registration.h"
 
-#include "eval/episode_sampler.h"
 #include "render/renderer.h"
 #include "render/scene.h"
+#include "scene/episode_sampler.h"
 #include "util/errors.h"
 
 #include <gtest/gtest.h>
@@ -22,7 +24,9 @@ struct Scene {
   CameraModel camera;
   Renderer renderer{camera};
   EpisodeSampler sampler{tag, camera, ProtocolConfig::simulation(), 1};
-  void forEpisode(int i) { renderer.setScene(buildScene(tag, {"unseen", streamSeed(1, static_cast<std::uint64_t>(i), 41), {}})); }
+  void forEpisode(int i) {
+    renderer.setScene(buildScene(tag, {SceneKind::Unseen, streamSeed(1, static_cast<std::uint64_t>(i), 41), {}}));
+  }
   Eigen::VectorXd truth(const Pose& oMc) const { return projectPoints(camera, oMc, tag.points()).pixels; }
 };
 

@@ -1,7 +1,9 @@
+// renderer.cpp (and scene.cpp): marks centred on the keypoints, tables under
+// any face, lab and unseen scenes, their colours, and the GL context left clean.
 #include "render/renderer.h"
 
-#include "eval/episode_sampler.h"
 #include "observe/observer.h"
+#include "scene/episode_sampler.h"
 
 #include <gtest/gtest.h>
 
@@ -35,7 +37,7 @@ TEST_P(RendererSupersampling, AprilTagCornersFoundWhereTheyProject) {
   const ObjectModel tag = ObjectModel::loadByNameOrPath("apriltag");
   const CameraModel camera;
   Renderer renderer(camera, GetParam());
-  renderer.setScene(buildScene(tag, {"plain", 0, {}}));
+  renderer.setScene(buildScene(tag, {SceneKind::Plain, 0, {}}));
   auto observer = makeObserver("apriltag", tag, camera);
   const EpisodeSampler sampler(tag, camera, ProtocolConfig::simulation(), 5);
   double sum = 0, worst = 0, sumDx = 0, sumDy = 0;
@@ -55,8 +57,9 @@ TEST_P(RendererSupersampling, AprilTagCornersFoundWhereTheyProject) {
       ++corners;
     }
   }
-  std::cout << "supersampling " << GetParam() << ": AprilTag corners on plain renders: mean " << sum / corners << " px, worst " << worst << " px, bias ("
-            << sumDx / corners << ", " << sumDy / corners << ") over " << corners << " corners\n";
+  std::cout << "supersampling " << GetParam() << ": AprilTag corners on plain renders: mean " << sum / corners
+            << " px, worst " << worst << " px, bias (" << sumDx / corners << ", " << sumDy / corners << ") over "
+            << corners << " corners\n";
   EXPECT_EQ(found, 40);
   EXPECT_LT(sum / corners, 0.5);
 }
@@ -68,7 +71,7 @@ TEST(Renderer, ChargingPortHolesAndHorseMarksAreCentredOnTheKeypoints) {
   for (const char* name : {"charging_port", "toy_horse"}) {
     const ObjectModel object = ObjectModel::loadByNameOrPath(name);
     Renderer renderer(camera);
-    renderer.setScene(buildScene(object, {"plain", 0, {}}));
+    renderer.setScene(buildScene(object, {SceneKind::Plain, 0, {}}));
     // Straight above the keypoints' centroid, 15 cm: every mark faces the camera.
     const Eigen::Vector3d c = object.centroid();
     const Pose oMc = lookAt(c + Eigen::Vector3d(0.0, 0.0, 0.15), c, 0.0);
@@ -90,20 +93,23 @@ TEST(Renderer, AnObjectStandingOnAnotherFaceHasTheTableAndTheLightUnderAndOverTh
   // The toy horse is modelled lying on its flank (-z); standing, its hooves (-y) rest on the table.
   const ObjectModel horse = ObjectModel::loadByNameOrPath("toy_horse");
   for (const Eigen::Vector3d& up : {Eigen::Vector3d(0, 0, 1), Eigen::Vector3d(0, 1, 0), Eigen::Vector3d(-1, 0, 0)}) {
-    for (const char* kind : {"plain", "lab"}) {
+    for (const SceneKind kind : {SceneKind::Plain, SceneKind::Lab}) {
       const RenderScene scene = buildScene(horse, {kind, 4, {}, up});
       const Eigen::Vector3f u = up.cast<float>();
       double lowestObject = 1e9, lowestTable = 1e9, highestTable = -1e9;
       for (std::size_t m = 1; m < scene.meshes.size(); ++m)
-        for (const auto& p : scene.meshes[m].positions) lowestObject = std::min(lowestObject, static_cast<double>(p.dot(u)));
+        for (const auto& p : scene.meshes[m].positions)
+          lowestObject = std::min(lowestObject, static_cast<double>(p.dot(u)));
       for (const auto& p : scene.meshes[0].positions) {  // the table
         lowestTable = std::min(lowestTable, static_cast<double>(p.dot(u)));
         highestTable = std::max(highestTable, static_cast<double>(p.dot(u)));
       }
-      EXPECT_NEAR(highestTable - lowestTable, 0.0, 1e-5) << up.transpose() << " " << kind;  // flat across up
+      EXPECT_NEAR(highestTable - lowestTable, 0.0, 1e-5)
+          << up.transpose() << " " << sceneKindName(kind);  // flat across up
       EXPECT_NEAR(lowestTable, std::min(lowestObject, up.z() > 0.5 ? 0.0 : lowestObject), 1e-5) << up.transpose();
       for (const auto& n : scene.meshes[0].normals) EXPECT_GT(n.dot(u), 0.99f) << up.transpose();  // facing up
-      EXPECT_GT(scene.light.direction.normalized().dot(u), 0.3f) << up.transpose() << " " << kind;  // lit from above
+      EXPECT_GT(scene.light.direction.normalized().dot(u), 0.3f)
+          << up.transpose() << " " << sceneKindName(kind);  // lit from above
     }
   }
 }
@@ -111,8 +117,8 @@ TEST(Renderer, AnObjectStandingOnAnotherFaceHasTheTableAndTheLightUnderAndOverTh
 TEST(Renderer, LabAndUnseenScenesDiffer) {
   const ObjectModel tag = ObjectModel::loadByNameOrPath("apriltag");
   for (int seed = 0; seed < 6; ++seed) {
-    const RenderScene lab = buildScene(tag, {"lab", static_cast<std::uint64_t>(seed), {}});
-    const RenderScene unseen = buildScene(tag, {"unseen", static_cast<std::uint64_t>(seed), {}});
+    const RenderScene lab = buildScene(tag, {SceneKind::Lab, static_cast<std::uint64_t>(seed), {}});
+    const RenderScene unseen = buildScene(tag, {SceneKind::Unseen, static_cast<std::uint64_t>(seed), {}});
     for (const char* labName : {"wood", "grey_laminate", "cutting_mat"}) EXPECT_NE(unseen.description, labName);
     EXPECT_TRUE(lab.description == "wood" || lab.description == "grey_laminate" || lab.description == "cutting_mat");
   }
@@ -133,14 +139,14 @@ TEST(Renderer, TheGreyLaminateIsGreyAndTheMarbleDark) {
   const ObjectModel tag = ObjectModel::loadByNameOrPath("apriltag");
   int laminates = 0, marbles = 0;
   for (int seed = 0; seed < 40; ++seed) {
-    const RenderScene lab = buildScene(tag, {"lab", static_cast<std::uint64_t>(seed), {}});
+    const RenderScene lab = buildScene(tag, {SceneKind::Lab, static_cast<std::uint64_t>(seed), {}});
     if (lab.description == "grey_laminate") {
       const Eigen::Vector3d c = meanTableColour(lab);
       EXPECT_NEAR(c.x(), 0.62 * 255, 6) << "seed " << seed;
       EXPECT_NEAR(c.z(), 0.64 * 255, 6) << "seed " << seed;
       ++laminates;
     }
-    const RenderScene unseen = buildScene(tag, {"unseen", static_cast<std::uint64_t>(seed), {}});
+    const RenderScene unseen = buildScene(tag, {SceneKind::Unseen, static_cast<std::uint64_t>(seed), {}});
     if (unseen.description == "dark_marble") {
       const Eigen::Vector3d c = meanTableColour(unseen);
       EXPECT_GT(c.minCoeff(), 0.12 * 255) << "seed " << seed;
@@ -164,7 +170,7 @@ TEST(Renderer, LeavesNoContextCurrentOnTheCallersThread) {
   {
     Renderer renderer(camera);
     EXPECT_EQ(OSMesaGetCurrentContext(), nullptr);
-    renderer.setScene(buildScene(tag, {"lab", 1, {}}));
+    renderer.setScene(buildScene(tag, {SceneKind::Lab, 1, {}}));
     const RgbImage image = renderer.render(e.oMc0);
     EXPECT_EQ(OSMesaGetCurrentContext(), nullptr);
     EXPECT_TRUE(std::isfinite(renderer.surfaceDepth(camera.cx, camera.cy)));
@@ -172,7 +178,7 @@ TEST(Renderer, LeavesNoContextCurrentOnTheCallersThread) {
     RgbImage fromThread;
     std::thread([&] { fromThread = renderer.render(e.oMc0); }).join();
     Renderer twin(camera);
-    twin.setScene(buildScene(tag, {"lab", 1, {}}));
+    twin.setScene(buildScene(tag, {SceneKind::Lab, 1, {}}));
     EXPECT_EQ(twin.render(e.oMc0).data, image.data);
     EXPECT_EQ(twin.render(e.oMc0).data, fromThread.data);
     EXPECT_EQ(OSMesaGetCurrentContext(), nullptr);

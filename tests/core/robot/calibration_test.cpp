@@ -39,16 +39,18 @@ void writeBoardImage(const CameraModel& camera, const Pose& cMt, const std::stri
   for (int i = 0; i < 3; ++i)
     for (int j = 0; j < 3; ++j) Kcv(i, j) = K(i, j);
   cv::Mat image;
-  cv::warpPerspective(texture, image, cv::Mat(Kcv * plane * toMetres), cv::Size(camera.width, camera.height), cv::INTER_AREA,
-                      cv::BORDER_CONSTANT, cv::Scalar(128));
+  cv::warpPerspective(texture, image, cv::Mat(Kcv * plane * toMetres), cv::Size(camera.width, camera.height),
+                      cv::INTER_AREA, cv::BORDER_CONSTANT, cv::Scalar(128));
   cv::imwrite(file, image);
 }
 
 // A camera 0.35 m from the board's centre, tilted by (ax, ay) and rolled by rz.
 Pose viewOfBoard(double ax, double ay, double rz) {
   const Eigen::Vector3d centre(kBoard.columns / 2.0 * kBoard.squareMeters, kBoard.rows / 2.0 * kBoard.squareMeters, 0);
-  const Eigen::Matrix3d R = (Eigen::AngleAxisd(ax, Eigen::Vector3d::UnitX()) * Eigen::AngleAxisd(ay, Eigen::Vector3d::UnitY()) *
-                             Eigen::AngleAxisd(rz, Eigen::Vector3d::UnitZ())).toRotationMatrix();
+  const Eigen::Matrix3d R =
+      (Eigen::AngleAxisd(ax, Eigen::Vector3d::UnitX()) * Eigen::AngleAxisd(ay, Eigen::Vector3d::UnitY()) *
+       Eigen::AngleAxisd(rz, Eigen::Vector3d::UnitZ()))
+          .toRotationMatrix();
   Pose tMc = Pose::Identity();
   tMc.linear() = R;
   tMc.translation() = centre - R.col(2) * 0.35;  // optical axis through the centre
@@ -98,23 +100,26 @@ void writeTargetImage(const CameraModel& camera, const Pose& cMt, const cv::Mat&
     for (int j = 0; j < 3; ++j) Kcv(i, j) = K(i, j);
   }
   cv::Mat image;
-  cv::warpPerspective(texture, image, cv::Mat(Kcv * plane * toMetres), cv::Size(camera.width, camera.height), cv::INTER_AREA,
-                      cv::BORDER_CONSTANT, cv::Scalar(128));
+  cv::warpPerspective(texture, image, cv::Mat(Kcv * plane * toMetres), cv::Size(camera.width, camera.height),
+                      cv::INTER_AREA, cv::BORDER_CONSTANT, cv::Scalar(128));
   cv::imwrite(file, image);
 }
 
 // Nine views of `target` from a camera with `truth`'s intrinsics, and the
 // intrinsics calibrated back from them.
 IntrinsicsResult calibrateFromNineViews(const CameraModel& truth, const ChessboardSpec& target, const cv::Mat& texture,
-                                        const cv::Matx33d& toMetres, const Eigen::Vector3d& centre, const std::string& name) {
+                                        const cv::Matx33d& toMetres, const Eigen::Vector3d& centre,
+                                        const std::string& name) {
   const auto dir = test_support::scratchFolder("calib_" + name);
   std::filesystem::create_directories(dir);
   std::vector<std::string> files;
   int i = 0;
   for (double ax : {-0.35, 0.0, 0.35})
     for (double ay : {-0.3, 0.05, 0.3}) {
-      const Eigen::Matrix3d R = (Eigen::AngleAxisd(ax, Eigen::Vector3d::UnitX()) * Eigen::AngleAxisd(ay, Eigen::Vector3d::UnitY()) *
-                                 Eigen::AngleAxisd(0.2 * (i % 3 - 1), Eigen::Vector3d::UnitZ())).toRotationMatrix();
+      const Eigen::Matrix3d R =
+          (Eigen::AngleAxisd(ax, Eigen::Vector3d::UnitX()) * Eigen::AngleAxisd(ay, Eigen::Vector3d::UnitY()) *
+           Eigen::AngleAxisd(0.2 * (i % 3 - 1), Eigen::Vector3d::UnitZ()))
+              .toRotationMatrix();
       Pose tMc = Pose::Identity();
       tMc.linear() = R;
       tMc.translation() = centre - R.col(2) * 0.35;
@@ -144,7 +149,8 @@ TEST(Calibration, IntrinsicsFromSymmetricAndAsymmetricCircleGrids) {
   const CameraModel truth = skewedTruth();
   for (const char* kind : {"circles", "acircles"}) {
     SCOPED_TRACE(kind);
-    const ChessboardSpec grid = ChessboardSpec::parse(kind, kind == std::string("circles") ? "7x5" : "4x9", 0.02, 0, "");
+    const ChessboardSpec grid =
+        ChessboardSpec::parse(kind, kind == std::string("circles") ? "7x5" : "4x9", 0.02, 0, "");
     // Black dots of 0.6 spacing on white, 40 texture pixels per spacing, one spacing of margin.
     const int S = 40;
     double width = 0, height = 0;
@@ -157,7 +163,8 @@ TEST(Calibration, IntrinsicsFromSymmetricAndAsymmetricCircleGrids) {
         height = std::max(height, (r + 2.0) * S);
       }
     cv::Mat texture(static_cast<int>(height), static_cast<int>(width), CV_8UC1, cv::Scalar(255));
-    for (const cv::Point2d& p : centres) cv::circle(texture, p, static_cast<int>(0.3 * S), cv::Scalar(0), cv::FILLED, cv::LINE_AA);
+    for (const cv::Point2d& p : centres)
+      cv::circle(texture, p, static_cast<int>(0.3 * S), cv::Scalar(0), cv::FILLED, cv::LINE_AA);
     const double q = grid.squareMeters;
     const cv::Matx33d toMetres(q / S, 0, (0.5 / S - 1) * q, 0, q / S, (0.5 / S - 1) * q, 0, 0, 1);
     const Eigen::Vector3d centre((width / S / 2 - 1) * q, (height / S / 2 - 1) * q, 0);
@@ -185,23 +192,31 @@ TEST(Calibration, IntrinsicsFromAChArUcoBoard) {
   std::vector<cv::Point2f> boardXy;
   for (int id : cornerIds) boardXy.emplace_back(charuco->chessboardCorners[id].x, charuco->chessboardCorners[id].y);
   const cv::Matx33d toMetres(cv::findHomography(corners, boardXy));
-  expectIntrinsicsOf(calibrateFromNineViews(truth, board, texture, toMetres, Eigen::Vector3d(0.1, 0.075, 0), "charuco"), truth, 9);
+  expectIntrinsicsOf(calibrateFromNineViews(truth, board, texture, toMetres, Eigen::Vector3d(0.1, 0.075, 0), "charuco"),
+                     truth, 9);
 }
 
-TEST(Calibration, TargetsAreRefusedByNameWhenTheyMakeNoSense) {
-  auto errorOf = [](const std::string& kind, const std::string& size, double square, double marker, const std::string& dictionary) {
+// Core names the field; the command line names it by its flag (as train_command_test checks for --stride).
+TEST(Calibration, TargetsAreRefusedByFieldWhenTheyMakeNoSense) {
+  auto errorOf = [](const std::string& kind, const std::string& size, double square, double marker,
+                    const std::string& dictionary) {
     try {
       ChessboardSpec::parse(kind, size, square, marker, dictionary);
     } catch (const InputError& e) {
-      return std::string(e.what());
+      return e.field() + " | " + e.what();
     }
     return std::string();
   };
-  EXPECT_NE(errorOf("charuco", "8x6", 0.025, 0, "DICT_5X5_100").find("--marker: a ChArUco board needs its marker side"), std::string::npos);
-  EXPECT_NE(errorOf("charuco", "8x6", 0.025, 0.03, "DICT_5X5_100").find("below --square"), std::string::npos);
-  EXPECT_NE(errorOf("charuco", "8x6", 0.025, 0.018, "DICT_9X9").find("--dictionary: \"DICT_9X9\""), std::string::npos);
-  EXPECT_NE(errorOf("circles", "1x5", 0.02, 0, "").find("--board: at least 2x2"), std::string::npos);
-  EXPECT_NE(errorOf("dots", "4x4", 0.02, 0, "").find("--target: expected chessboard, circles, acircles or charuco"), std::string::npos);
+  EXPECT_EQ(errorOf("charuco", "8x6", 0.025, 0, "DICT_5X5_100")
+                .find("marker | marker: a ChArUco board needs its marker side"),
+            0u);
+  EXPECT_NE(errorOf("charuco", "8x6", 0.025, 0.03, "DICT_5X5_100").find("below the square side (0.025"),
+            std::string::npos);
+  EXPECT_EQ(errorOf("charuco", "8x6", 0.025, 0.018, "DICT_9X9").find("dictionary | dictionary: \"DICT_9X9\""), 0u);
+  EXPECT_EQ(errorOf("circles", "1x5", 0.02, 0, "").find("board | board: at least 2x2"), 0u);
+  EXPECT_EQ(
+      errorOf("dots", "4x4", 0.02, 0, "").find("target | target: expected chessboard, circles, acircles or charuco"),
+      0u);
   EXPECT_EQ(errorOf("chessboard", "9x6", 0.02, 0, ""), "");
 }
 
@@ -216,7 +231,7 @@ TEST(Calibration, TooFewBoardsIsAClearError) {
   } catch (const InputError& e) {
     EXPECT_NE(std::string(e.what()).find("found in 0 of 3 images"), std::string::npos) << e.what();
   }
-  EXPECT_THROW(ChessboardSpec::parse("9by6", 0.02, "--board"), InputError);
+  EXPECT_THROW(ChessboardSpec::parse("9by6", 0.02, "board"), InputError);
   EXPECT_THROW(calibrateIntrinsics({(dir / "missing.png").string()}, kBoard), InputError);
 }
 
@@ -228,8 +243,8 @@ struct HandEyeScene {
     eMc.linear() = Eigen::AngleAxisd(0.1, Eigen::Vector3d(1, 2, 3).normalized()).toRotationMatrix();
     eMc.translation() = Eigen::Vector3d(0.01, -0.05, 0.03);
     bMt.translation() = Eigen::Vector3d(0.3, -0.4, 0.0);
-    const double views[][3] = {{-0.3, 0, 0}, {0.3, 0.1, 0.2}, {0, -0.3, -0.2}, {0.2, 0.3, 0.4}, {-0.2, -0.2, -0.3},
-                               {0.1, -0.1, 0.5}, {-0.1, 0.25, -0.45}, {0.25, -0.25, 0.1}};
+    const double views[][3] = {{-0.3, 0, 0},       {0.3, 0.1, 0.2},  {0, -0.3, -0.2},     {0.2, 0.3, 0.4},
+                               {-0.2, -0.2, -0.3}, {0.1, -0.1, 0.5}, {-0.1, 0.25, -0.45}, {0.25, -0.25, 0.1}};
     for (const auto& v : views) {
       const Pose tMc = viewOfBoard(v[0], v[1], v[2]).inverse();
       cMt.push_back(tMc.inverse());

@@ -1,3 +1,4 @@
+// camera_source.cpp: image folders, video files, wrong-sized frames and bad specs.
 #include "robot/camera_source.h"
 
 #include "scratch_folder.h"
@@ -53,7 +54,8 @@ TEST(CameraSource, VideoFileFrames) {
   std::filesystem::create_directories(dir);
   const std::string file = (dir / "clip.avi").string();
   {
-    cv::VideoWriter writer(file, cv::CAP_OPENCV_MJPEG, cv::VideoWriter::fourcc('M', 'J', 'P', 'G'), 10, cv::Size(640, 480));
+    cv::VideoWriter writer(file, cv::CAP_OPENCV_MJPEG, cv::VideoWriter::fourcc('M', 'J', 'P', 'G'), 10,
+                           cv::Size(640, 480));
     ASSERT_TRUE(writer.isOpened());
     for (int i = 0; i < 3; ++i) writer.write(frameWithValue(60 * i + 30));
   }

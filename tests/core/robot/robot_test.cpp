@@ -122,7 +122,8 @@ TEST(SafetyLayer, SilenceStopsTheRobot) {
 TEST(SimulatedUr5, CameraHittingTheTableIsAProtectiveStop) {
   const Workcell cell = Workcell::standard();
   SimulatedUr5 arm(SimulatedUr5Options::inWorkcell(cell, ObjectModel::loadByNameOrPath("apriltag")));
-  ASSERT_TRUE(arm.moveFlangeTo(cell.flangeFor(lookAt(Eigen::Vector3d(0.02, 0.01, 0.05), Eigen::Vector3d::Zero(), 0.0))));
+  ASSERT_TRUE(
+      arm.moveFlangeTo(cell.flangeFor(lookAt(Eigen::Vector3d(0.02, 0.01, 0.05), Eigen::Vector3d::Zero(), 0.0))));
   Twist down = Twist::Zero();
   down(2) = -0.1;  // base z: toward the table
   arm.speedl(down, 1.0, 1.0, 1.0);

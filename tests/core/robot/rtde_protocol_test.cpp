@@ -1,5 +1,6 @@
+// rtde_protocol.cpp: RTDE packets big-endian and reassembled from any split,
+// truncated payloads refused, the variables the driver uses, and fuzzed bytes.
 #include "robot/rtde_protocol.h"
-#include "robot/ur_script.h"
 
 #include <gtest/gtest.h>
 
@@ -95,9 +96,13 @@ TEST(Rtde, RandomAndTruncatedBytesNeverCrashTheParser) {
   for (int iteration = 0; iteration < 20000; ++iteration) {
     std::vector<std::uint8_t> bytes = seeds[static_cast<std::size_t>(iteration) % seeds.size()];
     switch (iteration % 3) {
-      case 0: bytes.resize(random() % (bytes.size() + 1)); break;             // truncated
-      case 1: bytes[random() % bytes.size()] = static_cast<std::uint8_t>(random()); break;  // flipped
-      default: {                                                               // random
+      case 0:
+        bytes.resize(random() % (bytes.size() + 1));
+        break;  // truncated
+      case 1:
+        bytes[random() % bytes.size()] = static_cast<std::uint8_t>(random());
+        break;    // flipped
+      default: {  // random
         bytes.resize(random() % 64);
         for (auto& b : bytes) b = static_cast<std::uint8_t>(random());
       }
@@ -105,27 +110,6 @@ TEST(Rtde, RandomAndTruncatedBytesNeverCrashTheParser) {
     parseArbitraryBytes(bytes.data(), bytes.size());
   }
   SUCCEED();
-}
-
-TEST(UrScript, SpeedlRoundTripsAndMalformedLinesAreRejected) {
-  Twist v;
-  v << 0.01, -0.02, 0.03, 0.1, -0.2, 0.3;
-  const auto c = urscript::parseLine(urscript::speedl(v, 0.5, 1.0, 0.2));
-  ASSERT_TRUE(c.has_value());
-  EXPECT_EQ(c->kind, urscript::Command::Kind::Speedl);
-  EXPECT_TRUE(c->twist.isApprox(v, 1e-6));
-  EXPECT_DOUBLE_EQ(c->duration, 0.2);
-  EXPECT_DOUBLE_EQ(c->angularAcceleration, 1.0);
-  EXPECT_FALSE(urscript::parseLine("textmsg(\"hello\")").has_value());
-  EXPECT_THROW(urscript::parseLine("speedl([0.1, x, 0, 0, 0, 0], 0.5, 0.2)"), std::invalid_argument);
-  EXPECT_THROW(urscript::parseLine("speedl([0.1, 0, 0], 0.5, 0.2)"), std::invalid_argument);
-}
-
-TEST(UrScript, PoseVectorRoundTrips) {
-  Pose M = Pose::Identity();
-  M.linear() = thetaUToRotation(Eigen::Vector3d(0.3, -1.2, 2.0));
-  M.translation() = Eigen::Vector3d(0.1, -0.4, 0.3);
-  EXPECT_TRUE(urscript::poseFromUrVector(urscript::urVectorFromPose(M)).isApprox(M, 1e-12));
 }
 
 }  // namespace

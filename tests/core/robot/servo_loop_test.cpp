@@ -71,7 +71,8 @@ TEST(ServoLoop, AnEpisodeThroughTheEmulatorConverges) {
   ASSERT_TRUE(emulator.arm().moveFlangeTo(rig.cell.flangeFor(rig.oMc0)));
   UrDriver robot(rig.driverFor(emulator));
   robot.connect();
-  auto camera = makeCameraSource("sim", rig.camera, SimulatedCameraSetup{&robot, rig.object, rig.cell, SceneStyle{"lab", 1, {}}});
+  auto camera = makeCameraSource("sim", rig.camera,
+                                 SimulatedCameraSetup{&robot, rig.object, rig.cell, SceneStyle{SceneKind::Lab, 1, {}}});
   RecordingObserver observer(makeObserver("apriltag", rig.object, rig.camera));
   auto controller = makeController("pbvs-pnp", {rig.camera, rig.object, 1.0});  // reads the detections
   ServoLoop loop(robot, *camera, observer, *controller, rig.object, rig.camera);
@@ -97,7 +98,8 @@ TEST(ServoLoop, AnEpisodeThroughTheEmulatorConverges) {
 // An observer with a fixed error of a few pixels on some keypoints.
 class BiasedObserver : public Observer {
  public:
-  BiasedObserver(std::unique_ptr<Observer> inner, Eigen::VectorXd bias) : inner_(std::move(inner)), bias_(std::move(bias)) {}
+  BiasedObserver(std::unique_ptr<Observer> inner, Eigen::VectorXd bias)
+      : inner_(std::move(inner)), bias_(std::move(bias)) {}
   std::string name() const override { return inner_->name(); }
   Observation observe(const ObserverInput& input) override {
     Observation seen = inner_->observe(input);
@@ -117,7 +119,7 @@ struct KeypointServoRun {
 };
 
 KeypointServoRun servoOnBiasedKeypoints(const Rig& rig, bool registerToDesired, int maxSteps) {
-  const SceneStyle style{"lab", 1, {}};
+  const SceneStyle style{SceneKind::Lab, 1, {}};
   Renderer renderer(rig.camera);
   renderer.setScene(buildScene(rig.object, style));
   const RgbImage desiredImage = renderer.render(rig.oMd);
@@ -161,7 +163,8 @@ TEST(ServoLoop, FramesRegisteredAgainstTheDesiredImageEndAtTheTrueGoalDespiteThe
   EXPECT_FALSE(observed.result.converged);
   EXPECT_GT(observed.trueKeypointErrorPx, 12.0);
   std::cout << "true keypoint error at the end (L1): registered " << registered.trueKeypointErrorPx << " px in "
-            << registered.result.steps << " steps; observer's keypoints alone " << observed.trueKeypointErrorPx << " px\n";
+            << registered.result.steps << " steps; observer's keypoints alone " << observed.trueKeypointErrorPx
+            << " px\n";
 }
 
 TEST(ServoLoop, ADroppedConnectionEndsTheLoopWithAClearError) {
@@ -174,7 +177,8 @@ TEST(ServoLoop, ADroppedConnectionEndsTheLoopWithAClearError) {
   d.reconnectInterval = 5.0;  // stays down for the rest of the test
   UrDriver robot(d);
   robot.connect();
-  auto camera = makeCameraSource("sim", rig.camera, SimulatedCameraSetup{&robot, rig.object, rig.cell, SceneStyle{"plain", 0, {}}});
+  auto camera = makeCameraSource(
+      "sim", rig.camera, SimulatedCameraSetup{&robot, rig.object, rig.cell, SceneStyle{SceneKind::Plain, 0, {}}});
   auto observer = makeObserver("gt", rig.object, rig.camera);
   auto controller = makeController("pbvs", {rig.camera, rig.object, 0.2});
   ServoLoop loop(robot, *camera, *observer, *controller, rig.object, rig.camera);

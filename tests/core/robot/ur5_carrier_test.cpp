@@ -4,6 +4,7 @@
 #include "robot/ur5_carrier.h"
 
 #include "control/pbvs.h"
+#include "eval/episode_runner.h"
 #include "robot/ur5_kinematics.h"
 
 #include <gtest/gtest.h>
@@ -34,7 +35,8 @@ TEST(Ur5Carrier, PbvsConvergesWithTheCameraWhereTheJointsPutIt) {
   const Ur5Kinematics ur5;
   for (const StepRecord& step : r.trajectory) {
     ASSERT_EQ(step.robotJoints.size(), 6);
-    EXPECT_TRUE(rig.cell.cameraInObject(ur5.forward(step.robotJoints)).isApprox(step.oMc, 1e-9)) << "step " << step.step;
+    EXPECT_TRUE(rig.cell.cameraInObject(ur5.forward(step.robotJoints)).isApprox(step.oMc, 1e-9))
+        << "step " << step.step;
   }
   // The ramps: the arm takes longer than the free camera on the same episode.
   PbvsController free(0.4);

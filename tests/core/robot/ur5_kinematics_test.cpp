@@ -1,3 +1,4 @@
+// ur5_kinematics.cpp: the DH table, the Jacobian, inverse kinematics, joint frames.
 #include "robot/ur5_kinematics.h"
 
 #include <gtest/gtest.h>

@@ -1,7 +1,7 @@
 // ur_dashboard.cpp: the Dashboard client against the emulator's Dashboard
 // server over loopback TCP, with the arm's modes read back through RTDE.
-#include "robot/tcp_socket.h"
 #include "robot/ur_dashboard.h"
+#include "robot/tcp_socket.h"
 #include "robot/ur_driver.h"
 #include "robot/ur_emulator.h"
 

@@ -1,7 +1,7 @@
 // The UR driver against the emulator over loopback TCP: the real wire formats.
+#include "robot/ur_driver.h"
 #include "robot/rtde_protocol.h"
 #include "robot/tcp_socket.h"
-#include "robot/ur_driver.h"
 #include "robot/ur_emulator.h"
 
 #include <gtest/gtest.h>
@@ -88,7 +88,8 @@ TEST(UrDriver, InputRegistersReachTheController) {
   UrDriver robot(o);
   robot.connect();
   robot.writeInputs({0.625});
-  for (int i = 0; i < 100 && robot.output("input_double_register_24").value_or(0) != 0.625; ++i) std::this_thread::sleep_for(5ms);
+  for (int i = 0; i < 100 && robot.output("input_double_register_24").value_or(0) != 0.625; ++i)
+    std::this_thread::sleep_for(5ms);
   EXPECT_EQ(robot.output("input_double_register_24").value_or(0), 0.625);
   // A second client cannot take the same register.
   UrDriver other(o);

@@ -1,3 +1,5 @@
+// collision_scene.cpp: the camera against the table and the object, and the
+// twist integration.
 #include "scene/collision_scene.h"
 
 #include <gtest/gtest.h>

@@ -1,3 +1,5 @@
+// object_model.cpp: the built-in objects, a user's file, keypoint colours and
+// every kind of bad file.
 #include "scene/object_model.h"
 
 #include "util/errors.h"
@@ -14,7 +16,8 @@ namespace {
 
 std::string writeTemp(const std::string& text) {
   // One file per process: CTest runs this file's tests side by side.
-  const auto path = std::filesystem::temp_directory_path() / ("hyperservo_object_bad_" + std::to_string(::getpid()) + ".json");
+  const auto path =
+      std::filesystem::temp_directory_path() / ("hyperservo_object_bad_" + std::to_string(::getpid()) + ".json");
   std::ofstream(path) << text;
   return path.string();
 }
@@ -97,8 +100,7 @@ TEST(ObjectModel, EveryKindOfBadFileGetsItsError) {
   EXPECT_NE(errorOf(R"({"keypoints": []})").find("name: missing field"), std::string::npos);
   EXPECT_NE(errorOf(R"({"name": 3, "keypoints": []})").find("name: expected a string"), std::string::npos);
   EXPECT_NE(errorOf(R"({"name": "x"})").find("keypoints: missing field"), std::string::npos);
-  EXPECT_NE(errorOf(R"({"name": "x", "keypoints": {}})").find("keypoints: expected an array"),
-            std::string::npos);
+  EXPECT_NE(errorOf(R"({"name": "x", "keypoints": {}})").find("keypoints: expected an array"), std::string::npos);
   EXPECT_NE(errorOf(R"({"name": "x", "keypoints": [
       {"name": "a", "position": [0, 0, 0], "color": "#ff0000"},
       {"name": "b", "position": [1, 0, 0], "color": "#ff0000"}]})")

@@ -1,3 +1,5 @@
+// controller_trainer.cpp: stage 1 on tiny schedules: DAgger lowers the loss,
+// every architecture, failure mining, keypoint noise, stop and resume.
 #include "train/controller_trainer.h"
 
 #include "control/controller.h"
@@ -83,10 +85,13 @@ TEST(ControllerTrainer, TinyDaggerScheduleRunsAndLowersTheLoss) {
   c.batchesPerEpoch = 100;
   c.batchSize = 256;
   std::vector<double> losses;
-  const ControllerTrainResult r = trainController(c, [&](const EpochLog& e) {
-    losses.push_back(e.loss);
-    return true;
-  }, nullptr);
+  const ControllerTrainResult r = trainController(
+      c,
+      [&](const EpochLog& e) {
+        losses.push_back(e.loss);
+        return true;
+      },
+      nullptr);
   EXPECT_FALSE(r.stopped);
   EXPECT_EQ(r.epochsDone, 4);
   ASSERT_EQ(losses.size(), 4u);
@@ -164,7 +169,8 @@ StoredSamples readDataset(const std::string& dir) {
   d.sStar.resize(d.count * d.inputSize);
   d.s.resize(d.count * d.inputSize);
   d.v.resize(d.count * 6);
-  for (auto* part : {&d.sStar, &d.s, &d.v}) in.read(reinterpret_cast<char*>(part->data()), part->size() * sizeof(float));
+  for (auto* part : {&d.sStar, &d.s, &d.v})
+    in.read(reinterpret_cast<char*>(part->data()), part->size() * sizeof(float));
   return d;
 }
 
@@ -203,7 +209,8 @@ TEST(ControllerTrainer, StoppedRunResumesFromItsCheckpoint) {
   ControllerTrainConfig c = tinySchedule("resume", Architecture::Fcn);
   c.epochs = 4;
   int calls = 0;
-  const ControllerTrainResult first = trainController(c, [&](const EpochLog&) { return ++calls < 2; }, nullptr);
+  const ControllerTrainResult first = trainController(
+      c, [&](const EpochLog&) { return ++calls < 2; }, nullptr);
   EXPECT_TRUE(first.stopped);
   EXPECT_EQ(first.epochsDone, 2);
   EXPECT_EQ(readLog(c.outDir).size(), 2u);
@@ -211,10 +218,13 @@ TEST(ControllerTrainer, StoppedRunResumesFromItsCheckpoint) {
 
   c.resume = true;
   std::vector<int> epochs;
-  const ControllerTrainResult second = trainController(c, [&](const EpochLog& e) {
-    epochs.push_back(e.epoch);
-    return true;
-  }, nullptr);
+  const ControllerTrainResult second = trainController(
+      c,
+      [&](const EpochLog& e) {
+        epochs.push_back(e.epoch);
+        return true;
+      },
+      nullptr);
   EXPECT_FALSE(second.stopped);
   EXPECT_EQ(second.epochsDone, 4);
   EXPECT_EQ(epochs, (std::vector<int>{3, 4}));
@@ -228,10 +238,13 @@ TEST(ControllerTrainer, StoppedRunResumesFromItsCheckpoint) {
 TEST(ControllerTrainer, StopFlagEndsTheEpochAndKeepsTheBestModel) {
   ControllerTrainConfig c = tinySchedule("stopflag", Architecture::Fcn);
   std::atomic<bool> stop{false};
-  const ControllerTrainResult r = trainController(c, [&](const EpochLog& e) {
-    if (e.epoch == 2) stop = true;  // polled between the next epoch's batches
-    return true;
-  }, &stop);
+  const ControllerTrainResult r = trainController(
+      c,
+      [&](const EpochLog& e) {
+        if (e.epoch == 2) stop = true;  // polled between the next epoch's batches
+        return true;
+      },
+      &stop);
   EXPECT_TRUE(r.stopped);
   EXPECT_EQ(r.epochsDone, 2);
   EXPECT_TRUE(fs::exists(fs::path(c.outDir) / "best.hsm"));

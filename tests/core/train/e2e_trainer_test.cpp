@@ -7,9 +7,9 @@
 #include "nn/neural_controller.h"
 #include "observe/observer.h"
 #include "render/renderer.h"
-#include "scratch_folder.h"
 #include "robot/ur_emulator.h"
 #include "robot/workcell.h"
+#include "scratch_folder.h"
 #include "train/observer_trainer.h"
 #include "util/errors.h"
 
@@ -80,12 +80,13 @@ std::vector<nlohmann::json> logLines(const fs::path& file) {
 TEST(EndToEnd, GradientsOfTheE2eLossReachTheObserverAndTheHyperNetwork) {
   const Fixture f("e2e_gradients");
   Renderer renderer(f.camera);
-  renderer.setScene(buildScene(f.object, SceneStyle{"lab", 3, {}}));
+  renderer.setScene(buildScene(f.object, SceneStyle{SceneKind::Lab, 3, {}}));
   const Pose oMd = lookAt(Eigen::Vector3d(0.01, 0.0, 0.15), Eigen::Vector3d::Zero(), 0.1);
   const Pose oMc = lookAt(Eigen::Vector3d(0.05, 0.03, 0.3), Eigen::Vector3d::Zero(), 0.8);
   Twist target;
   target << 0.05, -0.02, 0.1, 0.0, 0.01, -0.1;
-  const E2eGradients g = e2eGradients(kController, f.observer, f.object, f.camera, renderer.render(oMc), renderer.render(oMd), target);
+  const E2eGradients g =
+      e2eGradients(kController, f.observer, f.object, f.camera, renderer.render(oMc), renderer.render(oMd), target);
   EXPECT_GT(g.loss, 0.0);
   EXPECT_GT(g.observerGradientNorm, 0.0);
   EXPECT_GT(g.controllerGradientNorm, 0.0);
@@ -139,7 +140,7 @@ TEST(EndToEnd, LabelsFromTheRobotsMotionLieNearerTheTruthThanTheDetections) {
   const Fixture f("e2e_motion_labels");
   E2eTrainConfig c = f.tiny("labelled");
   c.observerModel = std::string(HYPERSERVO_RESOURCES) + "/models/apriltag_observer.hsm";
-  c.scene = "lab";
+  c.scene = SceneKind::Lab;
   c.stepsPerEpoch = 120;
   c.maxEpisodeSteps = 40;
   c.motionLabelBatch = 2;
@@ -161,7 +162,7 @@ TEST(EndToEnd, LabelsFromTheRobotsMotionLieNearerTheTruthThanTheDetections) {
 
   E2eTrainConfig paper = f.tiny("paper");
   paper.observerModel = c.observerModel;
-  paper.scene = "lab";
+  paper.scene = SceneKind::Lab;
   trainEndToEnd(paper, [&](const E2eEpochLog& e) {
     EXPECT_EQ(e.motionLabelTries, 0);
     EXPECT_EQ(e.motionLabelledFrames, 0);
@@ -198,7 +199,8 @@ double largestChange(const ModelFile& a, const ModelFile& b) {
   double change = 0.0;
   for (const NamedTensor& t : a.tensors) {
     const NamedTensor& u = b.tensor(t.name);
-    for (std::size_t i = 0; i < t.values.size(); ++i) change = std::max(change, double(std::abs(t.values[i] - u.values[i])));
+    for (std::size_t i = 0; i < t.values.size(); ++i)
+      change = std::max(change, double(std::abs(t.values[i] - u.values[i])));
   }
   return change;
 }
@@ -218,7 +220,8 @@ TEST(EndToEnd, WithNoControllerShareOnlyLNcMovesTheController) {
   E2eTrainConfig joint = f.tiny("joint");
   joint.weightNc = 0.0;
   ASSERT_EQ(trainEndToEnd(joint, {}).epochsDone, 1);
-  EXPECT_GT(largestChange(ModelFile::load(kController), ModelFile::load((fs::path(joint.outDir) / "last_controller.hsm").string())),
+  EXPECT_GT(largestChange(ModelFile::load(kController),
+                          ModelFile::load((fs::path(joint.outDir) / "last_controller.hsm").string())),
             0.0);
 }
 
@@ -231,7 +234,8 @@ TEST(EndToEnd, CollectsThroughTheServoLoopOnTheEmulatedUr) {
   const Workcell cell = Workcell::standard();
   e.arm = SimulatedUr5Options::inWorkcell(cell, f.object);
   UrEmulator emulator(e);
-  ASSERT_TRUE(emulator.arm().moveFlangeTo(cell.flangeFor(lookAt(Eigen::Vector3d(0.02, 0.01, 0.25), Eigen::Vector3d::Zero(), 0.3))));
+  ASSERT_TRUE(emulator.arm().moveFlangeTo(
+      cell.flangeFor(lookAt(Eigen::Vector3d(0.02, 0.01, 0.25), Eigen::Vector3d::Zero(), 0.3))));
   E2eTrainConfig c = f.tiny("run");
   c.robot = "ur://127.0.0.1:" + std::to_string(emulator.rtdePort());
   c.scriptPort = emulator.scriptPort();
@@ -240,7 +244,7 @@ TEST(EndToEnd, CollectsThroughTheServoLoopOnTheEmulatedUr) {
   // The shipped observer sees the lab scene, so the robot's frames can be
   // labelled from its poses too.
   c.observerModel = std::string(HYPERSERVO_RESOURCES) + "/models/apriltag_observer.hsm";
-  c.scene = "lab";
+  c.scene = SceneKind::Lab;
   c.motionLabelBatch = 2;
   E2eEpochLog seen;
   const E2eTrainResult r = trainEndToEnd(c, [&](const E2eEpochLog& e) {

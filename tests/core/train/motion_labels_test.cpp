@@ -1,3 +1,5 @@
+// motion_labels.cpp: frames labelled from the robot's motion by the majority
+// view, and what is not labelled.
 #include "train/motion_labels.h"
 
 #include <gtest/gtest.h>
@@ -28,7 +30,8 @@ const Pose kBaseMobject = [] {
 
 double worstLabelErrorPx(const MotionLabels& labels, const std::vector<Eigen::VectorXd>& truth) {
   double worst = 0;
-  for (std::size_t i = 0; i < truth.size(); ++i) worst = std::max(worst, (labels.pixels[i] - truth[i]).cwiseAbs().maxCoeff());
+  for (std::size_t i = 0; i < truth.size(); ++i)
+    worst = std::max(worst, (labels.pixels[i] - truth[i]).cwiseAbs().maxCoeff());
   return worst;
 }
 
@@ -108,7 +111,8 @@ TEST(MotionLabels, AKeypointOutsideTheImageIsNotLabelled) {
   const CameraModel camera = CameraModel::defaultCamera();
   const ObjectModel tag = ObjectModel::loadByNameOrPath("apriltag");
   std::vector<MotionLabelFrame> frames;
-  for (const Pose& oMc : approach(10)) frames.push_back({kBaseMobject * oMc, projectPoints(camera, oMc, tag.points()).pixels});
+  for (const Pose& oMc : approach(10))
+    frames.push_back({kBaseMobject * oMc, projectPoints(camera, oMc, tag.points()).pixels});
   // One more frame, unobserved, looking past the tag so that corners leave the image.
   const Pose aside = lookAt({0.0, 0.0, 0.1}, {0.06, 0.0, 0.0}, 0.0);
   frames.push_back({kBaseMobject * aside, std::nullopt});

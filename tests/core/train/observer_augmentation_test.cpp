@@ -1,3 +1,5 @@
+// observer_augmentation.cpp: augmented samples, keypoints moving with the
+// image, turns, outlines and background replacement.
 #include "train/observer_augmentation.h"
 
 #include "geometry/se3.h"
@@ -112,11 +114,13 @@ TEST(ObserverAugmentation, TheOutlineIsTheCollisionBoxSeenFromTheLabelledPose) {
   // the keypoints (the black square's corners) lie strictly inside.
   const Eigen::AlignedBox3d box(tag.collisionMin, tag.collisionMax);
   for (int i = 0; i < 8; ++i) {
-    const Eigen::Vector2d uv = *camera.project(oMc.inverse() * box.corner(static_cast<Eigen::AlignedBox3d::CornerType>(i)));
+    const Eigen::Vector2d uv =
+        *camera.project(oMc.inverse() * box.corner(static_cast<Eigen::AlignedBox3d::CornerType>(i)));
     EXPECT_GE(cv::pointPolygonTest(outline, cv::Point2f(uv.x(), uv.y()), true), -0.01) << "box corner " << i;
   }
   for (int k = 0; k < 4; ++k) {
-    EXPECT_GT(cv::pointPolygonTest(outline, cv::Point2f(labels(2 * k), labels(2 * k + 1)), true), 3.0) << "keypoint " << k;
+    EXPECT_GT(cv::pointPolygonTest(outline, cv::Point2f(labels(2 * k), labels(2 * k + 1)), true), 3.0)
+        << "keypoint " << k;
   }
   // Labels that fit no rigid view, or an unlabelled keypoint, give no outline.
   Eigen::VectorXd wrong = labels;
@@ -143,7 +147,8 @@ TEST(ObserverAugmentation, BackgroundReplacementReachesTheOutline) {
       // scaling by 0.8 to 1.2), not the 1.5 px rim the outline keeps.
       const cv::Rect near = cv::boundingRect(a.keypoints) + cv::Size(20, 20) - cv::Point(10, 10);
       cv::Mat green;
-      cv::inRange(a.image(near & cv::Rect(0, 0, a.image.cols, a.image.rows)), cv::Scalar(0, 110, 0), cv::Scalar(60, 255, 60), green);
+      cv::inRange(a.image(near & cv::Rect(0, 0, a.image.cols, a.image.rows)), cv::Scalar(0, 110, 0),
+                  cv::Scalar(60, 255, 60), green);
       if (cv::countNonZero(green) > 500) ++kept;
     }
     return kept;
@@ -221,7 +226,8 @@ TEST(ObserverAugmentation, PrintedBackgroundsAreLinesOfSmallMarksAtAnyTurn) {
     EXPECT_LT(inkShare, 0.5) << "page " << i;
     // The lines' direction, from the ink's second moments.
     const cv::Moments m = cv::moments(marks, true);
-    orientations.insert(static_cast<int>(std::floor((0.5 * std::atan2(2 * m.mu11, m.mu20 - m.mu02) + M_PI / 2) / (M_PI / 4))));
+    orientations.insert(
+        static_cast<int>(std::floor((0.5 * std::atan2(2 * m.mu11, m.mu20 - m.mu02) + M_PI / 2) / (M_PI / 4))));
   }
   EXPECT_GE(orientations.size(), 2u) << "every page printed the same way up";
 }

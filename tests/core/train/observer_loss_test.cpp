@@ -1,8 +1,8 @@
 // core/train/observer_loss: stage 2's samples, batches and loss, hidden keypoints included.
 #include "train/observer_loss.h"
 
-#include "data/synthetic_dataset.h"
 #include "data/annotations.h"
+#include "data/synthetic_dataset.h"
 #include "scratch_folder.h"
 
 #include <gtest/gtest.h>
@@ -64,7 +64,7 @@ TEST(ObserverLoss, LabelledSamplesCarryTheHiddenFlagsOfTheirFile) {
   DatasetConfig data;
   data.object = ObjectModel::loadByNameOrPath("toy_horse");
   data.count = 10;
-  data.scene = "plain";
+  data.scene = SceneKind::Plain;
   data.seed = 8;
   data.restingFaces = {-Eigen::Vector3d::UnitY()};
   data.viewAnglesDeg = std::make_pair(30.0, 75.0);
@@ -74,8 +74,8 @@ TEST(ObserverLoss, LabelledSamplesCarryTheHiddenFlagsOfTheirFile) {
   ObserverSpec spec;
   spec.keypoints = 4;
   std::vector<ObserverSample> train, validation;
-  loadObserverSamples((dir / "annotations.json").string(), (dir / "images").string(), data.object, data.camera, spec, 0, train,
-                      validation);
+  loadObserverSamples((dir / "annotations.json").string(), (dir / "images").string(), data.object, data.camera, spec, 0,
+                      train, validation);
   int hiddenLabels = 0, hiddenSamples = 0;
   for (int i = 0; i < set.size(); ++i)
     for (const KeypointLabel& label : set.image(i).keypoints) hiddenLabels += label.visibility == Visibility::Occluded;
@@ -89,8 +89,8 @@ TEST(ObserverLoss, LabelledSamplesCarryTheHiddenFlagsOfTheirFile) {
   // A keypoint not labelled is not hidden either.
   Eigen::VectorXd pixels(8);
   pixels << 10, 10, std::nan(""), std::nan(""), 30, 30, 40, 40;
-  const ObserverSample s = labelledSample(cv::Mat(240, 320, CV_8UC3, cv::Scalar(0, 0, 0)), pixels, data.camera, data.object,
-                                          {true, true, false, false});
+  const ObserverSample s = labelledSample(cv::Mat(240, 320, CV_8UC3, cv::Scalar(0, 0, 0)), pixels, data.camera,
+                                          data.object, {true, true, false, false});
   EXPECT_TRUE(s.occluded[0]);
   EXPECT_FALSE(s.occluded[1]);
   EXPECT_FALSE(s.labeled[1]);

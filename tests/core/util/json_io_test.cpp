@@ -1,3 +1,4 @@
+// json_io.cpp: atomic writes, and field paths in errors.
 #include "util/json_io.h"
 
 #include <gtest/gtest.h>

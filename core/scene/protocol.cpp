@@ -1,4 +1,4 @@
-#include "eval/protocol.h"
+#include "scene/protocol.h"
 
 #include "util/json_io.h"
 
@@ -66,8 +66,9 @@ using PresetMaker = ProtocolConfig (*)();
 
 // The named presets, in the order messages list them.
 const std::vector<std::pair<std::string, PresetMaker>>& presets() {
-  static const std::vector<std::pair<std::string, PresetMaker>> all{
-      {"sim", &ProtocolConfig::simulation}, {"real", &ProtocolConfig::realRobot}, {"paper-real", &ProtocolConfig::paperReal}};
+  static const std::vector<std::pair<std::string, PresetMaker>> all{{"sim", &ProtocolConfig::simulation},
+                                                                    {"real", &ProtocolConfig::realRobot},
+                                                                    {"paper-real", &ProtocolConfig::paperReal}};
   return all;
 }
 
@@ -140,8 +141,8 @@ nlohmann::json ProtocolConfig::toJsonObject() const {
 }
 
 bool ProtocolConfig::insideWorkspace(const Eigen::Vector3d& p) const {
-  return std::abs(p.x()) <= workspaceXY && std::abs(p.y()) <= workspaceXY &&
-         p.z() >= workspaceZMin && p.z() <= workspaceZMax;
+  return std::abs(p.x()) <= workspaceXY && std::abs(p.y()) <= workspaceXY && p.z() >= workspaceZMin &&
+         p.z() <= workspaceZMax;
 }
 
 }  // namespace hyperservo

@@ -28,11 +28,11 @@ struct ProtocolConfig {
   double initialRollOffsetRad = 3.14159265358979323846;
 
   double stepSeconds = 0.1;
-  double velocityLimit = 0.15;           // each component of v (m/s) and w (rad/s)
-  double keypointTolerancePx = 10.0;     // δf: sum of |u - u*| + |v - v*|
-  int maxSteps = 600;                    // δs
+  double velocityLimit = 0.15;                                  // each component of v (m/s) and w (rad/s)
+  double keypointTolerancePx = 10.0;                            // δf: sum of |u - u*| + |v - v*|
+  int maxSteps = 600;                                           // δs
   double rotationToleranceRad = 3.14159265358979323846 / 36.0;  // δr
-  double translationToleranceCm = 0.866;                          // δt
+  double translationToleranceCm = 0.866;                        // δt
   // Converged when the observed keypoints are within δf of the observed s*
   // (a real robot has no other keypoints); otherwise the true projections.
   bool convergeOnObserved = false;

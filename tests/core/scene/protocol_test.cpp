@@ -1,4 +1,6 @@
-#include "eval/protocol.h"
+// protocol.cpp: the paper's simulation and real-robot presets, files that
+// override fields, bad fields named, the workspace.
+#include "scene/protocol.h"
 
 #include "util/errors.h"
 
@@ -12,8 +14,9 @@ namespace {
 
 std::string writeTemp(const std::string& text) {
   // One file per test: ctest runs the tests of this file side by side.
-  const auto path = std::filesystem::temp_directory_path() /
-                    ("hyperservo_protocol_" + std::string(::testing::UnitTest::GetInstance()->current_test_info()->name()) + ".json");
+  const auto path =
+      std::filesystem::temp_directory_path() /
+      ("hyperservo_protocol_" + std::string(::testing::UnitTest::GetInstance()->current_test_info()->name()) + ".json");
   std::ofstream(path) << text;
   return path.string();
 }

@@ -1,4 +1,4 @@
-#include "eval/episode_sampler.h"
+#include "scene/episode_sampler.h"
 
 #include <cmath>
 #include <stdexcept>
@@ -10,12 +10,8 @@ constexpr double kPi = 3.14159265358979323846;
 enum Purpose : std::uint64_t { kDesiredPose = 1, kInitialPose = 2, kObservationNoise = 3 };
 }  // namespace
 
-EpisodeSampler::EpisodeSampler(ObjectModel object, CameraModel camera, ProtocolConfig protocol,
-                               std::uint64_t seed)
-    : object_(std::move(object)),
-      camera_(camera),
-      protocol_(protocol),
-      seed_(seed) {}
+EpisodeSampler::EpisodeSampler(ObjectModel object, CameraModel camera, ProtocolConfig protocol, std::uint64_t seed)
+    : object_(std::move(object)), camera_(camera), protocol_(protocol), seed_(seed) {}
 
 namespace {
 double headingOf(const Pose& oMc) { return std::atan2(oMc.linear()(1, 0), oMc.linear()(0, 0)); }
@@ -32,19 +28,17 @@ double rollForHeading(const Pose& unrolled, double h) {
 }
 }  // namespace
 
-Pose EpisodeSampler::samplePose(SeededRandom& random, double xyRange, double zCentre,
-                                double zSpread) const {
+Pose EpisodeSampler::samplePose(SeededRandom& random, double xyRange, double zCentre, double zSpread) const {
   return samplePose(random, xyRange, zCentre, zSpread, 0.0, kPi);
 }
 
-Pose EpisodeSampler::samplePose(SeededRandom& random, double xyRange, double zCentre, double zSpread,
-                                double heading, double headingRange) const {
+Pose EpisodeSampler::samplePose(SeededRandom& random, double xyRange, double zCentre, double zSpread, double heading,
+                                double headingRange) const {
   const Eigen::Vector3d centroid = object_.centroid();
   const std::vector<Eigen::Vector3d> points = object_.points();
   const bool anyRoll = headingRange >= kPi;
   for (int attempt = 0; attempt < 10000; ++attempt) {
-    const Eigen::Vector3d offset(random.uniform(-xyRange, xyRange),
-                                 random.uniform(-xyRange, xyRange),
+    const Eigen::Vector3d offset(random.uniform(-xyRange, xyRange), random.uniform(-xyRange, xyRange),
                                  random.uniform(zCentre - zSpread, zCentre + zSpread));
     double roll = random.uniform(-kPi, kPi);
     if (!anyRoll) {

@@ -1,4 +1,6 @@
-#include "eval/episode_sampler.h"
+// episode_sampler.cpp: poses within the protocol's ranges that see every
+// keypoint, one seed one set of episodes, paper-real headings.
+#include "scene/episode_sampler.h"
 
 #include <gtest/gtest.h>
 
@@ -93,32 +95,6 @@ TEST_P(Sampler, PaperRealHoldsTheInitialHeadingNearTheDesiredOne) {
 }
 
 INSTANTIATE_TEST_SUITE_P(BuiltIns, Sampler, ::testing::Values("apriltag", "charging_port", "toy_horse"));
-
-TEST(SeededRandom, IsPortableAndUniform) {
-  SeededRandom r(1);
-  // splitmix64's published first output for seed 1.
-  EXPECT_EQ(r.next(), 0x910a2dec89025cc1ULL);
-  SeededRandom u(9);
-  double sum = 0, sumSq = 0;
-  for (int i = 0; i < 100000; ++i) {
-    const double x = u.uniform(-1, 1);
-    ASSERT_GE(x, -1.0);
-    ASSERT_LT(x, 1.0);
-    sum += x;
-    sumSq += x * x;
-  }
-  EXPECT_NEAR(sum / 100000, 0.0, 0.01);
-  EXPECT_NEAR(sumSq / 100000, 1.0 / 3.0, 0.01);
-  SeededRandom g(4);
-  double gs = 0, gs2 = 0;
-  for (int i = 0; i < 100000; ++i) {
-    const double x = g.gaussian();
-    gs += x;
-    gs2 += x * x;
-  }
-  EXPECT_NEAR(gs / 100000, 0.0, 0.02);
-  EXPECT_NEAR(gs2 / 100000, 1.0, 0.02);
-}
 
 }  // namespace
 }  // namespace hyperservo

@@ -5,10 +5,10 @@
 //   EpisodeSampler sampler(object, camera, ProtocolConfig::simulation(), /*seed=*/1);
 //   EpisodeSpec e = sampler.episode(17);   // e.oMd, e.oMc0
 
-#include "eval/protocol.h"
 #include "geometry/camera.h"
 #include "geometry/se3.h"
 #include "scene/object_model.h"
+#include "scene/protocol.h"
 #include "util/seeded_random.h"
 
 #include <cstdint>
@@ -18,15 +18,14 @@ namespace hyperservo {
 
 struct EpisodeSpec {
   int index = 0;
-  Pose oMd;   // desired camera pose
-  Pose oMc0;  // initial camera pose
+  Pose oMd;                     // desired camera pose
+  Pose oMc0;                    // initial camera pose
   std::uint64_t noiseSeed = 0;  // seeds the observation noise of this episode
 };
 
 class EpisodeSampler {
  public:
-  EpisodeSampler(ObjectModel object, CameraModel camera, ProtocolConfig protocol,
-                 std::uint64_t seed);
+  EpisodeSampler(ObjectModel object, CameraModel camera, ProtocolConfig protocol, std::uint64_t seed);
   EpisodeSpec episode(int index) const;
   // Holds the desired pose: episode i uses fixed[i % size] (fine-tuning for
   // fixed desired poses, paper Fig. 7). Initial poses stay random.
