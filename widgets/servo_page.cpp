@@ -47,6 +47,7 @@ ServoPage::ServoPage(PageParts parts, QWidget* parent) : QWidget(parent), parts_
   scene_->setObjectName("servoScene");
   image_ = new KeypointImageView(this);
   errorChart_ = new TimeSeriesChart(tr("keypoint error (px)"), tr("step"), this);
+  errorChart_->setObjectName("servoErrorChart");
   teChart_ = new TimeSeriesChart(tr("TE (cm)"), tr("step"), this);
   reChart_ = new TimeSeriesChart(tr("RE (rad)"), tr("step"), this);
 

@@ -75,7 +75,6 @@ class ServoPage : public QWidget {
   // the playback), since the last runEpisode().
   int stalledTicks() const { return stalledTicks_; }
   bool playing() const;
-  TimeSeriesChart* errorChart() const { return errorChart_; }
   SceneView3D* sceneView() const { return scene_; }
   // "free": the protocol's free camera; "ur5": the simulated UR5 carries the
   // camera (its joint limits, accelerations and protective stops), drawn in 3D.

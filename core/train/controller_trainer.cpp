@@ -90,46 +90,46 @@ class MixtureController : public Controller {
   SeededRandom random_;
 };
 
-nlohmann::json configJson(const ControllerTrainConfig& c) {
-  return {{"architecture", architectureName(c.architecture)},
-          {"object", c.object.name},
-          {"keypoints", c.object.size()},
-          {"teacher", c.teacher},
-          {"teacher_lambda", c.teacherLambda},
-          {"epochs", c.epochs},
-          {"steps_per_epoch", c.stepsPerEpoch},
-          {"batches_per_epoch", c.batchesPerEpoch},
-          {"batch_size", c.batchSize},
-          {"learning_rate", c.learningRate},
-          {"final_learning_rate_ratio", c.finalLearningRateRatio},
-          {"collect_tolerance_px", c.collectTolerancePx},
-          {"keypoint_noise_px", c.keypointNoisePx},
-          {"loss", c.loss},
-          {"relative_floor", c.relativeFloor},
-          {"beta0", c.beta0},
-          {"beta_decay", c.betaDecay},
-          {"max_dataset_size", c.maxDatasetSize},
-          {"failure_steps_per_epoch", c.failureStepsPerEpoch},
-          {"failure_episodes_max", c.failureEpisodesMax},
-          {"autoencoder_batches", c.autoEncoderBatches},
-          {"eval_every", c.evalEvery},
-          {"eval_trials", c.evalTrials},
-          {"seed", c.seed},
-          {"validation_seed", c.validationSeed},
-          {"init_model", c.initModel},
-          {"held_desired_poses", c.heldDesiredPoses.size()},
-          {"command", c.command},
+nlohmann::json configJson(const ControllerTrainConfig& config) {
+  return {{"architecture", architectureName(config.architecture)},
+          {"object", config.object.name},
+          {"keypoints", config.object.size()},
+          {"teacher", config.teacher},
+          {"teacher_lambda", config.teacherLambda},
+          {"epochs", config.epochs},
+          {"steps_per_epoch", config.stepsPerEpoch},
+          {"batches_per_epoch", config.batchesPerEpoch},
+          {"batch_size", config.batchSize},
+          {"learning_rate", config.learningRate},
+          {"final_learning_rate_ratio", config.finalLearningRateRatio},
+          {"collect_tolerance_px", config.collectTolerancePx},
+          {"keypoint_noise_px", config.keypointNoisePx},
+          {"loss", config.loss},
+          {"relative_floor", config.relativeFloor},
+          {"beta0", config.beta0},
+          {"beta_decay", config.betaDecay},
+          {"max_dataset_size", config.maxDatasetSize},
+          {"failure_steps_per_epoch", config.failureStepsPerEpoch},
+          {"failure_episodes_max", config.failureEpisodesMax},
+          {"autoencoder_batches", config.autoEncoderBatches},
+          {"eval_every", config.evalEvery},
+          {"eval_trials", config.evalTrials},
+          {"seed", config.seed},
+          {"validation_seed", config.validationSeed},
+          {"init_model", config.initModel},
+          {"held_desired_poses", config.heldDesiredPoses.size()},
+          {"command", config.command},
           {"hyperservo", buildInfoJson()},
-          {"camera", c.camera.toJsonObject()},
-          {"protocol", c.protocol.toJsonObject()}};
+          {"camera", config.camera.toJsonObject()},
+          {"protocol", config.protocol.toJsonObject()}};
 }
 
-ModelFile toModelFile(const ControllerNet& net, const ControllerTrainConfig& c, const nlohmann::json& metrics) {
+ModelFile toModelFile(const ControllerNet& net, const ControllerTrainConfig& config, const nlohmann::json& metrics) {
   ModelFile file;
   const ArchitectureSpec& spec = net->spec();
   const ParameterCounts counts = countParameters(spec);
   nlohmann::json names = nlohmann::json::array();
-  for (const Keypoint& k : c.object.keypoints) names.push_back(k.name);
+  for (const Keypoint& k : config.object.keypoints) names.push_back(k.name);
   file.metadata = {
       {"format", "hyperservo-controller"},
       {"architecture", architectureName(spec.architecture)},
@@ -139,43 +139,46 @@ ModelFile toModelFile(const ControllerNet& net, const ControllerTrainConfig& c, 
       {"dense_layers", spec.denseLayers},
       {"latent", spec.latent},
       {"ae_hidden", spec.aeHidden},
-      {"object", c.object.toJson()},
+      {"object", config.object.toJson()},
       {"keypoint_names", names},
-      {"camera", c.camera.toJsonObject()},
+      {"camera", config.camera.toJsonObject()},
       {"normalization",
        "inputs are normalized image coordinates x = (u - cx) / fx, y = (v - cy) / fy of "
        "each keypoint; HPN and FCN read e = s* - s, DenseNet concat(s*, s), AE "
        "concat(encoder(s*), s* - s)"},
       {"output", "0.15 * tanh: camera twist [vx, vy, vz, wx, wy, wz] in m/s and rad/s, current camera frame"},
       {"parameters", {{"trainable", counts.trainable}, {"in_loop", counts.inLoop}, {"frozen", counts.frozen}}},
-      {"training", configJson(c)},
+      {"training", configJson(config)},
       {"metrics", metrics}};
   net->exportTo(file);
   return file;
 }
 
 // The current weights as the Eigen controller that the servo loop runs.
-std::unique_ptr<Controller> eigenController(const ControllerNet& net, const ControllerTrainConfig& c) {
-  ModelFile file = toModelFile(net, c, nlohmann::json::object());
+std::unique_ptr<Controller> eigenController(const ControllerNet& net, const ControllerTrainConfig& config) {
+  ModelFile file = toModelFile(net, config, nlohmann::json::object());
   file.sourceFile = "(training weights)";
-  return std::make_unique<NeuralController>(NeuralNetwork::fromModel(file, &c.object), c.camera);
+  return std::make_unique<NeuralController>(NeuralNetwork::fromModel(file, &config.object), config.camera);
 }
 
 // AE-NC: the auto-encoder learns to reconstruct desired keypoints, then stays frozen.
-void pretrainAutoEncoder(ControllerNet& net, const ControllerTrainConfig& c) {
-  EpisodeSampler sampler(c.object, c.camera, c.protocol, c.seed ^ 0xae);
+void pretrainAutoEncoder(ControllerNet& net, const ControllerTrainConfig& config) {
+  EpisodeSampler sampler(config.object, config.camera, config.protocol, config.seed ^ 0xae);
   std::vector<float> samples;
   const int count = 20000;
-  SeededRandom random(c.seed ^ 0xae);
+  SeededRandom random(config.seed ^ 0xae);
   for (int i = 0; i < count; ++i) {
-    const Pose oMd = sampler.samplePose(random, c.protocol.desiredXY, c.protocol.desiredZ, c.protocol.desiredZSpread);
-    const Eigen::VectorXf x = normalizeKeypoints(c.camera, projectPoints(c.camera, oMd, c.object.points()).pixels);
+    const Pose oMd =
+        sampler.samplePose(random, config.protocol.desiredXY, config.protocol.desiredZ, config.protocol.desiredZSpread);
+    const Eigen::VectorXf x =
+        normalizeKeypoints(config.camera, projectPoints(config.camera, oMd, config.object.points()).pixels);
     samples.insert(samples.end(), x.data(), x.data() + x.size());
   }
-  const torch::Tensor data = torch::from_blob(samples.data(), {count, c.spec.inputSize()}, torch::kFloat32).clone();
+  const torch::Tensor data =
+      torch::from_blob(samples.data(), {count, config.spec.inputSize()}, torch::kFloat32).clone();
   torch::optim::Adam optimizer(net->autoEncoderParameters(), torch::optim::AdamOptions(1e-3));
-  for (int b = 0; b < c.autoEncoderBatches; ++b) {
-    const torch::Tensor batch = data.index_select(0, torch::randint(count, {c.batchSize}, torch::kLong));
+  for (int b = 0; b < config.autoEncoderBatches; ++b) {
+    const torch::Tensor batch = data.index_select(0, torch::randint(count, {config.batchSize}, torch::kLong));
     const torch::Tensor loss = torch::mse_loss(net->reconstruct(batch), batch);
     optimizer.zero_grad();
     loss.backward();
@@ -223,14 +226,13 @@ class ControllerTrainer {
 
 ControllerTrainer::ControllerTrainer(ControllerTrainConfig config, const std::atomic<bool>* stop)
     : config_(std::move(config)), stop_(stop), dir_(config_.outDir), statePath_(dir_ / "state.json") {
-  const ControllerTrainConfig& c = config_;
-  setTensorThreads(c.threads);
-  torch::manual_seed(c.seed);
-  checkImitationLossName(c.loss, "loss");
-  checkTeacherName(c.teacher, "teacher");
+  setTensorThreads(config_.threads);
+  torch::manual_seed(config_.seed);
+  checkImitationLossName(config_.loss, "loss");
+  checkTeacherName(config_.teacher, "teacher");
   std::error_code error;
   fs::create_directories(dir_, error);
-  if (error) throw std::runtime_error(c.outDir + ": cannot create folder: " + error.message());
+  if (error) throw std::runtime_error(config_.outDir + ": cannot create folder: " + error.message());
   // The network: fresh, from --init, or from the run being resumed.
   if (!config_.initModel.empty()) {
     init_ = ModelFile::load(config_.initModel);
@@ -248,15 +250,14 @@ ControllerTrainer::ControllerTrainer(ControllerTrainConfig config, const std::at
 }
 
 void ControllerTrainer::startOrResume() {
-  const ControllerTrainConfig& c = config_;
-  if (c.resume) {
-    if (!fs::exists(statePath_)) throw InputError(c.outDir + ": nothing to resume (no state.json)");
+  if (config_.resume) {
+    if (!fs::exists(statePath_)) throw InputError(config_.outDir + ": nothing to resume (no state.json)");
     const auto state = JsonDocument::load(statePath_.string()).root().raw();
-    if (state.value("architecture", "") != architectureName(c.architecture) ||
-        state.value("object", "") != c.object.name) {
-      throw InputError(c.outDir + ": the run being resumed trains " + state.value("architecture", "?") + " on " +
-                       state.value("object", "?") + ", not " + architectureName(c.architecture) + " on " +
-                       c.object.name);
+    if (state.value("architecture", "") != architectureName(config_.architecture) ||
+        state.value("object", "") != config_.object.name) {
+      throw InputError(config_.outDir + ": the run being resumed trains " + state.value("architecture", "?") + " on " +
+                       state.value("object", "?") + ", not " + architectureName(config_.architecture) + " on " +
+                       config_.object.name);
     }
     net_->importFrom(ModelFile::load((dir_ / "last.hsm").string()));
     loadOptimizer(*optimizer_, dir_ / "optimizer.pt");
@@ -273,17 +274,17 @@ void ControllerTrainer::startOrResume() {
   } else {
     if (init_) {
       net_->importFrom(*init_);
-    } else if (c.architecture == Architecture::Ae) {
-      pretrainAutoEncoder(net_, c);
+    } else if (config_.architecture == Architecture::Ae) {
+      pretrainAutoEncoder(net_, config_);
     }
-    writeFileAtomically((dir_ / "config.json").string(), configJson(c).dump(2) + "\n");
+    writeFileAtomically((dir_ / "config.json").string(), configJson(config_).dump(2) + "\n");
   }
-  sampler_.emplace(c.object, c.camera, c.protocol, c.seed);
-  sampler_->holdDesiredPoses(c.heldDesiredPoses);
-  ProtocolConfig collectProtocol = c.protocol;
-  collectProtocol.keypointTolerancePx = c.collectTolerancePx;
-  runner_.emplace(c.object, c.camera, collectProtocol);
-  judge_.emplace(c.object, c.camera, c.protocol);
+  sampler_.emplace(config_.object, config_.camera, config_.protocol, config_.seed);
+  sampler_->holdDesiredPoses(config_.heldDesiredPoses);
+  ProtocolConfig collectProtocol = config_.protocol;
+  collectProtocol.keypointTolerancePx = config_.collectTolerancePx;
+  runner_.emplace(config_.object, config_.camera, collectProtocol);
+  judge_.emplace(config_.object, config_.camera, config_.protocol);
 }
 
 ControllerTrainResult ControllerTrainer::run(const EpochCallback& onEpoch) {
@@ -321,8 +322,7 @@ ControllerTrainResult ControllerTrainer::run(const EpochCallback& onEpoch) {
 // Labels every visited state of an episode with the teacher, up to `limit` states.
 long ControllerTrainer::aggregate(Controller& labeler, const EpisodeSpec& spec, const EpisodeResult& episode,
                                   long limit) {
-  const ControllerTrainConfig& c = config_;
-  const Projection desired = projectPoints(c.camera, spec.oMd, c.object.points());
+  const Projection desired = projectPoints(config_.camera, spec.oMd, config_.object.points());
   labeler.setDesired({desired.pixels, desired.depths, spec.oMd});
   // The learner is trained on what it read (the true pixels unless
   // keypointNoisePx), the teacher labels the true state.
@@ -331,9 +331,10 @@ long ControllerTrainer::aggregate(Controller& labeler, const EpisodeSpec& spec, 
     if (added >= limit) break;
     if (!r.s.allFinite()) continue;  // a keypoint behind the camera has no pixel
     // The last record read nothing (its s is the true one): with noise, it is not what the learner sees.
-    if (c.keypointNoisePx > 0.0 && !r.hasCommand) continue;
-    const Twist label = clipTwist(labeler.velocity({r.s, r.Z, r.oMc}), c.protocol.velocityLimit);
-    dataset_.add(normalizeKeypoints(c.camera, r.sStarObserved), normalizeKeypoints(c.camera, r.sObserved), label);
+    if (config_.keypointNoisePx > 0.0 && !r.hasCommand) continue;
+    const Twist label = clipTwist(labeler.velocity({r.s, r.Z, r.oMc}), config_.protocol.velocityLimit);
+    dataset_.add(normalizeKeypoints(config_.camera, r.sStarObserved), normalizeKeypoints(config_.camera, r.sObserved),
+                 label);
     ++added;
   }
   return added;
@@ -342,47 +343,46 @@ long ControllerTrainer::aggregate(Controller& labeler, const EpisodeSpec& spec, 
 // Collect: roll out the mixture, label every visited state with the teacher;
 // then the learner alone, keeping the states of the episodes it fails.
 void ControllerTrainer::collect(EpochLog& entry, int epoch) {
-  const ControllerTrainConfig& c = config_;
   const Stopwatch collectTime;
-  const ControllerContext teacherContext{c.camera, c.object, c.teacherLambda, c.protocol.velocityLimit};
-  std::unique_ptr<Controller> learner = eigenController(net_, c);
-  std::unique_ptr<Controller> policyTeacher = makeController(c.teacher, teacherContext);
-  std::unique_ptr<Controller> labeler = makeController(c.teacher, teacherContext);
+  const ControllerContext teacherContext{config_.camera, config_.object, config_.teacherLambda,
+                                         config_.protocol.velocityLimit};
+  std::unique_ptr<Controller> learner = eigenController(net_, config_);
+  std::unique_ptr<Controller> policyTeacher = makeController(config_.teacher, teacherContext);
+  std::unique_ptr<Controller> labeler = makeController(config_.teacher, teacherContext);
   EpisodeOptions options;
   options.recordTrajectory = true;
-  options.noisePx = c.keypointNoisePx;
+  options.noisePx = config_.keypointNoisePx;
   long collected = 0;
-  while (collected < c.stepsPerEpoch) {
+  while (collected < config_.stepsPerEpoch) {
     const EpisodeSpec spec = sampler_->episode(static_cast<int>(episodeCursor_++));
     MixtureController policy(*learner, *policyTeacher, entry.beta, spec.noiseSeed);
-    collected += aggregate(*labeler, spec, runner_->run(spec, policy, options), c.stepsPerEpoch - collected);
-    reportPhase(epoch, "collect", collected, c.stepsPerEpoch, "steps");
+    collected += aggregate(*labeler, spec, runner_->run(spec, policy, options), config_.stepsPerEpoch - collected);
+    reportPhase(epoch, "collect", collected, config_.stepsPerEpoch, "steps");
   }
-  for (int tried = 0; entry.failureSteps < c.failureStepsPerEpoch && tried < c.failureEpisodesMax; ++tried) {
+  for (int tried = 0; entry.failureSteps < config_.failureStepsPerEpoch && tried < config_.failureEpisodesMax;
+       ++tried) {
     const EpisodeSpec spec = sampler_->episode(static_cast<int>(episodeCursor_++));
     const EpisodeResult episode = judge_->run(spec, *learner, options);
     if (episode.success) continue;
     ++entry.failureEpisodes;
     entry.failureSteps +=
-        static_cast<int>(aggregate(*labeler, spec, episode, c.failureStepsPerEpoch - entry.failureSteps));
-    reportPhase(epoch, "mine failures", entry.failureSteps, c.failureStepsPerEpoch, "steps");
+        static_cast<int>(aggregate(*labeler, spec, episode, config_.failureStepsPerEpoch - entry.failureSteps));
+    reportPhase(epoch, "mine failures", entry.failureSteps, config_.failureStepsPerEpoch, "steps");
   }
-  dataset_.keepNewest(c.maxDatasetSize);
+  dataset_.keepNewest(config_.maxDatasetSize);
   entry.collectSeconds = collectTime.seconds();
   entry.datasetSize = dataset_.size();
 }
 
 // A cosine from the learning rate down to its final ratio over the epochs.
 double ControllerTrainer::learningRate(int epoch) const {
-  const ControllerTrainConfig& c = config_;
-  const double progress = c.epochs > 1 ? static_cast<double>(epoch) / (c.epochs - 1) : 1.0;
-  return c.learningRate *
-         (c.finalLearningRateRatio + (1.0 - c.finalLearningRateRatio) * 0.5 * (1.0 + std::cos(M_PI * progress)));
+  const double progress = config_.epochs > 1 ? static_cast<double>(epoch) / (config_.epochs - 1) : 1.0;
+  return config_.learningRate * (config_.finalLearningRateRatio +
+                                 (1.0 - config_.finalLearningRateRatio) * 0.5 * (1.0 + std::cos(M_PI * progress)));
 }
 
 // Train: batches drawn uniformly from the aggregate.
 int ControllerTrainer::train(EpochLog& entry, int epoch, double learningRate) {
-  const ControllerTrainConfig& c = config_;
   const Stopwatch trainTime;
   for (auto& group : optimizer_->param_groups()) {
     static_cast<torch::optim::AdamOptions&>(group.options()).lr(learningRate);
@@ -393,17 +393,17 @@ int ControllerTrainer::train(EpochLog& entry, int epoch, double learningRate) {
   const torch::Tensor vAll = torch::from_blob(dataset_.v.data(), {n, 6}, torch::kFloat32);
   double lossSum = 0.0;
   int batches = 0;
-  for (; batches < c.batchesPerEpoch; ++batches) {
+  for (; batches < config_.batchesPerEpoch; ++batches) {
     if (stopRequested()) break;
-    const torch::Tensor index = torch::randint(n, {c.batchSize}, torch::kLong);
+    const torch::Tensor index = torch::randint(n, {config_.batchSize}, torch::kLong);
     const torch::Tensor prediction = net_->forward(sStarAll.index_select(0, index), sAll.index_select(0, index));
     const torch::Tensor target = vAll.index_select(0, index);
-    const torch::Tensor loss = controllerImitationLoss(prediction, target, c.loss, c.relativeFloor);
+    const torch::Tensor loss = controllerImitationLoss(prediction, target, config_.loss, config_.relativeFloor);
     optimizer_->zero_grad();
     loss.backward();
     optimizer_->step();
     lossSum += loss.item<double>();
-    reportPhase(epoch, "train", batches + 1, c.batchesPerEpoch, "batches");
+    reportPhase(epoch, "train", batches + 1, config_.batchesPerEpoch, "batches");
   }
   entry.loss = batches > 0 ? lossSum / batches : 0.0;
   entry.trainSeconds = trainTime.seconds();
@@ -412,18 +412,17 @@ int ControllerTrainer::train(EpochLog& entry, int epoch, double learningRate) {
 
 // Validate on the fixed held-out episodes; keep the best model (SR, then TS).
 void ControllerTrainer::validate(EpochLog& entry, int epoch) {
-  const ControllerTrainConfig& c = config_;
   EvalRequest request;
-  request.object = c.object;
-  request.camera = c.camera;
-  request.protocol = c.protocol;
-  request.controllerName = architectureName(c.architecture);
-  request.trials = c.evalTrials;
-  request.seed = c.validationSeed;
-  request.heldDesiredPoses = c.heldDesiredPoses;
-  request.noisePx = c.keypointNoisePx;
+  request.object = config_.object;
+  request.camera = config_.camera;
+  request.protocol = config_.protocol;
+  request.controllerName = architectureName(config_.architecture);
+  request.trials = config_.evalTrials;
+  request.seed = config_.validationSeed;
+  request.heldDesiredPoses = config_.heldDesiredPoses;
+  request.noisePx = config_.keypointNoisePx;
   const EvalOutcome validation = evaluate(
-      request, [&] { return eigenController(net_, c); },
+      request, [&] { return eigenController(net_, config_); },
       [&](const EvalProgress& p) {
         reportPhase(epoch, "validate", p.done, p.total, "episodes");
         return true;
@@ -437,7 +436,7 @@ void ControllerTrainer::validate(EpochLog& entry, int epoch) {
   result_.bestSuccessRate = validation.summary.successRate;
   result_.bestTsMean = validation.summary.tsMean;
   bestMetrics_ = {{"validation", validation.summary.toJson()}, {"epoch", epoch + 1}, {"wall_seconds", wall_.seconds()}};
-  toModelFile(net_, c, bestMetrics_).save((dir_ / "best.hsm").string());
+  toModelFile(net_, config_, bestMetrics_).save((dir_ / "best.hsm").string());
   writeFileAtomically((dir_ / "metrics.json").string(), bestMetrics_.dump(2) + "\n");
   entry.best = true;
 }

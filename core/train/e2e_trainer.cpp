@@ -97,23 +97,23 @@ struct IntegratedModel {
   // Each file carries stage 3's metrics as its own; what it started from
   // keeps its figures under "initial_metrics".
   void save(const std::string& controllerPath, const std::string& observerPath, const nlohmann::json& e2e) {
-    auto stamp = [&](ModelFile& f) {
-      if (f.metadata.contains("metrics")) f.metadata["initial_metrics"] = f.metadata["metrics"];
+    auto stamp = [&](ModelFile& file) {
+      if (file.metadata.contains("metrics")) file.metadata["initial_metrics"] = file.metadata["metrics"];
       nlohmann::json metrics = e2e;
       metrics.erase("command");
       metrics.erase("hyperservo");
       metrics["stage"] = "e2e";
-      f.metadata["metrics"] = metrics;
-      f.metadata["e2e_training"] = e2e;
+      file.metadata["metrics"] = metrics;
+      file.metadata["e2e_training"] = e2e;
     };
-    ModelFile c = controllerFile;
-    controller->exportTo(c);
-    stamp(c);
-    c.save(controllerPath);
-    ModelFile o = observerFile;
-    observer->exportTo(o);
-    stamp(o);
-    o.save(observerPath);
+    ModelFile controllerOut = controllerFile;
+    controller->exportTo(controllerOut);
+    stamp(controllerOut);
+    controllerOut.save(controllerPath);
+    ModelFile observerOut = observerFile;
+    observer->exportTo(observerOut);
+    stamp(observerOut);
+    observerOut.save(observerPath);
   }
   void load(const std::string& controllerPath, const std::string& observerPath) {
     controller->importFrom(ModelFile::load(controllerPath));
@@ -346,10 +346,9 @@ EndToEndTrainer::EndToEndTrainer(const E2eTrainConfig& config, const std::atomic
 }
 
 void EndToEndTrainer::startOrResume() {
-  const E2eTrainConfig& c = config_;
   result_.bestValidationE2e = std::numeric_limits<double>::infinity();
-  if (c.resume) {
-    if (!fs::exists(dir_ / "state.json")) throw InputError(c.outDir + ": nothing to resume (no state.json)");
+  if (config_.resume) {
+    if (!fs::exists(dir_ / "state.json")) throw InputError(config_.outDir + ": nothing to resume (no state.json)");
     const auto state = JsonDocument::load((dir_ / "state.json").string()).root().raw();
     firstEpoch_ = state.at("epochs_done").get<int>();
     episodeCursor_ = state.at("episode_cursor").get<long>();
@@ -360,31 +359,32 @@ void EndToEndTrainer::startOrResume() {
     log_.assign(std::istreambuf_iterator<char>(oldLog), std::istreambuf_iterator<char>());
     return;
   }
-  const nlohmann::json configJson = {{"controller_model", c.controllerModel},
-                                     {"observer_model", c.observerModel},
-                                     {"annotations", c.annotationsFile},
-                                     {"images", c.imagesDir},
-                                     {"annotation_count", c.annotationCount},
-                                     {"object", c.object.name},
-                                     {"scene", sceneKindName(c.scene)},
-                                     {"epochs", c.epochs},
-                                     {"steps_per_epoch", c.stepsPerEpoch},
-                                     {"iterations_per_epoch", c.iterationsPerEpoch},
-                                     {"batches", {{"nc", c.ncBatch}, {"no", c.noBatch}, {"e2e", c.e2eBatch}}},
-                                     {"weights", {{"nc", c.weightNc}, {"no", c.weightNo}, {"e2e", c.weightE2e}}},
-                                     {"e2e_controller_share", c.e2eControllerShare},
-                                     {"learning_rate", c.learningRate},
-                                     {"controller_learning_rate", c.controllerLearningRate},
-                                     {"beta0", c.beta0},
-                                     {"beta_decay", c.betaDecay},
-                                     {"teacher", teacherName_},
-                                     {"nc_rehearsal_steps", c.ncRehearsalSteps},
-                                     {"nc_loss", ncLoss_},
-                                     {"background_photos", c.backgroundPhotos.size()},
-                                     {"motion_label_batch", c.motionLabelBatch},
-                                     {"seed", c.seed},
-                                     {"command", c.command},
-                                     {"hyperservo", buildInfoJson()}};
+  const nlohmann::json configJson = {
+      {"controller_model", config_.controllerModel},
+      {"observer_model", config_.observerModel},
+      {"annotations", config_.annotationsFile},
+      {"images", config_.imagesDir},
+      {"annotation_count", config_.annotationCount},
+      {"object", config_.object.name},
+      {"scene", sceneKindName(config_.scene)},
+      {"epochs", config_.epochs},
+      {"steps_per_epoch", config_.stepsPerEpoch},
+      {"iterations_per_epoch", config_.iterationsPerEpoch},
+      {"batches", {{"nc", config_.ncBatch}, {"no", config_.noBatch}, {"e2e", config_.e2eBatch}}},
+      {"weights", {{"nc", config_.weightNc}, {"no", config_.weightNo}, {"e2e", config_.weightE2e}}},
+      {"e2e_controller_share", config_.e2eControllerShare},
+      {"learning_rate", config_.learningRate},
+      {"controller_learning_rate", config_.controllerLearningRate},
+      {"beta0", config_.beta0},
+      {"beta_decay", config_.betaDecay},
+      {"teacher", teacherName_},
+      {"nc_rehearsal_steps", config_.ncRehearsalSteps},
+      {"nc_loss", ncLoss_},
+      {"background_photos", config_.backgroundPhotos.size()},
+      {"motion_label_batch", config_.motionLabelBatch},
+      {"seed", config_.seed},
+      {"command", config_.command},
+      {"hyperservo", buildInfoJson()}};
   writeFileAtomically((dir_ / "config.json").string(), configJson.dump(2) + "\n");
 }
 
@@ -487,9 +487,9 @@ EndToEndTrainer::CollectionEpisode EndToEndTrainer::beginEpisode() {
 
 void EndToEndTrainer::addControllerSample(const Eigen::VectorXf& sStar, const Eigen::VectorXd& pixels,
                                           const Twist& label) {
-  const Eigen::VectorXf s = normalizeKeypoints(config_.camera, pixels);
+  const Eigen::VectorXf current = normalizeKeypoints(config_.camera, pixels);
   ncStar_.insert(ncStar_.end(), sStar.data(), sStar.data() + inputs_);
-  ncCurrent_.insert(ncCurrent_.end(), s.data(), s.data() + inputs_);
+  ncCurrent_.insert(ncCurrent_.end(), current.data(), current.data() + inputs_);
   for (int i = 0; i < 6; ++i) ncLabel_.push_back(static_cast<float>(label(i)));
 }
 
@@ -523,12 +523,12 @@ void EndToEndTrainer::labelEpisodeFromMotion(const CollectionEpisode& episode, E
   if (!labels.found) return;
   ++entry.motionLabelledEpisodes;
   for (std::size_t i = 0; i < frames.size(); ++i) {
-    const Eigen::VectorXd& p = labels.pixels[i];
+    const Eigen::VectorXd& label = labels.pixels[i];
     const Eigen::VectorXd& truth = episode.truePixels[i];
-    const bool truthKnown = truth.size() == p.size() && truth.allFinite();
-    for (Eigen::Index k = 0; truthKnown && 2 * k + 1 < p.size(); ++k) {
-      if (std::isfinite(p(2 * k))) {
-        tally.labelErrorSum += (p.segment<2>(2 * k) - truth.segment<2>(2 * k)).norm();
+    const bool truthKnown = truth.size() == label.size() && truth.allFinite();
+    for (Eigen::Index k = 0; truthKnown && 2 * k + 1 < label.size(); ++k) {
+      if (std::isfinite(label(2 * k))) {
+        tally.labelErrorSum += (label.segment<2>(2 * k) - truth.segment<2>(2 * k)).norm();
         ++tally.labelErrorCount;
       }
       if (frames[i].observed) {
@@ -536,8 +536,8 @@ void EndToEndTrainer::labelEpisodeFromMotion(const CollectionEpisode& episode, E
         ++tally.observerErrorCount;
       }
     }
-    if (!p.array().isFinite().any()) continue;
-    motionLabelled_.push_back(labelledSample(episode.motionImages[i], p, config_.camera, config_.object));
+    if (!label.array().isFinite().any()) continue;
+    motionLabelled_.push_back(labelledSample(episode.motionImages[i], label, config_.camera, config_.object));
   }
   while (static_cast<int>(motionLabelled_.size()) > config_.maxPairs) motionLabelled_.pop_front();
 }
@@ -558,9 +558,9 @@ bool EndToEndTrainer::collectOnRobot(CollectionEpisode& episode, double beta) {
   Eigen::VectorXd sStarSeen(inputs_);
   {
     torch::NoGradGuard noGrad;
-    const torch::Tensor k = model_->keypoints(toTensor({&desiredImages_[episode.desiredIndex]}));
+    const torch::Tensor found = model_->keypoints(toTensor({&desiredImages_[episode.desiredIndex]}));
     for (int i = 0; i < inputs_; ++i) {
-      const double normalized = k[0][i].item<double>();
+      const double normalized = found[0][i].item<double>();
       sStarSeen(i) = i % 2 == 0 ? normalized * config_.camera.fx + config_.camera.cx
                                 : normalized * config_.camera.fy + config_.camera.cy;
     }
@@ -579,7 +579,7 @@ bool EndToEndTrainer::collectOnRobot(CollectionEpisode& episode, double beta) {
   ServoLoopOptions options;
   options.maxSteps = config_.maxEpisodeSteps;
   options.keypointTolerancePx = config_.protocol.keypointTolerancePx;
-  const ServoLoopResult r = loop.run(
+  const ServoLoopResult result = loop.run(
       learnerDesired, options,
       [&](const StepRecord& step) {
         const Twist label =
@@ -591,15 +591,15 @@ bool EndToEndTrainer::collectOnRobot(CollectionEpisode& episode, double beta) {
         return collected_ < config_.stepsPerEpoch && !stopRequested();
       },
       stop_);
-  if (r.endReason == "robot" && !simulatedRobot_) {
-    throw RobotError("stage 3 collection: " + r.message);
+  if (result.endReason == "robot" && !simulatedRobot_) {
+    throw RobotError("stage 3 collection: " + result.message);
   }
-  emptyRobotEpisodes_ = r.trajectory.empty() ? emptyRobotEpisodes_ + 1 : 0;
+  emptyRobotEpisodes_ = result.trajectory.empty() ? emptyRobotEpisodes_ + 1 : 0;
   if (emptyRobotEpisodes_ >= 20) {
-    throw RobotError("stage 3 collection: 20 episodes in a row gave no step (last: " + r.endReason + ": " + r.message +
-                     ")");
+    throw RobotError("stage 3 collection: 20 episodes in a row gave no step (last: " + result.endReason + ": " +
+                     result.message + ")");
   }
-  return r.converged;
+  return result.converged;
 }
 
 // The protocol's free camera, rendered at each pose; the learner acts on the
@@ -623,8 +623,8 @@ bool EndToEndTrainer::collectInSimulation(CollectionEpisode& episode, double bet
       torch::NoGradGuard noGrad;
       if (!desiredKeypoints) desiredKeypoints = model_->keypoints(toTensor({&desiredImages_[episode.desiredIndex]}));
       const StageTimer timer("e2e_learner_pass");
-      const torch::Tensor v = model_->velocityToward(toTensor({&image}), *desiredKeypoints);
-      for (int i = 0; i < 6; ++i) act(i) = v[0][i].item<double>();
+      const torch::Tensor velocity = model_->velocityToward(toTensor({&image}), *desiredKeypoints);
+      for (int i = 0; i < 6; ++i) act(i) = velocity[0][i].item<double>();
       act = clipTwist(act, config_.protocol.velocityLimit);
     }
     recordStep(episode, now.pixels, image, label);
@@ -661,9 +661,9 @@ void EndToEndTrainer::rehearse(int epoch, double beta) {
     RobotMixture policy(*teacher, learner, beta, random_);
     EpisodeOptions options;
     options.recordTrajectory = true;
-    const EpisodeResult r = runner.run(episode, policy, options);
+    const EpisodeResult rollout = runner.run(episode, policy, options);
     const Eigen::VectorXf sStar = normalizeKeypoints(config_.camera, desired.pixels);
-    for (const StepRecord& step : r.trajectory) {
+    for (const StepRecord& step : rollout.trajectory) {
       if (!step.s.allFinite()) continue;
       const Twist label = clipTwist(teacher->velocity({step.s, step.Z, step.oMc}), config_.protocol.velocityLimit);
       addControllerSample(sStar, step.s, label);
@@ -724,10 +724,10 @@ bool EndToEndTrainer::train(E2eEpochLog& entry, int epoch) {
     std::vector<const cv::Mat*> current, desiredBatch;
     std::vector<torch::Tensor> labels;
     for (int i = 0; i < config_.e2eBatch; ++i) {
-      const E2ePair& p = pairs_[trainPairs_[pick(trainPairs_.size())]];
-      current.push_back(&p.image);
-      desiredBatch.push_back(&desiredImages_[p.desired]);
-      labels.push_back(twistTensor(p.label));
+      const E2ePair& pair = pairs_[trainPairs_[pick(trainPairs_.size())]];
+      current.push_back(&pair.image);
+      desiredBatch.push_back(&desiredImages_[pair.desired]);
+      labels.push_back(twistTensor(pair.label));
     }
     const torch::Tensor lossE2e =
         torch::mse_loss(model.velocity(toTensor(current), toTensor(desiredBatch)), torch::cat(labels, 0));
@@ -759,12 +759,13 @@ double EndToEndTrainer::validationLoss() {
   std::map<std::size_t, torch::Tensor> desiredKeypoints;  // each desired image's keypoints, found once
   double sum = 0;
   for (std::size_t i : validationPairs_) {
-    const E2ePair& p = pairs_[i];
-    auto desired = desiredKeypoints.find(p.desired);
+    const E2ePair& pair = pairs_[i];
+    auto desired = desiredKeypoints.find(pair.desired);
     if (desired == desiredKeypoints.end()) {
-      desired = desiredKeypoints.emplace(p.desired, model_->keypoints(toTensor({&desiredImages_[p.desired]}))).first;
+      desired =
+          desiredKeypoints.emplace(pair.desired, model_->keypoints(toTensor({&desiredImages_[pair.desired]}))).first;
     }
-    sum += torch::mse_loss(model_->velocityToward(toTensor({&p.image}), desired->second), twistTensor(p.label))
+    sum += torch::mse_loss(model_->velocityToward(toTensor({&pair.image}), desired->second), twistTensor(pair.label))
                .item<double>();
   }
   return validationPairs_.empty() ? 0.0 : sum / validationPairs_.size();

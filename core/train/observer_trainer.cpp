@@ -125,34 +125,33 @@ ObserverTrainer::ObserverTrainer(const ObserverTrainConfig& config, const std::a
 }
 
 nlohmann::json ObserverTrainer::configJson() const {
-  const ObserverTrainConfig& c = config_;
   const auto outlined =
       std::count_if(train_.begin(), train_.end(), [](const ObserverSample& s) { return !s.outline.empty(); });
-  return {{"object", c.object.name},
+  return {{"object", config_.object.name},
           {"backbone", spec_.backbone},
           {"stride", spec_.stride},
-          {"annotations", c.annotationsFile},
-          {"images", c.imagesDir},
-          {"count", c.count},
+          {"annotations", config_.annotationsFile},
+          {"images", config_.imagesDir},
+          {"count", config_.count},
           {"train_images", train_.size()},
           {"validation_images", validation_.size()},
-          {"epochs", c.epochs},
-          {"batch_size", c.batchSize},
-          {"learning_rate", c.learningRate},
-          {"gamma_h", c.gammaHeatmap},
-          {"gamma_k", c.gammaKeypoint},
-          {"augment", c.augment},
-          {"augment_after_error_px", c.augmentAfterErrorPx},
-          {"augment_by_share", c.augmentByShare},
-          {"augment_warmup_epochs", c.augmentWarmupEpochs},
-          {"augment_warmup_batches", c.augmentWarmupBatches},
-          {"augment_turns", c.augmentTurnShare},
-          {"background_photos", c.backgroundPhotos.size()},
+          {"epochs", config_.epochs},
+          {"batch_size", config_.batchSize},
+          {"learning_rate", config_.learningRate},
+          {"gamma_h", config_.gammaHeatmap},
+          {"gamma_k", config_.gammaKeypoint},
+          {"augment", config_.augment},
+          {"augment_after_error_px", config_.augmentAfterErrorPx},
+          {"augment_by_share", config_.augmentByShare},
+          {"augment_warmup_epochs", config_.augmentWarmupEpochs},
+          {"augment_warmup_batches", config_.augmentWarmupBatches},
+          {"augment_turns", config_.augmentTurnShare},
+          {"background_photos", config_.backgroundPhotos.size()},
           {"train_images_with_outline", outlined},
-          {"learning_rate_schedule", c.cosineLearningRate ? "cosine" : "constant"},
-          {"occluded_peak", c.occludedPeak},
-          {"seed", c.seed},
-          {"command", c.command},
+          {"learning_rate_schedule", config_.cosineLearningRate ? "cosine" : "constant"},
+          {"occluded_peak", config_.occludedPeak},
+          {"seed", config_.seed},
+          {"command", config_.command},
           {"hyperservo", buildInfoJson()}};
 }
 
@@ -233,15 +232,13 @@ double ObserverTrainer::augmentShare(int epoch) const {
 }
 
 double ObserverTrainer::learningRate(int epoch) const {
-  const ObserverTrainConfig& c = config_;
-  if (!c.cosineLearningRate) return c.learningRate;
-  return c.learningRate * (0.05 + 0.95 * 0.5 * (1.0 + std::cos(M_PI * epoch / std::max(1, c.epochs))));
+  if (!config_.cosineLearningRate) return config_.learningRate;
+  return config_.learningRate * (0.05 + 0.95 * 0.5 * (1.0 + std::cos(M_PI * epoch / std::max(1, config_.epochs))));
 }
 
 // One pass over the training images in a shuffled order; a share of them augmented.
 bool ObserverTrainer::train(ObserverEpochLog& entry, int epoch) {
-  const ObserverTrainConfig& c = config_;
-  SeededRandom random(streamSeed(c.seed, static_cast<std::uint64_t>(epoch), 61));
+  SeededRandom random(streamSeed(config_.seed, static_cast<std::uint64_t>(epoch), 61));
   std::vector<std::size_t> order(train_.size());
   for (std::size_t i = 0; i < order.size(); ++i) order[i] = i;
   for (std::size_t i = order.size(); i > 1; --i)
@@ -252,44 +249,43 @@ bool ObserverTrainer::train(ObserverEpochLog& entry, int epoch) {
   net_->train();
   double lossSum = 0;
   int batches = 0;
-  for (std::size_t first = 0; first < order.size(); first += c.batchSize) {
+  for (std::size_t first = 0; first < order.size(); first += config_.batchSize) {
     if (stopRequested()) return false;
     std::vector<ObserverSample> samples;
-    for (std::size_t j = first; j < std::min(order.size(), first + c.batchSize); ++j) {
+    for (std::size_t j = first; j < std::min(order.size(), first + config_.batchSize); ++j) {
       const bool augmented = random.uniform(0, 1) < entry.augmentShare;
-      samples.push_back(augmented ? augmentSample(train_[order[j]], random, &photos_, c.augmentTurnShare)
+      samples.push_back(augmented ? augmentSample(train_[order[j]], random, &photos_, config_.augmentTurnShare)
                                   : train_[order[j]]);
     }
-    const ObserverBatch batch = makeObserverBatch(samples, c.occludedPeak);
-    const ObserverLossTerms terms = observerLoss(net_->forward(batch.images), batch, spec_, c.gammaHeatmap,
-                                                 c.gammaKeypoint, c.heatmapSigmaPx, toCamera_);
+    const ObserverBatch batch = makeObserverBatch(samples, config_.occludedPeak);
+    const ObserverLossTerms terms = observerLoss(net_->forward(batch.images), batch, spec_, config_.gammaHeatmap,
+                                                 config_.gammaKeypoint, config_.heatmapSigmaPx, toCamera_);
     optimizer_->zero_grad();
     terms.total.backward();
     optimizer_->step();
     lossSum += terms.total.item<double>();
     ++batches;
-    if (c.onPhase) c.onPhase({epoch + 1, c.epochs, "train", batches, batchesPerEpoch_, "batches"});
+    if (config_.onPhase) config_.onPhase({epoch + 1, config_.epochs, "train", batches, batchesPerEpoch_, "batches"});
   }
   entry.loss = batches ? lossSum / batches : 0.0;
   return true;
 }
 
 void ObserverTrainer::validate(int epoch) {
-  const ObserverTrainConfig& c = config_;
   torch::NoGradGuard noGrad;
   double lossTotal = 0, errorTotal = 0, count = 0;
   int validationBatches = 0;
   for (std::size_t first = 0; first < validation_.size(); first += 16) {
     const std::size_t end = std::min(validation_.size(), first + 16);
     std::vector<ObserverSample> samples(validation_.begin() + first, validation_.begin() + end);
-    const ObserverBatch batch = makeObserverBatch(samples, c.occludedPeak);
-    const ObserverLossTerms terms = observerLoss(net_->forward(batch.images), batch, spec_, c.gammaHeatmap,
-                                                 c.gammaKeypoint, c.heatmapSigmaPx, toCamera_);
+    const ObserverBatch batch = makeObserverBatch(samples, config_.occludedPeak);
+    const ObserverLossTerms terms = observerLoss(net_->forward(batch.images), batch, spec_, config_.gammaHeatmap,
+                                                 config_.gammaKeypoint, config_.heatmapSigmaPx, toCamera_);
     lossTotal += terms.total.item<double>();
     errorTotal += terms.errorPx;
-    if (c.onPhase) {
-      c.onPhase(
-          {epoch + 1, c.epochs, "validate", static_cast<long>(end), static_cast<long>(validation_.size()), "images"});
+    if (config_.onPhase) {
+      config_.onPhase({epoch + 1, config_.epochs, "validate", static_cast<long>(end),
+                       static_cast<long>(validation_.size()), "images"});
     }
     count += terms.count;
     ++validationBatches;

@@ -44,7 +44,7 @@ void ServoPageTest::runsOneEpisodeAndPlaysItBack() {
   QVERIFY2(run.error.empty(), run.error.c_str());
   QVERIFY(run.result.success);
   QCOMPARE(page.frameCount(), run.result.steps + 1);  // every state, the last one included
-  QCOMPARE(page.errorChart()->pointCount("hpn"), page.frameCount());
+  QCOMPARE(page.findChild<TimeSeriesChart*>("servoErrorChart")->pointCount("hpn"), page.frameCount());
   QCOMPARE(page.frame(), 0);
   page.stepOnce();
   page.stepOnce();
@@ -83,7 +83,7 @@ void ServoPageTest::runsSeveralControllersOnTheSameEpisode() {
     QVERIFY(r.result.oMc0.isApprox(page.runs()[0].result.oMc0));
   }
   QCOMPARE(QString::fromStdString(page.runs()[1].controller.name), QString("pbvs"));
-  QVERIFY(page.errorChart()->pointCount("ibvs-mean") > 0);
+  QVERIFY(page.findChild<TimeSeriesChart*>("servoErrorChart")->pointCount("ibvs-mean") > 0);
 }
 
 void ServoPageTest::movingTheDesiredCameraRerunsTheEpisode() {
