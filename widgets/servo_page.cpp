@@ -51,6 +51,41 @@ ServoPage::ServoPage(PageParts parts, QWidget* parent) : QWidget(parent), parts_
   teChart_ = new TimeSeriesChart(tr("TE (cm)"), tr("step"), this);
   reChart_ = new TimeSeriesChart(tr("RE (rad)"), tr("step"), this);
 
+  QWidget* panel = buildPanel();
+  auto* views = new QSplitter(Qt::Horizontal, this);
+  views->addWidget(scene_);
+  views->addWidget(image_);
+  auto* charts = new QWidget(this);
+  auto* chartLayout = new QHBoxLayout(charts);
+  chartLayout->setContentsMargins(0, 0, 0, 0);
+  chartLayout->addWidget(errorChart_);
+  chartLayout->addWidget(teChart_);
+  chartLayout->addWidget(reChart_);
+  auto* right = new QSplitter(Qt::Vertical, this);
+  right->addWidget(views);
+  right->addWidget(charts);
+  right->setStretchFactor(0, 3);
+  right->setStretchFactor(1, 2);
+  auto* layout = new QHBoxLayout(this);
+  layout->addWidget(panel);
+  layout->addWidget(right, 1);
+
+  timer_ = new QTimer(this);
+  timer_->setInterval(100);
+  connect(timer_, &QTimer::timeout, this, &ServoPage::playbackTick);
+  watcher_ = new QFutureWatcher<std::vector<ComparedRun>>(this);
+  connect(watcher_, &QFutureWatcher<std::vector<ComparedRun>>::finished, this, &ServoPage::episodeDone);
+
+  connectChoices();
+  for (const std::string& name : classicalControllerNames()) {
+    auto* item = new QListWidgetItem(QString::fromStdString(name), compare_);
+    item->setFlags(item->flags() | Qt::ItemIsUserCheckable);
+    item->setCheckState(Qt::Unchecked);
+  }
+}
+
+// The controls column: its fields, the playback buttons and their actions.
+QWidget* ServoPage::buildPanel() {
   controller_ = new QComboBox(this);
   model_ = new QLineEdit(this);
   model_->setPlaceholderText(tr("model file for hpn, fcn, densenet, ae"));
@@ -131,30 +166,6 @@ ServoPage::ServoPage(PageParts parts, QWidget* parent) : QWidget(parent), parts_
   panelLayout->addWidget(exportImage);
   panel->setMaximumWidth(330);
 
-  auto* views = new QSplitter(Qt::Horizontal, this);
-  views->addWidget(scene_);
-  views->addWidget(image_);
-  auto* charts = new QWidget(this);
-  auto* chartLayout = new QHBoxLayout(charts);
-  chartLayout->setContentsMargins(0, 0, 0, 0);
-  chartLayout->addWidget(errorChart_);
-  chartLayout->addWidget(teChart_);
-  chartLayout->addWidget(reChart_);
-  auto* right = new QSplitter(Qt::Vertical, this);
-  right->addWidget(views);
-  right->addWidget(charts);
-  right->setStretchFactor(0, 3);
-  right->setStretchFactor(1, 2);
-  auto* layout = new QHBoxLayout(this);
-  layout->addWidget(panel);
-  layout->addWidget(right, 1);
-
-  timer_ = new QTimer(this);
-  timer_->setInterval(100);
-  connect(timer_, &QTimer::timeout, this, &ServoPage::playbackTick);
-  watcher_ = new QFutureWatcher<std::vector<ComparedRun>>(this);
-  connect(watcher_, &QFutureWatcher<std::vector<ComparedRun>>::finished, this, &ServoPage::episodeDone);
-
   connect(run, &QPushButton::clicked, this, [this] {
     if (runs_.empty() && !watcher_->isRunning()) runEpisode();
     play();  // live while the episode still runs
@@ -166,11 +177,30 @@ ServoPage::ServoPage(PageParts parts, QWidget* parent) : QWidget(parent), parts_
     customDesired_.reset();
     index_->setValue(index_->value() + 1);
   });
+  connect(browse, &QPushButton::clicked, this, [this] {
+    const QString file =
+        QFileDialog::getOpenFileName(this, tr("Controller model"), model_->text(), tr("Models (*.hsm)"));
+    if (file.isEmpty()) return;
+    model_->setText(file);
+    refreshControllerBox();
+    rerunWithNewChoices();
+  });
+  connect(exportJson, &QPushButton::clicked, this, [this] {
+    const QString file =
+        QFileDialog::getSaveFileName(this, tr("Export trajectory"), "trajectory.jsonl", tr("JSON lines (*.jsonl)"));
+    if (!file.isEmpty()) exportTrajectory(file);
+  });
+  connect(exportImage, &QPushButton::clicked, this, [this] {
+    const QString file = QFileDialog::getSaveFileName(this, tr("Export PNG"), "servo.png", tr("PNG (*.png)"));
+    if (!file.isEmpty()) exportPng(file);
+  });
+  return panel;
+}
+
+// Each choice that changes the episode or its runs runs it again.
+void ServoPage::connectChoices() {
   // A changed choice invalidates the recorded runs.
-  auto rerun = [this] {
-    runs_.clear();
-    runEpisode();
-  };
+  auto rerun = [this] { rerunWithNewChoices(); };
   connect(seed_, &QSpinBox::valueChanged, this, [this, rerun] {
     customDesired_.reset();
     rerun();
@@ -200,14 +230,6 @@ ServoPage::ServoPage(PageParts parts, QWidget* parent) : QWidget(parent), parts_
     rerun();
   });
   connect(speedBox_, &QComboBox::currentIndexChanged, this, [this] { setSpeed(speedBox_->currentData().toDouble()); });
-  connect(browse, &QPushButton::clicked, this, [this, rerun] {
-    const QString file =
-        QFileDialog::getOpenFileName(this, tr("Controller model"), model_->text(), tr("Models (*.hsm)"));
-    if (file.isEmpty()) return;
-    model_->setText(file);
-    refreshControllerBox();
-    rerun();
-  });
   connect(scene_, &SceneView3D::desiredPoseEdited, this, [this, rerun] {
     const Pose edited = scene_->desiredPose();
     if (!seesAllKeypoints(project_.object, project_.camera, edited)) {
@@ -218,21 +240,11 @@ ServoPage::ServoPage(PageParts parts, QWidget* parent) : QWidget(parent), parts_
     customDesired_ = edited;
     rerun();
   });
-  connect(exportJson, &QPushButton::clicked, this, [this] {
-    const QString file =
-        QFileDialog::getSaveFileName(this, tr("Export trajectory"), "trajectory.jsonl", tr("JSON lines (*.jsonl)"));
-    if (!file.isEmpty()) exportTrajectory(file);
-  });
-  connect(exportImage, &QPushButton::clicked, this, [this] {
-    const QString file = QFileDialog::getSaveFileName(this, tr("Export PNG"), "servo.png", tr("PNG (*.png)"));
-    if (!file.isEmpty()) exportPng(file);
-  });
+}
 
-  for (const std::string& name : classicalControllerNames()) {
-    auto* item = new QListWidgetItem(QString::fromStdString(name), compare_);
-    item->setFlags(item->flags() | Qt::ItemIsUserCheckable);
-    item->setCheckState(Qt::Unchecked);
-  }
+void ServoPage::rerunWithNewChoices() {
+  runs_.clear();
+  runEpisode();
 }
 
 struct ServoPage::LiveSteps {

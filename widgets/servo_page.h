@@ -87,6 +87,9 @@ class ServoPage : public QWidget {
   void errorOccurred(const QString& message);
 
  private:
+  QWidget* buildPanel();
+  void connectChoices();
+  void rerunWithNewChoices();
   EpisodeSpec currentSpec() const;
   std::vector<ControllerChoice> choices() const;
   void showFrame(int frame);

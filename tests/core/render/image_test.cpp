@@ -16,6 +16,7 @@ namespace fs = std::filesystem;
 
 TEST(Image, SavedThenLoadedPixelForPixel) {
   const fs::path dir = test_support::scratchFolder("image_io");
+  fs::create_directories(dir);
   RgbImage image(8, 6);
   for (int y = 0; y < 6; ++y)
     for (int x = 0; x < 8; ++x) {
@@ -33,6 +34,7 @@ TEST(Image, SavedThenLoadedPixelForPixel) {
 
 TEST(Image, ACameraImageOfAnotherSizeNamesBoth) {
   const fs::path dir = test_support::scratchFolder("image_size");
+  fs::create_directories(dir);
   saveImage(RgbImage(20, 10), (dir / "small.png").string());
   try {
     loadCameraImage((dir / "small.png").string(), CameraModel::defaultCamera());
@@ -44,6 +46,7 @@ TEST(Image, ACameraImageOfAnotherSizeNamesBoth) {
 
 TEST(Image, FoldersListTheirImagesSortedAndABadOneNamesItsField) {
   const fs::path dir = test_support::scratchFolder("image_folder");
+  fs::create_directories(dir);
   saveImage(RgbImage(2, 2), (dir / "b.png").string());
   saveImage(RgbImage(2, 2), (dir / "a.jpg").string());
   std::ofstream(dir / "notes.txt") << "not an image";
