@@ -7,6 +7,8 @@
 
 #include "data/synthetic_dataset.h"
 
+#include "strict_qt_test.h"
+
 #include <QTemporaryDir>
 
 #include <QSignalSpy>
@@ -44,6 +46,7 @@ class AnnotatePageTest : public QObject {
 };
 
 void AnnotatePageTest::init() {
+  test_support::failOnWarnings();
   dir_ = std::make_unique<QTemporaryDir>();
   project_ = createSampleProject(dir_->filePath("p"));
   page_ = std::make_unique<AnnotatePage>();

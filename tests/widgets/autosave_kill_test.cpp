@@ -4,6 +4,8 @@
 #include "data/annotations.h"
 #include "sample_project.h"
 
+#include "strict_qt_test.h"
+
 #include <QProcess>
 #include <QRandomGenerator>
 #include <QTemporaryDir>
@@ -14,6 +16,7 @@ using namespace hyperservo;
 class AutosaveKillTest : public QObject {
   Q_OBJECT
  private Q_SLOTS:
+  void init() { test_support::failOnWarnings(); }
   void killDuringAutosaveNeverCorruptsTheFile();
 };
 

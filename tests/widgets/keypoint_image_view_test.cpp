@@ -4,6 +4,8 @@
 
 #include "control/pbvs.h"
 
+#include "strict_qt_test.h"
+
 #include <QImage>
 #include <QtTest>
 
@@ -12,6 +14,7 @@ using namespace hyperservo;
 class KeypointImageViewTest : public QObject {
   Q_OBJECT
  private Q_SLOTS:
+  void init() { test_support::failOnWarnings(); }
   void drawsDesiredRingsAndCurrentDiscsInModelColours();
   void drawsTheTrajectoryOfAnEpisode();
 };

@@ -6,6 +6,8 @@
 #include "robot_page.h"
 #include "servo_page.h"
 
+#include "strict_qt_test.h"
+
 #include <QComboBox>
 #include <QDir>
 #include <QListWidget>
@@ -18,6 +20,7 @@ using namespace hyperservo;
 class MainWindowTest : public QObject {
   Q_OBJECT
  private Q_SLOTS:
+  void init() { test_support::failOnWarnings(); }
   void initTestCase() {
     // A home of its own: the sample project and the settings (recent projects) go there.
     QVERIFY(home_.isValid());

@@ -12,6 +12,8 @@
 #include "robot/robot_factory.h"
 #include "robot/ur_emulator.h"
 
+#include "strict_qt_test.h"
+
 #include <QCheckBox>
 #include <QDir>
 #include <QFile>
@@ -101,6 +103,7 @@ class FakeCamera : public CameraSource {
 class RobotPageTest : public QObject {
   Q_OBJECT
  private Q_SLOTS:
+  void init() { test_support::failOnWarnings(); }
   void worksWithTheRobotAndCameraItIsHanded() {
     auto fake = std::make_shared<FakeRobot>();
     RobotRequest asked;

@@ -6,6 +6,8 @@
 #include "time_series_chart.h"
 #include "util/resources.h"
 
+#include "strict_qt_test.h"
+
 #include <QCheckBox>
 #include <QTemporaryDir>
 #include <QtTest>
@@ -17,6 +19,7 @@ using namespace hyperservo;
 class ServoPageTest : public QObject {
   Q_OBJECT
  private Q_SLOTS:
+  void init() { test_support::failOnWarnings(); }
   void runsOneEpisodeAndPlaysItBack();
   void runsSeveralControllersOnTheSameEpisode();
   void movingTheDesiredCameraRerunsTheEpisode();

@@ -5,6 +5,8 @@
 #include "sample_project.h"
 #include "time_series_chart.h"
 
+#include "strict_qt_test.h"
+
 #include <QFile>
 #include <QProgressBar>
 #include <QTemporaryDir>
@@ -15,6 +17,7 @@ using namespace hyperservo;
 class TrainPageTest : public QObject {
   Q_OBJECT
  private Q_SLOTS:
+  void init() { test_support::failOnWarnings(); }
   void tinyTrainingUpdatesCurvesAndBecomesTheProjectModel();
   void observerStageTrainsOnTheLabelledImages();
   void endToEndStageFineTunesBothModels();
