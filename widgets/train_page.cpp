@@ -44,6 +44,55 @@ QSpinBox* spin(QWidget* parent, int lo, int hi, int value) {
 }  // namespace
 
 TrainPage::TrainPage(QWidget* parent) : QWidget(parent), trainer_(QCoreApplication::applicationFilePath()) {
+  QWidget* stage1 = buildStage1Box();
+  QWidget* stage2 = buildStage2Box();
+  QWidget* stage3 = buildStage3Box();
+  stage_ = new QComboBox(this);
+  stage_->addItems({tr("Stage 1 — controller"), tr("Stage 2 — observer"), tr("Stage 3 — end to end")});
+  auto* stages = new QStackedWidget(this);
+  stages->addWidget(stage1);
+  stages->addWidget(stage2);
+  stages->addWidget(stage3);
+  QWidget* controls = buildControls();
+  lossChart_ = new TimeSeriesChart(tr("training loss"), tr("epoch"), this);
+  validationChart_ =
+      new TimeSeriesChart(tr("validation: SR (%) and TS (steps / 10); keypoint error (px)"), tr("epoch"), this);
+  log_ = new QPlainTextEdit(this);
+  log_->setReadOnly(true);
+  log_->setMaximumBlockCount(5000);
+  QWidget* runsBox = buildRunsBox();
+
+  auto* left = new QWidget(this);
+  auto* leftLayout = new QVBoxLayout(left);
+  leftLayout->setContentsMargins(0, 0, 0, 0);
+  leftLayout->addWidget(stage_);
+  leftLayout->addWidget(stages);
+  leftLayout->addWidget(controls);
+  leftLayout->addWidget(runsBox, 1);
+  left->setMaximumWidth(520);
+  auto* charts = new QSplitter(Qt::Vertical, this);
+  charts->addWidget(lossChart_);
+  charts->addWidget(validationChart_);
+  charts->addWidget(log_);
+  auto* layout = new QHBoxLayout(this);
+  layout->addWidget(left);
+  layout->addWidget(charts, 1);
+
+  connect(stage_, &QComboBox::currentIndexChanged, this, [this, stages](int index) {
+    stages->setCurrentIndex(index);
+    if (!isTraining()) {
+      refreshRuns();
+      lossChart_->clearCurves();
+      validationChart_->clearCurves();
+      if (runs_->rowCount() > 0) runs_->setCurrentCell(0, 0);
+    }
+  });
+  connect(startButton_, &QPushButton::clicked, this, &TrainPage::start);
+  connect(stopButton_, &QPushButton::clicked, this, &TrainPage::stop);
+}
+
+// Stage 1: the controller's DAgger schedule.
+QWidget* TrainPage::buildStage1Box() {
   arch_ = new QComboBox(this);
   for (const std::string& name : neuralControllerNames()) arch_->addItem(QString::fromStdString(name));
   teacher_ = new QComboBox(this);
@@ -62,38 +111,22 @@ TrainPage::TrainPage(QWidget* parent) : QWidget(parent), trainer_(QCoreApplicati
   lr_->setValue(1e-3);
   evalEvery_ = spin(this, 1, 100000, 5);
   evalTrials_ = spin(this, 1, 100000, 100);
-  startButton_ = new QPushButton(tr("Start"), this);
-  stopButton_ = new QPushButton(tr("Stop"), this);
-  // Names for the real-window test, which finds widgets by them.
-  startButton_->setObjectName("trainStart");
-  stopButton_->setObjectName("trainStop");
-  epochs_->setObjectName("trainEpochs");
-  steps_->setObjectName("trainSteps");
-  batches_->setObjectName("trainBatches");
-  evalTrials_->setObjectName("trainEvalTrials");
-  stopButton_->setEnabled(false);
-  progress_ = new QProgressBar(this);
-  progress_->setRange(0, 100);
-  progress_->setValue(0);
-  eta_ = new QLabel(this);
-  lossChart_ = new TimeSeriesChart(tr("training loss"), tr("epoch"), this);
-  validationChart_ =
-      new TimeSeriesChart(tr("validation: SR (%) and TS (steps / 10); keypoint error (px)"), tr("epoch"), this);
-  log_ = new QPlainTextEdit(this);
-  log_->setReadOnly(true);
-  log_->setMaximumBlockCount(5000);
-  runs_ = new QTableWidget(0, 6, this);
-  runs_->setHorizontalHeaderLabels({tr("run"), tr("arch"), tr("epochs"), tr("best SR"), tr("TS"), tr("wall")});
-  runs_->horizontalHeader()->setSectionResizeMode(QHeaderView::ResizeToContents);
-  runs_->horizontalHeader()->setStretchLastSection(true);
-  runs_->verticalHeader()->hide();
-  runs_->setSelectionBehavior(QAbstractItemView::SelectRows);
-  runs_->setEditTriggers(QAbstractItemView::NoEditTriggers);
-  auto* useButton = new QPushButton(tr("Use as project model"), this);
-  auto* refreshButton = new QPushButton(tr("Refresh"), this);
-
   auto* stage1 = new QGroupBox(tr("Stage 1 — controller (DAgger with a PBVS teacher)"), this);
   auto* form = new QFormLayout(stage1);
+  form->addRow(tr("Architecture"), arch_);
+  form->addRow(tr("Teacher"), teacher_);
+  form->addRow(tr("Loss"), loss_);
+  form->addRow(tr("Epochs"), epochs_);
+  form->addRow(tr("Steps per epoch"), steps_);
+  form->addRow(tr("Batches per epoch"), batches_);
+  form->addRow(tr("Batch size"), batchSize_);
+  form->addRow(tr("Learning rate"), lr_);
+  form->addRow(tr("Validate every"), evalEvery_);
+  form->addRow(tr("Validation episodes"), evalTrials_);
+  return stage1;
+}
+
+QWidget* TrainPage::buildStage2Box() {
   // Stage 2: the paper's batches of 8 and Adam 1e-3; epochs over the labelled images.
   backbone_ = new QComboBox(this);
   backbone_->addItems({"light", "resnet18"});
@@ -125,23 +158,6 @@ TrainPage::TrainPage(QWidget* parent) : QWidget(parent), trainer_(QCoreApplicati
     observerStride_->setCurrentText(light ? "4" : "8");
     observerStride_->setEnabled(light);
   });
-  // Photographs replace half of the augmented backgrounds (DESIGN §5).
-  auto photosRow = [this](QLineEdit*& field) {
-    field = new QLineEdit(this);
-    field->setPlaceholderText(tr("none: procedural backgrounds only"));
-    auto* browse = new QPushButton(tr("Browse…"), this);
-    QObject::connect(browse, &QPushButton::clicked, this, [this, field] {
-      const QString folder =
-          QFileDialog::getExistingDirectory(this, tr("Folder of background photographs"), field->text());
-      if (!folder.isEmpty()) setBackgroundPhotos(folder);
-    });
-    auto* row = new QWidget(this);
-    auto* layout = new QHBoxLayout(row);
-    layout->setContentsMargins(0, 0, 0, 0);
-    layout->addWidget(field, 1);
-    layout->addWidget(browse);
-    return row;
-  };
   auto* stage2 = new QGroupBox(tr("Stage 2 — observer (heatmaps on the labelled images)"), this);
   auto* form2 = new QFormLayout(stage2);
   form2->addRow(tr("Backbone"), backbone_);
@@ -153,6 +169,10 @@ TrainPage::TrainPage(QWidget* parent) : QWidget(parent), trainer_(QCoreApplicati
   form2->addRow(tr("Augmentation"), augment_);
   form2->addRow(tr("Turned images (any roll)"), observerTurns_);
   form2->addRow(tr("Background photos"), photosRow(observerPhotos_));
+  return stage2;
+}
+
+QWidget* TrainPage::buildStage3Box() {
   // Stage 3: the paper's 5 DAgger epochs of 2,000 steps.
   e2eEpochs_ = spin(this, 1, 100000, 5);
   e2eSteps_ = spin(this, 1, 10000000, 2000);
@@ -175,22 +195,25 @@ TrainPage::TrainPage(QWidget* parent) : QWidget(parent), trainer_(QCoreApplicati
   form3->addRow(tr("Scene"), e2eScene_);
   form3->addRow(tr("Learning rate"), e2eLr_);
   form3->addRow(tr("Background photos"), photosRow(e2ePhotos_));
-  stage_ = new QComboBox(this);
-  stage_->addItems({tr("Stage 1 — controller"), tr("Stage 2 — observer"), tr("Stage 3 — end to end")});
-  auto* stages = new QStackedWidget(this);
-  stages->addWidget(stage1);
-  stages->addWidget(stage2);
-  stages->addWidget(stage3);
-  form->addRow(tr("Architecture"), arch_);
-  form->addRow(tr("Teacher"), teacher_);
-  form->addRow(tr("Loss"), loss_);
-  form->addRow(tr("Epochs"), epochs_);
-  form->addRow(tr("Steps per epoch"), steps_);
-  form->addRow(tr("Batches per epoch"), batches_);
-  form->addRow(tr("Batch size"), batchSize_);
-  form->addRow(tr("Learning rate"), lr_);
-  form->addRow(tr("Validate every"), evalEvery_);
-  form->addRow(tr("Validation episodes"), evalTrials_);
+  return stage3;
+}
+
+// Start, Stop and the progress of the running stage.
+QWidget* TrainPage::buildControls() {
+  startButton_ = new QPushButton(tr("Start"), this);
+  stopButton_ = new QPushButton(tr("Stop"), this);
+  // Names for the real-window test, which finds widgets by them.
+  startButton_->setObjectName("trainStart");
+  stopButton_->setObjectName("trainStop");
+  epochs_->setObjectName("trainEpochs");
+  steps_->setObjectName("trainSteps");
+  batches_->setObjectName("trainBatches");
+  evalTrials_->setObjectName("trainEvalTrials");
+  stopButton_->setEnabled(false);
+  progress_ = new QProgressBar(this);
+  progress_->setRange(0, 100);
+  progress_->setValue(0);
+  eta_ = new QLabel(this);
   auto* controls = new QWidget(this);
   auto* controlsLayout = new QVBoxLayout(controls);
   controlsLayout->setContentsMargins(0, 0, 0, 0);
@@ -201,6 +224,21 @@ TrainPage::TrainPage(QWidget* parent) : QWidget(parent), trainer_(QCoreApplicati
   controlsLayout->addWidget(progress_);
   controlsLayout->addWidget(eta_);
 
+  return controls;
+}
+
+// The stage's runs, and making one the project's model.
+QWidget* TrainPage::buildRunsBox() {
+  runs_ = new QTableWidget(0, 6, this);
+  runs_->setHorizontalHeaderLabels({tr("run"), tr("arch"), tr("epochs"), tr("best SR"), tr("TS"), tr("wall")});
+  runs_->horizontalHeader()->setSectionResizeMode(QHeaderView::ResizeToContents);
+  runs_->horizontalHeader()->setStretchLastSection(true);
+  runs_->verticalHeader()->hide();
+  runs_->setSelectionBehavior(QAbstractItemView::SelectRows);
+  runs_->setEditTriggers(QAbstractItemView::NoEditTriggers);
+  auto* useButton = new QPushButton(tr("Use as project model"), this);
+  auto* refreshButton = new QPushButton(tr("Refresh"), this);
+
   auto* runsBox = new QGroupBox(tr("Runs"), this);
   auto* runsLayout = new QVBoxLayout(runsBox);
   runsLayout->addWidget(runs_);
@@ -209,36 +247,28 @@ TrainPage::TrainPage(QWidget* parent) : QWidget(parent), trainer_(QCoreApplicati
   runButtons->addWidget(useButton);
   runsLayout->addLayout(runButtons);
 
-  auto* left = new QWidget(this);
-  auto* leftLayout = new QVBoxLayout(left);
-  leftLayout->setContentsMargins(0, 0, 0, 0);
-  leftLayout->addWidget(stage_);
-  leftLayout->addWidget(stages);
-  leftLayout->addWidget(controls);
-  leftLayout->addWidget(runsBox, 1);
-  left->setMaximumWidth(520);
-  auto* charts = new QSplitter(Qt::Vertical, this);
-  charts->addWidget(lossChart_);
-  charts->addWidget(validationChart_);
-  charts->addWidget(log_);
-  auto* layout = new QHBoxLayout(this);
-  layout->addWidget(left);
-  layout->addWidget(charts, 1);
-
-  connect(stage_, &QComboBox::currentIndexChanged, this, [this, stages](int index) {
-    stages->setCurrentIndex(index);
-    if (!isTraining()) {
-      refreshRuns();
-      lossChart_->clearCurves();
-      validationChart_->clearCurves();
-      if (runs_->rowCount() > 0) runs_->setCurrentCell(0, 0);
-    }
-  });
-  connect(startButton_, &QPushButton::clicked, this, &TrainPage::start);
-  connect(stopButton_, &QPushButton::clicked, this, &TrainPage::stop);
   connect(refreshButton, &QPushButton::clicked, this, &TrainPage::refreshRuns);
   connect(useButton, &QPushButton::clicked, this, [this] { useRun(runs_->currentRow()); });
   connect(runs_, &QTableWidget::currentCellChanged, this, [this](int row) { showRunCurves(row); });
+  return runsBox;
+}
+
+// A folder field with its Browse button: photographs replace half of the augmented backgrounds (DESIGN §5).
+QWidget* TrainPage::photosRow(QLineEdit*& field) {
+  field = new QLineEdit(this);
+  field->setPlaceholderText(tr("none: procedural backgrounds only"));
+  auto* browse = new QPushButton(tr("Browse…"), this);
+  QObject::connect(browse, &QPushButton::clicked, this, [this, field] {
+    const QString folder =
+        QFileDialog::getExistingDirectory(this, tr("Folder of background photographs"), field->text());
+    if (!folder.isEmpty()) setBackgroundPhotos(folder);
+  });
+  auto* row = new QWidget(this);
+  auto* layout = new QHBoxLayout(row);
+  layout->setContentsMargins(0, 0, 0, 0);
+  layout->addWidget(field, 1);
+  layout->addWidget(browse);
+  return row;
 }
 
 TrainPage::~TrainPage() {

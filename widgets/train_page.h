@@ -88,6 +88,13 @@ class TrainPage : public QWidget {
   void statusChanged(const QString& text);
 
  private:
+  // The page's parts, each with its fields and their connections.
+  QWidget* buildStage1Box();
+  QWidget* buildStage2Box();
+  QWidget* buildStage3Box();
+  QWidget* buildControls();
+  QWidget* buildRunsBox();
+  QWidget* photosRow(QLineEdit*& field);
   void readOutput();
   void handleLine(const QByteArray& line);
   void plotEpoch(int epoch, double loss, const QJsonObject& line);
