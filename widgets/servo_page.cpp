@@ -200,37 +200,36 @@ QWidget* ServoPage::buildPanel() {
 // Each choice that changes the episode or its runs runs it again.
 void ServoPage::connectChoices() {
   // A changed choice invalidates the recorded runs.
-  auto rerun = [this] { rerunWithNewChoices(); };
-  connect(seed_, &QSpinBox::valueChanged, this, [this, rerun] {
+  connect(seed_, &QSpinBox::valueChanged, this, [this] {
     customDesired_.reset();
-    rerun();
+    rerunWithNewChoices();
   });
-  connect(index_, &QSpinBox::valueChanged, this, [this, rerun] {
+  connect(index_, &QSpinBox::valueChanged, this, [this] {
     customDesired_.reset();
-    rerun();
+    rerunWithNewChoices();
   });
-  connect(controller_, &QComboBox::currentTextChanged, this, rerun);
-  connect(model_, &QLineEdit::editingFinished, this, [this, rerun] {
+  connect(controller_, &QComboBox::currentTextChanged, this, &ServoPage::rerunWithNewChoices);
+  connect(model_, &QLineEdit::editingFinished, this, [this] {
     refreshControllerBox();
-    rerun();
+    rerunWithNewChoices();
   });
-  connect(compare_, &QListWidget::itemChanged, this, rerun);
-  connect(observer_, &QComboBox::currentIndexChanged, this, [this, rerun] {
+  connect(compare_, &QListWidget::itemChanged, this, &ServoPage::rerunWithNewChoices);
+  connect(observer_, &QComboBox::currentIndexChanged, this, [this] {
     registerToDesired_->setEnabled(observer_->currentData().toString() != "gt");
-    rerun();
+    rerunWithNewChoices();
   });
-  connect(registerToDesired_, &QCheckBox::toggled, this, rerun);
-  connect(carrier_, &QComboBox::currentIndexChanged, this, rerun);
-  connect(sceneStyle_, &QComboBox::currentIndexChanged, this, [this, rerun] {
+  connect(registerToDesired_, &QCheckBox::toggled, this, &ServoPage::rerunWithNewChoices);
+  connect(carrier_, &QComboBox::currentIndexChanged, this, &ServoPage::rerunWithNewChoices);
+  connect(sceneStyle_, &QComboBox::currentIndexChanged, this, [this] {
     // An image observer needs rendered images.
     if (sceneStyle_->currentData().toString() == "none" && observer_->currentData().toString() != "gt") {
       const QSignalBlocker block(observer_);
       observer_->setCurrentIndex(0);
     }
-    rerun();
+    rerunWithNewChoices();
   });
   connect(speedBox_, &QComboBox::currentIndexChanged, this, [this] { setSpeed(speedBox_->currentData().toDouble()); });
-  connect(scene_, &SceneView3D::desiredPoseEdited, this, [this, rerun] {
+  connect(scene_, &SceneView3D::desiredPoseEdited, this, [this] {
     const Pose edited = scene_->desiredPose();
     if (!seesAllKeypoints(project_.object, project_.camera, edited)) {
       Q_EMIT statusChanged(tr("desired camera not moved: some keypoints would leave its image"));
@@ -238,7 +237,7 @@ void ServoPage::connectChoices() {
       return;
     }
     customDesired_ = edited;
-    rerun();
+    rerunWithNewChoices();
   });
 }
 

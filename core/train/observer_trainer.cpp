@@ -64,7 +64,7 @@ class ObserverTrainer {
   ObserverTrainResult run(const ObserverEpochCallback& onEpoch);
 
  private:
-  nlohmann::json configJson() const;
+  nlohmann::json makeConfigJson() const;
   ModelFile modelFile(const nlohmann::json& metrics);
   void startOrResume();
   double augmentShare(int epoch) const;
@@ -91,6 +91,7 @@ class ObserverTrainer {
   int augmentFrom_ = -1;  // the first epoch with augmentation (-1: not yet), from the validation error
   std::string log_;
   nlohmann::json views_;
+  nlohmann::json configJson_;  // the run's settings, in config.json and every model file
   int batchesPerEpoch_ = 1, warmupEpochs_ = 0;
 };
 
@@ -116,6 +117,7 @@ ObserverTrainer::ObserverTrainer(const ObserverTrainConfig& config, const std::a
   result_.bestValidationLoss = std::numeric_limits<double>::infinity();
   augmentFrom_ = config.augmentAfterErrorPx <= 0 ? 0 : -1;
   views_ = trainingViews(train_, config.object, config.camera, toCamera_);
+  configJson_ = makeConfigJson();
   // The augmentation ramp in epochs: augmentWarmupEpochs, and at least augmentWarmupBatches.
   batchesPerEpoch_ = std::max(1, static_cast<int>((train_.size() + config.batchSize - 1) / config.batchSize));
   warmupEpochs_ = config.augmentWarmupEpochs <= 0
@@ -124,7 +126,7 @@ ObserverTrainer::ObserverTrainer(const ObserverTrainConfig& config, const std::a
                                  (config.augmentWarmupBatches + batchesPerEpoch_ - 1) / batchesPerEpoch_);
 }
 
-nlohmann::json ObserverTrainer::configJson() const {
+nlohmann::json ObserverTrainer::makeConfigJson() const {
   const auto outlined =
       std::count_if(train_.begin(), train_.end(), [](const ObserverSample& s) { return !s.outline.empty(); });
   return {{"object", config_.object.name},
@@ -168,7 +170,7 @@ ModelFile ObserverTrainer::modelFile(const nlohmann::json& metrics) {
                    {"object", config_.object.toJson()},
                    {"keypoint_names", names},
                    {"camera", config_.camera.toJsonObject()},
-                   {"training", configJson()},
+                   {"training", configJson_},
                    {"metrics", metrics},
                    {"training_views", views_},
                    {"visibility", {{"occluded_peak", config_.occludedPeak}}}};
@@ -178,7 +180,7 @@ ModelFile ObserverTrainer::modelFile(const nlohmann::json& metrics) {
 
 void ObserverTrainer::startOrResume() {
   if (!config_.resume) {
-    writeFileAtomically((dir_ / "config.json").string(), configJson().dump(2) + "\n");
+    writeFileAtomically((dir_ / "config.json").string(), configJson_.dump(2) + "\n");
     return;
   }
   if (!fs::exists(dir_ / "state.json")) throw InputError(config_.outDir + ": nothing to resume (no state.json)");

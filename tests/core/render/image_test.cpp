@@ -53,7 +53,7 @@ TEST(Image, FoldersListTheirImagesSortedAndABadOneNamesItsField) {
   const std::vector<std::string> files = listImageFiles(dir.string(), "folder");
   ASSERT_EQ(files.size(), 2u);
   EXPECT_EQ(fs::path(files[0]).filename(), "a.jpg");
-  EXPECT_TRUE(isImageFileName("x.PNG") || isImageFileName("x.png"));
+  EXPECT_TRUE(isImageFileName("x.PNG"));  // any case
   EXPECT_FALSE(isImageFileName("x.txt"));
   try {
     listBackgroundImages((dir / "missing").string());
