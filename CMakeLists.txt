@@ -1,5 +1,7 @@
 cmake_minimum_required(VERSION 3.20)
 project(HyperServo VERSION 0.1.0 LANGUAGES CXX)
+# The compile database drives the clang-tidy name check (tests/tools/name_length_check.py) and editors.
+set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
 
 if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
   set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)

@@ -19,4 +19,4 @@ $SUDO apt-get install -y --no-install-recommends \
   libgtest-dev libgmock-dev \
   libvisp-dev \
   xvfb xauth libx11-dev libxtst-dev \
-  python3 python3-numpy clang-format
+  python3 python3-numpy clang-format clang-tidy

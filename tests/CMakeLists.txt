@@ -30,6 +30,17 @@ endif()
 add_test(NAME core_layers_reject_a_climbing_include
   COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/tools/layer_check.sh ${CMAKE_CXX_COMPILER} ${PROJECT_BINARY_DIR}/core/layer_views)
 
+# Names in core say what they hold: two characters or more outside loops (.clang-tidy).
+find_program(HYPERSERVO_CLANG_TIDY NAMES clang-tidy clang-tidy-14)
+if(HYPERSERVO_CLANG_TIDY)
+  add_test(NAME core_names_say_what_they_hold
+    COMMAND ${HYPERSERVO_PYTHON3} ${CMAKE_CURRENT_SOURCE_DIR}/tools/name_length_check.py ${HYPERSERVO_CLANG_TIDY}
+            ${PROJECT_SOURCE_DIR} ${PROJECT_BINARY_DIR})
+  set_tests_properties(core_names_say_what_they_hold PROPERTIES TIMEOUT 1200)
+else()
+  message(WARNING "clang-tidy not found: the core_names_say_what_they_hold test is skipped (packaging/install-deps.sh installs it)")
+endif()
+
 # No function in core longer than a screen (DESIGN §1).
 add_test(NAME core_functions_fit_a_screen
   COMMAND ${HYPERSERVO_PYTHON3} ${CMAKE_CURRENT_SOURCE_DIR}/tools/function_length_check.py ${PROJECT_SOURCE_DIR}/core 120)

@@ -1,11 +1,8 @@
 #pragma once
 // A small sample project for first runs, demos and headless screenshots: an
-// object, eight synthetic camera views of it drawn from sampled poses, three
-// of them labelled with their exact projections, and the shipped controller.
-//
-// The views are line drawings made with QPainter (the object's outline and
-// keypoints over a table texture), a stand-in until the OSMesa renderer of the
-// observer issue draws real images.
+// object, eight views of it rendered (lab scenes) from sampled camera poses,
+// three of them labelled with their exact projections, and the shipped
+// controller and observer.
 
 #include "data/project.h"
 

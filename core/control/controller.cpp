@@ -68,11 +68,11 @@ std::unique_ptr<Controller> makeController(const std::string& name, const Contro
                                               ", each also with the suffix " + kScaledSuffix + ")");
 }
 
-Twist clipTwist(const Twist& v, double limit) { return v.cwiseMax(-limit).cwiseMin(limit); }
+Twist clipTwist(const Twist& twist, double limit) { return twist.cwiseMax(-limit).cwiseMin(limit); }
 
-Twist scaleTwist(const Twist& v, double limit) {
-  const double largest = v.cwiseAbs().maxCoeff();
-  return largest > limit ? Twist(v * (limit / largest)) : v;
+Twist scaleTwist(const Twist& twist, double limit) {
+  const double largest = twist.cwiseAbs().maxCoeff();
+  return largest > limit ? Twist(twist * (limit / largest)) : twist;
 }
 
 }  // namespace hyperservo

@@ -63,12 +63,12 @@ void checkTeacherName(const std::string& name, const std::string& field);
 std::unique_ptr<Controller> makeController(const std::string& name, const ControllerContext& context);
 
 // Each component clipped to [-limit, limit] (the paper's velocity limit).
-Twist clipTwist(const Twist& v, double limit);
+Twist clipTwist(const Twist& twist, double limit);
 // The whole twist multiplied by min(1, limit / max |component|). Unlike
 // per-component clipping this keeps the direction of the motion: when a
 // large roll saturates w, the translation slows with it, so a law that
 // compensates the rotation in v (pbvs-centroid) keeps the object in view.
-Twist scaleTwist(const Twist& v, double limit);
+Twist scaleTwist(const Twist& twist, double limit);
 
 // The PBVS law on dMc (current camera in the desired camera frame):
 // v = -λ dRc^T dtc, w = -λ θu(dRc). The paper's teacher.

@@ -20,20 +20,20 @@ std::string IbvsController::name() const {
 }
 
 Eigen::VectorXd IbvsController::normalize(const Eigen::VectorXd& pixels) const {
-  Eigen::VectorXd x(pixels.size());
+  Eigen::VectorXd normalized(pixels.size());
   for (Eigen::Index i = 0; i + 1 < pixels.size(); i += 2) {
-    x.segment<2>(i) = camera_.pixelToNormalized(pixels.segment<2>(i));
+    normalized.segment<2>(i) = camera_.pixelToNormalized(pixels.segment<2>(i));
   }
-  return x;
+  return normalized;
 }
 
-Eigen::MatrixXd IbvsController::interactionMatrix(const Eigen::VectorXd& x, const Eigen::VectorXd& Z) {
-  const Eigen::Index n = Z.size();
-  Eigen::MatrixXd L(2 * n, 6);
-  for (Eigen::Index i = 0; i < n; ++i) {
-    L.block<2, 6>(2 * i, 0) = pointInteractionMatrix(x(2 * i), x(2 * i + 1), Z(i));
+Eigen::MatrixXd IbvsController::interactionMatrix(const Eigen::VectorXd& normalized, const Eigen::VectorXd& depths) {
+  const Eigen::Index count = depths.size();
+  Eigen::MatrixXd interaction(2 * count, 6);
+  for (Eigen::Index i = 0; i < count; ++i) {
+    interaction.block<2, 6>(2 * i, 0) = pointInteractionMatrix(normalized(2 * i), normalized(2 * i + 1), depths(i));
   }
-  return L;
+  return interaction;
 }
 
 void IbvsController::setDesired(const DesiredObservation& desired) {
@@ -42,23 +42,23 @@ void IbvsController::setDesired(const DesiredObservation& desired) {
 }
 
 Twist IbvsController::velocity(const ServoState& state) {
-  const Eigen::VectorXd x = normalize(state.s);
-  Eigen::MatrixXd L;
+  const Eigen::VectorXd normalized = normalize(state.s);
+  Eigen::MatrixXd interaction;
   switch (depth_) {
     case InteractionDepth::Current:
-      L = interactionMatrix(x, state.Z);
+      interaction = interactionMatrix(normalized, state.Z);
       break;
     case InteractionDepth::Desired:
-      L = LStar_;
+      interaction = LStar_;
       break;
     case InteractionDepth::Mean:
-      L = 0.5 * (interactionMatrix(x, state.Z) + LStar_);
+      interaction = 0.5 * (interactionMatrix(normalized, state.Z) + LStar_);
       break;
   }
   // Pseudo-inverse by SVD, small singular values dropped as ViSP does.
-  Eigen::JacobiSVD<Eigen::MatrixXd> svd(L, Eigen::ComputeThinU | Eigen::ComputeThinV);
+  Eigen::JacobiSVD<Eigen::MatrixXd> svd(interaction, Eigen::ComputeThinU | Eigen::ComputeThinV);
   svd.setThreshold(1e-6);
-  return -lambda_ * svd.solve(x - xStar_);
+  return -lambda_ * svd.solve(normalized - xStar_);
 }
 
 }  // namespace hyperservo

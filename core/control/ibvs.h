@@ -15,8 +15,8 @@ class IbvsController : public Controller {
   void setDesired(const DesiredObservation& desired) override;
   Twist velocity(const ServoState& state) override;
 
-  // The stacked 2n x 6 interaction matrix of normalized points x at depths Z.
-  static Eigen::MatrixXd interactionMatrix(const Eigen::VectorXd& x, const Eigen::VectorXd& Z);
+  // The stacked 2n x 6 interaction matrix of normalized points (the paper's x) at depths Z.
+  static Eigen::MatrixXd interactionMatrix(const Eigen::VectorXd& normalized, const Eigen::VectorXd& depths);
 
  private:
   Eigen::VectorXd normalize(const Eigen::VectorXd& pixels) const;

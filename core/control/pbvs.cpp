@@ -3,10 +3,10 @@
 namespace hyperservo {
 
 Twist pbvsVelocity(const Pose& dMc, double lambda) {
-  Twist v;
-  v.head<3>() = -lambda * dMc.rotation().transpose() * dMc.translation();
-  v.tail<3>() = -lambda * rotationToThetaU(dMc.rotation());
-  return v;
+  Twist twist;
+  twist.head<3>() = -lambda * dMc.rotation().transpose() * dMc.translation();
+  twist.tail<3>() = -lambda * rotationToThetaU(dMc.rotation());
+  return twist;
 }
 
 Twist PbvsController::velocity(const ServoState& state) { return pbvsVelocity(dMo_ * state.oMc, lambda_); }
@@ -22,10 +22,10 @@ Twist PbvsCentroidController::velocity(const ServoState& state) {
   const Eigen::Vector3d cTo = cMo * oCentroid_;
   const Eigen::Vector3d dTo = dMo_ * oCentroid_;
   const Eigen::Vector3d thetaU = rotationToThetaU(dMc.rotation());
-  Twist v;
-  v.head<3>() = -lambda_ * ((dTo - cTo) + skew(cTo) * thetaU);
-  v.tail<3>() = -lambda_ * thetaU;
-  return v;
+  Twist twist;
+  twist.head<3>() = -lambda_ * ((dTo - cTo) + skew(cTo) * thetaU);
+  twist.tail<3>() = -lambda_ * thetaU;
+  return twist;
 }
 
 }  // namespace hyperservo

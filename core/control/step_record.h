@@ -20,8 +20,8 @@ struct StepRecord {
 };
 
 // Sum over keypoints of |u - u*| + |v - v*| in pixels: the protocol's δf test.
-inline double keypointErrorPx(const Eigen::VectorXd& s, const Eigen::VectorXd& sStar) {
-  return (s - sStar).cwiseAbs().sum();
+inline double keypointErrorPx(const Eigen::VectorXd& keypoints, const Eigen::VectorXd& sStar) {
+  return (keypoints - sStar).cwiseAbs().sum();
 }
 
 }  // namespace hyperservo

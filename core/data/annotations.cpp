@@ -14,7 +14,7 @@ const char* splitName(Split split) { return split == Split::Train ? "train" : "v
 
 int AnnotatedImage::labeledCount() const {
   return static_cast<int>(
-      std::count_if(keypoints.begin(), keypoints.end(), [](const KeypointLabel& k) { return k.labeled(); }));
+      std::count_if(keypoints.begin(), keypoints.end(), [](const KeypointLabel& label) { return label.labeled(); }));
 }
 
 AnnotationSet::AnnotationSet(const ObjectModel& object)
@@ -62,8 +62,8 @@ void AnnotationSet::setImageSize(int imageIndex, int width, int height) {
 
 int AnnotationSet::nextUnlabeled(int from) const {
   for (int step = 1; step <= size(); ++step) {
-    const int i = ((from + step) % size() + size()) % size();
-    if (images_[i].labeledCount() == 0) return i;
+    const int index = ((from + step) % size() + size()) % size();
+    if (images_[index].labeledCount() == 0) return index;
   }
   return -1;
 }
@@ -109,14 +109,14 @@ nlohmann::json AnnotationSet::toCoco() const {
       minU = std::min(minU, k.u), maxU = std::max(maxU, k.u);
       minV = std::min(minV, k.v), maxV = std::max(maxV, k.v);
     }
-    const double w = maxU - minU, h = maxV - minV;
+    const double boxWidth = maxU - minU, boxHeight = maxV - minV;
     annotations.push_back({{"id", annotationId++},
                            {"image_id", image.id},
                            {"category_id", 1},
                            {"keypoints", triplets},
                            {"num_keypoints", labeled},
-                           {"bbox", {minU, minV, w, h}},
-                           {"area", w * h},
+                           {"bbox", {minU, minV, boxWidth, boxHeight}},
+                           {"area", boxWidth * boxHeight},
                            {"iscrowd", 0}});
   }
   return {{"info", {{"description", "HyperServo keypoint annotations"}, {"version", "1.0"}}},
@@ -147,9 +147,9 @@ AnnotationSet AnnotationSet::fromCoco(const nlohmann::json& coco, const ObjectMo
   if (categories.arraySize() != 1) categories.fail("expected exactly one category (the object)");
   const JsonField category = categories.element(0);
   const JsonField names = category.member("keypoints");
-  const std::size_t n = names.arraySize();
-  std::vector<int> toModel(n, -1);
-  for (std::size_t i = 0; i < n; ++i) {
+  const std::size_t count = names.arraySize();
+  std::vector<int> toModel(count, -1);
+  for (std::size_t i = 0; i < count; ++i) {
     const std::string name = names.element(i).asString();
     const auto it = std::find(set.names_.begin(), set.names_.end(), name);
     if (it == set.names_.end()) names.element(i).fail("keypoint \"" + name + "\" is not in object " + object.name);
@@ -157,8 +157,8 @@ AnnotationSet AnnotationSet::fromCoco(const nlohmann::json& coco, const ObjectMo
     if (std::count(toModel.begin(), toModel.begin() + i, toModel[i]))
       names.element(i).fail("duplicate keypoint \"" + name + "\"");
   }
-  if (n != object.size()) {
-    names.fail("has " + std::to_string(n) + " keypoints, object " + object.name + " has " +
+  if (count != object.size()) {
+    names.fail("has " + std::to_string(count) + " keypoints, object " + object.name + " has " +
                std::to_string(object.size()));
   }
   const int categoryId = category.has("id") ? static_cast<int>(category.number("id")) : 1;
@@ -197,8 +197,8 @@ AnnotationSet AnnotationSet::fromCoco(const nlohmann::json& coco, const ObjectMo
                   " has a second annotation; "
                   "one object instance per image is supported");
       }
-      const std::vector<double> triplets = annotation.numbers("keypoints", 3 * n);
-      for (std::size_t i = 0; i < n; ++i) {
+      const std::vector<double> triplets = annotation.numbers("keypoints", 3 * count);
+      for (std::size_t i = 0; i < count; ++i) {
         const double vis = triplets[3 * i + 2];
         if (vis != 0 && vis != 1 && vis != 2) {
           annotation.member("keypoints").element(3 * i + 2).fail("visibility must be 0, 1 or 2");

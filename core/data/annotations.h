@@ -23,10 +23,10 @@ struct KeypointLabel {
   double u = 0.0, v = 0.0;  // pixels
   Visibility visibility = Visibility::Unlabeled;
   bool labeled() const { return visibility != Visibility::Unlabeled; }
-  bool operator==(const KeypointLabel& o) const {
-    return visibility == o.visibility && (!labeled() || (u == o.u && v == o.v));
+  bool operator==(const KeypointLabel& other) const {
+    return visibility == other.visibility && (!labeled() || (u == other.u && v == other.v));
   }
-  bool operator!=(const KeypointLabel& o) const { return !(*this == o); }
+  bool operator!=(const KeypointLabel& other) const { return !(*this == other); }
 };
 
 enum class Split { Train, Validation };

@@ -19,18 +19,18 @@ std::vector<std::string> csvCells(const std::string& line) {
   std::vector<std::string> cells(1);
   bool quoted = false;
   for (std::size_t i = 0; i < line.size(); ++i) {
-    const char c = line[i];
-    if (c == '"') {
+    const char character = line[i];
+    if (character == '"') {
       if (quoted && i + 1 < line.size() && line[i + 1] == '"') {
         cells.back() += '"';
         ++i;
       } else {
         quoted = !quoted;
       }
-    } else if (c == ',' && !quoted) {
+    } else if (character == ',' && !quoted) {
       cells.emplace_back();
-    } else if (c != '\r') {
-      cells.back() += c;
+    } else if (character != '\r') {
+      cells.back() += character;
     }
   }
   return cells;
@@ -103,18 +103,18 @@ AnnotationSet loadDeepLabCutCsv(const std::string& file, const ObjectModel& obje
       const std::string& xs = row[indexColumns + 2 * p];
       const std::string& ys = row[indexColumns + 2 * p + 1];
       if (xs.empty() || ys.empty() || xs == "NaN" || ys == "NaN" || xs == "nan" || ys == "nan") continue;
-      double x = 0, y = 0;
+      double pixelX = 0, pixelY = 0;
       try {
         std::size_t usedX = 0, usedY = 0;
-        x = std::stod(xs, &usedX);
-        y = std::stod(ys, &usedY);
+        pixelX = std::stod(xs, &usedX);
+        pixelY = std::stod(ys, &usedY);
         if (usedX != xs.size() || usedY != ys.size()) throw std::invalid_argument(xs);
       } catch (const std::exception&) {
         fail(static_cast<int>(r), "column " + std::to_string(indexColumns + 2 * p + 1) + ": expected numbers, got \"" +
                                       xs + "\", \"" + ys + "\"");
       }
-      if (!std::isfinite(x) || !std::isfinite(y)) continue;
-      set.setLabel(image, columnKeypoint[p], {x, y, Visibility::Visible});
+      if (!std::isfinite(pixelX) || !std::isfinite(pixelY)) continue;
+      set.setLabel(image, columnKeypoint[p], {pixelX, pixelY, Visibility::Visible});
     }
   }
   return set;

@@ -22,14 +22,14 @@ std::string Project::runsDir(const std::string& stage) const { return (fs::path(
 
 std::string Project::controllerModelPath() const {
   if (controllerModel.empty()) return "";
-  const fs::path p(controllerModel);
-  return p.is_absolute() ? p.string() : (fs::path(folder) / p).string();
+  const fs::path modelPath(controllerModel);
+  return modelPath.is_absolute() ? modelPath.string() : (fs::path(folder) / modelPath).string();
 }
 
 std::string Project::observerModelPath() const {
   if (observerModel.empty()) return "";
-  const fs::path p(observerModel);
-  return p.is_absolute() ? p.string() : (fs::path(folder) / p).string();
+  const fs::path modelPath(observerModel);
+  return modelPath.is_absolute() ? modelPath.string() : (fs::path(folder) / modelPath).string();
 }
 
 Project Project::create(const std::string& folder, const ObjectModel& object, const CameraModel& camera) {
@@ -50,13 +50,13 @@ Project Project::create(const std::string& folder, const ObjectModel& object, co
 }
 
 void Project::save() const {
-  nlohmann::json j = {{"format", kFormat},
-                      {"version", 1},
-                      {"object", object.toJson()},
-                      {"camera", camera.toJsonObject()},
-                      {"controller", {{"name", controller}, {"model", controllerModel}}}};
-  if (!observerModel.empty()) j["observer"] = {{"model", observerModel}};
-  writeFileAtomically(projectFile(), j.dump(2) + "\n");
+  nlohmann::json document = {{"format", kFormat},
+                             {"version", 1},
+                             {"object", object.toJson()},
+                             {"camera", camera.toJsonObject()},
+                             {"controller", {{"name", controller}, {"model", controllerModel}}}};
+  if (!observerModel.empty()) document["observer"] = {{"model", observerModel}};
+  writeFileAtomically(projectFile(), document.dump(2) + "\n");
 }
 
 Project Project::open(const std::string& folder) {

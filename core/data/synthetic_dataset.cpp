@@ -106,13 +106,13 @@ DatasetSummary renderDataset(const DatasetConfig& config, const std::function<bo
     std::snprintf(name, sizeof name, "%05d.png", i);
     saveImage(image, (fs::path(config.outDir) / "images" / name).string());
     const int index = annotations.addImage(name, config.camera.width, config.camera.height);
-    const Projection p = projectPoints(config.camera, oMc, points);
+    const Projection projection = projectPoints(config.camera, oMc, points);
     for (std::size_t k = 0; k < points.size(); ++k) {
-      const Eigen::Vector2d uv(p.pixels(2 * k), p.pixels(2 * k + 1));
+      const Eigen::Vector2d uv(projection.pixels(2 * k), projection.pixels(2 * k + 1));
       KeypointLabel label{uv.x(), uv.y(), Visibility::Unlabeled};
-      if (p.depths(k) > 0 && config.camera.inImage(uv)) {
+      if (projection.depths(k) > 0 && config.camera.inImage(uv)) {
         // Hidden when a surface lies clearly in front of the keypoint.
-        const bool hidden = renderer.surfaceDepth(uv.x(), uv.y()) < p.depths(k) - 0.002;
+        const bool hidden = renderer.surfaceDepth(uv.x(), uv.y()) < projection.depths(k) - 0.002;
         label.visibility = hidden ? Visibility::Occluded : Visibility::Visible;
         (hidden ? summary.keypointsOccluded : summary.keypointsVisible)++;
       } else {

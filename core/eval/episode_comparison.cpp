@@ -18,15 +18,15 @@ std::vector<ComparedRun> runSideBySide(const ObjectModel& object, const CameraMo
   const EpisodeRunner runner(object, camera, protocol);
   const ControllerContext context{camera, object, side.lambda, protocol.velocityLimit};
   std::vector<ComparedRun> runs(controllers.size());
-  auto runOne = [&](std::size_t i) {
-    ComparedRun& run = runs[i];
-    run.controller = controllers[i];
+  auto runOne = [&](std::size_t index) {
+    ComparedRun& run = runs[index];
+    run.controller = controllers[index];
     try {
       EpisodeOptions options;
       options.noisePx = side.noisePx;
       options.recordTrajectory = true;
       if (side.makeCarrier) options.carrier = side.makeCarrier();
-      if (side.onStep) options.onStep = [&side, i](const StepRecord& step) { side.onStep(i, step); };
+      if (side.onStep) options.onStep = [&side, index](const StepRecord& step) { side.onStep(index, step); };
       std::unique_ptr<Renderer> renderer;
       std::unique_ptr<Observer> observer;
       std::unique_ptr<DesiredImageRegistration> registration;
@@ -56,16 +56,16 @@ StepCurves stepCurves(const EpisodeResult& run) {
   StepCurves curves;
   for (const StepRecord& r : run.trajectory) {
     curves.keypointErrorPx.push_back(EpisodeRunner::keypointError(r.s, r.sStar));
-    const PoseError e = poseError(run.oMd, r.oMc);
-    curves.teCm.push_back(e.teCm);
-    curves.reRad.push_back(e.reRad);
+    const PoseError error = poseError(run.oMd, r.oMc);
+    curves.teCm.push_back(error.teCm);
+    curves.reRad.push_back(error.reRad);
   }
   return curves;
 }
 
 bool seesAllKeypoints(const ObjectModel& object, const CameraModel& camera, const Pose& oMc) {
-  const Projection p = projectPoints(camera, oMc, object.points());
-  return p.allInFront && p.allInImage;
+  const Projection projection = projectPoints(camera, oMc, object.points());
+  return projection.allInFront && projection.allInImage;
 }
 
 }  // namespace hyperservo

@@ -41,8 +41,8 @@ PoseError poseError(const Pose& oMd, const Pose& oMc) {
   return {rotationAngle(dMc), dMc.translation().norm() * 100.0};
 }
 
-double EpisodeRunner::keypointError(const Eigen::VectorXd& s, const Eigen::VectorXd& sStar) {
-  return keypointErrorPx(s, sStar);
+double EpisodeRunner::keypointError(const Eigen::VectorXd& keypoints, const Eigen::VectorXd& sStar) {
+  return keypointErrorPx(keypoints, sStar);
 }
 
 namespace {
@@ -85,16 +85,16 @@ std::optional<EpisodeReason> EpisodeRunner::stopAt(const EpisodeSpec& spec, cons
   return withinPose ? EpisodeReason::PoseTolerance : EpisodeReason::MaxSteps;
 }
 
-std::optional<EpisodeReason> EpisodeRunner::move(CollisionScene& scene, const Twist& v, Eigen::VectorXd& joints,
+std::optional<EpisodeReason> EpisodeRunner::move(CollisionScene& scene, const Twist& twist, Eigen::VectorXd& joints,
                                                  const EpisodeOptions& options) const {
   if (options.carrier) {
     bool collided = false;
-    const std::optional<Pose> moved = options.carrier->move(v, protocol_.stepSeconds, joints, collided);
+    const std::optional<Pose> moved = options.carrier->move(twist, protocol_.stepSeconds, joints, collided);
     // The robot stopped where it was.
     if (!moved) return collided ? EpisodeReason::Collision : EpisodeReason::OutOfWorkspace;
     scene.setCameraPose(*moved);
   } else {
-    scene.integrate(v, protocol_.stepSeconds);
+    scene.integrate(twist, protocol_.stepSeconds);
   }
   if (!protocol_.insideWorkspace(scene.cameraPose().translation())) return EpisodeReason::OutOfWorkspace;
   if (scene.cameraInCollision()) return EpisodeReason::Collision;
@@ -194,13 +194,13 @@ EpisodeResult EpisodeRunner::run(const EpisodeSpec& spec, Controller& controller
     result.controllerSeconds += controllerTime.seconds();
     ++result.controllerCalls;
     // A non-finite command (a diverging network) stops the camera.
-    const Twist v = raw.allFinite() ? clipTwist(raw, protocol_.velocityLimit) : Twist::Zero();
+    const Twist twist = raw.allFinite() ? clipTwist(raw, protocol_.velocityLimit) : Twist::Zero();
     record.sObserved = state.s;
-    record.v = v;
+    record.v = twist;
     record.hasCommand = true;
     keep();
     ++step;
-    stopReason = move(scene, v, joints, options);
+    stopReason = move(scene, twist, joints, options);
   }
   finishEpisode(result, *stopReason, step, scene.cameraPose());
   return result;

@@ -79,14 +79,14 @@ class EpisodeRunner {
   EpisodeResult run(const EpisodeSpec& spec, Controller& controller, const EpisodeOptions& options) const;
 
   // Sum over keypoints of |u - u*| + |v - v*| (the paper's δf test).
-  static double keypointError(const Eigen::VectorXd& s, const Eigen::VectorXd& sStar);
+  static double keypointError(const Eigen::VectorXd& keypoints, const Eigen::VectorXd& sStar);
 
  private:
   // Why the episode ends at this pose before acting, by the protocol's rules (nullopt: it goes on).
   std::optional<EpisodeReason> stopAt(const EpisodeSpec& spec, const Pose& oMc, const Projection& current,
                                       const Eigen::VectorXd& sStar, int step) const;
   // One step's move of the camera (free, or by the carrier), and why that ends the episode.
-  std::optional<EpisodeReason> move(CollisionScene& scene, const Twist& v, Eigen::VectorXd& joints,
+  std::optional<EpisodeReason> move(CollisionScene& scene, const Twist& twist, Eigen::VectorXd& joints,
                                     const EpisodeOptions& options) const;
 
   ObjectModel object_;

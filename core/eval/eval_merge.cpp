@@ -32,16 +32,16 @@ EpisodeReason reasonFromName(const std::string& name, const std::string& where) 
 }
 
 ShardFiles readShard(const std::string& dir) {
-  ShardFiles f;
-  f.dir = dir;
+  ShardFiles files;
+  files.dir = dir;
   const std::string summaryFile = (fs::path(dir) / "summary.json").string();
   if (!fs::exists(summaryFile))
     throw InputError(dir + ": no summary.json (not an eval run, or one that did not finish)");
   const JsonDocument summary = JsonDocument::load(summaryFile);
-  f.summary = summary.root().raw();
-  f.shard =
+  files.summary = summary.root().raw();
+  files.shard =
       summary.root().has("shard") ? Shard::parse(summary.root().string("shard"), summaryFile + ": shard") : Shard{};
-  f.protocol = readFileBytes((fs::path(dir) / "protocol.json").string(), "protocol.json");
+  files.protocol = readFileBytes((fs::path(dir) / "protocol.json").string(), "protocol.json");
   const std::string episodesFile = (fs::path(dir) / "episodes.jsonl").string();
   std::istringstream lines(readFileBytes(episodesFile, "episodes.jsonl"));
   std::string line;
@@ -50,29 +50,29 @@ ShardFiles readShard(const std::string& dir) {
     ++number;
     if (line.empty()) continue;
     const std::string where = episodesFile + ": line " + std::to_string(number);
-    nlohmann::json j;
+    nlohmann::json document;
     try {
-      j = nlohmann::json::parse(line);
+      document = nlohmann::json::parse(line);
     } catch (const nlohmann::json::exception&) {
       throw InputError(where + ": not valid JSON");
     }
-    const JsonField e(j, episodesFile, "line " + std::to_string(number));
-    EpisodeResult r;
-    r.index = static_cast<int>(e.member("index").asNumber());
-    r.success = e.member("success").raw().is_boolean() && e.member("success").raw().get<bool>();
-    r.reason = reasonFromName(e.string("reason"), where);
-    r.steps = static_cast<int>(e.number("steps"));
-    r.reRad = e.number("re_rad");
-    r.teCm = e.number("te_cm");
-    f.episodes.push_back(r);
-    f.episodeLines.push_back(line);
+    const JsonField entry(document, episodesFile, "line " + std::to_string(number));
+    EpisodeResult result;
+    result.index = static_cast<int>(entry.member("index").asNumber());
+    result.success = entry.member("success").raw().is_boolean() && entry.member("success").raw().get<bool>();
+    result.reason = reasonFromName(entry.string("reason"), where);
+    result.steps = static_cast<int>(entry.number("steps"));
+    result.reRad = entry.number("re_rad");
+    result.teCm = entry.number("te_cm");
+    files.episodes.push_back(result);
+    files.episodeLines.push_back(line);
   }
   const fs::path trajectories = fs::path(dir) / "trajectories";
   if (fs::is_directory(trajectories)) {
     for (const auto& entry : fs::directory_iterator(trajectories))
-      f.trajectories[entry.path().filename().string()] = readFileBytes(entry.path().string(), "trajectory");
+      files.trajectories[entry.path().filename().string()] = readFileBytes(entry.path().string(), "trajectory");
   }
-  return f;
+  return files;
 }
 
 // The fields every shard of one run shares.

@@ -29,27 +29,27 @@ struct MeanStd {
 };
 
 MeanStd meanStd(const std::vector<double>& values) {
-  MeanStd m;
-  if (values.empty()) return m;
-  for (double x : values) m.mean += x;
-  m.mean /= static_cast<double>(values.size());
-  for (double x : values) m.std += (x - m.mean) * (x - m.mean);
-  m.std = std::sqrt(m.std / static_cast<double>(values.size()));
-  return m;
+  MeanStd stats;
+  if (values.empty()) return stats;
+  for (double x : values) stats.mean += x;
+  stats.mean /= static_cast<double>(values.size());
+  for (double x : values) stats.std += (x - stats.mean) * (x - stats.mean);
+  stats.std = std::sqrt(stats.std / static_cast<double>(values.size()));
+  return stats;
 }
 
-nlohmann::json vectorJson(const Eigen::VectorXd& v) {
-  nlohmann::json a = nlohmann::json::array();
-  for (Eigen::Index i = 0; i < v.size(); ++i) {
-    if (std::isfinite(v(i)))
-      a.push_back(v(i));
+nlohmann::json vectorJson(const Eigen::VectorXd& vector) {
+  nlohmann::json array = nlohmann::json::array();
+  for (Eigen::Index i = 0; i < vector.size(); ++i) {
+    if (std::isfinite(vector(i)))
+      array.push_back(vector(i));
     else
-      a.push_back(nullptr);
+      array.push_back(nullptr);
   }
-  return a;
+  return array;
 }
 
-nlohmann::json poseJson(const Pose& M) { return poseToRowMajor(M); }
+nlohmann::json poseJson(const Pose& pose) { return poseToRowMajor(pose); }
 
 // One frame of a failed episode, as the observer sees it afresh (no tracking
 // prior): the rendered image (stem.png, for `detect`), the same with the true
@@ -73,13 +73,14 @@ nlohmann::json writeFailureFrame(Renderer& renderer, Observer& observer, const O
     }
   }
   saveImage(marked, stem + "_marked.png");
-  nlohmann::json j = {{"image", std::filesystem::path(stem).filename().string() + ".png"},
-                      {"found", seen.found},
-                      {"true_px", vectorJson(truth.pixels)}};
-  if (hasPixels) j["observed_px"] = vectorJson(seen.pixels);
-  if (!seen.message.empty()) j["message"] = seen.message;
-  if (seen.found) j["error_px"] = (seen.pixels - truth.pixels).reshaped(2, object.size()).colwise().norm().mean();
-  return j;
+  nlohmann::json document = {{"image", std::filesystem::path(stem).filename().string() + ".png"},
+                             {"found", seen.found},
+                             {"true_px", vectorJson(truth.pixels)}};
+  if (hasPixels) document["observed_px"] = vectorJson(seen.pixels);
+  if (!seen.message.empty()) document["message"] = seen.message;
+  if (seen.found)
+    document["error_px"] = (seen.pixels - truth.pixels).reshaped(2, object.size()).colwise().norm().mean();
+  return document;
 }
 
 std::string formatPlusMinus(double mean, double std, int decimals) {
@@ -91,40 +92,40 @@ std::string formatPlusMinus(double mean, double std, int decimals) {
 }  // namespace
 
 nlohmann::json EvalSummary::toJson() const {
-  nlohmann::json j;
-  j["controller"] = controller;
-  j["object"] = object;
-  j["trials"] = trials;
-  j["seed"] = seed;
-  j["success_rate"] = successRate;
-  j["successes"] = successes;
+  nlohmann::json document;
+  document["controller"] = controller;
+  document["object"] = object;
+  document["trials"] = trials;
+  document["seed"] = seed;
+  document["success_rate"] = successRate;
+  document["successes"] = successes;
   // TS, RE and TE are over the successful episodes: none, no figure.
-  auto overSuccesses = [&](double x) { return successes > 0 ? nlohmann::json(x) : nlohmann::json(nullptr); };
-  j["ts_mean"] = overSuccesses(tsMean);
-  j["ts_std"] = overSuccesses(tsStd);
-  j["re_mean_rad"] = overSuccesses(reMeanRad);
-  j["re_std_rad"] = overSuccesses(reStdRad);
-  j["te_mean_cm"] = overSuccesses(teMeanCm);
-  j["te_std_cm"] = overSuccesses(teStdCm);
-  j["within_pose_tolerance"] = withinPoseTolerance;
-  j["failures"] = failures;
-  j["inference_us_mean"] = inferenceUsMean;
-  j["controller_calls"] = controllerCalls;
-  j["noise_px"] = noisePx;
-  j["observer"] = observer;
-  if (!scene.empty()) j["scene"] = scene;
+  auto overSuccesses = [&](double figure) { return successes > 0 ? nlohmann::json(figure) : nlohmann::json(nullptr); };
+  document["ts_mean"] = overSuccesses(tsMean);
+  document["ts_std"] = overSuccesses(tsStd);
+  document["re_mean_rad"] = overSuccesses(reMeanRad);
+  document["re_std_rad"] = overSuccesses(reStdRad);
+  document["te_mean_cm"] = overSuccesses(teMeanCm);
+  document["te_std_cm"] = overSuccesses(teStdCm);
+  document["within_pose_tolerance"] = withinPoseTolerance;
+  document["failures"] = failures;
+  document["inference_us_mean"] = inferenceUsMean;
+  document["controller_calls"] = controllerCalls;
+  document["noise_px"] = noisePx;
+  document["observer"] = observer;
+  if (!scene.empty()) document["scene"] = scene;
   if (registerToDesired) {
-    j["register_to_desired"] = true;
-    j["observed_frames"] = registration.observedFrames;
-    j["registered_frames"] = registration.registeredFrames;
-    j["bridged_frames"] = registration.bridgedFrames;
+    document["register_to_desired"] = true;
+    document["observed_frames"] = registration.observedFrames;
+    document["registered_frames"] = registration.registeredFrames;
+    document["bridged_frames"] = registration.bridgedFrames;
   }
-  j["wall_seconds"] = wallSeconds;
+  document["wall_seconds"] = wallSeconds;
   if (!shard.whole()) {
-    j["shard"] = shard.text();
-    j["run_episodes"] = runEpisodes;
+    document["shard"] = shard.text();
+    document["run_episodes"] = runEpisodes;
   }
-  return j;
+  return document;
 }
 
 std::string EvalSummary::tableHeader() {
@@ -145,16 +146,16 @@ std::string EvalSummary::tableRow() const {
 }
 
 EvalSummary summarize(const std::vector<EpisodeResult>& episodes, const EvalRequest& request) {
-  EvalSummary s;
-  s.controller = request.controllerName;
-  s.object = request.object.name;
-  s.trials = static_cast<int>(episodes.size());
-  s.seed = request.seed;
-  s.noisePx = request.noisePx;
-  s.observer = request.observer;
-  if (request.observer != "gt") s.scene = sceneKindName(request.scene);
+  EvalSummary summary;
+  summary.controller = request.controllerName;
+  summary.object = request.object.name;
+  summary.trials = static_cast<int>(episodes.size());
+  summary.seed = request.seed;
+  summary.noisePx = request.noisePx;
+  summary.observer = request.observer;
+  if (request.observer != "gt") summary.scene = sceneKindName(request.scene);
   for (EpisodeReason r : allReasons()) {
-    if (r != EpisodeReason::Converged && r != EpisodeReason::PoseTolerance) s.failures[reasonName(r)] = 0;
+    if (r != EpisodeReason::Converged && r != EpisodeReason::PoseTolerance) summary.failures[reasonName(r)] = 0;
   }
   std::vector<double> ts, re, te;
   double controllerSeconds = 0.0;
@@ -163,30 +164,30 @@ EvalSummary summarize(const std::vector<EpisodeResult>& episodes, const EvalRequ
     controllerSeconds += e.controllerSeconds;
     controllerCalls += e.controllerCalls;
     if (e.reRad < request.protocol.rotationToleranceRad && e.teCm < request.protocol.translationToleranceCm) {
-      ++s.withinPoseTolerance;
+      ++summary.withinPoseTolerance;
     }
     if (!e.success) {
-      ++s.failures[reasonName(e.reason)];
+      ++summary.failures[reasonName(e.reason)];
       continue;
     }
-    ++s.successes;
+    ++summary.successes;
     ts.push_back(e.steps);
     re.push_back(e.reRad);
     te.push_back(e.teCm);
   }
-  s.successRate = s.trials > 0 ? static_cast<double>(s.successes) / s.trials : 0.0;
+  summary.successRate = summary.trials > 0 ? static_cast<double>(summary.successes) / summary.trials : 0.0;
   const MeanStd tsStats = meanStd(ts), reStats = meanStd(re), teStats = meanStd(te);
-  s.tsMean = tsStats.mean;
-  s.tsStd = tsStats.std;
-  s.reMeanRad = reStats.mean;
-  s.reStdRad = reStats.std;
-  s.teMeanCm = teStats.mean;
-  s.teStdCm = teStats.std;
-  s.inferenceUsMean = controllerCalls > 0 ? 1e6 * controllerSeconds / controllerCalls : 0.0;
-  s.controllerCalls = controllerCalls;
-  s.shard = request.shard;
-  s.runEpisodes = request.episodeCount();
-  return s;
+  summary.tsMean = tsStats.mean;
+  summary.tsStd = tsStats.std;
+  summary.reMeanRad = reStats.mean;
+  summary.reStdRad = reStats.std;
+  summary.teMeanCm = teStats.mean;
+  summary.teStdCm = teStats.std;
+  summary.inferenceUsMean = controllerCalls > 0 ? 1e6 * controllerSeconds / controllerCalls : 0.0;
+  summary.controllerCalls = controllerCalls;
+  summary.shard = request.shard;
+  summary.runEpisodes = request.episodeCount();
+  return summary;
 }
 
 namespace {
@@ -294,13 +295,13 @@ EvalOutcome evaluate(const EvalRequest& request, const ControllerFactory& makeCo
   auto work = [&](EpisodeWorker& worker) {
     try {
       for (int n = next++; n < count && !stop; n = next++) {
-        const int i = indices[static_cast<std::size_t>(n)];
+        const int episodeIndex = indices[static_cast<std::size_t>(n)];
         if (worker.renderer) {
           // Each episode its own table, light and camera effects, the same for every controller.
-          worker.renderer->setScene(
-              buildScene(request.object, {request.scene, streamSeed(request.seed, i, 41), request.backgroundImages}));
+          worker.renderer->setScene(buildScene(
+              request.object, {request.scene, streamSeed(request.seed, episodeIndex, 41), request.backgroundImages}));
         }
-        EpisodeResult episode = runner.run(sampler.episode(i), *worker.controller, worker.options);
+        EpisodeResult episode = runner.run(sampler.episode(episodeIndex), *worker.controller, worker.options);
         const std::string failureLine =
             writeFailures && !episode.success ? writeFailureFrames(worker, request, episode) : std::string();
         std::lock_guard<std::mutex> lock(mutex);
@@ -353,14 +354,14 @@ EvalOutcome evaluate(const EvalRequest& request, const ControllerFactory& makeCo
 
 std::vector<Pose> loadDesiredPoses(const std::string& file) {
   std::vector<Pose> poses;
-  auto parsePose = [&](const JsonField& f) {
+  auto parsePose = [&](const JsonField& field) {
     std::array<double, 16> values{};
-    if (f.arraySize() != 16) f.fail("expected 16 numbers (a row-major 4x4 pose)");
-    for (std::size_t i = 0; i < 16; ++i) values[i] = f.element(i).asNumber();
+    if (field.arraySize() != 16) field.fail("expected 16 numbers (a row-major 4x4 pose)");
+    for (std::size_t i = 0; i < 16; ++i) values[i] = field.element(i).asNumber();
     try {
       poses.push_back(poseFromRowMajor(values));
     } catch (const std::invalid_argument& e) {
-      f.fail(e.what());
+      field.fail(e.what());
     }
   };
   if (file.size() > 6 && file.compare(file.size() - 6, 6, ".jsonl") == 0) {
@@ -371,13 +372,13 @@ std::vector<Pose> loadDesiredPoses(const std::string& file) {
     while (std::getline(in, line)) {
       ++number;
       if (line.empty()) continue;
-      nlohmann::json j;
+      nlohmann::json document;
       try {
-        j = nlohmann::json::parse(line);
+        document = nlohmann::json::parse(line);
       } catch (const nlohmann::json::exception&) {
         throw InputError(file + ": line " + std::to_string(number) + ": not valid JSON");
       }
-      parsePose(JsonField(j, file, "line " + std::to_string(number)).member("oMd"));
+      parsePose(JsonField(document, file, "line " + std::to_string(number)).member("oMd"));
     }
   } else {
     const JsonDocument doc = JsonDocument::load(file);
@@ -388,25 +389,25 @@ std::vector<Pose> loadDesiredPoses(const std::string& file) {
   return poses;
 }
 
-nlohmann::json episodeToJson(const EpisodeResult& e) {
-  return {{"index", e.index},       {"success", e.success},     {"reason", reasonName(e.reason)},
-          {"steps", e.steps},       {"re_rad", e.reRad},        {"te_cm", e.teCm},
-          {"oMd", poseJson(e.oMd)}, {"oMc0", poseJson(e.oMc0)}, {"oMc_final", poseJson(e.oMcFinal)}};
+nlohmann::json episodeToJson(const EpisodeResult& episode) {
+  return {{"index", episode.index},       {"success", episode.success},     {"reason", reasonName(episode.reason)},
+          {"steps", episode.steps},       {"re_rad", episode.reRad},        {"te_cm", episode.teCm},
+          {"oMd", poseJson(episode.oMd)}, {"oMc0", poseJson(episode.oMc0)}, {"oMc_final", poseJson(episode.oMcFinal)}};
 }
 
-nlohmann::json stepToJson(const StepRecord& r, bool withObserved) {
-  nlohmann::json j = {{"step", r.step},       {"oMc", poseJson(r.oMc)},
-                      {"s", vectorJson(r.s)}, {"s_star", vectorJson(r.sStar)},
-                      {"Z", vectorJson(r.Z)}, {"Z_star", vectorJson(r.ZStar)}};
-  if (r.hasCommand)
-    j["v"] = vectorJson(r.v);
+nlohmann::json stepToJson(const StepRecord& record, bool withObserved) {
+  nlohmann::json document = {{"step", record.step},       {"oMc", poseJson(record.oMc)},
+                             {"s", vectorJson(record.s)}, {"s_star", vectorJson(record.sStar)},
+                             {"Z", vectorJson(record.Z)}, {"Z_star", vectorJson(record.ZStar)}};
+  if (record.hasCommand)
+    document["v"] = vectorJson(record.v);
   else
-    j["v"] = nullptr;
+    document["v"] = nullptr;
   if (withObserved) {
-    j["s_observed"] = vectorJson(r.sObserved);
-    j["s_star_observed"] = vectorJson(r.sStarObserved);
+    document["s_observed"] = vectorJson(record.sObserved);
+    document["s_star_observed"] = vectorJson(record.sStarObserved);
   }
-  return j;
+  return document;
 }
 
 void writeEvalOutputs(const EvalOutcome& outcome, const EvalRequest& request, const std::string& dir) {

@@ -46,9 +46,9 @@ struct CameraModel {
   bool inImage(const Eigen::Vector2d& uv) const;
 };
 
-// Interaction matrix of a normalized image point (x, y) at depth Z
+// Interaction matrix of a normalized image point (xNorm, yNorm) at depth Z
 // (Chaumette & Hutchinson 2006, eq. 11): d(x, y)/dt = L [v; w].
-Eigen::Matrix<double, 2, 6> pointInteractionMatrix(double x, double y, double Z);
+Eigen::Matrix<double, 2, 6> pointInteractionMatrix(double xNorm, double yNorm, double depth);
 
 // Projections of object points into a camera at pose oMc.
 struct Projection {

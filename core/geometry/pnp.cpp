@@ -25,21 +25,21 @@ struct OpenCvCamera {
 bool correspondences(const std::vector<Eigen::Vector3d>& points, const Eigen::VectorXd& pixels,
                      std::vector<cv::Point3d>& objectPoints, std::vector<cv::Point2d>& imagePoints) {
   for (std::size_t i = 0; i < points.size(); ++i) {
-    const Eigen::Vector3d& p = points[i];
-    const double u = pixels(2 * i), v = pixels(2 * i + 1);
-    if (!std::isfinite(u) || !std::isfinite(v)) return false;
-    objectPoints.emplace_back(p.x(), p.y(), p.z());
-    imagePoints.emplace_back(u, v);
+    const Eigen::Vector3d& point = points[i];
+    const double pixelU = pixels(2 * i), pixelV = pixels(2 * i + 1);
+    if (!std::isfinite(pixelU) || !std::isfinite(pixelV)) return false;
+    objectPoints.emplace_back(point.x(), point.y(), point.z());
+    imagePoints.emplace_back(pixelU, pixelV);
   }
   return true;
 }
 
 std::optional<Pose> poseFromRodrigues(const cv::Mat& rvec, const cv::Mat& tvec) {
-  cv::Mat R;
-  cv::Rodrigues(rvec, R);
+  cv::Mat rotationCv;
+  cv::Rodrigues(rvec, rotationCv);
   Eigen::Matrix3d rotation;
   Eigen::Vector3d translation;
-  cv::cv2eigen(R, rotation);
+  cv::cv2eigen(rotationCv, rotation);
   cv::cv2eigen(tvec, translation);
   if (!rotation.allFinite() || !translation.allFinite()) return std::nullopt;
   Pose cMo = Pose::Identity();

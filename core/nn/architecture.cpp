@@ -4,8 +4,8 @@
 
 namespace hyperservo {
 
-std::string architectureName(Architecture a) {
-  switch (a) {
+std::string architectureName(Architecture architecture) {
+  switch (architecture) {
     case Architecture::Fcn:
       return "fcn";
     case Architecture::Hpn:
@@ -18,8 +18,8 @@ std::string architectureName(Architecture a) {
   return "?";
 }
 
-std::string architectureLongName(Architecture a) {
-  switch (a) {
+std::string architectureLongName(Architecture architecture) {
+  switch (architecture) {
     case Architecture::Fcn:
       return "FCN-NC";
     case Architecture::Hpn:
@@ -47,60 +47,60 @@ void linear(std::vector<std::pair<std::string, std::vector<std::int64_t>>>& out,
 }
 }  // namespace
 
-std::vector<std::pair<std::string, std::vector<std::int64_t>>> parameterLayout(const ArchitectureSpec& s) {
+std::vector<std::pair<std::string, std::vector<std::int64_t>>> parameterLayout(const ArchitectureSpec& spec) {
   std::vector<std::pair<std::string, std::vector<std::int64_t>>> out;
-  const std::int64_t in = s.inputSize(), h = s.hidden;
-  switch (s.architecture) {
+  const std::int64_t in = spec.inputSize(), hidden = spec.hidden;
+  switch (spec.architecture) {
     case Architecture::Fcn:
-      linear(out, "nc.0", in, h);
-      linear(out, "nc.1", h, h);
-      linear(out, "nc.2", h, 6);
+      linear(out, "nc.0", in, hidden);
+      linear(out, "nc.1", hidden, hidden);
+      linear(out, "nc.2", hidden, 6);
       break;
     case Architecture::Hpn:
-      linear(out, "nc.0", in, h);
-      linear(out, "nc.1", h, h);
-      linear(out, "hyper.0", in, h);
-      linear(out, "hyper.1", h, h);
-      linear(out, "hyper.2", h, s.generatedSize());
+      linear(out, "nc.0", in, hidden);
+      linear(out, "nc.1", hidden, hidden);
+      linear(out, "hyper.0", in, hidden);
+      linear(out, "hyper.1", hidden, hidden);
+      linear(out, "hyper.2", hidden, spec.generatedSize());
       break;
     case Architecture::DenseNet: {
       std::int64_t width = 2 * in;  // concat(s*, s)
-      for (int i = 0; i < s.denseLayers; ++i) {
-        linear(out, "dense." + std::to_string(i), width, s.denseGrowth);
-        width += s.denseGrowth;
+      for (int i = 0; i < spec.denseLayers; ++i) {
+        linear(out, "dense." + std::to_string(i), width, spec.denseGrowth);
+        width += spec.denseGrowth;
       }
       linear(out, "out", width, 6);
       break;
     }
     case Architecture::Ae:
-      linear(out, "encoder.0", in, s.aeHidden);
-      linear(out, "encoder.1", s.aeHidden, s.latent);
-      linear(out, "decoder.0", s.latent, s.aeHidden);
-      linear(out, "decoder.1", s.aeHidden, in);
-      linear(out, "nc.0", in + s.latent, h);
-      linear(out, "nc.1", h, h);
-      linear(out, "nc.2", h, 6);
+      linear(out, "encoder.0", in, spec.aeHidden);
+      linear(out, "encoder.1", spec.aeHidden, spec.latent);
+      linear(out, "decoder.0", spec.latent, spec.aeHidden);
+      linear(out, "decoder.1", spec.aeHidden, in);
+      linear(out, "nc.0", in + spec.latent, hidden);
+      linear(out, "nc.1", hidden, hidden);
+      linear(out, "nc.2", hidden, 6);
       break;
   }
   return out;
 }
 
 ParameterCounts countParameters(const ArchitectureSpec& spec) {
-  ParameterCounts c;
+  ParameterCounts counts;
   for (const auto& [name, shape] : parameterLayout(spec)) {
-    std::int64_t n = 1;
-    for (std::int64_t d : shape) n *= d;
+    std::int64_t values = 1;
+    for (std::int64_t d : shape) values *= d;
     const bool autoEncoder = name.rfind("encoder.", 0) == 0 || name.rfind("decoder.", 0) == 0;
     const bool hyper = name.rfind("hyper.", 0) == 0;
     if (autoEncoder)
-      c.frozen += n;
+      counts.frozen += values;
     else
-      c.trainable += n;
-    if (!autoEncoder && !hyper) c.inLoop += n;
+      counts.trainable += values;
+    if (!autoEncoder && !hyper) counts.inLoop += values;
   }
   // HPN's loop runs the generated last layer instead of the hyper net.
-  if (spec.architecture == Architecture::Hpn) c.inLoop += spec.generatedSize();
-  return c;
+  if (spec.architecture == Architecture::Hpn) counts.inLoop += spec.generatedSize();
+  return counts;
 }
 
 }  // namespace hyperservo

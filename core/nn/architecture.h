@@ -29,9 +29,9 @@ struct ArchitectureSpec {
   int generatedSize() const { return hidden * 6 + 6; }
 };
 
-std::string architectureName(Architecture a);             // "hpn", "fcn", "densenet", "ae"
-std::string architectureLongName(Architecture a);         // "HPN-NC", ...
-Architecture parseArchitecture(const std::string& name);  // throws InputError
+std::string architectureName(Architecture architecture);      // "hpn", "fcn", "densenet", "ae"
+std::string architectureLongName(Architecture architecture);  // "HPN-NC", ...
+Architecture parseArchitecture(const std::string& name);      // throws InputError
 
 struct ParameterCounts {
   std::int64_t trainable = 0;  // trained in stage 1

@@ -34,22 +34,22 @@ class Reader {
     pos_ += sizeof value;
     return value;
   }
-  std::string take(std::size_t n) {
-    need(n);
-    std::string s = bytes_.substr(pos_, n);
-    pos_ += n;
-    return s;
+  std::string take(std::size_t count) {
+    need(count);
+    std::string taken = bytes_.substr(pos_, count);
+    pos_ += count;
+    return taken;
   }
-  void copyFloats(float* out, std::size_t n) {
-    need(n * sizeof(float));
-    std::memcpy(out, bytes_.data() + pos_, n * sizeof(float));
-    pos_ += n * sizeof(float);
+  void copyFloats(float* out, std::size_t count) {
+    need(count * sizeof(float));
+    std::memcpy(out, bytes_.data() + pos_, count * sizeof(float));
+    pos_ += count * sizeof(float);
   }
   bool atEnd() const { return pos_ == end_; }
 
  private:
-  void need(std::size_t n) const {
-    if (n > end_ - pos_) throw InputError(file_ + ": model file is truncated");
+  void need(std::size_t count) const {
+    if (count > end_ - pos_) throw InputError(file_ + ": model file is truncated");
   }
   const std::string& bytes_;
   std::size_t end_;
@@ -60,9 +60,9 @@ class Reader {
 }  // namespace
 
 std::int64_t NamedTensor::numel() const {
-  std::int64_t n = 1;
-  for (std::int64_t d : shape) n *= d;
-  return n;
+  std::int64_t elements = 1;
+  for (std::int64_t d : shape) elements *= d;
+  return elements;
 }
 
 void ModelFile::save(const std::string& path) const {
@@ -101,42 +101,43 @@ ModelFile ModelFile::load(const std::string& path) {
     throw InputError(path + ": model file version " + std::to_string(version) + " is not supported (expected " +
                      std::to_string(kVersion) + ")");
   }
-  ModelFile m;
-  m.sourceFile = path;
+  ModelFile model;
+  model.sourceFile = path;
   const auto metaSize = reader.get<std::uint64_t>();
   if (metaSize > bytes.size()) throw InputError(path + ": model file is truncated");
   try {
-    m.metadata = nlohmann::json::parse(reader.take(metaSize));
+    model.metadata = nlohmann::json::parse(reader.take(metaSize));
   } catch (const nlohmann::json::exception&) {
     throw InputError(path + ": model metadata is corrupted");
   }
   const auto count = reader.get<std::uint32_t>();
   for (std::uint32_t i = 0; i < count; ++i) {
-    NamedTensor t;
+    NamedTensor tensor;
     const auto nameSize = reader.get<std::uint32_t>();
     if (nameSize > 4096) throw InputError(path + ": model file is corrupted (tensor name)");
-    t.name = reader.take(nameSize);
+    tensor.name = reader.take(nameSize);
     const auto dims = reader.get<std::uint32_t>();
-    if (dims > 8) throw InputError(path + ": model file is corrupted (tensor " + t.name + ")");
-    std::uint64_t n = 1;
+    if (dims > 8) throw InputError(path + ": model file is corrupted (tensor " + tensor.name + ")");
+    std::uint64_t values = 1;
     for (std::uint32_t d = 0; d < dims; ++d) {
       const auto size = reader.get<std::int64_t>();
       if (size < 0 || static_cast<std::uint64_t>(size) > kMaxTensorValues) {
-        throw InputError(path + ": model file is corrupted (tensor " + t.name + " shape)");
+        throw InputError(path + ": model file is corrupted (tensor " + tensor.name + " shape)");
       }
-      t.shape.push_back(size);
-      n *= static_cast<std::uint64_t>(size);
-      if (n > kMaxTensorValues) throw InputError(path + ": model file is corrupted (tensor " + t.name + " size)");
+      tensor.shape.push_back(size);
+      values *= static_cast<std::uint64_t>(size);
+      if (values > kMaxTensorValues)
+        throw InputError(path + ": model file is corrupted (tensor " + tensor.name + " size)");
     }
-    t.values.resize(n);
-    reader.copyFloats(t.values.data(), n);
-    m.tensors.push_back(std::move(t));
+    tensor.values.resize(values);
+    reader.copyFloats(tensor.values.data(), values);
+    model.tensors.push_back(std::move(tensor));
   }
   if (!reader.atEnd()) throw InputError(path + ": model file is corrupted (trailing bytes)");
   if (fnv1a(bytes.data(), bytes.size() - 8) != stored) {
     throw InputError(path + ": model file is corrupted (checksum mismatch)");
   }
-  return m;
+  return model;
 }
 
 bool ModelFile::hasTensor(const std::string& name) const {

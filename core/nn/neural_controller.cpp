@@ -13,21 +13,23 @@ namespace {
 constexpr float kOutputScale = 0.15f;
 constexpr int kMaxLayerWidth = 4096;
 
-Eigen::VectorXf relu(const Eigen::VectorXf& x) { return x.cwiseMax(0.0f); }
+Eigen::VectorXf relu(const Eigen::VectorXf& values) { return values.cwiseMax(0.0f); }
 
-Eigen::VectorXf apply(const NeuralNetwork::Layer& l, const Eigen::VectorXf& x) { return l.weight * x + l.bias; }
+Eigen::VectorXf apply(const NeuralNetwork::Layer& layer, const Eigen::VectorXf& input) {
+  return layer.weight * input + layer.bias;
+}
 
-Eigen::Matrix<float, 6, 1> squash(const Eigen::Matrix<float, 6, 1>& z) {
-  return (kOutputScale * z.array().tanh()).matrix();
+Eigen::Matrix<float, 6, 1> squash(const Eigen::Matrix<float, 6, 1>& raw) {
+  return (kOutputScale * raw.array().tanh()).matrix();
 }
 
 }  // namespace
 
-ArchitectureSpec NeuralNetwork::specFromMetadata(const nlohmann::json& m, const std::string& file) {
-  if (!m.is_object() || m.value("format", "") != "hyperservo-controller") {
+ArchitectureSpec NeuralNetwork::specFromMetadata(const nlohmann::json& metadata, const std::string& file) {
+  if (!metadata.is_object() || metadata.value("format", "") != "hyperservo-controller") {
     throw InputError(file + ": not a controller model (metadata.format is not \"hyperservo-controller\")");
   }
-  const JsonField root(m, file, "metadata");
+  const JsonField root(metadata, file, "metadata");
   ArchitectureSpec spec;
   try {
     spec.architecture = parseArchitecture(root.string("architecture"));
@@ -71,22 +73,22 @@ NeuralNetwork NeuralNetwork::fromModel(const ModelFile& file, const ObjectModel*
   for (std::size_t i = 0; i < layout.size(); i += 2) {
     const auto& [weightName, weightShape] = layout[i];
     const auto& [biasName, biasShape] = layout[i + 1];
-    const NamedTensor& w = file.tensor(weightName);
-    const NamedTensor& b = file.tensor(biasName);
-    if (w.shape != weightShape || b.shape != biasShape) {
+    const NamedTensor& weightTensor = file.tensor(weightName);
+    const NamedTensor& biasTensor = file.tensor(biasName);
+    if (weightTensor.shape != weightShape || biasTensor.shape != biasShape) {
       throw InputError(file.sourceFile + ": tensor " + weightName + " or " + biasName + " has the wrong shape for a " +
                        architectureName(net.spec_.architecture) + " with " + std::to_string(net.spec_.keypoints) +
                        " keypoints");
     }
-    Layer l;
-    l.weight = Eigen::Map<const Eigen::Matrix<float, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>>(
-        w.values.data(), weightShape[0], weightShape[1]);
-    l.bias = Eigen::Map<const Eigen::VectorXf>(b.values.data(), biasShape[0]);
-    if (!l.weight.allFinite() || !l.bias.allFinite()) {
+    Layer loaded;
+    loaded.weight = Eigen::Map<const Eigen::Matrix<float, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>>(
+        weightTensor.values.data(), weightShape[0], weightShape[1]);
+    loaded.bias = Eigen::Map<const Eigen::VectorXf>(biasTensor.values.data(), biasShape[0]);
+    if (!loaded.weight.allFinite() || !loaded.bias.allFinite()) {
       throw InputError(file.sourceFile + ": tensor " + weightName + " holds non-finite values");
     }
     const std::string layerName = weightName.substr(0, weightName.size() - std::string(".weight").size());
-    net.layers_.emplace_back(layerName, std::move(l));
+    net.layers_.emplace_back(layerName, std::move(loaded));
   }
   net.resolveLoopLayers();
   return net;
@@ -99,20 +101,20 @@ int NeuralNetwork::layerIndex(const std::string& name) const {
 }
 
 NeuralNetwork::Prepared NeuralNetwork::prepare(const Eigen::VectorXf& sStar) const {
-  Prepared p;
-  p.sStar = sStar;
+  Prepared prepared;
+  prepared.sStar = sStar;
   if (spec_.architecture == Architecture::Hpn) {
-    const Eigen::VectorXf h = relu(apply(layer("hyper.1"), relu(apply(layer("hyper.0"), sStar))));
-    const Eigen::VectorXf generated = apply(layer("hyper.2"), h);
-    const int H = spec_.hidden;
+    const Eigen::VectorXf hyperHidden = relu(apply(layer("hyper.1"), relu(apply(layer("hyper.0"), sStar))));
+    const Eigen::VectorXf generated = apply(layer("hyper.2"), hyperHidden);
+    const int hidden = spec_.hidden;
     // Generated vector = 6 x H weights (row-major) then 6 biases.
-    p.generated.weight =
-        Eigen::Map<const Eigen::Matrix<float, 6, Eigen::Dynamic, Eigen::RowMajor>>(generated.data(), 6, H);
-    p.generated.bias = generated.tail(6);
+    prepared.generated.weight =
+        Eigen::Map<const Eigen::Matrix<float, 6, Eigen::Dynamic, Eigen::RowMajor>>(generated.data(), 6, hidden);
+    prepared.generated.bias = generated.tail(6);
   } else if (spec_.architecture == Architecture::Ae) {
-    p.latent = apply(layer("encoder.1"), relu(apply(layer("encoder.0"), sStar)));
+    prepared.latent = apply(layer("encoder.1"), relu(apply(layer("encoder.0"), sStar)));
   }
-  return p;
+  return prepared;
 }
 
 Eigen::VectorXf NeuralNetwork::reconstruct(const Eigen::VectorXf& sStar) const {
@@ -125,31 +127,32 @@ namespace {
 // y = W x + b for a column-major W [out x in], skipping the zero inputs that a
 // ReLU leaves (about half of them) and adding four columns per pass over y, so
 // y stays in registers longer. The AVX2 clone runs where the CPU has it.
-__attribute__((target_clones("avx2", "default"))) void denseLayer(const float* W, const float* b, const float* x,
-                                                                  float* y, int out, int in) {
+__attribute__((target_clones("avx2", "default"))) void denseLayer(const float* weights, const float* bias,
+                                                                  const float* input, float* output, int out, int in) {
   int active[kMaxLayerWidth];
   int count = 0;
   for (int j = 0; j < in; ++j)
-    if (x[j] != 0.0f) active[count++] = j;
-  for (int i = 0; i < out; ++i) y[i] = b[i];
-  int k = 0;
-  for (; k + 4 <= count; k += 4) {
-    const float* c0 = W + static_cast<std::ptrdiff_t>(active[k]) * out;
-    const float* c1 = W + static_cast<std::ptrdiff_t>(active[k + 1]) * out;
-    const float* c2 = W + static_cast<std::ptrdiff_t>(active[k + 2]) * out;
-    const float* c3 = W + static_cast<std::ptrdiff_t>(active[k + 3]) * out;
-    const float x0 = x[active[k]], x1 = x[active[k + 1]], x2 = x[active[k + 2]], x3 = x[active[k + 3]];
-    for (int i = 0; i < out; ++i) y[i] += (c0[i] * x0 + c1[i] * x1) + (c2[i] * x2 + c3[i] * x3);
+    if (input[j] != 0.0f) active[count++] = j;
+  for (int i = 0; i < out; ++i) output[i] = bias[i];
+  int column = 0;
+  for (; column + 4 <= count; column += 4) {
+    const float* c0 = weights + static_cast<std::ptrdiff_t>(active[column]) * out;
+    const float* c1 = weights + static_cast<std::ptrdiff_t>(active[column + 1]) * out;
+    const float* c2 = weights + static_cast<std::ptrdiff_t>(active[column + 2]) * out;
+    const float* c3 = weights + static_cast<std::ptrdiff_t>(active[column + 3]) * out;
+    const float x0 = input[active[column]], x1 = input[active[column + 1]], x2 = input[active[column + 2]],
+                x3 = input[active[column + 3]];
+    for (int i = 0; i < out; ++i) output[i] += (c0[i] * x0 + c1[i] * x1) + (c2[i] * x2 + c3[i] * x3);
   }
-  for (; k < count; ++k) {
-    const float* c = W + static_cast<std::ptrdiff_t>(active[k]) * out;
-    const float xk = x[active[k]];
-    for (int i = 0; i < out; ++i) y[i] += c[i] * xk;
+  for (; column < count; ++column) {
+    const float* weightColumn = weights + static_cast<std::ptrdiff_t>(active[column]) * out;
+    const float xk = input[active[column]];
+    for (int i = 0; i < out; ++i) output[i] += weightColumn[i] * xk;
   }
 }
 
-void reluInPlace(float* x, int n) {
-  for (int i = 0; i < n; ++i) x[i] = x[i] > 0.0f ? x[i] : 0.0f;
+void reluInPlace(float* values, int count) {
+  for (int i = 0; i < count; ++i) values[i] = values[i] > 0.0f ? values[i] : 0.0f;
 }
 
 }  // namespace
@@ -171,60 +174,60 @@ void NeuralNetwork::resolveLoopLayers() {
   }
 }
 
-Eigen::Matrix<float, 6, 1> NeuralNetwork::forward(const Prepared& p, const Eigen::VectorXf& s) const {
-  auto run = [](const Layer& l, const float* x, float* y) {
-    denseLayer(l.weight.data(), l.bias.data(), x, y, static_cast<int>(l.weight.rows()),
-               static_cast<int>(l.weight.cols()));
+Eigen::Matrix<float, 6, 1> NeuralNetwork::forward(const Prepared& prepared, const Eigen::VectorXf& keypoints) const {
+  auto run = [](const Layer& layer, const float* input, float* output) {
+    denseLayer(layer.weight.data(), layer.bias.data(), input, output, static_cast<int>(layer.weight.rows()),
+               static_cast<int>(layer.weight.cols()));
   };
-  auto loopLayer = [&](int k) -> const Layer& { return layers_[loop_[k]].second; };
-  const int H = spec_.hidden;
-  const int d = spec_.inputSize();
-  Eigen::Matrix<float, 6, 1> z;
+  auto loopLayer = [&](int position) -> const Layer& { return layers_[loop_[position]].second; };
+  const int hidden = spec_.hidden;
+  const int featureCount = spec_.inputSize();
+  Eigen::Matrix<float, 6, 1> raw;
   // Scratch on the stack keeps the loop free of heap allocations.
-  float a[kMaxLayerWidth], h[kMaxLayerWidth];
+  float features[kMaxLayerWidth], scratch[kMaxLayerWidth];
   switch (spec_.architecture) {
     case Architecture::Fcn:
     case Architecture::Hpn:
     case Architecture::Ae: {
       int in = 0;
       if (spec_.architecture == Architecture::Ae) {
-        for (Eigen::Index i = 0; i < p.latent.size(); ++i) a[in++] = p.latent(i);
+        for (Eigen::Index i = 0; i < prepared.latent.size(); ++i) features[in++] = prepared.latent(i);
       }
-      for (int i = 0; i < d; ++i) a[in++] = p.sStar(i) - s(i);
-      run(loopLayer(0), a, h);
-      reluInPlace(h, H);
-      run(loopLayer(1), h, a);
-      reluInPlace(a, H);
-      run(spec_.architecture == Architecture::Hpn ? p.generated : loopLayer(2), a, z.data());
+      for (int i = 0; i < featureCount; ++i) features[in++] = prepared.sStar(i) - keypoints(i);
+      run(loopLayer(0), features, scratch);
+      reluInPlace(scratch, hidden);
+      run(loopLayer(1), scratch, features);
+      reluInPlace(features, hidden);
+      run(spec_.architecture == Architecture::Hpn ? prepared.generated : loopLayer(2), features, raw.data());
       break;
     }
     case Architecture::DenseNet: {
       // Each dense layer sees the input and every earlier layer's output.
-      const int in = 2 * d;
-      for (int i = 0; i < d; ++i) {
-        a[i] = p.sStar(i);
-        a[d + i] = s(i);
+      const int in = 2 * featureCount;
+      for (int i = 0; i < featureCount; ++i) {
+        features[i] = prepared.sStar(i);
+        features[featureCount + i] = keypoints(i);
       }
       int used = in;
       for (int i = 0; i < spec_.denseLayers; ++i) {
-        run(loopLayer(i), a, a + used);
-        reluInPlace(a + used, spec_.denseGrowth);
+        run(loopLayer(i), features, features + used);
+        reluInPlace(features + used, spec_.denseGrowth);
         used += spec_.denseGrowth;
       }
-      run(loopLayer(spec_.denseLayers), a, z.data());
+      run(loopLayer(spec_.denseLayers), features, raw.data());
       break;
     }
   }
-  return squash(z);
+  return squash(raw);
 }
 
 Eigen::VectorXf normalizeKeypoints(const CameraModel& camera, const Eigen::VectorXd& pixels) {
-  Eigen::VectorXf x(pixels.size());
+  Eigen::VectorXf normalized(pixels.size());
   for (Eigen::Index i = 0; i + 1 < pixels.size(); i += 2) {
-    x(i) = static_cast<float>((pixels(i) - camera.cx) / camera.fx);
-    x(i + 1) = static_cast<float>((pixels(i + 1) - camera.cy) / camera.fy);
+    normalized(i) = static_cast<float>((pixels(i) - camera.cx) / camera.fx);
+    normalized(i + 1) = static_cast<float>((pixels(i + 1) - camera.cy) / camera.fy);
   }
-  return x;
+  return normalized;
 }
 
 NeuralController::NeuralController(NeuralNetwork network, const CameraModel& camera)

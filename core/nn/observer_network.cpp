@@ -23,11 +23,11 @@ struct ConvBnReluImpl : nn::Module {
                                                   .bias(false)));
     bn = register_module("bn", nn::BatchNorm2d(out));
   }
-  torch::Tensor forward(const torch::Tensor& x) {
-    if (!foldedWeight.defined()) return torch::relu(bn(conv(x)));
+  torch::Tensor forward(const torch::Tensor& input) {
+    if (!foldedWeight.defined()) return torch::relu(bn(conv(input)));
     // oneDNN directly: LibTorch's dispatch sends the dilated convolution to
     // its slow reference loop.
-    return at::mkldnn_convolution(x, foldedWeight, foldedBias, {padding_, padding_}, {stride_, stride_},
+    return at::mkldnn_convolution(input, foldedWeight, foldedBias, {padding_, padding_}, {stride_, stride_},
                                   {dilation_, dilation_}, 1)
         .relu_();
   }
@@ -62,10 +62,10 @@ struct BasicBlockImpl : nn::Module {
           nn::Sequential(nn::Conv2d(nn::Conv2dOptions(in, out, 1).stride(stride).bias(false)), nn::BatchNorm2d(out)));
     }
   }
-  torch::Tensor forward(const torch::Tensor& x) {
-    torch::Tensor y = torch::relu(bn1(conv1(x)));
-    y = bn2(conv2(y));
-    return torch::relu(y + (downsample ? downsample->forward(x) : x));
+  torch::Tensor forward(const torch::Tensor& input) {
+    torch::Tensor output = torch::relu(bn1(conv1(input)));
+    output = bn2(conv2(output));
+    return torch::relu(output + (downsample ? downsample->forward(input) : input));
   }
   nn::Conv2d conv1{nullptr}, conv2{nullptr};
   nn::BatchNorm2d bn1{nullptr}, bn2{nullptr};
@@ -94,31 +94,31 @@ struct LightBackboneImpl : nn::Module {
   // twice those at stride 4), exact away from a cut edge by the margin the
   // caller keeps: fuse's and refine's 3x3 convolutions and the 2x upsampling
   // see zeros and clamped values there instead of the neighbours.
-  torch::Tensor forwardRegion(const torch::Tensor& x, int64_t x0, int64_t y0, int64_t x1, int64_t y1) {
-    const torch::Tensor f4 = fine[1]->as<ConvBnRelu>()->forward(fine[0]->as<ConvBnRelu>()->forward(x));
+  torch::Tensor forwardRegion(const torch::Tensor& input, int64_t x0, int64_t y0, int64_t x1, int64_t y1) {
+    const torch::Tensor f4 = fine[1]->as<ConvBnRelu>()->forward(fine[0]->as<ConvBnRelu>()->forward(input));
     const torch::Tensor f8 = fine[2]->as<ConvBnRelu>()->forward(f4);
-    const torch::Tensor c = resizedTo(coarse->forward(f8), f8);
-    auto cut = [](const torch::Tensor& t, int64_t a0, int64_t b0, int64_t a1, int64_t b1) {
-      return t.slice(3, a0, a1).slice(2, b0, b1);
+    const torch::Tensor coarseUp = resizedTo(coarse->forward(f8), f8);
+    auto cut = [](const torch::Tensor& tensor, int64_t a0, int64_t b0, int64_t a1, int64_t b1) {
+      return tensor.slice(3, a0, a1).slice(2, b0, b1);
     };
-    const torch::Tensor joined = fuse->forward(torch::cat({cut(f8, x0, y0, x1, y1), cut(c, x0, y0, x1, y1)}, 1));
+    const torch::Tensor joined = fuse->forward(torch::cat({cut(f8, x0, y0, x1, y1), cut(coarseUp, x0, y0, x1, y1)}, 1));
     if (stride_ != 4) return joined;
     const torch::Tensor f4Cut = cut(f4, 2 * x0, 2 * y0, 2 * x1, 2 * y1);
     return refine->forward(torch::cat({f4Cut, resizedTo(joined, f4Cut)}, 1));
   }
-  torch::Tensor forward(const torch::Tensor& x) {
-    const torch::Tensor f4 = fine[1]->as<ConvBnRelu>()->forward(fine[0]->as<ConvBnRelu>()->forward(x));
+  torch::Tensor forward(const torch::Tensor& input) {
+    const torch::Tensor f4 = fine[1]->as<ConvBnRelu>()->forward(fine[0]->as<ConvBnRelu>()->forward(input));
     const torch::Tensor f8 = fine[2]->as<ConvBnRelu>()->forward(f4);
-    const torch::Tensor c = coarse->forward(f8);
-    const torch::Tensor joined = fuse->forward(torch::cat({f8, resizedTo(c, f8)}, 1));
+    const torch::Tensor coarseOut = coarse->forward(f8);
+    const torch::Tensor joined = fuse->forward(torch::cat({f8, resizedTo(coarseOut, f8)}, 1));
     if (stride_ != 4) return joined;
     return refine->forward(torch::cat({f4, resizedTo(joined, f4)}, 1));
   }
-  static torch::Tensor resizedTo(const torch::Tensor& x, const torch::Tensor& like) {
-    return torch::nn::functional::interpolate(x, torch::nn::functional::InterpolateFuncOptions()
-                                                     .size(std::vector<int64_t>{like.size(2), like.size(3)})
-                                                     .mode(torch::kBilinear)
-                                                     .align_corners(false));
+  static torch::Tensor resizedTo(const torch::Tensor& input, const torch::Tensor& like) {
+    return torch::nn::functional::interpolate(input, torch::nn::functional::InterpolateFuncOptions()
+                                                         .size(std::vector<int64_t>{like.size(2), like.size(3)})
+                                                         .mode(torch::kBilinear)
+                                                         .align_corners(false));
   }
   int stride_;
   nn::Sequential fine{nullptr}, coarse{nullptr}, refine{nullptr};
@@ -134,14 +134,14 @@ torch::Tensor spatialSoftmax(const torch::Tensor& logits) {
 }
 
 torch::Tensor expectedPositions(const torch::Tensor& probabilities, int stride) {
-  const int64_t h = probabilities.size(2), w = probabilities.size(3);
+  const int64_t rows = probabilities.size(2), cols = probabilities.size(3);
   const auto options = probabilities.options();
   // Cell j covers input pixels [j*stride, (j+1)*stride): its centre is at j*stride + (stride-1)/2.
-  const torch::Tensor xs = torch::arange(w, options) * stride + 0.5 * (stride - 1);
-  const torch::Tensor ys = torch::arange(h, options) * stride + 0.5 * (stride - 1);
-  const torch::Tensor x = (probabilities.sum(2) * xs).sum(2);  // [B, n]
-  const torch::Tensor y = (probabilities.sum(3) * ys).sum(2);
-  return torch::stack({x, y}, 2);
+  const torch::Tensor xs = torch::arange(cols, options) * stride + 0.5 * (stride - 1);
+  const torch::Tensor ys = torch::arange(rows, options) * stride + 0.5 * (stride - 1);
+  const torch::Tensor xMean = (probabilities.sum(2) * xs).sum(2);  // [B, n]
+  const torch::Tensor yMean = (probabilities.sum(3) * ys).sum(2);
+  return torch::stack({xMean, yMean}, 2);
 }
 
 torch::Tensor heatmapPositions(const torch::Tensor& heatmaps, int stride) {
@@ -157,59 +157,60 @@ namespace {
 // the map's values.
 torch::Tensor refinedCellPositions(const torch::Tensor& heatmaps, const torch::Tensor& py, const torch::Tensor& px,
                                    int stride) {
-  const int64_t w = heatmaps.size(3);
+  const int64_t cols = heatmaps.size(3);
   const torch::Tensor padded =
       torch::nn::functional::pad(heatmaps, torch::nn::functional::PadFuncOptions({1, 1, 1, 1}).mode(torch::kReplicate));
   const torch::Tensor flat = padded.flatten(2).clamp_min(1e-6).log();
-  auto at = [&](int dy, int dx) { return flat.gather(2, (py + 1 + dy) * (w + 2) + px + 1 + dx); };
+  auto at = [&](int dy, int dx) { return flat.gather(2, (py + 1 + dy) * (cols + 2) + px + 1 + dx); };
   const torch::Tensor centre = at(0, 0);
   auto offset = [&](const torch::Tensor& before, const torch::Tensor& after) {
     const torch::Tensor curvature = 2 * centre - before - after;
     return torch::where(curvature > 1e-6, (after - before) / (2 * curvature.clamp_min(1e-6)), torch::zeros_like(centre))
         .clamp(-0.5, 0.5);
   };
-  const torch::Tensor x = (px.to(heatmaps.dtype()) + offset(at(0, -1), at(0, 1))) * stride + 0.5 * (stride - 1);
-  const torch::Tensor y = (py.to(heatmaps.dtype()) + offset(at(-1, 0), at(1, 0))) * stride + 0.5 * (stride - 1);
-  return torch::stack({x, y}, 3);
+  const torch::Tensor xRefined = (px.to(heatmaps.dtype()) + offset(at(0, -1), at(0, 1))) * stride + 0.5 * (stride - 1);
+  const torch::Tensor yRefined = (py.to(heatmaps.dtype()) + offset(at(-1, 0), at(1, 0))) * stride + 0.5 * (stride - 1);
+  return torch::stack({xRefined, yRefined}, 3);
 }
 
 }  // namespace
 
 torch::Tensor heatmapPeakPositions(const torch::Tensor& heatmaps, int stride) {
-  const int64_t w = heatmaps.size(3);
+  const int64_t cols = heatmaps.size(3);
   const torch::Tensor peak = heatmaps.flatten(2).argmax(2, /*keepdim=*/true);  // [B, n, 1]
-  const torch::Tensor py = torch::div(peak, w, "floor"), px = peak - py * w;
+  const torch::Tensor py = torch::div(peak, cols, "floor"), px = peak - py * cols;
   return refinedCellPositions(heatmaps, py, px, stride).squeeze(2);
 }
 
 std::vector<HeatmapPeak> heatmapStrongestPeaks(const torch::Tensor& heatmaps, int stride) {
   const torch::Tensor maps = heatmaps.detach().to(torch::kCPU, torch::kFloat32).contiguous();
-  const int64_t n = maps.size(0), h = maps.size(1), w = maps.size(2);
+  const int64_t mapCount = maps.size(0), rows = maps.size(1), cols = maps.size(2);
   const float* data = maps.data_ptr<float>();
-  std::vector<HeatmapPeak> peaks(static_cast<std::size_t>(n));
-  for (int64_t k = 0; k < n; ++k) {
-    const float* map = data + k * h * w;
+  std::vector<HeatmapPeak> peaks(static_cast<std::size_t>(mapCount));
+  for (int64_t k = 0; k < mapCount; ++k) {
+    const float* map = data + k * rows * cols;
     int64_t best = 0;  // the first maximum in scan order, as argmax's
-    for (int64_t i = 1; i < h * w; ++i)
+    for (int64_t i = 1; i < rows * cols; ++i)
       if (map[i] > map[best]) best = i;
-    const int64_t py = best / w, px = best % w;
+    const int64_t py = best / cols, px = best % cols;
     // refinedCellPositions' parabola through the log of the peak and its
     // neighbours, in the same float arithmetic, with a replicated border.
-    auto logAt = [&](int64_t y, int64_t x) {
-      return std::log(std::max(map[std::clamp<int64_t>(y, 0, h - 1) * w + std::clamp<int64_t>(x, 0, w - 1)], 1e-6f));
+    auto logAt = [&](int64_t row, int64_t col) {
+      return std::log(
+          std::max(map[std::clamp<int64_t>(row, 0, rows - 1) * cols + std::clamp<int64_t>(col, 0, cols - 1)], 1e-6f));
     };
     const float centre = logAt(py, px);
     auto offset = [&](float before, float after) {
       const float curvature = 2 * centre - before - after;
       return curvature > 1e-6f ? std::clamp((after - before) / (2 * std::max(curvature, 1e-6f)), -0.5f, 0.5f) : 0.0f;
     };
-    const float x =
+    const float peakX =
         (static_cast<float>(px) + offset(logAt(py, px - 1), logAt(py, px + 1))) * static_cast<float>(stride) +
         0.5f * static_cast<float>(stride - 1);
-    const float y =
+    const float peakY =
         (static_cast<float>(py) + offset(logAt(py - 1, px), logAt(py + 1, px))) * static_cast<float>(stride) +
         0.5f * static_cast<float>(stride - 1);
-    peaks[static_cast<std::size_t>(k)] = {x, y, map[best]};
+    peaks[static_cast<std::size_t>(k)] = {peakX, peakY, map[best]};
   }
   return peaks;
 }
@@ -217,21 +218,21 @@ std::vector<HeatmapPeak> heatmapStrongestPeaks(const torch::Tensor& heatmaps, in
 std::vector<std::vector<HeatmapPeak>> heatmapLocalPeaks(const torch::Tensor& heatmaps, int stride, double minimumValue,
                                                         int perKeypoint) {
   const torch::Tensor maps = heatmaps.detach().to(torch::kCPU, torch::kFloat64).contiguous();
-  const int64_t n = maps.size(0), h = maps.size(1), w = maps.size(2);
-  const auto a = maps.accessor<double, 3>();
-  std::vector<std::vector<HeatmapPeak>> all(static_cast<std::size_t>(n));
-  for (int64_t k = 0; k < n; ++k) {
+  const int64_t mapCount = maps.size(0), rows = maps.size(1), cols = maps.size(2);
+  const auto values = maps.accessor<double, 3>();
+  std::vector<std::vector<HeatmapPeak>> all(static_cast<std::size_t>(mapCount));
+  for (int64_t k = 0; k < mapCount; ++k) {
     std::vector<int64_t> ys, xs;
-    for (int64_t y = 0; y < h; ++y)
-      for (int64_t x = 0; x < w; ++x) {
-        const double v = a[k][y][x];
-        if (v < minimumValue) continue;
+    for (int64_t y = 0; y < rows; ++y)
+      for (int64_t x = 0; x < cols; ++x) {
+        const double value = values[k][y][x];
+        if (value < minimumValue) continue;
         bool isMaximum = true;
-        for (int64_t yy = std::max<int64_t>(0, y - 1); yy <= std::min(h - 1, y + 1) && isMaximum; ++yy)
-          for (int64_t xx = std::max<int64_t>(0, x - 1); xx <= std::min(w - 1, x + 1) && isMaximum; ++xx) {
+        for (int64_t yy = std::max<int64_t>(0, y - 1); yy <= std::min(rows - 1, y + 1) && isMaximum; ++yy)
+          for (int64_t xx = std::max<int64_t>(0, x - 1); xx <= std::min(cols - 1, x + 1) && isMaximum; ++xx) {
             // A plateau's first cell in scan order wins, as argmax's does.
             const bool before = yy < y || (yy == y && xx < x);
-            isMaximum = (yy == y && xx == x) || a[k][yy][xx] < v || (a[k][yy][xx] == v && !before);
+            isMaximum = (yy == y && xx == x) || values[k][yy][xx] < value || (values[k][yy][xx] == value && !before);
           }
         if (isMaximum) {
           ys.push_back(y);
@@ -244,10 +245,10 @@ std::vector<std::vector<HeatmapPeak>> heatmapLocalPeaks(const torch::Tensor& hea
     const torch::Tensor positions =
         refinedCellPositions(maps.slice(0, k, k + 1).unsqueeze(0), torch::tensor(ys).view({1, 1, count}),
                              torch::tensor(xs).view({1, 1, count}), stride)[0][0];  // [P, 2]
-    const auto p = positions.accessor<double, 2>();
-    for (int64_t i = 0; i < count; ++i) peaks.push_back({p[i][0], p[i][1], a[k][ys[i]][xs[i]]});
+    const auto refined = positions.accessor<double, 2>();
+    for (int64_t i = 0; i < count; ++i) peaks.push_back({refined[i][0], refined[i][1], values[k][ys[i]][xs[i]]});
     std::stable_sort(peaks.begin(), peaks.end(),
-                     [](const HeatmapPeak& l, const HeatmapPeak& r) { return l.value > r.value; });
+                     [](const HeatmapPeak& lhs, const HeatmapPeak& rhs) { return lhs.value > rhs.value; });
     if (static_cast<int>(peaks.size()) > perKeypoint) peaks.resize(static_cast<std::size_t>(std::max(0, perKeypoint)));
   }
   return all;
@@ -323,11 +324,11 @@ torch::Tensor standardizedChannelsLast(const torch::Tensor& images) {
     const float bright = std::max(luminance[static_cast<std::size_t>(rank - 1)], 1e-3f);
     const float gain =
         std::clamp(static_cast<float>(kAutoExposureTarget) / bright, 1.0f, static_cast<float>(kAutoExposureMaxGain));
-    float* o = out.data_ptr<float>() + b * 3 * pixels;  // height, width, channel
+    float* normalizedOut = out.data_ptr<float>() + b * 3 * pixels;  // height, width, channel
     const float* channels[3] = {red, green, blue};
     for (int64_t i = 0; i < pixels; ++i)
       for (int c = 0; c < 3; ++c)
-        o[3 * i + c] = (std::clamp(channels[c][i] * gain, 0.0f, 1.0f) - kChannelMean[c]) / kChannelStd[c];
+        normalizedOut[3 * i + c] = (std::clamp(channels[c][i] * gain, 0.0f, 1.0f) - kChannelMean[c]) / kChannelStd[c];
   }
   return out;
 }
@@ -388,11 +389,11 @@ torch::Tensor ObserverNetImpl::forwardWindow(const torch::Tensor& images, Heatma
 void ObserverNetImpl::exportTo(ModelFile& file) {
   file.tensors.clear();
   auto add = [&](const std::string& name, const torch::Tensor& value) {
-    const torch::Tensor t = value.detach().to(torch::kCPU).to(torch::kFloat32).contiguous();
+    const torch::Tensor tensor = value.detach().to(torch::kCPU).to(torch::kFloat32).contiguous();
     NamedTensor out;
     out.name = name;
-    out.shape.assign(t.sizes().begin(), t.sizes().end());
-    out.values.assign(t.data_ptr<float>(), t.data_ptr<float>() + t.numel());
+    out.shape.assign(tensor.sizes().begin(), tensor.sizes().end());
+    out.values.assign(tensor.data_ptr<float>(), tensor.data_ptr<float>() + tensor.numel());
     file.tensors.push_back(std::move(out));
   };
   for (const auto& p : named_parameters()) add(p.key(), p.value());
@@ -402,27 +403,27 @@ void ObserverNetImpl::exportTo(ModelFile& file) {
 void ObserverNetImpl::importFrom(const ModelFile& file) {
   torch::NoGradGuard noGrad;
   auto load = [&](const std::string& name, torch::Tensor& target) {
-    const NamedTensor& t = file.tensor(name);
-    if (std::vector<int64_t>(target.sizes().begin(), target.sizes().end()) != t.shape) {
+    const NamedTensor& tensor = file.tensor(name);
+    if (std::vector<int64_t>(target.sizes().begin(), target.sizes().end()) != tensor.shape) {
       throw InputError(file.sourceFile + ": tensor " + name + " has the wrong shape for this observer");
     }
     target.copy_(
-        torch::from_blob(const_cast<float*>(t.values.data()), target.sizes(), torch::kFloat32).to(target.dtype()));
+        torch::from_blob(const_cast<float*>(tensor.values.data()), target.sizes(), torch::kFloat32).to(target.dtype()));
   };
   for (auto& p : named_parameters()) load(p.key(), p.value());
   for (auto& b : named_buffers()) load(b.key(), b.value());
 }
 
-ObserverSpec observerSpecFromMetadata(const nlohmann::json& m, const std::string& file) {
-  if (m.value("format", "") != "hyperservo-observer") {
-    throw InputError(file + ": not an observer model (format \"" + m.value("format", "") + "\")");
+ObserverSpec observerSpecFromMetadata(const nlohmann::json& metadata, const std::string& file) {
+  if (metadata.value("format", "") != "hyperservo-observer") {
+    throw InputError(file + ": not an observer model (format \"" + metadata.value("format", "") + "\")");
   }
   ObserverSpec spec;
-  spec.backbone = m.value("backbone", "light");
-  spec.keypoints = m.value("keypoints", 0);
-  spec.inputWidth = m.value("input_width", 320);
-  spec.inputHeight = m.value("input_height", 240);
-  spec.stride = m.value("stride", 8);
+  spec.backbone = metadata.value("backbone", "light");
+  spec.keypoints = metadata.value("keypoints", 0);
+  spec.inputWidth = metadata.value("input_width", 320);
+  spec.inputHeight = metadata.value("input_height", 240);
+  spec.stride = metadata.value("stride", 8);
   if (spec.keypoints < 1) throw InputError(file + ": metadata.keypoints: expected a positive count");
   return spec;
 }

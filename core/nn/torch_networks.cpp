@@ -5,7 +5,7 @@
 namespace hyperservo {
 
 namespace {
-torch::Tensor squash(const torch::Tensor& z) { return 0.15 * torch::tanh(z); }
+torch::Tensor squash(const torch::Tensor& raw) { return 0.15 * torch::tanh(raw); }
 }  // namespace
 
 ControllerNetImpl::ControllerNetImpl(const ArchitectureSpec& spec) : spec_(spec) {
@@ -34,32 +34,34 @@ torch::Tensor ControllerNetImpl::reconstruct(const torch::Tensor& sStar) {
   return layers_.at("decoder.1")(torch::relu(layers_.at("decoder.0")(encode(sStar))));
 }
 
-torch::Tensor ControllerNetImpl::forward(const torch::Tensor& sStar, const torch::Tensor& s) {
-  auto L = [&](const char* name) -> torch::nn::Linear& { return layers_.at(name); };
-  const torch::Tensor e = sStar - s;
+torch::Tensor ControllerNetImpl::forward(const torch::Tensor& sStar, const torch::Tensor& keypoints) {
+  auto linear = [&](const char* name) -> torch::nn::Linear& { return layers_.at(name); };
+  const torch::Tensor error = sStar - keypoints;
   switch (spec_.architecture) {
     case Architecture::Fcn:
-      return squash(L("nc.2")(torch::relu(L("nc.1")(torch::relu(L("nc.0")(e))))));
+      return squash(linear("nc.2")(torch::relu(linear("nc.1")(torch::relu(linear("nc.0")(error))))));
     case Architecture::Hpn: {
-      const torch::Tensor h = torch::relu(L("nc.1")(torch::relu(L("nc.0")(e))));
-      const torch::Tensor g = L("hyper.2")(torch::relu(L("hyper.1")(torch::relu(L("hyper.0")(sStar)))));
-      const int64_t H = spec_.hidden;
-      const torch::Tensor W = g.narrow(1, 0, 6 * H).view({-1, 6, H});
-      const torch::Tensor b = g.narrow(1, 6 * H, 6);
-      return squash(torch::bmm(W, h.unsqueeze(2)).squeeze(2) + b);
+      const torch::Tensor hidden = torch::relu(linear("nc.1")(torch::relu(linear("nc.0")(error))));
+      const torch::Tensor generated =
+          linear("hyper.2")(torch::relu(linear("hyper.1")(torch::relu(linear("hyper.0")(sStar)))));
+      const int64_t hiddenWidth = spec_.hidden;
+      const torch::Tensor weights = generated.narrow(1, 0, 6 * hiddenWidth).view({-1, 6, hiddenWidth});
+      const torch::Tensor bias = generated.narrow(1, 6 * hiddenWidth, 6);
+      return squash(torch::bmm(weights, hidden.unsqueeze(2)).squeeze(2) + bias);
     }
     case Architecture::Ae: {
       // The auto-encoder is frozen in stage 1: no gradient flows into it.
       const torch::Tensor latent = encode(sStar).detach();
-      const torch::Tensor h = torch::relu(L("nc.1")(torch::relu(L("nc.0")(torch::cat({latent, e}, 1)))));
-      return squash(L("nc.2")(h));
+      const torch::Tensor hidden =
+          torch::relu(linear("nc.1")(torch::relu(linear("nc.0")(torch::cat({latent, error}, 1)))));
+      return squash(linear("nc.2")(hidden));
     }
     case Architecture::DenseNet: {
-      std::vector<torch::Tensor> features{sStar, s};
+      std::vector<torch::Tensor> features{sStar, keypoints};
       for (int i = 0; i < spec_.denseLayers; ++i) {
         features.push_back(torch::relu(layers_.at("dense." + std::to_string(i))(torch::cat(features, 1))));
       }
-      return squash(L("out")(torch::cat(features, 1)));
+      return squash(linear("out")(torch::cat(features, 1)));
     }
   }
   throw std::logic_error("unknown architecture");
@@ -89,11 +91,11 @@ void ControllerNetImpl::exportTo(ModelFile& file) const {
     const bool isWeight = name.size() > 7 && name.compare(name.size() - 7, 7, ".weight") == 0;
     const std::string layerName = name.substr(0, name.rfind('.'));
     const torch::nn::Linear& layer = layers_.at(layerName);
-    const torch::Tensor t = (isWeight ? layer->weight : layer->bias).detach().to(torch::kCPU).contiguous();
+    const torch::Tensor tensor = (isWeight ? layer->weight : layer->bias).detach().to(torch::kCPU).contiguous();
     NamedTensor out;
     out.name = name;
     out.shape = shape;
-    out.values.assign(t.data_ptr<float>(), t.data_ptr<float>() + t.numel());
+    out.values.assign(tensor.data_ptr<float>(), tensor.data_ptr<float>() + tensor.numel());
     file.tensors.push_back(std::move(out));
   }
 }
@@ -101,12 +103,12 @@ void ControllerNetImpl::exportTo(ModelFile& file) const {
 void ControllerNetImpl::importFrom(const ModelFile& file) {
   torch::NoGradGuard noGrad;
   for (const auto& [name, shape] : parameterLayout(spec_)) {
-    const NamedTensor& t = file.tensor(name);
-    if (t.shape != shape) throw InputError(file.sourceFile + ": tensor " + name + " has the wrong shape");
+    const NamedTensor& tensor = file.tensor(name);
+    if (tensor.shape != shape) throw InputError(file.sourceFile + ": tensor " + name + " has the wrong shape");
     const bool isWeight = name.size() > 7 && name.compare(name.size() - 7, 7, ".weight") == 0;
     torch::nn::Linear& layer = layers_.at(name.substr(0, name.rfind('.')));
     torch::Tensor& target = isWeight ? layer->weight : layer->bias;
-    target.copy_(torch::from_blob(const_cast<float*>(t.values.data()), shape, torch::kFloat32));
+    target.copy_(torch::from_blob(const_cast<float*>(tensor.values.data()), shape, torch::kFloat32));
   }
 }
 

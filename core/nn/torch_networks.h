@@ -18,7 +18,7 @@ class ControllerNetImpl : public torch::nn::Module {
   explicit ControllerNetImpl(const ArchitectureSpec& spec);
 
   // Batched normalized desired and current keypoints, [B, 2n] each.
-  torch::Tensor forward(const torch::Tensor& sStar, const torch::Tensor& s);
+  torch::Tensor forward(const torch::Tensor& sStar, const torch::Tensor& keypoints);
   // AE-NC: the auto-encoder's reconstruction of s*.
   torch::Tensor reconstruct(const torch::Tensor& sStar);
   // Parameters trained in stage 1 (AE-NC's auto-encoder excluded).

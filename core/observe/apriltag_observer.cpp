@@ -30,14 +30,14 @@ struct AprilTagObserver::Detector {
 
 AprilTagObserver::AprilTagObserver(const ObjectModel& object, const CameraModel& camera)
     : object_(object), camera_(camera) {
-  const nlohmann::json& a = object.appearance;
-  if (a.value("type", "") != "apriltag" || object.size() != 4) {
+  const nlohmann::json& appearance = object.appearance;
+  if (appearance.value("type", "") != "apriltag" || object.size() != 4) {
     throw InputError::ofField("observer", " apriltag: object " + object.name +
-                                              " is not an AprilTag (its appearance.type is \"" + a.value("type", "") +
-                                              "\")");
+                                              " is not an AprilTag (its appearance.type is \"" +
+                                              appearance.value("type", "") + "\")");
   }
   detector_ = std::make_unique<Detector>(object);
-  id_ = a.value("id", 0);
+  id_ = appearance.value("id", 0);
   detector_->detector = apriltag_detector_create();
   apriltag_detector_add_family(detector_->detector, detector_->family.get());
   // Quads are found at half resolution, then edges are refined on the full image
@@ -51,12 +51,12 @@ AprilTagObserver::AprilTagObserver(const ObjectModel& object, const CameraModel&
 AprilTagObserver::~AprilTagObserver() = default;
 
 Observation AprilTagObserver::observe(const ObserverInput& input) {
-  Observation o;
-  o.states.assign(4, Visibility::Unlabeled);
-  o.pixels = Eigen::VectorXd::Constant(8, std::numeric_limits<double>::quiet_NaN());
+  Observation observation;
+  observation.states.assign(4, Visibility::Unlabeled);
+  observation.pixels = Eigen::VectorXd::Constant(8, std::numeric_limits<double>::quiet_NaN());
   if (!input.image || input.image->empty()) {
-    o.message = "the AprilTag observer needs an image";
-    return o;
+    observation.message = "the AprilTag observer needs an image";
+    return observation;
   }
   const RgbImage& image = *input.image;
   const cv::Mat rgb(image.height, image.width, CV_8UC3, const_cast<std::uint8_t*>(image.data.data()));
@@ -66,26 +66,26 @@ Observation AprilTagObserver::observe(const ObserverInput& input) {
   zarray_t* detections = apriltag_detector_detect(detector_->detector, &im);
   const apriltag_detection_t* best = nullptr;
   for (int i = 0; i < zarray_size(detections); ++i) {
-    apriltag_detection_t* d = nullptr;
-    zarray_get(detections, i, &d);
-    if (d->id == id_ && (!best || d->decision_margin > best->decision_margin)) best = d;
+    apriltag_detection_t* detection = nullptr;
+    zarray_get(detections, i, &detection);
+    if (detection->id == id_ && (!best || detection->decision_margin > best->decision_margin)) best = detection;
   }
   if (best) {
     for (int i = 0; i < 4; ++i) {
-      const int k = kCornerToKeypoint[i];
+      const int keypoint = kCornerToKeypoint[i];
       // libapriltag puts pixel centres at +0.5 (pixel (0, 0) spans [0, 1)); ours,
       // like OpenCV's, are at integers.
-      o.pixels(2 * k) = best->p[i][0] - 0.5;
-      o.pixels(2 * k + 1) = best->p[i][1] - 0.5;
-      o.states[k] = Visibility::Visible;
+      observation.pixels(2 * keypoint) = best->p[i][0] - 0.5;
+      observation.pixels(2 * keypoint + 1) = best->p[i][1] - 0.5;
+      observation.states[keypoint] = Visibility::Visible;
     }
-    o.found = true;
+    observation.found = true;
   } else {
-    o.message = "no " + object_.appearance.value("family", std::string("tag36h11")) + " tag with id " +
-                std::to_string(id_) + " in the image";
+    observation.message = "no " + object_.appearance.value("family", std::string("tag36h11")) + " tag with id " +
+                          std::to_string(id_) + " in the image";
   }
   apriltag_detections_destroy(detections);
-  return o;
+  return observation;
 }
 
 }  // namespace hyperservo

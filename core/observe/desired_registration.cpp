@@ -89,7 +89,7 @@ RegisteredKeypoints DesiredImageRegistration::refine(const RgbImage& frame, cons
                            options_.pyramidLevels, criteria, cv::OPTFLOW_USE_INITIAL_FLOW);
   Eigen::VectorXd registered = observed;
   for (std::size_t k = 0; k < tracked.size(); ++k) {
-    const auto i = static_cast<Eigen::Index>(2 * k);
+    const auto row = static_cast<Eigen::Index>(2 * k);
     if (!status[k] || !backStatus[k]) {
       result.why = "keypoint " + std::to_string(k + 1) + " was not tracked";
       return result;
@@ -99,13 +99,13 @@ RegisteredKeypoints DesiredImageRegistration::refine(const RgbImage& frame, cons
       result.why = "keypoint " + std::to_string(k + 1) + " failed the forward-backward check";
       return result;
     }
-    if (std::hypot(tracked[k].x - observed(i), tracked[k].y - observed(i + 1)) > options_.maxDisagreementPx) {
+    if (std::hypot(tracked[k].x - observed(row), tracked[k].y - observed(row + 1)) > options_.maxDisagreementPx) {
       result.why = "keypoint " + std::to_string(k + 1) + " was tracked far from the observer's";
       return result;
     }
     // s* + the measured motion of the desired image's point.
-    registered(i) = desired_->pixels(i) + (tracked[k].x - desired_->points[k].x);
-    registered(i + 1) = desired_->pixels(i + 1) + (tracked[k].y - desired_->points[k].y);
+    registered(row) = desired_->pixels(row) + (tracked[k].x - desired_->points[k].x);
+    registered(row + 1) = desired_->pixels(row + 1) + (tracked[k].y - desired_->points[k].y);
   }
   if (rigidReprojectionRmsPx(camera_, object_, registered) > options_.maxReprojectionPx) {
     result.why = "the registered keypoints fit no rigid view of the object";

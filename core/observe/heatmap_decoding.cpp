@@ -41,7 +41,7 @@ std::optional<std::string> viewDoubt(const CameraModel& camera, const ObjectMode
   const bool planar = object.planeNormal().has_value();
   const double angleDeg = viewAngleDeg(object, *cMo), limitDeg = rules.viewLimitDeg(planar);
   if (angleDeg <= limitDeg) return std::nullopt;
-  auto degrees = [](double x) { return std::to_string(static_cast<int>(std::lround(x))); };
+  auto degrees = [](double angle) { return std::to_string(static_cast<int>(std::lround(angle))); };
   if (planar && limitDeg >= rules.maximumPlanarViewAngleDeg) {
     return "the keypoints fit only a grazing view of the planar object (" + degrees(angleDeg) +
            " degrees from its normal; maximum_planar_view_angle_deg " + degrees(limitDeg) + ")";
@@ -58,12 +58,13 @@ bool believableView(const CameraModel& camera, const ObjectModel& object, const 
 }
 
 // `predicted`: a keypoint placed where the others' view puts it, not seen.
-void setFound(Observation& o, const Eigen::VectorXd& pixels, std::optional<std::size_t> predicted = std::nullopt) {
-  o.found = true;
-  o.pixels = pixels;
-  o.states.assign(pixels.size() / 2, Visibility::Visible);
-  if (predicted) o.states[*predicted] = Visibility::Occluded;
-  o.message.clear();
+void setFound(Observation& observation, const Eigen::VectorXd& pixels,
+              std::optional<std::size_t> predicted = std::nullopt) {
+  observation.found = true;
+  observation.pixels = pixels;
+  observation.states.assign(pixels.size() / 2, Visibility::Visible);
+  if (predicted) observation.states[*predicted] = Visibility::Occluded;
+  observation.message.clear();
 }
 
 // The search down to rules.searchPeak: each keypoint's strongest local
@@ -72,18 +73,18 @@ void setFound(Observation& o, const Eigen::VectorXd& pixels, std::optional<std::
 // rules.completionPeak. Sets `o` found where either succeeds.
 void searchHypotheses(const torch::Tensor& heatmaps, int stride, const Eigen::VectorXd* previous, double toCamera,
                       const CameraModel& camera, const ObjectModel& object, const ObserverRules& rules,
-                      Observation& o) {
-  const std::size_t n = object.size();
+                      Observation& observation) {
+  const std::size_t count = object.size();
   const std::vector<std::vector<HeatmapPeak>> peaks = heatmapLocalPeaks(heatmaps, stride, rules.completionPeak, 64);
-  auto nearPrevious = [&](const Eigen::Vector2d& uv, std::size_t k) {
-    return !previous || (uv - previous->segment<2>(2 * k)).norm() <= rules.trackingRadiusPx;
+  auto nearPrevious = [&](const Eigen::Vector2d& uv, std::size_t keypoint) {
+    return !previous || (uv - previous->segment<2>(2 * keypoint)).norm() <= rules.trackingRadiusPx;
   };
   // Each keypoint's hypotheses, in camera pixels: few enough that the sets
   // to check stay at most 3^5 = 243 PnP solutions (2^8 for 6 to 8 keypoints).
-  const std::size_t perKeypoint = n <= 5 ? 3 : n <= 8 ? 2 : 1;
-  std::vector<std::vector<std::pair<Eigen::Vector2d, double>>> hypotheses(n);
+  const std::size_t perKeypoint = count <= 5 ? 3 : count <= 8 ? 2 : 1;
+  std::vector<std::vector<std::pair<Eigen::Vector2d, double>>> hypotheses(count);
   std::vector<std::size_t> without;  // keypoints with no hypothesis
-  for (std::size_t k = 0; k < n; ++k) {
+  for (std::size_t k = 0; k < count; ++k) {
     for (const HeatmapPeak& p : peaks[k]) {
       const Eigen::Vector2d uv(toCameraPixel(p.x, toCamera), toCameraPixel(p.y, toCamera));
       if (p.value >= rules.searchPeak && nearPrevious(uv, k) && hypotheses[k].size() < perKeypoint) {
@@ -95,8 +96,8 @@ void searchHypotheses(const torch::Tensor& heatmaps, int stride, const Eigen::Ve
   if (without.size() > 1) return;  // keep the message of the strongest peaks
   if (without.empty()) {
     // Every set of one hypothesis per keypoint, the strongest first.
-    std::vector<std::vector<std::size_t>> sets(1, std::vector<std::size_t>(n, 0));
-    for (std::size_t k = 0; k < n; ++k) {
+    std::vector<std::vector<std::size_t>> sets(1, std::vector<std::size_t>(count, 0));
+    for (std::size_t k = 0; k < count; ++k) {
       std::vector<std::vector<std::size_t>> more;
       for (const auto& set : sets)
         for (std::size_t i = 0; i < hypotheses[k].size(); ++i) {
@@ -107,15 +108,16 @@ void searchHypotheses(const torch::Tensor& heatmaps, int stride, const Eigen::Ve
     }
     auto strength = [&](const std::vector<std::size_t>& set) {
       double sum = 0;
-      for (std::size_t k = 0; k < n; ++k) sum += hypotheses[k][set[k]].second;
+      for (std::size_t k = 0; k < count; ++k) sum += hypotheses[k][set[k]].second;
       return sum;
     };
-    std::stable_sort(sets.begin(), sets.end(), [&](const auto& l, const auto& r) { return strength(l) > strength(r); });
+    std::stable_sort(sets.begin(), sets.end(),
+                     [&](const auto& lhs, const auto& rhs) { return strength(lhs) > strength(rhs); });
     for (const auto& set : sets) {
-      Eigen::VectorXd pixels(2 * n);
-      for (std::size_t k = 0; k < n; ++k) pixels.segment<2>(2 * k) = hypotheses[k][set[k]].first;
+      Eigen::VectorXd pixels(2 * count);
+      for (std::size_t k = 0; k < count; ++k) pixels.segment<2>(2 * k) = hypotheses[k][set[k]].first;
       if (believableView(camera, object, pixels, previous != nullptr, rules)) {
-        setFound(o, pixels);
+        setFound(observation, pixels);
         return;
       }
     }
@@ -127,9 +129,9 @@ void searchHypotheses(const torch::Tensor& heatmaps, int stride, const Eigen::Ve
   // completion wins.
   std::vector<std::size_t> candidates = without;
   if (candidates.empty())
-    for (std::size_t k = 0; k < n; ++k) candidates.push_back(k);
-  Eigen::VectorXd base = Eigen::VectorXd::Constant(2 * n, std::numeric_limits<double>::quiet_NaN());
-  for (std::size_t k = 0; k < n; ++k) {
+    for (std::size_t k = 0; k < count; ++k) candidates.push_back(k);
+  Eigen::VectorXd base = Eigen::VectorXd::Constant(2 * count, std::numeric_limits<double>::quiet_NaN());
+  for (std::size_t k = 0; k < count; ++k) {
     if (!hypotheses[k].empty()) base.segment<2>(2 * k) = hypotheses[k].front().first;
   }
   double bestStrength = -std::numeric_limits<double>::infinity();
@@ -137,7 +139,7 @@ void searchHypotheses(const torch::Tensor& heatmaps, int stride, const Eigen::Ve
   std::optional<std::size_t> bestPredicted;
   for (const std::size_t left : candidates) {
     double othersStrength = 0;
-    for (std::size_t k = 0; k < n; ++k) {
+    for (std::size_t k = 0; k < count; ++k) {
       if (k != left) othersStrength += hypotheses[k].front().second;
     }
     for (const Pose& cMo : posesWithout(camera, object, base, left)) {
@@ -176,28 +178,28 @@ void searchHypotheses(const torch::Tensor& heatmaps, int stride, const Eigen::Ve
       }
     }
   }
-  if (best.size() > 0) setFound(o, best, bestPredicted);
+  if (best.size() > 0) setFound(observation, best, bestPredicted);
 }
 
 // A found keypoint the model learnt to tell hidden (ObserverRules::seenAtPeak):
 // the strongest cell within one of its position decides.
 void markHidden(const torch::Tensor& heatmaps, int stride, double toCamera, const ObserverRules& rules,
-                Observation& o) {
-  if (!o.found || rules.learntOccludedPeak >= rules.visiblePeak) return;
+                Observation& observation) {
+  if (!observation.found || rules.learntOccludedPeak >= rules.visiblePeak) return;
   const torch::Tensor maps = heatmaps.detach().to(torch::kCPU, torch::kFloat32).contiguous();
-  const int64_t h = maps.size(1), w = maps.size(2);
+  const int64_t rows = maps.size(1), cols = maps.size(2);
   const float* data = maps.data_ptr<float>();
-  for (std::size_t k = 0; k < o.states.size(); ++k) {
-    if (o.states[k] != Visibility::Visible) continue;
+  for (std::size_t k = 0; k < observation.states.size(); ++k) {
+    if (observation.states[k] != Visibility::Visible) continue;
     auto cellOf = [&](double cameraPixel) {
       return static_cast<int64_t>(std::lround((toInputPixel(cameraPixel, toCamera) - 0.5 * (stride - 1)) / stride));
     };
-    const int64_t cx = cellOf(o.pixels(2 * k)), cy = cellOf(o.pixels(2 * k + 1));
+    const int64_t cx = cellOf(observation.pixels(2 * k)), cy = cellOf(observation.pixels(2 * k + 1));
     float peak = 0.0f;
-    for (int64_t y = std::max<int64_t>(0, cy - 1); y <= std::min(h - 1, cy + 1); ++y)
-      for (int64_t x = std::max<int64_t>(0, cx - 1); x <= std::min(w - 1, cx + 1); ++x)
-        peak = std::max(peak, data[(static_cast<int64_t>(k) * h + y) * w + x]);
-    if (!rules.seenAtPeak(peak)) o.states[k] = Visibility::Occluded;
+    for (int64_t y = std::max<int64_t>(0, cy - 1); y <= std::min(rows - 1, cy + 1); ++y)
+      for (int64_t x = std::max<int64_t>(0, cx - 1); x <= std::min(cols - 1, cx + 1); ++x)
+        peak = std::max(peak, data[(static_cast<int64_t>(k) * rows + y) * cols + x]);
+    if (!rules.seenAtPeak(peak)) observation.states[k] = Visibility::Occluded;
   }
 }
 
@@ -206,37 +208,37 @@ void markHidden(const torch::Tensor& heatmaps, int stride, double toCamera, cons
 Observation decodeHeatmaps(const torch::Tensor& heatmaps, int stride, double toCamera, const CameraModel& camera,
                            const ObjectModel& object, const std::optional<Eigen::VectorXd>& previous,
                            const ObserverRules& rules) {
-  Observation o;
-  const std::size_t n = object.size();
-  o.states.assign(n, Visibility::Unlabeled);
-  o.pixels = Eigen::VectorXd::Constant(2 * n, std::numeric_limits<double>::quiet_NaN());
+  Observation observation;
+  const std::size_t count = object.size();
+  observation.states.assign(count, Visibility::Unlabeled);
+  observation.pixels = Eigen::VectorXd::Constant(2 * count, std::numeric_limits<double>::quiet_NaN());
   const std::vector<HeatmapPeak> peaks = heatmapStrongestPeaks(heatmaps, stride);  // input pixels; trained to peak at 1
   int seen = 0;
-  for (std::size_t k = 0; k < n; ++k) {
-    o.pixels(2 * k) = toCameraPixel(peaks[k].x, toCamera);
-    o.pixels(2 * k + 1) = toCameraPixel(peaks[k].y, toCamera);
+  for (std::size_t k = 0; k < count; ++k) {
+    observation.pixels(2 * k) = toCameraPixel(peaks[k].x, toCamera);
+    observation.pixels(2 * k + 1) = toCameraPixel(peaks[k].y, toCamera);
     if (peaks[k].value >= rules.minimumPeak) {
-      o.states[k] = Visibility::Visible;
+      observation.states[k] = Visibility::Visible;
       ++seen;
     }
   }
-  o.found = seen == static_cast<int>(n);
-  const bool usable = previous && previous->size() == static_cast<Eigen::Index>(2 * n) && previous->allFinite();
-  if (!o.found) {
-    o.message = std::to_string(n - seen) + " keypoint(s) below the confidence threshold";
-  } else if (n >= 4) {
+  observation.found = seen == static_cast<int>(count);
+  const bool usable = previous && previous->size() == static_cast<Eigen::Index>(2 * count) && previous->allFinite();
+  if (!observation.found) {
+    observation.message = std::to_string(count - seen) + " keypoint(s) below the confidence threshold";
+  } else if (count >= 4) {
     // Without a prior the strongest peaks meet the search's view-angle rule
     // too: a corner on a look-alike can still fit a rigid view, a grazing one.
-    if (std::optional<std::string> doubt = viewDoubt(camera, object, o.pixels, usable, rules)) {
-      o.found = false;
-      o.message = std::move(*doubt);
+    if (std::optional<std::string> doubt = viewDoubt(camera, object, observation.pixels, usable, rules)) {
+      observation.found = false;
+      observation.message = std::move(*doubt);
     }
   }
-  if (!o.found && n >= 4) {
-    searchHypotheses(heatmaps, stride, usable ? &*previous : nullptr, toCamera, camera, object, rules, o);
+  if (!observation.found && count >= 4) {
+    searchHypotheses(heatmaps, stride, usable ? &*previous : nullptr, toCamera, camera, object, rules, observation);
   }
-  markHidden(heatmaps, stride, toCamera, rules, o);
-  return o;
+  markHidden(heatmaps, stride, toCamera, rules, observation);
+  return observation;
 }
 
 }  // namespace hyperservo

@@ -99,10 +99,10 @@ Observation decodeView(const torch::Tensor& heatmaps, const PreparedView& view, 
     for (Eigen::Index i = 0; i < viewPrior->size(); i += 2)
       viewPrior->segment<2>(i) = view.scale * viewPrior->segment<2>(i) + view.offset;
   }
-  Observation o = decodeHeatmaps(heatmaps, stride, toCamera, view.camera, object, viewPrior, rules);
-  for (Eigen::Index i = 0; i < o.pixels.size(); i += 2)
-    o.pixels.segment<2>(i) = (o.pixels.segment<2>(i) - view.offset) / view.scale;
-  return o;
+  Observation observation = decodeHeatmaps(heatmaps, stride, toCamera, view.camera, object, viewPrior, rules);
+  for (Eigen::Index i = 0; i < observation.pixels.size(); i += 2)
+    observation.pixels.segment<2>(i) = (observation.pixels.segment<2>(i) - view.offset) / view.scale;
+  return observation;
 }
 
 }  // namespace
@@ -161,11 +161,11 @@ NeuralObserver::~NeuralObserver() = default;
 
 Observation NeuralObserver::observe(const ObserverInput& input) {
   if (!input.image || input.image->empty()) {
-    Observation o;
-    o.states.assign(object_.size(), Visibility::Unlabeled);
-    o.pixels = Eigen::VectorXd::Constant(2 * object_.size(), std::numeric_limits<double>::quiet_NaN());
-    o.message = "the neural observer needs an image";
-    return o;
+    Observation observation;
+    observation.states.assign(object_.size(), Visibility::Unlabeled);
+    observation.pixels = Eigen::VectorXd::Constant(2 * object_.size(), std::numeric_limits<double>::quiet_NaN());
+    observation.message = "the neural observer needs an image";
+    return observation;
   }
   const RgbImage& image = *input.image;
   const cv::Mat rgb(image.height, image.width, CV_8UC3, const_cast<std::uint8_t*>(image.data.data()));
@@ -190,10 +190,11 @@ Observation NeuralObserver::observe(const ObserverInput& input) {
   for (std::size_t v = 0; v < viewsWithoutPrior_.size(); ++v) {
     const PreparedView view = prepare(rgb, viewsWithoutPrior_[v], spec, camera_);
     const torch::Tensor heatmaps = runNetwork(network_->net, view.input, std::nullopt);
-    Observation o = decodeView(heatmaps[0], view, toCamera, spec.stride, object_,
-                               anchor.found ? std::optional<Eigen::VectorXd>(anchor.pixels) : std::nullopt, rules_);
-    if (v == 0 || (o.found && found.empty())) anchor = o;  // found nowhere: the image's own message
-    if (o.found) found.push_back(std::move(o.pixels));
+    Observation observation =
+        decodeView(heatmaps[0], view, toCamera, spec.stride, object_,
+                   anchor.found ? std::optional<Eigen::VectorXd>(anchor.pixels) : std::nullopt, rules_);
+    if (v == 0 || (observation.found && found.empty())) anchor = observation;  // found nowhere: the image's own message
+    if (observation.found) found.push_back(std::move(observation.pixels));
   }
   if (found.empty()) return anchor;
   const Eigen::VectorXd combined =

@@ -17,22 +17,22 @@ class GroundTruthObserver : public Observer {
   GroundTruthObserver(ObjectModel object, CameraModel camera) : object_(std::move(object)), camera_(camera) {}
   std::string name() const override { return "gt"; }
   Observation observe(const ObserverInput& input) override {
-    Observation o;
+    Observation observation;
     if (!input.oMc) {
-      o.message = "the ground-truth observer needs the camera pose (simulation only)";
-      return o;
+      observation.message = "the ground-truth observer needs the camera pose (simulation only)";
+      return observation;
     }
-    const Projection p = projectPoints(camera_, *input.oMc, object_.points());
-    o.pixels = p.pixels;
-    o.states.assign(object_.size(), Visibility::Unlabeled);
+    const Projection projection = projectPoints(camera_, *input.oMc, object_.points());
+    observation.pixels = projection.pixels;
+    observation.states.assign(object_.size(), Visibility::Unlabeled);
     for (std::size_t k = 0; k < object_.size(); ++k) {
-      const bool inFront = p.depths(static_cast<Eigen::Index>(k)) > 0;
-      const Eigen::Vector2d uv(p.pixels(2 * k), p.pixels(2 * k + 1));
-      if (inFront && camera_.inImage(uv)) o.states[k] = Visibility::Visible;
+      const bool inFront = projection.depths(static_cast<Eigen::Index>(k)) > 0;
+      const Eigen::Vector2d uv(projection.pixels(2 * k), projection.pixels(2 * k + 1));
+      if (inFront && camera_.inImage(uv)) observation.states[k] = Visibility::Visible;
     }
-    o.found = p.allInFront;
-    if (!o.found) o.message = "a keypoint is behind the camera";
-    return o;
+    observation.found = projection.allInFront;
+    if (!observation.found) observation.message = "a keypoint is behind the camera";
+    return observation;
   }
 
  private:

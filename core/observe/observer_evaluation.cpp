@@ -47,32 +47,32 @@ ObserverScore scoreObserver(Observer& observer, const AnnotationSet& set, const 
                             const CameraModel& camera) {
   ObserverScore score;
   score.keypointNames = set.keypointNames();
-  const std::size_t n = score.keypointNames.size();
-  std::vector<std::vector<double>> errors(n);
+  const std::size_t keypointCount = score.keypointNames.size();
+  std::vector<std::vector<double>> errors(keypointCount);
   double seconds = 0.0, occludedErrorSum = 0.0;
   for (int i = 0; i < set.size(); ++i) {
-    const AnnotatedImage& a = set.image(i);
-    if (a.labeledCount() == 0) continue;
-    const std::string file = (std::filesystem::path(imagesDir) / a.file).string();
+    const AnnotatedImage& labels = set.image(i);
+    if (labels.labeledCount() == 0) continue;
+    const std::string file = (std::filesystem::path(imagesDir) / labels.file).string();
     const RgbImage image = loadCameraImage(file, camera);
     const Stopwatch observeTime;
     const Observation seen = observer.observe({&image, std::nullopt});
     seconds += observeTime.seconds();
     ++score.images;
-    ObserverScore::ImageResult result{a.file, seen.found, 0.0, seen.message};
+    ObserverScore::ImageResult result{labels.file, seen.found, 0.0, seen.message};
     if (seen.found) {
       ++score.found;
       int visible = 0;
-      for (std::size_t k = 0; k < n; ++k) {
+      for (std::size_t k = 0; k < keypointCount; ++k) {
         const bool calledOccluded = k < seen.states.size() && seen.states[k] == Visibility::Occluded;
         const double error =
-            std::hypot(seen.pixels(2 * k) - a.keypoints[k].u, seen.pixels(2 * k + 1) - a.keypoints[k].v);
-        if (a.keypoints[k].visibility == Visibility::Occluded) {
+            std::hypot(seen.pixels(2 * k) - labels.keypoints[k].u, seen.pixels(2 * k + 1) - labels.keypoints[k].v);
+        if (labels.keypoints[k].visibility == Visibility::Occluded) {
           ++score.occludedLabels;
           score.occludedAgreed += calledOccluded;
           occludedErrorSum += error;
         }
-        if (a.keypoints[k].visibility != Visibility::Visible) continue;
+        if (labels.keypoints[k].visibility != Visibility::Visible) continue;
         ++score.visibleLabels;
         score.visibleCalledOccluded += calledOccluded;
         errors[k].push_back(error);
@@ -85,16 +85,16 @@ ObserverScore scoreObserver(Observer& observer, const AnnotationSet& set, const 
   }
   double total = 0.0;
   std::size_t count = 0;
-  for (std::size_t k = 0; k < n; ++k) {
-    std::vector<double>& e = errors[k];
+  for (std::size_t k = 0; k < keypointCount; ++k) {
+    std::vector<double>& keypointErrors = errors[k];
     double sum = 0.0;
-    for (double v : e) sum += v;
+    for (double v : keypointErrors) sum += v;
     total += sum;
-    count += e.size();
-    score.scoredPx.push_back(static_cast<int>(e.size()));
-    score.meanErrorPx.push_back(e.empty() ? 0.0 : sum / e.size());
-    std::sort(e.begin(), e.end());
-    score.medianErrorPx.push_back(e.empty() ? 0.0 : e[e.size() / 2]);
+    count += keypointErrors.size();
+    score.scoredPx.push_back(static_cast<int>(keypointErrors.size()));
+    score.meanErrorPx.push_back(keypointErrors.empty() ? 0.0 : sum / keypointErrors.size());
+    std::sort(keypointErrors.begin(), keypointErrors.end());
+    score.medianErrorPx.push_back(keypointErrors.empty() ? 0.0 : keypointErrors[keypointErrors.size() / 2]);
   }
   score.meanErrorAllPx = count ? total / count : 0.0;
   score.occludedMeanErrorPx = score.occludedLabels ? occludedErrorSum / score.occludedLabels : 0.0;

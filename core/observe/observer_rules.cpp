@@ -11,17 +11,17 @@ namespace {
 
 // One table of (JSON name, field, upper bound) drives loading and saving alike.
 template <typename Rules, typename Visitor>
-void visitRules(Rules& r, Visitor&& visit) {
-  visit("minimum_peak", r.minimumPeak, 1.0);
-  visit("maximum_reprojection_px", r.maximumReprojectionPx, 1e4);
-  visit("search_peak", r.searchPeak, 1.0);
-  visit("tracking_radius_px", r.trackingRadiusPx, 1e4);
-  visit("maximum_planar_view_angle_deg", r.maximumPlanarViewAngleDeg, 90.0);
-  visit("beyond_training_views_deg", r.beyondTrainingViewsDeg, 90.0);
-  visit("completion_peak", r.completionPeak, 1.0);
-  visit("completion_radius_px", r.completionRadiusPx, 1e4);
-  visit("view_disagreement_px", r.viewDisagreementPx, 1e4);
-  visit("visible_peak", r.visiblePeak, 1.0);
+void visitRules(Rules& rules, Visitor&& visit) {
+  visit("minimum_peak", rules.minimumPeak, 1.0);
+  visit("maximum_reprojection_px", rules.maximumReprojectionPx, 1e4);
+  visit("search_peak", rules.searchPeak, 1.0);
+  visit("tracking_radius_px", rules.trackingRadiusPx, 1e4);
+  visit("maximum_planar_view_angle_deg", rules.maximumPlanarViewAngleDeg, 90.0);
+  visit("beyond_training_views_deg", rules.beyondTrainingViewsDeg, 90.0);
+  visit("completion_peak", rules.completionPeak, 1.0);
+  visit("completion_radius_px", rules.completionRadiusPx, 1e4);
+  visit("view_disagreement_px", rules.viewDisagreementPx, 1e4);
+  visit("visible_peak", rules.visiblePeak, 1.0);
 }
 
 }  // namespace
@@ -48,10 +48,10 @@ ObserverRules ObserverRules::load(const std::string& file) {
 }
 
 nlohmann::json ObserverRules::toJson() const {
-  nlohmann::json j;
+  nlohmann::json document;
   ObserverRules copy = *this;
-  visitRules(copy, [&](const char* name, double& field, double) { j[name] = field; });
-  return j;
+  visitRules(copy, [&](const char* name, double& field, double) { document[name] = field; });
+  return document;
 }
 
 double ObserverRules::viewLimitDeg(bool planar) const {

@@ -15,10 +15,15 @@ struct RgbImage {
   std::vector<std::uint8_t> data;  // width * height * 3
 
   RgbImage() = default;
-  RgbImage(int w, int h) : width(w), height(h), data(static_cast<std::size_t>(w) * h * 3, 0) {}
+  RgbImage(int imageWidth, int imageHeight)
+      : width(imageWidth), height(imageHeight), data(static_cast<std::size_t>(imageWidth) * imageHeight * 3, 0) {}
   bool empty() const { return width == 0 || height == 0; }
-  std::uint8_t* pixel(int x, int y) { return data.data() + (static_cast<std::size_t>(y) * width + x) * 3; }
-  const std::uint8_t* pixel(int x, int y) const { return data.data() + (static_cast<std::size_t>(y) * width + x) * 3; }
+  std::uint8_t* pixel(int column, int row) {
+    return data.data() + (static_cast<std::size_t>(row) * width + column) * 3;
+  }
+  const std::uint8_t* pixel(int column, int row) const {
+    return data.data() + (static_cast<std::size_t>(row) * width + column) * 3;
+  }
 };
 
 // PNG, JPEG, BMP... through OpenCV. Throws InputError naming the file: missing,

@@ -125,35 +125,38 @@ Renderer::Renderer(const CameraModel& camera, int supersampling)
   context_->width = camera.width * supersampling_;
   context_->height = camera.height * supersampling_;
   context_->buffer.resize(static_cast<std::size_t>(context_->width) * context_->height * 4);
-  Context& c = *context_;
-  c.gl.run([&c] {
-    c.osmesa = OSMesaCreateContextExt(OSMESA_RGBA, 24, 0, 0, nullptr);
-    if (!c.osmesa) throw std::runtime_error("OSMesa: cannot create a rendering context");
-    c.makeCurrent();
-    glGetIntegerv(GL_DEPTH_BITS, &c.depthBits);
+  Context& context = *context_;
+  context.gl.run([&context] {
+    context.osmesa = OSMesaCreateContextExt(OSMESA_RGBA, 24, 0, 0, nullptr);
+    if (!context.osmesa) throw std::runtime_error("OSMesa: cannot create a rendering context");
+    context.makeCurrent();
+    glGetIntegerv(GL_DEPTH_BITS, &context.depthBits);
   });
 }
 
 Renderer::~Renderer() = default;
 
 void Renderer::setScene(const RenderScene& scene) {
-  Context& c = *context_;
+  Context& context = *context_;
   // Textures and one display list per mesh, on the context's thread.
-  c.gl.run([&c, &scene] {
-    c.makeCurrent();
-    if (!c.textures.empty()) glDeleteTextures(static_cast<GLsizei>(c.textures.size()), c.textures.data());
-    for (GLuint l : c.lists) glDeleteLists(l, 1);
-    c.textures.assign(scene.textures.size(), 0);
-    c.lists.clear();
-    c.decalLayers.clear();
-    if (!c.textures.empty()) glGenTextures(static_cast<GLsizei>(c.textures.size()), c.textures.data());
+  context.gl.run([&context, &scene] {
+    context.makeCurrent();
+    if (!context.textures.empty())
+      glDeleteTextures(static_cast<GLsizei>(context.textures.size()), context.textures.data());
+    for (GLuint l : context.lists) glDeleteLists(l, 1);
+    context.textures.assign(scene.textures.size(), 0);
+    context.lists.clear();
+    context.decalLayers.clear();
+    if (!context.textures.empty())
+      glGenTextures(static_cast<GLsizei>(context.textures.size()), context.textures.data());
     for (std::size_t i = 0; i < scene.textures.size(); ++i) {
-      const RgbImage& t = scene.textures[i];
-      glBindTexture(GL_TEXTURE_2D, c.textures[i]);
+      const RgbImage& texture = scene.textures[i];
+      glBindTexture(GL_TEXTURE_2D, context.textures[i]);
       glPixelStorei(GL_UNPACK_ALIGNMENT, 1);
-      glTexImage2D(GL_TEXTURE_2D, 0, GL_RGB8, t.width, t.height, 0, GL_RGB, GL_UNSIGNED_BYTE, t.data.data());
+      glTexImage2D(GL_TEXTURE_2D, 0, GL_RGB8, texture.width, texture.height, 0, GL_RGB, GL_UNSIGNED_BYTE,
+                   texture.data.data());
       // Small images are cell patterns (the AprilTag): keep their edges sharp.
-      const bool cells = t.width <= 16 && t.height <= 16;
+      const bool cells = texture.width <= 16 && texture.height <= 16;
       // Bilinear without mipmaps: tables are seen at about a texel per pixel, and
       // trilinear filtering halves llvmpipe's frame rate.
       glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_MIN_FILTER, cells ? GL_NEAREST : GL_LINEAR);
@@ -164,10 +167,10 @@ void Renderer::setScene(const RenderScene& scene) {
     for (const Mesh& m : scene.meshes) {
       const GLuint list = glGenLists(1);
       glNewList(list, GL_COMPILE);
-      const bool textured = m.texture >= 0 && m.texture < static_cast<int>(c.textures.size());
+      const bool textured = m.texture >= 0 && m.texture < static_cast<int>(context.textures.size());
       if (textured) {
         glEnable(GL_TEXTURE_2D);
-        glBindTexture(GL_TEXTURE_2D, c.textures[m.texture]);
+        glBindTexture(GL_TEXTURE_2D, context.textures[m.texture]);
       } else {
         glDisable(GL_TEXTURE_2D);
       }
@@ -184,8 +187,8 @@ void Renderer::setScene(const RenderScene& scene) {
       }
       glEnd();
       glEndList();
-      c.lists.push_back(list);
-      c.decalLayers.push_back(m.decalLayer);
+      context.lists.push_back(list);
+      context.decalLayers.push_back(m.decalLayer);
     }
   });
   scene_ = scene;
@@ -193,51 +196,51 @@ void Renderer::setScene(const RenderScene& scene) {
   scene_.textures.clear();
   // Sensor noise: one Gaussian field per scene, a different window of it per frame
   // (drawing 900k normals per frame would cost more than the rendering).
-  c.noiseUp.release();
-  c.noiseDown.release();
+  context.noiseUp.release();
+  context.noiseDown.release();
   if (scene.noiseSigma > 0.05f) {
     cv::Mat noise(camera_.height + kNoiseMargin, camera_.width + kNoiseMargin, CV_32FC3);
     cv::RNG rng(scene.noiseSeed);
     rng.fill(noise, cv::RNG::NORMAL, 0, scene.noiseSigma);
-    noise.convertTo(c.noiseUp, CV_8UC3);  // negative values saturate to 0
+    noise.convertTo(context.noiseUp, CV_8UC3);  // negative values saturate to 0
     cv::Mat negated = -noise;
-    negated.convertTo(c.noiseDown, CV_8UC3);
+    negated.convertTo(context.noiseDown, CV_8UC3);
   }
-  c.frame = 0;
+  context.frame = 0;
 }
 
 RgbImage Renderer::render(const Pose& oMc) {
   const StageTimer timer("render");
-  Context& c = *context_;
-  const int s = supersampling_;
+  Context& context = *context_;
+  const int samples = supersampling_;
   // Draw on the context's thread; the image work below reads its buffer after.
-  c.gl.run([&] {
-    c.makeCurrent();
-    const double W = c.width, H = c.height;
+  context.gl.run([&] {
+    context.makeCurrent();
+    const double bufferWidth = context.width, bufferHeight = context.height;
     // Intrinsics of the supersampled image: pixel centre i of the final image
     // is the centre of samples s*i .. s*i + s - 1.
-    const double fx = camera_.fx * s, fy = camera_.fy * s;
-    const double cx = camera_.cx * s + 0.5 * (s - 1), cy = camera_.cy * s + 0.5 * (s - 1);
-    const double n = kNear, f = kFar;
+    const double fx = camera_.fx * samples, fy = camera_.fy * samples;
+    const double cx = camera_.cx * samples + 0.5 * (samples - 1), cy = camera_.cy * samples + 0.5 * (samples - 1);
+    const double nearPlane = kNear, farPlane = kFar;
     // Camera frame (x right, y down, z forward) to OpenGL clip space, window
     // x = u + 0.5 and window y = H - (v + 0.5) with OpenCV pixel centres.
-    const GLdouble projection[16] = {2 * fx / W,
+    const GLdouble projection[16] = {2 * fx / bufferWidth,
                                      0,
                                      0,
                                      0,
                                      0,
-                                     2 * fy / H,
+                                     2 * fy / bufferHeight,
                                      0,
                                      0,
-                                     -(2 * (cx + 0.5) / W - 1),
-                                     -(1 - 2 * (cy + 0.5) / H),
-                                     -(f + n) / (f - n),
+                                     -(2 * (cx + 0.5) / bufferWidth - 1),
+                                     -(1 - 2 * (cy + 0.5) / bufferHeight),
+                                     -(farPlane + nearPlane) / (farPlane - nearPlane),
                                      -1,
                                      0,
                                      0,
-                                     -2 * f * n / (f - n),
+                                     -2 * farPlane * nearPlane / (farPlane - nearPlane),
                                      0};
-    glViewport(0, 0, c.width, c.height);
+    glViewport(0, 0, context.width, context.height);
     glMatrixMode(GL_PROJECTION);
     glLoadMatrixd(projection);
     // Modelview: object -> camera, then camera (y down, z forward) -> GL eye (y up, z back).
@@ -259,24 +262,26 @@ RgbImage Renderer::render(const Pose& oMc) {
     glEnable(GL_LIGHT0);
     // The light direction is given in the object frame: set it under the modelview.
     const GLfloat direction[4] = {sc.light.direction.x(), sc.light.direction.y(), sc.light.direction.z(), 0.0f};
-    const Eigen::Vector3f t = sc.light.tint;
-    const GLfloat diffuse[4] = {sc.light.diffuse * t.x(), sc.light.diffuse * t.y(), sc.light.diffuse * t.z(), 1};
-    const GLfloat ambient[4] = {sc.light.ambient * t.x(), sc.light.ambient * t.y(), sc.light.ambient * t.z(), 1};
+    const Eigen::Vector3f tint = sc.light.tint;
+    const GLfloat diffuse[4] = {sc.light.diffuse * tint.x(), sc.light.diffuse * tint.y(), sc.light.diffuse * tint.z(),
+                                1};
+    const GLfloat ambient[4] = {sc.light.ambient * tint.x(), sc.light.ambient * tint.y(), sc.light.ambient * tint.z(),
+                                1};
     const GLfloat none[4] = {0, 0, 0, 1};
     glLightfv(GL_LIGHT0, GL_POSITION, direction);
     glLightfv(GL_LIGHT0, GL_DIFFUSE, diffuse);
     glLightfv(GL_LIGHT0, GL_AMBIENT, none);
     glLightModelfv(GL_LIGHT_MODEL_AMBIENT, ambient);
     // Decals (the tag on its plate, holes in the port) win the depth test.
-    for (std::size_t i = 0; i < c.lists.size(); ++i) {
-      const int layer = c.decalLayers[i];
+    for (std::size_t i = 0; i < context.lists.size(); ++i) {
+      const int layer = context.decalLayers[i];
       if (layer > 0) {
         glEnable(GL_POLYGON_OFFSET_FILL);
         glPolygonOffset(-1.0f * layer, -4.0f * layer);
       } else {
         glDisable(GL_POLYGON_OFFSET_FILL);
       }
-      glCallList(c.lists[i]);
+      glCallList(context.lists[i]);
     }
     glFinish();
   });
@@ -284,46 +289,47 @@ RgbImage Renderer::render(const Pose& oMc) {
   const RenderScene& sc = scene_;
   // Downsample (box filter), flip rows (GL's are bottom-up), drop alpha, apply exposure.
   RgbImage image(camera_.width, camera_.height);
-  const cv::Mat rgba(c.height, c.width, CV_8UC4, c.buffer.data());
+  const cv::Mat rgba(context.height, context.width, CV_8UC4, context.buffer.data());
   cv::Mat small = rgba;
-  if (s > 1) cv::resize(rgba, small, cv::Size(camera_.width, camera_.height), 0, 0, cv::INTER_AREA);
+  if (samples > 1) cv::resize(rgba, small, cv::Size(camera_.width, camera_.height), 0, 0, cv::INTER_AREA);
   cv::Mat flipped;
   cv::flip(small, flipped, 0);
   cv::Mat out(camera_.height, camera_.width, CV_8UC3, image.data.data());
   cv::cvtColor(flipped, out, cv::COLOR_RGBA2RGB);
   if (std::abs(sc.exposure - 1.0f) > 1e-3f) out.convertTo(out, CV_8UC3, sc.exposure);
-  if (sc.blurSigmaPx > 0.25f || !c.noiseUp.empty()) {
-    cv::Mat m(image.height, image.width, CV_8UC3, image.data.data());
+  if (sc.blurSigmaPx > 0.25f || !context.noiseUp.empty()) {
+    cv::Mat pixels(image.height, image.width, CV_8UC3, image.data.data());
     // Below a quarter pixel a blur changes nothing visible.
-    if (sc.blurSigmaPx > 0.25f) cv::GaussianBlur(m, m, cv::Size(0, 0), sc.blurSigmaPx);
-    if (!c.noiseUp.empty()) {
-      SeededRandom pick(streamSeed(sc.noiseSeed, c.frame++, 3));
+    if (sc.blurSigmaPx > 0.25f) cv::GaussianBlur(pixels, pixels, cv::Size(0, 0), sc.blurSigmaPx);
+    if (!context.noiseUp.empty()) {
+      SeededRandom pick(streamSeed(sc.noiseSeed, context.frame++, 3));
       const cv::Rect window(static_cast<int>(pick.uniform(0, kNoiseMargin)),
-                            static_cast<int>(pick.uniform(0, kNoiseMargin)), m.cols, m.rows);
-      cv::add(m, c.noiseUp(window), m);  // saturating
-      cv::subtract(m, c.noiseDown(window), m);
+                            static_cast<int>(pick.uniform(0, kNoiseMargin)), pixels.cols, pixels.rows);
+      cv::add(pixels, context.noiseUp(window), pixels);  // saturating
+      cv::subtract(pixels, context.noiseDown(window), pixels);
     }
   }
   return image;
 }
 
-double Renderer::surfaceDepth(double u, double v) const {
-  Context& c = *context_;
+double Renderer::surfaceDepth(double pixelU, double pixelV) const {
+  Context& context = *context_;
   GLint width = 0, height = 0, bytes = 0;
   void* buffer = nullptr;
   GLboolean got = GL_FALSE;
-  c.gl.run([&] { got = OSMesaGetDepthBuffer(c.osmesa, &width, &height, &bytes, &buffer); });
+  context.gl.run([&] { got = OSMesaGetDepthBuffer(context.osmesa, &width, &height, &bytes, &buffer); });
   if (!got || !buffer) return 0.0;
-  const int s = supersampling_;
-  const int x = static_cast<int>(std::lround(u * s + 0.5 * (s - 1)));
-  const int y = static_cast<int>(std::lround(v * s + 0.5 * (s - 1)));
-  if (x < 0 || y < 0 || x >= width || y >= height) return std::numeric_limits<double>::infinity();
-  const std::size_t index = static_cast<std::size_t>(height - 1 - y) * width + x;  // GL rows bottom-up
+  const int samples = supersampling_;
+  const int sampleX = static_cast<int>(std::lround(pixelU * samples + 0.5 * (samples - 1)));
+  const int sampleY = static_cast<int>(std::lround(pixelV * samples + 0.5 * (samples - 1)));
+  if (sampleX < 0 || sampleY < 0 || sampleX >= width || sampleY >= height)
+    return std::numeric_limits<double>::infinity();
+  const std::size_t index = static_cast<std::size_t>(height - 1 - sampleY) * width + sampleX;  // GL rows bottom-up
   // Mesa keeps a 24-bit depth in each 32-bit value (measured: 0.976 * 2^24 at 20 cm).
-  const double maxValue = static_cast<double>((1ULL << c.depthBits) - 1);
-  const double d =
+  const double maxValue = static_cast<double>((1ULL << context.depthBits) - 1);
+  const double stored =
       bytes == 2 ? static_cast<const std::uint16_t*>(buffer)[index] : static_cast<const std::uint32_t*>(buffer)[index];
-  const double window = d / maxValue;
+  const double window = stored / maxValue;
   if (window >= 1.0) return std::numeric_limits<double>::infinity();
   const double ndc = 2.0 * window - 1.0;
   return 2.0 * kFar * kNear / ((kFar + kNear) - ndc * (kFar - kNear));

@@ -32,8 +32,8 @@ class Renderer {
   void setScene(const RenderScene& scene);
   RgbImage render(const Pose& oMc);
   // Depth (metres along the optical axis) of the nearest surface drawn at
-  // pixel (u, v) by the last render; +infinity where only background shows.
-  double surfaceDepth(double u, double v) const;
+  // pixel (pixelU, pixelV) by the last render; +infinity where only background shows.
+  double surfaceDepth(double pixelU, double pixelV) const;
   const CameraModel& camera() const { return camera_; }
 
  private:

@@ -25,43 +25,44 @@ V3 hexColor(const std::string& hex) {
   return V3(((value >> 16) & 255) / 255.0f, ((value >> 8) & 255) / 255.0f, (value & 255) / 255.0f);
 }
 
-std::uint8_t toByte(float v) { return static_cast<std::uint8_t>(std::clamp(v, 0.0f, 1.0f) * 255.0f + 0.5f); }
+std::uint8_t toByte(float value) { return static_cast<std::uint8_t>(std::clamp(value, 0.0f, 1.0f) * 255.0f + 0.5f); }
 
 // A smooth value noise in [0, 1], periodic over `period` cells.
-float valueNoise(float x, float y, int period, std::uint64_t seed) {
-  auto lattice = [&](int i, int j) {
-    i = ((i % period) + period) % period;
-    j = ((j % period) + period) % period;
-    SeededRandom r(streamSeed(seed, static_cast<std::uint64_t>(i * 7919 + j), 17));
-    return static_cast<float>(r.uniform(0, 1));
+float valueNoise(float noiseX, float noiseY, int period, std::uint64_t seed) {
+  auto lattice = [&](int cellX, int cellY) {
+    cellX = ((cellX % period) + period) % period;
+    cellY = ((cellY % period) + period) % period;
+    SeededRandom random(streamSeed(seed, static_cast<std::uint64_t>(cellX * 7919 + cellY), 17));
+    return static_cast<float>(random.uniform(0, 1));
   };
-  const int i = static_cast<int>(std::floor(x)), j = static_cast<int>(std::floor(y));
-  const float fx = x - i, fy = y - j;
+  const int baseX = static_cast<int>(std::floor(noiseX)), baseY = static_cast<int>(std::floor(noiseY));
+  const float fx = noiseX - baseX, fy = noiseY - baseY;
   const float sx = fx * fx * (3 - 2 * fx), sy = fy * fy * (3 - 2 * fy);
-  const float a = lattice(i, j), b = lattice(i + 1, j), c = lattice(i, j + 1), d = lattice(i + 1, j + 1);
-  return (a * (1 - sx) + b * sx) * (1 - sy) + (c * (1 - sx) + d * sx) * sy;
+  const float corner00 = lattice(baseX, baseY), corner10 = lattice(baseX + 1, baseY),
+              corner01 = lattice(baseX, baseY + 1), corner11 = lattice(baseX + 1, baseY + 1);
+  return (corner00 * (1 - sx) + corner10 * sx) * (1 - sy) + (corner01 * (1 - sx) + corner11 * sx) * sy;
 }
 
-float fractalNoise(float x, float y, int period, std::uint64_t seed) {
+float fractalNoise(float noiseX, float noiseY, int period, std::uint64_t seed) {
   float sum = 0, amplitude = 0.5f;
   for (int octave = 0; octave < 4; ++octave) {
-    sum += amplitude * valueNoise(x, y, period << octave, seed + octave);
-    x *= 2, y *= 2, amplitude *= 0.5f;
+    sum += amplitude * valueNoise(noiseX, noiseY, period << octave, seed + octave);
+    noiseX *= 2, noiseY *= 2, amplitude *= 0.5f;
   }
   return sum / 0.9375f;
 }
 
 // u, v in [0, 1), tileable. Shaders declare "-> V3": an Eigen expression returned
 // by value would refer to temporaries that die with the lambda.
-using Shader = std::function<V3(float u, float v)>;
+using Shader = std::function<V3(float texU, float texV)>;
 
 RgbImage shade(int size, const Shader& shader) {
   RgbImage image(size, size);
   for (int y = 0; y < size; ++y) {
     for (int x = 0; x < size; ++x) {
-      const V3 c = shader((x + 0.5f) / size, (y + 0.5f) / size);
-      std::uint8_t* p = image.pixel(x, y);
-      p[0] = toByte(c.x()), p[1] = toByte(c.y()), p[2] = toByte(c.z());
+      const V3 color = shader((x + 0.5f) / size, (y + 0.5f) / size);
+      std::uint8_t* texel = image.pixel(x, y);
+      texel[0] = toByte(color.x()), texel[1] = toByte(color.y()), texel[2] = toByte(color.z());
     }
   }
   return image;
@@ -76,26 +77,27 @@ struct NamedTexture {
 const std::vector<NamedTexture>& labTables() {
   static const std::vector<NamedTexture> list = {
       {"wood",
-       [](std::uint64_t s) {
-         return shade(256, [s](float u, float v) -> V3 {
-           const float grain = fractalNoise(u * 4, v * 32, 4, s);
-           const float rings = 0.5f + 0.5f * std::sin(12.0f * static_cast<float>(M_PI) * v + 6.0f * grain);  // tileable
+       [](std::uint64_t seed) {
+         return shade(256, [seed](float texU, float texV) -> V3 {
+           const float grain = fractalNoise(texU * 4, texV * 32, 4, seed);
+           const float rings =
+               0.5f + 0.5f * std::sin(12.0f * static_cast<float>(M_PI) * texV + 6.0f * grain);  // tileable
            return V3(0.55f + 0.15f * rings, 0.38f + 0.1f * rings, 0.22f + 0.06f * rings);
          });
        }},
       {"grey_laminate",
-       [](std::uint64_t s) {
-         return shade(256, [s](float u, float v) -> V3 {
-           const float n = fractalNoise(u * 16, v * 16, 16, s);
-           return V3(0.62f, 0.63f, 0.64f) + V3::Constant(0.12f * (n - 0.5f));
+       [](std::uint64_t seed) {
+         return shade(256, [seed](float texU, float texV) -> V3 {
+           const float noise = fractalNoise(texU * 16, texV * 16, 16, seed);
+           return V3(0.62f, 0.63f, 0.64f) + V3::Constant(0.12f * (noise - 0.5f));
          });
        }},
       {"cutting_mat",
-       [](std::uint64_t s) {
-         return shade(256, [s](float u, float v) -> V3 {
-           const float n = fractalNoise(u * 8, v * 8, 8, s);
-           const bool line = std::fmod(u * 10, 1.0f) < 0.03f || std::fmod(v * 10, 1.0f) < 0.03f;
-           const V3 base(0.18f, 0.42f + 0.05f * n, 0.3f);
+       [](std::uint64_t seed) {
+         return shade(256, [seed](float texU, float texV) -> V3 {
+           const float noise = fractalNoise(texU * 8, texV * 8, 8, seed);
+           const bool line = std::fmod(texU * 10, 1.0f) < 0.03f || std::fmod(texV * 10, 1.0f) < 0.03f;
+           const V3 base(0.18f, 0.42f + 0.05f * noise, 0.3f);
            return line ? V3(0.75f, 0.8f, 0.75f) : base;
          });
        }},
@@ -107,34 +109,36 @@ const std::vector<NamedTexture>& labTables() {
 const std::vector<NamedTexture>& unseenTables() {
   static const std::vector<NamedTexture> list = {
       {"dark_marble",
-       [](std::uint64_t s) {
-         return shade(256, [s](float u, float v) -> V3 {
-           const float n = fractalNoise(u * 6, v * 6, 6, s);
-           const float vein = std::pow(std::abs(std::sin(4.0f * static_cast<float>(M_PI) * (u + v) + 8.0f * n)), 12.0f);
-           return V3(0.12f, 0.12f, 0.14f) + V3::Constant(0.08f * n) + V3::Constant(0.6f * vein);
+       [](std::uint64_t seed) {
+         return shade(256, [seed](float texU, float texV) -> V3 {
+           const float noise = fractalNoise(texU * 6, texV * 6, 6, seed);
+           const float vein =
+               std::pow(std::abs(std::sin(4.0f * static_cast<float>(M_PI) * (texU + texV) + 8.0f * noise)), 12.0f);
+           return V3(0.12f, 0.12f, 0.14f) + V3::Constant(0.08f * noise) + V3::Constant(0.6f * vein);
          });
        }},
       {"carpet",
-       [](std::uint64_t s) {
-         return shade(256, [s](float u, float v) -> V3 {
-           const float r = fractalNoise(u * 32, v * 32, 32, s), g = fractalNoise(u * 32, v * 32, 32, s + 9),
-                       b = fractalNoise(u * 32, v * 32, 32, s + 23);
-           return V3(0.5f * r + 0.3f, 0.25f * g + 0.1f, 0.35f * b + 0.2f);
+       [](std::uint64_t seed) {
+         return shade(256, [seed](float texU, float texV) -> V3 {
+           const float red = fractalNoise(texU * 32, texV * 32, 32, seed),
+                       green = fractalNoise(texU * 32, texV * 32, 32, seed + 9),
+                       blue = fractalNoise(texU * 32, texV * 32, 32, seed + 23);
+           return V3(0.5f * red + 0.3f, 0.25f * green + 0.1f, 0.35f * blue + 0.2f);
          });
        }},
       {"blue_checker",
        [](std::uint64_t) {
-         return shade(256, [](float u, float v) -> V3 {
-           const bool odd = (static_cast<int>(u * 4) + static_cast<int>(v * 4)) % 2;
+         return shade(256, [](float texU, float texV) -> V3 {
+           const bool odd = (static_cast<int>(texU * 4) + static_cast<int>(texV * 4)) % 2;
            return odd ? V3(0.15f, 0.25f, 0.6f) : V3(0.85f, 0.85f, 0.9f);
          });
        }},
       {"newspaper",
-       [](std::uint64_t s) {
-         return shade(256, [s](float u, float v) -> V3 {
+       [](std::uint64_t seed) {
+         return shade(256, [seed](float texU, float texV) -> V3 {
            // Rows of "text": short dark dashes on off-white paper.
-           const float row = std::fmod(v * 40, 1.0f);
-           const float word = valueNoise(u * 60, std::floor(v * 40), 64, s);
+           const float row = std::fmod(texV * 40, 1.0f);
+           const float word = valueNoise(texU * 60, std::floor(texV * 40), 64, seed);
            const bool ink = row > 0.3f && row < 0.7f && word > 0.45f;
            return ink ? V3(0.2f, 0.2f, 0.2f) : V3(0.88f, 0.86f, 0.8f);
          });
@@ -143,43 +147,44 @@ const std::vector<NamedTexture>& unseenTables() {
   return list;
 }
 
-void addVertex(Mesh& m, const V3& p, const V3& n, const V3& c, const V2& uv) {
-  m.positions.push_back(p);
-  m.normals.push_back(n);
-  m.colors.push_back(c);
-  m.uvs.push_back(uv);
+void addVertex(Mesh& mesh, const V3& position, const V3& normal, const V3& color, const V2& uv) {
+  mesh.positions.push_back(position);
+  mesh.normals.push_back(normal);
+  mesh.colors.push_back(color);
+  mesh.uvs.push_back(uv);
 }
 
 }  // namespace
 
-void Mesh::addQuad(const V3& a, const V3& b, const V3& c, const V3& d, const V3& color, const V2& uvA, const V2& uvC) {
+void Mesh::addQuad(const V3& cornerA, const V3& cornerB, const V3& cornerC, const V3& cornerD, const V3& color,
+                   const V2& uvA, const V2& uvC) {
   const auto base = static_cast<std::uint32_t>(positions.size());
-  const V3 n = (b - a).cross(d - a).normalized();
-  addVertex(*this, a, n, color, uvA);
-  addVertex(*this, b, n, color, {uvC.x(), uvA.y()});
-  addVertex(*this, c, n, color, uvC);
-  addVertex(*this, d, n, color, {uvA.x(), uvC.y()});
+  const V3 normal = (cornerB - cornerA).cross(cornerD - cornerA).normalized();
+  addVertex(*this, cornerA, normal, color, uvA);
+  addVertex(*this, cornerB, normal, color, {uvC.x(), uvA.y()});
+  addVertex(*this, cornerC, normal, color, uvC);
+  addVertex(*this, cornerD, normal, color, {uvA.x(), uvC.y()});
   for (std::uint32_t i : {0u, 1u, 2u, 0u, 2u, 3u}) triangles.push_back(base + i);
 }
 
 void Mesh::addBox(const V3& lo, const V3& hi, const V3& color) {
-  const V3 p[8] = {{lo.x(), lo.y(), lo.z()}, {hi.x(), lo.y(), lo.z()}, {hi.x(), hi.y(), lo.z()},
-                   {lo.x(), hi.y(), lo.z()}, {lo.x(), lo.y(), hi.z()}, {hi.x(), lo.y(), hi.z()},
-                   {hi.x(), hi.y(), hi.z()}, {lo.x(), hi.y(), hi.z()}};
-  addQuad(p[4], p[5], p[6], p[7], color);  // top
-  addQuad(p[3], p[2], p[1], p[0], color);  // bottom
-  addQuad(p[0], p[1], p[5], p[4], color);
-  addQuad(p[1], p[2], p[6], p[5], color);
-  addQuad(p[2], p[3], p[7], p[6], color);
-  addQuad(p[3], p[0], p[4], p[7], color);
+  const V3 corners[8] = {{lo.x(), lo.y(), lo.z()}, {hi.x(), lo.y(), lo.z()}, {hi.x(), hi.y(), lo.z()},
+                         {lo.x(), hi.y(), lo.z()}, {lo.x(), lo.y(), hi.z()}, {hi.x(), lo.y(), hi.z()},
+                         {hi.x(), hi.y(), hi.z()}, {lo.x(), hi.y(), hi.z()}};
+  addQuad(corners[4], corners[5], corners[6], corners[7], color);  // top
+  addQuad(corners[3], corners[2], corners[1], corners[0], color);  // bottom
+  addQuad(corners[0], corners[1], corners[5], corners[4], color);
+  addQuad(corners[1], corners[2], corners[6], corners[5], color);
+  addQuad(corners[2], corners[3], corners[7], corners[6], color);
+  addQuad(corners[3], corners[0], corners[4], corners[7], color);
 }
 
 void Mesh::addDisc(const V3& centre, float radius, const V3& color, int segments) {
   const auto base = static_cast<std::uint32_t>(positions.size());
   addVertex(*this, centre, V3::UnitZ(), color, {0.5f, 0.5f});
   for (int i = 0; i < segments; ++i) {
-    const float a = 2.0f * static_cast<float>(M_PI) * i / segments;
-    addVertex(*this, centre + radius * V3(std::cos(a), std::sin(a), 0), V3::UnitZ(), color, {0.5f, 0.5f});
+    const float angle = 2.0f * static_cast<float>(M_PI) * i / segments;
+    addVertex(*this, centre + radius * V3(std::cos(angle), std::sin(angle), 0), V3::UnitZ(), color, {0.5f, 0.5f});
   }
   for (int i = 0; i < segments; ++i) {
     triangles.push_back(base);
@@ -200,8 +205,8 @@ void Mesh::addEllipsoid(const V3& centre, const V3& radii, const V3& color, int 
   }
   for (int i = 0; i < stacks; ++i) {
     for (int j = 0; j < slices; ++j) {
-      const std::uint32_t a = base + i * (slices + 1) + j, b = a + slices + 1;
-      for (std::uint32_t k : {a, b, a + 1, a + 1, b, b + 1}) triangles.push_back(k);
+      const std::uint32_t vertex = base + i * (slices + 1) + j, above = vertex + slices + 1;
+      for (std::uint32_t k : {vertex, above, vertex + 1, vertex + 1, above, above + 1}) triangles.push_back(k);
     }
   }
 }
@@ -209,14 +214,14 @@ void Mesh::addEllipsoid(const V3& centre, const V3& radii, const V3& color, int 
 std::vector<std::uint8_t> aprilTagCells(const std::string& family, int id, const std::string& where, int& totalWidth,
                                         int& borderWidth) {
   const AprilTagFamily tags(family, where);
-  apriltag_family_t* f = tags.get();
-  if (id < 0 || id >= static_cast<int>(f->ncodes)) {
+  apriltag_family_t* tagFamily = tags.get();
+  if (id < 0 || id >= static_cast<int>(tagFamily->ncodes)) {
     throw InputError(where + ": appearance.id: " + std::to_string(id) + " is not a " + family + " id (0.." +
-                     std::to_string(f->ncodes - 1) + ")");
+                     std::to_string(tagFamily->ncodes - 1) + ")");
   }
-  image_u8_t* im = apriltag_to_image(f, id);
-  totalWidth = f->total_width;
-  borderWidth = f->width_at_border;
+  image_u8_t* im = apriltag_to_image(tagFamily, id);
+  totalWidth = tagFamily->total_width;
+  borderWidth = tagFamily->width_at_border;
   std::vector<std::uint8_t> cells(static_cast<std::size_t>(totalWidth) * totalWidth);
   for (int y = 0; y < totalWidth; ++y)
     for (int x = 0; x < totalWidth; ++x) cells[y * totalWidth + x] = im->buf[y * im->stride + x] > 127;
@@ -228,47 +233,48 @@ std::vector<std::uint8_t> aprilTagCells(const std::string& family, int id, const
 
 std::vector<Mesh> objectMeshes(const ObjectModel& object, std::vector<RgbImage>& textures) {
   std::vector<Mesh> meshes;
-  const nlohmann::json& a = object.appearance;
-  const std::string type = a.value("type", "");
+  const nlohmann::json& appearance = object.appearance;
+  const std::string type = appearance.value("type", "");
   auto vec3 = [&](const char* key, V3 fallback) {
-    if (!a.contains(key)) return fallback;
-    const auto& j = a.at(key);
-    return V3(j.at(0).get<float>(), j.at(1).get<float>(), j.at(2).get<float>());
+    if (!appearance.contains(key)) return fallback;
+    const auto& value = appearance.at(key);
+    return V3(value.at(0).get<float>(), value.at(1).get<float>(), value.at(2).get<float>());
   };
   if (type == "apriltag") {
     int total = 0, border = 0;
-    const std::vector<std::uint8_t> cells =
-        aprilTagCells(a.value("family", "tag36h11"), a.value("id", 0), object.sourceFile, total, border);
+    const std::vector<std::uint8_t> cells = aprilTagCells(appearance.value("family", "tag36h11"),
+                                                          appearance.value("id", 0), object.sourceFile, total, border);
     // The black square's outer corners are the keypoints: it spans the model's
     // black_border_size, centred on the keypoint centroid; image row 0 is +y.
-    const float blackSize = a.value("black_border_size", 0.06f);
+    const float blackSize = appearance.value("black_border_size", 0.06f);
     const float cell = blackSize / border;
-    const V3 c = object.centroid().cast<float>();
+    const V3 centre = object.centroid().cast<float>();
     const float half = 0.5f * cell * total;
     RgbImage tag(total, total);
     for (int y = 0; y < total; ++y)
       for (int x = 0; x < total; ++x) {
-        std::uint8_t* p = tag.pixel(x, y);
-        p[0] = p[1] = p[2] = cells[y * total + x] ? 245 : 12;
+        std::uint8_t* texel = tag.pixel(x, y);
+        texel[0] = texel[1] = texel[2] = cells[y * total + x] ? 245 : 12;
       }
     textures.push_back(std::move(tag));
     const V3 plate = vec3("plate_size", V3(blackSize * 1.4f, blackSize * 1.4f, 0.002f));
     Mesh base;
-    base.addBox(V3(c.x() - plate.x() / 2, c.y() - plate.y() / 2, c.z() - plate.z()),
-                V3(c.x() + plate.x() / 2, c.y() + plate.y() / 2, c.z()), V3(0.96f, 0.96f, 0.96f));
+    base.addBox(V3(centre.x() - plate.x() / 2, centre.y() - plate.y() / 2, centre.z() - plate.z()),
+                V3(centre.x() + plate.x() / 2, centre.y() + plate.y() / 2, centre.z()), V3(0.96f, 0.96f, 0.96f));
     meshes.push_back(std::move(base));
     Mesh face;
     face.texture = static_cast<int>(textures.size()) - 1;
     // uv (0, 0) is the tag image's top-left cell: object (-x, +y).
-    face.addQuad(V3(c.x() - half, c.y() + half, c.z()), V3(c.x() - half, c.y() - half, c.z()),
-                 V3(c.x() + half, c.y() - half, c.z()), V3(c.x() + half, c.y() + half, c.z()), V3(1, 1, 1), V2(0, 0),
-                 V2(1, 1));
+    face.addQuad(V3(centre.x() - half, centre.y() + half, centre.z()),
+                 V3(centre.x() - half, centre.y() - half, centre.z()),
+                 V3(centre.x() + half, centre.y() - half, centre.z()),
+                 V3(centre.x() + half, centre.y() + half, centre.z()), V3(1, 1, 1), V2(0, 0), V2(1, 1));
     // addQuad maps a->uvA, c->uvC with b = (uvC.x, uvA.y): re-map for this winding.
-    const std::size_t n = face.uvs.size();
-    face.uvs[n - 4] = V2(0, 0);  // (-x, +y)
-    face.uvs[n - 3] = V2(0, 1);  // (-x, -y)
-    face.uvs[n - 2] = V2(1, 1);  // (+x, -y)
-    face.uvs[n - 1] = V2(1, 0);  // (+x, +y)
+    const std::size_t uvCount = face.uvs.size();
+    face.uvs[uvCount - 4] = V2(0, 0);  // (-x, +y)
+    face.uvs[uvCount - 3] = V2(0, 1);  // (-x, -y)
+    face.uvs[uvCount - 2] = V2(1, 1);  // (+x, -y)
+    face.uvs[uvCount - 1] = V2(1, 0);  // (+x, +y)
     face.decalLayer = 1;
     meshes.push_back(std::move(face));
   } else if (type == "charging_port") {
@@ -277,7 +283,7 @@ std::vector<Mesh> objectMeshes(const ObjectModel& object, std::vector<RgbImage>&
     plate.addBox(lo, hi, V3(0.22f, 0.23f, 0.25f));
     meshes.push_back(std::move(plate));
     Mesh holes, pins;
-    const float radius = a.value("hole_radius", 0.004f);
+    const float radius = appearance.value("hole_radius", 0.004f);
     for (const Keypoint& k : object.keypoints) {
       holes.addDisc(k.position.cast<float>(), radius, V3(0.02f, 0.02f, 0.02f));
       pins.addDisc(k.position.cast<float>(), radius * 0.45f, V3(0.35f, 0.3f, 0.15f));  // a brass pin in each hole
@@ -302,11 +308,11 @@ std::vector<Mesh> objectMeshes(const ObjectModel& object, std::vector<RgbImage>&
     // each on a short stud of the body's colour so it faces the camera unhidden.
     Mesh studs, marks;
     for (const Keypoint& k : object.keypoints) {
-      const V3 p = k.position.cast<float>();
-      const float r = 0.0035f;
-      studs.addBox(V3(p.x() - 0.6f * r, p.y() - 0.6f * r, 0.004f),
-                   V3(p.x() + 0.6f * r, p.y() + 0.6f * r, p.z() - 0.0005f), brown);
-      marks.addDisc(p, r, V3(0.02f, 0.02f, 0.02f));
+      const V3 position = k.position.cast<float>();
+      const float radius = 0.0035f;
+      studs.addBox(V3(position.x() - 0.6f * radius, position.y() - 0.6f * radius, 0.004f),
+                   V3(position.x() + 0.6f * radius, position.y() + 0.6f * radius, position.z() - 0.0005f), brown);
+      marks.addDisc(position, radius, V3(0.02f, 0.02f, 0.02f));
     }
     meshes.push_back(std::move(studs));
     marks.lit = false;
@@ -358,11 +364,11 @@ RenderScene buildScene(const ObjectModel& object, const SceneStyle& style) {
   Mesh tableMesh;
   tableMesh.texture = static_cast<int>(scene.textures.size()) - 1;
   const V3 centroid = object.centroid().cast<float>();
-  const V3 c = centroid + (bottom - centroid.dot(up)) * up;  // under the centroid, on the table
+  const V3 centre = centroid + (bottom - centroid.dot(up)) * up;  // under the centroid, on the table
   const V3 ex = toWorld * V3::UnitX(), ey = toWorld * V3::UnitY();
   const float half = 0.6f, tile = 0.2f;  // a 1.2 m table, texture tiles of 20 cm
-  tableMesh.addQuad(c - half * ex - half * ey, c + half * ex - half * ey, c + half * ex + half * ey,
-                    c - half * ex + half * ey, V3(1, 1, 1), V2(0, 0), V2(2 * half / tile, 2 * half / tile));
+  tableMesh.addQuad(centre - half * ex - half * ey, centre + half * ex - half * ey, centre + half * ex + half * ey,
+                    centre - half * ex + half * ey, V3(1, 1, 1), V2(0, 0), V2(2 * half / tile, 2 * half / tile));
   scene.meshes.insert(scene.meshes.begin(), std::move(tableMesh));
 
   // Light and camera effects: moderate in the lab, wider and tinted when unseen.

@@ -33,9 +33,10 @@ struct Mesh {
   // layer k > 0 is pulled k depth steps towards the camera so it wins.
   int decalLayer = 0;
 
-  // Appends a planar quad (a, b, c, d counter-clockwise seen from its front).
-  void addQuad(const Eigen::Vector3f& a, const Eigen::Vector3f& b, const Eigen::Vector3f& c, const Eigen::Vector3f& d,
-               const Eigen::Vector3f& color, const Eigen::Vector2f& uvA = {0, 0}, const Eigen::Vector2f& uvC = {1, 1});
+  // Appends a planar quad (cornerA to cornerD counter-clockwise seen from its front).
+  void addQuad(const Eigen::Vector3f& cornerA, const Eigen::Vector3f& cornerB, const Eigen::Vector3f& cornerC,
+               const Eigen::Vector3f& cornerD, const Eigen::Vector3f& color, const Eigen::Vector2f& uvA = {0, 0},
+               const Eigen::Vector2f& uvC = {1, 1});
   // An axis-aligned box.
   void addBox(const Eigen::Vector3f& lo, const Eigen::Vector3f& hi, const Eigen::Vector3f& color);
   // A disc (a fan) of `radius` at `centre` facing +z.

@@ -43,14 +43,14 @@ cv::Ptr<cv::aruco::Dictionary> charucoDictionary(const std::string& name) {
 
 // "9x6" -> 9, 6; false for anything else.
 bool parseColumnsByRows(const std::string& size, int& columns, int& rows) {
-  const std::size_t x = size.find('x');
-  if (x == std::string::npos) return false;
+  const std::size_t separator = size.find('x');
+  if (separator == std::string::npos) return false;
   try {
     std::size_t used = 0;
-    columns = std::stoi(size.substr(0, x), &used);
-    if (used != x) return false;
-    rows = std::stoi(size.substr(x + 1), &used);
-    return used == size.size() - x - 1;
+    columns = std::stoi(size.substr(0, separator), &used);
+    if (used != separator) return false;
+    rows = std::stoi(size.substr(separator + 1), &used);
+    return used == size.size() - separator - 1;
   } catch (const std::exception&) {
     return false;
   }
@@ -59,51 +59,51 @@ bool parseColumnsByRows(const std::string& size, int& columns, int& rows) {
 }  // namespace
 
 ChessboardSpec ChessboardSpec::parse(const std::string& size, double squareMeters, const std::string& field) {
-  ChessboardSpec b;
-  if (!parseColumnsByRows(size, b.columns, b.rows)) {
+  ChessboardSpec spec;
+  if (!parseColumnsByRows(size, spec.columns, spec.rows)) {
     throw InputError::ofField(field, ": expected COLUMNSxROWS of inner corners (e.g. 9x6), got \"" + size + "\"");
   }
-  if (b.columns < 3 || b.rows < 3)
+  if (spec.columns < 3 || spec.rows < 3)
     throw InputError::ofField(field, ": at least 3x3 inner corners, got \"" + size + "\"");
   if (!(squareMeters > 0)) throw InputError::ofField("square", ": expected a positive size in metres");
-  b.squareMeters = squareMeters;
-  return b;
+  spec.squareMeters = squareMeters;
+  return spec;
 }
 
 ChessboardSpec ChessboardSpec::parse(const std::string& kind, const std::string& size, double squareMeters,
                                      double markerMeters, const std::string& dictionary) {
-  ChessboardSpec b;
+  ChessboardSpec spec;
   if (kind == "chessboard") {
-    b = parse(size, squareMeters, "board");
+    spec = parse(size, squareMeters, "board");
   } else {
     // Grids of 2 circles and ChArUco boards of 2 squares are real targets; the chessboard rule is 3.
-    if (!parseColumnsByRows(size, b.columns, b.rows)) {
+    if (!parseColumnsByRows(size, spec.columns, spec.rows)) {
       throw InputError::ofField("board", ": expected COLUMNSxROWS (" +
                                              std::string(kind == "charuco" ? "squares" : "circles") + "), got \"" +
                                              size + "\"");
     }
-    if (b.columns < 2 || b.rows < 2) throw InputError::ofField("board", ": at least 2x2, got \"" + size + "\"");
+    if (spec.columns < 2 || spec.rows < 2) throw InputError::ofField("board", ": at least 2x2, got \"" + size + "\"");
     if (!(squareMeters > 0)) throw InputError::ofField("square", ": expected a positive size in metres");
-    b.squareMeters = squareMeters;
+    spec.squareMeters = squareMeters;
     if (kind == "circles") {
-      b.kind = TargetKind::Circles;
+      spec.kind = TargetKind::Circles;
     } else if (kind == "acircles") {
-      b.kind = TargetKind::AsymmetricCircles;
+      spec.kind = TargetKind::AsymmetricCircles;
     } else if (kind == "charuco") {
-      b.kind = TargetKind::Charuco;
+      spec.kind = TargetKind::Charuco;
       if (!(markerMeters > 0) || markerMeters >= squareMeters) {
         throw InputError::ofField("marker",
                                   ": a ChArUco board needs its marker side, above 0 and below the square side (" +
                                       std::to_string(squareMeters) + " m)");
       }
-      b.markerMeters = markerMeters;
-      b.dictionary = dictionary;
+      spec.markerMeters = markerMeters;
+      spec.dictionary = dictionary;
       charucoDictionary(dictionary);  // refuse an unknown name now
     } else {
       throw InputError::ofField("target", ": expected chessboard, circles, acircles or charuco, got \"" + kind + "\"");
     }
   }
-  return b;
+  return spec;
 }
 
 std::string ChessboardSpec::describe() const {
@@ -121,13 +121,13 @@ struct TargetView {
 
 std::vector<cv::Point3f> gridPoints(const ChessboardSpec& board) {
   std::vector<cv::Point3f> points;
-  const auto q = static_cast<float>(board.squareMeters);
+  const auto spacing = static_cast<float>(board.squareMeters);
   for (int r = 0; r < board.rows; ++r)
     for (int c = 0; c < board.columns; ++c) {
       // The asymmetric grid's rows are offset by half a spacing (OpenCV's layout).
-      const float x = board.kind == TargetKind::AsymmetricCircles ? static_cast<float>(2 * c + r % 2) * q
-                                                                  : static_cast<float>(c) * q;
-      points.emplace_back(x, static_cast<float>(r) * q, 0.0f);
+      const float pointX = board.kind == TargetKind::AsymmetricCircles ? static_cast<float>(2 * c + r % 2) * spacing
+                                                                       : static_cast<float>(c) * spacing;
+      points.emplace_back(pointX, static_cast<float>(r) * spacing, 0.0f);
     }
   return points;
 }
@@ -177,14 +177,16 @@ std::optional<TargetView> detect(const std::string& file, const ChessboardSpec& 
   return std::nullopt;
 }
 
-cv::Mat toCv(const Eigen::Matrix3d& R) {
-  cv::Mat m(3, 3, CV_64F);
+cv::Mat toCv(const Eigen::Matrix3d& rotation) {
+  cv::Mat matrix(3, 3, CV_64F);
   for (int i = 0; i < 3; ++i)
-    for (int j = 0; j < 3; ++j) m.at<double>(i, j) = R(i, j);
-  return m;
+    for (int j = 0; j < 3; ++j) matrix.at<double>(i, j) = rotation(i, j);
+  return matrix;
 }
 
-cv::Mat toCv(const Eigen::Vector3d& t) { return (cv::Mat_<double>(3, 1) << t.x(), t.y(), t.z()); }
+cv::Mat toCv(const Eigen::Vector3d& translation) {
+  return (cv::Mat_<double>(3, 1) << translation.x(), translation.y(), translation.z());
+}
 
 }  // namespace
 
@@ -206,11 +208,11 @@ IntrinsicsResult calibrateIntrinsics(const std::vector<std::string>& imageFiles,
   std::vector<std::vector<cv::Point2f>> imagePoints;
   cv::Size size;
   for (const std::string& file : imageFiles) {
-    cv::Size s;
-    const auto view = detect(file, board, s);
-    if (size.area() == 0) size = s;
-    if (s != size) {
-      throw InputError(file + ": is " + std::to_string(s.width) + "x" + std::to_string(s.height) +
+    cv::Size imageSize;
+    const auto view = detect(file, board, imageSize);
+    if (size.area() == 0) size = imageSize;
+    if (imageSize != size) {
+      throw InputError(file + ": is " + std::to_string(imageSize.width) + "x" + std::to_string(imageSize.height) +
                        ", the first image " + std::to_string(size.width) + "x" + std::to_string(size.height));
     }
     if (!view) {
@@ -224,19 +226,19 @@ IntrinsicsResult calibrateIntrinsics(const std::vector<std::string>& imageFiles,
     throw InputError("calibration: the " + board.describe() + " was found in " + std::to_string(imagePoints.size()) +
                      " of " + std::to_string(imageFiles.size()) + " images; at least 3 are needed");
   }
-  cv::Mat K, distortion;
+  cv::Mat cameraMatrix, distortion;
   std::vector<cv::Mat> rvecs, tvecs;
-  result.rmsPx = cv::calibrateCamera(objectPoints, imagePoints, size, K, distortion, rvecs, tvecs);
+  result.rmsPx = cv::calibrateCamera(objectPoints, imagePoints, size, cameraMatrix, distortion, rvecs, tvecs);
   result.imagesUsed = static_cast<int>(imagePoints.size());
-  CameraModel& c = result.camera;
-  c.width = size.width;
-  c.height = size.height;
-  c.fx = K.at<double>(0, 0);
-  c.fy = K.at<double>(1, 1);
-  c.cx = K.at<double>(0, 2);
-  c.cy = K.at<double>(1, 2);
+  CameraModel& model = result.camera;
+  model.width = size.width;
+  model.height = size.height;
+  model.fx = cameraMatrix.at<double>(0, 0);
+  model.fy = cameraMatrix.at<double>(1, 1);
+  model.cx = cameraMatrix.at<double>(0, 2);
+  model.cy = cameraMatrix.at<double>(1, 2);
   for (int i = 0; i < 5 && i < static_cast<int>(distortion.total()); ++i)
-    c.distortion[static_cast<std::size_t>(i)] = distortion.at<double>(i);
+    model.distortion[static_cast<std::size_t>(i)] = distortion.at<double>(i);
   return result;
 }
 
@@ -265,14 +267,14 @@ HandEyeResult solveHandEye(const std::vector<Pose>& bMe, const std::vector<Pose>
     Rt.push_back(toCv(Eigen::Matrix3d(cMt[i].linear())));
     tt.push_back(toCv(Eigen::Vector3d(cMt[i].translation())));
   }
-  cv::Mat R, t;
-  cv::calibrateHandEye(Rg, tg, Rt, tt, R, t, *chosen);
+  cv::Mat rotation, translation;
+  cv::calibrateHandEye(Rg, tg, Rt, tt, rotation, translation, *chosen);
   HandEyeResult result;
   result.method = method;
   result.views = static_cast<int>(bMe.size());
   for (int i = 0; i < 3; ++i) {
-    for (int j = 0; j < 3; ++j) result.eMc.linear()(i, j) = R.at<double>(i, j);
-    result.eMc.translation()(i) = t.at<double>(i);
+    for (int j = 0; j < 3; ++j) result.eMc.linear()(i, j) = rotation.at<double>(i, j);
+    result.eMc.translation()(i) = translation.at<double>(i);
   }
   // Re-orthonormalise (the solvers return a rotation up to numerics).
   const Eigen::JacobiSVD<Eigen::Matrix3d> svd(result.eMc.linear(), Eigen::ComputeFullU | Eigen::ComputeFullV);
@@ -300,7 +302,7 @@ HandEyeResult calibrateHandEyeFromImages(const std::vector<Pose>& bMe, const std
     throw InputError("hand-eye: " + std::to_string(bMe.size()) + " robot poses for " +
                      std::to_string(imageFiles.size()) + " images");
   }
-  cv::Mat K = toCv(camera.intrinsicMatrix());
+  cv::Mat cameraMatrix = toCv(camera.intrinsicMatrix());
   cv::Mat distortion(1, 5, CV_64F);
   for (int i = 0; i < 5; ++i) distortion.at<double>(i) = camera.distortion[static_cast<std::size_t>(i)];
   std::vector<Pose> cMt;
@@ -309,15 +311,15 @@ HandEyeResult calibrateHandEyeFromImages(const std::vector<Pose>& bMe, const std
     const auto view = detect(file, board, size);
     if (!view) throw InputError(file + ": the " + board.describe() + " is not found");
     cv::Mat rvec, tvec;
-    cv::solvePnP(view->object, view->image, K, distortion, rvec, tvec);
-    cv::Mat R;
-    cv::Rodrigues(rvec, R);
-    Pose T = Pose::Identity();
+    cv::solvePnP(view->object, view->image, cameraMatrix, distortion, rvec, tvec);
+    cv::Mat rotation;
+    cv::Rodrigues(rvec, rotation);
+    Pose cMtView = Pose::Identity();
     for (int i = 0; i < 3; ++i) {
-      for (int j = 0; j < 3; ++j) T.linear()(i, j) = R.at<double>(i, j);
-      T.translation()(i) = tvec.at<double>(i);
+      for (int j = 0; j < 3; ++j) cMtView.linear()(i, j) = rotation.at<double>(i, j);
+      cMtView.translation()(i) = tvec.at<double>(i);
     }
-    cMt.push_back(T);
+    cMt.push_back(cMtView);
   }
   return solveHandEye(bMe, cMt, method);
 }

@@ -75,12 +75,12 @@ std::string runtimeStateName(int state) {
 
 Twist cameraTwistToFlange(const Pose& bMe, const Pose& eMc, const Twist& cameraTwist) {
   const Eigen::Matrix3d bRc = bMe.linear() * eMc.linear();
-  const Eigen::Vector3d w = bRc * cameraTwist.tail<3>();
+  const Eigen::Vector3d angular = bRc * cameraTwist.tail<3>();
   // The flange origin sits at -bRe * etc from the camera origin.
   const Eigen::Vector3d flangeFromCamera = -(bMe.linear() * eMc.translation());
   Twist out;
-  out.head<3>() = bRc * cameraTwist.head<3>() + w.cross(flangeFromCamera);
-  out.tail<3>() = w;
+  out.head<3>() = bRc * cameraTwist.head<3>() + angular.cross(flangeFromCamera);
+  out.tail<3>() = angular;
   return out;
 }
 
@@ -102,16 +102,16 @@ CommandOutcome Robot::sendFlangeTwist(const Twist& requested) {
   if (stopLatched_) return refuse("STOP is latched: resume the robot first");
   if (!connected()) return refuse("not connected" + (connectionError().empty() ? "" : ": " + connectionError()));
   if (!requested.allFinite()) return refuse("the twist is not finite");
-  const RobotState s = state();
+  const RobotState current = state();
   if (stateAgeSeconds() > limits_.staleStateAfter) {
     char buffer[96];
     std::snprintf(buffer, sizeof buffer, "the robot state is stale (unchanged for %.2f s)", stateAgeSeconds());
     return refuse(buffer);
   }
-  if (s.robotMode != static_cast<int>(RobotMode::Running))
-    return refuse("robot mode is " + robotModeName(s.robotMode) + ", not RUNNING");
-  if (s.safetyMode != static_cast<int>(SafetyMode::Normal))
-    return refuse("safety mode is " + safetyModeName(s.safetyMode) + ", not NORMAL");
+  if (current.robotMode != static_cast<int>(RobotMode::Running))
+    return refuse("robot mode is " + robotModeName(current.robotMode) + ", not RUNNING");
+  if (current.safetyMode != static_cast<int>(SafetyMode::Normal))
+    return refuse("safety mode is " + safetyModeName(current.safetyMode) + ", not NORMAL");
 
   CommandOutcome out;
   // Per-axis speed limits, met by scaling the whole twist so its direction holds.
@@ -120,26 +120,26 @@ CommandOutcome Robot::sendFlangeTwist(const Twist& requested) {
     const double limit = i < 3 ? limits_.maxLinearSpeed : limits_.maxAngularSpeed;
     scale = std::max(scale, std::abs(requested(i)) / limit);
   }
-  Twist v = requested / scale;
+  Twist limited = requested / scale;
   // Acceleration limit against the last command still in force.
   const auto now = std::chrono::steady_clock::now();
   const double dt = std::chrono::duration<double>(now - lastSentAt_).count();
   const Twist previous = dt < limits_.commandTimeout ? lastSent_ : Twist::Zero();
   const double step = std::clamp(dt, 1e-3, limits_.commandTimeout);
-  Twist change = v - previous;
+  Twist change = limited - previous;
   double changeScale = 1.0;
   for (int i = 0; i < 6; ++i) {
     const double limit = (i < 3 ? limits_.maxLinearAcceleration : limits_.maxAngularAcceleration) * step;
     changeScale = std::max(changeScale, std::abs(change(i)) / limit);
   }
-  v = previous + change / changeScale;
+  limited = previous + change / changeScale;
   out.scaled = scale > 1.0 || changeScale > 1.0;
 
   // The workspace box, on where this twist takes the flange and the camera.
-  const double h = limits_.predictionHorizon;
+  const double horizon = limits_.predictionHorizon;
   Pose next = Pose::Identity();
-  next.linear() = thetaUToRotation(v.tail<3>() * h) * s.bMe.linear();
-  next.translation() = s.bMe.translation() + v.head<3>() * h;
+  next.linear() = thetaUToRotation(limited.tail<3>() * horizon) * current.bMe.linear();
+  next.translation() = current.bMe.translation() + limited.head<3>() * horizon;
   const Eigen::Vector3d points[2] = {next.translation(), (next * eMc_).translation()};
   const char* names[2] = {"flange", "camera"};
   for (int k = 0; k < 2; ++k) {
@@ -155,14 +155,14 @@ CommandOutcome Robot::sendFlangeTwist(const Twist& requested) {
     }
   }
   try {
-    commandFlangeTwist(v, limits_.maxLinearAcceleration, limits_.maxAngularAcceleration, limits_.commandTimeout);
+    commandFlangeTwist(limited, limits_.maxLinearAcceleration, limits_.maxAngularAcceleration, limits_.commandTimeout);
   } catch (const RobotError& e) {
     return refuse(std::string("the command could not be sent: ") + e.what());
   }
-  lastSent_ = v;
+  lastSent_ = limited;
   lastSentAt_ = now;
   out.sent = true;
-  out.flangeTwist = v;
+  out.flangeTwist = limited;
   return out;
 }
 

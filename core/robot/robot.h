@@ -121,7 +121,7 @@ class Robot {
 
   const SafetyLimits& limits() const { return limits_; }
   const Pose& handEye() const { return eMc_; }
-  Pose cameraPose(const RobotState& s) const { return s.bMe * eMc_; }  // bMc
+  Pose cameraPose(const RobotState& robotState) const { return robotState.bMe * eMc_; }  // bMc
 
  protected:
   virtual void commandFlangeTwist(const Twist& flangeTwist, double linearAcceleration, double angularAcceleration,

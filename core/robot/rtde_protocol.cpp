@@ -55,43 +55,45 @@ std::optional<Packet> PacketReader::next() {
                         std::to_string(kMaxPacket) + ")");
   }
   if (buffer_.size() < size) return std::nullopt;
-  Packet p;
-  p.type = buffer_[2];
-  p.payload.assign(buffer_.begin() + 3, buffer_.begin() + static_cast<std::ptrdiff_t>(size));
+  Packet packet;
+  packet.type = buffer_[2];
+  packet.payload.assign(buffer_.begin() + 3, buffer_.begin() + static_cast<std::ptrdiff_t>(size));
   buffer_.erase(buffer_.begin(), buffer_.begin() + static_cast<std::ptrdiff_t>(size));
-  return p;
+  return packet;
 }
 
-Writer& Writer::u8(std::uint8_t v) {
-  bytes_.push_back(v);
+Writer& Writer::u8(std::uint8_t value) {
+  bytes_.push_back(value);
   return *this;
 }
-Writer& Writer::u16(std::uint16_t v) { return u8(static_cast<std::uint8_t>(v >> 8)).u8(static_cast<std::uint8_t>(v)); }
-Writer& Writer::u32(std::uint32_t v) {
-  return u16(static_cast<std::uint16_t>(v >> 16)).u16(static_cast<std::uint16_t>(v));
+Writer& Writer::u16(std::uint16_t value) {
+  return u8(static_cast<std::uint8_t>(value >> 8)).u8(static_cast<std::uint8_t>(value));
 }
-Writer& Writer::u64(std::uint64_t v) {
-  return u32(static_cast<std::uint32_t>(v >> 32)).u32(static_cast<std::uint32_t>(v));
+Writer& Writer::u32(std::uint32_t value) {
+  return u16(static_cast<std::uint16_t>(value >> 16)).u16(static_cast<std::uint16_t>(value));
 }
-Writer& Writer::i32(std::int32_t v) { return u32(static_cast<std::uint32_t>(v)); }
-Writer& Writer::f64(double v) {
+Writer& Writer::u64(std::uint64_t value) {
+  return u32(static_cast<std::uint32_t>(value >> 32)).u32(static_cast<std::uint32_t>(value));
+}
+Writer& Writer::i32(std::int32_t value) { return u32(static_cast<std::uint32_t>(value)); }
+Writer& Writer::f64(double value) {
   std::uint64_t bits;
-  std::memcpy(&bits, &v, sizeof bits);
+  std::memcpy(&bits, &value, sizeof bits);
   return u64(bits);
 }
-Writer& Writer::text(const std::string& s) {
-  bytes_.insert(bytes_.end(), s.begin(), s.end());
+Writer& Writer::text(const std::string& value) {
+  bytes_.insert(bytes_.end(), value.begin(), value.end());
   return *this;
 }
-Writer& Writer::shortText(const std::string& s) {
-  const std::string cut = s.substr(0, 255);
+Writer& Writer::shortText(const std::string& value) {
+  const std::string cut = value.substr(0, 255);
   u8(static_cast<std::uint8_t>(cut.size()));
   return text(cut);
 }
 
-void Reader::need(std::size_t n) const {
-  if (remaining() < n) {
-    throw ProtocolError(what_ + ": truncated (needs " + std::to_string(n) + " more bytes at offset " +
+void Reader::need(std::size_t count) const {
+  if (remaining() < count) {
+    throw ProtocolError(what_ + ": truncated (needs " + std::to_string(count) + " more bytes at offset " +
                         std::to_string(at_) + ", has " + std::to_string(remaining()) + ")");
   }
 }
@@ -114,22 +116,22 @@ std::uint64_t Reader::u64() {
 std::int32_t Reader::i32() { return static_cast<std::int32_t>(u32()); }
 double Reader::f64() {
   const std::uint64_t bits = u64();
-  double v;
-  std::memcpy(&v, &bits, sizeof v);
-  return v;
+  double value;
+  std::memcpy(&value, &bits, sizeof value);
+  return value;
 }
 std::string Reader::rest() {
-  std::string s(bytes_.begin() + static_cast<std::ptrdiff_t>(at_), bytes_.end());
+  std::string value(bytes_.begin() + static_cast<std::ptrdiff_t>(at_), bytes_.end());
   at_ = bytes_.size();
-  return s;
+  return value;
 }
 std::string Reader::shortText() {
-  const std::size_t n = u8();
-  need(n);
-  std::string s(bytes_.begin() + static_cast<std::ptrdiff_t>(at_),
-                bytes_.begin() + static_cast<std::ptrdiff_t>(at_ + n));
-  at_ += n;
-  return s;
+  const std::size_t length = u8();
+  need(length);
+  std::string value(bytes_.begin() + static_cast<std::ptrdiff_t>(at_),
+                    bytes_.begin() + static_cast<std::ptrdiff_t>(at_ + length));
+  at_ += length;
+  return value;
 }
 void Reader::expectEnd() const {
   if (remaining() != 0) throw ProtocolError(what_ + ": " + std::to_string(remaining()) + " unexpected trailing bytes");
@@ -190,57 +192,57 @@ int valueCount(ValueType type) {
   }
 }
 
-void writeValue(Writer& w, const Value& v) {
-  for (int i = 0; i < valueCount(v.type); ++i) {
-    const double x = v.numbers[static_cast<std::size_t>(i)];
-    switch (v.type) {
+void writeValue(Writer& writer, const Value& value) {
+  for (int i = 0; i < valueCount(value.type); ++i) {
+    const double number = value.numbers[static_cast<std::size_t>(i)];
+    switch (value.type) {
       case ValueType::Bool:
       case ValueType::Uint8:
-        w.u8(static_cast<std::uint8_t>(x));
+        writer.u8(static_cast<std::uint8_t>(number));
         break;
       case ValueType::Uint32:
       case ValueType::Vector6Uint32:
-        w.u32(static_cast<std::uint32_t>(x));
+        writer.u32(static_cast<std::uint32_t>(number));
         break;
       case ValueType::Uint64:
-        w.u64(static_cast<std::uint64_t>(x));
+        writer.u64(static_cast<std::uint64_t>(number));
         break;
       case ValueType::Int32:
       case ValueType::Vector6Int32:
-        w.i32(static_cast<std::int32_t>(x));
+        writer.i32(static_cast<std::int32_t>(number));
         break;
       default:
-        w.f64(x);
+        writer.f64(number);
     }
   }
 }
 
-Value readValue(Reader& r, ValueType type) {
-  Value v;
-  v.type = type;
+Value readValue(Reader& reader, ValueType type) {
+  Value value;
+  value.type = type;
   for (int i = 0; i < valueCount(type); ++i) {
-    double& x = v.numbers[static_cast<std::size_t>(i)];
+    double& number = value.numbers[static_cast<std::size_t>(i)];
     switch (type) {
       case ValueType::Bool:
       case ValueType::Uint8:
-        x = r.u8();
+        number = reader.u8();
         break;
       case ValueType::Uint32:
       case ValueType::Vector6Uint32:
-        x = r.u32();
+        number = reader.u32();
         break;
       case ValueType::Uint64:
-        x = static_cast<double>(r.u64());
+        number = static_cast<double>(reader.u64());
         break;
       case ValueType::Int32:
       case ValueType::Vector6Int32:
-        x = r.i32();
+        number = reader.i32();
         break;
       default:
-        x = r.f64();
+        number = reader.f64();
     }
   }
-  return v;
+  return value;
 }
 
 namespace {
@@ -296,36 +298,36 @@ std::string joinList(const std::vector<std::string>& items) {
   return out;
 }
 
-std::vector<std::uint8_t> encodeTextMessage(const TextMessage& m) {
-  Writer w;
-  w.shortText(m.message).shortText(m.source).u8(m.level);
-  return encodePacket(kTextMessage, w.bytes());
+std::vector<std::uint8_t> encodeTextMessage(const TextMessage& message) {
+  Writer writer;
+  writer.shortText(message.message).shortText(message.source).u8(message.level);
+  return encodePacket(kTextMessage, writer.bytes());
 }
 
-TextMessage parseTextMessage(const Packet& p) {
-  Reader r(p.payload, "RTDE TEXT_MESSAGE");
-  TextMessage m;
-  m.message = r.shortText();
-  m.source = r.shortText();
-  m.level = r.u8();
-  r.expectEnd();
-  return m;
+TextMessage parseTextMessage(const Packet& packet) {
+  Reader reader(packet.payload, "RTDE TEXT_MESSAGE");
+  TextMessage message;
+  message.message = reader.shortText();
+  message.source = reader.shortText();
+  message.level = reader.u8();
+  reader.expectEnd();
+  return message;
 }
 
-std::vector<std::uint8_t> encodeDataPackage(const DataPackage& d) {
-  Writer w;
-  w.u8(d.recipeId);
-  for (const Value& v : d.values) writeValue(w, v);
-  return encodePacket(kDataPackage, w.bytes());
+std::vector<std::uint8_t> encodeDataPackage(const DataPackage& package) {
+  Writer writer;
+  writer.u8(package.recipeId);
+  for (const Value& v : package.values) writeValue(writer, v);
+  return encodePacket(kDataPackage, writer.bytes());
 }
 
-DataPackage parseDataPackage(const Packet& p, const std::vector<ValueType>& recipe) {
-  Reader r(p.payload, "RTDE DATA_PACKAGE");
-  DataPackage d;
-  d.recipeId = r.u8();
-  for (ValueType t : recipe) d.values.push_back(readValue(r, t));
-  r.expectEnd();
-  return d;
+DataPackage parseDataPackage(const Packet& packet, const std::vector<ValueType>& recipe) {
+  Reader reader(packet.payload, "RTDE DATA_PACKAGE");
+  DataPackage package;
+  package.recipeId = reader.u8();
+  for (ValueType t : recipe) package.values.push_back(readValue(reader, t));
+  reader.expectEnd();
+  return package;
 }
 
 }  // namespace hyperservo::rtde

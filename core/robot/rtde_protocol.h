@@ -56,14 +56,14 @@ class PacketReader {
 // Big-endian payload writing and bounds-checked reading.
 class Writer {
  public:
-  Writer& u8(std::uint8_t v);
-  Writer& u16(std::uint16_t v);
-  Writer& u32(std::uint32_t v);
-  Writer& u64(std::uint64_t v);
-  Writer& i32(std::int32_t v);
-  Writer& f64(double v);
-  Writer& text(const std::string& s);       // raw, no length (recipes, type lists)
-  Writer& shortText(const std::string& s);  // uint8 length, then the bytes
+  Writer& u8(std::uint8_t value);
+  Writer& u16(std::uint16_t value);
+  Writer& u32(std::uint32_t value);
+  Writer& u64(std::uint64_t value);
+  Writer& i32(std::int32_t value);
+  Writer& f64(double value);
+  Writer& text(const std::string& value);       // raw, no length (recipes, type lists)
+  Writer& shortText(const std::string& value);  // uint8 length, then the bytes
   const std::vector<std::uint8_t>& bytes() const { return bytes_; }
 
  private:
@@ -86,7 +86,7 @@ class Reader {
   void expectEnd() const;
 
  private:
-  void need(std::size_t n) const;
+  void need(std::size_t count) const;
   std::vector<std::uint8_t> bytes_;
   std::string what_;
   std::size_t at_ = 0;
@@ -104,8 +104,8 @@ struct Value {
   std::array<double, 6> numbers{};
   double scalar() const { return numbers[0]; }
 };
-void writeValue(Writer& w, const Value& v);
-Value readValue(Reader& r, ValueType type);
+void writeValue(Writer& writer, const Value& value);
+Value readValue(Reader& reader, ValueType type);
 
 // The variables the controller offers, with their types (the subset of the
 // UR manual's table that the driver and emulator use, registers included).
@@ -120,14 +120,14 @@ struct TextMessage {
   std::string message, source;
   std::uint8_t level = 3;  // 0 exception, 1 error, 2 warning, 3 info
 };
-std::vector<std::uint8_t> encodeTextMessage(const TextMessage& m);
-TextMessage parseTextMessage(const Packet& p);
+std::vector<std::uint8_t> encodeTextMessage(const TextMessage& message);
+TextMessage parseTextMessage(const Packet& packet);
 
 struct DataPackage {
   std::uint8_t recipeId = 0;
   std::vector<Value> values;
 };
-std::vector<std::uint8_t> encodeDataPackage(const DataPackage& d);
-DataPackage parseDataPackage(const Packet& p, const std::vector<ValueType>& recipe);
+std::vector<std::uint8_t> encodeDataPackage(const DataPackage& package);
+DataPackage parseDataPackage(const Packet& packet, const std::vector<ValueType>& recipe);
 
 }  // namespace hyperservo::rtde

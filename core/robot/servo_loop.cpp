@@ -19,28 +19,28 @@ using Clock = std::chrono::steady_clock;
 namespace {
 
 // Pixels and depths of the object's keypoints seen from oMc.
-void project(const ObjectModel& object, const CameraModel& camera, const Pose& oMc, Eigen::VectorXd& s,
-             Eigen::VectorXd& Z) {
-  const std::size_t n = object.size();
-  s.resize(2 * static_cast<Eigen::Index>(n));
-  Z.resize(static_cast<Eigen::Index>(n));
+void project(const ObjectModel& object, const CameraModel& camera, const Pose& oMc, Eigen::VectorXd& keypoints,
+             Eigen::VectorXd& depths) {
+  const std::size_t count = object.size();
+  keypoints.resize(2 * static_cast<Eigen::Index>(count));
+  depths.resize(static_cast<Eigen::Index>(count));
   const Pose cMo = oMc.inverse();
-  for (std::size_t k = 0; k < n; ++k) {
+  for (std::size_t k = 0; k < count; ++k) {
     const Eigen::Vector3d cP = cMo * object.keypoints[k].position;
     const auto uv = camera.project(cP);
-    s(2 * k) = uv ? uv->x() : std::nan("");
-    s(2 * k + 1) = uv ? uv->y() : std::nan("");
-    Z(static_cast<Eigen::Index>(k)) = cP.z();
+    keypoints(2 * k) = uv ? uv->x() : std::nan("");
+    keypoints(2 * k + 1) = uv ? uv->y() : std::nan("");
+    depths(static_cast<Eigen::Index>(k)) = cP.z();
   }
 }
 
 }  // namespace
 
 DesiredObservation desiredFromPose(const ObjectModel& object, const CameraModel& camera, const Pose& oMd) {
-  DesiredObservation d;
-  d.oMd = oMd;
-  project(object, camera, oMd, d.sStar, d.ZStar);
-  return d;
+  DesiredObservation desired;
+  desired.oMd = oMd;
+  project(object, camera, oMd, desired.sStar, desired.ZStar);
+  return desired;
 }
 
 DesiredObservation desiredFromImage(const ObjectModel& object, const CameraModel& camera, Observer& observer,
@@ -144,12 +144,12 @@ ServoLoopResult ServoLoop::run(const DesiredObservation& desired, const ServoLoo
       finish("converged", "");
       break;
     }
-    const Twist v = clipTwist(controller_.velocity(state), options.velocityLimit);
-    const CommandOutcome sent = robot_.sendCameraTwist(v);
+    const Twist twist = clipTwist(controller_.velocity(state), options.velocityLimit);
+    const CommandOutcome sent = robot_.sendCameraTwist(twist);
     const double latencyMs = std::chrono::duration<double, std::milli>(Clock::now() - imageIn).count();
     latencySum += latencyMs;
     result.latencyMaxMs = std::max(result.latencyMaxMs, latencyMs);
-    record.v = v;
+    record.v = twist;
     record.hasCommand = sent.sent;
     result.trajectory.push_back(record);
     result.steps = step + 1;

@@ -15,9 +15,9 @@ void SimRobot::disconnect() {
   stepper_.reset();
 }
 
-void SimRobot::commandFlangeTwist(const Twist& v, double linearAcceleration, double angularAcceleration,
+void SimRobot::commandFlangeTwist(const Twist& twist, double linearAcceleration, double angularAcceleration,
                                   double duration) {
-  arm_.speedl(v, linearAcceleration, angularAcceleration, duration);
+  arm_.speedl(twist, linearAcceleration, angularAcceleration, duration);
 }
 
 void SimRobot::commandStop(double deceleration) noexcept { arm_.stopl(deceleration); }

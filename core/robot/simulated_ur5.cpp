@@ -74,32 +74,32 @@ void SimulatedUr5::step(double dt) {
 
 RobotState SimulatedUr5::state() const {
   std::lock_guard<std::mutex> lock(mutex_);
-  RobotState s;
-  s.timestamp = time_;
-  s.q = q_;
-  s.bMe = kinematics_.forward(q_);
-  s.tcpSpeed = kinematics_.jacobian(q_) * qd_;
-  s.robotMode = robotMode_;
-  s.safetyMode = safetyMode_;
+  RobotState current;
+  current.timestamp = time_;
+  current.q = q_;
+  current.bMe = kinematics_.forward(q_);
+  current.tcpSpeed = kinematics_.jacobian(q_) * qd_;
+  current.robotMode = robotMode_;
+  current.safetyMode = safetyMode_;
   const bool moving = remaining_ > 0 || current_.norm() > 1e-9;
-  s.runtimeState = static_cast<int>(moving ? RuntimeState::Playing : RuntimeState::Stopped);
-  return s;
+  current.runtimeState = static_cast<int>(moving ? RuntimeState::Playing : RuntimeState::Stopped);
+  return current;
 }
 
 bool SimulatedUr5::moveFlangeTo(const Pose& bMe) {
   std::lock_guard<std::mutex> lock(mutex_);
-  const std::optional<Joints> q = kinematics_.inverse(bMe, q_);
-  if (!q) return false;
-  q_ = *q;
+  const std::optional<Joints> solution = kinematics_.inverse(bMe, q_);
+  if (!solution) return false;
+  q_ = *solution;
   current_.setZero();
   target_.setZero();
   qd_.setZero();
   return true;
 }
 
-void SimulatedUr5::setJoints(const Joints& q) {
+void SimulatedUr5::setJoints(const Joints& joints) {
   std::lock_guard<std::mutex> lock(mutex_);
-  q_ = q;
+  q_ = joints;
 }
 
 bool SimulatedUr5::movableLocked() const {

@@ -43,11 +43,11 @@ struct SimulatedUr5Options {
 
   // The arm of a work cell with `object` on its table.
   static SimulatedUr5Options inWorkcell(const Workcell& cell, const ObjectModel& object) {
-    SimulatedUr5Options o;
-    o.object = object;
-    o.bMo = cell.bMo;
-    o.eMc = cell.eMc;
-    return o;
+    SimulatedUr5Options options;
+    options.object = object;
+    options.bMo = cell.bMo;
+    options.eMc = cell.eMc;
+    return options;
   }
 };
 
@@ -63,7 +63,7 @@ class SimulatedUr5 {
 
   // Teleport (set-up only): the joints that put the flange at bMe.
   bool moveFlangeTo(const Pose& bMe);
-  void setJoints(const Joints& q);
+  void setJoints(const Joints& joints);
   void protectiveStop(const std::string& why);
   void emergencyStop();
   void unlockProtectiveStop();

@@ -55,8 +55,8 @@ TcpSocket TcpSocket::connectTo(const std::string& host, int port, double timeout
   int rc = ::connect(fd, found->ai_addr, found->ai_addrlen);
   freeaddrinfo(found);
   if (rc < 0 && errno == EINPROGRESS) {
-    pollfd p{fd, POLLOUT, 0};
-    rc = ::poll(&p, 1, timeoutMs(timeoutSeconds));
+    pollfd waiter{fd, POLLOUT, 0};
+    rc = ::poll(&waiter, 1, timeoutMs(timeoutSeconds));
     if (rc == 0) {
       ::close(fd);
       throw RobotError(address(host, port) + ": no answer within " + std::to_string(timeoutSeconds) + " s");
@@ -83,12 +83,12 @@ void TcpSocket::sendAll(const std::vector<std::uint8_t>& bytes) {
   std::size_t sent = 0;
   while (sent < bytes.size()) {
     if (fd_ < 0) throw RobotError(peer_ + ": not connected");
-    const ssize_t n = ::send(fd_, bytes.data() + sent, bytes.size() - sent, MSG_NOSIGNAL);
-    if (n < 0) {
+    const ssize_t written = ::send(fd_, bytes.data() + sent, bytes.size() - sent, MSG_NOSIGNAL);
+    if (written < 0) {
       if (errno == EINTR) continue;
       throw RobotError(peer_ + ": send: " + std::strerror(errno));
     }
-    sent += static_cast<std::size_t>(n);
+    sent += static_cast<std::size_t>(written);
   }
 }
 
@@ -96,20 +96,20 @@ void TcpSocket::sendAll(const std::string& text) { sendAll(std::vector<std::uint
 
 std::size_t TcpSocket::receiveSome(std::uint8_t* buffer, std::size_t capacity, double timeoutSeconds) {
   if (fd_ < 0) throw RobotError(peer_ + ": not connected");
-  pollfd p{fd_, POLLIN, 0};
-  const int rc = ::poll(&p, 1, timeoutMs(timeoutSeconds));
+  pollfd waiter{fd_, POLLIN, 0};
+  const int rc = ::poll(&waiter, 1, timeoutMs(timeoutSeconds));
   if (rc == 0) return 0;
   if (rc < 0) {
     if (errno == EINTR) return 0;
     throw RobotError(peer_ + ": poll: " + std::strerror(errno));
   }
-  const ssize_t n = ::recv(fd_, buffer, capacity, 0);
-  if (n == 0) throw RobotError(peer_ + ": the connection was closed by the other side");
-  if (n < 0) {
+  const ssize_t received = ::recv(fd_, buffer, capacity, 0);
+  if (received == 0) throw RobotError(peer_ + ": the connection was closed by the other side");
+  if (received < 0) {
     if (errno == EINTR || errno == EAGAIN) return 0;
     throw RobotError(peer_ + ": receive: " + std::strerror(errno));
   }
-  return static_cast<std::size_t>(n);
+  return static_cast<std::size_t>(received);
 }
 
 void TcpSocket::shutdown() {
@@ -126,29 +126,29 @@ TcpListener::TcpListener(const std::string& host, int port) : address_(address(h
   if (fd_ < 0) throw RobotError(address_ + ": socket: " + std::strerror(errno));
   const int one = 1;
   setsockopt(fd_, SOL_SOCKET, SO_REUSEADDR, &one, sizeof one);
-  sockaddr_in a{};
-  a.sin_family = AF_INET;
-  a.sin_port = htons(static_cast<std::uint16_t>(port));
-  if (inet_pton(AF_INET, host.c_str(), &a.sin_addr) != 1) {
+  sockaddr_in address{};
+  address.sin_family = AF_INET;
+  address.sin_port = htons(static_cast<std::uint16_t>(port));
+  if (inet_pton(AF_INET, host.c_str(), &address.sin_addr) != 1) {
     ::close(fd_);
     throw RobotError(address_ + ": expected an IPv4 address to listen on");
   }
-  if (::bind(fd_, reinterpret_cast<sockaddr*>(&a), sizeof a) < 0 || ::listen(fd_, 4) < 0) {
+  if (::bind(fd_, reinterpret_cast<sockaddr*>(&address), sizeof address) < 0 || ::listen(fd_, 4) < 0) {
     const int error = errno;
     ::close(fd_);
     throw RobotError(address_ + ": cannot listen: " + std::strerror(error));
   }
-  socklen_t length = sizeof a;
-  getsockname(fd_, reinterpret_cast<sockaddr*>(&a), &length);
-  port_ = ntohs(a.sin_port);
+  socklen_t length = sizeof address;
+  getsockname(fd_, reinterpret_cast<sockaddr*>(&address), &length);
+  port_ = ntohs(address.sin_port);
 }
 
 TcpListener::~TcpListener() { close(); }
 
 TcpSocket TcpListener::accept(double timeoutSeconds) {
   if (fd_ < 0) return {};
-  pollfd p{fd_, POLLIN, 0};
-  if (::poll(&p, 1, timeoutMs(timeoutSeconds)) <= 0) return {};
+  pollfd waiter{fd_, POLLIN, 0};
+  if (::poll(&waiter, 1, timeoutMs(timeoutSeconds)) <= 0) return {};
   sockaddr_in peer{};
   socklen_t length = sizeof peer;
   const int fd = ::accept4(fd_, reinterpret_cast<sockaddr*>(&peer), &length, SOCK_CLOEXEC);

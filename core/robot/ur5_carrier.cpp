@@ -20,10 +20,10 @@ CameraCarrier simulatedUr5Carrier(const ObjectModel& object, const Workcell& cel
     arm->unlockProtectiveStop();                   // a new episode
     arm->setJoints(Ur5Kinematics::lookingDown());  // the same inverse-kinematics seed for every episode
     const bool reached = arm->moveFlangeTo(cell.flangeFor(oMc0));
-    const RobotState s = arm->state();
-    joints = s.q;
+    const RobotState armState = arm->state();
+    joints = armState.q;
     if (!reached) return std::nullopt;
-    return cell.cameraInObject(s.bMe);
+    return cell.cameraInObject(armState.bMe);
   };
   carrier.move = [arm, cell, limits](const Twist& cameraTwist, double dt, Eigen::VectorXd& joints,
                                      bool& collided) -> std::optional<Pose> {

@@ -25,13 +25,13 @@ struct DhParameters {
 class Ur5Kinematics {
  public:
   explicit Ur5Kinematics(DhParameters dh = DhParameters::ur5()) : dh_(dh) {}
-  Pose forward(const Joints& q) const;
+  Pose forward(const Joints& joints) const;
   // The base frame, then the frame after each joint; frames[6] is the flange
-  // (forward(q)). Where the links are, for drawing the arm.
-  std::array<Pose, 7> jointFrames(const Joints& q) const;
-  Matrix6d jacobian(const Joints& q) const;
+  // (forward(joints)). Where the links are, for drawing the arm.
+  std::array<Pose, 7> jointFrames(const Joints& joints) const;
+  Matrix6d jacobian(const Joints& joints) const;
   // Damped least-squares joint velocity for a base-frame flange twist.
-  Joints jointVelocity(const Joints& q, const Twist& flangeTwist, double damping = 0.01) const;
+  Joints jointVelocity(const Joints& joints, const Twist& flangeTwist, double damping = 0.01) const;
   // Iterative inverse kinematics from `seed`; nullopt when it does not reach
   // bMe within 1e-6 m / 1e-6 rad.
   std::optional<Joints> inverse(const Pose& bMe, const Joints& seed) const;

@@ -12,15 +12,16 @@ const char kDashboardGreeting[] = "Connected: Universal Robots Dashboard Server"
 
 namespace {
 
-std::string lower(std::string s) {
-  std::transform(s.begin(), s.end(), s.begin(), [](unsigned char c) { return static_cast<char>(std::tolower(c)); });
-  return s;
+std::string lower(std::string text) {
+  std::transform(text.begin(), text.end(), text.begin(),
+                 [](unsigned char character) { return static_cast<char>(std::tolower(character)); });
+  return text;
 }
 
-std::string trimmed(const std::string& s) {
-  const auto first = s.find_first_not_of(" \t\r\n");
+std::string trimmed(const std::string& text) {
+  const auto first = text.find_first_not_of(" \t\r\n");
   if (first == std::string::npos) return {};
-  return s.substr(first, s.find_last_not_of(" \t\r\n") - first + 1);
+  return text.substr(first, text.find_last_not_of(" \t\r\n") - first + 1);
 }
 
 bool startsWith(const std::string& text, const std::string& prefix) { return lower(text).rfind(lower(prefix), 0) == 0; }
@@ -28,10 +29,10 @@ bool startsWith(const std::string& text, const std::string& prefix) { return low
 }  // namespace
 
 DashboardReply RobotDashboard::expect(const std::string& command, const std::string& acceptedPrefix) {
-  DashboardReply r;
-  r.text = send(command);
-  r.accepted = startsWith(r.text, acceptedPrefix);
-  return r;
+  DashboardReply reply;
+  reply.text = send(command);
+  reply.accepted = startsWith(reply.text, acceptedPrefix);
+  return reply;
 }
 
 std::string RobotDashboard::value(const std::string& command, const std::string& prefix) {
@@ -96,8 +97,8 @@ std::string DashboardClient::readLine() {
       throw RobotError("dashboard " + host_ + ":" + std::to_string(port_) + ": no reply within " +
                        std::to_string(timeout_) + " s");
     }
-    const std::size_t n = socket_.receiveSome(buffer, sizeof buffer, left);
-    pending_.append(reinterpret_cast<const char*>(buffer), n);
+    const std::size_t received = socket_.receiveSome(buffer, sizeof buffer, left);
+    pending_.append(reinterpret_cast<const char*>(buffer), received);
   }
 }
 

@@ -36,15 +36,15 @@ struct UrDriver::Session {
         Clock::now() + std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(timeout));
     std::uint8_t buffer[4096];
     while (true) {
-      while (auto p = reader.next()) {
-        if (p->type == type) return *p;
+      while (auto packet = reader.next()) {
+        if (packet->type == type) return *packet;
       }
       const double left = std::chrono::duration<double>(deadline - Clock::now()).count();
       if (left <= 0)
         throw RobotError(where + ": no reply to " + rtde::packetTypeName(type) + " within " + std::to_string(timeout) +
                          " s");
-      const std::size_t n = socket.receiveSome(buffer, sizeof buffer, left);
-      reader.feed(buffer, n);
+      const std::size_t received = socket.receiveSome(buffer, sizeof buffer, left);
+      reader.feed(buffer, received);
     }
   }
 };
@@ -73,95 +73,101 @@ UrDriver::UrDriver(const UrDriverOptions& options) : Robot(options.limits, optio
 UrDriver::~UrDriver() { disconnect(); }
 
 std::unique_ptr<UrDriver::Session> UrDriver::handshake() {
-  auto s = std::make_unique<Session>();
-  s->where = "RTDE " + options_.host + ":" + std::to_string(options_.rtdePort);
-  s->socket = TcpSocket::connectTo(options_.host, options_.rtdePort, options_.connectTimeout);
+  auto session = std::make_unique<Session>();
+  session->where = "RTDE " + options_.host + ":" + std::to_string(options_.rtdePort);
+  session->socket = TcpSocket::connectTo(options_.host, options_.rtdePort, options_.connectTimeout);
   const double timeout = options_.connectTimeout;
   try {
     {
-      rtde::Writer w;
-      rtde::Reader r(s->request(rtde::kRequestProtocolVersion, w.u16(rtde::kProtocolVersion), timeout).payload,
-                     s->where + " REQUEST_PROTOCOL_VERSION reply");
-      if (r.u8() != 1)
-        throw RobotError(s->where + ": the controller refused RTDE protocol version 2 (needs PolyScope 3.5 or newer)");
+      rtde::Writer writer;
+      rtde::Reader reader(
+          session->request(rtde::kRequestProtocolVersion, writer.u16(rtde::kProtocolVersion), timeout).payload,
+          session->where + " REQUEST_PROTOCOL_VERSION reply");
+      if (reader.u8() != 1)
+        throw RobotError(session->where +
+                         ": the controller refused RTDE protocol version 2 (needs PolyScope 3.5 or newer)");
     }
     {
-      rtde::Writer w;
-      const rtde::Packet reply = s->request(rtde::kGetUrControlVersion, w, timeout);
-      rtde::Reader r(reply.payload, s->where + " GET_URCONTROL_VERSION reply");
-      ControllerVersion v;
-      v.major = r.u32();
-      v.minor = r.u32();
-      v.bugfix = r.u32();
-      v.build = r.u32();
+      rtde::Writer writer;
+      const rtde::Packet reply = session->request(rtde::kGetUrControlVersion, writer, timeout);
+      rtde::Reader reader(reply.payload, session->where + " GET_URCONTROL_VERSION reply");
+      ControllerVersion version;
+      version.major = reader.u32();
+      version.minor = reader.u32();
+      version.bugfix = reader.u32();
+      version.build = reader.u32();
       std::lock_guard<std::mutex> lock(stateMutex_);
-      version_ = v;
+      version_ = version;
     }
-    s->outputNames = kStateOutputs;
-    s->outputNames.insert(s->outputNames.end(), options_.extraOutputs.begin(), options_.extraOutputs.end());
+    session->outputNames = kStateOutputs;
+    session->outputNames.insert(session->outputNames.end(), options_.extraOutputs.begin(), options_.extraOutputs.end());
     {
-      rtde::Writer w;
-      w.f64(options_.frequency).text(rtde::joinList(s->outputNames));
-      rtde::Reader r(s->request(rtde::kSetupOutputs, w, timeout).payload, s->where + " SETUP_OUTPUTS reply");
-      s->outputRecipe = r.u8();
-      const std::vector<std::string> types = rtde::splitList(r.rest());
-      if (types.size() != s->outputNames.size()) {
-        throw RobotError(s->where + ": output recipe: " + std::to_string(types.size()) + " types for " +
-                         std::to_string(s->outputNames.size()) + " variables");
+      rtde::Writer writer;
+      writer.f64(options_.frequency).text(rtde::joinList(session->outputNames));
+      rtde::Reader reader(session->request(rtde::kSetupOutputs, writer, timeout).payload,
+                          session->where + " SETUP_OUTPUTS reply");
+      session->outputRecipe = reader.u8();
+      const std::vector<std::string> types = rtde::splitList(reader.rest());
+      if (types.size() != session->outputNames.size()) {
+        throw RobotError(session->where + ": output recipe: " + std::to_string(types.size()) + " types for " +
+                         std::to_string(session->outputNames.size()) + " variables");
       }
       for (std::size_t i = 0; i < types.size(); ++i) {
         if (types[i] == "NOT_FOUND") {
           throw RobotError(
-              s->where + ": output variable \"" + s->outputNames[i] +
+              session->where + ": output variable \"" + session->outputNames[i] +
               "\" is NOT_FOUND on this controller (check the name against the RTDE guide for its version)");
         }
-        const auto t = rtde::parseValueType(types[i]);
-        if (!t)
-          throw RobotError(s->where + ": output variable \"" + s->outputNames[i] + "\" has unknown type " + types[i]);
-        if (i < kStateOutputs.size() && *t != *rtde::outputVariableType(s->outputNames[i])) {
-          throw RobotError(s->where + ": output variable \"" + s->outputNames[i] + "\" has type " + types[i] +
-                           ", expected " + rtde::valueTypeName(*rtde::outputVariableType(s->outputNames[i])));
+        const auto parsedType = rtde::parseValueType(types[i]);
+        if (!parsedType)
+          throw RobotError(session->where + ": output variable \"" + session->outputNames[i] + "\" has unknown type " +
+                           types[i]);
+        if (i < kStateOutputs.size() && *parsedType != *rtde::outputVariableType(session->outputNames[i])) {
+          throw RobotError(session->where + ": output variable \"" + session->outputNames[i] + "\" has type " +
+                           types[i] + ", expected " +
+                           rtde::valueTypeName(*rtde::outputVariableType(session->outputNames[i])));
         }
-        s->outputTypes.push_back(*t);
+        session->outputTypes.push_back(*parsedType);
       }
-      if (s->outputRecipe == 0) {
-        throw RobotError(s->where + ": the controller refused the output recipe at " +
+      if (session->outputRecipe == 0) {
+        throw RobotError(session->where + ": the controller refused the output recipe at " +
                          std::to_string(options_.frequency) + " Hz");
       }
     }
     if (!options_.inputs.empty()) {
-      rtde::Writer w;
-      w.text(rtde::joinList(options_.inputs));
-      rtde::Reader r(s->request(rtde::kSetupInputs, w, timeout).payload, s->where + " SETUP_INPUTS reply");
-      s->inputRecipe = r.u8();
-      const std::vector<std::string> types = rtde::splitList(r.rest());
+      rtde::Writer writer;
+      writer.text(rtde::joinList(options_.inputs));
+      rtde::Reader reader(session->request(rtde::kSetupInputs, writer, timeout).payload,
+                          session->where + " SETUP_INPUTS reply");
+      session->inputRecipe = reader.u8();
+      const std::vector<std::string> types = rtde::splitList(reader.rest());
       for (std::size_t i = 0; i < types.size() && i < options_.inputs.size(); ++i) {
         if (types[i] == "IN_USE") {
-          throw RobotError(s->where + ": input \"" + options_.inputs[i] +
+          throw RobotError(session->where + ": input \"" + options_.inputs[i] +
                            "\" is IN_USE by another RTDE client or a fieldbus (EtherNet/IP, PROFINET); free it or pick "
                            "another register");
         }
         if (types[i] == "NOT_FOUND")
-          throw RobotError(s->where + ": input variable \"" + options_.inputs[i] + "\" is NOT_FOUND");
-        s->inputTypes.push_back(*rtde::parseValueType(types[i]));
+          throw RobotError(session->where + ": input variable \"" + options_.inputs[i] + "\" is NOT_FOUND");
+        session->inputTypes.push_back(*rtde::parseValueType(types[i]));
       }
-      if (s->inputRecipe == 0 || s->inputTypes.size() != options_.inputs.size()) {
-        throw RobotError(s->where + ": the controller refused the input recipe");
+      if (session->inputRecipe == 0 || session->inputTypes.size() != options_.inputs.size()) {
+        throw RobotError(session->where + ": the controller refused the input recipe");
       }
     }
     {
-      rtde::Writer w;
-      rtde::Reader r(s->request(rtde::kStart, w, timeout).payload, s->where + " START reply");
-      if (r.u8() != 1) throw RobotError(s->where + ": the controller refused to start the data stream");
+      rtde::Writer writer;
+      rtde::Reader reader(session->request(rtde::kStart, writer, timeout).payload, session->where + " START reply");
+      if (reader.u8() != 1) throw RobotError(session->where + ": the controller refused to start the data stream");
     }
   } catch (const rtde::ProtocolError& e) {
-    throw RobotError(s->where + ": " + e.what());
+    throw RobotError(session->where + ": " + e.what());
   }
-  return s;
+  return session;
 }
 
 void UrDriver::openConnections() {
-  std::unique_ptr<Session> s = handshake();
+  std::unique_ptr<Session> session = handshake();
   auto script =
       std::make_unique<TcpSocket>(TcpSocket::connectTo(options_.host, options_.scriptPort, options_.connectTimeout));
   {
@@ -169,7 +175,7 @@ void UrDriver::openConnections() {
     script_ = std::move(script);
   }
   std::lock_guard<std::mutex> lock(sessionMutex_);
-  session_ = std::move(s);
+  session_ = std::move(session);
 }
 
 void UrDriver::connect() {
@@ -212,48 +218,48 @@ void UrDriver::readLoop() {
   auto lastData = Clock::now();
   while (running_) {
     try {
-      Session* s = nullptr;
+      Session* active = nullptr;
       {
         std::lock_guard<std::mutex> lock(sessionMutex_);
-        s = session_.get();
+        active = session_.get();
       }
-      if (!s) throw RobotError("no RTDE session");
-      const std::size_t n = s->socket.receiveSome(buffer, sizeof buffer, 0.05);
-      s->reader.feed(buffer, n);
-      while (auto p = s->reader.next()) {
-        if (p->type == rtde::kDataPackage) {
-          const rtde::DataPackage d = rtde::parseDataPackage(*p, s->outputTypes);
-          if (d.recipeId != s->outputRecipe) continue;
+      if (!active) throw RobotError("no RTDE session");
+      const std::size_t received = active->socket.receiveSome(buffer, sizeof buffer, 0.05);
+      active->reader.feed(buffer, received);
+      while (auto packet = active->reader.next()) {
+        if (packet->type == rtde::kDataPackage) {
+          const rtde::DataPackage package = rtde::parseDataPackage(*packet, active->outputTypes);
+          if (package.recipeId != active->outputRecipe) continue;
           lastData = Clock::now();
           RobotState next;
-          auto six = [&](std::size_t i) {
-            std::array<double, 6> a;
-            std::copy(d.values[i].numbers.begin(), d.values[i].numbers.end(), a.begin());
-            return a;
+          auto six = [&](std::size_t index) {
+            std::array<double, 6> values;
+            std::copy(package.values[index].numbers.begin(), package.values[index].numbers.end(), values.begin());
+            return values;
           };
-          next.timestamp = d.values[0].scalar();
+          next.timestamp = package.values[0].scalar();
           next.bMe = urscript::poseFromUrVector(six(1));
           for (int j = 0; j < 6; ++j) {
-            next.q(j) = d.values[2].numbers[static_cast<std::size_t>(j)];
-            next.tcpSpeed(j) = d.values[3].numbers[static_cast<std::size_t>(j)];
+            next.q(j) = package.values[2].numbers[static_cast<std::size_t>(j)];
+            next.tcpSpeed(j) = package.values[3].numbers[static_cast<std::size_t>(j)];
           }
-          next.robotMode = static_cast<int>(d.values[4].scalar());
-          next.safetyMode = static_cast<int>(d.values[5].scalar());
-          next.runtimeState = static_cast<int>(d.values[6].scalar());
+          next.robotMode = static_cast<int>(package.values[4].scalar());
+          next.safetyMode = static_cast<int>(package.values[5].scalar());
+          next.runtimeState = static_cast<int>(package.values[6].scalar());
           std::lock_guard<std::mutex> lock(stateMutex_);
           if (next.timestamp != state_.timestamp || !connected_) lastChange_ = lastData;
           state_ = next;
           outputValues_.clear();
-          for (std::size_t i = kStateOutputs.size(); i < d.values.size(); ++i)
-            outputValues_.push_back(d.values[i].scalar());
+          for (std::size_t i = kStateOutputs.size(); i < package.values.size(); ++i)
+            outputValues_.push_back(package.values[i].scalar());
           connected_ = true;
-        } else if (p->type == rtde::kTextMessage) {
-          const rtde::TextMessage m = rtde::parseTextMessage(*p);
-          if (m.level <= 1) {
+        } else if (packet->type == rtde::kTextMessage) {
+          const rtde::TextMessage message = rtde::parseTextMessage(*packet);
+          if (message.level <= 1) {
             std::lock_guard<std::mutex> lock(stateMutex_);
-            error_ = "controller: " + m.message;
-          } else if (m.level == 2) {
-            warn(s->where + ": the controller warns: " + m.message);
+            error_ = "controller: " + message.message;
+          } else if (message.level == 2) {
+            warn(active->where + ": the controller warns: " + message.message);
           }
         }
       }
@@ -319,15 +325,15 @@ void UrDriver::writeInputs(const std::vector<double>& values) {
     throw RobotError(name() + ": " + std::to_string(values.size()) + " input values for " +
                      std::to_string(session_->inputTypes.size()) + " inputs");
   }
-  rtde::DataPackage d;
-  d.recipeId = session_->inputRecipe;
+  rtde::DataPackage package;
+  package.recipeId = session_->inputRecipe;
   for (std::size_t i = 0; i < values.size(); ++i) {
-    rtde::Value v;
-    v.type = session_->inputTypes[i];
-    v.numbers[0] = values[i];
-    d.values.push_back(v);
+    rtde::Value value;
+    value.type = session_->inputTypes[i];
+    value.numbers[0] = values[i];
+    package.values.push_back(value);
   }
-  session_->socket.sendAll(rtde::encodeDataPackage(d));
+  session_->socket.sendAll(rtde::encodeDataPackage(package));
 }
 
 void UrDriver::sendScript(const std::string& line) {
@@ -343,9 +349,9 @@ void UrDriver::sendScript(const std::string& line) {
   }
 }
 
-void UrDriver::commandFlangeTwist(const Twist& v, double linearAcceleration, double angularAcceleration,
+void UrDriver::commandFlangeTwist(const Twist& twist, double linearAcceleration, double angularAcceleration,
                                   double duration) {
-  sendScript(urscript::speedl(v, linearAcceleration, angularAcceleration, duration));
+  sendScript(urscript::speedl(twist, linearAcceleration, angularAcceleration, duration));
 }
 
 void UrDriver::commandStop(double deceleration) noexcept {

@@ -73,13 +73,13 @@ void UrEmulator::faultLoop() {
   bool dropped = false, stopped = false;
   while (running_) {
     std::this_thread::sleep_for(std::chrono::milliseconds(5));
-    const double t = std::chrono::duration<double>(Clock::now() - start_).count();
-    if (!dropped && options_.dropAfterSeconds >= 0 && t >= options_.dropAfterSeconds) {
+    const double elapsed = std::chrono::duration<double>(Clock::now() - start_).count();
+    if (!dropped && options_.dropAfterSeconds >= 0 && elapsed >= options_.dropAfterSeconds) {
       dropped = true;
       say("fault: dropping every connection");
       dropConnections();
     }
-    if (!stopped && options_.protectiveStopAfterSeconds >= 0 && t >= options_.protectiveStopAfterSeconds) {
+    if (!stopped && options_.protectiveStopAfterSeconds >= 0 && elapsed >= options_.protectiveStopAfterSeconds) {
       stopped = true;
       say("fault: protective stop");
       arm_->protectiveStop("injected by the emulator");
@@ -102,7 +102,7 @@ void UrEmulator::acceptLoop(TcpListener& listener, Service service) {
                                       : stats_.dashboardConnections);
       // Forget connections that have ended.
       connections_.erase(
-          std::remove_if(connections_.begin(), connections_.end(), [](const auto& c) { return !c->open; }),
+          std::remove_if(connections_.begin(), connections_.end(), [](const auto& entry) { return !entry->open; }),
           connections_.end());
     }
     say(std::string(kNames[static_cast<int>(service)]) + " client connected: " + connection->socket.peer());
@@ -121,34 +121,36 @@ void UrEmulator::acceptLoop(TcpListener& listener, Service service) {
 
 namespace {
 
-rtde::Value stateValue(const std::string& name, const RobotState& s, const std::map<std::string, double>& inputs) {
-  rtde::Value v;
-  v.type = *rtde::outputVariableType(name);
-  auto six = [&](const std::array<double, 6>& a) { std::copy(a.begin(), a.end(), v.numbers.begin()); };
-  auto joints = [&](const Joints6& q) {
-    for (int i = 0; i < 6; ++i) v.numbers[static_cast<std::size_t>(i)] = q(i);
+rtde::Value stateValue(const std::string& name, const RobotState& state, const std::map<std::string, double>& inputs) {
+  rtde::Value value;
+  value.type = *rtde::outputVariableType(name);
+  auto six = [&](const std::array<double, 6>& values) {
+    std::copy(values.begin(), values.end(), value.numbers.begin());
+  };
+  auto joints = [&](const Joints6& jointValues) {
+    for (int i = 0; i < 6; ++i) value.numbers[static_cast<std::size_t>(i)] = jointValues(i);
   };
   if (name == "timestamp")
-    v.numbers[0] = s.timestamp;
+    value.numbers[0] = state.timestamp;
   else if (name == "actual_q" || name == "target_q")
-    joints(s.q);
+    joints(state.q);
   else if (name == "actual_qd")
-    v.numbers.fill(0.0);
+    value.numbers.fill(0.0);
   else if (name == "actual_TCP_pose" || name == "target_TCP_pose")
-    six(urscript::urVectorFromPose(s.bMe));
+    six(urscript::urVectorFromPose(state.bMe));
   else if (name == "actual_TCP_speed")
-    joints(s.tcpSpeed);
+    joints(state.tcpSpeed);
   else if (name == "robot_mode")
-    v.numbers[0] = s.robotMode;
+    value.numbers[0] = state.robotMode;
   else if (name == "safety_mode")
-    v.numbers[0] = s.safetyMode;
+    value.numbers[0] = state.safetyMode;
   else if (name == "runtime_state")
-    v.numbers[0] = s.runtimeState;
+    value.numbers[0] = state.runtimeState;
   else if (name == "speed_scaling")
-    v.numbers[0] = 1.0;
+    value.numbers[0] = 1.0;
   else if (inputs.count(name))
-    v.numbers[0] = inputs.at(name);  // input registers read back
-  return v;                          // other registers and status bits: 0
+    value.numbers[0] = inputs.at(name);  // input registers read back
+  return value;                          // other registers and status bits: 0
 }
 
 }  // namespace
@@ -167,10 +169,10 @@ class UrEmulator::RtdeSession {
     while (emulator_.running_ && c_.open) {
       double wait = 0.05;
       if (started_) wait = std::max(0.0, std::chrono::duration<double>(nextSend_ - Clock::now()).count());
-      const std::size_t n = c_.socket.receiveSome(buffer, sizeof buffer, wait);
-      if (n > 0) {
-        reader_.feed(buffer, n);
-        while (auto p = reader_.next()) handle(*p);
+      const std::size_t received = c_.socket.receiveSome(buffer, sizeof buffer, wait);
+      if (received > 0) {
+        reader_.feed(buffer, received);
+        while (auto packet = reader_.next()) handle(*packet);
       }
       if (started_ && Clock::now() >= nextSend_) sendOutputs();
     }
@@ -181,37 +183,37 @@ class UrEmulator::RtdeSession {
     if (emulator_.options_.replyDelaySeconds > 0)
       std::this_thread::sleep_for(std::chrono::duration<double>(emulator_.options_.replyDelaySeconds));
   }
-  void reply(std::uint8_t type, const rtde::Writer& w) {
+  void reply(std::uint8_t type, const rtde::Writer& writer) {
     delay();
-    c_.socket.sendAll(rtde::encodePacket(type, w.bytes()));
+    c_.socket.sendAll(rtde::encodePacket(type, writer.bytes()));
     std::lock_guard<std::mutex> lock(emulator_.mutex_);
     ++emulator_.stats_.replies;
   }
   void complain(const std::string& message) { c_.socket.sendAll(rtde::encodeTextMessage({message, "RTDE", 1})); }
 
-  void handle(const rtde::Packet& p) {
-    if (p.type != rtde::kDataPackage && p.type != rtde::kTextMessage) {
+  void handle(const rtde::Packet& packet) {
+    if (packet.type != rtde::kDataPackage && packet.type != rtde::kTextMessage) {
       std::lock_guard<std::mutex> lock(emulator_.mutex_);
       ++emulator_.stats_.requests;
     }
-    rtde::Reader r(p.payload, "RTDE " + rtde::packetTypeName(p.type));
-    rtde::Writer w;
-    switch (p.type) {
+    rtde::Reader reader(packet.payload, "RTDE " + rtde::packetTypeName(packet.type));
+    rtde::Writer writer;
+    switch (packet.type) {
       case rtde::kRequestProtocolVersion: {
-        const std::uint16_t asked = r.u16();
+        const std::uint16_t asked = reader.u16();
         const bool accepted = asked == 1 || asked == 2;
         if (accepted) version_ = asked;
-        reply(p.type, w.u8(accepted ? 1 : 0));
+        reply(packet.type, writer.u8(accepted ? 1 : 0));
         break;
       }
       case rtde::kGetUrControlVersion:
-        reply(p.type, w.u32(5).u32(11).u32(0).u32(0));
+        reply(packet.type, writer.u32(5).u32(11).u32(0).u32(0));
         break;
       case rtde::kSetupOutputs:
-        setupOutputs(r, w);
+        setupOutputs(reader, writer);
         break;
       case rtde::kSetupInputs:
-        setupInputs(r, w);
+        setupInputs(reader, writer);
         break;
       case rtde::kStart: {
         const bool ok = !outputNames_.empty();
@@ -220,45 +222,45 @@ class UrEmulator::RtdeSession {
           startedAt_ = nextSend_ = Clock::now();
           sentSinceStart_ = 0;
         }
-        reply(p.type, w.u8(ok ? 1 : 0));
+        reply(packet.type, writer.u8(ok ? 1 : 0));
         break;
       }
       case rtde::kPause:
         started_ = false;
-        reply(p.type, w.u8(1));
+        reply(packet.type, writer.u8(1));
         break;
       case rtde::kDataPackage:
-        takeInputs(r);
+        takeInputs(reader);
         break;
       case rtde::kTextMessage:
-        emulator_.say("client message: " + rtde::parseTextMessage(p).message);
+        emulator_.say("client message: " + rtde::parseTextMessage(packet).message);
         break;
       default:
-        complain("unknown RTDE package " + rtde::packetTypeName(p.type));
+        complain("unknown RTDE package " + rtde::packetTypeName(packet.type));
     }
   }
 
-  void setupOutputs(rtde::Reader& r, rtde::Writer& w) {
-    if (version_ >= 2) frequency_ = r.f64();
-    const std::vector<std::string> names = rtde::splitList(r.rest());
+  void setupOutputs(rtde::Reader& reader, rtde::Writer& writer) {
+    if (version_ >= 2) frequency_ = reader.f64();
+    const std::vector<std::string> names = rtde::splitList(reader.rest());
     std::vector<std::string> types;
     bool ok = !names.empty() && !started_;
     for (const std::string& n : names) {
-      const auto t = rtde::outputVariableType(n);
-      types.push_back(t ? rtde::valueTypeName(*t) : "NOT_FOUND");
-      ok = ok && t.has_value();
+      const auto variableType = rtde::outputVariableType(n);
+      types.push_back(variableType ? rtde::valueTypeName(*variableType) : "NOT_FOUND");
+      ok = ok && variableType.has_value();
     }
     ok = ok && frequency_ > 0 && frequency_ <= emulator_.options_.maxFrequency;
     if (ok) {
       outputNames_ = names;
       outputRecipeId_ = nextRecipeId_++;
     }
-    reply(rtde::kSetupOutputs, w.u8(ok ? outputRecipeId_ : 0).text(rtde::joinList(types)));
+    reply(rtde::kSetupOutputs, writer.u8(ok ? outputRecipeId_ : 0).text(rtde::joinList(types)));
   }
 
   // An input register belongs to one client at a time.
-  void setupInputs(rtde::Reader& r, rtde::Writer& w) {
-    const std::vector<std::string> names = rtde::splitList(r.rest());
+  void setupInputs(rtde::Reader& reader, rtde::Writer& writer) {
+    const std::vector<std::string> names = rtde::splitList(reader.rest());
     std::vector<std::string> types;
     bool ok = !names.empty() && !started_;
     std::uint8_t id = 0;
@@ -266,14 +268,14 @@ class UrEmulator::RtdeSession {
       std::lock_guard<std::mutex> lock(emulator_.mutex_);
       const std::set<std::string>& held = emulator_.inputsHeld_;
       for (const std::string& n : names) {
-        const auto t = rtde::inputVariableType(n);
-        if (!t)
+        const auto variableType = rtde::inputVariableType(n);
+        if (!variableType)
           types.push_back("NOT_FOUND");
         else if (held.count(n))
           types.push_back("IN_USE");
         else
-          types.push_back(rtde::valueTypeName(*t));
-        ok = ok && t && !held.count(n);
+          types.push_back(rtde::valueTypeName(*variableType));
+        ok = ok && variableType && !held.count(n);
       }
       if (ok) {
         id = nextRecipeId_++;
@@ -284,41 +286,43 @@ class UrEmulator::RtdeSession {
         }
       }
     }
-    reply(rtde::kSetupInputs, w.u8(id).text(rtde::joinList(types)));
+    reply(rtde::kSetupInputs, writer.u8(id).text(rtde::joinList(types)));
   }
 
-  void takeInputs(rtde::Reader& r) {
-    if (r.remaining() < 1) throw rtde::ProtocolError("RTDE DATA_PACKAGE: empty");
-    const std::uint8_t id = r.u8();
+  void takeInputs(rtde::Reader& reader) {
+    if (reader.remaining() < 1) throw rtde::ProtocolError("RTDE DATA_PACKAGE: empty");
+    const std::uint8_t id = reader.u8();
     const auto recipe = inputRecipes_.find(id);
     if (recipe == inputRecipes_.end()) {
       complain("unknown input recipe id " + std::to_string(id));
       return;
     }
     std::map<std::string, double> values;
-    for (const std::string& n : recipe->second) values[n] = rtde::readValue(r, *rtde::inputVariableType(n)).scalar();
-    r.expectEnd();
+    for (const std::string& n : recipe->second)
+      values[n] = rtde::readValue(reader, *rtde::inputVariableType(n)).scalar();
+    reader.expectEnd();
     std::lock_guard<std::mutex> lock(emulator_.mutex_);
     for (const auto& [n, v] : values) emulator_.inputValues_[n] = v;
   }
 
   // One output package at the recipe's frequency (frozen once the state goes stale, as a fault).
   void sendOutputs() {
-    const double t = std::chrono::duration<double>(Clock::now() - emulator_.start_).count();
-    RobotState s = emulator_.arm_->state();
+    const double sinceStart = std::chrono::duration<double>(Clock::now() - emulator_.start_).count();
+    RobotState state = emulator_.arm_->state();
     const double staleAfter = emulator_.options_.staleAfterSeconds;
-    if (staleAfter >= 0 && t >= staleAfter) {
-      if (!frozen_) frozen_ = s;
-      s = *frozen_;
+    if (staleAfter >= 0 && sinceStart >= staleAfter) {
+      if (!frozen_) frozen_ = state;
+      state = *frozen_;
     }
-    rtde::DataPackage d;
-    d.recipeId = outputRecipeId_;
+    rtde::DataPackage package;
+    package.recipeId = outputRecipeId_;
     {
       std::lock_guard<std::mutex> lock(emulator_.mutex_);
-      for (const std::string& name : outputNames_) d.values.push_back(stateValue(name, s, emulator_.inputValues_));
+      for (const std::string& name : outputNames_)
+        package.values.push_back(stateValue(name, state, emulator_.inputValues_));
     }
     delay();
-    c_.socket.sendAll(rtde::encodeDataPackage(d));
+    c_.socket.sendAll(rtde::encodeDataPackage(package));
     ++sentSinceStart_;
     nextSend_ += std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(1.0 / frequency_));
     if (Clock::now() - nextSend_ > std::chrono::milliseconds(100)) nextSend_ = Clock::now();  // fell behind: skip
@@ -344,28 +348,28 @@ class UrEmulator::RtdeSession {
   std::optional<RobotState> frozen_;
 };
 
-void UrEmulator::serveRtde(std::shared_ptr<Connection> c) {
+void UrEmulator::serveRtde(std::shared_ptr<Connection> connection) {
   {
-    RtdeSession session(*this, *c);
+    RtdeSession session(*this, *connection);
     try {
       session.serve();
     } catch (const std::exception& e) {
       say(std::string("RTDE connection ended: ") + e.what());
     }
-    c->open = false;
-    c->socket.close();
+    connection->open = false;
+    connection->socket.close();
   }  // the session gives its input registers back
 }
 
-void UrEmulator::serveLines(Connection& c, const std::string& service,
+void UrEmulator::serveLines(Connection& connection, const std::string& service,
                             const std::function<void(const std::string&)>& onLine) {
   std::string pending;
   std::uint8_t buffer[4096];
   try {
-    while (running_ && c.open) {
-      const std::size_t n = c.socket.receiveSome(buffer, sizeof buffer, 0.05);
-      pending.append(reinterpret_cast<const char*>(buffer), n);
-      for (std::size_t end; c.open && (end = pending.find('\n')) != std::string::npos;) {
+    while (running_ && connection.open) {
+      const std::size_t received = connection.socket.receiveSome(buffer, sizeof buffer, 0.05);
+      pending.append(reinterpret_cast<const char*>(buffer), received);
+      for (std::size_t end; connection.open && (end = pending.find('\n')) != std::string::npos;) {
         const std::string line = pending.substr(0, end);
         pending.erase(0, end + 1);
         onLine(line);
@@ -375,12 +379,12 @@ void UrEmulator::serveLines(Connection& c, const std::string& service,
   } catch (const std::exception& e) {
     say(service + " connection ended: " + e.what());
   }
-  c.open = false;
-  c.socket.close();
+  connection.open = false;
+  connection.socket.close();
 }
 
-void UrEmulator::serveScript(std::shared_ptr<Connection> c) {
-  serveLines(*c, "URScript", [this](const std::string& line) {
+void UrEmulator::serveScript(std::shared_ptr<Connection> connection) {
+  serveLines(*connection, "URScript", [this](const std::string& line) {
     try {
       const std::optional<urscript::Command> command = urscript::parseLine(line);
       if (!command) return;
@@ -400,23 +404,23 @@ void UrEmulator::serveScript(std::shared_ptr<Connection> c) {
   });
 }
 
-void UrEmulator::serveDashboard(std::shared_ptr<Connection> c) {
+void UrEmulator::serveDashboard(std::shared_ptr<Connection> connection) {
   try {
-    c->socket.sendAll(std::string(kDashboardGreeting) + "\n");
+    connection->socket.sendAll(std::string(kDashboardGreeting) + "\n");
   } catch (const std::exception& e) {
     say(std::string("Dashboard connection ended: ") + e.what());
-    c->open = false;
+    connection->open = false;
     return;
   }
-  serveLines(*c, "Dashboard", [this, c](const std::string& line) {
+  serveLines(*connection, "Dashboard", [this, connection](const std::string& line) {
     const std::string reply = answerDashboardCommand(*arm_, line, options_.protectiveStopUnlockDelaySeconds);
     {
       std::lock_guard<std::mutex> lock(mutex_);
       ++stats_.dashboardCommands;
     }
     say("dashboard: '" + line + "' -> '" + reply + "'");
-    c->socket.sendAll(reply + "\n");  // a failed send ends the connection in serveLines
-    if (reply == "Disconnected") c->open = false;
+    connection->socket.sendAll(reply + "\n");  // a failed send ends the connection in serveLines
+    if (reply == "Disconnected") connection->open = false;
   });
 }
 

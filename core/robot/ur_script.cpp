@@ -8,10 +8,10 @@
 
 namespace hyperservo::urscript {
 
-std::string speedl(const Twist& v, double acceleration, double angularAcceleration, double duration) {
+std::string speedl(const Twist& twist, double acceleration, double angularAcceleration, double duration) {
   char buffer[256];
-  std::snprintf(buffer, sizeof buffer, "speedl([%.6f,%.6f,%.6f,%.6f,%.6f,%.6f], %.4f, %.4f, %.4f)\n", v(0), v(1), v(2),
-                v(3), v(4), v(5), acceleration, duration, angularAcceleration);
+  std::snprintf(buffer, sizeof buffer, "speedl([%.6f,%.6f,%.6f,%.6f,%.6f,%.6f], %.4f, %.4f, %.4f)\n", twist(0),
+                twist(1), twist(2), twist(3), twist(4), twist(5), acceleration, duration, angularAcceleration);
   return buffer;
 }
 
@@ -23,10 +23,10 @@ std::string stopl(double deceleration) {
 
 namespace {
 
-std::string trim(const std::string& s) {
-  const auto first = s.find_first_not_of(" \t\r");
+std::string trim(const std::string& text) {
+  const auto first = text.find_first_not_of(" \t\r");
   if (first == std::string::npos) return {};
-  return s.substr(first, s.find_last_not_of(" \t\r") - first + 1);
+  return text.substr(first, text.find_last_not_of(" \t\r") - first + 1);
 }
 
 // The numbers of "name(a, [b, c], d)" in order, brackets ignored.
@@ -43,15 +43,15 @@ std::vector<double> arguments(const std::string& line, const std::string& name) 
   std::string token;
   while (in >> token) {
     std::size_t used = 0;
-    double x = 0;
+    double number = 0;
     try {
-      x = std::stod(token, &used);
+      number = std::stod(token, &used);
     } catch (const std::exception&) {
       used = 0;
     }
-    if (used != token.size() || !std::isfinite(x))
+    if (used != token.size() || !std::isfinite(number))
       throw std::invalid_argument(name + ": \"" + token + "\" is not a number");
-    out.push_back(x);
+    out.push_back(number);
   }
   return out;
 }
@@ -60,40 +60,40 @@ std::vector<double> arguments(const std::string& line, const std::string& name) 
 
 std::optional<Command> parseLine(const std::string& raw) {
   const std::string line = trim(raw);
-  Command c;
+  Command command;
   if (line.rfind("speedl(", 0) == 0) {
-    const std::vector<double> a = arguments(line, "speedl");
-    if (a.size() < 8 || a.size() > 9)
-      throw std::invalid_argument("speedl: expected ([6 speeds], a, t[, aRot]), got " + std::to_string(a.size()) +
+    const std::vector<double> numbers = arguments(line, "speedl");
+    if (numbers.size() < 8 || numbers.size() > 9)
+      throw std::invalid_argument("speedl: expected ([6 speeds], a, t[, aRot]), got " + std::to_string(numbers.size()) +
                                   " numbers");
-    c.kind = Command::Kind::Speedl;
-    for (int i = 0; i < 6; ++i) c.twist(i) = a[static_cast<std::size_t>(i)];
-    c.acceleration = a[6];
-    c.duration = a[7];
-    c.angularAcceleration = a.size() == 9 ? a[8] : a[6];
-    return c;
+    command.kind = Command::Kind::Speedl;
+    for (int i = 0; i < 6; ++i) command.twist(i) = numbers[static_cast<std::size_t>(i)];
+    command.acceleration = numbers[6];
+    command.duration = numbers[7];
+    command.angularAcceleration = numbers.size() == 9 ? numbers[8] : numbers[6];
+    return command;
   }
   if (line.rfind("stopl(", 0) == 0) {
-    const std::vector<double> a = arguments(line, "stopl");
-    if (a.empty() || a.size() > 2) throw std::invalid_argument("stopl: expected (a[, aRot])");
-    c.kind = Command::Kind::Stopl;
-    c.acceleration = a[0];
-    c.angularAcceleration = a.size() == 2 ? a[1] : a[0];
-    return c;
+    const std::vector<double> numbers = arguments(line, "stopl");
+    if (numbers.empty() || numbers.size() > 2) throw std::invalid_argument("stopl: expected (a[, aRot])");
+    command.kind = Command::Kind::Stopl;
+    command.acceleration = numbers[0];
+    command.angularAcceleration = numbers.size() == 2 ? numbers[1] : numbers[0];
+    return command;
   }
   return std::nullopt;
 }
 
-Pose poseFromUrVector(const std::array<double, 6>& v) {
-  Pose M = Pose::Identity();
-  M.translation() = Eigen::Vector3d(v[0], v[1], v[2]);
-  M.linear() = thetaUToRotation(Eigen::Vector3d(v[3], v[4], v[5]));
-  return M;
+Pose poseFromUrVector(const std::array<double, 6>& vector) {
+  Pose pose = Pose::Identity();
+  pose.translation() = Eigen::Vector3d(vector[0], vector[1], vector[2]);
+  pose.linear() = thetaUToRotation(Eigen::Vector3d(vector[3], vector[4], vector[5]));
+  return pose;
 }
 
-std::array<double, 6> urVectorFromPose(const Pose& M) {
-  const Eigen::Vector3d r = rotationToThetaU(M.linear());
-  return {M.translation().x(), M.translation().y(), M.translation().z(), r.x(), r.y(), r.z()};
+std::array<double, 6> urVectorFromPose(const Pose& pose) {
+  const Eigen::Vector3d thetaU = rotationToThetaU(pose.linear());
+  return {pose.translation().x(), pose.translation().y(), pose.translation().z(), thetaU.x(), thetaU.y(), thetaU.z()};
 }
 
 }  // namespace hyperservo::urscript

@@ -25,7 +25,7 @@ struct Command {
 // throws std::invalid_argument for a malformed speedl/stopl.
 std::optional<Command> parseLine(const std::string& line);
 
-Pose poseFromUrVector(const std::array<double, 6>& v);
-std::array<double, 6> urVectorFromPose(const Pose& M);
+Pose poseFromUrVector(const std::array<double, 6>& vector);
+std::array<double, 6> urVectorFromPose(const Pose& pose);
 
 }  // namespace hyperservo::urscript

@@ -18,10 +18,10 @@ struct Workcell {
   // The object 0.45 m in front of the base, the camera 5 cm off the flange
   // axis and 3 cm out, looking along the flange's z (a typical eye-in-hand mount).
   static Workcell standard() {
-    Workcell w;
-    w.bMo.translation() = Eigen::Vector3d(0.0, -0.45, 0.0);
-    w.eMc.translation() = Eigen::Vector3d(0.0, -0.05, 0.03);
-    return w;
+    Workcell cell;
+    cell.bMo.translation() = Eigen::Vector3d(0.0, -0.45, 0.0);
+    cell.eMc.translation() = Eigen::Vector3d(0.0, -0.05, 0.03);
+    return cell;
   }
   Pose flangeFor(const Pose& oMc) const { return bMo * oMc * eMc.inverse(); }
   Pose cameraInObject(const Pose& bMe) const { return bMo.inverse() * bMe * eMc; }

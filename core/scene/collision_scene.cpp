@@ -6,11 +6,12 @@ namespace hyperservo {
 
 namespace {
 
-btTransform toBullet(const Pose& M) {
-  const Eigen::Matrix3d R = M.rotation();
-  btMatrix3x3 basis(R(0, 0), R(0, 1), R(0, 2), R(1, 0), R(1, 1), R(1, 2), R(2, 0), R(2, 1), R(2, 2));
-  const Eigen::Vector3d t = M.translation();
-  return btTransform(basis, btVector3(t.x(), t.y(), t.z()));
+btTransform toBullet(const Pose& pose) {
+  const Eigen::Matrix3d rotation = pose.rotation();
+  btMatrix3x3 basis(rotation(0, 0), rotation(0, 1), rotation(0, 2), rotation(1, 0), rotation(1, 1), rotation(1, 2),
+                    rotation(2, 0), rotation(2, 1), rotation(2, 2));
+  const Eigen::Vector3d translation = pose.translation();
+  return btTransform(basis, btVector3(translation.x(), translation.y(), translation.z()));
 }
 
 // Reports whether any contact point has reached zero distance.
@@ -23,13 +24,13 @@ struct TouchCallback : btCollisionWorld::ContactResultCallback {
   }
 };
 
-Pose fromBullet(const btTransform& T) {
-  Pose M = Pose::Identity();
-  const btMatrix3x3& b = T.getBasis();
+Pose fromBullet(const btTransform& transform) {
+  Pose pose = Pose::Identity();
+  const btMatrix3x3& basis = transform.getBasis();
   for (int r = 0; r < 3; ++r)
-    for (int c = 0; c < 3; ++c) M.matrix()(r, c) = b[r][c];
-  M.translation() = Eigen::Vector3d(T.getOrigin().x(), T.getOrigin().y(), T.getOrigin().z());
-  return M;
+    for (int c = 0; c < 3; ++c) pose.matrix()(r, c) = basis[r][c];
+  pose.translation() = Eigen::Vector3d(transform.getOrigin().x(), transform.getOrigin().y(), transform.getOrigin().z());
+  return pose;
 }
 
 }  // namespace
@@ -93,22 +94,22 @@ std::vector<CollisionBody> CollisionScene::staticBodies() const {
   std::vector<CollisionBody> bodies;
   const btCollisionObjectArray& objects = world_->world.getCollisionObjectArray();
   for (int i = 0; i < objects.size(); ++i) {
-    const btCollisionObject* o = objects[i];
-    if (!o->isStaticObject()) continue;
+    const btCollisionObject* object = objects[i];
+    if (!object->isStaticObject()) continue;
     CollisionBody body;
-    body.oMbody = fromBullet(o->getWorldTransform());
-    if (const auto* plane = dynamic_cast<const btStaticPlaneShape*>(o->getCollisionShape())) {
+    body.oMbody = fromBullet(object->getWorldTransform());
+    if (const auto* plane = dynamic_cast<const btStaticPlaneShape*>(object->getCollisionShape())) {
       // Bullet's plane is n . x = c: move the frame there and turn its z onto n.
-      const btVector3 n = plane->getPlaneNormal();
-      const Eigen::Vector3d normal(n.x(), n.y(), n.z());
+      const btVector3 planeNormal = plane->getPlaneNormal();
+      const Eigen::Vector3d normal(planeNormal.x(), planeNormal.y(), planeNormal.z());
       body.shape = CollisionBody::Shape::Plane;
       body.oMbody.translation() += body.oMbody.linear() * (plane->getPlaneConstant() * normal);
       body.oMbody.linear() = body.oMbody.linear() *
                              Eigen::Quaterniond::FromTwoVectors(Eigen::Vector3d::UnitZ(), normal).toRotationMatrix();
-    } else if (const auto* box = dynamic_cast<const btBoxShape*>(o->getCollisionShape())) {
-      const btVector3 h = box->getHalfExtentsWithMargin();
+    } else if (const auto* box = dynamic_cast<const btBoxShape*>(object->getCollisionShape())) {
+      const btVector3 halfExtents = box->getHalfExtentsWithMargin();
       body.shape = CollisionBody::Shape::Box;
-      body.halfExtents = Eigen::Vector3d(h.x(), h.y(), h.z());
+      body.halfExtents = Eigen::Vector3d(halfExtents.x(), halfExtents.y(), halfExtents.z());
     } else {
       continue;
     }

@@ -18,13 +18,15 @@ double headingOf(const Pose& oMc) { return std::atan2(oMc.linear()(1, 0), oMc.li
 
 // x(r) = cos r x0 + sin r y0 for a roll r of `unrolled`; solves for x(r)'s
 // projection on the xy plane pointing along (cos h, sin h).
-double rollForHeading(const Pose& unrolled, double h) {
-  const Eigen::Vector2d d(std::cos(h), std::sin(h));
-  const Eigen::Vector2d a = unrolled.linear().col(0).head<2>(), b = unrolled.linear().col(1).head<2>();
-  auto cross = [](const Eigen::Vector2d& u, const Eigen::Vector2d& v) { return u.x() * v.y() - u.y() * v.x(); };
-  double r = std::atan2(-cross(a, d), cross(b, d));
-  if ((std::cos(r) * a + std::sin(r) * b).dot(d) < 0.0) r += kPi;
-  return r;
+double rollForHeading(const Pose& unrolled, double heading) {
+  const Eigen::Vector2d direction(std::cos(heading), std::sin(heading));
+  const Eigen::Vector2d xAxis = unrolled.linear().col(0).head<2>(), yAxis = unrolled.linear().col(1).head<2>();
+  auto cross = [](const Eigen::Vector2d& lhs, const Eigen::Vector2d& rhs) {
+    return lhs.x() * rhs.y() - lhs.y() * rhs.x();
+  };
+  double roll = std::atan2(-cross(xAxis, direction), cross(yAxis, direction));
+  if ((std::cos(roll) * xAxis + std::sin(roll) * yAxis).dot(direction) < 0.0) roll += kPi;
+  return roll;
 }
 }  // namespace
 

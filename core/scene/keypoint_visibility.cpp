@@ -2,8 +2,8 @@
 
 namespace hyperservo {
 
-Visibility nextVisibility(Visibility v) {
-  switch (v) {
+Visibility nextVisibility(Visibility visibility) {
+  switch (visibility) {
     case Visibility::Visible:
       return Visibility::Occluded;
     case Visibility::Occluded:
@@ -14,8 +14,8 @@ Visibility nextVisibility(Visibility v) {
   return Visibility::Visible;
 }
 
-const char* visibilityName(Visibility v) {
-  switch (v) {
+const char* visibilityName(Visibility visibility) {
+  switch (visibility) {
     case Visibility::Visible:
       return "visible";
     case Visibility::Occluded:

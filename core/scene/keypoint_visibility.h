@@ -7,7 +7,7 @@ namespace hyperservo {
 // COCO's v: 0 not labelled, 1 labelled but occluded, 2 labelled and visible.
 enum class Visibility { Unlabeled = 0, Occluded = 1, Visible = 2 };
 // The next state in the cycle visible -> occluded -> unlabelled -> visible.
-Visibility nextVisibility(Visibility v);
-const char* visibilityName(Visibility v);
+Visibility nextVisibility(Visibility visibility);
+const char* visibilityName(Visibility visibility);
 
 }  // namespace hyperservo

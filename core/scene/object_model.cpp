@@ -31,8 +31,8 @@ ObjectModel ObjectModel::load(const std::string& file) {
   return parse(doc.root().raw(), file);
 }
 
-ObjectModel ObjectModel::parse(const nlohmann::json& j, const std::string& file) {
-  const JsonField root(j, file, "");
+ObjectModel ObjectModel::parse(const nlohmann::json& document, const std::string& file) {
+  const JsonField root(document, file, "");
   root.requireObject();
   ObjectModel model;
   model.sourceFile = file;
@@ -40,44 +40,44 @@ ObjectModel ObjectModel::parse(const nlohmann::json& j, const std::string& file)
   if (model.name.empty()) root.member("name").fail("must not be empty");
 
   const JsonField list = root.member("keypoints");
-  const std::size_t n = list.arraySize();
-  if (n < 3) list.fail("needs at least 3 keypoints, got " + std::to_string(n));
+  const std::size_t count = list.arraySize();
+  if (count < 3) list.fail("needs at least 3 keypoints, got " + std::to_string(count));
   std::set<std::string> names;
   static const std::regex colorPattern("^#[0-9a-fA-F]{6}$");
-  for (std::size_t i = 0; i < n; ++i) {
+  for (std::size_t i = 0; i < count; ++i) {
     const JsonField entry = list.element(i);
     entry.requireObject();
-    Keypoint k;
-    k.name = entry.string("name");
-    if (k.name.empty()) entry.member("name").fail("must not be empty");
-    if (!names.insert(k.name).second) {
-      entry.member("name").fail("duplicate keypoint name \"" + k.name + "\"");
+    Keypoint keypoint;
+    keypoint.name = entry.string("name");
+    if (keypoint.name.empty()) entry.member("name").fail("must not be empty");
+    if (!names.insert(keypoint.name).second) {
+      entry.member("name").fail("duplicate keypoint name \"" + keypoint.name + "\"");
     }
-    const std::vector<double> p = entry.numbers("position", 3);
-    k.position = Eigen::Vector3d(p[0], p[1], p[2]);
+    const std::vector<double> position = entry.numbers("position", 3);
+    keypoint.position = Eigen::Vector3d(position[0], position[1], position[2]);
     if (entry.has("color")) {
-      k.color = entry.string("color");
-      if (!std::regex_match(k.color, colorPattern)) {
-        entry.member("color").fail("expected \"#rrggbb\", got \"" + k.color + "\"");
+      keypoint.color = entry.string("color");
+      if (!std::regex_match(keypoint.color, colorPattern)) {
+        entry.member("color").fail("expected \"#rrggbb\", got \"" + keypoint.color + "\"");
       }
     } else {
-      k.color = defaultKeypointColor(i);
+      keypoint.color = defaultKeypointColor(i);
     }
-    model.keypoints.push_back(k);
+    model.keypoints.push_back(keypoint);
   }
 
   // Points on one line leave the rotation about that line unobservable.
-  const Eigen::Vector3d a = model.keypoints[0].position;
+  const Eigen::Vector3d first = model.keypoints[0].position;
   double largestArea = 0.0;
-  for (std::size_t i = 1; i < n; ++i)
-    for (std::size_t k = i + 1; k < n; ++k)
-      largestArea =
-          std::max(largestArea, (model.keypoints[i].position - a).cross(model.keypoints[k].position - a).norm());
+  for (std::size_t i = 1; i < count; ++i)
+    for (std::size_t k = i + 1; k < count; ++k)
+      largestArea = std::max(largestArea,
+                             (model.keypoints[i].position - first).cross(model.keypoints[k].position - first).norm());
   if (largestArea < 1e-8) list.fail("keypoints all lie on one line; a pose cannot be recovered");
 
   if (root.has("appearance")) {
     root.member("appearance").requireObject();
-    model.appearance = j.at("appearance");
+    model.appearance = document.at("appearance");
   }
 
   Eigen::Vector3d lo = model.keypoints[0].position, hi = lo;
@@ -118,17 +118,17 @@ ObjectModel ObjectModel::loadByNameOrPath(const std::string& nameOrPath) {
 }
 
 nlohmann::json ObjectModel::toJson() const {
-  nlohmann::json j;
-  j["name"] = name;
-  j["keypoints"] = nlohmann::json::array();
+  nlohmann::json document;
+  document["name"] = name;
+  document["keypoints"] = nlohmann::json::array();
   for (const Keypoint& k : keypoints) {
-    j["keypoints"].push_back(
+    document["keypoints"].push_back(
         {{"name", k.name}, {"position", {k.position.x(), k.position.y(), k.position.z()}}, {"color", k.color}});
   }
-  j["appearance"] = appearance;
-  j["collision_box"] = {{"min", {collisionMin.x(), collisionMin.y(), collisionMin.z()}},
-                        {"max", {collisionMax.x(), collisionMax.y(), collisionMax.z()}}};
-  return j;
+  document["appearance"] = appearance;
+  document["collision_box"] = {{"min", {collisionMin.x(), collisionMin.y(), collisionMin.z()}},
+                               {"max", {collisionMax.x(), collisionMax.y(), collisionMax.z()}}};
+  return document;
 }
 
 std::vector<Eigen::Vector3d> ObjectModel::points() const {
@@ -139,16 +139,16 @@ std::vector<Eigen::Vector3d> ObjectModel::points() const {
 }
 
 Eigen::Vector3d ObjectModel::centroid() const {
-  Eigen::Vector3d c = Eigen::Vector3d::Zero();
-  for (const auto& k : keypoints) c += k.position;
-  return c / static_cast<double>(keypoints.size());
+  Eigen::Vector3d sum = Eigen::Vector3d::Zero();
+  for (const auto& k : keypoints) sum += k.position;
+  return sum / static_cast<double>(keypoints.size());
 }
 
 std::optional<Eigen::Vector3d> ObjectModel::planeNormal(double toleranceM) const {
-  const Eigen::Vector3d c = centroid();
+  const Eigen::Vector3d centre = centroid();
   Eigen::Matrix3Xd centred(3, keypoints.size());
   for (std::size_t k = 0; k < keypoints.size(); ++k)
-    centred.col(static_cast<Eigen::Index>(k)) = keypoints[k].position - c;
+    centred.col(static_cast<Eigen::Index>(k)) = keypoints[k].position - centre;
   const Eigen::JacobiSVD<Eigen::Matrix3Xd> svd(centred, Eigen::ComputeFullU);
   // The smallest singular value over sqrt(n): the RMS distance off the best plane.
   const double offPlane = svd.singularValues()(2) / std::sqrt(static_cast<double>(keypoints.size()));

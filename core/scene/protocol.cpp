@@ -14,50 +14,50 @@ namespace {
 
 // One table of (JSON name, field) pairs drives loading and saving alike.
 template <typename Visitor>
-void visitFields(ProtocolConfig& c, Visitor&& visit) {
-  visit("desired_xy_m", c.desiredXY);
-  visit("desired_z_m", c.desiredZ);
-  visit("desired_z_spread_m", c.desiredZSpread);
-  visit("initial_xy_m", c.initialXY);
-  visit("initial_z_m", c.initialZ);
-  visit("initial_z_spread_m", c.initialZSpread);
-  visit("initial_roll_offset_rad", c.initialRollOffsetRad);
-  visit("step_s", c.stepSeconds);
-  visit("velocity_limit", c.velocityLimit);
-  visit("keypoint_tolerance_px", c.keypointTolerancePx);
-  visit("max_steps", c.maxSteps);
-  visit("rotation_tolerance_rad", c.rotationToleranceRad);
-  visit("translation_tolerance_cm", c.translationToleranceCm);
-  visit("converge_on_observed", c.convergeOnObserved);
-  visit("workspace_xy_m", c.workspaceXY);
-  visit("workspace_z_min_m", c.workspaceZMin);
-  visit("workspace_z_max_m", c.workspaceZMax);
-  visit("camera_radius_m", c.cameraRadius);
+void visitFields(ProtocolConfig& config, Visitor&& visit) {
+  visit("desired_xy_m", config.desiredXY);
+  visit("desired_z_m", config.desiredZ);
+  visit("desired_z_spread_m", config.desiredZSpread);
+  visit("initial_xy_m", config.initialXY);
+  visit("initial_z_m", config.initialZ);
+  visit("initial_z_spread_m", config.initialZSpread);
+  visit("initial_roll_offset_rad", config.initialRollOffsetRad);
+  visit("step_s", config.stepSeconds);
+  visit("velocity_limit", config.velocityLimit);
+  visit("keypoint_tolerance_px", config.keypointTolerancePx);
+  visit("max_steps", config.maxSteps);
+  visit("rotation_tolerance_rad", config.rotationToleranceRad);
+  visit("translation_tolerance_cm", config.translationToleranceCm);
+  visit("converge_on_observed", config.convergeOnObserved);
+  visit("workspace_xy_m", config.workspaceXY);
+  visit("workspace_z_min_m", config.workspaceZMin);
+  visit("workspace_z_max_m", config.workspaceZMax);
+  visit("camera_radius_m", config.cameraRadius);
 }
 
 }  // namespace
 
 ProtocolConfig ProtocolConfig::realRobot() {
-  ProtocolConfig c;
-  c.maxSteps = 200;
-  c.translationToleranceCm = 1.732;
-  return c;
+  ProtocolConfig config;
+  config.maxSteps = 200;
+  config.translationToleranceCm = 1.732;
+  return config;
 }
 
 ProtocolConfig ProtocolConfig::paperReal() {
-  ProtocolConfig c = realRobot();
-  c.convergeOnObserved = true;
+  ProtocolConfig config = realRobot();
+  config.convergeOnObserved = true;
   // Fitted on development seed 2 so that PBVS with the true pose takes the
   // paper's Table IV steps (bench/SEEDS.md, docs/protocols.md): the initial
   // camera near the desired one's height, its heading within 15 degrees.
-  c.desiredXY = 0.04;
-  c.desiredZ = 0.15;
-  c.desiredZSpread = 0.04;
-  c.initialXY = 0.03;
-  c.initialZ = 0.15;
-  c.initialZSpread = 0.03;
-  c.initialRollOffsetRad = 15.0 * 3.14159265358979323846 / 180.0;
-  return c;
+  config.desiredXY = 0.04;
+  config.desiredZ = 0.15;
+  config.desiredZSpread = 0.04;
+  config.initialXY = 0.03;
+  config.initialZ = 0.15;
+  config.initialZSpread = 0.03;
+  config.initialRollOffsetRad = 15.0 * 3.14159265358979323846 / 180.0;
+  return config;
 }
 
 namespace {
@@ -100,14 +100,14 @@ ProtocolConfig ProtocolConfig::load(const std::string& file) {
   const JsonDocument doc = JsonDocument::load(file);
   const JsonField root = doc.root();
   root.requireObject();
-  ProtocolConfig c = simulation();
+  ProtocolConfig config = simulation();
   if (root.has("preset")) {
     const std::string preset = root.string("preset");
     if (!findPreset(preset)) root.member("preset").fail("unknown preset '" + preset + "' (" + presetList() + ")");
-    c = presetNamed(preset);
+    config = presetNamed(preset);
   }
   std::map<std::string, bool> known{{"preset", true}};
-  visitFields(c, [&](const char* name, auto& field) {
+  visitFields(config, [&](const char* name, auto& field) {
     known[name] = true;
     if (!root.has(name)) return;
     using T = std::decay_t<decltype(field)>;
@@ -123,26 +123,26 @@ ProtocolConfig ProtocolConfig::load(const std::string& file) {
   for (const auto& item : root.raw().items()) {
     if (!known.count(item.key())) root.member(item.key()).fail("unknown protocol field");
   }
-  if (c.initialRollOffsetRad > 3.14159265358979323846 + 1e-9) {
+  if (config.initialRollOffsetRad > 3.14159265358979323846 + 1e-9) {
     root.member("initial_roll_offset_rad").fail("must be at most pi");
   }
-  if (c.stepSeconds <= 0.0) root.member("step_s").fail("must be positive");
-  if (c.workspaceZMin >= c.workspaceZMax) {
+  if (config.stepSeconds <= 0.0) root.member("step_s").fail("must be positive");
+  if (config.workspaceZMin >= config.workspaceZMax) {
     root.member("workspace_z_min_m").fail("must be below workspace_z_max_m");
   }
-  return c;
+  return config;
 }
 
 nlohmann::json ProtocolConfig::toJsonObject() const {
-  nlohmann::json j;
+  nlohmann::json document;
   ProtocolConfig copy = *this;
-  visitFields(copy, [&](const char* name, auto& field) { j[name] = field; });
-  return j;
+  visitFields(copy, [&](const char* name, auto& field) { document[name] = field; });
+  return document;
 }
 
-bool ProtocolConfig::insideWorkspace(const Eigen::Vector3d& p) const {
-  return std::abs(p.x()) <= workspaceXY && std::abs(p.y()) <= workspaceXY && p.z() >= workspaceZMin &&
-         p.z() <= workspaceZMax;
+bool ProtocolConfig::insideWorkspace(const Eigen::Vector3d& point) const {
+  return std::abs(point.x()) <= workspaceXY && std::abs(point.y()) <= workspaceXY && point.z() >= workspaceZMin &&
+         point.z() <= workspaceZMax;
 }
 
 }  // namespace hyperservo

@@ -74,9 +74,9 @@ class MixtureController : public Controller {
   MixtureController(Controller& learner, Controller& teacher, double beta, std::uint64_t seed)
       : learner_(learner), teacher_(teacher), beta_(beta), random_(seed) {}
   std::string name() const override { return "dagger-mixture"; }
-  void setDesired(const DesiredObservation& d) override {
-    learner_.setDesired(d);
-    teacher_.setDesired(d);
+  void setDesired(const DesiredObservation& desired) override {
+    learner_.setDesired(desired);
+    teacher_.setDesired(desired);
   }
   Twist velocity(const ServoState& state) override {
     if (beta_ >= 1.0 || random_.uniform(0.0, 1.0) < beta_) return teacher_.velocity(state);
@@ -170,9 +170,9 @@ void pretrainAutoEncoder(ControllerNet& net, const ControllerTrainConfig& config
   for (int i = 0; i < count; ++i) {
     const Pose oMd =
         sampler.samplePose(random, config.protocol.desiredXY, config.protocol.desiredZ, config.protocol.desiredZSpread);
-    const Eigen::VectorXf x =
+    const Eigen::VectorXf normalized =
         normalizeKeypoints(config.camera, projectPoints(config.camera, oMd, config.object.points()).pixels);
-    samples.insert(samples.end(), x.data(), x.data() + x.size());
+    samples.insert(samples.end(), normalized.data(), normalized.data() + normalized.size());
   }
   const torch::Tensor data =
       torch::from_blob(samples.data(), {count, config.spec.inputSize()}, torch::kFloat32).clone();
@@ -387,15 +387,15 @@ int ControllerTrainer::train(EpochLog& entry, int epoch, double learningRate) {
   for (auto& group : optimizer_->param_groups()) {
     static_cast<torch::optim::AdamOptions&>(group.options()).lr(learningRate);
   }
-  const long n = dataset_.size();
-  const torch::Tensor sStarAll = torch::from_blob(dataset_.sStar.data(), {n, dataset_.inputSize}, torch::kFloat32);
-  const torch::Tensor sAll = torch::from_blob(dataset_.s.data(), {n, dataset_.inputSize}, torch::kFloat32);
-  const torch::Tensor vAll = torch::from_blob(dataset_.v.data(), {n, 6}, torch::kFloat32);
+  const long count = dataset_.size();
+  const torch::Tensor sStarAll = torch::from_blob(dataset_.sStar.data(), {count, dataset_.inputSize}, torch::kFloat32);
+  const torch::Tensor sAll = torch::from_blob(dataset_.s.data(), {count, dataset_.inputSize}, torch::kFloat32);
+  const torch::Tensor vAll = torch::from_blob(dataset_.v.data(), {count, 6}, torch::kFloat32);
   double lossSum = 0.0;
   int batches = 0;
   for (; batches < config_.batchesPerEpoch; ++batches) {
     if (stopRequested()) break;
-    const torch::Tensor index = torch::randint(n, {config_.batchSize}, torch::kLong);
+    const torch::Tensor index = torch::randint(count, {config_.batchSize}, torch::kLong);
     const torch::Tensor prediction = net_->forward(sStarAll.index_select(0, index), sAll.index_select(0, index));
     const torch::Tensor target = vAll.index_select(0, index);
     const torch::Tensor loss = controllerImitationLoss(prediction, target, config_.loss, config_.relativeFloor);
@@ -423,8 +423,8 @@ void ControllerTrainer::validate(EpochLog& entry, int epoch) {
   request.noisePx = config_.keypointNoisePx;
   const EvalOutcome validation = evaluate(
       request, [&] { return eigenController(net_, config_); },
-      [&](const EvalProgress& p) {
-        reportPhase(epoch, "validate", p.done, p.total, "episodes");
+      [&](const EvalProgress& progress) {
+        reportPhase(epoch, "validate", progress.done, progress.total, "episodes");
         return true;
       });
   entry.successRate = validation.summary.successRate;

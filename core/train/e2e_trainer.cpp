@@ -72,9 +72,10 @@ struct IntegratedModel {
   // [B,3,H,W] images -> [B, 2n] normalized keypoints (x = (u - cx) / fx, ...),
   // through the refined heatmap peaks, differentiable in the heatmap values.
   torch::Tensor keypoints(const torch::Tensor& images) {
-    const torch::Tensor p = heatmapPeakPositions(observer->forward(images), spec.stride);  // input pixels
-    const torch::Tensor u = toCameraPixel(p.select(2, 0), toCamera), v = toCameraPixel(p.select(2, 1), toCamera);
-    return torch::stack({(u - camera.cx) / camera.fx, (v - camera.cy) / camera.fy}, 2).flatten(1);
+    const torch::Tensor peaks = heatmapPeakPositions(observer->forward(images), spec.stride);  // input pixels
+    const torch::Tensor pixelU = toCameraPixel(peaks.select(2, 0), toCamera),
+                        pixelV = toCameraPixel(peaks.select(2, 1), toCamera);
+    return torch::stack({(pixelU - camera.cx) / camera.fx, (pixelV - camera.cy) / camera.fy}, 2).flatten(1);
   }
 
   // What the neural observer finds in one input-size image (its decoding and
@@ -85,8 +86,8 @@ struct IntegratedModel {
   // V for (current, desired) image pairs: [B,3,H,W] each -> [B, 6].
   torch::Tensor velocity(const torch::Tensor& current, const torch::Tensor& desired) {
     const torch::Tensor both = keypoints(torch::cat({current, desired}, 0));
-    const int64_t b = current.size(0);
-    return controller->forward(both.slice(0, b, 2 * b), both.slice(0, 0, b));
+    const int64_t batch = current.size(0);
+    return controller->forward(both.slice(0, batch, 2 * batch), both.slice(0, 0, batch));
   }
   // V for current images toward one desired image's keypoints ([1, 2n], from
   // keypoints()), so an episode finds its desired keypoints once, not per step.
@@ -128,14 +129,17 @@ cv::Mat inputImage(const RgbImage& image, const ObserverSpec& spec) {
   return small;
 }
 torch::Tensor toTensor(const std::vector<const cv::Mat*>& images) {
-  const int64_t b = static_cast<int64_t>(images.size()), h = images[0]->rows, w = images[0]->cols;
-  torch::Tensor t = torch::empty({b, h, w, 3}, torch::kUInt8);
-  for (int64_t i = 0; i < b; ++i) std::memcpy(t[i].data_ptr(), images[i]->data, static_cast<std::size_t>(h * w * 3));
-  return t.permute({0, 3, 1, 2}).to(torch::kFloat32).div_(255.0);
+  const int64_t batch = static_cast<int64_t>(images.size()), rows = images[0]->rows, cols = images[0]->cols;
+  torch::Tensor pixels = torch::empty({batch, rows, cols, 3}, torch::kUInt8);
+  for (int64_t i = 0; i < batch; ++i)
+    std::memcpy(pixels[i].data_ptr(), images[i]->data, static_cast<std::size_t>(rows * cols * 3));
+  return pixels.permute({0, 3, 1, 2}).to(torch::kFloat32).div_(255.0);
 }
 
-torch::Tensor twistTensor(const Twist& v) {
-  return torch::tensor({float(v(0)), float(v(1)), float(v(2)), float(v(3)), float(v(4)), float(v(5))}).view({1, 6});
+torch::Tensor twistTensor(const Twist& twist) {
+  return torch::tensor(
+             {float(twist(0)), float(twist(1)), float(twist(2)), float(twist(3)), float(twist(4)), float(twist(5))})
+      .view({1, 6});
 }
 
 struct E2ePair {
@@ -206,14 +210,15 @@ E2eGradients e2eGradients(const std::string& controllerModel, const std::string&
                           const RgbImage& desired, const Twist& target) {
   IntegratedModel model(controllerModel, observerModel, object, camera);
   model.observer->eval();
-  const cv::Mat I = inputImage(current, model.spec), Istar = inputImage(desired, model.spec);
-  const torch::Tensor loss = torch::mse_loss(model.velocity(toTensor({&I}), toTensor({&Istar})), twistTensor(target));
+  const cv::Mat currentInput = inputImage(current, model.spec), Istar = inputImage(desired, model.spec);
+  const torch::Tensor loss =
+      torch::mse_loss(model.velocity(toTensor({&currentInput}), toTensor({&Istar})), twistTensor(target));
   loss.backward();
-  E2eGradients g;
-  g.loss = loss.item<double>();
-  g.observerGradientNorm = gradientNorm(model.observer->parameters());
-  g.controllerGradientNorm = gradientNorm(model.controller->controllerParameters());
-  return g;
+  E2eGradients gradients;
+  gradients.loss = loss.item<double>();
+  gradients.observerGradientNorm = gradientNorm(model.observer->parameters());
+  gradients.controllerGradientNorm = gradientNorm(model.controller->controllerParameters());
+  return gradients;
 }
 
 namespace {

@@ -17,8 +17,8 @@ constexpr int kMaximumGuesses = 40;  // bounds the O(guesses x frames) vote on l
 // The keypoints where the object at bMo appears in a camera at bMc; empty
 // when one is behind the camera.
 Eigen::VectorXd projected(const CameraModel& camera, const ObjectModel& object, const Pose& bMo, const Pose& bMc) {
-  const Projection p = projectPoints(camera, bMo.inverse() * bMc, object.points());
-  return p.allInFront ? p.pixels : Eigen::VectorXd();
+  const Projection projection = projectPoints(camera, bMo.inverse() * bMc, object.points());
+  return projection.allInFront ? projection.pixels : Eigen::VectorXd();
 }
 
 // How far a frame's detection lies from the object at bMo (infinity behind the camera).
@@ -48,36 +48,36 @@ std::vector<std::size_t> agreeing(const CameraModel& camera, const ObjectModel& 
 // summed over the agreeing frames; a numeric Jacobian (6 columns) suffices.
 Pose refine(const CameraModel& camera, const ObjectModel& object, Pose bMo, const std::vector<MotionLabelFrame>& frames,
             const std::vector<std::size_t>& inliers) {
-  const int n = 2 * static_cast<int>(object.size());
-  auto residuals = [&](const Pose& pose, Eigen::VectorXd& r) {
-    r.resize(n * static_cast<int>(inliers.size()));
+  const int perFrame = 2 * static_cast<int>(object.size());
+  auto residuals = [&](const Pose& pose, Eigen::VectorXd& stacked) {
+    stacked.resize(perFrame * static_cast<int>(inliers.size()));
     for (std::size_t k = 0; k < inliers.size(); ++k) {
-      const Eigen::VectorXd p = projected(camera, object, pose, frames[inliers[k]].bMc);
-      if (p.size() == 0) return false;
-      r.segment(n * static_cast<int>(k), n) = p - *frames[inliers[k]].observed;
+      const Eigen::VectorXd frameProjection = projected(camera, object, pose, frames[inliers[k]].bMc);
+      if (frameProjection.size() == 0) return false;
+      stacked.segment(perFrame * static_cast<int>(k), perFrame) = frameProjection - *frames[inliers[k]].observed;
     }
     return true;
   };
-  Eigen::VectorXd r;
-  if (!residuals(bMo, r)) return bMo;
-  double cost = r.squaredNorm();
+  Eigen::VectorXd residual;
+  if (!residuals(bMo, residual)) return bMo;
+  double cost = residual.squaredNorm();
   for (int iteration = 0; iteration < 10; ++iteration) {
-    Eigen::MatrixXd J(r.size(), 6);
+    Eigen::MatrixXd jacobianMatrix(residual.size(), 6);
     for (int j = 0; j < 6; ++j) {
-      Twist d = Twist::Zero();
-      d(j) = 1e-6;
+      Twist delta = Twist::Zero();
+      delta(j) = 1e-6;
       Eigen::VectorXd rj;
-      if (!residuals(bMo * se3Exp(d), rj)) return bMo;
-      J.col(j) = (rj - r) / 1e-6;
+      if (!residuals(bMo * se3Exp(delta), rj)) return bMo;
+      jacobianMatrix.col(j) = (rj - residual) / 1e-6;
     }
-    Eigen::Matrix<double, 6, 6> A = J.transpose() * J;
-    A.diagonal() *= 1.0 + 1e-6;
-    const Twist step = -A.ldlt().solve(J.transpose() * r);
+    Eigen::Matrix<double, 6, 6> normal = jacobianMatrix.transpose() * jacobianMatrix;
+    normal.diagonal() *= 1.0 + 1e-6;
+    const Twist step = -normal.ldlt().solve(jacobianMatrix.transpose() * residual);
     const Pose next = bMo * se3Exp(step);
     Eigen::VectorXd rn;
     if (!step.allFinite() || !residuals(next, rn) || rn.squaredNorm() >= cost) break;
     bMo = next;
-    r = rn;
+    residual = rn;
     cost = rn.squaredNorm();
   }
   return bMo;
@@ -138,10 +138,11 @@ MotionLabels labelFromMotion(const CameraModel& camera, const ObjectModel& objec
   labels.inlierRmsPx = meanReprojectionRms(camera, object, labels.bMo, frames, best);
   const double nan = std::numeric_limits<double>::quiet_NaN();
   for (const MotionLabelFrame& frame : frames) {
-    const Projection p = projectPoints(camera, labels.bMo.inverse() * frame.bMc, object.points());
-    Eigen::VectorXd pixels = p.pixels;
+    const Projection projection = projectPoints(camera, labels.bMo.inverse() * frame.bMc, object.points());
+    Eigen::VectorXd pixels = projection.pixels;
     for (Eigen::Index k = 0; k < static_cast<Eigen::Index>(object.size()); ++k) {
-      if (p.depths(k) <= 0 || !camera.inImage(pixels.segment<2>(2 * k))) pixels.segment<2>(2 * k).setConstant(nan);
+      if (projection.depths(k) <= 0 || !camera.inImage(pixels.segment<2>(2 * k)))
+        pixels.segment<2>(2 * k).setConstant(nan);
     }
     labels.pixels.push_back(pixels);
   }

@@ -16,14 +16,14 @@ namespace {
 
 // A random homography about the image centre: rotation, scale, shift and a
 // little perspective.
-cv::Mat randomHomography(SeededRandom& r, int w, int h) {
-  const double angle = r.uniform(-0.35, 0.35), scale = r.uniform(0.8, 1.2);
-  const double tx = r.uniform(-0.12, 0.12) * w, ty = r.uniform(-0.12, 0.12) * h;
-  const double c = std::cos(angle) * scale, s = std::sin(angle) * scale;
-  const cv::Matx33d toCentre(1, 0, -w / 2.0, 0, 1, -h / 2.0, 0, 0, 1);
-  const cv::Matx33d similarity(c, -s, tx, s, c, ty, 0, 0, 1);
-  const cv::Matx33d perspective(1, 0, 0, 0, 1, 0, r.uniform(-3e-4, 3e-4), r.uniform(-3e-4, 3e-4), 1);
-  const cv::Matx33d back(1, 0, w / 2.0, 0, 1, h / 2.0, 0, 0, 1);
+cv::Mat randomHomography(SeededRandom& random, int width, int height) {
+  const double angle = random.uniform(-0.35, 0.35), scale = random.uniform(0.8, 1.2);
+  const double tx = random.uniform(-0.12, 0.12) * width, ty = random.uniform(-0.12, 0.12) * height;
+  const double cosScaled = std::cos(angle) * scale, sinScaled = std::sin(angle) * scale;
+  const cv::Matx33d toCentre(1, 0, -width / 2.0, 0, 1, -height / 2.0, 0, 0, 1);
+  const cv::Matx33d similarity(cosScaled, -sinScaled, tx, sinScaled, cosScaled, ty, 0, 0, 1);
+  const cv::Matx33d perspective(1, 0, 0, 0, 1, 0, random.uniform(-3e-4, 3e-4), random.uniform(-3e-4, 3e-4), 1);
+  const cv::Matx33d back(1, 0, width / 2.0, 0, 1, height / 2.0, 0, 0, 1);
   return cv::Mat(back * perspective * similarity * toCentre);
 }
 
@@ -33,113 +33,116 @@ cv::Point2f meanOf(const std::vector<cv::Point2f>& points) {
   return sum * (1.0f / points.size());
 }
 
-cv::Scalar randomColour(SeededRandom& r) { return cv::Scalar(r.uniform(0, 255), r.uniform(0, 255), r.uniform(0, 255)); }
+cv::Scalar randomColour(SeededRandom& random) {
+  return cv::Scalar(random.uniform(0, 255), random.uniform(0, 255), random.uniform(0, 255));
+}
 
 // Procedural backgrounds for replacement (domain randomisation, as in Tobin
 // et al. 2017): none of them is a texture of the rendered scenes; together
 // they cover smooth shading, periodic patterns, high-contrast clutter with
 // corners and edges, and fine grain, so that the detector learns the object
 // and not its table.
-cv::Mat smoothBackground(SeededRandom& r, int w, int h) {
+cv::Mat smoothBackground(SeededRandom& random, int width, int height) {
   cv::Mat small(6, 8, CV_8UC3);
   for (int y = 0; y < small.rows; ++y)
     for (int x = 0; x < small.cols; ++x) {
-      const cv::Scalar c = randomColour(r);
-      small.at<cv::Vec3b>(y, x) =
-          cv::Vec3b(cv::saturate_cast<uchar>(c[0]), cv::saturate_cast<uchar>(c[1]), cv::saturate_cast<uchar>(c[2]));
+      const cv::Scalar colour = randomColour(random);
+      small.at<cv::Vec3b>(y, x) = cv::Vec3b(cv::saturate_cast<uchar>(colour[0]), cv::saturate_cast<uchar>(colour[1]),
+                                            cv::saturate_cast<uchar>(colour[2]));
     }
   cv::Mat big;
-  cv::resize(small, big, cv::Size(w, h), 0, 0, cv::INTER_CUBIC);
+  cv::resize(small, big, cv::Size(width, height), 0, 0, cv::INTER_CUBIC);
   return big;
 }
 
-cv::Mat stripeBackground(SeededRandom& r, int w, int h) {
-  const cv::Scalar a = randomColour(r), b = randomColour(r);
-  const double angle = r.uniform(0, M_PI), period = r.uniform(4, 60), duty = r.uniform(0.2, 0.8);
+cv::Mat stripeBackground(SeededRandom& random, int width, int height) {
+  const cv::Scalar colourOn = randomColour(random), colourOff = randomColour(random);
+  const double angle = random.uniform(0, M_PI), period = random.uniform(4, 60), duty = random.uniform(0.2, 0.8);
   const double cx = std::cos(angle), cy = std::sin(angle);
-  const bool crossed = r.uniform(0, 1) < 0.4;  // a grid or plaid
-  cv::Mat out(h, w, CV_8UC3);
-  for (int y = 0; y < h; ++y)
-    for (int x = 0; x < w; ++x) {
-      const double t = (x * cx + y * cy) / period, u = (-x * cy + y * cx) / period;
-      bool on = t - std::floor(t) < duty;
-      if (crossed) on = on != (u - std::floor(u) < duty);
-      const cv::Scalar& c = on ? a : b;
-      out.at<cv::Vec3b>(y, x) =
-          cv::Vec3b(cv::saturate_cast<uchar>(c[0]), cv::saturate_cast<uchar>(c[1]), cv::saturate_cast<uchar>(c[2]));
+  const bool crossed = random.uniform(0, 1) < 0.4;  // a grid or plaid
+  cv::Mat out(height, width, CV_8UC3);
+  for (int y = 0; y < height; ++y)
+    for (int x = 0; x < width; ++x) {
+      const double along = (x * cx + y * cy) / period, across = (-x * cy + y * cx) / period;
+      bool on = along - std::floor(along) < duty;
+      if (crossed) on = on != (across - std::floor(across) < duty);
+      const cv::Scalar& colour = on ? colourOn : colourOff;
+      out.at<cv::Vec3b>(y, x) = cv::Vec3b(cv::saturate_cast<uchar>(colour[0]), cv::saturate_cast<uchar>(colour[1]),
+                                          cv::saturate_cast<uchar>(colour[2]));
     }
   return out;
 }
 
-cv::Mat clutterBackground(SeededRandom& r, int w, int h) {
-  cv::Mat out(h, w, CV_8UC3, randomColour(r));
-  const int shapes = static_cast<int>(r.uniform(15, 80));
+cv::Mat clutterBackground(SeededRandom& random, int width, int height) {
+  cv::Mat out(height, width, CV_8UC3, randomColour(random));
+  const int shapes = static_cast<int>(random.uniform(15, 80));
   for (int i = 0; i < shapes; ++i) {
-    const cv::Point centre(static_cast<int>(r.uniform(0, w)), static_cast<int>(r.uniform(0, h)));
-    const int size = static_cast<int>(r.uniform(4, 0.25 * w));
-    const double kind = r.uniform(0, 1);
+    const cv::Point centre(static_cast<int>(random.uniform(0, width)), static_cast<int>(random.uniform(0, height)));
+    const int size = static_cast<int>(random.uniform(4, 0.25 * width));
+    const double kind = random.uniform(0, 1);
     if (kind < 0.4) {
-      const cv::RotatedRect box(centre, cv::Size2f(size, static_cast<float>(r.uniform(4, 0.25 * w))),
-                                static_cast<float>(r.uniform(0, 180)));
+      const cv::RotatedRect box(centre, cv::Size2f(size, static_cast<float>(random.uniform(4, 0.25 * width))),
+                                static_cast<float>(random.uniform(0, 180)));
       cv::Point2f corners[4];
       box.points(corners);
       std::vector<cv::Point> polygon(corners, corners + 4);
-      cv::fillConvexPoly(out, polygon, randomColour(r), cv::LINE_AA);
+      cv::fillConvexPoly(out, polygon, randomColour(random), cv::LINE_AA);
     } else if (kind < 0.7) {
-      cv::ellipse(out, centre, cv::Size(size / 2 + 1, static_cast<int>(r.uniform(2, 0.15 * w))), r.uniform(0, 180), 0,
-                  360, randomColour(r), -1, cv::LINE_AA);
+      cv::ellipse(out, centre, cv::Size(size / 2 + 1, static_cast<int>(random.uniform(2, 0.15 * width))),
+                  random.uniform(0, 180), 0, 360, randomColour(random), -1, cv::LINE_AA);
     } else {
-      const cv::Point end(static_cast<int>(r.uniform(0, w)), static_cast<int>(r.uniform(0, h)));
-      cv::line(out, centre, end, randomColour(r), static_cast<int>(r.uniform(1, 6)), cv::LINE_AA);
+      const cv::Point end(static_cast<int>(random.uniform(0, width)), static_cast<int>(random.uniform(0, height)));
+      cv::line(out, centre, end, randomColour(random), static_cast<int>(random.uniform(1, 6)), cv::LINE_AA);
     }
   }
   return out;
 }
 
-cv::Mat grainBackground(SeededRandom& r, int w, int h) {
-  const int cell = static_cast<int>(r.uniform(1, 6));
-  cv::Mat small(h / cell + 1, w / cell + 1, CV_8UC3);
+cv::Mat grainBackground(SeededRandom& random, int width, int height) {
+  const int cell = static_cast<int>(random.uniform(1, 6));
+  cv::Mat small(height / cell + 1, width / cell + 1, CV_8UC3);
   cv::randu(small, cv::Scalar::all(0), cv::Scalar::all(255));
   cv::Mat big;
-  cv::resize(small, big, cv::Size(w, h), 0, 0, cv::INTER_NEAREST);
-  return 0.5 * big + 0.5 * smoothBackground(r, w, h);
+  cv::resize(small, big, cv::Size(width, height), 0, 0, cv::INTER_NEAREST);
+  return 0.5 * big + 0.5 * smoothBackground(random, width, height);
 }
 
 // Printed matter (a page, a label, a manual left on the bench): lines of
 // random words in one of OpenCV's Hershey fonts, in one to three columns,
 // turned by any angle. Small dark marks in rows look like holes and corners
 // at a glance; the detector must learn to pass them over.
-cv::Mat printBackground(SeededRandom& r, int w, int h) {
+cv::Mat printBackground(SeededRandom& random, int width, int height) {
   static const int fonts[] = {cv::FONT_HERSHEY_SIMPLEX, cv::FONT_HERSHEY_PLAIN,   cv::FONT_HERSHEY_DUPLEX,
                               cv::FONT_HERSHEY_COMPLEX, cv::FONT_HERSHEY_TRIPLEX, cv::FONT_HERSHEY_COMPLEX_SMALL};
   static const char letters[] = "abcdefghijklmnopqrstuvwxyzABCDEFGHIJKLMNOPQRSTUVWXYZ0123456789.,-:;()";
-  const bool inverted = r.uniform(0, 1) < 0.15;  // light print on a dark page
-  const double paper = r.uniform(150, 250), ink = r.uniform(0, 90);
-  const cv::Scalar tint(r.uniform(-15, 15), r.uniform(-15, 15), r.uniform(-15, 15));
+  const bool inverted = random.uniform(0, 1) < 0.15;  // light print on a dark page
+  const double paper = random.uniform(150, 250), ink = random.uniform(0, 90);
+  const cv::Scalar tint(random.uniform(-15, 15), random.uniform(-15, 15), random.uniform(-15, 15));
   const cv::Scalar pageColour = cv::Scalar::all(inverted ? ink : paper) + tint;
   const cv::Scalar inkColour = cv::Scalar::all(inverted ? paper : ink) + tint;
-  const int side = static_cast<int>(std::ceil(std::hypot(w, h))) + 2;  // the page covers the view at any turn
+  const int side = static_cast<int>(std::ceil(std::hypot(width, height))) + 2;  // the page covers the view at any turn
   cv::Mat page(side, side, CV_8UC3, pageColour);
-  const int font = fonts[static_cast<int>(r.uniform(0, 1) * 6) % 6];
-  const double scale = r.uniform(0, 1) < 0.1 ? r.uniform(1.0, 1.6) : r.uniform(0.3, 1.0);  // now and then a headline
-  const int thickness = r.uniform(0, 1) < 0.7 ? 1 : 2;
+  const int font = fonts[static_cast<int>(random.uniform(0, 1) * 6) % 6];
+  const double scale =
+      random.uniform(0, 1) < 0.1 ? random.uniform(1.0, 1.6) : random.uniform(0.3, 1.0);  // now and then a headline
+  const int thickness = random.uniform(0, 1) < 0.7 ? 1 : 2;
   int baseline = 0;
   const int lineHeight = cv::getTextSize("Hg", font, scale, thickness, &baseline).height + baseline;
-  const int spacing = std::max(4, static_cast<int>(lineHeight * r.uniform(1.1, 2.0)));
-  const int columns = 1 + static_cast<int>(r.uniform(0, 3)) % 3;
-  const int gutter = static_cast<int>(r.uniform(8, 40));
+  const int spacing = std::max(4, static_cast<int>(lineHeight * random.uniform(1.1, 2.0)));
+  const int columns = 1 + static_cast<int>(random.uniform(0, 3)) % 3;
+  const int gutter = static_cast<int>(random.uniform(8, 40));
   const int columnWidth = (side - (columns + 1) * gutter) / columns;
   for (int c = 0; c < columns; ++c) {
     const int left = gutter + c * (columnWidth + gutter);
     for (int y = spacing; y < side; y += spacing) {
-      if (r.uniform(0, 1) < 0.08) continue;  // a paragraph break
+      if (random.uniform(0, 1) < 0.08) continue;  // a paragraph break
       std::string line;
-      int width = 0;
+      int lineWidth = 0;
       for (int misses = 0; misses < 3;) {  // a word that does not fit: try a shorter one, then end the line
         std::string word;
-        const int length = 1 + static_cast<int>(r.uniform(0, 9));
+        const int length = 1 + static_cast<int>(random.uniform(0, 9));
         for (int i = 0; i < length; ++i)
-          word += letters[static_cast<int>(r.uniform(0, 1) * (sizeof(letters) - 1)) % (sizeof(letters) - 1)];
+          word += letters[static_cast<int>(random.uniform(0, 1) * (sizeof(letters) - 1)) % (sizeof(letters) - 1)];
         const std::string next = line.empty() ? word : line + " " + word;
         const int nextWidth = cv::getTextSize(next, font, scale, thickness, &baseline).width;
         if (nextWidth > columnWidth) {
@@ -147,47 +150,47 @@ cv::Mat printBackground(SeededRandom& r, int w, int h) {
           continue;
         }
         line = next;
-        width = nextWidth;
+        lineWidth = nextWidth;
       }
-      if (width > 0) cv::putText(page, line, cv::Point(left, y), font, scale, inkColour, thickness, cv::LINE_AA);
+      if (lineWidth > 0) cv::putText(page, line, cv::Point(left, y), font, scale, inkColour, thickness, cv::LINE_AA);
     }
   }
-  const cv::Mat turn = cv::getRotationMatrix2D(cv::Point2f(side / 2.0f, side / 2.0f), r.uniform(0, 360), 1.0);
+  const cv::Mat turn = cv::getRotationMatrix2D(cv::Point2f(side / 2.0f, side / 2.0f), random.uniform(0, 360), 1.0);
   cv::Mat turned;
   cv::warpAffine(page, turned, turn, page.size(), cv::INTER_LINEAR, cv::BORDER_REFLECT);
-  return turned(cv::Rect((side - w) / 2, (side - h) / 2, w, h)).clone();
+  return turned(cv::Rect((side - width) / 2, (side - height) / 2, width, height)).clone();
 }
 
 }  // namespace
 
-cv::Mat proceduralBackground(BackgroundKind kind, SeededRandom& r, int w, int h) {
+cv::Mat proceduralBackground(BackgroundKind kind, SeededRandom& random, int width, int height) {
   switch (kind) {
     case BackgroundKind::Smooth:
-      return smoothBackground(r, w, h);
+      return smoothBackground(random, width, height);
     case BackgroundKind::Stripes:
-      return stripeBackground(r, w, h);
+      return stripeBackground(random, width, height);
     case BackgroundKind::Clutter:
-      return clutterBackground(r, w, h);
+      return clutterBackground(random, width, height);
     case BackgroundKind::Grain:
-      return grainBackground(r, w, h);
+      return grainBackground(random, width, height);
     case BackgroundKind::Print:
-      return printBackground(r, w, h);
+      return printBackground(random, width, height);
   }
-  return smoothBackground(r, w, h);
+  return smoothBackground(random, width, height);
 }
 
 namespace {
 
-cv::Mat randomBackground(SeededRandom& r, int w, int h) {
-  const double pick = r.uniform(0, 1);
+cv::Mat randomBackground(SeededRandom& random, int width, int height) {
+  const double pick = random.uniform(0, 1);
   const BackgroundKind kind = pick < 0.2    ? BackgroundKind::Smooth
                               : pick < 0.4  ? BackgroundKind::Stripes
                               : pick < 0.65 ? BackgroundKind::Clutter
                               : pick < 0.8  ? BackgroundKind::Grain
                                             : BackgroundKind::Print;
-  cv::Mat background = proceduralBackground(kind, r, w, h);
-  cv::Mat noise(h, w, CV_8UC3);
-  cv::randn(noise, cv::Scalar::all(0), cv::Scalar::all(r.uniform(2, 20)));
+  cv::Mat background = proceduralBackground(kind, random, width, height);
+  cv::Mat noise(height, width, CV_8UC3);
+  cv::randn(noise, cv::Scalar::all(0), cv::Scalar::all(random.uniform(2, 20)));
   return background + noise;
 }
 
@@ -224,21 +227,21 @@ BackgroundPhotos::BackgroundPhotos(const std::vector<std::string>& files) {
   }
 }
 
-cv::Mat BackgroundPhotos::randomRegion(SeededRandom& r, int w, int h) const {
-  const cv::Mat& photo = photos_[static_cast<std::size_t>(r.uniform(0, 1) * photos_.size()) % photos_.size()];
+cv::Mat BackgroundPhotos::randomRegion(SeededRandom& random, int width, int height) const {
+  const cv::Mat& photo = photos_[static_cast<std::size_t>(random.uniform(0, 1) * photos_.size()) % photos_.size()];
   // A region of the output's aspect ratio, a third to all of what fits.
-  const double fit = std::min(static_cast<double>(photo.cols) / w, static_cast<double>(photo.rows) / h);
-  const double scale = fit * r.uniform(1.0 / 3.0, 1.0);
-  const int rw = std::max(1, static_cast<int>(w * scale)), rh = std::max(1, static_cast<int>(h * scale));
-  const int x = static_cast<int>(r.uniform(0, 1) * (photo.cols - rw + 1)) % (photo.cols - rw + 1);
-  const int y = static_cast<int>(r.uniform(0, 1) * (photo.rows - rh + 1)) % (photo.rows - rh + 1);
+  const double fit = std::min(static_cast<double>(photo.cols) / width, static_cast<double>(photo.rows) / height);
+  const double scale = fit * random.uniform(1.0 / 3.0, 1.0);
+  const int rw = std::max(1, static_cast<int>(width * scale)), rh = std::max(1, static_cast<int>(height * scale));
+  const int left = static_cast<int>(random.uniform(0, 1) * (photo.cols - rw + 1)) % (photo.cols - rw + 1);
+  const int top = static_cast<int>(random.uniform(0, 1) * (photo.rows - rh + 1)) % (photo.rows - rh + 1);
   cv::Mat region;
-  cv::resize(photo(cv::Rect(x, y, rw, rh)), region, cv::Size(w, h), 0, 0, cv::INTER_AREA);
-  if (r.uniform(0, 1) < 0.5) cv::flip(region, region, 1);
+  cv::resize(photo(cv::Rect(left, top, rw, rh)), region, cv::Size(width, height), 0, 0, cv::INTER_AREA);
+  if (random.uniform(0, 1) < 0.5) cv::flip(region, region, 1);
   return region;
 }
 
-ObserverSample augmentSample(const ObserverSample& in, SeededRandom& r, const BackgroundPhotos* photos,
+ObserverSample augmentSample(const ObserverSample& in, SeededRandom& random, const BackgroundPhotos* photos,
                              double turnShare) {
   // A fresh image: a copied cv::Mat shares its pixels, and the warp below
   // would then write into the training set itself.
@@ -246,14 +249,14 @@ ObserverSample augmentSample(const ObserverSample& in, SeededRandom& r, const Ba
   out.keypoints = in.keypoints;
   out.labeled = in.labeled;
   out.occluded = in.occluded;
-  const int w = in.image.cols, h = in.image.rows;
+  const int width = in.image.cols, height = in.image.rows;
   cv::Mat image = in.image;
   // Background replacement: keep the object (its outline, or else the
   // keypoints' hull widened), repaint the rest.
   std::vector<cv::Point2f> labeled;
   for (std::size_t k = 0; k < in.keypoints.size(); ++k)
     if (in.labeled[k]) labeled.push_back(in.keypoints[k]);
-  if (labeled.size() >= 3 && r.uniform(0, 1) < 0.5) {
+  if (labeled.size() >= 3 && random.uniform(0, 1) < 0.5) {
     const std::vector<cv::Point2f>& around = in.outline.empty() ? labeled : in.outline;
     const cv::Point2f centre = meanOf(around);
     std::vector<cv::Point2f> hull;
@@ -269,39 +272,39 @@ ObserverSample augmentSample(const ObserverSample& in, SeededRandom& r, const Ba
         widened.emplace_back(p + (1.5f / length) * outward);
       }
     }
-    cv::Mat mask = cv::Mat::zeros(h, w, CV_8U);
+    cv::Mat mask = cv::Mat::zeros(height, width, CV_8U);
     cv::fillConvexPoly(mask, widened, 255);
-    image =
-        photos && !photos->empty() && r.uniform(0, 1) < 0.5 ? photos->randomRegion(r, w, h) : randomBackground(r, w, h);
+    image = photos && !photos->empty() && random.uniform(0, 1) < 0.5 ? photos->randomRegion(random, width, height)
+                                                                     : randomBackground(random, width, height);
     in.image.copyTo(image, mask);
   }
-  cv::Mat H = randomHomography(r, w, h);
+  cv::Mat homography = randomHomography(random, width, height);
   // Drawn only when asked for, so that runs without turns keep their random sequence.
-  if (turnShare > 0 && r.uniform(0, 1) < turnShare && !labeled.empty()) {
+  if (turnShare > 0 && random.uniform(0, 1) < turnShare && !labeled.empty()) {
     const cv::Point2f centre = meanOf(labeled);
-    const double angle = r.uniform(-M_PI, M_PI), c = std::cos(angle), s = std::sin(angle);
-    const cv::Matx33d turn(c, -s, centre.x - c * centre.x + s * centre.y, s, c, centre.y - s * centre.x - c * centre.y,
-                           0, 0, 1);
-    H = cv::Mat(cv::Matx33d(H) * turn);
+    const double angle = random.uniform(-M_PI, M_PI), cosAngle = std::cos(angle), sinAngle = std::sin(angle);
+    const cv::Matx33d turn(cosAngle, -sinAngle, centre.x - cosAngle * centre.x + sinAngle * centre.y, sinAngle,
+                           cosAngle, centre.y - sinAngle * centre.x - cosAngle * centre.y, 0, 0, 1);
+    homography = cv::Mat(cv::Matx33d(homography) * turn);
   }
-  cv::warpPerspective(image, out.image, H, cv::Size(w, h), cv::INTER_LINEAR, cv::BORDER_REFLECT);
+  cv::warpPerspective(image, out.image, homography, cv::Size(width, height), cv::INTER_LINEAR, cv::BORDER_REFLECT);
   std::vector<cv::Point2f> moved;
-  cv::perspectiveTransform(in.keypoints, moved, H);
+  cv::perspectiveTransform(in.keypoints, moved, homography);
   for (std::size_t k = 0; k < moved.size(); ++k) {
     out.keypoints[k] = moved[k];
-    if (moved[k].x < 0 || moved[k].y < 0 || moved[k].x > w - 1 || moved[k].y > h - 1) out.labeled[k] = false;
+    if (moved[k].x < 0 || moved[k].y < 0 || moved[k].x > width - 1 || moved[k].y > height - 1) out.labeled[k] = false;
   }
   // Light: gain and offset, a colour tint; then the camera: blur and noise
   // (as wide as a poorly lit scene, wider than the lab renders).
-  out.image.convertTo(out.image, -1, r.uniform(0.7, 1.3), r.uniform(-25, 25));
-  if (r.uniform(0, 1) < 0.5) {
-    const cv::Scalar tint(r.uniform(0.8, 1.2), r.uniform(0.8, 1.2), r.uniform(0.8, 1.2));
+  out.image.convertTo(out.image, -1, random.uniform(0.7, 1.3), random.uniform(-25, 25));
+  if (random.uniform(0, 1) < 0.5) {
+    const cv::Scalar tint(random.uniform(0.8, 1.2), random.uniform(0.8, 1.2), random.uniform(0.8, 1.2));
     cv::multiply(out.image, tint, out.image);
   }
-  if (r.uniform(0, 1) < 0.4) cv::GaussianBlur(out.image, out.image, cv::Size(0, 0), r.uniform(0.4, 1.5));
-  if (r.uniform(0, 1) < 0.5) {
-    cv::Mat noise(h, w, CV_16SC3);
-    cv::randn(noise, cv::Scalar::all(0), cv::Scalar::all(r.uniform(1, 8)));
+  if (random.uniform(0, 1) < 0.4) cv::GaussianBlur(out.image, out.image, cv::Size(0, 0), random.uniform(0.4, 1.5));
+  if (random.uniform(0, 1) < 0.5) {
+    cv::Mat noise(height, width, CV_16SC3);
+    cv::randn(noise, cv::Scalar::all(0), cv::Scalar::all(random.uniform(1, 8)));
     cv::Mat sum;
     out.image.convertTo(sum, CV_16SC3);
     sum += noise;

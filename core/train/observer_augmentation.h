@@ -51,7 +51,7 @@ class BackgroundPhotos {
   std::size_t size() const { return photos_.size(); }
   // A random region of a random photo (a third to all of its height, maybe
   // mirrored), resized to w x h, RGB.
-  cv::Mat randomRegion(SeededRandom& random, int w, int h) const;
+  cv::Mat randomRegion(SeededRandom& random, int width, int height) const;
 
  private:
   std::vector<cv::Mat> photos_;
@@ -60,7 +60,7 @@ class BackgroundPhotos {
 // The procedural backgrounds of the replacement (domain randomisation): smooth
 // shading, stripes and grids, clutter, grain, and printed text.
 enum class BackgroundKind { Smooth, Stripes, Clutter, Grain, Print };
-cv::Mat proceduralBackground(BackgroundKind kind, SeededRandom& random, int w, int h);  // w x h, RGB
+cv::Mat proceduralBackground(BackgroundKind kind, SeededRandom& random, int width, int height);  // w x h, RGB
 
 // With photos, half of the background replacements use one of them, the
 // other half a procedural background. With turnShare > 0, that share of the

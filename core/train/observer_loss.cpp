@@ -20,17 +20,17 @@ cv::Mat toMat(const RgbImage& image) {
 }
 
 ObserverBatch makeObserverBatch(const std::vector<ObserverSample>& samples, double occludedPeak) {
-  const int64_t b = static_cast<int64_t>(samples.size());
-  const int h = samples[0].image.rows, w = samples[0].image.cols;
-  const int64_t n = static_cast<int64_t>(samples[0].keypoints.size());
+  const int64_t batchSize = static_cast<int64_t>(samples.size());
+  const int height = samples[0].image.rows, width = samples[0].image.cols;
+  const int64_t keypointCount = static_cast<int64_t>(samples[0].keypoints.size());
   ObserverBatch batch;
-  batch.images = torch::empty({b, h, w, 3}, torch::kUInt8);
-  batch.targets = torch::zeros({b, n, 2});
-  batch.mask = torch::zeros({b, n});
-  batch.peaks = torch::ones({b, n});
-  for (int64_t i = 0; i < b; ++i) {
-    std::memcpy(batch.images[i].data_ptr(), samples[i].image.data, static_cast<std::size_t>(h) * w * 3);
-    for (int64_t k = 0; k < n; ++k) {
+  batch.images = torch::empty({batchSize, height, width, 3}, torch::kUInt8);
+  batch.targets = torch::zeros({batchSize, keypointCount, 2});
+  batch.mask = torch::zeros({batchSize, keypointCount});
+  batch.peaks = torch::ones({batchSize, keypointCount});
+  for (int64_t i = 0; i < batchSize; ++i) {
+    std::memcpy(batch.images[i].data_ptr(), samples[i].image.data, static_cast<std::size_t>(height) * width * 3);
+    for (int64_t k = 0; k < keypointCount; ++k) {
       batch.targets[i][k][0] = samples[i].keypoints[k].x;
       batch.targets[i][k][1] = samples[i].keypoints[k].y;
       batch.mask[i][k] = samples[i].labeled[k] ? 1.0f : 0.0f;
@@ -47,26 +47,26 @@ ObserverBatch makeObserverBatch(const std::vector<ObserverSample>& samples, doub
 // batch.peaks for a hidden one), h the
 // regressed heatmap, E[x] its spatial-softmax position. The error reported is
 // the observer's: at the heatmap's refined peak.
-ObserverLossTerms observerLoss(const torch::Tensor& h, const ObserverBatch& batch, const ObserverSpec& spec,
+ObserverLossTerms observerLoss(const torch::Tensor& heatmaps, const ObserverBatch& batch, const ObserverSpec& spec,
                                double gammaHeatmap, double gammaKeypoint, double sigmaPx, double toCamera) {
-  const int64_t rows = h.size(2), cols = h.size(3);
+  const int64_t rows = heatmaps.size(2), cols = heatmaps.size(3);
   const torch::Tensor xs = torch::arange(cols).to(torch::kFloat32) * spec.stride + 0.5 * (spec.stride - 1);
   const torch::Tensor ys = torch::arange(rows).to(torch::kFloat32) * spec.stride + 0.5 * (spec.stride - 1);
   const torch::Tensor tx = batch.targets.select(2, 0).unsqueeze(2).unsqueeze(3);  // [B,n,1,1]
   const torch::Tensor ty = batch.targets.select(2, 1).unsqueeze(2).unsqueeze(3);
-  torch::Tensor g = batch.peaks.unsqueeze(2).unsqueeze(3) *
-                    torch::exp(-((xs.view({1, 1, 1, cols}) - tx).pow(2) + (ys.view({1, 1, rows, 1}) - ty).pow(2)) /
-                               (2 * sigmaPx * sigmaPx));
-  const torch::Tensor heatmapTerm = (g - h).pow(2).flatten(2).sum(2);   // [B,n]
-  const torch::Tensor positions = heatmapPositions(h, spec.stride);     // input pixels
-  const torch::Tensor offset = (positions - batch.targets) * toCamera;  // camera pixels
+  torch::Tensor target = batch.peaks.unsqueeze(2).unsqueeze(3) *
+                         torch::exp(-((xs.view({1, 1, 1, cols}) - tx).pow(2) + (ys.view({1, 1, rows, 1}) - ty).pow(2)) /
+                                    (2 * sigmaPx * sigmaPx));
+  const torch::Tensor heatmapTerm = (target - heatmaps).pow(2).flatten(2).sum(2);  // [B,n]
+  const torch::Tensor positions = heatmapPositions(heatmaps, spec.stride);         // input pixels
+  const torch::Tensor offset = (positions - batch.targets) * toCamera;             // camera pixels
   const torch::Tensor keypointTerm = offset.pow(2).sum(2);
   const torch::Tensor perKeypoint = gammaHeatmap * heatmapTerm + gammaKeypoint * keypointTerm;
   const torch::Tensor valid = batch.mask.sum().clamp_min(1.0);
   ObserverLossTerms terms;
   terms.total = (perKeypoint * batch.mask).sum() / valid;
   // The reported error is the one the observer makes: at the refined peak.
-  const torch::Tensor peakOffset = (heatmapPeakPositions(h.detach(), spec.stride) - batch.targets) * toCamera;
+  const torch::Tensor peakOffset = (heatmapPeakPositions(heatmaps.detach(), spec.stride) - batch.targets) * toCamera;
   terms.errorPx = (peakOffset.pow(2).sum(2).sqrt() * batch.mask).sum().item<double>();
   terms.count = batch.mask.sum().item<double>();
   return terms;
@@ -76,22 +76,23 @@ ObserverSample labelledSample(const cv::Mat& inputImage, const Eigen::VectorXd& 
                               const ObjectModel& object, const std::vector<bool>& occluded) {
   const double toCamera = static_cast<double>(camera.width) / inputImage.cols;
   // Camera pixel centres at integers -> input pixel centres at integers.
-  auto toInput = [toCamera](double u, double v) {
-    return cv::Point2f(static_cast<float>(toInputPixel(u, toCamera)), static_cast<float>(toInputPixel(v, toCamera)));
+  auto toInput = [toCamera](double pixelU, double pixelV) {
+    return cv::Point2f(static_cast<float>(toInputPixel(pixelU, toCamera)),
+                       static_cast<float>(toInputPixel(pixelV, toCamera)));
   };
-  ObserverSample s;
-  s.image = inputImage;
+  ObserverSample sample;
+  sample.image = inputImage;
   for (Eigen::Index k = 0; 2 * k + 1 < cameraPixels.size(); ++k) {
-    const double u = cameraPixels(2 * k), v = cameraPixels(2 * k + 1);
-    const bool labelled = std::isfinite(u) && std::isfinite(v);
-    s.keypoints.push_back(labelled ? toInput(u, v) : cv::Point2f(0, 0));
-    s.labeled.push_back(labelled);
-    s.occluded.push_back(labelled && static_cast<std::size_t>(k) < occluded.size() &&
-                         occluded[static_cast<std::size_t>(k)]);
+    const double pixelU = cameraPixels(2 * k), pixelV = cameraPixels(2 * k + 1);
+    const bool labelled = std::isfinite(pixelU) && std::isfinite(pixelV);
+    sample.keypoints.push_back(labelled ? toInput(pixelU, pixelV) : cv::Point2f(0, 0));
+    sample.labeled.push_back(labelled);
+    sample.occluded.push_back(labelled && static_cast<std::size_t>(k) < occluded.size() &&
+                              occluded[static_cast<std::size_t>(k)]);
   }
   for (const cv::Point2f& p : projectedObjectOutline(camera, object, cameraPixels))
-    s.outline.push_back(toInput(p.x, p.y));
-  return s;
+    sample.outline.push_back(toInput(p.x, p.y));
+  return sample;
 }
 
 void loadObserverSamples(const std::string& annotationsFile, const std::string& imagesDir, const ObjectModel& object,
@@ -102,19 +103,19 @@ void loadObserverSamples(const std::string& annotationsFile, const std::string& 
   const AnnotationSet annotations = AnnotationSet::loadCoco(annotationsFile, object);
   int used = 0;
   for (int i = 0; i < annotations.size(); ++i) {
-    const AnnotatedImage& a = annotations.image(i);
-    if (a.labeledCount() == 0) continue;
+    const AnnotatedImage& labels = annotations.image(i);
+    if (labels.labeledCount() == 0) continue;
     if (count > 0 && used >= count) break;
     ++used;
-    const bool isValidation = a.split == Split::Validation;
-    const std::string file = (fs::path(imagesDir) / a.file).string();
+    const bool isValidation = labels.split == Split::Validation;
+    const std::string file = (fs::path(imagesDir) / labels.file).string();
     const RgbImage image = loadCameraImage(file, camera);
     cv::Mat small;
     cv::resize(toMat(image), small, cv::Size(spec.inputWidth, spec.inputHeight), 0, 0, cv::INTER_AREA);
-    Eigen::VectorXd labelledPixels(2 * a.keypoints.size());
-    std::vector<bool> occluded(a.keypoints.size());
-    for (std::size_t k = 0; k < a.keypoints.size(); ++k) {
-      const KeypointLabel& label = a.keypoints[k];
+    Eigen::VectorXd labelledPixels(2 * labels.keypoints.size());
+    std::vector<bool> occluded(labels.keypoints.size());
+    for (std::size_t k = 0; k < labels.keypoints.size(); ++k) {
+      const KeypointLabel& label = labels.keypoints[k];
       labelledPixels(2 * k) = label.labeled() ? label.u : std::nan("");
       labelledPixels(2 * k + 1) = label.labeled() ? label.v : std::nan("");
       occluded[k] = label.visibility == Visibility::Occluded;

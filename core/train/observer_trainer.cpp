@@ -50,10 +50,10 @@ nlohmann::json trainingViews(const std::vector<ObserverSample>& train, const Obj
     steepest = std::max(steepest, viewAngleDeg(object, *cMo));
     ++posed;
   }
-  nlohmann::json j = {{"images_posed", posed}, {"images", train.size()}};
+  nlohmann::json document = {{"images_posed", posed}, {"images", train.size()}};
   // No posed image: nothing known, so no limit from the training views.
-  j["max_view_angle_deg"] = posed > 0 ? steepest : 90.0;
-  return j;
+  document["max_view_angle_deg"] = posed > 0 ? steepest : 90.0;
+  return document;
 }
 
 // Stage 2 as named phases: start or resume, then per epoch train (shuffled,
@@ -128,7 +128,7 @@ ObserverTrainer::ObserverTrainer(const ObserverTrainConfig& config, const std::a
 
 nlohmann::json ObserverTrainer::makeConfigJson() const {
   const auto outlined =
-      std::count_if(train_.begin(), train_.end(), [](const ObserverSample& s) { return !s.outline.empty(); });
+      std::count_if(train_.begin(), train_.end(), [](const ObserverSample& sample) { return !sample.outline.empty(); });
   return {{"object", config_.object.name},
           {"backbone", spec_.backbone},
           {"stride", spec_.stride},

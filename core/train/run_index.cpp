@@ -48,7 +48,7 @@ std::vector<RunInfo> listRuns(const std::string& folder) {
       run.bestModel = (it->path() / "best_controller.hsm").string();
     runs.push_back(std::move(run));
   }
-  std::sort(runs.begin(), runs.end(), [](const RunInfo& a, const RunInfo& b) { return a.name > b.name; });
+  std::sort(runs.begin(), runs.end(), [](const RunInfo& lhs, const RunInfo& rhs) { return lhs.name > rhs.name; });
   return runs;
 }
 

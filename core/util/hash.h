@@ -7,12 +7,12 @@
 namespace hyperservo {
 
 inline std::uint64_t fnv1a(const char* data, std::size_t size) {
-  std::uint64_t h = 0xcbf29ce484222325ULL;
+  std::uint64_t hash = 0xcbf29ce484222325ULL;
   for (std::size_t i = 0; i < size; ++i) {
-    h ^= static_cast<unsigned char>(data[i]);
-    h *= 0x100000001b3ULL;
+    hash ^= static_cast<unsigned char>(data[i]);
+    hash *= 0x100000001b3ULL;
   }
-  return h;
+  return hash;
 }
 
 }  // namespace hyperservo

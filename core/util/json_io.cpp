@@ -12,7 +12,7 @@
 namespace hyperservo {
 
 namespace {
-std::string typeName(const nlohmann::json& j) { return j.type_name(); }
+std::string typeName(const nlohmann::json& value) { return value.type_name(); }
 }  // namespace
 
 JsonField::JsonField(const nlohmann::json& value, std::string file, std::string path)
@@ -53,9 +53,9 @@ JsonField JsonField::element(std::size_t index) const {
 
 double JsonField::asNumber() const {
   if (!value_.is_number()) fail("expected a number, got " + typeName(value_));
-  const double x = value_.get<double>();
-  if (!std::isfinite(x)) fail("expected a finite number, got " + value_.dump());
-  return x;
+  const double number = value_.get<double>();
+  if (!std::isfinite(number)) fail("expected a finite number, got " + value_.dump());
+  return number;
 }
 
 std::string JsonField::asString() const {
@@ -66,38 +66,38 @@ std::string JsonField::asString() const {
 double JsonField::number(const std::string& key) const { return member(key).asNumber(); }
 
 double JsonField::positiveNumber(const std::string& key) const {
-  JsonField f = member(key);
-  const double x = f.asNumber();
-  if (!(x > 0.0)) f.fail("expected a positive number, got " + f.raw().dump());
-  return x;
+  JsonField field = member(key);
+  const double number = field.asNumber();
+  if (!(number > 0.0)) field.fail("expected a positive number, got " + field.raw().dump());
+  return number;
 }
 
 int JsonField::positiveInteger(const std::string& key) const {
-  JsonField f = member(key);
-  const double x = f.asNumber();
-  if (!f.raw().is_number_integer() && std::floor(x) != x) {
-    f.fail("expected a whole number, got " + f.raw().dump());
+  JsonField field = member(key);
+  const double number = field.asNumber();
+  if (!field.raw().is_number_integer() && std::floor(number) != number) {
+    field.fail("expected a whole number, got " + field.raw().dump());
   }
-  if (x < 1 || x > 1e6) f.fail("expected a whole number in [1, 1000000], got " + f.raw().dump());
-  return static_cast<int>(x);
+  if (number < 1 || number > 1e6) field.fail("expected a whole number in [1, 1000000], got " + field.raw().dump());
+  return static_cast<int>(number);
 }
 
 std::string JsonField::string(const std::string& key) const { return member(key).asString(); }
 
 bool JsonField::boolean(const std::string& key) const {
-  JsonField f = member(key);
-  if (!f.raw().is_boolean()) f.fail("expected true or false, got " + f.raw().dump());
-  return f.raw().get<bool>();
+  JsonField field = member(key);
+  if (!field.raw().is_boolean()) field.fail("expected true or false, got " + field.raw().dump());
+  return field.raw().get<bool>();
 }
 
 std::vector<double> JsonField::numbers(const std::string& key, std::size_t expectedSize) const {
-  JsonField f = member(key);
-  const std::size_t size = f.arraySize();
+  JsonField field = member(key);
+  const std::size_t size = field.arraySize();
   if (size != expectedSize) {
-    f.fail("expected " + std::to_string(expectedSize) + " numbers, got " + std::to_string(size));
+    field.fail("expected " + std::to_string(expectedSize) + " numbers, got " + std::to_string(size));
   }
   std::vector<double> out;
-  for (std::size_t i = 0; i < size; ++i) out.push_back(f.element(i).asNumber());
+  for (std::size_t i = 0; i < size; ++i) out.push_back(field.element(i).asNumber());
   return out;
 }
 
@@ -113,48 +113,48 @@ class PathTrackingParser : public nlohmann::detail::json_sax_dom_parser<nlohmann
   explicit PathTrackingParser(nlohmann::json& result) : Base(result, true) {}
 
   bool null() { return value(Base::null()); }
-  bool boolean(bool v) { return value(Base::boolean(v)); }
-  bool number_integer(number_integer_t v) { return value(Base::number_integer(v)); }
-  bool number_unsigned(number_unsigned_t v) { return value(Base::number_unsigned(v)); }
-  bool number_float(number_float_t v, const string_t& s) { return value(Base::number_float(v, s)); }
-  bool string(string_t& v) { return value(Base::string(v)); }
-  bool binary(binary_t& v) { return value(Base::binary(v)); }
-  bool start_object(std::size_t n) {
+  bool boolean(bool item) { return value(Base::boolean(item)); }
+  bool number_integer(number_integer_t item) { return value(Base::number_integer(item)); }
+  bool number_unsigned(number_unsigned_t item) { return value(Base::number_unsigned(item)); }
+  bool number_float(number_float_t item, const string_t& text) { return value(Base::number_float(item, text)); }
+  bool string(string_t& item) { return value(Base::string(item)); }
+  bool binary(binary_t& item) { return value(Base::binary(item)); }
+  bool start_object(std::size_t elements) {
     frames_.push_back({false, 0, ""});
-    return Base::start_object(n);
+    return Base::start_object(elements);
   }
-  bool key(string_t& k) {
-    frames_.back().key = k;
-    return Base::key(k);
+  bool key(string_t& name) {
+    frames_.back().key = name;
+    return Base::key(name);
   }
   bool end_object() {
     frames_.pop_back();
     return value(Base::end_object());
   }
-  bool start_array(std::size_t n) {
+  bool start_array(std::size_t elements) {
     frames_.push_back({true, 0, ""});
-    return Base::start_array(n);
+    return Base::start_array(elements);
   }
   bool end_array() {
     frames_.pop_back();
     return value(Base::end_array());
   }
-  bool parse_error(std::size_t position, const std::string& token, const nlohmann::detail::exception& e) {
+  bool parse_error(std::size_t position, const std::string& token, const nlohmann::detail::exception& error) {
     errorPosition_ = position;
     errorToken_ = token;
-    errorIsRange_ = e.id == 406;
+    errorIsRange_ = error.id == 406;
     return false;
   }
 
   std::string path() const {
-    std::string p;
+    std::string joined;
     for (const Frame& f : frames_) {
       if (f.isArray)
-        p += "[" + std::to_string(f.index) + "]";
+        joined += "[" + std::to_string(f.index) + "]";
       else if (!f.key.empty())
-        p += (p.empty() ? "" : ".") + f.key;
+        joined += (joined.empty() ? "" : ".") + f.key;
     }
-    return p;
+    return joined;
   }
   std::size_t errorPosition() const { return errorPosition_; }
   const std::string& errorToken() const { return errorToken_; }

@@ -10,7 +10,7 @@
 namespace hyperservo {
 
 std::pair<int, int> Shard::range(int total) const {
-  const auto bound = [&](int i) { return static_cast<int>(static_cast<std::int64_t>(total) * i / count); };
+  const auto bound = [&](int shard) { return static_cast<int>(static_cast<std::int64_t>(total) * shard / count); };
   return {bound(index), bound(index + 1)};
 }
 
@@ -38,7 +38,7 @@ std::vector<std::size_t> completeShardOrder(const std::vector<std::pair<Shard, s
   std::vector<std::size_t> order(shards.size());
   std::iota(order.begin(), order.end(), std::size_t{0});
   std::stable_sort(order.begin(), order.end(),
-                   [&](std::size_t a, std::size_t b) { return shards[a].first.index < shards[b].first.index; });
+                   [&](std::size_t lhs, std::size_t rhs) { return shards[lhs].first.index < shards[rhs].first.index; });
   const auto& [first, firstDir] = shards[order.front()];
   const int count = first.count;
   for (std::size_t i = 1; i < order.size(); ++i) {

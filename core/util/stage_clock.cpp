@@ -32,9 +32,9 @@ void StageClock::reset() {
 
 void StageClock::add(const char* stage, double seconds) {
   std::lock_guard<std::mutex> lock(totalsMutex);
-  Total& t = totalsByStage()[stage];
-  t.seconds += seconds;
-  ++t.calls;
+  Total& total = totalsByStage()[stage];
+  total.seconds += seconds;
+  ++total.calls;
 }
 
 std::map<std::string, StageClock::Total> StageClock::totals() {

@@ -1,8 +1,9 @@
 add_executable(eval_command_test eval_command_test.cpp)
 target_link_libraries(eval_command_test PRIVATE hyperservo::core GTest::gtest hyperservo_strict_test_main)
-target_compile_definitions(eval_command_test PRIVATE HYPERSERVO_BINARY="$<TARGET_FILE:hyperservo>")
+target_compile_definitions(eval_command_test PRIVATE HYPERSERVO_BINARY="$<TARGET_FILE:hyperservo>"
+  HYPERSERVO_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 add_dependencies(eval_command_test hyperservo)
-gtest_discover_tests(eval_command_test DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 120)
+gtest_discover_tests(eval_command_test DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 180)
 
 add_executable(train_command_test train_command_test.cpp)
 target_link_libraries(train_command_test PRIVATE hyperservo::core GTest::gtest hyperservo_strict_test_main)
@@ -19,19 +20,25 @@ add_dependencies(gui_command_test hyperservo)
 gtest_discover_tests(gui_command_test DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 120
   ENVIRONMENT "DISPLAY=;QT_QPA_PLATFORM=;XDG_RUNTIME_DIR=/tmp")
 
-add_executable(render_detect_test render_detect_test.cpp)
-# OpenCV writes the test's video.
-target_link_libraries(render_detect_test PRIVATE hyperservo::core opencv_core opencv_imgcodecs opencv_videoio GTest::gtest hyperservo_strict_test_main)
-target_compile_definitions(render_detect_test PRIVATE HYPERSERVO_BINARY="$<TARGET_FILE:hyperservo>"
-  HYPERSERVO_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
-add_dependencies(render_detect_test hyperservo)
-gtest_discover_tests(render_detect_test DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 180)
+# The commands as a user runs them, one test file per command source.
+foreach(command_test render_command detect_command info_command)
+  add_executable(${command_test}_test ${command_test}_test.cpp)
+  # OpenCV writes and reads the tests' images and video.
+  target_link_libraries(${command_test}_test PRIVATE hyperservo::core opencv_core opencv_imgcodecs opencv_videoio
+    GTest::gtest hyperservo_strict_test_main)
+  target_compile_definitions(${command_test}_test PRIVATE HYPERSERVO_BINARY="$<TARGET_FILE:hyperservo>"
+    HYPERSERVO_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+  add_dependencies(${command_test}_test hyperservo)
+  gtest_discover_tests(${command_test}_test DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 180)
+endforeach()
 
-add_executable(servo_command_test servo_command_test.cpp)
-target_link_libraries(servo_command_test PRIVATE hyperservo::core GTest::gtest hyperservo_strict_test_main)
-target_compile_definitions(servo_command_test PRIVATE HYPERSERVO_BINARY="$<TARGET_FILE:hyperservo>")
-add_dependencies(servo_command_test hyperservo)
-gtest_discover_tests(servo_command_test DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 180)
+foreach(command_test robot_commands calibrate_command)
+  add_executable(${command_test}_test ${command_test}_test.cpp)
+  target_link_libraries(${command_test}_test PRIVATE hyperservo::core GTest::gtest hyperservo_strict_test_main)
+  target_compile_definitions(${command_test}_test PRIVATE HYPERSERVO_BINARY="$<TARGET_FILE:hyperservo>")
+  add_dependencies(${command_test}_test hyperservo)
+  gtest_discover_tests(${command_test}_test DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 180)
+endforeach()
 
 # The workbench in a real window on an Xvfb the test starts, driven with XTest.
 find_package(X11 REQUIRED)

@@ -1,8 +1,12 @@
-// `hyperservo eval` as a user runs it: exit codes, messages, files.
+// `hyperservo eval` as a user runs it: exit codes, messages, files; with images
+// in the loop, registration and failure frames.
 #include "cli_runner.h"
+#include "scratch_folder.h"
 #include "util/json_io.h"
 
 #include <gtest/gtest.h>
+
+#include <nlohmann/json.hpp>
 
 #include <chrono>
 #include <csignal>
@@ -166,3 +170,119 @@ TEST(EvalCommand, CtrlCStopsCleanlyAndKeepsTheFinishedEpisodes) {
 
 }  // namespace
 }  // namespace hyperservo
+
+// Images in the loop.
+namespace hyperservo::cli_test {
+namespace {
+
+namespace fs = std::filesystem;
+using test_support::scratchFolder;
+
+TEST(EvalCommand, ImagesInTheLoopServoOnDetectedCorners) {
+  const fs::path out = scratchFolder("hyperservo_eval_images");
+  // PBVS on the poses PnP finds from the detections: a wrong observer fails it.
+  const CommandResult r = hyperservo(
+      "eval --object apriltag --controller pbvs-pnp --observer apriltag --scene lab --trials 2 "
+      "--seed 3 --trajectories --progress none --out " +
+      out.string());
+  ASSERT_EQ(r.exitCode, 0) << r.err;
+  const auto summary = nlohmann::json::parse(readFile(out / "summary.json"));
+  EXPECT_EQ(summary["observer"], "apriltag");
+  EXPECT_EQ(summary["scene"], "lab");
+  EXPECT_EQ(summary["successes"], 2);
+  // The controller saw the detections, not the exact projections.
+  std::ifstream trajectory(out / "trajectories/0000.jsonl");
+  std::string line;
+  std::getline(trajectory, line);
+  const auto step = nlohmann::json::parse(line);
+  double difference = 0;
+  for (std::size_t i = 0; i < step["s"].size(); ++i) {
+    difference += std::abs(step["s"][i].get<double>() - step["s_observed"][i].get<double>());
+  }
+  EXPECT_GT(difference, 0.0);
+  EXPECT_LT(difference, 8 * 1.0);
+}
+
+TEST(EvalCommand, RegisterDesiredCountsTheFramesRegisteredAgainstTheDesiredImage) {
+  const fs::path out = scratchFolder("hyperservo_eval_register");
+  const CommandResult r = hyperservo(
+      "eval --object apriltag --controller pbvs-pnp --observer apriltag --scene lab --trials 2 "
+      "--seed 3 --register-desired --progress none --out " +
+      out.string());
+  ASSERT_EQ(r.exitCode, 0) << r.err;
+  const auto summary = nlohmann::json::parse(readFile(out / "summary.json"));
+  EXPECT_EQ(summary["successes"], 2);
+  EXPECT_TRUE(summary["register_to_desired"].get<bool>());
+  const long observed = summary["observed_frames"], registered = summary["registered_frames"];
+  EXPECT_GT(registered, 0);
+  EXPECT_LT(registered, observed) << "the first frames are too far from the goal to register";
+  EXPECT_EQ(summary["bridged_frames"], 0) << "the AprilTag observer misses no lab frame";
+}
+
+TEST(EvalCommand, TheShippedStageThreeModelsServoOnTheirOwnKeypointsAndRegistration) {
+  // HPN-NC reads only the keypoints: a wrong observer or a wrong registration fails it.
+  const fs::path out = scratchFolder("hyperservo_eval_neural");
+  const std::string models = std::string(HYPERSERVO_SOURCE_DIR) + "/resources/models/e2e_unseen/";
+  const CommandResult r =
+      hyperservo("eval --object apriltag --controller hpn --model " + models +
+                 "apriltag_hpn.hsm "
+                 "--observer neural --observer-model " +
+                 models +
+                 "apriltag_observer.hsm "
+                 "--scene unseen --register-desired --trials 2 --seed 3 --trajectories --progress none --out " +
+                 out.string());
+  ASSERT_EQ(r.exitCode, 0) << r.err;
+  const auto summary = nlohmann::json::parse(readFile(out / "summary.json"));
+  EXPECT_EQ(summary["successes"], 2);
+  EXPECT_GT(summary["registered_frames"].get<long>(), 0);
+  // Near the goal the controller's keypoints are the registered ones, within a pixel or two of the truth.
+  std::ifstream trajectory(out / "trajectories/0000.jsonl");
+  std::string line, acted, last;  // the final line is the end state, which no controller saw
+  while (std::getline(trajectory, line)) acted = std::exchange(last, line);
+  const auto step = nlohmann::json::parse(acted);
+  double worst = 0;
+  for (std::size_t i = 0; i < step["s"].size(); ++i) {
+    worst = std::max(worst, std::abs(step["s"][i].get<double>() - step["s_observed"][i].get<double>()));
+  }
+  EXPECT_GT(worst, 0.0);
+  EXPECT_LT(worst, 4.0);
+}
+
+TEST(EvalCommand, FailureFramesShowWhatTheObserverMadeOfEachFailedEpisode) {
+  const fs::path out = scratchFolder("hyperservo_eval_failures");
+  // Three steps are too few to converge: every episode fails with max_steps.
+  ASSERT_EQ(hyperservo("eval --trials 1 --progress none --out " + (out / "gt").string()).exitCode, 0);
+  auto protocol = nlohmann::json::parse(readFile(out / "gt/protocol.json"));
+  protocol["max_steps"] = 3;
+  std::ofstream(out / "short.json") << protocol.dump();
+  const CommandResult r = hyperservo(
+      "eval --object apriltag --controller pbvs --observer apriltag --scene lab --trials 2 --seed 3 "
+      "--protocol " +
+      (out / "short.json").string() + " --progress none --out " + (out / "run").string() + " --failure-frames " +
+      (out / "frames").string());
+  ASSERT_EQ(r.exitCode, 0) << r.err;
+  std::ifstream failures(out / "frames/failures.jsonl");
+  int lines = 0;
+  for (std::string line; std::getline(failures, line); ++lines) {
+    const auto episode = nlohmann::json::parse(line);
+    EXPECT_EQ(episode["index"], lines);
+    EXPECT_EQ(episode["reason"], "max_steps");
+    for (const char* frame : {"desired", "first", "last"}) {
+      const auto& f = episode[frame];
+      EXPECT_TRUE(f["found"].get<bool>()) << frame;
+      EXPECT_LT(f["error_px"].get<double>(), 0.5) << frame;  // the AprilTag observer on a lab render
+      const std::string stem = (out / "frames" / f["image"].get<std::string>()).replace_extension().string();
+      EXPECT_TRUE(fs::exists(stem + ".png")) << stem;
+      EXPECT_NE(readFile(stem + ".png"), readFile(stem + "_marked.png")) << "the marked frame shows the keypoints";
+    }
+  }
+  EXPECT_EQ(lines, 2);
+  const CommandResult noImages = hyperservo("eval --trials 1 --progress none --out " + (out / "x").string() +
+                                            " --failure-frames " + (out / "y").string());
+  EXPECT_EQ(noImages.exitCode, 2);
+  EXPECT_NE(noImages.err.find("--failure-frames: the frames come from images in the loop"), std::string::npos)
+      << noImages.err;
+}
+
+}  // namespace
+}  // namespace hyperservo::cli_test

@@ -1,5 +1,5 @@
-// renderer.cpp (and scene.cpp): marks centred on the keypoints, tables under
-// any face, lab and unseen scenes, their colours, and the GL context left clean.
+// renderer.cpp: the tag's corners, holes and marks centred on the keypoints,
+// tables under any face, and the GL context left clean.
 #include "render/renderer.h"
 
 #include "observe/observer.h"
@@ -112,51 +112,6 @@ TEST(Renderer, AnObjectStandingOnAnotherFaceHasTheTableAndTheLightUnderAndOverTh
           << up.transpose() << " " << sceneKindName(kind);  // lit from above
     }
   }
-}
-
-TEST(Renderer, LabAndUnseenScenesDiffer) {
-  const ObjectModel tag = ObjectModel::loadByNameOrPath("apriltag");
-  for (int seed = 0; seed < 6; ++seed) {
-    const RenderScene lab = buildScene(tag, {SceneKind::Lab, static_cast<std::uint64_t>(seed), {}});
-    const RenderScene unseen = buildScene(tag, {SceneKind::Unseen, static_cast<std::uint64_t>(seed), {}});
-    for (const char* labName : {"wood", "grey_laminate", "cutting_mat"}) EXPECT_NE(unseen.description, labName);
-    EXPECT_TRUE(lab.description == "wood" || lab.description == "grey_laminate" || lab.description == "cutting_mat");
-  }
-}
-
-// The mean colour of a scene's table texture.
-Eigen::Vector3d meanTableColour(const RenderScene& scene) {
-  const RgbImage& t = scene.textures.back();
-  Eigen::Vector3d sum = Eigen::Vector3d::Zero();
-  for (int y = 0; y < t.height; ++y)
-    for (int x = 0; x < t.width; ++x) sum += Eigen::Vector3d(t.pixel(x, y)[0], t.pixel(x, y)[1], t.pixel(x, y)[2]);
-  return sum / (t.width * t.height);
-}
-
-// The tables' shaders once returned Eigen expressions of temporaries that died
-// with the lambda: the laminate and the marble came out in any colour.
-TEST(Renderer, TheGreyLaminateIsGreyAndTheMarbleDark) {
-  const ObjectModel tag = ObjectModel::loadByNameOrPath("apriltag");
-  int laminates = 0, marbles = 0;
-  for (int seed = 0; seed < 40; ++seed) {
-    const RenderScene lab = buildScene(tag, {SceneKind::Lab, static_cast<std::uint64_t>(seed), {}});
-    if (lab.description == "grey_laminate") {
-      const Eigen::Vector3d c = meanTableColour(lab);
-      EXPECT_NEAR(c.x(), 0.62 * 255, 6) << "seed " << seed;
-      EXPECT_NEAR(c.z(), 0.64 * 255, 6) << "seed " << seed;
-      ++laminates;
-    }
-    const RenderScene unseen = buildScene(tag, {SceneKind::Unseen, static_cast<std::uint64_t>(seed), {}});
-    if (unseen.description == "dark_marble") {
-      const Eigen::Vector3d c = meanTableColour(unseen);
-      EXPECT_GT(c.minCoeff(), 0.12 * 255) << "seed " << seed;
-      EXPECT_LT(c.maxCoeff(), 0.45 * 255) << "seed " << seed;
-      EXPECT_LT(c.z() - c.x(), 12) << "seed " << seed;  // grey-blue, not tinted
-      ++marbles;
-    }
-  }
-  EXPECT_GT(laminates, 3);
-  EXPECT_GT(marbles, 3);
 }
 
 // Mesa keeps one current context per thread for OSMesa and GLX alike: a

@@ -1,4 +1,4 @@
-// The safety layer and the simulated robot behind the Robot interface.
+// robot.cpp: the camera twist through the hand-eye, and the safety layer over the simulated robot.
 #include "robot/robot.h"
 #include "robot/sim_robot.h"
 #include "robot/workcell.h"
@@ -117,19 +117,6 @@ TEST(SafetyLayer, SilenceStopsTheRobot) {
   const Pose still = robot.state().bMe;
   std::this_thread::sleep_for(std::chrono::milliseconds(50));
   EXPECT_TRUE(robot.state().bMe.isApprox(still, 1e-12));
-}
-
-TEST(SimulatedUr5, CameraHittingTheTableIsAProtectiveStop) {
-  const Workcell cell = Workcell::standard();
-  SimulatedUr5 arm(SimulatedUr5Options::inWorkcell(cell, ObjectModel::loadByNameOrPath("apriltag")));
-  ASSERT_TRUE(
-      arm.moveFlangeTo(cell.flangeFor(lookAt(Eigen::Vector3d(0.02, 0.01, 0.05), Eigen::Vector3d::Zero(), 0.0))));
-  Twist down = Twist::Zero();
-  down(2) = -0.1;  // base z: toward the table
-  arm.speedl(down, 1.0, 1.0, 1.0);
-  for (int i = 0; i < 500 && arm.state().safetyMode == static_cast<int>(SafetyMode::Normal); ++i) arm.step(0.002);
-  EXPECT_EQ(arm.state().safetyMode, static_cast<int>(SafetyMode::ProtectiveStop));
-  EXPECT_NE(arm.lastSafetyEvent().find("table"), std::string::npos) << arm.lastSafetyEvent();
 }
 
 }  // namespace

@@ -1,5 +1,5 @@
-// `hyperservo servo` against `hyperservo emulate-ur`, two processes over
-// loopback TCP, as a user rehearses before touching a real arm.
+// robot_commands.cpp: `hyperservo servo` against `hyperservo emulate-ur`, two
+// processes over loopback TCP, as a user rehearses before touching a real arm.
 #include "cli_runner.h"
 #include "scratch_folder.h"
 
@@ -108,16 +108,6 @@ TEST(ServoCommand, BadInputIsRefusedWithItsName) {
   const CommandResult unreachable = hyperservo("servo --robot ur://127.0.0.1:1 --camera sim");
   EXPECT_EQ(unreachable.exitCode, 1);
   EXPECT_NE(unreachable.err.find("127.0.0.1:1"), std::string::npos) << unreachable.err;
-}
-
-TEST(CalibrateCommand, BadInputIsRefusedWithItsName) {
-  expectRefused({
-      {"calibrate lens --images /tmp --out /tmp/x.json", "expected camera or hand-eye"},
-      {"calibrate camera --images /nonexistent --out /tmp/x.json", "--images /nonexistent: not a folder"},
-      {"calibrate camera --images /tmp --board 9by6 --out /tmp/x.json", "--board: expected COLUMNSxROWS"},
-      {"calibrate hand-eye --images /tmp --poses /nonexistent.jsonl --out /tmp/x.json",
-       "/nonexistent.jsonl: cannot read"},
-  });
 }
 
 }  // namespace

@@ -1,5 +1,4 @@
-// `hyperservo render`, `detect` and `eval --observer` as a user runs them.
-
+// `hyperservo detect` as a user runs it: one image, a folder, a video, a labelled set scored.
 #include "cli_runner.h"
 #include "scratch_folder.h"
 
@@ -22,55 +21,6 @@ namespace {
 namespace fs = std::filesystem;
 
 using test_support::scratchFolder;
-
-TEST(RenderCommand, WritesImagesCocoAndPoses) {
-  const fs::path out = scratchFolder("hyperservo_render");
-  const CommandResult r =
-      hyperservo("render --object apriltag --count 6 --scene unseen --seed 4 --progress none --out " + out.string());
-  ASSERT_EQ(r.exitCode, 0) << r.err;
-  const AnnotationSet set =
-      AnnotationSet::loadCoco((out / "annotations.json").string(), ObjectModel::loadByNameOrPath("apriltag"));
-  EXPECT_EQ(set.size(), 6);
-  EXPECT_EQ(set.labeledImages(), 6);
-  for (int i = 0; i < set.size(); ++i) EXPECT_TRUE(fs::exists(out / "images" / set.image(i).file));
-  std::ifstream poses(out / "poses.jsonl");
-  int lines = 0;
-  for (std::string line; std::getline(poses, line); ++lines) EXPECT_EQ(nlohmann::json::parse(line)["oMc"].size(), 16u);
-  EXPECT_EQ(lines, 6);
-  EXPECT_TRUE(fs::exists(out / "camera.json"));
-}
-
-TEST(RenderCommand, ViewsFromAllRoundOverTheFacesAskedAndClearErrorsForBadOnes) {
-  const fs::path out = scratchFolder("hyperservo_render_all_round");
-  const CommandResult r = hyperservo(
-      "render --object toy_horse --count 4 --scene plain --seed 2 --rest-on -y,-z --view-angles 50:70"
-      " --progress none --out " +
-      out.string());
-  ASSERT_EQ(r.exitCode, 0) << r.err;
-  std::ifstream poses(out / "poses.jsonl");
-  int lines = 0;
-  for (std::string line; std::getline(poses, line); ++lines) {
-    const auto j = nlohmann::json::parse(line);
-    EXPECT_EQ(j["resting_face"].size(), 3u);
-    // Off the normal of the table under that face, measured to the centroid (the camera looks within 2 cm of it).
-    EXPECT_GT(j["off_table_normal_deg"].get<double>(), 40.0);
-    EXPECT_LT(j["off_table_normal_deg"].get<double>(), 80.0);
-  }
-  EXPECT_EQ(lines, 4);
-  for (const auto& [flags, named] : std::vector<std::pair<std::string, std::string>>{
-           {"--view-angles 70", "--view-angles: expected MIN:MAX"},
-           {"--view-angles 10:95", "--view-angles: expected MIN:MAX"},
-           {"--view-angles a:20", "--view-angles: expected MIN:MAX"},
-           {"--rest-on -y,up", "--rest-on: expected a list of -z, +z, -y, +y, -x, +x"},
-           {"--rest-on -y", "--rest-on -y needs --view-angles MIN:MAX"}}) {
-    const fs::path bad = scratchFolder("hyperservo_render_bad");
-    const CommandResult e =
-        hyperservo("render --object toy_horse --count 1 --progress none " + flags + " --out " + bad.string());
-    EXPECT_EQ(e.exitCode, 2) << flags;
-    EXPECT_NE(e.err.find(named), std::string::npos) << e.err;
-    EXPECT_FALSE(fs::exists(bad / "annotations.json")) << flags;
-  }
-}
 
 TEST(DetectCommand, FindsTheRenderedTagAndItsPose) {
   const fs::path out = scratchFolder("hyperservo_detect");
@@ -269,121 +219,6 @@ TEST(DetectCommand, NoObjectExitsNonZeroAndBadInputIsNamed) {
       {"eval --controller pbvs --register-desired --trials 1 --out " + (dir / "e").string(),
        "--register-desired: registers images against the desired image; give --observer apriltag|neural"},
   });
-}
-
-TEST(EvalCommand, ImagesInTheLoopServoOnDetectedCorners) {
-  const fs::path out = scratchFolder("hyperservo_eval_images");
-  // PBVS on the poses PnP finds from the detections: a wrong observer fails it.
-  const CommandResult r = hyperservo(
-      "eval --object apriltag --controller pbvs-pnp --observer apriltag --scene lab --trials 2 "
-      "--seed 3 --trajectories --progress none --out " +
-      out.string());
-  ASSERT_EQ(r.exitCode, 0) << r.err;
-  const auto summary = nlohmann::json::parse(readFile(out / "summary.json"));
-  EXPECT_EQ(summary["observer"], "apriltag");
-  EXPECT_EQ(summary["scene"], "lab");
-  EXPECT_EQ(summary["successes"], 2);
-  // The controller saw the detections, not the exact projections.
-  std::ifstream trajectory(out / "trajectories/0000.jsonl");
-  std::string line;
-  std::getline(trajectory, line);
-  const auto step = nlohmann::json::parse(line);
-  double difference = 0;
-  for (std::size_t i = 0; i < step["s"].size(); ++i) {
-    difference += std::abs(step["s"][i].get<double>() - step["s_observed"][i].get<double>());
-  }
-  EXPECT_GT(difference, 0.0);
-  EXPECT_LT(difference, 8 * 1.0);
-}
-
-TEST(EvalCommand, RegisterDesiredCountsTheFramesRegisteredAgainstTheDesiredImage) {
-  const fs::path out = scratchFolder("hyperservo_eval_register");
-  const CommandResult r = hyperservo(
-      "eval --object apriltag --controller pbvs-pnp --observer apriltag --scene lab --trials 2 "
-      "--seed 3 --register-desired --progress none --out " +
-      out.string());
-  ASSERT_EQ(r.exitCode, 0) << r.err;
-  const auto summary = nlohmann::json::parse(readFile(out / "summary.json"));
-  EXPECT_EQ(summary["successes"], 2);
-  EXPECT_TRUE(summary["register_to_desired"].get<bool>());
-  const long observed = summary["observed_frames"], registered = summary["registered_frames"];
-  EXPECT_GT(registered, 0);
-  EXPECT_LT(registered, observed) << "the first frames are too far from the goal to register";
-  EXPECT_EQ(summary["bridged_frames"], 0) << "the AprilTag observer misses no lab frame";
-}
-
-TEST(EvalCommand, TheShippedStageThreeModelsServoOnTheirOwnKeypointsAndRegistration) {
-  // HPN-NC reads only the keypoints: a wrong observer or a wrong registration fails it.
-  const fs::path out = scratchFolder("hyperservo_eval_neural");
-  const std::string models = std::string(HYPERSERVO_SOURCE_DIR) + "/resources/models/e2e_unseen/";
-  const CommandResult r =
-      hyperservo("eval --object apriltag --controller hpn --model " + models +
-                 "apriltag_hpn.hsm "
-                 "--observer neural --observer-model " +
-                 models +
-                 "apriltag_observer.hsm "
-                 "--scene unseen --register-desired --trials 2 --seed 3 --trajectories --progress none --out " +
-                 out.string());
-  ASSERT_EQ(r.exitCode, 0) << r.err;
-  const auto summary = nlohmann::json::parse(readFile(out / "summary.json"));
-  EXPECT_EQ(summary["successes"], 2);
-  EXPECT_GT(summary["registered_frames"].get<long>(), 0);
-  // Near the goal the controller's keypoints are the registered ones, within a pixel or two of the truth.
-  std::ifstream trajectory(out / "trajectories/0000.jsonl");
-  std::string line, acted, last;  // the final line is the end state, which no controller saw
-  while (std::getline(trajectory, line)) acted = std::exchange(last, line);
-  const auto step = nlohmann::json::parse(acted);
-  double worst = 0;
-  for (std::size_t i = 0; i < step["s"].size(); ++i) {
-    worst = std::max(worst, std::abs(step["s"][i].get<double>() - step["s_observed"][i].get<double>()));
-  }
-  EXPECT_GT(worst, 0.0);
-  EXPECT_LT(worst, 4.0);
-}
-
-TEST(EvalCommand, FailureFramesShowWhatTheObserverMadeOfEachFailedEpisode) {
-  const fs::path out = scratchFolder("hyperservo_eval_failures");
-  // Three steps are too few to converge: every episode fails with max_steps.
-  ASSERT_EQ(hyperservo("eval --trials 1 --progress none --out " + (out / "gt").string()).exitCode, 0);
-  auto protocol = nlohmann::json::parse(readFile(out / "gt/protocol.json"));
-  protocol["max_steps"] = 3;
-  std::ofstream(out / "short.json") << protocol.dump();
-  const CommandResult r = hyperservo(
-      "eval --object apriltag --controller pbvs --observer apriltag --scene lab --trials 2 --seed 3 "
-      "--protocol " +
-      (out / "short.json").string() + " --progress none --out " + (out / "run").string() + " --failure-frames " +
-      (out / "frames").string());
-  ASSERT_EQ(r.exitCode, 0) << r.err;
-  std::ifstream failures(out / "frames/failures.jsonl");
-  int lines = 0;
-  for (std::string line; std::getline(failures, line); ++lines) {
-    const auto episode = nlohmann::json::parse(line);
-    EXPECT_EQ(episode["index"], lines);
-    EXPECT_EQ(episode["reason"], "max_steps");
-    for (const char* frame : {"desired", "first", "last"}) {
-      const auto& f = episode[frame];
-      EXPECT_TRUE(f["found"].get<bool>()) << frame;
-      EXPECT_LT(f["error_px"].get<double>(), 0.5) << frame;  // the AprilTag observer on a lab render
-      const std::string stem = (out / "frames" / f["image"].get<std::string>()).replace_extension().string();
-      EXPECT_TRUE(fs::exists(stem + ".png")) << stem;
-      EXPECT_NE(readFile(stem + ".png"), readFile(stem + "_marked.png")) << "the marked frame shows the keypoints";
-    }
-  }
-  EXPECT_EQ(lines, 2);
-  const CommandResult noImages = hyperservo("eval --trials 1 --progress none --out " + (out / "x").string() +
-                                            " --failure-frames " + (out / "y").string());
-  EXPECT_EQ(noImages.exitCode, 2);
-  EXPECT_NE(noImages.err.find("--failure-frames: the frames come from images in the loop"), std::string::npos)
-      << noImages.err;
-}
-
-TEST(InfoCommand, DescribesTheShippedObserver) {
-  const CommandResult r =
-      hyperservo(std::string("info ") + HYPERSERVO_SOURCE_DIR + "/resources/models/apriltag_observer.hsm");
-  EXPECT_EQ(r.exitCode, 0) << r.err;
-  EXPECT_NE(r.out.find("light backbone"), std::string::npos) << r.out;
-  EXPECT_NE(r.out.find("hyperservo train observer"), std::string::npos) << r.out;
-  EXPECT_NE(r.out.find("corner_1 corner_2 corner_3 corner_4"), std::string::npos) << r.out;
 }
 
 }  // namespace
