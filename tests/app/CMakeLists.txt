@@ -21,7 +21,7 @@ gtest_discover_tests(gui_command_test DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 12
   ENVIRONMENT "DISPLAY=;QT_QPA_PLATFORM=;XDG_RUNTIME_DIR=/tmp")
 
 # The commands as a user runs them, one test file per command source.
-foreach(command_test render_command detect_command info_command)
+foreach(command_test render_command detect_command info_command camera_command)
   add_executable(${command_test}_test ${command_test}_test.cpp)
   # OpenCV writes and reads the tests' images and video.
   target_link_libraries(${command_test}_test PRIVATE hyperservo::core opencv_core opencv_imgcodecs opencv_videoio
@@ -62,3 +62,7 @@ target_compile_definitions(command_line_test PRIVATE HYPERSERVO_BINARY="$<TARGET
   HYPERSERVO_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 add_dependencies(command_line_test hyperservo)
 gtest_discover_tests(command_line_test DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 180)
+
+add_executable(progress_test progress_test.cpp)
+target_link_libraries(progress_test PRIVATE hyperservo_cli GTest::gtest hyperservo_strict_test_main)
+gtest_discover_tests(progress_test DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 60)
