@@ -34,7 +34,7 @@ hyperservo_core_layer(geometry
   PRIVATE_LINK opencv_core opencv_calib3d)
 hyperservo_core_layer(scene
   SOURCES scene/object_model.cpp scene/collision_scene.cpp scene/object_pose.cpp scene/keypoint_visibility.cpp
-          scene/protocol.cpp scene/episode_sampler.cpp
+          scene/protocol.cpp scene/episode_sampler.cpp scene/procedural_object.cpp
   USES util geometry
   PRIVATE_LINK PkgConfig::BULLET)
 hyperservo_core_layer(control
