@@ -44,8 +44,10 @@ std::vector<BenchEntry> neuralEntries(const std::string& dir, const ObjectModel&
         return 2;
       case Architecture::Hpn:
         return 3;
+      case Architecture::ObjectHpn:
+        return 4;
     }
-    return 4;
+    return 5;
   };
   std::vector<std::pair<int, BenchEntry>> ranked;
   for (const fs::path& p : files) {

@@ -2,6 +2,8 @@
 
 #include "util/errors.h"
 
+#include <stdexcept>
+
 namespace hyperservo {
 
 std::string architectureName(Architecture architecture) {
@@ -14,6 +16,8 @@ std::string architectureName(Architecture architecture) {
       return "densenet";
     case Architecture::Ae:
       return "ae";
+    case Architecture::ObjectHpn:
+      return "ohpn";
   }
   return "?";
 }
@@ -28,15 +32,18 @@ std::string architectureLongName(Architecture architecture) {
       return "DenseNet-NC";
     case Architecture::Ae:
       return "AE-NC";
+    case Architecture::ObjectHpn:
+      return "Object-HPN-NC";
   }
   return "?";
 }
 
 Architecture parseArchitecture(const std::string& name) {
-  for (Architecture a : {Architecture::Fcn, Architecture::Hpn, Architecture::DenseNet, Architecture::Ae}) {
-    if (architectureName(a) == name) return a;
+  for (Architecture architecture :
+       {Architecture::Fcn, Architecture::Hpn, Architecture::DenseNet, Architecture::Ae, Architecture::ObjectHpn}) {
+    if (architectureName(architecture) == name) return architecture;
   }
-  throw InputError("unknown architecture \"" + name + "\" (known: hpn, fcn, densenet, ae)");
+  throw InputError("unknown architecture \"" + name + "\" (known: hpn, fcn, densenet, ae, ohpn)");
 }
 
 namespace {
@@ -57,9 +64,10 @@ std::vector<std::pair<std::string, std::vector<std::int64_t>>> parameterLayout(c
       linear(out, "nc.2", hidden, 6);
       break;
     case Architecture::Hpn:
+    case Architecture::ObjectHpn:
       linear(out, "nc.0", in, hidden);
       linear(out, "nc.1", hidden, hidden);
-      linear(out, "hyper.0", in, hidden);
+      linear(out, "hyper.0", spec.conditionSize(), hidden);
       linear(out, "hyper.1", hidden, hidden);
       linear(out, "hyper.2", hidden, spec.generatedSize());
       break;
@@ -99,8 +107,39 @@ ParameterCounts countParameters(const ArchitectureSpec& spec) {
     if (!autoEncoder && !hyper) counts.inLoop += values;
   }
   // HPN's loop runs the generated last layer instead of the hyper net.
-  if (spec.architecture == Architecture::Hpn) counts.inLoop += spec.generatedSize();
+  if (spec.hasHyperNet()) counts.inLoop += spec.generatedSize();
   return counts;
+}
+
+Eigen::VectorXf objectCondition(const ArchitectureSpec& spec, const Eigen::VectorXf& sStarNormalized,
+                                const std::vector<Eigen::Vector3d>& objectPoints) {
+  const auto count = static_cast<Eigen::Index>(objectPoints.size());
+  if (sStarNormalized.size() != 2 * count || count > spec.keypoints || count == 0) {
+    throw std::invalid_argument("object condition: " + std::to_string(sStarNormalized.size() / 2) +
+                                " desired keypoints for " + std::to_string(count) + " object keypoints in " +
+                                std::to_string(spec.keypoints) + " slots");
+  }
+  Eigen::Vector3d centroid = Eigen::Vector3d::Zero();
+  for (const Eigen::Vector3d& point : objectPoints) centroid += point / static_cast<double>(count);
+  const Eigen::Index slots = spec.keypoints;
+  Eigen::VectorXf condition = Eigen::VectorXf::Zero(kObjectConditionPerSlot * slots);
+  condition.head(2 * count) = sStarNormalized;
+  for (Eigen::Index k = 0; k < count; ++k) {
+    const Eigen::Vector3d scaled = kObjectPointScale * (objectPoints[static_cast<std::size_t>(k)] - centroid);
+    condition.segment<3>(2 * slots + 3 * k) = scaled.cast<float>();
+    condition(5 * slots + k) = 1.0f;
+  }
+  return condition;
+}
+
+Eigen::VectorXf paddedKeypoints(const ArchitectureSpec& spec, const Eigen::VectorXf& normalized) {
+  if (spec.architecture != Architecture::ObjectHpn || normalized.size() == spec.inputSize()) return normalized;
+  if (normalized.size() > spec.inputSize())
+    throw std::invalid_argument("padded keypoints: " + std::to_string(normalized.size() / 2) + " keypoints in " +
+                                std::to_string(spec.keypoints) + " slots");
+  Eigen::VectorXf padded = Eigen::VectorXf::Zero(spec.inputSize());
+  padded.head(normalized.size()) = normalized;
+  return padded;
 }
 
 }  // namespace hyperservo

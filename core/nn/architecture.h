@@ -6,6 +6,7 @@
 //   ArchitectureSpec hpn{Architecture::Hpn, /*keypoints=*/4};
 //   ParameterCounts c = countParameters(hpn);  // trainable 532,486, in the loop 69,638
 
+#include <Eigen/Core>
 #include <cstdint>
 #include <string>
 #include <utility>
@@ -13,7 +14,18 @@
 
 namespace hyperservo {
 
-enum class Architecture { Fcn, Hpn, DenseNet, Ae };
+// ObjectHpn ("ohpn", issue 31): HPN-NC whose hyper network also reads the
+// object's 3D keypoints, so one model servoes objects it never trained on.
+enum class Architecture { Fcn, Hpn, DenseNet, Ae, ObjectHpn };
+
+// ObjectHpn's keypoint slots: an object of up to this many keypoints fills the
+// first of them, in its file's order; the rest are masked out.
+constexpr int kObjectKeypointSlots = 8;
+// Per slot, what ObjectHpn's hyper network reads: x*, y* (normalized), the
+// keypoint's X, Y, Z about the object's keypoint centroid in decimetres, and 1
+// for a filled slot (0 for an empty one, whose other entries are 0).
+constexpr int kObjectConditionPerSlot = 6;
+constexpr double kObjectPointScale = 10.0;  // metres to decimetres: values of order one
 
 struct ArchitectureSpec {
   Architecture architecture = Architecture::Hpn;
@@ -24,12 +36,18 @@ struct ArchitectureSpec {
   int latent = 8;     // AE-NC latent size
   int aeHidden = 64;  // AE-NC encoder/decoder hidden width
 
+  // The low-level NC's input, the keypoint error (ObjectHpn: 2 per slot).
   int inputSize() const { return 2 * keypoints; }
+  // What fixes the controller for one desired pose: s* (ObjectHpn: the condition above).
+  int conditionSize() const {
+    return architecture == Architecture::ObjectHpn ? kObjectConditionPerSlot * keypoints : inputSize();
+  }
+  bool hasHyperNet() const { return architecture == Architecture::Hpn || architecture == Architecture::ObjectHpn; }
   // Size of the generated last layer: hidden x 6 weights + 6 biases.
   int generatedSize() const { return hidden * 6 + 6; }
 };
 
-std::string architectureName(Architecture architecture);      // "hpn", "fcn", "densenet", "ae"
+std::string architectureName(Architecture architecture);      // "hpn", "fcn", "densenet", "ae", "ohpn"
 std::string architectureLongName(Architecture architecture);  // "HPN-NC", ...
 Architecture parseArchitecture(const std::string& name);      // throws InputError
 
@@ -42,5 +60,13 @@ ParameterCounts countParameters(const ArchitectureSpec& spec);
 
 // Every tensor of the model and its shape, in file order (weights are [out, in]).
 std::vector<std::pair<std::string, std::vector<std::int64_t>>> parameterLayout(const ArchitectureSpec& spec);
+
+// ObjectHpn's condition: normalized desired keypoints (x1, y1, ...) and the
+// object's keypoints (object frame, metres), one per slot. Throws
+// std::invalid_argument when they differ in count or exceed the slots.
+Eigen::VectorXf objectCondition(const ArchitectureSpec& spec, const Eigen::VectorXf& sStarNormalized,
+                                const std::vector<Eigen::Vector3d>& objectPoints);
+// Normalized keypoints padded with zeros to the spec's slots (ObjectHpn), or as they are.
+Eigen::VectorXf paddedKeypoints(const ArchitectureSpec& spec, const Eigen::VectorXf& normalized);
 
 }  // namespace hyperservo

@@ -55,9 +55,14 @@ NeuralNetwork NeuralNetwork::fromModel(const ModelFile& file, const ObjectModel*
   NeuralNetwork net;
   net.spec_ = specFromMetadata(file.metadata, file.sourceFile);
   if (object) {
-    if (static_cast<std::size_t>(net.spec_.keypoints) != object->size()) {
-      throw InputError(file.sourceFile + ": model has " + std::to_string(net.spec_.keypoints) +
-                       " keypoints but object \"" + object->name + "\" has " + std::to_string(object->size()));
+    const bool fits = net.spec_.architecture == Architecture::ObjectHpn
+                          ? object->size() <= static_cast<std::size_t>(net.spec_.keypoints)
+                          : object->size() == static_cast<std::size_t>(net.spec_.keypoints);
+    if (!fits) {
+      const bool slots = net.spec_.architecture == Architecture::ObjectHpn;
+      throw InputError(file.sourceFile + (slots ? ": model takes up to " : ": model has ") +
+                       std::to_string(net.spec_.keypoints) + " keypoints but object \"" + object->name + "\" has " +
+                       std::to_string(object->size()));
     }
     const auto names = file.metadata.find("keypoint_names");
     if (names != file.metadata.end() && names->is_array()) {
@@ -103,7 +108,9 @@ int NeuralNetwork::layerIndex(const std::string& name) const {
 NeuralNetwork::Prepared NeuralNetwork::prepare(const Eigen::VectorXf& sStar) const {
   Prepared prepared;
   prepared.sStar = sStar;
-  if (spec_.architecture == Architecture::Hpn) {
+  if (spec_.hasHyperNet()) {
+    // ObjectHpn: `sStar` is the condition, which opens with the padded s*.
+    prepared.sStar = sStar.head(spec_.inputSize());
     const Eigen::VectorXf hyperHidden = relu(apply(layer("hyper.1"), relu(apply(layer("hyper.0"), sStar))));
     const Eigen::VectorXf generated = apply(layer("hyper.2"), hyperHidden);
     const int hidden = spec_.hidden;
@@ -165,6 +172,7 @@ void NeuralNetwork::resolveLoopLayers() {
       loop_ = {layerIndex("nc.0"), layerIndex("nc.1"), layerIndex("nc.2")};
       break;
     case Architecture::Hpn:
+    case Architecture::ObjectHpn:
       loop_ = {layerIndex("nc.0"), layerIndex("nc.1")};
       break;
     case Architecture::DenseNet:
@@ -188,6 +196,7 @@ Eigen::Matrix<float, 6, 1> NeuralNetwork::forward(const Prepared& prepared, cons
   switch (spec_.architecture) {
     case Architecture::Fcn:
     case Architecture::Hpn:
+    case Architecture::ObjectHpn:
     case Architecture::Ae: {
       int in = 0;
       if (spec_.architecture == Architecture::Ae) {
@@ -198,7 +207,7 @@ Eigen::Matrix<float, 6, 1> NeuralNetwork::forward(const Prepared& prepared, cons
       reluInPlace(scratch, hidden);
       run(loopLayer(1), scratch, features);
       reluInPlace(features, hidden);
-      run(spec_.architecture == Architecture::Hpn ? prepared.generated : loopLayer(2), features, raw.data());
+      run(spec_.hasHyperNet() ? prepared.generated : loopLayer(2), features, raw.data());
       break;
     }
     case Architecture::DenseNet: {
@@ -230,15 +239,23 @@ Eigen::VectorXf normalizeKeypoints(const CameraModel& camera, const Eigen::Vecto
   return normalized;
 }
 
-NeuralController::NeuralController(NeuralNetwork network, const CameraModel& camera)
-    : network_(std::move(network)), camera_(camera) {}
+NeuralController::NeuralController(NeuralNetwork network, const CameraModel& camera,
+                                   std::vector<Eigen::Vector3d> objectPoints)
+    : network_(std::move(network)), camera_(camera), objectPoints_(std::move(objectPoints)) {
+  if (network_.spec().architecture == Architecture::ObjectHpn && objectPoints_.empty())
+    throw std::invalid_argument("an ohpn controller needs the object's keypoints");
+}
 
 void NeuralController::setDesired(const DesiredObservation& desired) {
-  prepared_ = network_.prepare(normalizeKeypoints(camera_, desired.sStar));
+  const Eigen::VectorXf sStar = normalizeKeypoints(camera_, desired.sStar);
+  prepared_ = network_.prepare(network_.spec().architecture == Architecture::ObjectHpn
+                                   ? objectCondition(network_.spec(), sStar, objectPoints_)
+                                   : sStar);
 }
 
 Twist NeuralController::velocity(const ServoState& state) {
-  return network_.forward(prepared_, normalizeKeypoints(camera_, state.s)).cast<double>();
+  return network_.forward(prepared_, paddedKeypoints(network_.spec(), normalizeKeypoints(camera_, state.s)))
+      .cast<double>();
 }
 
 }  // namespace hyperservo
@@ -247,7 +264,8 @@ namespace hyperservo {
 
 std::vector<std::string> neuralControllerNames() {
   return {architectureName(Architecture::Hpn), architectureName(Architecture::Fcn),
-          architectureName(Architecture::DenseNet), architectureName(Architecture::Ae)};
+          architectureName(Architecture::DenseNet), architectureName(Architecture::Ae),
+          architectureName(Architecture::ObjectHpn)};
 }
 
 bool isNeuralControllerName(const std::string& name) {
@@ -268,7 +286,7 @@ std::unique_ptr<Controller> makeAnyController(const std::string& name, const Con
     throw InputError(modelPath + ": model is a " + architectureName(network.spec().architecture) + " controller, not " +
                      name);
   }
-  return std::make_unique<NeuralController>(std::move(network), context.camera);
+  return std::make_unique<NeuralController>(std::move(network), context.camera, context.object.points());
 }
 
 }  // namespace hyperservo

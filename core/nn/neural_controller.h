@@ -37,8 +37,9 @@ class NeuralNetwork {
   };
 
   const ArchitectureSpec& spec() const { return spec_; }
+  // ObjectHpn reads its condition (objectCondition) instead of s*.
   Prepared prepare(const Eigen::VectorXf& sStarNormalized) const;
-  // Camera twist (0.15 tanh output) for normalized current keypoints.
+  // Camera twist (0.15 tanh output) for normalized current keypoints (ObjectHpn: padded).
   Eigen::Matrix<float, 6, 1> forward(const Prepared& prepared, const Eigen::VectorXf& sNormalized) const;
   // AE-NC's reconstruction of s* (for tests and `info`).
   Eigen::VectorXf reconstruct(const Eigen::VectorXf& sStarNormalized) const;
@@ -58,7 +59,8 @@ Eigen::VectorXf normalizeKeypoints(const CameraModel& camera, const Eigen::Vecto
 
 class NeuralController : public Controller {
  public:
-  NeuralController(NeuralNetwork network, const CameraModel& camera);
+  // `objectPoints`: the object's keypoints, which an ObjectHpn network reads with s*.
+  NeuralController(NeuralNetwork network, const CameraModel& camera, std::vector<Eigen::Vector3d> objectPoints = {});
   std::string name() const override { return architectureName(network_.spec().architecture); }
   void setDesired(const DesiredObservation& desired) override;
   Twist velocity(const ServoState& state) override;
@@ -66,14 +68,15 @@ class NeuralController : public Controller {
  private:
   NeuralNetwork network_;
   CameraModel camera_;
+  std::vector<Eigen::Vector3d> objectPoints_;
   NeuralNetwork::Prepared prepared_;
 };
 
-// A classical controller by name, or a neural one (hpn, fcn, densenet, ae)
+// A classical controller by name, or a neural one (hpn, fcn, densenet, ae, ohpn)
 // loaded from `modelPath`, whose architecture must match the name.
 std::unique_ptr<Controller> makeAnyController(const std::string& name, const ControllerContext& context,
                                               const std::string& modelPath);
-// hpn, fcn, densenet, ae: the controllers that need a model file.
+// hpn, fcn, densenet, ae, ohpn: the controllers that need a model file.
 std::vector<std::string> neuralControllerNames();
 bool isNeuralControllerName(const std::string& name);
 

@@ -17,7 +17,7 @@ ControllerNetImpl::ControllerNetImpl(const ArchitectureSpec& spec) : spec_(spec)
     std::replace(registered.begin(), registered.end(), '.', '_');
     layers_.emplace(name, register_module(registered, torch::nn::Linear(shape[1], shape[0])));
   }
-  if (spec.architecture == Architecture::Hpn) {
+  if (spec.hasHyperNet()) {
     // Small generated weights at the start keep the low-level NC out of tanh
     // saturation (the usual hyper-network initialization).
     torch::NoGradGuard noGrad;
@@ -36,11 +36,13 @@ torch::Tensor ControllerNetImpl::reconstruct(const torch::Tensor& sStar) {
 
 torch::Tensor ControllerNetImpl::forward(const torch::Tensor& sStar, const torch::Tensor& keypoints) {
   auto linear = [&](const char* name) -> torch::nn::Linear& { return layers_.at(name); };
-  const torch::Tensor error = sStar - keypoints;
+  // ObjectHpn's s* is its condition, which opens with the padded s*.
+  const torch::Tensor error = sStar.narrow(1, 0, spec_.inputSize()) - keypoints;
   switch (spec_.architecture) {
     case Architecture::Fcn:
       return squash(linear("nc.2")(torch::relu(linear("nc.1")(torch::relu(linear("nc.0")(error))))));
-    case Architecture::Hpn: {
+    case Architecture::Hpn:
+    case Architecture::ObjectHpn: {
       const torch::Tensor hidden = torch::relu(linear("nc.1")(torch::relu(linear("nc.0")(error))));
       const torch::Tensor generated =
           linear("hyper.2")(torch::relu(linear("hyper.1")(torch::relu(linear("hyper.0")(sStar)))));

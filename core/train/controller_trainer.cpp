@@ -243,6 +243,10 @@ ControllerTrainer::ControllerTrainer(ControllerTrainConfig config, const std::at
     config_.spec.architecture = config_.architecture;
     config_.spec.keypoints = static_cast<int>(config_.object.size());
   }
+  if (config_.spec.architecture == Architecture::ObjectHpn) {
+    throw InputError::ofField("arch",
+                              ": ohpn is trained on procedural objects (issue 31), which stage 1 cannot do yet");
+  }
   net_ = ControllerNet(config_.spec);
   optimizer_ = std::make_unique<torch::optim::Adam>(net_->controllerParameters(),
                                                     torch::optim::AdamOptions(config_.learningRate));

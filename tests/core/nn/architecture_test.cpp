@@ -1,4 +1,5 @@
-// architecture.cpp: parameter counts against the paper's, and names.
+// architecture.cpp: parameter counts against the paper's, names, and the
+// object-conditioned HPN's condition and padding.
 #include "nn/architecture.h"
 
 #include "util/errors.h"
@@ -37,10 +38,42 @@ TEST(Architecture, ParameterCountsForFiveKeypoints) {
 }
 
 TEST(Architecture, NamesRoundTrip) {
-  for (Architecture a : {Architecture::Fcn, Architecture::Hpn, Architecture::DenseNet, Architecture::Ae}) {
-    EXPECT_EQ(parseArchitecture(architectureName(a)), a);
+  for (Architecture architecture :
+       {Architecture::Fcn, Architecture::Hpn, Architecture::DenseNet, Architecture::Ae, Architecture::ObjectHpn}) {
+    EXPECT_EQ(parseArchitecture(architectureName(architecture)), architecture);
   }
   EXPECT_THROW(parseArchitecture("resnet"), InputError);
+}
+
+// The hyper network reads 48 numbers whatever the object; the loop runs HPN's
+// low-level NC on 16, so the servo loop costs what HPN-NC's does.
+TEST(Architecture, ObjectHpnReadsEightSlotsAndLoopsLikeHpn) {
+  const ArchitectureSpec objectHpn{Architecture::ObjectHpn, kObjectKeypointSlots};
+  EXPECT_EQ(objectHpn.inputSize(), 16);
+  EXPECT_EQ(objectHpn.conditionSize(), 48);
+  const ArchitectureSpec hpn{Architecture::Hpn, kObjectKeypointSlots};
+  EXPECT_EQ(countParameters(objectHpn).inLoop, countParameters(hpn).inLoop);
+  EXPECT_EQ(countParameters(objectHpn).trainable - countParameters(hpn).trainable, (48 - 16) * 256);
+}
+
+TEST(Architecture, TheObjectConditionFillsSlotsInOrderAboutTheCentroid) {
+  const ArchitectureSpec spec{Architecture::ObjectHpn, kObjectKeypointSlots};
+  const std::vector<Eigen::Vector3d> points = {{0.1, 0.0, 0.0}, {0.0, 0.1, 0.0}, {-0.1, -0.1, 0.03}};
+  Eigen::VectorXf sStar(6);
+  sStar << 0.1f, -0.2f, 0.3f, 0.05f, -0.1f, 0.2f;
+  const Eigen::VectorXf condition = objectCondition(spec, sStar, points);
+  ASSERT_EQ(condition.size(), 48);
+  EXPECT_TRUE(condition.head(6).isApprox(sStar));
+  EXPECT_TRUE(condition.segment(6, 10).isZero());  // empty slots' s*
+  // Slot 3's point: (-0.1, -0.1, 0.03) less the centroid (0, 0, 0.01), in decimetres.
+  EXPECT_TRUE(condition.segment<3>(16 + 6).isApprox(Eigen::Vector3f(-1.0f, -1.0f, 0.2f), 1e-6f));
+  EXPECT_TRUE(condition.segment(16 + 9, 15).isZero());
+  EXPECT_EQ(condition.tail(8), (Eigen::VectorXf(8) << 1, 1, 1, 0, 0, 0, 0, 0).finished());
+  EXPECT_EQ(paddedKeypoints(spec, sStar).head(6), sStar);
+  EXPECT_TRUE(paddedKeypoints(spec, sStar).tail(10).isZero());
+  const std::vector<Eigen::Vector3d> nine(9, Eigen::Vector3d::Zero());
+  EXPECT_THROW(objectCondition(spec, Eigen::VectorXf::Zero(18), nine), std::invalid_argument);
+  EXPECT_THROW(objectCondition(spec, sStar, {points[0], points[1]}), std::invalid_argument);
 }
 
 }  // namespace

@@ -8,6 +8,9 @@
 #include <filesystem>
 
 #include "util/errors.h"
+#include "util/seeded_random.h"
+
+#include <unistd.h>
 
 namespace hyperservo {
 namespace {
@@ -81,6 +84,70 @@ TEST(NeuralController, AModelOfAnotherArchitectureIsRefusedByName) {
   }
   EXPECT_THROW(makeAnyController("hpn", context, ""), InputError);
   EXPECT_THROW(makeAnyController("pbvs", context, kShippedHpn), InputError);
+}
+
+// An object-conditioned HPN with small random weights, saved where the test can load it.
+std::string randomObjectHpn() {
+  const ArchitectureSpec spec{Architecture::ObjectHpn, kObjectKeypointSlots};
+  ModelFile file;
+  file.metadata = {{"format", "hyperservo-controller"},
+                   {"architecture", "ohpn"},
+                   {"keypoints", spec.keypoints},
+                   {"hidden", spec.hidden}};
+  SeededRandom random(11);
+  for (const auto& [name, shape] : parameterLayout(spec)) {
+    NamedTensor tensor{name, shape, {}};
+    const double scale = 1.0 / std::sqrt(static_cast<double>(shape.size() == 2 ? shape[1] : 64));
+    for (std::int64_t i = 0; i < tensor.numel(); ++i)
+      tensor.values.push_back(static_cast<float>(random.uniform(-2.0, 2.0) * scale));
+    file.tensors.push_back(tensor);
+  }
+  const std::string path =
+      (std::filesystem::temp_directory_path() / ("hyperservo_ohpn_" + std::to_string(::getpid()) + ".hsm")).string();
+  file.save(path);
+  return path;
+}
+
+TEST(NeuralController, AnObjectHpnReadsTheObjectItIsGiven) {
+  const TagView view;
+  const std::string model = randomObjectHpn();
+  const NeuralNetwork network = NeuralNetwork::fromModel(ModelFile::load(model), &view.object);
+  std::vector<Eigen::Vector3d> larger = view.object.points();
+  for (Eigen::Vector3d& point : larger) point *= 2.0;
+  NeuralController asModelled(network, view.camera, view.object.points());
+  NeuralController again(network, view.camera, view.object.points());
+  NeuralController asLarger(network, view.camera, larger);
+  for (NeuralController* controller : {&asModelled, &again, &asLarger}) controller->setDesired(view.desired());
+  const ServoState state = view.shifted(25, -10);
+  const Twist twist = asModelled.velocity(state);
+  EXPECT_TRUE(twist.isApprox(again.velocity(state)));
+  EXPECT_GT((twist - asLarger.velocity(state)).norm(), 1e-4) << "the object's keypoints changed nothing";
+  // The same as the network on the condition and the padded keypoints.
+  const Eigen::VectorXf condition =
+      objectCondition(network.spec(), normalizeKeypoints(view.camera, view.desired().sStar), view.object.points());
+  const Eigen::VectorXf current = paddedKeypoints(network.spec(), normalizeKeypoints(view.camera, state.s));
+  EXPECT_TRUE(twist.cast<float>().isApprox(network.forward(network.prepare(condition), current)));
+  std::filesystem::remove(model);
+}
+
+TEST(NeuralController, AnObjectHpnTakesUpToEightKeypoints) {
+  const TagView view;
+  const std::string model = randomObjectHpn();
+  const ControllerContext context{view.camera, ObjectModel::loadByNameOrPath("charging_port")};
+  EXPECT_NE(makeAnyController("ohpn", context, model), nullptr);
+  nlohmann::json nine = {{"name", "nine"}, {"keypoints", nlohmann::json::array()}};
+  for (int k = 0; k < 9; ++k)
+    nine["keypoints"].push_back({{"name", "k" + std::to_string(k)}, {"position", {0.01 * k, 0.013 * k * k, 0.0}}});
+  const ControllerContext tooMany{view.camera, ObjectModel::parse(nine, "nine.json")};
+  try {
+    makeAnyController("ohpn", tooMany, model);
+    FAIL() << "a nine-keypoint object was accepted";
+  } catch (const InputError& error) {
+    EXPECT_NE(std::string(error.what()).find("model takes up to 8 keypoints but object \"nine\" has 9"),
+              std::string::npos)
+        << error.what();
+  }
+  std::filesystem::remove(model);
 }
 
 }  // namespace

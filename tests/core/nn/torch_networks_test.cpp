@@ -39,13 +39,15 @@ TEST_P(EigenEqualsTorch, ForwardWithin1e5) {
   file.save(path);
   const NeuralNetwork eigen = NeuralNetwork::fromModel(ModelFile::load(path));
 
-  const int batch = 64, d = spec.inputSize();
-  const torch::Tensor sStar = 0.5 * torch::randn({batch, d});
-  const torch::Tensor s = sStar + 0.3 * torch::randn({batch, d});
+  // ObjectHpn's s* is its condition, wider than the keypoints it opens with.
+  const int batch = 64, d = spec.inputSize(), conditionSize = spec.conditionSize();
+  const torch::Tensor sStar = 0.5 * torch::randn({batch, conditionSize});
+  const torch::Tensor s = sStar.narrow(1, 0, d) + 0.3 * torch::randn({batch, d});
   const torch::Tensor reference = net->forward(sStar, s).detach();
   double largest = 0.0, spread = 0.0;
   for (int b = 0; b < batch; ++b) {
-    const Eigen::VectorXf desired = Eigen::Map<const Eigen::VectorXf>(sStar[b].contiguous().data_ptr<float>(), d);
+    const Eigen::VectorXf desired =
+        Eigen::Map<const Eigen::VectorXf>(sStar[b].contiguous().data_ptr<float>(), conditionSize);
     const Eigen::VectorXf current = Eigen::Map<const Eigen::VectorXf>(s[b].contiguous().data_ptr<float>(), d);
     const Eigen::Matrix<float, 6, 1> v = eigen.forward(eigen.prepare(desired), current);
     for (int k = 0; k < 6; ++k) {
@@ -64,7 +66,8 @@ TEST_P(EigenEqualsTorch, ForwardWithin1e5) {
 
 INSTANTIATE_TEST_SUITE_P(AllArchitectures, EigenEqualsTorch,
                          ::testing::Combine(::testing::Values(Architecture::Fcn, Architecture::Hpn,
-                                                              Architecture::DenseNet, Architecture::Ae),
+                                                              Architecture::DenseNet, Architecture::Ae,
+                                                              Architecture::ObjectHpn),
                                             ::testing::Values(4, 5)));
 
 TEST(TorchNetworks, AutoEncoderIsFrozenInTheControllerLoss) {
