@@ -1,6 +1,7 @@
 // ur_dashboard.cpp: the Dashboard client against the emulator's Dashboard
 // server over loopback TCP, with the arm's modes read back through RTDE.
 #include "robot/ur_dashboard.h"
+#include "loopback_emulator.h"
 #include "robot/tcp_socket.h"
 #include "robot/ur_driver.h"
 #include "robot/ur_emulator.h"
@@ -15,10 +16,9 @@ namespace {
 using namespace std::chrono_literals;
 
 UrEmulatorOptions loopback() {
-  UrEmulatorOptions o;
-  o.rtdePort = o.scriptPort = o.dashboardPort = 0;
-  o.protectiveStopUnlockDelaySeconds = 0.3;
-  return o;
+  UrEmulatorOptions options = test_support::loopbackEmulator();
+  options.protectiveStopUnlockDelaySeconds = 0.3;
+  return options;
 }
 
 UrDriverOptions driverFor(const UrEmulator& emulator) {

@@ -1,5 +1,6 @@
 // The UR driver against the emulator over loopback TCP: the real wire formats.
 #include "robot/ur_driver.h"
+#include "loopback_emulator.h"
 #include "robot/rtde_protocol.h"
 #include "robot/tcp_socket.h"
 #include "robot/ur_emulator.h"
@@ -13,13 +14,7 @@ namespace {
 
 using namespace std::chrono_literals;
 
-UrEmulatorOptions loopback() {
-  UrEmulatorOptions o;
-  o.rtdePort = 0;  // any free port
-  o.scriptPort = 0;
-  o.dashboardPort = 0;
-  return o;
-}
+UrEmulatorOptions loopback() { return test_support::loopbackEmulator(); }
 
 UrDriverOptions driverFor(const UrEmulator& emulator) {
   UrDriverOptions o;

@@ -2,6 +2,7 @@
 // handshake and recipes (NOT_FOUND, IN_USE), URScript lines that move the arm,
 // and Dashboard lines that power it off.
 #include "robot/ur_emulator.h"
+#include "loopback_emulator.h"
 
 #include <gtest/gtest.h>
 
@@ -13,13 +14,7 @@
 namespace hyperservo {
 namespace {
 
-UrEmulatorOptions loopback() {
-  UrEmulatorOptions options;
-  options.rtdePort = 0;  // any free port
-  options.scriptPort = 0;
-  options.dashboardPort = 0;
-  return options;
-}
+UrEmulatorOptions loopback() { return test_support::loopbackEmulator(); }
 
 // A bare RTDE client: one request, its one reply.
 class RawRtdeClient {
