@@ -94,7 +94,10 @@ TrainPage::TrainPage(QWidget* parent) : QWidget(parent), trainer_(QCoreApplicati
 // Stage 1: the controller's DAgger schedule.
 QWidget* TrainPage::buildStage1Box() {
   arch_ = new QComboBox(this);
-  for (const std::string& name : neuralControllerNames()) arch_->addItem(QString::fromStdString(name));
+  for (const std::string& name : neuralControllerNames()) {
+    if (name == architectureName(Architecture::ObjectHpn)) continue;  // stage 1 cannot train it yet (issue 31)
+    arch_->addItem(QString::fromStdString(name));
+  }
   teacher_ = new QComboBox(this);
   teacher_->addItems({"pbvs", "pbvs-centroid", "pbvs-scaled", "pbvs-centroid-scaled"});
   loss_ = new QComboBox(this);
