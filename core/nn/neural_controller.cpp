@@ -254,8 +254,10 @@ void NeuralController::setDesired(const DesiredObservation& desired) {
 }
 
 Twist NeuralController::velocity(const ServoState& state) {
-  return network_.forward(prepared_, paddedKeypoints(network_.spec(), normalizeKeypoints(camera_, state.s)))
-      .cast<double>();
+  const Eigen::VectorXf keypoints = normalizeKeypoints(camera_, state.s);
+  if (network_.spec().architecture != Architecture::ObjectHpn)
+    return network_.forward(prepared_, keypoints).cast<double>();
+  return network_.forward(prepared_, paddedKeypoints(network_.spec(), keypoints)).cast<double>();
 }
 
 }  // namespace hyperservo
