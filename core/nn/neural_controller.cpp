@@ -55,12 +55,10 @@ NeuralNetwork NeuralNetwork::fromModel(const ModelFile& file, const ObjectModel*
   NeuralNetwork net;
   net.spec_ = specFromMetadata(file.metadata, file.sourceFile);
   if (object) {
-    const bool fits = net.spec_.architecture == Architecture::ObjectHpn
-                          ? object->size() <= static_cast<std::size_t>(net.spec_.keypoints)
-                          : object->size() == static_cast<std::size_t>(net.spec_.keypoints);
-    if (!fits) {
-      const bool slots = net.spec_.architecture == Architecture::ObjectHpn;
-      throw InputError(file.sourceFile + (slots ? ": model takes up to " : ": model has ") +
+    const bool slotted = net.spec_.architecture == Architecture::ObjectHpn;
+    const auto modelKeypoints = static_cast<std::size_t>(net.spec_.keypoints);
+    if (slotted ? object->size() > modelKeypoints : object->size() != modelKeypoints) {
+      throw InputError(file.sourceFile + (slotted ? ": model takes up to " : ": model has ") +
                        std::to_string(net.spec_.keypoints) + " keypoints but object \"" + object->name + "\" has " +
                        std::to_string(object->size()));
     }
@@ -107,10 +105,9 @@ int NeuralNetwork::layerIndex(const std::string& name) const {
 
 NeuralNetwork::Prepared NeuralNetwork::prepare(const Eigen::VectorXf& sStar) const {
   Prepared prepared;
-  prepared.sStar = sStar;
+  // ObjectHpn: `sStar` is the condition, which opens with the padded s*.
+  prepared.sStar = sStar.head(spec_.inputSize());
   if (spec_.hasHyperNet()) {
-    // ObjectHpn: `sStar` is the condition, which opens with the padded s*.
-    prepared.sStar = sStar.head(spec_.inputSize());
     const Eigen::VectorXf hyperHidden = relu(apply(layer("hyper.1"), relu(apply(layer("hyper.0"), sStar))));
     const Eigen::VectorXf generated = apply(layer("hyper.2"), hyperHidden);
     const int hidden = spec_.hidden;
