@@ -202,7 +202,8 @@ struct ControllerFlags {
 int runTrainController(ControllerFlags& f, const CLI::App& command) {
   ControllerTrainConfig& config = f.config;
   config.command = typedCommand();
-  config.object = ObjectModel::loadByNameOrPath(f.common.object);
+  config.proceduralObjects = f.common.object == "any";
+  if (!config.proceduralObjects) config.object = ObjectModel::loadByNameOrPath(f.common.object);
   config.camera = CameraModel::load(f.common.camera);
   config.protocol = ProtocolConfig::loadByNameOrPath(f.protocol);
   const std::string& arch = f.arch;
@@ -272,8 +273,17 @@ void declareTrainController(CommandLine& cli, CLI::App* train) {
   ControllerTrainConfig& c = f->config;
   CLI::App* command =
       train->add_subcommand("controller", "stage 1: the neural controller imitates a PBVS teacher, with DAgger");
-  command->add_option("--arch", f->arch, "hpn (HPN-NC), fcn, densenet or ae");
+  command->add_option("--arch", f->arch, "hpn (HPN-NC), fcn, densenet, ae, or ohpn (reads the object too)");
   declareCommonTrainFlags(command, f->common, c.resume, c.outDir);
+  command->get_option("--object")
+      ->description("apriltag, charging_port, toy_horse, an object JSON file, or any: a new procedural object "
+                    "every episode (ohpn)");
+  command->add_option("--object-seed", c.trainObjectSeed, "with --object any: episode k's object seed is this + k")
+      ->check(CLI::Range(std::uint64_t{0}, std::uint64_t{1} << 62));
+  command
+      ->add_option("--validation-object-seed", c.validationObjectSeed,
+                   "with --object any: validation object i's seed is this + i, below --object-seed")
+      ->check(CLI::Range(std::uint64_t{0}, std::uint64_t{1} << 62));
   command->add_option("--protocol", f->protocol, "the episodes' thresholds and pose ranges: sim, real, or a JSON file");
   command->add_option("--teacher", c.teacher, "pbvs, pbvs-centroid, pbvs-scaled or pbvs-centroid-scaled");
   command->add_option("--epochs", c.epochs, "training epochs")->check(CLI::Range(1, 100000));

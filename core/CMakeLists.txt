@@ -68,6 +68,7 @@ hyperservo_core_layer(robot
   PRIVATE_LINK opencv_core opencv_calib3d opencv_imgproc opencv_imgcodecs opencv_videoio opencv_aruco Threads::Threads)
 hyperservo_core_layer(eval
   SOURCES eval/episode_runner.cpp eval/evaluation.cpp eval/episode_comparison.cpp eval/eval_merge.cpp
+          eval/procedural_evaluation.cpp
           eval/images_in_the_loop.cpp
   USES util geometry scene control nn render data observe robot
   PRIVATE_LINK opencv_core opencv_imgproc Threads::Threads)

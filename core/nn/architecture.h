@@ -62,7 +62,9 @@ ParameterCounts countParameters(const ArchitectureSpec& spec);
 std::vector<std::pair<std::string, std::vector<std::int64_t>>> parameterLayout(const ArchitectureSpec& spec);
 
 // ObjectHpn's condition: normalized desired keypoints (x1, y1, ...) and the
-// object's keypoints (object frame, metres), one per slot. Throws
+// object's keypoints (object frame, metres), one per slot. Laid out in three
+// blocks: the padded s* (2 per slot), then X, Y, Z (3 per slot), then the
+// mask flags (1 per slot), so the condition opens with the padded s*. Throws
 // std::invalid_argument when they differ in count or exceed the slots.
 Eigen::VectorXf objectCondition(const ArchitectureSpec& spec, const Eigen::VectorXf& sStarNormalized,
                                 const std::vector<Eigen::Vector3d>& objectPoints);

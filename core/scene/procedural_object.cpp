@@ -55,6 +55,13 @@ void checkOptions(const ProceduralObjectOptions& options) {
 
 }  // namespace
 
+nlohmann::json proceduralOptionsJson(const ProceduralObjectOptions& options) {
+  return {{"min_keypoints", options.minKeypoints}, {"max_keypoints", options.maxKeypoints},
+          {"min_extent_m", options.minExtent},     {"max_extent_m", options.maxExtent},
+          {"max_height_m", options.maxHeight},     {"planar_share", options.planarShare},
+          {"min_spacing_m", options.minSpacing},   {"min_off_line_m", options.minOffLine}};
+}
+
 bool meetsProceduralRules(const ObjectModel& object, const ProceduralObjectOptions& options, std::string* why) {
   const int count = static_cast<int>(object.size());
   if (count < options.minKeypoints || count > options.maxKeypoints) {

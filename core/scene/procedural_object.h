@@ -27,6 +27,9 @@ struct ProceduralObjectOptions {
 // no object can meet (a range upside down, or too many keypoints for the spacing).
 ObjectModel proceduralObject(std::uint64_t seed, const ProceduralObjectOptions& options = {});
 
+// The options as JSON, for a model's and a run's metadata.
+nlohmann::json proceduralOptionsJson(const ProceduralObjectOptions& options);
+
 // Whether `object` meets the options' rules: keypoint count, extent, height,
 // spacing and collinearity (what proceduralObject guarantees).
 bool meetsProceduralRules(const ObjectModel& object, const ProceduralObjectOptions& options = {},

@@ -3,6 +3,7 @@
 
 #include "control/controller.h"
 #include "eval/evaluation.h"
+#include "eval/procedural_evaluation.h"
 #include "nn/neural_controller.h"
 #include "nn/tensor_threads.h"
 #include "nn/torch_networks.h"
@@ -24,21 +25,23 @@ namespace {
 
 namespace fs = std::filesystem;
 
-// D_NC: (s*, s, V_teacher) triples in normalized coordinates, aggregated over epochs.
+// D_NC: (s*, s, V_teacher) triples in normalized coordinates, aggregated over
+// epochs. An s* row is what fixes the controller (ohpn: s* and the object's
+// keypoints, `conditionSize` wide); an s row is the network's input.
 struct Dataset {
-  int inputSize = 0;
+  int conditionSize = 0, inputSize = 0;
   std::vector<float> sStar, s, v;
 
-  long size() const { return inputSize ? static_cast<long>(sStar.size() / inputSize) : 0; }
+  long size() const { return inputSize ? static_cast<long>(s.size() / inputSize) : 0; }
   void add(const Eigen::VectorXf& desired, const Eigen::VectorXf& current, const Twist& label) {
-    sStar.insert(sStar.end(), desired.data(), desired.data() + inputSize);
+    sStar.insert(sStar.end(), desired.data(), desired.data() + conditionSize);
     s.insert(s.end(), current.data(), current.data() + inputSize);
     for (int i = 0; i < 6; ++i) v.push_back(static_cast<float>(label(i)));
   }
   void keepNewest(long maxSize) {
     const long excess = size() - maxSize;
     if (excess <= 0) return;
-    sStar.erase(sStar.begin(), sStar.begin() + excess * inputSize);
+    sStar.erase(sStar.begin(), sStar.begin() + excess * conditionSize);
     s.erase(s.begin(), s.begin() + excess * inputSize);
     v.erase(v.begin(), v.begin() + excess * 6);
   }
@@ -50,14 +53,16 @@ struct Dataset {
       bytes.append(reinterpret_cast<const char*>(part->data()), part->size() * sizeof(float));
     writeFileAtomically(path, bytes);
   }
-  void load(const std::string& path, int expectedInputSize) {
+  // The header holds the input width and the row count; the condition width is the run's.
+  void load(const std::string& path, int expectedConditionSize, int expectedInputSize) {
     std::ifstream in(path, std::ios::binary);
     std::int64_t header[2] = {0, 0};
     if (!in.read(reinterpret_cast<char*>(header), sizeof header) || header[0] != expectedInputSize || header[1] < 0) {
       throw InputError(path + ": not a dataset of this run");
     }
+    conditionSize = expectedConditionSize;
     inputSize = expectedInputSize;
-    sStar.resize(header[1] * inputSize);
+    sStar.resize(header[1] * conditionSize);
     s.resize(header[1] * inputSize);
     v.resize(header[1] * 6);
     for (auto* part : {&sStar, &s, &v}) {
@@ -91,7 +96,8 @@ class MixtureController : public Controller {
 };
 
 nlohmann::json configJson(const ControllerTrainConfig& config) {
-  return {{"architecture", architectureName(config.architecture)},
+  nlohmann::json document = {
+          {"architecture", architectureName(config.architecture)},
           {"object", config.object.name},
           {"keypoints", config.object.size()},
           {"teacher", config.teacher},
@@ -122,6 +128,18 @@ nlohmann::json configJson(const ControllerTrainConfig& config) {
           {"hyperservo", buildInfoJson()},
           {"camera", config.camera.toJsonObject()},
           {"protocol", config.protocol.toJsonObject()}};
+  if (config.proceduralObjects) {
+    document["procedural_objects"] = {{"options", proceduralOptionsJson(config.proceduralOptions)},
+                                      {"train_object_seed", config.trainObjectSeed},
+                                      {"validation_object_seed", config.validationObjectSeed}};
+  }
+  return document;
+}
+
+// What a model trained on procedural objects records as its object: no names, the rules of the family.
+nlohmann::json objectMetadata(const ControllerTrainConfig& config) {
+  if (!config.proceduralObjects) return config.object.toJson();
+  return {{"name", config.object.name}, {"procedural", proceduralOptionsJson(config.proceduralOptions)}};
 }
 
 ModelFile toModelFile(const ControllerNet& net, const ControllerTrainConfig& config, const nlohmann::json& metrics) {
@@ -139,13 +157,14 @@ ModelFile toModelFile(const ControllerNet& net, const ControllerTrainConfig& con
       {"dense_layers", spec.denseLayers},
       {"latent", spec.latent},
       {"ae_hidden", spec.aeHidden},
-      {"object", config.object.toJson()},
+      {"object", objectMetadata(config)},
       {"keypoint_names", names},
       {"camera", config.camera.toJsonObject()},
       {"normalization",
        "inputs are normalized image coordinates x = (u - cx) / fx, y = (v - cy) / fy of "
        "each keypoint; HPN and FCN read e = s* - s, DenseNet concat(s*, s), AE "
-       "concat(encoder(s*), s* - s)"},
+       "concat(encoder(s*), s* - s); OHPN pads s and s* to 8 slots, reads e = s* - s, and its hyper "
+       "network reads per slot x*, y*, the keypoint about the centroid in dm and a mask flag"},
       {"output", "0.15 * tanh: camera twist [vx, vy, vz, wx, wy, wz] in m/s and rad/s, current camera frame"},
       {"parameters", {{"trainable", counts.trainable}, {"in_loop", counts.inLoop}, {"frozen", counts.frozen}}},
       {"training", configJson(config)},
@@ -154,12 +173,24 @@ ModelFile toModelFile(const ControllerNet& net, const ControllerTrainConfig& con
   return file;
 }
 
-// The current weights as the Eigen controller that the servo loop runs.
-std::unique_ptr<Controller> eigenController(const ControllerNet& net, const ControllerTrainConfig& config) {
+// The current weights as the Eigen network that the servo loop runs.
+NeuralNetwork eigenNetwork(const ControllerNet& net, const ControllerTrainConfig& config) {
   ModelFile file = toModelFile(net, config, nlohmann::json::object());
   file.sourceFile = "(training weights)";
-  return std::make_unique<NeuralController>(NeuralNetwork::fromModel(file, &config.object), config.camera);
+  return NeuralNetwork::fromModel(file, config.proceduralObjects ? nullptr : &config.object);
 }
+
+// The learner servoing `object` (which ohpn reads).
+std::unique_ptr<Controller> learnerFor(const NeuralNetwork& network, const ControllerTrainConfig& config,
+                                       const ObjectModel& object) {
+  return std::make_unique<NeuralController>(network, config.camera, object.points());
+}
+
+// One training episode: its object (the run's, or a procedural one) and poses.
+struct TrainingEpisode {
+  ObjectModel object;
+  EpisodeSpec spec;
+};
 
 // AE-NC: the auto-encoder learns to reconstruct desired keypoints, then stays frozen.
 void pretrainAutoEncoder(ControllerNet& net, const ControllerTrainConfig& config) {
@@ -196,10 +227,12 @@ class ControllerTrainer {
  private:
   void startOrResume();
   void collect(EpochLog& entry, int epoch);
-  long aggregate(Controller& labeler, const EpisodeSpec& spec, const EpisodeResult& episode, long limit);
+  TrainingEpisode drawEpisode();
+  long aggregate(Controller& labeler, const TrainingEpisode& drawn, const EpisodeResult& episode, long limit);
   int train(EpochLog& entry, int epoch, double learningRate);  // the batches it ran
   double learningRate(int epoch) const;
   void validate(EpochLog& entry, int epoch);
+  EvalSummary validateOnObject(const NeuralNetwork& network, const ProgressCallback& report) const;
   void appendLog(const EpochLog& entry, int batches, double learningRate);
   void checkpoint(int epochsDone);
   bool stopRequested() const { return stop_ && stop_->load(); }
@@ -220,8 +253,8 @@ class ControllerTrainer {
   long episodeCursor_ = 0;
   std::string log_;
   nlohmann::json bestMetrics_;
-  std::optional<EpisodeSampler> sampler_;
-  std::optional<EpisodeRunner> runner_, judge_;  // collection's rules, and the protocol's for failure mining
+  std::optional<EpisodeSampler> sampler_;  // the run's object's episodes
+  ProtocolConfig collectProtocol_;         // collection's rules; failure mining judges by the protocol's
 };
 
 ControllerTrainer::ControllerTrainer(ControllerTrainConfig config, const std::atomic<bool>* stop)
@@ -241,15 +274,36 @@ ControllerTrainer::ControllerTrainer(ControllerTrainConfig config, const std::at
     config_.architecture = config_.spec.architecture;
   } else {
     config_.spec.architecture = config_.architecture;
-    config_.spec.keypoints = static_cast<int>(config_.object.size());
+    config_.spec.keypoints = config_.architecture == Architecture::ObjectHpn ? kObjectKeypointSlots
+                                                                             : static_cast<int>(config_.object.size());
   }
-  if (config_.spec.architecture == Architecture::ObjectHpn) {
-    throw InputError::ofField("arch",
-                              ": ohpn is trained on procedural objects (issue 31), which stage 1 cannot do yet");
+  if (config_.proceduralObjects) {
+    if (config_.spec.architecture != Architecture::ObjectHpn) {
+      throw InputError::ofField("object", " any: only ohpn reads the object, so only ohpn trains on procedural objects, not " +
+                                              architectureName(config_.spec.architecture));
+    }
+    if (!config_.heldDesiredPoses.empty())
+      throw InputError::ofField("desired-poses", ": desired poses belong to one object, not to --object any");
+    if (config_.validationObjectSeed + static_cast<std::uint64_t>(config_.evalTrials) > config_.trainObjectSeed) {
+      throw InputError::ofField("validation-object-seed",
+                                " " + std::to_string(config_.validationObjectSeed) + ": the " +
+                                    std::to_string(config_.evalTrials) +
+                                    " validation objects must lie below the training objects, which count up from " +
+                                    std::to_string(config_.trainObjectSeed));
+    }
+    proceduralObject(config_.trainObjectSeed, config_.proceduralOptions);  // options no object meets fail here
+    config_.object = ObjectModel();
+    config_.object.name = "procedural";
+  } else if (config_.spec.architecture == Architecture::ObjectHpn &&
+             config_.object.size() > static_cast<std::size_t>(kObjectKeypointSlots)) {
+    throw InputError::ofField("object", " " + config_.object.name + ": ohpn takes up to " +
+                                            std::to_string(kObjectKeypointSlots) + " keypoints, the object has " +
+                                            std::to_string(config_.object.size()));
   }
   net_ = ControllerNet(config_.spec);
   optimizer_ = std::make_unique<torch::optim::Adam>(net_->controllerParameters(),
                                                     torch::optim::AdamOptions(config_.learningRate));
+  dataset_.conditionSize = config_.spec.conditionSize();
   dataset_.inputSize = config_.spec.inputSize();
 }
 
@@ -265,7 +319,7 @@ void ControllerTrainer::startOrResume() {
     }
     net_->importFrom(ModelFile::load((dir_ / "last.hsm").string()));
     loadOptimizer(*optimizer_, dir_ / "optimizer.pt");
-    dataset_.load((dir_ / "dataset.bin").string(), dataset_.inputSize);
+    dataset_.load((dir_ / "dataset.bin").string(), dataset_.conditionSize, dataset_.inputSize);
     firstEpoch_ = state.at("epochs_done").get<int>();
     episodeCursor_ = state.at("episode_cursor").get<long>();
     result_.bestSuccessRate = state.at("best_success_rate").get<double>();
@@ -283,12 +337,23 @@ void ControllerTrainer::startOrResume() {
     }
     writeFileAtomically((dir_ / "config.json").string(), configJson(config_).dump(2) + "\n");
   }
-  sampler_.emplace(config_.object, config_.camera, config_.protocol, config_.seed);
-  sampler_->holdDesiredPoses(config_.heldDesiredPoses);
-  ProtocolConfig collectProtocol = config_.protocol;
-  collectProtocol.keypointTolerancePx = config_.collectTolerancePx;
-  runner_.emplace(config_.object, config_.camera, collectProtocol);
-  judge_.emplace(config_.object, config_.camera, config_.protocol);
+  if (!config_.proceduralObjects) {
+    sampler_.emplace(config_.object, config_.camera, config_.protocol, config_.seed);
+    sampler_->holdDesiredPoses(config_.heldDesiredPoses);
+  }
+  collectProtocol_ = config_.protocol;
+  collectProtocol_.keypointTolerancePx = config_.collectTolerancePx;
+}
+
+// The next episode of the run: the run's object, or episode k's own procedural object.
+TrainingEpisode ControllerTrainer::drawEpisode() {
+  const auto index = static_cast<int>(episodeCursor_++);
+  if (!config_.proceduralObjects) return {config_.object, sampler_->episode(index)};
+  ObjectModel object =
+      proceduralObject(config_.trainObjectSeed + static_cast<std::uint64_t>(index), config_.proceduralOptions);
+  const EpisodeSampler sampler(object, config_.camera, config_.protocol, config_.seed);
+  EpisodeSpec spec = sampler.episode(index);
+  return {std::move(object), spec};
 }
 
 ControllerTrainResult ControllerTrainer::run(const EpochCallback& onEpoch) {
@@ -324,10 +389,12 @@ ControllerTrainResult ControllerTrainer::run(const EpochCallback& onEpoch) {
 }
 
 // Labels every visited state of an episode with the teacher, up to `limit` states.
-long ControllerTrainer::aggregate(Controller& labeler, const EpisodeSpec& spec, const EpisodeResult& episode,
+long ControllerTrainer::aggregate(Controller& labeler, const TrainingEpisode& drawn, const EpisodeResult& episode,
                                   long limit) {
-  const Projection desired = projectPoints(config_.camera, spec.oMd, config_.object.points());
-  labeler.setDesired({desired.pixels, desired.depths, spec.oMd});
+  const std::vector<Eigen::Vector3d> points = drawn.object.points();
+  const Projection desired = projectPoints(config_.camera, drawn.spec.oMd, points);
+  labeler.setDesired({desired.pixels, desired.depths, drawn.spec.oMd});
+  const bool slotted = config_.spec.architecture == Architecture::ObjectHpn;
   // The learner is trained on what it read (the true pixels unless
   // keypointNoisePx), the teacher labels the true state.
   long added = 0;
@@ -337,8 +404,13 @@ long ControllerTrainer::aggregate(Controller& labeler, const EpisodeSpec& spec, 
     // The last record read nothing (its s is the true one): with noise, it is not what the learner sees.
     if (config_.keypointNoisePx > 0.0 && !r.hasCommand) continue;
     const Twist label = clipTwist(labeler.velocity({r.s, r.Z, r.oMc}), config_.protocol.velocityLimit);
-    dataset_.add(normalizeKeypoints(config_.camera, r.sStarObserved), normalizeKeypoints(config_.camera, r.sObserved),
-                 label);
+    const Eigen::VectorXf sStar = normalizeKeypoints(config_.camera, r.sStarObserved);
+    const Eigen::VectorXf s = normalizeKeypoints(config_.camera, r.sObserved);
+    if (slotted) {
+      dataset_.add(objectCondition(config_.spec, sStar, points), paddedKeypoints(config_.spec, s), label);
+    } else {
+      dataset_.add(sStar, s, label);
+    }
     ++added;
   }
   return added;
@@ -348,29 +420,36 @@ long ControllerTrainer::aggregate(Controller& labeler, const EpisodeSpec& spec, 
 // then the learner alone, keeping the states of the episodes it fails.
 void ControllerTrainer::collect(EpochLog& entry, int epoch) {
   const Stopwatch collectTime;
-  const ControllerContext teacherContext{config_.camera, config_.object, config_.teacherLambda,
-                                         config_.protocol.velocityLimit};
-  std::unique_ptr<Controller> learner = eigenController(net_, config_);
-  std::unique_ptr<Controller> policyTeacher = makeController(config_.teacher, teacherContext);
-  std::unique_ptr<Controller> labeler = makeController(config_.teacher, teacherContext);
+  const NeuralNetwork network = eigenNetwork(net_, config_);
   EpisodeOptions options;
   options.recordTrajectory = true;
   options.noisePx = config_.keypointNoisePx;
+  // Each episode's learner and teachers see its own object.
+  auto teacherFor = [&](const ObjectModel& object) {
+    return makeController(config_.teacher, ControllerContext{config_.camera, object, config_.teacherLambda,
+                                                             config_.protocol.velocityLimit});
+  };
   long collected = 0;
   while (collected < config_.stepsPerEpoch) {
-    const EpisodeSpec spec = sampler_->episode(static_cast<int>(episodeCursor_++));
-    MixtureController policy(*learner, *policyTeacher, entry.beta, spec.noiseSeed);
-    collected += aggregate(*labeler, spec, runner_->run(spec, policy, options), config_.stepsPerEpoch - collected);
+    const TrainingEpisode drawn = drawEpisode();
+    const std::unique_ptr<Controller> learner = learnerFor(network, config_, drawn.object);
+    const std::unique_ptr<Controller> policyTeacher = teacherFor(drawn.object);
+    const std::unique_ptr<Controller> labeler = teacherFor(drawn.object);
+    MixtureController policy(*learner, *policyTeacher, entry.beta, drawn.spec.noiseSeed);
+    const EpisodeRunner runner(drawn.object, config_.camera, collectProtocol_);
+    collected += aggregate(*labeler, drawn, runner.run(drawn.spec, policy, options), config_.stepsPerEpoch - collected);
     reportPhase(epoch, "collect", collected, config_.stepsPerEpoch, "steps");
   }
   for (int tried = 0; entry.failureSteps < config_.failureStepsPerEpoch && tried < config_.failureEpisodesMax;
        ++tried) {
-    const EpisodeSpec spec = sampler_->episode(static_cast<int>(episodeCursor_++));
-    const EpisodeResult episode = judge_->run(spec, *learner, options);
+    const TrainingEpisode drawn = drawEpisode();
+    const std::unique_ptr<Controller> learner = learnerFor(network, config_, drawn.object);
+    const EpisodeResult episode = EpisodeRunner(drawn.object, config_.camera, config_.protocol).run(drawn.spec, *learner, options);
     if (episode.success) continue;
     ++entry.failureEpisodes;
+    const std::unique_ptr<Controller> labeler = teacherFor(drawn.object);
     entry.failureSteps +=
-        static_cast<int>(aggregate(*labeler, spec, episode, config_.failureStepsPerEpoch - entry.failureSteps));
+        static_cast<int>(aggregate(*labeler, drawn, episode, config_.failureStepsPerEpoch - entry.failureSteps));
     reportPhase(epoch, "mine failures", entry.failureSteps, config_.failureStepsPerEpoch, "steps");
   }
   dataset_.keepNewest(config_.maxDatasetSize);
@@ -392,7 +471,8 @@ int ControllerTrainer::train(EpochLog& entry, int epoch, double learningRate) {
     static_cast<torch::optim::AdamOptions&>(group.options()).lr(learningRate);
   }
   const long count = dataset_.size();
-  const torch::Tensor sStarAll = torch::from_blob(dataset_.sStar.data(), {count, dataset_.inputSize}, torch::kFloat32);
+  const torch::Tensor sStarAll =
+      torch::from_blob(dataset_.sStar.data(), {count, dataset_.conditionSize}, torch::kFloat32);
   const torch::Tensor sAll = torch::from_blob(dataset_.s.data(), {count, dataset_.inputSize}, torch::kFloat32);
   const torch::Tensor vAll = torch::from_blob(dataset_.v.data(), {count, 6}, torch::kFloat32);
   double lossSum = 0.0;
@@ -414,8 +494,46 @@ int ControllerTrainer::train(EpochLog& entry, int epoch, double learningRate) {
   return batches;
 }
 
-// Validate on the fixed held-out episodes; keep the best model (SR, then TS).
+// Validate on the fixed held-out episodes (procedural: one on each held-out
+// object); keep the best model (SR, then TS).
 void ControllerTrainer::validate(EpochLog& entry, int epoch) {
+  const NeuralNetwork network = eigenNetwork(net_, config_);
+  auto report = [&](const EvalProgress& progress) {
+    reportPhase(epoch, "validate", progress.done, progress.total, "episodes");
+    return true;
+  };
+  EvalSummary summary;
+  if (config_.proceduralObjects) {
+    ProceduralEvalRequest request;
+    request.firstObjectSeed = config_.validationObjectSeed;
+    request.objects = config_.evalTrials;
+    request.episodesPerObject = 1;
+    request.objectOptions = config_.proceduralOptions;
+    request.camera = config_.camera;
+    request.protocol = config_.protocol;
+    request.controllerName = architectureName(config_.architecture);
+    request.seed = config_.validationSeed;
+    request.noisePx = config_.keypointNoisePx;
+    summary = evaluateProceduralObjects(
+                  request, [&](const ObjectModel& object) { return learnerFor(network, config_, object); }, report)
+                  .all;
+  } else {
+    summary = validateOnObject(network, report);
+  }
+  entry.successRate = summary.successRate;
+  entry.tsMean = summary.tsMean;
+  const bool better = summary.successRate > result_.bestSuccessRate ||
+                      (summary.successRate == result_.bestSuccessRate && summary.tsMean < result_.bestTsMean);
+  if (!better) return;
+  result_.bestSuccessRate = summary.successRate;
+  result_.bestTsMean = summary.tsMean;
+  bestMetrics_ = {{"validation", summary.toJson()}, {"epoch", epoch + 1}, {"wall_seconds", wall_.seconds()}};
+  toModelFile(net_, config_, bestMetrics_).save((dir_ / "best.hsm").string());
+  writeFileAtomically((dir_ / "metrics.json").string(), bestMetrics_.dump(2) + "\n");
+  entry.best = true;
+}
+
+EvalSummary ControllerTrainer::validateOnObject(const NeuralNetwork& network, const ProgressCallback& report) const {
   EvalRequest request;
   request.object = config_.object;
   request.camera = config_.camera;
@@ -425,24 +543,9 @@ void ControllerTrainer::validate(EpochLog& entry, int epoch) {
   request.seed = config_.validationSeed;
   request.heldDesiredPoses = config_.heldDesiredPoses;
   request.noisePx = config_.keypointNoisePx;
-  const EvalOutcome validation = evaluate(
-      request, [&] { return eigenController(net_, config_); },
-      [&](const EvalProgress& progress) {
-        reportPhase(epoch, "validate", progress.done, progress.total, "episodes");
-        return true;
-      });
-  entry.successRate = validation.summary.successRate;
-  entry.tsMean = validation.summary.tsMean;
-  const bool better =
-      validation.summary.successRate > result_.bestSuccessRate ||
-      (validation.summary.successRate == result_.bestSuccessRate && validation.summary.tsMean < result_.bestTsMean);
-  if (!better) return;
-  result_.bestSuccessRate = validation.summary.successRate;
-  result_.bestTsMean = validation.summary.tsMean;
-  bestMetrics_ = {{"validation", validation.summary.toJson()}, {"epoch", epoch + 1}, {"wall_seconds", wall_.seconds()}};
-  toModelFile(net_, config_, bestMetrics_).save((dir_ / "best.hsm").string());
-  writeFileAtomically((dir_ / "metrics.json").string(), bestMetrics_.dump(2) + "\n");
-  entry.best = true;
+  return evaluate(
+             request, [&] { return learnerFor(network, config_, config_.object); }, report)
+      .summary;
 }
 
 void ControllerTrainer::appendLog(const EpochLog& entry, int batches, double learningRate) {

@@ -11,10 +11,11 @@
 #include "geometry/camera.h"
 #include "nn/architecture.h"
 #include "scene/object_model.h"
+#include "scene/procedural_object.h"
 #include "scene/protocol.h"
+#include "train/phase_progress.h"
 
 #include <atomic>
-#include "train/phase_progress.h"
 
 #include <functional>
 #include <optional>
@@ -27,6 +28,14 @@ struct ControllerTrainConfig {
   Architecture architecture = Architecture::Hpn;
   ArchitectureSpec spec;  // keypoints filled from the object
   ObjectModel object;
+  // Objects nobody defined (ohpn only): episode k servoes
+  // proceduralObject(trainObjectSeed + k), and validation runs one episode on
+  // each of evalTrials objects from validationObjectSeed, which lie below the
+  // training objects (these count upward); `object` is not read.
+  bool proceduralObjects = false;
+  ProceduralObjectOptions proceduralOptions;
+  std::uint64_t trainObjectSeed = 2100000;
+  std::uint64_t validationObjectSeed = 2000000;
   CameraModel camera;
   ProtocolConfig protocol;
   std::string teacher = "pbvs";  // or pbvs-centroid, pbvs-scaled, pbvs-centroid-scaled

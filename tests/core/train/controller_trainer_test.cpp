@@ -1,10 +1,12 @@
 // controller_trainer.cpp: stage 1 on tiny schedules: DAgger lowers the loss,
-// every architecture, failure mining, keypoint noise, stop and resume.
+// every architecture, failure mining, keypoint noise, stop and resume, and
+// ohpn on a new procedural object every episode.
 #include "train/controller_trainer.h"
 
 #include "control/controller.h"
 #include "eval/episode_runner.h"
 #include "nn/neural_controller.h"
+#include "util/errors.h"
 #include "util/json_io.h"
 
 #include <gtest/gtest.h>
@@ -13,6 +15,7 @@
 #include <cstdint>
 #include <filesystem>
 #include <fstream>
+#include <set>
 
 namespace hyperservo {
 namespace {
@@ -116,7 +119,7 @@ TEST(ControllerTrainer, TinyDaggerScheduleRunsAndLowersTheLoss) {
 }
 
 TEST(ControllerTrainer, EveryArchitectureTrains) {
-  for (Architecture a : {Architecture::Fcn, Architecture::DenseNet, Architecture::Ae}) {
+  for (Architecture a : {Architecture::Fcn, Architecture::DenseNet, Architecture::Ae, Architecture::ObjectHpn}) {
     ControllerTrainConfig c = tinySchedule("arch_" + architectureName(a), a);
     c.epochs = 2;
     const ControllerTrainResult r = trainController(c, {}, nullptr);
@@ -159,14 +162,15 @@ struct StoredSamples {
   std::vector<float> sStar, s, v;
 };
 
-StoredSamples readDataset(const std::string& dir) {
+// `conditionSize`: the width of an s* row when it is not the input's (ohpn's condition).
+StoredSamples readDataset(const std::string& dir, int conditionSize = 0) {
   std::ifstream in(fs::path(dir) / "dataset.bin", std::ios::binary);
   std::int64_t header[2] = {0, 0};
   in.read(reinterpret_cast<char*>(header), sizeof header);
   StoredSamples d;
   d.inputSize = static_cast<int>(header[0]);
   d.count = header[1];
-  d.sStar.resize(d.count * d.inputSize);
+  d.sStar.resize(d.count * (conditionSize > 0 ? conditionSize : d.inputSize));
   d.s.resize(d.count * d.inputSize);
   d.v.resize(d.count * 6);
   for (auto* part : {&d.sStar, &d.s, &d.v})
@@ -250,6 +254,84 @@ TEST(ControllerTrainer, StopFlagEndsTheEpochAndKeepsTheBestModel) {
   EXPECT_TRUE(fs::exists(fs::path(c.outDir) / "best.hsm"));
   const auto state = JsonDocument::load((fs::path(c.outDir) / "state.json").string()).root().raw();
   EXPECT_EQ(state["epochs_done"], 2);
+}
+
+ControllerTrainConfig tinyAnyObjectSchedule(const std::string& name) {
+  ControllerTrainConfig c = tinySchedule(name, Architecture::ObjectHpn);
+  c.proceduralObjects = true;
+  c.object = ObjectModel();  // not read
+  c.epochs = 2;
+  c.evalEvery = 1;
+  c.evalTrials = 4;
+  return c;
+}
+
+TEST(ControllerTrainer, AnyObjectRunServoesANewProceduralObjectEveryEpisode) {
+  ControllerTrainConfig c = tinyAnyObjectSchedule("any_object");
+  c.epochs = 1;
+  const ControllerTrainResult r = trainController(c, {}, nullptr);
+  ASSERT_EQ(r.epochsDone, 1);
+  const ArchitectureSpec spec{Architecture::ObjectHpn, kObjectKeypointSlots};
+  const StoredSamples d = readDataset(c.outDir, spec.conditionSize());
+  ASSERT_EQ(d.count, 600);
+  ASSERT_EQ(d.inputSize, 2 * kObjectKeypointSlots);
+  // Each sample's condition holds its episode's object: the first episode's is object 2100000's.
+  const ObjectModel first = proceduralObject(c.trainObjectSeed);
+  const Eigen::Vector3d centroid = first.centroid();
+  // The condition's blocks: padded s*, then X, Y, Z per slot, then the mask flags.
+  constexpr int kPoints = 2 * kObjectKeypointSlots, kMask = 5 * kObjectKeypointSlots;
+  for (std::size_t k = 0; k < first.size(); ++k) {
+    const Eigen::Vector3d point = (first.keypoints[k].position - centroid) * kObjectPointScale;
+    for (int axis = 0; axis < 3; ++axis) EXPECT_NEAR(d.sStar[kPoints + 3 * k + axis], point(axis), 1e-5) << k;
+    EXPECT_EQ(d.sStar[kMask + k], 1.0f) << k;
+  }
+  // The keypoint count varies from episode to episode, and an empty slot reads zeros in s* and s.
+  std::set<int> counts;
+  for (long i = 0; i < d.count; ++i) {
+    const float* condition = &d.sStar[i * spec.conditionSize()];
+    const float* current = &d.s[i * spec.inputSize()];
+    int filled = 0;
+    for (int k = 0; k < kObjectKeypointSlots; ++k) {
+      if (condition[kMask + k] == 1.0f) {
+        ++filled;
+        continue;
+      }
+      ASSERT_EQ(condition[kMask + k], 0.0f) << i << " " << k;
+      for (int j = 0; j < 2; ++j) ASSERT_EQ(condition[2 * k + j], 0.0f) << i << " " << k;
+      for (int j = 0; j < 3; ++j) ASSERT_EQ(condition[kPoints + 3 * k + j], 0.0f) << i << " " << k;
+      ASSERT_EQ(current[2 * k], 0.0f);
+      ASSERT_EQ(current[2 * k + 1], 0.0f);
+    }
+    counts.insert(filled);
+  }
+  EXPECT_GE(counts.size(), 2u);
+  // The model says it was made for a family, not one object, and servoes any object of up to 8 keypoints.
+  const ModelFile best = ModelFile::load(r.bestModelPath);
+  EXPECT_TRUE(best.metadata["object"].contains("procedural"));
+  EXPECT_TRUE(best.metadata["keypoint_names"].empty());
+  EXPECT_EQ(best.metadata["training"]["procedural_objects"]["train_object_seed"], c.trainObjectSeed);
+  EXPECT_EQ(best.metadata["metrics"]["validation"]["trials"], 4);
+  const ObjectModel horse = ObjectModel::loadByNameOrPath("toy_horse");
+  EXPECT_NO_THROW(NeuralNetwork::fromModel(best, &horse));
+}
+
+TEST(ControllerTrainer, AnyObjectRunResumes) {
+  ControllerTrainConfig c = tinyAnyObjectSchedule("any_object_resume");
+  const ControllerTrainResult first = trainController(c, [](const EpochLog&) { return false; }, nullptr);
+  ASSERT_EQ(first.epochsDone, 1);
+  c.resume = true;
+  const ControllerTrainResult second = trainController(c, {}, nullptr);
+  EXPECT_EQ(second.epochsDone, 2);
+  EXPECT_EQ(readLog(c.outDir).back()["dataset_size"], 2 * 600);
+}
+
+TEST(ControllerTrainer, AnyObjectRefusesWhatCannotWork) {
+  ControllerTrainConfig hpn = tinyAnyObjectSchedule("any_object_hpn");
+  hpn.architecture = Architecture::Hpn;  // reads no object: one model could not tell them apart
+  EXPECT_THROW(trainController(hpn, {}, nullptr), InputError);
+  ControllerTrainConfig overlap = tinyAnyObjectSchedule("any_object_overlap");
+  overlap.validationObjectSeed = overlap.trainObjectSeed - 2;  // 4 validation objects, two of them trained on
+  EXPECT_THROW(trainController(overlap, {}, nullptr), InputError);
 }
 
 }  // namespace
