@@ -24,7 +24,8 @@ struct BenchEntry {
   std::string parameters;  // "#Parameters" cell
 };
 
-// Neural models in `dir` for `object`, ordered FCN, DenseNet, AE, HPN as in the paper.
+// Neural models in `dir` for `object`, ordered FCN, DenseNet, AE, HPN as in the
+// paper, then the any-object models (trained on procedural objects).
 std::vector<BenchEntry> neuralEntries(const std::string& dir, const ObjectModel& object) {
   std::vector<BenchEntry> entries;
   if (dir.empty()) return entries;
@@ -52,10 +53,15 @@ std::vector<BenchEntry> neuralEntries(const std::string& dir, const ObjectModel&
   std::vector<std::pair<int, BenchEntry>> ranked;
   for (const fs::path& p : files) {
     const ModelFile file = ModelFile::load(p.string());
-    const auto objectName = file.metadata.contains("object") ? file.metadata["object"].value("name", "") : "";
-    if (objectName != object.name) continue;  // models of other objects
     // Observers share the folder (resources/models holds both kinds).
     if (file.metadata.is_object() && file.metadata.value("format", "") == "hyperservo-observer") continue;
+    const nlohmann::json modelObject = file.metadata.value("object", nlohmann::json::object());
+    // A model trained on procedural objects servoes any object of up to its slots.
+    const bool anyObject = modelObject.is_object() && modelObject.contains("procedural");
+    if (anyObject ? object.size() > static_cast<std::size_t>(kObjectKeypointSlots)
+                  : modelObject.value("name", "") != object.name) {
+      continue;  // models of other objects
+    }
     const ArchitectureSpec spec = NeuralNetwork::fromModel(file, &object).spec();
     const Architecture a = spec.architecture;
     const ParameterCounts c = countParameters(spec);
@@ -176,7 +182,7 @@ void declareBench(CommandLine& cli) {
       "bench", "every controller on the same episodes, as the paper's Table II: OUT/table.md and table.json");
   declareEpisodeFlags(command, o->episodes);
   command->add_option("--models", o->models,
-                      "a folder of neural controller models (.hsm) of this object to add as rows");
+                      "a folder of neural controller models (.hsm) of this object, or of any object, to add as rows");
   command->add_option("--lambda", o->lambda, "the classical controllers' gain")->check(CLI::Range(1e-6, 100.0));
   command->add_option("--out", o->out, "the bench folder: table.md, table.json, runs/CONTROLLER/")->required();
   addProgressOption(command, o->progress);

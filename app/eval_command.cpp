@@ -40,9 +40,9 @@ constexpr const char* kProceduralObjects = "procedural";
 // `eval --object procedural`: --trials episodes on each of --objects procedural
 // objects, each servoed by the controller made for it (ohpn reads the object).
 int runProceduralEval(const EvalOptions& o, const CLI::App& command) {
-  for (const char* flag : {"--episodes", "--desired-poses", "--observer-model", "--observer-rules", "--scene",
-                           "--backgrounds", "--shard", "--register-desired", "--failure-frames", "--trajectories",
-                           "--profile"}) {
+  for (const char* flag :
+       {"--episodes", "--desired-poses", "--observer-model", "--observer-rules", "--scene", "--backgrounds", "--shard",
+        "--register-desired", "--failure-frames", "--trajectories", "--profile"}) {
     if (given(command, flag))
       throw InputError(std::string(flag) + ": not with --object procedural, which runs --trials episodes per object");
   }
@@ -59,8 +59,7 @@ int runProceduralEval(const EvalOptions& o, const CLI::App& command) {
   request.noisePx = o.episodes.noisePx;
   request.jobs = o.episodes.jobs;
   auto controllerFor = [&](const ObjectModel& object) {
-    return makeAnyController(o.controller, {request.camera, object, o.lambda, request.protocol.velocityLimit},
-                             o.model);
+    return makeAnyController(o.controller, {request.camera, object, o.lambda, request.protocol.velocityLimit}, o.model);
   };
   controllerFor(proceduralObject(request.firstObjectSeed));  // a bad controller or model fails before any episode
 
@@ -166,12 +165,14 @@ void declareEval(CommandLine& cli) {
       cli.root().add_subcommand("eval", "servo a simulated camera on seeded episodes and report SR, TS, RE and TE");
   declareEpisodeFlags(command, o->episodes);
   command->get_option("--object")
-      ->description("apriltag, charging_port, toy_horse, an object JSON file, or procedural: --trials episodes on each "
-                    "of --objects procedural objects");
+      ->description(
+          "apriltag, charging_port, toy_horse, an object JSON file, or procedural: --trials episodes on each "
+          "of --objects procedural objects");
   command->add_option("--objects", o->objects, "with --object procedural: how many objects")
       ->check(CLI::Range(1, 1000000));
-  command->add_option("--object-seed", o->firstObjectSeed,
-                      "with --object procedural: object i is proceduralObject(this + i); test objects: 1003000")
+  command
+      ->add_option("--object-seed", o->firstObjectSeed,
+                   "with --object procedural: object i is proceduralObject(this + i); test objects: 1003000")
       ->check(CLI::Range(std::uint64_t{0}, std::uint64_t{1} << 62));
   command->add_option("--controller", o->controller,
                       "pbvs, pbvs-centroid, ibvs-current, ibvs-desired, ibvs-mean, pbvs-pnp, "

@@ -276,8 +276,9 @@ void declareTrainController(CommandLine& cli, CLI::App* train) {
   command->add_option("--arch", f->arch, "hpn (HPN-NC), fcn, densenet, ae, or ohpn (reads the object too)");
   declareCommonTrainFlags(command, f->common, c.resume, c.outDir);
   command->get_option("--object")
-      ->description("apriltag, charging_port, toy_horse, an object JSON file, or any: a new procedural object "
-                    "every episode (ohpn)");
+      ->description(
+          "apriltag, charging_port, toy_horse, an object JSON file, or any: a new procedural object "
+          "every episode (ohpn)");
   command->add_option("--object-seed", c.trainObjectSeed, "with --object any: episode k's object seed is this + k")
       ->check(CLI::Range(std::uint64_t{0}, std::uint64_t{1} << 62));
   command

@@ -38,7 +38,7 @@ struct ProceduralEpisode {
 };
 
 struct ProceduralEvalOutcome {
-  EvalSummary all, onTable, raised;  // every episode; flat objects; objects with height
+  EvalSummary all, onTable, raised;         // every episode; flat objects; objects with height
   std::vector<ProceduralEpisode> episodes;  // object by object, in seed order
   bool cancelled = false;
 };

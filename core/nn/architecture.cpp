@@ -65,7 +65,7 @@ std::vector<std::pair<std::string, std::vector<std::int64_t>>> parameterLayout(c
       break;
     case Architecture::Hpn:
     case Architecture::ObjectHpn:
-      linear(out, "nc.0", in, hidden);
+      if (spec.architecture == Architecture::Hpn) linear(out, "nc.0", in, hidden);  // ObjectHpn generates it
       linear(out, "nc.1", hidden, hidden);
       linear(out, "hyper.0", spec.conditionSize(), hidden);
       linear(out, "hyper.1", hidden, hidden);
@@ -119,13 +119,11 @@ Eigen::VectorXf objectCondition(const ArchitectureSpec& spec, const Eigen::Vecto
                                 " desired keypoints for " + std::to_string(count) + " object keypoints in " +
                                 std::to_string(spec.keypoints) + " slots");
   }
-  Eigen::Vector3d centroid = Eigen::Vector3d::Zero();
-  for (const Eigen::Vector3d& point : objectPoints) centroid += point / static_cast<double>(count);
   const Eigen::Index slots = spec.keypoints;
   Eigen::VectorXf condition = Eigen::VectorXf::Zero(kObjectConditionPerSlot * slots);
   condition.head(2 * count) = sStarNormalized;
   for (Eigen::Index k = 0; k < count; ++k) {
-    const Eigen::Vector3d scaled = kObjectPointScale * (objectPoints[static_cast<std::size_t>(k)] - centroid);
+    const Eigen::Vector3d scaled = kObjectPointScale * objectPoints[static_cast<std::size_t>(k)];
     condition.segment<3>(2 * slots + 3 * k) = scaled.cast<float>();
     condition(5 * slots + k) = 1.0f;
   }

@@ -22,8 +22,8 @@ enum class Architecture { Fcn, Hpn, DenseNet, Ae, ObjectHpn };
 // first of them, in its file's order; the rest are masked out.
 constexpr int kObjectKeypointSlots = 8;
 // Per slot, what ObjectHpn's hyper network reads: x*, y* (normalized), the
-// keypoint's X, Y, Z about the object's keypoint centroid in decimetres, and 1
-// for a filled slot (0 for an empty one, whose other entries are 0).
+// keypoint's X, Y, Z in the desired camera's frame in decimetres, and 1 for a
+// filled slot (0 for an empty one, whose other entries are 0).
 constexpr int kObjectConditionPerSlot = 6;
 constexpr double kObjectPointScale = 10.0;  // metres to decimetres: values of order one
 
@@ -43,8 +43,13 @@ struct ArchitectureSpec {
     return architecture == Architecture::ObjectHpn ? kObjectConditionPerSlot * keypoints : inputSize();
   }
   bool hasHyperNet() const { return architecture == Architecture::Hpn || architecture == Architecture::ObjectHpn; }
-  // Size of the generated last layer: hidden x 6 weights + 6 biases.
-  int generatedSize() const { return hidden * 6 + 6; }
+  // What the hyper net generates: the last layer, hidden x 6 weights + 6
+  // biases; ObjectHpn also the first, inputSize x hidden weights + hidden
+  // biases, so the error is read as the object's geometry asks.
+  int generatedLastSize() const { return hidden * 6 + 6; }
+  int generatedSize() const {
+    return generatedLastSize() + (architecture == Architecture::ObjectHpn ? hidden * inputSize() + hidden : 0);
+  }
 };
 
 std::string architectureName(Architecture architecture);      // "hpn", "fcn", "densenet", "ae", "ohpn"
@@ -62,7 +67,8 @@ ParameterCounts countParameters(const ArchitectureSpec& spec);
 std::vector<std::pair<std::string, std::vector<std::int64_t>>> parameterLayout(const ArchitectureSpec& spec);
 
 // ObjectHpn's condition: normalized desired keypoints (x1, y1, ...) and the
-// object's keypoints (object frame, metres), one per slot. Laid out in three
+// object's keypoints in the desired camera's frame (metres; see
+// objectConditionForView, which finds them by PnP), one per slot. Laid out in three
 // blocks: the padded s* (2 per slot), then X, Y, Z (3 per slot), then the
 // mask flags (1 per slot), so the condition opens with the padded s*. Throws
 // std::invalid_argument when they differ in count or exceed the slots.

@@ -1,10 +1,14 @@
 #include "nn/neural_controller.h"
 
+#include "geometry/pnp.h"
+
 #include "util/errors.h"
 #include "util/json_io.h"
+#include "util/resources.h"
 
 #include <algorithm>
 #include <cmath>
+#include <filesystem>
 
 namespace hyperservo {
 
@@ -114,7 +118,14 @@ NeuralNetwork::Prepared NeuralNetwork::prepare(const Eigen::VectorXf& sStar) con
     // Generated vector = 6 x H weights (row-major) then 6 biases.
     prepared.generated.weight =
         Eigen::Map<const Eigen::Matrix<float, 6, Eigen::Dynamic, Eigen::RowMajor>>(generated.data(), 6, hidden);
-    prepared.generated.bias = generated.tail(6);
+    prepared.generated.bias = generated.segment(6 * hidden, 6);
+    if (spec_.architecture == Architecture::ObjectHpn) {
+      const int in = spec_.inputSize(), offset = spec_.generatedLastSize();
+      prepared.generatedFirst.weight =
+          Eigen::Map<const Eigen::Matrix<float, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>>(
+              generated.data() + offset, hidden, in);
+      prepared.generatedFirst.bias = generated.segment(offset + hidden * in, hidden);
+    }
   } else if (spec_.architecture == Architecture::Ae) {
     prepared.latent = apply(layer("encoder.1"), relu(apply(layer("encoder.0"), sStar)));
   }
@@ -169,8 +180,10 @@ void NeuralNetwork::resolveLoopLayers() {
       loop_ = {layerIndex("nc.0"), layerIndex("nc.1"), layerIndex("nc.2")};
       break;
     case Architecture::Hpn:
-    case Architecture::ObjectHpn:
       loop_ = {layerIndex("nc.0"), layerIndex("nc.1")};
+      break;
+    case Architecture::ObjectHpn:  // its first layer is generated
+      loop_ = {layerIndex("nc.1")};
       break;
     case Architecture::DenseNet:
       for (int i = 0; i < spec_.denseLayers; ++i) loop_.push_back(layerIndex("dense." + std::to_string(i)));
@@ -200,9 +213,10 @@ Eigen::Matrix<float, 6, 1> NeuralNetwork::forward(const Prepared& prepared, cons
         for (Eigen::Index i = 0; i < prepared.latent.size(); ++i) features[in++] = prepared.latent(i);
       }
       for (int i = 0; i < featureCount; ++i) features[in++] = prepared.sStar(i) - keypoints(i);
-      run(loopLayer(0), features, scratch);
+      const bool generatedFirst = spec_.architecture == Architecture::ObjectHpn;
+      run(generatedFirst ? prepared.generatedFirst : loopLayer(0), features, scratch);
       reluInPlace(scratch, hidden);
-      run(loopLayer(1), scratch, features);
+      run(loopLayer(generatedFirst ? 0 : 1), scratch, features);
       reluInPlace(features, hidden);
       run(spec_.hasHyperNet() ? prepared.generated : loopLayer(2), features, raw.data());
       break;
@@ -236,6 +250,21 @@ Eigen::VectorXf normalizeKeypoints(const CameraModel& camera, const Eigen::Vecto
   return normalized;
 }
 
+std::optional<Eigen::VectorXf> objectConditionForView(const ArchitectureSpec& spec, const CameraModel& camera,
+                                                      const std::vector<Eigen::Vector3d>& objectPoints,
+                                                      const Eigen::VectorXd& desiredPixels) {
+  const std::vector<Pose> candidates = estimatePoses(camera, objectPoints, desiredPixels);
+  if (candidates.empty()) return std::nullopt;
+  // How far the camera looks down on the table (its optical axis against the object's -z).
+  auto downward = [](const Pose& cMo) { return -(cMo.inverse().linear().col(2)).z(); };
+  const Pose* best = &candidates.front();
+  for (const Pose& cMo : candidates)
+    if (downward(cMo) > downward(*best)) best = &cMo;
+  std::vector<Eigen::Vector3d> seen;
+  for (const Eigen::Vector3d& point : objectPoints) seen.push_back(*best * point);
+  return objectCondition(spec, normalizeKeypoints(camera, desiredPixels), seen);
+}
+
 NeuralController::NeuralController(NeuralNetwork network, const CameraModel& camera,
                                    std::vector<Eigen::Vector3d> objectPoints)
     : network_(std::move(network)), camera_(camera), objectPoints_(std::move(objectPoints)) {
@@ -244,13 +273,18 @@ NeuralController::NeuralController(NeuralNetwork network, const CameraModel& cam
 }
 
 void NeuralController::setDesired(const DesiredObservation& desired) {
-  const Eigen::VectorXf sStar = normalizeKeypoints(camera_, desired.sStar);
-  prepared_ = network_.prepare(network_.spec().architecture == Architecture::ObjectHpn
-                                   ? objectCondition(network_.spec(), sStar, objectPoints_)
-                                   : sStar);
+  if (network_.spec().architecture != Architecture::ObjectHpn) {
+    prepared_ = network_.prepare(normalizeKeypoints(camera_, desired.sStar));
+    return;
+  }
+  const std::optional<Eigen::VectorXf> condition =
+      objectConditionForView(network_.spec(), camera_, objectPoints_, desired.sStar);
+  prepared_ok_ = condition.has_value();
+  if (prepared_ok_) prepared_ = network_.prepare(*condition);
 }
 
 Twist NeuralController::velocity(const ServoState& state) {
+  if (!prepared_ok_) return Twist::Zero();
   const Eigen::VectorXf keypoints = normalizeKeypoints(camera_, state.s);
   if (network_.spec().architecture != Architecture::ObjectHpn)
     return network_.forward(prepared_, keypoints).cast<double>();
@@ -260,6 +294,12 @@ Twist NeuralController::velocity(const ServoState& state) {
 }  // namespace hyperservo
 
 namespace hyperservo {
+
+std::string anyObjectModelFor(const ObjectModel& object) {
+  if (object.size() > static_cast<std::size_t>(kObjectKeypointSlots)) return "";
+  const std::string model = resourcePath("models/any_object_ohpn.hsm");
+  return std::filesystem::exists(model) ? model : "";
+}
 
 std::vector<std::string> neuralControllerNames() {
   return {architectureName(Architecture::Hpn), architectureName(Architecture::Fcn),

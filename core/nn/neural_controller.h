@@ -14,6 +14,8 @@
 
 #include <Eigen/Core>
 
+#include <optional>
+
 namespace hyperservo {
 
 // Weights of one architecture, float32 as trained.
@@ -32,7 +34,8 @@ class NeuralNetwork {
   // What one desired pose fixes: HPN's generated last layer, AE's latent code.
   struct Prepared {
     Eigen::VectorXf sStar;   // normalized desired keypoints
-    Layer generated;         // HPN only
+    Layer generated;         // HPN: the last layer
+    Layer generatedFirst;    // ObjectHpn: the first layer too
     Eigen::VectorXf latent;  // AE only
   };
 
@@ -53,6 +56,16 @@ class NeuralNetwork {
   std::vector<int> loop_;  // indices in layers_ of the layers run at every step, in order
 };
 
+// ObjectHpn's condition for a desired view: the desired keypoints and the
+// object's keypoints in the desired camera's frame, from PnP on those pixels
+// (with three keypoints, of P3P's solutions the camera that looks down on the
+// table most). The frame makes the condition blind to where the user put the
+// object's origin, and gives the hyper network the depths that scale the
+// motion. nullopt when PnP finds no pose.
+std::optional<Eigen::VectorXf> objectConditionForView(const ArchitectureSpec& spec, const CameraModel& camera,
+                                                      const std::vector<Eigen::Vector3d>& objectPoints,
+                                                      const Eigen::VectorXd& desiredPixels);
+
 // Normalized image coordinates (x = (u - cx)/fx, y = (v - cy)/fy) of pixels
 // (u1, v1, ...): the networks' input normalization.
 Eigen::VectorXf normalizeKeypoints(const CameraModel& camera, const Eigen::VectorXd& pixels);
@@ -70,12 +83,18 @@ class NeuralController : public Controller {
   CameraModel camera_;
   std::vector<Eigen::Vector3d> objectPoints_;
   NeuralNetwork::Prepared prepared_;
+  bool prepared_ok_ = true;  // ObjectHpn: false when PnP found no pose for the desired view (it stays still)
 };
 
 // A classical controller by name, or a neural one (hpn, fcn, densenet, ae, ohpn)
 // loaded from `modelPath`, whose architecture must match the name.
 std::unique_ptr<Controller> makeAnyController(const std::string& name, const ControllerContext& context,
                                               const std::string& modelPath);
+// The shipped any-object controller (resources/models/any_object_ohpn.hsm),
+// which servoes an object of up to kObjectKeypointSlots keypoints before any
+// training: its path, or "" when it is not shipped or the object has more.
+std::string anyObjectModelFor(const ObjectModel& object);
+
 // hpn, fcn, densenet, ae, ohpn: the controllers that need a model file.
 std::vector<std::string> neuralControllerNames();
 bool isNeuralControllerName(const std::string& name);

@@ -23,6 +23,16 @@ ControllerNetImpl::ControllerNetImpl(const ArchitectureSpec& spec) : spec_(spec)
     torch::NoGradGuard noGrad;
     layers_.at("hyper.2")->weight.mul_(0.1);
     layers_.at("hyper.2")->bias.zero_();
+    if (spec.architecture == Architecture::ObjectHpn) {
+      // The generated first layer starts as a usual fresh layer, whatever the condition.
+      const torch::nn::Linear first(spec.inputSize(), spec.hidden);
+      layers_.at("hyper.2")
+          ->bias.narrow(0, spec.generatedLastSize(), spec.hidden * spec.inputSize())
+          .copy_(first->weight.flatten());
+      layers_.at("hyper.2")
+          ->bias.narrow(0, spec.generatedLastSize() + spec.hidden * spec.inputSize(), spec.hidden)
+          .copy_(first->bias);
+    }
   }
 }
 
@@ -43,10 +53,20 @@ torch::Tensor ControllerNetImpl::forward(const torch::Tensor& sStar, const torch
       return squash(linear("nc.2")(torch::relu(linear("nc.1")(torch::relu(linear("nc.0")(error))))));
     case Architecture::Hpn:
     case Architecture::ObjectHpn: {
-      const torch::Tensor hidden = torch::relu(linear("nc.1")(torch::relu(linear("nc.0")(error))));
       const torch::Tensor generated =
           linear("hyper.2")(torch::relu(linear("hyper.1")(torch::relu(linear("hyper.0")(sStar)))));
       const int64_t hiddenWidth = spec_.hidden;
+      torch::Tensor first;
+      if (spec_.architecture == Architecture::ObjectHpn) {
+        // The generated first layer: [H x in] weights row-major, then H biases, after the last layer.
+        const int64_t in = spec_.inputSize(), offset = spec_.generatedLastSize();
+        const torch::Tensor weights = generated.narrow(1, offset, hiddenWidth * in).view({-1, hiddenWidth, in});
+        const torch::Tensor bias = generated.narrow(1, offset + hiddenWidth * in, hiddenWidth);
+        first = torch::bmm(weights, error.unsqueeze(2)).squeeze(2) + bias;
+      } else {
+        first = linear("nc.0")(error);
+      }
+      const torch::Tensor hidden = torch::relu(linear("nc.1")(torch::relu(first)));
       const torch::Tensor weights = generated.narrow(1, 0, 6 * hiddenWidth).view({-1, 6, hiddenWidth});
       const torch::Tensor bias = generated.narrow(1, 6 * hiddenWidth, 6);
       return squash(torch::bmm(weights, hidden.unsqueeze(2)).squeeze(2) + bias);

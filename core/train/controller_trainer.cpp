@@ -96,38 +96,37 @@ class MixtureController : public Controller {
 };
 
 nlohmann::json configJson(const ControllerTrainConfig& config) {
-  nlohmann::json document = {
-          {"architecture", architectureName(config.architecture)},
-          {"object", config.object.name},
-          {"keypoints", config.object.size()},
-          {"teacher", config.teacher},
-          {"teacher_lambda", config.teacherLambda},
-          {"epochs", config.epochs},
-          {"steps_per_epoch", config.stepsPerEpoch},
-          {"batches_per_epoch", config.batchesPerEpoch},
-          {"batch_size", config.batchSize},
-          {"learning_rate", config.learningRate},
-          {"final_learning_rate_ratio", config.finalLearningRateRatio},
-          {"collect_tolerance_px", config.collectTolerancePx},
-          {"keypoint_noise_px", config.keypointNoisePx},
-          {"loss", config.loss},
-          {"relative_floor", config.relativeFloor},
-          {"beta0", config.beta0},
-          {"beta_decay", config.betaDecay},
-          {"max_dataset_size", config.maxDatasetSize},
-          {"failure_steps_per_epoch", config.failureStepsPerEpoch},
-          {"failure_episodes_max", config.failureEpisodesMax},
-          {"autoencoder_batches", config.autoEncoderBatches},
-          {"eval_every", config.evalEvery},
-          {"eval_trials", config.evalTrials},
-          {"seed", config.seed},
-          {"validation_seed", config.validationSeed},
-          {"init_model", config.initModel},
-          {"held_desired_poses", config.heldDesiredPoses.size()},
-          {"command", config.command},
-          {"hyperservo", buildInfoJson()},
-          {"camera", config.camera.toJsonObject()},
-          {"protocol", config.protocol.toJsonObject()}};
+  nlohmann::json document = {{"architecture", architectureName(config.architecture)},
+                             {"object", config.object.name},
+                             {"keypoints", config.object.size()},
+                             {"teacher", config.teacher},
+                             {"teacher_lambda", config.teacherLambda},
+                             {"epochs", config.epochs},
+                             {"steps_per_epoch", config.stepsPerEpoch},
+                             {"batches_per_epoch", config.batchesPerEpoch},
+                             {"batch_size", config.batchSize},
+                             {"learning_rate", config.learningRate},
+                             {"final_learning_rate_ratio", config.finalLearningRateRatio},
+                             {"collect_tolerance_px", config.collectTolerancePx},
+                             {"keypoint_noise_px", config.keypointNoisePx},
+                             {"loss", config.loss},
+                             {"relative_floor", config.relativeFloor},
+                             {"beta0", config.beta0},
+                             {"beta_decay", config.betaDecay},
+                             {"max_dataset_size", config.maxDatasetSize},
+                             {"failure_steps_per_epoch", config.failureStepsPerEpoch},
+                             {"failure_episodes_max", config.failureEpisodesMax},
+                             {"autoencoder_batches", config.autoEncoderBatches},
+                             {"eval_every", config.evalEvery},
+                             {"eval_trials", config.evalTrials},
+                             {"seed", config.seed},
+                             {"validation_seed", config.validationSeed},
+                             {"init_model", config.initModel},
+                             {"held_desired_poses", config.heldDesiredPoses.size()},
+                             {"command", config.command},
+                             {"hyperservo", buildInfoJson()},
+                             {"camera", config.camera.toJsonObject()},
+                             {"protocol", config.protocol.toJsonObject()}};
   if (config.proceduralObjects) {
     document["procedural_objects"] = {{"options", proceduralOptionsJson(config.proceduralOptions)},
                                       {"train_object_seed", config.trainObjectSeed},
@@ -279,8 +278,9 @@ ControllerTrainer::ControllerTrainer(ControllerTrainConfig config, const std::at
   }
   if (config_.proceduralObjects) {
     if (config_.spec.architecture != Architecture::ObjectHpn) {
-      throw InputError::ofField("object", " any: only ohpn reads the object, so only ohpn trains on procedural objects, not " +
-                                              architectureName(config_.spec.architecture));
+      throw InputError::ofField("object",
+                                " any: only ohpn reads the object, so only ohpn trains on procedural objects, not " +
+                                    architectureName(config_.spec.architecture));
     }
     if (!config_.heldDesiredPoses.empty())
       throw InputError::ofField("desired-poses", ": desired poses belong to one object, not to --object any");
@@ -395,6 +395,12 @@ long ControllerTrainer::aggregate(Controller& labeler, const TrainingEpisode& dr
   const Projection desired = projectPoints(config_.camera, drawn.spec.oMd, points);
   labeler.setDesired({desired.pixels, desired.depths, drawn.spec.oMd});
   const bool slotted = config_.spec.architecture == Architecture::ObjectHpn;
+  // ohpn's condition: one per episode, from the desired keypoints the learner read (see objectConditionForView).
+  std::optional<Eigen::VectorXf> condition;
+  if (slotted && !episode.trajectory.empty()) {
+    condition = objectConditionForView(config_.spec, config_.camera, points, episode.trajectory.front().sStarObserved);
+    if (!condition) return 0;  // the learner stood still: nothing to learn from
+  }
   // The learner is trained on what it read (the true pixels unless
   // keypointNoisePx), the teacher labels the true state.
   long added = 0;
@@ -404,12 +410,11 @@ long ControllerTrainer::aggregate(Controller& labeler, const TrainingEpisode& dr
     // The last record read nothing (its s is the true one): with noise, it is not what the learner sees.
     if (config_.keypointNoisePx > 0.0 && !r.hasCommand) continue;
     const Twist label = clipTwist(labeler.velocity({r.s, r.Z, r.oMc}), config_.protocol.velocityLimit);
-    const Eigen::VectorXf sStar = normalizeKeypoints(config_.camera, r.sStarObserved);
     const Eigen::VectorXf s = normalizeKeypoints(config_.camera, r.sObserved);
     if (slotted) {
-      dataset_.add(objectCondition(config_.spec, sStar, points), paddedKeypoints(config_.spec, s), label);
+      dataset_.add(*condition, paddedKeypoints(config_.spec, s), label);
     } else {
-      dataset_.add(sStar, s, label);
+      dataset_.add(normalizeKeypoints(config_.camera, r.sStarObserved), s, label);
     }
     ++added;
   }
@@ -444,7 +449,8 @@ void ControllerTrainer::collect(EpochLog& entry, int epoch) {
        ++tried) {
     const TrainingEpisode drawn = drawEpisode();
     const std::unique_ptr<Controller> learner = learnerFor(network, config_, drawn.object);
-    const EpisodeResult episode = EpisodeRunner(drawn.object, config_.camera, config_.protocol).run(drawn.spec, *learner, options);
+    const EpisodeResult episode =
+        EpisodeRunner(drawn.object, config_.camera, config_.protocol).run(drawn.spec, *learner, options);
     if (episode.success) continue;
     ++entry.failureEpisodes;
     const std::unique_ptr<Controller> labeler = teacherFor(drawn.object);

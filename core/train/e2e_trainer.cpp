@@ -50,10 +50,12 @@ struct IntegratedModel {
   ObserverSpec spec;
   CameraModel camera;
   double toCamera = 2.0;
+  ObjectModel servoed;                        // the object of this run
+  std::vector<Eigen::Vector3d> objectPoints;  // what an ohpn controller reads with s*
 
   IntegratedModel(const std::string& controllerModel, const std::string& observerModel, const ObjectModel& object,
                   const CameraModel& cam)
-      : camera(cam) {
+      : camera(cam), servoed(object), objectPoints(object.points()) {
     controllerFile = ModelFile::load(controllerModel);
     NeuralNetwork::fromModel(controllerFile, &object);  // same object and keypoint order, valid tensors
     controller = ControllerNet(NeuralNetwork::specFromMetadata(controllerFile.metadata, controllerModel));
@@ -83,16 +85,37 @@ struct IntegratedModel {
   Observation observe(const cv::Mat& inputImage, const ObjectModel& object,
                       const std::optional<Eigen::VectorXd>& previous);
 
+  // V for normalized desired and current keypoints, [B, 2n] each. An ohpn
+  // controller reads them padded to its slots, with the object as each desired
+  // view shows it (PnP, outside the gradient: s* itself stays differentiable).
+  torch::Tensor controllerVelocity(const torch::Tensor& desired, const torch::Tensor& current) {
+    const ArchitectureSpec& net = controller->spec();
+    if (net.architecture != Architecture::ObjectHpn) return controller->forward(desired, current);
+    const int64_t batch = desired.size(0), count = desired.size(1), width = net.conditionSize();
+    const torch::Tensor seen = desired.detach().to(torch::kDouble).contiguous();
+    torch::Tensor geometry = torch::zeros({batch, width - count}, torch::kFloat32);
+    for (int64_t b = 0; b < batch; ++b) {
+      Eigen::VectorXd pixels(count);
+      const double* row = seen[b].data_ptr<double>();
+      for (int64_t i = 0; i < count; ++i)
+        pixels(i) = i % 2 == 0 ? row[i] * camera.fx + camera.cx : row[i] * camera.fy + camera.cy;
+      const std::optional<Eigen::VectorXf> condition = objectConditionForView(net, camera, objectPoints, pixels);
+      if (condition)
+        std::memcpy(geometry[b].data_ptr<float>(), condition->data() + count, (width - count) * sizeof(float));
+    }
+    const torch::Tensor padding = torch::zeros({batch, net.inputSize() - count}, torch::kFloat32);
+    return controller->forward(torch::cat({desired, geometry}, 1), torch::cat({current, padding}, 1));
+  }
   // V for (current, desired) image pairs: [B,3,H,W] each -> [B, 6].
   torch::Tensor velocity(const torch::Tensor& current, const torch::Tensor& desired) {
     const torch::Tensor both = keypoints(torch::cat({current, desired}, 0));
     const int64_t batch = current.size(0);
-    return controller->forward(both.slice(0, batch, 2 * batch), both.slice(0, 0, batch));
+    return controllerVelocity(both.slice(0, batch, 2 * batch), both.slice(0, 0, batch));
   }
   // V for current images toward one desired image's keypoints ([1, 2n], from
   // keypoints()), so an episode finds its desired keypoints once, not per step.
   torch::Tensor velocityToward(const torch::Tensor& current, const torch::Tensor& desiredKeypoints) {
-    return controller->forward(desiredKeypoints.expand({current.size(0), -1}), keypoints(current));
+    return controllerVelocity(desiredKeypoints.expand({current.size(0), -1}), keypoints(current));
   }
 
   // Each file carries stage 3's metrics as its own; what it started from
@@ -110,6 +133,11 @@ struct IntegratedModel {
     ModelFile controllerOut = controllerFile;
     controller->exportTo(controllerOut);
     stamp(controllerOut);
+    // An any-object controller fine-tuned here is this object's now.
+    controllerOut.metadata["object"] = servoed.toJson();
+    nlohmann::json names = nlohmann::json::array();
+    for (const Keypoint& keypoint : servoed.keypoints) names.push_back(keypoint.name);
+    controllerOut.metadata["keypoint_names"] = names;
     controllerOut.save(controllerPath);
     ModelFile observerOut = observerFile;
     observer->exportTo(observerOut);
@@ -558,7 +586,8 @@ bool EndToEndTrainer::collectOnRobot(CollectionEpisode& episode, double beta) {
   model_->save(lastController_, lastObserver_, nlohmann::json::object());
   CollectionObserver observer(makeObserver("neural", config_.object, config_.camera, lastObserver_),
                               makeObserver("gt", config_.object, config_.camera));
-  NeuralController learner(NeuralNetwork::fromModel(ModelFile::load(lastController_), &config_.object), config_.camera);
+  NeuralController learner(NeuralNetwork::fromModel(ModelFile::load(lastController_), &config_.object), config_.camera,
+                           config_.object.points());
   // The learner acts toward the keypoints the observer finds in the desired image.
   Eigen::VectorXd sStarSeen(inputs_);
   {
@@ -649,7 +678,7 @@ void EndToEndTrainer::rehearse(int epoch, double beta) {
   const StageTimer timer("e2e_rehearsal");
   ModelFile current = model_->controllerFile;
   model_->controller->exportTo(current);
-  NeuralController learner(NeuralNetwork::fromModel(current, &config_.object), config_.camera);
+  NeuralController learner(NeuralNetwork::fromModel(current, &config_.object), config_.camera, config_.object.points());
   std::unique_ptr<Controller> teacher = makeController(teacherName_, teacherContext_);
   ProtocolConfig rehearsalProtocol = config_.protocol;
   rehearsalProtocol.keypointTolerancePx = 1.0;  // as stage 1: near-goal states too
@@ -713,7 +742,7 @@ bool EndToEndTrainer::train(E2eEpochLog& entry, int epoch) {
     const torch::Tensor index = torch::randint(ncCount, {config_.ncBatch}, torch::kLong);
     const torch::Tensor ncTarget = labelAll.index_select(0, index);
     const torch::Tensor ncPrediction =
-        model.controller->forward(starAll.index_select(0, index), currentAll.index_select(0, index));
+        model.controllerVelocity(starAll.index_select(0, index), currentAll.index_select(0, index));
     const torch::Tensor lossNc = controllerImitationLoss(ncPrediction, ncTarget, ncLoss_, relativeFloor_);
     std::vector<ObserverSample> noSamples;
     for (int i = 0; i < config_.noBatch; ++i) {

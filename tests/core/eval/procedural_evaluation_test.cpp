@@ -32,13 +32,13 @@ ProceduralEvalRequest smallFamily(const std::string& controller) {
 TEST(ProceduralEvaluation, EachObjectGetsItsOwnControllerAndTheTeacherReachesEveryGoal) {
   const ProceduralEvalRequest request = smallFamily("pbvs-centroid-scaled");
   std::vector<std::string> built;
-  const ProceduralEvalOutcome outcome = evaluateProceduralObjects(
-      request,
-      [&](const ObjectModel& object) {
-        built.push_back(object.name);
-        return makeController("pbvs-centroid-scaled", {request.camera, object, 0.4});
-      },
-      {});
+  const ProceduralEvalOutcome outcome =
+      evaluateProceduralObjects(request,
+                                [&](const ObjectModel& object) {
+                                  built.push_back(object.name);
+                                  return makeController("pbvs-centroid-scaled", {request.camera, object, 0.4});
+                                },
+                                {});
   ASSERT_EQ(built.size(), 6u);
   for (int i = 0; i < 6; ++i) EXPECT_EQ(built[i], "procedural_" + std::to_string(1500000 + i));
   ASSERT_EQ(outcome.episodes.size(), 12u);

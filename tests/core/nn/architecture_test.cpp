@@ -53,10 +53,12 @@ TEST(Architecture, ObjectHpnReadsEightSlotsAndLoopsLikeHpn) {
   EXPECT_EQ(objectHpn.conditionSize(), 48);
   const ArchitectureSpec hpn{Architecture::Hpn, kObjectKeypointSlots};
   EXPECT_EQ(countParameters(objectHpn).inLoop, countParameters(hpn).inLoop);
-  EXPECT_EQ(countParameters(objectHpn).trainable - countParameters(hpn).trainable, (48 - 16) * 256);
+  // Its hyper net reads 32 more numbers and generates the first layer too (weights and biases), which HPN trains.
+  EXPECT_EQ(countParameters(objectHpn).trainable - countParameters(hpn).trainable,
+            (48 - 16) * 256 + (256 + 1) * (16 * 256 + 256) - (16 * 256 + 256));
 }
 
-TEST(Architecture, TheObjectConditionFillsSlotsInOrderAboutTheCentroid) {
+TEST(Architecture, TheObjectConditionFillsSlotsInOrder) {
   const ArchitectureSpec spec{Architecture::ObjectHpn, kObjectKeypointSlots};
   const std::vector<Eigen::Vector3d> points = {{0.1, 0.0, 0.0}, {0.0, 0.1, 0.0}, {-0.1, -0.1, 0.03}};
   Eigen::VectorXf sStar(6);
@@ -65,8 +67,8 @@ TEST(Architecture, TheObjectConditionFillsSlotsInOrderAboutTheCentroid) {
   ASSERT_EQ(condition.size(), 48);
   EXPECT_TRUE(condition.head(6).isApprox(sStar));
   EXPECT_TRUE(condition.segment(6, 10).isZero());  // empty slots' s*
-  // Slot 3's point: (-0.1, -0.1, 0.03) less the centroid (0, 0, 0.01), in decimetres.
-  EXPECT_TRUE(condition.segment<3>(16 + 6).isApprox(Eigen::Vector3f(-1.0f, -1.0f, 0.2f), 1e-6f));
+  // Slot 3's point, (-0.1, -0.1, 0.03) m, in decimetres.
+  EXPECT_TRUE(condition.segment<3>(16 + 6).isApprox(Eigen::Vector3f(-1.0f, -1.0f, 0.3f), 1e-6f));
   EXPECT_TRUE(condition.segment(16 + 9, 15).isZero());
   EXPECT_EQ(condition.tail(8), (Eigen::VectorXf(8) << 1, 1, 1, 0, 0, 0, 0, 0).finished());
   EXPECT_EQ(paddedKeypoints(spec, sStar).head(6), sStar);

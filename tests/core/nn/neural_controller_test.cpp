@@ -5,6 +5,8 @@
 
 #include <gtest/gtest.h>
 
+#include <limits>
+
 #include <filesystem>
 
 #include "util/errors.h"
@@ -122,11 +124,49 @@ TEST(NeuralController, AnObjectHpnReadsTheObjectItIsGiven) {
   const Twist twist = asModelled.velocity(state);
   EXPECT_TRUE(twist.isApprox(again.velocity(state)));
   EXPECT_GT((twist - asLarger.velocity(state)).norm(), 1e-4) << "the object's keypoints changed nothing";
-  // The same as the network on the condition and the padded keypoints.
+  // The same as the network on the condition (the keypoints where the desired camera sees them) and the
+  // padded keypoints.
+  std::vector<Eigen::Vector3d> seen;
+  for (const Eigen::Vector3d& point : view.object.points()) seen.push_back(view.oMd.inverse() * point);
   const Eigen::VectorXf condition =
-      objectCondition(network.spec(), normalizeKeypoints(view.camera, view.desired().sStar), view.object.points());
+      objectCondition(network.spec(), normalizeKeypoints(view.camera, view.desired().sStar), seen);
   const Eigen::VectorXf current = paddedKeypoints(network.spec(), normalizeKeypoints(view.camera, state.s));
-  EXPECT_TRUE(twist.cast<float>().isApprox(network.forward(network.prepare(condition), current)));
+  EXPECT_TRUE(twist.cast<float>().isApprox(network.forward(network.prepare(condition), current), 1e-4f));
+  std::filesystem::remove(model);
+}
+
+TEST(NeuralController, TheObjectConditionFindsTheDesiredCameraByPnp) {
+  const CameraModel camera = CameraModel::defaultCamera();
+  const ArchitectureSpec spec{Architecture::ObjectHpn, kObjectKeypointSlots};
+  // Three keypoints (P3P's several solutions: the one looking down on the table) and five, non-planar.
+  for (const std::vector<Eigen::Vector3d>& points :
+       {std::vector<Eigen::Vector3d>{{0.04, 0.0, 0.0}, {-0.03, 0.02, 0.0}, {0.0, -0.05, 0.0}},
+        std::vector<Eigen::Vector3d>{
+            {0.04, 0.0, 0.0}, {-0.03, 0.02, 0.01}, {0.0, -0.05, 0.02}, {0.05, 0.05, 0.0}, {-0.04, -0.03, 0.03}}}) {
+    const Pose oMd = lookAt({0.03, -0.02, 0.18}, {0, 0, 0}, 1.1);
+    const Eigen::VectorXd pixels = projectPoints(camera, oMd, points).pixels;
+    const std::optional<Eigen::VectorXf> condition = objectConditionForView(spec, camera, points, pixels);
+    ASSERT_TRUE(condition.has_value()) << points.size();
+    for (std::size_t k = 0; k < points.size(); ++k) {
+      const Eigen::Vector3f seen = (kObjectPointScale * (oMd.inverse() * points[k])).cast<float>();
+      EXPECT_TRUE(condition->segment<3>(2 * kObjectKeypointSlots + 3 * k).isApprox(seen, 1e-4f))
+          << points.size() << " keypoints, slot " << k << ": " << condition->segment<3>(16 + 3 * k).transpose()
+          << " vs " << seen.transpose();
+    }
+  }
+}
+
+TEST(NeuralController, AnObjectHpnWithoutADesiredPoseStandsStill) {
+  const TagView view;
+  const std::string model = randomObjectHpn();
+  NeuralController controller(NeuralNetwork::fromModel(ModelFile::load(model), &view.object), view.camera,
+                              view.object.points());
+  DesiredObservation lost = view.desired();
+  lost.sStar(0) = std::numeric_limits<double>::quiet_NaN();  // PnP has nothing to go on
+  controller.setDesired(lost);
+  EXPECT_TRUE(controller.velocity(view.shifted(10, 0)).isZero());
+  controller.setDesired(view.desired());
+  EXPECT_FALSE(controller.velocity(view.shifted(10, 0)).isZero());
   std::filesystem::remove(model);
 }
 

@@ -275,14 +275,15 @@ TEST(ControllerTrainer, AnyObjectRunServoesANewProceduralObjectEveryEpisode) {
   const StoredSamples d = readDataset(c.outDir, spec.conditionSize());
   ASSERT_EQ(d.count, 600);
   ASSERT_EQ(d.inputSize, 2 * kObjectKeypointSlots);
-  // Each sample's condition holds its episode's object: the first episode's is object 2100000's.
+  // Each sample's condition holds its episode's object, as its desired camera sees it: the first
+  // episode's is object 2100000's.
   const ObjectModel first = proceduralObject(c.trainObjectSeed);
-  const Eigen::Vector3d centroid = first.centroid();
+  const Pose oMd = EpisodeSampler(first, c.camera, c.protocol, c.seed).episode(0).oMd;
   // The condition's blocks: padded s*, then X, Y, Z per slot, then the mask flags.
   constexpr int kPoints = 2 * kObjectKeypointSlots, kMask = 5 * kObjectKeypointSlots;
   for (std::size_t k = 0; k < first.size(); ++k) {
-    const Eigen::Vector3d point = (first.keypoints[k].position - centroid) * kObjectPointScale;
-    for (int axis = 0; axis < 3; ++axis) EXPECT_NEAR(d.sStar[kPoints + 3 * k + axis], point(axis), 1e-5) << k;
+    const Eigen::Vector3d point = (oMd.inverse() * first.keypoints[k].position) * kObjectPointScale;
+    for (int axis = 0; axis < 3; ++axis) EXPECT_NEAR(d.sStar[kPoints + 3 * k + axis], point(axis), 1e-4) << k;
     EXPECT_EQ(d.sStar[kMask + k], 1.0f) << k;
   }
   // The keypoint count varies from episode to episode, and an empty slot reads zeros in s* and s.
@@ -317,7 +318,8 @@ TEST(ControllerTrainer, AnyObjectRunServoesANewProceduralObjectEveryEpisode) {
 
 TEST(ControllerTrainer, AnyObjectRunResumes) {
   ControllerTrainConfig c = tinyAnyObjectSchedule("any_object_resume");
-  const ControllerTrainResult first = trainController(c, [](const EpochLog&) { return false; }, nullptr);
+  const ControllerTrainResult first = trainController(
+      c, [](const EpochLog&) { return false; }, nullptr);
   ASSERT_EQ(first.epochsDone, 1);
   c.resume = true;
   const ControllerTrainResult second = trainController(c, {}, nullptr);

@@ -10,6 +10,7 @@
 #include "robot/ur_emulator.h"
 #include "robot/workcell.h"
 #include "scratch_folder.h"
+#include "train/controller_trainer.h"
 #include "train/observer_trainer.h"
 #include "util/errors.h"
 
@@ -223,6 +224,49 @@ TEST(EndToEnd, WithNoControllerShareOnlyLNcMovesTheController) {
   EXPECT_GT(largestChange(ModelFile::load(kController),
                           ModelFile::load((fs::path(joint.outDir) / "last_controller.hsm").string())),
             0.0);
+}
+
+// Stage 3 fine-tunes an any-object controller (ohpn) as it does HPN-NC: its
+// hyper net reads s* from the observer, and the result is this object's model.
+TEST(EndToEnd, AnAnyObjectControllerFineTunesLikeHpn) {
+  const Fixture f("e2e_ohpn");
+  ControllerTrainConfig stage1;
+  stage1.architecture = Architecture::ObjectHpn;
+  stage1.proceduralObjects = true;
+  stage1.epochs = 1;
+  stage1.stepsPerEpoch = 300;
+  stage1.batchesPerEpoch = 5;
+  stage1.batchSize = 64;
+  stage1.evalTrials = 2;
+  stage1.threads = 2;
+  stage1.outDir = (f.dir / "any_object").string();
+  const std::string anyObject = trainController(stage1, {}, nullptr).bestModelPath;
+  ASSERT_FALSE(anyObject.empty());
+
+  Renderer renderer(f.camera);
+  renderer.setScene(buildScene(f.object, SceneStyle{SceneKind::Lab, 3, {}}));
+  const Pose oMd = lookAt(Eigen::Vector3d(0.01, 0.0, 0.15), Eigen::Vector3d::Zero(), 0.1);
+  const Pose oMc = lookAt(Eigen::Vector3d(0.05, 0.03, 0.3), Eigen::Vector3d::Zero(), 0.8);
+  Twist target;
+  target << 0.05, -0.02, 0.1, 0.0, 0.01, -0.1;
+  const E2eGradients g =
+      e2eGradients(anyObject, f.observer, f.object, f.camera, renderer.render(oMc), renderer.render(oMd), target);
+  EXPECT_GT(g.observerGradientNorm, 0.0);
+  EXPECT_GT(g.controllerGradientNorm, 0.0);
+
+  E2eTrainConfig c = f.tiny("run");
+  c.controllerModel = anyObject;
+  const E2eTrainResult r = trainEndToEnd(c, {});
+  ASSERT_EQ(r.epochsDone, 1);
+  const auto lines = logLines(fs::path(c.outDir) / "log.jsonl");
+  ASSERT_EQ(lines.size(), 1u);
+  for (const char* term : {"loss_nc", "loss_e2e"}) EXPECT_TRUE(std::isfinite(lines[0][term].get<double>())) << term;
+  const ModelFile tuned = ModelFile::load((fs::path(c.outDir) / "last_controller.hsm").string());
+  EXPECT_GT(largestChange(ModelFile::load(anyObject), tuned), 0.0);
+  EXPECT_EQ(tuned.metadata["object"]["name"], "apriltag");
+  EXPECT_EQ(tuned.metadata["keypoint_names"].size(), 4u);
+  EXPECT_NE(makeAnyController("ohpn", {f.camera, f.object}, (fs::path(c.outDir) / "last_controller.hsm").string()),
+            nullptr);
 }
 
 TEST(EndToEnd, CollectsThroughTheServoLoopOnTheEmulatedUr) {
