@@ -8,8 +8,6 @@
 #include "servo_page.h"
 #include "train_page.h"
 
-#include "nn/neural_controller.h"
-
 #include <QAction>
 #include <QApplication>
 #include <QCloseEvent>
@@ -142,14 +140,7 @@ void MainWindow::newProjectDialog() {
   NewProjectDialog dialog(this);
   if (dialog.exec() != QDialog::Accepted) return;
   try {
-    Project project = Project::create(dialog.folder().toStdString(), dialog.object(), CameraModel::defaultCamera());
-    // It servoes in simulation at once, before any training, with the any-object controller.
-    const std::string anyObject = anyObjectModelFor(project.object);
-    if (!anyObject.empty()) {
-      project.controller = architectureName(Architecture::ObjectHpn);
-      project.controllerModel = anyObject;
-      project.save();
-    }
+    dialog.createProject();
   } catch (const std::exception& e) {
     showError(QString::fromUtf8(e.what()));
     return;

@@ -1,5 +1,7 @@
 #include "new_project_dialog.h"
 
+#include "nn/neural_controller.h"
+
 #include "util/errors.h"
 
 #include <QComboBox>
@@ -146,6 +148,17 @@ void NewProjectDialog::accept() {
     return;
   }
   QDialog::accept();
+}
+
+Project NewProjectDialog::createProject() const {
+  Project project = Project::create(folder().toStdString(), object_, CameraModel::defaultCamera());
+  const std::string anyObject = anyObjectModelFor(project.object);
+  if (!anyObject.empty()) {
+    project.controller = architectureName(Architecture::ObjectHpn);
+    project.controllerModel = anyObject;
+    project.save();
+  }
+  return project;
 }
 
 }  // namespace hyperservo

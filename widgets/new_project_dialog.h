@@ -3,6 +3,7 @@
 // file, or typed as 3D points in a table (name, x, y, z in metres, colour).
 // The object is validated by core before the dialog accepts.
 
+#include "data/project.h"
 #include "scene/object_model.h"
 
 #include <QDialog>
@@ -29,6 +30,11 @@ class NewProjectDialog : public QDialog {
   void chooseTableSource();
 
   void accept() override;
+  // The project the dialog describes (after accept()), written to its folder.
+  // It servoes in simulation before any training: with the shipped
+  // any-object controller when the object has up to eight keypoints, else PBVS.
+  // Throws InputError as Project::create does.
+  Project createProject() const;
 
  private:
   QLineEdit* folder_ = nullptr;

@@ -73,7 +73,9 @@ ProceduralEvalOutcome evaluateProceduralObjects(const ProceduralEvalRequest& req
         const std::unique_ptr<Controller> controller = makeController(object);
         EpisodeOptions options;
         options.noisePx = request.noisePx;
-        for (int episodeIndex = 0; episodeIndex < request.episodesPerObject && !stop; ++episodeIndex) {
+        for (int j = 0; j < request.episodesPerObject && !stop; ++j) {
+          // Each object its own episode indices: index k of every object would start from much the same view.
+          const int episodeIndex = objectIndex * request.episodesPerObject + j;
           ProceduralEpisode episode{objectSeed, static_cast<int>(object.size()), liesFlatOnTable(object),
                                     runner.run(sampler.episode(episodeIndex), *controller, options)};
           std::lock_guard<std::mutex> lock(mutex);

@@ -20,7 +20,9 @@ namespace hyperservo {
 struct ProceduralEvalRequest {
   std::uint64_t firstObjectSeed = 1003000;  // object i is proceduralObject(firstObjectSeed + i)
   int objects = 200;
-  int episodesPerObject = 5;  // episodes 0.. of an EpisodeSampler seeded `seed` on each object
+  // Object i runs episodes i * episodesPerObject + j, j = 0..episodesPerObject-1,
+  // of an EpisodeSampler seeded `seed` on that object.
+  int episodesPerObject = 5;
   ProceduralObjectOptions objectOptions;
   CameraModel camera;
   ProtocolConfig protocol;

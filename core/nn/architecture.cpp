@@ -2,6 +2,8 @@
 
 #include "util/errors.h"
 
+#include <Eigen/Dense>
+
 #include <stdexcept>
 
 namespace hyperservo {
@@ -108,6 +110,9 @@ ParameterCounts countParameters(const ArchitectureSpec& spec) {
   }
   // HPN's loop runs the generated last layer instead of the hyper net.
   if (spec.hasHyperNet()) counts.inLoop += spec.generatedSize();
+  // ObjectHpn's loop runs its generated gain folded into the IBVS step: 6 x inputs, not 6 x 6.
+  if (spec.architecture == Architecture::ObjectHpn)
+    counts.inLoop += 6 * spec.inputSize() - ArchitectureSpec::kGeneratedGainSize;
   return counts;
 }
 
@@ -128,6 +133,19 @@ Eigen::VectorXf objectCondition(const ArchitectureSpec& spec, const Eigen::Vecto
     condition(5 * slots + k) = 1.0f;
   }
   return condition;
+}
+
+Eigen::MatrixXf objectIbvsStep(const ArchitectureSpec& spec, const Eigen::VectorXf& condition) {
+  const Eigen::Index slots = spec.keypoints;
+  Eigen::MatrixXd interaction = Eigen::MatrixXd::Zero(2 * slots, 6);
+  for (Eigen::Index k = 0; k < slots; ++k) {
+    if (condition(5 * slots + k) <= 0.0f) continue;
+    const double x = condition(2 * k), y = condition(2 * k + 1);
+    const double depth = condition(2 * slots + 3 * k + 2) / kObjectPointScale;
+    interaction.row(2 * k) << -1.0 / depth, 0.0, x / depth, x * y, -(1.0 + x * x), y;
+    interaction.row(2 * k + 1) << 0.0, -1.0 / depth, y / depth, 1.0 + y * y, -x * y, -x;
+  }
+  return interaction.completeOrthogonalDecomposition().pseudoInverse().cast<float>();
 }
 
 Eigen::VectorXf paddedKeypoints(const ArchitectureSpec& spec, const Eigen::VectorXf& normalized) {

@@ -15,7 +15,11 @@
 namespace hyperservo {
 
 // ObjectHpn ("ohpn", issue 31): HPN-NC whose hyper network also reads the
-// object's 3D keypoints, so one model servoes objects it never trained on.
+// object's 3D keypoints, so one model servoes objects it never trained on. It
+// generates the low-level NC's first layer as well as its last, and its output
+// is taken relative to the one at e = 0, so it rests at every goal. It adds a
+// generated gain times the IBVS step at the desired view, L*+ e, which makes
+// the law near every goal the one IBVS has, and leaves the network the rest.
 enum class Architecture { Fcn, Hpn, DenseNet, Ae, ObjectHpn };
 
 // ObjectHpn's keypoint slots: an object of up to this many keypoints fills the
@@ -47,8 +51,12 @@ struct ArchitectureSpec {
   // biases; ObjectHpn also the first, inputSize x hidden weights + hidden
   // biases, so the error is read as the object's geometry asks.
   int generatedLastSize() const { return hidden * 6 + 6; }
+  int generatedFirstSize() const { return hidden * inputSize() + hidden; }
+  // ObjectHpn's 6 x 6 gain on the IBVS step L*+ e (see objectIbvsStep).
+  static constexpr int kGeneratedGainSize = 36;
   int generatedSize() const {
-    return generatedLastSize() + (architecture == Architecture::ObjectHpn ? hidden * inputSize() + hidden : 0);
+    return generatedLastSize() +
+           (architecture == Architecture::ObjectHpn ? generatedFirstSize() + kGeneratedGainSize : 0);
   }
 };
 
@@ -74,6 +82,11 @@ std::vector<std::pair<std::string, std::vector<std::int64_t>>> parameterLayout(c
 // std::invalid_argument when they differ in count or exceed the slots.
 Eigen::VectorXf objectCondition(const ArchitectureSpec& spec, const Eigen::VectorXf& sStarNormalized,
                                 const std::vector<Eigen::Vector3d>& objectPoints);
+// ObjectHpn's IBVS step at the desired view: the pseudo-inverse [6 x 2 slots]
+// of the interaction matrix of the condition's filled slots (x*, y* and the
+// depth Z* of each keypoint in the desired camera), zero columns for the empty ones.
+Eigen::MatrixXf objectIbvsStep(const ArchitectureSpec& spec, const Eigen::VectorXf& condition);
+
 // Normalized keypoints padded with zeros to the spec's slots (ObjectHpn), or as they are.
 Eigen::VectorXf paddedKeypoints(const ArchitectureSpec& spec, const Eigen::VectorXf& normalized);
 

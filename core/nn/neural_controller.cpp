@@ -125,6 +125,11 @@ NeuralNetwork::Prepared NeuralNetwork::prepare(const Eigen::VectorXf& sStar) con
           Eigen::Map<const Eigen::Matrix<float, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>>(
               generated.data() + offset, hidden, in);
       prepared.generatedFirst.bias = generated.segment(offset + hidden * in, hidden);
+      const Eigen::VectorXf restHidden = relu(apply(layer("nc.1"), relu(prepared.generatedFirst.bias)));
+      prepared.atRest = apply(prepared.generated, restHidden);
+      const Eigen::Map<const Eigen::Matrix<float, 6, 6, Eigen::RowMajor>> gain(generated.data() + offset +
+                                                                               spec_.generatedFirstSize());
+      prepared.ibvs = gain * objectIbvsStep(spec_, sStar);
     }
   } else if (spec_.architecture == Architecture::Ae) {
     prepared.latent = apply(layer("encoder.1"), relu(apply(layer("encoder.0"), sStar)));
@@ -214,11 +219,14 @@ Eigen::Matrix<float, 6, 1> NeuralNetwork::forward(const Prepared& prepared, cons
       }
       for (int i = 0; i < featureCount; ++i) features[in++] = prepared.sStar(i) - keypoints(i);
       const bool generatedFirst = spec_.architecture == Architecture::ObjectHpn;
+      Eigen::Matrix<float, 6, 1> ibvs = Eigen::Matrix<float, 6, 1>::Zero();
+      if (generatedFirst) ibvs = prepared.ibvs * Eigen::Map<const Eigen::VectorXf>(features, featureCount);
       run(generatedFirst ? prepared.generatedFirst : loopLayer(0), features, scratch);
       reluInPlace(scratch, hidden);
       run(loopLayer(generatedFirst ? 0 : 1), scratch, features);
       reluInPlace(features, hidden);
       run(spec_.hasHyperNet() ? prepared.generated : loopLayer(2), features, raw.data());
+      if (generatedFirst) raw += ibvs - prepared.atRest;
       break;
     }
     case Architecture::DenseNet: {

@@ -36,6 +36,8 @@ class NeuralNetwork {
     Eigen::VectorXf sStar;   // normalized desired keypoints
     Layer generated;         // HPN: the last layer
     Layer generatedFirst;    // ObjectHpn: the first layer too
+    Eigen::VectorXf atRest;  // ObjectHpn: the last layer's output at e = 0, taken off every output
+    Eigen::MatrixXf ibvs;    // ObjectHpn: the generated gain times objectIbvsStep, [6 x inputs]
     Eigen::VectorXf latent;  // AE only
   };
 

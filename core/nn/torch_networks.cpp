@@ -6,6 +6,26 @@ namespace hyperservo {
 
 namespace {
 torch::Tensor squash(const torch::Tensor& raw) { return 0.15 * torch::tanh(raw); }
+
+// objectIbvsStep for a batch of conditions [B, 6 slots]: [B, 6, 2 slots], held
+// outside the gradient (the geometry of the desired view, not a weight).
+torch::Tensor objectIbvsSteps(const torch::Tensor& condition, int64_t slots) {
+  torch::NoGradGuard noGrad;
+  const torch::Tensor c = condition.detach().to(torch::kDouble);
+  const int64_t batch = c.size(0);
+  const torch::Tensor xy = c.narrow(1, 0, 2 * slots).view({batch, slots, 2});
+  const torch::Tensor x = xy.select(2, 0), y = xy.select(2, 1);
+  const torch::Tensor filled = c.narrow(1, 5 * slots, slots) > 0;
+  const torch::Tensor depth =
+      c.narrow(1, 2 * slots, 3 * slots).reshape({batch, slots, 3}).select(2, 2) / kObjectPointScale;
+  const torch::Tensor inverse =
+      torch::where(filled, 1.0 / torch::where(filled, depth, torch::ones_like(depth)), torch::zeros_like(depth));
+  const torch::Tensor zero = torch::zeros_like(x), on = filled.to(torch::kDouble);
+  const torch::Tensor rowU = torch::stack({-inverse, zero, x * inverse, x * y, -(1.0 + x * x) * on, y}, 2);
+  const torch::Tensor rowV = torch::stack({zero, -inverse, y * inverse, (1.0 + y * y) * on, -x * y, -x}, 2);
+  const torch::Tensor interaction = torch::stack({rowU, rowV}, 2).reshape({batch, 2 * slots, 6});
+  return torch::linalg_pinv(interaction).to(torch::kFloat32);
+}
 }  // namespace
 
 ControllerNetImpl::ControllerNetImpl(const ArchitectureSpec& spec) : spec_(spec) {
@@ -32,6 +52,10 @@ ControllerNetImpl::ControllerNetImpl(const ArchitectureSpec& spec) : spec_(spec)
       layers_.at("hyper.2")
           ->bias.narrow(0, spec.generatedLastSize() + spec.hidden * spec.inputSize(), spec.hidden)
           .copy_(first->bias);
+      // The gain on the IBVS step starts as λ = 0.4 before the 0.15 tanh.
+      layers_.at("hyper.2")
+          ->bias.narrow(0, spec.generatedLastSize() + spec.generatedFirstSize(), ArchitectureSpec::kGeneratedGainSize)
+          .copy_(torch::eye(6).flatten() * (0.4 / 0.15));
     }
   }
 }
@@ -69,6 +93,19 @@ torch::Tensor ControllerNetImpl::forward(const torch::Tensor& sStar, const torch
       const torch::Tensor hidden = torch::relu(linear("nc.1")(torch::relu(first)));
       const torch::Tensor weights = generated.narrow(1, 0, 6 * hiddenWidth).view({-1, 6, hiddenWidth});
       const torch::Tensor bias = generated.narrow(1, 6 * hiddenWidth, 6);
+      if (spec_.architecture == Architecture::ObjectHpn) {
+        // Zero error, zero motion, for every object and desired view: the
+        // output less the network's at e = 0 (where the first layer gives its biases).
+        const int64_t in = spec_.inputSize(), offset = spec_.generatedLastSize();
+        const torch::Tensor firstBias = generated.narrow(1, offset + hiddenWidth * in, hiddenWidth);
+        const torch::Tensor atRest = torch::relu(linear("nc.1")(torch::relu(firstBias)));
+        const torch::Tensor gain =
+            generated.narrow(1, offset + spec_.generatedFirstSize(), ArchitectureSpec::kGeneratedGainSize)
+                .view({-1, 6, 6});
+        const torch::Tensor step = torch::bmm(objectIbvsSteps(sStar, spec_.keypoints), error.unsqueeze(2));
+        return squash(torch::bmm(weights, (hidden - atRest).unsqueeze(2)).squeeze(2) +
+                      torch::bmm(gain, step).squeeze(2));
+      }
       return squash(torch::bmm(weights, hidden.unsqueeze(2)).squeeze(2) + bias);
     }
     case Architecture::Ae: {

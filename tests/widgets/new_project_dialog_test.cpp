@@ -1,8 +1,12 @@
 // new_project_dialog.cpp: an object typed in as 3D points becomes the
 // project's object; a cell that is not a number or points on one line keep the
-// dialog open and say what is wrong.
+// dialog open and say what is wrong; the new project servoes with the
+// any-object controller at once.
 #include "new_project_dialog.h"
 
+#include "nn/neural_controller.h"
+
+#include <QDir>
 #include <QLabel>
 #include <QLineEdit>
 #include <QTableWidget>
@@ -18,6 +22,7 @@ class NewProjectDialogTest : public QObject {
   void init() { test_support::failOnWarnings(); }
   void typedPointsBecomeTheObject();
   void aBadCellOrPointsOnALineKeepTheDialogOpenAndSaySo();
+  void aNewProjectServoesWithTheAnyObjectControllerAtOnce();
 };
 
 namespace {
@@ -52,6 +57,34 @@ void NewProjectDialogTest::typedPointsBecomeTheObject() {
   QCOMPARE(dialog.object().size(), std::size_t(4));
   QCOMPARE(dialog.object().keypoints[2].name, std::string("c"));
   QVERIFY(dialog.object().keypoints[2].position.isApprox(Eigen::Vector3d(0.04, 0.03, 0.01)));
+}
+
+void NewProjectDialogTest::aNewProjectServoesWithTheAnyObjectControllerAtOnce() {
+  for (const int count : {5, 9}) {
+    const QString folder = QDir::temp().filePath(QString("hyperservo_new_project_any_%1").arg(count));
+    QDir(folder).removeRecursively();
+    NewProjectDialog dialog;
+    dialog.setFolder(folder);
+    QVector<QStringList> rows;
+    for (int k = 0; k < count; ++k)
+      rows.push_back(
+          {QString("k%1").arg(k), QString::number(0.011 * k), QString::number(0.0007 * k * k), "0", "#ff0000"});
+    typePoints(dialog, rows);
+    dialog.accept();
+    QVERIFY2(dialog.result() == QDialog::Accepted, qPrintable(shownError(dialog)));
+    dialog.createProject();
+    const Project opened = Project::open(folder.toStdString());
+    if (count <= 8) {
+      // Up to eight keypoints: the shipped any-object controller, before any training.
+      QCOMPARE(opened.controller, std::string("ohpn"));
+      QCOMPARE(opened.controllerModel, anyObjectModelFor(opened.object));
+      QVERIFY(makeAnyController("ohpn", {opened.camera, opened.object}, opened.controllerModelPath()) != nullptr);
+    } else {
+      QCOMPARE(opened.controller, std::string("pbvs"));
+      QVERIFY(opened.controllerModel.empty());
+    }
+    QDir(folder).removeRecursively();
+  }
 }
 
 void NewProjectDialogTest::aBadCellOrPointsOnALineKeepTheDialogOpenAndSaySo() {

@@ -46,10 +46,10 @@ TEST(ProceduralEvaluation, EachObjectGetsItsOwnControllerAndTheTeacherReachesEve
     const ProceduralEpisode& episode = outcome.episodes[i];
     const ObjectModel object = proceduralObject(episode.objectSeed);
     EXPECT_EQ(episode.objectSeed, 1500000 + i / 2) << i;
-    EXPECT_EQ(episode.result.index, static_cast<int>(i % 2)) << i;
+    EXPECT_EQ(episode.result.index, static_cast<int>(i)) << i;  // object i / 2's episodes 2 (i / 2) and 2 (i / 2) + 1
     EXPECT_EQ(episode.keypoints, static_cast<int>(object.size())) << i;
     EXPECT_EQ(episode.onTable, liesFlatOnTable(object)) << i;
-    // The episode's poses are that object's sampler's: its keypoints are all in view at the start.
+    // The episode's poses are that object's sampler's.
     const EpisodeSampler sampler(object, request.camera, request.protocol, request.seed);
     EXPECT_TRUE(episode.result.oMc0.isApprox(sampler.episode(episode.result.index).oMc0)) << i;
   }

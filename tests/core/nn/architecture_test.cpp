@@ -46,16 +46,17 @@ TEST(Architecture, NamesRoundTrip) {
 }
 
 // The hyper network reads 48 numbers whatever the object; the loop runs HPN's
-// low-level NC on 16, so the servo loop costs what HPN-NC's does.
+// low-level NC on 16 and the IBVS step, so the servo loop costs about what HPN-NC's does.
 TEST(Architecture, ObjectHpnReadsEightSlotsAndLoopsLikeHpn) {
   const ArchitectureSpec objectHpn{Architecture::ObjectHpn, kObjectKeypointSlots};
   EXPECT_EQ(objectHpn.inputSize(), 16);
   EXPECT_EQ(objectHpn.conditionSize(), 48);
   const ArchitectureSpec hpn{Architecture::Hpn, kObjectKeypointSlots};
-  EXPECT_EQ(countParameters(objectHpn).inLoop, countParameters(hpn).inLoop);
+  // The loop adds the IBVS step's 6 x 16 to HPN-NC's.
+  EXPECT_EQ(countParameters(objectHpn).inLoop, countParameters(hpn).inLoop + 6 * 16);
   // Its hyper net reads 32 more numbers and generates the first layer too (weights and biases), which HPN trains.
   EXPECT_EQ(countParameters(objectHpn).trainable - countParameters(hpn).trainable,
-            (48 - 16) * 256 + (256 + 1) * (16 * 256 + 256) - (16 * 256 + 256));
+            (48 - 16) * 256 + (256 + 1) * (16 * 256 + 256 + 36) - (16 * 256 + 256));
 }
 
 TEST(Architecture, TheObjectConditionFillsSlotsInOrder) {

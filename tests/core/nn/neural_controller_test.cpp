@@ -156,6 +156,21 @@ TEST(NeuralController, TheObjectConditionFindsTheDesiredCameraByPnp) {
   }
 }
 
+TEST(NeuralController, AnObjectHpnRestsAtEveryGoal) {
+  const TagView view;
+  const std::string model = randomObjectHpn();
+  const NeuralNetwork network = NeuralNetwork::fromModel(ModelFile::load(model), &view.object);
+  for (double scale : {0.5, 1.0, 2.0}) {
+    std::vector<Eigen::Vector3d> points = view.object.points();
+    for (Eigen::Vector3d& point : points) point *= scale;
+    NeuralController controller(network, view.camera, points);
+    controller.setDesired(view.desired());
+    EXPECT_LT(controller.velocity(view.shifted(0, 0)).norm(), 1e-6) << scale;
+    EXPECT_GT(controller.velocity(view.shifted(20, 0)).norm(), 1e-4) << scale;
+  }
+  std::filesystem::remove(model);
+}
+
 TEST(NeuralController, AnObjectHpnWithoutADesiredPoseStandsStill) {
   const TagView view;
   const std::string model = randomObjectHpn();

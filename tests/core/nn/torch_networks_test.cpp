@@ -41,7 +41,23 @@ TEST_P(EigenEqualsTorch, ForwardWithin1e5) {
 
   // ObjectHpn's s* is its condition, wider than the keypoints it opens with.
   const int batch = 64, d = spec.inputSize(), conditionSize = spec.conditionSize();
-  const torch::Tensor sStar = 0.5 * torch::randn({batch, conditionSize});
+  torch::Tensor sStar = 0.5 * torch::randn({batch, conditionSize});
+  if (architecture == Architecture::ObjectHpn) {
+    // A condition as a view gives it: every slot but the last filled, keypoints 1 to 3 dm in front.
+    std::vector<float> rows;
+    for (int b = 0; b < batch; ++b) {
+      std::vector<Eigen::Vector3d> seen;
+      Eigen::VectorXf desired(2 * (keypoints - 1));
+      for (int k = 0; k + 1 < keypoints; ++k) {
+        const Eigen::Vector3d point = Eigen::Vector3d::Random() * 0.05 + Eigen::Vector3d(0, 0, 0.2);
+        seen.push_back(point);
+        desired.segment<2>(2 * k) = (point.head<2>() / point.z()).cast<float>();
+      }
+      const Eigen::VectorXf condition = objectCondition(spec, desired, seen);
+      rows.insert(rows.end(), condition.data(), condition.data() + conditionSize);
+    }
+    sStar = torch::from_blob(rows.data(), {batch, conditionSize}, torch::kFloat32).clone();
+  }
   const torch::Tensor s = sStar.narrow(1, 0, d) + 0.3 * torch::randn({batch, d});
   const torch::Tensor reference = net->forward(sStar, s).detach();
   double largest = 0.0, spread = 0.0;
