@@ -68,7 +68,7 @@ case $what in
     mkdir -p "$out"
     # A short schedule: the any-object model already servoes the object.
     "$bin" train controller --arch ohpn --object "$object" --init "$model" --epochs 2 --steps-per-epoch 10000 \
-      --batches 150 --lr 3e-4 --failure-steps 5000 --eval-every 1 --eval-trials 100 --threads 2 \
+      --batches 100 --lr 3e-4 --failure-steps 5000 --eval-every 1 --eval-trials 100 --threads 2 \
       --progress none --out "$out/train" >/dev/null
     "$bin" eval --object "$object" --trials 500 --seed 1004 --controller ohpn --model "$out/train/best.hsm" \
       --jobs 2 --progress none --out "$out/bench" >/dev/null

@@ -26,7 +26,8 @@ endfunction()
 
 hyperservo_core_layer(util
   SOURCES util/allocator.cpp util/stage_clock.cpp util/shard.cpp util/json_io.cpp util/resources.cpp
-          util/build_info.cpp util/seeded_random.cpp util/warnings.cpp ${CMAKE_CURRENT_BINARY_DIR}/build_info_generated.cpp
+          util/build_info.cpp util/seeded_random.cpp util/warnings.cpp util/worker_pool.cpp
+          ${CMAKE_CURRENT_BINARY_DIR}/build_info_generated.cpp
   PRIVATE_LINK Threads::Threads)
 hyperservo_core_layer(geometry
   SOURCES geometry/se3.cpp geometry/camera.cpp geometry/camera_files.cpp geometry/pnp.cpp

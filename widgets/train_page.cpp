@@ -95,7 +95,8 @@ TrainPage::TrainPage(QWidget* parent) : QWidget(parent), trainer_(QCoreApplicati
 QWidget* TrainPage::buildStage1Box() {
   arch_ = new QComboBox(this);
   for (const std::string& name : neuralControllerNames()) {
-    if (name == architectureName(Architecture::ObjectHpn)) continue;  // stage 1 cannot train it yet (issue 31)
+    // ohpn trains on procedural objects (`train controller --object any`), not on the project's one object.
+    if (name == architectureName(Architecture::ObjectHpn)) continue;
     arch_->addItem(QString::fromStdString(name));
   }
   teacher_ = new QComboBox(this);

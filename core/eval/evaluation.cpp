@@ -6,6 +6,7 @@
 #include "render/renderer.h"
 #include "util/json_io.h"
 #include "util/stage_clock.h"
+#include "util/worker_pool.h"
 
 #include <opencv2/imgproc.hpp>
 
@@ -236,18 +237,6 @@ std::string writeFailureFrames(EpisodeWorker& worker, const EvalRequest& request
   return line.dump() + "\n";
 }
 
-// Resets LibTorch's threads to what they were when the run ends.
-class TensorThreadsDuringRun {
- public:
-  explicit TensorThreadsDuringRun(int threads) : before_(threads > 0 ? setTensorThreads(threads) : 0) {}
-  ~TensorThreadsDuringRun() {
-    if (before_ > 0) setTensorThreads(before_);
-  }
-
- private:
-  int before_;
-};
-
 }  // namespace
 
 std::vector<int> EvalRequest::shardEpisodes() const {
@@ -291,48 +280,34 @@ EvalOutcome evaluate(const EvalRequest& request, const ControllerFactory& makeCo
   int done = 0;
   long frames = 0;
   bool cancelled = false;
-  std::exception_ptr failure;
-  auto work = [&](EpisodeWorker& worker) {
-    try {
-      for (int n = next++; n < count && !stop; n = next++) {
-        const int episodeIndex = indices[static_cast<std::size_t>(n)];
-        if (worker.renderer) {
-          // Each episode its own table, light and camera effects, the same for every controller.
-          worker.renderer->setScene(buildScene(
-              request.object, {request.scene, streamSeed(request.seed, episodeIndex, 41), request.backgroundImages}));
-        }
-        EpisodeResult episode = runner.run(sampler.episode(episodeIndex), *worker.controller, worker.options);
-        const std::string failureLine =
-            writeFailures && !episode.success ? writeFailureFrames(worker, request, episode) : std::string();
-        std::lock_guard<std::mutex> lock(mutex);
-        if (!failureLine.empty()) {
-          failureLines[episode.index] = failureLine;
-          std::string lines;
-          for (const auto& [index, line] : failureLines) lines += line;
-          writeFileAtomically((std::filesystem::path(request.failureFramesDir) / "failures.jsonl").string(), lines);
-        }
-        frames += episode.steps + 1;
-        results[static_cast<std::size_t>(n)] = std::move(episode);
-        ++done;
-        if (progress && !stop && !progress({done, count, frames})) {
-          cancelled = true;
-          stop = true;
-        }
+  runOnWorkers(jobs, stop, [&](int workerIndex) {
+    EpisodeWorker& worker = *workers[static_cast<std::size_t>(workerIndex)];
+    for (int n = next++; n < count && !stop; n = next++) {
+      const int episodeIndex = indices[static_cast<std::size_t>(n)];
+      if (worker.renderer) {
+        // Each episode its own table, light and camera effects, the same for every controller.
+        worker.renderer->setScene(buildScene(
+            request.object, {request.scene, streamSeed(request.seed, episodeIndex, 41), request.backgroundImages}));
       }
-    } catch (...) {
+      EpisodeResult episode = runner.run(sampler.episode(episodeIndex), *worker.controller, worker.options);
+      const std::string failureLine =
+          writeFailures && !episode.success ? writeFailureFrames(worker, request, episode) : std::string();
       std::lock_guard<std::mutex> lock(mutex);
-      if (!failure) failure = std::current_exception();
-      stop = true;
+      if (!failureLine.empty()) {
+        failureLines[episode.index] = failureLine;
+        std::string lines;
+        for (const auto& [index, line] : failureLines) lines += line;
+        writeFileAtomically((std::filesystem::path(request.failureFramesDir) / "failures.jsonl").string(), lines);
+      }
+      frames += episode.steps + 1;
+      results[static_cast<std::size_t>(n)] = std::move(episode);
+      ++done;
+      if (progress && !stop && !progress({done, count, frames})) {
+        cancelled = true;
+        stop = true;
+      }
     }
-  };
-  if (jobs == 1) {
-    work(*workers.front());
-  } else {
-    std::vector<std::thread> pool;
-    for (auto& worker : workers) pool.emplace_back(work, std::ref(*worker));
-    for (std::thread& t : pool) t.join();
-  }
-  if (failure) std::rethrow_exception(failure);
+  });
 
   EvalOutcome outcome;
   outcome.cancelled = cancelled;

@@ -4,6 +4,7 @@
 #include "util/errors.h"
 #include "util/json_io.h"
 #include "util/stage_clock.h"
+#include "util/worker_pool.h"
 
 #include <atomic>
 #include <cmath>
@@ -62,48 +63,32 @@ ProceduralEvalOutcome evaluateProceduralObjects(const ProceduralEvalRequest& req
   int done = 0;
   long frames = 0;
   bool cancelled = false;
-  std::exception_ptr failure;
-  auto work = [&] {
-    try {
-      for (int objectIndex = next++; objectIndex < request.objects && !stop; objectIndex = next++) {
-        const std::uint64_t objectSeed = request.firstObjectSeed + static_cast<std::uint64_t>(objectIndex);
-        const ObjectModel object = proceduralObject(objectSeed, request.objectOptions);
-        const EpisodeSampler sampler(object, request.camera, request.protocol, request.seed);
-        const EpisodeRunner runner(object, request.camera, request.protocol);
-        const std::unique_ptr<Controller> controller = makeController(object);
-        EpisodeOptions options;
-        options.noisePx = request.noisePx;
-        for (int j = 0; j < request.episodesPerObject && !stop; ++j) {
-          // Each object its own episode indices: index k of every object would start from much the same view.
-          const int episodeIndex = objectIndex * request.episodesPerObject + j;
-          ProceduralEpisode episode{objectSeed, static_cast<int>(object.size()), liesFlatOnTable(object),
-                                    runner.run(sampler.episode(episodeIndex), *controller, options)};
-          std::lock_guard<std::mutex> lock(mutex);
-          frames += episode.result.steps + 1;
-          perObject[static_cast<std::size_t>(objectIndex)].push_back(std::move(episode));
-          ++done;
-          if (progress && !stop && !progress({done, total, frames})) {
-            cancelled = true;
-            stop = true;
-          }
+  const TensorThreadsDuringRun threads(jobs > 1 ? 1 : 0);  // the workers share the cores
+  runOnWorkers(jobs, stop, [&](int) {
+    for (int objectIndex = next++; objectIndex < request.objects && !stop; objectIndex = next++) {
+      const std::uint64_t objectSeed = request.firstObjectSeed + static_cast<std::uint64_t>(objectIndex);
+      const ObjectModel object = proceduralObject(objectSeed, request.objectOptions);
+      const EpisodeSampler sampler(object, request.camera, request.protocol, request.seed);
+      const EpisodeRunner runner(object, request.camera, request.protocol);
+      const std::unique_ptr<Controller> controller = makeController(object);
+      EpisodeOptions options;
+      options.noisePx = request.noisePx;
+      for (int j = 0; j < request.episodesPerObject && !stop; ++j) {
+        // Each object its own episode indices: index k of every object would start from much the same view.
+        const int episodeIndex = objectIndex * request.episodesPerObject + j;
+        ProceduralEpisode episode{objectSeed, static_cast<int>(object.size()), liesFlatOnTable(object),
+                                  runner.run(sampler.episode(episodeIndex), *controller, options)};
+        std::lock_guard<std::mutex> lock(mutex);
+        frames += episode.result.steps + 1;
+        perObject[static_cast<std::size_t>(objectIndex)].push_back(std::move(episode));
+        ++done;
+        if (progress && !stop && !progress({done, total, frames})) {
+          cancelled = true;
+          stop = true;
         }
       }
-    } catch (...) {
-      std::lock_guard<std::mutex> lock(mutex);
-      if (!failure) failure = std::current_exception();
-      stop = true;
     }
-  };
-  if (jobs == 1) {
-    work();
-  } else {
-    const int before = setTensorThreads(1);  // the workers share the cores
-    std::vector<std::thread> pool;
-    for (int j = 0; j < jobs; ++j) pool.emplace_back(work);
-    for (std::thread& thread : pool) thread.join();
-    setTensorThreads(before);
-  }
-  if (failure) std::rethrow_exception(failure);
+  });
 
   ProceduralEvalOutcome outcome;
   outcome.cancelled = cancelled;

@@ -11,18 +11,18 @@ torch::Tensor squash(const torch::Tensor& raw) { return 0.15 * torch::tanh(raw);
 // outside the gradient (the geometry of the desired view, not a weight).
 torch::Tensor objectIbvsSteps(const torch::Tensor& condition, int64_t slots) {
   torch::NoGradGuard noGrad;
-  const torch::Tensor c = condition.detach().to(torch::kDouble);
-  const int64_t batch = c.size(0);
-  const torch::Tensor xy = c.narrow(1, 0, 2 * slots).view({batch, slots, 2});
-  const torch::Tensor x = xy.select(2, 0), y = xy.select(2, 1);
-  const torch::Tensor filled = c.narrow(1, 5 * slots, slots) > 0;
+  const torch::Tensor values = condition.detach().to(torch::kDouble);
+  const int64_t batch = values.size(0);
+  const torch::Tensor xy = values.narrow(1, 0, 2 * slots).view({batch, slots, 2});
+  const torch::Tensor xs = xy.select(2, 0), ys = xy.select(2, 1);
+  const torch::Tensor filled = values.narrow(1, 5 * slots, slots) > 0;
   const torch::Tensor depth =
-      c.narrow(1, 2 * slots, 3 * slots).reshape({batch, slots, 3}).select(2, 2) / kObjectPointScale;
+      values.narrow(1, 2 * slots, 3 * slots).reshape({batch, slots, 3}).select(2, 2) / kObjectPointScale;
   const torch::Tensor inverse =
       torch::where(filled, 1.0 / torch::where(filled, depth, torch::ones_like(depth)), torch::zeros_like(depth));
-  const torch::Tensor zero = torch::zeros_like(x), on = filled.to(torch::kDouble);
-  const torch::Tensor rowU = torch::stack({-inverse, zero, x * inverse, x * y, -(1.0 + x * x) * on, y}, 2);
-  const torch::Tensor rowV = torch::stack({zero, -inverse, y * inverse, (1.0 + y * y) * on, -x * y, -x}, 2);
+  const torch::Tensor zero = torch::zeros_like(xs), on = filled.to(torch::kDouble);
+  const torch::Tensor rowU = torch::stack({-inverse, zero, xs * inverse, xs * ys, -(1.0 + xs * xs) * on, ys}, 2);
+  const torch::Tensor rowV = torch::stack({zero, -inverse, ys * inverse, (1.0 + ys * ys) * on, -xs * ys, -xs}, 2);
   const torch::Tensor interaction = torch::stack({rowU, rowV}, 2).reshape({batch, 2 * slots, 6});
   return torch::linalg_pinv(interaction).to(torch::kFloat32);
 }

@@ -163,7 +163,7 @@ ModelFile toModelFile(const ControllerNet& net, const ControllerTrainConfig& con
        "inputs are normalized image coordinates x = (u - cx) / fx, y = (v - cy) / fy of "
        "each keypoint; HPN and FCN read e = s* - s, DenseNet concat(s*, s), AE "
        "concat(encoder(s*), s* - s); OHPN pads s and s* to 8 slots, reads e = s* - s, and its hyper "
-       "network reads per slot x*, y*, the keypoint about the centroid in dm and a mask flag"},
+       "network reads per slot x*, y*, the keypoint in the desired camera's frame (PnP) in dm and a mask flag"},
       {"output", "0.15 * tanh: camera twist [vx, vy, vz, wx, wy, wz] in m/s and rad/s, current camera frame"},
       {"parameters", {{"trainable", counts.trainable}, {"in_loop", counts.inLoop}, {"frozen", counts.frozen}}},
       {"training", configJson(config)},

@@ -141,6 +141,50 @@ TEST(EvalCommand, BadFlagsExitWithCode2) {
   });
 }
 
+// --object procedural: a family of objects nobody defined, each with its own
+// controller; an any-object model in a bench's models folder becomes a row.
+TEST(EvalCommand, ProceduralObjectsAndTheAnyObjectModelInTheBench) {
+  const fs::path dir = scratch("procedural");
+  const CommandResult teacher = hyperservo(
+      "eval --object procedural --objects 4 --object-seed 1500000 --trials 2 "
+      "--seed 3 --controller pbvs-centroid-scaled --progress none --out " +
+      (dir / "teacher").string());
+  ASSERT_EQ(teacher.exitCode, 0) << teacher.err;
+  EXPECT_NE(teacher.out.find("| procedural | 8 | 100.0 |"), std::string::npos) << teacher.out;
+  const auto summary = JsonDocument::load((dir / "teacher" / "summary.json").string()).root().raw();
+  EXPECT_EQ(summary["all"]["trials"], 8);
+  EXPECT_EQ(summary["on_table"]["trials"].get<int>() + summary["raised"]["trials"].get<int>(), 8);
+  EXPECT_TRUE(fs::exists(dir / "teacher" / "table.md"));
+
+  // A one-epoch any-object model: ohpn reads each object, so it runs on all of them and on a paper object.
+  const CommandResult trained = hyperservo(
+      "train controller --arch ohpn --object any --epochs 1 --steps-per-epoch 200 --batches 2 "
+      "--batch-size 32 --eval-trials 2 --threads 1 --progress none --out " +
+      (dir / "train").string());
+  ASSERT_EQ(trained.exitCode, 0) << trained.err;
+  fs::create_directories(dir / "models");
+  fs::copy_file(dir / "train" / "best.hsm", dir / "models" / "any_object_ohpn.hsm");
+  const std::string model = (dir / "models" / "any_object_ohpn.hsm").string();
+  const CommandResult any = hyperservo("eval --object procedural --objects 3 --trials 1 --controller ohpn --model " +
+                                       model + " --progress none --out " + (dir / "any").string());
+  ASSERT_EQ(any.exitCode, 0) << any.err;
+  const CommandResult bench =
+      hyperservo("bench --object toy_horse --trials 2 --seed 2 --models " + (dir / "models").string() +
+                 " --progress none --out " + (dir / "bench").string());
+  ASSERT_EQ(bench.exitCode, 0) << bench.err;
+  EXPECT_NE(readFile(dir / "bench" / "table.md").find("Object-HPN-NC (any_object_ohpn.hsm)"), std::string::npos);
+
+  expectRefused({
+      {"eval --object procedural --observer apriltag --out /tmp/x", "--observer: procedural objects"},
+      {"eval --object procedural --episodes 3 --out /tmp/x", "--episodes: not with --object procedural"},
+      {"eval --object apriltag --objects 3 --out /tmp/x", "--objects: only with --object procedural"},
+      {"eval --object procedural --controller hpn --model " + model + " --out /tmp/x", "controller, not hpn"},
+      {"train controller --arch hpn --object any --out /tmp/x", "only ohpn reads the object"},
+      {"train controller --arch ohpn --object any --object-seed 2000099 --out /tmp/x",
+       "validation objects must lie below the training objects"},
+  });
+}
+
 TEST(EvalCommand, CtrlCStopsCleanlyAndKeepsTheFinishedEpisodes) {
   const fs::path dir = scratch("interrupt"), log = scratch("interrupt.log");
   const std::string out = dir.string();

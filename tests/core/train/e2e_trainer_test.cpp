@@ -51,6 +51,16 @@ struct Fixture {
     o.threads = 2;
     observer = trainObserver(o, {}).bestModelPath;
   }
+  // The E2E loss's gradients for one rendered (current, desired) pair and a fixed target twist.
+  E2eGradients gradientsOf(const std::string& controllerModel) const {
+    Renderer renderer(camera);
+    renderer.setScene(buildScene(object, SceneStyle{SceneKind::Lab, 3, {}}));
+    const Pose oMd = lookAt(Eigen::Vector3d(0.01, 0.0, 0.15), Eigen::Vector3d::Zero(), 0.1);
+    const Pose oMc = lookAt(Eigen::Vector3d(0.05, 0.03, 0.3), Eigen::Vector3d::Zero(), 0.8);
+    Twist target;
+    target << 0.05, -0.02, 0.1, 0.0, 0.01, -0.1;
+    return e2eGradients(controllerModel, observer, object, camera, renderer.render(oMc), renderer.render(oMd), target);
+  }
   E2eTrainConfig tiny(const std::string& run) const {
     E2eTrainConfig c;
     c.controllerModel = kController;
@@ -80,14 +90,7 @@ std::vector<nlohmann::json> logLines(const fs::path& file) {
 
 TEST(EndToEnd, GradientsOfTheE2eLossReachTheObserverAndTheHyperNetwork) {
   const Fixture f("e2e_gradients");
-  Renderer renderer(f.camera);
-  renderer.setScene(buildScene(f.object, SceneStyle{SceneKind::Lab, 3, {}}));
-  const Pose oMd = lookAt(Eigen::Vector3d(0.01, 0.0, 0.15), Eigen::Vector3d::Zero(), 0.1);
-  const Pose oMc = lookAt(Eigen::Vector3d(0.05, 0.03, 0.3), Eigen::Vector3d::Zero(), 0.8);
-  Twist target;
-  target << 0.05, -0.02, 0.1, 0.0, 0.01, -0.1;
-  const E2eGradients g =
-      e2eGradients(kController, f.observer, f.object, f.camera, renderer.render(oMc), renderer.render(oMd), target);
+  const E2eGradients g = f.gradientsOf(kController);
   EXPECT_GT(g.loss, 0.0);
   EXPECT_GT(g.observerGradientNorm, 0.0);
   EXPECT_GT(g.controllerGradientNorm, 0.0);
@@ -243,14 +246,7 @@ TEST(EndToEnd, AnAnyObjectControllerFineTunesLikeHpn) {
   const std::string anyObject = trainController(stage1, {}, nullptr).bestModelPath;
   ASSERT_FALSE(anyObject.empty());
 
-  Renderer renderer(f.camera);
-  renderer.setScene(buildScene(f.object, SceneStyle{SceneKind::Lab, 3, {}}));
-  const Pose oMd = lookAt(Eigen::Vector3d(0.01, 0.0, 0.15), Eigen::Vector3d::Zero(), 0.1);
-  const Pose oMc = lookAt(Eigen::Vector3d(0.05, 0.03, 0.3), Eigen::Vector3d::Zero(), 0.8);
-  Twist target;
-  target << 0.05, -0.02, 0.1, 0.0, 0.01, -0.1;
-  const E2eGradients g =
-      e2eGradients(anyObject, f.observer, f.object, f.camera, renderer.render(oMc), renderer.render(oMd), target);
+  const E2eGradients g = f.gradientsOf(anyObject);
   EXPECT_GT(g.observerGradientNorm, 0.0);
   EXPECT_GT(g.controllerGradientNorm, 0.0);
 
