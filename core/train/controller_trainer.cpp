@@ -410,11 +410,11 @@ long ControllerTrainer::aggregate(Controller& labeler, const TrainingEpisode& dr
     // The last record read nothing (its s is the true one): with noise, it is not what the learner sees.
     if (config_.keypointNoisePx > 0.0 && !r.hasCommand) continue;
     const Twist label = clipTwist(labeler.velocity({r.s, r.Z, r.oMc}), config_.protocol.velocityLimit);
-    const Eigen::VectorXf s = normalizeKeypoints(config_.camera, r.sObserved);
+    const Eigen::VectorXf current = normalizeKeypoints(config_.camera, r.sObserved);
     if (slotted) {
-      dataset_.add(*condition, paddedKeypoints(config_.spec, s), label);
+      dataset_.add(*condition, paddedKeypoints(config_.spec, current), label);
     } else {
-      dataset_.add(normalizeKeypoints(config_.camera, r.sStarObserved), s, label);
+      dataset_.add(normalizeKeypoints(config_.camera, r.sStarObserved), current, label);
     }
     ++added;
   }

@@ -165,8 +165,8 @@ TEST(NeuralController, AnObjectHpnRestsAtEveryGoal) {
     for (Eigen::Vector3d& point : points) point *= scale;
     NeuralController controller(network, view.camera, points);
     controller.setDesired(view.desired());
-    EXPECT_LT(controller.velocity(view.shifted(0, 0)).norm(), 1e-6) << scale;
-    EXPECT_GT(controller.velocity(view.shifted(20, 0)).norm(), 1e-4) << scale;
+    EXPECT_LT(controller.velocity(view.shifted(0, 0)).norm(), 1e-5) << scale;  // float rounding of two paths
+    EXPECT_GT(controller.velocity(view.shifted(20, 0)).norm(), 1e-3) << scale;
   }
   std::filesystem::remove(model);
 }
