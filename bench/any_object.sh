@@ -66,9 +66,10 @@ case $what in
   finetune)
     model=$1 object=$2 out=$3
     mkdir -p "$out"
-    # A short schedule: the any-object model already servoes the object.
-    "$bin" train controller --arch ohpn --object "$object" --init "$model" --epochs 2 --steps-per-epoch 10000 \
-      --batches 100 --lr 3e-4 --failure-steps 5000 --eval-every 1 --eval-trials 100 --threads 2 \
+    # A short schedule, with the learner acting from the start (β0 = 0; the teacher labels): the
+    # any-object model already servoes the object. Chosen on development seed 2 (bench/SEEDS.md).
+    "$bin" train controller --arch ohpn --object "$object" --init "$model" --beta0 0 --epochs 3 --steps-per-epoch 10000 \
+      --batches 100 --lr 1e-4 --failure-steps 5000 --eval-every 1 --eval-trials 100 --threads 2 \
       --progress none --out "$out/train" >/dev/null
     "$bin" eval --object "$object" --trials 500 --seed 1004 --controller ohpn --model "$out/train/best.hsm" \
       --jobs 2 --progress none --out "$out/bench" >/dev/null
