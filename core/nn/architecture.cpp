@@ -1,5 +1,7 @@
 #include "nn/architecture.h"
 
+#include "geometry/camera.h"
+
 #include "util/errors.h"
 
 #include <Eigen/Dense>
@@ -140,10 +142,8 @@ Eigen::MatrixXf objectIbvsStep(const ArchitectureSpec& spec, const Eigen::Vector
   Eigen::MatrixXd interaction = Eigen::MatrixXd::Zero(2 * slots, 6);
   for (Eigen::Index k = 0; k < slots; ++k) {
     if (condition(5 * slots + k) <= 0.0f) continue;
-    const double xStar = condition(2 * k), yStar = condition(2 * k + 1);
-    const double depth = condition(2 * slots + 3 * k + 2) / kObjectPointScale;
-    interaction.row(2 * k) << -1.0 / depth, 0.0, xStar / depth, xStar * yStar, -(1.0 + xStar * xStar), yStar;
-    interaction.row(2 * k + 1) << 0.0, -1.0 / depth, yStar / depth, 1.0 + yStar * yStar, -xStar * yStar, -xStar;
+    interaction.block<2, 6>(2 * k, 0) = pointInteractionMatrix(condition(2 * k), condition(2 * k + 1),
+                                                               condition(2 * slots + 3 * k + 2) / kObjectPointScale);
   }
   return interaction.completeOrthogonalDecomposition().pseudoInverse().cast<float>();
 }

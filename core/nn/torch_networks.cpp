@@ -80,33 +80,25 @@ torch::Tensor ControllerNetImpl::forward(const torch::Tensor& sStar, const torch
       const torch::Tensor generated =
           linear("hyper.2")(torch::relu(linear("hyper.1")(torch::relu(linear("hyper.0")(sStar)))));
       const int64_t hiddenWidth = spec_.hidden;
-      torch::Tensor first;
-      if (spec_.architecture == Architecture::ObjectHpn) {
-        // The generated first layer: [H x in] weights row-major, then H biases, after the last layer.
-        const int64_t in = spec_.inputSize(), offset = spec_.generatedLastSize();
-        const torch::Tensor weights = generated.narrow(1, offset, hiddenWidth * in).view({-1, hiddenWidth, in});
-        const torch::Tensor bias = generated.narrow(1, offset + hiddenWidth * in, hiddenWidth);
-        first = torch::bmm(weights, error.unsqueeze(2)).squeeze(2) + bias;
-      } else {
-        first = linear("nc.0")(error);
-      }
-      const torch::Tensor hidden = torch::relu(linear("nc.1")(torch::relu(first)));
       const torch::Tensor weights = generated.narrow(1, 0, 6 * hiddenWidth).view({-1, 6, hiddenWidth});
-      const torch::Tensor bias = generated.narrow(1, 6 * hiddenWidth, 6);
-      if (spec_.architecture == Architecture::ObjectHpn) {
-        // Zero error, zero motion, for every object and desired view: the
-        // output less the network's at e = 0 (where the first layer gives its biases).
-        const int64_t in = spec_.inputSize(), offset = spec_.generatedLastSize();
-        const torch::Tensor firstBias = generated.narrow(1, offset + hiddenWidth * in, hiddenWidth);
-        const torch::Tensor atRest = torch::relu(linear("nc.1")(torch::relu(firstBias)));
-        const torch::Tensor gain =
-            generated.narrow(1, offset + spec_.generatedFirstSize(), ArchitectureSpec::kGeneratedGainSize)
-                .view({-1, 6, 6});
-        const torch::Tensor step = torch::bmm(objectIbvsSteps(sStar, spec_.keypoints), error.unsqueeze(2));
-        return squash(torch::bmm(weights, (hidden - atRest).unsqueeze(2)).squeeze(2) +
-                      torch::bmm(gain, step).squeeze(2));
+      if (spec_.architecture == Architecture::Hpn) {
+        const torch::Tensor hidden = torch::relu(linear("nc.1")(torch::relu(linear("nc.0")(error))));
+        return squash(torch::bmm(weights, hidden.unsqueeze(2)).squeeze(2) + generated.narrow(1, 6 * hiddenWidth, 6));
       }
-      return squash(torch::bmm(weights, hidden.unsqueeze(2)).squeeze(2) + bias);
+      // ObjectHpn's generated first layer: [H x in] weights row-major, then H biases, after the last layer.
+      const int64_t in = spec_.inputSize(), offset = spec_.generatedLastSize();
+      const torch::Tensor firstWeights = generated.narrow(1, offset, hiddenWidth * in).view({-1, hiddenWidth, in});
+      const torch::Tensor firstBias = generated.narrow(1, offset + hiddenWidth * in, hiddenWidth);
+      const torch::Tensor first = torch::bmm(firstWeights, error.unsqueeze(2)).squeeze(2) + firstBias;
+      const torch::Tensor hidden = torch::relu(linear("nc.1")(torch::relu(first)));
+      // Zero error, zero motion, for every object and desired view: the output
+      // less the network's at e = 0 (where the first layer gives its biases).
+      const torch::Tensor atRest = torch::relu(linear("nc.1")(torch::relu(firstBias)));
+      const torch::Tensor gain =
+          generated.narrow(1, offset + spec_.generatedFirstSize(), ArchitectureSpec::kGeneratedGainSize)
+              .view({-1, 6, 6});
+      const torch::Tensor step = torch::bmm(objectIbvsSteps(sStar, spec_.keypoints), error.unsqueeze(2));
+      return squash(torch::bmm(weights, (hidden - atRest).unsqueeze(2)).squeeze(2) + torch::bmm(gain, step).squeeze(2));
     }
     case Architecture::Ae: {
       // The auto-encoder is frozen in stage 1: no gradient flows into it.

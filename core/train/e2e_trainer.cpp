@@ -42,6 +42,15 @@ namespace hyperservo {
 namespace {
 
 namespace fs = std::filesystem;
+
+// Pixels (u1, v1, ...) of normalized image coordinates: normalizeKeypoints undone.
+Eigen::VectorXd pixelsOf(const CameraModel& camera, const Eigen::VectorXd& normalized) {
+  Eigen::VectorXd pixels(normalized.size());
+  for (Eigen::Index i = 0; i < normalized.size(); ++i)
+    pixels(i) = i % 2 == 0 ? normalized(i) * camera.fx + camera.cx : normalized(i) * camera.fy + camera.cy;
+  return pixels;
+}
+
 // The two networks of the integrated model and what links them.
 struct IntegratedModel {
   ObserverNet observer{nullptr};
@@ -50,12 +59,11 @@ struct IntegratedModel {
   ObserverSpec spec;
   CameraModel camera;
   double toCamera = 2.0;
-  ObjectModel servoed;                        // the object of this run
-  std::vector<Eigen::Vector3d> objectPoints;  // what an ohpn controller reads with s*
+  ObjectModel servoed;  // the object of this run, which an ohpn controller reads with s*
 
   IntegratedModel(const std::string& controllerModel, const std::string& observerModel, const ObjectModel& object,
                   const CameraModel& cam)
-      : camera(cam), servoed(object), objectPoints(object.points()) {
+      : camera(cam), servoed(object) {
     controllerFile = ModelFile::load(controllerModel);
     NeuralNetwork::fromModel(controllerFile, &object);  // same object and keypoint order, valid tensors
     controller = ControllerNet(NeuralNetwork::specFromMetadata(controllerFile.metadata, controllerModel));
@@ -85,25 +93,33 @@ struct IntegratedModel {
   Observation observe(const cv::Mat& inputImage, const ObjectModel& object,
                       const std::optional<Eigen::VectorXd>& previous);
 
-  // V for normalized desired and current keypoints, [B, 2n] each. An ohpn
-  // controller reads them padded to its slots, with the object as each desired
-  // view shows it (PnP, outside the gradient: s* itself stays differentiable).
-  torch::Tensor controllerVelocity(const torch::Tensor& desired, const torch::Tensor& current) {
+  // What an ohpn controller reads besides the normalized desired keypoints
+  // [B, 2n]: the rest of its condition, the object as each desired view shows it
+  // (PnP, outside the gradient: s* itself stays differentiable). [B, 48 - 2n].
+  torch::Tensor desiredGeometry(const torch::Tensor& desired) const {
     const ArchitectureSpec& net = controller->spec();
-    if (net.architecture != Architecture::ObjectHpn) return controller->forward(desired, current);
     const int64_t batch = desired.size(0), count = desired.size(1), width = net.conditionSize();
     const torch::Tensor seen = desired.detach().to(torch::kDouble).contiguous();
+    const std::vector<Eigen::Vector3d> points = servoed.points();
     torch::Tensor geometry = torch::zeros({batch, width - count}, torch::kFloat32);
     for (int64_t b = 0; b < batch; ++b) {
-      Eigen::VectorXd pixels(count);
-      const double* row = seen[b].data_ptr<double>();
-      for (int64_t i = 0; i < count; ++i)
-        pixels(i) = i % 2 == 0 ? row[i] * camera.fx + camera.cx : row[i] * camera.fy + camera.cy;
-      const std::optional<Eigen::VectorXf> condition = objectConditionForView(net, camera, objectPoints, pixels);
+      const Eigen::VectorXd pixels =
+          pixelsOf(camera, Eigen::Map<const Eigen::VectorXd>(seen[b].data_ptr<double>(), count));
+      const std::optional<Eigen::VectorXf> condition = objectConditionForView(net, camera, points, pixels);
       if (condition)
         std::memcpy(geometry[b].data_ptr<float>(), condition->data() + count, (width - count) * sizeof(float));
     }
-    const torch::Tensor padding = torch::zeros({batch, net.inputSize() - count}, torch::kFloat32);
+    return geometry;
+  }
+  // V for normalized desired and current keypoints, [B, 2n] each (`geometry`:
+  // desiredGeometry(desired), for ohpn, found by the caller when known), which
+  // an ohpn controller reads padded to its slots.
+  torch::Tensor controllerVelocity(const torch::Tensor& desired, const torch::Tensor& current,
+                                   torch::Tensor geometry = {}) {
+    const ArchitectureSpec& net = controller->spec();
+    if (net.architecture != Architecture::ObjectHpn) return controller->forward(desired, current);
+    if (!geometry.defined()) geometry = desiredGeometry(desired);
+    const torch::Tensor padding = torch::zeros({current.size(0), net.inputSize() - current.size(1)}, torch::kFloat32);
     return controller->forward(torch::cat({desired, geometry}, 1), torch::cat({current, padding}, 1));
   }
   // V for (current, desired) image pairs: [B,3,H,W] each -> [B, 6].
@@ -115,7 +131,12 @@ struct IntegratedModel {
   // V for current images toward one desired image's keypoints ([1, 2n], from
   // keypoints()), so an episode finds its desired keypoints once, not per step.
   torch::Tensor velocityToward(const torch::Tensor& current, const torch::Tensor& desiredKeypoints) {
-    return controllerVelocity(desiredKeypoints.expand({current.size(0), -1}), keypoints(current));
+    const int64_t batch = current.size(0);
+    // One PnP for the one desired view, not one per current image.
+    torch::Tensor geometry;
+    if (controller->spec().architecture == Architecture::ObjectHpn)
+      geometry = desiredGeometry(desiredKeypoints).expand({batch, -1});
+    return controllerVelocity(desiredKeypoints.expand({batch, -1}), keypoints(current), geometry);
   }
 
   // Each file carries stage 3's metrics as its own; what it started from
@@ -593,11 +614,8 @@ bool EndToEndTrainer::collectOnRobot(CollectionEpisode& episode, double beta) {
   {
     torch::NoGradGuard noGrad;
     const torch::Tensor found = model_->keypoints(toTensor({&desiredImages_[episode.desiredIndex]}));
-    for (int i = 0; i < inputs_; ++i) {
-      const double normalized = found[0][i].item<double>();
-      sStarSeen(i) = i % 2 == 0 ? normalized * config_.camera.fx + config_.camera.cx
-                                : normalized * config_.camera.fy + config_.camera.cy;
-    }
+    const torch::Tensor normalized = found[0].to(torch::kDouble).contiguous();
+    sStarSeen = pixelsOf(config_.camera, Eigen::Map<const Eigen::VectorXd>(normalized.data_ptr<double>(), inputs_));
   }
   DesiredObservation learnerDesired{sStarSeen, episode.desired.depths, episode.spec.oMd};
   learner.setDesired(learnerDesired);
