@@ -195,6 +195,7 @@ struct ControllerFlags {
   CommonTrainFlags common;
   std::string protocol = "sim";
   std::string arch = "hpn";
+  std::string ibvsInteraction = "mean";
   std::string desiredPoses;
 };
 
@@ -208,6 +209,7 @@ int runTrainController(ControllerFlags& f, const CLI::App& command) {
   config.protocol = ProtocolConfig::loadByNameOrPath(f.protocol);
   const std::string& arch = f.arch;
   config.architecture = parseArchitecture(arch);
+  config.spec.ibvsInteraction = parseIbvsInteraction(f.ibvsInteraction);
   if (given(command, "--desired-poses")) config.heldDesiredPoses = loadDesiredPoses(f.desiredPoses);
   if (!config.initModel.empty()) {
     const ModelFile init = ModelFile::load(config.initModel);
@@ -215,6 +217,11 @@ int runTrainController(ControllerFlags& f, const CLI::App& command) {
     if (given(command, "--arch") && initArchitecture != config.architecture) {
       throw InputError("--arch: " + arch + " does not match --init " + config.initModel + ", a " +
                        architectureName(initArchitecture) + " model");
+    }
+    if (given(command, "--ibvs-interaction") &&
+        NeuralNetwork::specFromMetadata(init.metadata, config.initModel).ibvsInteraction !=
+            config.spec.ibvsInteraction) {
+      throw InputError("--ibvs-interaction: " + f.ibvsInteraction + " does not match --init " + config.initModel);
     }
     // Fine-tuning keeps the teacher and loss the model learnt from, unless told otherwise.
     const nlohmann::json training = init.metadata.value("training", nlohmann::json::object());
@@ -274,6 +281,11 @@ void declareTrainController(CommandLine& cli, CLI::App* train) {
   CLI::App* command =
       train->add_subcommand("controller", "stage 1: the neural controller imitates a PBVS teacher, with DAgger");
   command->add_option("--arch", f->arch, "hpn (HPN-NC), fcn, densenet, ae, or ohpn (reads the object too)");
+  command
+      ->add_option("--ibvs-interaction", f->ibvsInteraction,
+                   "ohpn: its IBVS step's interaction matrix, mean (of the desired and the current view's, current "
+                   "depths estimated from the image) or desired")
+      ->check(CLI::IsMember({"mean", "desired"}));
   declareCommonTrainFlags(command, f->common, c.resume, c.outDir);
   command->get_option("--object")
       ->description(

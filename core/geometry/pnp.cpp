@@ -6,6 +6,8 @@
 #include <opencv2/core/eigen.hpp>
 
 #include <cmath>
+#include <iterator>
+#include <limits>
 
 namespace hyperservo {
 
@@ -48,6 +50,27 @@ std::optional<Pose> poseFromRodrigues(const cv::Mat& rvec, const cv::Mat& tvec) 
   return cMo;
 }
 
+// The RMS reprojection error of a pose, in pixels; infinite when a point lies
+// behind the camera.
+double reprojectionRms(const std::vector<cv::Point3d>& objectPoints, const std::vector<cv::Point2d>& imagePoints,
+                       const OpenCvCamera& intrinsics, const cv::Mat& rvec, const cv::Mat& tvec) {
+  cv::Mat rotation;
+  cv::Rodrigues(rvec, rotation);
+  for (const cv::Point3d& point : objectPoints) {
+    const cv::Mat inCamera = rotation * cv::Mat(point) + tvec;
+    if (!(inCamera.at<double>(2) > 0.0)) return std::numeric_limits<double>::infinity();
+  }
+  std::vector<cv::Point2d> projected;
+  cv::projectPoints(objectPoints, rvec, tvec, intrinsics.K, intrinsics.distortion, projected);
+  double sum = 0.0;
+  for (std::size_t i = 0; i < projected.size(); ++i) {
+    const cv::Point2d d = projected[i] - imagePoints[i];
+    sum += d.dot(d);
+  }
+  const double rms = std::sqrt(sum / static_cast<double>(projected.size()));
+  return std::isfinite(rms) ? rms : std::numeric_limits<double>::infinity();
+}
+
 }  // namespace
 
 std::optional<Pose> estimatePose(const CameraModel& camera, const std::vector<Eigen::Vector3d>& points,
@@ -57,17 +80,38 @@ std::optional<Pose> estimatePose(const CameraModel& camera, const std::vector<Ei
   std::vector<cv::Point2d> imagePoints;
   if (!correspondences(points, pixels, objectPoints, imagePoints)) return std::nullopt;
   const OpenCvCamera intrinsics(camera);
-  cv::Mat rvec, tvec;
-  try {
-    if (!cv::solvePnP(objectPoints, imagePoints, intrinsics.K, intrinsics.distortion, rvec, tvec, false,
-                      cv::SOLVEPNP_SQPNP)) {
-      return std::nullopt;
+  // SQPnP, refined, can stop in a poor minimum on a few non-coplanar points
+  // (from one to tens of pixels off on exact pixels), where EPnP and AP3P are
+  // right: all three always try and the best fit wins. Where even that fits
+  // poorly, the iterative solver and IPPE try too.
+  constexpr double kGoodFitPx = 1.0;
+  constexpr std::size_t kAlwaysTried = 3;
+  cv::Mat bestRvec, bestTvec;
+  double bestRms = std::numeric_limits<double>::infinity();
+  const int methods[] = {cv::SOLVEPNP_SQPNP, cv::SOLVEPNP_EPNP, cv::SOLVEPNP_AP3P, cv::SOLVEPNP_ITERATIVE,
+                         cv::SOLVEPNP_IPPE};
+  for (std::size_t m = 0; m < std::size(methods); ++m) {
+    if (m >= kAlwaysTried && bestRms <= kGoodFitPx) break;
+    const int method = methods[m];
+    if (method == cv::SOLVEPNP_AP3P && objectPoints.size() != 4) continue;
+    cv::Mat rvec, tvec;
+    try {
+      // IPPE refuses points off a plane, and any solver can refuse a degenerate set: the next one tries.
+      if (!cv::solvePnP(objectPoints, imagePoints, intrinsics.K, intrinsics.distortion, rvec, tvec, false, method))
+        continue;
+      cv::solvePnPRefineLM(objectPoints, imagePoints, intrinsics.K, intrinsics.distortion, rvec, tvec);
+    } catch (const cv::Exception&) {
+      continue;
     }
-    cv::solvePnPRefineLM(objectPoints, imagePoints, intrinsics.K, intrinsics.distortion, rvec, tvec);
-  } catch (const cv::Exception&) {
-    return std::nullopt;
+    const double rms = reprojectionRms(objectPoints, imagePoints, intrinsics, rvec, tvec);
+    if (rms < bestRms) {
+      bestRms = rms;
+      bestRvec = rvec;
+      bestTvec = tvec;
+    }
   }
-  return poseFromRodrigues(rvec, tvec);
+  if (bestRvec.empty()) return std::nullopt;
+  return poseFromRodrigues(bestRvec, bestTvec);
 }
 
 std::vector<Pose> estimatePoses(const CameraModel& camera, const std::vector<Eigen::Vector3d>& points,
@@ -89,6 +133,11 @@ std::vector<Pose> estimatePoses(const CameraModel& camera, const std::vector<Eig
   }
   std::vector<Pose> poses;
   for (std::size_t i = 0; i < rvecs.size(); ++i) {
+    // P3P's closed form is good to about a millimetre; refining sharpens each solution.
+    try {
+      cv::solvePnPRefineLM(objectPoints, imagePoints, intrinsics.K, intrinsics.distortion, rvecs[i], tvecs[i]);
+    } catch (const cv::Exception&) {
+    }
     if (const std::optional<Pose> cMo = poseFromRodrigues(rvecs[i], tvecs[i])) poses.push_back(*cMo);
   }
   return poses;

@@ -6,6 +6,8 @@
 
 #include <Eigen/Dense>
 
+#include <algorithm>
+#include <cmath>
 #include <stdexcept>
 
 namespace hyperservo {
@@ -48,6 +50,17 @@ Architecture parseArchitecture(const std::string& name) {
     if (architectureName(architecture) == name) return architecture;
   }
   throw InputError("unknown architecture \"" + name + "\" (known: hpn, fcn, densenet, ae, ohpn)");
+}
+
+std::string ibvsInteractionName(IbvsInteraction interaction) {
+  return interaction == IbvsInteraction::Desired ? "desired" : "mean";
+}
+
+IbvsInteraction parseIbvsInteraction(const std::string& name) {
+  for (IbvsInteraction interaction : {IbvsInteraction::Desired, IbvsInteraction::Mean}) {
+    if (ibvsInteractionName(interaction) == name) return interaction;
+  }
+  throw InputError("unknown IBVS interaction \"" + name + "\" (known: desired, mean)");
 }
 
 namespace {
@@ -112,8 +125,9 @@ ParameterCounts countParameters(const ArchitectureSpec& spec) {
   }
   // HPN's loop runs the generated last layer instead of the hyper net.
   if (spec.hasHyperNet()) counts.inLoop += spec.generatedSize();
-  // ObjectHpn's loop runs its generated gain folded into the IBVS step: 6 x inputs, not 6 x 6.
-  if (spec.architecture == Architecture::ObjectHpn)
+  // With the desired interaction, ObjectHpn's loop runs its generated gain folded into the IBVS step:
+  // 6 x inputs, not 6 x 6.
+  if (spec.architecture == Architecture::ObjectHpn && spec.ibvsInteraction == IbvsInteraction::Desired)
     counts.inLoop += 6 * spec.inputSize() - ArchitectureSpec::kGeneratedGainSize;
   return counts;
 }
@@ -137,7 +151,7 @@ Eigen::VectorXf objectCondition(const ArchitectureSpec& spec, const Eigen::Vecto
   return condition;
 }
 
-Eigen::MatrixXf objectIbvsStep(const ArchitectureSpec& spec, const Eigen::VectorXf& condition) {
+Eigen::MatrixXd objectDesiredInteraction(const ArchitectureSpec& spec, const Eigen::VectorXf& condition) {
   const Eigen::Index slots = spec.keypoints;
   Eigen::MatrixXd interaction = Eigen::MatrixXd::Zero(2 * slots, 6);
   for (Eigen::Index k = 0; k < slots; ++k) {
@@ -145,7 +159,56 @@ Eigen::MatrixXf objectIbvsStep(const ArchitectureSpec& spec, const Eigen::Vector
     interaction.block<2, 6>(2 * k, 0) = pointInteractionMatrix(condition(2 * k), condition(2 * k + 1),
                                                                condition(2 * slots + 3 * k + 2) / kObjectPointScale);
   }
-  return interaction.completeOrthogonalDecomposition().pseudoInverse().cast<float>();
+  return interaction;
+}
+
+Eigen::MatrixXf objectDesiredIbvsStep(const ArchitectureSpec& spec, const Eigen::VectorXf& condition) {
+  return objectDesiredInteraction(spec, condition).completeOrthogonalDecomposition().pseudoInverse().cast<float>();
+}
+
+double objectDepthRatio(const float* sStar, const float* s, const float* mask, int slots) {
+  double count = 0.0, meanStar[2] = {0.0, 0.0}, mean[2] = {0.0, 0.0};
+  for (int k = 0; k < slots; ++k) {
+    if (mask[k] <= 0.0f) continue;
+    count += 1.0;
+    for (int a = 0; a < 2; ++a) {
+      meanStar[a] += sStar[2 * k + a];
+      mean[a] += s[2 * k + a];
+    }
+  }
+  if (count == 0.0) return 1.0;
+  double spreadStar = 0.0, spread = 0.0;
+  for (int k = 0; k < slots; ++k) {
+    if (mask[k] <= 0.0f) continue;
+    for (int a = 0; a < 2; ++a) {
+      spreadStar += std::pow(sStar[2 * k + a] - meanStar[a] / count, 2);
+      spread += std::pow(s[2 * k + a] - mean[a] / count, 2);
+    }
+  }
+  if (spread <= 0.0) return 4.0;
+  return std::clamp(std::sqrt(spreadStar / spread), 0.25, 4.0);
+}
+
+Eigen::Matrix<float, 6, 1> objectMeanIbvsStep(const ArchitectureSpec& spec, const Eigen::VectorXf& condition,
+                                              const Eigen::MatrixXd& desiredInteraction, const Eigen::VectorXf& s) {
+  const int slots = spec.keypoints;
+  const float* sStar = condition.data();
+  const float* mask = condition.data() + 5 * slots;
+  const double ratio = objectDepthRatio(sStar, s.data(), mask, slots);
+  // Normal equations on fixed-size matrices: no heap allocation in the servo loop.
+  Eigen::Matrix<double, 6, 6> normal = Eigen::Matrix<double, 6, 6>::Zero();
+  Eigen::Matrix<double, 6, 1> projected = Eigen::Matrix<double, 6, 1>::Zero();
+  for (int k = 0; k < slots; ++k) {
+    if (mask[k] <= 0.0f) continue;
+    const double depth = ratio * condition(2 * slots + 3 * k + 2) / kObjectPointScale;
+    const Eigen::Matrix<double, 2, 6> rows =
+        0.5 * (pointInteractionMatrix(s(2 * k), s(2 * k + 1), depth) + desiredInteraction.block<2, 6>(2 * k, 0));
+    const Eigen::Vector2d error(sStar[2 * k] - s(2 * k), sStar[2 * k + 1] - s(2 * k + 1));
+    normal.noalias() += rows.transpose() * rows;
+    projected.noalias() += rows.transpose() * error;
+  }
+  normal.diagonal().array() += 1e-9 * (1.0 + normal.trace());
+  return normal.ldlt().solve(projected).cast<float>();
 }
 
 Eigen::VectorXf paddedKeypoints(const ArchitectureSpec& spec, const Eigen::VectorXf& normalized) {

@@ -46,6 +46,15 @@ ArchitectureSpec NeuralNetwork::specFromMetadata(const nlohmann::json& metadata,
   if (root.has("dense_layers")) spec.denseLayers = root.positiveInteger("dense_layers");
   if (root.has("latent")) spec.latent = root.positiveInteger("latent");
   if (root.has("ae_hidden")) spec.aeHidden = root.positiveInteger("ae_hidden");
+  // Models from before the mean interaction have no field and used the desired one.
+  spec.ibvsInteraction = IbvsInteraction::Desired;
+  if (root.has("ibvs_interaction")) {
+    try {
+      spec.ibvsInteraction = parseIbvsInteraction(root.string("ibvs_interaction"));
+    } catch (const InputError& e) {
+      root.member("ibvs_interaction").fail(e.what());
+    }
+  }
   // The servo loop's scratch buffers hold at most kMaxLayerWidth activations.
   const int widest = std::max(
       {spec.hidden, spec.inputSize() + spec.latent, 2 * spec.inputSize() + spec.denseLayers * spec.denseGrowth});
@@ -120,7 +129,7 @@ NeuralNetwork::Prepared NeuralNetwork::prepare(const Eigen::VectorXf& sStar) con
         Eigen::Map<const Eigen::Matrix<float, 6, Eigen::Dynamic, Eigen::RowMajor>>(generated.data(), 6, hidden);
     prepared.generated.bias = generated.segment(6 * hidden, 6);
     if (spec_.architecture == Architecture::ObjectHpn) {
-      const int in = spec_.inputSize(), offset = spec_.generatedLastSize();
+      const int in = spec_.firstLayerInputs(), offset = spec_.generatedLastSize();
       prepared.generatedFirst.weight =
           Eigen::Map<const Eigen::Matrix<float, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>>(
               generated.data() + offset, hidden, in);
@@ -129,7 +138,13 @@ NeuralNetwork::Prepared NeuralNetwork::prepare(const Eigen::VectorXf& sStar) con
       prepared.atRest = apply(prepared.generated, restHidden);
       const Eigen::Map<const Eigen::Matrix<float, 6, 6, Eigen::RowMajor>> gain(generated.data() + offset +
                                                                                spec_.generatedFirstSize());
-      prepared.ibvs = gain * objectIbvsStep(spec_, sStar);
+      if (spec_.ibvsInteraction == IbvsInteraction::Desired) {
+        prepared.ibvs = gain * objectDesiredIbvsStep(spec_, sStar);
+      } else {
+        prepared.gain = gain;
+        prepared.desiredInteraction = objectDesiredInteraction(spec_, sStar);
+        prepared.condition = sStar;
+      }
     }
   } else if (spec_.architecture == Architecture::Ae) {
     prepared.latent = apply(layer("encoder.1"), relu(apply(layer("encoder.0"), sStar)));
@@ -220,7 +235,15 @@ Eigen::Matrix<float, 6, 1> NeuralNetwork::forward(const Prepared& prepared, cons
       for (int i = 0; i < featureCount; ++i) features[in++] = prepared.sStar(i) - keypoints(i);
       const bool generatedFirst = spec_.architecture == Architecture::ObjectHpn;
       Eigen::Matrix<float, 6, 1> ibvs = Eigen::Matrix<float, 6, 1>::Zero();
-      if (generatedFirst) ibvs = prepared.ibvs * Eigen::Map<const Eigen::VectorXf>(features, featureCount);
+      if (generatedFirst && spec_.ibvsInteraction == IbvsInteraction::Desired) {
+        ibvs = prepared.ibvs * Eigen::Map<const Eigen::VectorXf>(features, featureCount);
+      } else if (generatedFirst) {
+        // The step is both added, through the generated gain, and read by the first layer.
+        const Eigen::Matrix<float, 6, 1> step =
+            objectMeanIbvsStep(spec_, prepared.condition, prepared.desiredInteraction, keypoints);
+        ibvs = prepared.gain * step;
+        for (int k = 0; k < 6; ++k) features[in++] = step(k);
+      }
       run(generatedFirst ? prepared.generatedFirst : loopLayer(0), features, scratch);
       reluInPlace(scratch, hidden);
       run(loopLayer(generatedFirst ? 0 : 1), scratch, features);
@@ -263,11 +286,17 @@ std::optional<Eigen::VectorXf> objectConditionForView(const ArchitectureSpec& sp
                                                       const Eigen::VectorXd& desiredPixels) {
   const std::vector<Pose> candidates = estimatePoses(camera, objectPoints, desiredPixels);
   if (candidates.empty()) return std::nullopt;
-  // How far the camera looks down on the table (its optical axis against the object's -z).
-  auto downward = [](const Pose& cMo) { return -(cMo.inverse().linear().col(2)).z(); };
+  // Three keypoints allow up to four poses: the one that puts the keypoints'
+  // centroid nearest the optical axis, as a desired view frames its object.
+  Eigen::Vector3d centroid = Eigen::Vector3d::Zero();
+  for (const Eigen::Vector3d& point : objectPoints) centroid += point / static_cast<double>(objectPoints.size());
+  auto offAxis = [&](const Pose& cMo) {
+    const Eigen::Vector3d seen = cMo * centroid;
+    return seen.head<2>().norm() / std::max(seen.z(), 1e-9);
+  };
   const Pose* best = &candidates.front();
   for (const Pose& cMo : candidates)
-    if (downward(cMo) > downward(*best)) best = &cMo;
+    if (offAxis(cMo) < offAxis(*best)) best = &cMo;
   std::vector<Eigen::Vector3d> seen;
   for (const Eigen::Vector3d& point : objectPoints) seen.push_back(*best * point);
   return objectCondition(spec, normalizeKeypoints(camera, desiredPixels), seen);

@@ -33,12 +33,15 @@ class NeuralNetwork {
   };
   // What one desired pose fixes: HPN's generated last layer, AE's latent code.
   struct Prepared {
-    Eigen::VectorXf sStar;   // normalized desired keypoints
-    Layer generated;         // HPN: the last layer
-    Layer generatedFirst;    // ObjectHpn: the first layer too
-    Eigen::VectorXf atRest;  // ObjectHpn: the last layer's output at e = 0, taken off every output
-    Eigen::MatrixXf ibvs;    // ObjectHpn: the generated gain times objectIbvsStep, [6 x inputs]
-    Eigen::VectorXf latent;  // AE only
+    Eigen::VectorXf sStar;               // normalized desired keypoints
+    Layer generated;                     // HPN: the last layer
+    Layer generatedFirst;                // ObjectHpn: the first layer too
+    Eigen::VectorXf atRest;              // ObjectHpn: the last layer's output at e = 0, taken off every output
+    Eigen::MatrixXf ibvs;                // ObjectHpn, desired interaction: the generated gain times L*+, [6 x inputs]
+    Eigen::Matrix<float, 6, 6> gain;     // ObjectHpn, mean interaction: the generated gain
+    Eigen::MatrixXd desiredInteraction;  // and L* [inputs x 6], with
+    Eigen::VectorXf condition;           // the condition it was built from
+    Eigen::VectorXf latent;              // AE only
   };
 
   const ArchitectureSpec& spec() const { return spec_; }
@@ -60,8 +63,8 @@ class NeuralNetwork {
 
 // ObjectHpn's condition for a desired view: the desired keypoints and the
 // object's keypoints in the desired camera's frame, from PnP on those pixels
-// (with three keypoints, of P3P's solutions the camera that looks down on the
-// table most). The frame makes the condition blind to where the user put the
+// (with three keypoints, of P3P's solutions the one that puts the keypoints'
+// centroid nearest the optical axis). The frame makes the condition blind to where the user put the
 // object's origin, and gives the hyper network the depths that scale the
 // motion. nullopt when PnP finds no pose.
 std::optional<Eigen::VectorXf> objectConditionForView(const ArchitectureSpec& spec, const CameraModel& camera,

@@ -7,24 +7,54 @@ namespace hyperservo {
 namespace {
 torch::Tensor squash(const torch::Tensor& raw) { return 0.15 * torch::tanh(raw); }
 
-// objectIbvsStep for a batch of conditions [B, 6 slots]: [B, 6, 2 slots], held
-// outside the gradient (the geometry of the desired view, not a weight).
-torch::Tensor objectIbvsSteps(const torch::Tensor& condition, int64_t slots) {
+// The stacked interaction matrices [B, 2 slots, 6] of normalized points
+// xs, ys [B, slots] at inverse depths [B, slots]; `on` zeroes empty slots' rows.
+torch::Tensor interactionMatrices(const torch::Tensor& xs, const torch::Tensor& ys, const torch::Tensor& inverse,
+                                  const torch::Tensor& on) {
+  const torch::Tensor zero = torch::zeros_like(xs);
+  const torch::Tensor rowU =
+      torch::stack({-inverse, zero, xs * inverse, xs * ys * on, -(1.0 + xs * xs) * on, ys * on}, 2);
+  const torch::Tensor rowV =
+      torch::stack({zero, -inverse, ys * inverse, (1.0 + ys * ys) * on, -xs * ys * on, -xs * on}, 2);
+  return torch::stack({rowU, rowV}, 2).reshape({xs.size(0), 2 * xs.size(1), 6});
+}
+
+// ObjectHpn's IBVS step as a matrix per sample, [B, 6, 2 slots], for
+// conditions [B, 6 slots] and padded current keypoints [B, 2 slots]: the
+// batched objectDesiredIbvsStep or objectMeanIbvsStep. Held outside the
+// gradient: it is the geometry of the views, not a weight, and stage 3's
+// gradient still reaches the keypoints through the error it multiplies.
+torch::Tensor objectIbvsSteps(const torch::Tensor& condition, const torch::Tensor& keypoints, int64_t slots,
+                              IbvsInteraction interaction) {
   torch::NoGradGuard noGrad;
   const torch::Tensor values = condition.detach().to(torch::kDouble);
   const int64_t batch = values.size(0);
   const torch::Tensor xy = values.narrow(1, 0, 2 * slots).view({batch, slots, 2});
-  const torch::Tensor xs = xy.select(2, 0), ys = xy.select(2, 1);
   const torch::Tensor filled = values.narrow(1, 5 * slots, slots) > 0;
+  const torch::Tensor on = filled.to(torch::kDouble);
   const torch::Tensor depth =
       values.narrow(1, 2 * slots, 3 * slots).reshape({batch, slots, 3}).select(2, 2) / kObjectPointScale;
-  const torch::Tensor inverse =
-      torch::where(filled, 1.0 / torch::where(filled, depth, torch::ones_like(depth)), torch::zeros_like(depth));
-  const torch::Tensor zero = torch::zeros_like(xs), on = filled.to(torch::kDouble);
-  const torch::Tensor rowU = torch::stack({-inverse, zero, xs * inverse, xs * ys, -(1.0 + xs * xs) * on, ys}, 2);
-  const torch::Tensor rowV = torch::stack({zero, -inverse, ys * inverse, (1.0 + ys * ys) * on, -xs * ys, -xs}, 2);
-  const torch::Tensor interaction = torch::stack({rowU, rowV}, 2).reshape({batch, 2 * slots, 6});
-  return torch::linalg_pinv(interaction).to(torch::kFloat32);
+  const torch::Tensor safeDepth = torch::where(filled, depth, torch::ones_like(depth));
+  const torch::Tensor desired = interactionMatrices(xy.select(2, 0), xy.select(2, 1), on / safeDepth, on);
+  if (interaction == IbvsInteraction::Desired) return torch::linalg_pinv(desired).to(torch::kFloat32);
+  // objectDepthRatio, batched.
+  const torch::Tensor current = keypoints.detach().to(torch::kDouble).view({batch, slots, 2});
+  const torch::Tensor count = on.sum(1, true).clamp_min(1.0);
+  auto spread = [&](const torch::Tensor& points) {
+    const torch::Tensor mean = (points * on.unsqueeze(2)).sum(1, true) / count.unsqueeze(2);
+    return ((points - mean).pow(2).sum(2) * on).sum(1, true);
+  };
+  const torch::Tensor currentSpread = spread(current);
+  const torch::Tensor ratio = torch::where(currentSpread > 0, (spread(xy) / currentSpread.clamp_min(1e-300)).sqrt(),
+                                           torch::full_like(currentSpread, 4.0))
+                                  .clamp(0.25, 4.0);
+  const torch::Tensor mean =
+      0.5 * (desired + interactionMatrices(current.select(2, 0), current.select(2, 1), on / (ratio * safeDepth), on));
+  const torch::Tensor transposed = mean.transpose(1, 2);
+  torch::Tensor normal = torch::bmm(transposed, mean);
+  const torch::Tensor trace = normal.diagonal(0, 1, 2).sum(1).view({batch, 1, 1});
+  normal = normal + 1e-9 * (1.0 + trace) * torch::eye(6, normal.options()).unsqueeze(0);
+  return torch::linalg_solve(normal, transposed).to(torch::kFloat32);
 }
 }  // namespace
 
@@ -45,12 +75,12 @@ ControllerNetImpl::ControllerNetImpl(const ArchitectureSpec& spec) : spec_(spec)
     layers_.at("hyper.2")->bias.zero_();
     if (spec.architecture == Architecture::ObjectHpn) {
       // The generated first layer starts as a usual fresh layer, whatever the condition.
-      const torch::nn::Linear first(spec.inputSize(), spec.hidden);
+      const torch::nn::Linear first(spec.firstLayerInputs(), spec.hidden);
       layers_.at("hyper.2")
-          ->bias.narrow(0, spec.generatedLastSize(), spec.hidden * spec.inputSize())
+          ->bias.narrow(0, spec.generatedLastSize(), spec.hidden * spec.firstLayerInputs())
           .copy_(first->weight.flatten());
       layers_.at("hyper.2")
-          ->bias.narrow(0, spec.generatedLastSize() + spec.hidden * spec.inputSize(), spec.hidden)
+          ->bias.narrow(0, spec.generatedLastSize() + spec.hidden * spec.firstLayerInputs(), spec.hidden)
           .copy_(first->bias);
       // The gain on the IBVS step starts as λ = 0.4 before the 0.15 tanh.
       layers_.at("hyper.2")
@@ -86,10 +116,15 @@ torch::Tensor ControllerNetImpl::forward(const torch::Tensor& sStar, const torch
         return squash(torch::bmm(weights, hidden.unsqueeze(2)).squeeze(2) + generated.narrow(1, 6 * hiddenWidth, 6));
       }
       // ObjectHpn's generated first layer: [H x in] weights row-major, then H biases, after the last layer.
-      const int64_t in = spec_.inputSize(), offset = spec_.generatedLastSize();
+      // With the mean interaction it reads the IBVS step after the error.
+      const torch::Tensor step =
+          torch::bmm(objectIbvsSteps(sStar, keypoints, spec_.keypoints, spec_.ibvsInteraction), error.unsqueeze(2))
+              .squeeze(2);
+      const torch::Tensor read = spec_.ibvsInteraction == IbvsInteraction::Mean ? torch::cat({error, step}, 1) : error;
+      const int64_t in = spec_.firstLayerInputs(), offset = spec_.generatedLastSize();
       const torch::Tensor firstWeights = generated.narrow(1, offset, hiddenWidth * in).view({-1, hiddenWidth, in});
       const torch::Tensor firstBias = generated.narrow(1, offset + hiddenWidth * in, hiddenWidth);
-      const torch::Tensor first = torch::bmm(firstWeights, error.unsqueeze(2)).squeeze(2) + firstBias;
+      const torch::Tensor first = torch::bmm(firstWeights, read.unsqueeze(2)).squeeze(2) + firstBias;
       const torch::Tensor hidden = torch::relu(linear("nc.1")(torch::relu(first)));
       // Zero error, zero motion, for every object and desired view: the output
       // less the network's at e = 0 (where the first layer gives its biases).
@@ -97,8 +132,8 @@ torch::Tensor ControllerNetImpl::forward(const torch::Tensor& sStar, const torch
       const torch::Tensor gain =
           generated.narrow(1, offset + spec_.generatedFirstSize(), ArchitectureSpec::kGeneratedGainSize)
               .view({-1, 6, 6});
-      const torch::Tensor step = torch::bmm(objectIbvsSteps(sStar, spec_.keypoints), error.unsqueeze(2));
-      return squash(torch::bmm(weights, (hidden - atRest).unsqueeze(2)).squeeze(2) + torch::bmm(gain, step).squeeze(2));
+      return squash(torch::bmm(weights, (hidden - atRest).unsqueeze(2)).squeeze(2) +
+                    torch::bmm(gain, step.unsqueeze(2)).squeeze(2));
     }
     case Architecture::Ae: {
       // The auto-encoder is frozen in stage 1: no gradient flows into it.

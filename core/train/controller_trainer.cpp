@@ -156,6 +156,7 @@ ModelFile toModelFile(const ControllerNet& net, const ControllerTrainConfig& con
       {"dense_layers", spec.denseLayers},
       {"latent", spec.latent},
       {"ae_hidden", spec.aeHidden},
+      {"ibvs_interaction", ibvsInteractionName(spec.ibvsInteraction)},
       {"object", objectMetadata(config)},
       {"keypoint_names", names},
       {"camera", config.camera.toJsonObject()},
@@ -163,7 +164,8 @@ ModelFile toModelFile(const ControllerNet& net, const ControllerTrainConfig& con
        "inputs are normalized image coordinates x = (u - cx) / fx, y = (v - cy) / fy of "
        "each keypoint; HPN and FCN read e = s* - s, DenseNet concat(s*, s), AE "
        "concat(encoder(s*), s* - s); OHPN pads s and s* to 8 slots, reads e = s* - s, and its hyper "
-       "network reads per slot x*, y*, the keypoint in the desired camera's frame (PnP) in dm and a mask flag"},
+       "network reads per slot x*, y*, the keypoint in the desired camera's frame (PnP) in dm and a mask flag; "
+       "its IBVS step uses the interaction matrix that ibvs_interaction names"},
       {"output", "0.15 * tanh: camera twist [vx, vy, vz, wx, wy, wz] in m/s and rad/s, current camera frame"},
       {"parameters", {{"trainable", counts.trainable}, {"in_loop", counts.inLoop}, {"frozen", counts.frozen}}},
       {"training", configJson(config)},
@@ -311,6 +313,14 @@ void ControllerTrainer::startOrResume() {
   if (config_.resume) {
     if (!fs::exists(statePath_)) throw InputError(config_.outDir + ": nothing to resume (no state.json)");
     const auto state = JsonDocument::load(statePath_.string()).root().raw();
+    // Runs from before the field used the desired interaction.
+    const std::string interaction = state.value("ibvs_interaction", "desired");
+    if (config_.spec.architecture == Architecture::ObjectHpn &&
+        interaction != ibvsInteractionName(config_.spec.ibvsInteraction)) {
+      throw InputError(config_.outDir + ": the run being resumed uses the " + interaction +
+                       " IBVS interaction, not the " + ibvsInteractionName(config_.spec.ibvsInteraction) +
+                       " one (--ibvs-interaction)");
+    }
     if (state.value("architecture", "") != architectureName(config_.architecture) ||
         state.value("object", "") != config_.object.name) {
       throw InputError(config_.outDir + ": the run being resumed trains " + state.value("architecture", "?") + " on " +
@@ -583,6 +593,7 @@ void ControllerTrainer::checkpoint(int epochsDone) {
   saveOptimizer(*optimizer_, dir_ / "optimizer.pt");
   dataset_.save((dir_ / "dataset.bin").string());
   const nlohmann::json state = {{"architecture", architectureName(config_.architecture)},
+                                {"ibvs_interaction", ibvsInteractionName(config_.spec.ibvsInteraction)},
                                 {"object", config_.object.name},
                                 {"epochs_done", epochsDone},
                                 {"episode_cursor", episodeCursor_},

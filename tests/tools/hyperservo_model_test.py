@@ -51,6 +51,13 @@ class HyperservoModelTest(unittest.TestCase):
         with self.assertRaises(ModelFileError):
             Controller(model)
 
+    def test_the_any_object_controller_is_refused_by_name(self):
+        path = os.path.join(MODELS, "any_object_ohpn.hsm")
+        with self.assertRaises(ModelFileError) as caught:
+            Controller(load_model(path))
+        self.assertIn("'ohpn' controller runs in hyperservo only", str(caught.exception))
+        self.assertIn(path, str(caught.exception))
+
     def test_a_damaged_file_is_refused_with_its_name(self):
         with open(os.path.join(MODELS, "apriltag_hpn.hsm"), "rb") as f:
             data = f.read()

@@ -120,6 +120,9 @@ class Controller:
             raise ModelFileError(f"{model.path}: not a controller model (metadata.format is {m.get('format')!r})")
         self.model = model
         self.architecture = m["architecture"]
+        if self.architecture not in ("fcn", "hpn", "densenet", "ae"):
+            # ohpn reads the object's keypoints in the desired camera (PnP), which this reader does not do.
+            raise ModelFileError(f"{model.path}: a {self.architecture!r} controller runs in hyperservo only")
         self.hidden = int(m.get("hidden", 0))
         camera = m["camera"]
         self.fx, self.fy, self.cx, self.cy = (float(camera[k]) for k in ("fx", "fy", "cx", "cy"))

@@ -9,6 +9,8 @@
 
 #include <filesystem>
 
+#include "scene/episode_sampler.h"
+#include "scene/procedural_object.h"
 #include "util/errors.h"
 #include "util/seeded_random.h"
 
@@ -95,7 +97,8 @@ std::string randomObjectHpn() {
   file.metadata = {{"format", "hyperservo-controller"},
                    {"architecture", "ohpn"},
                    {"keypoints", spec.keypoints},
-                   {"hidden", spec.hidden}};
+                   {"hidden", spec.hidden},
+                   {"ibvs_interaction", ibvsInteractionName(spec.ibvsInteraction)}};
   SeededRandom random(11);
   for (const auto& [name, shape] : parameterLayout(spec)) {
     NamedTensor tensor{name, shape, {}};
@@ -138,12 +141,15 @@ TEST(NeuralController, AnObjectHpnReadsTheObjectItIsGiven) {
 TEST(NeuralController, TheObjectConditionFindsTheDesiredCameraByPnp) {
   const CameraModel camera = CameraModel::defaultCamera();
   const ArchitectureSpec spec{Architecture::ObjectHpn, kObjectKeypointSlots};
-  // Three keypoints (P3P's several solutions: the one looking down on the table) and five, non-planar.
+  // Three keypoints (P3P's several solutions: the one that centres the object) and five, non-planar.
   for (const std::vector<Eigen::Vector3d>& points :
        {std::vector<Eigen::Vector3d>{{0.04, 0.0, 0.0}, {-0.03, 0.02, 0.0}, {0.0, -0.05, 0.0}},
         std::vector<Eigen::Vector3d>{
             {0.04, 0.0, 0.0}, {-0.03, 0.02, 0.01}, {0.0, -0.05, 0.02}, {0.05, 0.05, 0.0}, {-0.04, -0.03, 0.03}}}) {
-    const Pose oMd = lookAt({0.03, -0.02, 0.18}, {0, 0, 0}, 1.1);
+    // The desired camera looks at the keypoints' centroid, as a desired view frames its object.
+    Eigen::Vector3d centroid = Eigen::Vector3d::Zero();
+    for (const Eigen::Vector3d& point : points) centroid += point / static_cast<double>(points.size());
+    const Pose oMd = lookAt(centroid + Eigen::Vector3d(0.03, -0.02, 0.18), centroid, 1.1);
     const Eigen::VectorXd pixels = projectPoints(camera, oMd, points).pixels;
     const std::optional<Eigen::VectorXf> condition = objectConditionForView(spec, camera, points, pixels);
     ASSERT_TRUE(condition.has_value()) << points.size();
@@ -154,6 +160,36 @@ TEST(NeuralController, TheObjectConditionFindsTheDesiredCameraByPnp) {
           << " vs " << seen.transpose();
     }
   }
+}
+
+// Of P3P's poses, the condition must take the true one for nearly every
+// protocol view of a three-keypoint object (dev objects 1500000 on; "looks down
+// on the table most", the first rule, got 83 % of these).
+TEST(NeuralController, TheConditionOfAThreeKeypointObjectFindsTheTrueDesiredCamera) {
+  const CameraModel camera = CameraModel::defaultCamera();
+  const ArchitectureSpec spec{Architecture::ObjectHpn, kObjectKeypointSlots};
+  int views = 0, right = 0;
+  for (std::uint64_t seed = 1500000; seed < 1500400; ++seed) {
+    const ObjectModel object = proceduralObject(seed);
+    if (object.size() != 3) continue;
+    const std::vector<Eigen::Vector3d> points = object.points();
+    EpisodeSampler sampler(object, camera, ProtocolConfig::simulation(), 3);
+    for (int i = 0; i < 5; ++i) {
+      const Pose oMd = sampler.episode(i).oMd;
+      const std::optional<Eigen::VectorXf> condition =
+          objectConditionForView(spec, camera, points, projectPoints(camera, oMd, points).pixels);
+      ++views;
+      if (!condition) continue;
+      bool same = true;
+      for (std::size_t k = 0; k < points.size(); ++k) {
+        const Eigen::Vector3f seen = (kObjectPointScale * (oMd.inverse() * points[k])).cast<float>();
+        same = same && (condition->segment<3>(2 * kObjectKeypointSlots + 3 * k) - seen).norm() < 1e-3f;
+      }
+      right += same;
+    }
+  }
+  EXPECT_GT(views, 250);
+  EXPECT_GE(right, 0.97 * views) << right << " of " << views;
 }
 
 TEST(NeuralController, AnObjectHpnRestsAtEveryGoal) {

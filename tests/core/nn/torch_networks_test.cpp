@@ -12,14 +12,15 @@
 namespace hyperservo {
 namespace {
 
-class EigenEqualsTorch : public ::testing::TestWithParam<std::tuple<Architecture, int>> {};
+class EigenEqualsTorch : public ::testing::TestWithParam<std::tuple<Architecture, int, IbvsInteraction>> {};
 
 TEST_P(EigenEqualsTorch, ForwardWithin1e5) {
-  const auto [architecture, keypoints] = GetParam();
+  const auto [architecture, keypoints, interaction] = GetParam();
   torch::manual_seed(3);
   ArchitectureSpec spec;
   spec.architecture = architecture;
   spec.keypoints = keypoints;
+  spec.ibvsInteraction = interaction;
   ControllerNet net(spec);
   // Moderate weights so that the tanh is not saturated and differences show.
   {
@@ -31,7 +32,8 @@ TEST_P(EigenEqualsTorch, ForwardWithin1e5) {
   file.metadata = {{"format", "hyperservo-controller"},
                    {"architecture", architectureName(architecture)},
                    {"keypoints", keypoints},
-                   {"hidden", spec.hidden}};
+                   {"hidden", spec.hidden},
+                   {"ibvs_interaction", ibvsInteractionName(interaction)}};
   // One file per process: CTest runs the parameterised cases side by side.
   const std::string path =
       (std::filesystem::temp_directory_path() / ("hyperservo_eigen_torch_" + std::to_string(::getpid()) + ".hsm"))
@@ -84,7 +86,11 @@ INSTANTIATE_TEST_SUITE_P(AllArchitectures, EigenEqualsTorch,
                          ::testing::Combine(::testing::Values(Architecture::Fcn, Architecture::Hpn,
                                                               Architecture::DenseNet, Architecture::Ae,
                                                               Architecture::ObjectHpn),
-                                            ::testing::Values(4, 5)));
+                                            ::testing::Values(4, 5), ::testing::Values(IbvsInteraction::Mean)));
+// ObjectHpn models from before the mean interaction.
+INSTANTIATE_TEST_SUITE_P(DesiredInteraction, EigenEqualsTorch,
+                         ::testing::Combine(::testing::Values(Architecture::ObjectHpn), ::testing::Values(4, 5),
+                                            ::testing::Values(IbvsInteraction::Desired)));
 
 TEST(TorchNetworks, AutoEncoderIsFrozenInTheControllerLoss) {
   ControllerNet net(ArchitectureSpec{Architecture::Ae, 4});
