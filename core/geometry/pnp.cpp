@@ -64,8 +64,8 @@ double reprojectionRms(const std::vector<cv::Point3d>& objectPoints, const std::
   cv::projectPoints(objectPoints, rvec, tvec, intrinsics.K, intrinsics.distortion, projected);
   double sum = 0.0;
   for (std::size_t i = 0; i < projected.size(); ++i) {
-    const cv::Point2d d = projected[i] - imagePoints[i];
-    sum += d.dot(d);
+    const cv::Point2d offset = projected[i] - imagePoints[i];
+    sum += offset.dot(offset);
   }
   const double rms = std::sqrt(sum / static_cast<double>(projected.size()));
   return std::isfinite(rms) ? rms : std::numeric_limits<double>::infinity();

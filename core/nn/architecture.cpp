@@ -166,14 +166,14 @@ Eigen::MatrixXf objectDesiredIbvsStep(const ArchitectureSpec& spec, const Eigen:
   return objectDesiredInteraction(spec, condition).completeOrthogonalDecomposition().pseudoInverse().cast<float>();
 }
 
-double objectDepthRatio(const float* sStar, const float* s, const float* mask, int slots) {
+double objectDepthRatio(const float* sStar, const float* current, const float* mask, int slots) {
   double count = 0.0, meanStar[2] = {0.0, 0.0}, mean[2] = {0.0, 0.0};
   for (int k = 0; k < slots; ++k) {
     if (mask[k] <= 0.0f) continue;
     count += 1.0;
     for (int a = 0; a < 2; ++a) {
       meanStar[a] += sStar[2 * k + a];
-      mean[a] += s[2 * k + a];
+      mean[a] += current[2 * k + a];
     }
   }
   if (count == 0.0) return 1.0;
@@ -182,7 +182,7 @@ double objectDepthRatio(const float* sStar, const float* s, const float* mask, i
     if (mask[k] <= 0.0f) continue;
     for (int a = 0; a < 2; ++a) {
       spreadStar += std::pow(sStar[2 * k + a] - meanStar[a] / count, 2);
-      spread += std::pow(s[2 * k + a] - mean[a] / count, 2);
+      spread += std::pow(current[2 * k + a] - mean[a] / count, 2);
     }
   }
   if (spread <= 0.0) return 4.0;
@@ -190,20 +190,21 @@ double objectDepthRatio(const float* sStar, const float* s, const float* mask, i
 }
 
 Eigen::Matrix<float, 6, 1> objectMeanIbvsStep(const ArchitectureSpec& spec, const Eigen::VectorXf& condition,
-                                              const Eigen::MatrixXd& desiredInteraction, const Eigen::VectorXf& s) {
+                                              const Eigen::MatrixXd& desiredInteraction,
+                                              const Eigen::VectorXf& current) {
   const int slots = spec.keypoints;
   const float* sStar = condition.data();
   const float* mask = condition.data() + 5 * slots;
-  const double ratio = objectDepthRatio(sStar, s.data(), mask, slots);
+  const double ratio = objectDepthRatio(sStar, current.data(), mask, slots);
   // Normal equations on fixed-size matrices: no heap allocation in the servo loop.
   Eigen::Matrix<double, 6, 6> normal = Eigen::Matrix<double, 6, 6>::Zero();
   Eigen::Matrix<double, 6, 1> projected = Eigen::Matrix<double, 6, 1>::Zero();
   for (int k = 0; k < slots; ++k) {
     if (mask[k] <= 0.0f) continue;
     const double depth = ratio * condition(2 * slots + 3 * k + 2) / kObjectPointScale;
-    const Eigen::Matrix<double, 2, 6> rows =
-        0.5 * (pointInteractionMatrix(s(2 * k), s(2 * k + 1), depth) + desiredInteraction.block<2, 6>(2 * k, 0));
-    const Eigen::Vector2d error(sStar[2 * k] - s(2 * k), sStar[2 * k + 1] - s(2 * k + 1));
+    const Eigen::Matrix<double, 2, 6> rows = 0.5 * (pointInteractionMatrix(current(2 * k), current(2 * k + 1), depth) +
+                                                    desiredInteraction.block<2, 6>(2 * k, 0));
+    const Eigen::Vector2d error(sStar[2 * k] - current(2 * k), sStar[2 * k + 1] - current(2 * k + 1));
     normal.noalias() += rows.transpose() * rows;
     projected.noalias() += rows.transpose() * error;
   }

@@ -106,11 +106,12 @@ Eigen::MatrixXf objectDesiredIbvsStep(const ArchitectureSpec& spec, const Eigen:
 // IbvsInteraction::Mean's estimate of the current depths is Z*_k times this
 // factor: the desired keypoints' spread over the current ones' (RMS distance to
 // their mean over the filled slots), held to [1/4, 4].
-double objectDepthRatio(const float* sStar, const float* s, const float* mask, int slots);
-// The step v solving (L* + L(s, Z))/2 v = s* - s in least squares, for padded
-// normalized current keypoints s; `desiredInteraction` is objectDesiredInteraction.
+double objectDepthRatio(const float* sStar, const float* current, const float* mask, int slots);
+// The step v solving (L* + L(s, Z))/2 v = s* - s in least squares, for the
+// padded normalized current keypoints s; `desiredInteraction` is objectDesiredInteraction.
 Eigen::Matrix<float, 6, 1> objectMeanIbvsStep(const ArchitectureSpec& spec, const Eigen::VectorXf& condition,
-                                              const Eigen::MatrixXd& desiredInteraction, const Eigen::VectorXf& s);
+                                              const Eigen::MatrixXd& desiredInteraction,
+                                              const Eigen::VectorXf& current);
 
 // Normalized keypoints padded with zeros to the spec's slots (ObjectHpn), or as they are.
 Eigen::VectorXf paddedKeypoints(const ArchitectureSpec& spec, const Eigen::VectorXf& normalized);
