@@ -80,10 +80,11 @@ std::optional<Pose> estimatePose(const CameraModel& camera, const std::vector<Ei
   std::vector<cv::Point2d> imagePoints;
   if (!correspondences(points, pixels, objectPoints, imagePoints)) return std::nullopt;
   const OpenCvCamera intrinsics(camera);
-  // SQPnP, refined, can stop in a poor minimum on a few non-coplanar points
-  // (from one to tens of pixels off on exact pixels), where EPnP and AP3P are
-  // right: all three always try and the best fit wins. Where even that fits
-  // poorly, the iterative solver and IPPE try too.
+  // SQPnP can land in a poor minimum on a few non-coplanar points (from one to
+  // tens of pixels off on exact pixels), where EPnP and AP3P are right: all
+  // three always try, and where even their best fits poorly, the iterative
+  // solver and IPPE too. Only the best fit is refined, which keeps the cost
+  // near one solve.
   constexpr double kGoodFitPx = 1.0;
   constexpr std::size_t kAlwaysTried = 3;
   cv::Mat bestRvec, bestTvec;
@@ -99,7 +100,6 @@ std::optional<Pose> estimatePose(const CameraModel& camera, const std::vector<Ei
       // IPPE refuses points off a plane, and any solver can refuse a degenerate set: the next one tries.
       if (!cv::solvePnP(objectPoints, imagePoints, intrinsics.K, intrinsics.distortion, rvec, tvec, false, method))
         continue;
-      cv::solvePnPRefineLM(objectPoints, imagePoints, intrinsics.K, intrinsics.distortion, rvec, tvec);
     } catch (const cv::Exception&) {
       continue;
     }
@@ -111,6 +111,11 @@ std::optional<Pose> estimatePose(const CameraModel& camera, const std::vector<Ei
     }
   }
   if (bestRvec.empty()) return std::nullopt;
+  try {
+    cv::solvePnPRefineLM(objectPoints, imagePoints, intrinsics.K, intrinsics.distortion, bestRvec, bestTvec);
+  } catch (const cv::Exception&) {
+    return std::nullopt;
+  }
   return poseFromRodrigues(bestRvec, bestTvec);
 }
 

@@ -1,8 +1,8 @@
 #pragma once
 // The pose of a set of 3D points in a camera from their pixels: OpenCV's
-// solvePnP (SQPnP, EPnP and for four points AP3P, each refined by
-// Levenberg-Marquardt, the best fit kept; where that fits poorly, the iterative
-// solver and IPPE too), and P3P's solutions for three.
+// solvePnP (SQPnP, EPnP and for four points AP3P, the best fit kept; where
+// that fits poorly, the iterative solver and IPPE too; then Levenberg-Marquardt),
+// and P3P's solutions for three.
 //
 //   std::optional<Pose> cMo = estimatePose(camera, object.points(), pixels);
 
