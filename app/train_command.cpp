@@ -213,14 +213,13 @@ int runTrainController(ControllerFlags& f, const CLI::App& command) {
   if (given(command, "--desired-poses")) config.heldDesiredPoses = loadDesiredPoses(f.desiredPoses);
   if (!config.initModel.empty()) {
     const ModelFile init = ModelFile::load(config.initModel);
-    const Architecture initArchitecture = NeuralNetwork::specFromMetadata(init.metadata, config.initModel).architecture;
+    const ArchitectureSpec initSpec = NeuralNetwork::specFromMetadata(init.metadata, config.initModel);
+    const Architecture initArchitecture = initSpec.architecture;
     if (given(command, "--arch") && initArchitecture != config.architecture) {
       throw InputError("--arch: " + arch + " does not match --init " + config.initModel + ", a " +
                        architectureName(initArchitecture) + " model");
     }
-    if (given(command, "--ibvs-interaction") &&
-        NeuralNetwork::specFromMetadata(init.metadata, config.initModel).ibvsInteraction !=
-            config.spec.ibvsInteraction) {
+    if (given(command, "--ibvs-interaction") && initSpec.ibvsInteraction != config.spec.ibvsInteraction) {
       throw InputError("--ibvs-interaction: " + f.ibvsInteraction + " does not match --init " + config.initModel);
     }
     // Fine-tuning keeps the teacher and loss the model learnt from, unless told otherwise.

@@ -54,11 +54,13 @@ std::optional<Pose> poseFromRodrigues(const cv::Mat& rvec, const cv::Mat& tvec) 
 // behind the camera.
 double reprojectionRms(const std::vector<cv::Point3d>& objectPoints, const std::vector<cv::Point2d>& imagePoints,
                        const OpenCvCamera& intrinsics, const cv::Mat& rvec, const cv::Mat& tvec) {
-  cv::Mat rotation;
+  // Fixed-size matrices: this runs for every candidate at every servo step of pbvs-pnp.
+  cv::Matx33d rotation;
   cv::Rodrigues(rvec, rotation);
+  const cv::Vec3d translation(tvec.at<double>(0), tvec.at<double>(1), tvec.at<double>(2));
   for (const cv::Point3d& point : objectPoints) {
-    const cv::Mat inCamera = rotation * cv::Mat(point) + tvec;
-    if (!(inCamera.at<double>(2) > 0.0)) return std::numeric_limits<double>::infinity();
+    const cv::Vec3d inCamera = rotation * cv::Vec3d(point.x, point.y, point.z) + translation;
+    if (!(inCamera[2] > 0.0)) return std::numeric_limits<double>::infinity();
   }
   std::vector<cv::Point2d> projected;
   cv::projectPoints(objectPoints, rvec, tvec, intrinsics.K, intrinsics.distortion, projected);
@@ -142,6 +144,7 @@ std::vector<Pose> estimatePoses(const CameraModel& camera, const std::vector<Eig
     try {
       cv::solvePnPRefineLM(objectPoints, imagePoints, intrinsics.K, intrinsics.distortion, rvecs[i], tvecs[i]);
     } catch (const cv::Exception&) {
+      // The closed-form solution stands unrefined.
     }
     if (const std::optional<Pose> cMo = poseFromRodrigues(rvecs[i], tvecs[i])) poses.push_back(*cMo);
   }

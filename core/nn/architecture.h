@@ -61,11 +61,11 @@ struct ArchitectureSpec {
   }
   bool hasHyperNet() const { return architecture == Architecture::Hpn || architecture == Architecture::ObjectHpn; }
   // What the hyper net generates: the last layer, hidden x 6 weights + 6
-  // biases; ObjectHpn also the first, inputSize x hidden weights + hidden
+  // biases; ObjectHpn also the first, firstLayerInputs x hidden weights + hidden
   // biases, so the error is read as the object's geometry asks.
   int generatedLastSize() const { return hidden * 6 + 6; }
   int generatedFirstSize() const { return hidden * firstLayerInputs() + hidden; }
-  // ObjectHpn's 6 x 6 gain on the IBVS step (see objectIbvsStep).
+  // ObjectHpn's 6 x 6 gain on the IBVS step (objectDesiredIbvsStep, objectMeanIbvsStep).
   static constexpr int kGeneratedGainSize = 36;
   int generatedSize() const {
     return generatedLastSize() +
