@@ -285,7 +285,7 @@ void declareDetect(CommandLine& cli) {
   command->add_option("--observer", o->observer, "gt, apriltag or neural");
   command->add_option("--model", o->model, "the neural observer's model file");
   command->add_option("--observer-rules", o->rules, "the neural observer's acceptance rules, JSON");
-  command->add_option("--object", o->object, "apriltag, charging_port, toy_horse, or an object JSON file");
+  command->add_option("--object", o->object, "apriltag, charging_port, toy_horse, water_cup, or an object JSON file");
   command->add_option("--camera", o->camera, "camera intrinsics JSON");
   command->add_option("--image", o->image, "the image to look at");
   command->add_option("--camera-pose", o->cameraPose, "for --observer gt: {\"oMc\": [16 numbers]}");

@@ -52,7 +52,7 @@ std::vector<int> parseEpisodeIndices(const std::string& list) {
 EpisodeFlags::EpisodeFlags() : camera(resourcePath("cameras/default.json")) {}
 
 void declareEpisodeFlags(CLI::App* command, EpisodeFlags& f) {
-  command->add_option("--object", f.object, "apriltag, charging_port, toy_horse, or an object JSON file");
+  command->add_option("--object", f.object, "apriltag, charging_port, toy_horse, water_cup, or an object JSON file");
   command->add_option("--camera", f.camera, "camera intrinsics JSON");
   command->add_option("--protocol", f.protocol,
                       "thresholds and pose ranges: sim, real (the paper's real robot), or a JSON file");
@@ -66,8 +66,10 @@ void declareEpisodeFlags(CLI::App* command, EpisodeFlags& f) {
                       "held desired poses (JSON lines of oMd) instead of drawn ones");
   command->add_option(
       "--observer", f.observer,
-      "where the keypoints come from: gt (projected truth), apriltag, neural (rendered images in the loop)");
-  command->add_option("--observer-model", f.observerModel, "the neural observer's model file (--observer neural)");
+      "where the keypoints come from: gt (projected truth), apriltag, neural or unsupervised (rendered images in "
+      "the loop)");
+  command->add_option("--observer-model", f.observerModel,
+                      "the neural or unsupervised observer's model file (--observer neural|unsupervised)");
   command->add_option("--observer-rules", f.observerRules,
                       "the neural observer's acceptance rules, JSON (docs/formats.md)");
   addSceneOption(command, f.scene, "scene style of the rendered images (image observers only)");

@@ -123,6 +123,7 @@ int runEval(const EvalOptions& o, const CLI::App& command) {
   const ControllerContext context{request.camera, request.object, lambda, request.protocol.velocityLimit};
   // Fail on an unknown controller or a bad model before any episode runs.
   makeAnyController(request.controllerName, context, modelPath);
+  checkControllerReadsObserver(modelPath, request.observer, request.observerModel);
 
   ProgressReporter reporter(mode, request.controllerName);
   EvalOutcome outcome;
@@ -166,7 +167,7 @@ void declareEval(CommandLine& cli) {
   declareEpisodeFlags(command, o->episodes);
   command->get_option("--object")
       ->description(
-          "apriltag, charging_port, toy_horse, an object JSON file, or procedural: --trials episodes on each "
+          "apriltag, charging_port, toy_horse, water_cup, an object JSON file, or procedural: --trials episodes on each "
           "of --objects procedural objects");
   command->add_option("--objects", o->objects, "with --object procedural: how many objects")
       ->check(CLI::Range(1, 1000000));

@@ -106,7 +106,7 @@ void declareRender(CommandLine& cli) {
   auto o = std::make_shared<RenderOptions>();
   CLI::App* command = cli.root().add_subcommand(
       "render", "a synthetic labelled data set: OUT/images/, annotations.json (COCO keypoints), poses.jsonl");
-  command->add_option("--object", o->object, "apriltag, charging_port, toy_horse, or an object JSON file");
+  command->add_option("--object", o->object, "apriltag, charging_port, toy_horse, water_cup, or an object JSON file");
   command->add_option("--camera", o->camera, "camera intrinsics JSON");
   command->add_option("--count", o->config.count, "images to render")->check(CLI::Range(1, 10000000));
   addSceneOption(command, o->config.scene, "lab (our table), unseen (other tables and lights), plain");

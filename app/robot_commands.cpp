@@ -269,7 +269,7 @@ void declareRobotCommands(CommandLine& cli) {
   servo->add_option("--camera", s->camera, "sim (rendered), v4l2:N, file:VIDEO or folder:IMAGES");
   servo->add_option("--intrinsics", s->intrinsics, "the camera JSON");
   servo->add_option("--hand-eye", s->handEye, "eMc from `calibrate hand-eye`");
-  servo->add_option("--object", s->object, "apriltag, charging_port, toy_horse, or an object JSON file");
+  servo->add_option("--object", s->object, "apriltag, charging_port, toy_horse, water_cup, or an object JSON file");
   servo->add_option("--controller", s->controller,
                     "pbvs, ibvs-mean, pbvs-pnp, ... or hpn, fcn, densenet, ae with --model");
   servo->add_option("--model", s->model, "the neural controller's model file");

@@ -8,6 +8,8 @@
 #include "train/controller_trainer.h"
 #include "train/e2e_trainer.h"
 #include "train/observer_trainer.h"
+#include "train/unsupervised_observer_trainer.h"
+#include "render/scene_kind.h"
 #include "util/errors.h"
 #include "util/json_io.h"
 #include "util/resources.h"
@@ -34,7 +36,7 @@ struct CommonTrainFlags {
 };
 
 void declareCommonTrainFlags(CLI::App* command, CommonTrainFlags& f, bool& resume, std::string& out) {
-  command->add_option("--object", f.object, "apriltag, charging_port, toy_horse, or an object JSON file");
+  command->add_option("--object", f.object, "apriltag, charging_port, toy_horse, water_cup, or an object JSON file");
   command->add_option("--camera", f.camera, "camera intrinsics JSON");
   command->add_option("--out", out, "the run folder: config.json, log.jsonl, checkpoints, best and last models")
       ->required();
@@ -49,14 +51,79 @@ std::string imagesBeside(const std::string& annotationsFile) {
 
 struct ObserverFlags {
   ObserverTrainConfig config;
+  bool unsupervised = false;
+  UnsupervisedObserverTrainConfig unsupervisedConfig;
+  std::string scene = "lab";
+  std::string protocol = "sim";
   CommonTrainFlags common;
   bool noAugment = false;
   std::string schedule = "cosine";
   std::string photos;
 };
 
+// `train observer --unsupervised`: keypoints learnt from rendered views, no labels.
+int runTrainUnsupervisedObserver(ObserverFlags& f, const CLI::App& command) {
+  for (const char* labelled : {"--dataset", "--images", "--count", "--backbone", "--stride", "--pretrained",
+                               "--resume", "--no-augment", "--background-photos"}) {
+    if (given(command, labelled)) {
+      throw InputError::ofField(std::string(labelled).substr(2), std::string(": ") + labelled +
+                                                                     " is for labelled images, not --unsupervised");
+    }
+  }
+  UnsupervisedObserverTrainConfig& config = f.unsupervisedConfig;
+  config.command = typedCommand();
+  config.object = ObjectModel::loadByNameOrPath(f.common.object);
+  config.camera = CameraModel::load(f.common.camera);
+  config.protocol = ProtocolConfig::loadByNameOrPath(f.protocol);
+  config.scene = sceneKindNamed(f.scene);
+  config.outDir = f.config.outDir;
+  if (given(command, "--epochs")) config.epochs = f.config.epochs;
+  config.batchSize = given(command, "--batch-size") ? f.config.batchSize : config.batchSize;
+  config.learningRate = f.config.learningRate;
+  config.seed = f.config.seed;
+  config.threads = f.config.threads;
+  const ProgressMode mode = parseProgressMode(f.common.progress);
+  ProgressReporter reporter(mode, "train observer --unsupervised");
+  config.onPhase = [&](const PhaseProgress& p) { reporter.phase(p); };
+  InterruptGuard interrupts;
+  const UnsupervisedObserverTrainResult result = trainUnsupervisedObserver(
+      config,
+      [&](const UnsupervisedObserverEpochLog& e) {
+        if (reporter.jsonLines()) {
+          reporter.event({{"event", "epoch"},
+                          {"epoch", e.epoch},
+                          {"epochs", e.epochs},
+                          {"loss", e.loss},
+                          {"validation_loss", e.validationLoss},
+                          {"consistency_rms_px", e.consistencyRmsPx},
+                          {"wall_s", e.wallSeconds}});
+        } else {
+          reporter.update(e.epoch, e.epochs);
+          reporter.line(printfText("epoch %d/%d  loss %.4g (depth %.3g, mask %.3g, separation %.3g, inside %.3g)  "
+                                   "validation loss %.4g  consistency %.1f px  (%.0f s)%s",
+                                   e.epoch, e.epochs, e.loss, e.depthLoss, e.maskLoss, e.separationLoss,
+                                   e.insideLoss, e.validationLoss, e.consistencyRmsPx, e.wallSeconds,
+                                   e.best ? "  best" : ""));
+        }
+        return !InterruptGuard::requested();
+      },
+      &InterruptGuard::flag());
+  reporter.finish();
+  return reporter.conclude({{"epochs_done", result.epochsDone},
+                            {"best_validation_loss", result.bestValidationLoss},
+                            {"best_consistency_rms_px", result.bestConsistencyRmsPx},
+                            {"best_model", result.bestModelPath},
+                            {"preview", result.previewPath},
+                            {"out", config.outDir}},
+                           result.stopped);
+}
+
 // `train observer`: stage 2 on labelled images.
 int runTrainObserver(ObserverFlags& f, const CLI::App& command) {
+  if (f.unsupervised) return runTrainUnsupervisedObserver(f, command);
+  if (f.config.annotationsFile.empty()) {
+    throw InputError::ofField("dataset", ": --dataset is required (or --unsupervised, which needs no labels)");
+  }
   ObserverTrainConfig& config = f.config;
   config.command = typedCommand();
   if (!given(command, "--images")) config.imagesDir = imagesBeside(config.annotationsFile);
@@ -197,6 +264,7 @@ struct ControllerFlags {
   std::string arch = "hpn";
   std::string ibvsInteraction = "mean";
   std::string desiredPoses;
+  std::string keypointObserverScene = "lab";
 };
 
 // `train controller`: stage 1, DAgger imitation of a PBVS teacher.
@@ -211,6 +279,7 @@ int runTrainController(ControllerFlags& f, const CLI::App& command) {
   config.architecture = parseArchitecture(arch);
   config.spec.ibvsInteraction = parseIbvsInteraction(f.ibvsInteraction);
   if (given(command, "--desired-poses")) config.heldDesiredPoses = loadDesiredPoses(f.desiredPoses);
+  config.keypointObserverScene = sceneKindNamed(f.keypointObserverScene);
   if (!config.initModel.empty()) {
     const ModelFile init = ModelFile::load(config.initModel);
     const ArchitectureSpec initSpec = NeuralNetwork::specFromMetadata(init.metadata, config.initModel);
@@ -288,7 +357,7 @@ void declareTrainController(CommandLine& cli, CLI::App* train) {
   declareCommonTrainFlags(command, f->common, c.resume, c.outDir);
   command->get_option("--object")
       ->description(
-          "apriltag, charging_port, toy_horse, an object JSON file, or any: a new procedural object "
+          "apriltag, charging_port, toy_horse, water_cup, an object JSON file, or any: a new procedural object "
           "every episode (ohpn)");
   command->add_option("--object-seed", c.trainObjectSeed, "with --object any: episode k's object seed is this + k")
       ->check(CLI::Range(std::uint64_t{0}, std::uint64_t{1} << 62));
@@ -335,6 +404,12 @@ void declareTrainController(CommandLine& cli, CLI::App* train) {
   command->add_option("--validation-seed", c.validationSeed, "the validation episodes' seed")
       ->check(CLI::Range(std::uint64_t{0}, std::uint64_t{1} << 62));
   command->add_option("--init", c.initModel, "fine-tune this model instead of starting afresh");
+  command->add_option("--keypoint-observer", c.keypointObserverModel,
+                      "the learner reads this unsupervised observer's keypoints on rendered images "
+                      "(train observer --unsupervised); the teacher acts on the true pose");
+  command->add_option("--keypoint-observer-scene", f->keypointObserverScene,
+                      "--keypoint-observer: the rendered scenes' style")
+      ->check(CLI::IsMember(sceneKindNames()));
   command->add_option("--desired-poses", f->desiredPoses,
                       "held desired poses (JSON lines of oMd) instead of drawn ones");
   addThreadsOption(command, c.threads);
@@ -344,9 +419,23 @@ void declareTrainController(CommandLine& cli, CLI::App* train) {
 void declareTrainObserver(CommandLine& cli, CLI::App* train) {
   auto f = std::make_shared<ObserverFlags>();
   ObserverTrainConfig& c = f->config;
-  CLI::App* command = train->add_subcommand("observer", "stage 2: the heatmap keypoint detector, from labelled images");
-  command->add_option("--dataset", c.annotationsFile, "the labelled images, COCO keypoints (annotations.json)")
-      ->required();
+  CLI::App* command = train->add_subcommand(
+      "observer", "stage 2: the heatmap keypoint detector, from labelled images (or, --unsupervised, from none)");
+  command->add_option("--dataset", c.annotationsFile,
+                      "the labelled images, COCO keypoints (annotations.json); required unless --unsupervised");
+  command->add_flag("--unsupervised", f->unsupervised,
+                    "KOVIS's unsupervised keypoints: learnt from rendered views of --object, no labels");
+  command->add_option("--keypoints", f->unsupervisedConfig.keypoints, "--unsupervised: how many keypoints to learn")
+      ->check(CLI::Range(2, 32));
+  command->add_option("--train-images", f->unsupervisedConfig.trainImages, "--unsupervised: views rendered to train on")
+      ->check(CLI::Range(1, 10000000));
+  command
+      ->add_option("--validation-images", f->unsupervisedConfig.validationImages,
+                   "--unsupervised: views rendered to validate on")
+      ->check(CLI::Range(6, 10000000));
+  command->add_option("--scene", f->scene, "--unsupervised: the views' scene style")
+      ->check(CLI::IsMember(sceneKindNames()));
+  command->add_option("--protocol", f->protocol, "--unsupervised: the views' poses: sim, real, or a JSON file");
   command->add_option("--images", c.imagesDir, "the images' folder (default: images/ beside --dataset)");
   declareCommonTrainFlags(command, f->common, c.resume, c.outDir);
   command->add_option("--count", c.count, "use the first N labelled images, split 80/20 (0: all)")

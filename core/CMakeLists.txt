@@ -43,7 +43,7 @@ hyperservo_core_layer(control
   USES util geometry scene)
 hyperservo_core_layer(nn
   SOURCES nn/architecture.cpp nn/model_file.cpp nn/neural_controller.cpp nn/torch_networks.cpp
-          nn/observer_network.cpp nn/observer_spec.cpp nn/tensor_threads.cpp
+          nn/observer_network.cpp nn/observer_spec.cpp nn/keypoint_autoencoder.cpp nn/tensor_threads.cpp
   USES util geometry scene control
   PRIVATE_LINK Threads::Threads ${TORCH_LIBRARIES})
 hyperservo_core_layer(render
@@ -57,7 +57,7 @@ hyperservo_core_layer(data
 hyperservo_core_layer(observe
   SOURCES observe/observer.cpp observe/apriltag_observer.cpp observe/neural_observer.cpp
           observe/heatmap_decoding.cpp observe/observer_rules.cpp observe/observer_evaluation.cpp
-          observe/desired_registration.cpp
+          observe/desired_registration.cpp observe/unsupervised_observer.cpp
   USES util geometry scene control nn render data
   PRIVATE_LINK PkgConfig::APRILTAG opencv_core opencv_imgproc opencv_video ${TORCH_LIBRARIES})
 hyperservo_core_layer(robot
@@ -76,8 +76,9 @@ hyperservo_core_layer(eval
 hyperservo_core_layer(train
   SOURCES train/controller_trainer.cpp train/run_index.cpp train/observer_trainer.cpp
           train/observer_augmentation.cpp train/observer_loss.cpp train/e2e_trainer.cpp train/motion_labels.cpp
+          train/unsupervised_observer_trainer.cpp
   USES util geometry scene control nn render data observe robot eval
-  PRIVATE_LINK opencv_core opencv_imgproc Threads::Threads ${TORCH_LIBRARIES})
+  PRIVATE_LINK opencv_core opencv_imgproc opencv_imgcodecs Threads::Threads ${TORCH_LIBRARIES})
 
 add_library(hyperservo_core INTERFACE)
 target_link_libraries(hyperservo_core INTERFACE hyperservo_train)

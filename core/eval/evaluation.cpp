@@ -1,8 +1,10 @@
 #include "eval/evaluation.h"
 
+#include "nn/model_file.h"
 #include "nn/tensor_threads.h"
 #include "observe/desired_registration.h"
 #include "observe/observer.h"
+#include "observe/unsupervised_observer.h"
 #include "render/renderer.h"
 #include "util/json_io.h"
 #include "util/stage_clock.h"
@@ -325,6 +327,39 @@ EvalOutcome evaluate(const EvalRequest& request, const ControllerFactory& makeCo
   outcome.summary.registration = counts;
   outcome.summary.wallSeconds = wall.seconds();
   return outcome;
+}
+
+void checkControllerReadsObserver(const std::string& controllerModel, const std::string& observer,
+                                  const std::string& observerModel) {
+  if (controllerModel.empty()) {
+    if (observer == "unsupervised") {
+      throw InputError::ofField("observer", ": unsupervised keypoints are not the object's; only a neural controller "
+                                            "trained on them (train controller --keypoint-observer) reads them");
+    }
+    return;
+  }
+  const ModelFile model = ModelFile::load(controllerModel);
+  const auto learnt = model.metadata.find("keypoint_observer");
+  if (learnt == model.metadata.end()) {
+    if (observer == "unsupervised") {
+      throw InputError::ofField("model", " " + controllerModel +
+                                             ": reads the object's keypoints, not an unsupervised observer's");
+    }
+    return;
+  }
+  if (observer != "unsupervised") {
+    throw InputError::ofField("observer", " " + observer + ": " + controllerModel +
+                                              " reads an unsupervised observer's keypoints (--observer unsupervised "
+                                              "--observer-model, e.g. " +
+                                              learnt->value("model", std::string("its observer")) + ")");
+  }
+  const int expected = learnt->value("keypoints", 0);
+  const int found = unsupervisedObserverKeypoints(observerModel);
+  if (found != expected) {
+    throw InputError::ofField("observer-model", " " + observerModel + ": finds " + std::to_string(found) +
+                                                    " keypoints, but " + controllerModel + " reads " +
+                                                    std::to_string(expected));
+  }
 }
 
 std::vector<Pose> loadDesiredPoses(const std::string& file) {

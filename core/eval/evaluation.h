@@ -124,6 +124,14 @@ EvalOutcome evaluate(const EvalRequest& request, const ControllerFactory& makeCo
 
 // Desired poses to hold: {"poses": [[16 numbers], ...]} or an episodes.jsonl
 // whose lines carry "oMd". Throws InputError naming the file and entry.
+// A neural controller trained on an unsupervised observer's keypoints
+// (its model names a keypoint_observer) reads only what such an observer
+// finds, and every other controller only the object's keypoints: throws
+// InputError naming --model or --observer when `observer` (and its model's
+// keypoint count) does not match `controllerModel`. No model: nothing to check.
+void checkControllerReadsObserver(const std::string& controllerModel, const std::string& observer,
+                                  const std::string& observerModel);
+
 std::vector<Pose> loadDesiredPoses(const std::string& file);
 
 nlohmann::json episodeToJson(const EpisodeResult& episode);

@@ -67,7 +67,8 @@ ArchitectureSpec NeuralNetwork::specFromMetadata(const nlohmann::json& metadata,
 NeuralNetwork NeuralNetwork::fromModel(const ModelFile& file, const ObjectModel* object) {
   NeuralNetwork net;
   net.spec_ = specFromMetadata(file.metadata, file.sourceFile);
-  if (object) {
+  // A controller trained on an unsupervised observer's keypoints reads those, not the object's.
+  if (object && !file.metadata.contains("keypoint_observer")) {
     const bool slotted = net.spec_.architecture == Architecture::ObjectHpn;
     const auto modelKeypoints = static_cast<std::size_t>(net.spec_.keypoints);
     if (slotted ? object->size() > modelKeypoints : object->size() != modelKeypoints) {

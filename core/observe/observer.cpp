@@ -2,6 +2,7 @@
 
 #include "observe/apriltag_observer.h"
 #include "observe/neural_observer.h"
+#include "observe/unsupervised_observer.h"
 #include "scene/object_pose.h"
 #include "util/errors.h"
 
@@ -47,11 +48,11 @@ ObserverFactory standardObserverFactory() {
             const std::string& modelFile) { return makeObserver(name, object, camera, modelFile); };
 }
 
-std::vector<std::string> observerNames() { return {"gt", "apriltag", "neural"}; }
+std::vector<std::string> observerNames() { return {"gt", "apriltag", "neural", "unsupervised"}; }
 
 std::unique_ptr<Observer> makeObserver(const std::string& name, const ObjectModel& object, const CameraModel& camera,
                                        const std::string& modelFile, const ObserverRules& rules) {
-  if (name != "neural" && !modelFile.empty())
+  if (name != "neural" && name != "unsupervised" && !modelFile.empty())
     throw InputError::ofField("observer_model", ": observer \"" + name + "\" takes no model");
   if (name == "gt") return std::make_unique<GroundTruthObserver>(object, camera);
   if (name == "apriltag") return std::make_unique<AprilTagObserver>(object, camera);
@@ -60,7 +61,11 @@ std::unique_ptr<Observer> makeObserver(const std::string& name, const ObjectMode
     neural->setRules(rules);
     return neural;
   }
-  throw InputError::ofField("observer", ": unknown observer \"" + name + "\" (gt, apriltag, neural)");
+  if (name == "unsupervised") {
+    if (modelFile.empty()) throw InputError::ofField("observer_model", ": the unsupervised observer needs its model");
+    return std::make_unique<UnsupervisedObserver>(modelFile, camera);
+  }
+  throw InputError::ofField("observer", ": unknown observer \"" + name + "\" (gt, apriltag, neural, unsupervised)");
 }
 
 double viewAngleDeg(const ObjectModel& object, const Pose& cMo) {

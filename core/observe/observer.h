@@ -48,7 +48,7 @@ class Observer {
   virtual Observation observe(const ObserverInput& input) = 0;
 };
 
-// name: gt | apriltag | neural (with modelFile). Throws InputError for an
+// name: gt | apriltag | neural | unsupervised (both with modelFile). Throws InputError for an
 // unknown name, or an object the observer cannot see (apriltag needs an
 // apriltag appearance, neural a model for the object).
 // `rules`: the neural observer's (ObserverRules); the others have none.

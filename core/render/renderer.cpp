@@ -312,6 +312,36 @@ RgbImage Renderer::render(const Pose& oMc) {
   return image;
 }
 
+std::vector<float> Renderer::depthMap() const {
+  Context& context = *context_;
+  std::vector<float> depths(static_cast<std::size_t>(camera_.width) * camera_.height,
+                            std::numeric_limits<float>::infinity());
+  context.gl.run([&] {
+    GLint width = 0, height = 0, bytes = 0;
+    void* buffer = nullptr;
+    if (!OSMesaGetDepthBuffer(context.osmesa, &width, &height, &bytes, &buffer) || !buffer) return;
+    const double maxValue = static_cast<double>((1ULL << context.depthBits) - 1);
+    const int samples = supersampling_;
+    for (int v = 0; v < camera_.height; ++v) {
+      const int sampleY = v * samples + (samples - 1) / 2;
+      if (sampleY >= height) break;
+      for (int u = 0; u < camera_.width; ++u) {
+        const int sampleX = u * samples + (samples - 1) / 2;
+        if (sampleX >= width) break;
+        const std::size_t index = static_cast<std::size_t>(height - 1 - sampleY) * width + sampleX;
+        const double stored = bytes == 2 ? static_cast<const std::uint16_t*>(buffer)[index]
+                                         : static_cast<const std::uint32_t*>(buffer)[index];
+        const double window = stored / maxValue;
+        if (window >= 1.0) continue;
+        const double ndc = 2.0 * window - 1.0;
+        depths[static_cast<std::size_t>(v) * camera_.width + u] =
+            static_cast<float>(2.0 * kFar * kNear / ((kFar + kNear) - ndc * (kFar - kNear)));
+      }
+    }
+  });
+  return depths;
+}
+
 double Renderer::surfaceDepth(double pixelU, double pixelV) const {
   Context& context = *context_;
   GLint width = 0, height = 0, bytes = 0;

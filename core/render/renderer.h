@@ -16,6 +16,7 @@
 #include "render/scene.h"
 
 #include <memory>
+#include <vector>
 
 namespace hyperservo {
 
@@ -34,6 +35,9 @@ class Renderer {
   // Depth (metres along the optical axis) of the nearest surface drawn at
   // pixel (pixelU, pixelV) by the last render; +infinity where only background shows.
   double surfaceDepth(double pixelU, double pixelV) const;
+  // The last render's depth at every pixel (row-major, camera size), as
+  // surfaceDepth gives it, read in one pass.
+  std::vector<float> depthMap() const;
   const CameraModel& camera() const { return camera_; }
 
  private:

@@ -103,7 +103,7 @@ ObjectModel ObjectModel::parse(const nlohmann::json& document, const std::string
   return model;
 }
 
-std::vector<std::string> ObjectModel::builtInNames() { return {"apriltag", "charging_port", "toy_horse"}; }
+std::vector<std::string> ObjectModel::builtInNames() { return {"apriltag", "charging_port", "toy_horse", "water_cup"}; }
 
 ObjectModel ObjectModel::loadByNameOrPath(const std::string& nameOrPath) {
   for (const std::string& builtIn : builtInNames()) {

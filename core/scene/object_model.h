@@ -37,7 +37,7 @@ struct ObjectModel {
   // names, keypoints all on one line.
   static ObjectModel load(const std::string& file);
   static ObjectModel parse(const nlohmann::json& document, const std::string& file);
-  // A built-in name ("apriltag", "charging_port", "toy_horse") or a file path.
+  // A built-in name ("apriltag", "charging_port", "toy_horse", "water_cup") or a file path.
   static ObjectModel loadByNameOrPath(const std::string& nameOrPath);
   static std::vector<std::string> builtInNames();
 

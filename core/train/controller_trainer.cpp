@@ -7,9 +7,13 @@
 #include "nn/neural_controller.h"
 #include "nn/tensor_threads.h"
 #include "nn/torch_networks.h"
+#include "observe/unsupervised_observer.h"
+#include "render/renderer.h"
+#include "render/scene.h"
 #include "train/optimizer_checkpoint.h"
 #include "util/errors.h"
 #include "util/json_io.h"
+#include "util/seeded_random.h"
 #include "util/stage_clock.h"
 
 #include <chrono>
@@ -127,6 +131,10 @@ nlohmann::json configJson(const ControllerTrainConfig& config) {
                              {"hyperservo", buildInfoJson()},
                              {"camera", config.camera.toJsonObject()},
                              {"protocol", config.protocol.toJsonObject()}};
+  if (!config.keypointObserverModel.empty()) {
+    document["keypoint_observer"] = {{"model", config.keypointObserverModel},
+                                     {"scene", sceneKindName(config.keypointObserverScene)}};
+  }
   if (config.proceduralObjects) {
     document["procedural_objects"] = {{"options", proceduralOptionsJson(config.proceduralOptions)},
                                       {"train_object_seed", config.trainObjectSeed},
@@ -146,7 +154,12 @@ ModelFile toModelFile(const ControllerNet& net, const ControllerTrainConfig& con
   const ArchitectureSpec& spec = net->spec();
   const ParameterCounts counts = countParameters(spec);
   nlohmann::json names = nlohmann::json::array();
-  for (const Keypoint& k : config.object.keypoints) names.push_back(k.name);
+  const bool learntKeypoints = !config.keypointObserverModel.empty();
+  if (learntKeypoints) {
+    for (int k = 0; k < spec.keypoints; ++k) names.push_back("kp" + std::to_string(k));
+  } else {
+    for (const Keypoint& k : config.object.keypoints) names.push_back(k.name);
+  }
   file.metadata = {
       {"format", "hyperservo-controller"},
       {"architecture", architectureName(spec.architecture)},
@@ -170,6 +183,11 @@ ModelFile toModelFile(const ControllerNet& net, const ControllerTrainConfig& con
       {"parameters", {{"trainable", counts.trainable}, {"in_loop", counts.inLoop}, {"frozen", counts.frozen}}},
       {"training", configJson(config)},
       {"metrics", metrics}};
+  if (learntKeypoints) {
+    file.metadata["keypoint_observer"] = {{"format", "unsupervised"},
+                                          {"model", config.keypointObserverModel},
+                                          {"keypoints", spec.keypoints}};
+  }
   net->exportTo(file);
   return file;
 }
@@ -178,7 +196,8 @@ ModelFile toModelFile(const ControllerNet& net, const ControllerTrainConfig& con
 NeuralNetwork eigenNetwork(const ControllerNet& net, const ControllerTrainConfig& config) {
   ModelFile file = toModelFile(net, config, nlohmann::json::object());
   file.sourceFile = "(training weights)";
-  return NeuralNetwork::fromModel(file, config.proceduralObjects ? nullptr : &config.object);
+  const bool objectKeypoints = !config.proceduralObjects && config.keypointObserverModel.empty();
+  return NeuralNetwork::fromModel(file, objectKeypoints ? &config.object : nullptr);
 }
 
 // The learner servoing `object` (which ohpn reads).
@@ -255,6 +274,9 @@ class ControllerTrainer {
   std::string log_;
   nlohmann::json bestMetrics_;
   std::optional<EpisodeSampler> sampler_;  // the run's object's episodes
+  // With a keypoint observer: collection's renderer and observer.
+  std::unique_ptr<Renderer> renderer_;
+  std::unique_ptr<Observer> keypointObserver_;
   ProtocolConfig collectProtocol_;         // collection's rules; failure mining judges by the protocol's
 };
 
@@ -268,15 +290,33 @@ ControllerTrainer::ControllerTrainer(ControllerTrainConfig config, const std::at
   fs::create_directories(dir_, error);
   if (error) throw std::runtime_error(config_.outDir + ": cannot create folder: " + error.message());
   // The network: fresh, from --init, or from the run being resumed.
+  const bool learntKeypoints = !config_.keypointObserverModel.empty();
+  const int learntCount = learntKeypoints ? unsupervisedObserverKeypoints(config_.keypointObserverModel) : 0;
   if (!config_.initModel.empty()) {
     init_ = ModelFile::load(config_.initModel);
-    NeuralNetwork::fromModel(*init_, &config_.object);  // validates keypoints and tensors
+    // Validates keypoints and tensors.
+    NeuralNetwork::fromModel(*init_, learntKeypoints ? nullptr : &config_.object);
     config_.spec = NeuralNetwork::specFromMetadata(init_->metadata, config_.initModel);
     config_.architecture = config_.spec.architecture;
+    if (learntKeypoints != init_->metadata.contains("keypoint_observer") ||
+        (learntKeypoints && config_.spec.keypoints != learntCount)) {
+      throw InputError::ofField("init", " " + config_.initModel +
+                                            ": the model must read the keypoints the run's learner reads (" +
+                                            (learntKeypoints ? "--keypoint-observer's" : "the object's") + ")");
+    }
   } else {
     config_.spec.architecture = config_.architecture;
     config_.spec.keypoints = config_.architecture == Architecture::ObjectHpn ? kObjectKeypointSlots
-                                                                             : static_cast<int>(config_.object.size());
+                             : learntKeypoints                             ? learntCount
+                                                                           : static_cast<int>(config_.object.size());
+  }
+  if (learntKeypoints) {
+    if (config_.proceduralObjects || config_.spec.architecture == Architecture::ObjectHpn) {
+      throw InputError::ofField("keypoint-observer",
+                                ": learnt keypoints are not the object's, which ohpn and --object any read");
+    }
+    keypointObserver_ = makeObserver("unsupervised", config_.object, config_.camera, config_.keypointObserverModel);
+    renderer_ = std::make_unique<Renderer>(config_.camera);
   }
   if (config_.proceduralObjects) {
     if (config_.spec.architecture != Architecture::ObjectHpn) {
@@ -418,7 +458,7 @@ long ControllerTrainer::aggregate(Controller& labeler, const TrainingEpisode& dr
     if (added >= limit) break;
     if (!r.s.allFinite()) continue;  // a keypoint behind the camera has no pixel
     // The last record read nothing (its s is the true one): with noise, it is not what the learner sees.
-    if (config_.keypointNoisePx > 0.0 && !r.hasCommand) continue;
+    if ((config_.keypointNoisePx > 0.0 || keypointObserver_) && !r.hasCommand) continue;
     const Twist label = clipTwist(labeler.velocity({r.s, r.Z, r.oMc}), config_.protocol.velocityLimit);
     const Eigen::VectorXf current = normalizeKeypoints(config_.camera, r.sObserved);
     if (slotted) {
@@ -444,9 +484,18 @@ void ControllerTrainer::collect(EpochLog& entry, int epoch) {
     return makeController(config_.teacher, ControllerContext{config_.camera, object, config_.teacherLambda,
                                                              config_.protocol.velocityLimit});
   };
+  if (keypointObserver_) observeRenderedImages(options, *renderer_, *keypointObserver_);
+  // Each episode its own table and light, when the learner reads images.
+  auto setScene = [&](const TrainingEpisode& drawn) {
+    if (!renderer_) return;
+    renderer_->setScene(buildScene(
+        drawn.object, {config_.keypointObserverScene,
+                       streamSeed(config_.seed, static_cast<std::uint64_t>(drawn.spec.index), 41)}));
+  };
   long collected = 0;
   while (collected < config_.stepsPerEpoch) {
     const TrainingEpisode drawn = drawEpisode();
+    setScene(drawn);
     const std::unique_ptr<Controller> learner = learnerFor(network, config_, drawn.object);
     const std::unique_ptr<Controller> policyTeacher = teacherFor(drawn.object);
     const std::unique_ptr<Controller> labeler = teacherFor(drawn.object);
@@ -458,6 +507,7 @@ void ControllerTrainer::collect(EpochLog& entry, int epoch) {
   for (int tried = 0; entry.failureSteps < config_.failureStepsPerEpoch && tried < config_.failureEpisodesMax;
        ++tried) {
     const TrainingEpisode drawn = drawEpisode();
+    setScene(drawn);
     const std::unique_ptr<Controller> learner = learnerFor(network, config_, drawn.object);
     const EpisodeResult episode =
         EpisodeRunner(drawn.object, config_.camera, config_.protocol).run(drawn.spec, *learner, options);
@@ -559,6 +609,11 @@ EvalSummary ControllerTrainer::validateOnObject(const NeuralNetwork& network, co
   request.seed = config_.validationSeed;
   request.heldDesiredPoses = config_.heldDesiredPoses;
   request.noisePx = config_.keypointNoisePx;
+  if (keypointObserver_) {
+    request.observer = "unsupervised";
+    request.observerModel = config_.keypointObserverModel;
+    request.scene = config_.keypointObserverScene;
+  }
   return evaluate(
              request, [&] { return learnerFor(network, config_, config_.object); }, report)
       .summary;

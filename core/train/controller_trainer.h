@@ -10,6 +10,7 @@
 
 #include "geometry/camera.h"
 #include "nn/architecture.h"
+#include "render/scene_kind.h"
 #include "scene/object_model.h"
 #include "scene/procedural_object.h"
 #include "scene/protocol.h"
@@ -80,6 +81,13 @@ struct ControllerTrainConfig {
   std::uint64_t seed = 12345;          // training episodes
   std::uint64_t validationSeed = 777;  // held-out validation episodes
   int threads = 0;                     // 0: all cores
+
+  // When set, the learner reads the keypoints that this unsupervised observer
+  // model (train observer --unsupervised) finds on rendered images of
+  // `object`, in a scene of keypointObserverScene's style, one per episode;
+  // the teacher still acts on the true pose (the paper's Table III).
+  std::string keypointObserverModel;
+  SceneKind keypointObserverScene = SceneKind::Lab;
 
   std::string initModel;               // fine-tune from this model
   std::vector<Pose> heldDesiredPoses;  // fine-tune for these desired poses

@@ -77,6 +77,10 @@ hyperservo_core_test(model_file_test nn/model_file_test.cpp)
 hyperservo_core_test(torch_networks_test nn/torch_networks_test.cpp)
 target_link_libraries(torch_networks_test PRIVATE ${TORCH_LIBRARIES})
 hyperservo_core_test(controller_trainer_test train/controller_trainer_test.cpp)
+# The unsupervised observer (KOVIS's keypoints): its network and losses, its trainer and stage 1 on it.
+hyperservo_core_test(keypoint_autoencoder_test nn/keypoint_autoencoder_test.cpp)
+target_link_libraries(keypoint_autoencoder_test PRIVATE ${TORCH_LIBRARIES})
+hyperservo_core_test(unsupervised_observer_trainer_test train/unsupervised_observer_trainer_test.cpp)
 # The observer: its network, heatmap decoding, rules, stage-2 trainer and the neural observer.
 foreach(observer_test nn/observer_network observe/heatmap_decoding observe/observer_rules train/observer_trainer
         observe/neural_observer)

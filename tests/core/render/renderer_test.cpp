@@ -141,5 +141,37 @@ TEST(Renderer, LeavesNoContextCurrentOnTheCallersThread) {
   EXPECT_EQ(OSMesaGetCurrentContext(), nullptr);
 }
 
+// The water cup: each keypoint lies on the surface the camera sees from a
+// view on its side (the depth buffer there is the keypoint's depth), and the
+// depth map is surfaceDepth's at every pixel.
+TEST(Renderer, WaterCupKeypointsLieOnItsVisibleSurfaceAndTheDepthMapIsSurfaceDepths) {
+  const ObjectModel cup = ObjectModel::loadByNameOrPath("water_cup");
+  const CameraModel camera;
+  Renderer renderer(camera);
+  renderer.setScene(buildScene(cup, {SceneKind::Plain, 0, {}}));
+  // From above the handle's side (its lower end hides under the loop), and
+  // from above the far side (the handle hides behind the cup): the rim's
+  // three points and the handle's two upper ones are in sight.
+  const std::pair<Eigen::Vector3d, int> views[] = {{Eigen::Vector3d(0.22, 0.02, 0.2), 5},
+                                                   {Eigen::Vector3d(-0.2, 0.03, 0.25), 3}};
+  for (const auto& [eye, seen] : views) {
+    const Pose oMc = lookAt(eye, cup.centroid(), 0.0);
+    renderer.render(oMc);
+    const Projection projection = projectPoints(camera, oMc, cup.points());
+    int onSurface = 0;
+    for (std::size_t k = 0; k < cup.size(); ++k) {
+      const double depth = renderer.surfaceDepth(projection.pixels(2 * k), projection.pixels(2 * k + 1));
+      if (std::abs(depth - projection.depths(static_cast<Eigen::Index>(k))) < 0.006) ++onSurface;
+    }
+    EXPECT_GE(onSurface, seen) << "eye " << eye.transpose();
+    const std::vector<float> map = renderer.depthMap();
+    ASSERT_EQ(map.size(), static_cast<std::size_t>(camera.width * camera.height));
+    for (const Eigen::Vector2i pixel : {Eigen::Vector2i(320, 240), Eigen::Vector2i(100, 400), Eigen::Vector2i(5, 5)}) {
+      EXPECT_FLOAT_EQ(map[pixel.y() * camera.width + pixel.x()],
+                      static_cast<float>(renderer.surfaceDepth(pixel.x(), pixel.y())));
+    }
+  }
+}
+
 }  // namespace
 }  // namespace hyperservo

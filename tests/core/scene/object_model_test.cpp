@@ -89,7 +89,7 @@ TEST(ObjectModel, UnknownNameSaysWhatIsBuiltIn) {
     ObjectModel::loadByNameOrPath("teapot");
     FAIL();
   } catch (const InputError& e) {
-    EXPECT_NE(std::string(e.what()).find("apriltag, charging_port, toy_horse"), std::string::npos);
+    EXPECT_NE(std::string(e.what()).find("apriltag, charging_port, toy_horse, water_cup"), std::string::npos);
   }
 }
 

@@ -1,0 +1,221 @@
+#include "nn/keypoint_autoencoder.h"
+
+#include "util/errors.h"
+
+#include <vector>
+
+namespace hyperservo {
+
+namespace nn = torch::nn;
+
+namespace {
+
+// Appends convolution, batch norm and ReLU to `layers` (flat: Sequentials do not nest).
+void addConvBnRelu(nn::Sequential& layers, int in, int out, int kernel, int stride = 1, int dilation = 1) {
+  layers->push_back(nn::Conv2d(
+      nn::Conv2dOptions(in, out, kernel).stride(stride).padding(dilation * (kernel / 2)).dilation(dilation).bias(false)));
+  layers->push_back(nn::BatchNorm2d(out));
+  layers->push_back(nn::ReLU(true));
+}
+
+torch::Tensor resizedTo(const torch::Tensor& input, const torch::Tensor& like) {
+  return torch::nn::functional::interpolate(
+      input, torch::nn::functional::InterpolateFuncOptions()
+                 .size(std::vector<int64_t>{like.size(2), like.size(3)})
+                 .mode(torch::kBilinear)
+                 .align_corners(false));
+}
+
+}  // namespace
+
+KeypointAutoencoderImpl::KeypointAutoencoderImpl(const KeypointAutoencoderSpec& spec) : spec_(spec) {
+  // Encoder: stride-4 features, and stride-32 context brought back to them,
+  // so that each map can tell the handle's side of a symmetric body.
+  fine_ = nn::Sequential();
+  addConvBnRelu(fine_, 3, 16, 3, 2);
+  addConvBnRelu(fine_, 16, 16, 3);
+  addConvBnRelu(fine_, 16, 32, 3, 2);
+  addConvBnRelu(fine_, 32, 32, 3);
+  coarse_ = nn::Sequential();
+  addConvBnRelu(coarse_, 32, 48, 3, 2);
+  addConvBnRelu(coarse_, 48, 64, 3, 2);
+  addConvBnRelu(coarse_, 64, 64, 3, 2);
+  addConvBnRelu(coarse_, 64, 64, 3, 1, 2);
+  head_ = nn::Sequential();
+  addConvBnRelu(head_, 32 + 64, 32, 3);
+  head_->push_back(nn::Conv2d(nn::Conv2dOptions(32, spec.keypoints, 1)));
+  register_module("fine", fine_);
+  register_module("coarse", coarse_);
+  register_module("head", head_);
+
+  // Decoder: from the K Gaussian maps down to stride 32 and back, then up to
+  // the reconstruction's stride 2.
+  decodeIn_ = nn::Sequential();
+  addConvBnRelu(decodeIn_, spec.keypoints, 32, 3);
+  decodeDown_ = nn::Sequential();
+  addConvBnRelu(decodeDown_, 32, 48, 3, 2);
+  addConvBnRelu(decodeDown_, 48, 64, 3, 2);
+  addConvBnRelu(decodeDown_, 64, 64, 3, 2);
+  addConvBnRelu(decodeDown_, 64, 64, 3, 1, 2);
+  decodeMid_ = nn::Sequential();
+  addConvBnRelu(decodeMid_, 32 + 64, 32, 3);
+  decodeOut_ = nn::Sequential();
+  addConvBnRelu(decodeOut_, 32, 16, 3);
+  decodeOut_->push_back(nn::Conv2d(nn::Conv2dOptions(16, 2, 3).padding(1)));
+  register_module("decode_in", decodeIn_);
+  register_module("decode_down", decodeDown_);
+  register_module("decode_mid", decodeMid_);
+  register_module("decode_out", decodeOut_);
+}
+
+torch::Tensor KeypointAutoencoderImpl::keypointLogits(const torch::Tensor& images) {
+  const torch::Tensor input = (images - 0.45) / 0.25;
+  const torch::Tensor fine = fine_->forward(input);
+  const torch::Tensor context = resizedTo(coarse_->forward(fine), fine);
+  return kKeypointLogitScale * head_->forward(torch::cat({fine, context}, 1));
+}
+
+namespace {
+
+// Expected cell (x, y) of each map under its spatial softmax: [B, K, 2].
+torch::Tensor softArgmaxCells(const torch::Tensor& logits) {
+  const int64_t batch = logits.size(0), count = logits.size(1), height = logits.size(2), width = logits.size(3);
+  const torch::Tensor probabilities = torch::softmax(logits.reshape({batch, count, -1}), -1).reshape_as(logits);
+  const torch::Tensor xs = torch::arange(width, logits.options()).view({1, 1, 1, width});
+  const torch::Tensor ys = torch::arange(height, logits.options()).view({1, 1, height, 1});
+  const torch::Tensor x = (probabilities * xs).sum({2, 3});
+  const torch::Tensor y = (probabilities * ys).sum({2, 3});
+  return torch::stack({x, y}, -1);
+}
+
+// Map cells to input pixels: cell c covers pixels [c s, (c + 1) s).
+torch::Tensor cellsToPixels(const torch::Tensor& cells) {
+  return (cells + 0.5) * kKeypointMapStride - 0.5;
+}
+
+}  // namespace
+
+KeypointBottleneck KeypointAutoencoderImpl::encode(const torch::Tensor& images, double precision) {
+  const torch::Tensor logits = keypointLogits(images);
+  const int64_t batch = logits.size(0), count = logits.size(1), height = logits.size(2), width = logits.size(3);
+  KeypointBottleneck out;
+  const torch::Tensor cells = softArgmaxCells(logits);
+  out.positions = cellsToPixels(cells);
+  out.presence = torch::sigmoid(std::get<0>(logits.reshape({batch, count, -1}).max(-1)));
+  const torch::Tensor xs = torch::arange(width, logits.options()).view({1, 1, 1, width});
+  const torch::Tensor ys = torch::arange(height, logits.options()).view({1, 1, height, 1});
+  const torch::Tensor dx = xs - cells.select(-1, 0).view({batch, count, 1, 1});
+  const torch::Tensor dy = ys - cells.select(-1, 1).view({batch, count, 1, 1});
+  out.maps = torch::exp(-precision * (dx * dx + dy * dy)) * out.presence.view({batch, count, 1, 1});
+  return out;
+}
+
+torch::Tensor KeypointAutoencoderImpl::keypointPositions(const torch::Tensor& images) {
+  return cellsToPixels(softArgmaxCells(keypointLogits(images)));
+}
+
+torch::Tensor KeypointAutoencoderImpl::decode(const torch::Tensor& maps) {
+  const torch::Tensor in = decodeIn_->forward(maps);
+  const torch::Tensor context = resizedTo(decodeDown_->forward(in), in);
+  const torch::Tensor middle = decodeMid_->forward(torch::cat({in, context}, 1));
+  const torch::Tensor up = torch::nn::functional::interpolate(
+      middle, torch::nn::functional::InterpolateFuncOptions()
+                  .scale_factor(std::vector<double>{2.0, 2.0})
+                  .mode(torch::kBilinear)
+                  .align_corners(false));
+  return decodeOut_->forward(up);
+}
+
+void KeypointAutoencoderImpl::exportTo(ModelFile& file) {
+  file.tensors.clear();
+  auto add = [&](const std::string& name, const torch::Tensor& value) {
+    const torch::Tensor tensor = value.detach().to(torch::kCPU).to(torch::kFloat32).contiguous();
+    NamedTensor out;
+    out.name = name;
+    out.shape.assign(tensor.sizes().begin(), tensor.sizes().end());
+    out.values.assign(tensor.data_ptr<float>(), tensor.data_ptr<float>() + tensor.numel());
+    file.tensors.push_back(std::move(out));
+  };
+  for (const auto& p : named_parameters()) add(p.key(), p.value());
+  for (const auto& b : named_buffers()) add(b.key(), b.value());
+}
+
+void KeypointAutoencoderImpl::importFrom(const ModelFile& file) {
+  torch::NoGradGuard noGrad;
+  auto load = [&](const std::string& name, torch::Tensor& target) {
+    const NamedTensor& tensor = file.tensor(name);
+    if (std::vector<int64_t>(target.sizes().begin(), target.sizes().end()) != tensor.shape) {
+      throw InputError(file.sourceFile + ": tensor " + name + " has the wrong shape for this observer");
+    }
+    target.copy_(
+        torch::from_blob(const_cast<float*>(tensor.values.data()), target.sizes(), torch::kFloat32).to(target.dtype()));
+  };
+  for (auto& p : named_parameters()) load(p.key(), p.value());
+  for (auto& b : named_buffers()) load(b.key(), b.value());
+}
+
+KeypointAutoencoderSpec keypointAutoencoderSpecFromMetadata(const nlohmann::json& metadata, const std::string& file) {
+  if (metadata.value("format", "") != kUnsupervisedObserverFormat) {
+    throw InputError(file + ": not an unsupervised observer model (format \"" + metadata.value("format", "") +
+                     "\", expected \"" + kUnsupervisedObserverFormat + "\")");
+  }
+  KeypointAutoencoderSpec spec;
+  auto positive = [&](const char* key, int fallback) {
+    const auto field = metadata.find(key);
+    if (field == metadata.end()) return fallback;
+    if (!field->is_number_integer() || field->get<int>() < 1) {
+      throw InputError(file + ": metadata." + key + ": expected a positive integer, got " + field->dump());
+    }
+    return field->get<int>();
+  };
+  spec.keypoints = positive("keypoints", 0);
+  spec.inputWidth = positive("input_width", spec.inputWidth);
+  spec.inputHeight = positive("input_height", spec.inputHeight);
+  if (spec.keypoints < 1) throw InputError(file + ": metadata.keypoints: missing");
+  if (spec.inputWidth % 32 != 0 || spec.inputHeight % 8 != 0) {
+    throw InputError(file + ": metadata.input_width, input_height: expected multiples of 32 and 8, got " +
+                     std::to_string(spec.inputWidth) + " x " + std::to_string(spec.inputHeight));
+  }
+  return spec;
+}
+
+UnsupervisedLoss unsupervisedKeypointLoss(const KeypointBottleneck& bottleneck, const torch::Tensor& rebuilt,
+                                          const torch::Tensor& depthTarget, const torch::Tensor& maskTarget,
+                                          double keepShare, int inputWidth, int inputHeight) {
+  namespace F = torch::nn::functional;
+  const int64_t batch = rebuilt.size(0);
+  const int64_t cells = depthTarget[0].numel();
+  const int64_t kept = std::max<int64_t>(1, static_cast<int64_t>(keepShare * static_cast<double>(cells)));
+  auto hardest = [&](const torch::Tensor& perCell) {
+    return std::get<0>(perCell.reshape({batch, -1}).topk(kept, -1, true, false)).mean();
+  };
+  UnsupervisedLoss loss;
+  loss.depth = hardest(F::smooth_l1_loss(rebuilt.narrow(1, 0, 1), depthTarget, F::SmoothL1LossFuncOptions().reduction(torch::kNone)));
+  loss.mask = hardest(F::binary_cross_entropy_with_logits(
+      rebuilt.narrow(1, 1, 1), maskTarget, F::BinaryCrossEntropyWithLogitsFuncOptions().reduction(torch::kNone)));
+
+  // Positions in image halves (-1..1 across each axis), as KOVIS measures them.
+  const torch::Tensor scale =
+      torch::tensor({2.0 / inputWidth, 2.0 / inputHeight}, bottleneck.positions.options()).view({1, 1, 2});
+  const torch::Tensor normalized = bottleneck.positions * scale;
+  const int64_t count = normalized.size(1);
+  std::vector<torch::Tensor> pairs;
+  for (int64_t i = 0; i + 1 < count; ++i) {
+    for (int64_t j = i + 1; j < count; ++j) {
+      const torch::Tensor distance = (normalized.select(1, i) - normalized.select(1, j)).norm(2, -1);
+      pairs.push_back((torch::exp(-20.0 * distance) * bottleneck.presence.select(1, i) *
+                       bottleneck.presence.select(1, j))
+                          .mean());
+    }
+  }
+  loss.separation = pairs.empty() ? torch::zeros({}, rebuilt.options()) : torch::stack(pairs).mean();
+  const torch::Tensor outside = 1.0 - F::interpolate(maskTarget, F::InterpolateFuncOptions()
+                                                                     .size(std::vector<int64_t>{
+                                                                         bottleneck.maps.size(2), bottleneck.maps.size(3)})
+                                                                     .mode(torch::kArea));
+  loss.inside = 50.0 * (bottleneck.maps * outside).mean();
+  loss.total = loss.depth + loss.mask + loss.separation + loss.inside;
+  return loss;
+}
+
+}  // namespace hyperservo

@@ -1,0 +1,82 @@
+#pragma once
+// Unsupervised keypoints in the manner of KOVIS (Puang et al., IROS 2020), in
+// LibTorch: an encoder turns an image into K maps, a spatial softmax into K
+// keypoints (and a presence each), and a decoder must rebuild the scene's
+// depth and the object's mask from Gaussians drawn at those keypoints alone.
+// So the keypoints are whatever lets the decoder rebuild the view; no label
+// names them. Include only from core's sources and tests; widgets see
+// UnsupervisedObserver (observe/unsupervised_observer.h).
+//
+//   KeypointAutoencoder net(KeypointAutoencoderSpec{8});
+//   KeypointBottleneck b = net->encode(images, /*precision=*/2.5);  // b.positions: [B, K, 2] input pixels
+//   torch::Tensor rebuilt = net->decode(b.maps);                     // [B, 2, H/2, W/2]: depth, mask logit
+
+#include "nn/model_file.h"
+
+#include <torch/torch.h>
+
+#include <string>
+
+namespace hyperservo {
+
+struct KeypointAutoencoderSpec {
+  int keypoints = 8;
+  int inputWidth = 128, inputHeight = 96;  // the camera image is resized to this
+};
+
+// A keypoint map cell, and a cell of the rebuilt depth and mask, in input pixels.
+constexpr int kKeypointMapStride = 4;
+constexpr int kReconstructionStride = 2;
+// The rebuilt depth is (Z - kDepthCentreM) / kDepthScaleM, Z clipped to
+// [kDepthNearM, kDepthFarM] (background: far).
+constexpr double kDepthNearM = 0.05, kDepthFarM = 0.6, kDepthCentreM = 0.3, kDepthScaleM = 0.15;
+
+// The maps' logits are scaled by this before the spatial softmax: a softmax
+// that is not peaked puts its expected position between the peak and the
+// image centre, and the network learns to sharpen it only slowly.
+constexpr double kKeypointLogitScale = 4.0;
+
+struct KeypointBottleneck {
+  torch::Tensor positions;  // [B, K, 2]: (x, y) in input pixels, pixel centres at integers
+  torch::Tensor presence;   // [B, K], 0..1: the sigmoid of each map's strongest logit
+  torch::Tensor maps;       // [B, K, h, w]: a Gaussian at each keypoint, times its presence
+};
+
+class KeypointAutoencoderImpl : public torch::nn::Module {
+ public:
+  explicit KeypointAutoencoderImpl(const KeypointAutoencoderSpec& spec);
+  // images: [B, 3, H, W] in 0..1. precision: the Gaussians' exp(-precision d^2), d in map cells.
+  KeypointBottleneck encode(const torch::Tensor& images, double precision);
+  // The keypoints alone (no Gaussians): what the observer needs.
+  torch::Tensor keypointPositions(const torch::Tensor& images);
+  torch::Tensor decode(const torch::Tensor& maps);  // [B, 2, H/2, W/2]: normalized depth, mask logit
+  const KeypointAutoencoderSpec& spec() const { return spec_; }
+  void exportTo(ModelFile& file);
+  void importFrom(const ModelFile& file);  // throws InputError on missing or mis-shaped tensors
+
+ private:
+  torch::Tensor keypointLogits(const torch::Tensor& images);
+  KeypointAutoencoderSpec spec_;
+  torch::nn::Sequential fine_{nullptr}, coarse_{nullptr}, head_{nullptr};
+  torch::nn::Sequential decodeIn_{nullptr}, decodeDown_{nullptr}, decodeMid_{nullptr}, decodeOut_{nullptr};
+};
+TORCH_MODULE(KeypointAutoencoder);
+
+// Throws InputError naming the file: not an unsupervised observer model, or a bad field.
+KeypointAutoencoderSpec keypointAutoencoderSpecFromMetadata(const nlohmann::json& metadata, const std::string& file);
+inline constexpr const char* kUnsupervisedObserverFormat = "hyperservo-unsupervised-observer";
+
+// KOVIS's losses, our weights: depth (smooth L1) and mask (cross entropy),
+// each over the keepShare hardest cells of every image (KOVIS's bootstrap);
+// separation, exp(-20 d) for each pair of keypoints (d in image halves)
+// weighed by both presences, so that two keypoints do not sit on one spot;
+// inside, the Gaussians' mass off the object, so that keypoints lie on it.
+struct UnsupervisedLoss {
+  torch::Tensor depth, mask, separation, inside, total;
+};
+// depthTarget [B, 1, H/2, W/2] normalized; maskTarget [B, 1, H/2, W/2] 0 or 1.
+UnsupervisedLoss unsupervisedKeypointLoss(const KeypointBottleneck& bottleneck, const torch::Tensor& rebuilt,
+                                          const torch::Tensor& depthTarget, const torch::Tensor& maskTarget,
+                                          double keepShare, int inputWidth, int inputHeight);
+
+}  // namespace hyperservo

@@ -1,0 +1,357 @@
+#include "train/unsupervised_observer_trainer.h"
+
+#include "nn/keypoint_autoencoder.h"
+#include "nn/model_file.h"
+#include "nn/tensor_threads.h"
+#include "render/renderer.h"
+#include "render/scene.h"
+#include "scene/episode_sampler.h"
+#include "util/build_info.h"
+#include "util/errors.h"
+#include "util/json_io.h"
+#include "util/seeded_random.h"
+#include "util/stage_clock.h"
+
+#include <Eigen/SVD>
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
+
+#include <algorithm>
+#include <cmath>
+#include <cstring>
+#include <filesystem>
+#include <numeric>
+
+namespace hyperservo {
+
+namespace fs = std::filesystem;
+
+namespace {
+
+constexpr int kImagesPerScene = 10;
+
+// Rendered views and their targets, as tensors: images [N, 3, H, W] uint8,
+// depth and mask [N, 1, H/2, W/2] float, and each view's true camera pose.
+struct RenderedViews {
+  torch::Tensor images, depth, mask;
+  std::vector<Pose> oMc;
+};
+
+// A camera pose on the way from an episode's initial pose to its desired one,
+// where a servo's frames are.
+Pose viewOnTheWay(const EpisodeSpec& episode, double share) {
+  return episode.oMc0 * se3Exp(se3Log(episode.oMc0.inverse() * episode.oMd), share);
+}
+
+RenderedViews renderViews(const UnsupervisedObserverTrainConfig& config, int count, std::uint64_t seed,
+                          const KeypointAutoencoderSpec& spec, const std::function<void(long)>& onImage) {
+  const int width = spec.inputWidth, height = spec.inputHeight;
+  const int targetWidth = width / kReconstructionStride, targetHeight = height / kReconstructionStride;
+  RenderedViews views;
+  views.images = torch::empty({count, height, width, 3}, torch::kUInt8);
+  views.depth = torch::empty({count, 1, targetHeight, targetWidth}, torch::kFloat32);
+  views.mask = torch::empty({count, 1, targetHeight, targetWidth}, torch::kFloat32);
+  Renderer scene(config.camera), objectAlone(config.camera);
+  RenderScene objectOnly;
+  objectOnly.meshes = objectMeshes(config.object, objectOnly.textures);
+  objectAlone.setScene(objectOnly);
+  const EpisodeSampler sampler(config.object, config.camera, config.protocol, seed);
+  SeededRandom random(streamSeed(seed, 0, 57));
+  const double toCameraX = static_cast<double>(config.camera.width) / targetWidth;
+  const double toCameraY = static_cast<double>(config.camera.height) / targetHeight;
+  for (int i = 0; i < count; ++i) {
+    if (i % kImagesPerScene == 0) {
+      scene.setScene(buildScene(config.object, {config.scene, streamSeed(seed, static_cast<std::uint64_t>(i), 59)}));
+    }
+    const Pose oMc = viewOnTheWay(sampler.episode(i), random.uniform(0.0, 1.0));
+    views.oMc.push_back(oMc);
+    const RgbImage image = scene.render(oMc);
+    const std::vector<float> depth = scene.depthMap();
+    objectAlone.render(oMc);
+    const std::vector<float> alone = objectAlone.depthMap();
+    const cv::Mat rgb(image.height, image.width, CV_8UC3, const_cast<std::uint8_t*>(image.data.data()));
+    cv::Mat small;
+    cv::resize(rgb, small, cv::Size(width, height), 0, 0, cv::INTER_AREA);
+    std::memcpy(views.images[i].data_ptr<std::uint8_t>(), small.data, static_cast<std::size_t>(width) * height * 3);
+    float* depthOut = views.depth[i].data_ptr<float>();
+    float* maskOut = views.mask[i].data_ptr<float>();
+    for (int v = 0; v < targetHeight; ++v) {
+      for (int u = 0; u < targetWidth; ++u) {
+        // The camera pixel at the target cell's centre.
+        const int cameraU = std::min(config.camera.width - 1, static_cast<int>((u + 0.5) * toCameraX));
+        const int cameraV = std::min(config.camera.height - 1, static_cast<int>((v + 0.5) * toCameraY));
+        const std::size_t at = static_cast<std::size_t>(cameraV) * config.camera.width + cameraU;
+        const double z = std::clamp(std::isfinite(depth[at]) ? static_cast<double>(depth[at]) : kDepthFarM,
+                                    kDepthNearM, kDepthFarM);
+        depthOut[v * targetWidth + u] = static_cast<float>((z - kDepthCentreM) / kDepthScaleM);
+        maskOut[v * targetWidth + u] = std::isfinite(alone[at]) ? 1.0f : 0.0f;
+      }
+    }
+    if (onImage) onImage(i + 1);
+  }
+  views.images = views.images.permute({0, 3, 1, 2}).contiguous();
+  return views;
+}
+
+torch::Tensor asInput(const torch::Tensor& images) { return images.to(torch::kFloat32).div(255.0); }
+
+// Each keypoint triangulated (DLT) from every view at its true pose, and the
+// RMS over views and keypoints of the detections' distance to its projections.
+double triangulationRmsPx(const CameraModel& camera, const std::vector<Pose>& oMc, const Eigen::MatrixXd& pixels) {
+  const int views = static_cast<int>(oMc.size());
+  const int keypoints = static_cast<int>(pixels.cols() / 2);
+  const Eigen::Matrix3d intrinsics = camera.intrinsicMatrix();
+  std::vector<Eigen::Matrix<double, 3, 4>> projections;
+  for (const Pose& pose : oMc) projections.push_back(intrinsics * pose.inverse().matrix().topRows<3>());
+  double squared = 0.0;
+  long counted = 0;
+  for (int k = 0; k < keypoints; ++k) {
+    Eigen::MatrixXd system(2 * views, 4);
+    for (int i = 0; i < views; ++i) {
+      const double u = pixels(i, 2 * k), v = pixels(i, 2 * k + 1);
+      system.row(2 * i) = u * projections[i].row(2) - projections[i].row(0);
+      system.row(2 * i + 1) = v * projections[i].row(2) - projections[i].row(1);
+    }
+    const Eigen::Vector4d point = Eigen::JacobiSVD<Eigen::MatrixXd>(system, Eigen::ComputeFullV).matrixV().col(3);
+    for (int i = 0; i < views; ++i) {
+      const Eigen::Vector3d image = projections[i] * point;
+      if (std::abs(image.z()) < 1e-12) continue;
+      const Eigen::Vector2d seen(pixels(i, 2 * k), pixels(i, 2 * k + 1));
+      squared += (image.head<2>() / image.z() - seen).squaredNorm();
+      ++counted;
+    }
+  }
+  return counted > 0 ? std::sqrt(squared / counted) : 0.0;
+}
+
+// Detections in camera pixels, [views, 2K], from input-pixel positions [views, K, 2].
+Eigen::MatrixXd toCameraPixels(const torch::Tensor& positions, const CameraModel& camera,
+                               const KeypointAutoencoderSpec& spec) {
+  const torch::Tensor p = positions.to(torch::kFloat64).contiguous();
+  const long views = p.size(0), keypoints = p.size(1);
+  Eigen::MatrixXd out(views, 2 * keypoints);
+  const double* values = p.data_ptr<double>();
+  const double sx = static_cast<double>(camera.width) / spec.inputWidth;
+  const double sy = static_cast<double>(camera.height) / spec.inputHeight;
+  for (long i = 0; i < views; ++i) {
+    for (long k = 0; k < keypoints; ++k) {
+      out(i, 2 * k) = (values[(i * keypoints + k) * 2] + 0.5) * sx - 0.5;
+      out(i, 2 * k + 1) = (values[(i * keypoints + k) * 2 + 1] + 0.5) * sy - 0.5;
+    }
+  }
+  return out;
+}
+
+// Six validation images, twice their input size, with the keypoints drawn in
+// colours fixed per keypoint: what the Train page and a user look at.
+void writePreview(const std::string& path, const torch::Tensor& images, const torch::Tensor& positions) {
+  const int shown = static_cast<int>(std::min<int64_t>(6, images.size(0)));
+  const int height = static_cast<int>(images.size(2)), width = static_cast<int>(images.size(3));
+  const int zoom = 2, columns = 3, rows = (shown + columns - 1) / columns;
+  cv::Mat sheet(rows * height * zoom, columns * width * zoom, CV_8UC3, cv::Scalar(30, 30, 30));
+  const torch::Tensor p = positions.to(torch::kFloat64).contiguous();
+  for (int i = 0; i < shown; ++i) {
+    const torch::Tensor hwc = images[i].permute({1, 2, 0}).contiguous();
+    const cv::Mat rgb(height, width, CV_8UC3, hwc.data_ptr<std::uint8_t>());
+    cv::Mat bgr, big;
+    cv::cvtColor(rgb, bgr, cv::COLOR_RGB2BGR);
+    cv::resize(bgr, big, cv::Size(width * zoom, height * zoom), 0, 0, cv::INTER_NEAREST);
+    for (int k = 0; k < p.size(1); ++k) {
+      const double hue = 180.0 * k / p.size(1);
+      cv::Mat hsv(1, 1, CV_8UC3, cv::Scalar(hue, 230, 255)), colour;
+      cv::cvtColor(hsv, colour, cv::COLOR_HSV2BGR);
+      const cv::Vec3b c = colour.at<cv::Vec3b>(0, 0);
+      const cv::Point centre(static_cast<int>(std::lround((p[i][k][0].item<double>() + 0.5) * zoom - 0.5)),
+                             static_cast<int>(std::lround((p[i][k][1].item<double>() + 0.5) * zoom - 0.5)));
+      cv::circle(big, centre, 5, cv::Scalar(c[0], c[1], c[2]), 2, cv::LINE_AA);
+      cv::putText(big, std::to_string(k), centre + cv::Point(6, -6), cv::FONT_HERSHEY_SIMPLEX, 0.4,
+                  cv::Scalar(c[0], c[1], c[2]), 1, cv::LINE_AA);
+    }
+    big.copyTo(sheet(cv::Rect((i % columns) * width * zoom, (i / columns) * height * zoom, width * zoom, height * zoom)));
+  }
+  std::vector<unsigned char> png;
+  cv::imencode(".png", sheet, png);
+  writeFileAtomically(path, std::string(png.begin(), png.end()));
+}
+
+}  // namespace
+
+UnsupervisedObserverTrainResult trainUnsupervisedObserver(const UnsupervisedObserverTrainConfig& config,
+                                                          const UnsupervisedObserverEpochCallback& onEpoch,
+                                                          const std::atomic<bool>* stop) {
+  if (config.keypoints < 2 || config.keypoints > 32) {
+    throw InputError::ofField("keypoints", ": expected 2 to 32, got " + std::to_string(config.keypoints));
+  }
+  if (config.trainImages < config.batchSize || config.validationImages < 6) {
+    throw InputError::ofField("images", ": expected at least one batch (" + std::to_string(config.batchSize) +
+                                            ") of training images and 6 validation images");
+  }
+  const Stopwatch wall;
+  const TensorThreadsDuringRun threads(config.threads);
+  torch::manual_seed(config.seed);
+  const fs::path dir(config.outDir);
+  fs::create_directories(dir);
+  KeypointAutoencoderSpec spec;
+  spec.keypoints = config.keypoints;
+  const nlohmann::json configJson = {{"object", config.object.name},
+                                     {"keypoints", config.keypoints},
+                                     {"train_images", config.trainImages},
+                                     {"validation_images", config.validationImages},
+                                     {"scene", sceneKindName(config.scene)},
+                                     {"epochs", config.epochs},
+                                     {"batch_size", config.batchSize},
+                                     {"learning_rate", config.learningRate},
+                                     {"seed", config.seed},
+                                     {"command", config.command},
+                                     {"hyperservo", buildInfoJson()}};
+  writeFileAtomically((dir / "config.json").string(), configJson.dump(2) + "\n");
+
+  auto phase = [&](const char* name, long done, long total, const char* unit, int epoch) {
+    if (config.onPhase) config.onPhase({epoch, config.epochs, name, done, total, unit});
+  };
+  const long totalImages = config.trainImages + config.validationImages;
+  const RenderedViews train = renderViews(config, config.trainImages, config.seed, spec,
+                                          [&](long done) { phase("render", done, totalImages, "images", 0); });
+  // Validation views come from episodes of another seed: other poses and tables.
+  const RenderedViews validation =
+      renderViews(config, config.validationImages, streamSeed(config.seed, 1, 61), spec, [&](long done) {
+        phase("render", config.trainImages + done, totalImages, "images", 0);
+      });
+
+  KeypointAutoencoder net(spec);
+  torch::optim::Adam optimizer(net->parameters(), torch::optim::AdamOptions(config.learningRate));
+  UnsupervisedObserverTrainResult result;
+  result.bestValidationLoss = std::numeric_limits<double>::infinity();
+  std::string log;
+  const int batches = config.trainImages / config.batchSize;
+  const long totalBatches = static_cast<long>(batches) * config.epochs;
+  long batchesDone = 0;
+  auto modelFile = [&](const nlohmann::json& metrics) {
+    ModelFile file;
+    nlohmann::json names = nlohmann::json::array();
+    for (int k = 0; k < spec.keypoints; ++k) names.push_back("kp" + std::to_string(k));
+    file.metadata = {{"format", kUnsupervisedObserverFormat},
+                     {"keypoints", spec.keypoints},
+                     {"keypoint_names", names},
+                     {"input_width", spec.inputWidth},
+                     {"input_height", spec.inputHeight},
+                     {"object", config.object.toJson()},
+                     {"camera", config.camera.toJsonObject()},
+                     {"training", configJson},
+                     {"metrics", metrics}};
+    net->exportTo(file);
+    return file;
+  };
+
+  for (int epoch = 0; epoch < config.epochs; ++epoch) {
+    if (stop && *stop) {
+      result.stopped = true;
+      break;
+    }
+    net->train();
+    const torch::Tensor order = torch::randperm(config.trainImages, torch::kLong);
+    UnsupervisedObserverEpochLog entry;
+    entry.epoch = epoch + 1;
+    entry.epochs = config.epochs;
+    for (int b = 0; b < batches; ++b) {
+      // KOVIS's schedules: the Gaussians sharpen over the first half, and
+      // the reconstruction's loss narrows to its hardest 30 % of cells.
+      const double progress = static_cast<double>(batchesDone) / std::max<long>(1, totalBatches - 1);
+      const double precision = 1.0 + 1.5 * std::min(1.0, 2.0 * progress);
+      const double keepShare = std::max(1.0 - progress, 0.3);
+      const double rate =
+          config.learningRate * (0.01 + 0.99 * 0.5 * (1.0 + std::cos(M_PI * progress)));
+      for (auto& group : optimizer.param_groups())
+        static_cast<torch::optim::AdamOptions&>(group.options()).lr(rate);
+      const torch::Tensor index = order.narrow(0, static_cast<int64_t>(b) * config.batchSize, config.batchSize);
+      // Light jitter: each image's contrast and brightness.
+      torch::Tensor images = asInput(train.images.index_select(0, index));
+      images = (images * torch::empty({config.batchSize, 1, 1, 1}).uniform_(0.8, 1.2) +
+                torch::empty({config.batchSize, 1, 1, 1}).uniform_(-0.06, 0.06))
+                   .clamp(0.0, 1.0);
+      const KeypointBottleneck bottleneck = net->encode(images, precision);
+      const torch::Tensor rebuilt = net->decode(bottleneck.maps);
+      const UnsupervisedLoss loss = unsupervisedKeypointLoss(bottleneck, rebuilt, train.depth.index_select(0, index),
+                                                             train.mask.index_select(0, index), keepShare,
+                                                             spec.inputWidth, spec.inputHeight);
+      optimizer.zero_grad();
+      loss.total.backward();
+      optimizer.step();
+      entry.loss += loss.total.item<double>() / batches;
+      entry.depthLoss += loss.depth.item<double>() / batches;
+      entry.maskLoss += loss.mask.item<double>() / batches;
+      entry.separationLoss += loss.separation.item<double>() / batches;
+      entry.insideLoss += loss.inside.item<double>() / batches;
+      ++batchesDone;
+      phase("train", b + 1, batches, "batches", epoch + 1);
+      if (stop && *stop) break;
+    }
+    if (stop && *stop) {
+      result.stopped = true;
+      break;
+    }
+
+    // Validation: the full loss at the final schedule, and the keypoints' consistency.
+    net->eval();
+    torch::Tensor positions;
+    {
+      torch::NoGradGuard noGrad;
+      std::vector<torch::Tensor> parts;
+      double lossSum = 0.0;
+      int chunks = 0;
+      for (int first = 0; first < config.validationImages; first += config.batchSize) {
+        const int size = std::min(config.batchSize, config.validationImages - first);
+        const KeypointBottleneck bottleneck = net->encode(asInput(validation.images.narrow(0, first, size)), 2.5);
+        const torch::Tensor rebuilt = net->decode(bottleneck.maps);
+        lossSum += unsupervisedKeypointLoss(bottleneck, rebuilt, validation.depth.narrow(0, first, size),
+                                            validation.mask.narrow(0, first, size), 1.0, spec.inputWidth,
+                                            spec.inputHeight)
+                       .total.item<double>();
+        ++chunks;
+        parts.push_back(bottleneck.positions);
+        phase("validate", first + size, config.validationImages, "images", epoch + 1);
+      }
+      entry.validationLoss = lossSum / chunks;
+      positions = torch::cat(parts, 0);
+    }
+    entry.consistencyRmsPx = triangulationRmsPx(config.camera, validation.oMc, toCameraPixels(positions, config.camera, spec));
+    entry.wallSeconds = wall.seconds();
+    const nlohmann::json metrics = {{"epoch", entry.epoch},
+                                    {"validation_loss", entry.validationLoss},
+                                    {"consistency_rms_px", entry.consistencyRmsPx},
+                                    {"validation_images", config.validationImages}};
+    if (entry.validationLoss < result.bestValidationLoss) {
+      entry.best = true;
+      result.bestValidationLoss = entry.validationLoss;
+      result.bestConsistencyRmsPx = entry.consistencyRmsPx;
+      modelFile(metrics).save((dir / "best.hsm").string());
+      result.bestModelPath = (dir / "best.hsm").string();
+      result.previewPath = (dir / "preview.png").string();
+      writePreview(result.previewPath, validation.images, positions);
+      writeFileAtomically((dir / "metrics.json").string(), metrics.dump(2) + "\n");
+    }
+    modelFile(metrics).save((dir / "last.hsm").string());
+    log += nlohmann::json{{"event", "epoch"},
+                          {"epoch", entry.epoch},
+                          {"epochs", entry.epochs},
+                          {"loss", entry.loss},
+                          {"depth_loss", entry.depthLoss},
+                          {"mask_loss", entry.maskLoss},
+                          {"separation_loss", entry.separationLoss},
+                          {"inside_loss", entry.insideLoss},
+                          {"validation_loss", entry.validationLoss},
+                          {"consistency_rms_px", entry.consistencyRmsPx},
+                          {"wall_s", entry.wallSeconds}}
+               .dump() +
+           "\n";
+    writeFileAtomically((dir / "log.jsonl").string(), log);
+    result.epochsDone = entry.epoch;
+    if (onEpoch && !onEpoch(entry)) {
+      result.stopped = entry.epoch < config.epochs;
+      break;
+    }
+  }
+  return result;
+}
+
+}  // namespace hyperservo

@@ -1,0 +1,68 @@
+#pragma once
+// Stage 2 without labels, in the manner of KOVIS (Puang et al. 2020): the
+// keypoint autoencoder (nn/keypoint_autoencoder.h) learns from rendered
+// images of the object alone to rebuild each view's depth and the object's
+// mask through K keypoints. The views are the protocol's: camera poses on the
+// way from its initial to its desired poses. A run folder like stage 2's:
+// config.json, log.jsonl, metrics.json, best.hsm, last.hsm, preview.png (the
+// keypoints found on six validation images).
+//
+//   UnsupervisedObserverTrainConfig c;
+//   c.object = ObjectModel::loadByNameOrPath("water_cup"); c.keypoints = 8; c.outDir = "runs/cup_kp";
+//   UnsupervisedObserverTrainResult r = trainUnsupervisedObserver(c, onEpoch, &stopFlag);
+
+#include "geometry/camera.h"
+#include "render/scene_kind.h"
+#include "scene/object_model.h"
+#include "scene/protocol.h"
+#include "train/phase_progress.h"
+
+#include <atomic>
+#include <functional>
+#include <string>
+
+namespace hyperservo {
+
+struct UnsupervisedObserverTrainConfig {
+  ObjectModel object;
+  CameraModel camera;
+  ProtocolConfig protocol;
+  int keypoints = 8;
+  int trainImages = 3000, validationImages = 300;  // rendered once, at the start
+  SceneKind scene = SceneKind::Lab;                // one table and light per 10 images
+  int epochs = 20;
+  int batchSize = 32;
+  double learningRate = 1e-3;  // cosine to 1 % by the last epoch
+  std::uint64_t seed = 12345;  // views, scenes, initialisation
+  int threads = 0;
+  std::string outDir, command;
+  PhaseProgressCallback onPhase;
+};
+
+struct UnsupervisedObserverEpochLog {
+  int epoch = 0, epochs = 0;
+  double loss = 0.0, depthLoss = 0.0, maskLoss = 0.0, separationLoss = 0.0, insideLoss = 0.0;
+  double validationLoss = 0.0;
+  // Over the validation views: each keypoint triangulated from all of them at
+  // the true poses, the RMS distance (camera pixels) of its detections to
+  // that one 3D point's projections: 0 for keypoints fixed on the object.
+  double consistencyRmsPx = 0.0;
+  double wallSeconds = 0.0;
+  bool best = false;
+};
+
+struct UnsupervisedObserverTrainResult {
+  int epochsDone = 0;
+  bool stopped = false;
+  double bestValidationLoss = 0.0, bestConsistencyRmsPx = 0.0;
+  std::string bestModelPath, previewPath;
+};
+
+using UnsupervisedObserverEpochCallback = std::function<bool(const UnsupervisedObserverEpochLog&)>;
+
+// Throws InputError for a bad config (keypoints outside 2..32, no images).
+UnsupervisedObserverTrainResult trainUnsupervisedObserver(const UnsupervisedObserverTrainConfig& config,
+                                                          const UnsupervisedObserverEpochCallback& onEpoch,
+                                                          const std::atomic<bool>* stop);
+
+}  // namespace hyperservo

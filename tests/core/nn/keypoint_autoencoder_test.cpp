@@ -1,0 +1,151 @@
+// keypoint_autoencoder.cpp: the KOVIS-style bottleneck and losses, and that
+// keypoints learnt without labels follow what moves in the image.
+#include "nn/keypoint_autoencoder.h"
+
+#include "util/errors.h"
+
+#include <Eigen/Core>
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <cstdio>
+
+namespace hyperservo {
+namespace {
+
+// A bottleneck of one image with keypoints at `pixels` (input pixels), each present.
+KeypointBottleneck bottleneckAt(const std::vector<std::array<float, 2>>& pixels, int width, int height) {
+  KeypointBottleneck b;
+  const auto count = static_cast<int64_t>(pixels.size());
+  b.positions = torch::empty({1, count, 2});
+  for (int64_t k = 0; k < count; ++k) {
+    b.positions[0][k][0] = pixels[k][0];
+    b.positions[0][k][1] = pixels[k][1];
+  }
+  b.presence = torch::ones({1, count});
+  const int64_t h = height / kKeypointMapStride, w = width / kKeypointMapStride;
+  b.maps = torch::zeros({1, count, h, w});
+  for (int64_t k = 0; k < count; ++k) {
+    const auto x = static_cast<int64_t>(pixels[k][0] / kKeypointMapStride);
+    const auto y = static_cast<int64_t>(pixels[k][1] / kKeypointMapStride);
+    b.maps[0][k][y][x] = 1.0;
+  }
+  return b;
+}
+
+TEST(KeypointAutoencoder, ShapesFollowTheSpec) {
+  KeypointAutoencoder net(KeypointAutoencoderSpec{5});
+  const KeypointBottleneck b = net->encode(torch::rand({2, 3, 96, 128}), 2.5);
+  EXPECT_EQ(b.positions.sizes(), (std::vector<int64_t>{2, 5, 2}));
+  EXPECT_EQ(b.presence.sizes(), (std::vector<int64_t>{2, 5}));
+  EXPECT_EQ(b.maps.sizes(), (std::vector<int64_t>{2, 5, 24, 32}));
+  EXPECT_EQ(net->decode(b.maps).sizes(), (std::vector<int64_t>{2, 2, 48, 64}));
+  // Positions lie inside the image; presence in 0..1.
+  EXPECT_GE(b.positions.min().item<double>(), -0.5);
+  EXPECT_LE(b.positions.select(2, 0).max().item<double>(), 127.5);
+  EXPECT_LE(b.presence.max().item<double>(), 1.0);
+}
+
+TEST(KeypointAutoencoder, SeparationPunishesKeypointsOnOneSpotAndInsideThoseOffTheObject) {
+  const int width = 160, height = 120;
+  const torch::Tensor rebuilt = torch::zeros({1, 2, 60, 80});
+  const torch::Tensor depth = torch::zeros({1, 1, 60, 80});
+  torch::Tensor mask = torch::zeros({1, 1, 60, 80});
+  mask.narrow(2, 20, 20).narrow(3, 20, 20).fill_(1.0);  // the object: input pixels 40..80 both ways
+  const UnsupervisedLoss together =
+      unsupervisedKeypointLoss(bottleneckAt({{{50, 50}}, {{51, 50}}}, width, height), rebuilt, depth, mask, 1.0, width, height);
+  const UnsupervisedLoss apart =
+      unsupervisedKeypointLoss(bottleneckAt({{{45, 45}}, {{75, 75}}}, width, height), rebuilt, depth, mask, 1.0, width, height);
+  const UnsupervisedLoss outside =
+      unsupervisedKeypointLoss(bottleneckAt({{{10, 10}}, {{150, 110}}}, width, height), rebuilt, depth, mask, 1.0, width, height);
+  EXPECT_GT(together.separation.item<double>(), 5.0 * apart.separation.item<double>());
+  EXPECT_NEAR(apart.inside.item<double>(), 0.0, 1e-9);
+  EXPECT_GT(outside.inside.item<double>(), 0.01);
+}
+
+TEST(KeypointAutoencoder, TheHardestCellsAloneCountWhenTheBootstrapNarrows) {
+  const torch::Tensor rebuilt = torch::zeros({1, 2, 60, 80});
+  torch::Tensor depth = torch::zeros({1, 1, 60, 80});
+  depth[0][0][0][0] = 10.0;  // one badly rebuilt cell
+  const torch::Tensor mask = torch::zeros({1, 1, 60, 80});
+  const KeypointBottleneck b = bottleneckAt({{{50, 50}}, {{100, 80}}}, 160, 120);
+  const double all = unsupervisedKeypointLoss(b, rebuilt, depth, mask, 1.0, 160, 120).depth.item<double>();
+  const double hardest = unsupervisedKeypointLoss(b, rebuilt, depth, mask, 1.0 / 4800, 160, 120).depth.item<double>();
+  EXPECT_NEAR(hardest, 9.5, 1e-5);  // smooth L1 of 10
+  EXPECT_NEAR(all, 9.5 / 4800, 1e-6);
+}
+
+// Images of a bright square on a dark field at random places, with its mask
+// and a flat depth: after a short training, the keypoints' mean follows the
+// square, which no label ever named.
+TEST(KeypointAutoencoder, LearntKeypointsFollowTheObjectWithoutLabels) {
+  torch::manual_seed(3);
+  const int count = 96, width = 128, height = 96, side = 20;
+  torch::Tensor images = torch::full({count, 3, height, width}, 0.1);
+  torch::Tensor mask = torch::zeros({count, 1, height / 2, width / 2});
+  std::vector<std::array<double, 2>> centres;
+  for (int i = 0; i < count; ++i) {
+    const int x = 8 + (i * 37) % (width - side - 16), y = 8 + (i * 53) % (height - side - 16);
+    images[i].narrow(1, y, side).narrow(2, x, side).fill_(0.9);
+    mask[i].narrow(1, y / 2, side / 2).narrow(2, x / 2, side / 2).fill_(1.0);
+    centres.push_back({x + 0.5 * (side - 1), y + 0.5 * (side - 1)});
+  }
+  const torch::Tensor depth = torch::zeros({count, 1, height / 2, width / 2});
+  // One keypoint: the square's place is all there is to tell.
+  KeypointAutoencoder net(KeypointAutoencoderSpec{1});
+  // How far each keypoint is from riding on the square: the RMS (input
+  // pixels) of its offset from the square's centre about that offset's mean,
+  // averaged over keypoints. 0 for a keypoint fixed on the square; a keypoint
+  // that stays put scores the squares' own spread.
+  auto meanError = [&] {
+    net->eval();
+    torch::NoGradGuard noGrad;
+    const torch::Tensor positions = net->keypointPositions(images);  // [count, K, 2]
+    double total = 0.0;
+    for (int64_t k = 0; k < positions.size(1); ++k) {
+      Eigen::MatrixXd offsets(count, 2);
+      for (int i = 0; i < count; ++i) {
+        offsets(i, 0) = positions[i][k][0].item<double>() - centres[i][0];
+        offsets(i, 1) = positions[i][k][1].item<double>() - centres[i][1];
+      }
+      total += std::sqrt((offsets.rowwise() - offsets.colwise().mean()).rowwise().squaredNorm().mean());
+    }
+    net->train();
+    return total / static_cast<double>(positions.size(1));
+  };
+  const double untrained = meanError();
+  torch::optim::Adam optimizer(net->parameters(), torch::optim::AdamOptions(2e-3));
+  const int batch = 16, steps = 60;
+  for (int step = 0; step < steps; ++step) {
+    const torch::Tensor index = torch::randint(count, {batch}, torch::kLong);
+    const KeypointBottleneck b = net->encode(images.index_select(0, index), 1.5);
+    const UnsupervisedLoss loss =
+        unsupervisedKeypointLoss(b, net->decode(b.maps), depth.index_select(0, index), mask.index_select(0, index),
+                                 1.0, width, height);
+    optimizer.zero_grad();
+    loss.total.backward();
+    optimizer.step();
+  }
+  const double trained = meanError();
+  std::printf("keypoints off the square: untrained %.1f px, trained %.1f px\n", untrained, trained);
+  EXPECT_LT(trained, 0.2 * untrained);
+  EXPECT_LT(trained, 4.0);  // 0.7 px when written
+}
+
+TEST(KeypointAutoencoder, MetadataOfAnotherModelOrABadFieldNamesTheFile) {
+  try {
+    keypointAutoencoderSpecFromMetadata({{"format", "hyperservo-observer"}}, "m.hsm");
+    FAIL();
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("m.hsm: not an unsupervised observer model"), std::string::npos);
+  }
+  try {
+    keypointAutoencoderSpecFromMetadata({{"format", kUnsupervisedObserverFormat}, {"keypoints", -2}}, "m.hsm");
+    FAIL();
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("metadata.keypoints"), std::string::npos);
+  }
+}
+
+}  // namespace
+}  // namespace hyperservo

@@ -1,0 +1,132 @@
+// unsupervised_observer_trainer.cpp: a tiny KOVIS-style run on the water cup,
+// its files, and the observer it makes; stage 1 on its keypoints.
+#include "train/unsupervised_observer_trainer.h"
+
+#include "eval/evaluation.h"
+#include "nn/model_file.h"
+#include "observe/unsupervised_observer.h"
+#include "render/renderer.h"
+#include "render/scene.h"
+#include "scene/episode_sampler.h"
+#include "scratch_folder.h"
+#include "train/controller_trainer.h"
+#include "util/errors.h"
+
+#include <gtest/gtest.h>
+
+#include <filesystem>
+#include <fstream>
+
+namespace hyperservo {
+namespace {
+
+namespace fs = std::filesystem;
+using test_support::scratchFolder;
+
+UnsupervisedObserverTrainConfig tinyRun(const fs::path& dir) {
+  UnsupervisedObserverTrainConfig c;
+  c.object = ObjectModel::loadByNameOrPath("water_cup");
+  c.keypoints = 4;
+  c.trainImages = 48;
+  c.validationImages = 12;
+  c.epochs = 2;
+  c.batchSize = 16;
+  c.outDir = (dir / "observer").string();
+  return c;
+}
+
+TEST(UnsupervisedObserverTrainer, TinyRunWritesAnObserverThatFindsItsKeypointsOnTheCup) {
+  const fs::path dir = scratchFolder("hyperservo_unsupervised_tiny");
+  const UnsupervisedObserverTrainConfig c = tinyRun(dir);
+  std::vector<UnsupervisedObserverEpochLog> epochs;
+  const UnsupervisedObserverTrainResult result = trainUnsupervisedObserver(
+      c,
+      [&](const UnsupervisedObserverEpochLog& e) {
+        epochs.push_back(e);
+        return true;
+      },
+      nullptr);
+  ASSERT_EQ(result.epochsDone, 2);
+  ASSERT_EQ(epochs.size(), 2u);
+  for (const auto& e : epochs) {
+    EXPECT_TRUE(std::isfinite(e.loss) && e.loss > 0.0);
+    EXPECT_TRUE(std::isfinite(e.consistencyRmsPx) && e.consistencyRmsPx > 0.0);
+  }
+  for (const char* file : {"best.hsm", "last.hsm", "preview.png", "log.jsonl", "config.json", "metrics.json"}) {
+    EXPECT_TRUE(fs::exists(dir / "observer" / file)) << file;
+  }
+  const ModelFile model = ModelFile::load(result.bestModelPath);
+  EXPECT_EQ(model.metadata.at("format"), "hyperservo-unsupervised-observer");
+  EXPECT_EQ(model.metadata.at("keypoints"), 4);
+  EXPECT_EQ(unsupervisedObserverKeypoints(result.bestModelPath), 4);
+
+  // The observer reads a camera image and answers 4 keypoints inside it.
+  const CameraModel camera;
+  Renderer renderer(camera);
+  renderer.setScene(buildScene(c.object, {SceneKind::Lab, 5, {}}));
+  const EpisodeSpec episode = EpisodeSampler(c.object, camera, ProtocolConfig::simulation(), 9).episode(0);
+  const RgbImage image = renderer.render(episode.oMd);
+  UnsupervisedObserver observer(result.bestModelPath, camera);
+  const Observation seen = observer.observe({&image, std::nullopt});
+  ASSERT_TRUE(seen.found);
+  ASSERT_EQ(seen.pixels.size(), 8);
+  for (int k = 0; k < 4; ++k) EXPECT_TRUE(camera.inImage(seen.pixels.segment<2>(2 * k))) << k;
+  EXPECT_FALSE(observer.observe({nullptr, episode.oMd}).found);  // no image, nothing to read
+
+  // Stage 1 on those keypoints: the model says so, and eval holds it to that observer.
+  ControllerTrainConfig stage1;
+  stage1.architecture = Architecture::Hpn;
+  stage1.object = c.object;
+  stage1.keypointObserverModel = result.bestModelPath;
+  stage1.epochs = 1;
+  stage1.stepsPerEpoch = 40;
+  stage1.batchesPerEpoch = 2;
+  stage1.batchSize = 16;
+  stage1.evalEvery = 1;
+  stage1.evalTrials = 1;
+  stage1.outDir = (dir / "controller").string();
+  const ControllerTrainResult trained = trainController(stage1, nullptr, nullptr);
+  ASSERT_FALSE(trained.bestModelPath.empty());
+  const ModelFile controller = ModelFile::load(trained.bestModelPath);
+  EXPECT_EQ(controller.metadata.at("keypoints"), 4);
+  EXPECT_EQ(controller.metadata.at("keypoint_observer").at("model"), result.bestModelPath);
+  EXPECT_NO_THROW(checkControllerReadsObserver(trained.bestModelPath, "unsupervised", result.bestModelPath));
+  for (const char* other : {"gt", "neural"}) {
+    try {
+      checkControllerReadsObserver(trained.bestModelPath, other, "");
+      FAIL() << other;
+    } catch (const InputError& e) {
+      EXPECT_EQ(e.field(), "observer");
+    }
+  }
+  try {
+    checkControllerReadsObserver("", "unsupervised", result.bestModelPath);  // a classical law cannot read them
+    FAIL();
+  } catch (const InputError& e) {
+    EXPECT_EQ(e.field(), "observer");
+  }
+}
+
+TEST(UnsupervisedObserverTrainer, BadSettingsNameTheirField) {
+  const fs::path dir = scratchFolder("hyperservo_unsupervised_bad");
+  UnsupervisedObserverTrainConfig c = tinyRun(dir);
+  c.keypoints = 1;
+  try {
+    trainUnsupervisedObserver(c, nullptr, nullptr);
+    FAIL();
+  } catch (const InputError& e) {
+    EXPECT_EQ(e.field(), "keypoints");
+  }
+  c = tinyRun(dir);
+  c.trainImages = 3;
+  try {
+    trainUnsupervisedObserver(c, nullptr, nullptr);
+    FAIL();
+  } catch (const InputError& e) {
+    EXPECT_EQ(e.field(), "images");
+  }
+  EXPECT_FALSE(fs::exists(dir / "observer" / "best.hsm"));
+}
+
+}  // namespace
+}  // namespace hyperservo
