@@ -21,6 +21,7 @@
 #include <QJsonObject>
 #include <QLabel>
 #include <QLineEdit>
+#include <QPixmap>
 #include <QPlainTextEdit>
 #include <QProgressBar>
 #include <QPushButton>
@@ -30,6 +31,7 @@
 #include <QTableWidget>
 #include <QVBoxLayout>
 
+#include <algorithm>
 #include <filesystem>
 
 namespace hyperservo {
@@ -162,8 +164,23 @@ QWidget* TrainPage::buildStage2Box() {
     observerStride_->setCurrentText(light ? "4" : "8");
     observerStride_->setEnabled(light);
   });
+  // Without labels: KOVIS's keypoints, learnt from rendered views of the object.
+  observerLabels_ = new QComboBox(this);
+  observerLabels_->addItems({tr("annotated images (heatmaps)"), tr("none: unsupervised keypoints (KOVIS)")});
+  observerLabels_->setToolTip(
+      tr("Unsupervised: an autoencoder learns K keypoints that let it rebuild rendered views' depth and the "
+         "object's mask; no one names them, and only a controller trained on them can servo with them "
+         "(hyperservo train controller --keypoint-observer)."));
+  unsupervisedKeypoints_ = spin(this, 2, 32, 8);
+  unsupervisedViews_ = spin(this, 32, 10000000, 3000);
+  keypointPreview_ = new QLabel(this);
+  keypointPreview_->setAlignment(Qt::AlignCenter);
+  keypointPreview_->setMinimumHeight(0);
   auto* stage2 = new QGroupBox(tr("Stage 2 — observer (heatmaps on the labelled images)"), this);
   auto* form2 = new QFormLayout(stage2);
+  form2->addRow(tr("Labels"), observerLabels_);
+  form2->addRow(tr("Unsupervised keypoints"), unsupervisedKeypoints_);
+  form2->addRow(tr("Rendered views"), unsupervisedViews_);
   form2->addRow(tr("Backbone"), backbone_);
   form2->addRow(tr("Epochs"), observerEpochs_);
   form2->addRow(tr("Batch size"), observerBatchSize_);
@@ -173,7 +190,39 @@ QWidget* TrainPage::buildStage2Box() {
   form2->addRow(tr("Augmentation"), augment_);
   form2->addRow(tr("Turned images (any roll)"), observerTurns_);
   form2->addRow(tr("Background photos"), photosRow(observerPhotos_));
+  form2->addRow(keypointPreview_);
+  // The labelled images' fields mean nothing without labels, and the reverse.
+  QObject::connect(observerLabels_, &QComboBox::currentIndexChanged, this, [this, stage2](int index) {
+    const bool unsupervised = index == 1;
+    for (QWidget* labelled : std::initializer_list<QWidget*>{backbone_, observerCount_, observerStride_, augment_,
+                                                              observerTurns_, observerPhotos_})
+      labelled->setEnabled(!unsupervised);
+    unsupervisedKeypoints_->setEnabled(unsupervised);
+    unsupervisedViews_->setEnabled(unsupervised);
+    stage2->setTitle(unsupervised ? tr("Stage 2 — observer (unsupervised keypoints from rendered views)")
+                                  : tr("Stage 2 — observer (heatmaps on the labelled images)"));
+    if (!unsupervised) keypointPreview_->clear();
+  });
+  unsupervisedKeypoints_->setEnabled(false);
+  unsupervisedViews_->setEnabled(false);
   return stage2;
+}
+
+void TrainPage::setObserverUnsupervised(bool unsupervised, int keypoints, int renderedViews) {
+  observerLabels_->setCurrentIndex(unsupervised ? 1 : 0);
+  unsupervisedKeypoints_->setValue(keypoints);
+  unsupervisedViews_->setValue(renderedViews);
+}
+
+void TrainPage::showKeypointPreview(const QString& runFolder) {
+  const QPixmap preview(QDir(runFolder).filePath("preview.png"));
+  if (preview.isNull()) {
+    keypointPreview_->clear();
+    return;
+  }
+  keypointPreview_->setPixmap(preview.scaledToWidth(std::min(480, preview.width()), Qt::SmoothTransformation));
+  keypointPreview_->setToolTip(tr("The keypoints this run found on six of its validation views: %1")
+                                   .arg(QDir(runFolder).filePath("preview.png")));
 }
 
 QWidget* TrainPage::buildStage3Box() {
@@ -350,6 +399,19 @@ QStringList TrainPage::e2eArguments(const QString& runDir) const {
 
 QStringList TrainPage::observerArguments(const QString& runDir) const {
   const QDir dir(runDir);
+  if (observerLabels_->currentIndex() == 1) {
+    return {"train",          "observer",
+            "--unsupervised", "--keypoints",
+            QString::number(unsupervisedKeypoints_->value()),
+            "--train-images", QString::number(unsupervisedViews_->value()),
+            "--object",       dir.filePath("object.json"),
+            "--camera",       dir.filePath("camera.json"),
+            "--epochs",       QString::number(observerEpochs_->value()),
+            "--batch-size",   QString::number(observerBatchSize_->value()),
+            "--lr",           QString::number(observerLr_->value(), 'g', 8),
+            "--out",          runDir,
+            "--progress",     "jsonl"};
+  }
   QStringList args = {"train",        "observer",
                       "--dataset",    QString::fromStdString(project_.annotationsFile()),
                       "--images",     QString::fromStdString(project_.imagesDir()),
@@ -536,6 +598,10 @@ void TrainPage::plotEpoch(int epoch, double loss, const QJsonObject& line) {
     return;
   }
   lossChart_->append("loss", {double(epoch), loss}, QColor(220, 120, 40));
+  if (line.contains("consistency_rms_px")) {
+    validationChart_->append("keypoint consistency px", {double(epoch), line.value("consistency_rms_px").toDouble()},
+                             QColor(160, 60, 160));
+  }
   if (line.contains("validation_error_px")) {
     validationChart_->append("keypoint error px", {double(epoch), line.value("validation_error_px").toDouble()},
                              QColor(160, 60, 160));
@@ -557,6 +623,7 @@ void TrainPage::showRunCurves(int row) {
   if (!file.open(QIODevice::ReadOnly)) return;
   lossChart_->clearCurves();
   validationChart_->clearCurves();
+  if (stage() == ObserverStage) showKeypointPreview(folder);
   while (!file.atEnd()) {
     const QJsonObject j = QJsonDocument::fromJson(file.readLine()).object();
     if (j.contains("epoch")) plotEpoch(j.value("epoch").toInt(), j.value("loss").toDouble(), j);
@@ -577,6 +644,7 @@ void TrainPage::finished(int exitCode, QProcess::ExitStatus status) {
   }
   startButton_->setEnabled(true);
   stopButton_->setEnabled(false);
+  if (stage() == ObserverStage && observerLabels_->currentIndex() == 1) showKeypointPreview(runDir_);
   refreshRuns();
   Q_EMIT statusChanged(crashed         ? tr("training crashed")
                        : exitCode == 0 ? tr("training done")
@@ -637,6 +705,12 @@ void TrainPage::useRun(int row) {
     project_.observerModel =
         std::filesystem::relative(QDir(folder).filePath("best_observer.hsm").toStdString(), project_.folder)
             .generic_string();
+  } else if (stage() == ObserverStage &&
+             runs_->item(row, 0)->data(Qt::UserRole + 1).toString() == QLatin1String("unsupervised")) {
+    Q_EMIT statusChanged(tr("run %1's keypoints are not the object's: train a controller on them with "
+                            "hyperservo train controller --keypoint-observer %2")
+                             .arg(runs_->item(row, 0)->text(), model));
+    return;
   } else if (stage() == ObserverStage) {
     project_.observerModel = relative;
   } else {

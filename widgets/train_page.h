@@ -45,6 +45,12 @@ class TrainPage : public QWidget {
   QStringList controllerArguments(const QString& runDir) const;
   // The stage-2 hyperparameters as flags (after `train observer`).
   QStringList observerArguments(const QString& runDir) const;
+  // Stage 2 without labels: KOVIS's unsupervised keypoints, learnt from
+  // rendered views of the project's object (`train observer --unsupervised`).
+  void setObserverUnsupervised(bool unsupervised, int keypoints = 8, int renderedViews = 3000);
+  // The keypoints a stage-2 run found on six of its validation images
+  // (preview.png), shown for the chosen unsupervised run; empty otherwise.
+  QLabel* keypointPreview() const { return keypointPreview_; }
   // The stage-3 hyperparameters as flags (after `train e2e`): the project's
   // controller and observer fine-tuned together.
   QStringList e2eArguments(const QString& runDir) const;
@@ -113,6 +119,11 @@ class TrainPage : public QWidget {
 
   QComboBox* stage_ = nullptr;
   QComboBox* backbone_ = nullptr;
+  QComboBox* observerLabels_ = nullptr;
+  QSpinBox* unsupervisedKeypoints_ = nullptr;
+  QSpinBox* unsupervisedViews_ = nullptr;
+  QLabel* keypointPreview_ = nullptr;
+  void showKeypointPreview(const QString& runFolder);
   QSpinBox* observerEpochs_ = nullptr;
   QSpinBox* observerBatchSize_ = nullptr;
   QSpinBox* observerCount_ = nullptr;

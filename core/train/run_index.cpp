@@ -19,8 +19,9 @@ std::vector<RunInfo> listRuns(const std::string& folder) {
     run.folder = it->path().string();
     try {
       const nlohmann::json config = JsonDocument::load((it->path() / "config.json").string()).root().raw();
-      run.architecture =
-          config.value("architecture", config.value("backbone", config.contains("observer_model") ? "e2e" : ""));
+      run.architecture = config.value(
+          "architecture",
+          config.value("backbone", config.contains("observer_model") ? "e2e" : config.value("observer", "")));
       run.teacher = config.value("teacher", "");
       run.epochsPlanned = config.value("epochs", 0);
       if (fs::exists(it->path() / "state.json")) {
@@ -36,6 +37,8 @@ std::vector<RunInfo> listRuns(const std::string& folder) {
         if (metrics.contains("validation_e2e")) run.bestValidationE2e = metrics["validation_e2e"].get<double>();
         if (metrics.contains("validation_error_px"))
           run.bestValidationErrorPx = metrics["validation_error_px"].get<double>();
+        if (metrics.contains("consistency_rms_px"))
+          run.bestValidationErrorPx = metrics["consistency_rms_px"].get<double>();
         if (metrics.contains("epoch")) run.bestEpoch = metrics["epoch"].get<int>();
         if (metrics.contains("wall_seconds")) run.wallSeconds = metrics["wall_seconds"].get<double>();
       }

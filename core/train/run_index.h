@@ -18,7 +18,8 @@ struct RunInfo {
   int epochsPlanned = 0;
   int epochsDone = 0;
   std::optional<double> bestSuccessRate, bestTsMean, wallSeconds;
-  std::optional<double> bestValidationErrorPx;  // observer runs
+  // Observer runs; an unsupervised observer's: its keypoints' consistency over views.
+  std::optional<double> bestValidationErrorPx;
   std::optional<double> bestValidationE2e;      // end-to-end runs
   std::optional<int> bestEpoch;
   std::string bestModel;  // path of best.hsm (best_controller.hsm for e2e runs), empty when none yet

@@ -193,7 +193,8 @@ UnsupervisedObserverTrainResult trainUnsupervisedObserver(const UnsupervisedObse
   fs::create_directories(dir);
   KeypointAutoencoderSpec spec;
   spec.keypoints = config.keypoints;
-  const nlohmann::json configJson = {{"object", config.object.name},
+  const nlohmann::json configJson = {{"observer", "unsupervised"},
+                                     {"object", config.object.name},
                                      {"keypoints", config.keypoints},
                                      {"train_images", config.trainImages},
                                      {"validation_images", config.validationImages},

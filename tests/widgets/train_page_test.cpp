@@ -8,6 +8,7 @@
 #include "strict_qt_test.h"
 
 #include <QFile>
+#include <QLabel>
 #include <QProgressBar>
 #include <QTemporaryDir>
 #include <QtTest>
@@ -20,6 +21,7 @@ class TrainPageTest : public QObject {
   void init() { test_support::failOnWarnings(); }
   void tinyTrainingUpdatesCurvesAndBecomesTheProjectModel();
   void observerStageTrainsOnTheLabelledImages();
+  void unsupervisedObserverLearnsKeypointsAndShowsThem();
   void endToEndStageFineTunesBothModels();
   void stopEndsTheChildCleanly();
   void crashingTrainerLeavesTheGuiRunning();
@@ -116,6 +118,35 @@ void TrainPageTest::observerStageTrainsOnTheLabelledImages() {
   QVERIFY(QString::fromStdString(reopened.observerModel).startsWith("runs/observer/"));
   QVERIFY(QFile::exists(QString::fromStdString(reopened.observerModelPath())));
   QCOMPARE(QString::fromStdString(reopened.controller), QString::fromStdString(project.controller));  // untouched
+}
+
+void TrainPageTest::unsupervisedObserverLearnsKeypointsAndShowsThem() {
+  QTemporaryDir dir;
+  const Project project = createSampleProject(dir.filePath("p"));
+  TrainPage page;
+  page.setTrainerExecutable(HYPERSERVO_BINARY);
+  page.setProject(project);
+  page.setStage(TrainPage::ObserverStage);
+  page.setObserverEpochs(1);
+  page.setObserverUnsupervised(true, 4, 32);
+  const QStringList args = page.observerArguments("r");
+  QVERIFY(args.contains("--unsupervised"));
+  QCOMPARE(args.at(args.indexOf("--keypoints") + 1), QString("4"));
+  QVERIFY(!args.contains("--dataset"));  // no labels read
+  QSignalSpy finished(&page, &TrainPage::trainingFinished);
+  page.start();
+  QVERIFY(finished.wait(120000));
+  QVERIFY2(finished.first().at(0).toInt() == 0, qPrintable(page.log()));
+  QCOMPARE(page.validationChart()->pointCount("keypoint consistency px"), 1);
+  QVERIFY(!page.keypointPreview()->pixmap().isNull());  // the keypoints it found, on six views
+  QCOMPARE(page.runCount(), 1);
+  // Its keypoints are not the object's: it does not become the project's observer.
+  QSignalSpy status(&page, &TrainPage::statusChanged);
+  page.useRun(0);
+  QVERIFY(status.count() == 1 && status.first().at(0).toString().contains("--keypoint-observer"));
+  QCOMPARE(Project::open(project.folder).observerModel, project.observerModel);
+  page.setObserverUnsupervised(false);
+  QVERIFY(page.observerArguments("r").contains("--dataset"));
 }
 
 void TrainPageTest::endToEndStageFineTunesBothModels() {
