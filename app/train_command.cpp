@@ -99,9 +99,9 @@ int runTrainUnsupervisedObserver(ObserverFlags& f, const CLI::App& command) {
                           {"wall_s", e.wallSeconds}});
         } else {
           reporter.update(e.epoch, e.epochs);
-          reporter.line(printfText("epoch %d/%d  loss %.4g (depth %.3g, mask %.3g, separation %.3g, inside %.3g)  "
+          reporter.line(printfText("epoch %d/%d  loss %.4g (depth %.3g, parts %.3g, separation %.3g, inside %.3g)  "
                                    "validation loss %.4g  consistency %.1f px  (%.0f s)%s",
-                                   e.epoch, e.epochs, e.loss, e.depthLoss, e.maskLoss, e.separationLoss,
+                                   e.epoch, e.epochs, e.loss, e.depthLoss, e.segmentationLoss, e.separationLoss,
                                    e.insideLoss, e.validationLoss, e.consistencyRmsPx, e.wallSeconds,
                                    e.best ? "  best" : ""));
         }

@@ -61,7 +61,7 @@ KeypointAutoencoderImpl::KeypointAutoencoderImpl(const KeypointAutoencoderSpec& 
   addConvBnRelu(decodeMid_, 32 + 64, 32, 3);
   decodeOut_ = nn::Sequential();
   addConvBnRelu(decodeOut_, 32, 16, 3);
-  decodeOut_->push_back(nn::Conv2d(nn::Conv2dOptions(16, 2, 3).padding(1)));
+  decodeOut_->push_back(nn::Conv2d(nn::Conv2dOptions(16, 2 + spec.parts, 3).padding(1)));
   register_module("decode_in", decodeIn_);
   register_module("decode_down", decodeDown_);
   register_module("decode_mid", decodeMid_);
@@ -169,6 +169,7 @@ KeypointAutoencoderSpec keypointAutoencoderSpecFromMetadata(const nlohmann::json
     return field->get<int>();
   };
   spec.keypoints = positive("keypoints", 0);
+  spec.parts = positive("parts", 1);
   spec.inputWidth = positive("input_width", spec.inputWidth);
   spec.inputHeight = positive("input_height", spec.inputHeight);
   if (spec.keypoints < 1) throw InputError(file + ": metadata.keypoints: missing");
@@ -180,7 +181,7 @@ KeypointAutoencoderSpec keypointAutoencoderSpecFromMetadata(const nlohmann::json
 }
 
 UnsupervisedLoss unsupervisedKeypointLoss(const KeypointBottleneck& bottleneck, const torch::Tensor& rebuilt,
-                                          const torch::Tensor& depthTarget, const torch::Tensor& maskTarget,
+                                          const torch::Tensor& depthTarget, const torch::Tensor& classTarget,
                                           double keepShare, int inputWidth, int inputHeight) {
   namespace F = torch::nn::functional;
   const int64_t batch = rebuilt.size(0);
@@ -190,9 +191,10 @@ UnsupervisedLoss unsupervisedKeypointLoss(const KeypointBottleneck& bottleneck, 
     return std::get<0>(perCell.reshape({batch, -1}).topk(kept, -1, true, false)).mean();
   };
   UnsupervisedLoss loss;
-  loss.depth = hardest(F::smooth_l1_loss(rebuilt.narrow(1, 0, 1), depthTarget, F::SmoothL1LossFuncOptions().reduction(torch::kNone)));
-  loss.mask = hardest(F::binary_cross_entropy_with_logits(
-      rebuilt.narrow(1, 1, 1), maskTarget, F::BinaryCrossEntropyWithLogitsFuncOptions().reduction(torch::kNone)));
+  loss.depth = hardest(F::smooth_l1_loss(rebuilt.narrow(1, 0, 1), depthTarget,
+                                         F::SmoothL1LossFuncOptions().reduction(torch::kNone)));
+  loss.segmentation = hardest(F::cross_entropy(rebuilt.narrow(1, 1, rebuilt.size(1) - 1), classTarget,
+                                               F::CrossEntropyFuncOptions().reduction(torch::kNone)));
 
   // Positions in image halves (-1..1 across each axis), as KOVIS measures them.
   const torch::Tensor scale =
@@ -209,12 +211,12 @@ UnsupervisedLoss unsupervisedKeypointLoss(const KeypointBottleneck& bottleneck, 
     }
   }
   loss.separation = pairs.empty() ? torch::zeros({}, rebuilt.options()) : torch::stack(pairs).mean();
-  const torch::Tensor outside = 1.0 - F::interpolate(maskTarget, F::InterpolateFuncOptions()
-                                                                     .size(std::vector<int64_t>{
-                                                                         bottleneck.maps.size(2), bottleneck.maps.size(3)})
-                                                                     .mode(torch::kArea));
+  const torch::Tensor background = classTarget.eq(0).to(torch::kFloat32).unsqueeze(1);
+  const torch::Tensor outside = F::interpolate(
+      background,
+      F::InterpolateFuncOptions().size(std::vector<int64_t>{bottleneck.maps.size(2), bottleneck.maps.size(3)}).mode(torch::kArea));
   loss.inside = 50.0 * (bottleneck.maps * outside).mean();
-  loss.total = loss.depth + loss.mask + loss.separation + loss.inside;
+  loss.total = loss.depth + loss.segmentation + loss.separation + loss.inside;
   return loss;
 }
 

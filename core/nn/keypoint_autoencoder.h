@@ -2,14 +2,14 @@
 // Unsupervised keypoints in the manner of KOVIS (Puang et al., IROS 2020), in
 // LibTorch: an encoder turns an image into K maps, a spatial softmax into K
 // keypoints (and a presence each), and a decoder must rebuild the scene's
-// depth and the object's mask from Gaussians drawn at those keypoints alone.
-// So the keypoints are whatever lets the decoder rebuild the view; no label
+// depth and a segmentation of the object's parts from Gaussians drawn at
+// those keypoints alone. So the keypoints are whatever lets the decoder rebuild the view; no label
 // names them. Include only from core's sources and tests; widgets see
 // UnsupervisedObserver (observe/unsupervised_observer.h).
 //
 //   KeypointAutoencoder net(KeypointAutoencoderSpec{8});
 //   KeypointBottleneck b = net->encode(images, /*precision=*/2.5);  // b.positions: [B, K, 2] input pixels
-//   torch::Tensor rebuilt = net->decode(b.maps);                     // [B, 2, H/2, W/2]: depth, mask logit
+//   torch::Tensor rebuilt = net->decode(b.maps);                     // [B, 2 + parts, H/2, W/2]: depth, classes
 
 #include "nn/model_file.h"
 
@@ -21,10 +21,15 @@ namespace hyperservo {
 
 struct KeypointAutoencoderSpec {
   int keypoints = 8;
+  // The object's parts (its meshes: the cup's body and handle) that the
+  // decoder segments, besides the background, as KOVIS segments its
+  // objects: a part that breaks the object's symmetry is what makes the
+  // keypoints turn with it.
+  int parts = 1;
   int inputWidth = 128, inputHeight = 96;  // the camera image is resized to this
 };
 
-// A keypoint map cell, and a cell of the rebuilt depth and mask, in input pixels.
+// A keypoint map cell, and a cell of the rebuilt depth and segmentation, in input pixels.
 constexpr int kKeypointMapStride = 4;
 constexpr int kReconstructionStride = 2;
 // The rebuilt depth is (Z - kDepthCentreM) / kDepthScaleM, Z clipped to
@@ -49,7 +54,8 @@ class KeypointAutoencoderImpl : public torch::nn::Module {
   KeypointBottleneck encode(const torch::Tensor& images, double precision);
   // The keypoints alone (no Gaussians): what the observer needs.
   torch::Tensor keypointPositions(const torch::Tensor& images);
-  torch::Tensor decode(const torch::Tensor& maps);  // [B, 2, H/2, W/2]: normalized depth, mask logit
+  // [B, 1 + 1 + parts, H/2, W/2]: normalized depth, then the logits of background and each part.
+  torch::Tensor decode(const torch::Tensor& maps);
   const KeypointAutoencoderSpec& spec() const { return spec_; }
   void exportTo(ModelFile& file);
   void importFrom(const ModelFile& file);  // throws InputError on missing or mis-shaped tensors
@@ -66,17 +72,19 @@ TORCH_MODULE(KeypointAutoencoder);
 KeypointAutoencoderSpec keypointAutoencoderSpecFromMetadata(const nlohmann::json& metadata, const std::string& file);
 inline constexpr const char* kUnsupervisedObserverFormat = "hyperservo-unsupervised-observer";
 
-// KOVIS's losses, our weights: depth (smooth L1) and mask (cross entropy),
-// each over the keepShare hardest cells of every image (KOVIS's bootstrap);
+// KOVIS's losses, our weights: depth (smooth L1) and segmentation (cross
+// entropy over background and parts), each over the keepShare hardest cells
+// of every image (KOVIS's bootstrap);
 // separation, exp(-20 d) for each pair of keypoints (d in image halves)
 // weighed by both presences, so that two keypoints do not sit on one spot;
 // inside, the Gaussians' mass off the object, so that keypoints lie on it.
 struct UnsupervisedLoss {
-  torch::Tensor depth, mask, separation, inside, total;
+  torch::Tensor depth, segmentation, separation, inside, total;
 };
-// depthTarget [B, 1, H/2, W/2] normalized; maskTarget [B, 1, H/2, W/2] 0 or 1.
+// depthTarget [B, 1, H/2, W/2] normalized; classTarget [B, H/2, W/2] long:
+// 0 background, 1 + i part i.
 UnsupervisedLoss unsupervisedKeypointLoss(const KeypointBottleneck& bottleneck, const torch::Tensor& rebuilt,
-                                          const torch::Tensor& depthTarget, const torch::Tensor& maskTarget,
+                                          const torch::Tensor& depthTarget, const torch::Tensor& classTarget,
                                           double keepShare, int inputWidth, int inputHeight);
 
 }  // namespace hyperservo

@@ -399,8 +399,10 @@ std::vector<Mesh> objectMeshes(const ObjectModel& object, std::vector<RgbImage>&
       path.emplace_back(radius - 0.5f * tube + (reach + 0.5f * tube) * std::cos(angle),
                         0.0f, middle + bend * std::sin(angle));
     }
-    addTube(cup, path, tube, body);
     meshes.push_back(std::move(cup));
+    Mesh handle;  // its own mesh: a part an observer can tell from the body
+    addTube(handle, path, tube, body);
+    meshes.push_back(std::move(handle));
   } else {
     // Any other object: a small coloured marker at each keypoint.
     Mesh marks;

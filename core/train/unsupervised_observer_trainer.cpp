@@ -31,9 +31,10 @@ namespace {
 constexpr int kImagesPerScene = 10;
 
 // Rendered views and their targets, as tensors: images [N, 3, H, W] uint8,
-// depth and mask [N, 1, H/2, W/2] float, and each view's true camera pose.
+// depth [N, 1, H/2, W/2] float, part classes [N, H/2, W/2] long (0:
+// background, 1 + i: the object's mesh i), and each view's true camera pose.
 struct RenderedViews {
-  torch::Tensor images, depth, mask;
+  torch::Tensor images, depth, classes;
   std::vector<Pose> oMc;
 };
 
@@ -43,6 +44,30 @@ Pose viewOnTheWay(const EpisodeSpec& episode, double share) {
   return episode.oMc0 * se3Exp(se3Log(episode.oMc0.inverse() * episode.oMd), share);
 }
 
+// The object alone, each of its meshes (parts, at most kMaxParts) flat in a
+// colour of its own on black: a render of it is a segmentation.
+constexpr int kMaxParts = 7;
+RenderScene partScene(const ObjectModel& object) {
+  RenderScene scene;
+  std::vector<RgbImage> textures;
+  scene.meshes = objectMeshes(object, textures);
+  for (std::size_t i = 0; i < scene.meshes.size(); ++i) {
+    Mesh& mesh = scene.meshes[i];
+    const int code = static_cast<int>(std::min<std::size_t>(i, kMaxParts - 1)) + 1;  // 3 bits: red, green, blue
+    const Eigen::Vector3f colour(code & 1 ? 1.0f : 0.0f, code & 2 ? 1.0f : 0.0f, code & 4 ? 1.0f : 0.0f);
+    std::fill(mesh.colors.begin(), mesh.colors.end(), colour);
+    mesh.texture = -1;
+    mesh.lit = false;
+  }
+  scene.clearColor = Eigen::Vector3f::Zero();
+  return scene;
+}
+
+std::int64_t partAt(const RgbImage& parts, int u, int v) {
+  const std::uint8_t* p = parts.pixel(u, v);
+  return (p[0] > 127 ? 1 : 0) | (p[1] > 127 ? 2 : 0) | (p[2] > 127 ? 4 : 0);
+}
+
 RenderedViews renderViews(const UnsupervisedObserverTrainConfig& config, int count, std::uint64_t seed,
                           const KeypointAutoencoderSpec& spec, const std::function<void(long)>& onImage) {
   const int width = spec.inputWidth, height = spec.inputHeight;
@@ -50,11 +75,9 @@ RenderedViews renderViews(const UnsupervisedObserverTrainConfig& config, int cou
   RenderedViews views;
   views.images = torch::empty({count, height, width, 3}, torch::kUInt8);
   views.depth = torch::empty({count, 1, targetHeight, targetWidth}, torch::kFloat32);
-  views.mask = torch::empty({count, 1, targetHeight, targetWidth}, torch::kFloat32);
+  views.classes = torch::empty({count, targetHeight, targetWidth}, torch::kLong);
   Renderer scene(config.camera), objectAlone(config.camera);
-  RenderScene objectOnly;
-  objectOnly.meshes = objectMeshes(config.object, objectOnly.textures);
-  objectAlone.setScene(objectOnly);
+  objectAlone.setScene(partScene(config.object));
   const EpisodeSampler sampler(config.object, config.camera, config.protocol, seed);
   SeededRandom random(streamSeed(seed, 0, 57));
   const double toCameraX = static_cast<double>(config.camera.width) / targetWidth;
@@ -67,14 +90,13 @@ RenderedViews renderViews(const UnsupervisedObserverTrainConfig& config, int cou
     views.oMc.push_back(oMc);
     const RgbImage image = scene.render(oMc);
     const std::vector<float> depth = scene.depthMap();
-    objectAlone.render(oMc);
-    const std::vector<float> alone = objectAlone.depthMap();
+    const RgbImage parts = objectAlone.render(oMc);
     const cv::Mat rgb(image.height, image.width, CV_8UC3, const_cast<std::uint8_t*>(image.data.data()));
     cv::Mat small;
     cv::resize(rgb, small, cv::Size(width, height), 0, 0, cv::INTER_AREA);
     std::memcpy(views.images[i].data_ptr<std::uint8_t>(), small.data, static_cast<std::size_t>(width) * height * 3);
     float* depthOut = views.depth[i].data_ptr<float>();
-    float* maskOut = views.mask[i].data_ptr<float>();
+    std::int64_t* classOut = views.classes[i].data_ptr<std::int64_t>();
     for (int v = 0; v < targetHeight; ++v) {
       for (int u = 0; u < targetWidth; ++u) {
         // The camera pixel at the target cell's centre.
@@ -84,7 +106,7 @@ RenderedViews renderViews(const UnsupervisedObserverTrainConfig& config, int cou
         const double z = std::clamp(std::isfinite(depth[at]) ? static_cast<double>(depth[at]) : kDepthFarM,
                                     kDepthNearM, kDepthFarM);
         depthOut[v * targetWidth + u] = static_cast<float>((z - kDepthCentreM) / kDepthScaleM);
-        maskOut[v * targetWidth + u] = std::isfinite(alone[at]) ? 1.0f : 0.0f;
+        classOut[v * targetWidth + u] = partAt(parts, cameraU, cameraV);
       }
     }
     if (onImage) onImage(i + 1);
@@ -94,35 +116,6 @@ RenderedViews renderViews(const UnsupervisedObserverTrainConfig& config, int cou
 }
 
 torch::Tensor asInput(const torch::Tensor& images) { return images.to(torch::kFloat32).div(255.0); }
-
-// Each keypoint triangulated (DLT) from every view at its true pose, and the
-// RMS over views and keypoints of the detections' distance to its projections.
-double triangulationRmsPx(const CameraModel& camera, const std::vector<Pose>& oMc, const Eigen::MatrixXd& pixels) {
-  const int views = static_cast<int>(oMc.size());
-  const int keypoints = static_cast<int>(pixels.cols() / 2);
-  const Eigen::Matrix3d intrinsics = camera.intrinsicMatrix();
-  std::vector<Eigen::Matrix<double, 3, 4>> projections;
-  for (const Pose& pose : oMc) projections.push_back(intrinsics * pose.inverse().matrix().topRows<3>());
-  double squared = 0.0;
-  long counted = 0;
-  for (int k = 0; k < keypoints; ++k) {
-    Eigen::MatrixXd system(2 * views, 4);
-    for (int i = 0; i < views; ++i) {
-      const double u = pixels(i, 2 * k), v = pixels(i, 2 * k + 1);
-      system.row(2 * i) = u * projections[i].row(2) - projections[i].row(0);
-      system.row(2 * i + 1) = v * projections[i].row(2) - projections[i].row(1);
-    }
-    const Eigen::Vector4d point = Eigen::JacobiSVD<Eigen::MatrixXd>(system, Eigen::ComputeFullV).matrixV().col(3);
-    for (int i = 0; i < views; ++i) {
-      const Eigen::Vector3d image = projections[i] * point;
-      if (std::abs(image.z()) < 1e-12) continue;
-      const Eigen::Vector2d seen(pixels(i, 2 * k), pixels(i, 2 * k + 1));
-      squared += (image.head<2>() / image.z() - seen).squaredNorm();
-      ++counted;
-    }
-  }
-  return counted > 0 ? std::sqrt(squared / counted) : 0.0;
-}
 
 // Detections in camera pixels, [views, 2K], from input-pixel positions [views, K, 2].
 Eigen::MatrixXd toCameraPixels(const torch::Tensor& positions, const CameraModel& camera,
@@ -176,6 +169,33 @@ void writePreview(const std::string& path, const torch::Tensor& images, const to
 
 }  // namespace
 
+double keypointConsistencyRmsPx(const CameraModel& camera, const std::vector<Pose>& oMc, const Eigen::MatrixXd& pixels) {
+  const int views = static_cast<int>(oMc.size());
+  const int keypoints = static_cast<int>(pixels.cols() / 2);
+  const Eigen::Matrix3d intrinsics = camera.intrinsicMatrix();
+  std::vector<Eigen::Matrix<double, 3, 4>> projections;
+  for (const Pose& pose : oMc) projections.push_back(intrinsics * pose.inverse().matrix().topRows<3>());
+  double squared = 0.0;
+  long counted = 0;
+  for (int k = 0; k < keypoints; ++k) {
+    Eigen::MatrixXd system(2 * views, 4);
+    for (int i = 0; i < views; ++i) {
+      const double u = pixels(i, 2 * k), v = pixels(i, 2 * k + 1);
+      system.row(2 * i) = u * projections[i].row(2) - projections[i].row(0);
+      system.row(2 * i + 1) = v * projections[i].row(2) - projections[i].row(1);
+    }
+    const Eigen::Vector4d point = Eigen::JacobiSVD<Eigen::MatrixXd>(system, Eigen::ComputeFullV).matrixV().col(3);
+    for (int i = 0; i < views; ++i) {
+      const Eigen::Vector3d image = projections[i] * point;
+      if (std::abs(image.z()) < 1e-12) continue;
+      const Eigen::Vector2d seen(pixels(i, 2 * k), pixels(i, 2 * k + 1));
+      squared += (image.head<2>() / image.z() - seen).squaredNorm();
+      ++counted;
+    }
+  }
+  return counted > 0 ? std::sqrt(squared / counted) : 0.0;
+}
+
 UnsupervisedObserverTrainResult trainUnsupervisedObserver(const UnsupervisedObserverTrainConfig& config,
                                                           const UnsupervisedObserverEpochCallback& onEpoch,
                                                           const std::atomic<bool>* stop) {
@@ -193,6 +213,10 @@ UnsupervisedObserverTrainResult trainUnsupervisedObserver(const UnsupervisedObse
   fs::create_directories(dir);
   KeypointAutoencoderSpec spec;
   spec.keypoints = config.keypoints;
+  {
+    std::vector<RgbImage> textures;
+    spec.parts = static_cast<int>(std::min<std::size_t>(objectMeshes(config.object, textures).size(), kMaxParts));
+  }
   const nlohmann::json configJson = {{"observer", "unsupervised"},
                                      {"object", config.object.name},
                                      {"keypoints", config.keypoints},
@@ -233,6 +257,7 @@ UnsupervisedObserverTrainResult trainUnsupervisedObserver(const UnsupervisedObse
     for (int k = 0; k < spec.keypoints; ++k) names.push_back("kp" + std::to_string(k));
     file.metadata = {{"format", kUnsupervisedObserverFormat},
                      {"keypoints", spec.keypoints},
+                     {"parts", spec.parts},
                      {"keypoint_names", names},
                      {"input_width", spec.inputWidth},
                      {"input_height", spec.inputHeight},
@@ -273,14 +298,14 @@ UnsupervisedObserverTrainResult trainUnsupervisedObserver(const UnsupervisedObse
       const KeypointBottleneck bottleneck = net->encode(images, precision);
       const torch::Tensor rebuilt = net->decode(bottleneck.maps);
       const UnsupervisedLoss loss = unsupervisedKeypointLoss(bottleneck, rebuilt, train.depth.index_select(0, index),
-                                                             train.mask.index_select(0, index), keepShare,
+                                                             train.classes.index_select(0, index), keepShare,
                                                              spec.inputWidth, spec.inputHeight);
       optimizer.zero_grad();
       loss.total.backward();
       optimizer.step();
       entry.loss += loss.total.item<double>() / batches;
       entry.depthLoss += loss.depth.item<double>() / batches;
-      entry.maskLoss += loss.mask.item<double>() / batches;
+      entry.segmentationLoss += loss.segmentation.item<double>() / batches;
       entry.separationLoss += loss.separation.item<double>() / batches;
       entry.insideLoss += loss.inside.item<double>() / batches;
       ++batchesDone;
@@ -305,7 +330,7 @@ UnsupervisedObserverTrainResult trainUnsupervisedObserver(const UnsupervisedObse
         const KeypointBottleneck bottleneck = net->encode(asInput(validation.images.narrow(0, first, size)), 2.5);
         const torch::Tensor rebuilt = net->decode(bottleneck.maps);
         lossSum += unsupervisedKeypointLoss(bottleneck, rebuilt, validation.depth.narrow(0, first, size),
-                                            validation.mask.narrow(0, first, size), 1.0, spec.inputWidth,
+                                            validation.classes.narrow(0, first, size), 1.0, spec.inputWidth,
                                             spec.inputHeight)
                        .total.item<double>();
         ++chunks;
@@ -315,7 +340,7 @@ UnsupervisedObserverTrainResult trainUnsupervisedObserver(const UnsupervisedObse
       entry.validationLoss = lossSum / chunks;
       positions = torch::cat(parts, 0);
     }
-    entry.consistencyRmsPx = triangulationRmsPx(config.camera, validation.oMc, toCameraPixels(positions, config.camera, spec));
+    entry.consistencyRmsPx = keypointConsistencyRmsPx(config.camera, validation.oMc, toCameraPixels(positions, config.camera, spec));
     entry.wallSeconds = wall.seconds();
     const nlohmann::json metrics = {{"epoch", entry.epoch},
                                     {"validation_loss", entry.validationLoss},
@@ -337,7 +362,7 @@ UnsupervisedObserverTrainResult trainUnsupervisedObserver(const UnsupervisedObse
                           {"epochs", entry.epochs},
                           {"loss", entry.loss},
                           {"depth_loss", entry.depthLoss},
-                          {"mask_loss", entry.maskLoss},
+                          {"segmentation_loss", entry.segmentationLoss},
                           {"separation_loss", entry.separationLoss},
                           {"inside_loss", entry.insideLoss},
                           {"validation_loss", entry.validationLoss},

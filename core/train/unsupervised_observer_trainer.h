@@ -1,8 +1,8 @@
 #pragma once
 // Stage 2 without labels, in the manner of KOVIS (Puang et al. 2020): the
 // keypoint autoencoder (nn/keypoint_autoencoder.h) learns from rendered
-// images of the object alone to rebuild each view's depth and the object's
-// mask through K keypoints. The views are the protocol's: camera poses on the
+// images of the object alone to rebuild each view's depth and a segmentation
+// of the object's parts (its meshes) through K keypoints. The views are the protocol's: camera poses on the
 // way from its initial to its desired poses. A run folder like stage 2's:
 // config.json, log.jsonl, metrics.json, best.hsm, last.hsm, preview.png (the
 // keypoints found on six validation images).
@@ -12,6 +12,7 @@
 //   UnsupervisedObserverTrainResult r = trainUnsupervisedObserver(c, onEpoch, &stopFlag);
 
 #include "geometry/camera.h"
+#include "geometry/se3.h"
 #include "render/scene_kind.h"
 #include "scene/object_model.h"
 #include "scene/protocol.h"
@@ -20,6 +21,7 @@
 #include <atomic>
 #include <functional>
 #include <string>
+#include <vector>
 
 namespace hyperservo {
 
@@ -41,7 +43,7 @@ struct UnsupervisedObserverTrainConfig {
 
 struct UnsupervisedObserverEpochLog {
   int epoch = 0, epochs = 0;
-  double loss = 0.0, depthLoss = 0.0, maskLoss = 0.0, separationLoss = 0.0, insideLoss = 0.0;
+  double loss = 0.0, depthLoss = 0.0, segmentationLoss = 0.0, separationLoss = 0.0, insideLoss = 0.0;
   double validationLoss = 0.0;
   // Over the validation views: each keypoint triangulated from all of them at
   // the true poses, the RMS distance (camera pixels) of its detections to
@@ -57,6 +59,12 @@ struct UnsupervisedObserverTrainResult {
   double bestValidationLoss = 0.0, bestConsistencyRmsPx = 0.0;
   std::string bestModelPath, previewPath;
 };
+
+// How far keypoints are from being fixed points of the object: each keypoint
+// (columns 2k, 2k + 1 of `pixels`, one row per view, camera pixels)
+// triangulated (DLT) from every view at its true pose oMc, then the RMS over
+// views and keypoints of its detections' distance to that point's projections.
+double keypointConsistencyRmsPx(const CameraModel& camera, const std::vector<Pose>& oMc, const Eigen::MatrixXd& pixels);
 
 using UnsupervisedObserverEpochCallback = std::function<bool(const UnsupervisedObserverEpochLog&)>;
 

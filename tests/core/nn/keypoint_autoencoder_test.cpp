@@ -39,7 +39,7 @@ TEST(KeypointAutoencoder, ShapesFollowTheSpec) {
   EXPECT_EQ(b.positions.sizes(), (std::vector<int64_t>{2, 5, 2}));
   EXPECT_EQ(b.presence.sizes(), (std::vector<int64_t>{2, 5}));
   EXPECT_EQ(b.maps.sizes(), (std::vector<int64_t>{2, 5, 24, 32}));
-  EXPECT_EQ(net->decode(b.maps).sizes(), (std::vector<int64_t>{2, 2, 48, 64}));
+  EXPECT_EQ(net->decode(b.maps).sizes(), (std::vector<int64_t>{2, 3, 48, 64}));  // depth, background, one part
   // Positions lie inside the image; presence in 0..1.
   EXPECT_GE(b.positions.min().item<double>(), -0.5);
   EXPECT_LE(b.positions.select(2, 0).max().item<double>(), 127.5);
@@ -48,10 +48,10 @@ TEST(KeypointAutoencoder, ShapesFollowTheSpec) {
 
 TEST(KeypointAutoencoder, SeparationPunishesKeypointsOnOneSpotAndInsideThoseOffTheObject) {
   const int width = 160, height = 120;
-  const torch::Tensor rebuilt = torch::zeros({1, 2, 60, 80});
+  const torch::Tensor rebuilt = torch::zeros({1, 3, 60, 80});
   const torch::Tensor depth = torch::zeros({1, 1, 60, 80});
-  torch::Tensor mask = torch::zeros({1, 1, 60, 80});
-  mask.narrow(2, 20, 20).narrow(3, 20, 20).fill_(1.0);  // the object: input pixels 40..80 both ways
+  torch::Tensor mask = torch::zeros({1, 60, 80}, torch::kLong);
+  mask.narrow(1, 20, 20).narrow(2, 20, 20).fill_(1);  // the object: input pixels 40..80 both ways
   const UnsupervisedLoss together =
       unsupervisedKeypointLoss(bottleneckAt({{{50, 50}}, {{51, 50}}}, width, height), rebuilt, depth, mask, 1.0, width, height);
   const UnsupervisedLoss apart =
@@ -64,10 +64,10 @@ TEST(KeypointAutoencoder, SeparationPunishesKeypointsOnOneSpotAndInsideThoseOffT
 }
 
 TEST(KeypointAutoencoder, TheHardestCellsAloneCountWhenTheBootstrapNarrows) {
-  const torch::Tensor rebuilt = torch::zeros({1, 2, 60, 80});
+  const torch::Tensor rebuilt = torch::zeros({1, 3, 60, 80});
   torch::Tensor depth = torch::zeros({1, 1, 60, 80});
   depth[0][0][0][0] = 10.0;  // one badly rebuilt cell
-  const torch::Tensor mask = torch::zeros({1, 1, 60, 80});
+  const torch::Tensor mask = torch::zeros({1, 60, 80}, torch::kLong);
   const KeypointBottleneck b = bottleneckAt({{{50, 50}}, {{100, 80}}}, 160, 120);
   const double all = unsupervisedKeypointLoss(b, rebuilt, depth, mask, 1.0, 160, 120).depth.item<double>();
   const double hardest = unsupervisedKeypointLoss(b, rebuilt, depth, mask, 1.0 / 4800, 160, 120).depth.item<double>();
@@ -75,19 +75,19 @@ TEST(KeypointAutoencoder, TheHardestCellsAloneCountWhenTheBootstrapNarrows) {
   EXPECT_NEAR(all, 9.5 / 4800, 1e-6);
 }
 
-// Images of a bright square on a dark field at random places, with its mask
+// Images of a bright square on a dark field at random places, with its class map
 // and a flat depth: after a short training, the keypoints' mean follows the
 // square, which no label ever named.
 TEST(KeypointAutoencoder, LearntKeypointsFollowTheObjectWithoutLabels) {
   torch::manual_seed(3);
   const int count = 96, width = 128, height = 96, side = 20;
   torch::Tensor images = torch::full({count, 3, height, width}, 0.1);
-  torch::Tensor mask = torch::zeros({count, 1, height / 2, width / 2});
+  torch::Tensor mask = torch::zeros({count, height / 2, width / 2}, torch::kLong);
   std::vector<std::array<double, 2>> centres;
   for (int i = 0; i < count; ++i) {
     const int x = 8 + (i * 37) % (width - side - 16), y = 8 + (i * 53) % (height - side - 16);
     images[i].narrow(1, y, side).narrow(2, x, side).fill_(0.9);
-    mask[i].narrow(1, y / 2, side / 2).narrow(2, x / 2, side / 2).fill_(1.0);
+    mask[i].narrow(0, y / 2, side / 2).narrow(1, x / 2, side / 2).fill_(1);
     centres.push_back({x + 0.5 * (side - 1), y + 0.5 * (side - 1)});
   }
   const torch::Tensor depth = torch::zeros({count, 1, height / 2, width / 2});

@@ -7,6 +7,7 @@
 #include "observe/unsupervised_observer.h"
 #include "render/renderer.h"
 #include "render/scene.h"
+#include "geometry/camera.h"
 #include "scene/episode_sampler.h"
 #include "scratch_folder.h"
 #include "train/controller_trainer.h"
@@ -105,6 +106,24 @@ TEST(UnsupervisedObserverTrainer, TinyRunWritesAnObserverThatFindsItsKeypointsOn
   } catch (const InputError& e) {
     EXPECT_EQ(e.field(), "observer");
   }
+}
+
+// The consistency measure: 0 for the object's own keypoints, seen from many
+// views; far from it for points that keep their place in the image instead.
+TEST(UnsupervisedObserverTrainer, ConsistencyIsZeroForFixedPointsOfTheObjectAndLargeForImageFixedOnes) {
+  const ObjectModel cup = ObjectModel::loadByNameOrPath("water_cup");
+  const CameraModel camera;
+  const EpisodeSampler sampler(cup, camera, ProtocolConfig::simulation(), 4);
+  std::vector<Pose> views;
+  Eigen::MatrixXd truth(40, 2 * cup.size()), imageFixed(40, 2 * cup.size());
+  for (int i = 0; i < 40; ++i) {
+    views.push_back(i % 2 ? sampler.episode(i).oMd : sampler.episode(i).oMc0);
+    truth.row(i) = projectPoints(camera, views.back(), cup.points()).pixels.transpose();
+    for (std::size_t k = 0; k < cup.size(); ++k) imageFixed.row(i).segment<2>(2 * k) = Eigen::Vector2d(300 + 10.0 * k, 240);
+  }
+  EXPECT_LT(keypointConsistencyRmsPx(camera, views, truth), 1e-6);
+  // Each view looks at the centroid, so a point at the image centre is nearly one 3D point: 18 px.
+  EXPECT_GT(keypointConsistencyRmsPx(camera, views, imageFixed), 10.0);
 }
 
 TEST(UnsupervisedObserverTrainer, BadSettingsNameTheirField) {
