@@ -436,6 +436,10 @@ void declareTrainObserver(CommandLine& cli, CLI::App* train) {
   command->add_option("--scene", f->scene, "--unsupervised: the views' scene style")
       ->check(CLI::IsMember(sceneKindNames()));
   command->add_option("--protocol", f->protocol, "--unsupervised: the views' poses: sim, real, or a JSON file");
+  command
+      ->add_option("--turn-equivariance", f->unsupervisedConfig.turnEquivarianceWeight,
+                   "--unsupervised: the weight of the keypoints' turn equivariance (ours; 0: KOVIS's losses alone)")
+      ->check(CLI::Range(0.0, 1e6));
   command->add_option("--images", c.imagesDir, "the images' folder (default: images/ beside --dataset)");
   declareCommonTrainFlags(command, f->common, c.resume, c.outDir);
   command->add_option("--count", c.count, "use the first N labelled images, split 80/20 (0: all)")

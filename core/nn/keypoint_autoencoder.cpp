@@ -182,7 +182,8 @@ KeypointAutoencoderSpec keypointAutoencoderSpecFromMetadata(const nlohmann::json
 
 UnsupervisedLoss unsupervisedKeypointLoss(const KeypointBottleneck& bottleneck, const torch::Tensor& rebuilt,
                                           const torch::Tensor& depthTarget, const torch::Tensor& classTarget,
-                                          double keepShare, int inputWidth, int inputHeight) {
+                                          double keepShare, int inputWidth, int inputHeight,
+                                          const torch::Tensor& classWeights) {
   namespace F = torch::nn::functional;
   const int64_t batch = rebuilt.size(0);
   const int64_t cells = depthTarget[0].numel();
@@ -193,8 +194,9 @@ UnsupervisedLoss unsupervisedKeypointLoss(const KeypointBottleneck& bottleneck, 
   UnsupervisedLoss loss;
   loss.depth = hardest(F::smooth_l1_loss(rebuilt.narrow(1, 0, 1), depthTarget,
                                          F::SmoothL1LossFuncOptions().reduction(torch::kNone)));
-  loss.segmentation = hardest(F::cross_entropy(rebuilt.narrow(1, 1, rebuilt.size(1) - 1), classTarget,
-                                               F::CrossEntropyFuncOptions().reduction(torch::kNone)));
+  F::CrossEntropyFuncOptions crossEntropy = F::CrossEntropyFuncOptions().reduction(torch::kNone);
+  if (classWeights.defined()) crossEntropy.weight(classWeights);
+  loss.segmentation = hardest(F::cross_entropy(rebuilt.narrow(1, 1, rebuilt.size(1) - 1), classTarget, crossEntropy));
 
   // Positions in image halves (-1..1 across each axis), as KOVIS measures them.
   const torch::Tensor scale =
@@ -218,6 +220,36 @@ UnsupervisedLoss unsupervisedKeypointLoss(const KeypointBottleneck& bottleneck, 
   loss.inside = 50.0 * (bottleneck.maps * outside).mean();
   loss.total = loss.depth + loss.segmentation + loss.separation + loss.inside;
   return loss;
+}
+
+torch::Tensor turnedImages(const torch::Tensor& images, const torch::Tensor& angles) {
+  // affine_grid maps each output pixel to the input pixel it samples, in
+  // normalized coordinates (x / (W / 2), y / (H / 2) about the centre): the
+  // turn by -angle there, with the aspect ratio undone.
+  const double width = static_cast<double>(images.size(3)), height = static_cast<double>(images.size(2));
+  const torch::Tensor c = torch::cos(angles), s = torch::sin(angles);
+  const torch::Tensor zero = torch::zeros_like(angles);
+  const torch::Tensor theta = torch::stack({torch::stack({c, s * (height / width), zero}, -1),
+                                            torch::stack({-s * (width / height), c, zero}, -1)},
+                                           1);
+  namespace F = torch::nn::functional;
+  const torch::Tensor grid = F::affine_grid(theta, images.sizes(), false);
+  return F::grid_sample(images, grid, F::GridSampleFuncOptions().mode(torch::kBilinear).align_corners(false));
+}
+
+torch::Tensor turnedPositions(const torch::Tensor& positions, const torch::Tensor& angles, int width, int height) {
+  const torch::Tensor centre =
+      torch::tensor({0.5 * (width - 1), 0.5 * (height - 1)}, positions.options()).view({1, 1, 2});
+  const torch::Tensor relative = positions - centre;
+  const torch::Tensor c = torch::cos(angles).view({-1, 1}), s = torch::sin(angles).view({-1, 1});
+  const torch::Tensor u = relative.select(-1, 0), v = relative.select(-1, 1);
+  return torch::stack({c * u - s * v, s * u + c * v}, -1) + centre;
+}
+
+torch::Tensor turnEquivarianceLoss(const torch::Tensor& positionsOfTurned, const torch::Tensor& turnedOriginals,
+                                   int width, int height) {
+  const torch::Tensor scale = torch::tensor({2.0 / width, 2.0 / height}, positionsOfTurned.options()).view({1, 1, 2});
+  return ((positionsOfTurned - turnedOriginals) * scale).pow(2).sum(-1).mean();
 }
 
 }  // namespace hyperservo

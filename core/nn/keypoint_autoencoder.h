@@ -85,6 +85,18 @@ struct UnsupervisedLoss {
 // 0 background, 1 + i part i.
 UnsupervisedLoss unsupervisedKeypointLoss(const KeypointBottleneck& bottleneck, const torch::Tensor& rebuilt,
                                           const torch::Tensor& depthTarget, const torch::Tensor& classTarget,
-                                          double keepShare, int inputWidth, int inputHeight);
+                                          double keepShare, int inputWidth, int inputHeight,
+                                          const torch::Tensor& classWeights = {});
+
+// Images [B, 3, H, W] turned about their centre by angles [B] (radians, from
+// the image's +x axis towards its +y axis, which points down), zero outside;
+// and where input pixel positions [B, K, 2] go under that turn.
+torch::Tensor turnedImages(const torch::Tensor& images, const torch::Tensor& angles);
+torch::Tensor turnedPositions(const torch::Tensor& positions, const torch::Tensor& angles, int width, int height);
+// Ours, beyond KOVIS: the keypoints of a turned image should be the turned
+// keypoints (the camera's roll about its axis is free in the protocol). The
+// mean squared distance in image halves.
+torch::Tensor turnEquivarianceLoss(const torch::Tensor& positionsOfTurned, const torch::Tensor& turnedOriginals,
+                                   int width, int height);
 
 }  // namespace hyperservo

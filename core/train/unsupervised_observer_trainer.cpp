@@ -226,6 +226,8 @@ UnsupervisedObserverTrainResult trainUnsupervisedObserver(const UnsupervisedObse
                                      {"epochs", config.epochs},
                                      {"batch_size", config.batchSize},
                                      {"learning_rate", config.learningRate},
+                                     {"turn_equivariance_weight", config.turnEquivarianceWeight},
+                                     {"class_balanced_segmentation", true},
                                      {"seed", config.seed},
                                      {"command", config.command},
                                      {"hyperservo", buildInfoJson()}};
@@ -242,6 +244,13 @@ UnsupervisedObserverTrainResult trainUnsupervisedObserver(const UnsupervisedObse
       renderViews(config, config.validationImages, streamSeed(config.seed, 1, 61), spec, [&](long done) {
         phase("render", config.trainImages + done, totalImages, "images", 0);
       });
+
+  // Each class weighs the inverse of its share of the training cells (at most
+  // 50): the handle, a few cells of each view, counts as much as the body.
+  const torch::Tensor classCounts =
+      torch::bincount(train.classes.flatten(), {}, spec.parts + 1).to(torch::kFloat32).clamp_min(1.0);
+  const torch::Tensor classWeights =
+      (classCounts.sum() / (classCounts * static_cast<double>(spec.parts + 1))).clamp_max(50.0);
 
   KeypointAutoencoder net(spec);
   torch::optim::Adam optimizer(net->parameters(), torch::optim::AdamOptions(config.learningRate));
@@ -299,9 +308,19 @@ UnsupervisedObserverTrainResult trainUnsupervisedObserver(const UnsupervisedObse
       const torch::Tensor rebuilt = net->decode(bottleneck.maps);
       const UnsupervisedLoss loss = unsupervisedKeypointLoss(bottleneck, rebuilt, train.depth.index_select(0, index),
                                                              train.classes.index_select(0, index), keepShare,
-                                                             spec.inputWidth, spec.inputHeight);
+                                                             spec.inputWidth, spec.inputHeight, classWeights);
+      torch::Tensor total = loss.total;
+      if (config.turnEquivarianceWeight > 0.0) {
+        const torch::Tensor angles = torch::empty({config.batchSize}).uniform_(-M_PI, M_PI);
+        const torch::Tensor ofTurned = net->keypointPositions(turnedImages(images, angles));
+        const torch::Tensor equivariance = turnEquivarianceLoss(
+            ofTurned, turnedPositions(bottleneck.positions, angles, spec.inputWidth, spec.inputHeight),
+            spec.inputWidth, spec.inputHeight);
+        entry.equivarianceLoss += equivariance.item<double>() / batches;
+        total = total + config.turnEquivarianceWeight * equivariance;
+      }
       optimizer.zero_grad();
-      loss.total.backward();
+      total.backward();
       optimizer.step();
       entry.loss += loss.total.item<double>() / batches;
       entry.depthLoss += loss.depth.item<double>() / batches;
@@ -331,7 +350,7 @@ UnsupervisedObserverTrainResult trainUnsupervisedObserver(const UnsupervisedObse
         const torch::Tensor rebuilt = net->decode(bottleneck.maps);
         lossSum += unsupervisedKeypointLoss(bottleneck, rebuilt, validation.depth.narrow(0, first, size),
                                             validation.classes.narrow(0, first, size), 1.0, spec.inputWidth,
-                                            spec.inputHeight)
+                                            spec.inputHeight, classWeights)
                        .total.item<double>();
         ++chunks;
         parts.push_back(bottleneck.positions);
@@ -365,6 +384,7 @@ UnsupervisedObserverTrainResult trainUnsupervisedObserver(const UnsupervisedObse
                           {"segmentation_loss", entry.segmentationLoss},
                           {"separation_loss", entry.separationLoss},
                           {"inside_loss", entry.insideLoss},
+                          {"equivariance_loss", entry.equivarianceLoss},
                           {"validation_loss", entry.validationLoss},
                           {"consistency_rms_px", entry.consistencyRmsPx},
                           {"wall_s", entry.wallSeconds}}

@@ -35,6 +35,9 @@ struct UnsupervisedObserverTrainConfig {
   int epochs = 20;
   int batchSize = 32;
   double learningRate = 1e-3;  // cosine to 1 % by the last epoch
+  // Ours, beyond KOVIS's losses: the weight of turnEquivarianceLoss on each
+  // batch turned by random angles (0: KOVIS's losses alone).
+  double turnEquivarianceWeight = 10.0;
   std::uint64_t seed = 12345;  // views, scenes, initialisation
   int threads = 0;
   std::string outDir, command;
@@ -44,6 +47,7 @@ struct UnsupervisedObserverTrainConfig {
 struct UnsupervisedObserverEpochLog {
   int epoch = 0, epochs = 0;
   double loss = 0.0, depthLoss = 0.0, segmentationLoss = 0.0, separationLoss = 0.0, insideLoss = 0.0;
+  double equivarianceLoss = 0.0;
   double validationLoss = 0.0;
   // Over the validation views: each keypoint triangulated from all of them at
   // the true poses, the RMS distance (camera pixels) of its detections to

@@ -132,6 +132,29 @@ TEST(KeypointAutoencoder, LearntKeypointsFollowTheObjectWithoutLabels) {
   EXPECT_LT(trained, 4.0);  // 0.7 px when written
 }
 
+// A bright pixel of a turned image lies where turnedPositions puts it.
+TEST(KeypointAutoencoder, ATurnedImageAndItsTurnedPositionsAgree) {
+  const int width = 128, height = 96;
+  torch::Tensor image = torch::zeros({1, 3, height, width});
+  image[0].narrow(1, 30, 2).narrow(2, 80, 2).fill_(1.0);  // a 2 x 2 spot at x 80.5, y 30.5
+  for (double angle : {0.5, M_PI / 2, -2.0}) {
+    const torch::Tensor angles = torch::tensor({angle});
+    const torch::Tensor turned = turnedImages(image, angles)[0][0];
+    const torch::Tensor ys = torch::arange(height).view({height, 1}).to(torch::kFloat32);
+    const torch::Tensor xs = torch::arange(width).view({1, width}).to(torch::kFloat32);
+    const double mass = turned.sum().item<double>();
+    const double x = (turned * xs).sum().item<double>() / mass, y = (turned * ys).sum().item<double>() / mass;
+    const torch::Tensor expected = turnedPositions(torch::tensor({80.5f, 30.5f}).view({1, 1, 2}), angles, width, height);
+    EXPECT_NEAR(x, expected[0][0][0].item<double>(), 0.3) << angle;
+    EXPECT_NEAR(y, expected[0][0][1].item<double>(), 0.3) << angle;
+  }
+  // The loss: 0 for agreeing keypoints, in image halves otherwise.
+  const torch::Tensor p = torch::tensor({10.0f, 20.0f}).view({1, 1, 2});
+  EXPECT_NEAR(turnEquivarianceLoss(p, p, width, height).item<double>(), 0.0, 1e-12);
+  EXPECT_NEAR(turnEquivarianceLoss(p + torch::tensor({64.0f, 0.0f}).view({1, 1, 2}), p, width, height).item<double>(),
+              1.0, 1e-6);
+}
+
 TEST(KeypointAutoencoder, MetadataOfAnotherModelOrABadFieldNamesTheFile) {
   try {
     keypointAutoencoderSpecFromMetadata({{"format", "hyperservo-observer"}}, "m.hsm");
