@@ -361,6 +361,16 @@ void ControllerTrainer::startOrResume() {
                        " IBVS interaction, not the " + ibvsInteractionName(config_.spec.ibvsInteraction) +
                        " one (--ibvs-interaction)");
     }
+    if (state.value("keypoint_observer", "") != config_.keypointObserverModel) {
+      throw InputError(config_.outDir + ": the run being resumed reads " +
+                       (state.value("keypoint_observer", "").empty()
+                            ? std::string("the object's keypoints")
+                            : "the keypoints of " + state.value("keypoint_observer", "")) +
+                       ", not those of " +
+                       (config_.keypointObserverModel.empty() ? std::string("the object")
+                                                              : config_.keypointObserverModel) +
+                       " (--keypoint-observer)");
+    }
     if (state.value("architecture", "") != architectureName(config_.architecture) ||
         state.value("object", "") != config_.object.name) {
       throw InputError(config_.outDir + ": the run being resumed trains " + state.value("architecture", "?") + " on " +
@@ -650,6 +660,7 @@ void ControllerTrainer::checkpoint(int epochsDone) {
   const nlohmann::json state = {{"architecture", architectureName(config_.architecture)},
                                 {"ibvs_interaction", ibvsInteractionName(config_.spec.ibvsInteraction)},
                                 {"object", config_.object.name},
+                                {"keypoint_observer", config_.keypointObserverModel},
                                 {"epochs_done", epochsDone},
                                 {"episode_cursor", episodeCursor_},
                                 {"best_success_rate", result_.bestSuccessRate},
