@@ -167,7 +167,8 @@ void declareEval(CommandLine& cli) {
   declareEpisodeFlags(command, o->episodes);
   command->get_option("--object")
       ->description(
-          "apriltag, charging_port, toy_horse, water_cup, an object JSON file, or procedural: --trials episodes on each "
+          "apriltag, charging_port, toy_horse, water_cup, an object JSON file, or procedural: --trials episodes on "
+          "each "
           "of --objects procedural objects");
   command->add_option("--objects", o->objects, "with --object procedural: how many objects")
       ->check(CLI::Range(1, 1000000));

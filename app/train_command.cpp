@@ -5,11 +5,11 @@
 #include "nn/neural_controller.h"
 #include "nn/observer_spec.h"
 #include "render/image.h"
+#include "render/scene_kind.h"
 #include "train/controller_trainer.h"
 #include "train/e2e_trainer.h"
 #include "train/observer_trainer.h"
 #include "train/unsupervised_observer_trainer.h"
-#include "render/scene_kind.h"
 #include "util/errors.h"
 #include "util/json_io.h"
 #include "util/resources.h"
@@ -63,11 +63,11 @@ struct ObserverFlags {
 
 // `train observer --unsupervised`: keypoints learnt from rendered views, no labels.
 int runTrainUnsupervisedObserver(ObserverFlags& f, const CLI::App& command) {
-  for (const char* labelled : {"--dataset", "--images", "--count", "--backbone", "--stride", "--pretrained",
-                               "--resume", "--no-augment", "--background-photos"}) {
+  for (const char* labelled : {"--dataset", "--images", "--count", "--backbone", "--stride", "--pretrained", "--resume",
+                               "--no-augment", "--background-photos"}) {
     if (given(command, labelled)) {
-      throw InputError::ofField(std::string(labelled).substr(2), std::string(": ") + labelled +
-                                                                     " is for labelled images, not --unsupervised");
+      throw InputError::ofField(std::string(labelled).substr(2),
+                                std::string(": ") + labelled + " is for labelled images, not --unsupervised");
     }
   }
   UnsupervisedObserverTrainConfig& config = f.unsupervisedConfig;
@@ -99,11 +99,11 @@ int runTrainUnsupervisedObserver(ObserverFlags& f, const CLI::App& command) {
                           {"wall_s", e.wallSeconds}});
         } else {
           reporter.update(e.epoch, e.epochs);
-          reporter.line(printfText("epoch %d/%d  loss %.4g (depth %.3g, parts %.3g, separation %.3g, inside %.3g)  "
-                                   "validation loss %.4g  consistency %.1f px  (%.0f s)%s",
-                                   e.epoch, e.epochs, e.loss, e.depthLoss, e.segmentationLoss, e.separationLoss,
-                                   e.insideLoss, e.validationLoss, e.consistencyRmsPx, e.wallSeconds,
-                                   e.best ? "  best" : ""));
+          reporter.line(
+              printfText("epoch %d/%d  loss %.4g (depth %.3g, parts %.3g, separation %.3g, inside %.3g)  "
+                         "validation loss %.4g  consistency %.1f px  (%.0f s)%s",
+                         e.epoch, e.epochs, e.loss, e.depthLoss, e.segmentationLoss, e.separationLoss, e.insideLoss,
+                         e.validationLoss, e.consistencyRmsPx, e.wallSeconds, e.best ? "  best" : ""));
         }
         return !InterruptGuard::requested();
       },
@@ -407,8 +407,9 @@ void declareTrainController(CommandLine& cli, CLI::App* train) {
   command->add_option("--keypoint-observer", c.keypointObserverModel,
                       "the learner reads this unsupervised observer's keypoints on rendered images "
                       "(train observer --unsupervised); the teacher acts on the true pose");
-  command->add_option("--keypoint-observer-scene", f->keypointObserverScene,
-                      "--keypoint-observer: the rendered scenes' style")
+  command
+      ->add_option("--keypoint-observer-scene", f->keypointObserverScene,
+                   "--keypoint-observer: the rendered scenes' style")
       ->check(CLI::IsMember(sceneKindNames()));
   command->add_option("--desired-poses", f->desiredPoses,
                       "held desired poses (JSON lines of oMd) instead of drawn ones");
@@ -440,6 +441,10 @@ void declareTrainObserver(CommandLine& cli, CLI::App* train) {
       ->add_option("--turn-equivariance", f->unsupervisedConfig.turnEquivarianceWeight,
                    "--unsupervised: the weight of the keypoints' turn equivariance (ours; 0: KOVIS's losses alone)")
       ->check(CLI::Range(0.0, 1e6));
+  command
+      ->add_option("--separation-sharpness", f->unsupervisedConfig.separationSharpness,
+                   "--unsupervised: the keypoints' separation exp(-sharpness d), d in image halves (KOVIS: 20)")
+      ->check(CLI::Range(0.1, 1000.0));
   command->add_option("--images", c.imagesDir, "the images' folder (default: images/ beside --dataset)");
   declareCommonTrainFlags(command, f->common, c.resume, c.outDir);
   command->add_option("--count", c.count, "use the first N labelled images, split 80/20 (0: all)")

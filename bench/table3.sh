@@ -32,7 +32,7 @@ case $what in
     "$bin" render --object water_cup --count 600 --scene lab --seed 11 --supersampling 2 --progress none \
       --out "$out/data" >/dev/null
     "$bin" train observer --dataset "$out/data/annotations.json" --object water_cup --count 600 \
-      --epochs "${OBSERVER_EPOCHS:-40}" --stride 4 --threads 2 --progress none --out "$out/observer" >/dev/null
+      --epochs "${OBSERVER_EPOCHS:-75}" --stride 4 --threads 2 --progress none --out "$out/observer" >/dev/null
     for arch in hpn densenet; do
       "$bin" train controller --arch "$arch" --object water_cup "${STAGE1[@]}" --out "$out/$arch" >/dev/null &
     done

@@ -195,7 +195,7 @@ QWidget* TrainPage::buildStage2Box() {
   QObject::connect(observerLabels_, &QComboBox::currentIndexChanged, this, [this, stage2](int index) {
     const bool unsupervised = index == 1;
     for (QWidget* labelled : std::initializer_list<QWidget*>{backbone_, observerCount_, observerStride_, augment_,
-                                                              observerTurns_, observerPhotos_})
+                                                             observerTurns_, observerPhotos_})
       labelled->setEnabled(!unsupervised);
     unsupervisedKeypoints_->setEnabled(unsupervised);
     unsupervisedViews_->setEnabled(unsupervised);
@@ -400,17 +400,27 @@ QStringList TrainPage::e2eArguments(const QString& runDir) const {
 QStringList TrainPage::observerArguments(const QString& runDir) const {
   const QDir dir(runDir);
   if (observerLabels_->currentIndex() == 1) {
-    return {"train",          "observer",
-            "--unsupervised", "--keypoints",
+    return {"train",
+            "observer",
+            "--unsupervised",
+            "--keypoints",
             QString::number(unsupervisedKeypoints_->value()),
-            "--train-images", QString::number(unsupervisedViews_->value()),
-            "--object",       dir.filePath("object.json"),
-            "--camera",       dir.filePath("camera.json"),
-            "--epochs",       QString::number(observerEpochs_->value()),
-            "--batch-size",   QString::number(observerBatchSize_->value()),
-            "--lr",           QString::number(observerLr_->value(), 'g', 8),
-            "--out",          runDir,
-            "--progress",     "jsonl"};
+            "--train-images",
+            QString::number(unsupervisedViews_->value()),
+            "--object",
+            dir.filePath("object.json"),
+            "--camera",
+            dir.filePath("camera.json"),
+            "--epochs",
+            QString::number(observerEpochs_->value()),
+            "--batch-size",
+            QString::number(observerBatchSize_->value()),
+            "--lr",
+            QString::number(observerLr_->value(), 'g', 8),
+            "--out",
+            runDir,
+            "--progress",
+            "jsonl"};
   }
   QStringList args = {"train",        "observer",
                       "--dataset",    QString::fromStdString(project_.annotationsFile()),

@@ -333,8 +333,9 @@ void checkControllerReadsObserver(const std::string& controllerModel, const std:
                                   const std::string& observerModel) {
   if (controllerModel.empty()) {
     if (observer == "unsupervised") {
-      throw InputError::ofField("observer", ": unsupervised keypoints are not the object's; only a neural controller "
-                                            "trained on them (train controller --keypoint-observer) reads them");
+      throw InputError::ofField("observer",
+                                ": unsupervised keypoints are not the object's; only a neural controller "
+                                "trained on them (train controller --keypoint-observer) reads them");
     }
     return;
   }
@@ -342,8 +343,8 @@ void checkControllerReadsObserver(const std::string& controllerModel, const std:
   const auto learnt = model.metadata.find("keypoint_observer");
   if (learnt == model.metadata.end()) {
     if (observer == "unsupervised") {
-      throw InputError::ofField("model", " " + controllerModel +
-                                             ": reads the object's keypoints, not an unsupervised observer's");
+      throw InputError::ofField(
+          "model", " " + controllerModel + ": reads the object's keypoints, not an unsupervised observer's");
     }
     return;
   }

@@ -12,18 +12,20 @@ namespace {
 
 // Appends convolution, batch norm and ReLU to `layers` (flat: Sequentials do not nest).
 void addConvBnRelu(nn::Sequential& layers, int in, int out, int kernel, int stride = 1, int dilation = 1) {
-  layers->push_back(nn::Conv2d(
-      nn::Conv2dOptions(in, out, kernel).stride(stride).padding(dilation * (kernel / 2)).dilation(dilation).bias(false)));
+  layers->push_back(nn::Conv2d(nn::Conv2dOptions(in, out, kernel)
+                                   .stride(stride)
+                                   .padding(dilation * (kernel / 2))
+                                   .dilation(dilation)
+                                   .bias(false)));
   layers->push_back(nn::BatchNorm2d(out));
   layers->push_back(nn::ReLU(true));
 }
 
 torch::Tensor resizedTo(const torch::Tensor& input, const torch::Tensor& like) {
-  return torch::nn::functional::interpolate(
-      input, torch::nn::functional::InterpolateFuncOptions()
-                 .size(std::vector<int64_t>{like.size(2), like.size(3)})
-                 .mode(torch::kBilinear)
-                 .align_corners(false));
+  return torch::nn::functional::interpolate(input, torch::nn::functional::InterpolateFuncOptions()
+                                                       .size(std::vector<int64_t>{like.size(2), like.size(3)})
+                                                       .mode(torch::kBilinear)
+                                                       .align_corners(false));
 }
 
 }  // namespace
@@ -83,15 +85,13 @@ torch::Tensor softArgmaxCells(const torch::Tensor& logits) {
   const torch::Tensor probabilities = torch::softmax(logits.reshape({batch, count, -1}), -1).reshape_as(logits);
   const torch::Tensor xs = torch::arange(width, logits.options()).view({1, 1, 1, width});
   const torch::Tensor ys = torch::arange(height, logits.options()).view({1, 1, height, 1});
-  const torch::Tensor x = (probabilities * xs).sum({2, 3});
-  const torch::Tensor y = (probabilities * ys).sum({2, 3});
-  return torch::stack({x, y}, -1);
+  const torch::Tensor expectedX = (probabilities * xs).sum({2, 3});
+  const torch::Tensor expectedY = (probabilities * ys).sum({2, 3});
+  return torch::stack({expectedX, expectedY}, -1);
 }
 
 // Map cells to input pixels: cell c covers pixels [c s, (c + 1) s).
-torch::Tensor cellsToPixels(const torch::Tensor& cells) {
-  return (cells + 0.5) * kKeypointMapStride - 0.5;
-}
+torch::Tensor cellsToPixels(const torch::Tensor& cells) { return (cells + 0.5) * kKeypointMapStride - 0.5; }
 
 }  // namespace
 
@@ -118,11 +118,10 @@ torch::Tensor KeypointAutoencoderImpl::decode(const torch::Tensor& maps) {
   const torch::Tensor in = decodeIn_->forward(maps);
   const torch::Tensor context = resizedTo(decodeDown_->forward(in), in);
   const torch::Tensor middle = decodeMid_->forward(torch::cat({in, context}, 1));
-  const torch::Tensor up = torch::nn::functional::interpolate(
-      middle, torch::nn::functional::InterpolateFuncOptions()
-                  .scale_factor(std::vector<double>{2.0, 2.0})
-                  .mode(torch::kBilinear)
-                  .align_corners(false));
+  const torch::Tensor up = torch::nn::functional::interpolate(middle, torch::nn::functional::InterpolateFuncOptions()
+                                                                          .scale_factor(std::vector<double>{2.0, 2.0})
+                                                                          .mode(torch::kBilinear)
+                                                                          .align_corners(false));
   return decodeOut_->forward(up);
 }
 
@@ -183,7 +182,7 @@ KeypointAutoencoderSpec keypointAutoencoderSpecFromMetadata(const nlohmann::json
 UnsupervisedLoss unsupervisedKeypointLoss(const KeypointBottleneck& bottleneck, const torch::Tensor& rebuilt,
                                           const torch::Tensor& depthTarget, const torch::Tensor& classTarget,
                                           double keepShare, int inputWidth, int inputHeight,
-                                          const torch::Tensor& classWeights) {
+                                          const torch::Tensor& classWeights, double separationSharpness) {
   namespace F = torch::nn::functional;
   const int64_t batch = rebuilt.size(0);
   const int64_t cells = depthTarget[0].numel();
@@ -192,8 +191,8 @@ UnsupervisedLoss unsupervisedKeypointLoss(const KeypointBottleneck& bottleneck, 
     return std::get<0>(perCell.reshape({batch, -1}).topk(kept, -1, true, false)).mean();
   };
   UnsupervisedLoss loss;
-  loss.depth = hardest(F::smooth_l1_loss(rebuilt.narrow(1, 0, 1), depthTarget,
-                                         F::SmoothL1LossFuncOptions().reduction(torch::kNone)));
+  loss.depth = hardest(
+      F::smooth_l1_loss(rebuilt.narrow(1, 0, 1), depthTarget, F::SmoothL1LossFuncOptions().reduction(torch::kNone)));
   F::CrossEntropyFuncOptions crossEntropy = F::CrossEntropyFuncOptions().reduction(torch::kNone);
   if (classWeights.defined()) crossEntropy.weight(classWeights);
   loss.segmentation = hardest(F::cross_entropy(rebuilt.narrow(1, 1, rebuilt.size(1) - 1), classTarget, crossEntropy));
@@ -207,16 +206,17 @@ UnsupervisedLoss unsupervisedKeypointLoss(const KeypointBottleneck& bottleneck, 
   for (int64_t i = 0; i + 1 < count; ++i) {
     for (int64_t j = i + 1; j < count; ++j) {
       const torch::Tensor distance = (normalized.select(1, i) - normalized.select(1, j)).norm(2, -1);
-      pairs.push_back((torch::exp(-20.0 * distance) * bottleneck.presence.select(1, i) *
+      pairs.push_back((torch::exp(-separationSharpness * distance) * bottleneck.presence.select(1, i) *
                        bottleneck.presence.select(1, j))
                           .mean());
     }
   }
   loss.separation = pairs.empty() ? torch::zeros({}, rebuilt.options()) : torch::stack(pairs).mean();
   const torch::Tensor background = classTarget.eq(0).to(torch::kFloat32).unsqueeze(1);
-  const torch::Tensor outside = F::interpolate(
-      background,
-      F::InterpolateFuncOptions().size(std::vector<int64_t>{bottleneck.maps.size(2), bottleneck.maps.size(3)}).mode(torch::kArea));
+  const torch::Tensor outside =
+      F::interpolate(background, F::InterpolateFuncOptions()
+                                     .size(std::vector<int64_t>{bottleneck.maps.size(2), bottleneck.maps.size(3)})
+                                     .mode(torch::kArea));
   loss.inside = 50.0 * (bottleneck.maps * outside).mean();
   loss.total = loss.depth + loss.segmentation + loss.separation + loss.inside;
   return loss;
@@ -229,9 +229,8 @@ torch::Tensor turnedImages(const torch::Tensor& images, const torch::Tensor& ang
   const double width = static_cast<double>(images.size(3)), height = static_cast<double>(images.size(2));
   const torch::Tensor c = torch::cos(angles), s = torch::sin(angles);
   const torch::Tensor zero = torch::zeros_like(angles);
-  const torch::Tensor theta = torch::stack({torch::stack({c, s * (height / width), zero}, -1),
-                                            torch::stack({-s * (width / height), c, zero}, -1)},
-                                           1);
+  const torch::Tensor theta = torch::stack(
+      {torch::stack({c, s * (height / width), zero}, -1), torch::stack({-s * (width / height), c, zero}, -1)}, 1);
   namespace F = torch::nn::functional;
   const torch::Tensor grid = F::affine_grid(theta, images.sizes(), false);
   return F::grid_sample(images, grid, F::GridSampleFuncOptions().mode(torch::kBilinear).align_corners(false));
@@ -241,9 +240,9 @@ torch::Tensor turnedPositions(const torch::Tensor& positions, const torch::Tenso
   const torch::Tensor centre =
       torch::tensor({0.5 * (width - 1), 0.5 * (height - 1)}, positions.options()).view({1, 1, 2});
   const torch::Tensor relative = positions - centre;
-  const torch::Tensor c = torch::cos(angles).view({-1, 1}), s = torch::sin(angles).view({-1, 1});
-  const torch::Tensor u = relative.select(-1, 0), v = relative.select(-1, 1);
-  return torch::stack({c * u - s * v, s * u + c * v}, -1) + centre;
+  const torch::Tensor cosine = torch::cos(angles).view({-1, 1}), sine = torch::sin(angles).view({-1, 1});
+  const torch::Tensor across = relative.select(-1, 0), down = relative.select(-1, 1);
+  return torch::stack({cosine * across - sine * down, sine * across + cosine * down}, -1) + centre;
 }
 
 torch::Tensor turnEquivarianceLoss(const torch::Tensor& positionsOfTurned, const torch::Tensor& turnedOriginals,

@@ -75,7 +75,8 @@ inline constexpr const char* kUnsupervisedObserverFormat = "hyperservo-unsupervi
 // KOVIS's losses, our weights: depth (smooth L1) and segmentation (cross
 // entropy over background and parts), each over the keepShare hardest cells
 // of every image (KOVIS's bootstrap);
-// separation, exp(-20 d) for each pair of keypoints (d in image halves)
+// separation, exp(-separationSharpness d) for each pair of keypoints (d in
+// image halves; KOVIS's sharpness is 20)
 // weighed by both presences, so that two keypoints do not sit on one spot;
 // inside, the Gaussians' mass off the object, so that keypoints lie on it.
 struct UnsupervisedLoss {
@@ -86,7 +87,7 @@ struct UnsupervisedLoss {
 UnsupervisedLoss unsupervisedKeypointLoss(const KeypointBottleneck& bottleneck, const torch::Tensor& rebuilt,
                                           const torch::Tensor& depthTarget, const torch::Tensor& classTarget,
                                           double keepShare, int inputWidth, int inputHeight,
-                                          const torch::Tensor& classWeights = {});
+                                          const torch::Tensor& classWeights = {}, double separationSharpness = 20.0);
 
 // Images [B, 3, H, W] turned about their centre by angles [B] (radians, from
 // the image's +x axis towards its +y axis, which points down), zero outside;

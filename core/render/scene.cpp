@@ -168,25 +168,25 @@ void addCylinderWall(Mesh& mesh, const V2& axis, float radius, float z0, float z
     }
   }
   for (int i = 0; i < segments; ++i) {
-    const std::uint32_t a = base + 2 * i;
-    for (std::uint32_t k : {a, a + 2, a + 1, a + 1, a + 2, a + 3}) mesh.triangles.push_back(k);
+    const std::uint32_t first = base + 2 * i;
+    for (std::uint32_t k : {first, first + 2, first + 1, first + 1, first + 2, first + 3}) mesh.triangles.push_back(k);
   }
 }
 
-// A flat ring facing +z at height z between two radii about `axis`.
-void addAnnulus(Mesh& mesh, const V2& axis, float innerRadius, float outerRadius, float z, const V3& color,
+// A flat ring facing +z at `height` between two radii about `axis`.
+void addAnnulus(Mesh& mesh, const V2& axis, float innerRadius, float outerRadius, float height, const V3& color,
                 int segments = 48) {
   const auto base = static_cast<std::uint32_t>(mesh.positions.size());
   for (int i = 0; i <= segments; ++i) {
     const float angle = 2.0f * static_cast<float>(M_PI) * i / segments;
     const V3 radial(std::cos(angle), std::sin(angle), 0.0f);
     for (float r : {innerRadius, outerRadius}) {
-      addVertex(mesh, V3(axis.x(), axis.y(), z) + r * radial, V3::UnitZ(), color, {0, 0});
+      addVertex(mesh, V3(axis.x(), axis.y(), height) + r * radial, V3::UnitZ(), color, {0, 0});
     }
   }
   for (int i = 0; i < segments; ++i) {
-    const std::uint32_t a = base + 2 * i;
-    for (std::uint32_t k : {a, a + 1, a + 2, a + 1, a + 3, a + 2}) mesh.triangles.push_back(k);
+    const std::uint32_t first = base + 2 * i;
+    for (std::uint32_t k : {first, first + 1, first + 2, first + 1, first + 3, first + 2}) mesh.triangles.push_back(k);
   }
 }
 
@@ -204,10 +204,41 @@ void addTube(Mesh& mesh, const std::vector<V3>& path, float radius, const V3& co
   }
   for (std::size_t i = 0; i + 1 < path.size(); ++i) {
     for (int j = 0; j < sides; ++j) {
-      const std::uint32_t a = base + static_cast<std::uint32_t>(i * (sides + 1) + j), b = a + sides + 1;
-      for (std::uint32_t k : {a, b, a + 1, a + 1, b, b + 1}) mesh.triangles.push_back(k);
+      const std::uint32_t here = base + static_cast<std::uint32_t>(i * (sides + 1) + j), next = here + sides + 1;
+      for (std::uint32_t k : {here, next, here + 1, here + 1, next, next + 1}) mesh.triangles.push_back(k);
     }
   }
+}
+
+// A mug standing on the table: a thick-walled open cylinder with a glazed
+// band below the rim and a loop handle on +x (proportions of a 300 ml mug).
+// The handle is its own mesh: a part an observer can tell from the body.
+void addWaterCup(std::vector<Mesh>& meshes, const nlohmann::json& appearance, const V3& body, const V3& band) {
+  const float radius = appearance.value("radius", 0.04f), height = appearance.value("height", 0.095f);
+  const float wall = appearance.value("wall", 0.004f), tube = appearance.value("handle_tube_radius", 0.006f);
+  const float reach = appearance.value("handle_reach", 0.025f);
+  const V3 inside = body * 0.7f;
+  const V2 axis(0.0f, 0.0f);
+  Mesh cup;
+  const float bandLow = 0.62f * height, bandHigh = 0.74f * height;
+  addCylinderWall(cup, axis, radius, 0.0f, bandLow, body, true);
+  addCylinderWall(cup, axis, radius, bandLow, bandHigh, band, true);
+  addCylinderWall(cup, axis, radius, bandHigh, height, body, true);
+  addCylinderWall(cup, axis, radius - wall, 1.5f * wall, height, inside, false);
+  addAnnulus(cup, axis, radius - wall, radius, height, body);
+  cup.addDisc(V3(0.0f, 0.0f, 1.5f * wall), radius - wall, inside);
+  meshes.push_back(std::move(cup));
+  // The handle: half a circle in the x-z plane, from 1/4 to 3/4 of the height.
+  const float low = 0.26f * height, high = 0.79f * height, middle = 0.5f * (low + high), bend = 0.5f * (high - low);
+  std::vector<V3> path;
+  for (int i = 0; i <= 16; ++i) {
+    const float angle = -0.5f * static_cast<float>(M_PI) + static_cast<float>(M_PI) * i / 16;
+    path.emplace_back(radius - 0.5f * tube + (reach + 0.5f * tube) * std::cos(angle), 0.0f,
+                      middle + bend * std::sin(angle));
+  }
+  Mesh handle;
+  addTube(handle, path, tube, body);
+  meshes.push_back(std::move(handle));
 }
 
 }  // namespace
@@ -375,34 +406,8 @@ std::vector<Mesh> objectMeshes(const ObjectModel& object, std::vector<RgbImage>&
     marks.decalLayer = 1;
     meshes.push_back(std::move(marks));
   } else if (type == "water_cup") {
-    // A mug standing on the table: a thick-walled open cylinder with a glazed
-    // band below the rim and a loop handle on +x (proportions of a 300 ml mug).
-    const float radius = appearance.value("radius", 0.04f), height = appearance.value("height", 0.095f);
-    const float wall = appearance.value("wall", 0.004f), tube = appearance.value("handle_tube_radius", 0.006f);
-    const float reach = appearance.value("handle_reach", 0.025f);
-    const V3 body = vec3("body_color", V3(0.78f, 0.82f, 0.86f)), band = vec3("band_color", V3(0.55f, 0.12f, 0.1f));
-    const V3 inside = body * 0.7f;
-    const V2 axis(0.0f, 0.0f);
-    Mesh cup;
-    const float bandLow = 0.62f * height, bandHigh = 0.74f * height;
-    addCylinderWall(cup, axis, radius, 0.0f, bandLow, body, true);
-    addCylinderWall(cup, axis, radius, bandLow, bandHigh, band, true);
-    addCylinderWall(cup, axis, radius, bandHigh, height, body, true);
-    addCylinderWall(cup, axis, radius - wall, 1.5f * wall, height, inside, false);
-    addAnnulus(cup, axis, radius - wall, radius, height, body);
-    cup.addDisc(V3(0.0f, 0.0f, 1.5f * wall), radius - wall, inside);
-    // The handle: half a circle in the x-z plane, from 1/4 to 3/4 of the height.
-    const float low = 0.26f * height, high = 0.79f * height, middle = 0.5f * (low + high), bend = 0.5f * (high - low);
-    std::vector<V3> path;
-    for (int i = 0; i <= 16; ++i) {
-      const float angle = -0.5f * static_cast<float>(M_PI) + static_cast<float>(M_PI) * i / 16;
-      path.emplace_back(radius - 0.5f * tube + (reach + 0.5f * tube) * std::cos(angle),
-                        0.0f, middle + bend * std::sin(angle));
-    }
-    meshes.push_back(std::move(cup));
-    Mesh handle;  // its own mesh: a part an observer can tell from the body
-    addTube(handle, path, tube, body);
-    meshes.push_back(std::move(handle));
+    addWaterCup(meshes, appearance, vec3("body_color", V3(0.78f, 0.82f, 0.86f)),
+                vec3("band_color", V3(0.55f, 0.12f, 0.1f)));
   } else {
     // Any other object: a small coloured marker at each keypoint.
     Mesh marks;

@@ -184,9 +184,8 @@ ModelFile toModelFile(const ControllerNet& net, const ControllerTrainConfig& con
       {"training", configJson(config)},
       {"metrics", metrics}};
   if (learntKeypoints) {
-    file.metadata["keypoint_observer"] = {{"format", "unsupervised"},
-                                          {"model", config.keypointObserverModel},
-                                          {"keypoints", spec.keypoints}};
+    file.metadata["keypoint_observer"] = {
+        {"format", "unsupervised"}, {"model", config.keypointObserverModel}, {"keypoints", spec.keypoints}};
   }
   net->exportTo(file);
   return file;
@@ -277,7 +276,7 @@ class ControllerTrainer {
   // With a keypoint observer: collection's renderer and observer.
   std::unique_ptr<Renderer> renderer_;
   std::unique_ptr<Observer> keypointObserver_;
-  ProtocolConfig collectProtocol_;         // collection's rules; failure mining judges by the protocol's
+  ProtocolConfig collectProtocol_;  // collection's rules; failure mining judges by the protocol's
 };
 
 ControllerTrainer::ControllerTrainer(ControllerTrainConfig config, const std::atomic<bool>* stop)
@@ -307,8 +306,8 @@ ControllerTrainer::ControllerTrainer(ControllerTrainConfig config, const std::at
   } else {
     config_.spec.architecture = config_.architecture;
     config_.spec.keypoints = config_.architecture == Architecture::ObjectHpn ? kObjectKeypointSlots
-                             : learntKeypoints                             ? learntCount
-                                                                           : static_cast<int>(config_.object.size());
+                             : learntKeypoints                               ? learntCount
+                                                                             : static_cast<int>(config_.object.size());
   }
   if (learntKeypoints) {
     if (config_.proceduralObjects || config_.spec.architecture == Architecture::ObjectHpn) {
@@ -362,14 +361,13 @@ void ControllerTrainer::startOrResume() {
                        " one (--ibvs-interaction)");
     }
     if (state.value("keypoint_observer", "") != config_.keypointObserverModel) {
-      throw InputError(config_.outDir + ": the run being resumed reads " +
-                       (state.value("keypoint_observer", "").empty()
-                            ? std::string("the object's keypoints")
-                            : "the keypoints of " + state.value("keypoint_observer", "")) +
-                       ", not those of " +
-                       (config_.keypointObserverModel.empty() ? std::string("the object")
-                                                              : config_.keypointObserverModel) +
-                       " (--keypoint-observer)");
+      throw InputError(
+          config_.outDir + ": the run being resumed reads " +
+          (state.value("keypoint_observer", "").empty() ? std::string("the object's keypoints")
+                                                        : "the keypoints of " + state.value("keypoint_observer", "")) +
+          ", not those of " +
+          (config_.keypointObserverModel.empty() ? std::string("the object") : config_.keypointObserverModel) +
+          " (--keypoint-observer)");
     }
     if (state.value("architecture", "") != architectureName(config_.architecture) ||
         state.value("object", "") != config_.object.name) {
@@ -498,12 +496,15 @@ void ControllerTrainer::collect(EpochLog& entry, int epoch) {
   // Each episode its own table and light, when the learner reads images.
   auto setScene = [&](const TrainingEpisode& drawn) {
     if (!renderer_) return;
-    renderer_->setScene(buildScene(
-        drawn.object, {config_.keypointObserverScene,
-                       streamSeed(config_.seed, static_cast<std::uint64_t>(drawn.spec.index), 41)}));
+    renderer_->setScene(
+        buildScene(drawn.object, {config_.keypointObserverScene,
+                                  streamSeed(config_.seed, static_cast<std::uint64_t>(drawn.spec.index), 41),
+                                  {}}));
   };
   long collected = 0;
-  while (collected < config_.stepsPerEpoch) {
+  // A stop cuts collection short too (an epoch cut short is not logged):
+  // with images in the loop, collecting is most of an epoch.
+  while (collected < config_.stepsPerEpoch && !stopRequested()) {
     const TrainingEpisode drawn = drawEpisode();
     setScene(drawn);
     const std::unique_ptr<Controller> learner = learnerFor(network, config_, drawn.object);
@@ -514,7 +515,8 @@ void ControllerTrainer::collect(EpochLog& entry, int epoch) {
     collected += aggregate(*labeler, drawn, runner.run(drawn.spec, policy, options), config_.stepsPerEpoch - collected);
     reportPhase(epoch, "collect", collected, config_.stepsPerEpoch, "steps");
   }
-  for (int tried = 0; entry.failureSteps < config_.failureStepsPerEpoch && tried < config_.failureEpisodesMax;
+  for (int tried = 0;
+       entry.failureSteps < config_.failureStepsPerEpoch && tried < config_.failureEpisodesMax && !stopRequested();
        ++tried) {
     const TrainingEpisode drawn = drawEpisode();
     setScene(drawn);

@@ -20,7 +20,7 @@ struct RunInfo {
   std::optional<double> bestSuccessRate, bestTsMean, wallSeconds;
   // Observer runs; an unsupervised observer's: its keypoints' consistency over views.
   std::optional<double> bestValidationErrorPx;
-  std::optional<double> bestValidationE2e;      // end-to-end runs
+  std::optional<double> bestValidationE2e;  // end-to-end runs
   std::optional<int> bestEpoch;
   std::string bestModel;  // path of best.hsm (best_controller.hsm for e2e runs), empty when none yet
   std::string problem;    // why the run could not be read, if it could not

@@ -20,6 +20,7 @@
 #include <cmath>
 #include <cstring>
 #include <filesystem>
+#include <memory>
 #include <numeric>
 
 namespace hyperservo {
@@ -63,9 +64,9 @@ RenderScene partScene(const ObjectModel& object) {
   return scene;
 }
 
-std::int64_t partAt(const RgbImage& parts, int u, int v) {
-  const std::uint8_t* p = parts.pixel(u, v);
-  return (p[0] > 127 ? 1 : 0) | (p[1] > 127 ? 2 : 0) | (p[2] > 127 ? 4 : 0);
+std::int64_t partAt(const RgbImage& parts, int column, int row) {
+  const std::uint8_t* rgb = parts.pixel(column, row);
+  return (rgb[0] > 127 ? 1 : 0) | (rgb[1] > 127 ? 2 : 0) | (rgb[2] > 127 ? 4 : 0);
 }
 
 RenderedViews renderViews(const UnsupervisedObserverTrainConfig& config, int count, std::uint64_t seed,
@@ -84,7 +85,8 @@ RenderedViews renderViews(const UnsupervisedObserverTrainConfig& config, int cou
   const double toCameraY = static_cast<double>(config.camera.height) / targetHeight;
   for (int i = 0; i < count; ++i) {
     if (i % kImagesPerScene == 0) {
-      scene.setScene(buildScene(config.object, {config.scene, streamSeed(seed, static_cast<std::uint64_t>(i), 59)}));
+      scene.setScene(
+          buildScene(config.object, {config.scene, streamSeed(seed, static_cast<std::uint64_t>(i), 59), {}}));
     }
     const Pose oMc = viewOnTheWay(sampler.episode(i), random.uniform(0.0, 1.0));
     views.oMc.push_back(oMc);
@@ -103,9 +105,9 @@ RenderedViews renderViews(const UnsupervisedObserverTrainConfig& config, int cou
         const int cameraU = std::min(config.camera.width - 1, static_cast<int>((u + 0.5) * toCameraX));
         const int cameraV = std::min(config.camera.height - 1, static_cast<int>((v + 0.5) * toCameraY));
         const std::size_t at = static_cast<std::size_t>(cameraV) * config.camera.width + cameraU;
-        const double z = std::clamp(std::isfinite(depth[at]) ? static_cast<double>(depth[at]) : kDepthFarM,
-                                    kDepthNearM, kDepthFarM);
-        depthOut[v * targetWidth + u] = static_cast<float>((z - kDepthCentreM) / kDepthScaleM);
+        const double depthM =
+            std::clamp(std::isfinite(depth[at]) ? static_cast<double>(depth[at]) : kDepthFarM, kDepthNearM, kDepthFarM);
+        depthOut[v * targetWidth + u] = static_cast<float>((depthM - kDepthCentreM) / kDepthScaleM);
         classOut[v * targetWidth + u] = partAt(parts, cameraU, cameraV);
       }
     }
@@ -120,10 +122,10 @@ torch::Tensor asInput(const torch::Tensor& images) { return images.to(torch::kFl
 // Detections in camera pixels, [views, 2K], from input-pixel positions [views, K, 2].
 Eigen::MatrixXd toCameraPixels(const torch::Tensor& positions, const CameraModel& camera,
                                const KeypointAutoencoderSpec& spec) {
-  const torch::Tensor p = positions.to(torch::kFloat64).contiguous();
-  const long views = p.size(0), keypoints = p.size(1);
+  const torch::Tensor inDouble = positions.to(torch::kFloat64).contiguous();
+  const long views = inDouble.size(0), keypoints = inDouble.size(1);
   Eigen::MatrixXd out(views, 2 * keypoints);
-  const double* values = p.data_ptr<double>();
+  const double* values = inDouble.data_ptr<double>();
   const double sx = static_cast<double>(camera.width) / spec.inputWidth;
   const double sy = static_cast<double>(camera.height) / spec.inputHeight;
   for (long i = 0; i < views; ++i) {
@@ -142,25 +144,27 @@ void writePreview(const std::string& path, const torch::Tensor& images, const to
   const int height = static_cast<int>(images.size(2)), width = static_cast<int>(images.size(3));
   const int zoom = 2, columns = 3, rows = (shown + columns - 1) / columns;
   cv::Mat sheet(rows * height * zoom, columns * width * zoom, CV_8UC3, cv::Scalar(30, 30, 30));
-  const torch::Tensor p = positions.to(torch::kFloat64).contiguous();
+  const torch::Tensor found = positions.to(torch::kFloat64).contiguous();
   for (int i = 0; i < shown; ++i) {
     const torch::Tensor hwc = images[i].permute({1, 2, 0}).contiguous();
     const cv::Mat rgb(height, width, CV_8UC3, hwc.data_ptr<std::uint8_t>());
     cv::Mat bgr, big;
     cv::cvtColor(rgb, bgr, cv::COLOR_RGB2BGR);
     cv::resize(bgr, big, cv::Size(width * zoom, height * zoom), 0, 0, cv::INTER_NEAREST);
-    for (int k = 0; k < p.size(1); ++k) {
-      const double hue = 180.0 * k / p.size(1);
+    for (int k = 0; k < found.size(1); ++k) {
+      const double hue = 180.0 * k / found.size(1);
       cv::Mat hsv(1, 1, CV_8UC3, cv::Scalar(hue, 230, 255)), colour;
       cv::cvtColor(hsv, colour, cv::COLOR_HSV2BGR);
-      const cv::Vec3b c = colour.at<cv::Vec3b>(0, 0);
-      const cv::Point centre(static_cast<int>(std::lround((p[i][k][0].item<double>() + 0.5) * zoom - 0.5)),
-                             static_cast<int>(std::lround((p[i][k][1].item<double>() + 0.5) * zoom - 0.5)));
-      cv::circle(big, centre, 5, cv::Scalar(c[0], c[1], c[2]), 2, cv::LINE_AA);
-      cv::putText(big, std::to_string(k), centre + cv::Point(6, -6), cv::FONT_HERSHEY_SIMPLEX, 0.4,
-                  cv::Scalar(c[0], c[1], c[2]), 1, cv::LINE_AA);
+      const cv::Vec3b ink = colour.at<cv::Vec3b>(0, 0);
+      const cv::Scalar pen(ink[0], ink[1], ink[2]);
+      const cv::Point centre(static_cast<int>(std::lround((found[i][k][0].item<double>() + 0.5) * zoom - 0.5)),
+                             static_cast<int>(std::lround((found[i][k][1].item<double>() + 0.5) * zoom - 0.5)));
+      cv::circle(big, centre, 5, pen, 2, cv::LINE_AA);
+      cv::putText(big, std::to_string(k), centre + cv::Point(6, -6), cv::FONT_HERSHEY_SIMPLEX, 0.4, pen, 1,
+                  cv::LINE_AA);
     }
-    big.copyTo(sheet(cv::Rect((i % columns) * width * zoom, (i / columns) * height * zoom, width * zoom, height * zoom)));
+    big.copyTo(
+        sheet(cv::Rect((i % columns) * width * zoom, (i / columns) * height * zoom, width * zoom, height * zoom)));
   }
   std::vector<unsigned char> png;
   cv::imencode(".png", sheet, png);
@@ -169,7 +173,8 @@ void writePreview(const std::string& path, const torch::Tensor& images, const to
 
 }  // namespace
 
-double keypointConsistencyRmsPx(const CameraModel& camera, const std::vector<Pose>& oMc, const Eigen::MatrixXd& pixels) {
+double keypointConsistencyRmsPx(const CameraModel& camera, const std::vector<Pose>& oMc,
+                                const Eigen::MatrixXd& pixels) {
   const int views = static_cast<int>(oMc.size());
   const int keypoints = static_cast<int>(pixels.cols() / 2);
   const Eigen::Matrix3d intrinsics = camera.intrinsicMatrix();
@@ -180,9 +185,9 @@ double keypointConsistencyRmsPx(const CameraModel& camera, const std::vector<Pos
   for (int k = 0; k < keypoints; ++k) {
     Eigen::MatrixXd system(2 * views, 4);
     for (int i = 0; i < views; ++i) {
-      const double u = pixels(i, 2 * k), v = pixels(i, 2 * k + 1);
-      system.row(2 * i) = u * projections[i].row(2) - projections[i].row(0);
-      system.row(2 * i + 1) = v * projections[i].row(2) - projections[i].row(1);
+      const double column = pixels(i, 2 * k), row = pixels(i, 2 * k + 1);
+      system.row(2 * i) = column * projections[i].row(2) - projections[i].row(0);
+      system.row(2 * i + 1) = row * projections[i].row(2) - projections[i].row(1);
     }
     const Eigen::Vector4d point = Eigen::JacobiSVD<Eigen::MatrixXd>(system, Eigen::ComputeFullV).matrixV().col(3);
     for (int i = 0; i < views; ++i) {
@@ -196,9 +201,77 @@ double keypointConsistencyRmsPx(const CameraModel& camera, const std::vector<Pos
   return counted > 0 ? std::sqrt(squared / counted) : 0.0;
 }
 
-UnsupervisedObserverTrainResult trainUnsupervisedObserver(const UnsupervisedObserverTrainConfig& config,
-                                                          const UnsupervisedObserverEpochCallback& onEpoch,
-                                                          const std::atomic<bool>* stop) {
+namespace {
+
+nlohmann::json configJsonOf(const UnsupervisedObserverTrainConfig& config) {
+  return {{"observer", "unsupervised"},
+          {"object", config.object.name},
+          {"keypoints", config.keypoints},
+          {"train_images", config.trainImages},
+          {"validation_images", config.validationImages},
+          {"scene", sceneKindName(config.scene)},
+          {"epochs", config.epochs},
+          {"batch_size", config.batchSize},
+          {"learning_rate", config.learningRate},
+          {"turn_equivariance_weight", config.turnEquivarianceWeight},
+          {"separation_sharpness", config.separationSharpness},
+          {"class_balanced_segmentation", true},
+          {"seed", config.seed},
+          {"command", config.command},
+          {"hyperservo", buildInfoJson()}};
+}
+
+nlohmann::json epochLogLine(const UnsupervisedObserverEpochLog& entry) {
+  return {{"event", "epoch"},
+          {"epoch", entry.epoch},
+          {"epochs", entry.epochs},
+          {"loss", entry.loss},
+          {"depth_loss", entry.depthLoss},
+          {"segmentation_loss", entry.segmentationLoss},
+          {"separation_loss", entry.separationLoss},
+          {"inside_loss", entry.insideLoss},
+          {"equivariance_loss", entry.equivarianceLoss},
+          {"validation_loss", entry.validationLoss},
+          {"consistency_rms_px", entry.consistencyRmsPx},
+          {"wall_s", entry.wallSeconds}};
+}
+
+// The run as named steps: render the views once, then per epoch train,
+// validate and write the run folder's files.
+class UnsupervisedObserverTrainer {
+ public:
+  UnsupervisedObserverTrainer(const UnsupervisedObserverTrainConfig& config, const std::atomic<bool>* stop);
+  UnsupervisedObserverTrainResult run(const UnsupervisedObserverEpochCallback& onEpoch);
+
+ private:
+  void trainEpoch(UnsupervisedObserverEpochLog& entry);
+  torch::Tensor validate(UnsupervisedObserverEpochLog& entry);  // the validation views' keypoints
+  void writeEpoch(UnsupervisedObserverEpochLog& entry, const torch::Tensor& positions);
+  ModelFile modelFile(const nlohmann::json& metrics);
+  bool stopRequested() const { return stop_ && *stop_; }
+  void phase(const char* name, long done, long total, const char* unit, int epoch) const {
+    if (config_.onPhase) config_.onPhase({epoch, config_.epochs, name, done, total, unit});
+  }
+
+  const UnsupervisedObserverTrainConfig& config_;
+  const std::atomic<bool>* stop_;
+  Stopwatch wall_;
+  fs::path dir_;
+  KeypointAutoencoderSpec spec_;
+  nlohmann::json configJson_;
+  RenderedViews train_, validation_;
+  torch::Tensor classWeights_;
+  KeypointAutoencoder net_{nullptr};
+  std::unique_ptr<torch::optim::Adam> optimizer_;
+  UnsupervisedObserverTrainResult result_;
+  std::string log_;
+  int batchesPerEpoch_ = 0;
+  long batchesDone_ = 0;
+};
+
+UnsupervisedObserverTrainer::UnsupervisedObserverTrainer(const UnsupervisedObserverTrainConfig& config,
+                                                         const std::atomic<bool>* stop)
+    : config_(config), stop_(stop), dir_(config.outDir), configJson_(configJsonOf(config)) {
   if (config.keypoints < 2 || config.keypoints > 32) {
     throw InputError::ofField("keypoints", ": expected 2 to 32, got " + std::to_string(config.keypoints));
   }
@@ -206,198 +279,172 @@ UnsupervisedObserverTrainResult trainUnsupervisedObserver(const UnsupervisedObse
     throw InputError::ofField("images", ": expected at least one batch (" + std::to_string(config.batchSize) +
                                             ") of training images and 6 validation images");
   }
-  const Stopwatch wall;
-  const TensorThreadsDuringRun threads(config.threads);
   torch::manual_seed(config.seed);
-  const fs::path dir(config.outDir);
-  fs::create_directories(dir);
-  KeypointAutoencoderSpec spec;
-  spec.keypoints = config.keypoints;
-  {
-    std::vector<RgbImage> textures;
-    spec.parts = static_cast<int>(std::min<std::size_t>(objectMeshes(config.object, textures).size(), kMaxParts));
-  }
-  const nlohmann::json configJson = {{"observer", "unsupervised"},
-                                     {"object", config.object.name},
-                                     {"keypoints", config.keypoints},
-                                     {"train_images", config.trainImages},
-                                     {"validation_images", config.validationImages},
-                                     {"scene", sceneKindName(config.scene)},
-                                     {"epochs", config.epochs},
-                                     {"batch_size", config.batchSize},
-                                     {"learning_rate", config.learningRate},
-                                     {"turn_equivariance_weight", config.turnEquivarianceWeight},
-                                     {"class_balanced_segmentation", true},
-                                     {"seed", config.seed},
-                                     {"command", config.command},
-                                     {"hyperservo", buildInfoJson()}};
-  writeFileAtomically((dir / "config.json").string(), configJson.dump(2) + "\n");
+  fs::create_directories(dir_);
+  spec_.keypoints = config.keypoints;
+  std::vector<RgbImage> textures;
+  spec_.parts = static_cast<int>(std::min<std::size_t>(objectMeshes(config.object, textures).size(), kMaxParts));
+  writeFileAtomically((dir_ / "config.json").string(), configJson_.dump(2) + "\n");
 
-  auto phase = [&](const char* name, long done, long total, const char* unit, int epoch) {
-    if (config.onPhase) config.onPhase({epoch, config.epochs, name, done, total, unit});
-  };
   const long totalImages = config.trainImages + config.validationImages;
-  const RenderedViews train = renderViews(config, config.trainImages, config.seed, spec,
-                                          [&](long done) { phase("render", done, totalImages, "images", 0); });
+  train_ = renderViews(config, config.trainImages, config.seed, spec_,
+                       [&](long done) { phase("render", done, totalImages, "images", 0); });
   // Validation views come from episodes of another seed: other poses and tables.
-  const RenderedViews validation =
-      renderViews(config, config.validationImages, streamSeed(config.seed, 1, 61), spec, [&](long done) {
-        phase("render", config.trainImages + done, totalImages, "images", 0);
-      });
-
+  validation_ = renderViews(config, config.validationImages, streamSeed(config.seed, 1, 61), spec_,
+                            [&](long done) { phase("render", config.trainImages + done, totalImages, "images", 0); });
   // Each class weighs the inverse of its share of the training cells (at most
   // 50): the handle, a few cells of each view, counts as much as the body.
-  const torch::Tensor classCounts =
-      torch::bincount(train.classes.flatten(), {}, spec.parts + 1).to(torch::kFloat32).clamp_min(1.0);
-  const torch::Tensor classWeights =
-      (classCounts.sum() / (classCounts * static_cast<double>(spec.parts + 1))).clamp_max(50.0);
+  const torch::Tensor counts =
+      torch::bincount(train_.classes.flatten(), {}, spec_.parts + 1).to(torch::kFloat32).clamp_min(1.0);
+  classWeights_ = (counts.sum() / (counts * static_cast<double>(spec_.parts + 1))).clamp_max(50.0);
 
-  KeypointAutoencoder net(spec);
-  torch::optim::Adam optimizer(net->parameters(), torch::optim::AdamOptions(config.learningRate));
-  UnsupervisedObserverTrainResult result;
-  result.bestValidationLoss = std::numeric_limits<double>::infinity();
-  std::string log;
-  const int batches = config.trainImages / config.batchSize;
-  const long totalBatches = static_cast<long>(batches) * config.epochs;
-  long batchesDone = 0;
-  auto modelFile = [&](const nlohmann::json& metrics) {
-    ModelFile file;
-    nlohmann::json names = nlohmann::json::array();
-    for (int k = 0; k < spec.keypoints; ++k) names.push_back("kp" + std::to_string(k));
-    file.metadata = {{"format", kUnsupervisedObserverFormat},
-                     {"keypoints", spec.keypoints},
-                     {"parts", spec.parts},
-                     {"keypoint_names", names},
-                     {"input_width", spec.inputWidth},
-                     {"input_height", spec.inputHeight},
-                     {"object", config.object.toJson()},
-                     {"camera", config.camera.toJsonObject()},
-                     {"training", configJson},
-                     {"metrics", metrics}};
-    net->exportTo(file);
-    return file;
-  };
+  net_ = KeypointAutoencoder(spec_);
+  optimizer_ = std::make_unique<torch::optim::Adam>(net_->parameters(), torch::optim::AdamOptions(config.learningRate));
+  result_.bestValidationLoss = std::numeric_limits<double>::infinity();
+  batchesPerEpoch_ = config.trainImages / config.batchSize;
+}
 
-  for (int epoch = 0; epoch < config.epochs; ++epoch) {
-    if (stop && *stop) {
-      result.stopped = true;
-      break;
+void UnsupervisedObserverTrainer::trainEpoch(UnsupervisedObserverEpochLog& entry) {
+  net_->train();
+  const int batches = batchesPerEpoch_, batchSize = config_.batchSize;
+  const long totalBatches = static_cast<long>(batches) * config_.epochs;
+  const torch::Tensor order = torch::randperm(config_.trainImages, torch::kLong);
+  for (int b = 0; b < batches && !stopRequested(); ++b) {
+    // KOVIS's schedules: the Gaussians sharpen over the first half, and
+    // the reconstruction's loss narrows to its hardest 30 % of cells.
+    const double progress = static_cast<double>(batchesDone_) / std::max<long>(1, totalBatches - 1);
+    const double precision = 1.0 + 1.5 * std::min(1.0, 2.0 * progress);
+    const double keepShare = std::max(1.0 - progress, 0.3);
+    const double rate = config_.learningRate * (0.01 + 0.99 * 0.5 * (1.0 + std::cos(M_PI * progress)));
+    for (auto& group : optimizer_->param_groups()) static_cast<torch::optim::AdamOptions&>(group.options()).lr(rate);
+    const torch::Tensor index = order.narrow(0, static_cast<int64_t>(b) * batchSize, batchSize);
+    // Light jitter: each image's contrast and brightness.
+    torch::Tensor images = asInput(train_.images.index_select(0, index));
+    images = (images * torch::empty({batchSize, 1, 1, 1}).uniform_(0.8, 1.2) +
+              torch::empty({batchSize, 1, 1, 1}).uniform_(-0.06, 0.06))
+                 .clamp(0.0, 1.0);
+    const KeypointBottleneck bottleneck = net_->encode(images, precision);
+    const UnsupervisedLoss loss =
+        unsupervisedKeypointLoss(bottleneck, net_->decode(bottleneck.maps), train_.depth.index_select(0, index),
+                                 train_.classes.index_select(0, index), keepShare, spec_.inputWidth, spec_.inputHeight,
+                                 classWeights_, config_.separationSharpness);
+    torch::Tensor total = loss.total;
+    if (config_.turnEquivarianceWeight > 0.0) {
+      const torch::Tensor angles = torch::empty({batchSize}).uniform_(-M_PI, M_PI);
+      const torch::Tensor ofTurned = net_->keypointPositions(turnedImages(images, angles));
+      const torch::Tensor equivariance = turnEquivarianceLoss(
+          ofTurned, turnedPositions(bottleneck.positions, angles, spec_.inputWidth, spec_.inputHeight),
+          spec_.inputWidth, spec_.inputHeight);
+      entry.equivarianceLoss += equivariance.item<double>() / batches;
+      total = total + config_.turnEquivarianceWeight * equivariance;
     }
-    net->train();
-    const torch::Tensor order = torch::randperm(config.trainImages, torch::kLong);
+    optimizer_->zero_grad();
+    total.backward();
+    optimizer_->step();
+    entry.loss += loss.total.item<double>() / batches;
+    entry.depthLoss += loss.depth.item<double>() / batches;
+    entry.segmentationLoss += loss.segmentation.item<double>() / batches;
+    entry.separationLoss += loss.separation.item<double>() / batches;
+    entry.insideLoss += loss.inside.item<double>() / batches;
+    ++batchesDone_;
+    phase("train", b + 1, batches, "batches", entry.epoch);
+  }
+}
+
+// The full loss at the final schedule, and the keypoints' consistency.
+torch::Tensor UnsupervisedObserverTrainer::validate(UnsupervisedObserverEpochLog& entry) {
+  net_->eval();
+  torch::NoGradGuard noGrad;
+  std::vector<torch::Tensor> found;
+  double lossSum = 0.0;
+  int chunks = 0;
+  for (int first = 0; first < config_.validationImages; first += config_.batchSize) {
+    const int size = std::min(config_.batchSize, config_.validationImages - first);
+    const KeypointBottleneck bottleneck = net_->encode(asInput(validation_.images.narrow(0, first, size)), 2.5);
+    lossSum +=
+        unsupervisedKeypointLoss(bottleneck, net_->decode(bottleneck.maps), validation_.depth.narrow(0, first, size),
+                                 validation_.classes.narrow(0, first, size), 1.0, spec_.inputWidth, spec_.inputHeight,
+                                 classWeights_, config_.separationSharpness)
+            .total.item<double>();
+    ++chunks;
+    found.push_back(bottleneck.positions);
+    phase("validate", first + size, config_.validationImages, "images", entry.epoch);
+  }
+  entry.validationLoss = lossSum / chunks;
+  const torch::Tensor positions = torch::cat(found, 0);
+  entry.consistencyRmsPx =
+      keypointConsistencyRmsPx(config_.camera, validation_.oMc, toCameraPixels(positions, config_.camera, spec_));
+  return positions;
+}
+
+ModelFile UnsupervisedObserverTrainer::modelFile(const nlohmann::json& metrics) {
+  ModelFile file;
+  nlohmann::json names = nlohmann::json::array();
+  for (int k = 0; k < spec_.keypoints; ++k) names.push_back("kp" + std::to_string(k));
+  file.metadata = {{"format", kUnsupervisedObserverFormat},
+                   {"keypoints", spec_.keypoints},
+                   {"parts", spec_.parts},
+                   {"keypoint_names", names},
+                   {"input_width", spec_.inputWidth},
+                   {"input_height", spec_.inputHeight},
+                   {"object", config_.object.toJson()},
+                   {"camera", config_.camera.toJsonObject()},
+                   {"training", configJson_},
+                   {"metrics", metrics}};
+  net_->exportTo(file);
+  return file;
+}
+
+// best.hsm, preview.png and metrics.json when the validation loss is the
+// smallest yet; last.hsm and log.jsonl each epoch.
+void UnsupervisedObserverTrainer::writeEpoch(UnsupervisedObserverEpochLog& entry, const torch::Tensor& positions) {
+  entry.wallSeconds = wall_.seconds();
+  const nlohmann::json metrics = {{"epoch", entry.epoch},
+                                  {"validation_loss", entry.validationLoss},
+                                  {"consistency_rms_px", entry.consistencyRmsPx},
+                                  {"validation_images", config_.validationImages}};
+  if (entry.validationLoss < result_.bestValidationLoss) {
+    entry.best = true;
+    result_.bestValidationLoss = entry.validationLoss;
+    result_.bestConsistencyRmsPx = entry.consistencyRmsPx;
+    modelFile(metrics).save((dir_ / "best.hsm").string());
+    result_.bestModelPath = (dir_ / "best.hsm").string();
+    result_.previewPath = (dir_ / "preview.png").string();
+    writePreview(result_.previewPath, validation_.images, positions);
+    writeFileAtomically((dir_ / "metrics.json").string(), metrics.dump(2) + "\n");
+  }
+  modelFile(metrics).save((dir_ / "last.hsm").string());
+  log_ += epochLogLine(entry).dump() + "\n";
+  writeFileAtomically((dir_ / "log.jsonl").string(), log_);
+}
+
+UnsupervisedObserverTrainResult UnsupervisedObserverTrainer::run(const UnsupervisedObserverEpochCallback& onEpoch) {
+  for (int epoch = 0; epoch < config_.epochs; ++epoch) {
     UnsupervisedObserverEpochLog entry;
     entry.epoch = epoch + 1;
-    entry.epochs = config.epochs;
-    for (int b = 0; b < batches; ++b) {
-      // KOVIS's schedules: the Gaussians sharpen over the first half, and
-      // the reconstruction's loss narrows to its hardest 30 % of cells.
-      const double progress = static_cast<double>(batchesDone) / std::max<long>(1, totalBatches - 1);
-      const double precision = 1.0 + 1.5 * std::min(1.0, 2.0 * progress);
-      const double keepShare = std::max(1.0 - progress, 0.3);
-      const double rate =
-          config.learningRate * (0.01 + 0.99 * 0.5 * (1.0 + std::cos(M_PI * progress)));
-      for (auto& group : optimizer.param_groups())
-        static_cast<torch::optim::AdamOptions&>(group.options()).lr(rate);
-      const torch::Tensor index = order.narrow(0, static_cast<int64_t>(b) * config.batchSize, config.batchSize);
-      // Light jitter: each image's contrast and brightness.
-      torch::Tensor images = asInput(train.images.index_select(0, index));
-      images = (images * torch::empty({config.batchSize, 1, 1, 1}).uniform_(0.8, 1.2) +
-                torch::empty({config.batchSize, 1, 1, 1}).uniform_(-0.06, 0.06))
-                   .clamp(0.0, 1.0);
-      const KeypointBottleneck bottleneck = net->encode(images, precision);
-      const torch::Tensor rebuilt = net->decode(bottleneck.maps);
-      const UnsupervisedLoss loss = unsupervisedKeypointLoss(bottleneck, rebuilt, train.depth.index_select(0, index),
-                                                             train.classes.index_select(0, index), keepShare,
-                                                             spec.inputWidth, spec.inputHeight, classWeights);
-      torch::Tensor total = loss.total;
-      if (config.turnEquivarianceWeight > 0.0) {
-        const torch::Tensor angles = torch::empty({config.batchSize}).uniform_(-M_PI, M_PI);
-        const torch::Tensor ofTurned = net->keypointPositions(turnedImages(images, angles));
-        const torch::Tensor equivariance = turnEquivarianceLoss(
-            ofTurned, turnedPositions(bottleneck.positions, angles, spec.inputWidth, spec.inputHeight),
-            spec.inputWidth, spec.inputHeight);
-        entry.equivarianceLoss += equivariance.item<double>() / batches;
-        total = total + config.turnEquivarianceWeight * equivariance;
-      }
-      optimizer.zero_grad();
-      total.backward();
-      optimizer.step();
-      entry.loss += loss.total.item<double>() / batches;
-      entry.depthLoss += loss.depth.item<double>() / batches;
-      entry.segmentationLoss += loss.segmentation.item<double>() / batches;
-      entry.separationLoss += loss.separation.item<double>() / batches;
-      entry.insideLoss += loss.inside.item<double>() / batches;
-      ++batchesDone;
-      phase("train", b + 1, batches, "batches", epoch + 1);
-      if (stop && *stop) break;
-    }
-    if (stop && *stop) {
-      result.stopped = true;
+    entry.epochs = config_.epochs;
+    if (!stopRequested()) trainEpoch(entry);
+    if (stopRequested()) {  // an epoch cut short is not written
+      result_.stopped = true;
       break;
     }
-
-    // Validation: the full loss at the final schedule, and the keypoints' consistency.
-    net->eval();
-    torch::Tensor positions;
-    {
-      torch::NoGradGuard noGrad;
-      std::vector<torch::Tensor> parts;
-      double lossSum = 0.0;
-      int chunks = 0;
-      for (int first = 0; first < config.validationImages; first += config.batchSize) {
-        const int size = std::min(config.batchSize, config.validationImages - first);
-        const KeypointBottleneck bottleneck = net->encode(asInput(validation.images.narrow(0, first, size)), 2.5);
-        const torch::Tensor rebuilt = net->decode(bottleneck.maps);
-        lossSum += unsupervisedKeypointLoss(bottleneck, rebuilt, validation.depth.narrow(0, first, size),
-                                            validation.classes.narrow(0, first, size), 1.0, spec.inputWidth,
-                                            spec.inputHeight, classWeights)
-                       .total.item<double>();
-        ++chunks;
-        parts.push_back(bottleneck.positions);
-        phase("validate", first + size, config.validationImages, "images", epoch + 1);
-      }
-      entry.validationLoss = lossSum / chunks;
-      positions = torch::cat(parts, 0);
-    }
-    entry.consistencyRmsPx = keypointConsistencyRmsPx(config.camera, validation.oMc, toCameraPixels(positions, config.camera, spec));
-    entry.wallSeconds = wall.seconds();
-    const nlohmann::json metrics = {{"epoch", entry.epoch},
-                                    {"validation_loss", entry.validationLoss},
-                                    {"consistency_rms_px", entry.consistencyRmsPx},
-                                    {"validation_images", config.validationImages}};
-    if (entry.validationLoss < result.bestValidationLoss) {
-      entry.best = true;
-      result.bestValidationLoss = entry.validationLoss;
-      result.bestConsistencyRmsPx = entry.consistencyRmsPx;
-      modelFile(metrics).save((dir / "best.hsm").string());
-      result.bestModelPath = (dir / "best.hsm").string();
-      result.previewPath = (dir / "preview.png").string();
-      writePreview(result.previewPath, validation.images, positions);
-      writeFileAtomically((dir / "metrics.json").string(), metrics.dump(2) + "\n");
-    }
-    modelFile(metrics).save((dir / "last.hsm").string());
-    log += nlohmann::json{{"event", "epoch"},
-                          {"epoch", entry.epoch},
-                          {"epochs", entry.epochs},
-                          {"loss", entry.loss},
-                          {"depth_loss", entry.depthLoss},
-                          {"segmentation_loss", entry.segmentationLoss},
-                          {"separation_loss", entry.separationLoss},
-                          {"inside_loss", entry.insideLoss},
-                          {"equivariance_loss", entry.equivarianceLoss},
-                          {"validation_loss", entry.validationLoss},
-                          {"consistency_rms_px", entry.consistencyRmsPx},
-                          {"wall_s", entry.wallSeconds}}
-               .dump() +
-           "\n";
-    writeFileAtomically((dir / "log.jsonl").string(), log);
-    result.epochsDone = entry.epoch;
+    writeEpoch(entry, validate(entry));
+    result_.epochsDone = entry.epoch;
     if (onEpoch && !onEpoch(entry)) {
-      result.stopped = entry.epoch < config.epochs;
+      result_.stopped = entry.epoch < config_.epochs;
       break;
     }
   }
-  return result;
+  return result_;
+}
+
+}  // namespace
+
+UnsupervisedObserverTrainResult trainUnsupervisedObserver(const UnsupervisedObserverTrainConfig& config,
+                                                          const UnsupervisedObserverEpochCallback& onEpoch,
+                                                          const std::atomic<bool>* stop) {
+  const TensorThreadsDuringRun threads(config.threads);
+  return UnsupervisedObserverTrainer(config, stop).run(onEpoch);
 }
 
 }  // namespace hyperservo

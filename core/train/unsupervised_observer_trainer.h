@@ -38,6 +38,8 @@ struct UnsupervisedObserverTrainConfig {
   // Ours, beyond KOVIS's losses: the weight of turnEquivarianceLoss on each
   // batch turned by random angles (0: KOVIS's losses alone).
   double turnEquivarianceWeight = 10.0;
+  // The separation's exp(-sharpness d), d in image halves (KOVIS: 20).
+  double separationSharpness = 20.0;
   std::uint64_t seed = 12345;  // views, scenes, initialisation
   int threads = 0;
   std::string outDir, command;

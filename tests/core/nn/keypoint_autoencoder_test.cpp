@@ -4,8 +4,8 @@
 
 #include "util/errors.h"
 
-#include <Eigen/Core>
 #include <gtest/gtest.h>
+#include <Eigen/Core>
 
 #include <cmath>
 #include <cstdio>
@@ -52,12 +52,12 @@ TEST(KeypointAutoencoder, SeparationPunishesKeypointsOnOneSpotAndInsideThoseOffT
   const torch::Tensor depth = torch::zeros({1, 1, 60, 80});
   torch::Tensor mask = torch::zeros({1, 60, 80}, torch::kLong);
   mask.narrow(1, 20, 20).narrow(2, 20, 20).fill_(1);  // the object: input pixels 40..80 both ways
-  const UnsupervisedLoss together =
-      unsupervisedKeypointLoss(bottleneckAt({{{50, 50}}, {{51, 50}}}, width, height), rebuilt, depth, mask, 1.0, width, height);
-  const UnsupervisedLoss apart =
-      unsupervisedKeypointLoss(bottleneckAt({{{45, 45}}, {{75, 75}}}, width, height), rebuilt, depth, mask, 1.0, width, height);
-  const UnsupervisedLoss outside =
-      unsupervisedKeypointLoss(bottleneckAt({{{10, 10}}, {{150, 110}}}, width, height), rebuilt, depth, mask, 1.0, width, height);
+  const UnsupervisedLoss together = unsupervisedKeypointLoss(bottleneckAt({{{50, 50}}, {{51, 50}}}, width, height),
+                                                             rebuilt, depth, mask, 1.0, width, height);
+  const UnsupervisedLoss apart = unsupervisedKeypointLoss(bottleneckAt({{{45, 45}}, {{75, 75}}}, width, height),
+                                                          rebuilt, depth, mask, 1.0, width, height);
+  const UnsupervisedLoss outside = unsupervisedKeypointLoss(bottleneckAt({{{10, 10}}, {{150, 110}}}, width, height),
+                                                            rebuilt, depth, mask, 1.0, width, height);
   EXPECT_GT(together.separation.item<double>(), 5.0 * apart.separation.item<double>());
   EXPECT_NEAR(apart.inside.item<double>(), 0.0, 1e-9);
   EXPECT_GT(outside.inside.item<double>(), 0.01);
@@ -119,9 +119,8 @@ TEST(KeypointAutoencoder, LearntKeypointsFollowTheObjectWithoutLabels) {
   for (int step = 0; step < steps; ++step) {
     const torch::Tensor index = torch::randint(count, {batch}, torch::kLong);
     const KeypointBottleneck b = net->encode(images.index_select(0, index), 1.5);
-    const UnsupervisedLoss loss =
-        unsupervisedKeypointLoss(b, net->decode(b.maps), depth.index_select(0, index), mask.index_select(0, index),
-                                 1.0, width, height);
+    const UnsupervisedLoss loss = unsupervisedKeypointLoss(b, net->decode(b.maps), depth.index_select(0, index),
+                                                           mask.index_select(0, index), 1.0, width, height);
     optimizer.zero_grad();
     loss.total.backward();
     optimizer.step();
@@ -144,7 +143,8 @@ TEST(KeypointAutoencoder, ATurnedImageAndItsTurnedPositionsAgree) {
     const torch::Tensor xs = torch::arange(width).view({1, width}).to(torch::kFloat32);
     const double mass = turned.sum().item<double>();
     const double x = (turned * xs).sum().item<double>() / mass, y = (turned * ys).sum().item<double>() / mass;
-    const torch::Tensor expected = turnedPositions(torch::tensor({80.5f, 30.5f}).view({1, 1, 2}), angles, width, height);
+    const torch::Tensor expected =
+        turnedPositions(torch::tensor({80.5f, 30.5f}).view({1, 1, 2}), angles, width, height);
     EXPECT_NEAR(x, expected[0][0][0].item<double>(), 0.3) << angle;
     EXPECT_NEAR(y, expected[0][0][1].item<double>(), 0.3) << angle;
   }

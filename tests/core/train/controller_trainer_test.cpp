@@ -245,7 +245,7 @@ TEST(ControllerTrainer, StopFlagEndsTheEpochAndKeepsTheBestModel) {
   const ControllerTrainResult r = trainController(
       c,
       [&](const EpochLog& e) {
-        if (e.epoch == 2) stop = true;  // polled between the next epoch's batches
+        if (e.epoch == 2) stop = true;  // polled in the next epoch's collection and between its batches
         return true;
       },
       &stop);

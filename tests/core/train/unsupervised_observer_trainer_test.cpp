@@ -3,11 +3,11 @@
 #include "train/unsupervised_observer_trainer.h"
 
 #include "eval/evaluation.h"
+#include "geometry/camera.h"
 #include "nn/model_file.h"
 #include "observe/unsupervised_observer.h"
 #include "render/renderer.h"
 #include "render/scene.h"
-#include "geometry/camera.h"
 #include "scene/episode_sampler.h"
 #include "scratch_folder.h"
 #include "train/controller_trainer.h"
@@ -119,7 +119,8 @@ TEST(UnsupervisedObserverTrainer, ConsistencyIsZeroForFixedPointsOfTheObjectAndL
   for (int i = 0; i < 40; ++i) {
     views.push_back(i % 2 ? sampler.episode(i).oMd : sampler.episode(i).oMc0);
     truth.row(i) = projectPoints(camera, views.back(), cup.points()).pixels.transpose();
-    for (std::size_t k = 0; k < cup.size(); ++k) imageFixed.row(i).segment<2>(2 * k) = Eigen::Vector2d(300 + 10.0 * k, 240);
+    for (std::size_t k = 0; k < cup.size(); ++k)
+      imageFixed.row(i).segment<2>(2 * k) = Eigen::Vector2d(300 + 10.0 * k, 240);
   }
   EXPECT_LT(keypointConsistencyRmsPx(camera, views, truth), 1e-6);
   // Each view looks at the centroid, so a point at the image centre is nearly one 3D point: 18 px.
