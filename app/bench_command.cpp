@@ -54,7 +54,10 @@ std::vector<BenchEntry> neuralEntries(const std::string& dir, const ObjectModel&
   for (const fs::path& p : files) {
     const ModelFile file = ModelFile::load(p.string());
     // Observers share the folder (resources/models holds both kinds).
-    if (file.metadata.is_object() && file.metadata.value("format", "") == "hyperservo-observer") continue;
+    const std::string format = file.metadata.is_object() ? file.metadata.value("format", "") : "";
+    if (format == "hyperservo-observer" || format == "hyperservo-unsupervised-observer") continue;
+    // A controller of an unsupervised observer's keypoints is no row beside the object's keypoints.
+    if (file.metadata.contains("keypoint_observer")) continue;
     const nlohmann::json modelObject = file.metadata.value("object", nlohmann::json::object());
     // A model trained on procedural objects servoes any object of up to its slots.
     const bool anyObject = modelObject.is_object() && modelObject.contains("procedural");
@@ -119,6 +122,11 @@ struct BenchOptions {
 
 int runBench(const BenchOptions& o, const CLI::App& command) {
   const EvalRequest base = toEvalRequest(o.episodes, command);
+  if (base.observer == "unsupervised") {
+    throw InputError::ofField("observer",
+                              " unsupervised: bench compares controllers on the object's keypoints; "
+                              "eval a controller trained on unsupervised keypoints on its own");
+  }
   const double lambda = o.lambda;
   const std::string& modelsDir = o.models;
   const std::string& out = o.out;

@@ -1,6 +1,7 @@
 #include "eval/evaluation.h"
 
 #include "nn/model_file.h"
+#include "nn/neural_controller.h"
 #include "nn/tensor_threads.h"
 #include "observe/desired_registration.h"
 #include "observe/observer.h"
@@ -12,6 +13,7 @@
 
 #include <opencv2/imgproc.hpp>
 
+#include <algorithm>
 #include <atomic>
 #include <chrono>
 #include <cmath>
@@ -254,6 +256,12 @@ EvalOutcome evaluate(const EvalRequest& request, const ControllerFactory& makeCo
                      const ProgressCallback& progress) {
   const Stopwatch wall;
   if (request.jobs < 1) throw InputError("jobs: expected 1 or more, got " + std::to_string(request.jobs));
+  const std::vector<std::string> neural = neuralControllerNames();
+  if (request.observer == "unsupervised" &&
+      std::find(neural.begin(), neural.end(), request.controllerName) == neural.end()) {
+    throw InputError::ofField("observer", " unsupervised: its keypoints are not the object's, so " +
+                                              request.controllerName + " cannot read them");
+  }
   EpisodeSampler sampler(request.object, request.camera, request.protocol, request.seed);
   sampler.holdDesiredPoses(request.heldDesiredPoses);
   const EpisodeRunner runner(request.object, request.camera, request.protocol);

@@ -122,16 +122,17 @@ using ProgressCallback = std::function<bool(const EvalProgress& progress)>;
 EvalOutcome evaluate(const EvalRequest& request, const ControllerFactory& makeController,
                      const ProgressCallback& progress);
 
-// Desired poses to hold: {"poses": [[16 numbers], ...]} or an episodes.jsonl
-// whose lines carry "oMd". Throws InputError naming the file and entry.
 // A neural controller trained on an unsupervised observer's keypoints
 // (its model names a keypoint_observer) reads only what such an observer
 // finds, and every other controller only the object's keypoints: throws
 // InputError naming --model or --observer when `observer` (and its model's
-// keypoint count) does not match `controllerModel`. No model: nothing to check.
+// keypoint count) does not match `controllerModel`. No model (a classical
+// law): only the unsupervised observer is refused.
 void checkControllerReadsObserver(const std::string& controllerModel, const std::string& observer,
                                   const std::string& observerModel);
 
+// Desired poses to hold: {"poses": [[16 numbers], ...]} or an episodes.jsonl
+// whose lines carry "oMd". Throws InputError naming the file and entry.
 std::vector<Pose> loadDesiredPoses(const std::string& file);
 
 nlohmann::json episodeToJson(const EpisodeResult& episode);

@@ -310,7 +310,24 @@ NeuralController::NeuralController(NeuralNetwork network, const CameraModel& cam
     throw std::invalid_argument("an ohpn controller needs the object's keypoints");
 }
 
+namespace {
+
+// The keypoints an observer gave, against those the network reads (ohpn: up
+// to its slots): a mismatch is a wrong observer for this model, named here
+// rather than read out of bounds.
+void checkKeypointCount(const ArchitectureSpec& spec, const Eigen::VectorXd& pixels) {
+  const auto given = pixels.size() / 2;
+  const bool fits = spec.architecture == Architecture::ObjectHpn ? given <= spec.keypoints : given == spec.keypoints;
+  if (!fits) {
+    throw InputError("the " + architectureName(spec.architecture) + " controller reads " +
+                     std::to_string(spec.keypoints) + " keypoints, the observer gave " + std::to_string(given));
+  }
+}
+
+}  // namespace
+
 void NeuralController::setDesired(const DesiredObservation& desired) {
+  checkKeypointCount(network_.spec(), desired.sStar);
   if (network_.spec().architecture != Architecture::ObjectHpn) {
     prepared_ = network_.prepare(normalizeKeypoints(camera_, desired.sStar));
     return;
@@ -323,6 +340,7 @@ void NeuralController::setDesired(const DesiredObservation& desired) {
 
 Twist NeuralController::velocity(const ServoState& state) {
   if (!prepared_ok_) return Twist::Zero();
+  if (state.s.size() != prepared_.sStar.size()) checkKeypointCount(network_.spec(), state.s);
   const Eigen::VectorXf keypoints = normalizeKeypoints(camera_, state.s);
   if (network_.spec().architecture != Architecture::ObjectHpn)
     return network_.forward(prepared_, keypoints).cast<double>();

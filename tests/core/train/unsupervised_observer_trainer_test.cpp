@@ -2,9 +2,11 @@
 // its files, and the observer it makes; stage 1 on its keypoints.
 #include "train/unsupervised_observer_trainer.h"
 
+#include "control/controller.h"
 #include "eval/evaluation.h"
 #include "geometry/camera.h"
 #include "nn/model_file.h"
+#include "nn/neural_controller.h"
 #include "observe/unsupervised_observer.h"
 #include "render/renderer.h"
 #include "render/scene.h"
@@ -85,6 +87,7 @@ TEST(UnsupervisedObserverTrainer, TinyRunWritesAnObserverThatFindsItsKeypointsOn
   stage1.batchSize = 16;
   stage1.evalEvery = 1;
   stage1.evalTrials = 1;
+  stage1.protocol.maxSteps = 30;  // short episodes: each step is a render and a network pass
   stage1.outDir = (dir / "controller").string();
   const ControllerTrainResult trained = trainController(stage1, nullptr, nullptr);
   ASSERT_FALSE(trained.bestModelPath.empty());
@@ -106,6 +109,38 @@ TEST(UnsupervisedObserverTrainer, TinyRunWritesAnObserverThatFindsItsKeypointsOn
   } catch (const InputError& e) {
     EXPECT_EQ(e.field(), "observer");
   }
+
+  // The image path end to end: rendered frames, the observer's keypoints, the controller trained on them.
+  EvalRequest request;
+  request.object = c.object;
+  request.protocol = ProtocolConfig::simulation();
+  request.protocol.maxSteps = 20;
+  request.controllerName = "hpn";
+  request.trials = 1;
+  request.seed = 3;
+  request.observer = "unsupervised";
+  request.observerModel = result.bestModelPath;
+  request.recordTrajectories = true;
+  const NeuralNetwork network = NeuralNetwork::fromModel(ModelFile::load(trained.bestModelPath), &c.object);
+  const EvalOutcome outcome = evaluate(
+      request, [&] { return std::make_unique<NeuralController>(network, camera, c.object.points()); }, nullptr);
+  ASSERT_EQ(outcome.episodes.size(), 1u);
+  ASSERT_GE(outcome.episodes[0].trajectory.size(), 2u);
+  EXPECT_EQ(outcome.episodes[0].trajectory[0].sObserved.size(), 8);  // the observer's 4 keypoints, not the cup's 6
+  EXPECT_EQ(outcome.episodes[0].trajectory[0].s.size(), 12);
+  // A classical law is refused the unsupervised keypoints; the network, the object's.
+  request.controllerName = "pbvs";
+  EXPECT_THROW(evaluate(
+                   request,
+                   [&] {
+                     return makeController("pbvs", {camera, c.object, 0.4, 0.15});
+                   },
+                   nullptr),
+               InputError);
+  NeuralController learnt(network, camera, c.object.points());
+  EXPECT_THROW(learnt.setDesired({projectPoints(camera, episode.oMd, c.object.points()).pixels,
+                                  Eigen::VectorXd::Ones(6), episode.oMd}),
+               InputError);
 }
 
 // The consistency measure: 0 for the object's own keypoints, seen from many
