@@ -227,10 +227,11 @@ torch::Tensor turnedImages(const torch::Tensor& images, const torch::Tensor& ang
   // normalized coordinates (x / (W / 2), y / (H / 2) about the centre): the
   // turn by -angle there, with the aspect ratio undone.
   const double width = static_cast<double>(images.size(3)), height = static_cast<double>(images.size(2));
-  const torch::Tensor c = torch::cos(angles), s = torch::sin(angles);
+  const torch::Tensor cosine = torch::cos(angles), sine = torch::sin(angles);
   const torch::Tensor zero = torch::zeros_like(angles);
-  const torch::Tensor theta = torch::stack(
-      {torch::stack({c, s * (height / width), zero}, -1), torch::stack({-s * (width / height), c, zero}, -1)}, 1);
+  const torch::Tensor theta = torch::stack({torch::stack({cosine, sine * (height / width), zero}, -1),
+                                            torch::stack({-sine * (width / height), cosine, zero}, -1)},
+                                           1);
   namespace F = torch::nn::functional;
   const torch::Tensor grid = F::affine_grid(theta, images.sizes(), false);
   return F::grid_sample(images, grid, F::GridSampleFuncOptions().mode(torch::kBilinear).align_corners(false));
