@@ -168,9 +168,9 @@ QWidget* TrainPage::buildStage2Box() {
   observerLabels_ = new QComboBox(this);
   observerLabels_->addItems({tr("annotated images (heatmaps)"), tr("none: unsupervised keypoints (KOVIS)")});
   observerLabels_->setToolTip(
-      tr("Unsupervised: an autoencoder learns K keypoints that let it rebuild rendered views' depth and the "
-         "object's mask; no one names them, and only a controller trained on them can servo with them "
-         "(hyperservo train controller --keypoint-observer)."));
+      tr("Unsupervised: an autoencoder learns K keypoints that let it rebuild rendered views' depth and a "
+         "segmentation of the object's parts; no one names them, and only a controller trained on them can "
+         "servo with them (hyperservo train controller --keypoint-observer)."));
   unsupervisedKeypoints_ = spin(this, 2, 32, 8);
   unsupervisedViews_ = spin(this, 32, 10000000, 3000);
   keypointPreview_ = new QLabel(this);
@@ -199,6 +199,10 @@ QWidget* TrainPage::buildStage2Box() {
       labelled->setEnabled(!unsupervised);
     unsupervisedKeypoints_->setEnabled(unsupervised);
     unsupervisedViews_->setEnabled(unsupervised);
+    // Each kind's own schedule, unless the user changed it: 60 epochs in batches of 8, or 20 in batches of 32.
+    const int epochsFrom = unsupervised ? 60 : 20, batchFrom = unsupervised ? 8 : 32;
+    if (observerEpochs_->value() == epochsFrom) observerEpochs_->setValue(unsupervised ? 20 : 60);
+    if (observerBatchSize_->value() == batchFrom) observerBatchSize_->setValue(unsupervised ? 32 : 8);
     stage2->setTitle(unsupervised ? tr("Stage 2 — observer (unsupervised keypoints from rendered views)")
                                   : tr("Stage 2 — observer (heatmaps on the labelled images)"));
     if (!unsupervised) keypointPreview_->clear();

@@ -132,7 +132,9 @@ void TrainPageTest::unsupervisedObserverLearnsKeypointsAndShowsThem() {
   const QStringList args = page.observerArguments("r");
   QVERIFY(args.contains("--unsupervised"));
   QCOMPARE(args.at(args.indexOf("--keypoints") + 1), QString("4"));
-  QVERIFY(!args.contains("--dataset"));  // no labels read
+  QVERIFY(!args.contains("--dataset"));                                // no labels read
+  QCOMPARE(args.at(args.indexOf("--batch-size") + 1), QString("32"));  // its own default, the epochs the user's
+  QCOMPARE(args.at(args.indexOf("--epochs") + 1), QString("1"));
   QSignalSpy finished(&page, &TrainPage::trainingFinished);
   page.start();
   QVERIFY(finished.wait(120000));
@@ -146,7 +148,9 @@ void TrainPageTest::unsupervisedObserverLearnsKeypointsAndShowsThem() {
   QVERIFY(status.count() == 1 && status.first().at(0).toString().contains("--keypoint-observer"));
   QCOMPARE(Project::open(project.folder).observerModel, project.observerModel);
   page.setObserverUnsupervised(false);
-  QVERIFY(page.observerArguments("r").contains("--dataset"));
+  const QStringList labelled = page.observerArguments("r");
+  QVERIFY(labelled.contains("--dataset"));
+  QCOMPARE(labelled.at(labelled.indexOf("--batch-size") + 1), QString("8"));
 }
 
 void TrainPageTest::endToEndStageFineTunesBothModels() {
