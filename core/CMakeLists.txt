@@ -43,7 +43,7 @@ hyperservo_core_layer(control
   USES util geometry scene)
 hyperservo_core_layer(nn
   SOURCES nn/architecture.cpp nn/model_file.cpp nn/neural_controller.cpp nn/torch_networks.cpp
-          nn/observer_network.cpp nn/observer_spec.cpp nn/keypoint_autoencoder.cpp nn/tensor_threads.cpp
+          nn/observer_network.cpp nn/observer_spec.cpp nn/keypoint_autoencoder.cpp nn/module_tensors.cpp nn/tensor_threads.cpp
   USES util geometry scene control
   PRIVATE_LINK Threads::Threads ${TORCH_LIBRARIES})
 hyperservo_core_layer(render

@@ -1,4 +1,5 @@
 #include "nn/observer_network.h"
+#include "nn/module_tensors.h"
 
 #include "util/errors.h"
 
@@ -386,33 +387,9 @@ torch::Tensor ObserverNetImpl::forwardWindow(const torch::Tensor& images, Heatma
   return heatmaps;
 }
 
-void ObserverNetImpl::exportTo(ModelFile& file) {
-  file.tensors.clear();
-  auto add = [&](const std::string& name, const torch::Tensor& value) {
-    const torch::Tensor tensor = value.detach().to(torch::kCPU).to(torch::kFloat32).contiguous();
-    NamedTensor out;
-    out.name = name;
-    out.shape.assign(tensor.sizes().begin(), tensor.sizes().end());
-    out.values.assign(tensor.data_ptr<float>(), tensor.data_ptr<float>() + tensor.numel());
-    file.tensors.push_back(std::move(out));
-  };
-  for (const auto& p : named_parameters()) add(p.key(), p.value());
-  for (const auto& b : named_buffers()) add(b.key(), b.value());
-}
+void ObserverNetImpl::exportTo(ModelFile& file) { exportModuleTensors(*this, file); }
 
-void ObserverNetImpl::importFrom(const ModelFile& file) {
-  torch::NoGradGuard noGrad;
-  auto load = [&](const std::string& name, torch::Tensor& target) {
-    const NamedTensor& tensor = file.tensor(name);
-    if (std::vector<int64_t>(target.sizes().begin(), target.sizes().end()) != tensor.shape) {
-      throw InputError(file.sourceFile + ": tensor " + name + " has the wrong shape for this observer");
-    }
-    target.copy_(
-        torch::from_blob(const_cast<float*>(tensor.values.data()), target.sizes(), torch::kFloat32).to(target.dtype()));
-  };
-  for (auto& p : named_parameters()) load(p.key(), p.value());
-  for (auto& b : named_buffers()) load(b.key(), b.value());
-}
+void ObserverNetImpl::importFrom(const ModelFile& file) { importModuleTensors(*this, file, "observer"); }
 
 ObserverSpec observerSpecFromMetadata(const nlohmann::json& metadata, const std::string& file) {
   if (metadata.value("format", "") != "hyperservo-observer") {
