@@ -100,10 +100,11 @@ int runTrainUnsupervisedObserver(ObserverFlags& f, const CLI::App& command) {
         } else {
           reporter.update(e.epoch, e.epochs);
           reporter.line(
-              printfText("epoch %d/%d  loss %.4g (depth %.3g, parts %.3g, separation %.3g, inside %.3g)  "
-                         "validation loss %.4g  consistency %.1f px  (%.0f s)%s",
+              printfText("epoch %d/%d  loss %.4g (depth %.3g, parts %.3g, separation %.3g, inside %.3g, "
+                         "turn %.3g, views %.3g)  validation loss %.4g  consistency %.1f px  (%.0f s)%s",
                          e.epoch, e.epochs, e.loss, e.depthLoss, e.segmentationLoss, e.separationLoss, e.insideLoss,
-                         e.validationLoss, e.consistencyRmsPx, e.wallSeconds, e.best ? "  best" : ""));
+                         e.equivarianceLoss, e.multiViewLoss, e.validationLoss, e.consistencyRmsPx, e.wallSeconds,
+                         e.best ? "  best" : ""));
         }
         return !InterruptGuard::requested();
       },
@@ -440,6 +441,11 @@ void declareTrainObserver(CommandLine& cli, CLI::App* train) {
   command
       ->add_option("--turn-equivariance", f->unsupervisedConfig.turnEquivarianceWeight,
                    "--unsupervised: the weight of the keypoints' turn equivariance (ours; 0: KOVIS's losses alone)")
+      ->check(CLI::Range(0.0, 1e6));
+  command
+      ->add_option("--multi-view-consistency", f->unsupervisedConfig.multiViewWeight,
+                   "--unsupervised: the weight of each keypoint's agreement with one object point over the views at "
+                   "their rendered poses (ours; 0: off)")
       ->check(CLI::Range(0.0, 1e6));
   command
       ->add_option("--separation-sharpness", f->unsupervisedConfig.separationSharpness,

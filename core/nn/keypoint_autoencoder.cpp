@@ -107,7 +107,8 @@ KeypointBottleneck KeypointAutoencoderImpl::encode(const torch::Tensor& images, 
   const torch::Tensor ys = torch::arange(height, logits.options()).view({1, 1, height, 1});
   const torch::Tensor dx = xs - cells.select(-1, 0).view({batch, count, 1, 1});
   const torch::Tensor dy = ys - cells.select(-1, 1).view({batch, count, 1, 1});
-  out.maps = torch::exp(-precision * (dx * dx + dy * dy)) * out.presence.view({batch, count, 1, 1});
+  out.gaussians = torch::exp(-precision * (dx * dx + dy * dy));
+  out.maps = out.gaussians * out.presence.view({batch, count, 1, 1});
   return out;
 }
 
@@ -183,9 +184,7 @@ UnsupervisedLoss unsupervisedKeypointLoss(const KeypointBottleneck& bottleneck, 
   for (int64_t i = 0; i + 1 < count; ++i) {
     for (int64_t j = i + 1; j < count; ++j) {
       const torch::Tensor distance = (normalized.select(1, i) - normalized.select(1, j)).norm(2, -1);
-      pairs.push_back((torch::exp(-separationSharpness * distance) * bottleneck.presence.select(1, i) *
-                       bottleneck.presence.select(1, j))
-                          .mean());
+      pairs.push_back(torch::exp(-separationSharpness * distance).mean());
     }
   }
   loss.separation = pairs.empty() ? torch::zeros({}, rebuilt.options()) : torch::stack(pairs).mean();
@@ -194,7 +193,7 @@ UnsupervisedLoss unsupervisedKeypointLoss(const KeypointBottleneck& bottleneck, 
       F::interpolate(background, F::InterpolateFuncOptions()
                                      .size(std::vector<int64_t>{bottleneck.maps.size(2), bottleneck.maps.size(3)})
                                      .mode(torch::kArea));
-  loss.inside = 50.0 * (bottleneck.maps * outside).mean();
+  loss.inside = 50.0 * (bottleneck.gaussians * outside).mean();
   loss.total = loss.depth + loss.segmentation + loss.separation + loss.inside;
   return loss;
 }
@@ -227,6 +226,41 @@ torch::Tensor turnEquivarianceLoss(const torch::Tensor& positionsOfTurned, const
                                    int width, int height) {
   const torch::Tensor scale = torch::tensor({2.0 / width, 2.0 / height}, positionsOfTurned.options()).view({1, 1, 2});
   return ((positionsOfTurned - turnedOriginals) * scale).pow(2).sum(-1).mean();
+}
+
+torch::Tensor multiViewConsistencyLoss(const torch::Tensor& positions, const ViewPoses& views, int width, int height) {
+  const int64_t batch = positions.size(0);
+  const torch::Tensor cameraX = (positions.select(-1, 0) + 0.5) * views.cameraPerInputX - 0.5;
+  const torch::Tensor cameraY = (positions.select(-1, 1) + 0.5) * views.cameraPerInputY - 0.5;
+  const torch::Tensor rays =
+      torch::stack({(cameraX - views.cx) / views.fx, (cameraY - views.cy) / views.fy, torch::ones_like(cameraX)},
+                   -1);  // [B, K, 3], camera frame
+  // The point nearest every ray (sum of (I - d d^T)(X - c) = 0), held fixed:
+  // the detections move to it.
+  torch::Tensor meeting;
+  {
+    torch::NoGradGuard noGrad;
+    const torch::Tensor directions = torch::nn::functional::normalize(
+        torch::einsum("bij,bkj->bki", {views.rotations, rays}), torch::nn::functional::NormalizeFuncOptions().dim(-1));
+    const torch::Tensor eye = torch::eye(3, positions.options()).view({1, 1, 3, 3});
+    const torch::Tensor across = eye - directions.unsqueeze(-1) * directions.unsqueeze(-2);      // [B, K, 3, 3]
+    const torch::Tensor system = across.sum(0) + 1e-9 * eye.squeeze(0);                          // [K, 3, 3]
+    const torch::Tensor target = torch::einsum("bkij,bj->bki", {across, views.centres}).sum(0);  // [K, 3]
+    meeting = torch::linalg::solve(system, target.unsqueeze(-1), true).squeeze(-1);
+  }
+  // Its projection in each view: cX = oRc^T (X - c).
+  const torch::Tensor inCamera =
+      torch::einsum("bji,bkj->bki", {views.rotations, meeting.unsqueeze(0) - views.centres.view({batch, 1, 3})});
+  const torch::Tensor depth = inCamera.select(-1, 2);
+  const torch::Tensor inFront = depth.gt(1e-2).to(positions.dtype());
+  const torch::Tensor safeDepth = depth.clamp_min(1e-2);
+  const torch::Tensor projectedX =
+      ((views.fx * inCamera.select(-1, 0) / safeDepth + views.cx) + 0.5) / views.cameraPerInputX - 0.5;
+  const torch::Tensor projectedY =
+      ((views.fy * inCamera.select(-1, 1) / safeDepth + views.cy) + 0.5) / views.cameraPerInputY - 0.5;
+  const torch::Tensor squared = ((positions.select(-1, 0) - projectedX) * (2.0 / width)).pow(2) +
+                                ((positions.select(-1, 1) - projectedY) * (2.0 / height)).pow(2);
+  return (squared * inFront).sum() / inFront.sum().clamp_min(1.0);
 }
 
 }  // namespace hyperservo

@@ -45,6 +45,7 @@ struct KeypointBottleneck {
   torch::Tensor positions;  // [B, K, 2]: (x, y) in input pixels, pixel centres at integers
   torch::Tensor presence;   // [B, K], 0..1: the sigmoid of each map's strongest logit
   torch::Tensor maps;       // [B, K, h, w]: a Gaussian at each keypoint, times its presence
+  torch::Tensor gaussians;  // [B, K, h, w]: the same Gaussians, whatever the presence
 };
 
 class KeypointAutoencoderImpl : public torch::nn::Module {
@@ -76,9 +77,9 @@ inline constexpr const char* kUnsupervisedObserverFormat = "hyperservo-unsupervi
 // entropy over background and parts), each over the keepShare hardest cells
 // of every image (KOVIS's bootstrap);
 // separation, exp(-separationSharpness d) for each pair of keypoints (d in
-// image halves; KOVIS's sharpness is 20)
-// weighed by both presences, so that two keypoints do not sit on one spot;
-// inside, the Gaussians' mass off the object, so that keypoints lie on it.
+// image halves; KOVIS's sharpness is 20), so that two keypoints do not sit on
+// one spot; inside, the Gaussians' mass off the object, so that keypoints lie
+// on it. Neither is weighed by presence: keypoints dodged both by fading.
 struct UnsupervisedLoss {
   torch::Tensor depth, segmentation, separation, inside, total;
 };
@@ -99,5 +100,19 @@ torch::Tensor turnedPositions(const torch::Tensor& positions, const torch::Tenso
 // mean squared distance in image halves.
 torch::Tensor turnEquivarianceLoss(const torch::Tensor& positionsOfTurned, const torch::Tensor& turnedOriginals,
                                    int width, int height);
+
+// The true camera poses of a batch's views, in the object's frame
+// (rotations oRc [B, 3, 3], centres [B, 3]), and the pinhole that turns input
+// pixels into rays.
+struct ViewPoses {
+  torch::Tensor rotations, centres;
+  double fx = 0.0, fy = 0.0, cx = 0.0, cy = 0.0;        // camera pixels
+  double cameraPerInputX = 1.0, cameraPerInputY = 1.0;  // camera pixels per input pixel
+};
+// Ours, beyond KOVIS: a keypoint should be one point of the object in every
+// view. Its rays over the batch meet (least squares) in a point; the loss is
+// the mean squared distance, in image halves, of each detection to that
+// point's projection. The poses are the renderer's, not labels.
+torch::Tensor multiViewConsistencyLoss(const torch::Tensor& positions, const ViewPoses& views, int width, int height);
 
 }  // namespace hyperservo

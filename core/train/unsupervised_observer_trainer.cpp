@@ -33,10 +33,12 @@ constexpr int kImagesPerScene = 10;
 
 // Rendered views and their targets, as tensors: images [N, 3, H, W] uint8,
 // depth [N, 1, H/2, W/2] float, part classes [N, H/2, W/2] long (0:
-// background, 1 + i: the object's mesh i), and each view's true camera pose.
+// background, 1 + i: the object's mesh i), and each view's true camera pose,
+// also as tensors: rotations oRc [N, 3, 3] and centres [N, 3].
 struct RenderedViews {
   torch::Tensor images, depth, classes;
   std::vector<Pose> oMc;
+  torch::Tensor rotations, centres;
 };
 
 // A camera pose on the way from an episode's initial pose to its desired one,
@@ -114,6 +116,14 @@ RenderedViews renderViews(const UnsupervisedObserverTrainConfig& config, int cou
     if (onImage) onImage(i + 1);
   }
   views.images = views.images.permute({0, 3, 1, 2}).contiguous();
+  views.rotations = torch::empty({count, 3, 3});
+  views.centres = torch::empty({count, 3});
+  for (int i = 0; i < count; ++i) {
+    for (int r = 0; r < 3; ++r) {
+      views.centres[i][r] = views.oMc[i].translation()[r];
+      for (int c = 0; c < 3; ++c) views.rotations[i][r][c] = views.oMc[i].linear()(r, c);
+    }
+  }
   return views;
 }
 
@@ -214,6 +224,7 @@ nlohmann::json configJsonOf(const UnsupervisedObserverTrainConfig& config) {
           {"batch_size", config.batchSize},
           {"learning_rate", config.learningRate},
           {"turn_equivariance_weight", config.turnEquivarianceWeight},
+          {"multi_view_consistency_weight", config.multiViewWeight},
           {"separation_sharpness", config.separationSharpness},
           {"class_balanced_segmentation", true},
           {"seed", config.seed},
@@ -231,6 +242,7 @@ nlohmann::json epochLogLine(const UnsupervisedObserverEpochLog& entry) {
           {"separation_loss", entry.separationLoss},
           {"inside_loss", entry.insideLoss},
           {"equivariance_loss", entry.equivarianceLoss},
+          {"multi_view_loss", entry.multiViewLoss},
           {"validation_loss", entry.validationLoss},
           {"consistency_rms_px", entry.consistencyRmsPx},
           {"wall_s", entry.wallSeconds}};
@@ -249,6 +261,7 @@ class UnsupervisedObserverTrainer {
   void writeEpoch(UnsupervisedObserverEpochLog& entry, const torch::Tensor& positions);
   ModelFile modelFile(const nlohmann::json& metrics);
   bool stopRequested() const { return stop_ && *stop_; }
+  ViewPoses viewPoses(const torch::Tensor& rotations, const torch::Tensor& centres) const;
   void phase(const char* name, long done, long total, const char* unit, int epoch) const {
     if (config_.onPhase) config_.onPhase({epoch, config_.epochs, name, done, total, unit});
   }
@@ -304,6 +317,19 @@ UnsupervisedObserverTrainer::UnsupervisedObserverTrainer(const UnsupervisedObser
   batchesPerEpoch_ = config.trainImages / config.batchSize;
 }
 
+ViewPoses UnsupervisedObserverTrainer::viewPoses(const torch::Tensor& rotations, const torch::Tensor& centres) const {
+  ViewPoses poses;
+  poses.rotations = rotations;
+  poses.centres = centres;
+  poses.fx = config_.camera.fx;
+  poses.fy = config_.camera.fy;
+  poses.cx = config_.camera.cx;
+  poses.cy = config_.camera.cy;
+  poses.cameraPerInputX = static_cast<double>(config_.camera.width) / spec_.inputWidth;
+  poses.cameraPerInputY = static_cast<double>(config_.camera.height) / spec_.inputHeight;
+  return poses;
+}
+
 void UnsupervisedObserverTrainer::trainEpoch(UnsupervisedObserverEpochLog& entry) {
   net_->train();
   const int batches = batchesPerEpoch_, batchSize = config_.batchSize;
@@ -337,6 +363,14 @@ void UnsupervisedObserverTrainer::trainEpoch(UnsupervisedObserverEpochLog& entry
           spec_.inputWidth, spec_.inputHeight);
       entry.equivarianceLoss += equivariance.item<double>() / batches;
       total = total + config_.turnEquivarianceWeight * equivariance;
+    }
+    if (config_.multiViewWeight > 0.0) {
+      const torch::Tensor multiView = multiViewConsistencyLoss(
+          bottleneck.positions,
+          viewPoses(train_.rotations.index_select(0, index), train_.centres.index_select(0, index)), spec_.inputWidth,
+          spec_.inputHeight);
+      entry.multiViewLoss += multiView.item<double>() / batches;
+      total = total + config_.multiViewWeight * multiView;
     }
     optimizer_->zero_grad();
     total.backward();

@@ -38,6 +38,9 @@ struct UnsupervisedObserverTrainConfig {
   // Ours, beyond KOVIS's losses: the weight of turnEquivarianceLoss on each
   // batch turned by random angles (0: KOVIS's losses alone).
   double turnEquivarianceWeight = 10.0;
+  // Ours, beyond KOVIS: the weight of multiViewConsistencyLoss over each
+  // batch's views at their rendered poses (0: off).
+  double multiViewWeight = 10.0;
   // The separation's exp(-sharpness d), d in image halves (KOVIS: 20).
   double separationSharpness = 20.0;
   std::uint64_t seed = 12345;  // views, scenes, initialisation
@@ -49,7 +52,7 @@ struct UnsupervisedObserverTrainConfig {
 struct UnsupervisedObserverEpochLog {
   int epoch = 0, epochs = 0;
   double loss = 0.0, depthLoss = 0.0, segmentationLoss = 0.0, separationLoss = 0.0, insideLoss = 0.0;
-  double equivarianceLoss = 0.0;
+  double equivarianceLoss = 0.0, multiViewLoss = 0.0;
   double validationLoss = 0.0;
   // Over the validation views: each keypoint triangulated from all of them at
   // the true poses, the RMS distance (camera pixels) of its detections to

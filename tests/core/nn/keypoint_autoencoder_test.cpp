@@ -6,6 +6,7 @@
 
 #include <gtest/gtest.h>
 #include <Eigen/Core>
+#include <Eigen/Geometry>
 
 #include <cmath>
 #include <cstdio>
@@ -30,6 +31,7 @@ KeypointBottleneck bottleneckAt(const std::vector<std::array<float, 2>>& pixels,
     const auto y = static_cast<int64_t>(pixels[k][1] / kKeypointMapStride);
     b.maps[0][k][y][x] = 1.0;
   }
+  b.gaussians = b.maps;
   return b;
 }
 
@@ -153,6 +155,47 @@ TEST(KeypointAutoencoder, ATurnedImageAndItsTurnedPositionsAgree) {
   EXPECT_NEAR(turnEquivarianceLoss(p, p, width, height).item<double>(), 0.0, 1e-12);
   EXPECT_NEAR(turnEquivarianceLoss(p + torch::tensor({64.0f, 0.0f}).view({1, 1, 2}), p, width, height).item<double>(),
               1.0, 1e-6);
+}
+
+// Detections that are one object point's projections agree; a keypoint
+// fixed off the centre of images that look at different sides, or one detection off, does not.
+TEST(KeypointAutoencoder, MultiViewConsistencyHoldsForAPointOfTheObjectAlone) {
+  const int width = 128, height = 96;
+  ViewPoses views;
+  views.fx = views.fy = 415.7;
+  views.cx = 320.0;
+  views.cy = 240.0;
+  views.cameraPerInputX = views.cameraPerInputY = 5.0;
+  const Eigen::Vector3d point(0.01, -0.02, 0.03);
+  const std::vector<Eigen::Vector3d> centres = {{0.0, 0.0, 0.3},   {0.15, 0.0, 0.25}, {0.0, -0.2, 0.2},
+                                                {-0.1, 0.1, 0.28}, {0.2, 0.2, 0.15},  {-0.05, -0.1, 0.35}};
+  const auto count = static_cast<int64_t>(centres.size());
+  views.rotations = torch::empty({count, 3, 3});
+  views.centres = torch::empty({count, 3});
+  torch::Tensor onThePoint = torch::empty({count, 1, 2});
+  for (int64_t i = 0; i < count; ++i) {
+    // Each camera looks at the origin; its columns are its axes in the object's frame.
+    const Eigen::Vector3d forward = -centres[i].normalized();
+    const Eigen::Vector3d right = forward.cross(Eigen::Vector3d::UnitY()).normalized();
+    const Eigen::Vector3d down = forward.cross(right);
+    Eigen::Matrix3d oRc;
+    oRc << right, down, forward;
+    const Eigen::Vector3d inCamera = oRc.transpose() * (point - centres[i]);
+    for (int r = 0; r < 3; ++r) {
+      views.centres[i][r] = centres[i][r];
+      for (int c = 0; c < 3; ++c) views.rotations[i][r][c] = oRc(r, c);
+    }
+    onThePoint[i][0][0] = (views.fx * inCamera.x() / inCamera.z() + views.cx + 0.5) / 5.0 - 0.5;
+    onThePoint[i][0][1] = (views.fy * inCamera.y() / inCamera.z() + views.cy + 0.5) / 5.0 - 0.5;
+  }
+  EXPECT_LT(multiViewConsistencyLoss(onThePoint, views, width, height).item<double>(), 1e-8);
+  torch::Tensor oneOff = onThePoint.clone();
+  oneOff[2][0][0] += 4.0;  // 4 input pixels, 0.0625 image halves
+  const double off = multiViewConsistencyLoss(oneOff, views, width, height).item<double>();
+  EXPECT_GT(off, 1e-4);
+  EXPECT_LT(off, 0.0625 * 0.0625);
+  const torch::Tensor fixedInTheImage = torch::tensor({20.0f, 15.0f}).view({1, 1, 2}).repeat({count, 1, 1});
+  EXPECT_GT(multiViewConsistencyLoss(fixedInTheImage, views, width, height).item<double>(), 10.0 * off);
 }
 
 TEST(KeypointAutoencoder, MetadataOfAnotherModelOrABadFieldNamesTheFile) {
