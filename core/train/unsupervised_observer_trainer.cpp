@@ -317,6 +317,7 @@ UnsupervisedObserverTrainer::UnsupervisedObserverTrainer(const UnsupervisedObser
   batchesPerEpoch_ = config.trainImages / config.batchSize;
 }
 
+// The renderer draws a pinhole without distortion, so rays need only the intrinsics.
 ViewPoses UnsupervisedObserverTrainer::viewPoses(const torch::Tensor& rotations, const torch::Tensor& centres) const {
   ViewPoses poses;
   poses.rotations = rotations;
