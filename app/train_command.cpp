@@ -443,6 +443,10 @@ void declareTrainObserver(CommandLine& cli, CLI::App* train) {
                    "--unsupervised: the weight of the keypoints' turn equivariance (ours; 0: KOVIS's losses alone)")
       ->check(CLI::Range(0.0, 1e6));
   command
+      ->add_option("--input-width", f->unsupervisedConfig.inputWidth,
+                   "--unsupervised: the network's input width, a multiple of 32 (height: the camera's aspect)")
+      ->check(CLI::Range(32, 1024));
+  command
       ->add_option("--multi-view-consistency", f->unsupervisedConfig.multiViewWeight,
                    "--unsupervised: the weight of each keypoint's agreement with one object point over the views at "
                    "their rendered poses (ours; 0: off)")

@@ -147,12 +147,12 @@ Eigen::MatrixXd toCameraPixels(const torch::Tensor& positions, const CameraModel
   return out;
 }
 
-// Six validation images, twice their input size, with the keypoints drawn in
+// Six validation images, at least 256 pixels wide, with the keypoints drawn in
 // colours fixed per keypoint: what the Train page and a user look at.
 void writePreview(const std::string& path, const torch::Tensor& images, const torch::Tensor& positions) {
   const int shown = static_cast<int>(std::min<int64_t>(6, images.size(0)));
   const int height = static_cast<int>(images.size(2)), width = static_cast<int>(images.size(3));
-  const int zoom = 2, columns = 3, rows = (shown + columns - 1) / columns;
+  const int zoom = std::max(1, 256 / width), columns = 3, rows = (shown + columns - 1) / columns;
   cv::Mat sheet(rows * height * zoom, columns * width * zoom, CV_8UC3, cv::Scalar(30, 30, 30));
   const torch::Tensor found = positions.to(torch::kFloat64).contiguous();
   for (int i = 0; i < shown; ++i) {
@@ -217,6 +217,7 @@ nlohmann::json configJsonOf(const UnsupervisedObserverTrainConfig& config) {
   return {{"observer", "unsupervised"},
           {"object", config.object.name},
           {"keypoints", config.keypoints},
+          {"input_width", config.inputWidth},
           {"train_images", config.trainImages},
           {"validation_images", config.validationImages},
           {"scene", sceneKindName(config.scene)},
@@ -291,6 +292,16 @@ UnsupervisedObserverTrainer::UnsupervisedObserverTrainer(const UnsupervisedObser
   if (config.trainImages < config.batchSize || config.validationImages < 6) {
     throw InputError::ofField("images", ": expected at least one batch (" + std::to_string(config.batchSize) +
                                             ") of training images and 6 validation images");
+  }
+  spec_.inputWidth = config.inputWidth;
+  spec_.inputHeight = static_cast<int>(
+      std::lround(static_cast<double>(config.inputWidth) * config.camera.height / config.camera.width));
+  if (spec_.inputWidth % 32 != 0 || spec_.inputHeight % 8 != 0) {
+    throw InputError::ofField("input_width", ": expected a multiple of 32 whose height at the camera's aspect (" +
+                                                 std::to_string(config.camera.width) + " x " +
+                                                 std::to_string(config.camera.height) + ") is a multiple of 8, got " +
+                                                 std::to_string(spec_.inputWidth) + " x " +
+                                                 std::to_string(spec_.inputHeight));
   }
   torch::manual_seed(config.seed);
   fs::create_directories(dir_);

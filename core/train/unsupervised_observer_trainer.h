@@ -30,6 +30,9 @@ struct UnsupervisedObserverTrainConfig {
   CameraModel camera;
   ProtocolConfig protocol;
   int keypoints = 8;
+  // The network's input width (a multiple of 32); its height follows the
+  // camera's aspect and must come out a multiple of 8.
+  int inputWidth = 128;
   int trainImages = 3000, validationImages = 300;  // rendered once, at the start
   SceneKind scene = SceneKind::Lab;                // one table and light per 10 images
   int epochs = 20;
@@ -77,7 +80,7 @@ double keypointConsistencyRmsPx(const CameraModel& camera, const std::vector<Pos
 
 using UnsupervisedObserverEpochCallback = std::function<bool(const UnsupervisedObserverEpochLog&)>;
 
-// Throws InputError for a bad config (keypoints outside 2..32, no images).
+// Throws InputError for a bad config (keypoints outside 2..32, no images, an input size the network cannot take).
 UnsupervisedObserverTrainResult trainUnsupervisedObserver(const UnsupervisedObserverTrainConfig& config,
                                                           const UnsupervisedObserverEpochCallback& onEpoch,
                                                           const std::atomic<bool>* stop);

@@ -180,6 +180,14 @@ TEST(UnsupervisedObserverTrainer, BadSettingsNameTheirField) {
   } catch (const InputError& e) {
     EXPECT_EQ(e.field(), "images");
   }
+  c = tinyRun(dir);
+  c.inputWidth = 100;  // not a multiple of 32
+  try {
+    trainUnsupervisedObserver(c, nullptr, nullptr);
+    FAIL();
+  } catch (const InputError& e) {
+    EXPECT_EQ(e.field(), "input_width");
+  }
   EXPECT_FALSE(fs::exists(dir / "observer" / "best.hsm"));
 }
 
