@@ -43,7 +43,7 @@ struct UnsupervisedObserverTrainConfig {
   double turnEquivarianceWeight = 10.0;
   // Ours, beyond KOVIS: the weight of multiViewConsistencyLoss over each
   // batch's views at their rendered poses (0: off).
-  double multiViewWeight = 10.0;
+  double multiViewWeight = 50.0;
   // The separation's exp(-sharpness d), d in image halves (KOVIS: 20).
   double separationSharpness = 20.0;
   std::uint64_t seed = 12345;  // views, scenes, initialisation
