@@ -150,7 +150,7 @@ KeypointAutoencoderSpec keypointAutoencoderSpecFromMetadata(const nlohmann::json
   spec.inputWidth = positive("input_width", spec.inputWidth);
   spec.inputHeight = positive("input_height", spec.inputHeight);
   if (spec.keypoints < 1) throw InputError(file + ": metadata.keypoints: missing");
-  if (spec.inputWidth % 32 != 0 || spec.inputHeight % 8 != 0) {
+  if (!keypointAutoencoderTakesInput(spec.inputWidth, spec.inputHeight)) {
     throw InputError(file + ": metadata.input_width, input_height: expected multiples of 32 and 8, got " +
                      std::to_string(spec.inputWidth) + " x " + std::to_string(spec.inputHeight));
   }

@@ -29,6 +29,9 @@ struct KeypointAutoencoderSpec {
   int inputWidth = 128, inputHeight = 96;  // the camera image is resized to this
 };
 
+// The input sizes the network takes; a model file and a training run are held to the same rule.
+inline bool keypointAutoencoderTakesInput(int width, int height) { return width % 32 == 0 && height % 8 == 0; }
+
 // A keypoint map cell, and a cell of the rebuilt depth and segmentation, in input pixels.
 constexpr int kKeypointMapStride = 4;
 constexpr int kReconstructionStride = 2;

@@ -296,7 +296,7 @@ UnsupervisedObserverTrainer::UnsupervisedObserverTrainer(const UnsupervisedObser
   spec_.inputWidth = config.inputWidth;
   spec_.inputHeight = static_cast<int>(
       std::lround(static_cast<double>(config.inputWidth) * config.camera.height / config.camera.width));
-  if (spec_.inputWidth % 32 != 0 || spec_.inputHeight % 8 != 0) {
+  if (!keypointAutoencoderTakesInput(spec_.inputWidth, spec_.inputHeight)) {
     throw InputError::ofField("input_width", ": expected a multiple of 32 whose height at the camera's aspect (" +
                                                  std::to_string(config.camera.width) + " x " +
                                                  std::to_string(config.camera.height) + ") is a multiple of 8, got " +
