@@ -9,6 +9,7 @@
 #   bench/table3.sh table OUT [TRIALS]   the rows: TRIALS (500) episodes of test seed 1005 (bench/SEEDS.md),
 #                                        simulation protocol, lab scene, images in the loop -> OUT/table.md
 # Both controllers of a pair train on one schedule (STAGE1 below); change it for both or for neither.
+# OBSERVER_THREADS (2) and OBSERVER_EPOCHS (75, supervised) set the observer runs; EPOCHS (12) stage 1.
 set -euo pipefail
 bin=${HYPERSERVO:-build/app/hyperservo}
 what=$1
@@ -20,7 +21,7 @@ case $what in
   unsupervised)
     out=$out/unsupervised
     "$bin" train observer --unsupervised --object water_cup --keypoints 8 --train-images 3000 \
-      --validation-images 300 --epochs 20 --batch-size 32 --threads 2 --progress none --out "$out/observer" >/dev/null
+      --validation-images 300 --epochs 20 --batch-size 32 --threads "${OBSERVER_THREADS:-2}" --progress none --out "$out/observer" >/dev/null
     for arch in hpn densenet; do
       "$bin" train controller --arch "$arch" --object water_cup --keypoint-observer "$out/observer/best.hsm" \
         "${STAGE1[@]}" --out "$out/$arch" >/dev/null &
@@ -32,7 +33,7 @@ case $what in
     "$bin" render --object water_cup --count 600 --scene lab --seed 11 --supersampling 2 --progress none \
       --out "$out/data" >/dev/null
     "$bin" train observer --dataset "$out/data/annotations.json" --object water_cup --count 600 \
-      --epochs "${OBSERVER_EPOCHS:-75}" --stride 4 --threads 2 --progress none --out "$out/observer" >/dev/null
+      --epochs "${OBSERVER_EPOCHS:-75}" --stride 4 --threads "${OBSERVER_THREADS:-2}" --progress none --out "$out/observer" >/dev/null
     for arch in hpn densenet; do
       "$bin" train controller --arch "$arch" --object water_cup "${STAGE1[@]}" --out "$out/$arch" >/dev/null &
     done

@@ -228,26 +228,35 @@ torch::Tensor turnEquivarianceLoss(const torch::Tensor& positionsOfTurned, const
   return ((positionsOfTurned - turnedOriginals) * scale).pow(2).sum(-1).mean();
 }
 
-torch::Tensor multiViewConsistencyLoss(const torch::Tensor& positions, const ViewPoses& views, int width, int height) {
-  const int64_t batch = positions.size(0);
+torch::Tensor triangulatedObjectPoints(const torch::Tensor& positions, const ViewPoses& views) {
   const torch::Tensor cameraX = (positions.select(-1, 0) + 0.5) * views.cameraPerInputX - 0.5;
   const torch::Tensor cameraY = (positions.select(-1, 1) + 0.5) * views.cameraPerInputY - 0.5;
   const torch::Tensor rays =
       torch::stack({(cameraX - views.cx) / views.fx, (cameraY - views.cy) / views.fy, torch::ones_like(cameraX)},
                    -1);  // [B, K, 3], camera frame
-  // The point nearest every ray (sum of (I - d d^T)(X - c) = 0), held fixed:
-  // the detections move to it.
-  torch::Tensor meeting;
-  {
-    torch::NoGradGuard noGrad;
-    const torch::Tensor directions = torch::nn::functional::normalize(
-        torch::einsum("bij,bkj->bki", {views.rotations, rays}), torch::nn::functional::NormalizeFuncOptions().dim(-1));
-    const torch::Tensor eye = torch::eye(3, positions.options()).view({1, 1, 3, 3});
-    const torch::Tensor across = eye - directions.unsqueeze(-1) * directions.unsqueeze(-2);      // [B, K, 3, 3]
-    const torch::Tensor system = across.sum(0) + 1e-9 * eye.squeeze(0);                          // [K, 3, 3]
-    const torch::Tensor target = torch::einsum("bkij,bj->bki", {across, views.centres}).sum(0);  // [K, 3]
-    meeting = torch::linalg::solve(system, target.unsqueeze(-1), true).squeeze(-1);
-  }
+  // The point nearest every ray: sum of (I - d d^T)(X - c) = 0.
+  const torch::Tensor directions = torch::nn::functional::normalize(
+      torch::einsum("bij,bkj->bki", {views.rotations, rays}), torch::nn::functional::NormalizeFuncOptions().dim(-1));
+  const torch::Tensor eye = torch::eye(3, positions.options()).view({1, 1, 3, 3});
+  const torch::Tensor across = eye - directions.unsqueeze(-1) * directions.unsqueeze(-2);      // [B, K, 3, 3]
+  const torch::Tensor system = across.sum(0) + 1e-9 * eye.squeeze(0);                          // [K, 3, 3]
+  const torch::Tensor target = torch::einsum("bkij,bj->bki", {across, views.centres}).sum(0);  // [K, 3]
+  return torch::linalg::solve(system, target.unsqueeze(-1), true).squeeze(-1);
+}
+
+torch::Tensor objectPointSpreadLoss(const torch::Tensor& points, double scaleMetres) {
+  const int64_t count = points.size(0);
+  if (count < 2) return torch::zeros({}, points.options());
+  const torch::Tensor offsets = points.unsqueeze(0) - points.unsqueeze(1);                    // [K, K, 3]
+  const torch::Tensor distances = (offsets.pow(2).sum(-1) + 1e-12).sqrt();                    // [K, K]
+  const torch::Tensor pairs = torch::triu(torch::ones({count, count}, points.options()), 1);  // each pair once
+  return (torch::exp(-distances / scaleMetres) * pairs).sum() / pairs.sum();
+}
+
+torch::Tensor multiViewConsistencyLoss(const torch::Tensor& positions, const ViewPoses& views, int width, int height) {
+  const int64_t batch = positions.size(0);
+  // Held fixed: the detections move to the point, not the point to them.
+  const torch::Tensor meeting = triangulatedObjectPoints(positions.detach(), views);
   // Its projection in each view: cX = oRc^T (X - c).
   const torch::Tensor inCamera =
       torch::einsum("bji,bkj->bki", {views.rotations, meeting.unsqueeze(0) - views.centres.view({batch, 1, 3})});

@@ -117,5 +117,12 @@ struct ViewPoses {
 // the mean squared distance, in image halves, of each detection to that
 // point's projection. The poses are the renderer's, not labels.
 torch::Tensor multiViewConsistencyLoss(const torch::Tensor& positions, const ViewPoses& views, int width, int height);
+// The point of the object's frame nearest each keypoint's rays over the batch
+// (least squares), [K, 3] in metres; differentiable in the positions.
+torch::Tensor triangulatedObjectPoints(const torch::Tensor& positions, const ViewPoses& views);
+// Ours, beyond KOVIS: distinct keypoints should be distinct points of the
+// object, not one point seen eight times. The mean over pairs of
+// exp(-distance / scale) between their triangulated points.
+torch::Tensor objectPointSpreadLoss(const torch::Tensor& points, double scaleMetres);
 
 }  // namespace hyperservo

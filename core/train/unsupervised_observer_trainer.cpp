@@ -183,8 +183,8 @@ void writePreview(const std::string& path, const torch::Tensor& images, const to
 
 }  // namespace
 
-double keypointConsistencyRmsPx(const CameraModel& camera, const std::vector<Pose>& oMc,
-                                const Eigen::MatrixXd& pixels) {
+double keypointConsistencyRmsPx(const CameraModel& camera, const std::vector<Pose>& oMc, const Eigen::MatrixXd& pixels,
+                                std::vector<Eigen::Vector3d>* points) {
   const int views = static_cast<int>(oMc.size());
   const int keypoints = static_cast<int>(pixels.cols() / 2);
   const Eigen::Matrix3d intrinsics = camera.intrinsicMatrix();
@@ -200,6 +200,7 @@ double keypointConsistencyRmsPx(const CameraModel& camera, const std::vector<Pos
       system.row(2 * i + 1) = row * projections[i].row(2) - projections[i].row(1);
     }
     const Eigen::Vector4d point = Eigen::JacobiSVD<Eigen::MatrixXd>(system, Eigen::ComputeFullV).matrixV().col(3);
+    if (points != nullptr && std::abs(point.w()) > 1e-12) points->push_back(point.head<3>() / point.w());
     for (int i = 0; i < views; ++i) {
       const Eigen::Vector3d image = projections[i] * point;
       if (std::abs(image.z()) < 1e-12) continue;
@@ -226,11 +227,26 @@ nlohmann::json configJsonOf(const UnsupervisedObserverTrainConfig& config) {
           {"learning_rate", config.learningRate},
           {"turn_equivariance_weight", config.turnEquivarianceWeight},
           {"multi_view_consistency_weight", config.multiViewWeight},
+          {"object_spread_weight", config.objectSpreadWeight},
           {"separation_sharpness", config.separationSharpness},
           {"class_balanced_segmentation", true},
           {"seed", config.seed},
           {"command", config.command},
           {"hyperservo", buildInfoJson()}};
+}
+
+// The mean distance from each point to its nearest other (0 for fewer than two).
+double meanNearestNeighbourDistance(const std::vector<Eigen::Vector3d>& points) {
+  if (points.size() < 2) return 0.0;
+  double sum = 0.0;
+  for (std::size_t i = 0; i < points.size(); ++i) {
+    double nearest = std::numeric_limits<double>::infinity();
+    for (std::size_t j = 0; j < points.size(); ++j) {
+      if (j != i) nearest = std::min(nearest, (points[i] - points[j]).norm());
+    }
+    sum += nearest;
+  }
+  return sum / static_cast<double>(points.size());
 }
 
 nlohmann::json epochLogLine(const UnsupervisedObserverEpochLog& entry) {
@@ -244,8 +260,10 @@ nlohmann::json epochLogLine(const UnsupervisedObserverEpochLog& entry) {
           {"inside_loss", entry.insideLoss},
           {"equivariance_loss", entry.equivarianceLoss},
           {"multi_view_loss", entry.multiViewLoss},
+          {"spread_loss", entry.spreadLoss},
           {"validation_loss", entry.validationLoss},
           {"consistency_rms_px", entry.consistencyRmsPx},
+          {"nearest_keypoint_cm", entry.nearestKeypointCm},
           {"wall_s", entry.wallSeconds}};
 }
 
@@ -275,6 +293,7 @@ class UnsupervisedObserverTrainer {
   nlohmann::json configJson_;
   RenderedViews train_, validation_;
   torch::Tensor classWeights_;
+  double spreadScaleMetres_ = 0.0;
   KeypointAutoencoder net_{nullptr};
   std::unique_ptr<torch::optim::Adam> optimizer_;
   UnsupervisedObserverTrainResult result_;
@@ -321,6 +340,7 @@ UnsupervisedObserverTrainer::UnsupervisedObserverTrainer(const UnsupervisedObser
   const torch::Tensor counts =
       torch::bincount(train_.classes.flatten(), {}, spec_.parts + 1).to(torch::kFloat32).clamp_min(1.0);
   classWeights_ = (counts.sum() / (counts * static_cast<double>(spec_.parts + 1))).clamp_max(50.0);
+  spreadScaleMetres_ = std::max(1e-3, (config.object.collisionMax - config.object.collisionMin).norm() / 8.0);
 
   net_ = KeypointAutoencoder(spec_);
   optimizer_ = std::make_unique<torch::optim::Adam>(net_->parameters(), torch::optim::AdamOptions(config.learningRate));
@@ -376,13 +396,18 @@ void UnsupervisedObserverTrainer::trainEpoch(UnsupervisedObserverEpochLog& entry
       entry.equivarianceLoss += equivariance.item<double>() / batches;
       total = total + config_.turnEquivarianceWeight * equivariance;
     }
+    const ViewPoses poses = viewPoses(train_.rotations.index_select(0, index), train_.centres.index_select(0, index));
     if (config_.multiViewWeight > 0.0) {
-      const torch::Tensor multiView = multiViewConsistencyLoss(
-          bottleneck.positions,
-          viewPoses(train_.rotations.index_select(0, index), train_.centres.index_select(0, index)), spec_.inputWidth,
-          spec_.inputHeight);
+      const torch::Tensor multiView =
+          multiViewConsistencyLoss(bottleneck.positions, poses, spec_.inputWidth, spec_.inputHeight);
       entry.multiViewLoss += multiView.item<double>() / batches;
       total = total + config_.multiViewWeight * multiView;
+    }
+    if (config_.objectSpreadWeight > 0.0) {
+      const torch::Tensor spread =
+          objectPointSpreadLoss(triangulatedObjectPoints(bottleneck.positions, poses), spreadScaleMetres_);
+      entry.spreadLoss += spread.item<double>() / batches;
+      total = total + config_.objectSpreadWeight * spread;
     }
     optimizer_->zero_grad();
     total.backward();
@@ -418,8 +443,10 @@ torch::Tensor UnsupervisedObserverTrainer::validate(UnsupervisedObserverEpochLog
   }
   entry.validationLoss = lossSum / chunks;
   const torch::Tensor positions = torch::cat(found, 0);
-  entry.consistencyRmsPx =
-      keypointConsistencyRmsPx(config_.camera, validation_.oMc, toCameraPixels(positions, config_.camera, spec_));
+  std::vector<Eigen::Vector3d> points;
+  entry.consistencyRmsPx = keypointConsistencyRmsPx(config_.camera, validation_.oMc,
+                                                    toCameraPixels(positions, config_.camera, spec_), &points);
+  entry.nearestKeypointCm = meanNearestNeighbourDistance(points) * 100.0;
   return positions;
 }
 
@@ -448,6 +475,7 @@ void UnsupervisedObserverTrainer::writeEpoch(UnsupervisedObserverEpochLog& entry
   const nlohmann::json metrics = {{"epoch", entry.epoch},
                                   {"validation_loss", entry.validationLoss},
                                   {"consistency_rms_px", entry.consistencyRmsPx},
+                                  {"nearest_keypoint_cm", entry.nearestKeypointCm},
                                   {"validation_images", config_.validationImages}};
   if (entry.validationLoss < result_.bestValidationLoss) {
     entry.best = true;

@@ -44,6 +44,9 @@ struct UnsupervisedObserverTrainConfig {
   // Ours, beyond KOVIS: the weight of multiViewConsistencyLoss over each
   // batch's views at their rendered poses (0: off).
   double multiViewWeight = 50.0;
+  // Ours: the weight of objectPointSpreadLoss on the batch's triangulated
+  // keypoints, at a scale of an eighth of the object's collision box diagonal (0: off).
+  double objectSpreadWeight = 1.0;
   // The separation's exp(-sharpness d), d in image halves (KOVIS: 20).
   double separationSharpness = 20.0;
   std::uint64_t seed = 12345;  // views, scenes, initialisation
@@ -55,12 +58,15 @@ struct UnsupervisedObserverTrainConfig {
 struct UnsupervisedObserverEpochLog {
   int epoch = 0, epochs = 0;
   double loss = 0.0, depthLoss = 0.0, segmentationLoss = 0.0, separationLoss = 0.0, insideLoss = 0.0;
-  double equivarianceLoss = 0.0, multiViewLoss = 0.0;
+  double equivarianceLoss = 0.0, multiViewLoss = 0.0, spreadLoss = 0.0;
   double validationLoss = 0.0;
   // Over the validation views: each keypoint triangulated from all of them at
   // the true poses, the RMS distance (camera pixels) of its detections to
   // that one 3D point's projections: 0 for keypoints fixed on the object.
   double consistencyRmsPx = 0.0;
+  // Those triangulated points: the mean distance (cm) of each to its nearest
+  // other, 0 when every keypoint is one point seen K times.
+  double nearestKeypointCm = 0.0;
   double wallSeconds = 0.0;
   bool best = false;
 };
@@ -76,7 +82,9 @@ struct UnsupervisedObserverTrainResult {
 // (columns 2k, 2k + 1 of `pixels`, one row per view, camera pixels)
 // triangulated (DLT) from every view at its true pose oMc, then the RMS over
 // views and keypoints of its detections' distance to that point's projections.
-double keypointConsistencyRmsPx(const CameraModel& camera, const std::vector<Pose>& oMc, const Eigen::MatrixXd& pixels);
+// `points`, when given, receives the triangulated points (object frame, metres).
+double keypointConsistencyRmsPx(const CameraModel& camera, const std::vector<Pose>& oMc, const Eigen::MatrixXd& pixels,
+                                std::vector<Eigen::Vector3d>* points = nullptr);
 
 using UnsupervisedObserverEpochCallback = std::function<bool(const UnsupervisedObserverEpochLog&)>;
 

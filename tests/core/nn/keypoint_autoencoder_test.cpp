@@ -157,37 +157,54 @@ TEST(KeypointAutoencoder, ATurnedImageAndItsTurnedPositionsAgree) {
               1.0, 1e-6);
 }
 
-// Detections that are one object point's projections agree; a keypoint
-// fixed off the centre of images that look at different sides, or one detection off, does not.
-TEST(KeypointAutoencoder, MultiViewConsistencyHoldsForAPointOfTheObjectAlone) {
-  const int width = 128, height = 96;
+// Six cameras (640 x 480 seen at 128 x 96) that look at the object's origin
+// from different sides, and the input pixels [6, K, 2] where they see `points`.
+struct SixViews {
   ViewPoses views;
+  torch::Tensor pixels;
+};
+SixViews sixViewsOf(const std::vector<Eigen::Vector3d>& points) {
+  SixViews out;
+  ViewPoses& views = out.views;
   views.fx = views.fy = 415.7;
   views.cx = 320.0;
   views.cy = 240.0;
   views.cameraPerInputX = views.cameraPerInputY = 5.0;
-  const Eigen::Vector3d point(0.01, -0.02, 0.03);
   const std::vector<Eigen::Vector3d> centres = {{0.0, 0.0, 0.3},   {0.15, 0.0, 0.25}, {0.0, -0.2, 0.2},
                                                 {-0.1, 0.1, 0.28}, {0.2, 0.2, 0.15},  {-0.05, -0.1, 0.35}};
   const auto count = static_cast<int64_t>(centres.size());
+  const auto keypoints = static_cast<int64_t>(points.size());
   views.rotations = torch::empty({count, 3, 3});
   views.centres = torch::empty({count, 3});
-  torch::Tensor onThePoint = torch::empty({count, 1, 2});
+  out.pixels = torch::empty({count, keypoints, 2});
   for (int64_t i = 0; i < count; ++i) {
-    // Each camera looks at the origin; its columns are its axes in the object's frame.
+    // Each camera's columns are its axes in the object's frame.
     const Eigen::Vector3d forward = -centres[i].normalized();
     const Eigen::Vector3d right = forward.cross(Eigen::Vector3d::UnitY()).normalized();
     const Eigen::Vector3d down = forward.cross(right);
     Eigen::Matrix3d oRc;
     oRc << right, down, forward;
-    const Eigen::Vector3d inCamera = oRc.transpose() * (point - centres[i]);
     for (int r = 0; r < 3; ++r) {
       views.centres[i][r] = centres[i][r];
       for (int c = 0; c < 3; ++c) views.rotations[i][r][c] = oRc(r, c);
     }
-    onThePoint[i][0][0] = (views.fx * inCamera.x() / inCamera.z() + views.cx + 0.5) / 5.0 - 0.5;
-    onThePoint[i][0][1] = (views.fy * inCamera.y() / inCamera.z() + views.cy + 0.5) / 5.0 - 0.5;
+    for (int64_t k = 0; k < keypoints; ++k) {
+      const Eigen::Vector3d inCamera = oRc.transpose() * (points[k] - centres[i]);
+      out.pixels[i][k][0] = (views.fx * inCamera.x() / inCamera.z() + views.cx + 0.5) / 5.0 - 0.5;
+      out.pixels[i][k][1] = (views.fy * inCamera.y() / inCamera.z() + views.cy + 0.5) / 5.0 - 0.5;
+    }
   }
+  return out;
+}
+
+// Detections that are one object point's projections agree; a keypoint
+// fixed off the centre of images that look at different sides, or one detection off, does not.
+TEST(KeypointAutoencoder, MultiViewConsistencyHoldsForAPointOfTheObjectAlone) {
+  const int width = 128, height = 96;
+  const SixViews six = sixViewsOf({Eigen::Vector3d(0.01, -0.02, 0.03)});
+  const ViewPoses& views = six.views;
+  const torch::Tensor& onThePoint = six.pixels;
+  const int64_t count = onThePoint.size(0);
   EXPECT_LT(multiViewConsistencyLoss(onThePoint, views, width, height).item<double>(), 1e-8);
   torch::Tensor oneOff = onThePoint.clone();
   oneOff[2][0][0] += 4.0;  // 4 input pixels, 0.0625 image halves
@@ -196,6 +213,33 @@ TEST(KeypointAutoencoder, MultiViewConsistencyHoldsForAPointOfTheObjectAlone) {
   EXPECT_LT(off, 0.0625 * 0.0625);
   const torch::Tensor fixedInTheImage = torch::tensor({20.0f, 15.0f}).view({1, 1, 2}).repeat({count, 1, 1});
   EXPECT_GT(multiViewConsistencyLoss(fixedInTheImage, views, width, height).item<double>(), 10.0 * off);
+}
+
+// The rays of two object points' projections meet at those points; the spread
+// is near 1 for two keypoints on one point, and its gradient on the
+// detections moves their points apart.
+TEST(KeypointAutoencoder, ObjectSpreadPushesTwoKeypointsOnOnePointApart) {
+  const Eigen::Vector3d first(0.01, -0.02, 0.03), second(-0.03, 0.02, 0.05);
+  const SixViews apart = sixViewsOf({first, second});
+  const torch::Tensor points = triangulatedObjectPoints(apart.pixels, apart.views);
+  for (int r = 0; r < 3; ++r) {
+    EXPECT_NEAR(points[0][r].item<double>(), first[r], 1e-4);
+    EXPECT_NEAR(points[1][r].item<double>(), second[r], 1e-4);
+  }
+  const double scale = 0.02;
+  EXPECT_NEAR(objectPointSpreadLoss(points, scale).item<double>(), std::exp(-(first - second).norm() / scale), 1e-3);
+
+  torch::Tensor together = sixViewsOf({first, first}).pixels;
+  together.select(1, 1).add_(0.05);  // two detections a twentieth of a pixel apart
+  together.requires_grad_(true);
+  const torch::Tensor spread = objectPointSpreadLoss(triangulatedObjectPoints(together, apart.views), scale);
+  EXPECT_GT(spread.item<double>(), 0.9);
+  spread.backward();
+  const torch::Tensor stepped = (together - 20.0 * together.grad()).detach();
+  const torch::Tensor movedPoints = triangulatedObjectPoints(stepped, apart.views);
+  const torch::Tensor startPoints = triangulatedObjectPoints(together.detach(), apart.views);
+  EXPECT_GT((movedPoints[0] - movedPoints[1]).norm().item<double>(),
+            2.0 * (startPoints[0] - startPoints[1]).norm().item<double>());
 }
 
 TEST(KeypointAutoencoder, MetadataOfAnotherModelOrABadFieldNamesTheFile) {
