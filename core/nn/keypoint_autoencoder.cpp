@@ -32,22 +32,30 @@ torch::Tensor resizedTo(const torch::Tensor& input, const torch::Tensor& like) {
 }  // namespace
 
 KeypointAutoencoderImpl::KeypointAutoencoderImpl(const KeypointAutoencoderSpec& spec) : spec_(spec) {
-  // Encoder: stride-4 features, and stride-32 context brought back to them,
-  // so that each map can tell the handle's side of a symmetric body.
+  // Encoder: stride-4 features, with context from strides 8, 16 and 32
+  // brought back to them. A point of a symmetric body (a rim point at some
+  // angle from the handle) is placed by fine features read against each scale.
   fine_ = nn::Sequential();
   addConvBnRelu(fine_, 3, 16, 3, 2);
   addConvBnRelu(fine_, 16, 16, 3);
   addConvBnRelu(fine_, 16, 32, 3, 2);
   addConvBnRelu(fine_, 32, 32, 3);
+  stride8_ = nn::Sequential();
+  addConvBnRelu(stride8_, 32, 48, 3, 2);
+  addConvBnRelu(stride8_, 48, 48, 3);
+  stride16_ = nn::Sequential();
+  addConvBnRelu(stride16_, 48, 64, 3, 2);
+  addConvBnRelu(stride16_, 64, 64, 3);
   coarse_ = nn::Sequential();
-  addConvBnRelu(coarse_, 32, 48, 3, 2);
-  addConvBnRelu(coarse_, 48, 64, 3, 2);
   addConvBnRelu(coarse_, 64, 64, 3, 2);
   addConvBnRelu(coarse_, 64, 64, 3, 1, 2);
   head_ = nn::Sequential();
-  addConvBnRelu(head_, 32 + 64, 32, 3);
+  addConvBnRelu(head_, 32 + 48 + 64 + 64, 48, 3);
+  addConvBnRelu(head_, 48, 32, 3);
   head_->push_back(nn::Conv2d(nn::Conv2dOptions(32, spec.keypoints, 1)));
   register_module("fine", fine_);
+  register_module("stride8", stride8_);
+  register_module("stride16", stride16_);
   register_module("coarse", coarse_);
   register_module("head", head_);
 
@@ -74,8 +82,11 @@ KeypointAutoencoderImpl::KeypointAutoencoderImpl(const KeypointAutoencoderSpec& 
 torch::Tensor KeypointAutoencoderImpl::keypointLogits(const torch::Tensor& images) {
   const torch::Tensor input = (images - 0.45) / 0.25;
   const torch::Tensor fine = fine_->forward(input);
-  const torch::Tensor context = resizedTo(coarse_->forward(fine), fine);
-  return kKeypointLogitScale * head_->forward(torch::cat({fine, context}, 1));
+  const torch::Tensor at8 = stride8_->forward(fine);
+  const torch::Tensor at16 = stride16_->forward(at8);
+  const torch::Tensor at32 = coarse_->forward(at16);
+  return kKeypointLogitScale *
+         head_->forward(torch::cat({fine, resizedTo(at8, fine), resizedTo(at16, fine), resizedTo(at32, fine)}, 1));
 }
 
 namespace {
@@ -244,13 +255,19 @@ torch::Tensor triangulatedObjectPoints(const torch::Tensor& positions, const Vie
   return torch::linalg::solve(system, target.unsqueeze(-1), true).squeeze(-1);
 }
 
-torch::Tensor objectPointSpreadLoss(const torch::Tensor& points, double scaleMetres) {
+torch::Tensor objectPointSpreadLoss(const torch::Tensor& points, const torch::Tensor& centres, double scaleMetres) {
   const int64_t count = points.size(0);
   if (count < 2) return torch::zeros({}, points.options());
-  const torch::Tensor offsets = points.unsqueeze(0) - points.unsqueeze(1);                    // [K, K, 3]
-  const torch::Tensor distances = (offsets.pow(2).sum(-1) + 1e-12).sqrt();                    // [K, K]
-  const torch::Tensor pairs = torch::triu(torch::ones({count, count}, points.options()), 1);  // each pair once
-  return (torch::exp(-distances / scaleMetres) * pairs).sum() / pairs.sum();
+  // Each view's line of sight to the points' middle; a pair's distance is
+  // the part of its offset across that line.
+  const torch::Tensor sight = torch::nn::functional::normalize(
+      points.detach().mean(0).unsqueeze(0) - centres, torch::nn::functional::NormalizeFuncOptions().dim(-1));  // [B, 3]
+  const torch::Tensor offsets = points.unsqueeze(0) - points.unsqueeze(1);     // [K, K, 3]
+  const torch::Tensor along = torch::einsum("ijc,bc->bij", {offsets, sight});  // [B, K, K]
+  const torch::Tensor across = (offsets.pow(2).sum(-1).unsqueeze(0) - along.pow(2)).clamp_min(0.0);
+  const torch::Tensor distances = (across + 1e-12).sqrt();
+  const torch::Tensor pairs = torch::triu(torch::ones({count, count}, points.options()), 1).unsqueeze(0);
+  return (torch::exp(-distances / scaleMetres) * pairs).sum() / (pairs.sum() * centres.size(0));
 }
 
 torch::Tensor multiViewConsistencyLoss(const torch::Tensor& positions, const ViewPoses& views, int width, int height) {

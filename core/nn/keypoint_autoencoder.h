@@ -67,7 +67,7 @@ class KeypointAutoencoderImpl : public torch::nn::Module {
  private:
   torch::Tensor keypointLogits(const torch::Tensor& images);
   KeypointAutoencoderSpec spec_;
-  torch::nn::Sequential fine_{nullptr}, coarse_{nullptr}, head_{nullptr};
+  torch::nn::Sequential fine_{nullptr}, stride8_{nullptr}, stride16_{nullptr}, coarse_{nullptr}, head_{nullptr};
   torch::nn::Sequential decodeIn_{nullptr}, decodeDown_{nullptr}, decodeMid_{nullptr}, decodeOut_{nullptr};
 };
 TORCH_MODULE(KeypointAutoencoder);
@@ -121,8 +121,9 @@ torch::Tensor multiViewConsistencyLoss(const torch::Tensor& positions, const Vie
 // (least squares), [K, 3] in metres; differentiable in the positions.
 torch::Tensor triangulatedObjectPoints(const torch::Tensor& positions, const ViewPoses& views);
 // Ours, beyond KOVIS: distinct keypoints should be distinct points of the
-// object, not one point seen eight times. The mean over pairs of
-// exp(-distance / scale) between their triangulated points.
-torch::Tensor objectPointSpreadLoss(const torch::Tensor& points, double scaleMetres);
+// object as the views see it, not one point seen K times nor points one
+// behind another. Over views (camera centres [B, 3]) and pairs, the mean of
+// exp(-d / scale), d the pair's distance across the view's line of sight.
+torch::Tensor objectPointSpreadLoss(const torch::Tensor& points, const torch::Tensor& centres, double scaleMetres);
 
 }  // namespace hyperservo

@@ -281,6 +281,10 @@ class UnsupervisedObserverTrainer {
   ModelFile modelFile(const nlohmann::json& metrics);
   bool stopRequested() const { return stop_ && *stop_; }
   ViewPoses viewPoses(const torch::Tensor& rotations, const torch::Tensor& centres) const;
+  // The weighted multi-view and spread terms of a batch at its views' poses;
+  // each term's mean over `batches` is added to `entry` when given.
+  torch::Tensor viewTerms(const torch::Tensor& positions, const torch::Tensor& rotations, const torch::Tensor& centres,
+                          UnsupervisedObserverEpochLog* entry = nullptr, int batches = 1) const;
   void phase(const char* name, long done, long total, const char* unit, int epoch) const {
     if (config_.onPhase) config_.onPhase({epoch, config_.epochs, name, done, total, unit});
   }
@@ -362,6 +366,25 @@ ViewPoses UnsupervisedObserverTrainer::viewPoses(const torch::Tensor& rotations,
   return poses;
 }
 
+torch::Tensor UnsupervisedObserverTrainer::viewTerms(const torch::Tensor& positions, const torch::Tensor& rotations,
+                                                     const torch::Tensor& centres, UnsupervisedObserverEpochLog* entry,
+                                                     int batches) const {
+  const ViewPoses poses = viewPoses(rotations, centres);
+  torch::Tensor total = torch::zeros({}, positions.options());
+  if (config_.multiViewWeight > 0.0) {
+    const torch::Tensor multiView = multiViewConsistencyLoss(positions, poses, spec_.inputWidth, spec_.inputHeight);
+    if (entry) entry->multiViewLoss += multiView.item<double>() / batches;
+    total = total + config_.multiViewWeight * multiView;
+  }
+  if (config_.objectSpreadWeight > 0.0) {
+    const torch::Tensor spread =
+        objectPointSpreadLoss(triangulatedObjectPoints(positions, poses), centres, spreadScaleMetres_);
+    if (entry) entry->spreadLoss += spread.item<double>() / batches;
+    total = total + config_.objectSpreadWeight * spread;
+  }
+  return total;
+}
+
 void UnsupervisedObserverTrainer::trainEpoch(UnsupervisedObserverEpochLog& entry) {
   net_->train();
   const int batches = batchesPerEpoch_, batchSize = config_.batchSize;
@@ -396,19 +419,8 @@ void UnsupervisedObserverTrainer::trainEpoch(UnsupervisedObserverEpochLog& entry
       entry.equivarianceLoss += equivariance.item<double>() / batches;
       total = total + config_.turnEquivarianceWeight * equivariance;
     }
-    const ViewPoses poses = viewPoses(train_.rotations.index_select(0, index), train_.centres.index_select(0, index));
-    if (config_.multiViewWeight > 0.0) {
-      const torch::Tensor multiView =
-          multiViewConsistencyLoss(bottleneck.positions, poses, spec_.inputWidth, spec_.inputHeight);
-      entry.multiViewLoss += multiView.item<double>() / batches;
-      total = total + config_.multiViewWeight * multiView;
-    }
-    if (config_.objectSpreadWeight > 0.0) {
-      const torch::Tensor spread =
-          objectPointSpreadLoss(triangulatedObjectPoints(bottleneck.positions, poses), spreadScaleMetres_);
-      entry.spreadLoss += spread.item<double>() / batches;
-      total = total + config_.objectSpreadWeight * spread;
-    }
+    total = total + viewTerms(bottleneck.positions, train_.rotations.index_select(0, index),
+                              train_.centres.index_select(0, index), &entry, batches);
     optimizer_->zero_grad();
     total.backward();
     optimizer_->step();
@@ -436,7 +448,10 @@ torch::Tensor UnsupervisedObserverTrainer::validate(UnsupervisedObserverEpochLog
         unsupervisedKeypointLoss(bottleneck, net_->decode(bottleneck.maps), validation_.depth.narrow(0, first, size),
                                  validation_.classes.narrow(0, first, size), 1.0, spec_.inputWidth, spec_.inputHeight,
                                  classWeights_, config_.separationSharpness)
-            .total.item<double>();
+            .total.item<double>() +
+        viewTerms(bottleneck.positions, validation_.rotations.narrow(0, first, size),
+                  validation_.centres.narrow(0, first, size))
+            .item<double>();
     ++chunks;
     found.push_back(bottleneck.positions);
     phase("validate", first + size, config_.validationImages, "images", entry.epoch);

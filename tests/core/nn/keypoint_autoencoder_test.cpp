@@ -226,13 +226,24 @@ TEST(KeypointAutoencoder, ObjectSpreadPushesTwoKeypointsOnOnePointApart) {
     EXPECT_NEAR(points[0][r].item<double>(), first[r], 1e-4);
     EXPECT_NEAR(points[1][r].item<double>(), second[r], 1e-4);
   }
+  // Each view counts the pair's offset across its line of sight to their middle.
   const double scale = 0.02;
-  EXPECT_NEAR(objectPointSpreadLoss(points, scale).item<double>(), std::exp(-(first - second).norm() / scale), 1e-3);
+  double expected = 0.0;
+  const int64_t views = apart.views.centres.size(0);
+  for (int64_t i = 0; i < views; ++i) {
+    const Eigen::Vector3d centre(apart.views.centres[i][0].item<double>(), apart.views.centres[i][1].item<double>(),
+                                 apart.views.centres[i][2].item<double>());
+    const Eigen::Vector3d sight = (0.5 * (first + second) - centre).normalized();
+    const Eigen::Vector3d offset = second - first;
+    expected += std::exp(-(offset - offset.dot(sight) * sight).norm() / scale) / static_cast<double>(views);
+  }
+  EXPECT_NEAR(objectPointSpreadLoss(points, apart.views.centres, scale).item<double>(), expected, 1e-3);
 
   torch::Tensor together = sixViewsOf({first, first}).pixels;
   together.select(1, 1).add_(0.05);  // two detections a twentieth of a pixel apart
   together.requires_grad_(true);
-  const torch::Tensor spread = objectPointSpreadLoss(triangulatedObjectPoints(together, apart.views), scale);
+  const torch::Tensor spread =
+      objectPointSpreadLoss(triangulatedObjectPoints(together, apart.views), apart.views.centres, scale);
   EXPECT_GT(spread.item<double>(), 0.9);
   spread.backward();
   const torch::Tensor stepped = (together - 20.0 * together.grad()).detach();

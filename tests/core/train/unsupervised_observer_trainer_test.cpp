@@ -126,8 +126,8 @@ TEST(UnsupervisedObserverTrainer, TinyRunWritesAnObserverThatFindsItsKeypointsOn
       request, [&] { return std::make_unique<NeuralController>(network, camera, c.object.points()); }, nullptr);
   ASSERT_EQ(outcome.episodes.size(), 1u);
   ASSERT_GE(outcome.episodes[0].trajectory.size(), 2u);
-  EXPECT_EQ(outcome.episodes[0].trajectory[0].sObserved.size(), 8);  // the observer's 4 keypoints, not the cup's 6
-  EXPECT_EQ(outcome.episodes[0].trajectory[0].s.size(), 12);
+  EXPECT_EQ(outcome.episodes[0].trajectory[0].sObserved.size(), 8);  // the observer's 4 keypoints, not the cup's 5
+  EXPECT_EQ(outcome.episodes[0].trajectory[0].s.size(), 10);
   // A classical law is refused the unsupervised keypoints; the network, the object's.
   request.controllerName = "pbvs";
   EXPECT_THROW(evaluate(
