@@ -43,10 +43,10 @@ struct UnsupervisedObserverTrainConfig {
   double turnEquivarianceWeight = 10.0;
   // Ours, beyond KOVIS: the weight of multiViewConsistencyLoss over each
   // batch's views at their rendered poses (0: off).
-  double multiViewWeight = 50.0;
+  double multiViewWeight = 1000.0;
   // Ours: the weight of objectPointSpreadLoss on the batch's triangulated
   // keypoints, at a scale of an eighth of the object's collision box diagonal (0: off).
-  double objectSpreadWeight = 1.0;
+  double objectSpreadWeight = 10.0;
   // The separation's exp(-sharpness d), d in image halves (KOVIS: 20).
   double separationSharpness = 20.0;
   std::uint64_t seed = 12345;  // views, scenes, initialisation
