@@ -7,7 +7,9 @@
 #   bench/table3.sh supervised OUT       OUT/supervised/: a labelled render set, the supervised observer, both
 #                                        controllers on the true keypoints
 #   bench/table3.sh table OUT [TRIALS]   the rows: TRIALS (500) episodes of test seed 1005 (bench/SEEDS.md),
-#                                        simulation protocol, lab scene, images in the loop -> OUT/table.md
+#                                        simulation protocol, lab scene, images in the loop -> OUT/table.md;
+#                                        PROTOCOL=bench/data/protocol_sim_observed.json judges convergence on
+#                                        the observed keypoints, as the paper's Table III TE implies
 # Both controllers of a pair train on one schedule (STAGE1 below); change it for both or for neither.
 # OBSERVER_THREADS (2) and OBSERVER_EPOCHS (75, supervised) set the observer runs; EPOCHS (12) stage 1.
 set -euo pipefail
@@ -41,6 +43,7 @@ case $what in
     ;;
   table)
     trials=${3:-500}
+    protocol=${PROTOCOL:-sim}
     row() {  # label summary.json -> one Markdown row
       python3 - "$@" <<'PY'
 import json, sys
@@ -50,14 +53,15 @@ ok = s["successes"] > 0
 f = lambda m, d, k: f"{s[m]:.{k}f} ± {s[d]:.{k}f}" if ok else "—"
 reasons = ", ".join(f"{n} {r}" for r, n in sorted(s.get("failures", {}).items()) if n)
 print(f"| {label} | {s['trials']} | {100 * s['success_rate']:.1f} | {f('ts_mean', 'ts_std', 1)} | "
-      f"{f('re_mean_rad', 're_std_rad', 3)} | {f('te_mean_cm', 'te_std_cm', 3)} | {reasons or '—'} |")
+      f"{f('re_mean_rad', 're_std_rad', 3)} | {f('te_mean_cm', 'te_std_cm', 3)} | "
+      f"{s.get('within_pose_tolerance', 0)} | {reasons or '—'} |")
 PY
     }
     {
-      echo "# Table III on the water cup: $trials episodes of seed 1005, sim protocol, lab scene, images in the loop"
+      echo "# Table III on the water cup: $trials episodes of seed 1005, protocol $protocol, lab scene, images in the loop"
       echo
-      echo "| controller · observer | episodes | SR (%) | TS | RE (rad) | TE (cm) | failures |"
-      echo "| --- | --- | --- | --- | --- | --- | --- |"
+      echo "| controller · observer | episodes | SR (%) | TS | RE (rad) | TE (cm) | within δr, δt | failures |"
+      echo "| --- | --- | --- | --- | --- | --- | --- | --- |"
       for observer in unsupervised supervised; do
         [[ -f "$out/$observer/observer/best.hsm" ]] || continue
         for arch in densenet hpn; do
@@ -66,7 +70,7 @@ PY
           [[ $observer == unsupervised ]] && kind=unsupervised
           "$bin" eval --object water_cup --controller "$arch" --model "$out/$observer/$arch/best.hsm" \
             --observer "$kind" --observer-model "$out/$observer/observer/best.hsm" --scene lab \
-            --trials "$trials" --seed 1005 --jobs 2 --progress none --out "$out/eval_${observer}_$arch" >/dev/null
+            --trials "$trials" --seed 1005 --protocol "$protocol" --jobs 2 --progress none --out "$out/eval_${observer}_$arch" >/dev/null
           row "$arch · $observer" "$out/eval_${observer}_$arch/summary.json"
         done
       done
