@@ -54,6 +54,9 @@ TEST(UnsupervisedObserverTrainer, TinyRunWritesAnObserverThatFindsItsKeypointsOn
   for (const auto& e : epochs) {
     EXPECT_TRUE(std::isfinite(e.loss) && e.loss > 0.0);
     EXPECT_TRUE(std::isfinite(e.consistencyRmsPx) && e.consistencyRmsPx > 0.0);
+    // The spread term ran, and the keypoints' triangulated points are not one point.
+    EXPECT_GT(e.spreadLoss, 0.0);
+    EXPECT_TRUE(std::isfinite(e.nearestKeypointCm) && e.nearestKeypointCm > 0.0);
   }
   for (const char* file : {"best.hsm", "last.hsm", "preview.png", "log.jsonl", "config.json", "metrics.json"}) {
     EXPECT_TRUE(fs::exists(dir / "observer" / file)) << file;
