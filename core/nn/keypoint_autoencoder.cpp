@@ -270,10 +270,11 @@ torch::Tensor objectPointSpreadLoss(const torch::Tensor& points, const torch::Te
   return (torch::exp(-distances / scaleMetres) * pairs).sum() / (pairs.sum() * centres.size(0));
 }
 
-torch::Tensor multiViewConsistencyLoss(const torch::Tensor& positions, const ViewPoses& views, int width, int height) {
+torch::Tensor multiViewConsistencyLoss(const torch::Tensor& positions, const torch::Tensor& points,
+                                       const ViewPoses& views, int width, int height) {
   const int64_t batch = positions.size(0);
   // Held fixed: the detections move to the point, not the point to them.
-  const torch::Tensor meeting = triangulatedObjectPoints(positions.detach(), views);
+  const torch::Tensor meeting = points.detach();
   // Its projection in each view: cX = oRc^T (X - c).
   const torch::Tensor inCamera =
       torch::einsum("bji,bkj->bki", {views.rotations, meeting.unsqueeze(0) - views.centres.view({batch, 1, 3})});

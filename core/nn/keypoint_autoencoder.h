@@ -113,10 +113,12 @@ struct ViewPoses {
   double cameraPerInputX = 1.0, cameraPerInputY = 1.0;  // camera pixels per input pixel
 };
 // Ours, beyond KOVIS: a keypoint should be one point of the object in every
-// view. Its rays over the batch meet (least squares) in a point; the loss is
-// the mean squared distance, in image halves, of each detection to that
+// view. Its rays over the batch meet (least squares) in a point, `points`
+// (triangulatedObjectPoints of these detections, held fixed here); the loss
+// is the mean squared distance, in image halves, of each detection to that
 // point's projection. The poses are the renderer's, not labels.
-torch::Tensor multiViewConsistencyLoss(const torch::Tensor& positions, const ViewPoses& views, int width, int height);
+torch::Tensor multiViewConsistencyLoss(const torch::Tensor& positions, const torch::Tensor& points,
+                                       const ViewPoses& views, int width, int height);
 // The point of the object's frame nearest each keypoint's rays over the batch
 // (least squares), [K, 3] in metres; differentiable in the positions.
 torch::Tensor triangulatedObjectPoints(const torch::Tensor& positions, const ViewPoses& views);

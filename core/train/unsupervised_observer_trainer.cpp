@@ -369,16 +369,19 @@ ViewPoses UnsupervisedObserverTrainer::viewPoses(const torch::Tensor& rotations,
 torch::Tensor UnsupervisedObserverTrainer::viewTerms(const torch::Tensor& positions, const torch::Tensor& rotations,
                                                      const torch::Tensor& centres, UnsupervisedObserverEpochLog* entry,
                                                      int batches) const {
-  const ViewPoses poses = viewPoses(rotations, centres);
   torch::Tensor total = torch::zeros({}, positions.options());
+  if (config_.multiViewWeight <= 0.0 && config_.objectSpreadWeight <= 0.0) return total;
+  const ViewPoses poses = viewPoses(rotations, centres);
+  // One triangulation serves both terms: the spread's gradient runs through it, the multi-view term holds it fixed.
+  const torch::Tensor points = triangulatedObjectPoints(positions, poses);
   if (config_.multiViewWeight > 0.0) {
-    const torch::Tensor multiView = multiViewConsistencyLoss(positions, poses, spec_.inputWidth, spec_.inputHeight);
+    const torch::Tensor multiView =
+        multiViewConsistencyLoss(positions, points, poses, spec_.inputWidth, spec_.inputHeight);
     if (entry) entry->multiViewLoss += multiView.item<double>() / batches;
     total = total + config_.multiViewWeight * multiView;
   }
   if (config_.objectSpreadWeight > 0.0) {
-    const torch::Tensor spread =
-        objectPointSpreadLoss(triangulatedObjectPoints(positions, poses), centres, spreadScaleMetres_);
+    const torch::Tensor spread = objectPointSpreadLoss(points, centres, spreadScaleMetres_);
     if (entry) entry->spreadLoss += spread.item<double>() / batches;
     total = total + config_.objectSpreadWeight * spread;
   }

@@ -205,14 +205,20 @@ TEST(KeypointAutoencoder, MultiViewConsistencyHoldsForAPointOfTheObjectAlone) {
   const ViewPoses& views = six.views;
   const torch::Tensor& onThePoint = six.pixels;
   const int64_t count = onThePoint.size(0);
-  EXPECT_LT(multiViewConsistencyLoss(onThePoint, views, width, height).item<double>(), 1e-8);
+  EXPECT_LT(multiViewConsistencyLoss(onThePoint, triangulatedObjectPoints(onThePoint, views), views, width, height)
+                .item<double>(),
+            1e-8);
   torch::Tensor oneOff = onThePoint.clone();
   oneOff[2][0][0] += 4.0;  // 4 input pixels, 0.0625 image halves
-  const double off = multiViewConsistencyLoss(oneOff, views, width, height).item<double>();
+  const double off =
+      multiViewConsistencyLoss(oneOff, triangulatedObjectPoints(oneOff, views), views, width, height).item<double>();
   EXPECT_GT(off, 1e-4);
   EXPECT_LT(off, 0.0625 * 0.0625);
   const torch::Tensor fixedInTheImage = torch::tensor({20.0f, 15.0f}).view({1, 1, 2}).repeat({count, 1, 1});
-  EXPECT_GT(multiViewConsistencyLoss(fixedInTheImage, views, width, height).item<double>(), 10.0 * off);
+  EXPECT_GT(
+      multiViewConsistencyLoss(fixedInTheImage, triangulatedObjectPoints(fixedInTheImage, views), views, width, height)
+          .item<double>(),
+      10.0 * off);
 }
 
 // The rays of two object points' projections meet at those points; the spread
