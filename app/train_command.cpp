@@ -97,16 +97,17 @@ int runTrainUnsupervisedObserver(ObserverFlags& f, const CLI::App& command) {
                           {"validation_loss", e.validationLoss},
                           {"consistency_rms_px", e.consistencyRmsPx},
                           {"nearest_keypoint_cm", e.nearestKeypointCm},
+                          {"keypoint_breadth_cm", e.keypointBreadthCm},
                           {"wall_s", e.wallSeconds}});
         } else {
           reporter.update(e.epoch, e.epochs);
-          reporter.line(
-              printfText("epoch %d/%d  loss %.4g (depth %.3g, parts %.3g, separation %.3g, inside %.3g, "
-                         "turn %.3g, views %.3g, spread %.3g)  validation loss %.4g  consistency %.1f px  "
-                         "nearest keypoint %.1f cm  (%.0f s)%s",
-                         e.epoch, e.epochs, e.loss, e.depthLoss, e.segmentationLoss, e.separationLoss, e.insideLoss,
-                         e.equivarianceLoss, e.multiViewLoss, e.spreadLoss, e.validationLoss, e.consistencyRmsPx,
-                         e.nearestKeypointCm, e.wallSeconds, e.best ? "  best" : ""));
+          reporter.line(printfText(
+              "epoch %d/%d  loss %.4g (depth %.3g, parts %.3g, separation %.3g, inside %.3g, "
+              "turn %.3g, views %.3g, spread %.3g, breadth %.3g)  validation loss %.4g  consistency "
+              "%.1f px  nearest keypoint %.1f cm  breadth %.1f cm  (%.0f s)%s",
+              e.epoch, e.epochs, e.loss, e.depthLoss, e.segmentationLoss, e.separationLoss, e.insideLoss,
+              e.equivarianceLoss, e.multiViewLoss, e.spreadLoss, e.breadthLoss, e.validationLoss, e.consistencyRmsPx,
+              e.nearestKeypointCm, e.keypointBreadthCm, e.wallSeconds, e.best ? "  best" : ""));
         }
         return !InterruptGuard::requested();
       },
@@ -457,6 +458,11 @@ void declareTrainObserver(CommandLine& cli, CLI::App* train) {
       ->add_option(
           "--object-spread", f->unsupervisedConfig.objectSpreadWeight,
           "--unsupervised: the weight that keeps the keypoints' triangulated object points apart (ours; 0: off)")
+      ->check(CLI::Range(0.0, 1e6));
+  command
+      ->add_option("--object-breadth", f->unsupervisedConfig.objectBreadthWeight,
+                   "--unsupervised: the weight that keeps the keypoints' triangulated object points off one line, "
+                   "as each view sees them (ours; 0: off)")
       ->check(CLI::Range(0.0, 1e6));
   command
       ->add_option("--separation-sharpness", f->unsupervisedConfig.separationSharpness,

@@ -270,6 +270,22 @@ torch::Tensor objectPointSpreadLoss(const torch::Tensor& points, const torch::Te
   return (torch::exp(-distances / scaleMetres) * pairs).sum() / (pairs.sum() * centres.size(0));
 }
 
+torch::Tensor objectPointBreadthLoss(const torch::Tensor& points, const torch::Tensor& centres, double scaleMetres) {
+  const int64_t count = points.size(0);
+  if (count < 3) return torch::zeros({}, points.options());
+  const torch::Tensor sight = torch::nn::functional::normalize(
+      points.detach().mean(0).unsqueeze(0) - centres, torch::nn::functional::NormalizeFuncOptions().dim(-1));  // [B, 3]
+  const torch::Tensor offsets = points - points.mean(0, true);                                                 // [K, 3]
+  // Offsets with the part along each view's line of sight taken out: [B, K, 3].
+  const torch::Tensor along = torch::einsum("kc,bc->bk", {offsets, sight});
+  const torch::Tensor across = offsets.unsqueeze(0) - along.unsqueeze(-1) * sight.unsqueeze(1);
+  const torch::Tensor covariance = torch::einsum("bki,bkj->bij", {across, across}) / static_cast<double>(count);
+  // Ascending: ~0 along the line of sight, then the narrower and the wider extent across it.
+  const torch::Tensor narrower = torch::linalg::eigvalsh(covariance, "L").select(-1, 1).clamp_min(0.0);
+  // 1 mm keeps the root's gradient finite for points on one line.
+  return torch::exp(-(narrower + 1e-6).sqrt() / scaleMetres).mean();
+}
+
 torch::Tensor multiViewConsistencyLoss(const torch::Tensor& positions, const torch::Tensor& points,
                                        const ViewPoses& views, int width, int height) {
   const int64_t batch = positions.size(0);

@@ -127,5 +127,10 @@ torch::Tensor triangulatedObjectPoints(const torch::Tensor& positions, const Vie
 // behind another. Over views (camera centres [B, 3]) and pairs, the mean of
 // exp(-d / scale), d the pair's distance across the view's line of sight.
 torch::Tensor objectPointSpreadLoss(const torch::Tensor& points, const torch::Tensor& centres, double scaleMetres);
+// Ours, beyond KOVIS: keypoints on one line leave the turn about that line
+// unseen, so they should span a plane as each view sees it. Over views, the
+// mean of exp(-w / scale), w the standard deviation of the points across the
+// view's line of sight along their narrower direction there.
+torch::Tensor objectPointBreadthLoss(const torch::Tensor& points, const torch::Tensor& centres, double scaleMetres);
 
 }  // namespace hyperservo

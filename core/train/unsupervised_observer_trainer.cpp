@@ -12,6 +12,7 @@
 #include "util/seeded_random.h"
 #include "util/stage_clock.h"
 
+#include <Eigen/Eigenvalues>
 #include <Eigen/SVD>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
@@ -228,6 +229,7 @@ nlohmann::json configJsonOf(const UnsupervisedObserverTrainConfig& config) {
           {"turn_equivariance_weight", config.turnEquivarianceWeight},
           {"multi_view_consistency_weight", config.multiViewWeight},
           {"object_spread_weight", config.objectSpreadWeight},
+          {"object_breadth_weight", config.objectBreadthWeight},
           {"separation_sharpness", config.separationSharpness},
           {"class_balanced_segmentation", true},
           {"seed", config.seed},
@@ -249,6 +251,19 @@ double meanNearestNeighbourDistance(const std::vector<Eigen::Vector3d>& points) 
   return sum / static_cast<double>(points.size());
 }
 
+// The points' standard deviation along their second principal direction (0 on one line).
+double secondPrincipalSpread(const std::vector<Eigen::Vector3d>& points) {
+  if (points.size() < 3) return 0.0;
+  Eigen::Vector3d mean = Eigen::Vector3d::Zero();
+  for (const Eigen::Vector3d& p : points) mean += p;
+  mean /= static_cast<double>(points.size());
+  Eigen::Matrix3d covariance = Eigen::Matrix3d::Zero();
+  for (const Eigen::Vector3d& p : points) covariance += (p - mean) * (p - mean).transpose();
+  covariance /= static_cast<double>(points.size());
+  const Eigen::Vector3d ascending = Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d>(covariance).eigenvalues();
+  return std::sqrt(std::max(0.0, ascending(1)));
+}
+
 nlohmann::json epochLogLine(const UnsupervisedObserverEpochLog& entry) {
   return {{"event", "epoch"},
           {"epoch", entry.epoch},
@@ -261,9 +276,11 @@ nlohmann::json epochLogLine(const UnsupervisedObserverEpochLog& entry) {
           {"equivariance_loss", entry.equivarianceLoss},
           {"multi_view_loss", entry.multiViewLoss},
           {"spread_loss", entry.spreadLoss},
+          {"breadth_loss", entry.breadthLoss},
           {"validation_loss", entry.validationLoss},
           {"consistency_rms_px", entry.consistencyRmsPx},
           {"nearest_keypoint_cm", entry.nearestKeypointCm},
+          {"keypoint_breadth_cm", entry.keypointBreadthCm},
           {"wall_s", entry.wallSeconds}};
 }
 
@@ -370,9 +387,12 @@ torch::Tensor UnsupervisedObserverTrainer::viewTerms(const torch::Tensor& positi
                                                      const torch::Tensor& centres, UnsupervisedObserverEpochLog* entry,
                                                      int batches) const {
   torch::Tensor total = torch::zeros({}, positions.options());
-  if (config_.multiViewWeight <= 0.0 && config_.objectSpreadWeight <= 0.0) return total;
+  if (config_.multiViewWeight <= 0.0 && config_.objectSpreadWeight <= 0.0 && config_.objectBreadthWeight <= 0.0) {
+    return total;
+  }
   const ViewPoses poses = viewPoses(rotations, centres);
-  // One triangulation serves both terms: the spread's gradient runs through it, the multi-view term holds it fixed.
+  // One triangulation serves every term: the spread's and breadth's gradients run through it, the multi-view term
+  // holds it fixed.
   const torch::Tensor points = triangulatedObjectPoints(positions, poses);
   if (config_.multiViewWeight > 0.0) {
     const torch::Tensor multiView =
@@ -384,6 +404,11 @@ torch::Tensor UnsupervisedObserverTrainer::viewTerms(const torch::Tensor& positi
     const torch::Tensor spread = objectPointSpreadLoss(points, centres, spreadScaleMetres_);
     if (entry) entry->spreadLoss += spread.item<double>() / batches;
     total = total + config_.objectSpreadWeight * spread;
+  }
+  if (config_.objectBreadthWeight > 0.0) {
+    const torch::Tensor breadth = objectPointBreadthLoss(points, centres, spreadScaleMetres_);
+    if (entry) entry->breadthLoss += breadth.item<double>() / batches;
+    total = total + config_.objectBreadthWeight * breadth;
   }
   return total;
 }
@@ -465,6 +490,7 @@ torch::Tensor UnsupervisedObserverTrainer::validate(UnsupervisedObserverEpochLog
   entry.consistencyRmsPx = keypointConsistencyRmsPx(config_.camera, validation_.oMc,
                                                     toCameraPixels(positions, config_.camera, spec_), &points);
   entry.nearestKeypointCm = meanNearestNeighbourDistance(points) * 100.0;
+  entry.keypointBreadthCm = secondPrincipalSpread(points) * 100.0;
   return positions;
 }
 
@@ -494,6 +520,7 @@ void UnsupervisedObserverTrainer::writeEpoch(UnsupervisedObserverEpochLog& entry
                                   {"validation_loss", entry.validationLoss},
                                   {"consistency_rms_px", entry.consistencyRmsPx},
                                   {"nearest_keypoint_cm", entry.nearestKeypointCm},
+                                  {"keypoint_breadth_cm", entry.keypointBreadthCm},
                                   {"validation_images", config_.validationImages}};
   if (entry.validationLoss < result_.bestValidationLoss) {
     entry.best = true;

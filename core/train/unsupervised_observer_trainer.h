@@ -47,6 +47,9 @@ struct UnsupervisedObserverTrainConfig {
   // Ours: the weight of objectPointSpreadLoss on the batch's triangulated
   // keypoints, at a scale of an eighth of the object's collision box diagonal (0: off).
   double objectSpreadWeight = 10.0;
+  // Ours: the weight of objectPointBreadthLoss on them, at the same scale
+  // (0: off; on the cup, 10 made a ring whose controllers servoed worse).
+  double objectBreadthWeight = 0.0;
   // The separation's exp(-sharpness d), d in image halves (KOVIS: 20).
   double separationSharpness = 20.0;
   std::uint64_t seed = 12345;  // views, scenes, initialisation
@@ -58,7 +61,7 @@ struct UnsupervisedObserverTrainConfig {
 struct UnsupervisedObserverEpochLog {
   int epoch = 0, epochs = 0;
   double loss = 0.0, depthLoss = 0.0, segmentationLoss = 0.0, separationLoss = 0.0, insideLoss = 0.0;
-  double equivarianceLoss = 0.0, multiViewLoss = 0.0, spreadLoss = 0.0;
+  double equivarianceLoss = 0.0, multiViewLoss = 0.0, spreadLoss = 0.0, breadthLoss = 0.0;
   double validationLoss = 0.0;
   // Over the validation views: each keypoint triangulated from all of them at
   // the true poses, the RMS distance (camera pixels) of its detections to
@@ -67,6 +70,9 @@ struct UnsupervisedObserverEpochLog {
   // Those triangulated points: the mean distance (cm) of each to its nearest
   // other, 0 when every keypoint is one point seen K times.
   double nearestKeypointCm = 0.0;
+  // Their standard deviation (cm) along their second principal direction:
+  // 0 when they lie on one line.
+  double keypointBreadthCm = 0.0;
   double wallSeconds = 0.0;
   bool best = false;
 };

@@ -6,6 +6,7 @@
 
 #include <gtest/gtest.h>
 #include <Eigen/Core>
+#include <Eigen/Eigenvalues>
 #include <Eigen/Geometry>
 
 #include <cmath>
@@ -257,6 +258,46 @@ TEST(KeypointAutoencoder, ObjectSpreadPushesTwoKeypointsOnOnePointApart) {
   const torch::Tensor startPoints = triangulatedObjectPoints(together.detach(), apart.views);
   EXPECT_GT((movedPoints[0] - movedPoints[1]).norm().item<double>(),
             2.0 * (startPoints[0] - startPoints[1]).norm().item<double>());
+}
+
+TEST(KeypointAutoencoder, ObjectBreadthPushesThreeKeypointsOnOneLineOffIt) {
+  const Eigen::Vector3d a(-0.03, 0.0, 0.02), b(0.0, 0.0, 0.02), c(0.03, 0.0, 0.02), off(0.0, 0.02, 0.0);
+  const Eigen::Vector3d apex = b + off;
+  // A triangle: each view's narrower extent across its line of sight, from Eigen.
+  const SixViews triangle = sixViewsOf({a, apex, c});
+  const torch::Tensor points = triangulatedObjectPoints(triangle.pixels, triangle.views);
+  const double scale = 0.02;
+  double expected = 0.0;
+  const int64_t views = triangle.views.centres.size(0);
+  const Eigen::Vector3d mean = (a + apex + c) / 3.0;
+  for (int64_t i = 0; i < views; ++i) {
+    const Eigen::Vector3d centre(triangle.views.centres[i][0].item<double>(),
+                                 triangle.views.centres[i][1].item<double>(),
+                                 triangle.views.centres[i][2].item<double>());
+    const Eigen::Vector3d sight = (mean - centre).normalized();
+    Eigen::Matrix3d covariance = Eigen::Matrix3d::Zero();
+    for (const Eigen::Vector3d& p : {a, apex, c}) {
+      const Eigen::Vector3d offset = p - mean;
+      const Eigen::Vector3d across = offset - offset.dot(sight) * sight;
+      covariance += across * across.transpose() / 3.0;
+    }
+    const double narrower = Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d>(covariance).eigenvalues()(1);
+    expected += std::exp(-std::sqrt(narrower + 1e-6) / scale) / static_cast<double>(views);
+  }
+  EXPECT_NEAR(objectPointBreadthLoss(points, triangle.views.centres, scale).item<double>(), expected, 1e-3);
+
+  // Three on one line, the middle a millimetre off it: the gradient moves it further off.
+  const Eigen::Vector3d nearlyOnTheLine = b + 0.05 * off;
+  torch::Tensor lined = sixViewsOf({a, nearlyOnTheLine, c}).pixels.clone().requires_grad_(true);
+  const torch::Tensor breadth =
+      objectPointBreadthLoss(triangulatedObjectPoints(lined, triangle.views), triangle.views.centres, scale);
+  EXPECT_GT(breadth.item<double>(), 0.9);
+  breadth.backward();
+  auto offLine = [&](const torch::Tensor& pixels) {
+    const torch::Tensor p = triangulatedObjectPoints(pixels, triangle.views);
+    return (p[1] - 0.5 * (p[0] + p[2])).norm().item<double>();
+  };
+  EXPECT_GT(offLine((lined - 20.0 * lined.grad()).detach()), 1.5 * offLine(lined.detach()));
 }
 
 TEST(KeypointAutoencoder, MetadataOfAnotherModelOrABadFieldNamesTheFile) {

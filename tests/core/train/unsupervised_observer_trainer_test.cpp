@@ -34,6 +34,7 @@ UnsupervisedObserverTrainConfig tinyRun(const fs::path& dir) {
   c.validationImages = 12;
   c.epochs = 2;
   c.batchSize = 16;
+  c.objectBreadthWeight = 10.0;
   c.outDir = (dir / "observer").string();
   return c;
 }
@@ -54,9 +55,11 @@ TEST(UnsupervisedObserverTrainer, TinyRunWritesAnObserverThatFindsItsKeypointsOn
   for (const auto& e : epochs) {
     EXPECT_TRUE(std::isfinite(e.loss) && e.loss > 0.0);
     EXPECT_TRUE(std::isfinite(e.consistencyRmsPx) && e.consistencyRmsPx > 0.0);
-    // The spread term ran, and the keypoints' triangulated points are not one point.
+    // The spread and breadth terms ran, and the keypoints' triangulated points are neither one point nor one line.
     EXPECT_GT(e.spreadLoss, 0.0);
+    EXPECT_GT(e.breadthLoss, 0.0);
     EXPECT_TRUE(std::isfinite(e.nearestKeypointCm) && e.nearestKeypointCm > 0.0);
+    EXPECT_TRUE(std::isfinite(e.keypointBreadthCm) && e.keypointBreadthCm > 0.0);
   }
   for (const char* file : {"best.hsm", "last.hsm", "preview.png", "log.jsonl", "config.json", "metrics.json"}) {
     EXPECT_TRUE(fs::exists(dir / "observer" / file)) << file;
