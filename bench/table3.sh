@@ -32,9 +32,9 @@ case $what in
     ;;
   supervised)
     out=$out/supervised
-    "$bin" render --object water_cup --count 600 --scene lab --seed 11 --supersampling 2 --progress none \
+    "$bin" render --object water_cup --count 2000 --scene lab --seed 11 --supersampling 2 --progress none \
       --out "$out/data" >/dev/null
-    "$bin" train observer --dataset "$out/data/annotations.json" --object water_cup --count 600 \
+    "$bin" train observer --dataset "$out/data/annotations.json" --object water_cup --count 2000 \
       --epochs "${OBSERVER_EPOCHS:-75}" --stride 4 --threads "${OBSERVER_THREADS:-2}" --progress none --out "$out/observer" >/dev/null
     for arch in hpn densenet; do
       "$bin" train controller --arch "$arch" --object water_cup "${STAGE1[@]}" --out "$out/$arch" >/dev/null &
