@@ -47,8 +47,7 @@ struct UnsupervisedObserverTrainConfig {
   // Ours: the weight of objectPointSpreadLoss on the batch's triangulated
   // keypoints, at a scale of an eighth of the object's collision box diagonal (0: off).
   double objectSpreadWeight = 10.0;
-  // Ours: the weight of objectPointBreadthLoss on them, at the same scale
-  // (0: off; on the cup, 10 made a ring whose controllers servoed worse).
+  // Ours: the weight of objectPointBreadthLoss on them, at the same scale (0: off, the default).
   double objectBreadthWeight = 0.0;
   // The separation's exp(-sharpness d), d in image halves (KOVIS: 20).
   double separationSharpness = 20.0;
