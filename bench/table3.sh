@@ -11,13 +11,13 @@
 #                                        PROTOCOL=bench/data/protocol_sim_observed.json judges convergence on
 #                                        the observed keypoints, as the paper's Table III TE implies
 # Both controllers of a pair train on one schedule (STAGE1 below); change it for both or for neither.
-# OBSERVER_THREADS (2) and OBSERVER_EPOCHS (75, supervised) set the observer runs; EPOCHS (30) stage 1.
+# OBSERVER_THREADS (2) and OBSERVER_EPOCHS (75, supervised) set the observer runs; EPOCHS (60) stage 1.
 set -euo pipefail
 bin=${HYPERSERVO:-build/app/hyperservo}
 what=$1
 out=$2
 mkdir -p "$out"
-STAGE1=(--teacher pbvs-centroid-scaled --loss relative --epochs "${EPOCHS:-30}" --steps-per-epoch 5000
+STAGE1=(--teacher pbvs-centroid-scaled --loss relative --epochs "${EPOCHS:-60}" --steps-per-epoch 5000
         --failure-steps 2000 --failure-episodes-max 60 --eval-every 10 --eval-trials 50 --threads 1 --progress none)
 case $what in
   unsupervised)
