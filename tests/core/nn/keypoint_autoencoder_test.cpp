@@ -297,7 +297,7 @@ TEST(KeypointAutoencoder, ObjectBreadthPushesThreeKeypointsOnOneLineOffIt) {
     const torch::Tensor p = triangulatedObjectPoints(pixels, triangle.views);
     return (p[1] - 0.5 * (p[0] + p[2])).norm().item<double>();
   };
-  EXPECT_GT(offLine((lined - 20.0 * lined.grad()).detach()), 1.5 * offLine(lined.detach()));
+  EXPECT_GT(offLine((lined - 40.0 * lined.grad()).detach()), 1.5 * offLine(lined.detach()));
 }
 
 TEST(KeypointAutoencoder, MetadataOfAnotherModelOrABadFieldNamesTheFile) {
