@@ -255,13 +255,21 @@ torch::Tensor triangulatedObjectPoints(const torch::Tensor& positions, const Vie
   return torch::linalg::solve(system, target.unsqueeze(-1), true).squeeze(-1);
 }
 
+namespace {
+
+// Each view's unit line of sight to the points' middle (held fixed): [B, 3].
+torch::Tensor linesOfSight(const torch::Tensor& points, const torch::Tensor& centres) {
+  return torch::nn::functional::normalize(points.detach().mean(0).unsqueeze(0) - centres,
+                                          torch::nn::functional::NormalizeFuncOptions().dim(-1));
+}
+
+}  // namespace
+
 torch::Tensor objectPointSpreadLoss(const torch::Tensor& points, const torch::Tensor& centres, double scaleMetres) {
   const int64_t count = points.size(0);
   if (count < 2) return torch::zeros({}, points.options());
-  // Each view's line of sight to the points' middle; a pair's distance is
-  // the part of its offset across that line.
-  const torch::Tensor sight = torch::nn::functional::normalize(
-      points.detach().mean(0).unsqueeze(0) - centres, torch::nn::functional::NormalizeFuncOptions().dim(-1));  // [B, 3]
+  // A pair's distance is the part of its offset across each view's line of sight.
+  const torch::Tensor sight = linesOfSight(points, centres);
   const torch::Tensor offsets = points.unsqueeze(0) - points.unsqueeze(1);     // [K, K, 3]
   const torch::Tensor along = torch::einsum("ijc,bc->bij", {offsets, sight});  // [B, K, K]
   const torch::Tensor across = (offsets.pow(2).sum(-1).unsqueeze(0) - along.pow(2)).clamp_min(0.0);
@@ -273,9 +281,8 @@ torch::Tensor objectPointSpreadLoss(const torch::Tensor& points, const torch::Te
 torch::Tensor objectPointBreadthLoss(const torch::Tensor& points, const torch::Tensor& centres, double scaleMetres) {
   const int64_t count = points.size(0);
   if (count < 3) return torch::zeros({}, points.options());
-  const torch::Tensor sight = torch::nn::functional::normalize(
-      points.detach().mean(0).unsqueeze(0) - centres, torch::nn::functional::NormalizeFuncOptions().dim(-1));  // [B, 3]
-  const torch::Tensor offsets = points - points.mean(0, true);                                                 // [K, 3]
+  const torch::Tensor sight = linesOfSight(points, centres);
+  const torch::Tensor offsets = points - points.mean(0, true);  // [K, 3]
   // Offsets with the part along each view's line of sight taken out: [B, K, 3].
   const torch::Tensor along = torch::einsum("kc,bc->bk", {offsets, sight});
   const torch::Tensor across = offsets.unsqueeze(0) - along.unsqueeze(-1) * sight.unsqueeze(1);
